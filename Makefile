@@ -1,0 +1,47 @@
+# robot-handover: `make demo` runs one simulated handover, `make test` runs the tests.
+# Both create everything they need on a fresh machine (.venv, pinned packages,
+# and, when run as root, the Debian packages for headless rendering and Open3D).
+
+PYTHON ?= python3.11
+VENV   := .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed
+SYSSTAMP := .sysdeps.ok
+export MUJOCO_GL ?= egl
+export PYOPENGL_PLATFORM ?= egl
+
+SYS_PACKAGES := libegl1 libgl1 libegl-mesa0 libgl1-mesa-dri libosmesa6 libusb-1.0-0 libgomp1
+
+.PHONY: demo test bench sysdeps venv clean
+
+$(SYSSTAMP):
+	@missing=""; for p in $(SYS_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
+	if [ -n "$$missing" ]; then \
+	  if [ "$$(id -u)" = "0" ]; then echo "installing system packages:$$missing"; \
+	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $$missing; \
+	  else echo "missing system packages:$$missing (run as root or install them: apt-get install$$missing)"; fi; \
+	fi
+	@touch $(SYSSTAMP)
+
+sysdeps: $(SYSSTAMP)
+
+$(STAMP): pyproject.toml $(SYSSTAMP)
+	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "need $(PYTHON)"; exit 1; }
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q -e ".[test,bench]"
+	@touch $(STAMP)
+
+venv: $(STAMP)
+
+demo: $(STAMP)
+	$(VENV)/bin/handover demo --out runs/demo
+
+test: $(STAMP)
+	$(PY) -m pytest -q
+
+bench: $(STAMP)
+	$(VENV)/bin/handover bench
+
+clean:
+	rm -rf $(VENV) $(SYSSTAMP) runs

@@ -1,0 +1,27 @@
+"""SE(3)/SO(3), frames, bounding boxes, screws. numpy only (layer 1)."""
+
+from robot_handover.geometry.transforms import (  # noqa: F401
+    R_from_axis_angle,
+    R_from_two_axes,
+    R_to_quat,
+    T_from_pos_quat,
+    T_inv,
+    angle_between_rotations,
+    assert_T_close,
+    check_transform,
+    is_rotation,
+    make_T,
+    min_jerk,
+    pos_quat_from_T,
+    quat_angle,
+    quat_canonical,
+    quat_conj,
+    quat_mul,
+    quat_slerp,
+    quat_to_R,
+    rotation_angle,
+    skew,
+    so3_exp,
+    so3_log,
+    transform_points,
+)
