@@ -67,9 +67,17 @@ class ToolModel:
     rgba: dict[str, tuple[float, float, float, float]] = field(default_factory=dict)
 
     def part(self, name: str) -> ToolPart:
-        """The part called ``name``; KeyError lists the known part names."""
+        """The part called ``name``; KeyError lists the known part names.
+
+        When no part has that name and ``name`` is a role ("handle" or
+        "functional"), the first part with that role is returned, so
+        ``tool.part(FUNCTIONAL)`` finds a working end called "blade" or "head".
+        """
         for p in self.parts:
             if p.name == name:
+                return p
+        for p in self.parts:
+            if name in (HANDLE, FUNCTIONAL) and p.role == name:
                 return p
         raise KeyError(f"tool {self.name!r} has no part {name!r}; parts: {[p.name for p in self.parts]}")
 
