@@ -1,0 +1,77 @@
+"""One entry point to every tool: library names, Workshop Tools folders, mesh files (layer 2).
+
+``get_tool`` resolves, in order:
+
+1. a procedural library name (``"screwdriver"``, see :func:`list_tools`);
+2. ``"workshop:<tool>"``: a folder of the Workshop Tools data set under
+   :func:`~robot_handover.tools.loaders.default_workshop_root`;
+3. an existing path: a Workshop Tools folder, or a mesh file (``.stl``, ``.obj``,
+   ``.ply``, in metres; use :func:`~robot_handover.tools.loaders.load_mesh_tool`
+   directly for millimetres, a known mass or part labels).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from robot_handover.tools.library import build, library_names
+from robot_handover.tools.loaders import (
+    MESH_SUFFIXES,
+    default_workshop_root,
+    is_workshop_folder,
+    load_mesh_tool,
+    load_workshop_tool,
+    workshop_tool_names,
+)
+from robot_handover.tools.model import ToolModel
+
+WORKSHOP_PREFIX = "workshop:"
+
+
+def list_tools(include_workshop: bool = False) -> list[str]:
+    """Names ``get_tool`` accepts: the procedural tools (sorted), and with
+    ``include_workshop`` also ``"workshop:<tool>"`` for each folder of the data set
+    when it is present."""
+    names = library_names()
+    if include_workshop:
+        names += [WORKSHOP_PREFIX + n for n in workshop_tool_names()]
+    return names
+
+
+def _looks_like_path(s: str) -> bool:
+    return "/" in s or "\\" in s or Path(s).suffix.lower() in MESH_SUFFIXES or s.startswith(".")
+
+
+def get_tool(name_or_path: str | Path) -> ToolModel:
+    """The tool called ``name_or_path`` (library name, ``workshop:<tool>``, folder or mesh path).
+
+    Raises:
+        KeyError: an unknown name; the message lists the known names.
+        FileNotFoundError: a path (or Workshop tool) that does not exist, named.
+        ValueError: a malformed file, named with the problem.
+    """
+    s = str(name_or_path)
+    if s in library_names():
+        return build(s)
+    if s.startswith(WORKSHOP_PREFIX):
+        tool = s[len(WORKSHOP_PREFIX):]
+        root = default_workshop_root()
+        folder = root / tool
+        if not is_workshop_folder(folder):
+            known = workshop_tool_names(root)
+            where = f"known: {', '.join(known)}" if known else f"the data set folder {root} is absent (set $HANDOVER_WORKSHOP_TOOLS)"
+            raise FileNotFoundError(f"no Workshop tool {tool!r} under {root}; {where}")
+        return load_workshop_tool(folder)
+    path = Path(s).expanduser()
+    if path.exists():
+        if path.is_dir():
+            if is_workshop_folder(path):
+                return load_workshop_tool(path)
+            raise ValueError(f"folder {path} is not a Workshop Tools folder (needs mesh.ply and Inertia.yaml)")
+        return load_mesh_tool(path)
+    if _looks_like_path(s):
+        raise FileNotFoundError(f"tool file not found: {path}")
+    raise KeyError(
+        f"unknown tool {s!r}; known: {', '.join(list_tools(include_workshop=True))} "
+        "(or a Workshop Tools folder or a .stl/.obj/.ply path)"
+    )
