@@ -1,0 +1,176 @@
+"""The tool's stick, handle and head from its cloud, and the augmentation it offers (paper 004 §III-C, §III-G).
+
+The paper segments the stick with PCL's sample-consensus stick model. Here:
+
+* the **handle** is the thin vertical cluster rising above the flat body (tools are
+  presented handle up, §III-B); its highest point is the grasp point (§III-C);
+* the **stick axis** is a RANSAC line (scikit-learn's ``RANSACRegressor``) through the
+  top view of the body: the shaft carries most of the points along one line, the head
+  is the outlier set;
+* the **stick** is the longest run of bins along that axis whose width stays near the
+  shaft's width (the head widens the silhouette; a plain stick or paddle is all stick);
+* ``l_T`` is the stick's bounding-box extent along the axis, ``w_T`` its extent across
+  it in the table plane (§III-G);
+* the **head** is the body beyond the stick's distal end; its centroid is the tool
+  centre point (§III-C). A straight tool has no head: its distal ``head_fraction_straight``
+  of the stick stands for it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from sklearn.linear_model import RANSACRegressor, LinearRegression
+
+from robot_handover.planning.tool_use.clouds import ObjectCloud
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class StickConfig:
+    """Segmentation settings.
+
+    Attributes:
+        handle_rise_m: a point belongs to the handle when it lies this far above the body's
+            top (the body top is the ``body_quantile`` height quantile) [m].
+        body_quantile: height quantile taken as the top of the flat body [-].
+        ransac_threshold_m: inlier distance of the stick line [m].
+        bin_m: bin length along the axis for the width profile [m].
+        width_ratio: a bin still belongs to the stick while its width is at most this
+            multiple of the shaft width (median over bins) [-].
+        head_fraction_straight: distal fraction of a straight tool taken as its head [-].
+        seed: RANSAC seed.
+    """
+
+    handle_rise_m: float = 0.02
+    body_quantile: float = 0.5
+    ransac_threshold_m: float = 0.012
+    bin_m: float = 0.01
+    width_ratio: float = 1.6
+    head_fraction_straight: float = 0.15
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class ToolSegmentation:
+    """What the tool's cloud says about it (world frame, metres).
+
+    Attributes:
+        p_world_grasp: (3,) highest point of the handle cluster.
+        axis_world: (3,) unit stick axis in the table plane, from handle to head.
+        p_world_axis_origin: (3,) the axis' foot under the handle at body height.
+        length_m: ``l_T``, stick extent along the axis.
+        width_m: ``w_T``, stick extent across the axis in the table plane.
+        total_length_m: extent of the whole body along the axis.
+        p_world_head: (3,) centroid of the head (tool centre point).
+        uv_body: (M, 2) body points in the canonical top view (u along, v across) [m].
+        uv_head: (H, 2) head points in the same frame.
+        has_head: whether a head wider than the stick was found.
+        handle_found: whether a handle cluster was found.
+    """
+
+    p_world_grasp: Array
+    axis_world: Array
+    p_world_axis_origin: Array
+    length_m: float
+    width_m: float
+    total_length_m: float
+    p_world_head: Array
+    uv_body: Array
+    uv_head: Array
+    has_head: bool
+    handle_found: bool
+
+
+def segment_tool(cloud: ObjectCloud, config: StickConfig = StickConfig()) -> ToolSegmentation:
+    """Split a presented tool's cloud into handle, stick and head."""
+    P = cloud.points_world
+    z = P[:, 2] - cloud.z_table
+    z_body = float(np.quantile(z, config.body_quantile))
+    is_handle = z > z_body + config.handle_rise_m
+    handle_found = int(is_handle.sum()) >= 10
+    body = P[~is_handle] if handle_found else P
+    if handle_found:
+        H = P[is_handle]
+        top = H[H[:, 2] >= H[:, 2].max() - 0.01]
+        p_grasp = np.array([*top[:, :2].mean(axis=0), H[:, 2].max()])
+    else:
+        p_grasp = P[np.argmax(P[:, 2])].copy()
+    xy = body[:, :2]
+    # Principal direction first, so the RANSAC regression is well posed (u as regressor).
+    c = xy.mean(axis=0)
+    _, _, Vt = np.linalg.svd(xy - c, full_matrices=False)
+    a0 = Vt[0]
+    n0 = np.array([-a0[1], a0[0]])
+    u0, v0 = (xy - c) @ a0, (xy - c) @ n0
+    ransac = RANSACRegressor(
+        LinearRegression(), residual_threshold=config.ransac_threshold_m, random_state=config.seed, max_trials=200
+    )
+    ransac.fit(u0[:, None], v0)
+    slope = float(ransac.estimator_.coef_[0])
+    icpt = float(ransac.estimator_.intercept_)
+    a = (a0 + slope * n0) / np.hypot(1.0, slope)
+    n = np.array([-a[1], a[0]])
+    p_line = c + icpt * n0
+    # Orient the axis from the handle to the far end.
+    if (p_grasp[:2] - p_line) @ a > np.median((xy - p_line) @ a):
+        a, n = -a, -n
+    u = (xy - p_line) @ a
+    v = (xy - p_line) @ n
+    u_handle = float((p_grasp[:2] - p_line) @ a)
+    u_min = min(float(u.min()), u_handle)
+    # Width profile along the axis.
+    nb = max(int(np.ceil((u.max() - u_min) / config.bin_m)), 1)
+    k = np.minimum(((u - u_min) / config.bin_m).astype(int), nb - 1)
+    width = np.full(nb, np.nan)
+    for b in range(nb):
+        vb = v[k == b]
+        if len(vb) >= 3:
+            width[b] = vb.max() - vb.min()
+    w_shaft = float(np.nanmedian(width))
+    ok = np.nan_to_num(width, nan=np.inf) <= config.width_ratio * w_shaft
+    # Longest run of stick bins.
+    best, run, best_end = 0, 0, 0
+    for b in range(nb):
+        run = run + 1 if ok[b] else 0
+        if run > best:
+            best, best_end = run, b
+    b0, b1 = best_end - best + 1, best_end
+    in_stick = (k >= b0) & (k <= b1)
+    us, vs = u[in_stick], v[in_stick]
+    length = float(us.max() - us.min())
+    w_t = float(np.quantile(vs, 0.98) - np.quantile(vs, 0.02))
+    head = k > b1
+    has_head = int(head.sum()) >= 20
+    if not has_head:
+        head = in_stick & (u >= us.max() - config.head_fraction_straight * length)
+    ph = body[head]
+    p_head = ph.mean(axis=0)
+    origin = np.array([*(p_line + u_min * a), float(np.median(body[:, 2]))])
+    uv = np.column_stack([u - u_min, v])
+    return ToolSegmentation(
+        p_world_grasp=p_grasp,
+        axis_world=np.array([a[0], a[1], 0.0]),
+        p_world_axis_origin=origin,
+        length_m=length,
+        width_m=w_t,
+        total_length_m=float(u.max() - u_min),
+        p_world_head=p_head,
+        uv_body=uv,
+        uv_head=uv[head],
+        has_head=has_head,
+        handle_found=handle_found,
+    )
+
+
+def sufficient_length(l_t_m: float, shortfall_m: float) -> bool:
+    """Task A (eq 8): the tool augments reach enough when ``l_T > L``."""
+    return bool(l_t_m > shortfall_m)
+
+
+def sufficient_width(w_t_m: float, channel_width_m: float) -> bool:
+    """Task B (eq 9): the tool fits the channel when ``w_T < w_c``."""
+    return bool(w_t_m < channel_width_m)

@@ -1,0 +1,189 @@
+"""Orthogonal profile descriptors (OPD) and the functionality correlation of eq 1 (paper 004 §II-B, §III-F).
+
+The paper is terse about the descriptor; this is the construction used here.
+
+1. **Canonical frame.** A shape (the hand's silhouette or a candidate object's cloud) is
+   expressed in the top view with ``u`` along its axis and ``v`` across it in the table
+   plane, ``u = 0`` at the proximal end (the wrist for the hand, the handle for a tool).
+   The axis is the forearm direction for the hand and the RANSAC stick line for a tool
+   (see :mod:`robot_handover.planning.tool_use.augmentation`).
+2. **Skeleton.** The top-view occupancy of the shape is rasterised (``cell_m``), closed
+   and hole-filled, and thinned with scikit-image's ``skeletonize``; the skeleton pixels
+   are the shape's task-relevant feature (§III-E: the hand's silhouette "fitted with a
+   skeleton"; the object's cloud is reduced the same way so that both sides of eq 1 are
+   the same kind of feature).
+3. **Profiles.** The paper's YZ descriptor is the profile across the axis; its principal
+   peak is where the shaft lies. Both shapes are shifted across so that this peak is at
+   ``v = 0`` ("the peak of the YZ descriptor of a potential tool was first aligned with
+   the peak of the YZ descriptor of the hand skeleton"). Then the skeleton is "sampled
+   into equal number of bins along the X and Z directions": here ``H_X`` counts skeleton
+   pixels in ``n_bins`` bins along the axis over the shape's own length (so the size of a
+   tool does not enter its functionality; size is the augmentation's business, §III-G),
+   and ``H_Z`` counts them in ``n_bins`` bins across the axis over a fixed metric window
+   ``[-cross_half_range_m, +cross_half_range_m]`` (hand and tool heads are of the same
+   scale). We read the paper's X as the along-axis and its Z as the across-axis direction
+   of the top view.
+4. **Score.** ``d = (d_X + d_Z) / 2`` with each ``d_k`` the normalised correlation of
+   eq 1. The paper sums the two correlations; we average them so that ``d`` stays in
+   ``[-1, 1]`` and the paper's threshold ``d > 1 - epsilon`` keeps its meaning. A planar
+   tool turned over is the same tool, so ``d_Z`` is the better of the shape and its
+   mirror image across the axis.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy import ndimage
+from skimage.morphology import skeletonize
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class OPDConfig:
+    """Descriptor settings (the paper gives no values; these are ours).
+
+    Attributes:
+        cell_m: raster cell of the top-view occupancy [m]; a few times the cloud noise.
+        n_bins_x: bins along the axis over the distal window (1 cm each by default).
+        n_bins_z: bins across the axis (1 cm each by default).
+        window_m: length of the distal window along the axis [m]: the hand (2F-85,
+            0.17 m) with its wrist's start; a tool's head and the end of its stick.
+        cross_half_range_m: half width of the across-axis window [m]; covers the widest
+            hand silhouette (the 2F-85 pointing across the forearm, 0.17 m).
+        blur_m: Gaussian blur of the skeleton density [m]: tolerance to the hand's and the
+            tool's different part sizes and to cloud noise.
+        peak_bin_m: bin width of the across-axis histogram whose peak locates the axis [m].
+        epsilon: match when ``d > 1 - epsilon`` (paper's preset threshold; ours chosen from
+            the score distributions reported by ``handover study tool-use``).
+    """
+
+    cell_m: float = 0.005
+    n_bins_x: int = 24
+    n_bins_z: int = 36
+    window_m: float = 0.24
+    cross_half_range_m: float = 0.18
+    blur_m: float = 0.015
+    peak_bin_m: float = 0.01
+    epsilon: float = 0.3
+
+
+@dataclass(frozen=True)
+class OPD:
+    """Orthogonal profile descriptor of one shape.
+
+    Attributes:
+        h_x: (n_bins_x,) profile along the axis (marginal of ``grid``).
+        h_z: (n_bins_z,) profile across the axis, principal peak at the centre.
+        length_m: extent of the skeleton along the axis [m].
+        grid: (n_bins_x, n_bins_z) blurred skeleton density over the X and Z bins of the
+            distal window, summing to 1.
+    """
+
+    h_x: Array
+    h_z: Array
+    length_m: float
+    grid: Array
+
+
+def rasterise(uv: Array, cell_m: float, pad_cells: int = 3) -> tuple[NDArray[np.bool_], Array]:
+    """Occupancy image of 2D points ``uv`` (N, 2) [m]; returns (mask (H, W), origin (2,) [m]).
+
+    Pixel (i, j) covers ``origin + (i, j) * cell_m``; index 0 runs along u.
+    """
+    uv = np.asarray(uv, dtype=float)
+    if uv.ndim != 2 or uv.shape[1] != 2 or len(uv) == 0:
+        raise ValueError(f"expected (N>0, 2) points, got shape {uv.shape}")
+    origin = uv.min(axis=0) - pad_cells * cell_m
+    idx = np.floor((uv - origin) / cell_m).astype(int)
+    shape = idx.max(axis=0) + pad_cells + 1
+    mask = np.zeros(tuple(shape), dtype=bool)
+    mask[idx[:, 0], idx[:, 1]] = True
+    return mask, origin
+
+
+def skeleton_points(mask: NDArray[np.bool_], origin: Array, cell_m: float, close_iters: int = 3) -> Array:
+    """Skeleton pixel centres (K, 2) [m] of an occupancy image after closing and hole filling."""
+    # Spatial smoothing (§III-E: "spatially smoothed hand and wrist volume"): close small
+    # gaps between meshes or cloud points, on a padded image so the border cannot clip it.
+    pad = close_iters + 1
+    m = np.pad(mask, pad)
+    if close_iters:
+        m = ndimage.binary_closing(m, structure=ndimage.generate_binary_structure(2, 1), iterations=close_iters)
+    m = ndimage.binary_fill_holes(m)[pad:-pad, pad:-pad] | mask
+    sk = skeletonize(m)
+    ij = np.argwhere(sk)
+    if len(ij) == 0:
+        ij = np.argwhere(m)
+    return origin + (ij + 0.5) * cell_m
+
+
+def compute_opd(skel_uv: Array, config: OPDConfig = OPDConfig()) -> OPD:
+    """The descriptor of a skeleton (K, 2) [m] given in its canonical (u along, v across) frame."""
+    skel_uv = np.asarray(skel_uv, dtype=float)
+    if skel_uv.ndim != 2 or skel_uv.shape[1] != 2 or len(skel_uv) < 3:
+        raise ValueError(f"expected a skeleton of (K>=3, 2) points, got shape {skel_uv.shape}")
+    u, v = skel_uv[:, 0], skel_uv[:, 1]
+    # Principal peak of the across-axis profile = where the shaft lies.
+    edges = np.arange(v.min() - config.peak_bin_m, v.max() + 2 * config.peak_bin_m, config.peak_bin_m)
+    counts, edges = np.histogram(v, bins=edges)
+    k = int(np.argmax(counts))
+    v_peak = float(np.mean(v[(v >= edges[k]) & (v < edges[k + 1])]))
+    length = float(u.max() - u.min())
+    # The task-relevant end: a metric window ending at the distal extremity.
+    du = u - u.max() + config.window_m
+    r = config.cross_half_range_m
+    grid, _, _ = np.histogram2d(
+        du, v - v_peak, bins=(config.n_bins_x, config.n_bins_z), range=((0.0, config.window_m), (-r, r))
+    )
+    sigma_cells = (config.blur_m * config.n_bins_x / config.window_m, config.blur_m * config.n_bins_z / (2 * r))
+    grid = ndimage.gaussian_filter(grid, sigma=sigma_cells, mode="constant")
+    total = float(grid.sum())
+    grid = grid / total if total > 0 else grid
+    return OPD(grid.sum(axis=1), grid.sum(axis=0), length, grid)
+
+
+def correlation(h_r: Array, h_t: Array) -> float:
+    """Normalised correlation of eq 1 between two descriptors of equal length; 0 when either is flat."""
+    a = np.asarray(h_r, dtype=float) - np.mean(h_r)
+    b = np.asarray(h_t, dtype=float) - np.mean(h_t)
+    if a.shape != b.shape:
+        raise ValueError(f"descriptors differ in length: {a.shape} vs {b.shape}")
+    den = float(np.sqrt(np.sum(a * a) * np.sum(b * b)))
+    return float(np.sum(a * b) / den) if den > 1e-15 else 0.0
+
+
+@dataclass(frozen=True)
+class MatchScore:
+    """Functionality score of a candidate against a hand feature.
+
+    Attributes:
+        d: eq 1 over the 2D X-by-Z bins, better of the shape and its mirror image, in [-1, 1].
+        d_x: eq 1 on the along-axis profiles; d_z: eq 1 on the across-axis profiles.
+        match: ``d > 1 - epsilon``.
+    """
+
+    d: float
+    d_x: float
+    d_z: float
+    match: bool
+
+
+def match_score(hand: OPD, tool: OPD, config: OPDConfig = OPDConfig()) -> MatchScore:
+    """Compare a tool's descriptor with the hand's: eq 1 over the X-by-Z bins of the window.
+
+    ``d`` correlates the two blurred skeleton densities over all X and Z bins jointly;
+    ``d_x``, ``d_z`` are eq 1 on the marginal profiles, reported for comparison with the
+    paper's sum of 1D correlations (which does not separate a T from an L: both have a
+    bar across the distal end, on one side or on both).
+    """
+    d_plain = correlation(hand.grid.ravel(), tool.grid.ravel())
+    d_mirror = correlation(hand.grid.ravel(), tool.grid[:, ::-1].ravel())
+    mirrored = d_mirror > d_plain
+    d = max(d_plain, d_mirror)
+    d_x = correlation(hand.h_x, tool.h_x)
+    d_z = correlation(hand.h_z, tool.h_z[::-1] if mirrored else tool.h_z)
+    return MatchScore(d, d_x, d_z, bool(d > 1.0 - config.epsilon))
