@@ -1,0 +1,1 @@
+"""Studies that reproduce the papers\x27 experiments."""
