@@ -1,0 +1,268 @@
+"""Scripted demonstrators: how a person would move the source tool through each task (layer 8).
+
+A script is a piecewise motion of the tool frame in the world, built around a
+*use point* on the tool's functional part (spoon bowl centre, spatula blade centre,
+knife edge, hammer face, screwdriver tip) and the task's nominal *start-of-use
+pose*:
+
+1. hover: start 6 cm back from the start-of-use pose along the approach direction;
+2. approach: straight line to the start-of-use pose (min-jerk);
+3. effective motion: the task (stir circles, push, press and saw, three knocks, turn);
+4. withdrawal: straight back 6 cm (min-jerk).
+
+Variation per demonstration (the paper says only "twenty demonstrations per tool
+in simulation"; these amounts are chosen to be what a careful person does):
+
+* manipulandum pose: position +-2 cm, yaw per task (block +-30 deg, soft block
+  +-60 deg, others free), the screw alternately in a table and in a wall with
+  +-8 deg tilt;
+* start-of-use pose: position noise 2 mm (std per axis), orientation noise 1.5 deg
+  (std per axis of the rotation vector);
+* the symmetry choice: the hammer's direction about the nail and the spoon's
+  phase on the circle spread over 2 pi (golden-ratio sequence + 10 deg noise), the
+  screwdriver's way into the slot 0 or pi (alternating in pairs);
+* speed: all durations scaled by U(0.8, 1.25);
+* tremor: 0.5 mm sinusoidal wobble of the held tool at 3-6 Hz, random phase.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from robot_handover.geometry.transforms import R_from_axis_angle, make_T, min_jerk, so3_exp
+from robot_handover.tools.model import ToolModel
+
+Array = NDArray[np.float64]
+
+#: Hover / withdrawal distance [m].
+HOVER_M = 0.06
+
+
+@dataclass(frozen=True)
+class DemoVariation:
+    """Amounts of variation between demonstrations (see module docstring).
+
+    Attributes:
+        manip_position_m: half-range of the manipulandum position offset [m].
+        start_position_std_m: start-of-use position noise (std per axis) [m].
+        start_orientation_std_rad: start-of-use orientation noise (std per axis) [rad].
+        speed_range: (lo, hi) factor on all durations.
+        tremor_m: tremor amplitude [m].
+    """
+
+    manip_position_m: float = 0.02
+    start_position_std_m: float = 0.002
+    start_orientation_std_rad: float = float(np.deg2rad(1.5))
+    speed_range: tuple[float, float] = (0.8, 1.25)
+    tremor_m: float = 0.0005
+
+
+@dataclass(frozen=True, eq=False)
+class Script:
+    """A scripted demonstration.
+
+    Attributes:
+        T_world_manip: manipulandum frame (4, 4) for the scene.
+        duration_s: total duration [s].
+        pose_at: t [s] -> T_world_tool target (4, 4).
+        params: the variation drawn.
+    """
+
+    T_world_manip: Array
+    duration_s: float
+    pose_at: Callable[[float], Array]
+    params: dict[str, float]
+
+
+def _functional_bounds(tool: ToolModel) -> Array:
+    parts = tool.parts_with_role("functional")
+    if not parts:
+        raise ValueError(f"tool {tool.name!r} has no part with role 'functional'; a demonstrator needs one")
+    v = np.vstack([p.mesh.vertices for p in parts])
+    return np.vstack([v.min(axis=0), v.max(axis=0)])
+
+
+def use_point_tool(task: str, tool: ToolModel) -> Array:
+    """The point of the tool (3,) [m, tool frame] the script puts on the manipulandum."""
+    b = _functional_bounds(tool)
+    c = b.mean(axis=0)
+    v = np.vstack([p.mesh.vertices for p in tool.parts_with_role("functional")])
+    if task in ("stir", "push"):
+        return c
+    if task == "cut":  # on the edge (-y side), at the blade's middle
+        near = v[np.abs(v[:, 0] - c[0]) < 0.25 * (b[1, 0] - b[0, 0])]
+        return np.array([c[0], near[:, 1].min(), c[2]])
+    if task == "knock":  # the centre of the head's -y face
+        return np.array([c[0], b[0, 1], c[2]])
+    if task == "screw":  # the tip's end
+        return np.array([b[1, 0], c[1], c[2]])
+    raise ValueError(f"no demonstrator for task {task!r}")
+
+
+def _place(R_world_tool: Array, p_world_use: Array, p_tool_use: Array) -> Array:
+    """Tool pose whose use point ``p_tool_use`` sits at ``p_world_use``."""
+    return make_T(R_world_tool, p_world_use - R_world_tool @ p_tool_use)
+
+
+def _spread_angle(index: int, rng: np.random.Generator, noise_rad: float = float(np.deg2rad(10.0))) -> float:
+    """A direction [rad] for demonstration ``index`` that, over the set, covers the circle evenly
+    (golden-ratio sequence plus noise): a demonstrator asked to show a task that works from
+    any direction shows several directions, not twenty random ones."""
+    golden = (np.sqrt(5.0) - 1.0) / 2.0
+    a = 2 * np.pi * ((index * golden) % 1.0) - np.pi + rng.normal(0.0, noise_rad)
+    return float((a + np.pi) % (2 * np.pi) - np.pi)
+
+
+def _yaw(a: float) -> Array:
+    return R_from_axis_angle([0, 0, 1], a)
+
+
+def _lerp_T(T0: Array, T1: Array, s: float) -> Array:
+    """Straight-line interpolation of position, same rotation (approach/withdrawal are translations)."""
+    out = T1.copy()
+    out[:3, 3] = (1 - s) * T0[:3, 3] + s * T1[:3, 3]
+    return out
+
+
+def _noise_rotation(rng: np.random.Generator, std_rad: float) -> Array:
+    return so3_exp(rng.normal(0.0, std_rad, 3))
+
+
+def make_script(task: str, tool: ToolModel, index: int, rng: np.random.Generator, var: DemoVariation) -> Script:
+    """Draw one demonstration of ``task`` with ``tool`` (``index`` alternates table/wall screws)."""
+    p_use = use_point_tool(task, tool)
+    speed = float(rng.uniform(*var.speed_range))
+    dp = rng.uniform(-var.manip_position_m, var.manip_position_m, 3) * [1, 1, 0]
+    R_noise = _noise_rotation(rng, var.start_orientation_std_rad)
+    p_noise = rng.normal(0.0, var.start_position_std_m, 3)
+    params: dict[str, float] = {"speed_scale": speed}
+    t_app, t_wd = 0.5 * speed, 0.4 * speed
+
+    if task == "stir":
+        T_wm = make_T(_yaw(rng.uniform(-np.pi, np.pi)), np.array([0.45, 0.0, 0.0]) + dp)
+        phi0 = _spread_angle(index, rng)
+        params["symmetry_angle_rad"] = phi0
+        R_base = np.column_stack([[0, 0, -1.0], [-1.0, 0, 0], [0, 1.0, 0]])  # x down, z tangent
+        r_c, h = 0.05, 0.045
+        t_eff = 3.0 * speed
+        centre = T_wm[:3, 3]
+
+        def effective(s: float) -> Array:
+            phi = phi0 + 3 * np.pi * s
+            R = _yaw(phi) @ R_noise @ R_base
+            return _place(R, centre + _yaw(phi) @ [r_c, 0, h] + p_noise, p_use)
+
+        approach_dir = np.array([0, 0, 1.0])
+    elif task == "push":
+        T_wm = make_T(_yaw(np.deg2rad(rng.uniform(-30, 30))), np.array([0.45, 0.0, 0.0]) + dp)
+        a = np.deg2rad(35.0)
+        R = R_noise @ np.column_stack([[np.sin(a), 0, -np.cos(a)], [0, 1.0, 0], [np.cos(a), 0, np.sin(a)]])
+        p0 = T_wm[:3, 3] + np.array([-0.075, 0, 0.045]) + p_noise
+        t_eff = 1.5 * speed
+
+        def effective(s: float) -> Array:
+            return _place(R, p0 + [0.15 * min_jerk(s), 0, 0], p_use)
+
+        approach_dir = np.array([-1.0, 0, 0.3]) / np.linalg.norm([-1.0, 0, 0.3])
+    elif task == "cut":
+        T_wm = make_T(_yaw(np.deg2rad(rng.uniform(-60, 60))), np.array([0.45, 0.0, 0.05]) + dp)
+        R_mt = np.column_stack([[1.0, 0, 0], [0, 0, 1.0], [0, -1.0, 0]])  # edge (-y) down, along the line
+        R = T_wm[:3, :3] @ R_noise @ R_mt
+        x0 = float(rng.uniform(-0.01, 0.01))
+        t_eff = 3.0 * speed
+
+        def effective(s: float) -> Array:
+            depth = 0.011 * min_jerk(min(1.0, s / 0.2))  # 1 mm into the soft block
+            saw = 0.025 * np.sin(2 * np.pi * 2 * max(0.0, s - 0.2) / 0.8)
+            p_m = np.array([x0 + saw, 0.0, 0.01 - depth]) + p_noise
+            return _place(R, T_wm[:3, :3] @ p_m + T_wm[:3, 3], p_use)
+
+        approach_dir = T_wm[:3, :3] @ [0, 0, 1.0]
+    elif task == "knock":
+        T_wm = make_T(_yaw(rng.uniform(-np.pi, np.pi)), np.array([0.45, 0.0, 0.03]) + dp)
+        psi = _spread_angle(index, rng)
+        params["symmetry_angle_rad"] = psi
+        x = np.array([np.cos(psi), np.sin(psi), 0.0])
+        R0 = R_noise @ np.column_stack([x, [0, 0, 1.0], np.cross(x, [0, 0, 1.0])])
+        lever = 0.30
+        pivot = T_wm[:3, 3] - lever * x + p_noise
+        beta_up, beta_over = np.arctan2(0.05, lever), np.arctan2(0.004, lever)
+        axis = np.cross(x, [0, 0, 1.0])  # rotating about it by +beta lifts the head
+        T_contact = _place(R0, T_wm[:3, 3] + p_noise, p_use)
+        t_eff = 3 * 0.7 * speed
+
+        def swing(beta: float) -> Array:
+            R = R_from_axis_angle(axis, -beta)  # sign: positive beta lifts the head (checked below)
+            T = np.eye(4)
+            T[:3, :3] = R
+            T[:3, 3] = pivot - R @ pivot
+            return T @ T_contact
+
+        # Make "positive beta lifts the head" true whatever the handedness of ``axis``.
+        if (swing(0.1) @ np.append(p_use, 1))[2] < (T_contact @ np.append(p_use, 1))[2]:
+            axis = -axis
+
+        def effective(s: float) -> Array:
+            k = s * 3.0
+            ph = k - np.floor(k) if s < 1.0 else 0.0
+            beta = beta_up - (beta_up + beta_over) * np.sin(np.pi * ph) ** 2
+            return swing(beta)
+
+        approach_dir = np.array([0, 0, 1.0])
+    elif task == "screw":
+        wall = index % 2 == 1
+        tilt = _noise_rotation(rng, np.deg2rad(8.0) / np.sqrt(2))  # ~8 deg total tilt
+        spin = _yaw(rng.uniform(-np.pi, np.pi))
+        if wall:  # axis out of a wall at x = 0.55, pointing back toward -x
+            R_mount = np.column_stack([[0, 0, 1.0], [0, 1.0, 0], [-1.0, 0, 0]])
+            T_wm = make_T(tilt @ R_mount @ spin, np.array([0.55, 0.0, 0.2]) + dp * [0, 1, 0])
+        else:
+            T_wm = make_T(tilt @ spin, np.array([0.45, 0.0, 0.012]) + dp)
+        params["wall"] = float(wall)
+        way = np.pi * ((index // 2) % 2)  # both ways, independent of table/wall
+        params["symmetry_angle_rad"] = way
+        R_mt = _yaw(way) @ R_noise @ np.column_stack([[0, 0, -1.0], [1.0, 0, 0], [0, -1.0, 0]])
+        turn = -1.5 * np.pi
+        t_eff = 2.5 * speed
+        p_m0 = np.array([0.0, 0.0, -0.0015]) + p_noise * [1, 1, 0.2]
+
+        def effective(s: float) -> Array:
+            Rz = _yaw(turn * min_jerk(s))
+            return T_wm @ _place(Rz @ R_mt, Rz @ p_m0, p_use)
+
+        approach_dir = T_wm[:3, :3] @ [0, 0, 1.0]
+    else:
+        raise ValueError(f"no demonstrator for task {task!r}")
+
+    T_start = effective(0.0)
+    T_end = effective(1.0)
+    T_hover = T_start.copy()
+    T_hover[:3, 3] += HOVER_M * approach_dir
+    T_away = T_end.copy()
+    T_away[:3, 3] += HOVER_M * approach_dir
+    t_hold = 0.2
+    f_tremor = rng.uniform(3.0, 6.0, 3)
+    ph_tremor = rng.uniform(0, 2 * np.pi, 3)
+    durations = (t_hold, t_app, t_eff, t_wd, t_hold)
+    total = float(sum(durations))
+
+    def pose_at(t: float) -> Array:
+        if t < t_hold:
+            T = T_hover
+        elif t < t_hold + t_app:
+            T = _lerp_T(T_hover, T_start, float(min_jerk((t - t_hold) / t_app)))
+        elif t < t_hold + t_app + t_eff:
+            T = effective((t - t_hold - t_app) / t_eff)
+        elif t < t_hold + t_app + t_eff + t_wd:
+            T = _lerp_T(T_end, T_away, float(min_jerk((t - t_hold - t_app - t_eff) / t_wd)))
+        else:
+            T = T_away
+        T = T.copy()
+        T[:3, 3] += var.tremor_m * np.sin(2 * np.pi * f_tremor * t + ph_tremor)
+        return T
+
+    return Script(T_world_manip=T_wm, duration_s=total, pose_at=pose_at, params=params)
