@@ -1,0 +1,318 @@
+"""Table removal, background subtraction and clustering (000 §II-B, 004 §III-C).
+
+Pipeline for one frame (the camera's cloud already cropped to the workspace):
+
+1. **Table plane by RANSAC** (004 §III-C: "the table top was the dominant plane in
+   the point cloud"): Open3D's ``segment_plane`` on a seeded random subset of the
+   cloud, refined by a least-squares fit to all points within the threshold; the
+   normal is oriented toward the camera.
+2. **Background subtraction** (000 §II-B): a point of the foreground that is also
+   in the background is removed. When both frames come from the same camera pose
+   (the usual static camera) the two clouds share their pixels and the subtraction
+   is evaluated per pixel: a point stays when its depth moved toward the camera by
+   more than ``background_depth_m`` or its chromaticity changed by more than
+   ``background_chroma`` — the colour test keeps parts thinner than the depth noise
+   (a 2 mm knife blade) that no depth threshold can separate from the table. When
+   the camera moved, the processed background cloud is subtracted geometrically
+   (points within ``background_depth_m`` of a background point are removed).
+3. **What is left** above the table (height above ``min_height_m``, or kept by the
+   colour test and near the table) is clustered with DBSCAN (Open3D
+   ``cluster_dbscan``) into object candidates (004: "by clustering these points, and
+   assuming no object occlusion, we readily obtained candidate object regions").
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import open3d as o3d
+from numpy.typing import NDArray
+from scipy.spatial import cKDTree
+
+from robot_handover.perception.cloud import (
+    CloudConfig,
+    frame_to_cloud,
+    in_workspace,
+    pixel_rays,
+    pixels_to_cloud,
+    valid_depth_mask,
+    validate_frame,
+)
+from robot_handover.perception.results import (
+    REASON_EMPTY_DEPTH,
+    REASON_EMPTY_WORKSPACE,
+    REASON_NO_OBJECT,
+    REASON_NO_TABLE,
+    ObjectCandidate,
+    PointCloud,
+    SegmentationResult,
+)
+from robot_handover.robot.interface import RGBDFrame
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class SegmentationConfig:
+    """Parameters of :func:`segment_objects`.
+
+    Attributes:
+        plane_distance_m: RANSAC inlier distance to the table plane [m] (≈ 3σ of the axial
+            noise at 0.7 m, Nguyen et al. 2012).
+        plane_iterations: RANSAC iterations.
+        plane_pixel_stride: the plane is fitted to every n-th pixel in u and v (speed; the plane
+            is then applied to every pixel).
+        plane_sample_points: the RANSAC runs on this many randomly chosen points (speed).
+        plane_min_inlier_fraction: a plane supported by fewer of the cloud's points is no table.
+        plane_max_tilt_rad: the table normal must be within this angle of the world's +z.
+        min_height_m: points higher than this above the plane belong to objects [m].
+        max_height_m: points higher than this are ignored (an arm over the table) [m].
+        background_depth_m: depth change that marks a pixel as foreground [m].
+        background_chroma: chromaticity change (L1 of r, g, b / (r + g + b)) that marks a
+            pixel as foreground; 0 disables the colour test.
+        background_rgb_change: the colour test looks only at pixels whose summed |ΔR|+|ΔG|+|ΔB|
+            exceeds this (sensor noise of 8-bit colour is a few counts per channel).
+        colour_max_height_m: colour-only foreground points must lie within this height of the
+            table (thin parts lying on it) [m].
+        cluster_voxel_m: points are merged into voxels of this size before DBSCAN (speed);
+            every point takes its voxel's label [m].
+        cluster_eps_m: DBSCAN neighbourhood radius [m].
+        cluster_min_points: DBSCAN core-point neighbour count.
+        min_cluster_points: clusters with fewer points are dropped.
+        seed: seed of the RANSAC and subsampling.
+    """
+
+    plane_distance_m: float = 0.004
+    plane_iterations: int = 200
+    plane_pixel_stride: int = 4
+    plane_sample_points: int = 4000
+    plane_min_inlier_fraction: float = 0.2
+    plane_max_tilt_rad: float = np.deg2rad(30.0)
+    min_height_m: float = 0.004
+    max_height_m: float = 0.25
+    background_depth_m: float = 0.006
+    background_chroma: float = 0.06
+    background_rgb_change: int = 24
+    colour_max_height_m: float = 0.006
+    cluster_voxel_m: float = 0.004
+    cluster_eps_m: float = 0.012
+    cluster_min_points: int = 4
+    min_cluster_points: int = 60
+    seed: int = 0
+
+
+@dataclass(frozen=True, eq=False)
+class BackgroundModel:
+    """A processed background frame (captured once without the object).
+
+    Attributes:
+        frame: the background frame itself (for the per-pixel subtraction).
+        cloud_above_table: (M, 3) [m] its workspace points above the table (for the
+            geometric subtraction when the camera moved).
+        plane_world: (4,) its table plane.
+        chroma: (H, W, 3) float32 chromaticity of its pixels.
+    """
+
+    frame: RGBDFrame
+    cloud_above_table: Array
+    plane_world: Array
+    chroma: NDArray[np.float32]
+
+
+def fit_table_plane(points_world: Array, camera_position_world: Array, config: SegmentationConfig) -> Array | None:
+    """The dominant plane (a, b, c, d), unit normal toward the camera; None when there is none."""
+    n = len(points_world)
+    if n < 3:
+        return None
+    rng = np.random.default_rng(config.seed)
+    idx = rng.choice(n, size=min(n, config.plane_sample_points), replace=False)
+    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points_world[idx]))
+    o3d.utility.random.seed(int(config.seed))
+    model, inl = pc.segment_plane(
+        distance_threshold=config.plane_distance_m, ransac_n=3, num_iterations=config.plane_iterations
+    )
+    if len(inl) < config.plane_min_inlier_fraction * len(idx):
+        return None
+    plane = np.asarray(model, dtype=float)
+    plane /= np.linalg.norm(plane[:3])
+    # Least-squares refinement on every inlier of the (strided) cloud.
+    dist = points_world @ plane[:3] + plane[3]
+    P = points_world[np.abs(dist) < config.plane_distance_m]
+    if len(P) >= 3:
+        c = P.mean(axis=0)
+        _, _, vt = np.linalg.svd(P - c, full_matrices=False)
+        nrm = vt[2]
+        plane = np.array([*nrm, -nrm @ c])
+    if plane[:3] @ camera_position_world + plane[3] < 0:
+        plane = -plane
+    tilt = np.arccos(np.clip(plane[2], -1.0, 1.0))
+    if tilt > config.plane_max_tilt_rad:
+        return None
+    return plane
+
+
+def chromaticity(rgb: NDArray[np.uint8]) -> NDArray[np.float32]:
+    """(…, 3) r, g, b / (r + g + b), robust to shading and shadows of white light."""
+    c = np.asarray(rgb, dtype=np.float32)
+    return c / np.maximum(c.sum(axis=-1, keepdims=True), 1.0)
+
+
+def _same_camera(a: RGBDFrame, b: RGBDFrame) -> bool:
+    return a.intrinsics == b.intrinsics and np.allclose(a.T_world_camera, b.T_world_camera, atol=1e-6)
+
+
+def prepare_background(
+    frame: RGBDFrame, cloud_config: CloudConfig = CloudConfig(), config: SegmentationConfig = SegmentationConfig()
+) -> BackgroundModel:
+    """Process a background frame once: crop, table plane, the points above the table."""
+    chroma = chromaticity(frame.rgb)
+    res = frame_to_cloud(frame, cloud_config)
+    if not res.ok or res.cloud is None:
+        return BackgroundModel(frame, np.zeros((0, 3)), np.full(4, np.nan), chroma)
+    pts = res.cloud.points_world
+    plane = fit_table_plane(pts, frame.T_world_camera[:3, 3], config)
+    if plane is None:
+        return BackgroundModel(frame, pts, np.full(4, np.nan), chroma)
+    h = pts @ plane[:3] + plane[3]
+    return BackgroundModel(frame, pts[h > config.min_height_m], plane, chroma)
+
+
+def principal_axes(points: Array) -> tuple[Array, Array, Array]:
+    """Centroid (3,), right-handed principal axes as columns (3, 3) largest spread first, extents (3,)."""
+    c = points.mean(axis=0)
+    X = points - c
+    _, _, vt = np.linalg.svd(X, full_matrices=False)
+    A = vt.T.copy()
+    if np.linalg.det(A) < 0:
+        A[:, 2] *= -1
+    proj = X @ A
+    return c, A, proj.max(axis=0) - proj.min(axis=0)
+
+
+def make_candidate(cloud: PointCloud) -> ObjectCandidate:
+    """An :class:`ObjectCandidate` with its centroid, principal axes and extents."""
+    c, A, ext = principal_axes(cloud.points_world)
+    return ObjectCandidate(cloud=cloud, centroid_world=c, axes_world=A, extent_m=ext)
+
+
+def _object_pixels(
+    frame: RGBDFrame, valid: NDArray[np.bool_], height: Array, background: BackgroundModel | None,
+    config: SegmentationConfig,
+) -> NDArray[np.bool_]:
+    """(H, W) mask of the pixels that belong to objects (height above the table, background)."""
+    with np.errstate(invalid="ignore"):
+        above = valid & (height > config.min_height_m) & (height < config.max_height_m)
+    if background is None or not _same_camera(frame, background.frame):
+        return above
+    depth = np.asarray(frame.depth, float)
+    d_bg = np.asarray(background.frame.depth, float)
+    with np.errstate(invalid="ignore"):
+        bg_valid = np.isfinite(d_bg) & (d_bg > 0)
+        keep = above & (~bg_valid | (d_bg - depth > config.background_depth_m))
+        if config.background_chroma > 0:
+            near_table = valid & (height > -config.plane_distance_m) & (height <= config.colour_max_height_m)
+            # Chromaticity only where the colour changed at all (cheap integer test first).
+            drgb = np.abs(frame.rgb.astype(np.int16) - background.frame.rgb.astype(np.int16)).sum(axis=-1)
+            v, u = np.nonzero(near_table & (drgb > config.background_rgb_change))
+            dc = np.abs(chromaticity(frame.rgb[v, u]) - background.chroma[v, u]).sum(axis=-1)
+            sel = dc > config.background_chroma
+            keep[v[sel], u[sel]] = True
+    return keep
+
+
+def _subtract_cloud(cloud: PointCloud, background: BackgroundModel, config: SegmentationConfig) -> PointCloud:
+    """Geometric subtraction: drop points within ``background_depth_m`` of a background point."""
+    if len(background.cloud_above_table) == 0 or len(cloud) == 0:
+        return cloud
+    d, _ = cKDTree(background.cloud_above_table).query(
+        cloud.points_world, k=1, distance_upper_bound=config.background_depth_m
+    )
+    return cloud.subset(~np.isfinite(d))
+
+
+def cluster_points(points: Array, config: SegmentationConfig) -> NDArray[np.int64]:
+    """DBSCAN labels (N,) (−1 for noise) with Open3D, on voxel centres; each point takes its
+    voxel's label."""
+    if len(points) == 0:
+        return np.zeros(0, dtype=np.int64)
+    keys = np.floor(points / config.cluster_voxel_m).astype(np.int64)
+    keys -= keys.min(axis=0)
+    span = keys.max(axis=0) + 1
+    flat = (keys[:, 0] * span[1] + keys[:, 1]) * span[2] + keys[:, 2]
+    _, inverse, counts = np.unique(flat, return_inverse=True, return_counts=True)
+    centres = np.zeros((len(counts), 3))
+    np.add.at(centres, inverse, points)
+    centres /= counts[:, None]
+    pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(centres))
+    lab = np.asarray(pc.cluster_dbscan(eps=config.cluster_eps_m, min_points=config.cluster_min_points), dtype=np.int64)
+    return lab[inverse]
+
+
+def segment_objects(
+    frame: RGBDFrame,
+    background: BackgroundModel | None = None,
+    cloud_config: CloudConfig = CloudConfig(),
+    config: SegmentationConfig = SegmentationConfig(),
+    timings: dict[str, float] | None = None,
+) -> SegmentationResult:
+    """Object candidates of one frame (never raises for a bad frame; see the module docstring).
+
+    The plane is fitted to a strided subset of the workspace cloud; the height above it is
+    then evaluated on the whole image, and only the object pixels are lifted to 3D at full
+    resolution.
+
+    Args:
+        frame: the RGB-D frame.
+        background: the processed background (see :func:`prepare_background`), or None for
+            table removal alone.
+        timings: when given, receives the seconds of "cloud" and "segmentation".
+    """
+    t0 = time.perf_counter()
+    validate_frame(frame)
+    depth = np.asarray(frame.depth, dtype=float)
+    valid = valid_depth_mask(depth, cloud_config)
+    if not valid.any():
+        return SegmentationResult(False, REASON_EMPTY_DEPTH)
+    s = int(config.plane_pixel_stride)
+    vs, us = np.nonzero(valid[::s, ::s])
+    sample = pixels_to_cloud(frame, vs * s, us * s)
+    sample = sample.subset(in_workspace(sample.points_world, cloud_config))
+    t1 = time.perf_counter()
+    if timings is not None:
+        timings["cloud"] = t1 - t0
+    if len(sample) == 0:
+        return SegmentationResult(False, REASON_EMPTY_WORKSPACE)
+    T = np.asarray(frame.T_world_camera, float)
+    plane = fit_table_plane(sample.points_world, T[:3, 3], config)
+    if plane is None:
+        return SegmentationResult(False, REASON_NO_TABLE)
+    # Height above the plane of every pixel: n · (R ray z + t) + d.
+    n_cam = T[:3, :3].T @ plane[:3]
+    height = depth * (pixel_rays(frame.intrinsics) @ n_cam) + (plane[:3] @ T[:3, 3] + plane[3])
+    mask = _object_pixels(frame, valid, height, background, config)
+    v, u = np.nonzero(mask)
+    obj = pixels_to_cloud(frame, v, u)
+    obj = obj.subset(in_workspace(obj.points_world, cloud_config))
+    if background is not None and not _same_camera(frame, background.frame):
+        obj = _subtract_cloud(obj, background, config)
+    result = _cluster(obj, plane, config)
+    if timings is not None:
+        timings["segmentation"] = time.perf_counter() - t1
+    return result
+
+
+def _cluster(obj: PointCloud, plane: Array, config: SegmentationConfig) -> SegmentationResult:
+    if len(obj) < config.min_cluster_points:
+        return SegmentationResult(False, REASON_NO_OBJECT, plane_world=plane, n_object_points=len(obj))
+    labels = cluster_points(obj.points_world, config)
+    cands = []
+    for lab in np.unique(labels[labels >= 0]):
+        sel = np.flatnonzero(labels == lab)
+        if len(sel) >= config.min_cluster_points:
+            cands.append(make_candidate(obj.subset(sel)))
+    cands.sort(key=lambda c: -len(c.cloud))
+    if not cands:
+        return SegmentationResult(False, REASON_NO_OBJECT, plane_world=plane, n_object_points=len(obj))
+    return SegmentationResult(True, "", tuple(cands), plane, len(obj))
