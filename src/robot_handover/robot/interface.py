@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
+import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
@@ -151,8 +152,10 @@ class KinematicModel:
     model for forward/inverse kinematics without seeing the simulated world.
 
     Attributes:
-        xml: MJCF of the robot (arm + gripper, base at ``T_world_base``).
-        T_world_base: pose of the robot base in the world (4, 4).
+        model: compiled MuJoCo model of the robot alone (arm + gripper).
+        T_world_model: pose of that model's world frame in the cell's world (4, 4);
+            identity when the model was built at the robot's real mount.
+        p_world_base: position of the robot base (shoulder axis foot) in the world (3,) [m].
         joint_names: the six arm joints, base to wrist.
         tcp_site: the site between the finger pads (the tool centre point).
         q_home: a comfortable home configuration (6,) [rad].
@@ -160,8 +163,9 @@ class KinematicModel:
         gripper_max_opening_m: widest opening between the pads [m].
     """
 
-    xml: str
-    T_world_base: Array
+    model: mujoco.MjModel
+    T_world_model: Array
+    p_world_base: Array
     joint_names: tuple[str, ...]
     tcp_site: str
     q_home: Array

@@ -1,0 +1,41 @@
+"""The failure taxonomy of an episode. The first failure ends the episode and is recorded.
+
+============================ =====================================================
+``perception_failed``        the tool could not be located (or its pose is unreliable)
+``grasp_infeasible``         no grasp fits the gripper or is kinematically possible
+``ik_failed``                a planned robot pose has no inverse-kinematics solution
+``unreachable``              the handover location is outside the robot's reach
+``grasp_failed``             the gripper closed but does not hold the tool after lifting
+``dropped``                  the tool left the gripper before the receiver held it
+``contact_with_receiver``    a robot link touched the receiver's hand or body
+``receiver_lost``            the receiver's hand stopped being tracked for too long
+``timeout``                  a phase did not finish within its time limit
+``released_without_receiver``  the gripper opened while nobody held the tool
+============================ =====================================================
+"""
+
+from __future__ import annotations
+
+FAILURES: tuple[str, ...] = (
+    "perception_failed",
+    "grasp_infeasible",
+    "ik_failed",
+    "unreachable",
+    "grasp_failed",
+    "dropped",
+    "contact_with_receiver",
+    "receiver_lost",
+    "timeout",
+    "released_without_receiver",
+)
+
+
+class EpisodeFailure(Exception):
+    """Raised inside an episode to end it with ``reason`` (one of :data:`FAILURES`)."""
+
+    def __init__(self, reason: str, detail: str = "") -> None:
+        if reason not in FAILURES:
+            raise ValueError(f"unknown failure reason {reason!r}; known: {FAILURES}")
+        super().__init__(f"{reason}: {detail}" if detail else reason)
+        self.reason = reason
+        self.detail = detail

@@ -1,0 +1,455 @@
+"""One handover as a sequence of stages, run against the ``robot`` interfaces.
+
+Stages: perceive → plan → approach → descend → close → lift → transport →
+transfer → retract. The plan, the transport and the release are replaceable
+parts (``planning``, :class:`TransportController`, :class:`ReleasePolicy`).
+This module never imports the simulator: the same episode drives a real robot.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass, field, is_dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from robot_handover.control.ik import DampedLeastSquaresIK
+from robot_handover.control.parts import ReleaseInputs, ReleasePolicy, TransportController
+from robot_handover.episode.failures import EpisodeFailure
+from robot_handover.episode.seams import CellMonitor, ToolLocator
+from robot_handover.geometry import make_T, min_jerk, quat_slerp, quat_to_R, R_to_quat, angle_between_rotations
+from robot_handover.planning.grasp_topdown import TopDownGraspConfig, plan_topdown_grasp
+from robot_handover.planning.handle_first import (
+    HandoverPointConfig,
+    handover_point,
+    palm_centre,
+    plan_handle_first,
+)
+from robot_handover.planning.plans import GraspPlan, PresentationPlan
+from robot_handover.robot.interface import RobotCell, Wrench
+from robot_handover.tools.model import ToolModel
+
+Array = NDArray[np.float64]
+G = 9.81
+PHASES: tuple[str, ...] = ("perceive", "plan", "approach", "descend", "close", "lift", "transport", "transfer", "retract")
+
+
+@dataclass(frozen=True)
+class EpisodeConfig:
+    """Timing and geometry of one handover.
+
+    Attributes:
+        handover_point_m: fixed handover location [m]; None: on the base→palm line at the
+            safety distance (001 §V-B).
+        handover: handover-location rule. grasp: grasp rule.
+        approach_speed_rad_s: mean joint speed of joint-space moves [rad/s].
+        cartesian_speed_m_s: mean TCP speed of straight-line moves [m/s].
+        close_s: time given to the gripper to close [s].
+        lift_height_m: lift above the grasp before transport [m].
+        settle_s: still time at the handover pose before the tare [s].
+        transfer_timeout_s: longest wait at the handover pose for the receiver [s].
+        open_s: time for the gripper to open after the release [s].
+        retract_m: retreat of the TCP after the release [m].
+        near_goal_tol_m: TCP distance to the handover pose counted as "near the goal" [m].
+        hold_opening_ratio: the tool counts as held while the pad opening stays above this
+            share of the grasped width [-].
+        max_tracking_error_m: TCP tracking error that stops the arm [m].
+    """
+
+    handover_point_m: tuple[float, float, float] | None = None
+    handover: HandoverPointConfig = HandoverPointConfig()
+    grasp: TopDownGraspConfig = TopDownGraspConfig()
+    approach_speed_rad_s: float = 1.4
+    cartesian_speed_m_s: float = 0.15
+    close_s: float = 0.6
+    lift_height_m: float = 0.12
+    settle_s: float = 0.15
+    transfer_timeout_s: float = 8.0
+    open_s: float = 0.4
+    retract_m: float = 0.12
+    near_goal_tol_m: float = 0.02
+    hold_opening_ratio: float = 0.6
+    max_tracking_error_m: float = 0.05
+
+
+@dataclass
+class EpisodeResult:
+    """Everything an episode produced (written to disk by :mod:`robot_handover.eval.record`)."""
+
+    success: bool
+    failure: str | None
+    failure_detail: str
+    metrics: dict[str, float]
+    phases: list[dict]
+    events: list[dict]
+    trace: dict[str, Array]
+    plans: dict
+    config: dict
+
+
+class _Trace:
+    """Per-tick samples, appended to Python lists (cheap) and stacked at the end."""
+
+    def __init__(self) -> None:
+        self.cols: dict[str, list] = {}
+
+    def add(self, **values) -> None:
+        for k, v in values.items():
+            self.cols.setdefault(k, []).append(v)
+
+    def arrays(self) -> dict[str, Array]:
+        return {k: np.asarray(v) for k, v in self.cols.items()}
+
+
+def _config_dict(obj) -> dict:
+    if is_dataclass(obj):
+        return {k: _config_dict(v) for k, v in asdict(obj).items()}
+    if isinstance(obj, dict):
+        return {k: _config_dict(v) for k, v in obj.items()}
+    if isinstance(obj, (tuple, list)):
+        return [_config_dict(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, (np.floating, np.integer)):
+        return obj.item()
+    return obj
+
+
+class Episode:
+    """Runs one handover. Construct, then :meth:`run` once."""
+
+    def __init__(self, cell: RobotCell, tool: ToolModel, locator: ToolLocator, transport: TransportController,
+                 release: ReleasePolicy, monitor: CellMonitor | None = None, config: EpisodeConfig = EpisodeConfig(),
+                 table_height_m: float = 0.75, frame_hook=None) -> None:
+        self.cell = cell
+        self.tool = tool
+        self.locator = locator
+        self.transport = transport
+        self.release = release
+        self.monitor = monitor
+        self.config = config
+        self.table_height_m = table_height_m
+        self.kin = cell.kinematics()
+        self.ik = DampedLeastSquaresIK(self.kin)
+        self.trace = _Trace()
+        self.phases: list[dict] = []
+        self.events: list[dict] = []
+        self.phase = ""
+        self.q_cmd = cell.joint_state().q_cmd.copy()
+        self.grip_close = 0.0
+        self.grip_limit: float | None = None
+        self.tcp_target = self.ik.fk(self.q_cmd)
+        self.tare_empty: Wrench | None = None
+        self.tare_holding: Wrench | None = None
+        self.grasp: GraspPlan | None = None
+        self.present: PresentationPlan | None = None
+        self.released_at: float | None = None
+        self.frame_hook = frame_hook
+        self._peak_added_force = 0.0
+        self._carry_loads: list[float] = []
+
+    # ------------------------------------------------------------------ ticking
+    def _tick(self) -> None:
+        c = self.cell
+        c.command_joints(self.q_cmd)
+        c.command_gripper(self.grip_close, self.grip_limit)
+        c.step()
+        js = c.joint_state()
+        w = c.wrist_wrench()
+        g = c.gripper_state()
+        hand = c.receiver_hand()
+        p_palm = palm_centre(hand.keypoints_world) if hand.valid else np.full(3, np.nan)
+        T_tcp = self.ik.fk(js.q)
+        row = dict(t=js.t, q=js.q, q_cmd=self.q_cmd.copy(), tcp_pos=T_tcp[:3, 3], tcp_quat=R_to_quat(T_tcp[:3, :3]),
+                   tcp_target_pos=self.tcp_target[:3, 3].copy(), wrench_force=w.force, wrench_torque=w.torque,
+                   gripper_opening=g.opening_m, gripper_cmd=g.command, palm_pos=p_palm,
+                   phase=PHASES.index(self.phase))
+        if self.tare_empty is not None:
+            added = w.force - self.tare_empty.force
+            self._peak_added_force = max(self._peak_added_force, float(np.linalg.norm(added)))
+            row["added_force_z"] = float(added[2])
+        else:
+            row["added_force_z"] = 0.0
+        if self.monitor is not None:
+            T_tool = self.monitor.tool_pose()
+            if T_tool is not None:
+                row["tool_pos"] = T_tool[:3, 3].copy()
+                row["tool_quat"] = R_to_quat(T_tool[:3, :3])
+            row.update({f"truth_{k}": v for k, v in self.monitor.sample().items()})
+            v = self.monitor.violation()
+            if v is not None:
+                self.trace.add(**row)
+                raise EpisodeFailure(*v)
+        self.trace.add(**row)
+        if self.frame_hook is not None:
+            self.frame_hook(self)
+        err = float(np.linalg.norm(T_tcp[:3, 3] - self.tcp_target[:3, 3]))
+        if err > self.config.max_tracking_error_m and self.phase in ("descend", "lift", "transport", "retract"):
+            raise EpisodeFailure("ik_failed", f"TCP tracking error {err * 1000:.0f} mm in phase {self.phase}")
+
+    def _begin(self, phase: str) -> None:
+        now = self.cell.time()
+        if self.phases:
+            self.phases[-1]["end_s"] = now
+        self.phases.append({"name": phase, "start_s": now, "end_s": now, "wall_start": time.perf_counter()})
+        self.phase = phase
+
+    def _event(self, name: str, **info) -> None:
+        self.events.append({"t": self.cell.time(), "event": name, **info})
+
+    def _held(self) -> bool:
+        """The robot still holds the tool: the pads stopped on it rather than closing fully."""
+        assert self.grasp is not None
+        opening = self.cell.gripper_state().opening_m
+        return opening > self.config.hold_opening_ratio * self.grasp.width_m
+
+    # ------------------------------------------------------------------ motions
+    def _move_joints(self, q_goal: Array) -> None:
+        q0 = self.q_cmd.copy()
+        dist = float(np.max(np.abs(q_goal - q0)))
+        duration = max(0.5, 1.875 * dist / self.config.approach_speed_rad_s)
+        t0 = self.cell.time()
+        while True:
+            s = (self.cell.time() - t0) / duration
+            self.q_cmd = q0 + float(min_jerk(s)) * (q_goal - q0)
+            self.tcp_target = self.ik.fk(self.q_cmd)
+            self._tick()
+            if s >= 1.0:
+                break
+        for _ in range(int(0.1 / self.cell.control_dt)):
+            self._tick()
+
+    def _move_line(self, T_goal: Array, check_held: bool = False) -> None:
+        T0 = self.ik.fk(self.q_cmd)
+        p0, q0 = T0[:3, 3], R_to_quat(T0[:3, :3])
+        dist = float(np.linalg.norm(T_goal[:3, 3] - p0))
+        ang = angle_between_rotations(T0[:3, :3], T_goal[:3, :3])
+        duration = max(0.4, 1.875 * dist / self.config.cartesian_speed_m_s, 1.875 * ang / 1.0)
+        t0 = self.cell.time()
+        qg = R_to_quat(T_goal[:3, :3])
+        while True:
+            s = (self.cell.time() - t0) / duration
+            a = float(min_jerk(s))
+            self.tcp_target = make_T(quat_to_R(quat_slerp(q0, qg, a)), p0 + a * (T_goal[:3, 3] - p0))
+            self._ik_track()
+            self._tick()
+            if check_held and not self._held():
+                raise EpisodeFailure("dropped", f"the tool slipped out of the gripper during {self.phase}")
+            if s >= 1.0:
+                break
+
+    def _ik_track(self) -> None:
+        max_dq = float(np.max(self.kin.dq_max)) * self.cell.control_dt
+        for _ in range(2):
+            self.q_cmd, _, _ = self.ik.step(self.q_cmd, self.tcp_target, max_dq)
+
+    def _wait(self, seconds: float) -> None:
+        for _ in range(int(round(seconds / self.cell.control_dt))):
+            self._tick()
+
+    def _average_wrench(self, seconds: float) -> Wrench:
+        fs, ts = [], []
+        for _ in range(max(1, int(seconds / self.cell.control_dt))):
+            self._tick()
+            w = self.cell.wrist_wrench()
+            fs.append(w.force)
+            ts.append(w.torque)
+        return Wrench(self.cell.time(), np.mean(fs, axis=0), np.mean(ts, axis=0))
+
+    # ------------------------------------------------------------------ stages
+    def _perceive(self):
+        self._begin("perceive")
+        est = self.locator.locate(self.cell, self.tool)
+        if not est.ok:
+            raise EpisodeFailure("perception_failed", est.reason)
+        self._event("tool_located", **{k: v for k, v in est.info.items() if isinstance(v, (int, float, str))})
+        return est
+
+    def _plan(self, T_world_tool: Array) -> None:
+        self._begin("plan")
+        cfg = self.config
+        g = plan_topdown_grasp(self.tool, T_world_tool, self.table_height_m, self.ik, self.kin.gripper_max_opening_m, cfg.grasp)
+        self.grasp = g
+        if not g.feasible:
+            raise EpisodeFailure("grasp_infeasible" if "wider" in g.reason or "handle" in g.reason else "ik_failed", g.reason)
+        hand = self.cell.receiver_hand()
+        if not hand.valid:
+            raise EpisodeFailure("receiver_lost", "the receiver's hand is not tracked at planning time")
+        p_palm = palm_centre(hand.keypoints_world)
+        p_h = np.asarray(cfg.handover_point_m, float) if cfg.handover_point_m is not None else \
+            handover_point(self.kin.p_world_base, p_palm, self.table_height_m, cfg.handover)
+        handle = self.tool.parts_with_role("handle")
+        V = np.concatenate([np.asarray(p.mesh.vertices) for p in handle])
+        c = 0.5 * (V.min(axis=0) + V.max(axis=0))
+        others = np.concatenate([np.asarray(p.mesh.vertices) for p in self.tool.parts if p.role != "handle"])
+        axis = np.array([1.0, 0, 0]) if others[:, 0].mean() > c[0] else np.array([-1.0, 0, 0])
+        p_shoulder = self.kin.p_world_base + np.array([0, 0, 0.163])
+        pres = plan_handle_first(p_h, p_palm, g.T_tool_tcp, c, axis, self.ik, g.q_grasp, p_shoulder,
+                                 cfg.handover.max_reach_m)
+        self.present = pres
+        if not pres.feasible:
+            raise EpisodeFailure("unreachable", pres.reason)
+
+    def _grasp(self) -> None:
+        assert self.grasp is not None
+        g, cfg = self.grasp, self.config
+        self._begin("approach")
+        self.tare_empty = self._average_wrench(0.05)
+        self._move_joints(g.info["q_pregrasp"])
+        self._begin("descend")
+        self._move_line(g.T_world_tcp_grasp)
+        self._begin("close")
+        self.grip_close = 1.0
+        self._wait(cfg.close_s)
+        if not self._held():
+            raise EpisodeFailure("grasp_failed", f"the pads closed to {self.cell.gripper_state().opening_m * 1000:.1f} mm "
+                                                 f"on a {g.width_m * 1000:.1f} mm part")
+        self._begin("lift")
+        T_lift = g.T_world_tcp_grasp.copy()
+        T_lift[2, 3] += cfg.lift_height_m
+        self._move_line(T_lift, check_held=True)
+        w = self._average_wrench(0.1)
+        load = float(self.tare_empty.force[2] - w.force[2])
+        self._event("lifted", load_n=load, expected_n=self.tool.mass_kg * G, tare_z=float(self.tare_empty.force[2]), w_z=float(w.force[2]))
+        if not self._held() or load < 0.3 * self.tool.mass_kg * G:
+            raise EpisodeFailure("grasp_failed", f"after lifting the wrist sees {load:.2f} N of the tool's "
+                                                 f"{self.tool.mass_kg * G:.2f} N")
+
+    def _transport(self) -> None:
+        assert self.present is not None
+        self._begin("transport")
+        T_goal = self.present.T_world_tcp_present
+        self.transport.reset(self.ik.fk(self.q_cmd), T_goal, self.cell.time())
+        t_limit = self.cell.time() + 20.0
+        while True:
+            hand = self.cell.receiver_hand()
+            cmd = self.transport.step(self.cell.time(), hand, T_goal)
+            self.tcp_target = cmd.T_world_tcp_desired
+            self._ik_track()
+            self._tick()
+            w = self.cell.wrist_wrench()
+            if self.tare_empty is not None:
+                self._carry_loads.append(float(self.tare_empty.force[2] - w.force[2]))
+            if not self._held():
+                raise EpisodeFailure("dropped", "the tool slipped out of the gripper during transport")
+            if cmd.done:
+                break
+            if self.cell.time() > t_limit:
+                raise EpisodeFailure("timeout", "transport did not reach the handover pose within 20 s")
+
+    def _transfer(self) -> None:
+        assert self.present is not None
+        cfg = self.config
+        self._begin("transfer")
+        self._wait(cfg.settle_s)
+        self.tare_holding = self._average_wrench(0.05)
+        self.release.reset(self.tool.mass_kg, self.cell.time())
+        t_end = self.cell.time() + cfg.transfer_timeout_s
+        T_goal = self.present.T_world_tcp_present
+        while self.cell.time() < t_end:
+            js = self.cell.joint_state()
+            T_tcp = self.ik.fk(js.q)
+            near = float(np.linalg.norm(T_tcp[:3, 3] - T_goal[:3, 3])) < cfg.near_goal_tol_m
+            inp = ReleaseInputs(self.cell.time(), self.cell.wrist_wrench(), self.tare_holding, js,
+                                self.cell.gripper_state(), near, np.zeros(3))
+            rc = self.release.step(inp)
+            if rc.fault:
+                self._event("release_fault", fault=rc.fault)
+            self.grip_close = rc.close
+            self.grip_limit = rc.force_limit_n
+            self._tick()
+            if rc.released:
+                self.released_at = self.cell.time()
+                self._event("released")
+                break
+            if not self._held() and self.monitor is not None and self.monitor.receiver_holds_tool() is False:
+                raise EpisodeFailure("dropped", "the tool slipped out of the gripper while waiting for the receiver")
+        else:
+            raise EpisodeFailure("timeout", f"the receiver did not take the tool within {cfg.transfer_timeout_s:.1f} s")
+        self.grip_close = 0.0
+        self._wait(cfg.open_s)
+
+    def _retract(self) -> None:
+        cfg = self.config
+        self._begin("retract")
+        T = self.ik.fk(self.q_cmd)
+        back = T[:3, 3] - self.kin.p_world_base
+        back[2] = 0.0
+        back = -back / max(np.linalg.norm(back), 1e-9)
+        T_r = T.copy()
+        T_r[:3, 3] += cfg.retract_m * back + np.array([0, 0, 0.05])
+        self._move_line(T_r)
+        self._move_joints(self.kin.q_home)
+        if self.monitor is not None:
+            if self.monitor.tool_dropped():
+                raise EpisodeFailure("dropped", "the tool fell after the release")
+            if self.monitor.receiver_holds_tool() is False:
+                raise EpisodeFailure("released_without_receiver", "the gripper opened but the receiver does not hold the tool")
+
+    # ------------------------------------------------------------------ run
+    def run(self) -> EpisodeResult:
+        wall0 = time.perf_counter()
+        failure, detail = None, ""
+        plan_wall = 0.0
+        try:
+            est = self._perceive()
+            self._plan(est.T_world_tool)
+            plan_wall = time.perf_counter() - wall0
+            self._grasp()
+            self._transport()
+            self._transfer()
+            self._retract()
+        except EpisodeFailure as f:
+            failure, detail = f.reason, f.detail
+            self._event("failure", reason=f.reason, detail=f.detail)
+            # Fail safe: stop the arm where it is and keep holding whatever is held.
+            self.q_cmd = self.cell.joint_state().q.copy()
+            if plan_wall == 0.0:
+                plan_wall = time.perf_counter() - wall0
+        if self.phases:
+            self.phases[-1]["end_s"] = self.cell.time()
+        wall = time.perf_counter() - wall0
+        for p in self.phases:
+            p["duration_s"] = p["end_s"] - p["start_s"]
+            p.pop("wall_start", None)
+        metrics = self._metrics(wall, plan_wall)
+        plans = {}
+        if self.grasp is not None:
+            plans["grasp"] = {"feasible": self.grasp.feasible, "reason": self.grasp.reason, "part": self.grasp.part,
+                              "width_m": self.grasp.width_m, "T_tool_tcp": self.grasp.T_tool_tcp.tolist(),
+                              "T_world_tcp_grasp": self.grasp.T_world_tcp_grasp.tolist()}
+        if self.present is not None:
+            plans["presentation"] = {"feasible": self.present.feasible, "reason": self.present.reason,
+                                     "strategy": self.present.strategy,
+                                     "p_world_handover_m": self.present.p_world_handover.tolist(),
+                                     "T_world_tool_present": self.present.T_world_tool_present.tolist()}
+        return EpisodeResult(failure is None, failure, detail, metrics, self.phases, self.events,
+                             self.trace.arrays(), plans, _config_dict(self.config))
+
+    def _metrics(self, wall: float, plan_wall: float) -> dict[str, float]:
+        sim_t = self.cell.time()
+        m: dict[str, float] = {
+            "episode_sim_time_s": sim_t,
+            "episode_wall_time_s": wall,
+            "planning_wall_time_s": plan_wall,
+            "execution_wall_time_s": wall - plan_wall,
+            "real_time_factor": sim_t / max(wall - plan_wall, 1e-9),
+            "peak_wrist_force_n": self._peak_added_force,
+            "tool_weight_n": self.tool.mass_kg * G,
+        }
+        for p in self.phases:
+            m[f"phase_{p['name']}_s"] = p["duration_s"]
+        if self._carry_loads:
+            m["carry_load_median_n"] = float(np.median(self._carry_loads))
+        tr = self.trace.cols
+        if self.released_at is not None and self.tare_empty is not None and "added_force_z" in tr:
+            t = np.asarray(tr["t"])
+            after = np.asarray(tr["added_force_z"])[t > self.released_at + self.config.open_s * 0.75]
+            if after.size:
+                m["post_release_load_n"] = float(-np.median(after))
+        if self.released_at is not None:
+            m["release_time_s"] = self.released_at
+        if self.monitor is not None:
+            m.update(self.monitor.summary())
+        return m

@@ -1,0 +1,58 @@
+"""Plan values passed from planning to the episode (layer 5)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class GraspPlan:
+    """A grasp of the tool lying in the cell.
+
+    Attributes:
+        feasible: whether the grasp can be executed; ``reason`` says why not.
+        T_world_tcp_grasp: TCP pose at the grasp (4, 4).
+        T_world_tcp_pregrasp: TCP pose above it, before descending (4, 4).
+        T_tool_tcp: the TCP in the tool frame at the grasp (4, 4): fixed while held.
+        width_m: the tool's width between the pads at the grasp [m].
+        part: name of the tool part between the pads.
+        q_grasp: joint solution at the grasp (6,) [rad] or None.
+    """
+
+    feasible: bool
+    reason: str = ""
+    T_world_tcp_grasp: Array = field(default_factory=lambda: np.eye(4))
+    T_world_tcp_pregrasp: Array = field(default_factory=lambda: np.eye(4))
+    T_tool_tcp: Array = field(default_factory=lambda: np.eye(4))
+    width_m: float = 0.0
+    part: str = ""
+    q_grasp: Array | None = None
+    info: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class PresentationPlan:
+    """How the tool is presented to the receiver.
+
+    Attributes:
+        feasible: whether the presentation pose is reachable; ``reason`` says why not.
+        T_world_tool_present: the tool's pose at the handover (4, 4).
+        T_world_tcp_present: the TCP pose at the handover (4, 4).
+        p_world_handover: the handover location (3,) [m] (the handle centre there).
+        q_present: joint solution (6,) [rad] or None.
+        strategy: which rule made the plan.
+    """
+
+    feasible: bool
+    reason: str = ""
+    T_world_tool_present: Array = field(default_factory=lambda: np.eye(4))
+    T_world_tcp_present: Array = field(default_factory=lambda: np.eye(4))
+    p_world_handover: Array = field(default_factory=lambda: np.zeros(3))
+    q_present: Array | None = None
+    strategy: str = "handle_first"
+    info: dict = field(default_factory=dict)

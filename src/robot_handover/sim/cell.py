@@ -1,0 +1,541 @@
+"""The simulated robot cell: a MuJoCo world implementing :class:`RobotCell`.
+
+Besides the robot interface, the cell exposes ground truth for evaluation
+(``truth_*`` methods: tool pose, receiver load, contacts) that a real robot does
+not have; episodes only use it through the ground-truth tool locator.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from robot_handover.geometry import R_from_axis_angle, R_to_quat, make_T, quat_to_R
+from robot_handover.robot import description as rd
+from robot_handover.robot.interface import (
+    CameraIntrinsics,
+    GripperState,
+    HandObservation,
+    JointState,
+    KinematicModel,
+    RGBDFrame,
+    Wrench,
+)
+from robot_handover.sim import receiver as rx
+from robot_handover.sim.scene import (
+    HAND_BODY,
+    HAND_WELD,
+    SCENE_CAMERA,
+    TOOL_BODY,
+    VIDEO_CAMERA,
+    SceneConfig,
+    build_scene_spec,
+)
+from robot_handover.tools.model import ToolModel
+
+Array = NDArray[np.float64]
+G = 9.81
+#: Distance between the two distal pad box centres along the closing axis when the pads
+#: touch (measured in this model by closing on nothing) [m].
+PAD_GAP_CLOSED_M = 0.0084
+
+
+@dataclass(frozen=True)
+class CellConfig:
+    """The cell and the seeded ranges of what varies between episodes.
+
+    Attributes:
+        scene: the static layout.
+        tool_xy_m: nominal tool position on the table (x, y) [m].
+        tool_xy_range_m: half-width of the uniform tool position range (x, y) [m].
+        tool_yaw_rad: nominal yaw of the tool's x axis about world z [rad].
+        tool_yaw_range_rad: half-width of the uniform yaw range [rad].
+        hand_rest_m: nominal resting palm position of the receiver [m].
+        hand_rest_range_m: half-width of the uniform palm rest range per axis [m].
+        settle_s: time to let the tool settle on the table at reset [s].
+        distance_every: compute the robot-receiver distance every this many ticks.
+        reach_radius_m: the receiver starts reaching once the offered handle is this close
+            to the resting palm [m].
+        pad_force_per_actuator_n: squeeze force at the pads per unit of the 2F-85's
+            tendon actuator force [N/N] (measured in this model, see tests).
+    """
+
+    scene: SceneConfig = SceneConfig()
+    tool_xy_m: tuple[float, float] = (0.48, -0.22)
+    tool_xy_range_m: tuple[float, float] = (0.05, 0.05)
+    tool_yaw_rad: float = np.pi / 2
+    tool_yaw_range_rad: float = 0.35
+    hand_rest_m: tuple[float, float, float] = (0.50, 0.72, 0.92)
+    hand_rest_range_m: tuple[float, float, float] = (0.05, 0.04, 0.04)
+    settle_s: float = 0.4
+    distance_every: int = 10
+    reach_radius_m: float = 0.45
+    pad_force_per_actuator_n: float = 5.0
+    extra: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class HandleGeometry:
+    """The tool's handle in the tool frame: centre (3,), unit axis (3,) pointing toward
+    the functional end, and the handle's vertices (N, 3) [m]."""
+
+    center: Array
+    axis: Array
+    vertices: Array
+
+    @staticmethod
+    def of(tool: ToolModel) -> "HandleGeometry":
+        handles = tool.parts_with_role("handle")
+        if not handles:
+            raise ValueError(f"tool {tool.name!r} has no part with role 'handle'; parts: {[p.name for p in tool.parts]}")
+        V = np.concatenate([np.asarray(p.mesh.convex_hull.vertices) for p in handles])
+        c = V.mean(axis=0)
+        _, _, Vt = np.linalg.svd(V - c, full_matrices=False)
+        a = Vt[0]
+        others = [p for p in tool.parts if p.role != "handle"]
+        if others:
+            rest = np.concatenate([np.asarray(p.mesh.vertices) for p in others]).mean(axis=0)
+            if np.dot(rest - c, a) < 0:
+                a = -a
+        # Centre along the axis: middle of the handle's extent.
+        t = (V - c) @ a
+        c = c + a * 0.5 * (t.max() + t.min())
+        return HandleGeometry(c, a, V)
+
+
+class SimCell:
+    """The MuJoCo handover cell. One :meth:`step` = one control period (2 ms)."""
+
+    def __init__(self, tool: ToolModel, config: CellConfig = CellConfig(),
+                 behaviour: rx.ReceiverBehaviour | None = None, seed: int = 0) -> None:
+        self.tool = tool
+        self.config = config
+        self.behaviour = behaviour if behaviour is not None else rx.ReachGraspPull()
+        self.spec = build_scene_spec(tool, config.scene)
+        self.model = self.spec.compile()
+        self.data = mujoco.MjData(self.model)
+        self.control_dt = config.scene.timestep_s
+        self.handle = HandleGeometry.of(tool)
+        m = self.model
+        self._arm_q = np.array([m.jnt_qposadr[m.joint(j).id] for j in rd.ARM_JOINTS])
+        self._arm_v = np.array([m.jnt_dofadr[m.joint(j).id] for j in rd.ARM_JOINTS])
+        self._arm_act = np.array([m.actuator(a).id for a in rd.ARM_ACTUATORS])
+        self._grip_act = m.actuator(rd.GRIPPER_ACTUATOR).id
+        self._kv_over_kp = m.actuator_biasprm[self._arm_act, 2] / m.actuator_biasprm[self._arm_act, 1]
+        self._tool_body = m.body(TOOL_BODY).id
+        self._tool_q = m.jnt_qposadr[m.joint("tool_free").id]
+        self._hand_mocap = m.body_mocapid[m.body(HAND_BODY).id]
+        self._seg_mocap = {n: m.body_mocapid[m.body(f"receiver/{n}").id] for n in rx.segment_lengths()}
+        self._weld = m.equality(HAND_WELD).id
+        self._force_adr = m.sensor_adr[m.sensor(rd.FORCE_SENSOR).id]
+        self._torque_adr = m.sensor_adr[m.sensor(rd.TORQUE_SENSOR).id]
+        self._ft_site = m.site(rd.GRIPPER_PREFIX + rd.FT_SITE).id
+        self._tcp_site = m.site(rd.tcp_site_name()).id
+        self._wrist_body = m.body("wrist_3_link").id
+        self._pad_geoms = np.array([m.geom(g).id for g in rd.PAD_GEOMS])
+        robot_root = m.body("base").id
+        self._robot_bodies = {b for b in range(m.nbody) if self._is_descendant(b, robot_root)}
+        self._hand_bodies = {m.body(HAND_BODY).id} | {m.body(f"receiver/{n}").id for n in rx.segment_lengths()}
+        self._hand_bodies |= {m.body("receiver/torso").id}
+        self._robot_geoms = np.array([g for g in range(m.ngeom)
+                                      if m.geom_bodyid[g] in self._robot_bodies and m.geom_contype[g] & 1])
+        self._hand_geoms = np.array([g for g in range(m.ngeom) if m.geom_bodyid[g] in self._hand_bodies])
+        self._tool_geoms = {g for g in range(m.ngeom) if m.geom_bodyid[g] == self._tool_body}
+        self._grip_force_limit = float(m.actuator_forcerange[self._grip_act, 1]) * config.pad_force_per_actuator_n
+        self._grip_cmd = 0.0
+        self._q_cmd = rd.Q_HOME.copy()
+        self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
+        self._kin: KinematicModel | None = None
+        self.reset(seed)
+
+    # ------------------------------------------------------------------ set-up
+    def _is_descendant(self, b: int, root: int) -> bool:
+        while b != 0:
+            if b == root:
+                return True
+            b = int(self.model.body_parentid[b])
+        return False
+
+    def reset(self, seed: int) -> None:
+        """Place the tool and the receiver for ``seed``, robot at home, gripper open."""
+        c = self.config
+        rng = np.random.default_rng(seed)
+        self.rng = rng
+        m, d = self.model, self.data
+        mujoco.mj_resetData(m, d)
+        d.qpos[self._arm_q] = rd.Q_HOME
+        d.ctrl[self._arm_act] = rd.Q_HOME
+        self._q_cmd = rd.Q_HOME.copy()
+        self._grip_cmd = 0.0
+        d.ctrl[self._grip_act] = 0.0
+        # Tool: resting pose (tool z up), seeded position and yaw, dropped 3 mm above the table.
+        xy = np.asarray(c.tool_xy_m) + rng.uniform(-1, 1, 2) * np.asarray(c.tool_xy_range_m)
+        yaw = c.tool_yaw_rad + rng.uniform(-1, 1) * c.tool_yaw_range_rad
+        zmin = float(self.tool.bounds_m()[0, 2])
+        d.qpos[self._tool_q:self._tool_q + 3] = [xy[0], xy[1], c.scene.table_height_m - zmin + 0.003]
+        d.qpos[self._tool_q + 3:self._tool_q + 7] = [np.cos(yaw / 2), 0, 0, np.sin(yaw / 2)]
+        self.tool_yaw_rad = float(yaw)
+        # Receiver.
+        self.p_hand_rest = np.asarray(c.hand_rest_m) + rng.uniform(-1, 1, 3) * np.asarray(c.hand_rest_range_m)
+        self.p_world_palm = self.p_hand_rest.copy()
+        self.R_world_palm = self._palm_orientation(None)
+        self.curl = 0.0
+        self._close_hand = False
+        self._push = np.zeros(3)
+        self._pull = np.zeros(3)
+        d.eq_active[self._weld] = 0
+        self._mocap_key = None
+        self._set_hand_mocap()
+        self.behaviour.reset(np.random.default_rng(rng.integers(2**31)), self.p_hand_rest,
+                             np.asarray(c.hand_rest_m), 0.0)
+        mujoco.mj_forward(m, d)
+        for _ in range(int(c.settle_s / m.opt.timestep)):
+            mujoco.mj_step(m, d)
+        d.time = 0.0
+        self.tick = 0
+        self.events: list[tuple[float, str]] = []
+        self.first_robot_receiver_contact: float | None = None
+        self.min_robot_receiver_distance_m = np.inf
+        self._last_distance_m = np.inf
+        self._tcp_v_prev = np.zeros(3)
+        self.tcp_accel_world = np.zeros(3)
+
+    # ------------------------------------------------------------------ robot interface
+    def time(self) -> float:
+        return float(self.data.time)
+
+    def kinematics(self) -> KinematicModel:
+        if self._kin is None:
+            spec = rd.build_robot_spec(rd.RobotMount((0.0, 0.0, self.config.scene.table_height_m), -np.pi / 2))
+            km = spec.compile()
+            lo = np.array([km.jnt_range[km.joint(j).id, 0] for j in rd.ARM_JOINTS])
+            hi = np.array([km.jnt_range[km.joint(j).id, 1] for j in rd.ARM_JOINTS])
+            self._kin = KinematicModel(
+                model=km, T_world_model=np.eye(4), p_world_base=np.array([0.0, 0.0, self.config.scene.table_height_m]),
+                joint_names=rd.ARM_JOINTS, tcp_site=rd.tcp_site_name(), q_home=rd.Q_HOME.copy(), q_min=lo, q_max=hi,
+                dq_max=rd.DQ_MAX.copy(), gripper_max_opening_m=rd.GRIPPER_MAX_OPENING_M,
+            )
+        return self._kin
+
+    def joint_state(self) -> JointState:
+        d = self.data
+        return JointState(self.time(), d.qpos[self._arm_q].copy(), d.qvel[self._arm_v].copy(),
+                          d.actuator_force[self._arm_act].copy(), self._q_cmd.copy())
+
+    def command_joints(self, q_target: Array) -> None:
+        q = np.asarray(q_target, dtype=float)
+        if q.shape != (6,) or not np.all(np.isfinite(q)):
+            raise ValueError(f"joint targets must be 6 finite values [rad], got {q!r}")
+        # The Menagerie servos are PD toward a fixed target (force = kp (ctrl - q) - kv dq),
+        # which lags a moving target by kv/kp = 0.2 s. A UR controller tracks its
+        # trajectory; model that with velocity feed-forward: ctrl = q + (kv/kp) dq_des,
+        # with dq_des from consecutive commands.
+        dq_des = np.clip((q - self._q_cmd) / self.control_dt, -rd.DQ_MAX, rd.DQ_MAX)
+        self._q_cmd = q.copy()
+        self.data.ctrl[self._arm_act] = q + self._kv_over_kp * dq_des
+
+    def command_gripper(self, close: float, force_limit_n: float | None = None) -> None:
+        self._grip_cmd = float(np.clip(close, 0.0, 1.0))
+        self.data.ctrl[self._grip_act] = 255.0 * self._grip_cmd
+        if force_limit_n is not None:
+            if not np.isfinite(force_limit_n) or force_limit_n < 0:
+                raise ValueError(f"force limit must be a finite value >= 0 [N], got {force_limit_n}")
+            self._grip_force_limit = float(force_limit_n)
+            f_act = self._grip_force_limit / self.config.pad_force_per_actuator_n
+            self.model.actuator_forcerange[self._grip_act] = [-max(f_act, 0.5), f_act]
+
+    def gripper_state(self) -> GripperState:
+        d = self.data
+        y = d.site_xmat[self._tcp_site].reshape(3, 3)[:, 1]
+        gap = abs(float(np.dot(d.geom_xpos[self._pad_geoms[0]] - d.geom_xpos[self._pad_geoms[2]], y)))
+        opening = max(0.0, gap - PAD_GAP_CLOSED_M)
+        return GripperState(self.time(), opening, self._grip_cmd, self._grip_force_limit, self.truth_grip_force_n())
+
+    def wrist_wrench(self) -> Wrench:
+        """Force and torque that the gripper side exerts on the flange, world frame."""
+        d = self.data
+        R = d.site_xmat[self._ft_site].reshape(3, 3)
+        # MuJoCo's force sensor reports the force the parent exerts on the site's body,
+        # in the site frame; the flange feels the opposite.
+        f = -R @ d.sensordata[self._force_adr:self._force_adr + 3]
+        tq = -R @ d.sensordata[self._torque_adr:self._torque_adr + 3]
+        return Wrench(self.time(), f, tq)
+
+    def camera_frame(self, camera: str = SCENE_CAMERA) -> RGBDFrame:
+        w, h = self.config.scene.camera_resolution
+        r = self._renderer(w, h)
+        r.disable_depth_rendering()
+        r.update_scene(self.data, camera=camera)
+        rgb = r.render().copy()
+        r.enable_depth_rendering()
+        r.update_scene(self.data, camera=camera)
+        depth = r.render().astype(float).copy()
+        r.disable_depth_rendering()
+        cam = self.model.camera(camera)
+        fovy = float(self.model.cam_fovy[cam.id])
+        fy = 0.5 * h / np.tan(np.deg2rad(fovy) / 2)
+        K = CameraIntrinsics(fy, fy, (w - 1) / 2, (h - 1) / 2, w, h)
+        T = make_T(self.data.cam_xmat[cam.id].reshape(3, 3) @ np.diag([1.0, -1.0, -1.0]), self.data.cam_xpos[cam.id])
+        depth[depth >= 0.99 * self.model.stat.extent * self.model.vis.map.zfar] = 0.0
+        return RGBDFrame(self.time(), rgb, depth, K, T)
+
+    def render(self, camera: str = VIDEO_CAMERA, size: tuple[int, int] = (640, 480)) -> NDArray[np.uint8]:
+        """An RGB image (H, W, 3) of the scene for videos and snapshots."""
+        r = self._renderer(*size)
+        r.update_scene(self.data, camera=camera)
+        return r.render().copy()
+
+    def _renderer(self, w: int, h: int) -> mujoco.Renderer:
+        if (w, h) not in self._renderers:
+            self._renderers[(w, h)] = mujoco.Renderer(self.model, height=h, width=w)
+        return self._renderers[(w, h)]
+
+    def receiver_hand(self) -> HandObservation:
+        kp, _ = rx.hand_chain_local(self.curl)
+        return HandObservation(self.time(), kp @ self.R_world_palm.T + self.p_world_palm, True)
+
+    # ------------------------------------------------------------------ stepping
+    def step(self) -> None:
+        m, d = self.model, self.data
+        self._receiver_tick()
+        d.xfrc_applied[self._wrist_body, :3] = self._push
+        mujoco.mj_step(m, d)
+        self.tick += 1
+        v = self._tcp_velocity()
+        self.tcp_accel_world = (v - self._tcp_v_prev) / self.control_dt
+        self._tcp_v_prev = v
+        self._check_contacts()
+        if self.tick % self.config.distance_every == 0:
+            self._last_distance_m = self._robot_receiver_distance()
+            self.min_robot_receiver_distance_m = min(self.min_robot_receiver_distance_m, self._last_distance_m)
+
+    def _tcp_velocity(self) -> Array:
+        v = np.zeros(6)
+        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self._tcp_site, v, 0)
+        return v[3:].copy()
+
+    def _receiver_tick(self) -> None:
+        d = self.data
+        held = bool(d.eq_active[self._weld])
+        sense = rx.ReceiverSense(self.time(), self.p_world_palm.copy(), self.truth_palm_grasp_target() if self.truth_presenting() else None,
+                                 self.truth_robot_holding(), held)
+        cmd = self.behaviour.command(self.time(), sense)
+        target = np.asarray(cmd.p_world_palm_target, float) + (np.asarray(cmd.pull_world, float) if held else 0.0)
+        # The hand moves at most 1.5 m/s (human reach peak speeds ~1-1.5 m/s).
+        step = target - self.p_world_palm
+        n = float(np.linalg.norm(step))
+        vmax = 1.5 * self.control_dt
+        self.p_world_palm = self.p_world_palm + (step if n <= vmax else step * vmax / n)
+        if not held:
+            self.R_world_palm = self._palm_orientation(self.truth_T_world_tool() if self.truth_presenting() else None)
+        rate = rx.CURL_CLOSED / 0.3 * self.control_dt
+        self.curl = float(np.clip(self.curl + (rate if cmd.close_hand else -rate), 0.0, rx.CURL_CLOSED))
+        self._close_hand = bool(cmd.close_hand)
+        self._push = np.asarray(cmd.push_force_world_n, float)
+        if not held and cmd.close_hand and self.curl >= 0.9 * rx.CURL_CLOSED and self.truth_presenting():
+            if np.linalg.norm(self.p_world_palm - self.truth_palm_grasp_target()) < 0.02:
+                self._activate_weld()
+        if held and not cmd.close_hand:
+            d.eq_active[self._weld] = 0
+            self.events.append((self.time(), "receiver_let_go"))
+        self._set_hand_mocap()
+
+    def _activate_weld(self) -> None:
+        d, m = self.data, self.model
+        T_world_palm = make_T(self.R_world_palm, self.p_world_palm)
+        T_palm_tool = np.linalg.inv(T_world_palm) @ self.truth_T_world_tool()
+        # Weld data: anchor (3), relative pose of body2 in body1 (pos 3, quat 4), torque scale.
+        m.eq_data[self._weld, 0:3] = 0.0
+        m.eq_data[self._weld, 3:6] = T_palm_tool[:3, 3]
+        m.eq_data[self._weld, 6:10] = R_to_quat(T_palm_tool[:3, :3])
+        m.eq_data[self._weld, 10] = 1.0
+        d.eq_active[self._weld] = 1
+        self.events.append((self.time(), "receiver_grasped"))
+
+    def _palm_orientation(self, T_world_tool: Array | None) -> Array:
+        """Palm facing the handle across its axis, thumb toward the functional end; palm
+        down and fingers toward -x while nothing is presented."""
+        if T_world_tool is None:
+            return np.array([[-1.0, 0, 0], [0, 1.0, 0], [0, 0, -1.0]]) @ np.eye(3)
+        a = T_world_tool[:3, :3] @ self.handle.axis
+        c = T_world_tool[:3, :3] @ self.handle.center + T_world_tool[:3, 3]
+        v = c - np.array([*self.config.scene.receiver_body_xy_m, self.config.scene.table_height_m + 0.45])
+        v_perp = v - np.dot(v, a) * a
+        if np.linalg.norm(v_perp) < 0.3 * np.linalg.norm(v):
+            down = np.array([0.0, 0.0, -1.0])
+            v_perp = down - np.dot(down, a) * a
+        z = v_perp / np.linalg.norm(v_perp)
+        x = np.cross(a, z)
+        return np.column_stack([x, a, z])
+
+    def _set_hand_mocap(self) -> None:
+        d = self.data
+        R, p = self.R_world_palm, self.p_world_palm
+        key = (self.curl, *p.tolist(), *R.ravel().tolist())
+        if key == self._mocap_key:
+            return
+        self._mocap_key = key
+        d.mocap_pos[self._hand_mocap] = p
+        q = np.zeros(4)
+        mujoco.mju_mat2Quat(q, R.ravel())
+        d.mocap_quat[self._hand_mocap] = q
+        _, frames = rx.hand_chain_local(self.curl)
+        for name, Ts in frames.items():
+            i = self._seg_mocap[name]
+            d.mocap_pos[i] = R @ Ts[:3, 3] + p
+            mujoco.mju_mat2Quat(q, (R @ Ts[:3, :3]).ravel())
+            d.mocap_quat[i] = q
+
+    def _check_contacts(self) -> None:
+        d, m = self.data, self.model
+        for i in range(d.ncon):
+            con = d.contact[i]
+            b1, b2 = m.geom_bodyid[con.geom1], m.geom_bodyid[con.geom2]
+            if (b1 in self._robot_bodies and b2 in self._hand_bodies) or (b2 in self._robot_bodies and b1 in self._hand_bodies):
+                if self.first_robot_receiver_contact is None:
+                    self.first_robot_receiver_contact = self.time()
+                    self.first_contact_geoms = (m.geom(con.geom1).name or m.body(b1).name,
+                                                m.geom(con.geom2).name or m.body(b2).name)
+                    self.events.append((self.time(), "robot_receiver_contact"))
+                self._last_distance_m = 0.0
+                self.min_robot_receiver_distance_m = 0.0
+
+    def _robot_receiver_distance(self) -> float:
+        """Smallest distance between any robot collision geom and the receiver [m], up
+        to 0.5 m. Pairs are screened by bounding spheres, nearest first, so only a few
+        exact distance queries run per call."""
+        m, d = self.model, self.data
+        xh = d.geom_xpos[self._hand_geoms]
+        xr = d.geom_xpos[self._robot_geoms]
+        lower = (np.linalg.norm(xh[:, None, :] - xr[None, :, :], axis=2)
+                 - m.geom_rbound[self._hand_geoms][:, None] - m.geom_rbound[self._robot_geoms][None, :])
+        best = 0.5
+        order = np.argsort(lower, axis=None)
+        ft = np.zeros(6)
+        for k in order[:40]:
+            i, j = divmod(int(k), lower.shape[1])
+            if lower[i, j] >= best:
+                break
+            dist = mujoco.mj_geomDistance(m, d, int(self._hand_geoms[i]), int(self._robot_geoms[j]), best, ft)
+            best = min(best, dist)
+        return max(0.0, float(best))
+
+    # ------------------------------------------------------------------ ground truth
+    def truth_T_world_tool(self) -> Array:
+        d = self.data
+        return make_T(d.xmat[self._tool_body].reshape(3, 3), d.xpos[self._tool_body])
+
+    def truth_T_world_tcp(self) -> Array:
+        d = self.data
+        return make_T(d.site_xmat[self._tcp_site].reshape(3, 3), d.site_xpos[self._tcp_site])
+
+    def truth_T_world_palm(self) -> Array:
+        return make_T(self.R_world_palm, self.p_world_palm)
+
+    def truth_palm_grasp_target(self) -> Array:
+        """Where the palm centre goes to hold the handle: against the handle's surface on
+        the side the palm faces, at the middle of the handle [m]."""
+        T = self.truth_T_world_tool()
+        R_pt = self._palm_orientation(T)
+        z = R_pt[:, 2]
+        c = T[:3, :3] @ self.handle.center + T[:3, 3]
+        Vw = self.handle.vertices @ T[:3, :3].T + T[:3, 3]
+        reach = float(np.max((Vw - c) @ (-z)))
+        return c - z * (reach + rx.PALM_HALF_EXTENTS[2] + 0.002)
+
+    def truth_presenting(self) -> bool:
+        """The receiver sees the tool being offered: the robot holds it, lifted at least
+        5 cm off the table, with the handle within ``reach_radius_m`` of the resting palm
+        (people reach for an object coming toward them, not for one across the table)."""
+        if not self.truth_robot_holding():
+            return False
+        T = self.truth_T_world_tool()
+        if float(T[2, 3]) < self.config.scene.table_height_m + 0.05:
+            return False
+        c = T[:3, :3] @ self.handle.center + T[:3, 3]
+        return float(np.linalg.norm(c - self.p_hand_rest)) < self.config.reach_radius_m
+
+    def truth_pad_tool_contacts(self) -> int:
+        d, m = self.data, self.model
+        n = 0
+        pads = set(self._pad_geoms.tolist())
+        for i in range(d.ncon):
+            g1, g2 = d.contact[i].geom1, d.contact[i].geom2
+            if (g1 in pads and g2 in self._tool_geoms) or (g2 in pads and g1 in self._tool_geoms):
+                n += 1
+        return n
+
+    def truth_finger_tool_contacts(self) -> list[tuple[str, Array]]:
+        """Contacts between any gripper geom and the tool: (tool geom name, world point)."""
+        d, m = self.data, self.model
+        out = []
+        for i in range(d.ncon):
+            con = d.contact[i]
+            g1, g2 = con.geom1, con.geom2
+            for a, b in ((g1, g2), (g2, g1)):
+                if a in self._tool_geoms and m.geom_bodyid[b] in self._robot_bodies:
+                    out.append((m.geom(a).name, con.pos.copy()))
+        return out
+
+    def truth_robot_holding(self) -> bool:
+        """Both pads touch the tool."""
+        d = self.data
+        left = set(self._pad_geoms[:2].tolist())
+        right = set(self._pad_geoms[2:].tolist())
+        l = r = False
+        for i in range(d.ncon):
+            g1, g2 = d.contact[i].geom1, d.contact[i].geom2
+            for a, b in ((g1, g2), (g2, g1)):
+                if b in self._tool_geoms:
+                    l |= a in left
+                    r |= a in right
+        return l and r
+
+    def truth_grip_force_n(self) -> float:
+        """Sum of the normal forces between the pads and the tool [N] / 2 (squeeze force)."""
+        d, m = self.data, self.model
+        total = 0.0
+        f6 = np.zeros(6)
+        pads = set(self._pad_geoms.tolist())
+        for i in range(d.ncon):
+            con = d.contact[i]
+            if (con.geom1 in pads and con.geom2 in self._tool_geoms) or (con.geom2 in pads and con.geom1 in self._tool_geoms):
+                mujoco.mj_contactForce(m, d, i, f6)
+                total += abs(f6[0])
+        return total / 2.0
+
+    def truth_receiver_load_n(self) -> Array:
+        """Force the receiver's hand exerts on the tool through the grasp (3,) [N], world."""
+        d, m = self.data, self.model
+        if not d.eq_active[self._weld]:
+            return np.zeros(3)
+        rows = np.where((d.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY) & (d.efc_id == self._weld))[0]
+        if len(rows) < 3:
+            return np.zeros(3)
+        return -d.efc_force[rows[:3]].copy()
+
+    def truth_receiver_holds(self) -> bool:
+        return bool(self.data.eq_active[self._weld])
+
+    def truth_tool_on_floor(self) -> bool:
+        return float(self.data.xpos[self._tool_body][2]) < self.config.scene.table_height_m - 0.1
+
+    def truth_tool_speed(self) -> float:
+        return float(np.linalg.norm(self.data.qvel[self.model.jnt_dofadr[self.model.joint("tool_free").id]:][:3]))
+
+    def close(self) -> None:
+        for r in self._renderers.values():
+            r.close()
+        self._renderers.clear()
+
+
+def tool_rest_T(tool: ToolModel, xy: tuple[float, float], yaw: float, table_height_m: float) -> Array:
+    """Resting pose of a tool lying z-up on the table at ``xy`` with ``yaw`` [rad]."""
+    zmin = float(tool.bounds_m()[0, 2])
+    return make_T(R_from_axis_angle([0, 0, 1], yaw), [xy[0], xy[1], table_height_m - zmin])
+
+
+__all__ = ["CellConfig", "HandleGeometry", "SimCell", "tool_rest_T", "quat_to_R"]

@@ -1,0 +1,255 @@
+"""The simulated receiver: a human hand proxy and the behaviour models that drive it.
+
+The hand is a kinematic (mocap) palm with four fingers and a thumb whose curl is
+driven by position actuators. Sizes follow adult anthropometry (palm breadth
+~85 mm, palm length ~100 mm, finger radius ~9 mm). The hand collides with the
+robot (so a touch is detected and counted) but not with the tool: it takes the
+tool through a weld constraint that is switched on when the hand has closed on
+the handle, and that constraint transmits real forces, so the robot's wrist
+sensor sees the load leave when the receiver lifts or pulls.
+
+Palm frame ``palm``: origin at the palm centre, z out of the palm (the palm
+normal), x from the wrist toward the finger tips, y toward the thumb side.
+
+A behaviour model is a small seeded state machine that turns what the receiver
+senses into where the palm should go and whether the hand closes; it runs every
+control tick.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from robot_handover.geometry import min_jerk
+
+Array = NDArray[np.float64]
+
+#: Hand proxy dimensions [m].
+PALM_HALF_EXTENTS = (0.050, 0.042, 0.013)  # length/2 (x), breadth/2 (y), thickness/2 (z)
+FINGER_RADIUS = 0.0085
+FINGER_LENGTHS = (0.075, 0.080, 0.075, 0.062)  # index, middle, ring, pinky
+THUMB_LENGTH = 0.060
+#: Finger curl at "closed" [rad] (about the finger base's y axis).
+CURL_CLOSED = 1.9
+
+
+@dataclass(frozen=True)
+class ReceiverSense:
+    """What the receiver perceives at time ``t``.
+
+    Attributes:
+        t: time [s]; p_world_palm: palm centre (3,) [m];
+        p_world_handle: centre of the presented handle (3,) [m], None before the robot
+            starts presenting; robot_holding: the robot's gripper still holds the tool;
+        tool_in_hand: the receiver's hand holds the tool (weld active).
+    """
+
+    t: float
+    p_world_palm: Array
+    p_world_handle: Array | None
+    robot_holding: bool
+    tool_in_hand: bool
+
+
+@dataclass(frozen=True)
+class ReceiverCommand:
+    """What the receiver does this tick.
+
+    Attributes:
+        p_world_palm_target: where the palm centre should be (3,) [m].
+        close_hand: close the fingers (and take the tool when on the handle).
+        pull_world: extra palm offset while holding the tool (3,) [m].
+        push_force_world_n: force applied to the robot's wrist (3,) [N] (perturbations).
+    """
+
+    p_world_palm_target: Array
+    close_hand: bool
+    pull_world: Array = field(default_factory=lambda: np.zeros(3))
+    push_force_world_n: Array = field(default_factory=lambda: np.zeros(3))
+
+
+class ReceiverBehaviour(Protocol):
+    """A receiver behaviour model, called every control tick."""
+
+    def reset(self, rng: np.random.Generator, p_world_palm_start: Array, p_world_handover: Array, t0: float) -> None: ...
+
+    def command(self, t: float, sense: ReceiverSense) -> ReceiverCommand: ...
+
+
+@dataclass(frozen=True)
+class ReachGraspPullConfig:
+    """The plain receiver: waits, reaches on a minimum-jerk profile, closes, takes, pulls.
+
+    Attributes:
+        reaction_s: (min, max) delay after the robot starts presenting [s].
+        reach_s: (min, max) duration of the minimum-jerk reach [s].
+        grasp_tol_m: palm-to-grasp-point distance under which the hand closes [m].
+        close_s: time to close the fingers [s].
+        lift_m: lift of the tool once held [m]; pull_m: pull toward the body [m].
+        take_s: duration of the take (lift + pull) [s] (003 §II-B: ~0.5 s).
+        withdraw_s: duration of the withdrawal with the tool [s].
+    """
+
+    reaction_s: tuple[float, float] = (0.2, 0.5)
+    reach_s: tuple[float, float] = (1.1, 1.6)
+    grasp_tol_m: float = 0.012
+    close_s: float = 0.3
+    lift_m: float = 0.02
+    pull_m: float = 0.03
+    take_s: float = 0.5
+    withdraw_s: float = 1.2
+
+
+class ReachGraspPull:
+    """Reach the presented handle, close on it, take the load by lifting and pulling,
+    then withdraw toward the body once the robot lets go.
+
+    The hand starts reaching when the robot starts presenting (``p_world_handle`` is
+    not None) plus a reaction time, and follows the handle as it moves.
+    """
+
+    def __init__(self, config: ReachGraspPullConfig = ReachGraspPullConfig(), toward_body: Array | None = None) -> None:
+        self.config = config
+        self.toward_body = np.array([0.0, 1.0, 0.0]) if toward_body is None else np.asarray(toward_body, float)
+        self.state = "wait"
+
+    def reset(self, rng: np.random.Generator, p_world_palm_start: Array, p_world_handover: Array, t0: float) -> None:
+        c = self.config
+        self.p_rest = np.asarray(p_world_palm_start, float).copy()
+        self.reaction_s = float(rng.uniform(*c.reaction_s))
+        self.reach_s = float(rng.uniform(*c.reach_s))
+        self.state = "wait"
+        self.t_state = t0
+        self.t_seen: float | None = None
+        self.p_from = self.p_rest.copy()
+        self.p_hold = self.p_rest.copy()
+
+    def _to(self, state: str, t: float) -> None:
+        self.state, self.t_state = state, t
+
+    def command(self, t: float, sense: ReceiverSense) -> ReceiverCommand:
+        c = self.config
+        zero = np.zeros(3)
+        if self.state == "wait":
+            if sense.p_world_handle is not None:
+                self.t_seen = t if self.t_seen is None else self.t_seen
+                if t - self.t_seen >= self.reaction_s:
+                    self.p_from = sense.p_world_palm.copy()
+                    self._to("reach", t)
+            return ReceiverCommand(self.p_rest, False)
+        if self.state == "reach":
+            target = sense.p_world_handle if sense.p_world_handle is not None else self.p_rest
+            s = (t - self.t_state) / self.reach_s
+            p = self.p_from + float(min_jerk(s)) * (target - self.p_from)
+            if s >= 1.0 and np.linalg.norm(sense.p_world_palm - target) < c.grasp_tol_m:
+                self._to("close", t)
+            return ReceiverCommand(p, False)
+        if self.state == "close":
+            target = sense.p_world_handle if sense.p_world_handle is not None else sense.p_world_palm
+            if sense.tool_in_hand:
+                self.p_hold = sense.p_world_palm.copy()
+                self._to("take", t)
+            return ReceiverCommand(target, True)
+        pull_dir = self.toward_body / np.linalg.norm(self.toward_body)
+        full_pull = np.array([0.0, 0.0, c.lift_m]) + c.pull_m * pull_dir
+        if self.state == "take":
+            s = float(min_jerk((t - self.t_state) / c.take_s))
+            if not sense.robot_holding:
+                self._to("withdraw", t)
+                self.p_from = sense.p_world_palm.copy()
+            return ReceiverCommand(self.p_hold, True, s * full_pull)
+        if self.state == "withdraw":
+            s = float(min_jerk((t - self.t_state) / c.withdraw_s))
+            p = self.p_from + s * (self.p_rest - self.p_from)
+            return ReceiverCommand(p, True, zero)
+        raise RuntimeError(f"unknown receiver state {self.state!r}")
+
+
+FINGERS = ("index", "middle", "ring", "pinky")
+#: Share of a finger's length in its three segments (proximal, middle, distal).
+SEGMENT_SHARES = (0.45, 0.30, 0.25)
+
+
+def segment_lengths() -> dict[str, float]:
+    """Length [m] of each finger segment body: ``thumb1..3``, ``index1..3``, ... ``pinky1..3``."""
+    out = {f"thumb{k + 1}": THUMB_LENGTH * SEGMENT_SHARES[k] for k in range(3)}
+    for f, L in zip(FINGERS, FINGER_LENGTHS):
+        out.update({f"{f}{k + 1}": L * SEGMENT_SHARES[k] for k in range(3)})
+    return out
+
+
+def _Ry(a: float) -> Array:
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def hand_chain(T_world_palm: Array, curl: float) -> tuple[Array, dict[str, Array]]:
+    """Keypoints (21, 3) and segment poses in the world for a palm pose and a curl
+    (see :func:`hand_chain_local`)."""
+    kp, frames = hand_chain_local(float(curl))
+    R_wp, p_wp = T_world_palm[:3, :3], T_world_palm[:3, 3]
+    return kp @ R_wp.T + p_wp, {n: T_world_palm @ T for n, T in frames.items()}
+
+
+_LOCAL_CACHE: dict[float, tuple[Array, dict[str, Array]]] = {}
+
+
+def hand_chain_local(curl: float) -> tuple[Array, dict[str, Array]]:
+    """Keypoints and segment frames of the hand proxy for a palm pose and a curl.
+
+    In the palm frame; cached per curl value (the curl moves in fixed steps).
+
+    Args:
+        curl: finger flexion [rad], 0 = flat, ``CURL_CLOSED`` = closed; each of the
+            three joints of a finger flexes by ``curl / 3`` toward the palm normal (+z).
+
+    Returns:
+        keypoints (21, 3) [m] in the world, MediaPipe order (0 wrist; thumb 1-4 CMC, MCP,
+        IP, tip; index 5-8, middle 9-12, ring 13-16, pinky 17-20: MCP, PIP, DIP, tip), and
+        the pose (4, 4) of every finger segment body (origin at its proximal joint, x along it).
+    """
+    if curl in _LOCAL_CACHE:
+        return _LOCAL_CACHE[curl]
+    hx, hy, _ = PALM_HALF_EXTENTS
+    lengths = segment_lengths()
+    kp = np.zeros((21, 3))
+    frames: dict[str, Array] = {}
+    kp[0] = [-hx, 0.0, 0.0]
+    # Flexion toward +z is a rotation about -y.
+    bend = _Ry(-curl / 3.0)
+    ys = np.linspace(0.75 * hy, -0.75 * hy, 4)
+    for f, (name, y) in enumerate(zip(FINGERS, ys)):
+        p = np.array([hx, y, 0.0])
+        R = np.eye(3)
+        kp[5 + 4 * f] = p
+        for k in range(3):
+            R = R @ bend
+            T = np.eye(4)
+            T[:3, :3], T[:3, 3] = R, p
+            frames[f"{name}{k + 1}"] = T
+            p = p + R[:, 0] * lengths[f"{name}{k + 1}"]
+            kp[6 + 4 * f + k] = p
+    # Thumb: from the palm's thumb-side edge, pointing forward-out, opposing the fingers.
+    p = np.array([-0.35 * hx, 0.9 * hy, 0.0])
+    R = _Rz(0.35) @ _Ry(-0.35)
+    kp[1] = p
+    for k in range(3):
+        R = R @ _Ry(-curl / 4.0)
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = R, p
+        frames[f"thumb{k + 1}"] = T
+        p = p + R[:, 0] * lengths[f"thumb{k + 1}"]
+        kp[2 + k] = p
+    if len(_LOCAL_CACHE) > 4096:
+        _LOCAL_CACHE.clear()
+    _LOCAL_CACHE[curl] = (kp, frames)
+    return kp, frames
+
+
+def _Rz(a: float) -> Array:
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
