@@ -1,1 +1,1 @@
-"""Studies that reproduce the papers\x27 experiments."""
+"""Studies that reproduce the papers' experiments as batch runs."""

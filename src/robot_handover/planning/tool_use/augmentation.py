@@ -10,7 +10,8 @@ The paper segments the stick with PCL's sample-consensus stick model. Here:
 * the **stick** is the longest run of bins along that axis whose width stays near the
   shaft's width (the head widens the silhouette; a plain stick or paddle is all stick);
 * ``l_T`` is the stick's bounding-box extent along the axis, ``w_T`` its extent across
-  it in the table plane (§III-G);
+  it in the table plane (§III-G), taken per 1 cm bin and the median over the stick's
+  bins (a single bounding box would include the head's first bin);
 * the **head** is the body beyond the stick's distal end; its centroid is the tool
   centre point (§III-C). A straight tool has no head: its distal ``head_fraction_straight``
   of the stick stands for it.
@@ -142,7 +143,9 @@ def segment_tool(cloud: ObjectCloud, config: StickConfig = StickConfig()) -> Too
     in_stick = (k >= b0) & (k <= b1)
     us, vs = u[in_stick], v[in_stick]
     length = float(us.max() - us.min())
-    w_t = float(np.quantile(vs, 0.98) - np.quantile(vs, 0.02))
+    # Width across the axis: the median bin width over the stick (robust to the bins where
+    # the head begins and to the handle's foot).
+    w_t = float(np.nanmedian(width[b0 : b1 + 1]))
     head = k > b1
     has_head = int(head.sum()) >= 20
     if not has_head:

@@ -68,7 +68,7 @@ class OPDConfig:
     cross_half_range_m: float = 0.18
     blur_m: float = 0.015
     peak_bin_m: float = 0.01
-    epsilon: float = 0.3
+    epsilon: float = 0.4
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,68 @@
+"""Functionality (eq 1 on OPD of skeletons) and augmentation (stick l_T, w_T) of candidate tools."""
+
+import numpy as np
+import pytest
+
+from robot_handover.geometry.transforms import R_from_axis_angle, make_T
+from robot_handover.planning.tool_use.augmentation import segment_tool
+from robot_handover.planning.tool_use.hand_feature import HAND_SKILLS, hand_feature
+from robot_handover.planning.tool_use.opd import OPDConfig, compute_opd, correlation, match_score, rasterise, skeleton_points
+from robot_handover.sim.tool_use.clouds import sample_cloud
+from robot_handover.sim.tool_use.tools import SHAPE_FOR_SKILL, e_fork, l_hook, paddle, plate, stick, t_pusher, u_pusher
+
+CFG = OPDConfig()
+
+
+def _score(tool, skill, seed=0):
+    rng = np.random.default_rng(seed)
+    T = make_T(R_from_axis_angle([0, 0, 1], rng.uniform(-0.5, 0.5)), [0.35, 0.45, 0.0])
+    seg = segment_tool(sample_cloud(tool, T, rng))
+    mask, o = rasterise(seg.uv_body, CFG.cell_m)
+    return match_score(hand_feature(skill).opd, compute_opd(skeleton_points(mask, o, CFG.cell_m), CFG), CFG), seg
+
+
+def test_correlation_eq1_bounds():
+    a = np.array([0.0, 1.0, 3.0, 1.0])
+    assert correlation(a, a) == pytest.approx(1.0)
+    assert correlation(a, -a) == pytest.approx(-1.0)
+    assert correlation(a, 2 * a + 5) == pytest.approx(1.0)
+    assert correlation(a, np.ones(4)) == 0.0
+
+
+def test_hand_features_from_gripper_meshes():
+    # Channel fist is rolled: its width across is the 2F-85's narrow side (75 mm), narrower
+    # than the open "U" (outer knuckles ~148 mm apart).
+    assert hand_feature("channel").width_m == pytest.approx(0.075, abs=0.005)
+    assert hand_feature("push_forward").width_m == pytest.approx(0.148, abs=0.01)
+    for s in HAND_SKILLS:
+        assert len(hand_feature(s).skeleton_uv) > 20
+
+
+TOOLS = [
+    l_hook("L", 0.35), l_hook("Lm", 0.45, side=1.0), u_pusher("U", 0.35), t_pusher("T", 0.35),
+    stick("I", 0.35), paddle("P", 0.35), plate("plate"), e_fork("E", 0.3),
+]
+
+
+@pytest.mark.parametrize("skill", sorted(HAND_SKILLS))
+def test_matching_shape_scores_above_threshold_and_above_every_other_shape(skill):
+    need = SHAPE_FOR_SKILL[skill]
+    scores = {t.name: _score(t, skill)[0] for t in TOOLS}
+    shape = {t.name: t.shape for t in TOOLS}
+    good = [n for n in scores if shape[n] == need]
+    bad = [n for n in scores if shape[n] != need]
+    assert all(scores[n].match for n in good), {n: scores[n].d for n in good}
+    assert min(scores[n].d for n in good) > max(scores[n].d for n in bad), {n: round(s.d, 2) for n, s in scores.items()}
+    assert not scores["plate"].match
+
+
+@pytest.mark.parametrize("tool", [stick("s", 0.3), paddle("p", 0.4), l_hook("l", 0.3), u_pusher("u", 0.45)])
+def test_stick_length_and_width_from_cloud(tool):
+    _, seg = _score(tool, "push_sideways", seed=3)
+    # l_T within 2.5 cm of the design (cloud noise 2 mm, 1 cm bins, the head's bar edge);
+    # w_T within 1.2 cm (noise spread at both edges).
+    assert seg.length_m == pytest.approx(tool.shaft_length_m, abs=0.025)
+    assert seg.width_m == pytest.approx(tool.shaft_width_m, abs=0.012)
+    assert seg.handle_found
+    # The grasp point is the handle's top (post foot at the tool origin, 13 cm high).
+    assert seg.p_world_grasp[2] == pytest.approx(0.13, abs=0.01)
