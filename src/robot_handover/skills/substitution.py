@@ -1,0 +1,373 @@
+"""Tool substitution: map a learned skill onto a novel tool (paper 000 §II-C, TRI-STAR [37]) (layer 4).
+
+Paper 000: "When aligning the objects for global features, the point cloud is
+stretched or compressed disproportionately along different axes so that the
+bounding boxes of the objects match. [...] When aligning the objects for local
+features, the functional part of the object is stretched or compressed
+proportionally so that the longest edges of the bounding boxes match. [...] The
+system chooses the substitution with a better matching result from these two."
+
+Implementation (Open3D registration, the library TRI-STAR itself uses):
+
+1. Normalise each cloud: centre on the mean, rotate onto its principal axes
+   (PCA, right-handed, longest first), centre the bounding box; *local* mode scales
+   proportionally so the longest box edge is 1; *global* mode scales the novel cloud
+   per axis so its box equals the source's (both with the source's longest edge 1).
+2. Try the 24 proper rotations that map box axes onto box axes (6 axis permutations x
+   4 sign patterns with determinant +1; TRI-STAR's "6 permutations x 4 flips"; the
+   improper half would mirror the tool, which no rigid substitution can do), each
+   refined by point-to-point ICP, plus one RANSAC-on-FPFH global registration refined
+   by ICP; voxel 0.02 on the normalised clouds (TRI-STAR's value).
+3. Score = mean of the two directed fitness values (fraction of each cloud's points
+   with a partner of the other within ``max_corr_factor`` x voxel) - symmetric, so a
+   small part lying inside a big one does not score 1. The best candidate of each mode
+   is kept; the better mode wins.
+4. The source contact area is carried over by nearest points in the aligned,
+   normalised space: every novel point within ``contact_radius`` of a source contact
+   point, and for each source contact point its nearest novel point (TRI-STAR uses a
+   Mahalanobis threshold of 1.0; a Euclidean radius in the normalised space is the
+   same idea without a covariance estimate per point).
+5. A substitution whose best score is below ``min_fitness`` is returned with
+   ``reliable=False``: callers must not use it silently (``skill_for`` raises).
+
+The result relates the frames: ``p_source = L @ p_novel + b`` (an affine map; L has
+the non-uniform scaling in global mode); its rotation part ``R_source_novel`` (polar
+decomposition of L) turns the learned start orientation into the novel tool's:
+``R_goal_novel = R_goal_source @ R_source_novel``.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+import open3d as o3d
+from numpy.typing import NDArray
+from scipy.spatial import cKDTree
+
+from robot_handover.geometry.transforms import make_T
+from robot_handover.skills.learn import MIN_TOOL_POINTS, tool_cloud
+from robot_handover.skills.types import TaskSkill
+from robot_handover.tools.model import ToolModel
+
+Array = NDArray[np.float64]
+
+GLOBAL = "global"
+LOCAL = "local"
+
+
+@dataclass(frozen=True)
+class SubstitutionConfig:
+    """Parameters of the substitution.
+
+    Attributes:
+        voxel: voxel size on the normalised clouds (TRI-STAR: 0.02).
+        max_corr_factor: ICP / fitness correspondence distance in voxels.
+        icp_iterations: ICP iterations per candidate.
+        use_ransac: add the RANSAC-on-FPFH candidate.
+        ransac_iterations: RANSAC iterations.
+        contact_radius: contact transfer radius on the normalised clouds.
+        min_fitness: below this best score a substitution is unreliable. Chosen from the
+            bench: matching tools score 0.75-1.0, a tool of another shape (a hammer for a
+            screwdriver's tip) about 0.5-0.65.
+        n_points: points sampled on a novel tool's surface.
+        seed: seed of sampling and RANSAC.
+    """
+
+    voxel: float = 0.02
+    max_corr_factor: float = 2.0
+    icp_iterations: int = 30
+    use_ransac: bool = True
+    ransac_iterations: int = 20000
+    contact_radius: float = 0.03
+    min_fitness: float = 0.6
+    n_points: int = 2000
+    seed: int = 0
+
+
+@dataclass(frozen=True, eq=False)
+class Substitution:
+    """A learned skill's source tool aligned with a novel tool.
+
+    Attributes:
+        tool_name: the novel tool.
+        alignment: "global" or "local" (the winner).
+        fitness: its score in [0, 1] (see module docstring).
+        scores: best score of each mode that ran, e.g. {"global": 0.8, "local": 0.9}.
+        reliable: fitness >= the configured threshold.
+        L_source_novel: linear part (3, 3) of the map novel tool frame -> source tool frame.
+        b_source_novel: its offset (3,) [m].
+        R_source_novel: rotation part of L (3, 3).
+        novel_points_tool: the novel cloud (N, 3) [m], novel tool frame.
+        novel_part_index: part index of each novel point (N,), -1 where unknown.
+        contact_indices: indices (M,) of the transferred contact area in the novel cloud.
+        min_fitness: the threshold used.
+    """
+
+    tool_name: str
+    alignment: str
+    fitness: float
+    scores: dict[str, float]
+    reliable: bool
+    L_source_novel: Array
+    b_source_novel: Array
+    R_source_novel: Array
+    novel_points_tool: Array
+    novel_part_index: NDArray[np.int64]
+    contact_indices: NDArray[np.int64]
+    min_fitness: float
+
+    @property
+    def contact_points_tool(self) -> Array:
+        """The transferred contact area (M, 3) [m] in the novel tool's frame."""
+        return self.novel_points_tool[self.contact_indices]
+
+    @property
+    def contact_center_tool(self) -> Array:
+        """Centre of the bounding box of the transferred contact area (3,) [m]."""
+        p = self.contact_points_tool
+        return 0.5 * (p.min(axis=0) + p.max(axis=0))
+
+
+def _box_rotations() -> list[Array]:
+    """The 24 proper rotations mapping coordinate axes onto coordinate axes."""
+    out = []
+    for perm in itertools.permutations(range(3)):
+        for signs in itertools.product((1.0, -1.0), repeat=3):
+            G = np.zeros((3, 3))
+            for i, j in enumerate(perm):
+                G[i, j] = signs[i]
+            if np.linalg.det(G) > 0:
+                out.append(G)
+    return out
+
+
+_ROTATIONS = _box_rotations()
+
+
+def _pca_frame(P: Array) -> tuple[Array, Array, Array]:
+    """(R (3, 3) principal axes as columns, right-handed, longest first; centre (3,) of the
+    box in world; box extents (3,))."""
+    m = P.mean(axis=0)
+    w, V = np.linalg.eigh(np.cov((P - m).T))
+    R = V[:, np.argsort(w)[::-1]]
+    if np.linalg.det(R) < 0:
+        R[:, 2] *= -1
+    Q = (P - m) @ R
+    lo, hi = Q.min(axis=0), Q.max(axis=0)
+    c = m + R @ ((lo + hi) / 2)
+    return R, c, hi - lo
+
+
+def _normaliser(P: Array, scale: Array) -> Array:
+    """4x4 affine: p -> diag(scale) R^T (p - c) with the PCA frame of P."""
+    R, c, _ = _pca_frame(P)
+    A = np.eye(4)
+    A[:3, :3] = np.diag(scale) @ R.T
+    A[:3, 3] = -A[:3, :3] @ c
+    return A
+
+
+def _apply(A: Array, P: Array) -> Array:
+    return P @ A[:3, :3].T + A[:3, 3]
+
+
+def _pcd(P: Array) -> o3d.geometry.PointCloud:
+    pc = o3d.geometry.PointCloud()
+    pc.points = o3d.utility.Vector3dVector(np.ascontiguousarray(P, dtype=float))
+    return pc
+
+
+def _fitness(A: Array, B: Array, d: float, tA: cKDTree | None = None, tB: cKDTree | None = None) -> float:
+    tA = tA or cKDTree(A)
+    tB = tB or cKDTree(B)
+    fa = float(np.mean(np.isfinite(tB.query(A, distance_upper_bound=d)[0])))
+    fb = float(np.mean(np.isfinite(tA.query(B, distance_upper_bound=d)[0])))
+    return 0.5 * (fa + fb)
+
+
+def _register(src_norm: Array, nov_norm: Array, nov_per_candidate: list[Array], cfg: SubstitutionConfig) -> tuple[Array, float]:
+    """Best 4x4 map (on top of the candidate's pre-map) from normalised novel to normalised source.
+
+    Args:
+        src_norm: normalised source cloud (N, 3).
+        nov_norm: normalised novel cloud (M, 3) (RANSAC candidate input).
+        nov_per_candidate: for each pre-map candidate, the novel cloud after it.
+
+    Returns:
+        (index of the winning candidate (len(nov_per_candidate) for RANSAC), 4x4 refinement), score.
+    """
+    v = cfg.voxel
+    d = cfg.max_corr_factor * v
+    tgt = _pcd(src_norm).voxel_down_sample(v)
+    tgt_np = np.asarray(tgt.points)
+    t_tree = cKDTree(tgt_np)
+    crit = o3d.pipelines.registration.ICPConvergenceCriteria(max_iteration=cfg.icp_iterations)
+    est = o3d.pipelines.registration.TransformationEstimationPointToPoint()
+    best = (-1.0, 0, np.eye(4))
+    inputs = list(nov_per_candidate)
+    ransac_T = None
+    if cfg.use_ransac:
+        src_d = _pcd(nov_norm).voxel_down_sample(v)
+        for pc in (src_d, tgt):
+            pc.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=2 * v, max_nn=30))
+        feat = [
+            o3d.pipelines.registration.compute_fpfh_feature(pc, o3d.geometry.KDTreeSearchParamHybrid(radius=5 * v, max_nn=100))
+            for pc in (src_d, tgt)
+        ]
+        o3d.utility.random.seed(cfg.seed)
+        res = o3d.pipelines.registration.registration_ransac_based_on_feature_matching(
+            src_d, tgt, feat[0], feat[1], True, 1.5 * v, est, 3,
+            [o3d.pipelines.registration.CorrespondenceCheckerBasedOnDistance(1.5 * v)],
+            o3d.pipelines.registration.RANSACConvergenceCriteria(cfg.ransac_iterations, 0.999),
+        )
+        ransac_T = np.asarray(res.transformation)
+        inputs.append(_apply(ransac_T, nov_norm))
+    for k, P in enumerate(inputs):
+        src = _pcd(P).voxel_down_sample(v)
+        r = o3d.pipelines.registration.registration_icp(src, tgt, d, np.eye(4), est, crit)
+        T = np.asarray(r.transformation)
+        score = _fitness(_apply(T, np.asarray(src.points)), tgt_np, d, tB=t_tree)
+        if score > best[0]:
+            best = (score, k, T @ (ransac_T if (ransac_T is not None and k == len(inputs) - 1) else np.eye(4)))
+    return (best[1], best[2]), best[0]
+
+
+def _align(
+    src: Array, nov: Array, mode: str, cfg: SubstitutionConfig
+) -> tuple[Array, float, Array, Array]:
+    """Align ``nov`` onto ``src`` (both (·, 3) tool-frame clouds) in ``mode``.
+
+    Returns:
+        M (4, 4) affine map novel tool frame -> source tool frame, score,
+        N_s (4, 4) source normaliser, and the 4x4 map novel tool frame -> source normalised.
+    """
+    _, _, ext_s = _pca_frame(src)
+    _, _, ext_n = _pca_frame(nov)
+    s_s = 1.0 / ext_s.max()
+    N_s = _normaliser(src, np.full(3, s_s))
+    src_n = _apply(N_s, src)
+    N_n = _normaliser(nov, np.full(3, 1.0 / ext_n.max()))
+    nov_n = _apply(N_n, nov)
+    pre = []
+    for G in _ROTATIONS:
+        A = np.eye(4)
+        A[:3, :3] = G
+        if mode == GLOBAL:
+            e = np.abs(G) @ (ext_n / ext_n.max())  # novel box extents after G
+            A[:3, :3] = np.diag((ext_s * s_s) / np.maximum(e, 1e-9)) @ G
+        pre.append(A)
+    (k, T), score = _register(src_n, nov_n, [_apply(A, nov_n) for A in pre], cfg)
+    pre_k = pre[k] if k < len(pre) else np.eye(4)
+    to_src_norm = T @ pre_k @ N_n
+    M = np.linalg.inv(N_s) @ to_src_norm
+    return M, score, N_s, to_src_norm
+
+
+def substitute(
+    skill: TaskSkill,
+    tool: ToolModel | None = None,
+    cfg: SubstitutionConfig | None = None,
+    points_tool: Array | None = None,
+    part_index: NDArray[np.int64] | None = None,
+    part_roles: tuple[str, ...] | None = None,
+    tool_name: str | None = None,
+) -> Substitution:
+    """Align the skill's source tool with a novel tool and carry the contact area over.
+
+    Give either ``tool`` (its surface is sampled) or a cloud ``points_tool`` (N, 3) [m]
+    with optional ``part_index`` (N,) and ``part_roles`` (one role per part index), e.g.
+    a Workshop tool's labelled cloud.
+
+    Raises:
+        ValueError: neither a tool nor a cloud, or a cloud with fewer than MIN_TOOL_POINTS
+            points, or a tool mesh too small to sample.
+    """
+    cfg = cfg or SubstitutionConfig()
+    if points_tool is None:
+        if tool is None:
+            raise ValueError("substitute needs a novel tool or its point cloud (points_tool)")
+        points_tool, part_index = tool_cloud(tool, cfg.n_points, cfg.seed)
+        part_roles = tuple(p.role for p in tool.parts)
+    P = np.asarray(points_tool, dtype=float)
+    if P.ndim != 2 or P.shape[1] != 3 or not np.all(np.isfinite(P)):
+        raise ValueError(f"novel tool cloud must be a finite (N, 3) array, got shape {P.shape}")
+    if len(P) < MIN_TOOL_POINTS:
+        raise ValueError(f"novel tool cloud has {len(P)} points; need at least {MIN_TOOL_POINTS} for a substitution")
+    if part_index is None:
+        part_index = -np.ones(len(P), dtype=np.int64)
+    part_index = np.asarray(part_index, dtype=np.int64)
+    name = tool_name or (tool.name if tool is not None else "cloud")
+    src = skill.source_points_tool
+
+    results: dict[str, tuple[Array, float, Array, Array]] = {GLOBAL: _align(src, P, GLOBAL, cfg)}
+    src_func = skill.functional_mask
+    nov_func = (
+        np.asarray([part_roles[i] == "functional" if i >= 0 else False for i in part_index])
+        if part_roles is not None
+        else np.zeros(len(P), dtype=bool)
+    )
+    if src_func.sum() >= MIN_TOOL_POINTS // 4 and nov_func.sum() >= MIN_TOOL_POINTS // 4:
+        results[LOCAL] = _align(src[src_func], P[nov_func], LOCAL, cfg)
+    scores = {k: float(v[1]) for k, v in results.items()}
+    mode = max(scores, key=scores.get)
+    M, score, N_s, to_src_norm = results[mode]
+
+    # Contact transfer in the aligned, normalised source space.
+    nov_in = _apply(to_src_norm, P)
+    c_src = _apply(N_s, skill.contact_area.points_tool)
+    tree = cKDTree(nov_in)
+    near = tree.query_ball_point(c_src, r=cfg.contact_radius)
+    idx = set(int(i) for lst in near for i in lst)
+    idx.update(int(i) for i in tree.query(c_src)[1])
+    contact = np.array(sorted(idx), dtype=np.int64)
+
+    L, b = M[:3, :3], M[:3, 3]
+    U, _, Vt = np.linalg.svd(L)
+    R = U @ Vt
+    if np.linalg.det(R) < 0:  # cannot happen for the proper candidates; kept as a guard
+        U[:, -1] *= -1
+        R = U @ Vt
+    return Substitution(
+        tool_name=name,
+        alignment=mode,
+        fitness=float(score),
+        scores=scores,
+        reliable=bool(score >= cfg.min_fitness),
+        L_source_novel=L,
+        b_source_novel=b,
+        R_source_novel=R,
+        novel_points_tool=P,
+        novel_part_index=part_index,
+        contact_indices=contact,
+        min_fitness=cfg.min_fitness,
+    )
+
+
+def identity_substitution(skill: TaskSkill) -> Substitution:
+    """The source tool itself (no alignment): its own contact area, fitness 1."""
+    return Substitution(
+        tool_name=skill.source_tool,
+        alignment="identity",
+        fitness=1.0,
+        scores={"identity": 1.0},
+        reliable=True,
+        L_source_novel=np.eye(3),
+        b_source_novel=np.zeros(3),
+        R_source_novel=np.eye(3),
+        novel_points_tool=skill.source_points_tool,
+        novel_part_index=skill.source_part_index,
+        contact_indices=skill.contact_area.indices,
+        min_fitness=0.0,
+    )
+
+
+def novel_start_pose(skill: TaskSkill, sub: Substitution) -> Array:
+    """The novel tool's start-of-use pose in the goal frame (4, 4): the learned start
+    orientation turned by the substitution, placed so the novel contact centre is where
+    the source contact centre was."""
+    T_gs = skill.contact_pose_class.T_goal_tool_start
+    R = T_gs[:3, :3] @ sub.R_source_novel
+    p_goal_contact = T_gs[:3, :3] @ skill.contact_area.center_tool + T_gs[:3, 3]
+    return make_T(R, p_goal_contact - R @ sub.contact_center_tool)
