@@ -1,0 +1,278 @@
+"""Human-inspired release: grip force follows the load, let go on a slight pull (paper 003 §III).
+
+During the transfer the robot's grip force ``f_G`` decreases linearly with the
+load force ``f_L`` it still carries, from ``(f_L0, f_G0)`` to the zero-load grip
+``f_ZLG`` (eq 1, slope ``m = (f_G0 − f_ZLG)/f_L0``); the object is let go
+completely once ``f_L`` drops below ``ε < 0``, i.e. once the receiver pulls
+slightly. While the hand's acceleration exceeds a threshold (a bump, a
+collision), the grip is held as it is and no release happens (flow chart, Fig. 4).
+
+The controller implements the release seam of the episode: it sees only
+:class:`ReleaseInputs` and returns :class:`ReleaseCommand`; load sensing
+(:mod:`robot_handover.control.load_estimation`) and grip actuation
+(:mod:`robot_handover.control.grip_actuation`) are plugged in, so the same
+controller runs on a wrist force sensor or on a joint's position error, and on a
+force-controlled or a position-commanded compliant gripper. ``ReleaseInputs`` and
+``ReleaseCommand`` are the seam's types from :mod:`robot_handover.control.parts`
+(re-exported here).
+
+Fail safe: a load signal that is NaN or saturated holds the grip (never a
+release) and reports the fault in :attr:`ReleaseCommand.fault`; the fault latches
+until the next :meth:`GripForceRelease.reset`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Any
+
+__all__ = ["GripForceRelease", "GripForceReleaseConfig", "ReleaseCommand", "ReleaseInputs", "min_grip_force_n"]
+
+import numpy as np
+from numpy.typing import NDArray
+
+from robot_handover.control.grip_actuation import GripActuator
+from robot_handover.control.load_estimation import G, LoadEstimator, LoadSignalFault
+from robot_handover.control.parts import ReleaseCommand, ReleaseInputs
+
+Array = NDArray[np.float64]
+
+
+def min_grip_force_n(mass_kg: float, friction_mu: float, safety_factor: float, n_contacts: int = 2) -> float:
+    """Smallest normal force per pad that holds the weight, times a safety factor [N].
+
+    Two-finger grasp with the object hanging between the pads: friction on both pads
+    carries the weight, ``2 μ f_G ≥ m g``, so ``f_G = m g SF / (2 μ)``.
+    """
+    if not (math.isfinite(mass_kg) and mass_kg > 0):
+        raise ValueError(f"mass_kg={mass_kg!r} must be a positive mass in kg")
+    if not (math.isfinite(friction_mu) and friction_mu > 0):
+        raise ValueError(f"friction_mu={friction_mu!r} must be > 0")
+    if not (math.isfinite(safety_factor) and safety_factor >= 1.0):
+        raise ValueError(f"safety_factor={safety_factor!r} must be >= 1")
+    if n_contacts < 1:
+        raise ValueError(f"n_contacts={n_contacts!r} must be >= 1")
+    return mass_kg * G * safety_factor / (n_contacts * friction_mu)
+
+
+@dataclass(frozen=True)
+class GripForceReleaseConfig:
+    """Parameters of the grip-force release controller (003 §III, §VI-A).
+
+    The defaults are the experiment's values (§VI-A); :meth:`human` gives the values
+    measured in human-to-human handovers (§III-A).
+
+    Attributes:
+        f_zlg_n: zero-load grip force ``f_ZLG`` [N], held while the load is between 0 and
+            ε. Experiment 2 N; humans 2.3 ± 1.7 N.
+        epsilon_n: release threshold ``ε`` [N], negative: the slight pull that triggers
+            the release. Experiment −0.4 N. Ignored when ``epsilon_fraction_of_weight``
+            is set.
+        epsilon_fraction_of_weight: ``|ε|`` as a fraction of the object's weight (humans:
+            0.0236, §III-A), or None to use ``epsilon_n``.
+        friction_mu: friction coefficient between pads and object assumed for ``f_G0``
+            (rubber pads on plastic or steel; 003 added rubber pads for friction).
+        safety_factor: margin on the minimum grip against slip for ``f_G0``. 003's
+            HRP4R used 10 N for a 4 N bottle (``SF/μ = 5``); 2 with μ = 0.8 is a common
+            industrial margin.
+        f_g0_n: ``f_G0`` [N] directly, or None to derive it from mass, μ and SF.
+        f_max_n: largest grip the controller commands [N] (when the measured load
+            exceeds ``f_L0``, e.g. from inertia, the line of eq 1 is extended up to it).
+        accel_guard: hold the grip while the hand accelerates hard (Fig. 4).
+        accel_threshold_mps2: acceleration threshold ``a`` [m/s^2]. 003 does not give a
+            value; 3 m/s^2 lies above a 1.3 s minimum-jerk transport (peak about
+            1.5 m/s^2) and well below a bump.
+        accel_hold_s: the guard stays on this long after the last sample above the
+            threshold [s]. Not in 003's flow chart: the low-pass filtered load lags the
+            acceleration and rings after an impact, so without a hold-off the release
+            could fire on the filtered bump just after the acceleration subsides.
+    """
+
+    f_zlg_n: float = 2.0
+    epsilon_n: float = -0.4
+    epsilon_fraction_of_weight: float | None = None
+    friction_mu: float = 0.8
+    safety_factor: float = 2.0
+    f_g0_n: float | None = None
+    f_max_n: float = 60.0
+    accel_guard: bool = True
+    accel_threshold_mps2: float = 3.0
+    accel_hold_s: float = 0.25
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.f_zlg_n) and self.f_zlg_n > 0):
+            raise ValueError(f"f_zlg_n={self.f_zlg_n!r} must be a positive force in N (003: 2 N, humans 2.3 N)")
+        if self.epsilon_fraction_of_weight is None:
+            if not (math.isfinite(self.epsilon_n) and self.epsilon_n < 0):
+                raise ValueError(
+                    f"epsilon_n={self.epsilon_n!r} must be < 0 N (a pull; 003 uses -0.4 N): "
+                    "epsilon >= 0 would release while the robot still carries load"
+                )
+        elif not (math.isfinite(self.epsilon_fraction_of_weight) and 0 < self.epsilon_fraction_of_weight < 1):
+            raise ValueError(
+                f"epsilon_fraction_of_weight={self.epsilon_fraction_of_weight!r} must lie in (0, 1) "
+                "(|epsilon| as a fraction of the weight; humans 0.0236)"
+            )
+        if not (math.isfinite(self.friction_mu) and self.friction_mu > 0):
+            raise ValueError(f"friction_mu={self.friction_mu!r} must be > 0")
+        if not (math.isfinite(self.safety_factor) and self.safety_factor >= 1):
+            raise ValueError(f"safety_factor={self.safety_factor!r} must be >= 1")
+        if self.f_g0_n is not None and not (math.isfinite(self.f_g0_n) and self.f_g0_n >= self.f_zlg_n):
+            raise ValueError(f"f_g0_n={self.f_g0_n!r} must be >= f_zlg_n={self.f_zlg_n!r} N")
+        if not (math.isfinite(self.f_max_n) and self.f_max_n > self.f_zlg_n):
+            raise ValueError(f"f_max_n={self.f_max_n!r} must exceed f_zlg_n={self.f_zlg_n!r} N")
+        if not (math.isfinite(self.accel_threshold_mps2) and self.accel_threshold_mps2 > 0):
+            raise ValueError(f"accel_threshold_mps2={self.accel_threshold_mps2!r} must be > 0 m/s^2")
+        if not (math.isfinite(self.accel_hold_s) and self.accel_hold_s >= 0):
+            raise ValueError(f"accel_hold_s={self.accel_hold_s!r} must be >= 0 s")
+
+    @classmethod
+    def experiment(cls, **overrides: Any) -> "GripForceReleaseConfig":
+        """003 §VI-A: ``f_ZLG = 2 N``, ``ε = −0.4 N``."""
+        return replace(cls(), **overrides)
+
+    @classmethod
+    def human(cls, **overrides: Any) -> "GripForceReleaseConfig":
+        """003 §III-A (human givers): ``f_ZLG = 2.3 N``, ``|ε| = 2.36 %`` of the weight."""
+        return replace(cls(f_zlg_n=2.3, epsilon_fraction_of_weight=0.0236), **overrides)
+
+    def epsilon_for(self, weight_n: float) -> float:
+        """``ε`` [N] for an object of weight ``weight_n`` [N]."""
+        if self.epsilon_fraction_of_weight is None:
+            return self.epsilon_n
+        return -self.epsilon_fraction_of_weight * weight_n
+
+    def f_g0_for(self, mass_kg: float) -> float:
+        """``f_G0`` [N] for an object of mass ``mass_kg`` (never below ``f_ZLG``)."""
+        if self.f_g0_n is not None:
+            return self.f_g0_n
+        # A light object needs less than f_ZLG against slip; the line of eq 1 is then flat.
+        return max(min_grip_force_n(mass_kg, self.friction_mu, self.safety_factor), self.f_zlg_n)
+
+
+@dataclass
+class _State:
+    weight_n: float = 0.0
+    f_g0_n: float = 0.0
+    slope: float = 0.0
+    epsilon_n: float = -0.4
+    f_g_n: float = 0.0
+    load_n: float = float("nan")
+    released: bool = False
+    t_release: float | None = None
+    fault: str | None = None
+    t_last_accel: float = -math.inf
+    guarded: bool = False
+
+
+class GripForceRelease:
+    """The 003 controller behind the release seam.
+
+    Args:
+        config: the parameters.
+        load_estimator: where ``f_L`` comes from (wrist sensor, joint torque, joint error).
+        actuator: how ``f_G`` reaches the gripper (force limit, or finger position).
+    """
+
+    def __init__(self, config: GripForceReleaseConfig, load_estimator: LoadEstimator, actuator: GripActuator) -> None:
+        self.config = config
+        self.load_estimator = load_estimator
+        self.actuator = actuator
+        self._s = _State()
+
+    @property
+    def name(self) -> str:
+        guard = "" if self.config.accel_guard else "-noguard"
+        return f"gripforce{guard}/{self.load_estimator.name}/{self.actuator.name}"
+
+    def reset(self, tool_mass_kg: float, t0: float) -> None:
+        """Start a transfer: the robot holds ``tool_mass_kg`` at rest at time ``t0`` [s]."""
+        c = self.config
+        f_g0 = c.f_g0_for(tool_mass_kg)
+        weight = tool_mass_kg * G
+        self._s = _State(
+            weight_n=weight,
+            f_g0_n=f_g0,
+            slope=(f_g0 - c.f_zlg_n) / weight,  # eq 1 with f_L0 = the weight
+            epsilon_n=c.epsilon_for(weight),
+            f_g_n=f_g0,
+            t_last_accel=-math.inf,
+        )
+        self.load_estimator.reset(weight)
+        self.actuator.reset(f_g0)
+
+    # Read-only diagnostics for records and plots.
+    @property
+    def load_n(self) -> float:
+        """The last load estimate ``f_L`` [N] (NaN before the first step or on a fault)."""
+        return self._s.load_n
+
+    @property
+    def grip_n(self) -> float:
+        """The grip force ``f_G`` [N] last commanded (0 after the release)."""
+        return 0.0 if self._s.released else self._s.f_g_n
+
+    @property
+    def guarded(self) -> bool:
+        """True while the acceleration guard holds the grip."""
+        return self._s.guarded
+
+    @property
+    def t_release(self) -> float | None:
+        """When the controller let go [s], or None."""
+        return self._s.t_release
+
+    @property
+    def f_g0_n(self) -> float:
+        """``f_G0`` of this transfer [N]."""
+        return self._s.f_g0_n
+
+    @property
+    def epsilon_n(self) -> float:
+        """``ε`` of this transfer [N]."""
+        return self._s.epsilon_n
+
+    def grip_for_load(self, f_l_n: float) -> float:
+        """Eq 1 / Fig. 2: ``f_G = f_ZLG + m max(f_L, 0)``, capped at ``f_max_n`` [N]."""
+        s = self._s
+        return min(self.config.f_zlg_n + s.slope * max(f_l_n, 0.0), self.config.f_max_n)
+
+    def _hold(self, fault: str | None) -> ReleaseCommand:
+        close, limit = self.actuator.command(self._s.f_g_n)
+        return ReleaseCommand(close=close, force_limit_n=limit, released=False, fault=fault)
+
+    def step(self, inp: ReleaseInputs) -> ReleaseCommand:
+        """One control period: the grip for the load now, or the release."""
+        s, c = self._s, self.config
+        if s.released:
+            close, limit = self.actuator.open()
+            return ReleaseCommand(close=close, force_limit_n=limit, released=True)
+        if s.fault is not None:
+            return self._hold(s.fault)
+        try:
+            f_l = self.load_estimator.update(inp)
+        except LoadSignalFault as exc:
+            s.fault = f"load signal fault, holding the grip: {exc}"
+            s.load_n = float("nan")
+            return self._hold(s.fault)
+        s.load_n = f_l
+        accel = np.asarray(inp.tcp_accel_world, dtype=float)
+        a_norm = float(np.sqrt(accel @ accel))
+        if c.accel_guard:
+            if not math.isfinite(a_norm):
+                s.fault = f"acceleration signal is not finite at t={inp.t:.3f} s, holding the grip"
+                return self._hold(s.fault)
+            if a_norm > c.accel_threshold_mps2:
+                s.t_last_accel = inp.t
+            s.guarded = inp.t - s.t_last_accel < c.accel_hold_s
+            if s.guarded:
+                return self._hold(None)  # Fig. 4: acceleration out of bounds -> keep holding
+        if f_l < s.epsilon_n:
+            s.released = True
+            s.t_release = inp.t
+            close, limit = self.actuator.open()
+            return ReleaseCommand(close=close, force_limit_n=limit, released=True)
+        s.f_g_n = self.grip_for_load(f_l)
+        close, limit = self.actuator.command(s.f_g_n)
+        return ReleaseCommand(close=close, force_limit_n=limit, released=False)
