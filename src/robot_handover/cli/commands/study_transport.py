@@ -6,7 +6,6 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from dataclasses import replace
 from pathlib import Path
 
 EXAMPLES = """examples:
@@ -73,7 +72,6 @@ def run(args) -> int:
         seed=args.seed,
         follower=args.follower,
     )
-    cfg = replace(cfg)
     out = args.out or Path("runs") / time.strftime("study_transport_%Y%m%d_%H%M%S")
     t0 = time.perf_counter()
 
