@@ -20,8 +20,11 @@ positions with quantisation. The receiver's measured load gets sensor noise and
 is analysed with a zero-phase low-pass, as a recorded signal would be.
 
 Scenarios: a normal transfer at the handover pose; a late receiver (grasps
-1.5 s after the reach ended); a bump: the transport moves the tool across a
-bar that its lower end strikes on the way (then the receiver comes as usual).
+1.5 s after the reach ended); a bump: halfway through a 1 s transport the tool's
+lower end knocks against an obstacle (a padded bar that comes into its way
+from below for 80 ms, as when the tool catches an edge or a passer-by's arm;
+kinematic, so the knock is the same for every policy); then the receiver comes
+as usual.
 
 Gripper modes: ``"force"`` (pads pushed by force actuators with a 20 ms lag,
 the force-controlled gripper) or ``"compliant"`` (pads on stiff-ish position
@@ -171,7 +174,10 @@ class BenchConfig:
             (the actuator's nominal value differs, as a real finger's would).
         force_lag_s: time constant of the force gripper's force response [s].
         transport_s: transport duration in the bump scenario [s] (002: ~1.3 s).
-        bump_overlap_m: how far the tool's lower end reaches below the bar's top [m].
+        bump_overlap_m: how far the obstacle reaches above the tool's lower end at the
+            height of the bump [m].
+        bump_at_phase: when the bump happens, as a phase of the transport in [0, 1].
+        bump_duration_s: how long the obstacle is in the tool's way [s].
         run_after_reach_s: simulated time after the reach [s].
         timestep_s: physics step [s]; two per control period.
         fault_at_s: inject a wrist-force fault this long after the reach [s], or None.
@@ -186,7 +192,9 @@ class BenchConfig:
     compliant_stiffness_n_per_m: float = 1800.0
     force_lag_s: float = 0.02
     transport_s: float = 1.0
-    bump_overlap_m: float = 0.004
+    bump_overlap_m: float = 0.006
+    bump_at_phase: float = 0.5
+    bump_duration_s: float = 0.08
     run_after_reach_s: float = 3.0
     timestep_s: float = 0.001
     fault_at_s: float | None = None
@@ -248,14 +256,13 @@ P_TCP_TRANSPORT_START = np.array([0.27, 0.0, 0.95])
 # ----------------------------------------------------------------------------- scene
 
 
-def _bump_bar_pos(cfg: BenchConfig) -> tuple[Array, float]:
-    """Where the bar sits so that the tool's lower front edge strikes it mid-transport."""
-    radius = 0.01
+def _bump_geometry(cfg: BenchConfig) -> tuple[float, float, float, float]:
+    """The obstacle's ``(x, z_park, z_hit, radius)`` [m]: under the tool's lower end mid-transport."""
+    radius = 0.012
     p_goal = fk_tcp(Q_HANDOVER)
-    x_hit = P_TCP_TRANSPORT_START[0] + 0.45 * (p_goal[0] - P_TCP_TRANSPORT_START[0])
+    x = P_TCP_TRANSPORT_START[0] + float(min_jerk(cfg.bump_at_phase)) * (p_goal[0] - P_TCP_TRANSPORT_START[0])
     z_bottom = p_goal[2] + OBJECT_TOP_ABOVE_TCP_M - 2 * OBJECT_HALF[2]
-    z_top = z_bottom + cfg.bump_overlap_m
-    return np.array([x_hit + OBJECT_HALF[0] + radius, 0.0, z_top - radius]), radius
+    return x, z_bottom - 0.015 - radius, z_bottom + cfg.bump_overlap_m - radius, radius
 
 
 def build_bench_xml(cfg: BenchConfig, with_object: bool = True) -> str:
@@ -293,10 +300,11 @@ def build_bench_xml(cfg: BenchConfig, with_object: bool = True) -> str:
     </body>"""
     bar = ""
     if cfg.scenario == "bump":
-        p_bar, r = _bump_bar_pos(cfg)
+        x, z_park, _, r = _bump_geometry(cfg)
         bar = (
-            f'<geom name="bump_bar" type="capsule" fromto="{p_bar[0]} -0.15 {p_bar[2]} {p_bar[0]} 0.15 {p_bar[2]}" '
-            f'size="{r}" friction="0.4 0.005 0.0001" rgba="0.3 0.3 0.8 1"/>'
+            f'<body name="obstacle" mocap="true" pos="{x} 0 {z_park}">'
+            f'<geom name="bump_bar" type="capsule" fromto="0 -0.1 0 0 0.1 0" size="{r}" '
+            f'solref="0.01 1" friction="0.4 0.005 0.0001" rgba="0.3 0.3 0.8 1"/></body>'
         )
     return f"""
 <mujoco model="transfer_bench">
@@ -598,6 +606,19 @@ class TransferBench:
                 return True
         return False
 
+    def _object_at_handover(self) -> bool:
+        """The receiver only grasps an object that is still held out (not one on the floor)."""
+        p_expected = fk_tcp(Q_HANDOVER)[2] + OBJECT_TOP_ABOVE_TCP_M - OBJECT_HALF[2]
+        return abs(float(self.data.xipos[self._obj, 2]) - p_expected) < 0.05
+
+    def _move_obstacle(self, t_since_start: float) -> None:
+        cfg = self.cfg
+        x, z_park, z_hit, _ = _bump_geometry(cfg)
+        t_mid = cfg.bump_at_phase * cfg.transport_s
+        u = (t_since_start - (t_mid - 0.5 * cfg.bump_duration_s)) / cfg.bump_duration_s
+        lift = math.sin(math.pi * u) ** 2 if 0.0 <= u <= 1.0 else 0.0
+        self.data.mocap_pos[0] = [x, 0.0, z_park + lift * (z_hit - z_park)]
+
     # --- public
     def prepare(self) -> BenchHardware:
         """Calibrate the elbow error gain (§V-B), grasp the object (§V-C or force), settle."""
@@ -706,7 +727,9 @@ class TransferBench:
                 self._q_cmd = ik_tcp_level(p_start + s * (p_goal - p_start), self._q_cmd)
             else:
                 self._q_cmd = Q_HANDOVER.copy()
-            if not self._receiver_on and t >= self._t_grasp:
+            if cfg.scenario == "bump":
+                self._move_obstacle(t - t0)
+            if not self._receiver_on and t >= self._t_grasp and self._object_at_handover():
                 self._receiver_on = True
                 self._p_rx0 = d.site_xpos[self._site_rx].copy()
                 self._R_rx0 = d.xmat[self._obj].reshape(3, 3).copy()

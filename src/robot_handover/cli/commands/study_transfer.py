@@ -1,0 +1,101 @@
+"""``handover study transfer``: the object-transfer study of paper 003 (grip force following
+the load, release on a slight pull) against the simple release rules, on the MuJoCo transfer bench."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+EXAMPLES = """examples:
+  handover study transfer                                 all conditions, 20 seeded trials each
+  handover study transfer --trials 4                      a quick look (003 ran 4 trials)
+  handover study transfer --only gripforce timer          only these controllers' rows
+  handover study transfer --scenarios bump                only the bump-during-transport rows
+  handover study transfer --seed 7 --out runs/transfer    another seed; where to write table.md, PNGs, config.json
+"""
+
+
+def _study_subparsers(subparsers) -> argparse._SubParsersAction:
+    """The ``study`` command's sub-commands, creating ``study`` if no other module has."""
+    existing = subparsers._name_parser_map.get("study")  # argparse has no public lookup
+    if existing is None:
+        study = subparsers.add_parser(
+            "study",
+            help="run a study that reproduces a paper's experiment",
+            description="Studies that reproduce the papers' experiments.",
+            formatter_class=argparse.RawDescriptionHelpFormatter,
+        )
+        sub = study.add_subparsers(dest="study", metavar="STUDY")
+        study.set_defaults(func=lambda args: (study.print_help(), 2)[1])
+        return sub
+    for action in existing._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            return action
+    return existing.add_subparsers(dest="study", metavar="STUDY")
+
+
+def register(subparsers) -> None:
+    sub = _study_subparsers(subparsers)
+    p = sub.add_parser(
+        "transfer",
+        help="object transfer: grip-force release vs simple rules (paper 003)",
+        description=(
+            "Runs seeded handovers of the transfer phase on a MuJoCo bench (pads holding the tool by friction,\n"
+            "a receiver taking the load in about 0.5 s) for the grip-force release controller of paper 003\n"
+            "(human and experiment parameters) over load sensing (wrist F/T, joint torque, joint position\n"
+            "error) x grip actuation (force-controlled, position-commanded compliant), and the baselines\n"
+            "(timer 1 s, 1 cm displacement, force threshold), in three scenarios (transfer, late receiver,\n"
+            "bump during transport). Writes a table like 003's Table I (MERL %, transfer time, successes,\n"
+            "drops), receiver-load and grip-load plots (PNG) and the resolved config."
+        ),
+        epilog=EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--trials", type=int, default=20, help="trials per condition (default 20)")
+    p.add_argument("--seed", type=int, default=0, help="base seed; trial i uses seed + i")
+    p.add_argument("--only", nargs="+", metavar="CONTROLLER", default=None,
+                   help="keep only rows of these controllers (gripforce gripforce-exp gripforce-noguard timer displacement threshold)")
+    p.add_argument("--scenarios", nargs="+", metavar="SC", default=None, help="keep only these scenarios (transfer late bump)")
+    p.add_argument("--out", type=Path, default=None, help="output folder (default runs/study_transfer_<time>)")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from robot_handover.eval.studies.transfer_study import (
+        CONTROLLERS,
+        TransferStudyConfig,
+        default_conditions,
+        format_table,
+        main_study,
+    )
+
+    conds = default_conditions()
+    if args.only:
+        bad = [c for c in args.only if c not in CONTROLLERS]
+        if bad:
+            raise ValueError(f"unknown controller(s) {bad}: expected some of {list(CONTROLLERS)}")
+        conds = tuple(c for c in conds if c.controller in args.only)
+    if args.scenarios:
+        bad = [s for s in args.scenarios if s not in ("transfer", "late", "bump")]
+        if bad:
+            raise ValueError(f"unknown scenario(s) {bad}: expected some of ['transfer', 'late', 'bump']")
+        conds = tuple(c for c in conds if c.scenario in args.scenarios)
+    if not conds:
+        raise ValueError("no condition left after --only/--scenarios")
+    cfg = TransferStudyConfig(trials=args.trials, seed=args.seed, conditions=conds)
+    out = args.out or Path("runs") / time.strftime("study_transfer_%Y%m%d_%H%M%S")
+    t0 = time.perf_counter()
+
+    def progress(done: int, total: int, what: str) -> None:
+        el = time.perf_counter() - t0
+        eta = el / done * (total - done)
+        print(f"\r[{done}/{total}] {what:48s} {el:6.0f} s elapsed, ~{eta:4.0f} s left", end="", file=sys.stderr, flush=True)
+
+    res, paths = main_study(cfg, out, progress)
+    print(file=sys.stderr)
+    print(format_table(res["table"]))
+    for name, path in paths.items():
+        print(f"{name}: {path}")
+    return 0
