@@ -1,0 +1,271 @@
+"""Oriented bounding boxes and width profiles of point sets (layer 1, numpy/scipy only).
+
+:func:`min_volume_obb` searches the boxes that have one face flush with a face of
+the points' convex hull: for each distinct hull-face normal it projects the hull
+onto the plane normal to it and finds the minimum-area enclosing rectangle by
+rotating calipers (one edge of the optimal rectangle is collinear with an edge
+of the 2D hull, Freeman and Shapira 1975). O'Rourke (1985) showed that the true
+minimum-volume box has two faces flush with hull *edges*, so a face-flush search
+can miss it by a little for some shapes; for tool meshes (prisms, slabs) the
+optimum is face-flush. The PCA axes are added as one more candidate.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.spatial import ConvexHull, QhullError
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True, eq=False)
+class OrientedBox:
+    """A box in space.
+
+    Attributes:
+        T_world_box: pose of the box frame (4, 4): origin at the box centre, x along
+            the longest edge, y the middle, z the shortest (right-handed).
+        extents_m: full edge lengths (3,) [m] along the box's x, y, z, descending.
+    """
+
+    T_world_box: Array
+    extents_m: Array
+
+    @property
+    def center_m(self) -> Array:
+        """Box centre (3,) [m] in the world frame."""
+        return self.T_world_box[:3, 3]
+
+    @property
+    def axes(self) -> Array:
+        """Box axes as columns (3, 3): primary (longest), secondary, tertiary."""
+        return self.T_world_box[:3, :3]
+
+    @property
+    def volume_m3(self) -> float:
+        """Volume [m^3]."""
+        return float(np.prod(self.extents_m))
+
+    def to_box(self, points_world: ArrayLike) -> Array:
+        """Points (N, 3) expressed in the box frame [m]."""
+        p = np.asarray(points_world, dtype=float).reshape(-1, 3)
+        return (p - self.center_m) @ self.axes
+
+    def contains(self, points_world: ArrayLike, tol_m: float = 1e-9) -> NDArray[np.bool_]:
+        """True per point (N,) inside the box grown by ``tol_m`` [m]."""
+        return np.all(np.abs(self.to_box(points_world)) <= self.extents_m / 2 + tol_m, axis=1)
+
+    def corners(self) -> Array:
+        """The 8 corners (8, 3) in the world frame [m]."""
+        signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], dtype=float)
+        return self.center_m + (signs * self.extents_m / 2) @ self.axes.T
+
+
+def _min_area_rect(p2: Array) -> tuple[float, Array, Array, Array]:
+    """Minimum-area rectangle of 2D points (N, 2): area, axis u (2,), centre (2,), extents (2,)."""
+    try:
+        hull = p2[ConvexHull(p2).vertices]
+    except (QhullError, ValueError):
+        hull = p2  # collinear: the rectangle degenerates to a segment
+    edges = np.roll(hull, -1, axis=0) - hull
+    norms = np.linalg.norm(edges, axis=1)
+    edges = edges[norms > 1e-15] / norms[norms > 1e-15, None]
+    if len(edges) == 0:
+        return 0.0, np.array([1.0, 0.0]), p2.mean(axis=0), np.zeros(2)
+    u = edges  # (E, 2) candidate directions
+    v = np.column_stack([-u[:, 1], u[:, 0]])
+    pu = hull @ u.T  # (H, E)
+    pv = hull @ v.T
+    ext_u = pu.max(axis=0) - pu.min(axis=0)
+    ext_v = pv.max(axis=0) - pv.min(axis=0)
+    area = ext_u * ext_v
+    k = int(np.argmin(area))
+    cu = (pu[:, k].max() + pu[:, k].min()) / 2
+    cv = (pv[:, k].max() + pv[:, k].min()) / 2
+    centre = cu * u[k] + cv * v[k]
+    return float(area[k]), u[k], centre, np.array([ext_u[k], ext_v[k]])
+
+
+def _box_from_axes(points: Array, R: Array) -> tuple[float, Array, Array]:
+    """Volume, centre (3,) and extents (3,) of the box with axes R (columns) around points."""
+    local = points @ R
+    lo, hi = local.min(axis=0), local.max(axis=0)
+    ext = hi - lo
+    return float(np.prod(ext)), R @ ((lo + hi) / 2), ext
+
+
+def _canonical(R: Array, centre: Array, ext: Array) -> OrientedBox:
+    """Sort axes by extent (descending) and make the frame right-handed."""
+    order = np.argsort(-ext, kind="stable")
+    R = R[:, order]
+    ext = ext[order]
+    if np.linalg.det(R) < 0:
+        R[:, 2] = -R[:, 2]
+    T = np.eye(4)
+    T[:3, :3] = R
+    T[:3, 3] = centre
+    return OrientedBox(T_world_box=T, extents_m=ext.copy())
+
+
+def min_volume_obb(points: ArrayLike, max_normals: int = 2000) -> OrientedBox:
+    """Minimum-volume oriented bounding box of points (N, 3) [m] (face-flush search).
+
+    Args:
+        points: at least 1 finite point (N, 3).
+        max_normals: cap on the number of distinct hull-face normals tried
+            (the largest faces first), to bound the cost on dense hulls.
+
+    Returns:
+        The box, x along its longest edge. Planar or collinear sets give a box
+        with zero extents in the missing directions.
+
+    Raises:
+        ValueError: points of the wrong shape, empty, or non-finite.
+    """
+    p = np.asarray(points, dtype=float)
+    if p.ndim != 2 or p.shape[1] != 3 or len(p) == 0:
+        raise ValueError(f"points must be a non-empty (N, 3) array, got shape {p.shape}")
+    if not np.all(np.isfinite(p)):
+        raise ValueError("points contain NaN or inf")
+    c0 = p.mean(axis=0)
+    q = p - c0
+    # PCA axes: a candidate, and the frame for degenerate (planar / collinear) sets.
+    _, s, vt = np.linalg.svd(q, full_matrices=True)
+    R_pca = vt.T.copy()
+    if np.linalg.det(R_pca) < 0:
+        R_pca[:, 2] = -R_pca[:, 2]
+    scale = max(float(np.abs(q).max()), 1e-12)
+    rank = int(np.sum(s > 1e-9 * scale * np.sqrt(len(q))))
+    best = _box_from_axes(q, R_pca) + (R_pca,)
+    if rank == 3:
+        hull = ConvexHull(q)
+        hv = q[hull.vertices]
+        normals = hull.equations[:, :3]
+        areas = np.array([
+            0.5 * np.linalg.norm(np.cross(q[f[1]] - q[f[0]], q[f[2]] - q[f[0]])) for f in hull.simplices
+        ])
+        # Distinct normals up to sign, the largest faces first.
+        key = np.round(np.where(normals[:, [0]] < 0, -normals, normals), 6)
+        _, first = np.unique(key, axis=0, return_index=True)
+        first = first[np.argsort(-areas[first])][:max_normals]
+        for n in normals[first]:
+            n = n / np.linalg.norm(n)
+            a = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+            e1 = np.cross(n, a)
+            e1 /= np.linalg.norm(e1)
+            e2 = np.cross(n, e1)
+            p2 = hv @ np.column_stack([e1, e2])
+            area, u, _, _ = _min_area_rect(p2)
+            pn = hv @ n
+            vol = area * float(pn.max() - pn.min())
+            if vol < best[0] - 1e-18:
+                d1 = u[0] * e1 + u[1] * e2
+                R = np.column_stack([d1, np.cross(n, d1), n])
+                best = _box_from_axes(q, R) + (R,)
+    elif rank == 2:
+        n = R_pca[:, 2]
+        e1, e2 = R_pca[:, 0], R_pca[:, 1]
+        _, u, _, _ = _min_area_rect(q @ np.column_stack([e1, e2]))
+        d1 = u[0] * e1 + u[1] * e2
+        R = np.column_stack([d1, np.cross(n, d1), n])
+        best = _box_from_axes(q, R) + (R,)
+    _, centre, ext = best[:3]
+    return _canonical(best[3].copy(), centre + c0, ext)
+
+
+@dataclass(frozen=True, eq=False)
+class WidthProfile:
+    """Extent of a point set across an axis, bin by bin along it.
+
+    Attributes:
+        centers_m: bin centres along ``axis`` (n_bins,) [m], measured from ``origin_m``.
+        width_m: extent along ``width_axis`` per bin (n_bins,) [m]; NaN for an empty bin.
+        thickness_m: extent along ``thickness_axis`` per bin (n_bins,) [m]; NaN when empty.
+        count: points per bin (n_bins,).
+        axis: unit profile axis (3,).
+        width_axis: unit axis of the width (3,), perpendicular to ``axis``.
+        thickness_axis: unit axis of the thickness (3,), = axis x width_axis.
+        origin_m: the point (3,) from which positions along ``axis`` are measured.
+    """
+
+    centers_m: Array
+    width_m: Array
+    thickness_m: Array
+    count: NDArray[np.int64]
+    axis: Array
+    width_axis: Array
+    thickness_axis: Array
+    origin_m: Array
+
+
+def width_profile(
+    points: ArrayLike,
+    axis: ArrayLike,
+    n_bins: int = 20,
+    width_axis: ArrayLike | None = None,
+    origin: ArrayLike | None = None,
+) -> WidthProfile:
+    """Width and thickness of a point cloud (N, 3) [m] in ``n_bins`` slabs along ``axis`` (3,).
+
+    Args:
+        points: the cloud (N, 3), N >= 1.
+        axis: profile direction (need not be unit).
+        n_bins: number of equal slabs from the lowest to the highest projection.
+        width_axis: direction of the width (projected perpendicular to ``axis``);
+            default: the direction of largest spread of the cloud across ``axis``
+            (PCA of the perpendicular components).
+        origin: point from which positions along the axis are measured (default: the
+            origin of the points' frame).
+
+    Raises:
+        ValueError: bad shapes, a zero or parallel axis, n_bins < 1, non-finite input.
+    """
+    p = np.asarray(points, dtype=float)
+    if p.ndim != 2 or p.shape[1] != 3 or len(p) == 0:
+        raise ValueError(f"points must be a non-empty (N, 3) array, got shape {p.shape}")
+    if not np.all(np.isfinite(p)):
+        raise ValueError("points contain NaN or inf")
+    if int(n_bins) < 1:
+        raise ValueError(f"n_bins must be >= 1, got {n_bins}")
+    a = np.asarray(axis, dtype=float).reshape(3)
+    na = np.linalg.norm(a)
+    if not na > 1e-12:
+        raise ValueError(f"axis must be non-zero, got {a.tolist()}")
+    a = a / na
+    o = np.zeros(3) if origin is None else np.asarray(origin, dtype=float).reshape(3)
+    q = p - o
+    t = q @ a
+    perp = q - np.outer(t, a)
+    if width_axis is None:
+        c = perp - perp.mean(axis=0)
+        if len(p) > 1 and np.linalg.norm(c) > 0:
+            w = np.linalg.svd(c, full_matrices=False)[2][0]
+        else:
+            w = np.cross(a, [0.0, 0.0, 1.0]) if abs(a[2]) < 0.9 else np.cross(a, [1.0, 0.0, 0.0])
+    else:
+        w = np.asarray(width_axis, dtype=float).reshape(3)
+    w = w - np.dot(w, a) * a
+    nw = np.linalg.norm(w)
+    if not nw > 1e-9:
+        raise ValueError(f"width_axis {np.asarray(width_axis).tolist()} is parallel to axis {a.tolist()}")
+    w = w / nw
+    th = np.cross(a, w)
+    lo, hi = float(t.min()), float(t.max())
+    edges = np.linspace(lo, hi, int(n_bins) + 1) if hi > lo else np.array([lo - 0.5e-9, hi + 0.5e-9])
+    n = len(edges) - 1
+    idx = np.clip(np.searchsorted(edges, t, side="right") - 1, 0, n - 1)
+    pw, pt = q @ w, q @ th
+    width = np.full(n, np.nan)
+    thick = np.full(n, np.nan)
+    count = np.bincount(idx, minlength=n).astype(np.int64)
+    for k in np.flatnonzero(count):
+        s = idx == k
+        width[k] = pw[s].max() - pw[s].min()
+        thick[k] = pt[s].max() - pt[s].min()
+    return WidthProfile(
+        centers_m=(edges[:-1] + edges[1:]) / 2, width_m=width, thickness_m=thick, count=count,
+        axis=a, width_axis=w, thickness_axis=th, origin_m=o,
+    )
