@@ -4,7 +4,8 @@ Steps, with the details the paper leaves open chosen here:
 
 1. **Effective part.** The effective motion of a demonstration runs from its first to
    its last tool-manipulandum contact; before it is the approach ("hovering") and after
-   it the withdrawal. A demonstration without any contact is rejected.
+   it the withdrawal. Demonstrations without any contact are left out (counted in
+   ``stats``); when they are half of the set or more, learning fails with an error.
 2. **Task type.** A demonstration is *pose-change* when the manipulandum moved by more
    than ``pose_change_m`` (3 cm, as in the TRI-STAR implementation) or turned by more
    than ``pose_change_rad`` (0.5 rad; added here so that driving a screw, which turns it
@@ -290,11 +291,13 @@ def learn_skill(
     if any(d.tool_name != tool.name for d in demos):
         raise ValueError(f"demonstrations used tools {sorted({d.tool_name for d in demos})}, not {tool.name!r}")
     no_contact = [i for i, d in enumerate(demos) if not d.has_contact]
-    if no_contact:
+    if 2 * len(no_contact) > len(demos) or len(no_contact) == len(demos):
         raise ValueError(
             f"{len(no_contact)} of {len(demos)} demonstrations of {task!r} have no tool-manipulandum contact "
-            f"(indices {no_contact}); the contact area and the start of use need contacts"
+            f"(indices {no_contact}); the contact area and the start of use need contacts in at least half"
         )
+    # A few demonstrations that missed the manipulandum are left out (and counted in the stats).
+    demos = [d for d in demos if d.has_contact]
     points, part_idx = tool_cloud(tool, cfg.n_cloud_points, cfg.cloud_seed)
     n = len(demos)
 
@@ -370,6 +373,7 @@ def learn_skill(
         "start_orientation_error_median_rad": float(np.median(err)),
         "start_orientation_error_max_rad": float(np.max(err)),
         "trajectory_demo_index": float(j),
+        "demos_without_contact": float(len(no_contact)),
         "learn_time_s": time.perf_counter() - t_start,
     }
     return TaskSkill(
@@ -392,9 +396,12 @@ def learn_skill(
 
 def start_orientation_errors(skill: TaskSkill, demos: list[Demonstration]) -> Array:
     """Angle [rad] (n,) between the learned start orientation and each demonstration's,
-    modulo the contact-pose symmetry, in the skill's goal frame."""
+    modulo the contact-pose symmetry, in the skill's goal frame (demonstrations without
+    contact are skipped, as in learning)."""
     out = []
     for d in demos:
+        if not d.has_contact:
+            continue
         i0 = int(d.contact_frame.min())
         Tw, Tm = _goal_frames(d, i0)
         T_goal = Tw if skill.task_type.goal_frame == "world" else Tm

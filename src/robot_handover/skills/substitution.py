@@ -27,7 +27,8 @@ Implementation (Open3D registration, the library TRI-STAR itself uses):
    point, and for each source contact point its nearest novel point (TRI-STAR uses a
    Mahalanobis threshold of 1.0; a Euclidean radius in the normalised space is the
    same idea without a covariance estimate per point).
-5. A substitution whose best score is below ``min_fitness`` is returned with
+5. A substitution whose best score is below ``min_fitness``, or a global one whose boxes'
+   aspect ratios differ by more than ``max_aspect_log_ratio``, is returned with
    ``reliable=False``: callers must not use it silently (``skill_for`` raises).
 
 The result relates the frames: ``p_source = L @ p_novel + b`` (an affine map; L has
@@ -71,6 +72,11 @@ class SubstitutionConfig:
         min_fitness: below this best score a substitution is unreliable. Chosen from the
             bench: matching tools score 0.75-1.0, a tool of another shape (a hammer for a
             screwdriver's tip) about 0.5-0.65.
+        max_aspect_log_ratio: a *global* alignment is also unreliable when the two boxes'
+            middle-to-longest edge ratios differ by more than this factor (log; 4x): the
+            non-uniform scaling then fits a squashed copy (a ball scaled into a screwdriver's
+            box matches it well), which is no evidence of a similar tool. The thinnest edge
+            is left out: flat tools differ most there (a 1 mm ruler, a 16 mm spatula).
         n_points: points sampled on a novel tool's surface.
         seed: seed of sampling and RANSAC.
     """
@@ -80,8 +86,9 @@ class SubstitutionConfig:
     icp_iterations: int = 30
     use_ransac: bool = True
     ransac_iterations: int = 20000
-    contact_radius: float = 0.03
+    contact_radius: float = 0.02
     min_fitness: float = 0.6
+    max_aspect_log_ratio: float = float(np.log(4.0))
     n_points: int = 2000
     seed: int = 0
 
@@ -103,6 +110,8 @@ class Substitution:
         novel_part_index: part index of each novel point (N,), -1 where unknown.
         contact_indices: indices (M,) of the transferred contact area in the novel cloud.
         min_fitness: the threshold used.
+        aspect_log_ratio: |log| of the ratio of the boxes' middle-to-longest edge ratios.
+        reason: why the substitution is unreliable ("" when reliable).
     """
 
     tool_name: str
@@ -117,6 +126,8 @@ class Substitution:
     novel_part_index: NDArray[np.int64]
     contact_indices: NDArray[np.int64]
     min_fitness: float
+    aspect_log_ratio: float = 0.0
+    reason: str = ""
 
     @property
     def contact_points_tool(self) -> Array:
@@ -323,6 +334,14 @@ def substitute(
     idx.update(int(i) for i in tree.query(c_src)[1])
     contact = np.array(sorted(idx), dtype=np.int64)
 
+    ext_s = _pca_frame(src)[2]
+    ext_n = _pca_frame(P)[2]
+    aspect = float(abs(np.log((ext_s[1] / ext_s[0]) / max(ext_n[1] / ext_n[0], 1e-9))))
+    reason = ""
+    if score < cfg.min_fitness:
+        reason = f"fitness {score:.3f} < {cfg.min_fitness:.3f}"
+    elif mode == GLOBAL and aspect > cfg.max_aspect_log_ratio:
+        reason = f"bounding-box aspect ratios differ by {np.exp(aspect):.1f}x > {np.exp(cfg.max_aspect_log_ratio):.1f}x"
     L, b = M[:3, :3], M[:3, 3]
     U, _, Vt = np.linalg.svd(L)
     R = U @ Vt
@@ -334,7 +353,7 @@ def substitute(
         alignment=mode,
         fitness=float(score),
         scores=scores,
-        reliable=bool(score >= cfg.min_fitness),
+        reliable=not reason,
         L_source_novel=L,
         b_source_novel=b,
         R_source_novel=R,
@@ -342,6 +361,8 @@ def substitute(
         novel_part_index=part_index,
         contact_indices=contact,
         min_fitness=cfg.min_fitness,
+        aspect_log_ratio=aspect,
+        reason=reason,
     )
 
 

@@ -143,8 +143,9 @@ def make_script(task: str, tool: ToolModel, index: int, rng: np.random.Generator
     t_app, t_wd = 0.5 * speed, 0.4 * speed
 
     if task == "stir":
-        T_wm = make_T(_yaw(rng.uniform(-np.pi, np.pi)), np.array([0.45, 0.0, 0.0]) + dp)
-        phi0 = _spread_angle(index, rng)
+        yaw_m = float(rng.uniform(-np.pi, np.pi))
+        T_wm = make_T(_yaw(yaw_m), np.array([0.45, 0.0, 0.0]) + dp)
+        phi0 = yaw_m + _spread_angle(index, rng)  # spread relative to the pot
         params["symmetry_angle_rad"] = phi0
         R_base = np.column_stack([[0, 0, -1.0], [-1.0, 0, 0], [0, 1.0, 0]])  # x down, z tangent
         r_c, h = 0.05, 0.045
@@ -176,19 +177,21 @@ def make_script(task: str, tool: ToolModel, index: int, rng: np.random.Generator
         t_eff = 3.0 * speed
 
         def effective(s: float) -> Array:
-            depth = 0.011 * min_jerk(min(1.0, s / 0.2))  # 1 mm into the soft block
+            depth = 0.012 * min_jerk(min(1.0, s / 0.2))  # 2 mm into the soft block
             saw = 0.025 * np.sin(2 * np.pi * 2 * max(0.0, s - 0.2) / 0.8)
-            p_m = np.array([x0 + saw, 0.0, 0.01 - depth]) + p_noise
+            p_m = np.array([x0 + saw, 0.0, 0.01 - depth]) + p_noise * [1, 1, 0]  # the hand feels the top
             return _place(R, T_wm[:3, :3] @ p_m + T_wm[:3, 3], p_use)
 
         approach_dir = T_wm[:3, :3] @ [0, 0, 1.0]
     elif task == "knock":
-        T_wm = make_T(_yaw(rng.uniform(-np.pi, np.pi)), np.array([0.45, 0.0, 0.03]) + dp)
-        psi = _spread_angle(index, rng)
+        yaw_m = float(rng.uniform(-np.pi, np.pi))
+        T_wm = make_T(_yaw(yaw_m), np.array([0.45, 0.0, 0.03]) + dp)
+        psi = yaw_m + _spread_angle(index, rng)  # spread relative to the nail
         params["symmetry_angle_rad"] = psi
         x = np.array([np.cos(psi), np.sin(psi), 0.0])
         R0 = R_noise @ np.column_stack([x, [0, 0, 1.0], np.cross(x, [0, 0, 1.0])])
         lever = 0.30
+        p_noise = p_noise * [1, 1, 0]  # the demonstrator aims at the head: no height error
         pivot = T_wm[:3, 3] - lever * x + p_noise
         beta_up, beta_over = np.arctan2(0.05, lever), np.arctan2(0.004, lever)
         axis = np.cross(x, [0, 0, 1.0])  # rotating about it by +beta lifts the head
