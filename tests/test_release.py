@@ -1,0 +1,170 @@
+"""The grip-force release controller (003 §III) on synthetic seam inputs."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from robot_handover.control.grip_actuation import (
+    CompliantGripActuator,
+    CompliantGripConfig,
+    CompliantGripModel,
+    ForceGripActuator,
+)
+from robot_handover.control.load_estimation import G, WristForceLoadEstimator, WristLoadConfig
+from robot_handover.control.release import GripForceRelease, GripForceReleaseConfig, min_grip_force_n
+from robot_handover.control.release_baselines import (
+    DisplacementRelease,
+    ForceThresholdRelease,
+    TimerRelease,
+)
+from robot_handover.control.parts import ReleaseInputs
+from robot_handover.robot.interface import GripperState, JointState, Wrench
+
+MASS = 0.408  # 003's 4 N bottle
+GRIPPER_WEIGHT = 8.0  # N, what the gripper alone hangs on the sensor
+
+
+def inputs(t: float, load_n: float, accel=(0.0, 0.0, 0.0), near_goal: bool = True, q=None) -> ReleaseInputs:
+    """Seam inputs where the robot carries ``load_n`` of the object (force on the flange points down)."""
+    tare = Wrench(t=0.0, force=np.array([0.0, 0.0, -(GRIPPER_WEIGHT + MASS * G)]), torque=np.zeros(3))
+    w = Wrench(t=t, force=np.array([0.0, 0.0, -(GRIPPER_WEIGHT + load_n)]), torque=np.zeros(3))
+    q = np.zeros(6) if q is None else np.asarray(q, dtype=float)
+    js = JointState(t=t, q=q, dq=np.zeros(6), tau=np.zeros(6), q_cmd=np.zeros(6))
+    gs = GripperState(t=t, opening_m=0.03, command=1.0, force_limit_n=5.0, grip_force_n=5.0)
+    return ReleaseInputs(t=t, wrench=w, wrench_tare=tare, joint=js, gripper=gs, near_goal=near_goal,
+                         tcp_accel_world=np.asarray(accel, dtype=float))
+
+
+def controller(**kw) -> GripForceRelease:
+    c = GripForceRelease(GripForceReleaseConfig.experiment(**kw), WristForceLoadEstimator(), ForceGripActuator())
+    c.reset(MASS, 0.0)
+    return c
+
+
+def test_min_grip_two_finger_formula() -> None:
+    # 2 mu f_G = m g SF
+    assert min_grip_force_n(0.5, 0.8, 2.0) == pytest.approx(0.5 * G * 2.0 / (2 * 0.8), rel=1e-12)
+
+
+def test_presets_carry_the_paper_values() -> None:
+    e = GripForceReleaseConfig.experiment()
+    h = GripForceReleaseConfig.human()
+    assert (e.f_zlg_n, e.epsilon_for(4.0)) == (2.0, -0.4)
+    assert h.f_zlg_n == 2.3
+    assert h.epsilon_for(10.0) == pytest.approx(-0.236)
+
+
+def test_grip_follows_eq1_line_from_fl0_fg0_to_fzlg() -> None:
+    c = controller()
+    f_g0 = c.f_g0_n
+    w = MASS * G
+    # Quasi-static: hold each load long enough for the 30 Hz filter to settle.
+    for frac in (1.0, 0.75, 0.5, 0.25, 0.0):
+        for k in range(100):
+            cmd = c.step(inputs(0.002 * k, frac * w))
+        expected = 2.0 + (f_g0 - 2.0) / w * (frac * w)
+        assert cmd.force_limit_n == pytest.approx(expected, abs=0.02)
+        assert not cmd.released
+    # Between 0 and epsilon the zero-load grip holds.
+    for k in range(100):
+        cmd = c.step(inputs(1 + 0.002 * k, -0.3))
+    assert cmd.force_limit_n == pytest.approx(2.0, abs=1e-6) and not cmd.released
+
+
+def test_releases_below_epsilon_and_stays_open() -> None:
+    c = controller()
+    t = 0.0
+    cmd = None
+    for k in range(300):
+        t = 0.002 * k
+        load = MASS * G * (1 - k / 200) if k < 200 else -0.6  # the receiver takes the load, then pulls
+        cmd = c.step(inputs(t, load))
+        if cmd.released:
+            break
+    assert cmd is not None and cmd.released and cmd.close == 0.0
+    assert c.load_n < -0.4
+    assert c.step(inputs(t + 0.002, MASS * G)).released  # does not close again
+
+
+def test_epsilon_nonnegative_is_refused_with_the_range() -> None:
+    with pytest.raises(ValueError, match=r"epsilon_n=0.0 must be < 0 N"):
+        GripForceReleaseConfig(epsilon_n=0.0)
+    with pytest.raises(ValueError, match="epsilon_n=0.2"):
+        GripForceReleaseConfig(epsilon_n=0.2)
+    with pytest.raises(ValueError, match="epsilon_fraction_of_weight"):
+        GripForceReleaseConfig(epsilon_fraction_of_weight=-0.02)
+    with pytest.raises(ValueError, match="f_zlg_n"):
+        GripForceReleaseConfig(f_zlg_n=0.0)
+    with pytest.raises(ValueError, match="safety_factor"):
+        GripForceReleaseConfig(safety_factor=0.5)
+
+
+@pytest.mark.parametrize("bad", [float("nan"), 400.0])
+def test_bad_load_signal_holds_the_grip_and_reports(bad: float) -> None:
+    c = controller()
+    for k in range(50):
+        c.step(inputs(0.002 * k, MASS * G))
+    grip_before = c.grip_n
+    cmd = c.step(inputs(0.1, bad))  # NaN, or a reading beyond the 300 N range
+    assert not cmd.released and cmd.close == 1.0
+    assert cmd.force_limit_n == pytest.approx(grip_before)
+    assert cmd.fault is not None and ("not finite" in cmd.fault or "saturated" in cmd.fault)
+    # The fault latches: a pull afterwards does not release either.
+    cmd = c.step(inputs(0.102, -5.0))
+    assert not cmd.released and cmd.fault is not None
+
+
+def test_acceleration_guard_holds_through_a_bump() -> None:
+    # A bump: 20 ms of a 15 m/s^2 jolt with the load signal kicked to -3 N.
+    def run(guard: bool) -> bool:
+        c = controller(accel_guard=guard)
+        for k in range(100):
+            c.step(inputs(0.002 * k, MASS * G))
+        released = False
+        for k in range(100, 200):
+            bumping = 100 <= k < 110
+            cmd = c.step(inputs(0.002 * k, -3.0 if bumping else MASS * G, accel=(0, 0, 15.0) if bumping else (0, 0, 0)))
+            released |= cmd.released
+        return released
+
+    assert run(guard=False)  # the same controller without the guard lets go on the bump
+    assert not run(guard=True)
+
+
+def test_compliant_actuator_maps_force_to_travel_eq6() -> None:
+    model = CompliantGripModel(theta_contact_m=0.030, theta_o_m=0.0325, f_g0_n=5.0, theta_offset_m=0.0004,
+                               dtheta_grasp_m=0.0025)
+    act = CompliantGripActuator(CompliantGripConfig(), model)
+    act.reset(5.0)
+    # eq 6 at f_G0 gives theta_o; at 0 gives theta_zgf = theta_contact - offset (eq 7)
+    assert act.command(5.0)[0] * 0.035 == pytest.approx(0.0325)
+    assert act.command(0.0)[0] * 0.035 == pytest.approx(0.0296)
+    with pytest.raises(ValueError, match="grasp again"):
+        act.reset(7.0)
+
+
+def test_timer_releases_one_second_after_reach() -> None:
+    p = TimerRelease(ForceGripActuator())
+    p.reset(MASS, 0.0)
+    assert not p.step(inputs(0.0, MASS * G, near_goal=False)).released
+    assert not p.step(inputs(0.5, MASS * G)).released
+    assert not p.step(inputs(1.49, MASS * G)).released
+    assert p.step(inputs(1.5, MASS * G)).released
+
+
+def test_displacement_releases_past_1cm() -> None:
+    p = DisplacementRelease(ForceGripActuator(), fk=lambda q: np.array([q[0], 0.0, 0.0]))
+    p.reset(MASS, 0.0)
+    assert not p.step(inputs(0.0, MASS * G, q=[0.5, 0, 0, 0, 0, 0])).released
+    assert not p.step(inputs(0.1, MASS * G, q=[0.509, 0, 0, 0, 0, 0])).released
+    assert p.step(inputs(0.2, MASS * G, q=[0.5105, 0, 0, 0, 0, 0])).released
+
+
+def test_threshold_needs_near_goal() -> None:
+    p = ForceThresholdRelease(ForceGripActuator())
+    p.reset(MASS, 0.0)
+    assert not p.step(inputs(0.0, MASS * G - 3.5, near_goal=False)).released  # inertia during transport
+    assert p.step(inputs(0.1, MASS * G - 3.5, near_goal=True)).released
