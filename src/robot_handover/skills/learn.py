@@ -12,8 +12,9 @@ Steps, with the details the paper leaves open chosen here:
    without moving it, counts as changing its pose). The task is pose-change when at
    least half of the demonstrations are. The goal frame is the one in which the
    start-of-use orientations agree best (median angle to the fitted contact-pose class,
-   computed in both frames); within ``frame_tie_rad`` the task registry's default
-   decides. Pose-change + world = *general*, pose-change + manipulandum = *specific*.
+   computed in both frames); within ``frame_tie_rad``, or when the manipulandum's
+   orientation hardly varied beyond the class symmetry (``manip_variation_min_rad``),
+   the data cannot decide and the task registry's default does. Pose-change + world = *general*, pose-change + manipulandum = *specific*.
 3. **Contact area.** Points of the source tool's sampled cloud within ``contact_radius_m``
    of a recorded contact (tool frame) in at least ``contact_min_fraction`` of the
    demonstrations.
@@ -84,6 +85,8 @@ class LearnConfig:
         pose_change_rad: manipulandum rotation that makes a pose change [rad].
         frame_tie_rad: start-orientation spread difference below which the registry's
             default goal frame is used [rad].
+        manip_variation_min_rad: below this median variation of the manipulandum's
+            orientation (beyond the class symmetry) the frames are a tie [rad].
         contact_radius_m: cloud points this close to a recorded contact are in contact [m].
         contact_min_fraction: fraction of demonstrations a point must be in contact in.
         symmetry_min_rad: relative start rotation above which it reveals a symmetry [rad].
@@ -101,6 +104,7 @@ class LearnConfig:
     pose_change_m: float = 0.03
     pose_change_rad: float = 0.5
     frame_tie_rad: float = float(np.deg2rad(2.0))
+    manip_variation_min_rad: float = float(np.deg2rad(10.0))
     contact_radius_m: float = 0.006
     contact_min_fraction: float = 0.3
     symmetry_min_rad: float = float(np.deg2rad(15.0))
@@ -232,6 +236,21 @@ def fit_contact_pose_class(T_goal_tool: Array, cfg: LearnConfig) -> tuple[Contac
     return cls, err
 
 
+def _manip_variation(demos: list[Demonstration], cls_world: ContactPoseClass) -> float:
+    """Median angle [rad] by which the manipulandum's start orientation varied across the
+    demonstrations (relative to the first), not counting turns about the world-frame class
+    axis when that class is continuous (such turns are absorbed by the symmetry)."""
+    R0 = demos[0].T_world_manip[0, :3, :3]
+    out = []
+    for d in demos:
+        rel = d.T_world_manip[0, :3, :3] @ R0.T
+        if cls_world.kind == SYMMETRY_CONTINUOUS:
+            phi = swing_twist_angle(rel, cls_world.axis_goal)
+            rel = R_from_axis_angle(cls_world.axis_goal, -phi) @ rel
+        out.append(rotation_angle(rel))
+    return float(np.median(out))
+
+
 def _goal_frames(demo: Demonstration, i0: int) -> tuple[Array, Array]:
     """(T_world_goal for a world-defined goal, T_world_goal for a manipulandum-defined goal)."""
     T_wm0 = demo.T_world_manip[0]
@@ -318,7 +337,10 @@ def learn_skill(
     frac_moved = float(np.mean(moved))
     fits = {f: fit_contact_pose_class(np.stack(starts[f]), cfg) for f in starts}
     spread = {f: float(np.median(fits[f][1])) for f in fits}
-    if abs(spread["world"] - spread["manipulandum"]) < cfg.frame_tie_rad:
+    manip_var = _manip_variation(demos, fits["world"][0])
+    if manip_var < cfg.manip_variation_min_rad or abs(spread["world"] - spread["manipulandum"]) < cfg.frame_tie_rad:
+        # The manipulandum's orientation did not vary beyond the class symmetry (a pot only
+        # turned about its own axis): the data cannot tell the frames apart.
         frame = spec.default_goal_frame
     else:
         frame = min(spread, key=spread.get)

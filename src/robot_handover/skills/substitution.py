@@ -57,6 +57,10 @@ Array = NDArray[np.float64]
 GLOBAL = "global"
 LOCAL = "local"
 
+# RANSAC on small normalised clouds warns about few mutual-filter correspondences on stdout
+# (it then falls back to all correspondences, which is what we want): keep stdout for results.
+o3d.utility.set_verbosity_level(o3d.utility.VerbosityLevel.Error)
+
 
 @dataclass(frozen=True)
 class SubstitutionConfig:
