@@ -296,7 +296,14 @@ def test_workshop_tools_have_handle_and_functional(name):
     tool = get_tool(f"workshop:{name}")
     assert tool.parts_with_role(HANDLE) and tool.parts_with_role(FUNCTIONAL)
     assert "rest" not in [p.name for p in tool.parts]  # every face claimed by the rule table
-    assert sum(len(p.mesh.faces) for p in tool.parts) == len(trimesh.load(WORKSHOP / name / "mesh.ply", process=False).faces)
+    # The parts tile the surface: cut triangles split, none lost or doubled.
+    area_m2 = trimesh.load(WORKSHOP / name / "mesh.ply", process=False).area * 1e-6
+    assert sum(p.mesh.area for p in tool.parts) == pytest.approx(area_m2, rel=1e-6)
+    # The handle holds (or is nearest to) the grasp frame's origin, except where the
+    # rule table documents otherwise (the hacksaw's grasp frame is on its frame bar).
+    g = tool.T_tool_humangrasp[:3, 3]
+    nearest = min(tool.parts, key=lambda p: np.min(np.linalg.norm(p.mesh.triangles_center - g, axis=1)))
+    assert (nearest.role == HANDLE) == (name != "hacksaw")
     if name == "hacksaw":
         assert tool.part("blade").hazardous
 
@@ -362,3 +369,14 @@ def test_convex_pieces_keep_convex_parts_and_split_a_u(monkeypatch, tmp_path):
     assert len(split) >= 2 and all(p.is_convex for p in split)
     # The pieces cover the U without filling the notch (the hull would be 16 voxels).
     assert sum(p.volume for p in split) < 1.1 * u.volume
+
+
+@needs_workshop
+def test_workshop_cut_planes_split_triangles_exactly():
+    wrench = get_tool("workshop:adjustable-wrench")
+    assert wrench.part("handle").mesh.bounds[1, 0] <= 1e-9
+    assert wrench.part("jaws").mesh.bounds[0, 0] >= 0.07 - 1e-9
+    neck = wrench.part("neck").mesh.bounds
+    assert neck[0, 0] >= -1e-9 and neck[1, 0] <= 0.07 + 1e-9
+    # A folder path works the same as workshop:<name>.
+    assert get_tool(str(WORKSHOP / "adjustable-wrench")) is wrench

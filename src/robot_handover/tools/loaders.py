@@ -17,7 +17,7 @@ share a colour), and the point-cloud labels do not always separate a handle from
 a working end either. So each tool has a documented rule table
 (:data:`WORKSHOP_PART_RULES`) that names the parts from the face colours and,
 where the colours do not separate handle and working end, from a cut plane
-across the tool's primary axis (face centroids on either side), chosen from the
+across the tool's primary axis (triangles cut along it), chosen from the
 geometry and ``Materials.txt``. A tool folder not in the table gets generic
 parts: one per face colour, the one containing (or nearest) the grasp frame's
 origin is the handle, the one farthest from it the functional end.
@@ -89,9 +89,10 @@ def is_workshop_folder(path: Path) -> bool:
 class PartRule:
     """Which faces of a Workshop mesh make one named part.
 
-    A face belongs to the first rule (in table order) whose colour set contains
-    the face colour (``colours`` None: any colour) and whose centroid coordinate
-    ``axis`` [m] lies in ``[lo_m, hi_m)`` (``axis`` None: no cut).
+    Surface belongs to the first rule (in table order) whose colour set contains
+    its face colour (``colours`` None: any colour) and, when ``axis`` is set,
+    whose interval ``[lo_m, hi_m)`` along that mesh-frame axis [m] contains it;
+    triangles that cross a bound are cut along the plane.
 
     Attributes:
         name: part name.
@@ -141,9 +142,9 @@ _STEEL_WRENCH = ((165, 158, 150),)
 #:                    functional (the measuring edge).
 #: screwdriver        handle (PVC) handle; blade (chrome steel shaft and tip)
 #:                    functional, hazardous (tip).
-#: vise-grip          handles (blue, grasp frame at z = 0.1) handle; jaws: white
-#:                    faces z < 0.005 functional; body (white z >= 0.005), spring
-#:                    (yellow), rivets other.
+#: vise-grip          jaws z < 0.005 functional; handles z >= 0.04 (both arms, the
+#:                    grasp frame at z = 0.1 lies between them) handle; body
+#:                    0.005 <= z < 0.04 (pivots, spring, rivets) other.
 #: =================  ==========================================================
 WORKSHOP_PART_RULES: dict[str, tuple[PartRule, ...]] = {
     "adjustable-wrench": (
@@ -191,11 +192,9 @@ WORKSHOP_PART_RULES: dict[str, tuple[PartRule, ...]] = {
         PartRule("blade", FUNCTIONAL, hazardous=True, colours=((229, 229, 229),)),
     ),
     "vise-grip": (
-        PartRule("handles", HANDLE, colours=((0, 0, 255),)),
-        PartRule("jaws", FUNCTIONAL, colours=((255, 255, 255),), axis=2, hi_m=0.005),
-        PartRule("body", "other", colours=((255, 255, 255),), axis=2, lo_m=0.005),
-        PartRule("spring", "other", colours=((255, 255, 0),)),
-        PartRule("rivets", "other", colours=((198, 193, 188),)),
+        PartRule("jaws", FUNCTIONAL, axis=2, hi_m=0.005),
+        PartRule("handles", HANDLE, axis=2, lo_m=0.04),
+        PartRule("body", "other", axis=2, lo_m=0.005, hi_m=0.04),
     ),
 }
 
@@ -333,21 +332,69 @@ def _read_inertia_yaml(path: Path) -> dict[str, Any]:
     return {"mass": mass, "com": com, "inertia": 0.5 * (inertia + inertia.T), "grasp": grasp}
 
 
-def _assign_faces(
+def _keep_side(mesh: trimesh.Trimesh, axis: int, origin_m: float, positive: bool) -> trimesh.Trimesh | None:
+    """The part of ``mesh`` with coordinate ``axis`` above (``positive``) or below ``origin_m``;
+    triangles crossing the plane are cut along it (no cap: parts stay open surfaces)."""
+    n = np.zeros(3)
+    n[axis] = 1.0 if positive else -1.0
+    o = np.zeros(3)
+    o[axis] = origin_m
+    out = trimesh.intersections.slice_faces_plane(mesh.vertices, mesh.faces, plane_normal=n, plane_origin=o)
+    v, f = out[0], out[1]
+    if len(f) == 0:
+        return None
+    return trimesh.Trimesh(v, f, process=False)
+
+
+def _concat(meshes: list[trimesh.Trimesh | None]) -> trimesh.Trimesh | None:
+    meshes = [m for m in meshes if m is not None and len(m.faces)]
+    if not meshes:
+        return None
+    return meshes[0] if len(meshes) == 1 else trimesh.util.concatenate(meshes)
+
+
+def _split_by_rules(
     mesh: trimesh.Trimesh, rules: tuple[PartRule, ...]
-) -> tuple[NDArray[np.int64], list[PartRule]]:
-    """Part index (F,) of every face under ``rules`` (-1: no rule matched) and the rules used."""
+) -> tuple[list[tuple[PartRule, trimesh.Trimesh, tuple[int, int, int]]], trimesh.Trimesh | None]:
+    """Split ``mesh`` into the parts of ``rules`` (in order, first match wins).
+
+    Works per face colour: a rule takes the (remaining) surface of each of its
+    colours, cut to its interval along ``axis`` where it has one; what is left
+    stays for later rules. Returns (rule, part mesh, dominant colour) for each
+    rule and the surface no rule claimed (or None).
+    """
     rgb = _face_rgb(mesh)
-    centre = mesh.triangles_center
-    owner = np.full(len(mesh.faces), -1, dtype=np.int64)
-    for i, rule in enumerate(rules):
-        free = owner < 0
-        if rule.colours is not None:
-            free &= np.any(np.all(rgb[:, None, :] == np.asarray(rule.colours)[None, :, :], axis=2), axis=1)
-        if rule.axis is not None:
-            free &= (centre[:, rule.axis] >= rule.lo_m) & (centre[:, rule.axis] < rule.hi_m)
-        owner[free] = i
-    return owner, list(rules)
+    colours, inverse = np.unique(rgb, axis=0, return_inverse=True)
+    inverse = inverse.ravel()
+    remaining: dict[tuple[int, int, int], trimesh.Trimesh | None] = {
+        tuple(int(x) for x in c): _submesh(mesh, np.flatnonzero(inverse == k)) for k, c in enumerate(colours)
+    }
+    out = []
+    for rule in rules:
+        pieces: list[tuple[trimesh.Trimesh, tuple[int, int, int]]] = []
+        for col, m in remaining.items():
+            if m is None or (rule.colours is not None and col not in rule.colours):
+                continue
+            if rule.axis is None:
+                pieces.append((m, col))
+                remaining[col] = None
+                continue
+            inside = m
+            if math.isfinite(rule.lo_m):
+                inside = _keep_side(inside, rule.axis, rule.lo_m, positive=True) if inside is not None else None
+            if math.isfinite(rule.hi_m) and inside is not None:
+                inside = _keep_side(inside, rule.axis, rule.hi_m, positive=False)
+            below = _keep_side(m, rule.axis, rule.lo_m, positive=False) if math.isfinite(rule.lo_m) else None
+            above = _keep_side(m, rule.axis, rule.hi_m, positive=True) if math.isfinite(rule.hi_m) else None
+            remaining[col] = _concat([below, above])
+            if inside is not None:
+                pieces.append((inside, col))
+        part = _concat([p for p, _ in pieces])
+        if part is None:
+            raise ValueError(f"part rule {rule.name!r} matches no surface (colours {rule.colours})")
+        dominant = max(pieces, key=lambda pc: pc[0].area)[1]
+        out.append((rule, part, dominant))
+    return out, _concat(list(remaining.values()))
 
 
 def _generic_rules(mesh: trimesh.Trimesh, p_mesh_grasp: Array) -> tuple[PartRule, ...]:
@@ -386,21 +433,17 @@ def _load_workshop_cached(folder: str, mtime_ns: int) -> ToolModel:
     # The handle-grasp origin in the mesh frame [m].
     p_grasp = inertia["grasp"][:3, 3]
     rules = WORKSHOP_PART_RULES.get(path.name) or _generic_rules(mesh, p_grasp)
-    owner, rules = _assign_faces(mesh, rules)
-    rgb = _face_rgb(mesh)
+    try:
+        split, rest = _split_by_rules(mesh, rules)
+    except ValueError as exc:
+        raise ValueError(f"Workshop tool {path}: {exc}") from None
     parts: list[ToolPart] = []
     rgba: dict[str, tuple[float, float, float, float]] = {}
-    rest = np.flatnonzero(owner < 0)
-    for i, rule in enumerate(rules):
-        faces = np.flatnonzero(owner == i)
-        if len(faces) == 0:
-            raise ValueError(f"Workshop tool {path}: part rule {rule.name!r} matches no face (colours {rule.colours})")
-        sub = _submesh(mesh, faces)
+    for rule, sub, col in split:
         parts.append(ToolPart(name=rule.name, mesh=sub, hazardous=rule.hazardous, role=rule.role))
-        c = np.median(rgb[faces], axis=0) / 255.0
-        rgba[rule.name] = (float(c[0]), float(c[1]), float(c[2]), 1.0)
-    if len(rest):
-        parts.append(ToolPart(name="rest", mesh=_submesh(mesh, rest), role="other"))
+        rgba[rule.name] = (col[0] / 255.0, col[1] / 255.0, col[2] / 255.0, 1.0)
+    if rest is not None:
+        parts.append(ToolPart(name="rest", mesh=rest, role="other"))
         rgba["rest"] = (0.5, 0.5, 0.5, 1.0)
     return ToolModel(
         name=path.name,
