@@ -137,6 +137,12 @@ def usage_from(
     )
 
 
+def is_source_tool(skill: TaskSkill, tool: ToolModel) -> bool:
+    """True when ``tool`` is the skill's procedural source tool (a Workshop "hammer" has the
+    same name as the procedural one but is a different tool)."""
+    return tool.name == skill.source_tool and tool.source == "procedural"
+
+
 @functools.lru_cache(maxsize=64)
 def _substitution_cached(task: str, skill_id: int, tool_id: int, skill: TaskSkill, tool: ToolModel) -> Substitution:
     del task, skill_id, tool_id  # cache keys
@@ -170,7 +176,7 @@ def skill_for(
     skill = skill or load_task_skill(task)
     if skill.task != task:
         raise ValueError(f"skill is for task {skill.task!r}, asked for {task!r}")
-    if tool.name == skill.source_tool:
+    if is_source_tool(skill, tool):
         sub = identity_substitution(skill)
     else:
         sub = _substitution_cached(task, id(skill), id(tool), skill, tool)

@@ -115,7 +115,7 @@ def _transfer(args: argparse.Namespace) -> int:
     from robot_handover.geometry.transforms import T_from_pos_quat
     from robot_handover.skills.io import load_skill
     from robot_handover.skills.substitution import identity_substitution, substitute
-    from robot_handover.skills.usage import load_task_skill, usage_from
+    from robot_handover.skills.usage import is_source_tool, load_task_skill, usage_from
     from robot_handover.tools.registry import get_tool
 
     tool_name = args.tool_opt or args.tool
@@ -135,16 +135,16 @@ def _transfer(args: argparse.Namespace) -> int:
         T_wm = T_from_pos_quat(v[:3], v[3:])
     tool = get_tool(tool_name)
     t0 = time.perf_counter()
-    sub = identity_substitution(skill) if tool.name == skill.source_tool else substitute(skill, tool)
+    sub = identity_substitution(skill) if is_source_tool(skill, tool) else substitute(skill, tool)
     dt = time.perf_counter() - t0
     use = usage_from(skill, sub, T_wm)
     R_manip = skill.contact_pose_class.R_goal_tool_start @ sub.R_source_novel
     roles = np.asarray([p.role for p in tool.parts])
-    on = {r: int((roles[sub.novel_part_index[sub.contact_indices]] == r).sum()) for r in np.unique(roles)} if (sub.novel_part_index >= 0).all() else {}
+    on = {str(r): int((roles[sub.novel_part_index[sub.contact_indices]] == r).sum()) for r in np.unique(roles)} if (sub.novel_part_index >= 0).all() else {}
     doc = {
         "task": skill.task,
         "source_tool": skill.source_tool,
-        "tool": tool.name,
+        "tool": tool_name,
         "alignment": sub.alignment,
         "fitness": round(sub.fitness, 4),
         "scores": {k: round(v, 4) for k, v in sub.scores.items()},
