@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import pkgutil
 import sys
 
@@ -51,7 +52,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except (ValueError, FileNotFoundError, KeyError) as exc:
-        # Bad input: one clear line, no traceback.
+        # Bad input: one clear line, no traceback (HANDOVER_DEBUG=1 shows it).
+        if os.environ.get("HANDOVER_DEBUG"):
+            raise
         msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
         print(f"handover {args.command}: error: {msg}", file=sys.stderr)
         return 2

@@ -19,15 +19,12 @@ from robot_handover.control.parts import ReleaseInputs, ReleasePolicy, Transport
 from robot_handover.episode.failures import EpisodeFailure
 from robot_handover.episode.seams import CellMonitor, ToolLocator
 from robot_handover.geometry import make_T, min_jerk, quat_slerp, quat_to_R, R_to_quat, angle_between_rotations
-from robot_handover.planning.grasp_topdown import TopDownGraspConfig, plan_topdown_grasp
-from robot_handover.planning.handle_first import (
-    HandoverPointConfig,
-    handover_point,
-    palm_centre,
-    plan_handle_first,
-)
+from robot_handover.planning.grasp_topdown import TopDownGraspConfig
+from robot_handover.planning.handle_first import HandoverPointConfig, palm_centre
+from robot_handover.planning.planner import HandleFirstPlanner, HandoverPlanner, PlanningContext
 from robot_handover.planning.plans import GraspPlan, PresentationPlan
-from robot_handover.robot.interface import RobotCell, Wrench
+from robot_handover.robot.interface import RobotCell
+from robot_handover.signals import Wrench
 from robot_handover.tools.model import ToolModel
 
 Array = NDArray[np.float64]
@@ -42,7 +39,8 @@ class EpisodeConfig:
     Attributes:
         handover_point_m: fixed handover location [m]; None: on the base→palm line at the
             safety distance (001 §V-B).
-        handover: handover-location rule. grasp: grasp rule.
+        handover: handover-location rule. grasp: grasp rule (of the default planner).
+        task: the receiver's next task (for task-oriented planners), or None.
         approach_speed_rad_s: mean joint speed of joint-space moves [rad/s].
         cartesian_speed_m_s: mean TCP speed of straight-line moves [m/s].
         close_s: time given to the gripper to close [s].
@@ -60,6 +58,7 @@ class EpisodeConfig:
     handover_point_m: tuple[float, float, float] | None = None
     handover: HandoverPointConfig = HandoverPointConfig()
     grasp: TopDownGraspConfig = TopDownGraspConfig()
+    task: str | None = None
     approach_speed_rad_s: float = 1.4
     cartesian_speed_m_s: float = 0.15
     close_s: float = 0.6
@@ -121,7 +120,7 @@ class Episode:
 
     def __init__(self, cell: RobotCell, tool: ToolModel, locator: ToolLocator, transport: TransportController,
                  release: ReleasePolicy, monitor: CellMonitor | None = None, config: EpisodeConfig = EpisodeConfig(),
-                 table_height_m: float = 0.75, frame_hook=None) -> None:
+                 table_height_m: float = 0.75, frame_hook=None, planner: HandoverPlanner | None = None) -> None:
         self.cell = cell
         self.tool = tool
         self.locator = locator
@@ -146,6 +145,7 @@ class Episode:
         self.present: PresentationPlan | None = None
         self.released_at: float | None = None
         self.frame_hook = frame_hook
+        self.planner = planner if planner is not None else HandleFirstPlanner(config.grasp)
         self._peak_added_force = 0.0
         self._carry_loads: list[float] = []
 
@@ -269,27 +269,23 @@ class Episode:
     def _plan(self, T_world_tool: Array) -> None:
         self._begin("plan")
         cfg = self.config
-        g = plan_topdown_grasp(self.tool, T_world_tool, self.table_height_m, self.ik, self.kin.gripper_max_opening_m, cfg.grasp)
-        self.grasp = g
-        if not g.feasible:
-            raise EpisodeFailure("grasp_infeasible" if "wider" in g.reason or "handle" in g.reason else "ik_failed", g.reason)
         hand = self.cell.receiver_hand()
         if not hand.valid:
             raise EpisodeFailure("receiver_lost", "the receiver's hand is not tracked at planning time")
-        p_palm = palm_centre(hand.keypoints_world)
-        p_h = np.asarray(cfg.handover_point_m, float) if cfg.handover_point_m is not None else \
-            handover_point(self.kin.p_world_base, p_palm, self.table_height_m, cfg.handover)
-        handle = self.tool.parts_with_role("handle")
-        V = np.concatenate([np.asarray(p.mesh.vertices) for p in handle])
-        c = 0.5 * (V.min(axis=0) + V.max(axis=0))
-        others = np.concatenate([np.asarray(p.mesh.vertices) for p in self.tool.parts if p.role != "handle"])
-        axis = np.array([1.0, 0, 0]) if others[:, 0].mean() > c[0] else np.array([-1.0, 0, 0])
-        p_shoulder = self.kin.p_world_base + np.array([0, 0, 0.163])
-        pres = plan_handle_first(p_h, p_palm, g.T_tool_tcp, c, axis, self.ik, g.q_grasp, p_shoulder,
-                                 cfg.handover.max_reach_m)
-        self.present = pres
+        ctx = PlanningContext(self.tool, T_world_tool, palm_centre(hand.keypoints_world),
+                              None if cfg.handover_point_m is None else np.asarray(cfg.handover_point_m, float),
+                              self.table_height_m, self.kin, self.ik, cfg.task, None, cfg.handover)
+        t0 = time.perf_counter()
+        g, pres = self.planner.plan(ctx)
+        self._event("planned", wall_s=time.perf_counter() - t0, strategy=pres.strategy, level=pres.level)
+        self.grasp, self.present = g, pres
+        if not g.feasible:
+            raise EpisodeFailure(g.failure, g.reason)
         if not pres.feasible:
-            raise EpisodeFailure("unreachable", pres.reason)
+            raise EpisodeFailure(pres.failure, pres.reason)
+        configure = getattr(self.transport, "configure", None)
+        if pres.constraints and configure is not None:
+            configure(**pres.constraints)
 
     def _grasp(self) -> None:
         assert self.grasp is not None

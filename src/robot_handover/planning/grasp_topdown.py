@@ -68,11 +68,12 @@ def plan_topdown_grasp(tool: ToolModel, T_world_tool: Array, table_height_m: flo
     """Plan the grasp of ``tool`` lying at ``T_world_tool`` (4, 4)."""
     handles = tool.parts_with_role("handle")
     if not handles:
-        return GraspPlan(False, f"tool {tool.name!r} has no handle part")
+        return GraspPlan(False, f"tool {tool.name!r} has no handle part", "grasp_infeasible")
     handle_x = np.concatenate([np.asarray(p.mesh.vertices)[:, 0] for p in handles])
     others = [p for p in tool.parts if p.role != "handle"]
     if not others:
-        return GraspPlan(False, f"tool {tool.name!r} has only handle parts: no place to grasp away from the handle")
+        return GraspPlan(False, f"tool {tool.name!r} has only handle parts: no place to grasp away from the handle",
+                         "grasp_infeasible")
     rest_x = np.concatenate([np.asarray(p.mesh.vertices)[:, 0] for p in others])
     forward = 1.0 if rest_x.mean() > handle_x.mean() else -1.0
     x_end = handle_x.max() if forward > 0 else handle_x.min()
@@ -105,13 +106,14 @@ def plan_topdown_grasp(tool: ToolModel, T_world_tool: Array, table_height_m: flo
             sol = ik.solve(T_grasp, [sol_pre.q])
             if not sol.ok:
                 continue
-            return GraspPlan(True, "", T_grasp, T_pre, np.linalg.inv(T_world_tool) @ T_grasp, width, part, sol.q,
-                             {"offset_from_handle_m": float(off), "sign": sign, "q_pregrasp": sol_pre.q})
+            return GraspPlan(True, "", "", T_world_tcp_grasp=T_grasp, T_world_tcp_pregrasp=T_pre,
+                             T_tool_tcp=np.linalg.inv(T_world_tool) @ T_grasp, width_m=width, part=part, q_grasp=sol.q,
+                             info={"offset_from_handle_m": float(off), "sign": sign, "q_pregrasp": sol_pre.q})
     if not tried:
-        return GraspPlan(False, f"tool {tool.name!r}: no non-handle section beyond the handle")
+        return GraspPlan(False, f"tool {tool.name!r}: no non-handle section beyond the handle", "grasp_infeasible")
     widths = [w for _, w in tried]
     if min(widths) + config.width_margin_m > max_opening_m:
-        return GraspPlan(False, f"tool {tool.name!r} is wider than the gripper's opening ({max_opening_m * 1000:.0f} mm) "
+        return GraspPlan(False, failure="grasp_infeasible", reason=f"tool {tool.name!r} is wider than the gripper's opening ({max_opening_m * 1000:.0f} mm) "
                                 f"everywhere beyond the handle (narrowest {min(widths) * 1000:.0f} mm)")
-    return GraspPlan(False, f"no inverse-kinematics solution for a top-down grasp of {tool.name!r} "
+    return GraspPlan(False, failure="ik_failed", reason=f"no inverse-kinematics solution for a top-down grasp of {tool.name!r} "
                             f"at {T_world_tool[:3, 3].round(3).tolist()}")

@@ -88,8 +88,10 @@ def plan_handle_first(p_world_handover: Array, p_world_palm: Array, T_tool_tcp: 
     if not sol.ok:
         return PresentationPlan(False, f"no inverse-kinematics solution for the presentation at {p_h.round(3).tolist()} "
                                        f"(residual {sol.pos_err_m * 1000:.1f} mm, {np.degrees(sol.rot_err_rad):.1f} deg)",
-                                T_world_tool, T_tcp, p_h, None, "handle_first")
-    return PresentationPlan(True, "", T_world_tool, T_tcp, p_h, sol.q, "handle_first")
+                                T_world_tool_present=T_world_tool, T_world_tcp_present=T_tcp, p_world_handover=p_h,
+                                strategy="handle_first", failure="unreachable")
+    return PresentationPlan(True, "", T_world_tool_present=T_world_tool, T_world_tcp_present=T_tcp, p_world_handover=p_h,
+                            q_present=sol.q, strategy="handle_first")
 
 
 def _R_mapping(axis_tool: Array, axis_world: Array) -> Array:

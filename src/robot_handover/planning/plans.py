@@ -22,10 +22,13 @@ class GraspPlan:
         width_m: the tool's width between the pads at the grasp [m].
         part: name of the tool part between the pads.
         q_grasp: joint solution at the grasp (6,) [rad] or None.
+        failure: when infeasible, the episode failure it maps to ("grasp_infeasible",
+            "ik_failed", ...).
     """
 
     feasible: bool
     reason: str = ""
+    failure: str = "grasp_infeasible"
     T_world_tcp_grasp: Array = field(default_factory=lambda: np.eye(4))
     T_world_tcp_pregrasp: Array = field(default_factory=lambda: np.eye(4))
     T_tool_tcp: Array = field(default_factory=lambda: np.eye(4))
@@ -46,6 +49,10 @@ class PresentationPlan:
         p_world_handover: the handover location (3,) [m] (the handle centre there).
         q_present: joint solution (6,) [rad] or None.
         strategy: which rule made the plan.
+        level: the task-oriented handover level ("I", "II", "III") or "" when not task-oriented.
+        constraints: what the transport must keep on the way, e.g. ``{"z_rotation_only": True,
+            "straight_line": True}`` (paper 001 §V-B).
+        failure: when infeasible, the episode failure it maps to ("unreachable", ...).
     """
 
     feasible: bool
@@ -55,4 +62,7 @@ class PresentationPlan:
     p_world_handover: Array = field(default_factory=lambda: np.zeros(3))
     q_present: Array | None = None
     strategy: str = "handle_first"
+    level: str = ""
+    constraints: dict = field(default_factory=dict)
+    failure: str = "unreachable"
     info: dict = field(default_factory=dict)

@@ -15,7 +15,7 @@ from numpy.typing import NDArray
 
 from robot_handover.geometry import R_from_axis_angle, R_to_quat, make_T, quat_to_R
 from robot_handover.robot import description as rd
-from robot_handover.robot.interface import (
+from robot_handover.signals import (
     CameraIntrinsics,
     GripperState,
     HandObservation,
@@ -336,7 +336,7 @@ class SimCell:
         self._close_hand = bool(cmd.close_hand)
         self._push = np.asarray(cmd.push_force_world_n, float)
         if not held and cmd.close_hand and self.curl >= 0.9 * rx.CURL_CLOSED and self.truth_presenting():
-            if np.linalg.norm(self.p_world_palm - self.truth_palm_grasp_target()) < 0.02:
+            if np.linalg.norm(self.p_world_palm - self.truth_palm_grasp_target()) < 0.004:
                 self._activate_weld()
         if held and not cmd.close_hand:
             d.eq_active[self._weld] = 0

@@ -1,0 +1,93 @@
+"""The planning seam of an episode: from where the tool and the receiver are to a grasp
+and a presentation (layer 5).
+
+A :class:`HandoverPlanner` gets a :class:`PlanningContext` and returns the pair
+(:class:`GraspPlan`, :class:`PresentationPlan`); the episode executes them. The
+task-oriented, safety-first and typical strategies are planners; the first one,
+:class:`HandleFirstPlanner`, grasps away from the handle and offers the handle.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from robot_handover.control.ik import DampedLeastSquaresIK
+from robot_handover.planning.grasp_topdown import TopDownGraspConfig, plan_topdown_grasp
+from robot_handover.planning.handle_first import HandoverPointConfig, handover_point, plan_handle_first
+from robot_handover.planning.plans import GraspPlan, PresentationPlan
+from robot_handover.signals import KinematicModel
+from robot_handover.tools.model import ToolModel
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class PlanningContext:
+    """What a planner knows.
+
+    Attributes:
+        tool: the tool model. T_world_tool: its located pose (4, 4).
+        p_world_palm: the receiver's palm centre (3,) [m].
+        p_world_handover: a configured handover location (3,) [m], or None to derive it.
+        table_height_m: table top height [m].
+        kin: the robot's kinematics; ik: a solver on it.
+        task: the receiver's next task (e.g. "screw"), or None when unknown.
+        T_world_manipulandum: the manipulandum's pose (4, 4) when known (level III).
+        handover: the handover-location rule (001 §V-B).
+    """
+
+    tool: ToolModel
+    T_world_tool: Array
+    p_world_palm: Array
+    p_world_handover: Array | None
+    table_height_m: float
+    kin: KinematicModel
+    ik: DampedLeastSquaresIK
+    task: str | None = None
+    T_world_manipulandum: Array | None = None
+    handover: HandoverPointConfig = HandoverPointConfig()
+
+    def handover_location(self) -> Array:
+        """The configured handover location or the one on the base→palm line."""
+        if self.p_world_handover is not None:
+            return np.asarray(self.p_world_handover, float)
+        return handover_point(self.kin.p_world_base, self.p_world_palm, self.table_height_m, self.handover)
+
+    def p_world_shoulder(self) -> Array:
+        """The UR5e shoulder joint centre (3,) [m] (0.163 m above the base)."""
+        return self.kin.p_world_base + np.array([0.0, 0.0, 0.163])
+
+
+class HandoverPlanner(Protocol):
+    def plan(self, ctx: PlanningContext) -> tuple[GraspPlan, PresentationPlan]: ...
+
+
+def handle_centre_and_axis(tool: ToolModel) -> tuple[Array, Array]:
+    """Centre of the handle's bounding box and the tool-frame axis (±x) pointing from the
+    handle toward the rest of the tool."""
+    V = np.concatenate([np.asarray(p.mesh.vertices) for p in tool.parts_with_role("handle")])
+    c = 0.5 * (V.min(axis=0) + V.max(axis=0))
+    others = np.concatenate([np.asarray(p.mesh.vertices) for p in tool.parts if p.role != "handle"])
+    axis = np.array([1.0, 0, 0]) if others[:, 0].mean() > c[0] else np.array([-1.0, 0, 0])
+    return c, axis
+
+
+@dataclass(frozen=True)
+class HandleFirstPlanner:
+    """Top-down grasp away from the handle; the tool offered horizontal, handle first."""
+
+    grasp: TopDownGraspConfig = TopDownGraspConfig()
+
+    def plan(self, ctx: PlanningContext) -> tuple[GraspPlan, PresentationPlan]:
+        g = plan_topdown_grasp(ctx.tool, ctx.T_world_tool, ctx.table_height_m, ctx.ik,
+                               ctx.kin.gripper_max_opening_m, self.grasp)
+        if not g.feasible:
+            return g, PresentationPlan(False, "no grasp", strategy="handle_first")
+        c, axis = handle_centre_and_axis(ctx.tool)
+        pres = plan_handle_first(ctx.handover_location(), ctx.p_world_palm, g.T_tool_tcp, c, axis, ctx.ik, g.q_grasp,
+                                 ctx.p_world_shoulder(), ctx.handover.max_reach_m)
+        return g, pres
