@@ -85,13 +85,18 @@ def _config(args):
     return replace(cfg, **changes)
 
 
+def _num(m: dict, key: str, scale: float = 1.0, fmt: str = ".1f") -> str:
+    v = m.get(key)
+    return "n/a" if v is None else format(v * scale, fmt)
+
+
 def _summary_line(rec: dict) -> str:
     m = rec["metrics"]
     status = "success" if rec["success"] else f"FAILED: {rec['failure']} ({rec['failure_detail']})"
-    return (f"{status} | sim {m.get('episode_sim_time_s', 0):.1f} s, wall {m.get('episode_wall_time_s', 0):.1f} s "
-            f"(real-time x{m.get('real_time_factor', 0):.2f}) | peak wrist force {m.get('peak_wrist_force_n', 0):.1f} N | "
-            f"carry load {m.get('carry_load_median_n', float('nan')):.2f} N of {m.get('tool_weight_n', 0):.2f} N | "
-            f"min robot-receiver distance {m.get('min_robot_receiver_distance_m', float('nan')) * 100:.1f} cm")
+    return (f"{status} | sim {_num(m, 'episode_sim_time_s')} s, wall {_num(m, 'episode_wall_time_s')} s "
+            f"(real-time x{_num(m, 'real_time_factor', fmt='.2f')}) | peak wrist force {_num(m, 'peak_wrist_force_n')} N | "
+            f"carry load {_num(m, 'carry_load_median_n', fmt='.2f')} N of {_num(m, 'tool_weight_n', fmt='.2f')} N | "
+            f"min robot-receiver distance {_num(m, 'min_robot_receiver_distance_m', 100)} cm")
 
 
 def run_demo(args) -> int:
@@ -159,7 +164,8 @@ def run_batch(args) -> int:
              "|---|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['seed']} | {'ok' if r['success'] else r['failure']} | {r['wall_s']:.1f} | {r['sim_s']:.1f} | "
-                     f"{r['rtf']:.2f} | {r['peak_wrist_force_n']:.1f} | {100 * (r['min_distance_m'] or 0):.1f} |")
+                     f"{r['rtf']:.2f} | {r['peak_wrist_force_n']:.1f} | "
+                     f"{'n/a' if r['min_distance_m'] is None else format(100 * r['min_distance_m'], '.1f')} |")
     (out / "summary.md").write_text("\n".join(lines) + "\n")
     print(f"{ok}/{len(rows)} succeeded; failures: {reasons or 'none'}; median wall {summary['median_wall_s']:.1f} s, "
           f"median real-time factor {summary['median_real_time_factor']:.2f}; summary: {out}/summary.md")
