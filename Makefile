@@ -29,7 +29,7 @@ $(STAMP): pyproject.toml $(SYSSTAMP)
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "need $(PYTHON)"; exit 1; }
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q -e ".[test,bench]"
+	$(PY) -m pip install -q -e ".[test,bench,collision]"
 	@touch $(STAMP)
 
 venv: $(STAMP)

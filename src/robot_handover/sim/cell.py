@@ -269,9 +269,11 @@ class SimCell:
         r = self._renderer(w, h)
         r.disable_depth_rendering()
         r.update_scene(self.data, camera=camera)
+        self._fast_flags(r)
         rgb = r.render().copy()
         r.enable_depth_rendering()
         r.update_scene(self.data, camera=camera)
+        self._fast_flags(r)
         depth = r.render().astype(float).copy()
         r.disable_depth_rendering()
         cam = self.model.camera(camera)
@@ -286,12 +288,20 @@ class SimCell:
         """An RGB image (H, W, 3) of the scene for videos and snapshots."""
         r = self._renderer(*size)
         r.update_scene(self.data, camera=camera)
+        self._fast_flags(r)
         return r.render().copy()
 
     def _renderer(self, w: int, h: int) -> mujoco.Renderer:
         if (w, h) not in self._renderers:
             self._renderers[(w, h)] = mujoco.Renderer(self.model, height=h, width=w)
         return self._renderers[(w, h)]
+
+    @staticmethod
+    def _fast_flags(r: mujoco.Renderer) -> None:
+        # Shadows and reflections cost ~10x on a software (Mesa llvmpipe) renderer and add
+        # nothing to depth or to a status video.
+        r.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
+        r.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
 
     def receiver_hand(self) -> HandObservation:
         kp, _ = rx.hand_chain_local(self.curl)
