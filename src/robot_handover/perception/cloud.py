@@ -20,7 +20,7 @@ from robot_handover.perception.results import (
     CloudResult,
     PointCloud,
 )
-from robot_handover.robot.interface import CameraIntrinsics, RGBDFrame
+from robot_handover.signals import CameraIntrinsics, RGBDFrame
 
 Array = NDArray[np.float64]
 

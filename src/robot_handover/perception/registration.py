@@ -21,7 +21,12 @@ Quality gates (the pose is reported, but ``ok`` is False, when any fails):
 * inlier RMSE — their RMS distance;
 * free space — the fraction of the model's camera-facing surface points that would lie
   in front of what the camera actually measured (a pose that puts the model where the
-  camera saw empty table is wrong, however well the observed points fit).
+  camera saw empty table is wrong, however well the observed points fit);
+* support — when the table plane is known, how deep the model would reach below the
+  table top (a flipped pose of a nearly symmetric tool often fits the visible side but
+  pushes the other side into the table).
+
+The free-space and support terms also rank the hypotheses.
 """
 
 from __future__ import annotations
@@ -32,6 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import open3d as o3d
+import trimesh
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
@@ -51,7 +57,7 @@ from robot_handover.perception.segmentation import (
     principal_axes,
     segment_objects,
 )
-from robot_handover.robot.interface import RGBDFrame
+from robot_handover.signals import RGBDFrame
 from robot_handover.tools.model import ToolModel
 
 Array = NDArray[np.float64]
@@ -72,6 +78,9 @@ class RegistrationConfig:
         fine_iterations: ICP iterations per final stage.
         rotations_about_primary: alternatives about the primary axis (4: every 90°).
         coarse_candidates: how many of the ranked alternatives get the coarse ICP.
+        max_coarse_points: at most this many (voxelised) cluster points in the ranking and the
+            coarse ICP (a seeded subset; speed).
+        max_fine_points: at most this many in the fine ICP.
         inlier_distance_m: a point within this distance of the model is an inlier [m]
             (≈ 2.5σ of the axial noise at 0.7 m, Nguyen et al. 2012).
         min_fitness: gate: minimum inlier fraction of the observed points.
@@ -79,6 +88,8 @@ class RegistrationConfig:
         free_space_tolerance_m: a model point this far in front of the measured surface violates
             free space [m].
         max_free_space_violation: gate: maximum fraction of violating camera-facing model points.
+        max_penetration_m: gate: deepest model point below the table plane [m] (sensor noise
+            and the plane fit leave a few mm).
         touching_length_factor: a cluster longer than this × the model's length (+ 2 cm) is two
             objects touching.
         seed: seed of the model sampling.
@@ -93,11 +104,14 @@ class RegistrationConfig:
     fine_iterations: int = 15
     rotations_about_primary: int = 4
     coarse_candidates: int = 2
+    max_coarse_points: int = 300
+    max_fine_points: int = 1500
     inlier_distance_m: float = 0.004
-    min_fitness: float = 0.85
+    min_fitness: float = 0.93
     max_rmse_m: float = 0.0025
     free_space_tolerance_m: float = 0.008
     max_free_space_violation: float = 0.08
+    max_penetration_m: float = 0.005
     touching_length_factor: float = 1.25
     seed: int = 0
 
@@ -122,14 +136,9 @@ def model_surface(model: ToolModel, n: int = 3000, seed: int = 0) -> _ModelCache
     key = (n, seed)
     if key in per:
         return per[key]
-    pts, normals = [], []
     mesh = model.mesh()
     rng = np.random.default_rng(seed)
-    import trimesh
-
-    p, fi = trimesh.sample.sample_surface_even(mesh, n, seed=int(rng.integers(2**31)))
-    if len(p) < n // 2:
-        p, fi = trimesh.sample.sample_surface(mesh, n, seed=int(rng.integers(2**31)))
+    p, fi = trimesh.sample.sample_surface(mesh, n, seed=int(rng.integers(2**31)))
     pts = np.asarray(p, float)
     normals = np.asarray(mesh.face_normals[fi], float)
     target = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
@@ -140,35 +149,69 @@ def model_surface(model: ToolModel, n: int = 3000, seed: int = 0) -> _ModelCache
     return cache
 
 
+def _midrange(points: Array, axes: Array) -> Array:
+    """Centre (3,) of the bounding box of ``points`` (N, 3) along the column ``axes`` (3, 3)."""
+    proj = points @ axes
+    return axes @ (0.5 * (proj.min(axis=0) + proj.max(axis=0)))
+
+
 def initial_hypotheses(candidate: ObjectCandidate, model: _ModelCache, n_rot: int = 4) -> list[Array]:
-    """Initial T_world_tool (4, 4) alternatives from matched principal axes (see module docstring)."""
+    """Initial T_world_tool (4, 4) alternatives from matched principal axes (see module docstring).
+
+    The translation matches the centres of the bounding boxes along the principal axes, not
+    the centroids: a partial view's centroid is pulled toward the densely seen parts, while
+    the view's extent along the primary axis is nearly the tool's whole length.
+    """
     A, E = candidate.axes_world, model.axes
     a1 = A[:, 0]
+    c_obs = _midrange(candidate.cloud.points_world, A)
+    c_model = _midrange(model.points, E)
     out = []
     for flip in (False, True):
         F = np.eye(3) if not flip else R_from_axis_angle(A[:, 2], np.pi)
         for k in range(n_rot):
             R = R_from_axis_angle(a1 if not flip else -a1, 2 * np.pi * k / n_rot) @ F @ A @ E.T
-            t = candidate.centroid_world - R @ model.centroid
-            out.append(make_T(R, t))
+            out.append(make_T(R, c_obs - R @ c_model))
     return out
 
 
-def prescore(T_world_tool: Array, source_world: Array, model: _ModelCache, steps: int = 2) -> tuple[Array, float]:
-    """Translation-only nearest-neighbour alignment of a hypothesis and its inlier fraction (5 mm)."""
-    T = T_world_tool.copy()
-    R = T[:3, :3]
-    p_tool = (source_world - T[:3, 3]) @ R  # source in the tool frame
-    shift = np.zeros(3)
+def prescore(
+    hypotheses: list[Array], source_world: Array, model: _ModelCache, steps: int = 2
+) -> list[tuple[Array, float]]:
+    """Translation-only nearest-neighbour alignment of each hypothesis and its inlier fraction (5 mm).
+
+    All hypotheses are processed together (one KD-tree query per step).
+    """
+    H = len(hypotheses)
+    Ts = np.array(hypotheses)
+    R, t = Ts[:, :3, :3], Ts[:, :3, 3]
+    p_tool = np.einsum("nj,hjk->hnk", source_world, R) - np.einsum("hj,hjk->hk", t, R)[:, None, :]
+    shift = np.zeros((H, 1, 3))
+    n = source_world.shape[0]
     for _ in range(steps):
-        d, j = model.tree.query(p_tool + shift, k=1, distance_upper_bound=0.03)
-        ok = np.isfinite(d)
-        if not ok.any():
-            return T, 0.0
-        shift += np.mean(model.points[j[ok]] - (p_tool[ok] + shift), axis=0)
-    d, _ = model.tree.query(p_tool + shift, k=1)
-    T[:3, 3] -= R @ shift
-    return T, float(np.mean(d < 0.005))
+        q = (p_tool + shift).reshape(-1, 3)
+        d, j = model.tree.query(q, k=1, distance_upper_bound=0.03)
+        ok = np.isfinite(d).reshape(H, n)
+        jj = np.where(np.isfinite(d), j, 0).reshape(H, n)
+        diff = (model.points[jj] - (p_tool + shift)) * ok[..., None]
+        cnt = np.maximum(ok.sum(axis=1), 1)[:, None]
+        shift += (diff.sum(axis=1) / cnt)[:, None, :]
+    d, _ = model.tree.query((p_tool + shift).reshape(-1, 3), k=1)
+    score = (d.reshape(H, n) < 0.005).mean(axis=1)
+    out = []
+    for h in range(H):
+        T = Ts[h].copy()
+        T[:3, 3] -= R[h] @ shift[h, 0]
+        out.append((T, float(score[h])))
+    return out
+
+
+def _capped(pc: o3d.geometry.PointCloud, n_max: int, rng: np.random.Generator) -> o3d.geometry.PointCloud:
+    """``pc`` itself, or a random subset of ``n_max`` of its points."""
+    n = len(pc.points)
+    if n <= n_max:
+        return pc
+    return pc.select_by_index(np.sort(rng.choice(n, n_max, replace=False)).tolist())
 
 
 def _icp(source: o3d.geometry.PointCloud, target: o3d.geometry.PointCloud, T_init: Array, dist: float, iters: int):
@@ -179,9 +222,16 @@ def _icp(source: o3d.geometry.PointCloud, target: o3d.geometry.PointCloud, T_ini
 
 
 def free_space_violation(
-    T_world_tool: Array, model: _ModelCache, frame: RGBDFrame, tolerance_m: float
+    T_world_tool: Array, model: _ModelCache, frame: RGBDFrame, tolerance_m: float, window_px: int = 2
 ) -> float:
-    """Fraction of camera-facing model points in front of the measured depth by > tolerance_m."""
+    """Fraction of camera-facing model points in front of the measured surface by > tolerance_m.
+
+    A model point violates free space when even the nearest valid depth measured in the
+    (2 window + 1)² pixels around its projection lies behind it by more than the tolerance:
+    the neighbourhood makes the test immune to the sensor's lateral noise and missing pixels
+    along the silhouette, where a thin part's projection may land on the table behind it.
+    Points projecting outside the image or onto pixels with no valid depth are not counted.
+    """
     T_cam_tool = T_inv(frame.T_world_camera) @ T_world_tool
     p = model.points @ T_cam_tool[:3, :3].T + T_cam_tool[:3, 3]
     n = model.normals @ T_cam_tool[:3, :3].T
@@ -195,11 +245,26 @@ def free_space_violation(
     uv, p = uv[inside], p[inside]
     if len(p) == 0:
         return 1.0
-    d = np.asarray(frame.depth, float)[uv[:, 1], uv[:, 0]]
-    valid = np.isfinite(d) & (d > 0)
+    depth = np.asarray(frame.depth, float)
+    offs = np.arange(-window_px, window_px + 1)
+    du, dv = np.meshgrid(offs, offs)
+    uu = np.clip(uv[:, 0:1] + du.ravel()[None], 0, w - 1)
+    vv = np.clip(uv[:, 1:2] + dv.ravel()[None], 0, h - 1)
+    d = depth[vv, uu]
+    d = np.where(np.isfinite(d) & (d > 0), d, np.inf)
+    d_near = d.min(axis=1)
+    valid = np.isfinite(d_near)
     if not valid.any():
         return 0.0
-    return float(np.mean(p[valid, 2] < d[valid] - tolerance_m))
+    return float(np.mean(p[valid, 2] < d_near[valid] - tolerance_m))
+
+
+def table_penetration(T_world_tool: Array, model: _ModelCache, plane_world: Array | None) -> float:
+    """Depth [m] (≥ 0) of the model's lowest surface point below the table plane; 0 without a plane."""
+    if plane_world is None or not np.all(np.isfinite(plane_world)):
+        return 0.0
+    p = model.points @ T_world_tool[:3, :3].T + T_world_tool[:3, 3]
+    return float(max(0.0, -np.min(p @ plane_world[:3] + plane_world[3])))
 
 
 def fit_metrics(source_world: Array, T_world_tool: Array, model: _ModelCache, inlier_m: float) -> tuple[float, float]:
@@ -225,27 +290,34 @@ def fit_metrics(source_world: Array, T_world_tool: Array, model: _ModelCache, in
 
 
 def register_tool(
-    candidate: ObjectCandidate, model: ToolModel, frame: RGBDFrame, config: RegistrationConfig = RegistrationConfig()
+    candidate: ObjectCandidate,
+    model: ToolModel,
+    frame: RGBDFrame,
+    config: RegistrationConfig = RegistrationConfig(),
+    plane_world: Array | None = None,
 ) -> ToolPoseResult:
-    """Pose of ``model`` from the observed ``candidate`` cluster in ``frame`` (gated)."""
+    """Pose of ``model`` from the observed ``candidate`` cluster in ``frame`` (gated).
+
+    ``plane_world`` (4,), the table plane, enables the support gate.
+    """
     t0 = time.perf_counter()
     mc = model_surface(model, config.model_points, config.seed)
     pts = candidate.cloud.points_world
     full = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
-    coarse = full.voxel_down_sample(config.coarse_voxel_m)
-    fine = full.voxel_down_sample(config.fine_voxel_m)
+    rng = np.random.default_rng(config.seed)
+    coarse = _capped(full.voxel_down_sample(config.coarse_voxel_m), config.max_coarse_points, rng)
+    fine = _capped(full.voxel_down_sample(config.fine_voxel_m), config.max_fine_points, rng)
     hyps = initial_hypotheses(candidate, mc, config.rotations_about_primary)
     src = np.asarray(coarse.points)
-    if len(src) > 400:  # the ranking needs no more points (seeded subset)
-        src = src[np.random.default_rng(config.seed).choice(len(src), 400, replace=False)]
-    ranked = sorted((prescore(T0, src, mc) for T0 in hyps), key=lambda x: -x[1])
+    ranked = sorted(prescore(hyps, src, mc), key=lambda x: -x[1])
     best, best_score = None, -np.inf
     for T0, _ in ranked[: config.coarse_candidates]:
         r = _icp(coarse, mc.target, T_inv(T0), config.coarse_distance_m, config.coarse_iterations)
         T = T_inv(np.asarray(r.transformation))
         fit, _ = fit_metrics(np.asarray(coarse.points), T, mc, config.inlier_distance_m * 1.5)
         viol = free_space_violation(T, mc, frame, config.free_space_tolerance_m)
-        score = fit - viol
+        pen = table_penetration(T, mc, plane_world)
+        score = fit - viol - pen / max(config.max_penetration_m, 1e-6)
         if score > best_score:
             best, best_score = T, score
     T = best
@@ -261,6 +333,9 @@ def register_tool(
         failed.append(f"rmse {rmse * 1e3:.1f} mm > {config.max_rmse_m * 1e3:.1f} mm")
     if viol > config.max_free_space_violation:
         failed.append(f"free-space violation {viol:.2f} > {config.max_free_space_violation}")
+    pen = table_penetration(T, mc, plane_world)
+    if pen > config.max_penetration_m:
+        failed.append(f"{pen * 1e3:.0f} mm below the table")
     reason = f"{REASON_POSE_UNRELIABLE}: " + ", ".join(failed) if failed else ""
     return ToolPoseResult(
         ok=not failed, reason=reason, T_world_tool=T, fitness=fitness, rmse_m=rmse, free_space_violation=viol,
@@ -324,7 +399,7 @@ def perceive_tool(
     if cand is None or why:
         timings["total"] = time.perf_counter() - t_start
         return ToolPoseResult(False, why, timings_s=timings, candidate=cand)
-    res = register_tool(cand, model, frame, config.registration)
+    res = register_tool(cand, model, frame, config.registration, seg.plane_world)
     timings["registration"] = res.timings_s["registration"]
     timings["total"] = time.perf_counter() - t_start
     return ToolPoseResult(

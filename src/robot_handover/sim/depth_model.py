@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy import ndimage
 
-from robot_handover.robot.interface import CameraIntrinsics
+from robot_handover.signals import CameraIntrinsics
 
 Array = NDArray[np.float64]
 
@@ -153,10 +153,12 @@ def apply_depth_model(
     with np.errstate(invalid="ignore"):
         missing |= theta_l > config.grazing_limit_rad
     jump = np.zeros((h, w), dtype=bool)
-    dz_u = np.abs(np.diff(np.where(valid, d, np.inf), axis=1))
-    dz_v = np.abs(np.diff(np.where(valid, d, np.inf), axis=0))
-    e_u = np.nan_to_num(dz_u, nan=np.inf, posinf=np.inf) > config.edge_jump_m
-    e_v = np.nan_to_num(dz_v, nan=np.inf, posinf=np.inf) > config.edge_jump_m
+    d_inf = np.where(valid, d, np.inf)
+    with np.errstate(invalid="ignore"):
+        dz_u = np.abs(np.diff(d_inf, axis=1))
+        dz_v = np.abs(np.diff(d_inf, axis=0))
+    e_u = np.nan_to_num(dz_u, nan=np.inf) > config.edge_jump_m  # valid next to missing counts as an edge
+    e_v = np.nan_to_num(dz_v, nan=np.inf) > config.edge_jump_m
     jump[:, 1:] |= e_u
     jump[:, :-1] |= e_u
     jump[1:] |= e_v

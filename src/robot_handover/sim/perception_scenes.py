@@ -26,7 +26,7 @@ import trimesh
 from numpy.typing import NDArray
 
 from robot_handover.geometry.transforms import R_from_axis_angle, R_to_quat, make_T
-from robot_handover.robot.interface import CameraIntrinsics, RGBDFrame
+from robot_handover.signals import CameraIntrinsics, RGBDFrame
 from robot_handover.sim.depth_model import DepthNoiseConfig, apply_depth_model
 from robot_handover.tools.model import ToolModel
 

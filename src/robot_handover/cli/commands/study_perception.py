@@ -1,0 +1,87 @@
+"""``handover study perception``: pose of known tools, quality gates, latency and handle keypoints."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+EXAMPLES = """examples:
+  handover study perception                              every tool (procedural + Workshop Tools), 50 scenes each
+  handover study perception --tools screwdriver knife    two tools
+  handover study perception --scenes 10 --seed 3         a quick look, another seed
+  handover study perception --no-background              table removal alone (no background frame)
+  handover study perception --out runs/perception        where to write table.md, results.json, config.json, perception.png
+"""
+
+
+def _study_subparsers(subparsers) -> argparse._SubParsersAction:
+    """The ``study`` command's sub-commands, creating ``study`` if no other module has."""
+    existing = subparsers._name_parser_map.get("study")  # argparse has no public lookup
+    if existing is None:
+        study = subparsers.add_parser(
+            "study",
+            help="run a study that reproduces a paper's experiment",
+            description="Studies that reproduce the papers' experiments.",
+            formatter_class=argparse.RawDescriptionHelpFormatter,
+        )
+        sub = study.add_subparsers(dest="study", metavar="STUDY")
+        study.set_defaults(func=lambda args: (study.print_help(), 2)[1])
+        # study_tool_use looks its sub-parsers up under this attribute when "study" exists.
+        study._tool_use_sub = sub
+        return sub
+    for action in existing._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            return action
+    return existing.add_subparsers(dest="study", metavar="STUDY")
+
+
+def register(subparsers) -> None:
+    sub = _study_subparsers(subparsers)
+    p = sub.add_parser(
+        "perception",
+        help="RGB-D perception of tools: pose error, gates, latency, handle keypoints (000 §II-B, 001 §IV)",
+        description=(
+            "Renders random scenes of each tool on a table (stable pose, yaw, position, lighting, depth\n"
+            "sensor noise), perceives the tool's pose (RANSAC table removal, background subtraction,\n"
+            "DBSCAN, principal-axes + ICP registration with quality gates) and its handle keypoint from\n"
+            "the cluster alone, and writes a table of pose error (median / p95, rotation modulo the\n"
+            "tool's symmetry), gate false-accept rate, stage latencies and handle hit rates, a PNG and\n"
+            "the resolved config."
+        ),
+        epilog=EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--tools", nargs="+", default=[], metavar="TOOL", help="tool names (default: all)")
+    p.add_argument("--scenes", type=int, default=50, help="scenes per tool (default 50)")
+    p.add_argument("--seed", type=int, default=0, help="master seed")
+    p.add_argument("--no-background", action="store_true", help="no background frame (table removal only)")
+    p.add_argument("--out", type=Path, default=None, help="output folder (default runs/study_perception_<time>)")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from robot_handover.eval.studies.perception_study import PerceptionStudyConfig, format_table, run_study
+
+    if args.scenes < 1:
+        raise ValueError(f"--scenes must be >= 1, got {args.scenes}")
+    cfg = PerceptionStudyConfig(
+        tools=tuple(args.tools), scenes_per_tool=args.scenes, seed=args.seed, use_background=not args.no_background
+    )
+    out = args.out or Path("runs") / time.strftime("study_perception_%Y%m%d_%H%M%S")
+    total = len(cfg.resolved_tools()) * cfg.scenes_per_tool
+    t0 = time.perf_counter()
+    done = [0]
+
+    def progress(what: str) -> None:
+        done[0] += 1
+        el = time.perf_counter() - t0
+        eta = el / done[0] * (total - done[0])
+        print(f"\r[{done[0]}/{total}] {what:40s} {el:6.0f} s elapsed, ~{eta:4.0f} s left", end="", file=sys.stderr, flush=True)
+
+    rows, _ = run_study(cfg, out, progress)
+    print(file=sys.stderr)
+    print(format_table(rows))
+    print(f"written: {out}/table.md, results.json, config.json, perception.png")
+    return 0

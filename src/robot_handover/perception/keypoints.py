@@ -1,0 +1,238 @@
+"""Danger / handle / grasp keypoints of an object, its box model, grasp angle α and aperture β (001 §IV).
+
+The paper predicts the three affordance keypoints with a learned detector (YOLOv8
+Pose) and defines each keypoint as the mean pixel of the part with that label
+(eqs 1–3). Any detector implements :class:`KeypointDetector`; the one here,
+:class:`GeometricKeypointDetector`, needs no training: it labels the object's
+cluster from its shape alone and then applies the paper's definition (the keypoint
+is the mean of the part's pixels, and of its 3D points).
+
+Shape rule (documented deviation — the paper learns the labels): along the
+object's principal axis in the table plane the cross-section is profiled — width
+w in the plane, vertical thickness t (extent of the seen points' heights) and top
+height h above the table — the two ends (outer ``end_fraction`` of the length
+each) are compared, and the handle end is chosen as:
+
+1. the other end when one end's cross-section is thinner than any graspable
+   handle (max(w, t) below ``shaft_max_size_m``: a screwdriver's shaft, an awl's tip);
+2. the other end when one end is a flat blade: about as wide as the other (width
+   ratio within [``comparable_width_ratio``, 1 / ``comparable_width_ratio``]), thin
+   (t below ``blade_max_thickness_m``) and much lower (h below ``blade_height_ratio``
+   × the other's): knife, chisel;
+3. otherwise the end with the smaller cross-section max(w, t) (hammer, mallet,
+   spoon, ladle, spatula, wrench: the working end is the bigger head, bowl or
+   blade; max(w, t) rather than w keeps the rule when a tool lies on its side).
+
+The handle/danger boundary is the change point of the (log width, log height)
+profile (least-squares two-segment fit). The *grasp* part (001: "the part best
+suited for robot grasping") is the band of ``grasp_band_m`` at the boundary, on the
+handle side: the gripper holds the neck, leaving the handle free for the person
+and staying away from the working end.
+
+Box model (001 §IV-D): x along the major axis from the handle to the danger end,
+z the table normal, dimensions from the cluster's extents. Grasp angle α: the
+angle between the projection of δ = danger − grasp on the world X–Y plane and the
+world Y axis (positive about +Z). Aperture β: the paper sets it to "the maximum
+width of any graspable object": ``aperture_m`` (the gripper's widest opening).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from robot_handover.perception.results import (
+    REASON_CLUSTER_TOO_SMALL,
+    AffordanceResult,
+    BoxModel,
+    ObjectCandidate,
+)
+from robot_handover.signals import RGBDFrame
+
+Array = NDArray[np.float64]
+
+
+class KeypointDetector(Protocol):
+    """Anything that finds the affordance keypoints of one object in one frame."""
+
+    def detect(self, candidate: ObjectCandidate, plane_world: Array, frame: RGBDFrame | None = None) -> AffordanceResult:
+        """Keypoints of ``candidate`` (its cluster) lying on the table ``plane_world`` (4,)."""
+
+
+@dataclass(frozen=True)
+class KeypointConfig:
+    """Parameters of :class:`GeometricKeypointDetector`.
+
+    Attributes:
+        end_fraction: each end is this fraction of the object's length.
+        shaft_max_size_m: an end whose cross-section max(w, t) is below this is a shaft or tip,
+            never a handle [m] (handles are ≥ ~12 mm across; screwdriver shafts 3–8 mm).
+        comparable_width_ratio: two ends whose width ratio lies in [this, 1 / this] are "as wide".
+        blade_max_thickness_m: a flat blade is thinner than this [m].
+        blade_height_ratio: … and its top is lower than this × the other end's top.
+        grasp_band_m: length of the grasp part at the handle/danger boundary [m] (about the
+            width of a 2F-85 finger pad pair with margin).
+        min_points: fewer cluster points → not ok.
+        min_length_m: a shorter object has no parts to tell apart [m].
+        bin_m: profile bin length along the axis [m].
+        aperture_m: gripper aperture β [m] (001: "the maximum width of any graspable object";
+            the Robotiq 2F-85 opens 85 mm).
+    """
+
+    end_fraction: float = 0.3
+    shaft_max_size_m: float = 0.012
+    comparable_width_ratio: float = 0.6
+    blade_max_thickness_m: float = 0.012
+    blade_height_ratio: float = 0.5
+    grasp_band_m: float = 0.03
+    min_points: int = 40
+    min_length_m: float = 0.03
+    bin_m: float = 0.01
+    aperture_m: float = 0.085
+
+
+def grasp_angle(grasp_world: Array, danger_world: Array) -> float:
+    """α [rad] in (−π, π]: the rotation about world +Z taking the Y axis onto the X–Y projection of
+    δ = danger − grasp (001 §IV-D); NaN when δ is vertical."""
+    d = np.asarray(danger_world, float) - np.asarray(grasp_world, float)
+    if np.hypot(d[0], d[1]) < 1e-9:
+        return float("nan")
+    return float(np.arctan2(-d[0], d[1]))
+
+
+def _change_point(s: Array, feat: Array, lo: float, hi: float, bin_m: float) -> float:
+    """Boundary s* in [lo, hi] of the best two-segment constant fit of per-bin features."""
+    edges = np.arange(s.min(), s.max() + bin_m, bin_m)
+    idx = np.clip(np.digitize(s, edges) - 1, 0, len(edges) - 2)
+    nb = len(edges) - 1
+    centres = 0.5 * (edges[:-1] + edges[1:])
+    F = np.full((nb, feat.shape[1]), np.nan)
+    for b in range(nb):
+        m = idx == b
+        if m.sum() >= 3:
+            F[b] = np.median(feat[m], axis=0)
+    good = np.all(np.isfinite(F), axis=1)
+    c, F = centres[good], F[good]
+    best, best_cost = 0.5 * (lo + hi), np.inf
+    for k in range(1, len(c)):
+        split = 0.5 * (c[k - 1] + c[k])
+        if not lo <= split <= hi:
+            continue
+        a, b = F[:k], F[k:]
+        cost = ((a - a.mean(0)) ** 2).sum() + ((b - b.mean(0)) ** 2).sum()
+        if cost < best_cost:
+            best, best_cost = split, cost
+    return float(best)
+
+
+@dataclass(frozen=True)
+class EndProfile:
+    """Cross-section of one end [m]: width in the table plane, top height above the table and
+    vertical thickness of the seen points (their heights' 5–95 % range)."""
+
+    width_m: float
+    height_m: float
+    thickness_m: float = float("nan")
+
+    @property
+    def size_m(self) -> float:
+        """max(width, thickness) (width alone when the thickness is unknown)."""
+        return self.width_m if not np.isfinite(self.thickness_m) else max(self.width_m, self.thickness_m)
+
+
+def choose_handle_end(a: EndProfile, b: EndProfile, config: KeypointConfig) -> int:
+    """0 when end ``a`` is the handle, 1 when end ``b`` is (rules 1–3 of the module docstring)."""
+    # Rule 1: a shaft or tip is never the handle.
+    a_shaft, b_shaft = a.size_m < config.shaft_max_size_m, b.size_m < config.shaft_max_size_m
+    if a_shaft != b_shaft:
+        return 1 if a_shaft else 0
+    # Rule 2: a flat blade beside a bulkier handle of about the same width is the working end.
+    def blade(x: EndProfile, y: EndProfile) -> bool:
+        rw = x.width_m / max(y.width_m, 1e-6)
+        thin = not np.isfinite(x.thickness_m) or x.thickness_m < config.blade_max_thickness_m
+        return (
+            config.comparable_width_ratio <= rw <= 1.0 / config.comparable_width_ratio
+            and thin
+            and x.height_m < config.blade_height_ratio * y.height_m
+        )
+
+    if blade(a, b) != blade(b, a):
+        return 1 if blade(a, b) else 0
+    # Rule 3: the smaller cross-section is the handle.
+    return 0 if a.size_m <= b.size_m else 1
+
+
+class GeometricKeypointDetector:
+    """Keypoints from the cluster's shape alone (see the module docstring)."""
+
+    source = "geometric"
+
+    def __init__(self, config: KeypointConfig = KeypointConfig()) -> None:
+        self.config = config
+
+    def detect(self, candidate: ObjectCandidate, plane_world: Array, frame: RGBDFrame | None = None) -> AffordanceResult:
+        cfg = self.config
+        P = candidate.cloud.points_world
+        plane = np.asarray(plane_world, float)
+        if len(P) < cfg.min_points or not np.all(np.isfinite(plane)):
+            return AffordanceResult(False, f"{REASON_CLUSTER_TOO_SMALL}: {len(P)} points", source=self.source)
+        n = plane[:3] / np.linalg.norm(plane[:3])
+        h = P @ n + plane[3]
+        c = P.mean(axis=0)
+        Q = (P - c) - np.outer((P - c) @ n, n)  # in-plane offsets
+        _, _, vt = np.linalg.svd(Q, full_matrices=False)
+        a1 = vt[0] - (vt[0] @ n) * n
+        a1 /= np.linalg.norm(a1)
+        a2 = np.cross(n, a1)
+        s, y = Q @ a1, Q @ a2
+        s_lo, s_hi = np.percentile(s, [1, 99])
+        L = s_hi - s_lo
+        if L < cfg.min_length_m:
+            return AffordanceResult(False, f"{REASON_CLUSTER_TOO_SMALL}: {L * 1e3:.0f} mm long", source=self.source)
+
+        def profile(m: NDArray[np.bool_]) -> EndProfile:
+            yy, hh = y[m], h[m]
+            p5, p95 = np.percentile(hh, [5, 95])
+            return EndProfile(float(np.percentile(yy, 95) - np.percentile(yy, 5)), float(p95), float(p95 - p5))
+
+        end_a = s < s_lo + cfg.end_fraction * L
+        end_b = s > s_hi - cfg.end_fraction * L
+        handle_end = choose_handle_end(profile(end_a), profile(end_b), cfg)
+        sign = 1.0 if handle_end == 0 else -1.0  # x_box from the handle toward the danger end
+        x_box = sign * a1
+        t = sign * s  # coordinate increasing toward the danger end
+        t_lo, t_hi = (s_lo, s_hi) if sign > 0 else (-s_hi, -s_lo)
+        feat = np.column_stack([np.log(np.maximum(np.abs(y), 1e-4)), np.log(np.maximum(h, 1e-4))])
+        # The boundary is searched in the middle 60 % (each part at least 20 % of the length).
+        split = _change_point(t, feat, t_lo + 0.2 * L, t_hi - 0.2 * L, cfg.bin_m)
+        band = min(cfg.grasp_band_m, 0.5 * (split - t_lo))  # short tools: half the handle side at most
+        handle = t < split - band
+        grasp = (t >= split - band) & (t < split)
+        danger = t >= split
+        for m in (handle, grasp, danger):
+            if m.sum() < 3:
+                return AffordanceResult(False, f"{REASON_CLUSTER_TOO_SMALL}: a part has no points", source=self.source)
+        px = candidate.cloud.pixels.astype(float)
+        kp = {name: (P[m].mean(axis=0), px[m].mean(axis=0)) for name, m in (("danger", danger), ("handle", handle), ("grasp", grasp))}
+        z_box = n
+        y_box = np.cross(z_box, x_box)
+        centre_in = np.array([0.5 * (t_lo + t_hi) * sign, 0.5 * (y.max() + y.min())])
+        center = c - ((c @ n) + plane[3]) * n + centre_in[0] * a1 + centre_in[1] * a2 + 0.5 * float(h.max()) * n
+        box = BoxModel(center_world=center, R_world_box=np.column_stack([x_box, y_box, z_box]),
+                       size_m=np.array([L, float(np.ptp(y)), float(max(h.max(), 0.0))]))
+        return AffordanceResult(
+            ok=True, reason="", danger_world=kp["danger"][0], handle_world=kp["handle"][0], grasp_world=kp["grasp"][0],
+            danger_px=kp["danger"][1], handle_px=kp["handle"][1], grasp_px=kp["grasp"][1], box=box,
+            alpha_rad=grasp_angle(kp["grasp"][0], kp["danger"][0]), beta_m=cfg.aperture_m, source=self.source,
+        )
+
+
+def detect_affordances(
+    candidate: ObjectCandidate, plane_world: Array, frame: RGBDFrame | None = None,
+    detector: KeypointDetector | None = None,
+) -> AffordanceResult:
+    """Keypoints of one object with ``detector`` (the geometric one by default)."""
+    return (detector or GeometricKeypointDetector()).detect(candidate, plane_world, frame)
