@@ -41,6 +41,8 @@ floats (see ``bench/bench_dmp.py``).
 
 from __future__ import annotations
 
+import dataclasses
+
 import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -55,7 +57,7 @@ from robot_handover.control.parts import TransportCommand
 from robot_handover.geometry import R_to_quat, check_transform, quat_to_R, rotation_angle
 
 if TYPE_CHECKING:  # only the type: the observation is read by attribute
-    from robot_handover.robot.interface import HandObservation
+    from robot_handover.signals import HandObservation
 
 Array = NDArray[np.float64]
 
@@ -164,6 +166,17 @@ class DMPTransport:
         self._reset_done = False
 
     # -- set-up -------------------------------------------------------------------
+    def configure(self, **changes) -> None:
+        """Change :class:`DMPTransportConfig` fields (e.g. ``straight_line``,
+        ``z_rotation_only``, ``p_tcp_handover_point``) before the next :meth:`reset`; the
+        planner's presentation constraints arrive this way. Unknown names raise."""
+        known = {f.name for f in dataclasses.fields(self.config)}
+        unknown = sorted(set(changes) - known)
+        if unknown:
+            raise ValueError(f"unknown transport settings {unknown}; known: {sorted(known)}")
+        self.config = dataclasses.replace(self.config, **changes)
+        self._p_tcp_h = np.asarray(self.config.p_tcp_handover_point, dtype=float)
+
     def reset(self, T_world_tcp_start: Array, T_world_tcp_goal: Array, t0: float) -> None:
         """Start a transport from the TCP pose ``T_world_tcp_start`` (4, 4) to
         ``T_world_tcp_goal`` (4, 4) at time ``t0`` [s]."""

@@ -87,6 +87,12 @@ class EpisodeResult:
     config: dict
 
 
+def _handle_centre(tool: ToolModel) -> tuple[Array, Array]:
+    from robot_handover.planning.planner import handle_centre_and_axis
+
+    return handle_centre_and_axis(tool)
+
+
 class _Trace:
     """Per-tick samples, appended to Python lists (cheap) and stacked at the end."""
 
@@ -147,6 +153,10 @@ class Episode:
         self.frame_hook = frame_hook
         self.planner = planner if planner is not None else HandleFirstPlanner(config.grasp)
         self._peak_added_force = 0.0
+        self._p_prev: Array | None = None
+        self._v_prev: Array | None = None
+        self.tcp_accel = np.zeros(3)
+        self.tare_carry: Wrench | None = None
         self._carry_loads: list[float] = []
 
     # ------------------------------------------------------------------ ticking
@@ -161,6 +171,7 @@ class Episode:
         hand = c.receiver_hand()
         p_palm = palm_centre(hand.keypoints_world) if hand.valid else np.full(3, np.nan)
         T_tcp = self.ik.fk(js.q)
+        self._update_accel(T_tcp[:3, 3], js.t)
         row = dict(t=js.t, q=js.q, q_cmd=self.q_cmd.copy(), tcp_pos=T_tcp[:3, 3], tcp_quat=R_to_quat(T_tcp[:3, :3]),
                    tcp_target_pos=self.tcp_target[:3, 3].copy(), wrench_force=w.force, wrench_torque=w.torque,
                    gripper_opening=g.opening_m, gripper_cmd=g.command, palm_pos=p_palm,
@@ -187,6 +198,20 @@ class Episode:
         err = float(np.linalg.norm(T_tcp[:3, 3] - self.tcp_target[:3, 3]))
         if err > self.config.max_tracking_error_m and self.phase in ("descend", "lift", "transport", "retract"):
             raise EpisodeFailure("ik_failed", f"TCP tracking error {err * 1000:.0f} mm in phase {self.phase}")
+
+    def _update_accel(self, p: Array, t: float) -> None:
+        """TCP acceleration (3,) [m/s^2] from the measured joint positions' forward
+        kinematics, by finite differences low-passed at ~25 Hz (a real arm would use an
+        accelerometer at the wrist or the joint encoders the same way)."""
+        dt = self.cell.control_dt
+        if self._p_prev is not None:
+            v = (p - self._p_prev) / dt
+            if self._v_prev is not None:
+                a = (v - self._v_prev) / dt
+                alpha = dt / (dt + 1.0 / (2 * np.pi * 25.0))
+                self.tcp_accel = self.tcp_accel + alpha * (a - self.tcp_accel)
+            self._v_prev = v
+        self._p_prev = p.copy()
 
     def _begin(self, phase: str) -> None:
         now = self.cell.time()
@@ -313,14 +338,36 @@ class Episode:
                                                  f"{self.tool.mass_kg * G:.2f} N")
 
     def _transport(self) -> None:
-        assert self.present is not None
-        self._begin("transport")
+        assert self.present is not None and self.grasp is not None
         T_goal = self.present.T_world_tcp_present
+        if self.present.constraints.get("z_rotation_only"):
+            # Paper 001 §V-B: take the delivery orientation first, then move with rotations
+            # about world z only; the turn happens above the grasp, away from the person.
+            self._begin("transport")
+            T_re = self.ik.fk(self.q_cmd)
+            T_re[:3, :3] = T_goal[:3, :3]
+            self._move_line(T_re, check_held=True)
+        else:
+            self._begin("transport")
+        configure = getattr(self.transport, "configure", None)
+        if configure is not None:
+            c, _ = _handle_centre(self.tool)
+            p_tcp_h = (np.linalg.inv(self.grasp.T_tool_tcp) @ np.append(c, 1.0))[:3]
+            try:
+                configure(p_tcp_handover_point=tuple(float(x) for x in p_tcp_h))
+            except ValueError:
+                pass  # a transport without that setting
         self.transport.reset(self.ik.fk(self.q_cmd), T_goal, self.cell.time())
+        wants_force = "f_ext_world_n" in getattr(self.transport.step, "__code__", type("c", (), {"co_varnames": ()})).co_varnames
+        self.tare_carry = self._average_wrench(0.02)
         t_limit = self.cell.time() + 20.0
         while True:
             hand = self.cell.receiver_hand()
-            cmd = self.transport.step(self.cell.time(), hand, T_goal)
+            if wants_force:
+                f_ext = self.cell.wrist_wrench().force - self.tare_carry.force
+                cmd = self.transport.step(self.cell.time(), hand, T_goal, f_ext_world_n=f_ext)
+            else:
+                cmd = self.transport.step(self.cell.time(), hand, T_goal)
             self.tcp_target = cmd.T_world_tcp_desired
             self._ik_track()
             self._tick()
@@ -339,7 +386,7 @@ class Episode:
         cfg = self.config
         self._begin("transfer")
         self._wait(cfg.settle_s)
-        self.tare_holding = self._average_wrench(0.05)
+        self.tare_holding = self._average_wrench(0.1)
         self.release.reset(self.tool.mass_kg, self.cell.time())
         t_end = self.cell.time() + cfg.transfer_timeout_s
         T_goal = self.present.T_world_tcp_present
@@ -348,7 +395,7 @@ class Episode:
             T_tcp = self.ik.fk(js.q)
             near = float(np.linalg.norm(T_tcp[:3, 3] - T_goal[:3, 3])) < cfg.near_goal_tol_m
             inp = ReleaseInputs(self.cell.time(), self.cell.wrist_wrench(), self.tare_holding, js,
-                                self.cell.gripper_state(), near, np.zeros(3))
+                                self.cell.gripper_state(), near, self.tcp_accel.copy())
             rc = self.release.step(inp)
             if rc.fault:
                 self._event("release_fault", fault=rc.fault)

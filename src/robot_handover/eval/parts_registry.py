@@ -11,14 +11,70 @@ from typing import Callable
 from robot_handover.control.parts import MinJerkTransport, ThresholdRelease
 from robot_handover.sim import receiver as rx
 
+def _dmp(setting: str) -> Callable:
+    def make(cfg):
+        from robot_handover.control.dmp_transport import DMPTransport, DMPTransportConfig
+
+        return DMPTransport(DMPTransportConfig(setting=setting, dt_s=cfg.cell.scene.timestep_s))
+
+    return make
+
+
 TRANSPORTS: dict[str, Callable] = {
     "minjerk": lambda cfg: MinJerkTransport(),
+    "dmp-nr": _dmp("NR"),
+    "dmp-r1": _dmp("R1"),
+    "dmp-r2": _dmp("R2"),
 }
+
+
+def _grip_force(params: str, sensing: str) -> Callable:
+    def make(cfg):
+        from robot_handover.control.grip_actuation import ForceGripActuator
+        from robot_handover.control.load_estimation import WristForceLoadEstimator
+        from robot_handover.control.release import GripForceRelease, GripForceReleaseConfig
+
+        grip = GripForceReleaseConfig.human() if params == "human" else GripForceReleaseConfig.experiment()
+        if sensing != "wrist":
+            raise KeyError(f"load sensing {sensing!r} is not available in the cell; use 'wrist'")
+        return GripForceRelease(grip, WristForceLoadEstimator(), ForceGripActuator())
+
+    return make
+
+
+def _baseline(kind: str) -> Callable:
+    def make(cfg):
+        from robot_handover.control import release_baselines as rb
+        from robot_handover.control.grip_actuation import ForceGripActuator
+
+        if kind == "timer":
+            return rb.TimerRelease(ForceGripActuator())
+        if kind == "force-threshold":
+            return rb.ForceThresholdRelease(ForceGripActuator())
+        raise KeyError(kind)
+
+    return make
+
+
 RELEASES: dict[str, Callable] = {
     "threshold": lambda cfg: ThresholdRelease(),
+    "grip-force": _grip_force("human", "wrist"),
+    "grip-force-experiment": _grip_force("experiment", "wrist"),
+    "timer": _baseline("timer"),
+    "force-threshold": _baseline("force-threshold"),
 }
+def _perturbed(name: str) -> Callable:
+    def make(cfg):
+        from robot_handover.sim.behaviours_perturbed import make_behaviour
+
+        return rx.StartOnLift(make_behaviour(name))
+
+    return make
+
+
 RECEIVERS: dict[str, Callable] = {
     "reach-grasp-pull": lambda cfg: rx.ReachGraspPull(),
+    **{name: _perturbed(name) for name in ("straight", "stop", "push", "withdraw", "box")},
 }
 
 

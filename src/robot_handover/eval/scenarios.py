@@ -182,6 +182,7 @@ def run_scenario(cfg: ScenarioConfig, out_dir: Path | None = None, video: Path |
             view.close()
         cell.close()
     result.metrics["cell_build_wall_time_s"] = build_s
+    result.metrics.update(_transfer_metrics(result, tool.mass_kg * 9.81))
     scen = config_to_dict(cfg)
     if out_dir is not None:
         from robot_handover.eval.record import write_record
@@ -194,6 +195,31 @@ def run_scenario(cfg: ScenarioConfig, out_dir: Path | None = None, video: Path |
     if video is not None:
         rec["video"] = str(video)
     return RunOutput(result, rec, Path(out_dir) if out_dir is not None else None)
+
+
+def _transfer_metrics(result: EpisodeResult, weight_n: float) -> dict:
+    """Paper 003's transfer metrics from the trace (the receiver's load is measured on the
+    simulated grasp constraint, as the paper measured it with a sensor in the object)."""
+    from robot_handover.eval.transfer_metrics import episode_transfer_metrics
+
+    tr = result.trace
+    if "truth_receiver_load_z_n" not in tr or "tool_pos" not in tr or len(tr["t"]) < 2:
+        return {}
+    release_t = result.metrics.get("release_time_s")
+    # An instrumented object's load cell has a limited bandwidth (the 003 set-up sampled at
+    # 100 Hz); a 2nd-order 30 Hz low-pass keeps single-tick contact impulses of the opening
+    # fingers from counting as receiver load.
+    from scipy.signal import butter, sosfilt
+
+    dt = float(np.median(np.diff(tr["t"])))
+    sos = butter(2, 30.0, fs=1.0 / dt, output="sos")
+    load = tr["truth_receiver_load_z_n"]
+    load_f = sosfilt(sos, load - load[0]) + load[0]
+    out = episode_transfer_metrics(tr["t"], load_f, tr["tool_pos"][:, 2], release_t,
+                                   np.zeros(len(tr["t"]), bool), weight_n)
+    if release_t is None:
+        out["merl_percent"] = None
+    return out
 
 
 def _open_viewer(cell: SimCell):

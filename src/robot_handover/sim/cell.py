@@ -13,7 +13,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from robot_handover.geometry import R_from_axis_angle, R_to_quat, make_T, quat_to_R
+from robot_handover.geometry import R_from_axis_angle, R_to_quat, make_T, min_jerk, quat_to_R
 from robot_handover.robot import description as rd
 from robot_handover.signals import (
     CameraIntrinsics,
@@ -59,6 +59,13 @@ class CellConfig:
         distance_every: compute the robot-receiver distance every this many ticks.
         reach_radius_m: the receiver starts reaching once the offered handle is this close
             to the resting palm [m].
+        receiver_handover_m: where the receiver expects the handover [m]; None: the
+            planner's default rule.
+        take_rise_s: (min, max) time for the receiver's load to rise to the tool's weight
+            [s] (003 §II-B: ~0.5 s), drawn per episode.
+        take_pull_rate_weights_per_s: growth of the receiver's pull after that, in tool
+            weights per second (up and toward the body) [1/s].
+        take_max_weights: the receiver pulls at most this many tool weights [-].
         pad_force_per_actuator_n: squeeze force at the pads per unit of the 2F-85's
             tendon actuator force [N/N] (measured in this model, see tests).
     """
@@ -73,6 +80,10 @@ class CellConfig:
     settle_s: float = 0.4
     distance_every: int = 10
     reach_radius_m: float = 0.45
+    receiver_handover_m: tuple[float, float, float] | None = None
+    take_rise_s: tuple[float, float] = (0.4, 0.6)
+    take_pull_rate_weights_per_s: float = 0.5
+    take_max_weights: float = 2.5
     pad_force_per_actuator_n: float = 5.0
     extra: dict = field(default_factory=dict)
 
@@ -187,10 +198,15 @@ class SimCell:
         self._push = np.zeros(3)
         self._pull = np.zeros(3)
         d.eq_active[self._weld] = 0
+        self._take_t0: float | None = None
+        self._take_force = np.zeros(3)
+        self._T_tool_palm = np.eye(4)
+        self._take_rise_s = 0.5
         self._mocap_key = None
         self._set_hand_mocap()
+        self.p_world_handover_expected = self._expected_handover()
         self.behaviour.reset(np.random.default_rng(rng.integers(2**31)), self.p_hand_rest,
-                             np.asarray(c.hand_rest_m), 0.0)
+                             self.p_world_handover_expected, 0.0)
         mujoco.mj_forward(m, d)
         for _ in range(int(c.settle_s / m.opt.timestep)):
             mujoco.mj_step(m, d)
@@ -328,30 +344,95 @@ class SimCell:
         return v[3:].copy()
 
     def _receiver_tick(self) -> None:
+        """One tick of the receiver: behaviour → palm motion, finger curl, and the take.
+
+        The take follows the human load profile of paper 003 §II-B: once the hand has
+        closed on the handle, the receiver's hand exerts a force on the tool at the
+        handle that rises to the tool's weight over ``take_rise_s`` (minimum-jerk) and
+        then keeps growing as a slight pull, up and toward the body; the hand moves
+        with the tool meanwhile. When the robot lets go, the hand holds the tool through
+        a weld constraint and carries it away. The applied force is real, so the robot's
+        wrist sensor sees the load leave.
+        """
         d = self.data
-        held = bool(d.eq_active[self._weld])
-        sense = rx.ReceiverSense(self.time(), self.p_world_palm.copy(), self.truth_palm_grasp_target() if self.truth_presenting() else None,
-                                 self.truth_robot_holding(), held)
+        welded = bool(d.eq_active[self._weld])
+        taking = self._take_t0 is not None and not welded
+        holding = self.truth_robot_holding()
+        lifted = holding and float(d.xpos[self._tool_body][2]) > self.config.scene.table_height_m + 0.05
+        sense = rx.ReceiverSense(self.time(), self.p_world_palm.copy(),
+                                 self.truth_palm_grasp_target() if self.truth_presenting() else None,
+                                 holding, welded or taking, lifted)
         cmd = self.behaviour.command(self.time(), sense)
-        target = np.asarray(cmd.p_world_palm_target, float) + (np.asarray(cmd.pull_world, float) if held else 0.0)
+        rate = rx.CURL_CLOSED / 0.3 * self.control_dt
+        self.curl = float(np.clip(self.curl + (rate if cmd.close_hand else -rate), 0.0, rx.CURL_CLOSED))
+        self._close_hand = bool(cmd.close_hand)
+        self._push = np.asarray(cmd.push_force_world_n, float)
+        d.xfrc_applied[self._tool_body] = 0.0
+        self._take_force = np.zeros(3)
+        if taking:
+            if not cmd.close_hand:
+                self._take_t0 = None
+                self.events.append((self.time(), "receiver_let_go"))
+            else:
+                T_palm = self.truth_T_world_tool() @ self._T_tool_palm
+                self.R_world_palm, self.p_world_palm = T_palm[:3, :3].copy(), T_palm[:3, 3].copy()
+                if holding:
+                    self._apply_take_force(self.time() - self._take_t0)
+                else:
+                    self._activate_weld()
+                self._set_hand_mocap()
+                return
+        # The take is force-based (above): ``cmd.pull_world`` is the kinematic stand-in for it
+        # and is not applied here.
+        target = np.asarray(cmd.p_world_palm_target, float)
         # The hand moves at most 1.5 m/s (human reach peak speeds ~1-1.5 m/s).
         step = target - self.p_world_palm
         n = float(np.linalg.norm(step))
         vmax = 1.5 * self.control_dt
         self.p_world_palm = self.p_world_palm + (step if n <= vmax else step * vmax / n)
-        if not held:
+        if not welded and self._take_t0 is None:
             self.R_world_palm = self._palm_orientation(self.truth_T_world_tool() if self.truth_presenting() else None)
-        rate = rx.CURL_CLOSED / 0.3 * self.control_dt
-        self.curl = float(np.clip(self.curl + (rate if cmd.close_hand else -rate), 0.0, rx.CURL_CLOSED))
-        self._close_hand = bool(cmd.close_hand)
-        self._push = np.asarray(cmd.push_force_world_n, float)
-        if not held and cmd.close_hand and self.curl >= 0.9 * rx.CURL_CLOSED and self.truth_presenting():
-            if np.linalg.norm(self.p_world_palm - self.truth_palm_grasp_target()) < 0.004:
-                self._activate_weld()
-        if held and not cmd.close_hand:
+            if cmd.close_hand and self.curl >= 0.9 * rx.CURL_CLOSED and self.truth_presenting():
+                if np.linalg.norm(self.p_world_palm - self.truth_palm_grasp_target()) < 0.004:
+                    self._take_t0 = self.time()
+                    self._T_tool_palm = np.linalg.inv(self.truth_T_world_tool()) @ make_T(self.R_world_palm, self.p_world_palm)
+                    self._take_rise_s = float(self.rng.uniform(*self.config.take_rise_s))
+                    self.events.append((self.time(), "receiver_grasped"))
+        if welded and not cmd.close_hand:
             d.eq_active[self._weld] = 0
+            self._take_t0 = None
             self.events.append((self.time(), "receiver_let_go"))
         self._set_hand_mocap()
+
+    def _apply_take_force(self, t_take: float) -> None:
+        """The receiver's force on the tool (3,) [N] ``t_take`` seconds into the take,
+        applied at the handle centre (force and the matching torque about the COM)."""
+        c = self.config
+        W = self.tool.mass_kg * G
+        s = float(np.clip(t_take / self._take_rise_s, 0.0, None))
+        lift = W * float(min_jerk(min(s, 1.0))) + c.take_pull_rate_weights_per_s * W * max(0.0, t_take - self._take_rise_s)
+        lift = min(lift, c.take_max_weights * W)
+        toward = np.array([*c.scene.receiver_body_xy_m, 0.0]) - np.array([*self.p_world_palm[:2], 0.0])
+        toward /= max(np.linalg.norm(toward), 1e-9)
+        pull = c.take_pull_rate_weights_per_s * W * max(0.0, t_take - 0.5 * self._take_rise_s)
+        pull = min(pull, c.take_max_weights * W)
+        f = np.array([0.0, 0.0, lift]) + pull * toward
+        T = self.truth_T_world_tool()
+        p_handle = T[:3, :3] @ self.handle.center + T[:3, 3]
+        r = p_handle - self.data.xipos[self._tool_body]
+        self.data.xfrc_applied[self._tool_body, :3] = f
+        self.data.xfrc_applied[self._tool_body, 3:] = np.cross(r, f)
+        self._take_force = f
+
+    def _expected_handover(self) -> Array:
+        """Where the receiver expects to take the tool: the configured location, or the
+        point the robot's planner uses by default (001 §V-B, on the base→palm line)."""
+        if self.config.receiver_handover_m is not None:
+            return np.asarray(self.config.receiver_handover_m, float)
+        from robot_handover.planning.handle_first import handover_point
+
+        base = np.array([0.0, 0.0, self.config.scene.table_height_m])
+        return handover_point(base, self.p_hand_rest, self.config.scene.table_height_m)
 
     def _activate_weld(self) -> None:
         d, m = self.data, self.model
@@ -518,16 +599,18 @@ class SimCell:
         return total / 2.0
 
     def truth_receiver_load_n(self) -> Array:
-        """Force the receiver's hand exerts on the tool through the grasp (3,) [N], world."""
+        """Force the receiver's hand exerts on the tool (3,) [N], world: the take force while
+        the robot still holds it, the grasp constraint's force after."""
         d, m = self.data, self.model
         if not d.eq_active[self._weld]:
-            return np.zeros(3)
+            return self._take_force.copy()
         rows = np.where((d.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY) & (d.efc_id == self._weld))[0]
         if len(rows) < 3:
             return np.zeros(3)
         return -d.efc_force[rows[:3]].copy()
 
     def truth_receiver_holds(self) -> bool:
+        """The receiver holds the tool on its own (grasp constraint active)."""
         return bool(self.data.eq_active[self._weld])
 
     def truth_tool_on_floor(self) -> bool:

@@ -46,6 +46,7 @@ class ReceiverSense:
         p_world_handle: centre of the presented handle (3,) [m], None before the robot
             starts presenting; robot_holding: the robot's gripper still holds the tool;
         tool_in_hand: the receiver's hand holds the tool (weld active).
+        tool_lifted: the robot holds the tool lifted off the table (the handover is coming).
     """
 
     t: float
@@ -53,6 +54,7 @@ class ReceiverSense:
     p_world_handle: Array | None
     robot_holding: bool
     tool_in_hand: bool
+    tool_lifted: bool = False
 
 
 @dataclass(frozen=True)
@@ -62,7 +64,8 @@ class ReceiverCommand:
     Attributes:
         p_world_palm_target: where the palm centre should be (3,) [m].
         close_hand: close the fingers (and take the tool when on the handle).
-        pull_world: extra palm offset while holding the tool (3,) [m].
+        pull_world: the palm offset a kinematic take would add while holding the tool (3,)
+            [m]; the cell takes the tool by force instead (see ``SimCell``) and ignores it.
         push_force_world_n: force applied to the robot's wrist (3,) [N] (perturbations).
     """
 
@@ -185,6 +188,33 @@ def segment_lengths() -> dict[str, float]:
 def _Ry(a: float) -> Array:
     c, s = np.cos(a), np.sin(a)
     return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+class StartOnLift:
+    """Runs a time-driven behaviour (e.g. the perturbed receivers of paper 002, which start
+    moving at their reset) from the moment the robot has lifted the tool, as in the
+    paper's protocol where the trial starts with the robot's transport. Before that the
+    palm rests where it is."""
+
+    def __init__(self, inner: ReceiverBehaviour) -> None:
+        self.inner = inner
+        self.started = False
+
+    def reset(self, rng: np.random.Generator, p_world_palm_start: Array, p_world_handover: Array, t0: float) -> None:
+        self._rng, self._p0, self._ph = rng, np.asarray(p_world_palm_start, float), np.asarray(p_world_handover, float)
+        self.started = False
+
+    def command(self, t: float, sense: ReceiverSense) -> ReceiverCommand:
+        if not self.started:
+            if not (sense.tool_lifted and sense.robot_holding):
+                return ReceiverCommand(self._p0.copy(), False)
+            self.inner.reset(self._rng, sense.p_world_palm, self._ph, t)
+            self.started = True
+        return self.inner.command(t, sense)
+
+    @property
+    def state(self) -> str:
+        return getattr(self.inner, "state", "wait") if self.started else "before_lift"
 
 
 def hand_chain(T_world_palm: Array, curl: float) -> tuple[Array, dict[str, Array]]:

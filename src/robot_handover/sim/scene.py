@@ -115,8 +115,9 @@ def _add_receiver(spec: mujoco.MjSpec, cfg: SceneConfig) -> None:
     weld = spec.add_equality(name=HAND_WELD, type=mujoco.mjtEq.mjEQ_WELD, objtype=mujoco.mjtObj.mjOBJ_BODY,
                              name1=HAND_BODY, name2=TOOL_BODY)
     weld.active = False
-    # A human grip is compliant: ~2 cm/s settling; stiff enough to carry a 0.7 kg tool.
-    weld.solref = [0.02, 1.0]
+    # A human grip is compliant (time constant 60 ms, critically damped): it catches the
+    # tool without the impulse a rigid constraint would give.
+    weld.solref = [0.06, 1.0]
     weld.solimp = [0.9, 0.95, 0.001, 0.5, 2.0]
 
 
