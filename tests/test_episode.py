@@ -1,0 +1,122 @@
+"""One short end-to-end handover in the simulated cell, its record, and bad input."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from robot_handover.cli.main import main
+from robot_handover.episode.failures import FAILURES
+from robot_handover.eval.scenarios import ScenarioConfig, config_from_dict, config_to_dict, default_config, run_scenario
+
+G = 9.81
+
+
+@pytest.fixture(scope="module")
+def demo(tmp_path_factory):
+    out = tmp_path_factory.mktemp("demo")
+    return run_scenario(default_config("demo"), out), out
+
+
+def test_demo_handover_succeeds(demo) -> None:
+    run, _ = demo
+    assert run.result.success, run.result.failure_detail
+    assert run.result.failure is None
+    names = [p["name"] for p in run.result.phases]
+    assert names == ["perceive", "plan", "approach", "descend", "close", "lift", "transport", "transfer", "retract"]
+
+
+def test_wrist_sees_the_tool_weight_while_carrying_and_not_after(demo) -> None:
+    run, _ = demo
+    m = run.result.metrics
+    weight = m["tool_weight_n"]
+    # Carried on a minimum-jerk profile (peak acceleration < 1.5 m/s^2 << g): the median
+    # wrist load stays within 5 % of m g.
+    assert m["carry_load_median_n"] == pytest.approx(weight, rel=0.05)
+    # After the release the wrist no longer carries it (within 10 % of the weight).
+    assert abs(m["post_release_load_n"]) < 0.1 * weight
+
+
+def test_receiver_ends_up_holding_the_tool_and_the_robot_kept_clear(demo) -> None:
+    run, _ = demo
+    tr = run.result.trace
+    assert tr["truth_receiver_holds"][-1] == 1.0
+    assert tr["truth_robot_holds"][-1] == 0.0
+    assert 0.0 < run.result.metrics["min_robot_receiver_distance_m"] < 0.5
+    # The handle was offered: the receiver's palm ends near the handle, the tool left with it.
+    assert np.linalg.norm(tr["tool_pos"][-1] - tr["palm_pos"][-1]) < 0.15
+
+
+def test_record_folder_has_the_promised_files_and_keys(demo) -> None:
+    _, out = demo
+    for name in ("episode.json", "trace.npz", "phases.png", "distance.png", "wrist_force.png"):
+        assert (out / name).is_file(), name
+    rec = json.loads((out / "episode.json").read_text())
+    for key in ("success", "failure", "metrics", "phases", "config"):
+        assert key in rec
+    m = rec["metrics"]
+    for key in ("peak_wrist_force_n", "min_robot_receiver_distance_m", "planning_wall_time_s",
+                "execution_wall_time_s", "phase_transport_s", "merl_percent"):
+        assert key in m, key
+    tr = np.load(out / "trace.npz")
+    n = len(tr["t"])
+    for key in ("q", "tcp_pos", "tool_pos", "palm_pos", "wrench_force", "gripper_opening", "phase"):
+        assert len(tr[key]) == n, key
+    assert np.all(np.diff(tr["t"]) > 0)
+
+
+def test_config_round_trips_through_the_record(demo) -> None:
+    run, _ = demo
+    cfg = config_from_dict(ScenarioConfig, run.record["config"]["scenario"])
+    assert config_to_dict(cfg) == run.record["config"]["scenario"]
+
+
+def test_same_seed_same_episode(demo) -> None:
+    run, _ = demo
+    again = run_scenario(default_config("demo"), None)
+    for k in ("episode_sim_time_s", "carry_load_median_n", "peak_wrist_force_n"):
+        assert again.result.metrics[k] == pytest.approx(run.result.metrics[k], rel=1e-9, abs=1e-12)
+
+
+def test_receiver_out_of_reach_ends_unreachable_not_a_crash() -> None:
+    run = run_scenario(default_config("out-of-reach"), None)
+    assert not run.result.success
+    assert run.result.failure == "unreachable"
+    assert "reach" in run.result.failure_detail
+    assert run.result.failure in FAILURES
+
+
+def test_tool_wider_than_the_gripper_is_infeasible(tmp_path) -> None:
+    import trimesh
+
+    from robot_handover.tools.model import ToolModel, ToolPart
+    from robot_handover.control.ik import DampedLeastSquaresIK
+    from robot_handover.planning.grasp_topdown import plan_topdown_grasp
+    from robot_handover.sim.cell import SimCell
+
+    h = trimesh.creation.box([0.1, 0.03, 0.03])
+    h.apply_translation([-0.1, 0, 0])
+    b = trimesh.creation.box([0.1, 0.12, 0.03])
+    b.apply_translation([0.0, 0, 0])
+    tool = ToolModel("paddle", (ToolPart("handle", h, role="handle"), ToolPart("blade", b, role="functional")),
+                     0.2, np.zeros(3), np.eye(3) * 1e-4)
+    cell = SimCell(tool, seed=0)
+    plan = plan_topdown_grasp(tool, cell.truth_T_world_tool(), 0.75, DampedLeastSquaresIK(cell.kinematics()), 0.085)
+    assert not plan.feasible and plan.failure == "grasp_infeasible"
+    assert "wider than the gripper" in plan.reason
+
+
+def test_unknown_tool_name_lists_the_known_ones(capsys) -> None:
+    assert main(["demo", "--tool", "no-such-tool", "--no-plots", "--out", "/tmp/unused-record"]) == 2
+    err = capsys.readouterr().err
+    assert "no-such-tool" in err and "screwdriver" in err
+
+
+def test_unknown_scenario_and_part_names_are_refused(capsys) -> None:
+    assert main(["demo", "--scenario", "nope"]) == 2
+    assert "demo" in capsys.readouterr().err
+    assert main(["demo", "--transport", "teleport"]) == 2
+    assert "minjerk" in capsys.readouterr().err
