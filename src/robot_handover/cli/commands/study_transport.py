@@ -8,6 +8,8 @@ import sys
 import time
 from pathlib import Path
 
+from robot_handover.cli.commands._study_group import study_subparsers
+
 EXAMPLES = """examples:
   handover study transport                                 the full protocol (21 participants, 5 trials per setting)
   handover study transport --scenarios box                 only the box task of 002 §5.3.1 (Table 2)
@@ -17,27 +19,8 @@ EXAMPLES = """examples:
 """
 
 
-def _study_subparsers(subparsers) -> argparse._SubParsersAction:
-    """The ``study`` command's sub-commands, creating ``study`` if no other module has."""
-    existing = subparsers._name_parser_map.get("study")  # argparse has no public lookup
-    if existing is None:
-        study = subparsers.add_parser(
-            "study",
-            help="run a study that reproduces a paper's experiment",
-            description="Studies that reproduce the papers' experiments.",
-            formatter_class=argparse.RawDescriptionHelpFormatter,
-        )
-        sub = study.add_subparsers(dest="study", metavar="STUDY")
-        study.set_defaults(func=lambda args: (study.print_help(), 2)[1])
-        return sub
-    for action in existing._actions:
-        if isinstance(action, argparse._SubParsersAction):
-            return action
-    return existing.add_subparsers(dest="study", metavar="STUDY")
-
-
 def register(subparsers) -> None:
-    sub = _study_subparsers(subparsers)
+    sub = study_subparsers(subparsers)
     p = sub.add_parser(
         "transport",
         help="reactive DMP transport under perturbed receivers (paper 002)",

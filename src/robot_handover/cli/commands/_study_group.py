@@ -1,0 +1,31 @@
+"""The ``handover study`` group that every study module adds its sub-command to."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def study_subparsers(subparsers: argparse._SubParsersAction) -> argparse._SubParsersAction:
+    """The sub-commands of ``study``, creating ``study`` the first time it is asked for.
+
+    argparse has no public lookup of an existing sub-parser; ``choices`` maps the names
+    to the parsers, and the group's own sub-parser action is kept on the parser.
+    """
+    study = subparsers.choices.get("study")
+    if study is None:
+        study = subparsers.add_parser(
+            "study",
+            help="run a study that reproduces a paper's experiment",
+            description="Studies that reproduce the papers' experiments; each writes tables, plots and its "
+                        "resolved configuration.",
+            formatter_class=argparse.RawDescriptionHelpFormatter,
+        )
+        study.set_defaults(func=lambda args: (study.print_help(), 2)[1])
+        study._study_sub = study.add_subparsers(dest="study", metavar="STUDY")  # type: ignore[attr-defined]
+    sub = getattr(study, "_study_sub", None)
+    if sub is None:
+        for action in study._actions:
+            if isinstance(action, argparse._SubParsersAction):
+                sub = action
+                break
+    return sub
