@@ -73,6 +73,8 @@ class KeypointConfig:
         comparable_width_ratio: two ends whose width ratio lies in [this, 1 / this] are "as wide".
         blade_max_thickness_m: a flat blade is thinner than this [m].
         blade_height_ratio: … and its top is lower than this × the other end's top.
+        lifted_min_height_m: points higher than this above the table are seen by depth (the
+            segmentation's ``min_height_m``); the thickness uses them when an end has enough [m].
         grasp_band_m: length of the grasp part at the handle/danger boundary [m] (about the
             width of a 2F-85 finger pad pair with margin).
         min_points: fewer cluster points → not ok.
@@ -87,6 +89,7 @@ class KeypointConfig:
     comparable_width_ratio: float = 0.6
     blade_max_thickness_m: float = 0.012
     blade_height_ratio: float = 0.5
+    lifted_min_height_m: float = 0.004
     grasp_band_m: float = 0.03
     min_points: int = 40
     min_length_m: float = 0.03
@@ -195,7 +198,11 @@ class GeometricKeypointDetector:
 
         def profile(m: NDArray[np.bool_]) -> EndProfile:
             yy, hh = y[m], h[m]
-            p5, p95 = np.percentile(hh, [5, 95])
+            p95 = np.percentile(hh, 95)
+            # Thickness from the points the depth lifts off the table: colour-only points along
+            # a silhouette carry the table's depth and would make a thin shaft look thick.
+            lifted = hh[hh > cfg.lifted_min_height_m]
+            p5 = np.percentile(lifted if len(lifted) >= 10 else hh, 5)
             return EndProfile(float(np.percentile(yy, 95) - np.percentile(yy, 5)), float(p95), float(p95 - p5))
 
         end_a = s < s_lo + cfg.end_fraction * L

@@ -167,11 +167,17 @@ def initial_hypotheses(candidate: ObjectCandidate, model: _ModelCache, n_rot: in
     c_obs = _midrange(candidate.cloud.points_world, A)
     c_model = _midrange(model.points, E)
     out = []
-    for flip in (False, True):
-        F = np.eye(3) if not flip else R_from_axis_angle(A[:, 2], np.pi)
-        for k in range(n_rot):
-            R = R_from_axis_angle(a1 if not flip else -a1, 2 * np.pi * k / n_rot) @ F @ A @ E.T
-            out.append(make_T(R, c_obs - R @ c_model))
+    # A compact object (the two largest extents within 1.6x, e.g. a tape measure) has no
+    # reliable primary axis: the alternatives with the two major axes swapped are added.
+    ext = candidate.extent_m
+    swaps = (False, True) if ext[1] > ext[0] / 1.6 or model.extent[1] > model.extent[0] / 1.6 else (False,)
+    for swap in swaps:
+        S = R_from_axis_angle(A[:, 2], np.pi / 2) if swap else np.eye(3)
+        for flip in (False, True):
+            F = np.eye(3) if not flip else R_from_axis_angle(A[:, 2], np.pi)
+            for k in range(n_rot):
+                R = S @ R_from_axis_angle(a1 if not flip else -a1, 2 * np.pi * k / n_rot) @ F @ A @ E.T
+                out.append(make_T(R, c_obs - R @ c_model))
     return out
 
 

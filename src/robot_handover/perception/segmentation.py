@@ -30,11 +30,12 @@ Pipeline for one frame (the camera's cloud already cropped to the workspace):
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import open3d as o3d
 from numpy.typing import NDArray
+from scipy import ndimage
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
@@ -43,7 +44,6 @@ from robot_handover.perception.cloud import (
     CloudConfig,
     frame_to_cloud,
     in_workspace,
-    pixel_rays,
     pixels_to_cloud,
     valid_depth_mask,
     validate_frame,
@@ -84,6 +84,7 @@ class SegmentationConfig:
             (95 %), a tool's pixels by > 0.18 (95 %).
         background_rgb_change: the colour test looks only at pixels whose summed |ΔR|+|ΔG|+|ΔB|
             exceeds this (sensor noise of 8-bit colour is a few counts per channel).
+        colour_grid_px: the colour test runs coarse to fine on this pixel grid (speed).
         colour_max_height_m: colour-only foreground points must lie within this height of the
             table (thin parts lying on it) [m].
         cluster_voxel_m: points are merged into voxels of this size before DBSCAN (speed);
@@ -106,6 +107,7 @@ class SegmentationConfig:
     background_depth_m: float = 0.006
     background_chroma: float = 0.10
     background_rgb_change: int = 24
+    colour_grid_px: int = 4
     colour_max_height_m: float = 0.006
     cluster_voxel_m: float = 0.004
     cluster_method: str = "euclidean"
@@ -125,12 +127,23 @@ class BackgroundModel:
             geometric subtraction when the camera moved).
         plane_world: (4,) its table plane.
         chroma: (H, W, 3) float32 chromaticity of its pixels.
+        depth_or_inf: (H, W) float32 its depth [m], +inf where missing (a missing background
+            pixel never hides a foreground point).
+        rgb16: (H, W, 3) int16 its colours (for the cheap colour-change test).
     """
 
     frame: RGBDFrame
     cloud_above_table: Array
     plane_world: Array
     chroma: NDArray[np.float32]
+    depth_or_inf: NDArray[np.float32] = field(default_factory=lambda: np.zeros((0, 0), np.float32))
+    rgb16: NDArray[np.int16] = field(default_factory=lambda: np.zeros((0, 0, 3), np.int16))
+
+    def __post_init__(self) -> None:
+        d = np.asarray(self.frame.depth, dtype=np.float32)
+        with np.errstate(invalid="ignore"):
+            object.__setattr__(self, "depth_or_inf", np.where(np.isfinite(d) & (d > 0), d, np.float32(np.inf)))
+        object.__setattr__(self, "rgb16", np.asarray(self.frame.rgb).astype(np.int16))
 
 
 def fit_table_plane(points_world: Array, camera_position_world: Array, config: SegmentationConfig) -> Array | None:
@@ -218,20 +231,47 @@ def _object_pixels(
         above = valid & (height > config.min_height_m) & (height < config.max_height_m)
     if background is None or not _same_camera(frame, background.frame):
         return above
-    depth = np.asarray(frame.depth, float)
-    d_bg = np.asarray(background.frame.depth, float)
+    depth = np.asarray(frame.depth, np.float32)
     with np.errstate(invalid="ignore"):
-        bg_valid = np.isfinite(d_bg) & (d_bg > 0)
-        keep = above & (~bg_valid | (d_bg - depth > config.background_depth_m))
+        keep = above & (background.depth_or_inf - depth > config.background_depth_m)
         if config.background_chroma > 0:
             near_table = valid & (height > -config.plane_distance_m) & (height <= config.colour_max_height_m)
-            # Chromaticity only where the colour changed at all (cheap integer test first).
-            drgb = np.abs(frame.rgb.astype(np.int16) - background.frame.rgb.astype(np.int16)).sum(axis=-1)
-            v, u = np.nonzero(near_table & (drgb > config.background_rgb_change))
-            dc = np.abs(chromaticity(frame.rgb[v, u]) - background.chroma[v, u]).sum(axis=-1)
-            sel = dc > config.background_chroma
-            keep[v[sel], u[sel]] = True
+            keep |= _colour_changed(frame, background, near_table, config)
     return keep
+
+
+def _chroma_change(rgb: NDArray[np.uint8], rgb_bg16: NDArray[np.int16], chroma_bg: NDArray[np.float32], config: SegmentationConfig) -> NDArray[np.bool_]:
+    """Per pixel (…,): colour changed (cheap integer test) and chromaticity changed."""
+    drgb = np.abs(rgb.astype(np.int16) - rgb_bg16).sum(axis=-1)
+    out = drgb > config.background_rgb_change
+    idx = np.nonzero(out)
+    dc = np.abs(chromaticity(rgb[idx]) - chroma_bg[idx]).sum(axis=-1)
+    out[idx] = dc > config.background_chroma
+    return out
+
+
+def _colour_changed(
+    frame: RGBDFrame, background: BackgroundModel, near_table: NDArray[np.bool_], config: SegmentationConfig
+) -> NDArray[np.bool_]:
+    """(H, W) pixels near the table whose chromaticity changed against the background.
+
+    Coarse to fine for speed (a change of light alters every pixel's colour a little): the
+    test runs first on every ``colour_grid_px``-th pixel, and at full resolution only in the
+    grid cells next to a hit (a part is kept when it is at least a grid cell wide).
+    """
+    s = int(config.colour_grid_px)
+    rgb = np.asarray(frame.rgb)
+    h, w = near_table.shape
+    coarse = _chroma_change(rgb[::s, ::s], background.rgb16[::s, ::s], background.chroma[::s, ::s], config)
+    coarse &= near_table[::s, ::s]
+    if not coarse.any():
+        return np.zeros((h, w), dtype=bool)
+    cells = ndimage.binary_dilation(coarse, structure=np.ones((3, 3), bool))
+    cand = np.repeat(np.repeat(cells, s, axis=0), s, axis=1)[:h, :w] & near_table
+    out = np.zeros((h, w), dtype=bool)
+    v, u = np.nonzero(cand)
+    out[v, u] = _chroma_change(rgb[v, u], background.rgb16[v, u], background.chroma[v, u], config)
+    return out
 
 
 def _subtract_cloud(cloud: PointCloud, background: BackgroundModel, config: SegmentationConfig) -> PointCloud:
@@ -291,7 +331,7 @@ def segment_objects(
     """
     t0 = time.perf_counter()
     validate_frame(frame)
-    depth = np.asarray(frame.depth, dtype=float)
+    depth = np.asarray(frame.depth, dtype=np.float32)
     valid = valid_depth_mask(depth, cloud_config)
     if not valid.any():
         return SegmentationResult(False, REASON_EMPTY_DEPTH)
@@ -310,7 +350,12 @@ def segment_objects(
         return SegmentationResult(False, REASON_NO_TABLE)
     # Height above the plane of every pixel: n · (R ray z + t) + d.
     n_cam = T[:3, :3].T @ plane[:3]
-    height = depth * (pixel_rays(frame.intrinsics) @ n_cam) + (plane[:3] @ T[:3, 3] + plane[3])
+    # The rays are separable (x depends on u only, y on v only), so ray · n is a broadcast sum.
+    intr = frame.intrinsics
+    rx = ((np.arange(intr.width) - intr.cx) / intr.fx).astype(np.float32)
+    ry = ((np.arange(intr.height) - intr.cy) / intr.fy).astype(np.float32)
+    ray_n = np.float32(n_cam[0]) * rx[None, :] + (np.float32(n_cam[1]) * ry[:, None] + np.float32(n_cam[2]))
+    height = depth * ray_n + np.float32(plane[:3] @ T[:3, 3] + plane[3])
     mask = _object_pixels(frame, valid, height, background, config)
     v, u = np.nonzero(mask)
     obj = pixels_to_cloud(frame, v, u)
@@ -327,11 +372,12 @@ def _cluster(obj: PointCloud, plane: Array, config: SegmentationConfig) -> Segme
     if len(obj) < config.min_cluster_points:
         return SegmentationResult(False, REASON_NO_OBJECT, plane_world=plane, n_object_points=len(obj))
     labels = cluster_points(obj.points_world, config)
+    counts = np.bincount(labels[labels >= 0])
+    big = np.flatnonzero(counts >= config.min_cluster_points)
     cands = []
-    for lab in np.unique(labels[labels >= 0]):
+    for lab in big:
         sel = np.flatnonzero(labels == lab)
-        if len(sel) >= config.min_cluster_points:
-            cands.append(make_candidate(obj.subset(sel)))
+        cands.append(make_candidate(obj.subset(sel)))
     cands.sort(key=lambda c: -len(c.cloud))
     if not cands:
         return SegmentationResult(False, REASON_NO_OBJECT, plane_world=plane, n_object_points=len(obj))
