@@ -11,7 +11,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 
 from robot_handover.perception.cloud import backproject, frame_to_cloud, pixel_to_world, project  # noqa: E402
 from robot_handover.perception.results import REASON_EMPTY_DEPTH, REASON_EMPTY_WORKSPACE  # noqa: E402
-from robot_handover.robot.interface import CameraIntrinsics, RGBDFrame  # noqa: E402
+from robot_handover.signals import CameraIntrinsics, RGBDFrame  # noqa: E402
 from robot_handover.sim.depth_model import DepthNoiseConfig, apply_depth_model, axial_sigma  # noqa: E402
 from robot_handover.sim.perception_scenes import look_at_camera, realsense_intrinsics  # noqa: E402
 

@@ -10,7 +10,7 @@ from robot_handover.perception.hand import PALM_KEYPOINTS, HandConfig, classify_
 from robot_handover.perception.hand_backends import SimHandConfig, SimHandTracker, make_hand_tracker
 from robot_handover.perception.hand_model import CURLED, gesture_keypoints, hand_keypoints
 from robot_handover.perception.results import REASON_HAND_LOST, REASON_HAND_STALE
-from robot_handover.robot.interface import HandObservation
+from robot_handover.signals import HandObservation
 
 GESTURES = ("open_palm", "fist", "pointing")
 
@@ -86,6 +86,19 @@ def test_sim_backend_latency_dropouts_and_lost_hand() -> None:
     assert not stale.ok and stale.reason.startswith(REASON_HAND_STALE)
     with pytest.raises(ValueError, match="hand tracker"):
         make_hand_tracker("leap")
+
+
+def test_hand_leaving_the_camera_view_is_lost_then_found_again() -> None:
+    from robot_handover.sim.perception_scenes import look_at_camera
+
+    cam = look_at_camera([0.0, -1.0, 1.2], [0.0, 0.0, 1.2])  # looks along +y at a hand 1 m away
+    tr = make_hand_tracker("sim", camera=(cam.intrinsics, cam.T_world_camera))
+    states = []
+    for i, x in enumerate((0.0, 0.3, 1.5, 0.2)):  # 1.5 m to the side: outside the ±0.52 m half-width
+        k = gesture_keypoints("open_palm", make_T(np.eye(3), [x, 0.0, 1.2]))
+        states.append(hand_state(tr.track(0.1 * i, None, HandObservation(0.1 * i, k, True))))
+    assert [s.ok for s in states] == [True, True, False, True]
+    assert states[2].reason == REASON_HAND_LOST
 
 
 def test_mediapipe_backend_runs_offline_on_a_rendered_frame() -> None:

@@ -25,7 +25,7 @@ from robot_handover.perception.results import (  # noqa: E402
 )
 from robot_handover.perception.segmentation import prepare_background, segment_objects  # noqa: E402
 from robot_handover.perception.symmetry import pose_error, tool_symmetries  # noqa: E402
-from robot_handover.robot.interface import RGBDFrame  # noqa: E402
+from robot_handover.signals import RGBDFrame  # noqa: E402
 from robot_handover.sim.perception_scenes import PerceptionScene  # noqa: E402
 from robot_handover.tools.registry import get_tool  # noqa: E402
 from tests_perception_tools import box_tool, two_boxes_touching  # noqa: E402

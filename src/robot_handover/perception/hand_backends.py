@@ -20,8 +20,9 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from robot_handover.perception.cloud import pixel_to_world
-from robot_handover.signals import HandObservation, RGBDFrame
+from robot_handover.perception.cloud import pixel_to_world, project
+from robot_handover.perception.hand import PALM_KEYPOINTS
+from robot_handover.signals import CameraIntrinsics, HandObservation, RGBDFrame
 
 Array = NDArray[np.float64]
 
@@ -64,12 +65,32 @@ class SimHandConfig:
 
 
 class SimHandTracker:
-    """Ground truth with noise, latency and dropouts."""
+    """Ground truth with noise, latency and dropouts; optionally limited to a camera's view.
 
-    def __init__(self, config: SimHandConfig = SimHandConfig()) -> None:
+    With ``camera`` = (intrinsics, T_world_camera), a hand whose palm centre projects outside
+    the image (or lies behind the camera) is not seen: the hand left the frame.
+    """
+
+    def __init__(
+        self, config: SimHandConfig = SimHandConfig(), camera: tuple[CameraIntrinsics, Array] | None = None
+    ) -> None:
         self.config = config
+        self.camera = camera
         self._rng = np.random.default_rng(config.seed)
         self._history: deque[HandObservation] = deque()
+
+    def in_view(self, keypoints_world: Array) -> bool:
+        """Whether the palm centre is inside the camera's image (always True without a camera)."""
+        if self.camera is None:
+            return True
+        intr, T_world_camera = self.camera
+        p = np.asarray(keypoints_world, float)[list(PALM_KEYPOINTS)].mean(axis=0)
+        R, t = np.asarray(T_world_camera)[:3, :3], np.asarray(T_world_camera)[:3, 3]
+        p_cam = R.T @ (p - t)
+        if not np.all(np.isfinite(p_cam)) or p_cam[2] <= 0:
+            return False
+        u, v = project(p_cam[None], intr)[0]
+        return bool(0 <= u < intr.width and 0 <= v < intr.height)
 
     def track(self, t: float, frame: RGBDFrame | None, truth: HandObservation | None) -> HandObservation:
         """The truth of ``latency_s`` ago (or the oldest one kept), noised; invalid on a dropout."""
@@ -81,7 +102,7 @@ class SimHandTracker:
         if not self._history or self._history[0].t > t_seen + 1e-12:
             return lost(t_seen)
         obs = self._history[0]
-        if not obs.valid or self._rng.random() < self.config.dropout:
+        if not obs.valid or not self.in_view(obs.keypoints_world) or self._rng.random() < self.config.dropout:
             return lost(obs.t)
         k = np.asarray(obs.keypoints_world, float)
         if self.config.noise_m > 0:
@@ -157,10 +178,11 @@ class MediaPipeHandTracker:
         self._hands.close()
 
 
-def make_hand_tracker(name: str, **kwargs: Any) -> HandTracker:
-    """A tracker by name: "sim" (kwargs: SimHandConfig fields) or "mediapipe" (MediaPipeConfig fields)."""
+def make_hand_tracker(name: str, camera: tuple[CameraIntrinsics, Array] | None = None, **kwargs: Any) -> HandTracker:
+    """A tracker by name: "sim" (kwargs: SimHandConfig fields; ``camera`` limits it to the view)
+    or "mediapipe" (MediaPipeConfig fields)."""
     if name == "sim":
-        return SimHandTracker(SimHandConfig(**kwargs))
+        return SimHandTracker(SimHandConfig(**kwargs), camera)
     if name == "mediapipe":
         return MediaPipeHandTracker(MediaPipeConfig(**kwargs))
     raise ValueError(f"unknown hand tracker {name!r}; expected 'sim' or 'mediapipe'")
