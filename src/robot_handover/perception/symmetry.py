@@ -57,9 +57,12 @@ def tool_symmetries(
     scene = _distance_scene(model)
     pts, _ = model.sample_surface(n_points, seed=0)
 
-    def is_sym(R: Array, tol: float) -> bool:
+    def residual(R: Array) -> float:
         d = scene.compute_distance(o3d.core.Tensor((pts @ R.T).astype(np.float32))).numpy()
-        return float(np.percentile(d, 95)) < tol
+        return float(np.percentile(d, 95))
+
+    def is_sym(R: Array, tol: float) -> bool:
+        return residual(R) < tol
 
     angles = np.deg2rad(np.arange(step_deg, 360.0, step_deg))
     best_axis, best_rot = 0, [np.eye(3)]
@@ -69,11 +72,18 @@ def tool_symmetries(
         ):
             rot = [R_from_axis_angle(axis, a) for a in np.deg2rad(np.arange(0.0, 360.0, 1.0))]
         else:
-            rot = [np.eye(3)]
-            for order in (8, 6, 4, 3, 2):  # octagonal or hexagonal handles, flat blades
-                if is_sym(R_from_axis_angle(axis, 2 * np.pi / order), tol_m):
-                    rot = [R_from_axis_angle(axis, 2 * np.pi * i / order) for i in range(order)]
-                    break
+            # n-fold (octagonal or hexagonal handles, flat blades): every rotation of the order
+            # must pass; of the passing orders the largest nearly exact one (residual below
+            # a third of the tolerance), else the one with the smallest residual (a hexagon
+            # turned by 45° may pass a loose tolerance; turned by 60° it is exact).
+            res = {}
+            for order in (8, 6, 4, 3, 2):
+                r = max(residual(R_from_axis_angle(axis, 2 * np.pi * i / order)) for i in range(1, order))
+                if r < tol_m:
+                    res[order] = r
+            exact = [o for o, r in res.items() if r < tol_m / 3]
+            order = max(exact) if exact else (min(res, key=res.get) if res else 1)
+            rot = [R_from_axis_angle(axis, 2 * np.pi * i / order) for i in range(order)]
         if len(rot) > len(best_rot):
             best_axis, best_rot = k, rot
     flips = [np.eye(3)]
