@@ -26,41 +26,45 @@ Array = np.ndarray
 @dataclass(frozen=True)
 class TopDownGraspConfig:
     """Attributes:
-    offset_from_handle_m: distance from the handle's end to the grasp centre [m].
+    offset_from_handle_m: preferred distance from the handle's end to the grasp centre [m]
+        (room for the receiver's hand); candidates nearest to it are tried first.
+    min_offset_from_handle_m: the closest a grasp may come to the handle's end [m].
+    pad_length_m: length of the 2F-85 pads along the approach [m].
+    min_contact_height_m: least height of the part's side between the pads [m].
     pregrasp_height_m: height of the pre-grasp above the grasp [m].
     tip_clearance_m: finger tip clearance above the table [m].
     tcp_above_tip_m: how far the finger tips reach beyond the TCP once closed on the
-        part [m] (2F-85 model: 9.5 mm for parts under 16 mm wide).
+        part [m] (2F-85 model: the pads reach 9.5 mm past the TCP for parts under 16 mm
+        wide and the finger links ~3 mm more).
     width_margin_m: required free opening beyond the part's width [m].
     """
 
     offset_from_handle_m: float = 0.045
+    min_offset_from_handle_m: float = 0.02
+    pad_length_m: float = 0.037
+    min_contact_height_m: float = 0.004
     pregrasp_height_m: float = 0.10
     tip_clearance_m: float = 0.003
-    tcp_above_tip_m: float = 0.0095
+    tcp_above_tip_m: float = 0.013
     width_margin_m: float = 0.012
 
 
-def _width_at(tool: ToolModel, x: float, band: float = 0.006) -> tuple[float, float, float, str]:
-    """Width across y, top z and bottom z of the tool's non-handle parts near tool-frame
-    ``x`` [m], and the part there."""
-    best = (np.inf, -np.inf, np.inf, "")
-    ys, zs_top, zs_bot, name = [], [], [], ""
+def _section(tool: ToolModel, x: float) -> tuple[float, Array | None, str]:
+    """Width across the tool's y [m], the section's points (K, 3) in the tool frame, and the
+    part name, of the non-handle parts cut by the plane at tool-frame ``x``."""
+    pts, name = [], ""
     for part in tool.parts:
         if part.role == "handle":
             continue
-        V = np.asarray(part.mesh.vertices)
         sl = part.mesh.section(plane_origin=[x, 0, 0], plane_normal=[1, 0, 0])
         if sl is None:
             continue
-        P = np.asarray(sl.vertices)
-        ys.extend(P[:, 1])
-        zs_top.extend(P[:, 2])
-        zs_bot.extend(P[:, 2])
+        pts.append(np.asarray(sl.vertices))
         name = part.name
-    if not ys:
-        return best
-    return float(np.ptp(ys)), float(np.max(zs_top)), float(np.min(zs_bot)), name
+    if not pts:
+        return np.inf, None, ""
+    P = np.concatenate(pts)
+    return float(np.ptp(P[:, 1])), P, name
 
 
 def plan_topdown_grasp(tool: ToolModel, T_world_tool: Array, table_height_m: float, ik: DampedLeastSquaresIK,
@@ -78,26 +82,34 @@ def plan_topdown_grasp(tool: ToolModel, T_world_tool: Array, table_height_m: flo
     forward = 1.0 if rest_x.mean() > handle_x.mean() else -1.0
     x_end = handle_x.max() if forward > 0 else handle_x.min()
     x_far = rest_x.max() if forward > 0 else rest_x.min()
-    tried = []
-    for off in np.arange(config.offset_from_handle_m, abs(x_far - x_end) - 0.005, 0.01):
+    tried: list[tuple[float, float, float]] = []  # (offset, width, contact height)
+    candidates = []
+    for off in np.arange(config.min_offset_from_handle_m, abs(x_far - x_end) - 0.004, 0.005):
         x = x_end + forward * off
-        width, z_top, z_bot, part = _width_at(tool, x)
-        tried.append((round(float(x), 3), round(width, 4)))
-        if not part or width + config.width_margin_m > max_opening_m:
+        width, P, part = _section(tool, x)
+        if P is None:
             continue
-        p_tool = np.array([x, 0.0, 0.5 * (z_top + z_bot)])
-        p_world = T_world_tool[:3, :3] @ p_tool + T_world_tool[:3, 3]
-        z_min_tcp = table_height_m + config.tip_clearance_m + config.tcp_above_tip_m
-        p_world[2] = max(p_world[2], z_min_tcp)
+        Pw = P @ T_world_tool[:3, :3].T + T_world_tool[:3, 3]
+        z_top, z_bot = float(Pw[:, 2].max()), float(Pw[:, 2].min())
+        z_tcp = max(0.5 * (z_top + z_bot), table_height_m + config.tip_clearance_m + config.tcp_above_tip_m)
+        tip = z_tcp - config.tcp_above_tip_m
+        contact = min(z_top, tip + config.pad_length_m) - max(z_bot, tip)
+        tried.append((float(off), width, contact))
+        if width + config.width_margin_m > max_opening_m or contact < config.min_contact_height_m:
+            continue
+        centre = Pw.mean(axis=0)
+        candidates.append((abs(off - config.offset_from_handle_m), float(off), np.array([centre[0], centre[1], z_tcp]),
+                           width, part, contact))
+    candidates.sort(key=lambda c: c[0])
+    a = T_world_tool[:3, 0].copy()
+    a[2] = 0.0
+    a /= np.linalg.norm(a)
+    for _, off, p_world, width, part, contact in candidates[:12]:
         # TCP: z down, y (closing) across the tool axis, x along it; both signs tried.
-        a = T_world_tool[:3, 0].copy()
-        a[2] = 0.0
-        a /= np.linalg.norm(a)
         for sign in (1.0, -1.0):
             x_tcp = sign * a
             z_tcp = np.array([0.0, 0.0, -1.0])
-            y_tcp = np.cross(z_tcp, x_tcp)
-            R = np.column_stack([x_tcp, y_tcp, z_tcp])
+            R = np.column_stack([x_tcp, np.cross(z_tcp, x_tcp), z_tcp])
             T_grasp = make_T(R, p_world)
             T_pre = make_T(R, p_world + [0, 0, config.pregrasp_height_m])
             sol_pre = ik.solve(T_pre)
@@ -108,10 +120,17 @@ def plan_topdown_grasp(tool: ToolModel, T_world_tool: Array, table_height_m: flo
                 continue
             return GraspPlan(True, "", "", T_world_tcp_grasp=T_grasp, T_world_tcp_pregrasp=T_pre,
                              T_tool_tcp=np.linalg.inv(T_world_tool) @ T_grasp, width_m=width, part=part, q_grasp=sol.q,
-                             info={"offset_from_handle_m": float(off), "sign": sign, "q_pregrasp": sol_pre.q})
+                             info={"offset_from_handle_m": off, "sign": sign, "q_pregrasp": sol_pre.q,
+                                   "contact_height_m": contact})
     if not tried:
         return GraspPlan(False, f"tool {tool.name!r}: no non-handle section beyond the handle", "grasp_infeasible")
-    widths = [w for _, w in tried]
+    widths = [w for _, w, _ in tried]
+    if not candidates and all(c < config.min_contact_height_m for _, w, c in tried
+                              if w + config.width_margin_m <= max_opening_m) and min(widths) + config.width_margin_m <= max_opening_m:
+        return GraspPlan(False, failure="grasp_infeasible",
+                         reason=f"tool {tool.name!r}: where it fits the gripper it lies too flat for a top-down grasp "
+                                f"(the pads would touch less than {config.min_contact_height_m * 1000:.0f} mm of its side "
+                                f"above the table)")
     if min(widths) + config.width_margin_m > max_opening_m:
         return GraspPlan(False, failure="grasp_infeasible", reason=f"tool {tool.name!r} is wider than the gripper's opening ({max_opening_m * 1000:.0f} mm) "
                                 f"everywhere beyond the handle (narrowest {min(widths) * 1000:.0f} mm)")

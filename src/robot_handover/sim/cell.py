@@ -38,6 +38,8 @@ from robot_handover.tools.model import ToolModel
 
 Array = NDArray[np.float64]
 G = 9.81
+#: Least distance from the palm centre to the handle's functional-side end [m].
+PALM_CLEAR_OF_END_M = 0.045
 #: Distance between the two distal pad box centres along the closing axis when the pads
 #: touch (measured in this model by closing on nothing) [m].
 PAD_GAP_CLOSED_M = 0.0084
@@ -532,7 +534,13 @@ class SimCell:
         T = self.truth_T_world_tool()
         R_pt = self._palm_orientation(T)
         z = R_pt[:, 2]
-        c = T[:3, :3] @ self.handle.center + T[:3, 3]
+        # Along the handle: its middle, but no closer than PALM_CLEAR_OF_END_M to the handle's
+        # functional-side end, so the thumb of a hand on a short handle stays off the
+        # robot's fingers (the hand then overhangs the butt, as people do).
+        c_tool = self.handle.center.copy()
+        t_end = float(np.max((self.handle.vertices - self.handle.center) @ self.handle.axis))
+        c_tool -= self.handle.axis * max(0.0, PALM_CLEAR_OF_END_M - t_end)
+        c = T[:3, :3] @ c_tool + T[:3, 3]
         Vw = self.handle.vertices @ T[:3, :3].T + T[:3, 3]
         reach = float(np.max((Vw - c) @ (-z)))
         return c - z * (reach + rx.PALM_HALF_EXTENTS[2] + 0.002)

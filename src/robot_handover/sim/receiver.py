@@ -264,8 +264,8 @@ def hand_chain_local(curl: float) -> tuple[Array, dict[str, Array]]:
             p = p + R[:, 0] * lengths[f"{name}{k + 1}"]
             kp[6 + 4 * f + k] = p
     # Thumb: from the palm's thumb-side edge, pointing forward-out, opposing the fingers.
-    p = np.array([-0.35 * hx, 0.9 * hy, 0.0])
-    R = _Rz(0.35) @ _Ry(-0.35)
+    p = np.array([-0.35 * hx, 0.65 * hy, 0.0])
+    R = _Rz(0.12) @ _Ry(-0.35)
     kp[1] = p
     for k in range(3):
         R = R @ _Ry(-curl / 4.0)
