@@ -84,9 +84,26 @@ def _handle_first(cfg):
     return HandleFirstPlanner(cfg.episode.grasp)
 
 
+def _strategy(name: str) -> Callable:
+    """A strategy of :mod:`robot_handover.planning.strategies`; the scenario option
+    ``manipulandum`` (a 4x4 nested list, ``T_world_manipulandum``) gives the manipulandum
+    pose of level III."""
+
+    def make(cfg):
+        from robot_handover.planning.strategies import make_strategy
+
+        return make_strategy(name, cfg.options.get("manipulandum"))
+
+    return make
+
+
 #: Handover planners (strategies). Each builds a fresh ``HandoverPlanner``.
 PLANNERS: dict[str, Callable] = {
     "handle-first": _handle_first,
+    "task": _strategy("task"),
+    "auto": _strategy("auto"),
+    "safe": _strategy("safe"),
+    "typical": _strategy("typical"),
 }
 
 

@@ -1,0 +1,307 @@
+"""Handover strategies: planners implementing :class:`~robot_handover.planning.planner.HandoverPlanner`.
+
+* ``task`` (paper 000): grasp at the contact area's centre projected on the primary
+  axis (§II-D, :mod:`task_grasp`), present in the start orientation of use obtained
+  through the manipulandum's pose (§II-E, :mod:`presentation`).
+* ``auto``: the ``task`` orientation, constrained by the **hazard rule**: when the tool
+  has a hazardous part, the direction of that part (handle centre → hazardous part
+  centre) must stay at least ``90 deg + hazard_margin_rad`` away from the direction from
+  the hazardous part to the receiver's palm at the presentation; the use orientation is
+  kept when it satisfies the rule, otherwise the nearest rotation of it (world-axis
+  rotations by growing steps) that does. A tool without a hazardous part is presented
+  exactly as ``task`` does. This is the context-dependent choice of 000's taxonomy (task
+  first, safety as a constraint).
+* ``safe`` (paper 001): grasp from the affordance keypoints (§IV-D: α from grasp→danger,
+  :mod:`keypoint_grasp`), present with the handle up and the functional part down,
+  rotating about world Z only on a straight line (§V-B): the PresentationPlan carries
+  ``{"z_rotation_only": True, "straight_line": True}`` for the transport.
+* ``typical`` (the baseline of 000 Fig. 4): a fixed grasp location (the first section
+  45 mm past the handle, :mod:`grasp_topdown`), the handle horizontal toward the receiver.
+
+Every plan reports the task-oriented level: ``"I"`` designated use of the tool, ``"II"``
+improvised use, ``"III"`` the manipulandum's pose decides the presentation (a task whose
+goal is defined in the manipulandum frame, with that pose given).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from robot_handover.geometry import R_from_axis_angle, R_from_two_axes
+from robot_handover.planning.grasp_topdown import TopDownGraspConfig, plan_topdown_grasp
+from robot_handover.planning.handle_first import plan_handle_first
+from robot_handover.planning.in_hand import in_hand_adjustment_deg
+from robot_handover.planning.keypoint_grasp import KeypointGraspConfig, keypoint_grasp
+from robot_handover.planning.planner import PlanningContext, handle_centre_and_axis
+from robot_handover.planning.plans import GraspPlan, PresentationPlan
+from robot_handover.planning.presentation import PresentationConfig, handle_centre_tool, plan_presentation
+from robot_handover.planning.task_grasp import TaskGraspConfig, grasp_failure, plan_task_grasps
+from robot_handover.tools.model import ToolModel
+
+Array = NDArray[np.float64]
+
+#: The designated use of a tool kind (000 §II-B: level I), by a word of the tool's name.
+DESIGNATED_TASKS: dict[str, tuple[str, ...]] = {
+    "spoon": ("stir",), "ladle": ("stir",), "screwdriver": ("screw",), "knife": ("cut",),
+    "hammer": ("knock",), "mallet": ("knock",), "spatula": ("push",),
+}
+
+
+def designated_tasks(tool: ToolModel) -> tuple[str, ...]:
+    """Tasks the tool is made for (empty when its kind is not known)."""
+    name = tool.name.lower().split(":")[-1]
+    out: tuple[str, ...] = ()
+    for word, tasks in DESIGNATED_TASKS.items():
+        if word in name:
+            out += tasks
+    return out
+
+
+def task_level(tool: ToolModel, task: str, goal_frame: str, manipulandum_given: bool) -> str:
+    """000's level: III when the manipulandum's pose decides, else I (designated) or II."""
+    if goal_frame == "manipulandum" and manipulandum_given:
+        return "III"
+    return "I" if task in designated_tasks(tool) else "II"
+
+
+def _centre(parts) -> Array:
+    V = np.concatenate([np.asarray(p.mesh.vertices) for p in parts])
+    return 0.5 * (V.min(axis=0) + V.max(axis=0))
+
+
+def hazard_centre_tool(tool: ToolModel) -> Array | None:
+    """Centre (3,) [m, tool frame] of the hazardous parts, None when there are none."""
+    hz = [p for p in tool.parts if p.hazardous]
+    return _centre(hz) if hz else None
+
+
+def functional_centre_tool(tool: ToolModel) -> Array:
+    """Centre of the hazardous parts, else of the functional parts, else of the non-handle ones."""
+    hz = hazard_centre_tool(tool)
+    if hz is not None:
+        return hz
+    f = tool.parts_with_role("functional") or tuple(p for p in tool.parts if p.role != "handle") or tool.parts
+    return _centre(f)
+
+
+def hazard_angle_deg(tool: ToolModel, T_world_tool: Array, p_world_palm: Array) -> float:
+    """Angle [deg] between the functional part's direction (handle centre → functional
+    centre) and the direction from the functional centre to the palm; 180 = pointing
+    straight away from the receiver, < 90 = toward them."""
+    R, t = T_world_tool[:3, :3], T_world_tool[:3, 3]
+    c_h = R @ handle_centre_tool(tool) + t
+    c_f = R @ functional_centre_tool(tool) + t
+    d = c_f - c_h
+    u = np.asarray(p_world_palm, float) - c_f
+    cosang = float(np.dot(d, u) / max(np.linalg.norm(d) * np.linalg.norm(u), 1e-12))
+    return float(np.degrees(np.arccos(np.clip(cosang, -1.0, 1.0))))
+
+
+def _fail(strategy: str, level: str, reason: str, failure: str = "grasp_infeasible"):
+    return (GraspPlan(False, reason, failure),
+            PresentationPlan(False, reason, strategy=strategy, level=level, failure=failure))
+
+
+@dataclass(frozen=True)
+class TaskOrientedPlanner:
+    """Paper 000's task-oriented handover (strategy ``task``; ``auto`` adds the hazard rule).
+
+    Attributes:
+        grasp: grasp checks and geometry. presentation: orientation search.
+        T_world_manipulandum: the manipulandum pose used when the context has none (a
+            scenario's configured prop), as a 4x4 nested tuple, or None.
+        hazard_rule: apply the ``auto`` hazard rule.
+        hazard_margin_rad: margin beyond 90 deg of the hazard rule [rad].
+        name: the strategy name reported in the plans.
+    """
+
+    grasp: TaskGraspConfig = TaskGraspConfig()
+    presentation: PresentationConfig = PresentationConfig()
+    T_world_manipulandum: tuple | None = None
+    hazard_rule: bool = False
+    hazard_margin_rad: float = float(np.deg2rad(10.0))
+    name: str = "task"
+
+    def plan(self, ctx: PlanningContext) -> tuple[GraspPlan, PresentationPlan]:
+        from robot_handover.skills.usage import skill_for
+
+        if ctx.task is None:
+            return _fail(self.name, "", "the task-oriented strategy needs the receiver's task (none given)")
+        T_m = ctx.T_world_manipulandum
+        if T_m is None and self.T_world_manipulandum is not None:
+            T_m = np.asarray(self.T_world_manipulandum, float)
+        try:
+            usage = skill_for(ctx.task, ctx.tool, T_m)
+        except (KeyError, FileNotFoundError, ValueError) as e:
+            msg = e.args[0] if e.args else str(e)
+            return _fail(self.name, "", f"no usable skill for task {ctx.task!r} with tool {ctx.tool.name!r}: {msg}")
+        level = task_level(ctx.tool, ctx.task, usage.goal_frame, T_m is not None)
+        grasps, why = plan_task_grasps(ctx.tool, ctx.T_world_tool, usage.contact_center_tool, ctx.table_height_m,
+                                       ctx.ik, ctx.kin.gripper_max_opening_m, self.grasp, max_positions=2)
+        if not grasps:
+            g = GraspPlan(False, why, grasp_failure(why))
+            return g, PresentationPlan(False, f"no grasp: {why}", strategy=self.name, level=level,
+                                       failure=g.failure)
+        admissible = None
+        rule = "task orientation"
+        if self.hazard_rule and hazard_centre_tool(ctx.tool) is not None:
+            limit = 90.0 + float(np.degrees(self.hazard_margin_rad))
+            palm = np.asarray(ctx.p_world_palm, float)
+            admissible = lambda T_tool, T_tcp: hazard_angle_deg(ctx.tool, T_tool, palm) >= limit  # noqa: E731
+            rule = f"task orientation with the hazardous part >= {limit:.0f} deg from the palm direction"
+        elif self.hazard_rule:
+            rule = "task orientation (no hazardous part)"
+        gi, pres = plan_presentation(ctx.tool, ctx.T_world_tool, grasps, usage.R_world_tool_candidates,
+                                     ctx.handover_location(), ctx.table_height_m, ctx.ik, self.name, level,
+                                     self.presentation, admissible, ctx.p_world_shoulder(), ctx.handover.max_reach_m,
+                                     q_home=ctx.kin.q_home, p_world_base=ctx.kin.p_world_base)
+        g = grasps[gi]
+        info = dict(pres.info)
+        info.update(task=ctx.task, goal_frame=usage.goal_frame, alignment=usage.alignment, fitness=usage.fitness,
+                    rule=rule, grasp_fallback=why, p_tool_contact=usage.contact_center_tool.tolist())
+        if pres.feasible:
+            info["in_hand_adjustment_deg"] = in_hand_adjustment_deg(pres.T_world_tool_present[:3, :3],
+                                                                    usage.R_world_tool_candidates,
+                                                                    usage.symmetry_angles_rad)
+            info["hazard_angle_deg"] = hazard_angle_deg(ctx.tool, pres.T_world_tool_present, ctx.p_world_palm)
+        return g, _with_info(pres, info)
+
+
+def _with_info(pres: PresentationPlan, info: dict) -> PresentationPlan:
+    return PresentationPlan(pres.feasible, pres.reason, pres.T_world_tool_present, pres.T_world_tcp_present,
+                            pres.p_world_handover, pres.q_present, pres.strategy, pres.level, pres.constraints,
+                            pres.failure, info)
+
+
+def _level_if_known(ctx: PlanningContext, T_m) -> str:
+    if ctx.task is None:
+        return ""
+    try:
+        from robot_handover.skills.tasks import get_task
+
+        spec = get_task(ctx.task)
+    except KeyError:
+        return ""
+    return task_level(ctx.tool, ctx.task, spec.default_goal_frame, T_m is not None)
+
+
+@dataclass(frozen=True)
+class SafePlanner:
+    """Paper 001's safety-first handover (strategy ``safe``).
+
+    Keypoints from the tool model: handle = handle centre, danger = the hazardous (else
+    functional) part's centre, grasp = the centre of the parts between them (the
+    "other" parts: shaft, neck), else the functional part's centre. The grasp point is
+    checked like the task grasp (off the handle, width, approach, IK; same fallback);
+    its orientation is the 001 angle α (the task grasp's orientation closest to it).
+    Presentation: handle up, functional part down, yaw free (24 yaws, the one needing
+    the least rotation first), the handle centre at the handover location lowered so
+    that the functional centre is ``below_palm_m`` under the palm when the arm allows.
+
+    Attributes:
+        grasp: grasp checks. keypoint: 001 grasp parameters. presentation: search settings.
+        below_palm_m: functional centre below the palm height at the presentation [m].
+        T_world_manipulandum: reported for the level only (the safe pose ignores the task).
+    """
+
+    grasp: TaskGraspConfig = TaskGraspConfig()
+    keypoint: KeypointGraspConfig = KeypointGraspConfig()
+    presentation: PresentationConfig = PresentationConfig(max_deviation_rad=0.0)
+    below_palm_m: float = 0.03
+    T_world_manipulandum: tuple | None = None
+    name: str = "safe"
+
+    def plan(self, ctx: PlanningContext) -> tuple[GraspPlan, PresentationPlan]:
+        tool = ctx.tool
+        level = _level_if_known(ctx, self.T_world_manipulandum)
+        if not tool.parts_with_role("handle"):
+            return _fail(self.name, level, f"tool {tool.name!r} has no handle part: the safe pose needs handle and danger")
+        others = tool.parts_with_role("other")
+        p_grasp_tool = _centre(others) if others else functional_centre_tool(tool)
+        p_danger_tool = functional_centre_tool(tool)
+        R, t = ctx.T_world_tool[:3, :3], ctx.T_world_tool[:3, 3]
+        try:
+            kg = keypoint_grasp(R @ p_grasp_tool + t, R @ p_danger_tool + t, ctx.table_height_m, self.keypoint)
+        except ValueError as e:
+            return _fail(self.name, level, str(e))
+        grasps, why = plan_task_grasps(tool, ctx.T_world_tool, p_grasp_tool, ctx.table_height_m, ctx.ik,
+                                       min(ctx.kin.gripper_max_opening_m, kg.beta_m), self.grasp, max_positions=2)
+        if not grasps:
+            g = GraspPlan(False, why, grasp_failure(why))
+            return g, PresentationPlan(False, f"no grasp: {why}", strategy=self.name, level=level, failure=g.failure)
+        x_alpha = kg.T_world_tcp[:3, 0]
+        grasps.sort(key=lambda g: -float(np.dot(g.T_world_tcp_grasp[:3, 0], x_alpha)))
+        # Handle up: the tool-frame direction functional -> handle maps onto world +z.
+        c_h = handle_centre_tool(tool)
+        up_tool = c_h - p_danger_tool
+        L = float(np.linalg.norm(up_tool))
+        R0 = _R_axis_to(up_tool / L, np.array([0.0, 0.0, 1.0]))
+        yaws = np.deg2rad(np.arange(0.0, 360.0, 15.0))
+        R_family = np.stack([R_from_axis_angle([0, 0, 1], y) @ R0 for y in yaws])
+        p_h = ctx.handover_location().copy()
+        palm = np.asarray(ctx.p_world_palm, float)
+        p_h[2] = min(p_h[2], palm[2] + L - self.below_palm_m)
+        gi, pres = plan_presentation(tool, ctx.T_world_tool, grasps, R_family, p_h, ctx.table_height_m, ctx.ik,
+                                     self.name, level, self.presentation, None, ctx.p_world_shoulder(),
+                                     ctx.handover.max_reach_m, constraints={"z_rotation_only": True, "straight_line": True},
+                                     q_home=ctx.kin.q_home, p_world_base=ctx.kin.p_world_base)
+        info = dict(pres.info, alpha_rad=kg.alpha_rad, beta_m=kg.beta_m, grasp_fallback=why,
+                    rule="handle up, functional part down, rotation about world Z only")
+        if pres.feasible:
+            info["hazard_angle_deg"] = hazard_angle_deg(tool, pres.T_world_tool_present, palm)
+        return grasps[gi], _with_info(pres, info)
+
+
+def _R_axis_to(a_tool: Array, a_world: Array) -> Array:
+    """A rotation mapping the unit tool-frame vector ``a_tool`` onto ``a_world``."""
+    B_tool = R_from_two_axes(a_tool, np.array([0.0, 0.0, 1.0]) if abs(a_tool[2]) < 0.9 else np.array([1.0, 0, 0]))
+    B_world = R_from_two_axes(a_world, np.array([1.0, 0.0, 0.0]))
+    return B_world @ B_tool.T
+
+
+@dataclass(frozen=True)
+class TypicalPlanner:
+    """The typical handover of prior work (000 Fig. 4): the same grasp location on every
+    tool (the first section ``offset_from_handle_m`` past the handle) and the handle
+    horizontal toward the receiver."""
+
+    grasp: TopDownGraspConfig = TopDownGraspConfig()
+    T_world_manipulandum: tuple | None = None
+    name: str = "typical"
+
+    def plan(self, ctx: PlanningContext) -> tuple[GraspPlan, PresentationPlan]:
+        level = _level_if_known(ctx, self.T_world_manipulandum)
+        g = plan_topdown_grasp(ctx.tool, ctx.T_world_tool, ctx.table_height_m, ctx.ik,
+                               ctx.kin.gripper_max_opening_m, self.grasp)
+        if not g.feasible:
+            return g, PresentationPlan(False, f"no grasp: {g.reason}", strategy=self.name, level=level, failure=g.failure)
+        c, axis = handle_centre_and_axis(ctx.tool)
+        p = plan_handle_first(ctx.handover_location(), ctx.p_world_palm, g.T_tool_tcp, c, axis, ctx.ik, g.q_grasp,
+                              ctx.p_world_shoulder(), ctx.handover.max_reach_m)
+        info = dict(p.info, rule="fixed grasp location, handle horizontal toward the receiver")
+        if p.feasible:
+            info["hazard_angle_deg"] = hazard_angle_deg(ctx.tool, p.T_world_tool_present, ctx.p_world_palm)
+        return g, PresentationPlan(p.feasible, p.reason, p.T_world_tool_present, p.T_world_tcp_present,
+                                   p.p_world_handover, p.q_present, self.name, level, {}, p.failure, info)
+
+
+def make_strategy(name: str, T_world_manipulandum: Array | None = None):
+    """The planner of strategy ``name`` ("task", "auto", "safe", "typical")."""
+    Tm = None if T_world_manipulandum is None else tuple(map(tuple, np.asarray(T_world_manipulandum, float)))
+    if name == "task":
+        return TaskOrientedPlanner(T_world_manipulandum=Tm)
+    if name == "auto":
+        return TaskOrientedPlanner(T_world_manipulandum=Tm, hazard_rule=True, name="auto")
+    if name == "safe":
+        return SafePlanner(T_world_manipulandum=Tm)
+    if name == "typical":
+        return TypicalPlanner(T_world_manipulandum=Tm)
+    raise KeyError(f"unknown strategy {name!r}; known: auto, safe, task, typical")
+
+
+STRATEGIES = ("task", "auto", "safe", "typical")
+__all__ = ["TaskOrientedPlanner", "SafePlanner", "TypicalPlanner", "make_strategy", "STRATEGIES", "hazard_angle_deg",
+           "task_level", "designated_tasks"]

@@ -1,0 +1,332 @@
+"""Task-oriented grasp configuration (paper 000 §II-D).
+
+1. **Adjusted tool frame.** x along the tool's primary axis (the longest edge of its
+   minimum-volume bounding box) made horizontal, z against gravity, y = z x x; origin at
+   the box centre ``p_tool.center``. The paper's tool lies on the desk, so its primary
+   axis is horizontal up to the resting tilt; projecting it on the table plane keeps
+   the frame right-handed with z exactly up. The x sign points from the handle toward
+   the rest of the tool (the paper leaves it free; a fixed sign makes plans repeatable).
+2. **Orientation.** Top-down, fingers perpendicular to the desk, the opening (TCP y)
+   perpendicular to the primary axis: ``R_world_ee = R_world_adj R_adj_ee`` with
+   ``R_adj_ee`` fixed (TCP x = ±x_adj, z = -z_adj; both signs are offered, the
+   presentation planner keeps the one it can reach).
+3. **Position.** The centre of the contact area's minimum bounding box (the part least
+   likely to be the handle, §II-D2), projected on the primary axis through the box
+   centre (the paper's equation); the height where the finger tips just clear the
+   table (the paper: "where the gripper just touched the desktop"; here 3 mm above it).
+   The robot holds the contact area until the transfer, the receiver takes the
+   handle; the contact area is free again once the robot lets go.
+4. **Checks.** The pads (their extent along the axis) must not touch the handle (with a
+   clearance), the tool's width between the pads plus a margin must fit the opening,
+   the approach must be collision free (the open fingers pass beside the tool over the
+   pads' band, the gripper body stays above the tool around it), and both the pre-grasp
+   and the grasp must have an IK solution.
+5. **Fallback** (documented rule, the paper is silent): when the projected contact
+   centre fails a check, the grasp slides along the primary axis in ``search_step_m``
+   steps, nearest first, to the first position that passes every check and leaves the
+   handle free. A grasp on the handle is never returned.
+
+Widths come from a width profile of the tool's surface samples along the primary axis
+(:func:`robot_handover.geometry.bbox.width_profile`), so a check is a table look-up.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from robot_handover.control.ik import DampedLeastSquaresIK
+from robot_handover.geometry import make_T
+from robot_handover.geometry.bbox import min_volume_obb
+from robot_handover.planning.plans import GraspPlan
+from robot_handover.tools.model import ToolModel
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class TaskGraspConfig:
+    """Attributes:
+    pregrasp_height_m: height of the pre-grasp above the grasp [m].
+    tip_clearance_m: finger-tip clearance above the table [m].
+    tcp_above_tip_m: finger tips below the TCP once closed on a thin part [m] (2F-85
+        model, as in ``grasp_topdown``).
+    width_margin_m: free opening required beyond the width between the pads [m].
+    pad_half_length_m: half the pads' extent along the primary axis [m] (2F-85 pad box
+        half size 11 mm, plus 1.5 mm of finger rim).
+    handle_clearance_m: gap kept between the pads' band and the handle [m].
+    body_half_depth_m: half the gripper body's extent along the primary axis [m]; the
+        tool must stay below the body over this band.
+    body_above_tcp_m: height of the gripper body's underside above the TCP [m].
+    max_width_m: widest part grasped [m] (the 2F-85 tips ride 1.3 mm higher at 35 mm
+        opening than at 16 mm, measured in this model: still within the tip clearance).
+    max_width_change_m: largest change of the tool's width across the pads' band [m]: a
+        steep outline (the tip of a spoon's bowl) is a wedge that the closing pads squeeze
+        out along the axis (the pads' friction holds a flank slope up to ~0.3).
+    receiver_half_breadth_m: half the receiver's hand breadth along the handle [m] (palm
+        42 mm + finger radius 8.5 mm, ``sim.receiver`` proxy / adult anthropometry): the pads
+        stay beyond it from the handle centre, so the hand closing on the handle does not
+        meet the fingers.
+    search_step_m: step of the fallback search along the axis [m].
+    profile_bin_m: bin length of the width profile [m].
+    n_samples: surface samples for the profile.
+    """
+
+    pregrasp_height_m: float = 0.10
+    tip_clearance_m: float = 0.003
+    tcp_above_tip_m: float = 0.0095
+    width_margin_m: float = 0.012
+    pad_half_length_m: float = 0.0125
+    handle_clearance_m: float = 0.008
+    body_half_depth_m: float = 0.03
+    body_above_tcp_m: float = 0.045
+    max_width_m: float = 0.060
+    max_width_change_m: float = 0.0075
+    receiver_half_breadth_m: float = 0.0505
+    search_step_m: float = 0.002
+    profile_bin_m: float = 0.004
+    n_samples: int = 6000
+
+
+@dataclass(frozen=True, eq=False)
+class AdjustedFrame:
+    """The adjusted tool frame of §II-D1 and the tool's profile in it.
+
+    Attributes:
+        T_world_adj: the frame (4, 4): x primary axis (horizontal), z up, origin at the
+            bounding-box centre.
+        bins_m: bin centres along x (B,) [m]; width_m (B,) across y; top_m / bottom_m (B,)
+            highest / lowest z in the bin [m]; NaN where the bin is empty.
+        handle_interval_m: (lo, hi) extent of the handle along x [m], or None.
+        handle_centre_m: the handle's centre along x [m] (middle of its extent), or None.
+        x_range_m: (lo, hi) extent of the tool along x [m].
+    """
+
+    T_world_adj: Array
+    bins_m: Array
+    width_m: Array
+    top_m: Array
+    bottom_m: Array
+    handle_interval_m: tuple[float, float] | None
+    handle_centre_m: float | None
+    x_range_m: tuple[float, float]
+
+    def band_min_width(self, lo: float, hi: float) -> float:
+        """Smallest width [m] over the filled bins in [lo, hi] (0 when none)."""
+        half = 0.5 * (self.bins_m[1] - self.bins_m[0]) if len(self.bins_m) > 1 else 0.0
+        m = (self.bins_m + half >= lo) & (self.bins_m - half <= hi) & np.isfinite(self.width_m)
+        return float(self.width_m[m].min()) if np.any(m) else 0.0
+
+    def band(self, lo: float, hi: float) -> tuple[float, float, float, int]:
+        """Largest width, highest top, lowest bottom [m] and number of filled bins in [lo, hi]."""
+        half = 0.5 * (self.bins_m[1] - self.bins_m[0]) if len(self.bins_m) > 1 else 0.0
+        m = (self.bins_m + half >= lo) & (self.bins_m - half <= hi) & np.isfinite(self.width_m)
+        if not np.any(m):
+            return 0.0, -np.inf, np.inf, 0
+        return float(self.width_m[m].max()), float(self.top_m[m].max()), float(self.bottom_m[m].min()), int(m.sum())
+
+
+@functools.lru_cache(maxsize=64)
+def _tool_samples(tool: ToolModel, n: int) -> tuple[Array, Array, Array]:
+    """Surface samples (n, 3), their part index (n,) and the hull vertices of the tool, in
+    the tool frame (cached per tool: a tool model is immutable)."""
+    P, idx = tool.sample_surface(n, seed=0)
+    V = np.asarray(tool.mesh().convex_hull.vertices, float)
+    return P, idx, V
+
+
+def handle_part_indices(tool: ToolModel) -> list[int]:
+    return [i for i, p in enumerate(tool.parts) if p.role == "handle"]
+
+
+def adjusted_frame(tool: ToolModel, T_world_tool: Array, config: TaskGraspConfig = TaskGraspConfig()) -> AdjustedFrame:
+    """The adjusted tool frame and width profile of ``tool`` at ``T_world_tool`` (4, 4)."""
+    P, idx, V = _tool_samples(tool, config.n_samples)
+    R, t = T_world_tool[:3, :3], T_world_tool[:3, 3]
+    Vw = V @ R.T + t
+    box = min_volume_obb(Vw)
+    x = box.axes[:, 0].copy()
+    x[2] = 0.0
+    if np.linalg.norm(x) < 1e-6:
+        raise ValueError(f"tool {tool.name!r}: its primary axis is vertical; a top-down grasp needs the tool lying down")
+    x /= np.linalg.norm(x)
+    Pw = P @ R.T + t
+    hmask = np.isin(idx, handle_part_indices(tool))
+    c = box.center_m
+    if hmask.any() and (~hmask).any():
+        if np.dot(Pw[~hmask].mean(axis=0) - Pw[hmask].mean(axis=0), x) < 0:
+            x = -x
+    z = np.array([0.0, 0.0, 1.0])
+    y = np.cross(z, x)
+    T_adj = make_T(np.column_stack([x, y, z]), c)
+    Q = (Pw - c) @ T_adj[:3, :3]
+    lo, hi = float(Q[:, 0].min()), float(Q[:, 0].max())
+    nb = max(1, int(np.ceil((hi - lo) / config.profile_bin_m)))
+    edges = np.linspace(lo, hi, nb + 1)
+    k = np.clip(np.searchsorted(edges, Q[:, 0], side="right") - 1, 0, nb - 1)
+    width = np.full(nb, np.nan)
+    top = np.full(nb, np.nan)
+    bot = np.full(nb, np.nan)
+    for b in range(nb):
+        q = Q[k == b]
+        if len(q):
+            width[b] = float(np.ptp(q[:, 1]))
+            top[b] = float(q[:, 2].max())
+            bot[b] = float(q[:, 2].min())
+    h_int = None
+    if hmask.any():
+        h_int = (float(Q[hmask, 0].min()), float(Q[hmask, 0].max()))
+    h_c = None if h_int is None else 0.5 * (h_int[0] + h_int[1])
+    return AdjustedFrame(T_adj, 0.5 * (edges[:-1] + edges[1:]), width, top, bot, h_int, h_c, (lo, hi))
+
+
+def project_on_primary_axis(frame: AdjustedFrame, p_world: Array) -> float:
+    """000 §II-D2: the coordinate [m] along the primary axis of the projection of
+    ``p_world`` (3,) onto the axis through the bounding-box centre."""
+    x = frame.T_world_adj[:3, 0]
+    return float(np.dot(np.asarray(p_world, float) - frame.T_world_adj[:3, 3], x))
+
+
+@dataclass(frozen=True)
+class GraspCheck:
+    """Outcome of the checks at one axis position ``s_m`` [m]: ``ok`` or the ``reason``."""
+
+    s_m: float
+    ok: bool
+    reason: str = ""
+    width_m: float = 0.0
+    failure: str = "grasp_infeasible"
+    plans: tuple = field(default_factory=tuple)
+
+
+def _check_position(tool: ToolModel, frame: AdjustedFrame, s: float, table_height_m: float, ik: DampedLeastSquaresIK,
+                    max_opening_m: float, T_world_tool: Array, cfg: TaskGraspConfig, q_seed: Array | None) -> GraspCheck:
+    lo, hi = s - cfg.pad_half_length_m, s + cfg.pad_half_length_m
+    if frame.handle_interval_m is not None:
+        h0, h1 = frame.handle_interval_m
+        if hi > h0 - cfg.handle_clearance_m and lo < h1 + cfg.handle_clearance_m:
+            return GraspCheck(s, False, f"the pads at {s * 1000:+.0f} mm would touch the handle "
+                                        f"[{h0 * 1000:+.0f}, {h1 * 1000:+.0f}] mm")
+        hc = frame.handle_centre_m
+        if hi > hc - cfg.receiver_half_breadth_m and lo < hc + cfg.receiver_half_breadth_m:
+            return GraspCheck(s, False, f"the pads at {s * 1000:+.0f} mm would meet the receiver's hand closing on the "
+                                        f"handle (centre {hc * 1000:+.0f} mm, half breadth "
+                                        f"{cfg.receiver_half_breadth_m * 1000:.0f} mm)")
+    if lo < frame.x_range_m[0] or hi > frame.x_range_m[1]:
+        return GraspCheck(s, False, f"the pads at {s * 1000:+.0f} mm would overhang the tool's end")
+    width, top, bottom, nfill = frame.band(lo, hi)
+    if nfill == 0 or width < 1e-3:
+        return GraspCheck(s, False, f"no material between the pads at {s * 1000:+.0f} mm")
+    if width > cfg.max_width_m:
+        return GraspCheck(s, False, f"the tool is {width * 1000:.0f} mm wide at {s * 1000:+.0f} mm, wider than the "
+                                    f"{cfg.max_width_m * 1000:.0f} mm the finger-tip model allows", width)
+    w_min = frame.band_min_width(lo, hi)
+    if width - w_min > cfg.max_width_change_m:
+        return GraspCheck(s, False, f"the tool's width changes {1000 * (width - w_min):.0f} mm across the pads at "
+                                    f"{s * 1000:+.0f} mm: the pads would squeeze it out", width)
+    if width + cfg.width_margin_m > max_opening_m:
+        return GraspCheck(s, False, f"the tool is {width * 1000:.0f} mm wide at {s * 1000:+.0f} mm; the gripper opens "
+                                    f"{max_opening_m * 1000:.0f} mm (margin {cfg.width_margin_m * 1000:.0f} mm)", width)
+    c_z = frame.T_world_adj[2, 3]
+    z_tcp = table_height_m + cfg.tip_clearance_m + cfg.tcp_above_tip_m
+    # Collision-free approach: the gripper body passes above the tool around the grasp.
+    _, top_body, _, _ = frame.band(s - cfg.body_half_depth_m, s + cfg.body_half_depth_m)
+    if c_z + top_body > z_tcp + cfg.body_above_tcp_m:
+        return GraspCheck(s, False, f"the tool rises {1000 * (c_z + top_body - table_height_m):.0f} mm above the table "
+                                    f"near {s * 1000:+.0f} mm: the gripper body would hit it", width)
+    x = frame.T_world_adj[:3, 0]
+    p = frame.T_world_adj[:3, 3] + s * x
+    p = np.array([p[0], p[1], z_tcp])
+    plans = []
+    for sign in (1.0, -1.0):
+        x_tcp = sign * x
+        z_ee = np.array([0.0, 0.0, -1.0])
+        R = np.column_stack([x_tcp, np.cross(z_ee, x_tcp), z_ee])
+        T_grasp = make_T(R, p)
+        T_pre = make_T(R, p + [0.0, 0.0, cfg.pregrasp_height_m])
+        sol_pre = ik.solve(T_pre, None if q_seed is None else [q_seed])
+        if not sol_pre.ok:
+            continue
+        sol = ik.solve(T_grasp, [sol_pre.q])
+        if not sol.ok:
+            continue
+        part = _part_at(tool, T_world_tool, p, cfg.n_samples)
+        plans.append(GraspPlan(True, "", "", T_world_tcp_grasp=T_grasp, T_world_tcp_pregrasp=T_pre,
+                               T_tool_tcp=np.linalg.inv(T_world_tool) @ T_grasp, width_m=width, part=part, q_grasp=sol.q,
+                               info={"q_pregrasp": sol_pre.q, "s_m": s, "sign": sign}))
+    if not plans:
+        return GraspCheck(s, False, f"no inverse-kinematics solution for a top-down grasp at "
+                                    f"{np.round(p, 3).tolist()}", width, "ik_failed")
+    return GraspCheck(s, True, "", width, "", tuple(plans))
+
+
+def _part_at(tool: ToolModel, T_world_tool: Array, p_world: Array, n: int) -> str:
+    """The part whose surface samples lie nearest the grasp axis point."""
+    P, idx, _ = _tool_samples(tool, n)
+    pt = np.linalg.inv(T_world_tool) @ np.append(p_world, 1.0)
+    d = np.linalg.norm(P[:, :2] - pt[:2], axis=1)
+    return tool.parts[int(idx[int(np.argmin(d))])].name
+
+
+def plan_task_grasps(tool: ToolModel, T_world_tool: Array, p_tool_contact: Array, table_height_m: float,
+                     ik: DampedLeastSquaresIK, max_opening_m: float, config: TaskGraspConfig = TaskGraspConfig(),
+                     max_positions: int = 2, q_seed: Array | None = None) -> tuple[list[GraspPlan], str]:
+    """Feasible grasps for the contact centre ``p_tool_contact`` (3,) [m, tool frame], best
+    first (the projected contact centre, then the fallback positions nearest to it; both
+    orientation signs at each). Returns (plans, reason): ``reason`` says why the list is
+    empty, or what the fallback moved, else "".
+    """
+    frame = adjusted_frame(tool, T_world_tool, config)
+    p_world = T_world_tool[:3, :3] @ np.asarray(p_tool_contact, float) + T_world_tool[:3, 3]
+    s0 = project_on_primary_axis(frame, p_world)
+    lo, hi = frame.x_range_m
+    offsets = [0.0]
+    k = 1
+    while True:
+        step = k * config.search_step_m
+        if s0 + step > hi and s0 - step < lo:
+            break
+        offsets += [step, -step]
+        k += 1
+    out: list[GraspPlan] = []
+    first_reason = ""
+    last_ik = ""
+    widths = []
+    for off in offsets:
+        s = s0 + off
+        chk = _check_position(tool, frame, s, table_height_m, ik, max_opening_m, T_world_tool, config, q_seed)
+        if chk.width_m > 0:
+            widths.append(chk.width_m)
+        if not chk.ok:
+            if off == 0.0:
+                first_reason = chk.reason
+            if chk.failure == "ik_failed":
+                last_ik = chk.reason
+            continue
+        for g in chk.plans:
+            info = dict(g.info, s_contact_m=s0, fallback_shift_m=off,
+                        fallback_reason=first_reason if off != 0.0 else "")
+            out.append(GraspPlan(True, "", "", g.T_world_tcp_grasp, g.T_world_tcp_pregrasp, g.T_tool_tcp, g.width_m,
+                                 g.part, g.q_grasp, info))
+        if len({round(g.info["s_m"], 6) for g in out}) >= max_positions:
+            break
+    if out:
+        return out, ("" if out[0].info["fallback_shift_m"] == 0.0 else
+                     f"moved {out[0].info['fallback_shift_m'] * 1000:+.0f} mm along the axis: {first_reason}")
+    if widths and min(widths) + config.width_margin_m > max_opening_m:
+        return [], (f"tool {tool.name!r} is wider than the gripper's opening ({max_opening_m * 1000:.0f} mm) everywhere "
+                    f"off the handle (narrowest {min(widths) * 1000:.0f} mm)")
+    if widths and min(widths) > config.max_width_m:
+        return [], (f"tool {tool.name!r} is wider than {config.max_width_m * 1000:.0f} mm everywhere off the handle "
+                    f"(narrowest {min(widths) * 1000:.0f} mm): no grasp the fingers can close on")
+    if last_ik:
+        return [], last_ik
+    return [], f"no grasp of {tool.name!r} off the handle passes the checks (at the contact centre: {first_reason})"
+
+
+def grasp_failure(reason: str) -> str:
+    """Episode failure name for a grasp ``reason``."""
+    return "ik_failed" if "inverse-kinematics" in reason else "grasp_infeasible"
