@@ -1,0 +1,85 @@
+"""``handover study presentation``: the task-oriented presentation study (papers 000 and 001)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+from robot_handover.cli.commands._study_group import study_subparsers
+
+EXAMPLES = """examples:
+  handover study presentation                                  the whole matrix, 5 seeds per cell
+  handover study presentation --seeds 1 --strategies task typical   a quick comparison
+  handover study presentation --cells metal_spoon/stir stubby_screwdriver/screw@screw-in-wall
+  handover study presentation --out runs/presentation          where table.md/csv, in_hand.png, config.json go
+"""
+
+
+def register(subparsers) -> None:
+    sub = study_subparsers(subparsers)
+    p = sub.add_parser(
+        "presentation",
+        help="task-oriented grasp and presentation vs typical/safe handovers (papers 000, 001)",
+        description=(
+            "Runs the matrix tools x tasks (000 Exp. I: novel spoon stir/push/cut, novel screwdriver\n"
+            "push/knock/screw; level III screw in table/wall and xylophone in two orientations; Workshop\n"
+            "tools) x strategies (task, auto, safe, typical) x seeds as episodes in the MuJoCo cell, and\n"
+            "measures the in-hand adjustment, whether the fingers touched the handle, the hazard angle\n"
+            "over the transport and success. Writes table.md, table.csv, episodes.json, in_hand.png and\n"
+            "config.json."
+        ),
+        epilog=EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--seeds", type=int, default=5, help="seeds per cell and strategy (default 5)")
+    p.add_argument("--seed", type=int, default=0, help="base seed")
+    p.add_argument("--strategies", nargs="+", default=None, help="subset of: task auto safe typical")
+    p.add_argument("--cells", nargs="+", default=None, help="subset of cell labels (tool/task[@manipulandum])")
+    p.add_argument("--out", type=Path, default=None, help="output folder (default runs/study_presentation_<time>)")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from robot_handover.eval.studies.presentation_study import (
+        PresentationStudyConfig,
+        overall,
+        run_study,
+        summarize,
+        format_table,
+        write_outputs,
+    )
+    from robot_handover.planning.strategies import STRATEGIES
+
+    cfg = PresentationStudyConfig(seeds=args.seeds, seed=args.seed)
+    if args.seeds < 1:
+        raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
+    if args.strategies:
+        bad = [s for s in args.strategies if s not in STRATEGIES]
+        if bad:
+            raise ValueError(f"unknown strategies {bad}; expected some of {list(STRATEGIES)}")
+        cfg = replace(cfg, strategies=tuple(args.strategies))
+    if args.cells:
+        known = {c.label: c for c in cfg.cells}
+        bad = [c for c in args.cells if c not in known]
+        if bad:
+            raise ValueError(f"unknown cells {bad}; known: {sorted(known)}")
+        cfg = replace(cfg, cells=tuple(known[c] for c in args.cells))
+    out = args.out or Path("runs") / time.strftime("study_presentation_%Y%m%d_%H%M%S")
+    t0 = time.perf_counter()
+
+    def progress(done: int, total: int, what: str) -> None:
+        el = time.perf_counter() - t0
+        print(f"\r[{done}/{total}] {what:52s} {el:6.0f} s, ~{el / done * (total - done):5.0f} s left", end="",
+              file=sys.stderr, flush=True)
+
+    rows = run_study(cfg, progress)
+    print(file=sys.stderr)
+    paths = write_outputs(cfg, rows, out)
+    print(format_table(summarize(rows)))
+    print(json.dumps(overall(rows), indent=1))
+    print(f"wrote {', '.join(str(p) for p in paths.values())}")
+    return 0
