@@ -15,13 +15,13 @@ each) are compared, and the handle end is chosen as:
 
 1. the other end when one end's cross-section is thinner than any graspable
    handle (max(w, t) below ``shaft_max_size_m``: a screwdriver's shaft, an awl's tip);
-2. the other end when one end is a flat blade: about as wide as the other (width
-   ratio within [``comparable_width_ratio``, 1 / ``comparable_width_ratio``]), thin
-   (t below ``blade_max_thickness_m``) and much lower (h below ``blade_height_ratio``
-   × the other's): knife, chisel;
-3. otherwise the end with the smaller cross-section max(w, t) (hammer, mallet,
-   spoon, ladle, spatula, wrench: the working end is the bigger head, bowl or
-   blade; max(w, t) rather than w keeps the rule when a tool lies on its side).
+2. the smaller end when one end's cross-section max(w, t) is much bigger
+   (ratio above ``head_size_ratio``): the working end is a head, bowl or wide blade
+   (hammer, mallet, spoon, ladle, spatula, wrench); max(w, t) rather than w keeps the
+   rule when a tool lies on its side;
+3. otherwise (ends of a similar size) the end whose top is higher: a handle is bulkier
+   than a blade lying flat or the jaws of pliers (knife, chisel, pliers, small
+   screwdrivers); the narrower end when the tops are level.
 
 The handle/danger boundary is the change point of the (log width, log height)
 profile (least-squares two-segment fit). The *grasp* part (001: "the part best
@@ -69,10 +69,9 @@ class KeypointConfig:
     Attributes:
         end_fraction: each end is this fraction of the object's length.
         shaft_max_size_m: an end whose cross-section max(w, t) is below this is a shaft or tip,
-            never a handle [m] (handles are ≥ ~12 mm across; screwdriver shafts 3–8 mm).
-        comparable_width_ratio: two ends whose width ratio lies in [this, 1 / this] are "as wide".
-        blade_max_thickness_m: a flat blade is thinner than this [m].
-        blade_height_ratio: … and its top is lower than this × the other end's top.
+            never a handle [m] (handles are ≥ ~10 mm across; screwdriver shafts 3–8 mm).
+        head_size_ratio: an end this many times bigger (max(w, t)) than the other is the head.
+        level_ratio: tops within this ratio are level (rule 3 then takes the narrower end).
         lifted_min_height_m: points higher than this above the table are seen by depth (the
             segmentation's ``min_height_m``); the thickness uses them when an end has enough [m].
         grasp_band_m: length of the grasp part at the handle/danger boundary [m] (about the
@@ -85,10 +84,9 @@ class KeypointConfig:
     """
 
     end_fraction: float = 0.3
-    shaft_max_size_m: float = 0.012
-    comparable_width_ratio: float = 0.6
-    blade_max_thickness_m: float = 0.012
-    blade_height_ratio: float = 0.5
+    shaft_max_size_m: float = 0.010
+    head_size_ratio: float = 1.6
+    level_ratio: float = 1.1
     lifted_min_height_m: float = 0.004
     grasp_band_m: float = 0.03
     min_points: int = 40
@@ -152,20 +150,19 @@ def choose_handle_end(a: EndProfile, b: EndProfile, config: KeypointConfig) -> i
     a_shaft, b_shaft = a.size_m < config.shaft_max_size_m, b.size_m < config.shaft_max_size_m
     if a_shaft != b_shaft:
         return 1 if a_shaft else 0
-    # Rule 2: a flat blade beside a bulkier handle of about the same width is the working end.
-    def blade(x: EndProfile, y: EndProfile) -> bool:
-        rw = x.width_m / max(y.width_m, 1e-6)
-        thin = not np.isfinite(x.thickness_m) or x.thickness_m < config.blade_max_thickness_m
-        return (
-            config.comparable_width_ratio <= rw <= 1.0 / config.comparable_width_ratio
-            and thin
-            and x.height_m < config.blade_height_ratio * y.height_m
-        )
-
-    if blade(a, b) != blade(b, a):
-        return 1 if blade(a, b) else 0
-    # Rule 3: the smaller cross-section is the handle.
-    return 0 if a.size_m <= b.size_m else 1
+    # Rule 2: a much bigger end is the head; the handle is the other.
+    ra = a.size_m / max(b.size_m, 1e-6)
+    if ra >= config.head_size_ratio:
+        return 1
+    if ra <= 1.0 / config.head_size_ratio:
+        return 0
+    # Rule 3: of two ends of a similar size, the one with the higher top is the handle.
+    rh = a.height_m / max(b.height_m, 1e-6)
+    if rh >= config.level_ratio:
+        return 0
+    if rh <= 1.0 / config.level_ratio:
+        return 1
+    return 0 if a.width_m <= b.width_m else 1
 
 
 class GeometricKeypointDetector:

@@ -105,7 +105,7 @@ class SegmentationConfig:
     min_height_m: float = 0.004
     max_height_m: float = 0.25
     background_depth_m: float = 0.006
-    background_chroma: float = 0.10
+    background_chroma: float = 0.06
     background_rgb_change: int = 24
     colour_grid_px: int = 4
     colour_max_height_m: float = 0.006

@@ -45,8 +45,8 @@ def register(subparsers) -> None:
         description=(
             "Renders random scenes of each tool on a table (stable pose, yaw, position, lighting, depth\n"
             "sensor noise), perceives the tool's pose (RANSAC table removal, background subtraction,\n"
-            "DBSCAN, principal-axes + ICP registration with quality gates) and its handle keypoint from\n"
-            "the cluster alone, and writes a table of pose error (median / p95, rotation modulo the\n"
+            "Euclidean clustering, principal-axes + ICP registration with quality gates) and its handle\n"
+            "keypoint from the cluster alone, and writes a table of pose error (median / p95, rotation modulo the\n"
             "tool's symmetry), gate false-accept rate, stage latencies and handle hit rates, a PNG and\n"
             "the resolved config."
         ),
