@@ -86,11 +86,14 @@ def skill_path(
     face_offset_m: float,
     height_m: float,
     config: SkillConfig = SkillConfig(),
+    lateral_m: float = 0.0,
 ) -> SkillPath:
     """Via-points of the controlled point for moving the object from ``p_obj`` to ``p_goal``.
 
     ``face_offset_m`` is :func:`contact_offset` of the pusher; ``height_m`` the controlled
-    point's height above the table during the task.
+    point's height above the table during the task; ``lateral_m`` where along the pusher's
+    face the object sits: the controlled point runs ``lateral_m`` to the left of the
+    object's line (left of the push direction, in the table plane).
     """
     if skill not in PUSH_DIRECTION:
         raise ValueError(f"unknown skill {skill!r}; expected one of {sorted(PUSH_DIRECTION)}")
@@ -100,8 +103,9 @@ def skill_path(
     travel = float((g - o) @ n)
     if travel <= 0:
         raise ValueError(f"skill {skill!r} pushes along {n[:2]} but the goal lies {travel:+.3f} m along it")
-    start = o - n * (r_obj_m + face_offset_m + config.clearance_m)
-    end = g - n * (r_obj_m + face_offset_m)
+    left = np.array([-n[1], n[0], 0.0])
+    start = o - n * (r_obj_m + face_offset_m + config.clearance_m) + left * lateral_m
+    end = g - n * (r_obj_m + face_offset_m) + left * lateral_m
     up = np.array([0.0, 0.0, config.lift_m])
     dist = float(np.linalg.norm(end - start))
     if travel > config.via_threshold_m:
@@ -120,3 +124,57 @@ def quintic(q0: Array, q1: Array, duration_s: float, t: float) -> Array:
     s = float(np.clip(t / duration_s, 0.0, 1.0))
     b = 10 * s**3 - 15 * s**4 + 6 * s**5
     return np.asarray(q0) + (np.asarray(q1) - np.asarray(q0)) * b
+
+
+@dataclass(frozen=True)
+class PusherGeometry:
+    """How a controlled point pushes in one skill.
+
+    Attributes:
+        face_offset_m: :func:`contact_offset` of the pusher along the push direction [m].
+        height_m: the controlled point's height above the table during the task [m].
+        R_world_hand: (3, 3) the hand orientation the skill keeps (world axes = skill frame).
+        lateral_m: the controlled point's offset to the left of the object's line [m]
+            (see :func:`skill_path`).
+    """
+
+    face_offset_m: float
+    height_m: float
+    R_world_hand: Array
+    lateral_m: float = 0.0
+
+
+#: Where along the hand the object sits in each prior skill: the controlled point's offset
+#: to the left of the object's line [m]. Pull back: the object in the inner corner of the
+#: inverted "L", against the fingers' knuckles rather than their tips (it slides off the
+#: tips); push sideways: against the knuckles behind the finger tips, likewise.
+HAND_LATERAL_M: dict[str, float] = {"pull_back": 0.08, "push_forward": 0.0, "push_sideways": -0.08, "channel": 0.0}
+
+
+def hand_pusher(skill: str, r_obj_m: float, table_clearance_m: float = 0.01) -> PusherGeometry:
+    """The bare hand's pusher in ``skill``: face from the 2F-85's top-view silhouette, TCP
+    height so that the gripper's lowest point clears the table by ``table_clearance_m``.
+    (The cell refines the face on the robot's collision model, see the executor.)"""
+    from robot_handover.planning.tool_use.hand_feature import HAND_SKILLS, hand_feature
+
+    if skill not in HAND_SKILLS:
+        raise ValueError(f"unknown skill {skill!r}; expected one of {sorted(HAND_SKILLS)}")
+    hf = hand_feature(skill)
+    from robot_handover.planning.tool_use.opd import OPDConfig
+
+    cell = OPDConfig().cell_m
+    pts = hf.mask_origin + (np.argwhere(hf.mask) + 0.5) * cell
+    n = np.array(PUSH_DIRECTION[skill])
+    lat = HAND_LATERAL_M[skill]
+    face = contact_offset(pts + lat * np.array([-n[1], n[0]]), n, r_obj_m)
+    return PusherGeometry(face, -hf.z_min_S + table_clearance_m, HAND_SKILLS[skill].R_S_tcp, lat)
+
+
+def tool_pusher(skill: str, uv_body: Array, uv_controlled: Array, r_obj_m: float, height_m: float) -> PusherGeometry:
+    """A held tool's pusher in ``skill``: its body's top view ``uv_body`` (M, 2) [m] in the
+    canonical frame (u along the stick from the handle, v across), the controlled point
+    ``uv_controlled`` (2,) in it. The skill holds the tool with its stick along world +x
+    (the forearm direction of the bare-hand skill), so u, v are world x, y."""
+    pts = np.asarray(uv_body, float) - np.asarray(uv_controlled, float)
+    face = contact_offset(pts, np.array(PUSH_DIRECTION[skill]), r_obj_m)
+    return PusherGeometry(face, float(height_m), np.eye(3))

@@ -1,0 +1,255 @@
+"""The running tool-use cell: physics, joint position control of the arm, the gripper,
+the tool weld, and what the cell can observe (paper 004 §III-A, §III-D).
+
+The arm is position-controlled in joint space (§III-D: "The robot motion was by
+position control in joint space"): every 2 ms the Menagerie servos get the planned
+joint positions plus a velocity feed-forward ``ctrl = q + (kv/kp) dq_des`` (without it
+the PD servos lag a moving target by kv/kp = 0.2 s), as the handover cell does.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from robot_handover.geometry.transforms import R_to_quat, make_T
+from robot_handover.planning.tool_use.skills import quintic
+from robot_handover.robot.description import ARM_ACTUATORS, ARM_JOINTS, GRIPPER_ACTUATOR, GRIPPER_PREFIX, Q_HOME, tcp_site_name
+from robot_handover.sim.tool_use.scene import (
+    CANDIDATE_PREFIX,
+    CAMERA,
+    OBJECT_BODY,
+    Channel,
+    ObjectSpec,
+    ToolUseSceneConfig,
+    build_tool_use_spec,
+)
+from robot_handover.sim.tool_use.tools import ProceduralTool
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class CellRunConfig:
+    """Run-time settings of the cell.
+
+    Attributes:
+        settle_s: time the scene settles before anything moves [s].
+        record_every_s: period of the object-path record [s].
+        video_fps: frame rate of a recorded video [Hz].
+        video_size: (width, height) of a video frame [px].
+    """
+
+    settle_s: float = 0.3
+    record_every_s: float = 0.02
+    video_fps: float = 25.0
+    video_size: tuple[int, int] = (640, 480)
+
+
+class ToolUseCell:
+    """The simulated cell of one trial.
+
+    Args:
+        candidates: the presented objects and their poses (4, 4) in the world.
+        p_obj_xy, p_goal_xy: the object's start and the goal on the table (2,) [m].
+        channel: Task B's boxes, or None.
+        obj: the object.
+        scene: scene settings; run: run-time settings.
+        record_video: keep rendered frames in ``frames``.
+    """
+
+    def __init__(
+        self,
+        candidates: list[tuple[ProceduralTool, Array]],
+        p_obj_xy: Array,
+        p_goal_xy: Array,
+        channel: Channel | None = None,
+        obj: ObjectSpec = ObjectSpec(),
+        scene: ToolUseSceneConfig = ToolUseSceneConfig(),
+        run: CellRunConfig = CellRunConfig(),
+        record_video: bool = False,
+    ) -> None:
+        spec = build_tool_use_spec(candidates, obj, channel, (float(p_goal_xy[0]), float(p_goal_xy[1])), scene)
+        for i in range(len(candidates)):
+            w = spec.add_equality(name=f"grip{i}", type=mujoco.mjtEq.mjEQ_WELD, objtype=mujoco.mjtObj.mjOBJ_BODY,
+                                  name1=GRIPPER_PREFIX + "base", name2=f"{CANDIDATE_PREFIX}{i}")
+            w.active = False
+        self.model = spec.compile()
+        self.data = mujoco.MjData(self.model)
+        self.obj, self.channel, self.run_config = obj, channel, run
+        self.candidates = candidates
+        self.p_goal_xy = np.asarray(p_goal_xy, float)
+        m, d = self.model, self.data
+        self._arm_q = np.array([m.jnt_qposadr[m.joint(j).id] for j in ARM_JOINTS])
+        self._arm_v = np.array([m.jnt_dofadr[m.joint(j).id] for j in ARM_JOINTS])
+        self._arm_act = np.array([m.actuator(a).id for a in ARM_ACTUATORS])
+        self._grip_act = m.actuator(GRIPPER_ACTUATOR).id
+        self._kv_over_kp = m.actuator_biasprm[self._arm_act, 2] / m.actuator_biasprm[self._arm_act, 1]
+        self._obj_body = m.body(OBJECT_BODY).id
+        self._obj_q = m.jnt_qposadr[m.body(OBJECT_BODY).jntadr[0]]
+        self._tcp = m.site(tcp_site_name()).id
+        self._grip_base = m.body(GRIPPER_PREFIX + "base").id
+        self._cand = [m.body(f"{CANDIDATE_PREFIX}{i}").id for i in range(len(candidates))]
+        self._welds = [m.equality(f"grip{i}").id for i in range(len(candidates))]
+        d.qpos[self._arm_q] = Q_HOME
+        d.ctrl[self._arm_act] = Q_HOME
+        self._q_cmd = Q_HOME.copy()
+        d.qpos[self._obj_q : self._obj_q + 3] = [p_obj_xy[0], p_obj_xy[1], obj.height_m / 2]
+        mujoco.mj_forward(m, d)
+        self.object_path: list[Array] = [self.p_world_object()[:2].copy()]
+        self.frames: list[NDArray[np.uint8]] = []
+        self._record_video = record_video
+        self._renderer: mujoco.Renderer | None = None
+        self._next_record = 0.0
+        self._next_frame = 0.0
+        self.hold(run.settle_s)
+        self.p_obj_start = self.p_world_object().copy()
+
+    # -- observation ----------------------------------------------------------------
+    def time(self) -> float:
+        return float(self.data.time)
+
+    def q(self) -> Array:
+        """Measured arm joint positions (6,) [rad]."""
+        return self.data.qpos[self._arm_q].copy()
+
+    def p_world_object(self) -> Array:
+        """The object's centre (3,) [m] (ground truth; the paper's camera localises it)."""
+        return self.data.xpos[self._obj_body].copy()
+
+    def T_world_tcp(self) -> Array:
+        """The gripper's tool centre point site (4, 4) in the world."""
+        return make_T(self.data.site_xmat[self._tcp].reshape(3, 3), self.data.site_xpos[self._tcp])
+
+    def T_world_candidate(self, i: int) -> Array:
+        """Pose (4, 4) of candidate ``i``'s frame in the world (ground truth)."""
+        return make_T(self.data.xmat[self._cand[i]].reshape(3, 3), self.data.xpos[self._cand[i]])
+
+    def object_moved_m(self) -> float:
+        """Horizontal distance the object moved since the scene settled [m]."""
+        return float(np.linalg.norm(self.p_world_object()[:2] - self.p_obj_start[:2]))
+
+    def object_goal_distance_m(self) -> float:
+        """Horizontal distance of the object's centre from the goal [m]."""
+        return float(np.linalg.norm(self.p_world_object()[:2] - self.p_goal_xy))
+
+    def robot_contacts(self, geom_prefix: str) -> int:
+        """Active contacts between robot geoms and world geoms named ``geom_prefix*``."""
+        m, d, n = self.model, self.data, 0
+        robot_root = m.body(GRIPPER_PREFIX + "base").rootid
+        for c in d.contact[: d.ncon]:
+            for a, b in ((c.geom1, c.geom2), (c.geom2, c.geom1)):
+                nm = m.geom(b).name
+                if nm.startswith(geom_prefix) and m.body_rootid[m.geom_bodyid[a]] == robot_root and m.geom_bodyid[a] != 0:
+                    n += 1
+        return n
+
+    def hand_face_offset_m(self, push_dir: Array, lateral_m: float, z_rel_range_m: tuple[float, float], band_half_m: float) -> float:
+        """The robot's pusher face along ``push_dir`` (3,) from the TCP, on its collision geoms [m].
+
+        Rays run back along ``-push_dir`` toward the hand from a grid of points across the
+        band where the object will be (``band_half_m`` either side of the object's line,
+        which lies ``-lateral_m`` to the left of the TCP) and over the object's height
+        (``z_rel_range_m`` relative to the TCP); the face is the most protruding hit.
+        """
+        n = np.asarray(push_dir, float)
+        left = np.array([-n[1], n[0], 0.0])
+        p_tcp = self.T_world_tcp()[:3, 3]
+        group = np.zeros(6, dtype=np.uint8)
+        group[3] = 1  # the robot's collision geoms
+        gid = np.zeros(1, dtype=np.int32)
+        reach = 0.3
+        best = -np.inf
+        for s in np.linspace(-0.8, 0.8, 9) * band_half_m:
+            for dz in np.linspace(z_rel_range_m[0], z_rel_range_m[1], 15):
+                o = p_tcp - left * lateral_m + left * s + np.array([0.0, 0.0, dz]) + n * reach
+                dist = mujoco.mj_ray(self.model, self.data, o, -n, group, 0, -1, gid)
+                if dist >= 0:
+                    best = max(best, reach - dist)
+        if not np.isfinite(best):
+            raise ValueError(f"no robot geometry behind push direction {n} within {reach} m of the TCP")
+        return float(best)
+
+    # -- actuation ------------------------------------------------------------------
+    def gripper(self, close: float, duration_s: float = 0.8) -> None:
+        """Command the 2F-85 (0 open, 1 closed) and wait ``duration_s``."""
+        self.data.ctrl[self._grip_act] = 255.0 * float(np.clip(close, 0.0, 1.0))
+        self.hold(duration_s)
+
+    def hold(self, duration_s: float) -> None:
+        """Keep the arm's last command for ``duration_s`` [s]."""
+        q_cmd = self._q_cmd_last().copy()
+        self._run(lambda t: (q_cmd, np.zeros(6)), duration_s)
+
+    def move_joints(self, q_goal: Array, duration_s: float, contact_watch: str | None = None) -> int:
+        """Fifth-order joint trajectory from the measured-at-start command to ``q_goal`` (§III-D).
+
+        Returns the number of control ticks with a robot contact on geoms ``contact_watch*``.
+        """
+        q0 = self._q_cmd_last()
+        q1 = np.asarray(q_goal, float)
+        h = 1e-3
+
+        def at(t: float) -> tuple[Array, Array]:
+            q = quintic(q0, q1, duration_s, t)
+            dq = (quintic(q0, q1, duration_s, t + h) - quintic(q0, q1, duration_s, max(t - h, 0.0))) / (
+                h + min(t, h)
+            )
+            return q, dq
+
+        return self._run(at, duration_s, contact_watch)
+
+    def weld_candidate(self, i: int) -> None:
+        """Hold candidate ``i`` rigidly at its current pose in the gripper (force closure, §III-H)."""
+        m, d = self.model, self.data
+        T_g = make_T(d.xmat[self._grip_base].reshape(3, 3), d.xpos[self._grip_base])
+        T_rel = np.linalg.inv(T_g) @ self.T_world_candidate(i)
+        w = self._welds[i]
+        m.eq_data[w, 0:3] = 0.0
+        m.eq_data[w, 3:6] = T_rel[:3, 3]
+        m.eq_data[w, 6:10] = R_to_quat(T_rel[:3, :3])
+        m.eq_data[w, 10] = 1.0
+        d.eq_active[w] = 1
+
+    # -- internals ------------------------------------------------------------------
+    def _q_cmd_last(self) -> Array:
+        return self._q_cmd
+
+    def _run(self, traj, duration_s: float, contact_watch: str | None = None) -> int:
+        m, d = self.model, self.data
+        n = int(round(duration_s / m.opt.timestep))
+        hits = 0
+        t0 = d.time
+        for _ in range(max(n, 1)):
+            q, dq = traj(d.time - t0)
+            self._q_cmd = np.asarray(q, float)
+            d.ctrl[self._arm_act] = q + self._kv_over_kp * dq
+            mujoco.mj_step(m, d)
+            if contact_watch is not None and self.robot_contacts(contact_watch):
+                hits += 1
+            if d.time >= self._next_record:
+                self.object_path.append(self.p_world_object()[:2].copy())
+                self._next_record = d.time + self.run_config.record_every_s
+            if self._record_video and d.time >= self._next_frame:
+                self._frame()
+                self._next_frame = d.time + 1.0 / self.run_config.video_fps
+        return hits
+
+    def hold_cmd(self) -> Array:
+        """The arm's current position command (6,) [rad]."""
+        return self._q_cmd_last().copy()
+
+    def _frame(self) -> None:
+        w, h = self.run_config.video_size
+        if self._renderer is None:
+            self._renderer = mujoco.Renderer(self.model, height=h, width=w)
+        self._renderer.update_scene(self.data, camera=CAMERA)
+        self.frames.append(self._renderer.render().copy())
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
