@@ -9,6 +9,7 @@
 ``dropped``                  the tool left the gripper before the receiver held it
 ``contact_with_receiver``    a robot link touched the receiver's hand or body
 ``receiver_lost``            the receiver's hand stopped being tracked for too long
+``transport_refused``        the transport controller rejected the planned motion
 ``timeout``                  a phase did not finish within its time limit
 ``released_without_receiver``  the gripper opened while nobody held the tool
 ============================ =====================================================
@@ -25,6 +26,7 @@ FAILURES: tuple[str, ...] = (
     "dropped",
     "contact_with_receiver",
     "receiver_lost",
+    "transport_refused",
     "timeout",
     "released_without_receiver",
 )

@@ -41,6 +41,7 @@ class EpisodeConfig:
             safety distance (001 §V-B).
         handover: handover-location rule. grasp: grasp rule (of the default planner).
         task: the receiver's next task (for task-oriented planners), or None.
+        T_world_manipulandum: the manipulandum's pose (4x4 nested tuples) when known (level III).
         approach_speed_rad_s: mean joint speed of joint-space moves [rad/s].
         cartesian_speed_m_s: mean TCP speed of straight-line moves [m/s].
         close_s: time given to the gripper to close [s].
@@ -53,12 +54,17 @@ class EpisodeConfig:
         hold_opening_ratio: the tool counts as held while the pad opening stays above this
             share of the grasped width [-].
         max_tracking_error_m: TCP tracking error that stops the arm [m].
+        transport_timeout_s: longest transport [s].
+        met_speed_m_s / met_distance_m: the transport ends early when the commanded TCP
+            speed is below ``met_speed_m_s`` [m/s] while the palm is within
+            ``met_distance_m`` [m] of the handle (the receiver met the tool on the way).
     """
 
     handover_point_m: tuple[float, float, float] | None = None
     handover: HandoverPointConfig = HandoverPointConfig()
     grasp: TopDownGraspConfig = TopDownGraspConfig()
     task: str | None = None
+    T_world_manipulandum: tuple | None = None
     approach_speed_rad_s: float = 1.4
     cartesian_speed_m_s: float = 0.15
     close_s: float = 0.6
@@ -70,6 +76,9 @@ class EpisodeConfig:
     near_goal_tol_m: float = 0.02
     hold_opening_ratio: float = 0.6
     max_tracking_error_m: float = 0.05
+    transport_timeout_s: float = 20.0
+    met_speed_m_s: float = 0.02
+    met_distance_m: float = 0.06
 
 
 @dataclass
@@ -299,7 +308,9 @@ class Episode:
             raise EpisodeFailure("receiver_lost", "the receiver's hand is not tracked at planning time")
         ctx = PlanningContext(self.tool, T_world_tool, palm_centre(hand.keypoints_world),
                               None if cfg.handover_point_m is None else np.asarray(cfg.handover_point_m, float),
-                              self.table_height_m, self.kin, self.ik, cfg.task, None, cfg.handover)
+                              self.table_height_m, self.kin, self.ik, cfg.task,
+                              None if cfg.T_world_manipulandum is None else np.asarray(cfg.T_world_manipulandum, float),
+                              cfg.handover)
         t0 = time.perf_counter()
         g, pres = self.planner.plan(ctx)
         self._event("planned", wall_s=time.perf_counter() - t0, strategy=pres.strategy, level=pres.level)
@@ -357,10 +368,16 @@ class Episode:
                 configure(p_tcp_handover_point=tuple(float(x) for x in p_tcp_h))
             except ValueError:
                 pass  # a transport without that setting
-        self.transport.reset(self.ik.fk(self.q_cmd), T_goal, self.cell.time())
+        try:
+            self.transport.reset(self.ik.fk(self.q_cmd), T_goal, self.cell.time())
+        except ValueError as exc:
+            raise EpisodeFailure("transport_refused", str(exc)) from None
         wants_force = "f_ext_world_n" in getattr(self.transport.step, "__code__", type("c", (), {"co_varnames": ()})).co_varnames
         self.tare_carry = self._average_wrench(0.02)
-        t_limit = self.cell.time() + 20.0
+        t0 = self.cell.time()
+        t_limit = t0 + self.config.transport_timeout_s
+        c_tool, _ = _handle_centre(self.tool)
+        p_tcp_handle = (np.linalg.inv(self.grasp.T_tool_tcp) @ np.append(c_tool, 1.0))[:3]
         while True:
             hand = self.cell.receiver_hand()
             if wants_force:
@@ -378,8 +395,24 @@ class Episode:
                 raise EpisodeFailure("dropped", "the tool slipped out of the gripper during transport")
             if cmd.done:
                 break
+            if self._met_on_the_way(cmd, hand, p_tcp_handle, t0):
+                self._event("met_before_goal", distance_to_goal_m=float(np.linalg.norm(
+                    self.tcp_target[:3, 3] - T_goal[:3, 3])))
+                break
             if self.cell.time() > t_limit:
-                raise EpisodeFailure("timeout", "transport did not reach the handover pose within 20 s")
+                raise EpisodeFailure("timeout", f"transport did not reach the handover pose within "
+                                                f"{self.config.transport_timeout_s:.0f} s")
+
+    def _met_on_the_way(self, cmd, hand, p_tcp_handle: Array, t0: float) -> bool:
+        """A reactive transport may stop short of the planned location when the receiver's
+        hand is already on the handle (paper 002: the handover happens where they meet).
+        True when the commanded TCP has nearly stopped and the palm is at the handle."""
+        if self.cell.time() - t0 < 0.5 or not hand.valid:
+            return False
+        if float(np.linalg.norm(cmd.v_world_tcp_desired)) > self.config.met_speed_m_s:
+            return False
+        p_handle = self.tcp_target[:3, :3] @ p_tcp_handle + self.tcp_target[:3, 3]
+        return float(np.linalg.norm(palm_centre(hand.keypoints_world) - p_handle)) < self.config.met_distance_m
 
     def _transfer(self) -> None:
         assert self.present is not None
@@ -389,7 +422,9 @@ class Episode:
         self.tare_holding = self._average_wrench(0.1)
         self.release.reset(self.tool.mass_kg, self.cell.time())
         t_end = self.cell.time() + cfg.transfer_timeout_s
-        T_goal = self.present.T_world_tcp_present
+        # The handover location is wherever the transport ended (the planned pose, or
+        # where the receiver met the tool on the way).
+        T_goal = self.tcp_target.copy()
         while self.cell.time() < t_end:
             js = self.cell.joint_state()
             T_tcp = self.ik.fk(js.q)

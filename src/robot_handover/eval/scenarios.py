@@ -146,8 +146,13 @@ class _VideoWriter:
 
 
 def run_scenario(cfg: ScenarioConfig, out_dir: Path | None = None, video: Path | None = None, viewer: bool = False,
-                 plots: bool = True) -> RunOutput:
-    """Build the cell for ``cfg``, run one episode, write the record to ``out_dir`` (if given)."""
+                 plots: bool = True, monitor_factory: Callable[[SimCell], SimMonitor] = SimMonitor,
+                 frame_hook: Callable | None = None) -> RunOutput:
+    """Build the cell for ``cfg``, run one episode, write the record to ``out_dir`` (if given).
+
+    ``monitor_factory`` builds the ground-truth monitor from the cell (a study may log more);
+    ``frame_hook(episode)`` is called every control tick.
+    """
     from robot_handover.tools.registry import get_tool
 
     t0 = time.perf_counter()
@@ -160,6 +165,8 @@ def run_scenario(cfg: ScenarioConfig, out_dir: Path | None = None, video: Path |
     if video is not None:
         writer = _VideoWriter(Path(video), cell)
         hooks.append(writer)
+    if frame_hook is not None:
+        hooks.append(frame_hook)
     view = None
     if viewer:
         view = _open_viewer(cell)
@@ -171,7 +178,7 @@ def run_scenario(cfg: ScenarioConfig, out_dir: Path | None = None, video: Path |
 
     locator = parts.make_locator(cfg.perception, cfg)
     episode = Episode(cell, tool, locator, parts.make_transport(cfg.transport, cfg), parts.make_release(cfg.release, cfg),
-                      SimMonitor(cell), cfg.episode, cfg.cell.scene.table_height_m, hook if hooks else None,
+                      monitor_factory(cell), cfg.episode, cfg.cell.scene.table_height_m, hook if hooks else None,
                       planner=parts.make_planner(cfg.planner, cfg))
     try:
         result = episode.run()
