@@ -617,6 +617,10 @@ class SimCell:
             return np.zeros(3)
         return -d.efc_force[rows[:3]].copy()
 
+    def truth_receiver_taking(self) -> bool:
+        """The receiver's hand has closed on the handle (taking the load, or holding)."""
+        return self._take_t0 is not None or bool(self.data.eq_active[self._weld])
+
     def truth_receiver_holds(self) -> bool:
         """The receiver holds the tool on its own (grasp constraint active)."""
         return bool(self.data.eq_active[self._weld])

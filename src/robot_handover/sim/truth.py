@@ -47,6 +47,7 @@ class SimMonitor:
             "receiver_load_n": float(np.linalg.norm(load)),
             "robot_receiver_distance_m": float(c._last_distance_m),
             "receiver_holds": float(c.truth_receiver_holds()),
+            "receiver_taking": float(c.truth_receiver_taking()),
             "robot_holds": float(c.truth_robot_holding()),
             "grip_force_n": float(c.truth_grip_force_n()),
         }

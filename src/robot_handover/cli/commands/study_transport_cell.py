@@ -1,0 +1,59 @@
+"""``handover study transport-cell``: paper 002's study as whole handover episodes in the cell."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from robot_handover.cli.commands._study_group import study_subparsers
+
+EXAMPLES = """examples:
+  handover study transport-cell                              5 scenarios x NR/R1/R2 x 6 episodes (~15 min)
+  handover study transport-cell --scenarios box --episodes 10
+  handover study transport-cell --episodes 2 --out runs/tc   a quick look
+"""
+
+
+def register(subparsers) -> None:
+    sub = study_subparsers(subparsers)
+    p = sub.add_parser("transport-cell", help="reactive DMP transport, whole episodes in the MuJoCo cell (paper 002)",
+                       description="Run paper 002's settings NR/R1/R2 against the perturbed receivers as full "
+                                   "handover episodes in the cell; writes table.md, results.json, config.json and "
+                                   "completion_idle.png.",
+                       epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--scenarios", nargs="+", default=None, help="receiver scenarios (default: all five)")
+    p.add_argument("--settings", nargs="+", default=None, help="DMP settings (default: NR R1 R2)")
+    p.add_argument("--episodes", type=int, default=6, help="episodes per scenario and setting (default 6)")
+    p.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
+    p.add_argument("--tool", default="screwdriver", help="tool to hand over (default screwdriver)")
+    p.add_argument("--out", type=Path, default=Path("runs/study_transport_cell"), help="output folder")
+    p.set_defaults(func=_run)
+
+
+def _run(args) -> int:
+    from robot_handover.eval.studies import transport_cell_study as tcs
+
+    if args.episodes < 1:
+        raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
+    cfg = tcs.TransportCellStudyConfig(
+        scenarios=tuple(args.scenarios) if args.scenarios else tcs.SCENARIOS,
+        settings=tuple(s.upper() for s in args.settings) if args.settings else tcs.SETTINGS,
+        episodes=args.episodes, seed=args.seed, tool=args.tool)
+    for s in cfg.settings:
+        if s not in tcs.SETTINGS:
+            raise ValueError(f"unknown setting {s!r}; known: {tcs.SETTINGS}")
+    for s in cfg.scenarios:
+        if s not in tcs.SCENARIOS:
+            raise ValueError(f"unknown scenario {s!r}; known: {tcs.SCENARIOS}")
+    t0 = time.perf_counter()
+
+    def progress(n, total, msg):
+        el = time.perf_counter() - t0
+        print(f"[{n}/{total}] {msg} (eta {el / n * (total - n):.0f} s)", file=sys.stderr, flush=True)
+
+    tcs.run_study(cfg, args.out, progress)
+    print((args.out / "table.md").read_text())
+    print(f"written: {args.out}/table.md, results.json, config.json, completion_idle.png")
+    return 0
