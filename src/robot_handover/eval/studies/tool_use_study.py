@@ -4,29 +4,34 @@ For each seeded trial: a skill, an object-goal placement inside (no-tool trial) 
 (tool trial) the hand's constraints, the cascaded search of eq 6 on the robot's IK, and
 for tool trials a seeded candidate set mixing suitable, too-short and wrong-shape
 objects, from which :func:`select_tool` chooses. Writes a CSV table, the resolved
-configuration (JSON) and a PNG of the eq 1 score distributions (matching vs
-non-matching shape). The physical execution of the skills is not part of this study.
+configuration (JSON), a PNG of the eq 1 score distributions (matching vs
+non-matching shape) and a top view of the object paths (like the paper's Figs 3-4);
+every trial is executed in the MuJoCo cell (bare hand or the chosen tool), and three
+bad-input cases check that the robot leaves the object alone and says why.
 """
 
 from __future__ import annotations
 
 import csv
 import json
+import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
-from robot_handover.geometry.transforms import R_from_axis_angle, make_T
-from robot_handover.planning.tool_use.hand_feature import HAND_SKILLS, hand_feature
+from robot_handover.planning.tool_use.hand_feature import hand_feature
 from robot_handover.planning.tool_use.opd import OPDConfig
 from robot_handover.planning.tool_use.reach import cascaded_reach, channel_width_test
 from robot_handover.planning.tool_use.selection import ToolNeed, select_tool
-from robot_handover.planning.tool_use.skills import PUSH_DIRECTION, SkillConfig, contact_offset, skill_path
+from robot_handover.planning.tool_use.skills import SkillConfig, hand_pusher, skill_path
+from robot_handover.sim.tool_use.cell import ToolUseCell
 from robot_handover.sim.tool_use.clouds import PresentedClouds
-from robot_handover.sim.tool_use.kinematics import Q_SEEDS, reach_ik
-from robot_handover.sim.tool_use.tools import SHAPE_FOR_SKILL, random_tool_set
+from robot_handover.sim.tool_use.executor import ExecutorConfig, execute
+from robot_handover.sim.tool_use.kinematics import Q_SEEDS, TableAwareIK
+from robot_handover.sim.tool_use.scene import Channel, ToolUseSceneConfig, slot_pose
+from robot_handover.sim.tool_use.tools import SHAPE_FOR_SKILL, l_hook, plate, random_tool_set, stick, u_pusher
 
 SKILLS = ("pull_back", "push_forward", "push_sideways", "channel")
 
@@ -40,108 +45,220 @@ class ToolUseStudyConfig:
         n_no_tool: seeded no-tool trials.
         seed: base seed.
         r_obj_m: object radius [m] (paper: 4 cm; 3 cm here so it fits the open 2F-85's 85 mm).
-        task_height_m: TCP height during the task [m] (clears the table by the gripper's half size).
         channel_clearance_m: clearance kept from each channel wall [m].
         candidates_per_set: objects presented per tool trial.
+        execute: run every trial in the MuJoCo cell (else only the need test and the choice).
+        max_placement_tries: rejection sampling of a placement of the wanted kind.
     """
 
     n_tool_sets: int = 24
     n_no_tool: int = 20
     seed: int = 0
     r_obj_m: float = 0.03
-    task_height_m: float = 0.07
     channel_clearance_m: float = 0.01
     candidates_per_set: int = 6
+    execute: bool = True
+    max_placement_tries: int = 40
 
 
-def _placement(rng: np.random.Generator, skill: str, far: bool) -> tuple[np.ndarray, np.ndarray, float | None]:
-    """Object, goal (3,) [m] and channel width (Task B) for a trial."""
+def _draw(rng: np.random.Generator, skill: str, far: bool) -> tuple[np.ndarray, np.ndarray, float | None]:
+    """A candidate object, goal (3,) [m] and channel width (Task B) for a trial.
+
+    Near placements are drawn over a generous region and then kept only when the reach
+    test says the bare hand can do them (see :func:`_placement`), so "within constraints"
+    is decided by the same model the robot uses.
+    """
     if skill == "pull_back":
-        o = np.array([rng.uniform(1.15, 1.35) if far else rng.uniform(0.6, 0.75), rng.uniform(-0.15, 0.15), 0.0])
-        g = o + [-rng.uniform(0.15, 0.3), 0, 0]
+        o = np.array([rng.uniform(1.2, 1.35) if far else rng.uniform(0.45, 0.72), rng.uniform(-0.12, 0.12), 0.0])
+        g = o + [-rng.uniform(0.15, 0.25), 0, 0]
     elif skill == "push_forward":
-        o = np.array([rng.uniform(0.95, 1.05) if far else rng.uniform(0.45, 0.6), rng.uniform(-0.15, 0.15), 0.0])
-        g = o + [rng.uniform(0.15, 0.3), 0, 0]
+        o = np.array([rng.uniform(0.95, 1.05) if far else rng.uniform(0.4, 0.6), rng.uniform(-0.12, 0.12), 0.0])
+        g = o + [rng.uniform(0.15, 0.25), 0, 0]
     elif skill == "push_sideways":
-        o = np.array([rng.uniform(1.15, 1.3) if far else rng.uniform(0.5, 0.7), rng.uniform(-0.2, 0.0), 0.0])
-        g = o + [0, rng.uniform(0.12, 0.25), 0]
+        o = np.array([rng.uniform(1.1, 1.2) if far else rng.uniform(0.45, 0.7), rng.uniform(-0.2, -0.05), 0.0])
+        g = o + [0, rng.uniform(0.12, 0.2), 0]
     else:
-        o = np.array([rng.uniform(0.45, 0.6), rng.uniform(-0.1, 0.1), 0.0])
-        g = o + [rng.uniform(0.2, 0.3), 0, 0]
-        return o, g, (rng.uniform(0.045, 0.07) if far else rng.uniform(0.12, 0.16))
+        o = np.array([rng.uniform(0.42, 0.52), rng.uniform(-0.08, 0.08), 0.0])
+        g = o + [rng.uniform(0.2, 0.28), 0, 0]
+        return o, g, (rng.uniform(0.07, 0.09) if far else rng.uniform(0.13, 0.16))
     return o, g, None
 
 
-def need_for(skill: str, o: np.ndarray, g: np.ndarray, w_c: float | None, cfg: ToolUseStudyConfig) -> tuple[ToolNeed, float]:
-    """Eq 6 for the skill's path (and eq 9 for a channel); returns the need and L [m]."""
-    hf = hand_feature(skill)
-    o_c = hf.mask_origin
-    ij = np.argwhere(hf.mask)
-    pts = o_c + (ij + 0.5) * OPDConfig().cell_m
-    n = np.array(PUSH_DIRECTION[skill])
-    face = contact_offset(pts, n, cfg.r_obj_m)
-    path = skill_path(skill, o, g, cfg.r_obj_m, face, cfg.task_height_m, SkillConfig())
-    reach = cascaded_reach(reach_ik(), path.points[1:-1], HAND_SKILLS[skill].R_S_tcp, list(Q_SEEDS))
+def mouth_x(o: np.ndarray, cfg: ToolUseStudyConfig) -> float:
+    """Task B: the boxes begin just past the object [m]."""
+    return float(o[0] + cfg.r_obj_m + 0.03)
+
+
+def need_for(skill: str, o: np.ndarray, g: np.ndarray, w_c: float | None, cfg: ToolUseStudyConfig, ik=None) -> tuple[ToolNeed, float]:
+    """Eq 6 for the bare-hand skill's whole path (and eq 9 for a channel); returns the need and L [m]."""
+    geo = hand_pusher(skill, cfg.r_obj_m, ExecutorConfig().table_clearance_m if skill != "channel" else 0.01)
+    path = skill_path(skill, o, g, cfg.r_obj_m, geo.face_offset_m, geo.height_m, SkillConfig(), geo.lateral_m)
+    reach = cascaded_reach(ik or _ik(), path.points, geo.R_world_hand, list(Q_SEEDS))
     if skill == "channel" and w_c is not None:
-        mouth_x = o[0] + cfg.r_obj_m + 0.02  # the channel starts just past the object
-        depth = float(path.points[-3][0] + face - mouth_x)
-        ch = channel_width_test(hf.width_m, w_c, cfg.channel_clearance_m, depth)
+        # Depth past the mouth the controlled point must go: the pusher's face at the end.
+        depth = float(path.points[-3][0] + geo.face_offset_m - mouth_x(o, cfg))
+        ch = channel_width_test(hand_feature(skill).width_m, w_c, cfg.channel_clearance_m, depth)
         L = max(reach.shortfall_m, ch.depth_shortfall_m)
         return ToolNeed(skill, (not ch.fits) or reach.shortfall_m > 0, L, w_c, ch.delta_min_m if not ch.fits else reach.delta_min_m), L
     return ToolNeed(skill, reach.shortfall_m > 0, reach.shortfall_m, None, reach.delta_min_m), reach.shortfall_m
 
 
+_IK = None
+
+
+def _ik():
+    global _IK
+    if _IK is None:
+        _IK = TableAwareIK()
+    return _IK
+
+
+def _placement(rng: np.random.Generator, skill: str, far: bool, cfg: ToolUseStudyConfig):
+    """Rejection-sample a placement whose need matches ``far`` (tool needed or not)."""
+    for _ in range(cfg.max_placement_tries):
+        o, g, w_c = _draw(rng, skill, far)
+        need, L = need_for(skill, o, g, w_c, cfg)
+        if need.needed == far:
+            return o, g, w_c, need, L
+    raise ValueError(f"no {'tool' if far else 'no-tool'} placement for {skill} in {cfg.max_placement_tries} draws")
+
+
+def _cell(tools, poses, o, g, w_c, cfg: ToolUseStudyConfig, video: bool = False) -> ToolUseCell:
+    ch = Channel(mouth_x(o, cfg), float(g[1]), w_c) if w_c is not None else None
+    return ToolUseCell(list(zip(tools, poses)), o[:2], g[:2], ch, record_video=video)
+
+
+def present(rng: np.random.Generator, tools) -> list[np.ndarray]:
+    """Poses of the candidates in the scene's slots (random slot order and yaw jitter)."""
+    scfg = ToolUseSceneConfig()
+    slots = rng.permutation(len(scfg.slot_angles_rad))[: len(tools)]
+    return [slot_pose(scfg, int(k), float(rng.uniform(-0.15, 0.15))) for k in slots]
+
+
+def run_trial(kind: str, i: int, cfg: ToolUseStudyConfig, video: bool = False) -> tuple[dict, dict]:
+    """One seeded trial: ``kind`` in {"no_tool", "tool"}; returns (row, extras for plots)."""
+    rng = np.random.default_rng(cfg.seed * 1000 + (0 if kind == "no_tool" else 500) + i)
+    skill = SKILLS[i % 4]
+    o, g, w_c, need, L = _placement(rng, skill, kind == "tool", cfg)
+    tools = random_tool_set(rng, skill, max(L, 0.05), cfg.candidates_per_set) if kind == "tool" else []
+    poses = present(rng, tools)
+    sel = select_tool(need, PresentedClouds(tools, poses, int(rng.integers(2**31))).clouds()) if need.needed else None
+    chosen = tools[sel.chosen] if sel is not None and sel.chosen is not None else None
+    correct = (not need.needed) if kind == "no_tool" else bool(
+        need.needed and chosen is not None and chosen.shape == SHAPE_FOR_SKILL[skill] and chosen.shaft_length_m > L
+        and (w_c is None or chosen.shaft_width_m < w_c)
+    )
+    row = dict(kind=kind, trial=i, skill=skill, needed=need.needed, L_m=round(L, 4), delta_min_m=round(need.delta_min_m, 4),
+               channel_w_m=round(w_c, 3) if w_c else "", chosen=(chosen.name if chosen else (sel.reason if sel else "no_tool_needed")),
+               chosen_shape=chosen.shape if chosen else "", correct=correct,
+               scores=" ".join(f"{t.name}:{t.shape}:{c.d:.2f}" for t, c in zip(tools, sel.candidates)) if sel else "")
+    extra = dict(o=o, g=g, w_c=w_c, skill=skill, kind=kind, scores=[(t.shape == SHAPE_FOR_SKILL[skill], c.d) for t, c in zip(tools, sel.candidates)] if sel else [])
+    if cfg.execute:
+        cell = _cell(tools, poses, o, g, w_c, cfg, video)
+        res = execute(cell, need, sel, _ik(), ExecutorConfig(seed=cfg.seed * 1000 + i))
+        row.update(success=res.success, final_dist_m=round(res.final_distance_m, 4), ik_ok=res.ik_ok,
+                   eq10_err_mm=round(res.tool_tip_error_m * 1000, 2) if np.isfinite(res.tool_tip_error_m) else "",
+                   wall_ticks=res.wall_contact_ticks, sim_s=round(res.duration_s, 1))
+        extra.update(path=res.object_path, frames=cell.frames)
+        cell.close()
+    return row, extra
+
+
+def run_bad_inputs(cfg: ToolUseStudyConfig) -> list[dict]:
+    """No candidate, all unsuitable, unreachable even with the longest tool: the reason, and
+    that the object did not move."""
+    rng = np.random.default_rng(cfg.seed * 1000 + 900)
+    o, g, w_c, need, L = _placement(rng, "pull_back", True, cfg)
+    cases = {
+        "no_candidate": [],
+        "all_unsuitable": [stick("stick", L + 0.15), u_pusher("u", L + 0.15), l_hook("rake_short", max(L - 0.08, 0.08)), plate("plate")],
+        "unreachable_with_longest_tool": [l_hook("rake", 0.30), stick("stick", 0.32), plate("plate")],
+    }
+    rows = []
+    for name, tools in cases.items():
+        n = need if name != "unreachable_with_longest_tool" else ToolNeed(need.skill, True, max(L, 0.5), None, max(L, 0.5))
+        poses = present(rng, tools)
+        sel = select_tool(n, PresentedClouds(tools, poses, 1).clouds())
+        cell = _cell(tools, poses, o, g, w_c, cfg)
+        res = execute(cell, n, sel, _ik())
+        rows.append(dict(case=name, reason=sel.reason, message=sel.message, object_moved_m=res.object_moved_m, robot_moved=res.moved_robot))
+        cell.close()
+    return rows
+
+
 def run_study(cfg: ToolUseStudyConfig, out_dir: Path, progress: Callable[[str], None] = print) -> dict:
-    """Run the trials; write ``trials.csv``, ``config.json``, ``scores.png``; return the summary."""
+    """Run the trials; write ``trials.csv``, ``table.md``, ``config.json``, ``scores.png``,
+    ``paths.png``, ``bad_inputs.json``; return the summary."""
     out_dir.mkdir(parents=True, exist_ok=True)
     rows: list[dict] = []
-    match_d: list[float] = []
-    other_d: list[float] = []
+    extras: list[dict] = []
     eps = OPDConfig().epsilon
-    for i in range(cfg.n_no_tool):
-        rng = np.random.default_rng(cfg.seed * 1000 + i)
-        skill = SKILLS[i % 4]
-        o, g, w_c = _placement(rng, skill, far=False)
-        need, L = need_for(skill, o, g, w_c, cfg)
-        rows.append(dict(kind="no_tool", trial=i, skill=skill, needed=need.needed, L_m=round(L, 4), delta_min_m=round(need.delta_min_m, 4),
-                         chosen="", chosen_shape="", correct=not need.needed, scores=""))
-        progress(f"no-tool {i + 1}/{cfg.n_no_tool}: {skill} needed={need.needed}")
-    for i in range(cfg.n_tool_sets):
-        rng = np.random.default_rng(cfg.seed * 1000 + 500 + i)
-        skill = SKILLS[i % 4]
-        o, g, w_c = _placement(rng, skill, far=True)
-        need, L = need_for(skill, o, g, w_c, cfg)
-        tools = random_tool_set(rng, skill, max(L, 0.05), cfg.candidates_per_set)
-        poses = [make_T(R_from_axis_angle([0, 0, 1], rng.uniform(-0.4, 0.4)), [0.35, 0.45, 0.0]) for _ in tools]
-        sel = select_tool(need, PresentedClouds(tools, poses, int(rng.integers(2**31))).clouds())
-        for t, c in zip(tools, sel.candidates):
-            (match_d if t.shape == SHAPE_FOR_SKILL[skill] else other_d).append(c.d)
-        chosen = tools[sel.chosen] if sel.chosen is not None else None
-        correct = bool(
-            need.needed and chosen is not None and chosen.shape == SHAPE_FOR_SKILL[skill] and chosen.shaft_length_m > L
-            and (w_c is None or chosen.shaft_width_m < w_c)
-        )
-        rows.append(dict(kind="tool", trial=i, skill=skill, needed=need.needed, L_m=round(L, 4), delta_min_m=round(need.delta_min_m, 4),
-                         chosen=chosen.name if chosen else sel.reason, chosen_shape=chosen.shape if chosen else "", correct=correct,
-                         scores=" ".join(f"{t.name}:{t.shape}:{c.d:.2f}" for t, c in zip(tools, sel.candidates))))
-        progress(f"tool {i + 1}/{cfg.n_tool_sets}: {skill} L={L:.3f} -> {rows[-1]['chosen']} correct={correct}")
+    t0 = time.time()
+    plan = [("no_tool", i) for i in range(cfg.n_no_tool)] + [("tool", i) for i in range(cfg.n_tool_sets)]
+    for k, (kind, i) in enumerate(plan):
+        row, extra = run_trial(kind, i, cfg)
+        rows.append(row)
+        extras.append(extra)
+        progress(f"[{k + 1}/{len(plan)} {time.time() - t0:.0f}s] {kind} {i}: {row['skill']} needed={row['needed']} "
+                 f"L={row['L_m']:.3f} chosen={row['chosen']} correct={row['correct']}"
+                 + (f" dist={row['final_dist_m'] * 100:.1f}cm success={row['success']}" if cfg.execute else ""))
+    bad = run_bad_inputs(cfg) if cfg.execute else []
+    for b in bad:
+        progress(f"bad input {b['case']}: {b['reason']}, object moved {b['object_moved_m'] * 1000:.1f} mm")
+    keys = list(dict.fromkeys(k for r in rows for k in r))
     with open(out_dir / "trials.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w = csv.DictWriter(f, fieldnames=keys)
         w.writeheader()
         w.writerows(rows)
+    match_d = [d for e in extras for m, d in e["scores"] if m]
+    other_d = [d for e in extras for m, d in e["scores"] if not m]
     thr = 1.0 - eps
+    nt = [r for r in rows if r["kind"] == "no_tool"]
+    tt = [r for r in rows if r["kind"] == "tool"]
     summary = dict(
-        no_tool_never_asked=float(np.mean([not r["needed"] for r in rows if r["kind"] == "no_tool"])),
-        tool_needed_detected=float(np.mean([r["needed"] for r in rows if r["kind"] == "tool"])),
-        tool_choice_correct=float(np.mean([r["correct"] for r in rows if r["kind"] == "tool"])),
+        no_tool_never_asked=float(np.mean([not r["needed"] for r in nt])) if nt else float("nan"),
+        tool_needed_detected=float(np.mean([r["needed"] for r in tt])) if tt else float("nan"),
+        tool_choice_correct=float(np.mean([r["correct"] for r in tt])) if tt else float("nan"),
         epsilon=eps,
-        matching_d_median=float(np.median(match_d)), matching_d_min=float(np.min(match_d)),
-        nonmatching_d_median=float(np.median(other_d)), nonmatching_d_max=float(np.max(other_d)),
-        margin_matching_above_threshold=float(np.min(match_d) - thr),
-        margin_nonmatching_below_threshold=float(thr - np.max(other_d)),
-        nonmatching_above_threshold_fraction=float(np.mean(np.array(other_d) > thr)),
+        matching_d_median=float(np.median(match_d)) if match_d else float("nan"),
+        matching_d_min=float(np.min(match_d)) if match_d else float("nan"),
+        nonmatching_d_median=float(np.median(other_d)) if other_d else float("nan"),
+        nonmatching_d_max=float(np.max(other_d)) if other_d else float("nan"),
+        margin_matching_above_threshold=float(np.min(match_d) - thr) if match_d else float("nan"),
+        margin_nonmatching_below_threshold=float(thr - np.max(other_d)) if other_d else float("nan"),
+        nonmatching_above_threshold_fraction=float(np.mean(np.array(other_d) > thr)) if other_d else float("nan"),
+        runtime_s=round(time.time() - t0, 1),
     )
-    (out_dir / "config.json").write_text(json.dumps(dict(study=asdict(cfg), opd=asdict(OPDConfig()), summary=summary), indent=2))
+    if cfg.execute:
+        summary.update(
+            no_tool_success=float(np.mean([r["success"] for r in nt])) if nt else float("nan"),
+            tool_success=float(np.mean([r["success"] for r in tt])) if tt else float("nan"),
+            no_tool_final_dist_median_m=float(np.median([r["final_dist_m"] for r in nt])) if nt else float("nan"),
+            tool_final_dist_median_m=float(np.median([r["final_dist_m"] for r in tt])) if tt else float("nan"),
+            eq10_err_max_mm=float(np.nanmax([r["eq10_err_mm"] for r in tt if r["eq10_err_mm"] != ""] or [np.nan])),
+            eq10_err_median_mm=float(np.nanmedian([r["eq10_err_mm"] for r in tt if r["eq10_err_mm"] != ""] or [np.nan])),
+            bad_inputs_all_still=bool(all(b["object_moved_m"] < 1e-3 and not b["robot_moved"] for b in bad)),
+        )
+    (out_dir / "bad_inputs.json").write_text(json.dumps(bad, indent=2))
+    (out_dir / "config.json").write_text(json.dumps(dict(study=asdict(cfg), opd=asdict(OPDConfig()), executor=asdict(ExecutorConfig()),
+                                                         summary=summary), indent=2, default=str))
+    _table(out_dir / "table.md", rows, summary, bad)
+    _plots(out_dir, match_d, other_d, thr, extras)
+    return summary
+
+
+def _table(path: Path, rows: list[dict], summary: dict, bad: list[dict]) -> None:
+    keys = [k for k in ("kind", "trial", "skill", "needed", "L_m", "delta_min_m", "channel_w_m", "chosen", "chosen_shape", "correct",
+                        "success", "final_dist_m", "eq10_err_mm", "wall_ticks", "scores") if k in rows[0]]
+    lines = ["# Tool use study (paper 004)", "", "| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
+    lines += ["| " + " | ".join(str(r.get(k, "")) for k in keys) + " |" for r in rows]
+    lines += ["", "## Bad input", "", "| case | reason | object moved [mm] | robot moved | message |", "|---|---|---|---|---|"]
+    lines += [f"| {b['case']} | {b['reason']} | {b['object_moved_m'] * 1000:.2f} | {b['robot_moved']} | {b['message']} |" for b in bad]
+    lines += ["", "## Summary", "", "```", json.dumps(summary, indent=2), "```"]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def _plots(out_dir: Path, match_d, other_d, thr, extras) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -158,4 +275,26 @@ def run_study(cfg: ToolUseStudyConfig, out_dir: Path, progress: Callable[[str], 
     fig.tight_layout()
     fig.savefig(out_dir / "scores.png", dpi=120)
     plt.close(fig)
-    return summary
+    fig, axes = plt.subplots(1, 4, figsize=(16, 5), sharey=True)
+    for ax, skill in zip(axes, SKILLS):
+        for e in extras:
+            if e["skill"] != skill or "path" not in e:
+                continue
+            P = e["path"]
+            col = "tab:blue" if e["kind"] == "tool" else "k"
+            ax.plot(P[:, 1], P[:, 0], color=col, lw=1)
+            ax.add_patch(plt.Circle((e["o"][1], e["o"][0]), 0.03, color="gold", alpha=0.6))
+            ax.add_patch(plt.Circle((e["g"][1], e["g"][0]), 0.025, color="grey", alpha=0.6))
+            if e["w_c"] is not None:
+                mx = float(e["o"][0] + 0.06)
+                for sgn in (-1, 1):
+                    y = e["g"][1] + sgn * (e["w_c"] / 2 + 0.05)
+                    ax.add_patch(plt.Rectangle((y - 0.05, mx), 0.10, 0.30, color="orange", alpha=0.25))
+        ax.set_title(f"{skill} (black: no tool, blue: tool)")
+        ax.set_xlabel("y [m]")
+        ax.invert_xaxis()
+        ax.set_aspect("equal")
+    axes[0].set_ylabel("x [m]")
+    fig.tight_layout()
+    fig.savefig(out_dir / "paths.png", dpi=110)
+    plt.close(fig)

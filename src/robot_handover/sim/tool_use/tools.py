@@ -77,7 +77,7 @@ def stick(name: str, length: float, width: float = SHAFT_WIDTH_M) -> ProceduralT
     return ProceduralTool(name, "I", (_shaft(length, width), _post()), length, width)
 
 
-def paddle(name: str, length: float, width: float = 0.07) -> ProceduralTool:
+def paddle(name: str, length: float, width: float = 0.10) -> ProceduralTool:
     """A flat paddle: a wide straight plate."""
     return ProceduralTool(name, "I", (_shaft(length, width), _post()), length, width)
 
