@@ -17,13 +17,13 @@ from numpy.typing import NDArray
 from robot_handover.control.ik import DampedLeastSquaresIK
 from robot_handover.control.parts import ReleaseInputs, ReleasePolicy, TransportController
 from robot_handover.episode.failures import EpisodeFailure
-from robot_handover.episode.seams import CellMonitor, ToolLocator
+from robot_handover.perception.locator import ToolLocator
 from robot_handover.geometry import make_T, min_jerk, quat_slerp, quat_to_R, R_to_quat, angle_between_rotations
 from robot_handover.planning.grasp_topdown import TopDownGraspConfig
 from robot_handover.planning.handle_first import HandoverPointConfig, palm_centre
 from robot_handover.planning.planner import HandleFirstPlanner, HandoverPlanner, PlanningContext
 from robot_handover.planning.plans import GraspPlan, PresentationPlan
-from robot_handover.robot.interface import RobotCell
+from robot_handover.robot.interface import CellMonitor, RobotCell
 from robot_handover.signals import Wrench
 from robot_handover.tools.model import ToolModel
 
@@ -295,9 +295,14 @@ class Episode:
     def _perceive(self):
         self._begin("perceive")
         est = self.locator.locate(self.cell, self.tool)
+        info = {k: v for k, v in est.info.items() if isinstance(v, (int, float, str))}
+        truth = self.monitor.tool_pose() if self.monitor is not None else None
+        if truth is not None and est.ok:
+            info["pose_error_m"] = float(np.linalg.norm(est.T_world_tool[:3, 3] - truth[:3, 3]))
+            info["pose_error_deg"] = float(np.degrees(angle_between_rotations(est.T_world_tool[:3, :3], truth[:3, :3])))
+        self._event("tool_located", ok=bool(est.ok), **info)
         if not est.ok:
             raise EpisodeFailure("perception_failed", est.reason)
-        self._event("tool_located", **{k: v for k, v in est.info.items() if isinstance(v, (int, float, str))})
         return est
 
     def _plan(self, T_world_tool: Array) -> None:

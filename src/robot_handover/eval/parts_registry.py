@@ -113,8 +113,15 @@ def _ground_truth(cfg):
     return GroundTruthLocator()
 
 
+def _rgbd(cfg):
+    from robot_handover.sim.truth import rgbd_locator
+
+    return rgbd_locator(cfg.cell)
+
+
 LOCATORS: dict[str, Callable] = {
     "truth": _ground_truth,
+    "rgbd": _rgbd,
 }
 
 

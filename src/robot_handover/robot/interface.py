@@ -55,3 +55,30 @@ class RobotCell(Protocol):
     def receiver_hand(self) -> HandObservation: ...
 
     def kinematics(self) -> "KinematicModel": ...
+
+
+class CellMonitor(Protocol):
+    """Ground truth for evaluation and a safety check, sampled every control tick. A
+    simulated cell knows everything; on a real robot it is backed by the safety system
+    (or absent)."""
+
+    def sample(self) -> dict[str, float]:
+        """Scalars for the trace (e.g. receiver load [N], robot-receiver distance [m])."""
+
+    def tool_pose(self) -> Array | None:
+        """The tool's true pose (4, 4) or None when unknown."""
+
+    def palm_pose(self) -> Array | None:
+        """The receiver's true palm pose (4, 4) or None."""
+
+    def violation(self) -> tuple[str, str] | None:
+        """(failure reason, detail) when safety is violated (e.g. robot touches the person)."""
+
+    def receiver_holds_tool(self) -> bool | None:
+        """Whether the receiver holds the tool (None when unknown)."""
+
+    def tool_dropped(self) -> bool | None:
+        """Whether the tool fell (None when unknown)."""
+
+    def summary(self) -> dict[str, float]:
+        """Metrics at the end of the episode (e.g. minimum robot-receiver distance [m])."""

@@ -63,6 +63,8 @@ class CellConfig:
             to the resting palm [m].
         receiver_handover_m: where the receiver expects the handover [m]; None: the
             planner's default rule.
+        depth_noise: apply the RGB-D sensor model (noise growing with distance, missing
+            pixels at grazing angles and edges; ``sim.depth_model``) to rendered depth.
         take_rise_s: (min, max) time for the receiver's load to rise to the tool's weight
             [s] (003 §II-B: ~0.5 s), drawn per episode.
         take_pull_rate_weights_per_s: growth of the receiver's pull after that, in tool
@@ -83,6 +85,7 @@ class CellConfig:
     distance_every: int = 10
     reach_radius_m: float = 0.45
     receiver_handover_m: tuple[float, float, float] | None = None
+    depth_noise: bool = True
     take_rise_s: tuple[float, float] = (0.4, 0.6)
     take_pull_rate_weights_per_s: float = 0.5
     take_max_weights: float = 2.5
@@ -177,6 +180,8 @@ class SimCell:
         c = self.config
         rng = np.random.default_rng(seed)
         self.rng = rng
+        self._seed = int(seed)
+        self._frames = 0
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
         d.qpos[self._arm_q] = rd.Q_HOME
@@ -300,6 +305,11 @@ class SimCell:
         K = CameraIntrinsics(fy, fy, (w - 1) / 2, (h - 1) / 2, w, h)
         T = make_T(self.data.cam_xmat[cam.id].reshape(3, 3) @ np.diag([1.0, -1.0, -1.0]), self.data.cam_xpos[cam.id])
         depth[depth >= 0.99 * self.model.stat.extent * self.model.vis.map.zfar] = 0.0
+        if self.config.depth_noise:
+            from robot_handover.sim.depth_model import apply_depth_model
+
+            self._frames += 1
+            depth = apply_depth_model(depth, K, seed=int(self._seed * 100003 + self._frames))
         return RGBDFrame(self.time(), rgb, depth, K, T)
 
     def render(self, camera: str = VIDEO_CAMERA, size: tuple[int, int] = (640, 480)) -> NDArray[np.uint8]:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from robot_handover.episode.seams import ToolEstimate
+from robot_handover.perception.locator import RGBDToolLocator, ToolEstimate
 from robot_handover.sim.cell import SimCell
 from robot_handover.tools.model import ToolModel
 
@@ -74,3 +74,46 @@ class SimMonitor:
     def summary(self) -> dict[str, float]:
         c = self.cell
         return {"min_robot_receiver_distance_m": float(c.min_robot_receiver_distance_m)}
+
+
+def background_frame(cell: SimCell) -> "RGBDFrame":
+    """A camera frame of the cell without the tool (the tool is moved out of view for one
+    render and put back): the background a real set-up captures once before work."""
+    import mujoco
+
+    d = cell.data
+    adr = cell.model.jnt_qposadr[cell.model.joint("tool_free").id]
+    saved = d.qpos[adr:adr + 7].copy()
+    d.qpos[adr:adr + 3] = [0.0, 0.0, -5.0]
+    mujoco.mj_forward(cell.model, d)
+    try:
+        return cell.camera_frame()
+    finally:
+        d.qpos[adr:adr + 7] = saved
+        mujoco.mj_forward(cell.model, d)
+
+
+def cell_perception_config(cell_config) -> "PerceptionConfig":
+    """Perception settings for the cell: the workspace box is the table region in front of
+    the robot where tools lie (the robot base and the receiver are outside it)."""
+    from dataclasses import replace
+
+    from robot_handover.perception.registration import PerceptionConfig
+
+    h = cell_config.scene.table_height_m
+    base = PerceptionConfig()
+    cloud = replace(base.cloud, workspace_lo_world=(0.22, -0.50, h - 0.05), workspace_hi_world=(0.85, 0.15, h + 0.30))
+    return replace(base, cloud=cloud)
+
+
+def rgbd_locator(cell_config) -> RGBDToolLocator:
+    """The RGB-D locator for the cell, with the background captured from the cell (tool
+    moved out of view) at the first call."""
+
+    class _CellLocator(RGBDToolLocator):
+        def locate(self, cell, tool):
+            if self._background is None:
+                self._background = background_frame(cell)
+            return super().locate(cell, tool)
+
+    return _CellLocator(None, cell_perception_config(cell_config))

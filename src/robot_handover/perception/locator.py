@@ -1,0 +1,66 @@
+"""Where is the tool? The locating seam of an episode and its RGB-D implementation.
+
+A :class:`ToolLocator` answers with a :class:`ToolEstimate` — from a simulator's ground
+truth (``robot_handover.sim.truth.GroundTruthLocator``) or from one RGB-D frame through
+segmentation and registration (:class:`RGBDToolLocator`). A locator never raises for an
+unusable frame: ``ok`` is False and ``reason`` says why, and the episode stops safely.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable, Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from robot_handover.perception.registration import PerceptionConfig, perceive_tool
+from robot_handover.signals import RGBDFrame
+from robot_handover.tools.model import ToolModel
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class ToolEstimate:
+    """Result of locating the tool: ``ok`` with its pose ``T_world_tool`` (4, 4), or a
+    ``reason`` why not; ``info`` holds quality numbers (fitness, rmse, timings)."""
+
+    ok: bool
+    T_world_tool: Array = field(default_factory=lambda: np.eye(4))
+    reason: str = ""
+    info: dict = field(default_factory=dict)
+
+
+class CameraSource(Protocol):
+    def camera_frame(self) -> RGBDFrame: ...
+
+
+class ToolLocator(Protocol):
+    def locate(self, cell: CameraSource, tool: ToolModel) -> ToolEstimate: ...
+
+
+class RGBDToolLocator:
+    """The tool's pose from the cell's RGB-D camera: depth to points, table removal and
+    background subtraction, clustering, gated registration against the tool model.
+
+    Args:
+        background: a frame of the same workspace without the tool, or a callable that
+            captures one (called once, at the first :meth:`locate`), or None (table
+            removal and clustering only).
+        config: the perception stages' parameters.
+    """
+
+    def __init__(self, background: RGBDFrame | Callable[[], RGBDFrame] | None = None,
+                 config: PerceptionConfig = PerceptionConfig()) -> None:
+        self._background = background
+        self.config = config
+
+    def locate(self, cell: CameraSource, tool: ToolModel) -> ToolEstimate:
+        if callable(self._background):
+            self._background = self._background()
+        frame = cell.camera_frame()
+        res = perceive_tool(frame, tool, self._background, self.config)
+        info = {"source": "rgbd", "fitness": float(res.fitness), "rmse_m": float(res.rmse_m),
+                **{f"{k}_s": float(v) for k, v in res.timings_s.items()}}
+        return ToolEstimate(bool(res.ok), np.asarray(res.T_world_tool, float), res.reason, info)
