@@ -120,3 +120,20 @@ def test_unknown_scenario_and_part_names_are_refused(capsys) -> None:
     assert "demo" in capsys.readouterr().err
     assert main(["demo", "--transport", "teleport"]) == 2
     assert "minjerk" in capsys.readouterr().err
+
+
+def test_rgbd_perception_locates_the_tool_and_the_handover_succeeds() -> None:
+    cfg = replace(default_config("demo"), perception="rgbd", seed=3)
+    run = run_scenario(cfg, None)
+    located = next(e for e in run.result.events if e["event"] == "tool_located")
+    assert located["ok"] and located["source"] == "rgbd"
+    # Paper-derived bound for a usable pose (issue 7): 5 mm median, 15 mm worst accepted.
+    assert located["pose_error_m"] < 0.015
+    assert run.result.success, run.result.failure_detail
+
+
+def test_reactive_dmp_transport_hands_over_to_a_reaching_receiver() -> None:
+    cfg = replace(default_config("demo"), transport="dmp-r2", receiver="straight", seed=1)
+    run = run_scenario(cfg, None)
+    assert run.result.success, run.result.failure_detail
+    assert run.result.metrics["phase_transport_s"] < 6.0
