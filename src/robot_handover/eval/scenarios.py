@@ -226,6 +226,11 @@ def _transfer_metrics(result: EpisodeResult, weight_n: float) -> dict:
                                    np.zeros(len(tr["t"]), bool), weight_n)
     if release_t is None:
         out["merl_percent"] = None
+    # In the cell the receiver carries the tool away (and down to its resting hand), so a
+    # fall is judged by the simulator instead of by height alone: after the release,
+    # nobody holds the tool.
+    if release_t is not None and "truth_receiver_holds" in tr:
+        out["dropped"] = bool(tr["truth_receiver_holds"][-1] < 0.5)
     return out
 
 
