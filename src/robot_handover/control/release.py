@@ -180,6 +180,25 @@ class GripForceRelease:
         self.load_estimator = load_estimator
         self.actuator = actuator
         self._s = _State()
+        self._moment_arm_m = 0.0
+        self._torsional_mu_m = 0.0
+
+    def set_grasp_moment(self, moment_arm_m: float, torsional_friction_m: float) -> None:
+        """Account for the tool's weight acting off the grasp before the next :meth:`reset`.
+
+        003's ``f_G0`` keeps a bottle grasped at its centre from slipping; a tool grasped
+        away from its centre of mass (a hammer at its neck) also needs the torsional
+        friction of the pads to resist ``m g r`` about the closing axis: two pads give
+        ``2 μ_t f_G``, so ``f_G0 >= SF m g r / (2 μ_t)``. ``moment_arm_m`` is ``r`` [m]
+        (horizontal distance from the pads' centre to the COM, perpendicular to the
+        closing axis); ``torsional_friction_m`` is ``μ_t`` [m].
+        """
+        if not (math.isfinite(moment_arm_m) and moment_arm_m >= 0):
+            raise ValueError(f"moment_arm_m={moment_arm_m!r} must be a distance >= 0 m")
+        if not (math.isfinite(torsional_friction_m) and torsional_friction_m > 0):
+            raise ValueError(f"torsional_friction_m={torsional_friction_m!r} must be > 0 m")
+        self._moment_arm_m = float(moment_arm_m)
+        self._torsional_mu_m = float(torsional_friction_m)
 
     @property
     def name(self) -> str:
@@ -191,6 +210,8 @@ class GripForceRelease:
         c = self.config
         f_g0 = c.f_g0_for(tool_mass_kg)
         weight = tool_mass_kg * G
+        if self._moment_arm_m > 0 and c.f_g0_n is None:
+            f_g0 = min(max(f_g0, c.safety_factor * weight * self._moment_arm_m / (2.0 * self._torsional_mu_m)), c.f_max_n)
         self._s = _State(
             weight_n=weight,
             f_g0_n=f_g0,

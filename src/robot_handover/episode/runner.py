@@ -425,6 +425,11 @@ class Episode:
         self._begin("transfer")
         self._wait(cfg.settle_s)
         self.tare_holding = self._average_wrench(0.1)
+        set_moment = getattr(self.release, "set_grasp_moment", None)
+        if set_moment is not None:
+            from robot_handover.robot.description import PAD_TORSIONAL_FRICTION_M
+
+            set_moment(self._grasp_moment_arm(), PAD_TORSIONAL_FRICTION_M)
         self.release.reset(self.tool.mass_kg, self.cell.time())
         t_end = self.cell.time() + cfg.transfer_timeout_s
         # The handover location is wherever the transport ended (the planned pose, or
@@ -452,6 +457,16 @@ class Episode:
             raise EpisodeFailure("timeout", f"the receiver did not take the tool within {cfg.transfer_timeout_s:.1f} s")
         self.grip_close = 0.0
         self._wait(cfg.open_s)
+
+    def _grasp_moment_arm(self) -> float:
+        """Lever arm [m] of the tool's weight about the pads' closing axis, at the current pose."""
+        assert self.grasp is not None
+        T_tcp = self.ik.fk(self.cell.joint_state().q)
+        T_tool = T_tcp @ np.linalg.inv(self.grasp.T_tool_tcp)
+        r = T_tool[:3, :3] @ np.asarray(self.tool.com_tool_m, float) + T_tool[:3, 3] - T_tcp[:3, 3]
+        y = T_tcp[:3, 1]
+        moment_per_newton = np.cross(r, np.array([0.0, 0.0, -1.0]))
+        return float(abs(np.dot(moment_per_newton, y)))
 
     def _retract(self) -> None:
         cfg = self.config

@@ -44,6 +44,13 @@ TCP_DEPTH_M = 0.1533
 #: How far the finger tips reach beyond the TCP when closed on a part narrower than
 #: 16 mm [m] (measured in the Menagerie model; 7 mm at a 44 mm width, 0 mm... open).
 TIP_BEYOND_TCP_CLOSED_M = 0.0095
+#: Torsional friction coefficient of the pads on a tool [m]: the pads resist a twist about
+#: the closing axis with up to this times the squeeze force, per pad. The Menagerie pad
+#: boxes have contact priority 1, so their own friction (sliding 0.6-0.7, MuJoCo's default
+#: torsional 0.005 m) governs every pad contact whatever the tool's surface.
+PAD_TORSIONAL_FRICTION_M = 0.005
+#: Sliding friction coefficient of the pads (the lower of the Menagerie's two pad boxes).
+PAD_SLIDING_FRICTION = 0.6
 #: Distance between the 2F-85 pads fully open [m] (datasheet stroke 85 mm).
 GRIPPER_MAX_OPENING_M = 0.085
 #: A home configuration with the gripper pointing down above the table in front [rad].

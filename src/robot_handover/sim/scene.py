@@ -42,8 +42,9 @@ class SceneConfig:
         camera_fovy_deg: vertical field of view [deg] (58 deg ~ a RealSense D435 colour).
         camera_resolution: (width, height) [px].
         receiver_body_xy_m: where the receiver stands (x, y) [m] (torso axis).
-        tool_friction: sliding, torsional, rolling friction of the tool's geoms. Torsional
-            friction resists the tool pivoting between the pads (condim 4).
+        tool_friction: sliding, torsional, rolling friction of the tool's geoms against the
+            table (condim 4). Against the pads the pads' own friction applies (they have
+            contact priority; see ``robot.description.PAD_TORSIONAL_FRICTION_M``).
     """
 
     table_height_m: float = 0.75
@@ -57,6 +58,7 @@ class SceneConfig:
     tool_friction: tuple[float, float, float] = (1.0, 0.02, 0.0001)
     timestep_s: float = 0.002
     extra: dict = field(default_factory=dict)
+    props: tuple[str, ...] = ()
 
 
 def _look_at_quat(pos: np.ndarray, target: np.ndarray) -> list[float]:
@@ -151,4 +153,8 @@ def build_scene_spec(tool: ToolModel, cfg: SceneConfig = SceneConfig()) -> mujoc
     wb.add_camera(name=VIDEO_CAMERA, pos=ov.tolist(), quat=_look_at_quat(ov, np.array([0.45, 0.25, 0.9])), fovy=50.0)
     _add_tool(spec, tool, cfg)
     _add_receiver(spec, cfg)
+    if cfg.props:
+        from robot_handover.sim.task_props import add_props
+
+        add_props(spec, tuple(cfg.props), cfg.table_height_m)
     return spec
