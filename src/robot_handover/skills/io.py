@@ -4,7 +4,7 @@ Format (version :data:`SKILL_FORMAT_VERSION`): two files with the same stem.
 
 * ``<stem>.json`` - everything small and human-readable::
 
-      {"format": "robot_handover.skill", "version": 1, "task": "screw",
+      {"format": "robot_handover.skill", "version": 2, "task": "screw",
        "task_type": {"category": ..., "goal_frame": ..., evidence...},
        "source_tool": "screwdriver", "source_part_names": [...], "source_part_roles": [...],
        "contact_pose_class": {"T_goal_tool_start": 4x4, "axis_goal": [3], "point_goal": [3],
@@ -14,7 +14,9 @@ Format (version :data:`SKILL_FORMAT_VERSION`): two files with the same stem.
        "arrays": "<stem>.npz"}
 
 * ``<stem>.npz`` - the arrays: ``source_points_tool`` (N, 3) [m], ``source_part_index`` (N,),
-  ``contact_indices`` (M,).
+  ``contact_indices`` (M,), and since version 2 ``functional_points_tool`` (F, 3) [m] (a dense
+  sample of the source's functional part for the local alignment). Version 1 files (without
+  it) still load; the substitution then uses the functional points of the whole-tool cloud.
 
 Angles in radians, lengths in metres, transforms 4x4 row-major nested lists.
 """
@@ -27,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from robot_handover.skills.types import (
+    READABLE_SKILL_VERSIONS,
     SKILL_FORMAT_VERSION,
     ContactArea,
     ContactPoseClass,
@@ -82,12 +85,14 @@ def save_skill(skill: TaskSkill, path: str | Path) -> Path:
         "stats": skill.stats,
         "arrays": npz.name,
     }
-    np.savez_compressed(
-        npz,
-        source_points_tool=skill.source_points_tool,
-        source_part_index=skill.source_part_index,
-        contact_indices=skill.contact_area.indices,
-    )
+    arrays = {
+        "source_points_tool": skill.source_points_tool,
+        "source_part_index": skill.source_part_index,
+        "contact_indices": skill.contact_area.indices,
+    }
+    if skill.functional_points_tool is not None:
+        arrays["functional_points_tool"] = skill.functional_points_tool
+    np.savez_compressed(npz, **arrays)
     jp.write_text(json.dumps(doc, indent=1))
     return jp
 
@@ -108,8 +113,8 @@ def load_skill(path: str | Path) -> TaskSkill:
         raise ValueError(f"skill file {jp} is not valid JSON: {exc}") from exc
     if not isinstance(doc, dict) or doc.get("format") != FORMAT_NAME:
         raise ValueError(f"{jp} is not a robot_handover skill file (format field {doc.get('format') if isinstance(doc, dict) else None!r})")
-    if doc.get("version") != SKILL_FORMAT_VERSION:
-        raise ValueError(f"{jp}: skill format version {doc.get('version')!r}, this code reads {SKILL_FORMAT_VERSION}")
+    if doc.get("version") not in READABLE_SKILL_VERSIONS:
+        raise ValueError(f"{jp}: skill format version {doc.get('version')!r}, this code reads {READABLE_SKILL_VERSIONS}")
     npz = jp.with_name(doc["arrays"])
     if not npz.exists():
         raise FileNotFoundError(f"skill arrays not found: {npz} (named by {jp})")
@@ -117,6 +122,7 @@ def load_skill(path: str | Path) -> TaskSkill:
         pts = np.asarray(a["source_points_tool"], dtype=float)
         pidx = np.asarray(a["source_part_index"], dtype=np.int64)
         cidx = np.asarray(a["contact_indices"], dtype=np.int64)
+        fpts = np.asarray(a["functional_points_tool"], dtype=float) if "functional_points_tool" in a.files else None
     c = doc["contact_pose_class"]
     return TaskSkill(
         task=doc["task"],
@@ -146,4 +152,5 @@ def load_skill(path: str | Path) -> TaskSkill:
         goal_direction_world=np.asarray(doc["goal_direction_world"], dtype=float),
         n_demos=int(doc["n_demos"]),
         stats={k: float(v) for k, v in doc["stats"].items()},
+        functional_points_tool=fpts,
     )

@@ -30,8 +30,16 @@ Steps, with the details the paper leaves open chosen here:
 5. **Trajectory.** The demonstration whose start pose is closest to the learned one is
    cut into key-point segments: a new key point starts when the step screw (body frame)
    stops being similar (``screw_similarity`` < ``segment_similarity``) to the segment's
-   first step, or the segment's angle reaches ``segment_max_rad``. Segments are grouped
-   by similar screw axes (same threshold, against each group's first segment).
+   first step, or the segment's angle reaches ``segment_max_rad``. The key points are
+   chosen on a low-passed copy of the poses (zero-phase Butterworth, ``smooth_cutoff_hz``
+   below the demonstrator's 3-6 Hz tremor), the screws between them are taken from the
+   recorded poses, so the chained segments still end exactly where the demonstration
+   did. Then, within each phase, consecutive segments whose screw axes are similar (same
+   threshold, for the segments and for their merge) and whose merged angle stays within
+   ``segment_max_rad`` are merged, and segments that move less than ``min_step_m`` and
+   ``min_step_rad`` join their neighbour: TRI-STAR groups a trajectory by similar screw
+   axes, and a wobble is no new motion. Segments are grouped by similar screw axes (same
+   threshold, against each group's first segment).
 """
 
 from __future__ import annotations
@@ -40,14 +48,18 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
+import trimesh
 from numpy.typing import NDArray
+from scipy.signal import butter, filtfilt
 from scipy.spatial import cKDTree
 
 from robot_handover.geometry.screw import apply_screw, relative_screw, screw_similarity, swing_twist_angle
 from robot_handover.geometry.transforms import (
     R_from_axis_angle,
+    R_to_quat,
     T_inv,
     make_T,
+    quat_to_R,
     rotation_angle,
     so3_log,
 )
@@ -80,6 +92,8 @@ class LearnConfig:
 
     Attributes:
         n_cloud_points: points sampled on the source tool's surface.
+        n_functional_points: points sampled on the functional part(s) alone, stored with the
+            skill for the local alignment (see :func:`functional_cloud`).
         cloud_seed: seed of that sampling.
         pose_change_m: manipulandum displacement that makes a pose change [m] (TRI-STAR: 3 cm).
         pose_change_rad: manipulandum rotation that makes a pose change [rad].
@@ -97,9 +111,15 @@ class LearnConfig:
         min_step_m: steps moving less than this [m] ...
         min_step_rad: ... and less than this [rad] join the current segment.
         step_window: samples over which a step screw is measured (5 at 50 Hz = 0.1 s).
+        smooth_cutoff_hz: cut-off of the low-pass filter on which the key points are chosen
+            [Hz] (below the demonstrator's 3-6 Hz tremor, above the tasks' 0.5-2 Hz motions);
+            0 disables it.
+        smooth_order: order of that Butterworth filter (applied forward and backward).
+        translation_rot_ratio: see :func:`motion_axis`.
     """
 
     n_cloud_points: int = 2000
+    n_functional_points: int = 1000
     cloud_seed: int = 0
     pose_change_m: float = 0.03
     pose_change_rad: float = 0.5
@@ -115,6 +135,9 @@ class LearnConfig:
     min_step_m: float = 0.002
     min_step_rad: float = float(np.deg2rad(1.0))
     step_window: int = 5
+    smooth_cutoff_hz: float = 2.0
+    translation_rot_ratio: float = 0.2
+    smooth_order: int = 2
 
 
 #: Fewest surface points a tool cloud may have for learning or substitution.
@@ -138,6 +161,25 @@ def tool_cloud(tool: ToolModel, n: int = 2000, seed: int = 0) -> tuple[Array, ND
             f"for a surface (need >= 4 vertices and positive area)"
         )
     return tool.sample_surface(n, seed=seed)
+
+
+def functional_cloud(tool: ToolModel, n: int = 1000, seed: int = 0) -> Array:
+    """A dense sample (n, 3) [m, tool frame] of the tool's functional part(s) alone
+    (area-weighted over those parts); an empty (0, 3) array when no part has the role
+    "functional". The local alignment registers functional parts, and a small working end
+    gets only a few dozen points of a whole-tool sample."""
+    parts = [p for p in tool.parts if p.role == "functional" and float(p.mesh.area) > 0]
+    if not parts:
+        return np.zeros((0, 3))
+    rng = np.random.default_rng(seed)
+    areas = np.array([float(p.mesh.area) for p in parts])
+    counts = rng.multinomial(n, areas / areas.sum())
+    out = [
+        np.asarray(trimesh.sample.sample_surface(p.mesh, int(c), seed=int(rng.integers(2**31)))[0], dtype=float)
+        for p, c in zip(parts, counts)
+        if c > 0
+    ]
+    return np.concatenate(out)
 
 
 def _chordal_mean(Rs: Array) -> Array:
@@ -257,6 +299,21 @@ def _goal_frames(demo: Demonstration, i0: int) -> tuple[Array, Array]:
     return make_T(np.eye(3), T_wm0[:3, 3]), T_wm0
 
 
+def motion_axis(T_a: Array, T_b: Array, cfg: LearnConfig) -> Array:
+    """The screw axis (6,) of the motion ``T_a -> T_b`` (both (4, 4)) as compared when cutting
+    and merging segments: a motion whose rotation moves a point at the similarity length
+    scale (5 cm) by less than ``translation_rot_ratio`` of its translation counts as a pure
+    translation along that translation (a straight approach with a degree of wobble is a
+    translation, not a rotation about a far-away axis with a huge pitch)."""
+    T_rel = T_inv(T_a) @ T_b
+    p = T_rel[:3, 3]
+    ang = rotation_angle(T_rel[:3, :3])
+    dist = float(np.linalg.norm(p))
+    if dist > 0 and ang * 0.05 < cfg.translation_rot_ratio * dist:
+        return np.concatenate([np.zeros(3), p / dist])
+    return relative_screw(T_a, T_b).S
+
+
 def segment_trajectory(T_goal_tool: Array, cfg: LearnConfig) -> list[tuple[int, int]]:
     """Key-point index pairs [(k0, k1), ...] cutting the poses (K, 4, 4) into screw segments.
 
@@ -272,7 +329,7 @@ def segment_trajectory(T_goal_tool: Array, cfg: LearnConfig) -> list[tuple[int, 
     k0 = 0
     first_step = None
     for k in range(w, K, w):
-        step = relative_screw(T_goal_tool[k - w], T_goal_tool[k])
+        step = motion_axis(T_goal_tool[k - w], T_goal_tool[k], cfg)
         T_rel = T_inv(T_goal_tool[k - w]) @ T_goal_tool[k]
         tiny = np.linalg.norm(T_rel[:3, 3]) < cfg.min_step_m and rotation_angle(T_rel[:3, :3]) < cfg.min_step_rad
         seg = relative_screw(T_goal_tool[k0], T_goal_tool[k])
@@ -281,12 +338,80 @@ def segment_trajectory(T_goal_tool: Array, cfg: LearnConfig) -> list[tuple[int, 
             if not tiny:
                 first_step = step
             continue
-        if too_long or (not tiny and screw_similarity(first_step.S, step.S) < cfg.segment_similarity):
+        if too_long or (not tiny and screw_similarity(first_step, step) < cfg.segment_similarity):
             segs.append((k0, k - w))
             k0 = k - w
             first_step = None if tiny else step
     segs.append((k0, K - 1))
     return [s for s in segs if s[1] > s[0]]
+
+
+def smooth_poses(T: Array, t_s: Array, cutoff_hz: float, order: int = 2) -> Array:
+    """Zero-phase low-passed copy (K, 4, 4) of the poses ``T`` (K, 4, 4) sampled at ``t_s`` (K,) [s]:
+    positions and sign-continuous unit quaternions filtered with a Butterworth filter of
+    ``order`` at ``cutoff_hz`` forward and backward (``scipy.signal.filtfilt``), the quaternions
+    renormalised. Too short sequences (or ``cutoff_hz`` <= 0) come back unchanged."""
+    K = len(T)
+    if cutoff_hz <= 0 or K < 3 * (order + 1) + 2:
+        return np.array(T, dtype=float, copy=True)
+    dt = float(np.median(np.diff(t_s)))
+    wn = cutoff_hz * 2.0 * dt  # normalised by the Nyquist frequency
+    if not (0.0 < wn < 1.0):
+        return np.array(T, dtype=float, copy=True)
+    b, a = butter(order, wn)
+    q = np.stack([R_to_quat(R) for R in T[:, :3, :3]])
+    for k in range(1, K):  # sign continuity: q and -q are the same rotation
+        if q[k] @ q[k - 1] < 0:
+            q[k] = -q[k]
+    pad = min(3 * max(len(a), len(b)), K - 1)
+    qf = filtfilt(b, a, q, axis=0, padlen=pad)
+    qf /= np.linalg.norm(qf, axis=1, keepdims=True)
+    pf = filtfilt(b, a, T[:, :3, 3], axis=0, padlen=pad)
+    out = np.repeat(np.eye(4)[None], K, axis=0)
+    out[:, :3, :3] = np.stack([quat_to_R(x) for x in qf])
+    out[:, :3, 3] = pf
+    return out
+
+
+def _is_tiny(T_a: Array, T_b: Array, cfg: LearnConfig) -> bool:
+    T_rel = T_inv(T_a) @ T_b
+    return bool(np.linalg.norm(T_rel[:3, 3]) < cfg.min_step_m and rotation_angle(T_rel[:3, :3]) < cfg.min_step_rad)
+
+
+def merge_segments(T: Array, segs: list[tuple[int, int]], cfg: LearnConfig) -> list[tuple[int, int]]:
+    """Merge consecutive key-point segments [(k0, k1), ...] of the poses ``T`` (K, 4, 4):
+    a segment that moves less than ``min_step_m`` / ``min_step_rad`` joins its predecessor
+    (the first one its successor), and two neighbours merge when their screw axes and the
+    merged screw are all similar (``segment_similarity``) and the merged angle stays within
+    ``segment_max_rad``. Repeats until nothing changes."""
+    segs = list(segs)
+    changed = True
+    while changed and len(segs) > 1:
+        changed = False
+        out: list[tuple[int, int]] = [segs[0]]
+        for k0, k1 in segs[1:]:
+            a0, a1 = out[-1]
+            tiny_prev, tiny_this = _is_tiny(T[a0], T[a1], cfg), _is_tiny(T[k0], T[k1], cfg)
+            merged = relative_screw(T[a0], T[k1])
+            ok_len = merged.is_translation or merged.theta <= cfg.segment_max_rad
+            if ok_len and (tiny_prev or tiny_this):
+                out[-1] = (a0, k1)
+                changed = True
+                continue
+            sa, sb = motion_axis(T[a0], T[a1], cfg), motion_axis(T[k0], T[k1], cfg)
+            sm = motion_axis(T[a0], T[k1], cfg)
+            if (
+                ok_len
+                and screw_similarity(sa, sb) >= cfg.segment_similarity
+                and screw_similarity(sa, sm) >= cfg.segment_similarity
+                and screw_similarity(sb, sm) >= cfg.segment_similarity
+            ):
+                out[-1] = (a0, k1)
+                changed = True
+            else:
+                out.append((k0, k1))
+        segs = out
+    return segs
 
 
 def learn_skill(
@@ -369,6 +494,7 @@ def learn_skill(
     d = demos[j]
     T_goal = T_inv(_goal_frames(d, int(i0s[j]))[0 if frame == "world" else 1])
     T_gt = np.einsum("ij,njk->nik", T_goal, d.T_world_tool)
+    T_smooth = smooth_poses(T_gt, d.t_s, cfg.smooth_cutoff_hz, cfg.smooth_order)
     segments: list[TrajectorySegment] = []
     reps: list[Array] = []
     for phase, (a, b) in (
@@ -376,7 +502,9 @@ def learn_skill(
         (PHASE_EFFECTIVE, (int(i0s[j]), int(i1s[j]))),
         (PHASE_WITHDRAWAL, (int(i1s[j]), d.n_samples - 1)),
     ):
-        for k0, k1 in segment_trajectory(T_gt[a : b + 1], cfg):
+        keys = segment_trajectory(T_smooth[a : b + 1], cfg)
+        keys = merge_segments(T_gt[a : b + 1], keys, cfg)
+        for k0, k1 in keys:
             sc = relative_screw(T_gt[a + k0], T_gt[a + k1])
             for g, rep in enumerate(reps):
                 if screw_similarity(rep, sc.S) >= cfg.segment_similarity:
@@ -413,6 +541,7 @@ def learn_skill(
         goal_direction_world=goal_dir,
         n_demos=n,
         stats=stats,
+        functional_points_tool=functional_cloud(tool, cfg.n_functional_points, cfg.cloud_seed),
     )
 
 
@@ -445,9 +574,12 @@ __all__ = [
     "LearnConfig",
     "MIN_TOOL_POINTS",
     "fit_contact_pose_class",
+    "functional_cloud",
     "keypoint_poses",
     "learn_skill",
+    "merge_segments",
     "segment_trajectory",
+    "smooth_poses",
     "start_orientation_errors",
     "tool_cloud",
 ]

@@ -20,16 +20,34 @@ Implementation (Open3D registration, the library TRI-STAR itself uses):
    by ICP; voxel 0.02 on the normalised clouds (TRI-STAR's value).
 3. Score = mean of the two directed fitness values (fraction of each cloud's points
    with a partner of the other within ``max_corr_factor`` x voxel) - symmetric, so a
-   small part lying inside a big one does not score 1. The best candidate of each mode
-   is kept; the better mode wins.
-4. The source contact area is carried over by nearest points in the aligned,
-   normalised space: every novel point within ``contact_radius`` of a source contact
-   point, and for each source contact point its nearest novel point (TRI-STAR uses a
-   Mahalanobis threshold of 1.0; a Euclidean radius in the normalised space is the
-   same idea without a covariance estimate per point).
-5. A substitution whose best score is below ``min_fitness``, or a global one whose boxes'
-   aspect ratios differ by more than ``max_aspect_log_ratio``, is returned with
-   ``reliable=False``: callers must not use it silently (``skill_for`` raises).
+   small part lying inside a big one does not score 1. *Global* mode scores the whole
+   tools; *local* mode scores the functional parts, each sampled densely on its own
+   (``n_functional_points``; the skill stores the source's), since in a whole-tool sample
+   a small working end has too few points to register (a screwdriver's tip: 36 of 2,000).
+4. Mode choice. Paper 000 keeps "the substitution with a better matching result", but
+   the two raw scores are not on one scale: the global alignment stretches the novel
+   cloud onto the source's box with three free scale factors, so at the 0.02 voxel any two
+   elongated flat tools score 0.95-1.0 (a featureless ellipsoid in the knife's box scores
+   0.98 against the knife), and the global fit cannot tell one end of a flat tool from the
+   other (a knife's blade fits a spoon's handle at 0.993, its bowl at 0.94); the local
+   alignment has one scale factor and scores 0.15-0.2 for unrelated working ends. So the
+   comparison is made on the local score's own scale: the local alignment is taken when
+   its functional parts match (score >= ``local_min_fitness``, a majority of points with a
+   partner), otherwise the global one - which is what carries an improvised use to another
+   part (a spatula's push onto a screwdriver's handle: tip-to-blade scores 0.2-0.3).
+5. The source contact area is carried over by nearest points in the aligned,
+   normalised space of the winning mode: every novel point within ``contact_radius`` of a
+   source contact point, and for each source contact point its nearest novel point
+   (TRI-STAR uses a Mahalanobis threshold of 1.0; a Euclidean radius in the normalised
+   space is the same idea without a covariance estimate per point). In local mode only
+   the novel tool's functional points are candidates: the local alignment registers the
+   functional parts alone, so where the rest of the tool lands says nothing.
+6. A substitution is returned with ``reliable=False`` (callers must not use it silently;
+   ``skill_for`` raises) when its score is below its mode's threshold (``min_fitness``
+   global, ``local_min_fitness`` local), when a global one's boxes' aspect ratios differ
+   by more than ``max_aspect_log_ratio``, or when the transferred contact area falls apart
+   into more connected patches (``contact_link``) than the source's: one working surface
+   smeared over separate places of the novel tool is no usable contact.
 
 The result relates the frames: ``p_source = L @ p_novel + b`` (an affine map; L has
 the non-uniform scaling in global mode); its rotation part ``R_source_novel`` (polar
@@ -45,10 +63,12 @@ from dataclasses import dataclass
 import numpy as np
 import open3d as o3d
 from numpy.typing import NDArray
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from robot_handover.geometry.transforms import make_T
-from robot_handover.skills.learn import MIN_TOOL_POINTS, tool_cloud
+from robot_handover.skills.learn import MIN_TOOL_POINTS, functional_cloud, tool_cloud
 from robot_handover.skills.types import TaskSkill
 from robot_handover.tools.model import ToolModel
 
@@ -73,15 +93,33 @@ class SubstitutionConfig:
         use_ransac: add the RANSAC-on-FPFH candidate.
         ransac_iterations: RANSAC iterations.
         contact_radius: contact transfer radius on the normalised clouds.
-        min_fitness: below this best score a substitution is unreliable. Chosen from the
+        min_fitness: below this score a *global* substitution is unreliable. Chosen from the
             bench: matching tools score 0.75-1.0, a tool of another shape (a hammer for a
             screwdriver's tip) about 0.5-0.65.
+        local_min_fitness: the *local* (functional-part) score from which the local alignment
+            is taken, and below which a local substitution is unreliable: at least half of
+            the points of the two functional parts find a partner (a majority). Measured on
+            the bench: matching working ends 0.45-0.97 (bowl/bowl 0.97, blade/saw blade 0.83,
+            knife blade/spoon bowl 0.57), unrelated ones 0.15-0.2 (a spatula's blade or a
+            hammer's head against a screwdriver's tip).
         max_aspect_log_ratio: a *global* alignment is also unreliable when the two boxes'
             middle-to-longest edge ratios differ by more than this factor (log; 4x): the
             non-uniform scaling then fits a squashed copy (a ball scaled into a screwdriver's
             box matches it well), which is no evidence of a similar tool. The thinnest edge
             is left out: flat tools differ most there (a 1 mm ruler, a 16 mm spatula).
+        contact_link: two contact points belong to one connected patch when they are closer
+            than this fraction of their tool's longest box edge (single linkage; 0.1 = five
+            voxels of the normalised clouds: places farther apart are different places of the
+            tool whatever its sampling density); see ``max_extra_contact_patches``.
+        contact_patch_min_fraction: a patch counts when it holds at least this fraction of
+            the contact points (a stray point or two does not make a patch).
+        max_extra_contact_patches: a substitution is unreliable when the transferred contact
+            area splits into more counted patches than the source's area plus this number: the
+            alignment then smeared one working surface over separate places of the novel tool.
         n_points: points sampled on a novel tool's surface.
+        n_functional_points: points sampled on a novel tool's functional part(s) alone for the
+            local alignment.
+        min_functional_points: fewest functional points of either tool for a local alignment.
         seed: seed of sampling and RANSAC.
     """
 
@@ -92,8 +130,14 @@ class SubstitutionConfig:
     ransac_iterations: int = 20000
     contact_radius: float = 0.02
     min_fitness: float = 0.6
+    local_min_fitness: float = 0.5
     max_aspect_log_ratio: float = float(np.log(4.0))
+    contact_link: float = 0.1
+    contact_patch_min_fraction: float = 0.1
+    max_extra_contact_patches: int = 0
     n_points: int = 2000
+    n_functional_points: int = 1000
+    min_functional_points: int = 30
     seed: int = 0
 
 
@@ -106,16 +150,19 @@ class Substitution:
         alignment: "global" or "local" (the winner).
         fitness: its score in [0, 1] (see module docstring).
         scores: best score of each mode that ran, e.g. {"global": 0.8, "local": 0.9}.
-        reliable: fitness >= the configured threshold.
+        reliable: passed every check (fitness >= the winning mode's threshold, box aspect,
+            one contact patch per source patch); see ``reason``.
         L_source_novel: linear part (3, 3) of the map novel tool frame -> source tool frame.
         b_source_novel: its offset (3,) [m].
         R_source_novel: rotation part of L (3, 3).
         novel_points_tool: the novel cloud (N, 3) [m], novel tool frame.
         novel_part_index: part index of each novel point (N,), -1 where unknown.
         contact_indices: indices (M,) of the transferred contact area in the novel cloud.
-        min_fitness: the threshold used.
+        min_fitness: the fitness threshold of the winning mode.
         aspect_log_ratio: |log| of the ratio of the boxes' middle-to-longest edge ratios.
         reason: why the substitution is unreliable ("" when reliable).
+        contact_patches: connected patches of the transferred contact area (see
+            ``SubstitutionConfig.max_extra_contact_patches``).
     """
 
     tool_name: str
@@ -132,6 +179,7 @@ class Substitution:
     min_fitness: float
     aspect_log_ratio: float = 0.0
     reason: str = ""
+    contact_patches: int = 1
 
     @property
     def contact_points_tool(self) -> Array:
@@ -280,6 +328,36 @@ def _align(
     return M, score, N_s, to_src_norm
 
 
+def _contact_patches(P: Array, cloud: Array, cfg: SubstitutionConfig) -> int:
+    """Number of connected patches (single linkage at ``contact_link`` x the longest box edge
+    of ``cloud`` (K, 3)) of the contact points ``P`` (M, 3) holding at least
+    ``contact_patch_min_fraction`` of them."""
+    if len(P) == 0:
+        return 0
+    link = cfg.contact_link * float(_pca_frame(cloud)[2].max())
+    pairs = cKDTree(P).query_pairs(max(link, 1e-9), output_type="ndarray")
+    G = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(P), len(P))) if len(pairs) else coo_matrix((len(P), len(P)))
+    _, lab = connected_components(G, directed=False)
+    sizes = np.bincount(lab)
+    return int(np.sum(sizes >= cfg.contact_patch_min_fraction * len(P)))
+
+
+def _transfer_contact(
+    to_src_norm: Array, N_s: Array, P: Array, candidates: NDArray[np.bool_], skill: TaskSkill, cfg: SubstitutionConfig
+) -> NDArray[np.int64]:
+    """Indices into ``P`` of the transferred contact area: among the ``candidates`` points, every
+    one within ``contact_radius`` of a source contact point in the aligned, normalised space,
+    and each source contact point's nearest candidate."""
+    cand = np.flatnonzero(candidates)
+    nov_in = _apply(to_src_norm, P[cand])
+    c_src = _apply(N_s, skill.contact_area.points_tool)
+    tree = cKDTree(nov_in)
+    near = tree.query_ball_point(c_src, r=cfg.contact_radius)
+    idx = set(int(i) for lst in near for i in lst)
+    idx.update(int(i) for i in tree.query(c_src)[1])
+    return cand[np.array(sorted(idx), dtype=np.int64)]
+
+
 def substitute(
     skill: TaskSkill,
     tool: ToolModel | None = None,
@@ -288,12 +366,15 @@ def substitute(
     part_index: NDArray[np.int64] | None = None,
     part_roles: tuple[str, ...] | None = None,
     tool_name: str | None = None,
+    functional_points_tool: Array | None = None,
 ) -> Substitution:
     """Align the skill's source tool with a novel tool and carry the contact area over.
 
-    Give either ``tool`` (its surface is sampled) or a cloud ``points_tool`` (N, 3) [m]
-    with optional ``part_index`` (N,) and ``part_roles`` (one role per part index), e.g.
-    a Workshop tool's labelled cloud.
+    Give either ``tool`` (its surface is sampled, and its functional part(s) densely) or a
+    cloud ``points_tool`` (N, 3) [m] with optional ``part_index`` (N,) and ``part_roles``
+    (one role per part index), e.g. a Workshop tool's labelled cloud. The local alignment
+    uses ``functional_points_tool`` (F, 3) [m] when given, else the dense sample of
+    ``tool``'s functional parts, else the cloud's points on functional parts.
 
     Raises:
         ValueError: neither a tool nor a cloud, or a cloud with fewer than MIN_TOOL_POINTS
@@ -313,39 +394,52 @@ def substitute(
     if part_index is None:
         part_index = -np.ones(len(P), dtype=np.int64)
     part_index = np.asarray(part_index, dtype=np.int64)
+    if part_index.shape != (len(P),):
+        raise ValueError(f"part_index must have one entry per cloud point ({len(P)},), got shape {part_index.shape}")
     name = tool_name or (tool.name if tool is not None else "cloud")
     src = skill.source_points_tool
 
-    results: dict[str, tuple[Array, float, Array, Array]] = {GLOBAL: _align(src, P, GLOBAL, cfg)}
-    src_func = skill.functional_mask
     nov_func = (
-        np.asarray([part_roles[i] == "functional" if i >= 0 else False for i in part_index])
+        np.asarray([part_roles[i] == "functional" if i >= 0 else False for i in part_index], dtype=bool)
         if part_roles is not None
         else np.zeros(len(P), dtype=bool)
     )
-    if src_func.sum() >= MIN_TOOL_POINTS // 4 and nov_func.sum() >= MIN_TOOL_POINTS // 4:
-        results[LOCAL] = _align(src[src_func], P[nov_func], LOCAL, cfg)
+    if functional_points_tool is not None:
+        F_nov = np.asarray(functional_points_tool, dtype=float).reshape(-1, 3)
+    elif tool is not None:
+        F_nov = functional_cloud(tool, cfg.n_functional_points, cfg.seed)
+    else:
+        F_nov = P[nov_func]
+    F_src = skill.functional_cloud_tool
+
+    results: dict[str, tuple[Array, float, Array, Array]] = {GLOBAL: _align(src, P, GLOBAL, cfg)}
+    if len(F_src) >= cfg.min_functional_points and len(F_nov) >= cfg.min_functional_points and nov_func.any():
+        results[LOCAL] = _align(F_src, F_nov, LOCAL, cfg)
     scores = {k: float(v[1]) for k, v in results.items()}
-    mode = max(scores, key=scores.get)
+    # Mode choice (see the module docstring, step 4): the local alignment when its functional
+    # parts match (score >= local_min_fitness), else the global one.
+    mode = LOCAL if scores.get(LOCAL, -1.0) >= cfg.local_min_fitness else GLOBAL
+    threshold = cfg.local_min_fitness if mode == LOCAL else cfg.min_fitness
     M, score, N_s, to_src_norm = results[mode]
 
-    # Contact transfer in the aligned, normalised source space.
-    nov_in = _apply(to_src_norm, P)
-    c_src = _apply(N_s, skill.contact_area.points_tool)
-    tree = cKDTree(nov_in)
-    near = tree.query_ball_point(c_src, r=cfg.contact_radius)
-    idx = set(int(i) for lst in near for i in lst)
-    idx.update(int(i) for i in tree.query(c_src)[1])
-    contact = np.array(sorted(idx), dtype=np.int64)
+    candidates = nov_func if mode == LOCAL else np.ones(len(P), dtype=bool)
+    contact = _transfer_contact(to_src_norm, N_s, P, candidates, skill, cfg)
 
     ext_s = _pca_frame(src)[2]
     ext_n = _pca_frame(P)[2]
     aspect = float(abs(np.log((ext_s[1] / ext_s[0]) / max(ext_n[1] / ext_n[0], 1e-9))))
+    n_src_patches = _contact_patches(skill.contact_area.points_tool, src, cfg)
+    n_patches = _contact_patches(P[contact], P, cfg)
     reason = ""
-    if score < cfg.min_fitness:
-        reason = f"fitness {score:.3f} < {cfg.min_fitness:.3f}"
+    if score < threshold:
+        reason = f"{mode} fitness {score:.3f} < {threshold:.3f}"
     elif mode == GLOBAL and aspect > cfg.max_aspect_log_ratio:
         reason = f"bounding-box aspect ratios differ by {np.exp(aspect):.1f}x > {np.exp(cfg.max_aspect_log_ratio):.1f}x"
+    elif n_patches > n_src_patches + cfg.max_extra_contact_patches:
+        reason = (
+            f"the transferred contact area falls apart into {n_patches} separate patches "
+            f"(the source's has {n_src_patches})"
+        )
     L, b = M[:3, :3], M[:3, 3]
     U, _, Vt = np.linalg.svd(L)
     R = U @ Vt
@@ -364,9 +458,10 @@ def substitute(
         novel_points_tool=P,
         novel_part_index=part_index,
         contact_indices=contact,
-        min_fitness=cfg.min_fitness,
+        min_fitness=threshold,
         aspect_log_ratio=aspect,
         reason=reason,
+        contact_patches=n_patches,
     )
 
 

@@ -29,7 +29,9 @@ from robot_handover.geometry.transforms import R_from_axis_angle, angle_between_
 Array = NDArray[np.float64]
 
 #: Skill file format version written by :mod:`robot_handover.skills.io`.
-SKILL_FORMAT_VERSION = 1
+SKILL_FORMAT_VERSION = 2
+#: Skill file versions this code reads (version 1 has no dense functional-part cloud).
+READABLE_SKILL_VERSIONS = (1, 2)
 
 #: Task categories of the taxonomy (TRI-STAR as used by paper 000 §II-C).
 POSE_CHANGE_GENERAL = "pose_change_general"
@@ -266,6 +268,11 @@ class TaskSkill:
             manipulandum in the goal frame (3,); zeros otherwise.
         n_demos: number of demonstrations learned from.
         stats: learning diagnostics (e.g. median start-orientation error [rad]).
+        functional_points_tool: a dense sample (F, 3) [m, tool frame] of the source tool's
+            functional part(s), for the local alignment of the substitution (the whole-tool
+            cloud gives a small working end only a few dozen points: a screwdriver's tip 36 of
+            2,000). None (skill files of version 1): the functional points of
+            ``source_points_tool`` are used.
     """
 
     task: str
@@ -282,6 +289,7 @@ class TaskSkill:
     goal_direction_world: Array
     n_demos: int
     stats: dict[str, float] = field(default_factory=dict)
+    functional_points_tool: Array | None = None
 
     @property
     def R_goal_tool_start(self) -> Array:
@@ -293,3 +301,11 @@ class TaskSkill:
         """Which source cloud points (N,) lie on parts whose role is "functional"."""
         roles = np.asarray(self.source_part_roles, dtype=object)
         return roles[self.source_part_index] == "functional"
+
+    @property
+    def functional_cloud_tool(self) -> Array:
+        """The source's functional part as points (F, 3) [m]: the dense sample when the skill
+        has one, else the functional points of the whole-tool cloud."""
+        if self.functional_points_tool is not None and len(self.functional_points_tool):
+            return self.functional_points_tool
+        return self.source_points_tool[self.functional_mask]
