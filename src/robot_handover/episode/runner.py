@@ -295,9 +295,12 @@ class Episode:
     def _perceive(self):
         self._begin("perceive")
         est = self.locator.locate(self.cell, self.tool)
-        info = {k: v for k, v in est.info.items() if isinstance(v, (int, float, str))}
+        info: dict = {k: v for k, v in est.info.items() if isinstance(v, (int, float, str))}
         truth = self.monitor.tool_pose() if self.monitor is not None else None
+        if est.ok:
+            info["T_world_tool_est"] = np.asarray(est.T_world_tool, float).round(6).tolist()
         if truth is not None and est.ok:
+            info["T_world_tool_true"] = np.asarray(truth, float).round(6).tolist()
             info["pose_error_m"] = float(np.linalg.norm(est.T_world_tool[:3, 3] - truth[:3, 3]))
             info["pose_error_deg"] = float(np.degrees(angle_between_rotations(est.T_world_tool[:3, :3], truth[:3, :3])))
         self._event("tool_located", ok=bool(est.ok), **info)

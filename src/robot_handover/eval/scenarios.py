@@ -190,6 +190,7 @@ def run_scenario(cfg: ScenarioConfig, out_dir: Path | None = None, video: Path |
         cell.close()
     result.metrics["cell_build_wall_time_s"] = build_s
     result.metrics.update(_transfer_metrics(result, tool.mass_kg * 9.81))
+    result.metrics.update(_perception_metrics(result, tool))
     scen = config_to_dict(cfg)
     if out_dir is not None:
         from robot_handover.eval.record import write_record
@@ -232,6 +233,19 @@ def _transfer_metrics(result: EpisodeResult, weight_n: float) -> dict:
     if release_t is not None and "truth_receiver_holds" in tr:
         out["dropped"] = bool(tr["truth_receiver_holds"][-1] < 0.5)
     return out
+
+
+def _perception_metrics(result: EpisodeResult, tool) -> dict:
+    """The located pose's error against the truth, the rotation modulo the tool's shape
+    symmetry (a round handle's roll is not an error) [m, deg]."""
+    ev = next((e for e in result.events if e.get("event") == "tool_located"), None)
+    if ev is None or "T_world_tool_est" not in ev or "T_world_tool_true" not in ev or ev.get("source") == "ground_truth":
+        return {}
+    from robot_handover.perception.symmetry import pose_error, tool_symmetries
+
+    dt, dr = pose_error(np.asarray(ev["T_world_tool_est"]), np.asarray(ev["T_world_tool_true"]), tool_symmetries(tool))
+    return {"tool_pose_error_m": dt, "tool_pose_error_deg": float(np.degrees(dr)),
+            "perception_wall_time_s": ev.get("total_s")}
 
 
 def _open_viewer(cell: SimCell):
