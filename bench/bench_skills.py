@@ -18,7 +18,13 @@ demonstrations per tool in simulation"), then measures:
 Ground truth per pair (the part a person uses; ``role`` of the tools layer):
 typical uses name the working end ("functional"); the screwdriver's improvised uses
 (push, knock: level II) name its handle, the wide, blunt end a person pushes or knocks
-with.
+with. For Workshop tools two columns: the dataset's point labels (the issue's ground
+truth) and the loader's mesh parts (its documented rule table, nearest part per point);
+they differ where the dataset's labels do not separate a handle from a working end (the
+adjustable wrench: one label covers the handle and the fixed jaw, 51 % agreement).
+
+Also reported: trajectory segments per task (after the key points are chosen on low-passed
+poses and similar consecutive segments merged), and both alignment scores per pair.
 
     .venv/bin/python bench/bench_skills.py [--demos 20] [--repeats 5] [--out bench_skills.json]
 """
@@ -90,7 +96,9 @@ def run(n_demos: int, repeats: int, seed: int) -> dict:
         })
         print(f"learn {task:6s} {tool.name:12s} {skill.task_type.category:21s} {skill.task_type.goal_frame:12s} "
               f"{skill.contact_pose_class.kind:10s} start err median {np.median(err):.2f} deg (max {np.max(err):.2f}) "
-              f"learn {dt:.3f} s")
+              f"learn {dt:.3f} s, {len(skill.trajectory)} segments "
+              f"({'/'.join(str(sum(g.phase == ph for g in skill.trajectory)) for ph in ('approach', 'effective', 'withdrawal'))}) "
+              f"in {len({g.group for g in skill.trajectory})} groups")
 
     pair_rows = []
     for task, tool_name, role, which in PAIRS:
@@ -105,6 +113,7 @@ def run(n_demos: int, repeats: int, seed: int) -> dict:
             wc = load_workshop_cloud(folder, tool)
             names = [p.name for p in tool.parts]
             gt = np.array([names.index(wc.label_to_part[int(lab)]) for lab in wc.labels])
+            gt_parts = wc.point_part
             roles = tuple(p.role for p in tool.parts)
             dt, sub = _median_time(
                 lambda: substitute(skills[task], points_tool=wc.points_m, part_index=wc.point_part, part_roles=roles, tool_name=tool_name),
@@ -115,19 +124,24 @@ def run(n_demos: int, repeats: int, seed: int) -> dict:
             tool = get_tool(tool_name)
             dt, sub = _median_time(lambda: substitute(skills[task], tool), repeats)
             gt = sub.novel_part_index
+            gt_parts = gt
             gt_src = "procedural parts"
         part_names = np.asarray([p.name for p in tool.parts])[gt[sub.contact_indices]]
         part_roles = np.asarray([p.role for p in tool.parts])[gt[sub.contact_indices]]
         frac = float(np.mean(part_roles == role))
+        frac_parts = float(np.mean(np.asarray([p.role for p in tool.parts])[gt_parts[sub.contact_indices]] == role))
         u, c = np.unique(part_names, return_counts=True)
         pair_rows.append({
             "task": task, "tool": tool_name, "set": which, "ground_truth_role": role, "ground_truth_from": gt_src,
-            "fraction_on_part": frac, "contact_points": int(len(sub.contact_indices)),
+            "fraction_on_part": frac, "fraction_on_part_mesh_parts": frac_parts, "contact_points": int(len(sub.contact_indices)),
             "points_per_part": {str(k): int(v) for k, v in zip(u, c)},
             "alignment": sub.alignment, "fitness": sub.fitness, "scores": sub.scores,
-            "reliable": sub.reliable, "reason": sub.reason, "transfer_time_median_s": dt,
+            "reliable": sub.reliable, "reason": sub.reason, "contact_patches": sub.contact_patches,
+            "transfer_time_median_s": dt,
         })
-        print(f"pair  {task:6s} {tool_name:28s} on {role:10s} {100 * frac:5.1f} %  {sub.alignment:6s} fitness {sub.fitness:.3f} "
+        sc = " ".join(f"{k} {v:.3f}" for k, v in sub.scores.items())
+        print(f"pair  {task:6s} {tool_name:28s} on {role:10s} {100 * frac:5.1f} % (mesh parts {100 * frac_parts:5.1f} %)  "
+              f"{sub.alignment:6s} fitness {sub.fitness:.3f} [{sc}] "
               f"{'reliable' if sub.reliable else 'UNRELIABLE ' + sub.reason}  {dict(zip(u.tolist(), c.tolist()))}  {dt:.3f} s")
 
     R_wall = np.column_stack([[0, 0, 1.0], [0, 1.0, 0], [-1.0, 0, 0]])
@@ -147,6 +161,8 @@ def run(n_demos: int, repeats: int, seed: int) -> dict:
         "transfer_time_median_s": statistics.median(tt) if tt else None,
         "start_err_median_deg_per_task": {r["task"]: r["start_err_median_deg"] for r in learn_rows},
         "pairs_at_or_above_90pct": sum(r["fraction_on_part"] >= 0.9 for r in pair_rows),
+        "pairs_at_or_above_90pct_mesh_parts": sum(r["fraction_on_part_mesh_parts"] >= 0.9 for r in pair_rows),
+        "segments_per_task": {r["task"]: r["segments"] for r in learn_rows},
         "pairs": len(pair_rows),
         "level3_deg": level3,
     }

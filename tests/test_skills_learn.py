@@ -90,6 +90,9 @@ def test_push_and_cut_task_types(task, category, frame):
     assert _functional_fraction(skill) >= 0.9
     if task == "push":  # the block went along +x (the goal 12 cm ahead)
         assert skill.goal_direction_world[0] > np.cos(np.deg2rad(15))
+        # Three straight lines (approach, push, withdrawal); the push may split once where
+        # the block starts to slide: at most 4 segments, in at most 4 groups.
+        assert len(skill.trajectory) <= 4
 
 
 def test_trajectory_replays_the_demonstration(screw):
@@ -101,6 +104,9 @@ def test_trajectory_replays_the_demonstration(screw):
     np.testing.assert_allclose(T_replay, T_goal_last, atol=1e-8)
     phases = [s.phase for s in skill.trajectory]
     assert phases[0] == "approach" and phases[-1] == "withdrawal" and "effective" in phases
+    # Approach and withdrawal are straight min-jerk lines with tremor: one segment each once the
+    # key points are chosen on low-passed poses and similar segments merged (was 4-7 each).
+    assert phases.count("approach") == 1 and phases.count("withdrawal") == 1
     # The turn is a rotation about the screw axis: some effective segment has omega along the tool x
     # (the screw axis in the tool frame), so the segments did group rotations, not samples.
     eff = [s for s in skill.trajectory if s.phase == "effective" and np.linalg.norm(s.S[:3]) > 0.5]

@@ -17,7 +17,7 @@ from robot_handover.geometry.transforms import angle_between_rotations, make_T
 from robot_handover.sim.demonstrations import DemoConfig, record_demonstrations
 from robot_handover.skills.io import load_skill, save_skill
 from robot_handover.skills.learn import learn_skill
-from robot_handover.skills.substitution import substitute
+from robot_handover.skills.substitution import LOCAL, GLOBAL, SubstitutionConfig, _contact_patches, substitute
 from robot_handover.skills.tasks import get_task
 from robot_handover.skills.usage import skill_for
 from robot_handover.tools.registry import get_tool
@@ -86,6 +86,8 @@ def test_skill_file_round_trip(screw_skill, tmp_path):
     s = load_skill(p)
     np.testing.assert_array_equal(s.contact_area.indices, screw_skill.contact_area.indices)
     np.testing.assert_allclose(s.R_goal_tool_start, screw_skill.R_goal_tool_start)
+    np.testing.assert_allclose(s.functional_points_tool, screw_skill.functional_points_tool)
+    assert len(s.functional_points_tool) == 1000  # dense functional sample (LearnConfig default)
     assert s.contact_pose_class.angles_rad == screw_skill.contact_pose_class.angles_rad
     assert s.task_type == screw_skill.task_type and len(s.trajectory) == len(screw_skill.trajectory)
     (tmp_path / "bad.json").write_text('{"format": "something else"}')
@@ -120,3 +122,61 @@ def test_cli_learn_show_transfer(tmp_path, capsys):
     assert np.asarray(doc["contact_points_tool"]).shape[1] == 3
     assert main(["skills", "learn", "sweep"]) == 2  # unknown task: one clear line, exit 2
     assert "known tasks" in capsys.readouterr().err
+
+
+@pytest.fixture(scope="module")
+def cut_skill():
+    return _learn("cut", 4)
+
+
+@pytest.fixture(scope="module")
+def push_skill():
+    return _learn("push", 4)
+
+
+def test_cut_with_metal_spoon_takes_the_bowl(cut_skill):
+    """The knife's global (box-scaled) fit is the higher raw score but lands on the spoon's
+    handle; the functional parts match (local score >= its threshold), so local wins and the
+    contact area lies on the bowl."""
+    tool = get_tool("metal_spoon")
+    sub = substitute(cut_skill, tool)
+    assert sub.alignment == LOCAL and sub.reliable
+    assert sub.scores[LOCAL] >= SubstitutionConfig().local_min_fitness
+    assert _fraction_on(sub, tool, "functional") >= 0.9
+
+
+def test_improvised_push_with_a_screwdriver_uses_its_handle(push_skill):
+    """A spatula's blade and a screwdriver's tip do not match (local score far below its
+    threshold): the global alignment carries the push onto the wide handle end."""
+    tool = get_tool("stubby_screwdriver")
+    sub = substitute(push_skill, tool)
+    assert sub.scores[LOCAL] < 0.4
+    assert sub.alignment == GLOBAL and sub.reliable
+    assert _fraction_on(sub, tool, "handle") >= 0.9
+
+
+def test_contact_patches_count_separate_places():
+    cfg = SubstitutionConfig()
+    rng = np.random.default_rng(0)
+    cloud = np.column_stack([rng.uniform(0, 0.3, 3000), rng.uniform(0, 0.02, 3000), np.zeros(3000)])
+    one = cloud[cloud[:, 0] < 0.02]
+    two = np.vstack([one, cloud[cloud[:, 0] > 0.28]])  # both ends of a 30 cm tool: 2 places
+    assert _contact_patches(one, cloud, cfg) == 1
+    assert _contact_patches(two, cloud, cfg) == 2
+
+
+def test_version_one_skill_file_still_loads(screw_skill, tmp_path):
+    p = save_skill(screw_skill, tmp_path / "screw")
+    doc = json.loads(p.read_text())
+    doc["version"] = 1
+    p.write_text(json.dumps(doc))
+    with np.load(p.with_suffix(".npz")) as a:
+        arrays = {k: a[k] for k in a.files if k != "functional_points_tool"}
+    np.savez_compressed(p.with_suffix(".npz"), **arrays)
+    s = load_skill(p)
+    assert s.functional_points_tool is None
+    np.testing.assert_array_equal(s.functional_cloud_tool, s.source_points_tool[s.functional_mask])
+    doc["version"] = 7
+    p.write_text(json.dumps(doc))
+    with pytest.raises(ValueError, match="version 7"):
+        load_skill(p)

@@ -16,8 +16,9 @@ Implementation (Open3D registration, the library TRI-STAR itself uses):
 2. Try the 24 proper rotations that map box axes onto box axes (6 axis permutations x
    4 sign patterns with determinant +1; TRI-STAR's "6 permutations x 4 flips"; the
    improper half would mirror the tool, which no rigid substitution can do), each
-   refined by point-to-point ICP, plus one RANSAC-on-FPFH global registration refined
-   by ICP; voxel 0.02 on the normalised clouds (TRI-STAR's value).
+   refined by point-to-point ICP (optionally plus one RANSAC-on-FPFH registration refined
+   by ICP, ``use_ransac``, off by default); voxel 0.02 on the normalised clouds (TRI-STAR's
+   value).
 3. Score = mean of the two directed fitness values (fraction of each cloud's points
    with a partner of the other within ``max_corr_factor`` x voxel) - symmetric, so a
    small part lying inside a big one does not score 1. *Global* mode scores the whole
@@ -30,11 +31,11 @@ Implementation (Open3D registration, the library TRI-STAR itself uses):
    elongated flat tools score 0.95-1.0 (a featureless ellipsoid in the knife's box scores
    0.98 against the knife), and the global fit cannot tell one end of a flat tool from the
    other (a knife's blade fits a spoon's handle at 0.993, its bowl at 0.94); the local
-   alignment has one scale factor and scores 0.15-0.2 for unrelated working ends. So the
+   alignment has one scale factor and scores 0.15-0.33 for unrelated working ends. So the
    comparison is made on the local score's own scale: the local alignment is taken when
    its functional parts match (score >= ``local_min_fitness``, a majority of points with a
    partner), otherwise the global one - which is what carries an improvised use to another
-   part (a spatula's push onto a screwdriver's handle: tip-to-blade scores 0.2-0.3).
+   part (a spatula's push onto a screwdriver's handle: tip-to-blade scores 0.15-0.2).
 5. The source contact area is carried over by nearest points in the aligned,
    normalised space of the winning mode: every novel point within ``contact_radius`` of a
    source contact point, and for each source contact point its nearest novel point
@@ -90,7 +91,12 @@ class SubstitutionConfig:
         voxel: voxel size on the normalised clouds (TRI-STAR: 0.02).
         max_corr_factor: ICP / fitness correspondence distance in voxels.
         icp_iterations: ICP iterations per candidate.
-        use_ransac: add the RANSAC-on-FPFH candidate.
+        use_ransac: add the RANSAC-on-FPFH candidate (TRI-STAR's global registration). Off by
+            default: paper 000 defines both alignments by the bounding boxes (box edges matched
+            per axis, or longest edges matched), which the 24 box-axis candidates cover; a free
+            RANSAC rotation leaves that premise and lets unrelated working ends fit askew (a
+            spatula's blade against a screwdriver's tip: local score 0.38-0.43 with it, 0.15-0.2
+            without), and it doubles the transfer time.
         ransac_iterations: RANSAC iterations.
         contact_radius: contact transfer radius on the normalised clouds.
         min_fitness: below this score a *global* substitution is unreliable. Chosen from the
@@ -99,9 +105,10 @@ class SubstitutionConfig:
         local_min_fitness: the *local* (functional-part) score from which the local alignment
             is taken, and below which a local substitution is unreliable: at least half of
             the points of the two functional parts find a partner (a majority). Measured on
-            the bench: matching working ends 0.45-0.97 (bowl/bowl 0.97, blade/saw blade 0.83,
-            knife blade/spoon bowl 0.57), unrelated ones 0.15-0.2 (a spatula's blade or a
-            hammer's head against a screwdriver's tip).
+            the bench: working ends of one kind 0.54-0.97 (bowl/bowl 0.97, blade/saw blade
+            0.82, knife blade/spoon bowl 0.57, tip/tip 0.54), unrelated ones 0.15-0.33 (a
+            spatula's blade or a hammer's head against a screwdriver's tip, a spatula's blade
+            against a wrench's jaws). Not tuned per tool: one value for every pair.
         max_aspect_log_ratio: a *global* alignment is also unreliable when the two boxes'
             middle-to-longest edge ratios differ by more than this factor (log; 4x): the
             non-uniform scaling then fits a squashed copy (a ball scaled into a screwdriver's
@@ -126,7 +133,7 @@ class SubstitutionConfig:
     voxel: float = 0.02
     max_corr_factor: float = 2.0
     icp_iterations: int = 30
-    use_ransac: bool = True
+    use_ransac: bool = False
     ransac_iterations: int = 20000
     contact_radius: float = 0.02
     min_fitness: float = 0.6

@@ -16,7 +16,8 @@ DESCRIPTION = """Tool-use skills (TRI-STAR, paper 000 §II-C).
             learn the skill (task type, contact area, contact-pose class, screw-segment
             trajectory, start orientation of use); writes <out>.json + <out>.npz
   show      print a skill file (or list the skill store)
-  transfer  map a skill onto a novel tool (global / local alignment, best fit wins)
+  transfer  map a skill onto a novel tool (local alignment of the functional parts when
+            they match, else the global bounding-box alignment; see skills/substitution.py)
 
 examples:
   handover skills learn screw                          20 demos, into the skill store
@@ -148,8 +149,10 @@ def _transfer(args: argparse.Namespace) -> int:
         "alignment": sub.alignment,
         "fitness": round(sub.fitness, 4),
         "scores": {k: round(v, 4) for k, v in sub.scores.items()},
+        "scores": {k: round(v, 4) for k, v in sub.scores.items()},
         "reliable": sub.reliable,
         "unreliable_reason": sub.reason,
+        "contact_patches": sub.contact_patches,
         "goal_frame": skill.task_type.goal_frame,
         "contact_points_tool": np.round(sub.contact_points_tool, 5).tolist(),
         "contact_center_tool": np.round(sub.contact_center_tool, 5).tolist(),
