@@ -172,3 +172,150 @@ def test_safe_and_auto_hazard(kin):
         assert hazard_angle_deg(tool, pa.T_world_tool_present, palm) >= 100.0 - 1e-6
     else:
         assert pa.reason
+
+
+# ---------------------------------------------------------------- second pass
+import os
+from pathlib import Path
+
+WORKSHOP = Path(os.environ.get("HANDOVER_WORKSHOP_TOOLS",
+                               Path(__file__).resolve().parents[1] / ".." / "shared" / "datasets" / "workshop-tools"))
+needs_workshop = pytest.mark.skipif(not (WORKSHOP / "hammer").is_dir(),
+                                    reason=f"Workshop Tools data set not found at {WORKSHOP} (set HANDOVER_WORKSHOP_TOOLS)")
+
+
+def test_receiver_clearance_is_the_receiver_models_geometry():
+    """The task grasp keeps its pads off the receiver's hand as the cell models it."""
+    from robot_handover.planning.task_grasp import TaskGraspConfig
+    from robot_handover.sim import receiver as rx
+    from robot_handover.sim.cell import PALM_CLEAR_OF_END_M
+
+    cfg = TaskGraspConfig()
+    assert cfg.receiver_palm_clear_of_end_m == pytest.approx(PALM_CLEAR_OF_END_M)
+    reach = rx.PALM_HALF_EXTENTS[1]
+    for curl in np.linspace(0.0, rx.CURL_CLOSED, 7):
+        kp, _ = rx.hand_chain_local(float(curl))
+        reach = max(reach, float(kp[:, 1].max()) + rx.FINGER_RADIUS)  # palm y = along the handle, thumb side
+    assert cfg.receiver_reach_along_handle_m == pytest.approx(reach, abs=5e-4)
+
+
+def test_stubby_screwdriver_grasp_leaves_room_for_the_hand(kin):
+    from robot_handover.skills.usage import skill_for
+
+    tool = get_tool("stubby_screwdriver")
+    ctx = _ctx(kin, tool, "screw")
+    u = skill_for("screw", tool)
+    grasps, why = plan_task_grasps(tool, ctx.T_world_tool, u.contact_center_tool, TABLE, ctx.ik, 0.085)
+    assert grasps, why
+    f = adjusted_frame(tool, ctx.T_world_tool)
+    from robot_handover.planning.task_grasp import TaskGraspConfig
+
+    cfg = TaskGraspConfig()
+    front = cfg.receiver_front_m(f.handle_interval_m)
+    for g in grasps:
+        assert g.info["s_m"] - cfg.pad_half_length_m >= front + cfg.receiver_gap_m - 1e-9
+        assert g.part in ("shaft", "tip")
+
+
+def test_flat_tools_are_refused_with_the_reason(kin):
+    for name in ("metal_spoon", "knife", "spatula", "wrench"):
+        tool = get_tool(name)
+        g, p = make_strategy("task").plan(_ctx(kin, tool, "push"))
+        assert not g.feasible and not p.feasible
+        assert "too flat" in g.reason or "wider than" in g.reason, (name, g.reason)
+
+
+def test_presentation_way_is_trackable_and_ranked(kin):
+    """The accepted presentation's way passes the tracking check; the library screwdriver's
+    exact screw orientation asks the wrist through its singularity and is refused."""
+    from robot_handover.planning.presentation import PresentationConfig, check_way, way_to_presentation
+
+    tool = get_tool("screwdriver")
+    ctx = _ctx(kin, tool, "screw")
+    g, p = make_strategy("task").plan(ctx)
+    assert p.feasible, p.reason
+    cfg = PresentationConfig()
+    T_l = g.T_world_tcp_grasp.copy()
+    T_l[2, 3] += cfg.lift_height_m
+    way = way_to_presentation(T_l, p.T_world_tcp_present, False, cfg)
+    ok, why, q_end = check_way(ctx.ik, p.info["q_lift"], way, kin.dq_max, cfg)
+    assert ok, why
+    assert abs(np.sin(q_end[4])) >= np.sin(cfg.wrist_singular_rad)
+    np.testing.assert_allclose(ctx.ik.fk(q_end)[:3, 3], p.T_world_tcp_present[:3, 3], atol=cfg.path_tol_m)
+
+
+def test_safe_and_auto_keep_the_hazard_away_on_the_way(kin):
+    from robot_handover.planning.presentation import PresentationConfig, way_to_presentation
+
+    tool = get_tool("stubby_screwdriver")
+    palm = np.array([0.5, 0.72, 0.92])
+    for strat in ("safe", "auto"):
+        g, p = make_strategy(strat).plan(_ctx(kin, tool, "push", palm=palm))
+        assert p.feasible, (strat, p.reason)
+        assert p.constraints.get("z_rotation_only") is True
+        T_l = g.T_world_tcp_grasp.copy()
+        T_l[2, 3] += PresentationConfig().lift_height_m
+        T_tcp_tool = np.linalg.inv(g.T_tool_tcp)
+        for T, _, leg in way_to_presentation(T_l, p.T_world_tcp_present, True, PresentationConfig()):
+            if leg == "move":
+                assert hazard_angle_deg(tool, T @ T_tcp_tool, palm) >= 90.0, strat
+
+
+def test_level_three_screw_table_vs_wall(kin):
+    """000 level III: the same screw in the table and in a wall turns the presented
+    screwdriver by ~90 deg."""
+    from robot_handover.geometry import angle_between_rotations
+    from robot_handover.sim.task_props import prop_pose
+
+    tool = get_tool("stubby_screwdriver")
+    R = {}
+    for prop in ("screw_table", "screw_wall"):
+        g, p = make_strategy("task").plan(_ctx(kin, tool, "screw", T_m=prop_pose(prop, TABLE)))
+        assert p.feasible and p.level == "III", p.reason
+        R[prop] = p.T_world_tool_present[:3, :3]
+    # the tool's axis (tool x) turns from vertical to horizontal
+    assert abs(R["screw_table"][2, 0]) > np.cos(np.deg2rad(20))
+    assert abs(R["screw_wall"][2, 0]) < np.sin(np.deg2rad(20))
+    assert np.degrees(angle_between_rotations(R["screw_table"], R["screw_wall"])) == pytest.approx(90.0, abs=35.0)
+
+
+@needs_workshop
+def test_workshop_frames_standing_and_view(kin):
+    from robot_handover.planning.task_grasp import adjusted_tool_view
+
+    hammer = get_tool("workshop:hammer")
+    view, T_tv = adjusted_tool_view(hammer)
+    # the hammer's long axis is its file frame's y; the view's x is along it, handle -> head
+    assert abs(T_tv[1, 0]) > np.cos(np.deg2rad(12))
+    ext = view.bounds_m()[1] - view.bounds_m()[0]
+    assert ext[0] == pytest.approx(max(ext), rel=1e-6) and ext[0] > 0.3
+    from robot_handover.sim.cell import SimCell
+
+    for name, ok in (("workshop:hammer", True), ("workshop:screwdriver", False)):
+        tool = get_tool(name)
+        c = SimCell(tool, seed=0)
+        ctx = PlanningContext(tool, c.truth_T_world_tool(), c.p_hand_rest.copy(), None, TABLE, kin,
+                              DampedLeastSquaresIK(kin), "knock" if "hammer" in name else "screw")
+        c.close()
+        g, p = make_strategy("typical").plan(ctx)
+        if ok:
+            assert g.feasible and g.part != "handle", g.reason
+        else:  # the cell stands the Workshop screwdriver on its handle: no top-down grasp
+            assert not g.feasible and "stands" in g.reason
+
+
+@needs_workshop
+def test_handle_inference_on_workshop_meshes():
+    import trimesh
+
+    from robot_handover.planning.handle_inference import infer_handle
+
+    for name in ("screwdriver", "hammer", "adjustable-wrench", "pliers"):
+        tool = get_tool("workshop:" + name)
+        mesh = tool.mesh()
+        inf = infer_handle(mesh)
+        g = tool.T_tool_humangrasp[:3, 3]
+        S = np.vstack([mesh.vertices, trimesh.sample.sample_surface(mesh, 20000, seed=1)[0]])
+        p_near = S[np.argmin(np.linalg.norm(S - g, axis=1))]
+        assert inf.in_handle(p_near)[0], (name, inf.handle_interval_m, inf.reason)
+        assert 0.0 < inf.confidence <= 1.0

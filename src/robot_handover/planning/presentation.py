@@ -17,6 +17,21 @@ reachable (or admissible, see ``admissible``), rotations of the candidates about
 world axes by growing angles (``deviation_step_rad`` up to ``max_deviation_rad``) are
 tried in that order; the paper is silent on this case.
 
+**Reachability of the way there** (the paper is silent; without it a candidate that is
+IK-feasible at the end may need the wrist to pass its singularity on the way, and the
+arm then lags its target). At each deviation level the IK-feasible candidates (up to
+``n_ranked``) are ranked by the joint-space distance (largest joint change, as the
+episode times a joint move) from the lift configuration, and each is accepted only if
+the episode's motion to it tracks: the path is sampled (``path_samples`` points) as the
+episode moves — a slerp/straight line from the lift pose to the presentation, or, with
+``constraints["z_rotation_only"]``, first the re-orientation in place above the grasp
+point and then a pure translation — and followed from the lift configuration with the
+control-rate IK step (``ik.step``, as the episode's tracker); the candidate is refused
+when the tracking residual exceeds ``path_tol_m`` / ``path_tol_rad``, when the wrist
+comes within ``wrist_singular_rad`` of its singularity (q5 = 0 or pi), when the joint
+speed the min-jerk timing asks for exceeds the arm's limit, or when the tool's lowest
+point dips below the table on the way.
+
 The handover position is where the receiver's hand will hold the tool: the handle
 centre goes to the configured handover location or to the point on the base→palm line
 at the safety distance (001 §V-B, :func:`robot_handover.planning.handle_first.handover_point`),
@@ -32,7 +47,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robot_handover.control.ik import DampedLeastSquaresIK
-from robot_handover.geometry import R_from_axis_angle, angle_between_rotations, make_T
+from robot_handover.geometry import R_from_axis_angle, angle_between_rotations, make_T, so3_exp, so3_log
 from robot_handover.planning.plans import GraspPlan, PresentationPlan
 from robot_handover.tools.model import ToolModel
 
@@ -50,6 +65,20 @@ class PresentationConfig:
     min_outward: smallest cosine between the TCP's approach axis (z) and the horizontal
         direction from the robot base to the TCP: a gripper pointing back at the base from
         arm's length is out of the UR5e's workspace, so such poses are skipped before IK.
+    n_ranked: IK-feasible candidates per deviation level ranked by joint distance.
+    lift_height_m: the episode's lift above the grasp before the transport [m]
+        (``EpisodeConfig.lift_height_m``).
+    path_samples: samples of each leg of the way to the presentation.
+    path_tol_m / path_tol_rad: largest tracking residual on the way [m] / [rad].
+    wrist_singular_rad: least distance of the UR wrist joint (q5) from 0 and pi [rad].
+    path_table_clearance_m: lowest tool point above the table on the way [m].
+    elbow_max_rad: largest elbow angle |q3| on the way [rad]: in the cell the UR5e's
+        forearm meets its upper arm at |q3| ~ 2.73 rad (an episode stalled there), so
+        configurations beyond 2.6 rad are refused.
+    transport_speed_m_s / transport_rot_speed_rad_s: the transport's mean speeds (the
+        default min-jerk transport: 0.35 m/s, 1.2 rad/s) that set its duration.
+    turn_rot_speed_rad_s: mean rotation speed of the episode's re-orientation in place
+        (its straight-line moves: 1 rad/s).
     """
 
     deviation_step_rad: float = float(np.deg2rad(15.0))
@@ -57,6 +86,17 @@ class PresentationConfig:
     table_clearance_m: float = 0.06
     max_ik_failures: int = 24
     min_outward: float = -0.2
+    n_ranked: int = 4
+    lift_height_m: float = 0.12
+    path_samples: int = 10
+    path_tol_m: float = 0.004
+    path_tol_rad: float = float(np.deg2rad(3.0))
+    wrist_singular_rad: float = float(np.deg2rad(10.0))
+    path_table_clearance_m: float = 0.01
+    elbow_max_rad: float = 2.6
+    transport_speed_m_s: float = 0.35
+    transport_rot_speed_rad_s: float = 1.2
+    turn_rot_speed_rad_s: float = 1.0
 
 
 def handle_centre_tool(tool: ToolModel) -> Array:
@@ -99,13 +139,84 @@ def place_tool(tool: ToolModel, R_world_tool: Array, p_world_handover: Array, ta
     return make_T(R_world_tool, p)
 
 
+def _slerp_R(R0: Array, R1: Array, a: float) -> Array:
+    """Rotation a of the way from R0 to R1 (geodesic)."""
+    return so3_exp(a * so3_log(R1 @ R0.T)) @ R0
+
+
+def way_to_presentation(T_world_tcp_lift: Array, T_world_tcp_present: Array, z_rotation_only: bool,
+                        cfg: PresentationConfig) -> list[tuple[Array, float, str]]:
+    """The TCP poses the episode passes through from the lift pose to the presentation
+    (each with the time [s] the min-jerk timing gives the step to it from the previous one
+    at its peak speed, and the leg: "turn" for the re-orientation in place, "move" for the
+    motion toward the receiver): with ``z_rotation_only`` the re-orientation in place, then
+    the translation; else one slerp/straight line."""
+    n = cfg.path_samples
+    out: list[tuple[Array, float, str]] = []
+    R0, p0 = T_world_tcp_lift[:3, :3], T_world_tcp_lift[:3, 3]
+    R1, p1 = T_world_tcp_present[:3, :3], T_world_tcp_present[:3, 3]
+    ang = angle_between_rotations(R0, R1)
+    dist = float(np.linalg.norm(p1 - p0))
+    if z_rotation_only:
+        T_turn = max(0.4, 1.875 * ang / cfg.turn_rot_speed_rad_s)
+        for i in range(1, n + 1):
+            out.append((make_T(_slerp_R(R0, R1, i / n), p0), T_turn / (1.875 * n), "turn"))
+        T_tr = max(1.0, 1.875 * dist / cfg.transport_speed_m_s)
+        for i in range(1, n + 1):
+            out.append((make_T(R1, p0 + i / n * (p1 - p0)), T_tr / (1.875 * n), "move"))
+    else:
+        T_tr = max(1.0, 1.875 * dist / cfg.transport_speed_m_s, 1.875 * ang / cfg.transport_rot_speed_rad_s)
+        for i in range(1, n + 1):
+            a = i / n
+            out.append((make_T(_slerp_R(R0, R1, a), p0 + a * (p1 - p0)), T_tr / (1.875 * n), "move"))
+    return out
+
+
+def check_way(ik: DampedLeastSquaresIK, q_lift: Array, way: list[tuple[Array, float, str]], dq_max: Array,
+              cfg: PresentationConfig, T_tcp_tool: Array | None = None, hull_tool: Array | None = None,
+              table_height_m: float | None = None,
+              admissible_tool: Callable[[Array], bool] | None = None) -> tuple[bool, str, Array]:
+    """Follow ``way`` from ``q_lift`` with the control-rate IK step (as the episode's
+    tracker does) and check it (see the module docstring); ``admissible_tool`` is tested on
+    the "move" leg (after the re-orientation). Returns (ok, reason, q_end)."""
+    q = np.asarray(q_lift, float).copy()
+    s5 = np.sin(cfg.wrist_singular_rad)
+    for k, (T, dt, leg) in enumerate(way):
+        q_prev = q.copy()
+        for _ in range(12):
+            q, pe, re = ik.step(q, T)
+        _, pe, re = ik.step(q, T)
+        if pe > cfg.path_tol_m or re > cfg.path_tol_rad:
+            return False, (f"the arm would lag its target on the way ({pe * 1000:.0f} mm, {np.degrees(re):.0f} deg at "
+                           f"sample {k + 1}/{len(way)})"), q
+        if abs(q[2]) > cfg.elbow_max_rad:
+            return False, (f"the elbow would fold to {np.degrees(q[2]):.0f} deg on the way (the forearm meets the "
+                           f"upper arm beyond {np.degrees(cfg.elbow_max_rad):.0f})"), q
+        if abs(np.sin(q[4])) < s5:
+            return False, f"the wrist passes its singularity on the way (q5 = {np.degrees(q[4]):.0f} deg)", q
+        speed = np.abs(q - q_prev) / max(dt, 1e-6)
+        if np.any(speed > dq_max):
+            j = int(np.argmax(speed / dq_max))
+            return False, f"joint {j + 1} would need {speed[j]:.1f} rad/s on the way (limit {dq_max[j]:.1f})", q
+        if T_tcp_tool is not None and hull_tool is not None and table_height_m is not None:
+            T_tool = T @ T_tcp_tool
+            low = float((hull_tool @ T_tool[:3, :3].T + T_tool[:3, 3])[:, 2].min())
+            if low < table_height_m + cfg.path_table_clearance_m:
+                return False, f"the tool would dip to {1000 * (low - table_height_m):.0f} mm above the table on the way", q
+            if leg == "move" and admissible_tool is not None and not admissible_tool(T_tool):
+                return False, "the tool would break the strategy's rule on the way", q
+    return True, "", q
+
+
 def plan_presentation(tool: ToolModel, T_world_tool_desk: Array, grasps: list[GraspPlan], R_world_use: Array,
                       p_world_handover: Array, table_height_m: float, ik: DampedLeastSquaresIK,
                       strategy: str, level: str = "", config: PresentationConfig = PresentationConfig(),
                       admissible: Callable[[Array, Array], bool] | None = None,
                       p_world_shoulder: Array | None = None, max_reach_m: float = 0.85,
                       constraints: dict | None = None, q_home: Array | None = None,
-                      p_world_base: Array | None = None) -> tuple[int, PresentationPlan]:
+                      p_world_base: Array | None = None,
+                      admissible_on_way: Callable[[Array], bool] | None = None,
+                      dq_max: Array | None = None) -> tuple[int, PresentationPlan]:
     """The presentation for the first grasp (of ``grasps``) and orientation that works.
 
     Args:
@@ -115,11 +226,20 @@ def plan_presentation(tool: ToolModel, T_world_tool_desk: Array, grasps: list[Gr
         p_world_handover: where the handle centre goes (3,) [m].
         admissible: optional test ``(T_world_tool_present, T_world_tcp_present) -> bool``
             (e.g. the hazard rule of the ``auto`` strategy).
+        constraints: what the transport keeps (``z_rotation_only``: re-orient in place, then
+            translate); it decides the way that is checked.
+        admissible_on_way: optional test ``T_world_tool -> bool`` on the way after the
+            re-orientation (the hazard rule kept during the transport, 001 §V-B).
+        dq_max: the arm's joint speed limits (6,) [rad/s] (default pi).
     Returns:
         (index of the grasp used, the plan). The plan's ``info`` holds the deviation from
-        the nearest use orientation (``deviation_deg``) and the candidate used.
+        the nearest use orientation (``deviation_deg``), the candidate used, its joint
+        distance from the lift configuration and the candidates refused on the way.
     """
     cfg = config
+    cons = dict(constraints or {})
+    z_only = bool(cons.get("z_rotation_only"))
+    dq_lim = np.full(6, np.pi) if dq_max is None else np.asarray(dq_max, float)
     p_h = np.asarray(p_world_handover, float)
     if p_world_shoulder is not None:
         reach = float(np.linalg.norm(p_h - p_world_shoulder))
@@ -133,8 +253,20 @@ def plan_presentation(tool: ToolModel, T_world_tool_desk: Array, grasps: list[Gr
     H = np.asarray(tool.mesh().convex_hull.vertices)
     c_h = handle_centre_tool(tool)
     T_tool_tcps = [np.linalg.inv(T_world_tool_desk) @ g.T_world_tcp_grasp for g in grasps]
-    fails, refused = 0, 0
-    last = ""
+    lifts: dict[int, tuple[Array, Array] | None] = {}
+
+    def lift(gi: int):
+        if gi not in lifts:
+            g = grasps[gi]
+            T_l = g.T_world_tcp_grasp.copy()
+            T_l[2, 3] += cfg.lift_height_m
+            sol = ik.solve(T_l, [q for q in (g.q_grasp,) if q is not None] or None)
+            lifts[gi] = (T_l, sol.q) if sol.ok else None
+        return lifts[gi]
+
+    fails, refused, way_refused = 0, 0, 0
+    way_reasons: list[str] = []
+    last, last_way = "", ""
     for dev, level_R in _deviation_levels(R_use, cfg):
         options = []
         for k, R in level_R:
@@ -144,34 +276,65 @@ def plan_presentation(tool: ToolModel, T_world_tool_desk: Array, grasps: list[Gr
                 turn = angle_between_rotations(g.T_world_tcp_grasp[:3, :3], T_tcp[:3, :3])
                 options.append((turn, gi, k, T_tool, T_tcp))
         options.sort(key=lambda o: o[0])
-        for turn, gi, k, T_tool, T_tcp in options:
-            if p_world_base is not None:
-                r = T_tcp[:2, 3] - p_world_base[:2]
-                if np.dot(T_tcp[:2, 2], r) < cfg.min_outward * np.linalg.norm(r):
+        # Batches of up to n_ranked IK-feasible candidates, in the order of the rotation
+        # from the grasp; within a batch the one nearest in joint space is checked first.
+        i_opt = 0
+        while i_opt < len(options) and fails < cfg.max_ik_failures:
+            ranked = []
+            while i_opt < len(options) and len(ranked) < cfg.n_ranked and fails < cfg.max_ik_failures:
+                turn, gi, k, T_tool, T_tcp = options[i_opt]
+                i_opt += 1
+                if p_world_base is not None:
+                    r = T_tcp[:2, 3] - p_world_base[:2]
+                    if np.dot(T_tcp[:2, 2], r) < cfg.min_outward * np.linalg.norm(r):
+                        continue
+                if admissible is not None and not admissible(T_tool, T_tcp):
+                    refused += 1
                     continue
-            if admissible is not None and not admissible(T_tool, T_tcp):
-                refused += 1
-                continue
-            g = grasps[gi]
-            seeds = [q for q in (g.q_grasp, q_home) if q is not None]
-            sol = ik.solve(T_tcp, seeds or None)
-            if not sol.ok:
-                fails += 1
-                last = (f"residual {sol.pos_err_m * 1000:.1f} mm, {np.degrees(sol.rot_err_rad):.1f} deg at "
-                        f"{T_tcp[:3, 3].round(3).tolist()}")
-                if fails >= cfg.max_ik_failures:
-                    break
-                continue
-            info = {"deviation_deg": float(np.degrees(dev)), "candidate": int(k), "grasp_index": int(gi),
-                    "ik_failures": fails, "refused": refused, "turn_from_grasp_deg": float(np.degrees(turn))}
-            return gi, PresentationPlan(True, "", T_world_tool_present=T_tool, T_world_tcp_present=T_tcp,
-                                        p_world_handover=p_h, q_present=sol.q, strategy=strategy, level=level,
-                                        constraints=dict(constraints or {}), info=info)
+                lf = lift(gi)
+                if lf is None:
+                    continue
+                g = grasps[gi]
+                seeds = [q for q in (lf[1], g.q_grasp, q_home) if q is not None]
+                sol = ik.solve(T_tcp, seeds or None)
+                if not sol.ok:
+                    fails += 1
+                    last = (f"residual {sol.pos_err_m * 1000:.1f} mm, {np.degrees(sol.rot_err_rad):.1f} deg at "
+                            f"{T_tcp[:3, 3].round(3).tolist()}")
+                    continue
+                jd = float(np.max(np.abs(sol.q - lf[1])))
+                ranked.append((jd, turn, gi, k, T_tool, T_tcp, sol.q))
+            ranked.sort(key=lambda o: o[0])
+            for jd, turn, gi, k, T_tool, T_tcp, q_sol in ranked:
+                T_l, q_l = lift(gi)
+                way = way_to_presentation(T_l, T_tcp, z_only, cfg)
+                T_tcp_tool = np.linalg.inv(T_tool_tcps[gi])
+                ok, why, q_end = check_way(ik, q_l, way, dq_lim, cfg, T_tcp_tool, H, table_height_m,
+                                           admissible_on_way)
+                if not ok:
+                    way_refused += 1
+                    last_way = why
+                    if len(way_reasons) < 6:
+                        way_reasons.append(f"{np.degrees(dev):.0f} deg/cand {k}/grasp {gi}: {why}")
+                    continue
+                info = {"deviation_deg": float(np.degrees(dev)), "candidate": int(k), "grasp_index": int(gi),
+                        "ik_failures": fails, "refused": refused, "refused_on_way": way_refused,
+                        "turn_from_grasp_deg": float(np.degrees(turn)), "joint_distance_rad": jd,
+                        "q_lift": q_l, "refused_on_way_reasons": way_reasons}
+                # The configuration the tracker arrives in (continuous from the lift) is the
+                # one the episode will hold; report it rather than the planning seed's branch.
+                return gi, PresentationPlan(True, "", T_world_tool_present=T_tool, T_world_tcp_present=T_tcp,
+                                            p_world_handover=p_h, q_present=q_end, strategy=strategy, level=level,
+                                            constraints=cons, info=info)
         if fails >= cfg.max_ik_failures:
             break
-    if refused and not fails:
+    if refused and not fails and not way_refused:
         why = (f"every orientation within {np.degrees(cfg.max_deviation_rad):.0f} deg of the use orientations breaks "
                f"the strategy's rule ({refused} refused)")
+    elif way_refused:
+        why = (f"no presentation within {np.degrees(cfg.max_deviation_rad):.0f} deg of the use orientation at "
+               f"{p_h.round(3).tolist()} can be reached on a trackable way ({way_refused} refused on the way; last: "
+               f"{last_way}; {fails} without IK, {refused} breaking the rule)")
     else:
         why = (f"no inverse-kinematics solution for a presentation within {np.degrees(cfg.max_deviation_rad):.0f} deg of "
                f"the use orientation at {p_h.round(3).tolist()} ({fails} tried, {refused} refused; last: {last})")

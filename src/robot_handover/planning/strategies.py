@@ -25,7 +25,7 @@ goal is defined in the manipulandum frame, with that pose given).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -38,7 +38,7 @@ from robot_handover.planning.keypoint_grasp import KeypointGraspConfig, keypoint
 from robot_handover.planning.planner import PlanningContext, handle_centre_and_axis
 from robot_handover.planning.plans import GraspPlan, PresentationPlan
 from robot_handover.planning.presentation import PresentationConfig, handle_centre_tool, plan_presentation
-from robot_handover.planning.task_grasp import TaskGraspConfig, grasp_failure, plan_task_grasps
+from robot_handover.planning.task_grasp import TaskGraspConfig, adjusted_frame, adjusted_tool_view, grasp_failure, plan_task_grasps
 from robot_handover.tools.model import ToolModel
 
 Array = NDArray[np.float64]
@@ -114,7 +114,13 @@ class TaskOrientedPlanner:
         T_world_manipulandum: the manipulandum pose used when the context has none (a
             scenario's configured prop), as a 4x4 nested tuple, or None.
         hazard_rule: apply the ``auto`` hazard rule.
-        hazard_margin_rad: margin beyond 90 deg of the hazard rule [rad].
+        hazard_margin_rad: margin beyond 90 deg of the hazard rule at the presentation [rad].
+        hazard_margin_way_rad: margin beyond 90 deg kept on the way to it, after the
+            re-orientation above the grasp point [rad] (against the resting palm).
+        below_palm_m: with the hazard rule, the handover location is lowered (as in
+            ``safe``) so that the hazardous part's centre is this far below the palm when the
+            use orientation has the handle above it [m]: the part then points away from the
+            hand without turning the tool from its use orientation.
         name: the strategy name reported in the plans.
     """
 
@@ -123,6 +129,8 @@ class TaskOrientedPlanner:
     T_world_manipulandum: tuple | None = None
     hazard_rule: bool = False
     hazard_margin_rad: float = float(np.deg2rad(10.0))
+    hazard_margin_way_rad: float = float(np.deg2rad(5.0))
+    below_palm_m: float = 0.03
     name: str = "task"
 
     def plan(self, ctx: PlanningContext) -> tuple[GraspPlan, PresentationPlan]:
@@ -146,18 +154,29 @@ class TaskOrientedPlanner:
             return g, PresentationPlan(False, f"no grasp: {why}", strategy=self.name, level=level,
                                        failure=g.failure)
         admissible = None
+        on_way = None
+        constraints: dict = {}
         rule = "task orientation"
+        p_h = ctx.handover_location()
+        palm = np.asarray(ctx.p_world_palm, float)
         if self.hazard_rule and hazard_centre_tool(ctx.tool) is not None:
             limit = 90.0 + float(np.degrees(self.hazard_margin_rad))
-            palm = np.asarray(ctx.p_world_palm, float)
+            limit_way = 90.0 + float(np.degrees(self.hazard_margin_way_rad))
             admissible = lambda T_tool, T_tcp: hazard_angle_deg(ctx.tool, T_tool, palm) >= limit  # noqa: E731
-            rule = f"task orientation with the hazardous part >= {limit:.0f} deg from the palm direction"
+            on_way = lambda T_tool: hazard_angle_deg(ctx.tool, T_tool, palm) >= limit_way  # noqa: E731
+            # 001 §V-B: the delivery orientation is taken above the grasp point and kept on the
+            # way (rotation about world z only), so the rule holds during the whole approach.
+            constraints = {"z_rotation_only": True, "straight_line": True}
+            p_h = _below_palm_handover(ctx.tool, usage.R_world_tool_candidates[0], p_h, palm, self.below_palm_m)
+            rule = (f"task orientation with the hazardous part >= {limit:.0f} deg from the palm direction at the "
+                    f"presentation and >= {limit_way:.0f} deg on the way after the turn above the grasp")
         elif self.hazard_rule:
             rule = "task orientation (no hazardous part)"
         gi, pres = plan_presentation(ctx.tool, ctx.T_world_tool, grasps, usage.R_world_tool_candidates,
-                                     ctx.handover_location(), ctx.table_height_m, ctx.ik, self.name, level,
+                                     p_h, ctx.table_height_m, ctx.ik, self.name, level,
                                      self.presentation, admissible, ctx.p_world_shoulder(), ctx.handover.max_reach_m,
-                                     q_home=ctx.kin.q_home, p_world_base=ctx.kin.p_world_base)
+                                     constraints=constraints, q_home=ctx.kin.q_home, p_world_base=ctx.kin.p_world_base,
+                                     admissible_on_way=on_way, dq_max=ctx.kin.dq_max)
         g = grasps[gi]
         info = dict(pres.info)
         info.update(task=ctx.task, goal_frame=usage.goal_frame, alignment=usage.alignment, fitness=usage.fitness,
@@ -204,6 +223,13 @@ class SafePlanner:
     Attributes:
         grasp: grasp checks. keypoint: 001 grasp parameters. presentation: search settings.
         below_palm_m: functional centre below the palm height at the presentation [m].
+        hazard_margin_way_rad: margin beyond 90 deg of the hazard angle kept on the way
+            after the re-orientation above the grasp point [rad].
+        tilts_rad: tilts of the upright delivery pose, lower end away from the receiver
+            [rad] (001 keeps the handle up; the paper's robot presents at the person's
+            height, where an upright tool points its danger straight down, away from the
+            hand; at arm's length the hand is level with the tool, so a slight lean keeps
+            the angle above 90 deg with a margin).
         T_world_manipulandum: reported for the level only (the safe pose ignores the task).
     """
 
@@ -211,6 +237,8 @@ class SafePlanner:
     keypoint: KeypointGraspConfig = KeypointGraspConfig()
     presentation: PresentationConfig = PresentationConfig(max_deviation_rad=0.0)
     below_palm_m: float = 0.03
+    hazard_margin_way_rad: float = float(np.deg2rad(5.0))
+    tilts_rad: tuple[float, ...] = (0.0, float(np.deg2rad(15.0)), float(np.deg2rad(30.0)))
     T_world_manipulandum: tuple | None = None
     name: str = "safe"
 
@@ -240,19 +268,46 @@ class SafePlanner:
         L = float(np.linalg.norm(up_tool))
         R0 = _R_axis_to(up_tool / L, np.array([0.0, 0.0, 1.0]))
         yaws = np.deg2rad(np.arange(0.0, 360.0, 15.0))
-        R_family = np.stack([R_from_axis_angle([0, 0, 1], y) @ R0 for y in yaws])
         p_h = ctx.handover_location().copy()
         palm = np.asarray(ctx.p_world_palm, float)
+        # Handle up, functional part down; tilted by ``tilts_rad`` so that the lower end
+        # leans away from the receiver (a margin for the hazard angle on the way, where the
+        # tool passes the palm's height at arm's length), upright first.
+        u = palm - p_h
+        u[2] = 0.0
+        u = u / max(np.linalg.norm(u), 1e-9)
+        axis = np.cross([0.0, 0.0, 1.0], u)
+        R_family = []
+        for tilt in self.tilts_rad:
+            R_t = R_from_axis_angle(axis, tilt) if np.linalg.norm(axis) > 1e-9 else np.eye(3)
+            if np.dot(R_t @ [0.0, 0.0, -1.0], u) > 0:
+                R_t = R_t.T
+            R_family += [R_t @ R_from_axis_angle([0, 0, 1], y) @ R0 for y in yaws]
+        R_family = np.stack(R_family)
         p_h[2] = min(p_h[2], palm[2] + L - self.below_palm_m)
         gi, pres = plan_presentation(tool, ctx.T_world_tool, grasps, R_family, p_h, ctx.table_height_m, ctx.ik,
                                      self.name, level, self.presentation, None, ctx.p_world_shoulder(),
                                      ctx.handover.max_reach_m, constraints={"z_rotation_only": True, "straight_line": True},
-                                     q_home=ctx.kin.q_home, p_world_base=ctx.kin.p_world_base)
+                                     q_home=ctx.kin.q_home, p_world_base=ctx.kin.p_world_base,
+                                     admissible_on_way=lambda T_tool: hazard_angle_deg(tool, T_tool, palm) >= 90.0
+                                     + float(np.degrees(self.hazard_margin_way_rad)), dq_max=ctx.kin.dq_max)
         info = dict(pres.info, alpha_rad=kg.alpha_rad, beta_m=kg.beta_m, grasp_fallback=why,
                     rule="handle up, functional part down, rotation about world Z only")
         if pres.feasible:
             info["hazard_angle_deg"] = hazard_angle_deg(tool, pres.T_world_tool_present, palm)
         return grasps[gi], _with_info(pres, info)
+
+
+def _below_palm_handover(tool: ToolModel, R_world_tool: Array, p_world_handover: Array, p_world_palm: Array,
+                         below_palm_m: float) -> Array:
+    """The handover location lowered so that, at orientation ``R_world_tool``, the
+    functional (hazardous) centre lies ``below_palm_m`` under the palm when the handle is
+    above it; unchanged otherwise."""
+    d = R_world_tool @ (handle_centre_tool(tool) - functional_centre_tool(tool))
+    p = np.asarray(p_world_handover, float).copy()
+    if d[2] > 0:
+        p[2] = min(p[2], float(p_world_palm[2]) + float(d[2]) - below_palm_m)
+    return p
 
 
 def _R_axis_to(a_tool: Array, a_world: Array) -> Array:
@@ -274,17 +329,28 @@ class TypicalPlanner:
 
     def plan(self, ctx: PlanningContext) -> tuple[GraspPlan, PresentationPlan]:
         level = _level_if_known(ctx, self.T_world_manipulandum)
-        g = plan_topdown_grasp(ctx.tool, ctx.T_world_tool, ctx.table_height_m, ctx.ik,
+        # grasp_topdown and handle_first read the primary axis off the tool frame's x: give
+        # them the tool in its adjusted frame (a Workshop mesh's frame is the file's).
+        try:
+            adjusted_frame(ctx.tool, ctx.T_world_tool)
+        except ValueError as e:
+            return _fail(self.name, level, str(e))
+        view, T_tv = adjusted_tool_view(ctx.tool)
+        T_vt = np.linalg.inv(T_tv)
+        T_world_view = ctx.T_world_tool @ T_tv
+        g = plan_topdown_grasp(view, T_world_view, ctx.table_height_m, ctx.ik,
                                ctx.kin.gripper_max_opening_m, self.grasp)
         if not g.feasible:
             return g, PresentationPlan(False, f"no grasp: {g.reason}", strategy=self.name, level=level, failure=g.failure)
-        c, axis = handle_centre_and_axis(ctx.tool)
-        p = plan_handle_first(ctx.handover_location(), ctx.p_world_palm, g.T_tool_tcp, c, axis, ctx.ik, g.q_grasp,
-                              ctx.p_world_shoulder(), ctx.handover.max_reach_m)
+        g = replace(g, T_tool_tcp=T_tv @ g.T_tool_tcp)
+        c, axis = handle_centre_and_axis(view)
+        p = plan_handle_first(ctx.handover_location(), ctx.p_world_palm, T_vt @ g.T_tool_tcp, c, axis, ctx.ik,
+                              g.q_grasp, ctx.p_world_shoulder(), ctx.handover.max_reach_m)
         info = dict(p.info, rule="fixed grasp location, handle horizontal toward the receiver")
+        T_tool_present = p.T_world_tool_present @ T_vt
         if p.feasible:
-            info["hazard_angle_deg"] = hazard_angle_deg(ctx.tool, p.T_world_tool_present, ctx.p_world_palm)
-        return g, PresentationPlan(p.feasible, p.reason, p.T_world_tool_present, p.T_world_tcp_present,
+            info["hazard_angle_deg"] = hazard_angle_deg(ctx.tool, T_tool_present, ctx.p_world_palm)
+        return g, PresentationPlan(p.feasible, p.reason, T_tool_present, p.T_world_tcp_present,
                                    p.p_world_handover, p.q_present, self.name, level, {}, p.failure, info)
 
 

@@ -33,7 +33,7 @@ Widths come from a width profile of the tool's surface samples along the primary
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -41,19 +41,33 @@ from numpy.typing import NDArray
 from robot_handover.control.ik import DampedLeastSquaresIK
 from robot_handover.geometry import make_T
 from robot_handover.geometry.bbox import min_volume_obb
+from robot_handover.planning.grasp_topdown import TopDownGraspConfig
 from robot_handover.planning.plans import GraspPlan
 from robot_handover.tools.model import ToolModel
 
 Array = NDArray[np.float64]
 
 
+#: The 2F-85 geometry the default top-down rule uses (``grasp_topdown``): the finger
+#: links' lowest point below the TCP once closed, the pads' length along the approach and
+#: the least height of the part's side the pads must touch. One source for both rules.
+_TOPDOWN = TopDownGraspConfig()
+
+
 @dataclass(frozen=True)
 class TaskGraspConfig:
     """Attributes:
     pregrasp_height_m: height of the pre-grasp above the grasp [m].
-    tip_clearance_m: finger-tip clearance above the table [m].
-    tcp_above_tip_m: finger tips below the TCP once closed on a thin part [m] (2F-85
-        model, as in ``grasp_topdown``).
+    tip_clearance_m: clearance of the finger links' lowest point above the table [m].
+    tcp_above_tip_m: the finger links' lowest point below the TCP once closed [m]
+        (2F-85: 13 mm, ``TopDownGraspConfig.tcp_above_tip_m``).
+    pad_length_m: the pads' extent along the approach [m] (2F-85: 37 mm, as in
+        ``grasp_topdown``).
+    min_contact_height_m: least height of the part's side between the pads [m] (4 mm, the
+        ``grasp_topdown`` rule): a thinner side "lies too flat" and the closing pads slip
+        over it (the metal spoon's neck and bowl rim in the cell).
+    side_band_m: depth from the part's outermost points across the opening that counts
+        as the side the pads touch [m] (the pads' rubber yields ~1-2 mm).
     width_margin_m: free opening required beyond the width between the pads [m].
     pad_half_length_m: half the pads' extent along the primary axis [m] (2F-85 pad box
         half size 11 mm, plus 1.5 mm of finger rim).
@@ -66,29 +80,53 @@ class TaskGraspConfig:
     max_width_change_m: largest change of the tool's width across the pads' band [m]: a
         steep outline (the tip of a spoon's bowl) is a wedge that the closing pads squeeze
         out along the axis (the pads' friction holds a flank slope up to ~0.3).
-    receiver_half_breadth_m: half the receiver's hand breadth along the handle [m] (palm
-        42 mm + finger radius 8.5 mm, ``sim.receiver`` proxy / adult anthropometry): the pads
-        stay beyond it from the handle centre, so the hand closing on the handle does not
-        meet the fingers.
+    receiver_palm_clear_of_end_m: the receiver's palm centre stays at least this far from
+        the handle's functional-side end, toward the butt [m] (the cell's receiver model,
+        ``sim.cell.PALM_CLEAR_OF_END_M`` = 45 mm; a test checks they agree).
+    receiver_reach_along_handle_m: how far the receiver's hand reaches from the palm centre
+        along the handle toward the functional end [m]: the larger of the palm's half
+        breadth (42 mm, ``sim.receiver.PALM_HALF_EXTENTS``) and the farthest finger / thumb
+        keypoint of ``sim.receiver.hand_chain`` plus the finger radius over the curl range
+        (34.0 + 8.5 mm, open hand); a test recomputes it from the model.
+    receiver_gap_m: gap kept between the receiver's hand and the pads' band [m] (the
+        2F-85 finger links are ~5 mm wider than the pads along the axis).
+    max_primary_tilt_rad: largest angle of the primary axis above the table plane [rad]:
+        a tool standing on end has no horizontal primary axis for 000's top-down grasp.
     search_step_m: step of the fallback search along the axis [m].
     profile_bin_m: bin length of the width profile [m].
     n_samples: surface samples for the profile.
     """
 
     pregrasp_height_m: float = 0.10
-    tip_clearance_m: float = 0.003
-    tcp_above_tip_m: float = 0.0095
-    width_margin_m: float = 0.012
+    tip_clearance_m: float = _TOPDOWN.tip_clearance_m
+    tcp_above_tip_m: float = _TOPDOWN.tcp_above_tip_m
+    pad_length_m: float = _TOPDOWN.pad_length_m
+    min_contact_height_m: float = _TOPDOWN.min_contact_height_m
+    side_band_m: float = 0.0015
+    width_margin_m: float = _TOPDOWN.width_margin_m
     pad_half_length_m: float = 0.0125
-    handle_clearance_m: float = 0.008
+    handle_clearance_m: float = 0.004
     body_half_depth_m: float = 0.03
     body_above_tcp_m: float = 0.045
     max_width_m: float = 0.060
     max_width_change_m: float = 0.0075
-    receiver_half_breadth_m: float = 0.0505
+    receiver_palm_clear_of_end_m: float = 0.045
+    receiver_reach_along_handle_m: float = 0.0425
+    receiver_gap_m: float = 0.005
+    max_primary_tilt_rad: float = float(np.deg2rad(35.0))
     search_step_m: float = 0.002
     profile_bin_m: float = 0.004
     n_samples: int = 6000
+
+    def receiver_front_m(self, handle_interval_m: tuple[float, float]) -> float:
+        """Axis coordinate [m] of the receiver's hand's functional-side edge when it holds a
+        handle spanning ``handle_interval_m`` (lo, hi) along the axis (hi = functional
+        side): the palm centre at the handle's middle, but at least
+        ``receiver_palm_clear_of_end_m`` short of its end (the cell's rule), plus the hand's
+        reach along the handle."""
+        h0, h1 = handle_interval_m
+        s_palm = min(0.5 * (h0 + h1), h1 - self.receiver_palm_clear_of_end_m)
+        return s_palm + self.receiver_reach_along_handle_m
 
 
 @dataclass(frozen=True, eq=False)
@@ -103,6 +141,7 @@ class AdjustedFrame:
         handle_interval_m: (lo, hi) extent of the handle along x [m], or None.
         handle_centre_m: the handle's centre along x [m] (middle of its extent), or None.
         x_range_m: (lo, hi) extent of the tool along x [m].
+        points_adj: the surface samples (N, 3) in the adjusted frame [m].
     """
 
     T_world_adj: Array
@@ -113,6 +152,23 @@ class AdjustedFrame:
     handle_interval_m: tuple[float, float] | None
     handle_centre_m: float | None
     x_range_m: tuple[float, float]
+    points_adj: Array
+
+    def side_contact_height(self, lo: float, hi: float, z_tip: float, pad_length_m: float, side_band_m: float) -> float:
+        """Height [m] over which the pads touch the part's sides in the band [lo, hi] along
+        x: on each side (+y, -y) the z range of the samples within ``side_band_m`` of the
+        outermost one, clipped to the pads' span [z_tip, z_tip + pad_length_m] (adjusted
+        frame heights); the smaller of the two sides (both pads must hold)."""
+        Q = self.points_adj
+        m = (Q[:, 0] >= lo) & (Q[:, 0] <= hi)
+        if not np.any(m):
+            return 0.0
+        q = Q[m]
+        out = []
+        for side in (q[:, 1] >= q[:, 1].max() - side_band_m, q[:, 1] <= q[:, 1].min() + side_band_m):
+            zs = q[side, 2]
+            out.append(min(float(zs.max()), z_tip + pad_length_m) - max(float(zs.min()), z_tip))
+        return max(0.0, min(out))
 
     def band_min_width(self, lo: float, hi: float) -> float:
         """Smallest width [m] over the filled bins in [lo, hi] (0 when none)."""
@@ -149,9 +205,12 @@ def adjusted_frame(tool: ToolModel, T_world_tool: Array, config: TaskGraspConfig
     Vw = V @ R.T + t
     box = min_volume_obb(Vw)
     x = box.axes[:, 0].copy()
+    tilt = float(np.arcsin(min(1.0, abs(x[2]))))
+    if tilt > config.max_primary_tilt_rad:
+        raise ValueError(f"tool {tool.name!r} stands: its primary axis (the minimum bounding box's longest edge, "
+                         f"{box.extents_m[0] * 1000:.0f} mm) is {np.degrees(tilt):.0f} deg from the table plane (at most "
+                         f"{np.degrees(config.max_primary_tilt_rad):.0f}); 000's top-down grasp needs the tool lying down")
     x[2] = 0.0
-    if np.linalg.norm(x) < 1e-6:
-        raise ValueError(f"tool {tool.name!r}: its primary axis is vertical; a top-down grasp needs the tool lying down")
     x /= np.linalg.norm(x)
     Pw = P @ R.T + t
     hmask = np.isin(idx, handle_part_indices(tool))
@@ -180,7 +239,7 @@ def adjusted_frame(tool: ToolModel, T_world_tool: Array, config: TaskGraspConfig
     if hmask.any():
         h_int = (float(Q[hmask, 0].min()), float(Q[hmask, 0].max()))
     h_c = None if h_int is None else 0.5 * (h_int[0] + h_int[1])
-    return AdjustedFrame(T_adj, 0.5 * (edges[:-1] + edges[1:]), width, top, bot, h_int, h_c, (lo, hi))
+    return AdjustedFrame(T_adj, 0.5 * (edges[:-1] + edges[1:]), width, top, bot, h_int, h_c, (lo, hi), Q)
 
 
 def project_on_primary_axis(frame: AdjustedFrame, p_world: Array) -> float:
@@ -210,16 +269,25 @@ def _check_position(tool: ToolModel, frame: AdjustedFrame, s: float, table_heigh
         if hi > h0 - cfg.handle_clearance_m and lo < h1 + cfg.handle_clearance_m:
             return GraspCheck(s, False, f"the pads at {s * 1000:+.0f} mm would touch the handle "
                                         f"[{h0 * 1000:+.0f}, {h1 * 1000:+.0f}] mm")
-        hc = frame.handle_centre_m
-        if hi > hc - cfg.receiver_half_breadth_m and lo < hc + cfg.receiver_half_breadth_m:
-            return GraspCheck(s, False, f"the pads at {s * 1000:+.0f} mm would meet the receiver's hand closing on the "
-                                        f"handle (centre {hc * 1000:+.0f} mm, half breadth "
-                                        f"{cfg.receiver_half_breadth_m * 1000:.0f} mm)")
+        front = cfg.receiver_front_m(frame.handle_interval_m)
+        if lo < front + cfg.receiver_gap_m:
+            return GraspCheck(s, False, f"the pads at {s * 1000:+.0f} mm would meet the receiver's hand on the handle "
+                                        f"(its edge at {front * 1000:+.0f} mm, gap {cfg.receiver_gap_m * 1000:.0f} mm)")
     if lo < frame.x_range_m[0] or hi > frame.x_range_m[1]:
         return GraspCheck(s, False, f"the pads at {s * 1000:+.0f} mm would overhang the tool's end")
     width, top, bottom, nfill = frame.band(lo, hi)
     if nfill == 0 or width < 1e-3:
         return GraspCheck(s, False, f"no material between the pads at {s * 1000:+.0f} mm")
+    c_z = frame.T_world_adj[2, 3]
+    # TCP height as in grasp_topdown: the section's mid height, but the finger links' lowest
+    # point at least tip_clearance_m above the table.
+    z_mid = c_z + 0.5 * (top + bottom)
+    z_tcp = max(z_mid, table_height_m + cfg.tip_clearance_m + cfg.tcp_above_tip_m)
+    contact = frame.side_contact_height(lo, hi, z_tcp - cfg.tcp_above_tip_m - c_z, cfg.pad_length_m, cfg.side_band_m)
+    if contact < cfg.min_contact_height_m:
+        return GraspCheck(s, False, f"the tool lies too flat at {s * 1000:+.0f} mm for a top-down grasp: the pads would "
+                                    f"touch {contact * 1000:.1f} mm of its sides (at least "
+                                    f"{cfg.min_contact_height_m * 1000:.0f} mm)", width, "too_flat")
     if width > cfg.max_width_m:
         return GraspCheck(s, False, f"the tool is {width * 1000:.0f} mm wide at {s * 1000:+.0f} mm, wider than the "
                                     f"{cfg.max_width_m * 1000:.0f} mm the finger-tip model allows", width)
@@ -230,8 +298,6 @@ def _check_position(tool: ToolModel, frame: AdjustedFrame, s: float, table_heigh
     if width + cfg.width_margin_m > max_opening_m:
         return GraspCheck(s, False, f"the tool is {width * 1000:.0f} mm wide at {s * 1000:+.0f} mm; the gripper opens "
                                     f"{max_opening_m * 1000:.0f} mm (margin {cfg.width_margin_m * 1000:.0f} mm)", width)
-    c_z = frame.T_world_adj[2, 3]
-    z_tcp = table_height_m + cfg.tip_clearance_m + cfg.tcp_above_tip_m
     # Collision-free approach: the gripper body passes above the tool around the grasp.
     _, top_body, _, _ = frame.band(s - cfg.body_half_depth_m, s + cfg.body_half_depth_m)
     if c_z + top_body > z_tcp + cfg.body_above_tcp_m:
@@ -279,7 +345,10 @@ def plan_task_grasps(tool: ToolModel, T_world_tool: Array, p_tool_contact: Array
     orientation signs at each). Returns (plans, reason): ``reason`` says why the list is
     empty, or what the fallback moved, else "".
     """
-    frame = adjusted_frame(tool, T_world_tool, config)
+    try:
+        frame = adjusted_frame(tool, T_world_tool, config)
+    except ValueError as e:
+        return [], str(e)
     p_world = T_world_tool[:3, :3] @ np.asarray(p_tool_contact, float) + T_world_tool[:3, 3]
     s0 = project_on_primary_axis(frame, p_world)
     lo, hi = frame.x_range_m
@@ -295,6 +364,7 @@ def plan_task_grasps(tool: ToolModel, T_world_tool: Array, p_tool_contact: Array
     first_reason = ""
     last_ik = ""
     widths = []
+    flat = []
     for off in offsets:
         s = s0 + off
         chk = _check_position(tool, frame, s, table_height_m, ik, max_opening_m, T_world_tool, config, q_seed)
@@ -305,6 +375,8 @@ def plan_task_grasps(tool: ToolModel, T_world_tool: Array, p_tool_contact: Array
                 first_reason = chk.reason
             if chk.failure == "ik_failed":
                 last_ik = chk.reason
+            if chk.failure == "too_flat":
+                flat.append(chk.reason)
             continue
         for g in chk.plans:
             info = dict(g.info, s_contact_m=s0, fallback_shift_m=off,
@@ -324,9 +396,56 @@ def plan_task_grasps(tool: ToolModel, T_world_tool: Array, p_tool_contact: Array
                     f"(narrowest {min(widths) * 1000:.0f} mm): no grasp the fingers can close on")
     if last_ik:
         return [], last_ik
+    if flat:
+        return [], (f"tool {tool.name!r} lies too flat for a top-down grasp wherever it fits the gripper off the "
+                    f"handle (the pads would touch less than {config.min_contact_height_m * 1000:.0f} mm of its "
+                    f"sides; e.g. {flat[0]})")
     return [], f"no grasp of {tool.name!r} off the handle passes the checks (at the contact centre: {first_reason})"
 
 
 def grasp_failure(reason: str) -> str:
     """Episode failure name for a grasp ``reason``."""
     return "ik_failed" if "inverse-kinematics" in reason else "grasp_infeasible"
+
+
+@functools.lru_cache(maxsize=64)
+def adjusted_tool_view(tool: ToolModel) -> tuple[ToolModel, Array]:
+    """The tool re-expressed in its adjusted frame (000 §II-D1), for rules that read the
+    primary axis off the tool frame's x (``grasp_topdown``, ``handle_first``).
+
+    The frame ``view``: x along the longest edge of the whole tool's minimum-volume
+    bounding box (:func:`min_volume_obb` of its hull), pointing from the handle toward the
+    rest of the tool; z the tool frame's z made orthogonal to x (the side that is up when
+    the tool rests z-up, as the cell places it), or the box's shortest edge when x is
+    along the tool's z; origin at the box centre. For a procedural tool (x already the
+    primary axis) this is the tool frame up to the origin; for a Workshop Tools mesh, whose
+    tool frame is the file's frame (the hammer's long axis is its y), it is not.
+
+    Returns:
+        (the view: the same parts, mass, COM, inertia and human grasp frame expressed in
+        ``view``; ``T_tool_view`` (4, 4)). A pose of the view is a pose of the tool by
+        ``T_world_tool = T_world_view T_tool_view^-1``.
+    """
+    V = np.asarray(tool.mesh().convex_hull.vertices, float)
+    box = min_volume_obb(V)
+    x = box.axes[:, 0].copy()
+    P, idx, _ = _tool_samples(tool, 2000)
+    hmask = np.isin(idx, handle_part_indices(tool))
+    if hmask.any() and (~hmask).any() and np.dot(P[~hmask].mean(axis=0) - P[hmask].mean(axis=0), x) < 0:
+        x = -x
+    z = np.array([0.0, 0.0, 1.0]) - x[2] * x
+    if np.linalg.norm(z) < 0.3:
+        z = box.axes[:, 2] - np.dot(box.axes[:, 2], x) * x
+    z /= np.linalg.norm(z)
+    T_tool_view = make_T(np.column_stack([x, np.cross(z, x), z]), box.center_m)
+    T_view_tool = np.linalg.inv(T_tool_view)
+    R = T_view_tool[:3, :3]
+    parts = []
+    for p in tool.parts:
+        m = p.mesh.copy()
+        m.apply_transform(T_view_tool)
+        parts.append(replace(p, mesh=m))
+    hg = None if tool.T_tool_humangrasp is None else T_view_tool @ np.asarray(tool.T_tool_humangrasp, float)
+    view = replace(tool, parts=tuple(parts), com_tool_m=R @ np.asarray(tool.com_tool_m, float) + T_view_tool[:3, 3],
+                   inertia_com_kgm2=R @ np.asarray(tool.inertia_com_kgm2, float) @ R.T, T_tool_humangrasp=hg)
+    return view, T_tool_view

@@ -45,6 +45,9 @@ class SceneConfig:
         tool_friction: sliding, torsional, rolling friction of the tool's geoms against the
             table (condim 4). Against the pads the pads' own friction applies (they have
             contact priority; see ``robot.description.PAD_TORSIONAL_FRICTION_M``).
+        props: static task props of 000's level III beside the receiver, by name
+            (:data:`robot_handover.sim.task_props.PROPS`: ``screw_table``, ``screw_wall``,
+            ``xylophone_0``, ``xylophone_90``).
     """
 
     table_height_m: float = 0.75

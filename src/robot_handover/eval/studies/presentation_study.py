@@ -14,13 +14,24 @@ each episode:
   to the receiver's palm over the transport phase (on the trace).
 
 The finger contacts are not part of the episode trace, so the study runs the episode
-with :class:`ContactMonitor`, the cell's monitor plus that one ground-truth column,
-installed for the duration of the run (see :func:`_contact_monitor`).
+with :class:`ContactMonitor`, the cell's monitor plus that one ground-truth column
+(``run_scenario(..., monitor_factory=ContactMonitor)``).
+
+The hazard angle is reported twice: over the transport after the re-orientation above
+the grasp point (``hazard_min_deg``: the motion toward the receiver, where 001 §V-B keeps
+the delivery pose), and over the whole transport phase including that turn
+(``hazard_min_all_deg``): the cell lays every tool with its functional end toward the
+receiver's side of the table, so before the turn the angle is small whatever the plan.
+The turn ends at the first transport tick where the commanded TCP has left the lift
+position by more than ``turn_end_m``.
+
+Level III cells put the manipulandum in the cell as a static prop
+(:mod:`robot_handover.sim.task_props`, ``SceneConfig.props``) and pass its frame to the
+planner as ``EpisodeConfig.T_world_manipulandum``.
 """
 
 from __future__ import annotations
 
-import contextlib
 import csv
 import json
 import time
@@ -34,39 +45,28 @@ from robot_handover.episode.runner import PHASES, EpisodeConfig
 from robot_handover.geometry import make_T, quat_to_R
 from robot_handover.sim.truth import SimMonitor
 
-#: (tool, task, manipulandum label, T_world_manipulandum or None) of 000 Exp. I, Workshop
-#: tools (the pairs of ``bench/bench_skills.py``) and the level III poses.
-_WALL = make_T(np.array([[0.0, 0, -1], [0, 1, 0], [1, 0, 0]]), [0.95, 0.45, 0.95]).tolist()
-_TABLE = make_T(np.eye(3), [0.80, 0.45, 0.75]).tolist()
-_XYL_0 = make_T(np.eye(3), [0.80, 0.50, 0.78]).tolist()
-_XYL_90 = make_T(np.array([[0.0, -1, 0], [1, 0, 0], [0, 0, 1]]), [0.80, 0.50, 0.78]).tolist()
-
-
 @dataclass(frozen=True)
 class Cell:
-    """One matrix cell: ``tool`` for ``task``, with the manipulandum pose when level III."""
+    """One matrix cell: ``tool`` for ``task``, with the level III prop when given
+    (a name of :data:`robot_handover.sim.task_props.PROPS`)."""
 
     tool: str
     task: str
-    manipulandum: str = ""
-    T_world_manipulandum: tuple | None = None
+    prop: str = ""
 
     @property
     def label(self) -> str:
-        return f"{self.tool}/{self.task}" + (f"@{self.manipulandum}" if self.manipulandum else "")
+        return f"{self.tool}/{self.task}" + (f"@{self.prop}" if self.prop else "")
 
 
-def _t(T) -> tuple:
-    return tuple(tuple(r) for r in T)
-
-
+#: 000 Exp. I (novel spoon: stir, push, cut; novel screwdriver = the stubby one: push,
+#: knock, screw), level III (screw in the table / in a wall, xylophone bar in two
+#: orientations) and Workshop tools for their designated tasks.
 DEFAULT_CELLS: tuple[Cell, ...] = (
     Cell("metal_spoon", "stir"), Cell("metal_spoon", "push"), Cell("metal_spoon", "cut"),
     Cell("stubby_screwdriver", "push"), Cell("stubby_screwdriver", "knock"), Cell("stubby_screwdriver", "screw"),
-    Cell("stubby_screwdriver", "screw", "screw-in-table", _t(_TABLE)),
-    Cell("stubby_screwdriver", "screw", "screw-in-wall", _t(_WALL)),
-    Cell("stubby_screwdriver", "knock", "xylophone-0", _t(_XYL_0)),
-    Cell("stubby_screwdriver", "knock", "xylophone-90", _t(_XYL_90)),
+    Cell("stubby_screwdriver", "screw", "screw_table"), Cell("stubby_screwdriver", "screw", "screw_wall"),
+    Cell("stubby_screwdriver", "knock", "xylophone_0"), Cell("stubby_screwdriver", "knock", "xylophone_90"),
     Cell("workshop:screwdriver", "screw"), Cell("workshop:hammer", "knock"),
 )
 
@@ -76,6 +76,8 @@ class PresentationStudyConfig:
     """Attributes:
     cells: the matrix cells. strategies: planner names. seeds: seeds per cell.
     seed: base seed (trial i uses seed + i). transport / release: part names.
+    turn_end_m: the re-orientation above the grasp ends when the commanded TCP has moved
+        this far from the lift position [m].
     """
 
     cells: tuple[Cell, ...] = DEFAULT_CELLS
@@ -84,6 +86,7 @@ class PresentationStudyConfig:
     seed: int = 0
     transport: str = "minjerk"
     release: str = "threshold"
+    turn_end_m: float = 0.002
 
 
 class ContactMonitor(SimMonitor):
@@ -96,30 +99,35 @@ class ContactMonitor(SimMonitor):
         return s
 
 
-@contextlib.contextmanager
-def _contact_monitor():
-    """Run episodes of :func:`run_scenario` with :class:`ContactMonitor` (restored after).
-    ``run_scenario`` builds its monitor itself; it has no parameter for another one."""
-    from robot_handover.eval import scenarios
-
-    old = scenarios.SimMonitor
-    scenarios.SimMonitor = ContactMonitor
-    try:
-        yield
-    finally:
-        scenarios.SimMonitor = old
-
-
 def scenario_for(cell: Cell, strategy: str, seed: int, cfg: PresentationStudyConfig):
     from robot_handover.eval.scenarios import ScenarioConfig
+    from robot_handover.sim.cell import CellConfig
+    from robot_handover.sim.scene import SceneConfig
 
-    opts = {} if cell.T_world_manipulandum is None else {"manipulandum": [list(r) for r in cell.T_world_manipulandum]}
+    cell_cfg = CellConfig()
+    ep = EpisodeConfig(task=cell.task)
+    if cell.prop:
+        from robot_handover.sim.task_props import prop_pose
+
+        scene = replace(cell_cfg.scene, props=(cell.prop,))
+        cell_cfg = replace(cell_cfg, scene=scene)
+        T_m = prop_pose(cell.prop, scene.table_height_m)
+        ep = replace(ep, T_world_manipulandum=tuple(tuple(float(v) for v in r) for r in T_m))
     return ScenarioConfig(name="presentation-study", tool=cell.tool, seed=seed, planner=strategy,
-                          transport=cfg.transport, release=cfg.release, episode=EpisodeConfig(task=cell.task),
-                          options=opts)
+                          transport=cfg.transport, release=cfg.release, cell=cell_cfg, episode=ep)
 
 
-def measure(result, cell: Cell, tool) -> dict:
+def manipulandum_pose(cell: Cell) -> np.ndarray | None:
+    """The cell's ``T_world_manipulandum`` (4, 4), or None."""
+    if not cell.prop:
+        return None
+    from robot_handover.sim.scene import SceneConfig
+    from robot_handover.sim.task_props import prop_pose
+
+    return prop_pose(cell.prop, SceneConfig().table_height_m)
+
+
+def measure(result, cell: Cell, tool, turn_end_m: float = 0.002) -> dict:
     """Per-episode measurements from the trace (see the module docstring)."""
     from robot_handover.planning.in_hand import in_hand_adjustment_deg
     from robot_handover.planning.strategies import hazard_angle_deg, hazard_centre_tool
@@ -137,7 +145,7 @@ def measure(result, cell: Cell, tool) -> dict:
     if "tool_quat" not in tr:
         return out
     held = np.asarray(tr.get("truth_receiver_holds", []))
-    Tm = None if cell.T_world_manipulandum is None else np.asarray(cell.T_world_manipulandum, float)
+    Tm = manipulandum_pose(cell)
     if held.size and np.any(held > 0.5):
         i = int(np.argmax(held > 0.5))
         try:
@@ -146,14 +154,19 @@ def measure(result, cell: Cell, tool) -> dict:
                                                         u.symmetry_angles_rad)
         except (KeyError, ValueError, FileNotFoundError):
             pass
-    if hazard_centre_tool(tool) is not None:
-        ph = np.asarray(tr["phase"])
-        idx = np.where(ph == PHASES.index("transport"))[0]
-        if idx.size:
-            angs = [hazard_angle_deg(tool, make_T(quat_to_R(tr["tool_quat"][k]), tr["tool_pos"][k]), tr["palm_pos"][k])
-                    for k in idx[::5]]
-            out["hazard_min_deg"] = float(np.min(angs))
-            out["hazard_start_deg"] = float(angs[0])
+    out["present_quat"] = []
+    ph = np.asarray(tr["phase"])
+    idx = np.where(ph == PHASES.index("transport"))[0]
+    if idx.size:
+        out["present_quat"] = [float(v) for v in tr["tool_quat"][idx[-1]]]
+    if hazard_centre_tool(tool) is not None and idx.size:
+        angs = np.array([hazard_angle_deg(tool, make_T(quat_to_R(tr["tool_quat"][k]), tr["tool_pos"][k]),
+                                          tr["palm_pos"][k]) for k in idx[::5]])
+        moved = np.linalg.norm(tr["tcp_target_pos"][idx[::5]] - tr["tcp_target_pos"][idx[0]], axis=1) > turn_end_m
+        after = angs[np.argmax(moved):] if np.any(moved) else angs[-1:]
+        out["hazard_min_deg"] = float(np.min(after))
+        out["hazard_min_all_deg"] = float(np.min(angs))
+        out["hazard_start_deg"] = float(angs[0])
     return out
 
 
@@ -164,26 +177,31 @@ def run_study(cfg: PresentationStudyConfig, progress: Callable[[int, int, str], 
     rows = []
     total = len(cfg.cells) * len(cfg.strategies) * cfg.seeds
     n = 0
-    with _contact_monitor():
-        for cell in cfg.cells:
-            tool = get_tool(cell.tool)
-            for strat in cfg.strategies:
-                for i in range(cfg.seeds):
-                    seed = cfg.seed + i
-                    t0 = time.perf_counter()
-                    try:
-                        res = run_scenario(scenario_for(cell, strat, seed, cfg), None, plots=False).result
-                        m = measure(res, cell, tool)
-                    except Exception as e:  # a crash is a result of the study, reported per row
-                        m = {"success": False, "failure": "crash", "detail": f"{type(e).__name__}: {e}", "level": "",
-                             "handle_covered": False, "in_hand_deg": float("nan"), "hazard_min_deg": float("nan")}
-                    m.update(cell=cell.label, tool=cell.tool, task=cell.task, strategy=strat, seed=seed,
-                             wall_s=time.perf_counter() - t0)
-                    rows.append(m)
-                    n += 1
-                    if progress:
-                        progress(n, total, f"{cell.label} {strat} seed {seed}")
+    for cell in cfg.cells:
+        tool = get_tool(cell.tool)
+        for strat in cfg.strategies:
+            for i in range(cfg.seeds):
+                seed = cfg.seed + i
+                t0 = time.perf_counter()
+                try:
+                    res = run_scenario(scenario_for(cell, strat, seed, cfg), None, plots=False,
+                                       monitor_factory=ContactMonitor).result
+                    m = measure(res, cell, tool, cfg.turn_end_m)
+                except Exception as e:  # a crash is a result of the study, reported per row
+                    m = {"success": False, "failure": "crash", "detail": f"{type(e).__name__}: {e}", "level": "",
+                         "handle_covered": False, "in_hand_deg": float("nan"), "hazard_min_deg": float("nan")}
+                m.update(cell=cell.label, tool=cell.tool, task=cell.task, strategy=strat, seed=seed,
+                         wall_s=time.perf_counter() - t0)
+                rows.append(m)
+                n += 1
+                if progress:
+                    progress(n, total, f"{cell.label} {strat} seed {seed}")
     return rows
+
+
+def _nanmin(v) -> float:
+    v = [x for x in v if np.isfinite(x)]
+    return float(np.min(v)) if v else float("nan")
 
 
 def _med(v):
@@ -206,18 +224,20 @@ def summarize(rows: list[dict]) -> list[dict]:
                     "success": f"{sum(r['success'] for r in rs)}/{len(rs)}",
                     "in_hand_median_deg": _med([r["in_hand_deg"] for r in rs]),
                     "handle_covered": sum(r["handle_covered"] for r in rs),
-                    "hazard_min_deg": float(np.nanmin([r.get("hazard_min_deg", np.nan) for r in rs]))
-                    if any(np.isfinite(r.get("hazard_min_deg", np.nan)) for r in rs) else float("nan"),
+                    "hazard_min_deg": _nanmin([r.get("hazard_min_deg", np.nan) for r in rs]),
+                    "hazard_min_all_deg": _nanmin([r.get("hazard_min_all_deg", np.nan) for r in rs]),
                     "failures": "; ".join(fails)})
     return out
 
 
 def format_table(summary: list[dict]) -> str:
-    lines = ["| cell | strategy | level | success | in-hand median [deg] | handle covered | min hazard angle [deg] | failures |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = ["| cell | strategy | level | success | in-hand median [deg] | handle covered | min hazard angle after "
+             "the turn [deg] | min hazard angle, whole transport [deg] | failures |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for s in summary:
         lines.append(f"| {s['cell']} | {s['strategy']} | {s['level']} | {s['success']} | {s['in_hand_median_deg']:.1f} | "
-                     f"{s['handle_covered']} | {s['hazard_min_deg']:.0f} | {s['failures']} |")
+                     f"{s['handle_covered']} | {s['hazard_min_deg']:.0f} | {s['hazard_min_all_deg']:.0f} | "
+                     f"{s['failures']} |")
     return "\n".join(lines)
 
 
@@ -229,8 +249,23 @@ def overall(rows: list[dict]) -> dict:
         out[strat] = {"in_hand_median_deg": _med([r["in_hand_deg"] for r in rs]),
                       "success": f"{sum(r['success'] for r in rs)}/{len(rs)}",
                       "handle_covered": int(sum(r["handle_covered"] for r in rs)),
-                      "hazard_min_deg": float(np.nanmin([r.get("hazard_min_deg", np.nan) for r in rs]))
-                      if any(np.isfinite(r.get("hazard_min_deg", np.nan)) for r in rs) else float("nan")}
+                      "hazard_min_deg": _nanmin([r.get("hazard_min_deg", np.nan) for r in rs]),
+                      "hazard_min_all_deg": _nanmin([r.get("hazard_min_all_deg", np.nan) for r in rs])}
+    if "task" in out and "typical" in out:
+        a, b = out["task"]["in_hand_median_deg"], out["typical"]["in_hand_median_deg"]
+        out["typical_over_task"] = float(b / a) if np.isfinite(a) and a > 0 else (float("inf") if np.isfinite(b) else float("nan"))
+    # Level III: the presented orientation with the screw in the table vs in the wall.
+    for strat in sorted({r["strategy"] for r in rows}):
+        qt = [r["present_quat"] for r in rows if r["strategy"] == strat and r["cell"].endswith("@screw_table")
+              and r["success"] and r.get("present_quat")]
+        qw = [r["present_quat"] for r in rows if r["strategy"] == strat and r["cell"].endswith("@screw_wall")
+              and r["success"] and r.get("present_quat")]
+        if qt and qw:
+            from robot_handover.geometry import angle_between_rotations
+
+            angs = [np.degrees(angle_between_rotations(quat_to_R(np.asarray(a)), quat_to_R(np.asarray(b))))
+                    for a, b in zip(qt, qw)]
+            out[strat]["table_vs_wall_deg"] = float(np.median(angs))
     return out
 
 
