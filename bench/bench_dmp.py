@@ -55,7 +55,7 @@ def main() -> int:
     from robot_handover.control.ik import DampedLeastSquaresIK
     from robot_handover.eval.studies.transport_study import kinematic_model
     from robot_handover.geometry import R_from_axis_angle, make_T
-    from robot_handover.robot.interface import HandObservation
+    from robot_handover.signals import HandObservation
 
     dt = 0.002
     cfg = paper_setting("R2")

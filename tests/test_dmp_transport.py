@@ -12,7 +12,7 @@ from hypothesis import given, settings, strategies as st
 from robot_handover.control.dmp_forcing import learn_min_jerk_forcing
 from robot_handover.control.dmp_transport import DMPTransport, DMPTransportConfig
 from robot_handover.geometry import R_from_axis_angle, make_T
-from robot_handover.robot.interface import HandObservation
+from robot_handover.signals import HandObservation
 from robot_handover.sim.behaviours_perturbed import ReceiverSense, Withdrawal
 
 DT = 0.002

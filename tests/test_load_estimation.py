@@ -18,7 +18,7 @@ from robot_handover.control.load_estimation import (
     calibrate_joint_error_gain,
 )
 from robot_handover.control.parts import ReleaseInputs
-from robot_handover.robot.interface import GripperState, JointState, Wrench
+from robot_handover.signals import GripperState, JointState, Wrench
 
 W = 4.0
 

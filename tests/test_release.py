@@ -21,7 +21,7 @@ from robot_handover.control.release_baselines import (
     TimerRelease,
 )
 from robot_handover.control.parts import ReleaseInputs
-from robot_handover.robot.interface import GripperState, JointState, Wrench
+from robot_handover.signals import GripperState, JointState, Wrench
 
 MASS = 0.408  # 003's 4 N bottle
 GRIPPER_WEIGHT = 8.0  # N, what the gripper alone hangs on the sensor

@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robot_handover.geometry import so3_log
-from robot_handover.robot.interface import KinematicModel
+from robot_handover.signals import KinematicModel
 
 Array = NDArray[np.float64]
 

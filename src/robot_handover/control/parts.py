@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robot_handover.geometry import min_jerk, quat_slerp, quat_to_R, R_to_quat
-from robot_handover.robot.interface import GripperState, HandObservation, JointState, Wrench
+from robot_handover.signals import GripperState, HandObservation, JointState, Wrench
 
 Array = NDArray[np.float64]
 

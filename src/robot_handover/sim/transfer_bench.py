@@ -51,7 +51,7 @@ from robot_handover.control.grip_actuation import CompliantGraspProcedure, Compl
 from robot_handover.control.load_estimation import G, calibrate_joint_error_gain
 from robot_handover.control.release import ReleaseCommand, ReleaseInputs
 from robot_handover.geometry.transforms import min_jerk, so3_log
-from robot_handover.robot.interface import GripperState, JointState, Wrench
+from robot_handover.signals import GripperState, JointState, Wrench
 
 Array = NDArray[np.float64]
 

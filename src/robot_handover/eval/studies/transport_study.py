@@ -51,7 +51,7 @@ from robot_handover.control.coupling import paper_setting
 from robot_handover.control.dmp_forcing import learn_min_jerk_forcing
 from robot_handover.control.dmp_transport import DMPTransport, DMPTransportConfig
 from robot_handover.geometry import make_T, R_from_axis_angle
-from robot_handover.robot.interface import HandObservation
+from robot_handover.signals import HandObservation
 from robot_handover.sim.behaviours_perturbed import SCENARIOS, ParticipantTraits, ReceiverSense, make_behaviour
 
 Array = NDArray[np.float64]
@@ -166,7 +166,7 @@ class IKFollower:
 def kinematic_model():
     """The UR5e + 2F-85 kinematic model with its base at the world origin (built once)."""
     from robot_handover.robot.description import ARM_JOINTS, DQ_MAX, GRIPPER_MAX_OPENING_M, Q_HOME, build_robot_spec, tcp_site_name
-    from robot_handover.robot.interface import KinematicModel
+    from robot_handover.signals import KinematicModel
 
     model = build_robot_spec().compile()
     ids = [model.joint(j).id for j in ARM_JOINTS]
