@@ -7,7 +7,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from robot_handover.control.ik import DampedLeastSquaresIK
+from robot_handover.kinematics.ik import DampedLeastSquaresIK
 from robot_handover.geometry import R_from_axis_angle, angle_between_rotations, make_T
 from robot_handover.robot import description as rd
 from robot_handover.sim import receiver as rx

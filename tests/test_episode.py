@@ -93,7 +93,7 @@ def test_tool_wider_than_the_gripper_is_infeasible(tmp_path) -> None:
     import trimesh
 
     from robot_handover.tools.model import ToolModel, ToolPart
-    from robot_handover.control.ik import DampedLeastSquaresIK
+    from robot_handover.kinematics.ik import DampedLeastSquaresIK
     from robot_handover.planning.grasp_topdown import plan_topdown_grasp
     from robot_handover.sim.cell import SimCell
 

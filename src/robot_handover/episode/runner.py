@@ -14,7 +14,7 @@ from dataclasses import asdict, dataclass, field, is_dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from robot_handover.control.ik import DampedLeastSquaresIK
+from robot_handover.kinematics.ik import DampedLeastSquaresIK
 from robot_handover.control.parts import ReleaseInputs, ReleasePolicy, TransportController
 from robot_handover.episode.failures import EpisodeFailure
 from robot_handover.perception.locator import ToolLocator

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robot_handover.control.ik import DampedLeastSquaresIK
+from robot_handover.kinematics.ik import DampedLeastSquaresIK
 from robot_handover.geometry import make_T
 from robot_handover.planning.plans import GraspPlan
 from robot_handover.tools.model import ToolModel

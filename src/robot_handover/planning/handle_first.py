@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from robot_handover.control.ik import DampedLeastSquaresIK
+from robot_handover.kinematics.ik import DampedLeastSquaresIK
 from robot_handover.geometry import make_T
 from robot_handover.planning.plans import PresentationPlan
 

@@ -15,7 +15,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from robot_handover.control.ik import DampedLeastSquaresIK
+from robot_handover.kinematics.ik import DampedLeastSquaresIK
 from robot_handover.planning.grasp_topdown import TopDownGraspConfig, plan_topdown_grasp
 from robot_handover.planning.handle_first import HandoverPointConfig, handover_point, plan_handle_first
 from robot_handover.planning.plans import GraspPlan, PresentationPlan

@@ -1,0 +1,68 @@
+"""The layer rule of the architecture: a lower layer never imports a higher one, and
+nothing below ``sim`` imports ``sim``. Checked on the source, statically."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+SRC = Path(__file__).resolve().parents[1] / "src" / "robot_handover"
+#: Layer of each top-level module or package; ``signals`` (plain sensor value types) is
+#: the bottom, ``kinematics`` sits on geometry.
+LAYERS = {
+    "signals": 0, "geometry": 1, "kinematics": 1.5, "tools": 2, "perception": 3, "skills": 4, "planning": 5,
+    "control": 6, "robot": 7, "sim": 8, "episode": 9, "eval": 10, "cli": 11,
+}
+#: Deliberate exceptions, each with its reason.
+ALLOWED: dict[tuple[str, str], str] = {
+    # The control seam's thin alias of the solver that lives in kinematics (same layer
+    # direction: control imports kinematics).
+}
+
+
+def _imports(path: Path) -> list[str]:
+    tree = ast.parse(path.read_text(), filename=str(path))
+    out = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("robot_handover."):
+            out.append(node.module)
+        elif isinstance(node, ast.Import):
+            out.extend(a.name for a in node.names if a.name.startswith("robot_handover."))
+    return out
+
+
+def _layer_of(module: str) -> tuple[str, float] | None:
+    parts = module.split(".")
+    if len(parts) < 2 or parts[1] not in LAYERS:
+        return None
+    return parts[1], LAYERS[parts[1]]
+
+
+def _violations() -> list[str]:
+    bad = []
+    for path in sorted(SRC.rglob("*.py")):
+        rel = path.relative_to(SRC)
+        own = rel.parts[0].removesuffix(".py")
+        if own not in LAYERS:
+            continue
+        for mod in _imports(path):
+            target = _layer_of(mod)
+            if target is None:
+                continue
+            name, layer = target
+            if layer > LAYERS[own] and (own, name) not in ALLOWED:
+                bad.append(f"{rel} ({own}, layer {LAYERS[own]}) imports {mod} (layer {layer})")
+    return bad
+
+
+def test_no_lower_layer_imports_a_higher_one() -> None:
+    bad = _violations()
+    assert not bad, "layer rule broken:\n" + "\n".join(bad)
+
+
+@pytest.mark.parametrize("module", ["robot_handover.episode.runner", "robot_handover.planning.planner"])
+def test_the_episode_and_planning_do_not_import_the_simulator(module: str) -> None:
+    path = SRC.joinpath(*module.split(".")[1:]).with_suffix(".py")
+    assert not [m for m in _imports(path) if m.startswith("robot_handover.sim")]
