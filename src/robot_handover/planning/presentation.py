@@ -46,7 +46,7 @@ from typing import Callable
 import numpy as np
 from numpy.typing import NDArray
 
-from robot_handover.control.ik import DampedLeastSquaresIK
+from robot_handover.kinematics.ik import DampedLeastSquaresIK
 from robot_handover.geometry import R_from_axis_angle, angle_between_rotations, make_T, so3_exp, so3_log
 from robot_handover.planning.plans import GraspPlan, PresentationPlan
 from robot_handover.tools.model import ToolModel
@@ -70,11 +70,20 @@ class PresentationConfig:
         (``EpisodeConfig.lift_height_m``).
     path_samples: samples of each leg of the way to the presentation.
     path_tol_m / path_tol_rad: largest tracking residual on the way [m] / [rad].
-    wrist_singular_rad: least distance of the UR wrist joint (q5) from 0 and pi [rad].
+    wrist_singular_rad: least distance of the UR wrist joint (q5) from 0 and pi [rad]; near it
+        the damped IK still tracks unless the target asks for the singular direction, which
+        the tracking residual and the joint-speed test catch, so only a small band is refused.
     path_table_clearance_m: lowest tool point above the table on the way [m].
     elbow_max_rad: largest elbow angle |q3| on the way [rad]: in the cell the UR5e's
         forearm meets its upper arm at |q3| ~ 2.73 rad (an episode stalled there), so
-        configurations beyond 2.6 rad are refused.
+        configurations beyond 2.68 rad are refused.
+    arm_radius_m: radius of the capsules (shoulder to wrist 2) standing in for the UR5e's
+        links when the held tool is checked against the arm on the way [m] (UR5e link
+        tubes ~ 90-120 mm across, plus a margin).
+    hand_clear_wrist_m / hand_clear_gripper_m: least distance from the receiver's palm
+        target at the presentation to the wrist links' and the gripper bodies' origins [m]
+        (the hand's reach across the handle ~50 mm + finger radius, plus the links' own
+        radius ~ 45 mm / the fingers' ~15 mm).
     transport_speed_m_s / transport_rot_speed_rad_s: the transport's mean speeds (the
         default min-jerk transport: 0.35 m/s, 1.2 rad/s) that set its duration.
     turn_rot_speed_rad_s: mean rotation speed of the episode's re-orientation in place
@@ -91,9 +100,12 @@ class PresentationConfig:
     path_samples: int = 10
     path_tol_m: float = 0.004
     path_tol_rad: float = float(np.deg2rad(3.0))
-    wrist_singular_rad: float = float(np.deg2rad(10.0))
+    wrist_singular_rad: float = float(np.deg2rad(4.0))
     path_table_clearance_m: float = 0.01
-    elbow_max_rad: float = 2.6
+    elbow_max_rad: float = 2.68
+    arm_radius_m: float = 0.06
+    hand_clear_wrist_m: float = 0.11
+    hand_clear_gripper_m: float = 0.07
     transport_speed_m_s: float = 0.35
     transport_rot_speed_rad_s: float = 1.2
     turn_rot_speed_rad_s: float = 1.0
@@ -203,9 +215,57 @@ def check_way(ik: DampedLeastSquaresIK, q_lift: Array, way: list[tuple[Array, fl
             low = float((hull_tool @ T_tool[:3, :3].T + T_tool[:3, 3])[:, 2].min())
             if low < table_height_m + cfg.path_table_clearance_m:
                 return False, f"the tool would dip to {1000 * (low - table_height_m):.0f} mm above the table on the way", q
+            if tool_meets_arm(ik, q, hull_tool @ T_tool[:3, :3].T + T_tool[:3, 3], cfg.arm_radius_m):
+                return False, f"the tool would meet the arm's links on the way (sample {k + 1}/{len(way)})", q
             if leg == "move" and admissible_tool is not None and not admissible_tool(T_tool):
                 return False, "the tool would break the strategy's rule on the way", q
     return True, "", q
+
+
+
+#: Arm bodies whose origins chain the links the held tool must not meet (the wrist 3 and
+#: the gripper hold the tool and are left out).
+_ARM_CHAIN = ("shoulder_link", "upper_arm_link", "forearm_link", "wrist_1_link", "wrist_2_link")
+_WRIST = ("wrist_1_link", "wrist_2_link", "wrist_3_link")
+_GRIPPER = ("gripper/base", "gripper/right_follower", "gripper/left_follower", "gripper/right_pad", "gripper/left_pad")
+
+
+def body_points(ik: DampedLeastSquaresIK, q: Array, names: tuple[str, ...]) -> Array:
+    """World positions (K, 3) [m] of the named bodies' origins at ``q`` (missing names skipped)."""
+    ik.fk(q)
+    ids = [i for i in (mujoco_body_id(ik, n) for n in names) if i >= 0]
+    P = ik.data.xpos[ids]
+    T = ik.kin.T_world_model
+    return P @ T[:3, :3].T + T[:3, 3]
+
+
+def mujoco_body_id(ik: DampedLeastSquaresIK, name: str) -> int:
+    import mujoco
+
+    return int(mujoco.mj_name2id(ik.model, mujoco.mjtObj.mjOBJ_BODY, name))
+
+
+def _seg_dist(P: Array, a: Array, b: Array) -> Array:
+    """Distances (N,) of points P (N, 3) to the segment a-b."""
+    ab = b - a
+    t = np.clip(((P - a) @ ab) / max(float(ab @ ab), 1e-12), 0.0, 1.0)
+    return np.linalg.norm(P - (a + t[:, None] * ab), axis=1)
+
+
+def tool_meets_arm(ik: DampedLeastSquaresIK, q: Array, hull_world: Array, radius_m: float) -> bool:
+    """Whether any tool hull point (N, 3) lies within ``radius_m`` of the arm's link chain."""
+    C = body_points(ik, q, _ARM_CHAIN)
+    return any(float(_seg_dist(hull_world, C[i], C[i + 1]).min()) < radius_m for i in range(len(C) - 1))
+
+
+def palm_target(T_world_tool: Array, c_tool_handle: Array, p_world_palm: Array, offset_m: float = 0.03) -> Array:
+    """Where the receiver's palm will be on the presented handle (3,) [m]: the handle
+    centre moved ``offset_m`` toward the palm across the handle (the palm closes on its
+    side facing the receiver)."""
+    c = T_world_tool[:3, :3] @ c_tool_handle + T_world_tool[:3, 3]
+    v = np.asarray(p_world_palm, float) - c
+    n = float(np.linalg.norm(v))
+    return c if n < 1e-9 else c + offset_m * v / n
 
 
 def plan_presentation(tool: ToolModel, T_world_tool_desk: Array, grasps: list[GraspPlan], R_world_use: Array,
@@ -216,7 +276,7 @@ def plan_presentation(tool: ToolModel, T_world_tool_desk: Array, grasps: list[Gr
                       constraints: dict | None = None, q_home: Array | None = None,
                       p_world_base: Array | None = None,
                       admissible_on_way: Callable[[Array], bool] | None = None,
-                      dq_max: Array | None = None) -> tuple[int, PresentationPlan]:
+                      dq_max: Array | None = None, p_world_palm: Array | None = None) -> tuple[int, PresentationPlan]:
     """The presentation for the first grasp (of ``grasps``) and orientation that works.
 
     Args:
@@ -231,6 +291,9 @@ def plan_presentation(tool: ToolModel, T_world_tool_desk: Array, grasps: list[Gr
         admissible_on_way: optional test ``T_world_tool -> bool`` on the way after the
             re-orientation (the hazard rule kept during the transport, 001 §V-B).
         dq_max: the arm's joint speed limits (6,) [rad/s] (default pi).
+        p_world_palm: the receiver's palm (3,) [m]; when given, presentations whose wrist
+            or gripper bodies come within ``hand_clear_*`` of the palm's target on the
+            handle are refused (the hand closing on the handle would touch the robot).
     Returns:
         (index of the grasp used, the plan). The plan's ``info`` holds the deviation from
         the nearest use orientation (``deviation_deg``), the candidate used, its joint
@@ -302,6 +365,22 @@ def plan_presentation(tool: ToolModel, T_world_tool_desk: Array, grasps: list[Gr
                     last = (f"residual {sol.pos_err_m * 1000:.1f} mm, {np.degrees(sol.rot_err_rad):.1f} deg at "
                             f"{T_tcp[:3, 3].round(3).tolist()}")
                     continue
+                if abs(sol.q[2]) > cfg.elbow_max_rad or abs(np.sin(sol.q[4])) < np.sin(cfg.wrist_singular_rad):
+                    way_refused += 1
+                    last_way = (f"the presentation's configuration is at the elbow's fold or the wrist's singularity "
+                                f"(q3 {np.degrees(sol.q[2]):.0f}, q5 {np.degrees(sol.q[4]):.0f} deg)")
+                    continue
+                if p_world_palm is not None:
+                    pt = palm_target(T_tool, c_h, p_world_palm)
+                    dw = np.linalg.norm(body_points(ik, sol.q, _WRIST) - pt, axis=1).min()
+                    dg = np.linalg.norm(body_points(ik, sol.q, _GRIPPER) - pt, axis=1).min()
+                    if dw < cfg.hand_clear_wrist_m or dg < cfg.hand_clear_gripper_m:
+                        way_refused += 1
+                        last_way = (f"the receiver's hand would touch the robot (wrist {dw * 1000:.0f} mm, gripper "
+                                    f"{dg * 1000:.0f} mm from the palm)")
+                        if len(way_reasons) < 6:
+                            way_reasons.append(f"{np.degrees(dev):.0f} deg/cand {k}/grasp {gi}: {last_way}")
+                        continue
                 jd = float(np.max(np.abs(sol.q - lf[1])))
                 ranked.append((jd, turn, gi, k, T_tool, T_tcp, sol.q))
             ranked.sort(key=lambda o: o[0])

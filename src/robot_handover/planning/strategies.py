@@ -176,7 +176,7 @@ class TaskOrientedPlanner:
                                      p_h, ctx.table_height_m, ctx.ik, self.name, level,
                                      self.presentation, admissible, ctx.p_world_shoulder(), ctx.handover.max_reach_m,
                                      constraints=constraints, q_home=ctx.kin.q_home, p_world_base=ctx.kin.p_world_base,
-                                     admissible_on_way=on_way, dq_max=ctx.kin.dq_max)
+                                     admissible_on_way=on_way, dq_max=ctx.kin.dq_max, p_world_palm=ctx.p_world_palm)
         g = grasps[gi]
         info = dict(pres.info)
         info.update(task=ctx.task, goal_frame=usage.goal_frame, alignment=usage.alignment, fitness=usage.fitness,
@@ -196,6 +196,8 @@ def _with_info(pres: PresentationPlan, info: dict) -> PresentationPlan:
 
 
 def _level_if_known(ctx: PlanningContext, T_m) -> str:
+    if ctx.T_world_manipulandum is not None:
+        T_m = ctx.T_world_manipulandum
     if ctx.task is None:
         return ""
     try:
@@ -290,7 +292,7 @@ class SafePlanner:
                                      ctx.handover.max_reach_m, constraints={"z_rotation_only": True, "straight_line": True},
                                      q_home=ctx.kin.q_home, p_world_base=ctx.kin.p_world_base,
                                      admissible_on_way=lambda T_tool: hazard_angle_deg(tool, T_tool, palm) >= 90.0
-                                     + float(np.degrees(self.hazard_margin_way_rad)), dq_max=ctx.kin.dq_max)
+                                     + float(np.degrees(self.hazard_margin_way_rad)), dq_max=ctx.kin.dq_max, p_world_palm=ctx.p_world_palm)
         info = dict(pres.info, alpha_rad=kg.alpha_rad, beta_m=kg.beta_m, grasp_fallback=why,
                     rule="handle up, functional part down, rotation about world Z only")
         if pres.feasible:
