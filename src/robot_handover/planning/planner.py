@@ -78,16 +78,42 @@ def handle_centre_and_axis(tool: ToolModel) -> tuple[Array, Array]:
 
 @dataclass(frozen=True)
 class HandleFirstPlanner:
-    """Top-down grasp away from the handle; the tool offered horizontal, handle first."""
+    """Top-down grasp away from the handle; the tool offered horizontal, handle first.
+
+    The rules read the primary axis off the tool frame's x, so they plan on the tool's
+    adjusted-frame view (000 §II-D1: x along the longest edge of the minimum bounding
+    box); the plans are converted back to the tool's own frame, which for a Workshop
+    Tools mesh is the file's frame.
+    """
 
     grasp: TopDownGraspConfig = TopDownGraspConfig()
 
     def plan(self, ctx: PlanningContext) -> tuple[GraspPlan, PresentationPlan]:
-        g = plan_topdown_grasp(ctx.tool, ctx.T_world_tool, ctx.table_height_m, ctx.ik,
-                               ctx.kin.gripper_max_opening_m, self.grasp)
+        from dataclasses import replace
+
+        view, T_tool_view = _view(ctx.tool)
+        T_world_view = ctx.T_world_tool @ T_tool_view
+        g = plan_topdown_grasp(view, T_world_view, ctx.table_height_m, ctx.ik, ctx.kin.gripper_max_opening_m, self.grasp)
         if not g.feasible:
             return g, PresentationPlan(False, "no grasp", strategy="handle_first")
-        c, axis = handle_centre_and_axis(ctx.tool)
+        c, axis = handle_centre_and_axis(view)
         pres = plan_handle_first(ctx.handover_location(), ctx.p_world_palm, g.T_tool_tcp, c, axis, ctx.ik, g.q_grasp,
                                  ctx.p_world_shoulder(), ctx.handover.max_reach_m)
+        g = replace(g, T_tool_tcp=T_tool_view @ g.T_tool_tcp)
+        pres = replace(pres, T_world_tool_present=pres.T_world_tool_present @ np.linalg.inv(T_tool_view))
         return g, pres
+
+
+_VIEWS: dict[int, tuple[ToolModel, ToolModel, Array]] = {}
+
+
+def _view(tool: ToolModel) -> tuple[ToolModel, Array]:
+    """The adjusted-frame view of ``tool`` and ``T_tool_view`` (cached per tool object)."""
+    hit = _VIEWS.get(id(tool))
+    if hit is not None and hit[0] is tool:
+        return hit[1], hit[2]
+    from robot_handover.planning.task_grasp import adjusted_tool_view
+
+    view, T = adjusted_tool_view(tool)
+    _VIEWS[id(tool)] = (tool, view, T)
+    return view, T
