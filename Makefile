@@ -41,7 +41,12 @@ test: $(STAMP)
 	$(PY) -m pytest -q
 
 bench: $(STAMP)
-	$(VENV)/bin/handover bench
+	mkdir -p bench/results
+	$(PY) bench/bench_dmp.py --out bench/results/bench_dmp.json
+	$(PY) bench/bench_planning.py --repeats 5
+	$(PY) bench/bench_perception.py --out bench/results/bench_perception.json
+	$(PY) bench/bench_skills.py --repeats 3 --out bench/results/bench_skills.json
+	$(VENV)/bin/handover batch --seeds 0-19 --out bench/results/demo-batch
 
 clean:
 	rm -rf $(VENV) $(SYSSTAMP) runs
