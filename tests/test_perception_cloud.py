@@ -91,7 +91,7 @@ def test_depth_model_is_seeded_and_drops_edges_and_grazing_pixels() -> None:
 
 def test_rendered_table_is_at_its_height_in_metres() -> None:
     from robot_handover.sim.perception_scenes import PerceptionScene
-    from tests_perception_tools import box_tool
+    from perception_helpers import box_tool
 
     with PerceptionScene(box_tool()) as scene:
         scene.set_tool_pose(None)

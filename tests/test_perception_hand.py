@@ -107,7 +107,7 @@ def test_mediapipe_backend_runs_offline_on_a_rendered_frame() -> None:
 
     os.environ.setdefault("MUJOCO_GL", "egl")
     from robot_handover.sim.perception_scenes import PerceptionScene
-    from tests_perception_tools import box_tool
+    from perception_helpers import box_tool
 
     with PerceptionScene(box_tool()) as scene:
         scene.set_tool_pose(None)

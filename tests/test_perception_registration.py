@@ -28,7 +28,7 @@ from robot_handover.perception.symmetry import pose_error, tool_symmetries  # no
 from robot_handover.signals import RGBDFrame  # noqa: E402
 from robot_handover.sim.perception_scenes import PerceptionScene  # noqa: E402
 from robot_handover.tools.registry import get_tool  # noqa: E402
-from tests_perception_tools import box_tool, two_boxes_touching  # noqa: E402
+from perception_helpers import box_tool, two_boxes_touching  # noqa: E402
 
 
 def _scenes(tool, n: int, seed: int):

@@ -11,9 +11,36 @@ axes and the order of the two minor axes are not observable from a partial view,
 eight alternatives are tried (the primary axis flipped or not × rotations by 0,
 90, 180, 270° about it). Each is first shifted by a few translation-only
 nearest-neighbour steps (the visible side's centroid is off the model's) and
-ranked by its inlier fraction; the best ``coarse_candidates`` are refined by a
-short coarse ICP, and the best of those by fitness, less the free-space
-violation, by a fine ICP.
+ranked by its inlier fraction (the cheap prescore); at most ``coarse_candidates``
+of the best are refined by a short coarse ICP — only one when the best prescore
+leads the next by ``prescore_margin`` — and the best of those by the pose cost
+(below) by a fine ICP.
+
+Near-symmetric tools (a spoon upside down, an adjustable wrench flipped over, a
+tape measure turned by a quarter): the flipped pose fits the visible surface
+almost as well, and whichever the coarse stage reached first used to win. So the
+model's *near symmetries* — rotations about its bounding-box centre that move its
+surface by more than the symmetry tolerance but less than ``near_symmetry_max_m``
+(:func:`robot_handover.perception.symmetry.near_symmetries`) — are each applied to
+the refined pose, refined by the fine ICP as well, and all are compared by the
+**pose cost** (lower is better)::
+
+    cost = mean(min(d, τ)) / τ            truncated point-to-plane residual, τ = inlier distance
+         + free-space violation            (model points where the camera saw empty space)
+         + max(0, penetration − p_max) / p_max   (model below the table top)
+         + w_c · (colour ratio + chroma)   (only for models with ≥ 2 part colours)
+
+The *colour ratio* uses what the flip does change: which observed point lands on
+which part. Every part has a colour (``ToolModel.rgba``); the observed points are
+grouped by the colour of the model part they fall on, and the ratio is the
+within-group sum of squared RGB deviations over the total one (0: the groups
+explain all colour differences, 1: they explain none — also when every point
+lands on one colour group). It needs no model of the
+lighting: shading spreads each group's colours equally for every hypothesis, while
+a wrong assignment mixes the yellow tape with the grey case. *Chroma* adds the
+mean chromaticity difference between each observed point and its part's colour
+(truncated at ``chroma_scale`` and divided by it): the ratio alone cannot tell
+which group is the yellow one.
 
 Quality gates (the pose is reported, but ``ok`` is False, when any fails):
 
@@ -24,9 +51,10 @@ Quality gates (the pose is reported, but ``ok`` is False, when any fails):
   camera saw empty table is wrong, however well the observed points fit);
 * support — when the table plane is known, how deep the model would reach below the
   table top (a flipped pose of a nearly symmetric tool often fits the visible side but
-  pushes the other side into the table).
-
-The free-space and support terms also rank the hypotheses.
+  pushes the other side into the table);
+* ambiguity — the chosen pose's cost must beat every distinct near-symmetric
+  alternative by ``min_flip_margin``; when the view cannot tell them apart the pose is
+  reported as ambiguous rather than a coin toss passed on.
 """
 
 from __future__ import annotations
@@ -45,6 +73,7 @@ from robot_handover.geometry.transforms import R_from_axis_angle, T_inv, make_T
 from robot_handover.perception.cloud import CloudConfig, project
 from robot_handover.perception.results import (
     REASON_NO_OBJECT,
+    REASON_POSE_AMBIGUOUS,
     REASON_POSE_UNRELIABLE,
     REASON_TOUCHING,
     ObjectCandidate,
@@ -57,6 +86,7 @@ from robot_handover.perception.segmentation import (
     principal_axes,
     segment_objects,
 )
+from robot_handover.perception.symmetry import near_symmetries, pose_error, tool_symmetries
 from robot_handover.signals import RGBDFrame
 from robot_handover.tools.model import ToolModel
 
@@ -75,14 +105,21 @@ class RegistrationConfig:
         coarse_iterations: ICP iterations per hypothesis.
         fine_voxel_m: voxel size of the cluster for the final ICP [m].
         fine_distances_m: correspondence distances of the final ICP stages [m] (coarse to fine).
-        fine_iterations: ICP iterations per final stage.
+        fine_iterations: ICP iterations per final stage (at most; Open3D stops earlier when
+            the fitness and RMSE change by less than ``icp_relative_change``).
+        icp_relative_change: ICP convergence: relative change of fitness and RMSE.
         rotations_about_primary: alternatives about the primary axis (4: every 90°).
-        coarse_candidates: how many of the ranked alternatives get the coarse ICP.
-        max_coarse_points: at most this many (voxelised) cluster points in the ranking and the
-            coarse ICP (a seeded subset; speed).
-        max_fine_points: at most this many in the fine ICP.
+        coarse_candidates: at most this many of the ranked alternatives get the coarse ICP.
+        prescore_margin: when the best prescore (inlier fraction) leads the next by this much,
+            only the best gets the coarse ICP (early exit).
+        max_prescore_points: at most this many (voxelised) cluster points in the prescore.
+        max_coarse_points: at most this many in the coarse ICP (a seeded subset; speed).
+        max_fine_points: at most this many in the fine ICP and the pose cost.
+        max_gate_points: the fitness and RMSE gates are evaluated on at most this many of the
+            cluster's points (a seeded subset; the fractions are unchanged in expectation).
+        coarse_free_space_points: model points in the free-space term of the coarse ranking.
         inlier_distance_m: a point within this distance of the model is an inlier [m]
-            (≈ 2.5σ of the axial noise at 0.7 m, Nguyen et al. 2012).
+            (≈ 2.5σ of the axial noise at 0.7 m, Nguyen et al. 2012); also τ of the pose cost.
         min_fitness: gate: minimum inlier fraction of the observed points.
         max_rmse_m: gate: maximum inlier RMSE [m].
         free_space_tolerance_m: a model point this far in front of the measured surface violates
@@ -90,9 +127,30 @@ class RegistrationConfig:
         max_free_space_violation: gate: maximum fraction of violating camera-facing model points.
         max_penetration_m: gate: deepest model point below the table plane [m] (sensor noise
             and the plane fit leave a few mm).
+        near_symmetry_max_m: a rotation about the model's centre that moves its surface by less
+            than this (95th percentile) is a near symmetry whose pose is checked explicitly [m]
+            (beyond ~15 mm the ICP residual alone separates the two poses).
+        exact_symmetry_m: below this the rotation is a symmetry (both poses are right) [m]
+            (the tolerance of :func:`~robot_handover.perception.symmetry.tool_symmetries`).
+        colour_weight: weight w_c of the colour ratio in the pose cost. The ratio of a right
+            pose of the two-coloured tape measure is 0.75–0.87 in the rendered scenes and 1.0
+            for its flips, so w_c = 1 makes that difference outweigh a geometric cost
+            difference of ~0.05 (a 0.2 mm mean residual).
+        chroma_scale: the colour term adds the mean L1 chromaticity difference between each
+            observed point and its part's colour, truncated at and divided by this (white light
+            and shading keep chromaticity; a tool's pixels differ from the table's by > 0.18,
+            see the segmentation's ``background_chroma``, and the yellow tape from the grey case
+            by 0.28).
+        min_flip_margin: gate: the chosen pose's cost must be lower than every distinct
+            near-symmetric alternative's by this much. Measured on rendered scenes of the
+            near-symmetric tools: right poses beat their flips by 0.03–0.2 (metal spoon,
+            wrenches, vise-grip) and 0.1–0.25 with colour (tape measure); 0.015 keeps most of
+            them and rejects the coin tosses.
+        same_pose_deg: an alternative that the ICP brought back within this rotation (modulo the
+            exact symmetries) of the chosen pose is the same pose [deg].
         touching_length_factor: a cluster longer than this × the model's length (+ 2 cm) is two
             objects touching.
-        seed: seed of the model sampling.
+        seed: seed of the model sampling and the subsets.
     """
 
     model_points: int = 3000
@@ -102,16 +160,27 @@ class RegistrationConfig:
     fine_voxel_m: float = 0.003
     fine_distances_m: tuple[float, ...] = (0.008, 0.004)
     fine_iterations: int = 15
+    icp_relative_change: float = 1e-4
     rotations_about_primary: int = 4
     coarse_candidates: int = 2
+    prescore_margin: float = 0.15
+    max_prescore_points: int = 150
     max_coarse_points: int = 300
-    max_fine_points: int = 1500
+    max_fine_points: int = 800
+    max_gate_points: int = 2000
+    coarse_free_space_points: int = 800
     inlier_distance_m: float = 0.004
     min_fitness: float = 0.93
     max_rmse_m: float = 0.0025
     free_space_tolerance_m: float = 0.008
     max_free_space_violation: float = 0.08
     max_penetration_m: float = 0.005
+    near_symmetry_max_m: float = 0.015
+    exact_symmetry_m: float = 0.0025
+    colour_weight: float = 1.0
+    chroma_scale: float = 0.15
+    min_flip_margin: float = 0.015
+    same_pose_deg: float = 10.0
     touching_length_factor: float = 1.25
     seed: int = 0
 
@@ -125,15 +194,40 @@ class _ModelCache:
     centroid: Array
     axes: Array
     extent: Array
+    colour_group: NDArray[np.int64]  # (N,) colour group of each sample's part, -1 when the part has no colour
+    n_colour_groups: int
+    group_chroma: Array  # (n_colour_groups, 3) chromaticity r, g, b / (r + g + b) of each group's colour
+    near: tuple[Array, ...]  # (4, 4) near symmetries T_tool_tool'
+    exact: tuple[Array, ...]  # (4, 4) exact symmetries
 
 
-_CACHE: "weakref.WeakKeyDictionary[ToolModel, dict[int, _ModelCache]]" = weakref.WeakKeyDictionary()
+_CACHE: "weakref.WeakKeyDictionary[ToolModel, dict[tuple, _ModelCache]]" = weakref.WeakKeyDictionary()
 
 
-def model_surface(model: ToolModel, n: int = 3000, seed: int = 0) -> _ModelCache:
-    """Surface samples with face normals of the model, principal axes; cached per model."""
+def _colour_groups(model: ToolModel, part_index: NDArray[np.int64]) -> tuple[NDArray[np.int64], Array]:
+    """Colour group per sample (parts of the same rgba share one; -1 without rgba) and each
+    group's chromaticity (n_groups, 3)."""
+    keys: dict[tuple, int] = {}
+    per_part = []
+    for p in model.parts:
+        c = model.rgba.get(p.name)
+        if c is None:
+            per_part.append(-1)
+            continue
+        k = tuple(np.round(np.asarray(c[:3], float), 2))
+        per_part.append(keys.setdefault(k, len(keys)))
+    rgb = np.array(list(keys), float).reshape(-1, 3)
+    chroma = rgb / np.maximum(rgb.sum(axis=1, keepdims=True), 1e-6)
+    return np.asarray(per_part, np.int64)[part_index], chroma
+
+
+def model_surface(
+    model: ToolModel, n: int = 3000, seed: int = 0, near_symmetry_max_m: float = 0.015, exact_symmetry_m: float = 0.0025
+) -> _ModelCache:
+    """Surface samples with face normals, part colour groups, principal axes and (near)
+    symmetries of the model; cached per model."""
     per = _CACHE.setdefault(model, {})
-    key = (n, seed)
+    key = (n, seed, near_symmetry_max_m, exact_symmetry_m)
     if key in per:
         return per[key]
     mesh = model.mesh()
@@ -141,12 +235,23 @@ def model_surface(model: ToolModel, n: int = 3000, seed: int = 0) -> _ModelCache
     p, fi = trimesh.sample.sample_surface(mesh, n, seed=int(rng.integers(2**31)))
     pts = np.asarray(p, float)
     normals = np.asarray(mesh.face_normals[fi], float)
+    # model.mesh() concatenates the parts in order: a face index names its part.
+    face_ends = np.cumsum([len(part.mesh.faces) for part in model.parts])
+    part_index = np.searchsorted(face_ends, np.asarray(fi), side="right")
+    groups, group_chroma = _colour_groups(model, part_index)
     target = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
     target.normals = o3d.utility.Vector3dVector(normals)
     c, A, ext = principal_axes(pts)
-    cache = _ModelCache(pts, normals, target, cKDTree(pts), c, A, ext)
+    compact = ext[1] > ext[0] / 1.6
+    near = near_symmetries(model, A, near_symmetry_max_m, exact_symmetry_m, quarter_turns=compact)
+    cache = _ModelCache(pts, normals, target, cKDTree(pts), c, A, ext, groups, len(group_chroma), group_chroma, near,
+                        tool_symmetries(model))
     per[key] = cache
     return cache
+
+
+def _model(model: ToolModel, config: "RegistrationConfig") -> _ModelCache:
+    return model_surface(model, config.model_points, config.seed, config.near_symmetry_max_m, config.exact_symmetry_m)
 
 
 def _midrange(points: Array, axes: Array) -> Array:
@@ -212,6 +317,90 @@ def prescore(
     return out
 
 
+def colour_ratio(colours: Array, groups: NDArray[np.int64]) -> float:
+    """Within-group over total sum of squared colour deviations of observed points.
+
+    Args:
+        colours: (N, 3) observed RGB in [0, 1].
+        groups: (N,) colour group of the model part each point lands on (-1: none; ignored).
+    Returns:
+        The ratio in [0, 1]; NaN when fewer than two groups are hit or the colours do not vary.
+    """
+    m = groups >= 0
+    c, g = colours[m], groups[m]
+    if len(c) < 10 or len(np.unique(g)) < 2:
+        return float("nan")
+    total = float(((c - c.mean(axis=0)) ** 2).sum())
+    if total <= 1e-9:
+        return float("nan")
+    within = 0.0
+    for k in np.unique(g):
+        ck = c[g == k]
+        within += float(((ck - ck.mean(axis=0)) ** 2).sum())
+    return within / total
+
+
+@dataclass(frozen=True)
+class PoseCost:
+    """Terms of the pose cost (module docstring) of one pose; ``total`` is their weighted sum."""
+
+    residual: float
+    free_space: float
+    penetration: float
+    colour: float
+    total: float
+
+
+def pose_cost(
+    T_world_tool: Array, source_world: Array, source_rgb: Array | None, model: _ModelCache, frame: RGBDFrame,
+    plane_world: Array | None, config: RegistrationConfig, free_space_points: int | None = None,
+) -> PoseCost:
+    """The pose cost of ``T_world_tool`` (4, 4) for observed points (N, 3) [m] with colours (N, 3) in [0, 1]."""
+    tau = config.inlier_distance_m
+    R, t = T_world_tool[:3, :3], T_world_tool[:3, 3]
+    p = (source_world - t) @ R
+    d_nn, j = model.tree.query(p, k=1, distance_upper_bound=tau + 0.005)
+    found = np.isfinite(d_nn)
+    jj = np.where(found, j, 0)
+    d_pp = np.abs(np.sum((p - model.points[jj]) * model.normals[jj], axis=1))
+    residual = float(np.mean(np.where(found, np.minimum(d_pp, tau), tau))) / tau
+    mc_fs = model
+    if free_space_points is not None and free_space_points < len(model.points):
+        mc_fs = _subset_model(model, free_space_points)
+    fsv = free_space_violation(T_world_tool, mc_fs, frame, config.free_space_tolerance_m)
+    pen = max(0.0, table_penetration(T_world_tool, model, plane_world) - config.max_penetration_m) / max(
+        config.max_penetration_m, 1e-6)
+    col = float("nan")
+    if model.n_colour_groups >= 2 and source_rgb is not None:
+        g = model.colour_group[jj[found]]
+        col = colour_ratio(source_rgb[found], g)
+        # Points on one colour group alone: the grouping explains no colour difference.
+        col = 1.0 if not np.isfinite(col) else col
+        # Chromaticity agreement with the part colours (white light keeps chromaticity).
+        known = g >= 0
+        if known.any():
+            rgb = source_rgb[found][known]
+            chroma = rgb / np.maximum(rgb.sum(axis=1, keepdims=True), 1e-6)
+            dc = np.abs(chroma - model.group_chroma[g[known]]).sum(axis=1)
+            col += float(np.mean(np.minimum(dc, config.chroma_scale))) / config.chroma_scale
+    total = residual + fsv + pen + (config.colour_weight * col if np.isfinite(col) else 0.0)
+    return PoseCost(residual, fsv, pen, col, total)
+
+
+_SUBSETS: "weakref.WeakKeyDictionary[_ModelCache, dict[int, _ModelCache]]" = weakref.WeakKeyDictionary()
+
+
+def _subset_model(model: _ModelCache, n: int) -> _ModelCache:
+    """The first ``n`` samples of the model (the samples are in random order), cached."""
+    per = _SUBSETS.setdefault(model, {})
+    if n not in per:
+        per[n] = _ModelCache(
+            model.points[:n], model.normals[:n], model.target, model.tree, model.centroid, model.axes, model.extent,
+            model.colour_group[:n], model.n_colour_groups, model.group_chroma, model.near, model.exact,
+        )
+    return per[n]
+
+
 def _capped(pc: o3d.geometry.PointCloud, n_max: int, rng: np.random.Generator) -> o3d.geometry.PointCloud:
     """``pc`` itself, or a random subset of ``n_max`` of its points."""
     n = len(pc.points)
@@ -220,11 +409,21 @@ def _capped(pc: o3d.geometry.PointCloud, n_max: int, rng: np.random.Generator) -
     return pc.select_by_index(np.sort(rng.choice(n, n_max, replace=False)).tolist())
 
 
-def _icp(source: o3d.geometry.PointCloud, target: o3d.geometry.PointCloud, T_init: Array, dist: float, iters: int):
+def _icp(source: o3d.geometry.PointCloud, target: o3d.geometry.PointCloud, T_init: Array, dist: float, iters: int,
+         rel: float = 1e-6):
     return _reg.registration_icp(
         source, target, dist, T_init, _reg.TransformationEstimationPointToPlane(),
-        _reg.ICPConvergenceCriteria(relative_fitness=1e-6, relative_rmse=1e-6, max_iteration=iters),
+        _reg.ICPConvergenceCriteria(relative_fitness=rel, relative_rmse=rel, max_iteration=iters),
     )
+
+
+def _fine(fine: o3d.geometry.PointCloud, mc: _ModelCache, T_world_tool: Array, config: RegistrationConfig) -> Array:
+    """The fine ICP stages from ``T_world_tool``; the refined T_world_tool."""
+    T = T_world_tool
+    for dist in config.fine_distances_m:
+        r = _icp(fine, mc.target, T_inv(T), dist, config.fine_iterations, config.icp_relative_change)
+        T = T_inv(np.asarray(r.transformation))
+    return T
 
 
 def free_space_violation(
@@ -307,30 +506,52 @@ def register_tool(
     ``plane_world`` (4,), the table plane, enables the support gate.
     """
     t0 = time.perf_counter()
-    mc = model_surface(model, config.model_points, config.seed)
+    mc = _model(model, config)
     pts = candidate.cloud.points_world
     full = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
+    full.colors = o3d.utility.Vector3dVector(candidate.cloud.colors.astype(float) / 255.0)
     rng = np.random.default_rng(config.seed)
-    coarse = _capped(full.voxel_down_sample(config.coarse_voxel_m), config.max_coarse_points, rng)
+    coarse_all = full.voxel_down_sample(config.coarse_voxel_m)
+    coarse = _capped(coarse_all, config.max_coarse_points, rng)
     fine = _capped(full.voxel_down_sample(config.fine_voxel_m), config.max_fine_points, rng)
+    fine_pts, fine_rgb = np.asarray(fine.points), np.asarray(fine.colors)
+    # 1. Prescore every principal-axes hypothesis on a small subset (cheap), early exit when one leads.
     hyps = initial_hypotheses(candidate, mc, config.rotations_about_primary)
-    src = np.asarray(coarse.points)
-    ranked = sorted(prescore(hyps, src, mc), key=lambda x: -x[1])
-    best, best_score = None, -np.inf
-    for T0, _ in ranked[: config.coarse_candidates]:
-        r = _icp(coarse, mc.target, T_inv(T0), config.coarse_distance_m, config.coarse_iterations)
+    pre = np.asarray(_capped(coarse, config.max_prescore_points, rng).points)
+    ranked = sorted(prescore(hyps, pre, mc), key=lambda x: -x[1])
+    n_coarse = min(config.coarse_candidates, len(ranked))
+    if n_coarse > 1 and ranked[0][1] - ranked[1][1] >= config.prescore_margin:
+        n_coarse = 1
+    # 2. Coarse ICP of the survivors, ranked by the pose cost on the coarse cloud.
+    coarse_pts, coarse_rgb = np.asarray(coarse.points), np.asarray(coarse.colors)
+    best, best_cost = None, np.inf
+    for T0, _ in ranked[:n_coarse]:
+        r = _icp(coarse, mc.target, T_inv(T0), config.coarse_distance_m, config.coarse_iterations,
+                 config.icp_relative_change)
         T = T_inv(np.asarray(r.transformation))
-        fit, _ = fit_metrics(np.asarray(coarse.points), T, mc, config.inlier_distance_m * 1.5)
-        viol = free_space_violation(T, mc, frame, config.free_space_tolerance_m)
-        pen = table_penetration(T, mc, plane_world)
-        score = fit - viol - pen / max(config.max_penetration_m, 1e-6)
-        if score > best_score:
-            best, best_score = T, score
-    T = best
-    for dist in config.fine_distances_m:
-        r = _icp(fine, mc.target, T_inv(T), dist, config.fine_iterations)
-        T = T_inv(np.asarray(r.transformation))
-    fitness, rmse = fit_metrics(pts, T, mc, config.inlier_distance_m)
+        c = pose_cost(T, coarse_pts, coarse_rgb, mc, frame, plane_world, config, config.coarse_free_space_points)
+        if c.total < best_cost:
+            best, best_cost = T, c.total
+    # 3. Fine ICP of the best, and of each near-symmetric alternative of it.
+    T = _fine(fine, mc, best, config)
+    cost = pose_cost(T, fine_pts, fine_rgb, mc, frame, plane_world, config)
+    alternatives = []
+    for S in mc.near:
+        Ta = _fine(fine, mc, T @ S, config)
+        alternatives.append((Ta, pose_cost(Ta, fine_pts, fine_rgb, mc, frame, plane_world, config)))
+    chosen, chosen_cost = T, cost
+    for Ta, ca in alternatives:
+        if ca.total < chosen_cost.total:
+            chosen, chosen_cost = Ta, ca
+    margin = float("inf")
+    for Ta, ca in [(T, cost)] + alternatives:
+        _, dr = pose_error(Ta, chosen, mc.exact)
+        if np.degrees(dr) > config.same_pose_deg:
+            margin = min(margin, ca.total - chosen_cost.total)
+    T = chosen
+    # 4. Gates.
+    gate_pts = pts if len(pts) <= config.max_gate_points else pts[np.sort(rng.choice(len(pts), config.max_gate_points, replace=False))]
+    fitness, rmse = fit_metrics(gate_pts, T, mc, config.inlier_distance_m)
     viol = free_space_violation(T, mc, frame, config.free_space_tolerance_m)
     failed = []
     if fitness < config.min_fitness:
@@ -342,10 +563,16 @@ def register_tool(
     pen = table_penetration(T, mc, plane_world)
     if pen > config.max_penetration_m:
         failed.append(f"{pen * 1e3:.0f} mm below the table")
-    reason = f"{REASON_POSE_UNRELIABLE}: " + ", ".join(failed) if failed else ""
+    if failed:
+        reason = f"{REASON_POSE_UNRELIABLE}: " + ", ".join(failed)
+    elif margin < config.min_flip_margin:
+        reason = f"{REASON_POSE_AMBIGUOUS}: a near-symmetric pose costs only {margin:.3f} more (< {config.min_flip_margin})"
+    else:
+        reason = ""
     return ToolPoseResult(
-        ok=not failed, reason=reason, T_world_tool=T, fitness=fitness, rmse_m=rmse, free_space_violation=viol,
+        ok=not reason, reason=reason, T_world_tool=T, fitness=fitness, rmse_m=rmse, free_space_violation=viol,
         timings_s={"registration": time.perf_counter() - t0}, candidate=candidate, n_hypotheses=len(hyps),
+        flip_margin=margin, colour_ratio=chosen_cost.colour,
     )
 
 
@@ -364,7 +591,7 @@ def select_candidate(
     """The candidate whose length best matches the model's; a reason when it is too long."""
     if not candidates:
         return None, REASON_NO_OBJECT
-    L = float(model_surface(model, config.model_points, config.seed).extent[0])
+    L = float(_model(model, config).extent[0])
     best = min(candidates, key=lambda c: abs(np.log(max(c.extent_m[0], 1e-3) / L)))
     if best.extent_m[0] > config.touching_length_factor * L + 0.02:
         return best, (
@@ -410,5 +637,5 @@ def perceive_tool(
     timings["total"] = time.perf_counter() - t_start
     return ToolPoseResult(
         res.ok, res.reason, res.T_world_tool, res.fitness, res.rmse_m, res.free_space_violation, timings,
-        res.candidate, res.n_hypotheses,
+        res.candidate, res.n_hypotheses, res.flip_margin, res.colour_ratio,
     )

@@ -30,6 +30,9 @@ REASON_NO_OBJECT = "object_not_in_view"
 REASON_TOUCHING = "touching_objects"
 #: Registration finished but failed the fitness / RMSE / free-space gates.
 REASON_POSE_UNRELIABLE = "pose_unreliable"
+#: Registration found poses of a near-symmetric tool (flipped over, turned end for end) that
+#: the view cannot tell apart: no pose is used.
+REASON_POSE_AMBIGUOUS = "pose_ambiguous"
 #: The object's cluster is too small or too short for a part profile.
 REASON_CLUSTER_TOO_SMALL = "cluster_too_small"
 #: The hand is not tracked (left the frame, occluded, or dropped by the tracker).
@@ -131,6 +134,11 @@ class ToolPoseResult:
         timings_s: seconds per stage ("cloud", "segmentation", "registration", "total", ...).
         candidate: the cluster that was registered (None when segmentation failed).
         n_hypotheses: initial alignments tried.
+        flip_margin: pose cost of the best distinct near-symmetric alternative minus the chosen
+            pose's (see :mod:`robot_handover.perception.registration`); inf when the tool has
+            no near symmetry, NaN when no registration ran.
+        colour_ratio: the chosen pose's colour ratio (within-part / total colour variance of the
+            observed points); NaN when the model has fewer than two part colours.
     """
 
     ok: bool
@@ -142,6 +150,8 @@ class ToolPoseResult:
     timings_s: Mapping[str, float] = field(default_factory=lambda: _frozen_mapping(None))
     candidate: ObjectCandidate | None = None
     n_hypotheses: int = 0
+    flip_margin: float = float("nan")
+    colour_ratio: float = float("nan")
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "timings_s", _frozen_mapping(self.timings_s))

@@ -1,14 +1,25 @@
 """Symmetries of a tool's shape and pose errors modulo them.
 
 A camera cannot tell apart two poses of a symmetric tool that put its surface in
-the same place (a screwdriver turned about its shaft), so pose errors are
-reported modulo the tool's shape symmetries. The symmetries are found from the
-mesh: a rotation S about a tool-frame axis through the origin (the bounding-box
-centre) is a symmetry when the rotated surface samples stay within ``tol_m`` of
-the surface (95th percentile; the default 2.5 mm is about 2σ of the depth noise at
-0.7 m, below which the camera cannot tell the two poses apart). Tested: rotations about x in ``step_deg`` steps
-(all of them passing = continuous symmetry about the primary axis) and the
-half-turns about y and z.
+the same place (a screwdriver turned about its shaft, a plain ruler turned over),
+so pose errors are reported modulo the tool's shape symmetries. The symmetries are
+found from the mesh: a rotation about a tool-frame axis through the centre ``c`` of
+the tool's axis-aligned bounding box is a symmetry when the moved surface samples
+stay within ``tol_m`` of the surface (95th percentile; the default 2.5 mm is about
+2σ of the depth noise at 0.7 m, below which the camera cannot tell the two poses
+apart). Tested: rotations about each axis in ``step_deg`` steps (all passing =
+continuous symmetry), n-fold orders, and the half-turns about the other two axes.
+
+The centre matters: the tool frame of a scanned mesh (Workshop Tools) is often at
+one end of the tool, and a half-turn about an axis through that end is no symmetry
+even when the shape has one. A symmetry is therefore a rigid transform of the tool
+frame, ``S = [[R, c − R c], [0, 1]]`` (4, 4), and two poses are equivalent when
+``T_a = T_b · S``.
+
+:func:`near_symmetries` lists the rotations about the centre that move the surface
+by more than the symmetry tolerance but little (a spoon turned upside down, a
+wrench flipped over): the alternatives a registration must rule out explicitly,
+since a partial view fits them almost as well.
 """
 
 from __future__ import annotations
@@ -42,23 +53,48 @@ def surface_distance(model: ToolModel, points_tool: Array) -> Array:
     return scene.compute_distance(o3d.core.Tensor(np.asarray(points_tool, np.float32))).numpy().astype(float)
 
 
+def bbox_centre(model: ToolModel) -> Array:
+    """Centre (3,) [m] of the model's axis-aligned bounding box in the tool frame."""
+    b = np.asarray(model.bounds_m(), float)
+    return 0.5 * (b[0] + b[1])
+
+
+def about_point(R: Array, c: Array) -> Array:
+    """The rigid transform (4, 4) rotating by ``R`` (3, 3) about the point ``c`` (3,)."""
+    S = np.eye(4)
+    S[:3, :3] = R
+    S[:3, 3] = np.asarray(c, float) - R @ np.asarray(c, float)
+    return S
+
+
+def symmetry_residual(model: ToolModel, S: Array, n_points: int = 1500) -> float:
+    """95th percentile [m] of the distance of the surface samples moved by ``S`` (4, 4) to the surface."""
+    scene = _distance_scene(model)
+    pts, _ = model.sample_surface(n_points, seed=0)
+    q = pts @ S[:3, :3].T + S[:3, 3]
+    return float(np.percentile(scene.compute_distance(o3d.core.Tensor(q.astype(np.float32))).numpy(), 95))
+
+
 def tool_symmetries(
     model: ToolModel, tol_m: float = 0.0025, continuous_tol_m: float = 0.0015, step_deg: float = 10.0,
     n_points: int = 1500,
 ) -> tuple[Array, ...]:
-    """Rotation matrices (3, 3) S (identity first) with the shape unchanged: R_tool_tool'.
+    """Rigid transforms (4, 4) S (identity first) with the shape unchanged: ``T_tool_tool'``.
 
-    The symmetry axis is the tool-frame axis (x, y or z) with the highest rotational order:
-    continuous (returned as rotations every 1°) or n-fold (its n rotations); combined with
-    the half-turns about the other two axes that pass.
+    Every S rotates about the bounding-box centre (see the module docstring). The
+    symmetry axis is the tool-frame axis (x, y or z) with the highest rotational order:
+    continuous (returned as rotations every 1°) or n-fold (its n rotations); combined
+    with the half-turns about the other two axes that pass.
     """
     if model in _SYM_CACHE:
         return _SYM_CACHE[model]
     scene = _distance_scene(model)
     pts, _ = model.sample_surface(n_points, seed=0)
+    c = bbox_centre(model)
 
     def residual(R: Array) -> float:
-        d = scene.compute_distance(o3d.core.Tensor((pts @ R.T).astype(np.float32))).numpy()
+        q = (pts - c) @ R.T + c
+        d = scene.compute_distance(o3d.core.Tensor(q.astype(np.float32))).numpy()
         return float(np.percentile(d, 95))
 
     def is_sym(R: Array, tol: float) -> bool:
@@ -92,30 +128,73 @@ def tool_symmetries(
             R = R_from_axis_angle(axis, np.pi)
             if is_sym(R, tol_m):
                 flips.append(R)
-    out: list[Array] = []
+    rots: list[Array] = []
     for F in flips:
         for R in best_rot:
-            S = R @ F
-            if not any(np.allclose(S, Q, atol=1e-6) for Q in out):
-                out.append(S)
-    result = tuple(out)
+            Q = R @ F
+            if not any(np.allclose(Q, P, atol=1e-6) for P in rots):
+                rots.append(Q)
+    result = tuple(about_point(R, c) for R in rots)
     _SYM_CACHE[model] = result
     return result
 
 
+def near_symmetries(
+    model: ToolModel, axes_tool: Array, max_residual_m: float = 0.015, exact_tol_m: float = 0.0025,
+    quarter_turns: bool = False, n_points: int = 1500,
+) -> tuple[Array, ...]:
+    """Rotations (4, 4) about the bounding-box centre that nearly keep the shape.
+
+    Tried: the half-turns about each column of ``axes_tool`` (3, 3) (the model's
+    principal axes, tool frame) and, with ``quarter_turns``, the ±90° turns about its
+    third (minor) axis — for compact tools whose two major extents are similar. Kept:
+    those whose moved surface stays within ``max_residual_m`` (95th percentile) but
+    not within ``exact_tol_m`` (an exact symmetry needs no decision).
+    """
+    scene = _distance_scene(model)
+    pts, _ = model.sample_surface(n_points, seed=0)
+    c = bbox_centre(model)
+    A = np.asarray(axes_tool, float)
+    cands = [R_from_axis_angle(A[:, k], np.pi) for k in range(3)]
+    if quarter_turns:
+        cands += [R_from_axis_angle(A[:, 2], s * np.pi / 2) for s in (1.0, -1.0)]
+    out = []
+    for R in cands:
+        q = (pts - c) @ R.T + c
+        r = float(np.percentile(scene.compute_distance(o3d.core.Tensor(q.astype(np.float32))).numpy(), 95))
+        if exact_tol_m <= r < max_residual_m:
+            out.append(about_point(R, c))
+    return tuple(out)
+
+
+def _as_transform(S: Array) -> Array:
+    S = np.asarray(S, float)
+    if S.shape == (4, 4):
+        return S
+    if S.shape == (3, 3):
+        return about_point(S, np.zeros(3))
+    raise ValueError(f"a symmetry must be a (3, 3) rotation or a (4, 4) transform, got shape {S.shape}")
+
+
 def pose_error(
-    T_est: Array, T_true: Array, symmetries: tuple[Array, ...] = (np.eye(3),)
+    T_est: Array, T_true: Array, symmetries: tuple[Array, ...] = (np.eye(4),)
 ) -> tuple[float, float]:
     """Translation [m] and rotation [rad] error of T_est against T_true modulo the symmetries.
 
-    The symmetry rotations fix the tool-frame origin, so the translation error is the
-    distance between the two origins; the rotation error is the smallest geodesic angle
-    between R_est and R_true · S over S.
+    ``symmetries`` are (4, 4) transforms of the tool frame (:func:`tool_symmetries`) or
+    (3, 3) rotations about the tool-frame origin. The equivalent true pose is
+    ``T_true · S``; the S with the smallest rotation error is taken (ties: the smallest
+    translation error), and the translation error is the distance of the origins of
+    ``T_est`` and ``T_true · S``.
     """
-    dt = float(np.linalg.norm(T_est[:3, 3] - T_true[:3, 3]))
-    R_e, R_t = T_est[:3, :3], T_true[:3, :3]
-    dr = min(angle_between_rotations(R_e, R_t @ S) for S in symmetries)
-    return dt, float(dr)
+    T_est, T_true = np.asarray(T_est, float), np.asarray(T_true, float)
+    errors = []
+    for S in symmetries:
+        Tt = T_true @ _as_transform(S)
+        dr = float(angle_between_rotations(T_est[:3, :3], Tt[:3, :3]))
+        errors.append((round(dr, 9), float(np.linalg.norm(T_est[:3, 3] - Tt[:3, 3])), dr))
+    _, dt, dr = min(errors)
+    return dt, dr
 
 
 def describe_symmetries(symmetries: tuple[Array, ...]) -> str:
@@ -123,8 +202,9 @@ def describe_symmetries(symmetries: tuple[Array, ...]) -> str:
     if len(symmetries) == 1:
         return "none"
     best = ""
+    rots = [_as_transform(S)[:3, :3] for S in symmetries]
     for name, axis in zip("xyz", np.eye(3)):
-        n = sum(np.allclose(S @ axis, axis, atol=1e-6) for S in symmetries)
+        n = sum(np.allclose(R @ axis, axis, atol=1e-6) for R in rots)
         if n > 1 and (not best or n > best[0]):
             best = (n, name)
     if not best:
