@@ -1,7 +1,11 @@
 """Planning time of the strategies once skills and substitutions are loaded.
 
 Run: .venv/bin/python bench/bench_planning.py [--repeats 20]
-Prints the median and the 90th percentile wall time per (tool, task, strategy) [ms].
+Prints the median and the 90th percentile wall time per (tool, task, strategy) [ms], over
+seeded tool poses like the cell's (position +-5 cm, yaw +-0.35 rad). The first plan of each
+(tool, task, strategy) loads the skill and the substitution and is not counted. The
+matrix tools of the presentation study, the library screwdriver and a Workshop hammer
+(skipped when the data set is absent).
 """
 
 from __future__ import annotations
@@ -17,7 +21,8 @@ from robot_handover.planning.planner import PlanningContext
 from robot_handover.planning.strategies import STRATEGIES, make_strategy
 from robot_handover.tools import get_tool
 
-CASES = [("screwdriver", "screw"), ("metal_spoon", "stir"), ("stubby_screwdriver", "screw"), ("spoon", "stir")]
+CASES = [("stubby_screwdriver", "push"), ("stubby_screwdriver", "knock"), ("stubby_screwdriver", "screw"),
+         ("metal_spoon", "stir"), ("screwdriver", "screw"), ("workshop:hammer", "knock")]
 
 
 def main() -> None:
@@ -31,8 +36,13 @@ def main() -> None:
     ik = DampedLeastSquaresIK(kin)
     rng = np.random.default_rng(0)
     allt = []
+    per: dict[str, list[float]] = {s: [] for s in STRATEGIES}
     for tool_name, task in CASES:
-        tool = get_tool(tool_name)
+        try:
+            tool = get_tool(tool_name)
+        except FileNotFoundError as e:
+            print(f"{tool_name:20s} skipped: {e}")
+            continue
         zmin = float(tool.bounds_m()[0, 2])
         for strat in STRATEGIES:
             planner = make_strategy(strat)
@@ -49,9 +59,13 @@ def main() -> None:
                 ts.append(dt)
                 ok += int(g.feasible and p.feasible)
             allt += ts
+            per[strat] += ts
             print(f"{tool_name:20s} {task:6s} {strat:8s} median {1000 * np.median(ts):7.1f} ms  "
                   f"p90 {1000 * np.percentile(ts, 90):7.1f} ms  feasible {ok}/{len(ts)}")
-    print(f"all: median {1000 * np.median(allt):.1f} ms")
+    print(f"all: median {1000 * np.median(allt):.1f} ms, p90 {1000 * np.percentile(allt, 90):.1f} ms")
+    for strat in STRATEGIES:
+        ts = per[strat]
+        print(f"{strat:8s} median {1000 * np.median(ts):.1f} ms")
 
 
 if __name__ == "__main__":

@@ -226,8 +226,9 @@ def test_flat_tools_are_refused_with_the_reason(kin):
 
 
 def test_presentation_way_is_trackable_and_ranked(kin):
-    """The accepted presentation's way passes the tracking check; the library screwdriver's
-    exact screw orientation asks the wrist through its singularity and is refused."""
+    """The accepted presentation's way (as the plan's constraints make the episode move)
+    passes the tracking check and ends at the presentation pose away from the wrist's
+    singularity."""
     from robot_handover.planning.presentation import PresentationConfig, check_way, way_to_presentation
 
     tool = get_tool("screwdriver")
@@ -237,7 +238,7 @@ def test_presentation_way_is_trackable_and_ranked(kin):
     cfg = PresentationConfig()
     T_l = g.T_world_tcp_grasp.copy()
     T_l[2, 3] += cfg.lift_height_m
-    way = way_to_presentation(T_l, p.T_world_tcp_present, False, cfg)
+    way = way_to_presentation(T_l, p.T_world_tcp_present, bool(p.constraints.get("z_rotation_only")), cfg)
     ok, why, q_end = check_way(ctx.ik, p.info["q_lift"], way, kin.dq_max, cfg)
     assert ok, why
     assert abs(np.sin(q_end[4])) >= np.sin(cfg.wrist_singular_rad)

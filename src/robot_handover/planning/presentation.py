@@ -40,6 +40,7 @@ raised when needed so that the tool's lowest point clears the table.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Callable
 
@@ -64,11 +65,15 @@ class PresentationConfig:
     max_ik_failures: IK attempts that may fail before giving up (each costs ~15 ms).
     min_outward: smallest cosine between the TCP's approach axis (z) and the horizontal
         direction from the robot base to the TCP: a gripper pointing back at the base from
-        arm's length is out of the UR5e's workspace, so such poses are skipped before IK.
+        arm's length is out of the UR5e's workspace (the elbow folds), so such poses are
+        skipped before IK.
     n_ranked: IK-feasible candidates per deviation level ranked by joint distance.
     lift_height_m: the episode's lift above the grasp before the transport [m]
         (``EpisodeConfig.lift_height_m``).
     path_samples: samples of each leg of the way to the presentation.
+    track_steps: control-rate IK steps toward each sample (the episode's tracker makes two
+        per 2 ms tick, hundreds between two samples; six reach the sample's pose unless the
+        arm is near a singularity).
     path_tol_m / path_tol_rad: largest tracking residual on the way [m] / [rad].
     wrist_singular_rad: least distance of the UR wrist joint (q5) from 0 and pi [rad]; near it
         the damped IK still tracks unless the target asks for the singular direction, which
@@ -84,6 +89,9 @@ class PresentationConfig:
         target at the presentation to the wrist links' and the gripper bodies' origins [m]
         (the hand's reach across the handle ~50 mm + finger radius, plus the links' own
         radius ~ 45 mm / the fingers' ~15 mm).
+    try_turn_first: when the combined turn-and-move way of a plan without
+        ``z_rotation_only`` fails the checks, try turning in place above the grasp first
+        (the plan then carries ``z_rotation_only``, which the episode executes that way).
     transport_speed_m_s / transport_rot_speed_rad_s: the transport's mean speeds (the
         default min-jerk transport: 0.35 m/s, 1.2 rad/s) that set its duration.
     turn_rot_speed_rad_s: mean rotation speed of the episode's re-orientation in place
@@ -97,7 +105,9 @@ class PresentationConfig:
     min_outward: float = -0.2
     n_ranked: int = 4
     lift_height_m: float = 0.12
-    path_samples: int = 10
+    path_samples: int = 8
+    track_steps: int = 6
+    try_turn_first: bool = True
     path_tol_m: float = 0.004
     path_tol_rad: float = float(np.deg2rad(3.0))
     wrist_singular_rad: float = float(np.deg2rad(4.0))
@@ -109,6 +119,13 @@ class PresentationConfig:
     transport_speed_m_s: float = 0.35
     transport_rot_speed_rad_s: float = 1.2
     turn_rot_speed_rad_s: float = 1.0
+
+
+@functools.lru_cache(maxsize=64)
+def _hull_and_handle(tool: ToolModel) -> tuple[Array, Array]:
+    """The tool's hull vertices (N, 3) and handle centre (3,) in the tool frame (cached: a
+    tool model is immutable)."""
+    return np.asarray(tool.mesh().convex_hull.vertices, float), handle_centre_tool(tool)
 
 
 def handle_centre_tool(tool: ToolModel) -> Array:
@@ -193,9 +210,19 @@ def check_way(ik: DampedLeastSquaresIK, q_lift: Array, way: list[tuple[Array, fl
     the "move" leg (after the re-orientation). Returns (ok, reason, q_end)."""
     q = np.asarray(q_lift, float).copy()
     s5 = np.sin(cfg.wrist_singular_rad)
+    geo = T_tcp_tool is not None and hull_tool is not None and table_height_m is not None
+    if geo:
+        # Geometry first (no IK): the table and the strategy's rule along the whole way.
+        for k, (T, _, leg) in enumerate(way):
+            T_tool = T @ T_tcp_tool
+            low = float((hull_tool @ T_tool[:3, :3].T + T_tool[:3, 3])[:, 2].min())
+            if low < table_height_m + cfg.path_table_clearance_m:
+                return False, f"the tool would dip to {1000 * (low - table_height_m):.0f} mm above the table on the way", q
+            if leg == "move" and admissible_tool is not None and not admissible_tool(T_tool):
+                return False, "the tool would break the strategy's rule on the way", q
     for k, (T, dt, leg) in enumerate(way):
         q_prev = q.copy()
-        for _ in range(12):
+        for _ in range(cfg.track_steps):
             q, pe, re = ik.step(q, T)
         _, pe, re = ik.step(q, T)
         if pe > cfg.path_tol_m or re > cfg.path_tol_rad:
@@ -210,15 +237,10 @@ def check_way(ik: DampedLeastSquaresIK, q_lift: Array, way: list[tuple[Array, fl
         if np.any(speed > dq_max):
             j = int(np.argmax(speed / dq_max))
             return False, f"joint {j + 1} would need {speed[j]:.1f} rad/s on the way (limit {dq_max[j]:.1f})", q
-        if T_tcp_tool is not None and hull_tool is not None and table_height_m is not None:
+        if geo:
             T_tool = T @ T_tcp_tool
-            low = float((hull_tool @ T_tool[:3, :3].T + T_tool[:3, 3])[:, 2].min())
-            if low < table_height_m + cfg.path_table_clearance_m:
-                return False, f"the tool would dip to {1000 * (low - table_height_m):.0f} mm above the table on the way", q
             if tool_meets_arm(ik, q, hull_tool @ T_tool[:3, :3].T + T_tool[:3, 3], cfg.arm_radius_m):
                 return False, f"the tool would meet the arm's links on the way (sample {k + 1}/{len(way)})", q
-            if leg == "move" and admissible_tool is not None and not admissible_tool(T_tool):
-                return False, "the tool would break the strategy's rule on the way", q
     return True, "", q
 
 
@@ -313,8 +335,7 @@ def plan_presentation(tool: ToolModel, T_world_tool_desk: Array, grasps: list[Gr
     if not grasps:
         return 0, PresentationPlan(False, "no grasp to present from", p_world_handover=p_h, strategy=strategy, level=level)
     R_use = np.asarray(R_world_use, float).reshape(-1, 3, 3)
-    H = np.asarray(tool.mesh().convex_hull.vertices)
-    c_h = handle_centre_tool(tool)
+    H, c_h = _hull_and_handle(tool)
     T_tool_tcps = [np.linalg.inv(T_world_tool_desk) @ g.T_world_tcp_grasp for g in grasps]
     lifts: dict[int, tuple[Array, Array] | None] = {}
 
@@ -386,10 +407,20 @@ def plan_presentation(tool: ToolModel, T_world_tool_desk: Array, grasps: list[Gr
             ranked.sort(key=lambda o: o[0])
             for jd, turn, gi, k, T_tool, T_tcp, q_sol in ranked:
                 T_l, q_l = lift(gi)
-                way = way_to_presentation(T_l, T_tcp, z_only, cfg)
                 T_tcp_tool = np.linalg.inv(T_tool_tcps[gi])
+                turn_first = z_only
+                way = way_to_presentation(T_l, T_tcp, turn_first, cfg)
                 ok, why, q_end = check_way(ik, q_l, way, dq_lim, cfg, T_tcp_tool, H, table_height_m,
                                            admissible_on_way)
+                if not ok and not z_only and cfg.try_turn_first:
+                    # The combined turn-and-move fails: turn in place above the grasp, then move.
+                    way = way_to_presentation(T_l, T_tcp, True, cfg)
+                    ok2, why2, q_end2 = check_way(ik, q_l, way, dq_lim, cfg, T_tcp_tool, H, table_height_m,
+                                                  admissible_on_way)
+                    if ok2:
+                        ok, q_end, turn_first = True, q_end2, True
+                    else:
+                        why = f"{why}; turning first: {why2}"
                 if not ok:
                     way_refused += 1
                     last_way = why
@@ -402,9 +433,11 @@ def plan_presentation(tool: ToolModel, T_world_tool_desk: Array, grasps: list[Gr
                         "q_lift": q_l, "refused_on_way_reasons": way_reasons}
                 # The configuration the tracker arrives in (continuous from the lift) is the
                 # one the episode will hold; report it rather than the planning seed's branch.
+                out_cons = dict(cons, z_rotation_only=True) if turn_first else cons
+                info["turn_first"] = bool(turn_first)
                 return gi, PresentationPlan(True, "", T_world_tool_present=T_tool, T_world_tcp_present=T_tcp,
                                             p_world_handover=p_h, q_present=q_end, strategy=strategy, level=level,
-                                            constraints=cons, info=info)
+                                            constraints=out_cons, info=info)
         if fails >= cfg.max_ik_failures:
             break
     if refused and not fails and not way_refused:

@@ -6,17 +6,24 @@
 * ``auto``: the ``task`` orientation, constrained by the **hazard rule**: when the tool
   has a hazardous part, the direction of that part (handle centre → hazardous part
   centre) must stay at least ``90 deg + hazard_margin_rad`` away from the direction from
-  the hazardous part to the receiver's palm at the presentation; the use orientation is
-  kept when it satisfies the rule, otherwise the nearest rotation of it (world-axis
-  rotations by growing steps) that does. A tool without a hazardous part is presented
-  exactly as ``task`` does. This is the context-dependent choice of 000's taxonomy (task
-  first, safety as a constraint).
+  the hazardous part to the receiver's palm at the presentation, and at least
+  ``90 deg + hazard_margin_way_rad`` on the whole way there after the tool has been turned
+  into its delivery orientation above the grasp point (001 §V-B: the plan carries
+  ``z_rotation_only``, so the episode turns the tool in place and then only translates
+  it). The handover location is first lowered so that the hazardous part lies below the
+  palm (as ``safe`` does); the use orientation is kept when it satisfies the rule,
+  otherwise the nearest rotation of it (world-axis rotations by growing steps) that does.
+  A tool without a hazardous part is presented exactly as ``task`` does. This is the
+  context-dependent choice of 000's taxonomy (task first, safety as a constraint).
 * ``safe`` (paper 001): grasp from the affordance keypoints (§IV-D: α from grasp→danger,
   :mod:`keypoint_grasp`), present with the handle up and the functional part down,
   rotating about world Z only on a straight line (§V-B): the PresentationPlan carries
   ``{"z_rotation_only": True, "straight_line": True}`` for the transport.
 * ``typical`` (the baseline of 000 Fig. 4): a fixed grasp location (the first section
   45 mm past the handle, :mod:`grasp_topdown`), the handle horizontal toward the receiver.
+  Both rules read the primary axis off the tool frame's x, so they plan on the tool's
+  adjusted-frame view (:func:`~robot_handover.planning.task_grasp.adjusted_tool_view`;
+  a Workshop mesh's frame is the file's) and the plans are mapped back to the tool frame.
 
 Every plan reports the task-oriented level: ``"I"`` designated use of the tool, ``"II"``
 improvised use, ``"III"`` the manipulandum's pose decides the presentation (a task whose

@@ -17,10 +17,16 @@
    The robot holds the contact area until the transfer, the receiver takes the
    handle; the contact area is free again once the robot lets go.
 4. **Checks.** The pads (their extent along the axis) must not touch the handle (with a
-   clearance), the tool's width between the pads plus a margin must fit the opening,
+   clearance) nor the receiver's hand holding it (the cell's receiver model: palm centre
+   at the handle's middle but >= 45 mm from its functional-side end, reaching 42.5 mm
+   along the handle; :meth:`TaskGraspConfig.receiver_front_m`), the pads must touch at
+   least 4 mm of the part's sides (``grasp_topdown``'s "lies too flat" rule and 2F-85
+   constants, here on the outermost samples of each side), the tool's width between the
+   pads plus a margin must fit the opening,
    the approach must be collision free (the open fingers pass beside the tool over the
    pads' band, the gripper body stays above the tool around it), and both the pre-grasp
-   and the grasp must have an IK solution.
+   and the grasp must have an IK solution. A tool whose primary axis stands more than
+   ``max_primary_tilt_rad`` off the table plane has no top-down grasp (refused, named).
 5. **Fallback** (documented rule, the paper is silent): when the projected contact
    centre fails a check, the grasp slides along the primary axis in ``search_step_m``
    steps, nearest first, to the first position that passes every check and leaves the
@@ -38,7 +44,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from robot_handover.control.ik import DampedLeastSquaresIK
+from robot_handover.kinematics.ik import DampedLeastSquaresIK
 from robot_handover.geometry import make_T
 from robot_handover.geometry.bbox import min_volume_obb
 from robot_handover.planning.grasp_topdown import TopDownGraspConfig
@@ -194,6 +200,12 @@ def _tool_samples(tool: ToolModel, n: int) -> tuple[Array, Array, Array]:
     return P, idx, V
 
 
+@functools.lru_cache(maxsize=64)
+def _tool_obb(tool: ToolModel, n: int):
+    """The minimum-volume bounding box of the tool's hull, in the tool frame (cached)."""
+    return min_volume_obb(_tool_samples(tool, n)[2])
+
+
 def handle_part_indices(tool: ToolModel) -> list[int]:
     return [i for i, p in enumerate(tool.parts) if p.role == "handle"]
 
@@ -202,8 +214,11 @@ def adjusted_frame(tool: ToolModel, T_world_tool: Array, config: TaskGraspConfig
     """The adjusted tool frame and width profile of ``tool`` at ``T_world_tool`` (4, 4)."""
     P, idx, V = _tool_samples(tool, config.n_samples)
     R, t = T_world_tool[:3, :3], T_world_tool[:3, 3]
-    Vw = V @ R.T + t
-    box = min_volume_obb(Vw)
+    # The minimum box is a property of the rigid shape: found once in the tool frame.
+    box_tool = _tool_obb(tool, config.n_samples)
+    box_axes = R @ box_tool.axes
+    box_c = R @ box_tool.center_m + t
+    box = type(box_tool)(make_T(box_axes, box_c), box_tool.extents_m)
     x = box.axes[:, 0].copy()
     tilt = float(np.arcsin(min(1.0, abs(x[2]))))
     if tilt > config.max_primary_tilt_rad:

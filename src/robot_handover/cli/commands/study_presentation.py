@@ -14,7 +14,7 @@ from robot_handover.cli.commands._study_group import study_subparsers
 EXAMPLES = """examples:
   handover study presentation                                  the whole matrix, 5 seeds per cell
   handover study presentation --seeds 1 --strategies task typical   a quick comparison
-  handover study presentation --cells metal_spoon/stir stubby_screwdriver/screw@screw-in-wall
+  handover study presentation --cells metal_spoon/stir stubby_screwdriver/screw@screw_wall
   handover study presentation --out runs/presentation          where table.md/csv, in_hand.png, config.json go
 """
 
@@ -26,11 +26,12 @@ def register(subparsers) -> None:
         help="task-oriented grasp and presentation vs typical/safe handovers (papers 000, 001)",
         description=(
             "Runs the matrix tools x tasks (000 Exp. I: novel spoon stir/push/cut, novel screwdriver\n"
-            "push/knock/screw; level III screw in table/wall and xylophone in two orientations; Workshop\n"
+            "push/knock/screw; level III: screw in the table / in a wall and a xylophone bar in two\n"
+            "orientations, as static props in the cell (sim.task_props); Workshop\n"
             "tools) x strategies (task, auto, safe, typical) x seeds as episodes in the MuJoCo cell, and\n"
             "measures the in-hand adjustment, whether the fingers touched the handle, the hazard angle\n"
-            "over the transport and success. Writes table.md, table.csv, episodes.json, in_hand.png and\n"
-            "config.json."
+            "over the transport (after the turn above the grasp point, and over the whole transport) and\n"
+            "success. Writes table.md, table.csv, episodes.json, in_hand.png and config.json."
         ),
         epilog=EXAMPLES,
         formatter_class=argparse.RawDescriptionHelpFormatter,

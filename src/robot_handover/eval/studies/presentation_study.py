@@ -8,7 +8,11 @@ each episode:
 * the in-hand adjustment: the rotation from the tool's orientation when the receiver's
   hand took it (first tick the receiver holds it) to the nearest start-of-use
   orientation of the task's contact-pose class
-  (:func:`robot_handover.planning.in_hand.in_hand_adjustment_deg`);
+  (:func:`robot_handover.planning.in_hand.in_hand_adjustment_deg`); and the same for the
+  tool where the gripper would hold it by the planned tool-in-gripper transform
+  (``in_hand_no_slip_deg``), with the tool's pivot in the pads measured from the grasp
+  to the end of the closing and from there to the end of the transport (the 2F-85's
+  soft pad contacts in this cell let a tool held off its centre of mass creep);
 * whether the robot's fingers touched the handle part (cell contacts, every tick);
 * the smallest angle between the hazardous part's direction and the direction from it
   to the receiver's palm over the transport phase (on the trace).
@@ -152,8 +156,33 @@ def measure(result, cell: Cell, tool, turn_end_m: float = 0.002) -> dict:
             u = skill_for(cell.task, tool, Tm)
             out["in_hand_deg"] = in_hand_adjustment_deg(quat_to_R(tr["tool_quat"][i]), u.R_world_tool_candidates,
                                                         u.symmetry_angles_rad)
+            # Without the tool's pivot in the pads: the tool where the gripper holds it by
+            # the planned tool-in-gripper transform (the planner's share of the adjustment).
+            g = result.plans.get("grasp", {})
+            if "T_tool_tcp" in g:
+                R_tcp = quat_to_R(tr["tcp_quat"][i])
+                R_tool_planned = R_tcp @ np.asarray(g["T_tool_tcp"], float)[:3, :3].T
+                out["in_hand_no_slip_deg"] = in_hand_adjustment_deg(R_tool_planned, u.R_world_tool_candidates,
+                                                                    u.symmetry_angles_rad)
         except (KeyError, ValueError, FileNotFoundError):
             pass
+    # The tool's rotation in the pads: from the planned grasp to the end of the closing,
+    # and from there to the end of the transport.
+    g = result.plans.get("grasp", {})
+    ph_all = np.asarray(tr["phase"])
+    if "T_tool_tcp" in g:
+        from robot_handover.geometry import angle_between_rotations
+
+        R_tcp_tool_plan = np.asarray(g["T_tool_tcp"], float)[:3, :3].T
+
+        def rel(k: int) -> np.ndarray:
+            return quat_to_R(tr["tcp_quat"][k]).T @ quat_to_R(tr["tool_quat"][k])
+
+        for name, key in (("close", "slip_grasp_deg"), ("transport", "slip_carry_deg")):
+            ks = np.where(ph_all == PHASES.index(name))[0]
+            if ks.size:
+                ref = R_tcp_tool_plan if name == "close" else rel(int(np.where(ph_all == PHASES.index("close"))[0][-1]))
+                out[key] = float(np.degrees(angle_between_rotations(ref, rel(int(ks[-1])))))
     out["present_quat"] = []
     ph = np.asarray(tr["phase"])
     idx = np.where(ph == PHASES.index("transport"))[0]
@@ -223,6 +252,9 @@ def summarize(rows: list[dict]) -> list[dict]:
         out.append({"cell": cell, "strategy": strat, "level": next((r["level"] for r in rs if r["level"]), ""),
                     "success": f"{sum(r['success'] for r in rs)}/{len(rs)}",
                     "in_hand_median_deg": _med([r["in_hand_deg"] for r in rs]),
+                    "in_hand_no_slip_median_deg": _med([r.get("in_hand_no_slip_deg", np.nan) for r in rs]),
+                    "slip_median_deg": _med([r.get("slip_grasp_deg", np.nan) + r.get("slip_carry_deg", np.nan)
+                                             for r in rs]),
                     "handle_covered": sum(r["handle_covered"] for r in rs),
                     "hazard_min_deg": _nanmin([r.get("hazard_min_deg", np.nan) for r in rs]),
                     "hazard_min_all_deg": _nanmin([r.get("hazard_min_all_deg", np.nan) for r in rs]),
@@ -231,11 +263,13 @@ def summarize(rows: list[dict]) -> list[dict]:
 
 
 def format_table(summary: list[dict]) -> str:
-    lines = ["| cell | strategy | level | success | in-hand median [deg] | handle covered | min hazard angle after "
+    lines = ["| cell | strategy | level | success | in-hand median [deg] | in-hand without the pivot in the pads "
+             "[deg] | pivot in the pads [deg] | handle covered | min hazard angle after "
              "the turn [deg] | min hazard angle, whole transport [deg] | failures |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for s in summary:
         lines.append(f"| {s['cell']} | {s['strategy']} | {s['level']} | {s['success']} | {s['in_hand_median_deg']:.1f} | "
+                     f"{s['in_hand_no_slip_median_deg']:.1f} | {s['slip_median_deg']:.1f} | "
                      f"{s['handle_covered']} | {s['hazard_min_deg']:.0f} | {s['hazard_min_all_deg']:.0f} | "
                      f"{s['failures']} |")
     return "\n".join(lines)
@@ -247,6 +281,7 @@ def overall(rows: list[dict]) -> dict:
     for strat in sorted({r["strategy"] for r in rows}):
         rs = [r for r in rows if r["strategy"] == strat]
         out[strat] = {"in_hand_median_deg": _med([r["in_hand_deg"] for r in rs]),
+                      "in_hand_no_slip_median_deg": _med([r.get("in_hand_no_slip_deg", np.nan) for r in rs]),
                       "success": f"{sum(r['success'] for r in rs)}/{len(rs)}",
                       "handle_covered": int(sum(r["handle_covered"] for r in rs)),
                       "hazard_min_deg": _nanmin([r.get("hazard_min_deg", np.nan) for r in rs]),
@@ -254,6 +289,8 @@ def overall(rows: list[dict]) -> dict:
     if "task" in out and "typical" in out:
         a, b = out["task"]["in_hand_median_deg"], out["typical"]["in_hand_median_deg"]
         out["typical_over_task"] = float(b / a) if np.isfinite(a) and a > 0 else (float("inf") if np.isfinite(b) else float("nan"))
+        a, b = out["task"]["in_hand_no_slip_median_deg"], out["typical"]["in_hand_no_slip_median_deg"]
+        out["typical_over_task_no_slip"] = float(b / a) if np.isfinite(a) and a > 0 else float("nan")
     # Level III: the presented orientation with the screw in the table vs in the wall.
     for strat in sorted({r["strategy"] for r in rows}):
         qt = [r["present_quat"] for r in rows if r["strategy"] == strat and r["cell"].endswith("@screw_table")
