@@ -14,14 +14,24 @@ height h above the table — the two ends (outer ``end_fraction`` of the length
 each) are compared, and the handle end is chosen as:
 
 1. the other end when one end's cross-section is thinner than any graspable
-   handle (max(w, t) below ``shaft_max_size_m``: a screwdriver's shaft, an awl's tip);
+   handle (max(w, t) below ``shaft_max_size_m``: a screwdriver's shaft, an awl's tip)
+   and the other end's cross-section is handle-like, neither a plate lying flat nor
+   a plate or rod standing up: its aspect min(w, t) / max(w, t) is at least
+   ``handle_min_aspect`` (only the upper half of a round handle lifts off the table,
+   so a round handle reads about 0.5). A thin end opposite a flat or tall end is no
+   shaft but a thin handle (a spoon on its side with the bowl up, an Allen key with
+   the bent arm up or lying across: rule 2 decides);
 2. the smaller end when one end's cross-section max(w, t) is much bigger
    (ratio above ``head_size_ratio``): the working end is a head, bowl or wide blade
    (hammer, mallet, spoon, ladle, spatula, wrench); max(w, t) rather than w keeps the
    rule when a tool lies on its side;
-3. otherwise (ends of a similar size) the end whose top is higher: a handle is bulkier
-   than a blade lying flat or the jaws of pliers (knife, chisel, pliers, small
-   screwdrivers); the narrower end when the tops are level.
+3. of ends of a similar size, the rounder one when one cross-section is round
+   (aspect ≥ ``round_min_aspect``) and the other flat (aspect ≤ ``flat_max_aspect``):
+   a handle fills the hand, a blade is a plate whichever way it lies (a knife on its
+   back, blade up);
+4. otherwise the end whose top is higher: a handle is bulkier than a blade lying
+   flat or the jaws of pliers (knife, chisel, pliers, small screwdrivers); the
+   narrower end when the tops are level.
 
 The handle/danger boundary is the change point of the (log width, log height)
 profile (least-squares two-segment fit). The *grasp* part (001: "the part best
@@ -71,7 +81,13 @@ class KeypointConfig:
         shaft_max_size_m: an end whose cross-section max(w, t) is below this is a shaft or tip,
             never a handle [m] (handles are ≥ ~10 mm across; screwdriver shafts 3–8 mm).
         head_size_ratio: an end this many times bigger (max(w, t)) than the other is the head.
-        level_ratio: tops within this ratio are level (rule 3 then takes the narrower end).
+        handle_min_aspect: rule 1 needs the other end's aspect min(w, t) / max(w, t) at least
+            this. Seen in the rendered scenes: handles 0.45–0.9; a spoon's bowl on its side
+            0.3, an Allen key's bent arm standing up 0.2 or lying across 0.18.
+        round_min_aspect: rule 3: an end at least this round (aspect min(w, t) / max(w, t)) ...
+        flat_max_aspect: ... against an end at most this flat is the handle (a blade is ≤ 0.2
+            as thick as wide; seen through the depth noise its aspect stays ≤ 0.55).
+        level_ratio: tops within this ratio are level (rule 4 then takes the narrower end).
         lifted_min_height_m: points higher than this above the table are seen by depth (the
             segmentation's ``min_height_m``); the thickness uses them when an end has enough [m].
         grasp_band_m: length of the grasp part at the handle/danger boundary [m] (about the
@@ -86,6 +102,9 @@ class KeypointConfig:
     end_fraction: float = 0.3
     shaft_max_size_m: float = 0.010
     head_size_ratio: float = 1.6
+    handle_min_aspect: float = 0.4
+    round_min_aspect: float = 0.7
+    flat_max_aspect: float = 0.55
     level_ratio: float = 1.1
     lifted_min_height_m: float = 0.004
     grasp_band_m: float = 0.03
@@ -139,24 +158,40 @@ class EndProfile:
     thickness_m: float = float("nan")
 
     @property
+    def aspect(self) -> float:
+        """min(width, thickness) / max(width, thickness) in [0, 1]; NaN when the thickness is unknown."""
+        if not np.isfinite(self.thickness_m):
+            return float("nan")
+        a, b = max(self.width_m, 0.0), max(self.thickness_m, 0.0)
+        return min(a, b) / max(a, b, 1e-6)
+
+    @property
     def size_m(self) -> float:
         """max(width, thickness) (width alone when the thickness is unknown)."""
         return self.width_m if not np.isfinite(self.thickness_m) else max(self.width_m, self.thickness_m)
 
 
 def choose_handle_end(a: EndProfile, b: EndProfile, config: KeypointConfig) -> int:
-    """0 when end ``a`` is the handle, 1 when end ``b`` is (rules 1–3 of the module docstring)."""
-    # Rule 1: a shaft or tip is never the handle.
+    """0 when end ``a`` is the handle, 1 when end ``b`` is (rules 1–4 of the module docstring)."""
+    # Rule 1: a shaft or tip opposite a handle-like cross-section is never the handle.
     a_shaft, b_shaft = a.size_m < config.shaft_max_size_m, b.size_m < config.shaft_max_size_m
     if a_shaft != b_shaft:
-        return 1 if a_shaft else 0
+        other = b if a_shaft else a
+        if not np.isfinite(other.aspect) or other.aspect >= config.handle_min_aspect:
+            return 1 if a_shaft else 0
     # Rule 2: a much bigger end is the head; the handle is the other.
     ra = a.size_m / max(b.size_m, 1e-6)
     if ra >= config.head_size_ratio:
         return 1
     if ra <= 1.0 / config.head_size_ratio:
         return 0
-    # Rule 3: of two ends of a similar size, the one with the higher top is the handle.
+    # Rule 3: of two ends of a similar size, a round one against a flat one is the handle.
+    if np.isfinite(a.aspect) and np.isfinite(b.aspect):
+        if a.aspect >= config.round_min_aspect and b.aspect <= config.flat_max_aspect:
+            return 0
+        if b.aspect >= config.round_min_aspect and a.aspect <= config.flat_max_aspect:
+            return 1
+    # Rule 4: otherwise the one with the higher top is the handle.
     rh = a.height_m / max(b.height_m, 1e-6)
     if rh >= config.level_ratio:
         return 0

@@ -25,6 +25,8 @@ Pipeline for one frame (the camera's cloud already cropped to the workspace):
    agree (a voxel centre has no noise points to reject); the Euclidean variant is the
    default because Open3D's DBSCAN costs ~10 ms per frame on two busy cores against
    ~1 ms.
+4. **Self-occlusion**: clusters that touch in the image are merged (one object whose
+   joint it hides itself; :func:`merge_occluded`).
 """
 
 from __future__ import annotations
@@ -93,6 +95,10 @@ class SegmentationConfig:
         cluster_eps_m: neighbourhood radius of both methods [m].
         cluster_min_points: DBSCAN core-point neighbour count.
         min_cluster_points: clusters with fewer points are dropped.
+        merge_occluded_px: clusters whose image regions come within this many pixels are one
+            object whose joint the object itself occludes (:func:`merge_occluded`); 0 disables
+            [px] (4 px ≈ 4.5 mm at 0.7 m, well below the 12 mm of ``cluster_eps_m``: two
+            objects that far apart on the table are one cluster already).
         seed: seed of the RANSAC and subsampling.
     """
 
@@ -114,6 +120,7 @@ class SegmentationConfig:
     cluster_eps_m: float = 0.012
     cluster_min_points: int = 4
     min_cluster_points: int = 60
+    merge_occluded_px: int = 4
     seed: int = 0
 
 
@@ -374,6 +381,10 @@ def _cluster(obj: PointCloud, plane: Array, config: SegmentationConfig) -> Segme
     labels = cluster_points(obj.points_world, config)
     counts = np.bincount(labels[labels >= 0])
     big = np.flatnonzero(counts >= config.min_cluster_points)
+    if len(big) > 1 and config.merge_occluded_px > 0:
+        labels = merge_occluded(labels, big, obj.pixels, config.merge_occluded_px)
+        counts = np.bincount(labels[labels >= 0])
+        big = np.flatnonzero(counts >= config.min_cluster_points)
     cands = []
     for lab in big:
         sel = np.flatnonzero(labels == lab)
@@ -382,3 +393,52 @@ def _cluster(obj: PointCloud, plane: Array, config: SegmentationConfig) -> Segme
     if not cands:
         return SegmentationResult(False, REASON_NO_OBJECT, plane_world=plane, n_object_points=len(obj))
     return SegmentationResult(True, "", tuple(cands), plane, len(obj))
+
+
+def merge_occluded(
+    labels: NDArray[np.int64], big: NDArray[np.int64], pixels: NDArray[np.int64], radius_px: int
+) -> NDArray[np.int64]:
+    """Merge clusters whose image regions touch (within ``radius_px``) into one label.
+
+    A part of one object hidden behind another of its parts (a mallet's neck behind its
+    head lying on its side, a ladle's neck behind its bowl) cuts the object's points in
+    two clusters that are far apart in 3D but adjacent in the image: the nearer part
+    occludes the joint. Clusters of separate objects are this close in the image only
+    when one occludes the other — the touching case, which the registration reports.
+
+    Args:
+        labels: (N,) cluster label per point (−1 noise).
+        big: the labels to consider (large enough clusters).
+        pixels: (N, 2) int (u, v) pixel of each point.
+        radius_px: image distance [px] at which two clusters touch.
+    Returns:
+        (N,) labels with each merged group carrying its smallest member's label.
+    """
+    sel = np.isin(labels, big)
+    uv = pixels[sel]
+    lo = uv.min(axis=0) - radius_px
+    hi = uv.max(axis=0) + radius_px + 1
+    shape = (int(hi[1] - lo[1]), int(hi[0] - lo[0]))
+    lab_img = np.full(shape, -1, dtype=np.int64)
+    lab_img[uv[:, 1] - lo[1], uv[:, 0] - lo[0]] = labels[sel]
+    structure = np.ones((2 * radius_px + 1, 2 * radius_px + 1), dtype=bool)
+    parent = {int(k): int(k) for k in big}
+
+    def find(k: int) -> int:
+        while parent[k] != k:
+            k = parent[k]
+        return k
+
+    for k in big:
+        grown = ndimage.binary_dilation(lab_img == k, structure=structure)
+        for other in np.unique(lab_img[grown]):
+            if other >= 0 and other != k:
+                a, b = find(int(k)), find(int(other))
+                if a != b:
+                    parent[max(a, b)] = min(a, b)
+    out = labels.copy()
+    for k in big:
+        root = find(int(k))
+        if root != k:
+            out[labels == k] = root
+    return out
