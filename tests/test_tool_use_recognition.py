@@ -6,6 +6,7 @@ import pytest
 from robot_handover.geometry.transforms import R_from_axis_angle, make_T
 from robot_handover.planning.tool_use.augmentation import segment_tool
 from robot_handover.planning.tool_use.hand_feature import HAND_SKILLS, hand_feature
+from robot_handover.planning.tool_use.selection import ToolNeed, assess_candidate
 from robot_handover.planning.tool_use.opd import OPDConfig, compute_opd, correlation, match_score, rasterise, skeleton_points
 from robot_handover.sim.tool_use.clouds import sample_cloud
 from robot_handover.sim.tool_use.tools import SHAPE_FOR_SKILL, e_fork, l_hook, paddle, plate, stick, t_pusher, u_pusher
@@ -16,9 +17,15 @@ CFG = OPDConfig()
 def _score(tool, skill, seed=0):
     rng = np.random.default_rng(seed)
     T = make_T(R_from_axis_angle([0, 0, 1], rng.uniform(-0.5, 0.5)), [0.35, 0.45, 0.0])
-    seg = segment_tool(sample_cloud(tool, T, rng))
+    cloud = sample_cloud(tool, T, rng)
+    c, seg = assess_candidate(cloud, ToolNeed(skill, True, 0.0), CFG)
+    return match_score(hand_feature(skill).opd, _tool_opd(seg), CFG), seg
+
+
+def _tool_opd(seg):
     mask, o = rasterise(seg.uv_body, CFG.cell_m)
-    return match_score(hand_feature(skill).opd, compute_opd(skeleton_points(mask, o, CFG.cell_m), CFG), CFG), seg
+    skel = skeleton_points(mask, o, CFG.cell_m, CFG.cloud_close_iters, CFG.prune_ratio)
+    return compute_opd(skel, CFG, (float(seg.uv_body[:, 0].min()), float(seg.uv_body[:, 0].max())))
 
 
 def test_correlation_eq1_bounds():

@@ -21,17 +21,18 @@ from typing import Callable
 
 import numpy as np
 
-from robot_handover.planning.tool_use.hand_feature import hand_feature
+from robot_handover.planning.tool_use.hand_feature import finger_overhang_m, hand_feature
 from robot_handover.planning.tool_use.opd import OPDConfig
-from robot_handover.planning.tool_use.reach import cascaded_reach, channel_width_test
+from robot_handover.planning.tool_use.reach import cascaded_reach, channel_width_test, tool_holding_shortfall
 from robot_handover.planning.tool_use.selection import ToolNeed, select_tool
 from robot_handover.planning.tool_use.skills import SkillConfig, hand_pusher, skill_path
 from robot_handover.sim.tool_use.cell import ToolUseCell
 from robot_handover.sim.tool_use.clouds import PresentedClouds
 from robot_handover.sim.tool_use.executor import ExecutorConfig, execute
-from robot_handover.sim.tool_use.kinematics import Q_SEEDS, TableAwareIK
-from robot_handover.sim.tool_use.scene import Channel, ToolUseSceneConfig, slot_pose
-from robot_handover.sim.tool_use.tools import SHAPE_FOR_SKILL, l_hook, plate, random_tool_set, stick, u_pusher
+from robot_handover.robot.description import Q_HOME
+from robot_handover.sim.tool_use.kinematics import Q_SEEDS, TableAwareIK, reach_ik
+from robot_handover.sim.tool_use.scene import CHANNEL_HEIGHT_M, Channel, ToolUseSceneConfig, slot_pose
+from robot_handover.sim.tool_use.tools import BODY_HEIGHT_M, POST_HEIGHT_M, SHAPE_FOR_SKILL, l_hook, plate, random_tool_set, stick, u_pusher
 
 SKILLS = ("pull_back", "push_forward", "push_sideways", "channel")
 
@@ -49,6 +50,10 @@ class ToolUseStudyConfig:
         candidates_per_set: objects presented per tool trial.
         execute: run every trial in the MuJoCo cell (else only the need test and the choice).
         max_placement_tries: rejection sampling of a placement of the wanted kind.
+        tool_reach_margin_m: what ``L`` adds to the tool-holding hand's standoff [m]: the
+            grasp lies half the handle post (1.1 cm) behind the stick's proximal end, a
+            straight tool's working point half its 4 cm head before its distal end (2 cm),
+            and the bisection's 5 mm tolerance.
     """
 
     n_tool_sets: int = 24
@@ -59,6 +64,7 @@ class ToolUseStudyConfig:
     candidates_per_set: int = 6
     execute: bool = True
     max_placement_tries: int = 40
+    tool_reach_margin_m: float = 0.04
 
 
 def _draw(rng: np.random.Generator, skill: str, far: bool) -> tuple[np.ndarray, np.ndarray, float | None]:
@@ -78,7 +84,10 @@ def _draw(rng: np.random.Generator, skill: str, far: bool) -> tuple[np.ndarray, 
         o = np.array([rng.uniform(1.1, 1.2) if far else rng.uniform(0.45, 0.7), rng.uniform(-0.2, -0.05), 0.0])
         g = o + [0, rng.uniform(0.12, 0.2), 0]
     else:
-        o = np.array([rng.uniform(0.42, 0.52), rng.uniform(-0.08, 0.08), 0.0])
+        # A narrow channel (tool trial) lies farther out: the tool must keep the hand out of
+        # the channel (L covers its depth) yet not bring it inside the arm's inner reach
+        # limit, which leaves room for a stick only when the mouth is beyond ~0.6 m.
+        o = np.array([rng.uniform(0.58, 0.66) if far else rng.uniform(0.42, 0.52), rng.uniform(-0.08, 0.08), 0.0])
         g = o + [rng.uniform(0.2, 0.28), 0, 0]
         return o, g, (rng.uniform(0.07, 0.09) if far else rng.uniform(0.13, 0.16))
     return o, g, None
@@ -90,7 +99,14 @@ def mouth_x(o: np.ndarray, cfg: ToolUseStudyConfig) -> float:
 
 
 def need_for(skill: str, o: np.ndarray, g: np.ndarray, w_c: float | None, cfg: ToolUseStudyConfig, ik=None) -> tuple[ToolNeed, float]:
-    """Eq 6 for the bare-hand skill's whole path (and eq 9 for a channel); returns the need and L [m]."""
+    """Eq 6 for the bare-hand skill's whole path (and eq 9 for a channel); returns the need
+    and the bare hand's shortfall [m].
+
+    When a tool is needed, the need's ``length_shortfall_m`` is ``L`` of eq 8 taken in the
+    posture that holds a tool (:func:`tool_shortfall`), not the bare hand's: the arm holding
+    a tool top-down by its vertical handle reaches less far than with the hand horizontal,
+    so a stick just longer than the bare hand's shortfall would leave the hand out of reach.
+    """
     geo = hand_pusher(skill, cfg.r_obj_m, ExecutorConfig().table_clearance_m if skill != "channel" else 0.01)
     path = skill_path(skill, o, g, cfg.r_obj_m, geo.face_offset_m, geo.height_m, SkillConfig(), geo.lateral_m)
     reach = cascaded_reach(ik or _ik(), path.points, geo.R_world_hand, list(Q_SEEDS))
@@ -98,9 +114,54 @@ def need_for(skill: str, o: np.ndarray, g: np.ndarray, w_c: float | None, cfg: T
         # Depth past the mouth the controlled point must go: the pusher's face at the end.
         depth = float(path.points[-3][0] + geo.face_offset_m - mouth_x(o, cfg))
         ch = channel_width_test(hand_feature(skill).width_m, w_c, cfg.channel_clearance_m, depth)
-        L = max(reach.shortfall_m, ch.depth_shortfall_m)
-        return ToolNeed(skill, (not ch.fits) or reach.shortfall_m > 0, L, w_c, ch.delta_min_m if not ch.fits else reach.delta_min_m), L
-    return ToolNeed(skill, reach.shortfall_m > 0, reach.shortfall_m, None, reach.delta_min_m), reach.shortfall_m
+        needed = (not ch.fits) or reach.shortfall_m > 0
+        L_hand = max(reach.shortfall_m, ch.depth_shortfall_m)
+        # The tool-holding hand rides above the boxes when its lowest point clears them; then
+        # only reach sets L. Otherwise it must stay out of the channel: L covers the depth.
+        above = tool_hand_height_m() - finger_overhang_m() > CHANNEL_HEIGHT_M + cfg.channel_clearance_m
+        L_reach, L_max = tool_shortfall(skill, o, g, cfg) if needed else (0.0, None)
+        L = (L_reach if above else max(L_hand + cfg.tool_reach_margin_m, L_reach)) if needed else 0.0
+        return ToolNeed(skill, needed, L, w_c, ch.delta_min_m if not ch.fits else reach.delta_min_m, L_max), L_hand
+    needed = reach.shortfall_m > 0
+    L, L_max = tool_shortfall(skill, o, g, cfg) if needed else (0.0, None)
+    return ToolNeed(skill, needed, L, None, L, L_max), reach.shortfall_m
+
+
+#: The tool-holding hand: top-down, hand x (the stick) along world +x, the forearm
+#: direction of the bare-hand skills (as the executor holds it).
+R_WORLD_TOOL_HAND = np.diag([1.0, -1.0, -1.0])
+
+
+def tool_hand_height_m(ex: ExecutorConfig = ExecutorConfig()) -> float:
+    """TCP height above the table while it holds a presented tool at its handle [m]:
+    the handle's top (the presented tools' body and post), less the grasp depth, plus the
+    lift that keeps the tool's body off the table."""
+    return BODY_HEIGHT_M + POST_HEIGHT_M - ex.grasp_depth_m + ex.tool_lift_m
+
+
+def tool_shortfall(skill: str, o: np.ndarray, g: np.ndarray, cfg: ToolUseStudyConfig) -> tuple[float, float]:
+    """``L`` (eq 8) for the tool-holding hand and the longest usable stick ``L_max`` [m]:
+    the working face's path (the skill path with a face at the controlled point) and the
+    hand top-down at handle height behind it along the stick, on the robot's own IK
+    (:func:`tool_holding_shortfall`). ``L_max`` is the longest standoff less the eq 10
+    calibration's spread toward the robot (``ExecutorConfig.calib_margin_m``)."""
+    face = skill_path(skill, o, g, cfg.r_obj_m, 0.0, 0.0, SkillConfig())
+    keep = [k in ("approach", "start", "task") for k in face.kinds]
+    res = tool_holding_shortfall(
+        _reach_ik(), face.points[keep], R_WORLD_TOOL_HAND, np.array([1.0, 0.0, 0.0]), tool_hand_height_m(),
+        [Q_HOME], cfg.tool_reach_margin_m,
+    )
+    return res.shortfall_m, res.max_standoff_m - ExecutorConfig().calib_margin_m[0]
+
+
+_REACH_IK = None
+
+
+def _reach_ik():
+    global _REACH_IK
+    if _REACH_IK is None:
+        _REACH_IK = reach_ik()
+    return _REACH_IK
 
 
 _IK = None
@@ -139,16 +200,19 @@ def run_trial(kind: str, i: int, cfg: ToolUseStudyConfig, video: bool = False) -
     """One seeded trial: ``kind`` in {"no_tool", "tool"}; returns (row, extras for plots)."""
     rng = np.random.default_rng(cfg.seed * 1000 + (0 if kind == "no_tool" else 500) + i)
     skill = SKILLS[i % 4]
-    o, g, w_c, need, L = _placement(rng, skill, kind == "tool", cfg)
-    tools = random_tool_set(rng, skill, max(L, 0.05), cfg.candidates_per_set) if kind == "tool" else []
+    o, g, w_c, need, L_hand = _placement(rng, skill, kind == "tool", cfg)
+    L = need.length_shortfall_m  # eq 8 for the tool-holding hand (0 when no tool is needed)
+    L_max = need.max_length_m
+    tools = random_tool_set(rng, skill, max(L, 0.05), cfg.candidates_per_set, L_max) if kind == "tool" else []
     poses = present(rng, tools)
     sel = select_tool(need, PresentedClouds(tools, poses, int(rng.integers(2**31))).clouds()) if need.needed else None
     chosen = tools[sel.chosen] if sel is not None and sel.chosen is not None else None
     correct = (not need.needed) if kind == "no_tool" else bool(
         need.needed and chosen is not None and chosen.shape == SHAPE_FOR_SKILL[skill] and chosen.shaft_length_m > L
-        and (w_c is None or chosen.shaft_width_m < w_c)
+        and (L_max is None or chosen.shaft_length_m < L_max) and (w_c is None or chosen.shaft_width_m < w_c)
     )
-    row = dict(kind=kind, trial=i, skill=skill, needed=need.needed, L_m=round(L, 4), delta_min_m=round(need.delta_min_m, 4),
+    row = dict(kind=kind, trial=i, skill=skill, needed=need.needed, L_hand_m=round(L_hand, 4), L_m=round(L, 4),
+               L_max_m=round(L_max, 4) if L_max is not None else "", delta_min_m=round(need.delta_min_m, 4),
                channel_w_m=round(w_c, 3) if w_c else "", chosen=(chosen.name if chosen else (sel.reason if sel else "no_tool_needed")),
                chosen_shape=chosen.shape if chosen else "", correct=correct,
                scores=" ".join(f"{t.name}:{t.shape}:{c.d:.2f}" for t, c in zip(tools, sel.candidates)) if sel else "")
@@ -158,7 +222,9 @@ def run_trial(kind: str, i: int, cfg: ToolUseStudyConfig, video: bool = False) -
         res = execute(cell, need, sel, _ik(), ExecutorConfig(seed=cfg.seed * 1000 + i))
         row.update(success=res.success, final_dist_m=round(res.final_distance_m, 4), ik_ok=res.ik_ok,
                    eq10_err_mm=round(res.tool_tip_error_m * 1000, 2) if np.isfinite(res.tool_tip_error_m) else "",
-                   wall_ticks=res.wall_contact_ticks, sim_s=round(res.duration_s, 1))
+                   wall_ticks=res.wall_contact_ticks, sim_s=round(res.duration_s, 1),
+                   calib_res_mm=round(res.calib_residual_m * 1000, 2) if np.isfinite(res.calib_residual_m) else "",
+                   ik_failures="; ".join(res.ik_failures[:3]))
         extra.update(path=res.object_path, frames=cell.frames)
         cell.close()
     return row, extra
@@ -168,7 +234,8 @@ def run_bad_inputs(cfg: ToolUseStudyConfig) -> list[dict]:
     """No candidate, all unsuitable, unreachable even with the longest tool: the reason, and
     that the object did not move."""
     rng = np.random.default_rng(cfg.seed * 1000 + 900)
-    o, g, w_c, need, L = _placement(rng, "pull_back", True, cfg)
+    o, g, w_c, need, _ = _placement(rng, "pull_back", True, cfg)
+    L = need.length_shortfall_m
     cases = {
         "no_candidate": [],
         "all_unsuitable": [stick("stick", L + 0.15), u_pusher("u", L + 0.15), l_hook("rake_short", max(L - 0.08, 0.08)), plate("plate")],
@@ -176,7 +243,7 @@ def run_bad_inputs(cfg: ToolUseStudyConfig) -> list[dict]:
     }
     rows = []
     for name, tools in cases.items():
-        n = need if name != "unreachable_with_longest_tool" else ToolNeed(need.skill, True, max(L, 0.5), None, max(L, 0.5))
+        n = need if name != "unreachable_with_longest_tool" else ToolNeed(need.skill, True, max(L, 0.6), None, max(L, 0.6))
         poses = present(rng, tools)
         sel = select_tool(n, PresentedClouds(tools, poses, 1).clouds())
         cell = _cell(tools, poses, o, g, w_c, cfg)
@@ -248,7 +315,7 @@ def run_study(cfg: ToolUseStudyConfig, out_dir: Path, progress: Callable[[str], 
 
 
 def _table(path: Path, rows: list[dict], summary: dict, bad: list[dict]) -> None:
-    keys = [k for k in ("kind", "trial", "skill", "needed", "L_m", "delta_min_m", "channel_w_m", "chosen", "chosen_shape", "correct",
+    keys = [k for k in ("kind", "trial", "skill", "needed", "L_hand_m", "L_m", "delta_min_m", "channel_w_m", "chosen", "chosen_shape", "correct",
                         "success", "final_dist_m", "eq10_err_mm", "wall_ticks", "scores") if k in rows[0]]
     lines = ["# Tool use study (paper 004)", "", "| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
     lines += ["| " + " | ".join(str(r.get(k, "")) for k in keys) + " |" for r in rows]

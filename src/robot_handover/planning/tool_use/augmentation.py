@@ -13,8 +13,9 @@ The paper segments the stick with PCL's sample-consensus stick model. Here:
   it in the table plane (§III-G), taken per 1 cm bin and the median over the stick's
   bins (a single bounding box would include the head's first bin);
 * the **head** is the body beyond the stick's distal end; its centroid is the tool
-  centre point (§III-C). A straight tool has no head: its distal ``head_fraction_straight``
-  of the stick stands for it.
+  centre point (§III-C). A straight tool has no head: its distal ``head_length_straight_m``
+  of the stick stands for it (a fixed length, so the working point keeps the same
+  distance from the tip on any stick, which the tool's reach margin counts on).
 """
 
 from __future__ import annotations
@@ -42,7 +43,8 @@ class StickConfig:
         bin_m: bin length along the axis for the width profile [m].
         width_ratio: a bin still belongs to the stick while its width is at most this
             multiple of the shaft width (median over bins) [-].
-        head_fraction_straight: distal fraction of a straight tool taken as its head [-].
+        head_length_straight_m: distal length of a straight tool taken as its head [m]
+            (its centroid, the working point, lies half of it before the tip).
         seed: RANSAC seed.
     """
 
@@ -51,7 +53,7 @@ class StickConfig:
     ransac_threshold_m: float = 0.012
     bin_m: float = 0.01
     width_ratio: float = 1.6
-    head_fraction_straight: float = 0.15
+    head_length_straight_m: float = 0.04
     seed: int = 0
 
 
@@ -101,16 +103,24 @@ def segment_tool(cloud: ObjectCloud, config: StickConfig = StickConfig()) -> Too
     else:
         p_grasp = P[np.argmax(P[:, 2])].copy()
     xy = body[:, :2]
-    # Principal direction first, so the RANSAC regression is well posed (u as regressor).
-    c = xy.mean(axis=0)
-    _, _, Vt = np.linalg.svd(xy - c, full_matrices=False)
-    a0 = Vt[0]
+    # The stick leaves the handle (§III-B: the handle is at the stick's proximal end), so its
+    # direction is searched from the handle's foot: the bearing whose corridor of half width
+    # ``ransac_threshold_m`` holds the most body points (a principal direction alone fails
+    # when the head is as long as the stick, e.g. a short rake). The RANSAC line is then
+    # fitted to the points of that corridor.
+    foot = p_grasp[:2] if handle_found else xy.mean(axis=0)
+    a0 = _best_bearing(xy - foot, config)
     n0 = np.array([-a0[1], a0[0]])
-    u0, v0 = (xy - c) @ a0, (xy - c) @ n0
+    c = foot
+    rel = xy - c
+    u0, v0 = rel @ a0, rel @ n0
+    corridor = (np.abs(v0) <= 2.0 * config.ransac_threshold_m) & (u0 >= -config.ransac_threshold_m)
+    if int(corridor.sum()) < 10:
+        corridor = np.ones(len(xy), dtype=bool)
     ransac = RANSACRegressor(
         LinearRegression(), residual_threshold=config.ransac_threshold_m, random_state=config.seed, max_trials=200
     )
-    ransac.fit(u0[:, None], v0)
+    ransac.fit(u0[corridor][:, None], v0[corridor])
     slope = float(ransac.estimator_.coef_[0])
     icpt = float(ransac.estimator_.intercept_)
     a = (a0 + slope * n0) / np.hypot(1.0, slope)
@@ -149,7 +159,7 @@ def segment_tool(cloud: ObjectCloud, config: StickConfig = StickConfig()) -> Too
     head = k > b1
     has_head = int(head.sum()) >= 20
     if not has_head:
-        head = in_stick & (u >= us.max() - config.head_fraction_straight * length)
+        head = in_stick & (u >= us.max() - min(config.head_length_straight_m, 0.5 * length))
     ph = body[head]
     p_head = ph.mean(axis=0)
     origin = np.array([*(p_line + u_min * a), float(np.median(body[:, 2]))])
@@ -167,6 +177,25 @@ def segment_tool(cloud: ObjectCloud, config: StickConfig = StickConfig()) -> Too
         has_head=has_head,
         handle_found=handle_found,
     )
+
+
+def _best_bearing(rel_xy: Array, config: StickConfig) -> Array:
+    """Unit top-view direction (2,) from the handle's foot along which a corridor of half
+    width ``ransac_threshold_m`` holds the most points of ``rel_xy`` (M, 2) [m] (1 degree steps)."""
+    ang = np.deg2rad(np.arange(0.0, 360.0, 1.0))
+    dirs = np.column_stack([np.cos(ang), np.sin(ang)])
+    u = rel_xy @ dirs.T  # (M, 360)
+    v = rel_xy @ np.column_stack([-dirs[:, 1], dirs[:, 0]]).T
+    inside = (np.abs(v) <= config.ransac_threshold_m) & (u > 0.0)
+    count = inside.sum(axis=0).astype(float)
+    # A wide stick (a paddle) holds the corridor over a range of bearings around its axis;
+    # its middle is the axis: the circular mean of the bearings within 5 % of the best.
+    k = int(np.argmax(count))
+    near = count >= 0.95 * count[k]
+    d = ((ang - ang[k] + np.pi) % (2 * np.pi)) - np.pi
+    plateau = near & (np.abs(d) < np.pi / 3)
+    a = ang[k] + float(np.mean(d[plateau]))
+    return np.array([np.cos(a), np.sin(a)])
 
 
 def sufficient_length(l_t_m: float, shortfall_m: float) -> bool:

@@ -143,3 +143,121 @@ def channel_width_test(
     if w_h < channel_width_m:
         return ChannelResult(True, 0.0, 0.0)
     return ChannelResult(False, channel_width_m - w_h, max(depth_past_mouth_m, 0.0))
+
+
+@dataclass(frozen=True)
+class ToolReachResult:
+    """Eq 8 for the tool-holding hand (see :func:`tool_holding_shortfall`).
+
+    Attributes:
+        standoff_m: (n,) distance, per working-face target, from the face back along the
+            stick to a reachable hand position [m]: the least one (to ``tol_m``) where it
+            sets ``L``, else the largest standoff of the farther targets (a bound).
+        shortfall_m: ``L``: the largest standoff plus ``margin_m`` [m]; a tool whose stick
+            is longer (``l_T > L``) puts its working face on every target.
+        margin_m: what ``L`` adds to the standoff [m].
+        reachable: whether every target is reachable within ``s_max_m`` of stick.
+        max_standoff_m: the longest standoff at which the hand still reaches every target
+            [m]: a longer stick would bring the hand inside the arm's inner reach limit
+            (the UR5e cannot put its hand over its own base).
+    """
+
+    standoff_m: Array
+    shortfall_m: float
+    margin_m: float
+    reachable: bool
+    max_standoff_m: float = float("inf")
+
+
+def tool_holding_shortfall(
+    ik: IKSolver,
+    face_targets_world: Array,
+    R_world_hand: Array,
+    stick_dir_world: Array,
+    hand_height_m: float,
+    q_seeds: Sequence[Array],
+    margin_m: float,
+    s_max_m: float = 1.5,
+    tol_m: float = 0.005,
+    step_m: float = 0.03,
+) -> ToolReachResult:
+    """``L`` (eq 8) in the configuration in which the hand will hold the tool.
+
+    The paper's ``L`` is the distance from the reach boundary to the target at ``q_min``.
+    A tool is held differently from the bare hand's skill posture (here: top-down at the
+    handle's height, the stick along ``stick_dir_world``), and the arm reaches less far in
+    that posture, so ``L`` is taken there: for each target ``c`` (n, 3) where the tool's
+    working face must be (its height is replaced by ``hand_height_m`` plus the target's own
+    height above the task's lowest target, so approach points stay higher), the least
+    standoff ``s >= 0`` such that the hand at ``c - s * stick_dir`` with orientation
+    ``R_world_hand`` (3, 3) has an IK solution, found by bisection to ``tol_m`` [m]
+    (the reachable set along a line toward the robot is taken as an interval, which holds
+    for the UR5e beyond its inner singular cylinder). ``L`` = the largest standoff plus
+    ``margin_m``: the hand grasps the handle a little behind the stick's proximal end and
+    a straight tool's working point lies a little before its distal end.
+    """
+    C = np.atleast_2d(np.asarray(face_targets_world, dtype=float))
+    if C.shape[1] != 3 or len(C) == 0:
+        raise ValueError(f"face_targets_world: expected (n>0, 3), got {C.shape}")
+    d = np.asarray(stick_dir_world, float).copy()
+    d[2] = 0.0
+    if np.linalg.norm(d) < 1e-9:
+        raise ValueError(f"stick_dir_world must have a horizontal part, got {stick_dir_world}")
+    d /= np.linalg.norm(d)
+    if margin_m < 0 or s_max_m <= 0:
+        raise ValueError(f"margin_m must be >= 0 and s_max_m > 0, got {margin_m}, {s_max_m}")
+    z0 = float(C[:, 2].min())
+    seeds = [np.asarray(s, float) for s in q_seeds]
+
+    def ok(c: Array, s: float) -> bool:
+        p = c - s * d
+        p = np.array([p[0], p[1], hand_height_m + (c[2] - z0)])
+        T = np.eye(4)
+        T[:3, :3] = R_world_hand
+        T[:3, 3] = p
+        res = ik.solve(T, seeds)
+        if res.ok:
+            seeds.insert(0, res.q)
+            del seeds[4:]
+        return bool(res.ok)
+
+    # Farthest targets first: the standoff found there is the lower bound for the others.
+    order = np.argsort(-np.linalg.norm(C[:, :2], axis=1))
+    stand = np.zeros(len(C))
+    s_lo_all, reachable = 0.0, True
+    for k in order:
+        c = C[k]
+        if ok(c, s_lo_all):
+            # Within the standoff already needed: that bound is all ``L`` needs.
+            stand[k] = s_lo_all
+            continue
+        lo, hi = s_lo_all, s_max_m
+        if not ok(c, hi):
+            reachable = False
+            stand[k] = s_max_m
+            continue
+        while hi - lo > tol_m:
+            mid = 0.5 * (lo + hi)
+            lo, hi = (lo, mid) if ok(c, mid) else (mid, hi)
+        stand[k] = hi
+        s_lo_all = hi
+    L = float(stand.max()) + margin_m
+    # The longest standoff: stepping outward from the needed one (the line may pass over
+    # the base and become reachable again behind it, so no bisection over the whole
+    # range), on the targets nearest the robot first, then bisection in the last step.
+    s_far = s_max_m
+    if reachable:
+        s_need = float(stand.max())
+        for k in np.argsort(np.linalg.norm(C[:, :2], axis=1)):
+            c = C[k]
+            lo = s_need
+            while lo + step_m <= s_far and ok(c, lo + step_m):
+                lo += step_m
+            if lo + step_m > s_far:
+                continue
+            hi = lo + step_m
+            while hi - lo > tol_m:
+                mid = 0.5 * (lo + hi)
+                lo, hi = (mid, hi) if ok(c, mid) else (lo, mid)
+            s_far = lo
+    return ToolReachResult(stand, L, margin_m, reachable, s_far if reachable else 0.0)

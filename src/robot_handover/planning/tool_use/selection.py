@@ -42,6 +42,8 @@ class ToolNeed:
             the hand [m]; for Task B the depth past the channel's mouth.
         channel_width_m: ``w_c`` for Task B, None for Task A.
         delta_min_m: ``Delta_min`` (eq 6): ``L`` for Task A, ``w_c - w_h`` for Task B [m].
+        max_length_m: the longest stick the arm can still use [m] (beyond it the hand
+            would have to come inside the arm's inner reach limit), None for no bound.
     """
 
     skill: str
@@ -49,6 +51,7 @@ class ToolNeed:
     length_shortfall_m: float
     channel_width_m: float | None = None
     delta_min_m: float = 0.0
+    max_length_m: float | None = None
 
 
 @dataclass(frozen=True)
@@ -105,8 +108,8 @@ def assess_candidate(
     """Functionality and augmentation of one candidate for ``need``."""
     seg = segment_tool(cloud, stick_config)
     mask, origin = rasterise(seg.uv_body, opd_config.cell_m)
-    skel = skeleton_points(mask, origin, opd_config.cell_m)
-    desc = compute_opd(skel, opd_config)
+    skel = skeleton_points(mask, origin, opd_config.cell_m, opd_config.cloud_close_iters, opd_config.prune_ratio)
+    desc = compute_opd(skel, opd_config, (float(seg.uv_body[:, 0].min()), float(seg.uv_body[:, 0].max())))
     ms = match_score(hand_feature(need.skill, opd_config).opd, desc, opd_config)
     why = []
     if not ms.match:
@@ -114,6 +117,9 @@ def assess_candidate(
     size_ok = sufficient_length(seg.length_m, need.length_shortfall_m)
     if not size_ok:
         why.append(f"stick l_T={seg.length_m:.3f} m <= L={need.length_shortfall_m:.3f} m")
+    if need.max_length_m is not None and seg.length_m >= need.max_length_m:
+        size_ok = False
+        why.append(f"stick l_T={seg.length_m:.3f} m >= L_max={need.max_length_m:.3f} m (the hand would come inside the arm's inner reach)")
     if need.channel_width_m is not None and not sufficient_width(seg.width_m, need.channel_width_m):
         size_ok = False
         why.append(f"stick w_T={seg.width_m:.3f} m >= w_c={need.channel_width_m:.3f} m")

@@ -77,6 +77,10 @@ class ToolUseCell:
             w = spec.add_equality(name=f"grip{i}", type=mujoco.mjtEq.mjEQ_WELD, objtype=mujoco.mjtObj.mjOBJ_BODY,
                                   name1=GRIPPER_PREFIX + "base", name2=f"{CANDIDATE_PREFIX}{i}")
             w.active = False
+            # A stiff weld (time constant 2 control periods, the least MuJoCo keeps stable):
+            # the default 20 ms lets a pushed tool give by a centimetre in the hand.
+            w.solref = [2 * scene.timestep_s, 1.0]
+            w.solimp = [0.99, 0.999, 0.001, 0.5, 2.0]
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         self.obj, self.channel, self.run_config = obj, channel, run

@@ -39,6 +39,7 @@ from robot_handover.sim.tool_use.cell import ToolUseCell
 from robot_handover.sim.tool_use.kinematics import Q_SEEDS
 
 Array = NDArray[np.float64]
+_DEBUG = False
 
 
 @dataclass(frozen=True)
@@ -61,6 +62,8 @@ class ExecutorConfig:
         tcp_noise_m: std of the observed tool centre point, per axis [m].
         hand_noise_m: std of the observed hand position, per axis [m].
         success_tol_m: task success when the object ends this close to the goal (issue: 2 cm).
+        face_correction_max_m: largest change the collision-model measurement may make to
+            the silhouette's pusher face [m] (the two models differ by millimetres).
         seed: seed of the calibration placements and the observation noise.
     """
 
@@ -79,6 +82,7 @@ class ExecutorConfig:
     tcp_noise_m: float = 0.0015
     hand_noise_m: float = 0.0005
     success_tol_m: float = 0.02
+    face_correction_max_m: float = 0.015
     seed: int = 0
 
 
@@ -98,6 +102,8 @@ class ExecutionResult:
             the controlled point eq 10 predicts from the measured hand position and the true
             one (tool trials; NaN otherwise) [m].
         wall_contact_ticks: control ticks with the robot (or held tool) touching a channel wall.
+        ik_failures: the via-points without an IK solution ("phase at [x, y, z] (err)").
+        calib_residual_m: largest residual of the eq 10 fit over its pairs [m] (tool trials).
         object_path: (n, 2) recorded object positions [m].
         duration_s: simulated time [s].
     """
@@ -113,6 +119,8 @@ class ExecutionResult:
     wall_contact_ticks: int
     object_path: Array
     duration_s: float
+    ik_failures: tuple[str, ...] = ()
+    calib_residual_m: float = float("nan")
 
 
 class _Mover:
@@ -122,11 +130,15 @@ class _Mover:
         self.cell, self.ik, self.cfg = cell, ik, cfg
         self.ik_ok = True
         self.wall_ticks = 0
+        self.phase = ""
+        self.failures: list[str] = []
+        self.calib_residual_m = float("nan")
 
     def solve(self, p: Array, R: Array, seeds: list[Array]) -> Array:
         res = self.ik.solve(make_T(R, p), seeds)
         if not res.ok:
             self.ik_ok = False
+            self.failures.append(f"{self.phase} at {np.round(p, 3).tolist()} (err {res.pos_err_m * 1000:.0f} mm)")
         return res.q
 
     def to(self, p: Array, R: Array, speed: float | None = None, pause_s: float = 0.0, extra_seeds: tuple = (),
@@ -155,6 +167,7 @@ def _result(cell: ToolUseCell, outcome: str, message: str, moved: bool, mover: _
     return ExecutionResult(
         outcome, message, moved, dist, bool(dist <= cfg.success_tol_m), cell.object_moved_m(),
         mover.ik_ok if mover else True, tip_err, mover.wall_ticks if mover else 0, np.array(cell.object_path), cell.time(),
+        tuple(mover.failures) if mover else (), mover.calib_residual_m if mover else float("nan"),
     )
 
 
@@ -163,6 +176,7 @@ def run_skill_path(mover: _Mover, points: Array, kinds: tuple[str, ...], R: Arra
     hand = points if map_fn is None else map_fn(points)
     err = 0.0
     for p, p_ctrl, kind in zip(hand, points, kinds):
+        mover.phase = f"skill {kind}"
         if kind == "approach":
             mover.transit(p, R)
             mover.to(p, R, pause_s=cfg.skill.pause_s)
@@ -191,6 +205,10 @@ def execute_no_tool(cell: ToolUseCell, skill: str, ik: IKSolver, cfg: ExecutorCo
     cell.hold(0.2)
     z_rel = (0.002 - geo.height_m, cell.obj.height_m - 0.002 - geo.height_m)
     face = cell.hand_face_offset_m(n, geo.lateral_m, z_rel, r)
+    # The measurement corrects the silhouette by millimetres; a ray that met another link
+    # first (the wrist beside the band, the forearm behind it) would shift the whole
+    # path, so the correction is bounded.
+    face = float(np.clip(face, geo.face_offset_m - cfg.face_correction_max_m, geo.face_offset_m + cfg.face_correction_max_m))
     path = skill_path(skill, o, g, r, face, geo.height_m, cfg.skill, geo.lateral_m)
     run_skill_path(mover, path.points, path.kinds, geo.R_world_hand, cfg)
     return _result(cell, "no_tool", f"{skill} bare-handed", True, mover, float("nan"), cfg)
@@ -212,6 +230,7 @@ def execute_with_tool(
     R_grasp = np.column_stack([ax, np.cross([0.0, 0.0, -1.0], ax), [0.0, 0.0, -1.0]])
     p_grasp = seg.p_world_grasp - [0.0, 0.0, cfg.grasp_depth_m]
     cell.gripper(0.0, 0.5)
+    mover.phase = "grasp"
     mover.transit(p_grasp + [0, 0, 0.12], R_grasp)
     mover.to(p_grasp, R_grasp, speed=0.05, pause_s=0.2)
     cell.gripper(1.0, 0.8)
@@ -223,6 +242,7 @@ def execute_with_tool(
     mover.to([p_grasp[0], p_grasp[1], z_carry], R_grasp, speed=0.1)
     # -- turn the stick to +x, the forearm direction of the prior skill --------------------
     R_task = np.column_stack([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]) @ np.diag([1.0, -1.0, -1.0])
+    mover.phase = "turn"
     mover.to([p_grasp[0], p_grasp[1], z_carry], R_task)
     # -- the skill path of the controlled point ---------------------------------------------
     uv_ctrl = seg.uv_head.mean(axis=0)
@@ -240,13 +260,18 @@ def execute_with_tool(
     X_tcp, X_h = [], []
     for k in range(cfg.calib_n):
         c = np.array([rng.uniform(lo[0], hi[0]), rng.uniform(lo[1], hi[1]), z_lo + (k % 3) * 0.05 + rng.uniform(0, 0.02)])
+        mover.phase = f"calibration {k}"
         mover.transit(c - d_nom, R_task)
         cell.hold(0.15)
         p_h = cell.T_world_tcp()[:3, 3] + rng.normal(0.0, cfg.hand_noise_m, 3)
         p_t = transform_points(cell.T_world_candidate(i), p_cand_ctrl[None])[0] + rng.normal(0.0, cfg.tcp_noise_m, 3)
         X_h.append(p_h)
         X_tcp.append(p_t)
+        if _DEBUG:
+            T_rel = np.linalg.inv(cell.T_world_tcp()) @ cell.T_world_candidate(i)
+            print("calib", k, np.round(T_rel[:3, 3], 4), np.round(c - d_nom, 3), "contacts", cell.data.ncon)
     T_th = estimate_tool_hand_transform(np.array(X_tcp), np.array(X_h))
+    mover.calib_residual_m = float(np.max(np.linalg.norm(hand_position_for(T_th, np.array(X_tcp)) - np.array(X_h), axis=1)))
 
     def tip(p_target: Array) -> float:
         # Eq 10's error: where T_th says the tool point is, given the measured hand, against

@@ -31,6 +31,8 @@ GOAL_BODY = "goal"
 CANDIDATE_PREFIX = "cand"
 WALL_PREFIX = "wall"
 CAMERA = "overview"
+#: Height of Task B's boxes [m].
+CHANNEL_HEIGHT_M = 0.08
 
 
 @dataclass(frozen=True)
@@ -71,7 +73,7 @@ class Channel:
     center_y_m: float
     width_m: float
     length_m: float = 0.30
-    height_m: float = 0.08
+    height_m: float = CHANNEL_HEIGHT_M
     thickness_m: float = 0.10
 
 
@@ -80,7 +82,8 @@ class ToolUseSceneConfig:
     """Cell settings.
 
     Attributes:
-        table_half_extents_m: table top half sizes (x, y) [m].
+        table_half_extents_m: table top half sizes (x, y) [m]; the table reaches 1 m
+            behind the base so that a long tool in a rear slot lies on it.
         table_center_xy_m: table centre (x, y) [m].
         table_friction: sliding friction of the table top [-] (see ``ObjectSpec.friction``).
         timestep_s: physics and control period [s] (the project's 500 Hz).
@@ -90,8 +93,8 @@ class ToolUseSceneConfig:
         slot_angles_rad: bearing of each slot from +x [rad]; positive to the left.
     """
 
-    table_half_extents_m: tuple[float, float] = (1.0, 1.0)
-    table_center_xy_m: tuple[float, float] = (0.55, 0.0)
+    table_half_extents_m: tuple[float, float] = (1.3, 1.2)
+    table_center_xy_m: tuple[float, float] = (0.3, 0.0)
     table_friction: float = 0.3
     timestep_s: float = 0.002
     candidate_friction: float = 0.5

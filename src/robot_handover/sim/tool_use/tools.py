@@ -129,14 +129,21 @@ def e_fork(name: str, length: float, prong: float = 0.09) -> ProceduralTool:
 SHAPE_FOR_SKILL: dict[str, str] = {"pull_back": "L", "push_forward": "U", "push_sideways": "I", "channel": "I"}
 
 
-def random_tool_set(rng: np.random.Generator, need_skill: str, need_length_m: float, n: int = 6) -> list[ProceduralTool]:
+def random_tool_set(
+    rng: np.random.Generator, need_skill: str, need_length_m: float, n: int = 6, max_length_m: float | None = None
+) -> list[ProceduralTool]:
     """A seeded candidate set that mixes suitable, too-short and wrong-shape objects.
 
     Always holds at least one object of the needed shape long enough (``need_length_m``
-    plus 5-20 cm), one of the needed shape that is too short, and wrong-shape objects,
-    some of them long enough; the rest are drawn at random.
+    plus 7-20 cm, and short of ``max_length_m`` by 3 cm when the arm bounds the usable
+    length), one of the needed shape that is too short, and wrong-shape objects, some of
+    them long enough; the rest are drawn at random.
     """
     L = need_length_m
+    hi = L + 0.20 if max_length_m is None else min(L + 0.20, max_length_m - 0.03)
+    lo = min(L + 0.07, 0.5 * (L + hi))
+    if not hi > L + 0.02:
+        raise ValueError(f"no usable stick length: L={L:.3f} m, L_max={max_length_m} m")
     makers = {
         "L": lambda nm, ln: l_hook(nm, ln, side=float(rng.choice([-1.0, 1.0]))),
         "U": lambda nm, ln: u_pusher(nm, ln),
@@ -149,7 +156,7 @@ def random_tool_set(rng: np.random.Generator, need_skill: str, need_length_m: fl
     good_key = need if need != "I" else ("I" if need_skill == "channel" else str(rng.choice(["I", "P"])))
     short = max(0.06, L - float(rng.uniform(0.03, 0.10)))
     out = [
-        makers[good_key]("cand_good", L + float(rng.uniform(0.07, 0.20))),
+        makers[good_key]("cand_good", float(rng.uniform(lo, hi))),
         makers[need if need != "I" else "I"]("cand_short", short),
     ]
     wrong = [k for k in ("L", "U", "T", "I", "P", "E") if k != need and not (need == "I" and k == "P")]
