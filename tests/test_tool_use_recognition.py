@@ -7,7 +7,7 @@ from robot_handover.geometry.transforms import R_from_axis_angle, make_T
 from robot_handover.planning.tool_use.augmentation import segment_tool
 from robot_handover.planning.tool_use.hand_feature import HAND_SKILLS, hand_feature
 from robot_handover.planning.tool_use.selection import ToolNeed, assess_candidate
-from robot_handover.planning.tool_use.opd import OPDConfig, compute_opd, correlation, match_score, rasterise, skeleton_points
+from robot_handover.planning.tool_use.opd import OPDConfig, correlation
 from robot_handover.sim.tool_use.clouds import sample_cloud
 from robot_handover.sim.tool_use.tools import SHAPE_FOR_SKILL, e_fork, l_hook, paddle, plate, stick, t_pusher, u_pusher
 
@@ -15,17 +15,10 @@ CFG = OPDConfig()
 
 
 def _score(tool, skill, seed=0):
+    """The selection's own assessment of one presented object (segmentation, skeleton, OPD, eq 1)."""
     rng = np.random.default_rng(seed)
     T = make_T(R_from_axis_angle([0, 0, 1], rng.uniform(-0.5, 0.5)), [0.35, 0.45, 0.0])
-    cloud = sample_cloud(tool, T, rng)
-    c, seg = assess_candidate(cloud, ToolNeed(skill, True, 0.0), CFG)
-    return match_score(hand_feature(skill).opd, _tool_opd(seg), CFG), seg
-
-
-def _tool_opd(seg):
-    mask, o = rasterise(seg.uv_body, CFG.cell_m)
-    skel = skeleton_points(mask, o, CFG.cell_m, CFG.cloud_close_iters, CFG.prune_ratio)
-    return compute_opd(skel, CFG, (float(seg.uv_body[:, 0].min()), float(seg.uv_body[:, 0].max())))
+    return assess_candidate(sample_cloud(tool, T, rng), ToolNeed(skill, True, 0.0), CFG)
 
 
 def test_correlation_eq1_bounds():
@@ -58,9 +51,9 @@ def test_matching_shape_scores_above_threshold_and_above_every_other_shape(skill
     shape = {t.name: t.shape for t in TOOLS}
     good = [n for n in scores if shape[n] == need]
     bad = [n for n in scores if shape[n] != need]
-    assert all(scores[n].match for n in good), {n: scores[n].d for n in good}
+    assert all(scores[n].shape_match for n in good), {n: scores[n].d for n in good}
     assert min(scores[n].d for n in good) > max(scores[n].d for n in bad), {n: round(s.d, 2) for n, s in scores.items()}
-    assert not scores["plate"].match
+    assert not scores["plate"].shape_match
 
 
 @pytest.mark.parametrize("tool", [stick("s", 0.3), paddle("p", 0.4), l_hook("l", 0.3), u_pusher("u", 0.45)])
@@ -73,3 +66,21 @@ def test_stick_length_and_width_from_cloud(tool):
     assert seg.handle_found
     # The grasp point is the handle's top (post foot at the tool origin, 13 cm high).
     assert seg.p_world_grasp[2] == pytest.approx(0.13, abs=0.01)
+
+
+@pytest.mark.parametrize("tool", [l_hook("rake_short", 0.12), u_pusher("u_short", 0.12)])
+def test_short_tool_stick_found_from_its_handle(tool):
+    # A head as long as the stick (16 cm hook on a 12 cm stick) misleads a principal
+    # direction (the stick axis then runs along the hook); the stick leaves the handle,
+    # which the bearing search uses.
+    for seed in range(3):
+        rng = np.random.default_rng(seed)
+        yaw = rng.uniform(-3.0, 3.0)
+        seg = segment_tool(sample_cloud(tool, make_T(R_from_axis_angle([0, 0, 1], yaw), [0.35, 0.45, 0.0]), rng))
+        # Axis within 12 degrees of the stick's (a 10 cm stick in a corridor of +-12 mm
+        # leaves ~7 degrees of play, the head's near edge pulls a little more; a principal
+        # direction is 45-60 degrees off here); l_T within 3.5 cm (1 cm bins, the head's
+        # first bin and the handle's foot at the two ends of a short stick).
+        assert seg.axis_world[:2] @ [np.cos(yaw), np.sin(yaw)] > np.cos(np.deg2rad(12.0)), seed
+        assert seg.length_m == pytest.approx(tool.shaft_length_m, abs=0.035), seed
+        assert seg.has_head

@@ -76,3 +76,52 @@ def test_channel_needs_a_thin_stick():
     sel = select_tool(need, _clouds([paddle("paddle", 0.4), stick("stick", 0.3), l_hook("rake", 0.4)], seed=2))
     assert sel.chosen_name == "stick"
     assert "w_T" in sel.candidates[0].why_not
+
+
+def test_tool_holding_shortfall_puts_the_hand_on_the_reach_boundary():
+    from robot_handover.planning.tool_use.reach import tool_holding_shortfall
+    from robot_handover.robot.description import Q_HOME
+
+    ik = reach_ik()
+    R = np.diag([1.0, -1.0, -1.0])  # top-down, hand x (the stick) along world +x
+    x_dir = np.array([1.0, 0.0, 0.0])
+    near = tool_holding_shortfall(ik, [[0.5, 0.0, 0.0]], R, x_dir, 0.11, [Q_HOME], margin_m=0.04)
+    assert near.standoff_m[0] == 0.0 and near.shortfall_m == pytest.approx(0.04)
+    far = tool_holding_shortfall(ik, [[1.25, 0.05, 0.0]], R, x_dir, 0.11, [Q_HOME], margin_m=0.04)
+    s = far.standoff_m[0]
+    assert 0.1 < s < 0.8 and far.shortfall_m == pytest.approx(s + 0.04)
+
+    def ok(x):
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = R, [x, 0.05, 0.11]
+        return ik.solve(T, [Q_HOME]).ok
+
+    # Bisection to 5 mm: the hand reaches at the standoff and not 1 cm short of it.
+    assert ok(1.25 - s) and not ok(1.25 - s + 0.01)
+    # The longest standoff keeps the hand outside the arm's inner limit (~0.12 m).
+    assert s < far.max_standoff_m < 1.25 - 0.08 and ok(1.25 - far.max_standoff_m)
+    with pytest.raises(ValueError, match="horizontal"):
+        tool_holding_shortfall(ik, [[1.0, 0, 0]], R, [0, 0, 1.0], 0.11, [Q_HOME], 0.04)
+
+
+def test_a_stick_too_long_for_the_arm_is_not_suitable():
+    need = ToolNeed("pull_back", True, 0.25, None, 0.25, max_length_m=0.5)
+    sel = select_tool(need, _clouds([l_hook("rake_long", 0.7), l_hook("rake", 0.40)]))
+    assert sel.chosen_name == "rake"
+    assert "L_max" in sel.candidates[0].why_not
+
+
+def test_seeded_tool_sets_hold_a_sufficient_tool_inside_the_usable_range():
+    from robot_handover.sim.tool_use.tools import SHAPE_FOR_SKILL, random_tool_set
+
+    for seed in range(20):
+        rng = np.random.default_rng(seed)
+        skill = ("pull_back", "push_forward", "push_sideways", "channel")[seed % 4]
+        L, L_max = 0.2 + 0.02 * seed, 0.45 + 0.02 * seed
+        tools = random_tool_set(rng, skill, L, 6, L_max)
+        good = [t for t in tools if t.name == "cand_good"][0]
+        short = [t for t in tools if t.name == "cand_short"][0]
+        assert good.shape == SHAPE_FOR_SKILL[skill] and L + 0.02 < good.shaft_length_m < L_max - 0.03 + 1e-9
+        assert short.shaft_length_m < L - 0.02
+    with pytest.raises(ValueError, match="no usable stick length"):
+        random_tool_set(np.random.default_rng(0), "pull_back", 0.3, 6, 0.32)

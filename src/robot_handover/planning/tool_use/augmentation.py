@@ -114,7 +114,26 @@ def segment_tool(cloud: ObjectCloud, config: StickConfig = StickConfig()) -> Too
     c = foot
     rel = xy - c
     u0, v0 = rel @ a0, rel @ n0
-    corridor = (np.abs(v0) <= 2.0 * config.ransac_threshold_m) & (u0 >= -config.ransac_threshold_m)
+    # The corridor is as wide as the stick where it leaves the handle (a paddle is wide);
+    # its points' principal direction is the stick's (the best bearing of a wide paddle is
+    # only known to within the corridor's play).
+    near = (u0 > 0.01) & (u0 < 0.06)
+    half_w = (float(np.quantile(np.abs(v0[near]), 0.95)) if int(near.sum()) >= 10 else 0.0) + config.ransac_threshold_m
+    corridor = (np.abs(v0) <= half_w) & (u0 >= -config.ransac_threshold_m)
+    # Only the stick itself: up to where the body first widens (the head).
+    wide = np.zeros(len(u0), dtype=bool)
+    for b0 in np.arange(0.0, float(u0.max()), config.bin_m):
+        inb = (u0 >= b0) & (u0 < b0 + config.bin_m)
+        if int(inb.sum()) >= 3 and float(np.abs(v0[inb]).max()) > config.width_ratio * half_w:
+            wide = u0 >= b0
+            break
+    corridor &= ~wide
+    if int(corridor.sum()) >= 10:
+        _, _, Vt = np.linalg.svd(rel[corridor] - rel[corridor].mean(axis=0), full_matrices=False)
+        a0 = Vt[0] if Vt[0] @ a0 > 0 else -Vt[0]
+        n0 = np.array([-a0[1], a0[0]])
+        u0, v0 = rel @ a0, rel @ n0
+        corridor = (np.abs(v0) <= half_w) & (u0 >= -config.ransac_threshold_m)
     if int(corridor.sum()) < 10:
         corridor = np.ones(len(xy), dtype=bool)
     ransac = RANSACRegressor(
@@ -141,7 +160,11 @@ def segment_tool(cloud: ObjectCloud, config: StickConfig = StickConfig()) -> Too
         vb = v[k == b]
         if len(vb) >= 3:
             width[b] = vb.max() - vb.min()
-    w_shaft = float(np.nanmedian(width))
+    # The shaft's width where it leaves the handle (1-6 cm out): on a short tool the head's
+    # bins can outnumber the shaft's, so a median over all bins would be the head's width.
+    centres = u_min + (np.arange(nb) + 0.5) * config.bin_m
+    near_handle = (centres > u_handle + 0.01) & (centres < u_handle + 0.06) & np.isfinite(width)
+    w_shaft = float(np.median(width[near_handle])) if near_handle.any() else float(np.nanmedian(width))
     ok = np.nan_to_num(width, nan=np.inf) <= config.width_ratio * w_shaft
     # Longest run of stick bins.
     best, run, best_end = 0, 0, 0

@@ -45,14 +45,16 @@ class ReachConfig:
     Attributes:
         alpha: weight of the task error (eq 4).
         beta: weight of the augmentation (eq 4); small, so ``Delta_min`` is ``L`` (eq 8).
-        reached_tol_m: a target counts as reached when the residual is below this [m]
-            (the IK's convergence is 0.5 mm; 5 mm leaves room for the rotation trade-off).
+        reached_tol_m: a target counts as reached when the residual is below this [m]:
+            1 mm, next to the IK's 0.5 mm convergence, so that what the need test calls
+            reachable the executor's IK also reaches (a target a few mm beyond the
+            boundary is not "within the constraints").
         rot_tol_rad: largest orientation error still accepted as the skill's orientation.
     """
 
     alpha: float = 1.0
     beta: float = 1e-6
-    reached_tol_m: float = 0.005
+    reached_tol_m: float = 0.001
     rot_tol_rad: float = 0.05
 
 
@@ -207,7 +209,8 @@ def tool_holding_shortfall(
     if margin_m < 0 or s_max_m <= 0:
         raise ValueError(f"margin_m must be >= 0 and s_max_m > 0, got {margin_m}, {s_max_m}")
     z0 = float(C[:, 2].min())
-    seeds = [np.asarray(s, float) for s in q_seeds]
+    base_seeds = [np.asarray(s, float) for s in q_seeds]
+    recent: list[Array] = []
 
     def ok(c: Array, s: float) -> bool:
         p = c - s * d
@@ -215,10 +218,11 @@ def tool_holding_shortfall(
         T = np.eye(4)
         T[:3, :3] = R_world_hand
         T[:3, 3] = p
-        res = ik.solve(T, seeds)
+        # The last solutions first (continuity), the given seeds always kept.
+        res = ik.solve(T, recent + base_seeds)
         if res.ok:
-            seeds.insert(0, res.q)
-            del seeds[4:]
+            recent.insert(0, res.q)
+            del recent[2:]
         return bool(res.ok)
 
     # Farthest targets first: the standoff found there is the lower bound for the others.

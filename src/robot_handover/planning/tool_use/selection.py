@@ -108,8 +108,8 @@ def assess_candidate(
     """Functionality and augmentation of one candidate for ``need``."""
     seg = segment_tool(cloud, stick_config)
     mask, origin = rasterise(seg.uv_body, opd_config.cell_m)
-    skel = skeleton_points(mask, origin, opd_config.cell_m, opd_config.cloud_close_iters, opd_config.prune_ratio)
-    desc = compute_opd(skel, opd_config, (float(seg.uv_body[:, 0].min()), float(seg.uv_body[:, 0].max())))
+    skel = skeleton_points(mask, origin, opd_config.cell_m)
+    desc = compute_opd(skel, opd_config)
     ms = match_score(hand_feature(need.skill, opd_config).opd, desc, opd_config)
     why = []
     if not ms.match:
