@@ -49,6 +49,23 @@ def test_handle_end_rules() -> None:
     assert choose_handle_end(EndProfile(0.018, 0.095, 0.09), EndProfile(0.016, 0.040, 0.038), cfg) == 1
 
 
+def test_handle_end_rules_for_thin_handles_and_blades_on_edge() -> None:
+    """Profiles measured in rendered scenes (w, top height, thickness [m])."""
+    cfg = KeypointConfig()
+    # A spoon on its side: the 5 mm wide handle is no shaft, the bowl stands 26 mm tall.
+    assert choose_handle_end(EndProfile(0.009, 0.033, 0.026), EndProfile(0.005, 0.015, 0.010), cfg) == 1
+    # An Allen key: the long arm on the table, the short arm standing up or lying across.
+    assert choose_handle_end(EndProfile(0.008, 0.048, 0.042), EndProfile(0.007, 0.011, 0.005), cfg) == 1
+    assert choose_handle_end(EndProfile(0.009, 0.012, 0.007), EndProfile(0.040, 0.012, 0.007), cfg) == 0
+    # A knife on its back, the blade up (taller than the handle): the round end is the handle.
+    assert choose_handle_end(EndProfile(0.011, 0.026, 0.021), EndProfile(0.013, 0.023, 0.015), cfg) == 1
+    # A slim screwdriver: its 11 mm handle still beats the 6 mm shaft (rule 1).
+    assert choose_handle_end(EndProfile(0.006, 0.010, 0.005), EndProfile(0.011, 0.016, 0.009), cfg) == 1
+    # A stubby screwdriver's handle shows only its upper half (aspect 0.45): still a handle.
+    assert choose_handle_end(EndProfile(0.031, 0.036, 0.014), EndProfile(0.005, 0.022, 0.004), cfg) == 0
+    assert EndProfile(0.031, 0.036, 0.014).aspect == pytest.approx(14 / 31)
+
+
 def _synthetic_hammer(yaw: float) -> tuple[PointCloud, np.ndarray]:
     """Top surface of a 25 cm handle (2.5 cm wide, 2.5 cm high) and a 10 cm-wide head at +x."""
     xs, ys = np.meshgrid(np.arange(-0.125, 0.125, 0.002), np.arange(-0.05, 0.05, 0.002))

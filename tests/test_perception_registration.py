@@ -65,7 +65,7 @@ def test_table_plane_and_one_candidate(hammer_scenes) -> None:
     assert seg.candidates[0].extent_m[0] == pytest.approx(L, rel=0.1)
 
 
-@pytest.mark.parametrize("name", ["hammer", "knife", "screwdriver"])
+@pytest.mark.parametrize("name", ["hammer", "knife", "screwdriver", "metal_spoon"])
 def test_pose_of_a_known_tool_meets_the_targets(name: str, hammer_scenes) -> None:
     if name == "hammer":
         tool, bg, scenes = hammer_scenes

@@ -67,6 +67,7 @@ import numpy as np
 import open3d as o3d
 import trimesh
 from numpy.typing import NDArray
+from scipy import ndimage
 from scipy.spatial import cKDTree
 
 from robot_handover.geometry.transforms import R_from_axis_angle, T_inv, make_T
@@ -86,7 +87,7 @@ from robot_handover.perception.segmentation import (
     principal_axes,
     segment_objects,
 )
-from robot_handover.perception.symmetry import near_symmetries, pose_error, tool_symmetries
+from robot_handover.perception.symmetry import near_symmetries, tool_symmetries
 from robot_handover.signals import RGBDFrame
 from robot_handover.tools.model import ToolModel
 
@@ -128,8 +129,10 @@ class RegistrationConfig:
         max_penetration_m: gate: deepest model point below the table plane [m] (sensor noise
             and the plane fit leave a few mm).
         near_symmetry_max_m: a rotation about the model's centre that moves its surface by less
-            than this (95th percentile) is a near symmetry whose pose is checked explicitly [m]
-            (beyond ~15 mm the ICP residual alone separates the two poses).
+            than this (95th percentile) is a near symmetry whose pose is checked explicitly [m].
+            Every flip the gates let through in the first study moved the surface by 4–6.4 mm
+            (metal spoon 4.0, tape measure 4.6–5.3, vise-grip 5.3–6.4, adjustable wrench 6.1);
+            at ≥ 12 mm (knife, screwdriver, hammer) the coarse ranking separates them.
         exact_symmetry_m: below this the rotation is a symmetry (both poses are right) [m]
             (the tolerance of :func:`~robot_handover.perception.symmetry.tool_symmetries`).
         colour_weight: weight w_c of the colour ratio in the pose cost. The ratio of a right
@@ -146,8 +149,9 @@ class RegistrationConfig:
             near-symmetric tools: right poses beat their flips by 0.03–0.2 (metal spoon,
             wrenches, vise-grip) and 0.1–0.25 with colour (tape measure); 0.015 keeps most of
             them and rejects the coin tosses.
-        same_pose_deg: an alternative that the ICP brought back within this rotation (modulo the
-            exact symmetries) of the chosen pose is the same pose [deg].
+        same_pose_m: an alternative that the ICP brought back so that it moves the model's
+            surface by less than this (95th percentile) from the chosen pose is the same pose
+            [m] (the surface samples are ~3 mm apart; an exact symmetry moves it by < 2.5 mm).
         touching_length_factor: a cluster longer than this × the model's length (+ 2 cm) is two
             objects touching.
         seed: seed of the model sampling and the subsets.
@@ -159,14 +163,14 @@ class RegistrationConfig:
     coarse_iterations: int = 12
     fine_voxel_m: float = 0.003
     fine_distances_m: tuple[float, ...] = (0.008, 0.004)
-    fine_iterations: int = 15
+    fine_iterations: int = 10
     icp_relative_change: float = 1e-4
     rotations_about_primary: int = 4
     coarse_candidates: int = 2
     prescore_margin: float = 0.15
-    max_prescore_points: int = 150
-    max_coarse_points: int = 300
-    max_fine_points: int = 800
+    max_prescore_points: int = 100
+    max_coarse_points: int = 200
+    max_fine_points: int = 500
     max_gate_points: int = 2000
     coarse_free_space_points: int = 800
     inlier_distance_m: float = 0.004
@@ -175,12 +179,12 @@ class RegistrationConfig:
     free_space_tolerance_m: float = 0.008
     max_free_space_violation: float = 0.08
     max_penetration_m: float = 0.005
-    near_symmetry_max_m: float = 0.015
+    near_symmetry_max_m: float = 0.008
     exact_symmetry_m: float = 0.0025
     colour_weight: float = 1.0
     chroma_scale: float = 0.15
     min_flip_margin: float = 0.015
-    same_pose_deg: float = 10.0
+    same_pose_m: float = 0.005
     touching_length_factor: float = 1.25
     seed: int = 0
 
@@ -307,8 +311,8 @@ def prescore(
         diff = (model.points[jj] - (p_tool + shift)) * ok[..., None]
         cnt = np.maximum(ok.sum(axis=1), 1)[:, None]
         shift += (diff.sum(axis=1) / cnt)[:, None, :]
-    d, _ = model.tree.query((p_tool + shift).reshape(-1, 3), k=1)
-    score = (d.reshape(H, n) < 0.005).mean(axis=1)
+    d, _ = model.tree.query((p_tool + shift).reshape(-1, 3), k=1, distance_upper_bound=0.005)
+    score = np.isfinite(d).reshape(H, n).mean(axis=1)
     out = []
     for h in range(H):
         T = Ts[h].copy()
@@ -354,6 +358,7 @@ class PoseCost:
 def pose_cost(
     T_world_tool: Array, source_world: Array, source_rgb: Array | None, model: _ModelCache, frame: RGBDFrame,
     plane_world: Array | None, config: RegistrationConfig, free_space_points: int | None = None,
+    nearest: NearestDepth | None = None,
 ) -> PoseCost:
     """The pose cost of ``T_world_tool`` (4, 4) for observed points (N, 3) [m] with colours (N, 3) in [0, 1]."""
     tau = config.inlier_distance_m
@@ -367,7 +372,7 @@ def pose_cost(
     mc_fs = model
     if free_space_points is not None and free_space_points < len(model.points):
         mc_fs = _subset_model(model, free_space_points)
-    fsv = free_space_violation(T_world_tool, mc_fs, frame, config.free_space_tolerance_m)
+    fsv = free_space_violation(T_world_tool, mc_fs, frame, config.free_space_tolerance_m, nearest=nearest)
     pen = max(0.0, table_penetration(T_world_tool, model, plane_world) - config.max_penetration_m) / max(
         config.max_penetration_m, 1e-6)
     col = float("nan")
@@ -401,6 +406,16 @@ def _subset_model(model: _ModelCache, n: int) -> _ModelCache:
     return per[n]
 
 
+def same_surface(T_a: Array, T_b: Array, model: _ModelCache, tol_m: float, n: int = 300) -> bool:
+    """True when poses ``T_a`` and ``T_b`` (4, 4) put the model's surface in the same place: the
+    first ``n`` surface samples moved by T_b⁻¹ T_a stay within ``tol_m`` of the surface (95th
+    percentile) — equal poses, or poses that differ by an exact shape symmetry."""
+    D = T_inv(T_b) @ T_a
+    q = model.points[:n] @ D[:3, :3].T + D[:3, 3]
+    d, _ = model.tree.query(q, k=1)
+    return bool(np.percentile(d, 95) < tol_m)
+
+
 def _capped(pc: o3d.geometry.PointCloud, n_max: int, rng: np.random.Generator) -> o3d.geometry.PointCloud:
     """``pc`` itself, or a random subset of ``n_max`` of its points."""
     n = len(pc.points)
@@ -426,8 +441,43 @@ def _fine(fine: o3d.geometry.PointCloud, mc: _ModelCache, T_world_tool: Array, c
     return T
 
 
+@dataclass(frozen=True, eq=False)
+class NearestDepth:
+    """The nearest valid depth [m] of the (2 window + 1)² pixels around each pixel of an image
+    region (+inf where none), computed once per frame for the free-space tests.
+
+    Attributes:
+        u0, v0: the region's top-left pixel.
+        near: (h, w) float32 nearest depths of the region's pixels.
+        window_px: the neighbourhood half-size it was computed with.
+    """
+
+    u0: int
+    v0: int
+    near: NDArray[np.float32]
+    window_px: int
+
+    @staticmethod
+    def around(frame: RGBDFrame, pixels: NDArray[np.int64], margin_px: int = 40, window_px: int = 2) -> "NearestDepth":
+        """The region of ``pixels`` (N, 2) (u, v) grown by ``margin_px``, clipped to the image."""
+        h, w = frame.depth.shape
+        u0 = max(int(pixels[:, 0].min()) - margin_px, 0)
+        v0 = max(int(pixels[:, 1].min()) - margin_px, 0)
+        u1 = min(int(pixels[:, 0].max()) + margin_px + 1, w)
+        v1 = min(int(pixels[:, 1].max()) + margin_px + 1, h)
+        # The filter reads window_px pixels beyond the region where the image has them.
+        a0, b0 = max(u0 - window_px, 0), max(v0 - window_px, 0)
+        a1, b1 = min(u1 + window_px, w), min(v1 + window_px, h)
+        d = np.asarray(frame.depth, np.float32)[b0:b1, a0:a1]
+        with np.errstate(invalid="ignore"):
+            d = np.where(np.isfinite(d) & (d > 0), d, np.float32(np.inf))
+        near = ndimage.minimum_filter(d, size=2 * window_px + 1, mode="nearest")
+        return NearestDepth(u0, v0, near[v0 - b0:v1 - b0, u0 - a0:u1 - a0], window_px)
+
+
 def free_space_violation(
-    T_world_tool: Array, model: _ModelCache, frame: RGBDFrame, tolerance_m: float, window_px: int = 2
+    T_world_tool: Array, model: _ModelCache, frame: RGBDFrame, tolerance_m: float, window_px: int = 2,
+    nearest: NearestDepth | None = None,
 ) -> float:
     """Fraction of camera-facing model points in front of the measured surface by > tolerance_m.
 
@@ -436,6 +486,7 @@ def free_space_violation(
     the neighbourhood makes the test immune to the sensor's lateral noise and missing pixels
     along the silhouette, where a thin part's projection may land on the table behind it.
     Points projecting outside the image or onto pixels with no valid depth are not counted.
+    ``nearest`` (computed with the same ``window_px``) answers for the points in its region.
     """
     T_cam_tool = T_inv(frame.T_world_camera) @ T_world_tool
     p = model.points @ T_cam_tool[:3, :3].T + T_cam_tool[:3, 3]
@@ -450,14 +501,23 @@ def free_space_violation(
     uv, p = uv[inside], p[inside]
     if len(p) == 0:
         return 1.0
-    depth = np.asarray(frame.depth, float)
-    offs = np.arange(-window_px, window_px + 1)
-    du, dv = np.meshgrid(offs, offs)
-    uu = np.clip(uv[:, 0:1] + du.ravel()[None], 0, w - 1)
-    vv = np.clip(uv[:, 1:2] + dv.ravel()[None], 0, h - 1)
-    d = depth[vv, uu]
-    d = np.where(np.isfinite(d) & (d > 0), d, np.inf)
-    d_near = d.min(axis=1)
+    d_near = np.full(len(p), np.inf)
+    rest = np.ones(len(p), dtype=bool)
+    if nearest is not None and nearest.window_px == window_px:
+        ru, rv = uv[:, 0] - nearest.u0, uv[:, 1] - nearest.v0
+        hr, wr = nearest.near.shape
+        inr = (ru >= 0) & (ru < wr) & (rv >= 0) & (rv < hr)
+        d_near[inr] = nearest.near[rv[inr], ru[inr]]
+        rest = ~inr
+    if rest.any():
+        depth = np.asarray(frame.depth, float)
+        offs = np.arange(-window_px, window_px + 1)
+        du, dv = np.meshgrid(offs, offs)
+        uu = np.clip(uv[rest, 0:1] + du.ravel()[None], 0, w - 1)
+        vv = np.clip(uv[rest, 1:2] + dv.ravel()[None], 0, h - 1)
+        d = depth[vv, uu]
+        d = np.where(np.isfinite(d) & (d > 0), d, np.inf)
+        d_near[rest] = d.min(axis=1)
     valid = np.isfinite(d_near)
     if not valid.any():
         return 0.0
@@ -515,6 +575,7 @@ def register_tool(
     coarse = _capped(coarse_all, config.max_coarse_points, rng)
     fine = _capped(full.voxel_down_sample(config.fine_voxel_m), config.max_fine_points, rng)
     fine_pts, fine_rgb = np.asarray(fine.points), np.asarray(fine.colors)
+    near = NearestDepth.around(frame, candidate.cloud.pixels)
     # 1. Prescore every principal-axes hypothesis on a small subset (cheap), early exit when one leads.
     hyps = initial_hypotheses(candidate, mc, config.rotations_about_primary)
     pre = np.asarray(_capped(coarse, config.max_prescore_points, rng).points)
@@ -529,30 +590,29 @@ def register_tool(
         r = _icp(coarse, mc.target, T_inv(T0), config.coarse_distance_m, config.coarse_iterations,
                  config.icp_relative_change)
         T = T_inv(np.asarray(r.transformation))
-        c = pose_cost(T, coarse_pts, coarse_rgb, mc, frame, plane_world, config, config.coarse_free_space_points)
+        c = pose_cost(T, coarse_pts, coarse_rgb, mc, frame, plane_world, config, config.coarse_free_space_points, near)
         if c.total < best_cost:
             best, best_cost = T, c.total
     # 3. Fine ICP of the best, and of each near-symmetric alternative of it.
     T = _fine(fine, mc, best, config)
-    cost = pose_cost(T, fine_pts, fine_rgb, mc, frame, plane_world, config)
+    cost = pose_cost(T, fine_pts, fine_rgb, mc, frame, plane_world, config, nearest=near)
     alternatives = []
     for S in mc.near:
         Ta = _fine(fine, mc, T @ S, config)
-        alternatives.append((Ta, pose_cost(Ta, fine_pts, fine_rgb, mc, frame, plane_world, config)))
+        alternatives.append((Ta, pose_cost(Ta, fine_pts, fine_rgb, mc, frame, plane_world, config, nearest=near)))
     chosen, chosen_cost = T, cost
     for Ta, ca in alternatives:
         if ca.total < chosen_cost.total:
             chosen, chosen_cost = Ta, ca
     margin = float("inf")
     for Ta, ca in [(T, cost)] + alternatives:
-        _, dr = pose_error(Ta, chosen, mc.exact)
-        if np.degrees(dr) > config.same_pose_deg:
+        if not same_surface(Ta, chosen, mc, config.same_pose_m):
             margin = min(margin, ca.total - chosen_cost.total)
     T = chosen
     # 4. Gates.
     gate_pts = pts if len(pts) <= config.max_gate_points else pts[np.sort(rng.choice(len(pts), config.max_gate_points, replace=False))]
     fitness, rmse = fit_metrics(gate_pts, T, mc, config.inlier_distance_m)
-    viol = free_space_violation(T, mc, frame, config.free_space_tolerance_m)
+    viol = free_space_violation(T, mc, frame, config.free_space_tolerance_m, nearest=near)
     failed = []
     if fitness < config.min_fitness:
         failed.append(f"fitness {fitness:.2f} < {config.min_fitness}")

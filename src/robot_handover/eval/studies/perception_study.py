@@ -101,6 +101,7 @@ class SceneRecord:
     handle_hit: bool
     handle_kp_err_mm: float
     t_keypoints_ms: float
+    flip_margin: float = float("nan")
 
 
 class _PartDistance:
@@ -187,6 +188,7 @@ def run_tool(
                 t_cloud_ms=tm.get("cloud", np.nan) * 1e3, t_segmentation_ms=tm.get("segmentation", np.nan) * 1e3,
                 t_registration_ms=tm.get("registration", np.nan) * 1e3, t_total_ms=tm.get("total", np.nan) * 1e3,
                 keypoints_ok=kp_ok, handle_hit=bool(hit), handle_kp_err_mm=kp_err, t_keypoints_ms=t_kp * 1e3,
+                flip_margin=res.flip_margin,
             ))
             if progress is not None:
                 progress(f"{name} scene {i + 1}/{config.scenes_per_tool}")
@@ -218,6 +220,7 @@ def summarise(records: list[SceneRecord], symmetry: str) -> dict[str, Any]:
         "bad_poses": len(bad_all),
         "false_accept_rate": len(bad_acc) / len(acc) if acc else float("nan"),
         "bad_rejected": len(bad_all) - len(bad_acc),
+        "ambiguous": sum(r.reason.startswith("pose_ambiguous") for r in records),
         "t_cloud_ms": _nan_stat([r.t_cloud_ms for r in records], 50),
         "t_segmentation_ms": _nan_stat([r.t_segmentation_ms for r in records], 50),
         "t_registration_ms": _nan_stat([r.t_registration_ms for r in records], 50),
@@ -233,8 +236,9 @@ def format_table(rows: list[dict[str, Any]]) -> str:
     """A Markdown table of the summary rows, with the targets in the header."""
     head = (
         "| tool | symmetry | n | accepted | t med / p95 [mm] | r med / p95 [deg] | accepted: t med / p95, r med / p95 "
-        "| bad poses (rejected) | false-accept | cloud / seg / reg / total [ms] | handle hit | handle kp err [mm] |\n"
-        "|---|---|---|---|---|---|---|---|---|---|---|---|\n"
+        "| bad poses (rejected) | false-accept | cloud / seg / reg / total [ms] | handle hit | handle kp err [mm] "
+        "| rejected as ambiguous |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n"
     )
     lines = []
     for r in rows:
@@ -243,13 +247,14 @@ def format_table(rows: list[dict[str, Any]]) -> str:
             f"| {r['rot_med_deg']:.2f} / {r['rot_p95_deg']:.1f} | {r['acc_trans_med_mm']:.1f} / {r['acc_trans_p95_mm']:.1f}, "
             f"{r['acc_rot_med_deg']:.2f} / {r['acc_rot_p95_deg']:.1f} | {r['bad_poses']} ({r['bad_rejected']}) "
             f"| {100 * r['false_accept_rate']:.1f} % | {r['t_cloud_ms']:.1f} / {r['t_segmentation_ms']:.1f} / "
-            f"{r['t_registration_ms']:.1f} / {r['t_total_ms']:.1f} | {100 * r['handle_hit_rate']:.0f} % | {r['handle_kp_err_med_mm']:.1f} |"
+            f"{r['t_registration_ms']:.1f} / {r['t_total_ms']:.1f} | {100 * r['handle_hit_rate']:.0f} % | {r['handle_kp_err_med_mm']:.1f} | {r['ambiguous']} |"
         )
     foot = (
         f"\nTargets: median ≤ {TARGET_MEDIAN_MM:.0f} mm and ≤ {TARGET_MEDIAN_DEG:.0f}°, p95 ≤ {TARGET_P95_MM:.0f} mm and "
         f"≤ {TARGET_P95_DEG:.0f}°; total ≤ {TARGET_TOTAL_MS:.0f} ms median; handle hit ≥ {100 * TARGET_HANDLE_HIT:.0f} %. "
         "Rotation errors are modulo the tool's shape symmetry. A bad pose is one above the p95 bounds; "
-        "false-accept = accepted bad poses / accepted poses.\n"
+        "false-accept = accepted bad poses / accepted poses. Rejected as ambiguous: a near-symmetric "
+        "pose (flipped over, turned end for end) cost almost as little as the chosen one.\n"
     )
     return head + "\n".join(lines) + "\n" + foot
 
