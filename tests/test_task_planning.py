@@ -250,8 +250,8 @@ def test_safe_and_auto_keep_the_hazard_away_on_the_way(kin):
 
     tool = get_tool("stubby_screwdriver")
     palm = np.array([0.5, 0.72, 0.92])
-    for strat in ("safe", "auto"):
-        g, p = make_strategy(strat).plan(_ctx(kin, tool, "push", palm=palm))
+    for strat, task in (("safe", "push"), ("auto", "knock")):
+        g, p = make_strategy(strat).plan(_ctx(kin, tool, task, palm=palm))
         assert p.feasible, (strat, p.reason)
         assert p.constraints.get("z_rotation_only") is True
         T_l = g.T_world_tcp_grasp.copy()

@@ -85,10 +85,14 @@ class PresentationConfig:
     arm_radius_m: radius of the capsules (shoulder to wrist 2) standing in for the UR5e's
         links when the held tool is checked against the arm on the way [m] (UR5e link
         tubes ~ 90-120 mm across, plus a margin).
+    wrist_above_table_m: least height of the forearm's and wrists' origins above the
+        table on the way [m] (UR5e wrist links ~ 90 mm across; a wrist 2 touched the
+        table in the cell).
     hand_clear_wrist_m / hand_clear_gripper_m: least distance from the receiver's palm
         target at the presentation to the wrist links' and the gripper bodies' origins [m]
         (the hand's reach across the handle ~50 mm + finger radius, plus the links' own
-        radius ~ 45 mm / the fingers' ~15 mm).
+        radius ~ 45 mm / the fingers' ~15 mm; the finger links' extent along the tool
+        axis is kept off the hand by the grasp, ``TaskGraspConfig.gripper_half_width_m``).
     try_turn_first: when the combined turn-and-move way of a plan without
         ``z_rotation_only`` fails the checks, try turning in place above the grasp first
         (the plan then carries ``z_rotation_only``, which the episode executes that way).
@@ -114,6 +118,7 @@ class PresentationConfig:
     path_table_clearance_m: float = 0.01
     elbow_max_rad: float = 2.68
     arm_radius_m: float = 0.06
+    wrist_above_table_m: float = 0.05
     hand_clear_wrist_m: float = 0.11
     hand_clear_gripper_m: float = 0.07
     transport_speed_m_s: float = 0.35
@@ -237,6 +242,11 @@ def check_way(ik: DampedLeastSquaresIK, q_lift: Array, way: list[tuple[Array, fl
         if np.any(speed > dq_max):
             j = int(np.argmax(speed / dq_max))
             return False, f"joint {j + 1} would need {speed[j]:.1f} rad/s on the way (limit {dq_max[j]:.1f})", q
+        if table_height_m is not None:
+            low = float(body_points(ik, q, _ABOVE_TABLE)[:, 2].min())
+            if low < table_height_m + cfg.wrist_above_table_m:
+                return False, (f"the wrist would come {1000 * (low - table_height_m):.0f} mm above the table on the way "
+                               f"(sample {k + 1}/{len(way)})"), q
         if geo:
             T_tool = T @ T_tcp_tool
             if tool_meets_arm(ik, q, hull_tool @ T_tool[:3, :3].T + T_tool[:3, 3], cfg.arm_radius_m):
@@ -250,6 +260,8 @@ def check_way(ik: DampedLeastSquaresIK, q_lift: Array, way: list[tuple[Array, fl
 _ARM_CHAIN = ("shoulder_link", "upper_arm_link", "forearm_link", "wrist_1_link", "wrist_2_link")
 _WRIST = ("wrist_1_link", "wrist_2_link", "wrist_3_link")
 _GRIPPER = ("gripper/base", "gripper/right_follower", "gripper/left_follower", "gripper/right_pad", "gripper/left_pad")
+#: Links that must stay above the table on the way (their origins, with ``arm_radius_m``).
+_ABOVE_TABLE = ("forearm_link", "wrist_1_link", "wrist_2_link", "wrist_3_link")
 
 
 def body_points(ik: DampedLeastSquaresIK, q: Array, names: tuple[str, ...]) -> Array:

@@ -94,8 +94,11 @@ class TaskGraspConfig:
         breadth (42 mm, ``sim.receiver.PALM_HALF_EXTENTS``) and the farthest finger / thumb
         keypoint of ``sim.receiver.hand_chain`` plus the finger radius over the curl range
         (34.0 + 8.5 mm, open hand); a test recomputes it from the model.
-    receiver_gap_m: gap kept between the receiver's hand and the pads' band [m] (the
-        2F-85 finger links are ~5 mm wider than the pads along the axis).
+    receiver_gap_m: gap kept between the receiver's hand and the gripper's fingers [m].
+    gripper_half_width_m: half the 2F-85 fingers' extent along the primary axis (TCP x)
+        [m]: the spring links span +-19.5 mm (their mesh in this model, closed), wider
+        than the pads' +-11 mm; the receiver's curled index finger touched them when only
+        the pads were kept off the hand.
     max_primary_tilt_rad: largest angle of the primary axis above the table plane [rad]:
         a tool standing on end has no horizontal primary axis for 000's top-down grasp.
     search_step_m: step of the fallback search along the axis [m].
@@ -119,8 +122,9 @@ class TaskGraspConfig:
     receiver_palm_clear_of_end_m: float = 0.045
     receiver_reach_along_handle_m: float = 0.0425
     receiver_gap_m: float = 0.005
+    gripper_half_width_m: float = 0.0195
     max_primary_tilt_rad: float = float(np.deg2rad(35.0))
-    search_step_m: float = 0.002
+    search_step_m: float = 0.001
     profile_bin_m: float = 0.004
     n_samples: int = 6000
 
@@ -285,8 +289,8 @@ def _check_position(tool: ToolModel, frame: AdjustedFrame, s: float, table_heigh
             return GraspCheck(s, False, f"the pads at {s * 1000:+.0f} mm would touch the handle "
                                         f"[{h0 * 1000:+.0f}, {h1 * 1000:+.0f}] mm")
         front = cfg.receiver_front_m(frame.handle_interval_m)
-        if lo < front + cfg.receiver_gap_m:
-            return GraspCheck(s, False, f"the pads at {s * 1000:+.0f} mm would meet the receiver's hand on the handle "
+        if s - cfg.gripper_half_width_m < front + cfg.receiver_gap_m:
+            return GraspCheck(s, False, f"the fingers at {s * 1000:+.0f} mm (+-{cfg.gripper_half_width_m * 1000:.1f} mm) would meet the receiver's hand on the handle "
                                         f"(its edge at {front * 1000:+.0f} mm, gap {cfg.receiver_gap_m * 1000:.0f} mm)")
     if lo < frame.x_range_m[0] or hi > frame.x_range_m[1]:
         return GraspCheck(s, False, f"the pads at {s * 1000:+.0f} mm would overhang the tool's end")
