@@ -302,8 +302,11 @@ def run_study(cfg: ToolUseStudyConfig, out_dir: Path, progress: Callable[[str], 
             tool_success=float(np.mean([r["success"] for r in tt])) if tt else float("nan"),
             no_tool_final_dist_median_m=float(np.median([r["final_dist_m"] for r in nt])) if nt else float("nan"),
             tool_final_dist_median_m=float(np.median([r["final_dist_m"] for r in tt])) if tt else float("nan"),
-            eq10_err_max_mm=float(np.nanmax([r["eq10_err_mm"] for r in tt if r["eq10_err_mm"] != ""] or [np.nan])),
-            eq10_err_median_mm=float(np.nanmedian([r["eq10_err_mm"] for r in tt if r["eq10_err_mm"] != ""] or [np.nan])),
+            # Eq 10's error only where the arm reached its via-points (elsewhere the hand was
+            # not where the map was evaluated and the number says nothing about eq 10).
+            eq10_err_max_mm=float(np.nanmax([r["eq10_err_mm"] for r in tt if r["eq10_err_mm"] != "" and r["ik_ok"]] or [np.nan])),
+            eq10_err_median_mm=float(np.nanmedian([r["eq10_err_mm"] for r in tt if r["eq10_err_mm"] != "" and r["ik_ok"]] or [np.nan])),
+            eq10_trials_reached=int(sum(1 for r in tt if r["eq10_err_mm"] != "" and r["ik_ok"])),
             bad_inputs_all_still=bool(all(b["object_moved_m"] < 1e-3 and not b["robot_moved"] for b in bad)),
         )
     (out_dir / "bad_inputs.json").write_text(json.dumps(bad, indent=2))
