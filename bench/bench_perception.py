@@ -84,13 +84,16 @@ def main() -> int:
     print("stage          median [ms]   p95 [ms]")
     for s, v in summary.items():
         print(f"{s:14s} {v['median_ms']:10.1f} {v['p95_ms']:10.1f}")
+    load1 = os.getloadavg()
     out = {
         "summary": summary, "per_tool_total_median_ms": per_tool, "budget_total_ms": 50.0,
-        "load_average_before_after": [load0, os.getloadavg()], "cpu_count": os.cpu_count(),
+        "load_average_before_after": [load0, load1], "cpu_count": os.cpu_count(),
         "platform": platform.platform(), "python": platform.python_version(), "args": {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()},
     }
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(out, indent=1))
+    print(f"load average (1, 5, 15 min) before {tuple(round(x, 2) for x in load0)}, after {tuple(round(x, 2) for x in load1)}"
+          f" on {os.cpu_count()} cores")
     print(f"written: {args.out}")
     return 0
 

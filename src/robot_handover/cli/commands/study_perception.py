@@ -62,6 +62,10 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
+    import os
+
+    # Offscreen rendering; MuJoCo picks its GL backend when it is first imported.
+    os.environ.setdefault("MUJOCO_GL", "egl")
     from robot_handover.eval.studies.perception_study import PerceptionStudyConfig, format_table, run_study
 
     if args.scenes < 1:
