@@ -61,7 +61,7 @@ def test_handle_end_rules_for_thin_handles_and_blades_on_edge() -> None:
     assert choose_handle_end(EndProfile(0.011, 0.026, 0.021), EndProfile(0.013, 0.023, 0.015), cfg) == 1
     # A slim screwdriver: its 11 mm handle still beats the 6 mm shaft (rule 1).
     assert choose_handle_end(EndProfile(0.006, 0.010, 0.005), EndProfile(0.011, 0.016, 0.009), cfg) == 1
-    # A stubby screwdriver's handle shows only its upper half (aspect 0.45): still a handle.
+    # A stubby screwdriver's handle shows only its upper part (t/w 0.45), w and h alike: a handle.
     assert choose_handle_end(EndProfile(0.031, 0.036, 0.014), EndProfile(0.005, 0.022, 0.004), cfg) == 0
     assert EndProfile(0.031, 0.036, 0.014).aspect == pytest.approx(14 / 31)
 

@@ -16,11 +16,12 @@ each) are compared, and the handle end is chosen as:
 1. the other end when one end's cross-section is thinner than any graspable
    handle (max(w, t) below ``shaft_max_size_m``: a screwdriver's shaft, an awl's tip)
    and the other end's cross-section is handle-like, neither a plate lying flat nor
-   a plate or rod standing up: its aspect min(w, t) / max(w, t) is at least
-   ``handle_min_aspect`` (only the upper half of a round handle lifts off the table,
-   so a round handle reads about 0.5). A thin end opposite a flat or tall end is no
-   shaft but a thin handle (a spoon on its side with the bowl up, an Allen key with
-   the bent arm up or lying across: rule 2 decides);
+   a plate or rod standing up: its width and top height are similar,
+   min(w, h) / max(w, h) at least ``handle_min_aspect`` (the top height, not the seen
+   thickness t: only the upper part of a round handle lifts off the table by more than
+   the depth noise, so t reads a third to a half of its diameter). A thin end opposite
+   a flat or tall end is no shaft but a thin handle (a spoon on its side with the bowl
+   up, an Allen key with the bent arm up or lying across: rule 2 decides);
 2. the smaller end when one end's cross-section max(w, t) is much bigger
    (ratio above ``head_size_ratio``): the working end is a head, bowl or wide blade
    (hammer, mallet, spoon, ladle, spatula, wrench); max(w, t) rather than w keeps the
@@ -81,9 +82,9 @@ class KeypointConfig:
         shaft_max_size_m: an end whose cross-section max(w, t) is below this is a shaft or tip,
             never a handle [m] (handles are ≥ ~10 mm across; screwdriver shafts 3–8 mm).
         head_size_ratio: an end this many times bigger (max(w, t)) than the other is the head.
-        handle_min_aspect: rule 1 needs the other end's aspect min(w, t) / max(w, t) at least
-            this. Seen in the rendered scenes: handles 0.45–0.9; a spoon's bowl on its side
-            0.3, an Allen key's bent arm standing up 0.2 or lying across 0.18.
+        handle_min_aspect: rule 1 needs the other end's min(w, h) / max(w, h) at least this. Seen
+            in the rendered scenes: screwdriver handles 0.65–0.86; a spoon's bowl on its side
+            0.27, an Allen key's bent arm standing up 0.17 or lying across 0.3.
         round_min_aspect: rule 3: an end at least this round (aspect min(w, t) / max(w, t)) ...
         flat_max_aspect: ... against an end at most this flat is the handle (a blade is ≤ 0.2
             as thick as wide; seen through the depth noise its aspect stays ≤ 0.55).
@@ -166,6 +167,12 @@ class EndProfile:
         return min(a, b) / max(a, b, 1e-6)
 
     @property
+    def section_aspect(self) -> float:
+        """min(width, top height) / max(width, top height) in [0, 1]."""
+        a, b = max(self.width_m, 0.0), max(self.height_m, 0.0)
+        return min(a, b) / max(a, b, 1e-6)
+
+    @property
     def size_m(self) -> float:
         """max(width, thickness) (width alone when the thickness is unknown)."""
         return self.width_m if not np.isfinite(self.thickness_m) else max(self.width_m, self.thickness_m)
@@ -177,7 +184,7 @@ def choose_handle_end(a: EndProfile, b: EndProfile, config: KeypointConfig) -> i
     a_shaft, b_shaft = a.size_m < config.shaft_max_size_m, b.size_m < config.shaft_max_size_m
     if a_shaft != b_shaft:
         other = b if a_shaft else a
-        if not np.isfinite(other.aspect) or other.aspect >= config.handle_min_aspect:
+        if other.section_aspect >= config.handle_min_aspect:
             return 1 if a_shaft else 0
     # Rule 2: a much bigger end is the head; the handle is the other.
     ra = a.size_m / max(b.size_m, 1e-6)
