@@ -116,7 +116,7 @@ def skeleton_points(mask: NDArray[np.bool_], origin: Array, cell_m: float, close
     m = ndimage.binary_fill_holes(m)[pad:-pad, pad:-pad] | mask
     sk = skeletonize(m)
     ij = np.argwhere(sk)
-    if len(ij) == 0:
+    if len(ij) < 3:  # a blob thins to a point or two: its pixels stand for it
         ij = np.argwhere(m)
     return origin + (ij + 0.5) * cell_m
 
