@@ -239,7 +239,7 @@ def _med(v):
 
 
 def summarize(rows: list[dict]) -> list[dict]:
-    """One row per (cell, strategy)."""
+    """One row per (cell, strategy); in-hand medians over the successful episodes."""
     keys = []
     for r in rows:
         k = (r["cell"], r["strategy"])
@@ -251,10 +251,11 @@ def summarize(rows: list[dict]) -> list[dict]:
         fails = sorted({f"{r['failure']}: {r['detail'][:90]}" for r in rs if not r["success"]})
         out.append({"cell": cell, "strategy": strat, "level": next((r["level"] for r in rs if r["level"]), ""),
                     "success": f"{sum(r['success'] for r in rs)}/{len(rs)}",
-                    "in_hand_median_deg": _med([r["in_hand_deg"] for r in rs]),
-                    "in_hand_no_slip_median_deg": _med([r.get("in_hand_no_slip_deg", np.nan) for r in rs]),
+                    "in_hand_median_deg": _med([r["in_hand_deg"] for r in rs if r["success"]]),
+                    "in_hand_no_slip_median_deg": _med([r.get("in_hand_no_slip_deg", np.nan) for r in rs
+                                                        if r["success"]]),
                     "slip_median_deg": _med([r.get("slip_grasp_deg", np.nan) + r.get("slip_carry_deg", np.nan)
-                                             for r in rs]),
+                                             for r in rs if r["success"]]),
                     "handle_covered": sum(r["handle_covered"] for r in rs),
                     "hazard_min_deg": _nanmin([r.get("hazard_min_deg", np.nan) for r in rs]),
                     "hazard_min_all_deg": _nanmin([r.get("hazard_min_all_deg", np.nan) for r in rs]),
@@ -280,8 +281,9 @@ def overall(rows: list[dict]) -> dict:
     out = {}
     for strat in sorted({r["strategy"] for r in rows}):
         rs = [r for r in rows if r["strategy"] == strat]
-        out[strat] = {"in_hand_median_deg": _med([r["in_hand_deg"] for r in rs]),
-                      "in_hand_no_slip_median_deg": _med([r.get("in_hand_no_slip_deg", np.nan) for r in rs]),
+        ok = [r for r in rs if r["success"]]
+        out[strat] = {"in_hand_median_deg": _med([r["in_hand_deg"] for r in ok]),
+                      "in_hand_no_slip_median_deg": _med([r.get("in_hand_no_slip_deg", np.nan) for r in ok]),
                       "success": f"{sum(r['success'] for r in rs)}/{len(rs)}",
                       "handle_covered": int(sum(r["handle_covered"] for r in rs)),
                       "hazard_min_deg": _nanmin([r.get("hazard_min_deg", np.nan) for r in rs]),
