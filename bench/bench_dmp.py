@@ -52,7 +52,7 @@ def main() -> int:
     from robot_handover.control.dmp import CartesianDMP
     from robot_handover.control.dmp_forcing import learn_min_jerk_forcing
     from robot_handover.control.dmp_transport import DMPTransport, DMPTransportConfig
-    from robot_handover.control.ik import DampedLeastSquaresIK
+    from robot_handover.kinematics.ik import DampedLeastSquaresIK
     from robot_handover.eval.studies.transport_study import kinematic_model
     from robot_handover.geometry import R_from_axis_angle, make_T
     from robot_handover.signals import HandObservation

@@ -15,7 +15,7 @@ import time
 
 import numpy as np
 
-from robot_handover.control.ik import DampedLeastSquaresIK
+from robot_handover.kinematics.ik import DampedLeastSquaresIK
 from robot_handover.geometry import R_from_axis_angle, make_T
 from robot_handover.planning.planner import PlanningContext
 from robot_handover.planning.strategies import STRATEGIES, make_strategy

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from robot_handover.control.ik import DampedLeastSquaresIK
+from robot_handover.kinematics.ik import DampedLeastSquaresIK
 from robot_handover.geometry import R_from_axis_angle, make_T
 from robot_handover.planning.handle_first import HandoverPointConfig
 from robot_handover.planning.in_hand import in_hand_adjustment_deg

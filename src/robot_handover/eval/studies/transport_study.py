@@ -7,7 +7,7 @@ loop at the control rate:
 * the transport is stepped with a hand observation built from the palm position (all 21
   keypoints on the palm centre, time-stamped now: perfect tracking, like the paper's Vicon);
 * the arm follows the commanded TCP pose with one step of the damped-least-squares IK per
-  tick (:class:`~robot_handover.control.ik.DampedLeastSquaresIK` on the UR5e + 2F-85
+  tick (:class:`~robot_handover.kinematics.ik.DampedLeastSquaresIK` on the UR5e + 2F-85
   kinematic model, joint steps limited to the joint speed limits), or ideally
   (``follower="ideal"``: the TCP is where it is commanded);
 * the palm goes where the behaviour commands (kinematic receiver); the handle is a fixed
@@ -147,7 +147,7 @@ class IKFollower:
     steps limited to ``dq_max dt``."""
 
     def __init__(self, q_start: Array) -> None:
-        from robot_handover.control.ik import DampedLeastSquaresIK
+        from robot_handover.kinematics.ik import DampedLeastSquaresIK
 
         kin = kinematic_model()
         self.ik = DampedLeastSquaresIK(kin)

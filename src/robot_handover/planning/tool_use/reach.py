@@ -12,7 +12,7 @@ which is the paper's ``Delta_min = L`` (eq 8) as ``beta / alpha -> 0``. Time and
 terms are omitted as in the paper's experiment (§III-G).
 
 Planning never sees the simulated world: the solver is anything with ``solve`` and ``fk``
-(e.g. :class:`robot_handover.control.ik.DampedLeastSquaresIK` on the robot's own model).
+(e.g. :class:`robot_handover.kinematics.ik.DampedLeastSquaresIK` on the robot's own model).
 """
 
 from __future__ import annotations

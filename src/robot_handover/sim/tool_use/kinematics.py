@@ -6,7 +6,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from robot_handover.control.ik import DampedLeastSquaresIK, IKConfig
+from robot_handover.kinematics.ik import DampedLeastSquaresIK, IKConfig
 from robot_handover.signals import KinematicModel
 from robot_handover.sim.robot_model import (
     ARM_JOINTS,
