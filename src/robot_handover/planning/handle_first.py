@@ -64,8 +64,15 @@ def handover_point(p_world_base: Array, p_world_palm: Array, table_height_m: flo
 
 def plan_handle_first(p_world_handover: Array, p_world_palm: Array, T_tool_tcp: Array, handle_center_tool: Array,
                       handle_axis_tool: Array, ik: DampedLeastSquaresIK, q_seed: Array,
-                      p_world_shoulder: Array | None = None, max_reach_m: float = 0.85) -> PresentationPlan:
-    """Tool horizontal, handle toward the palm, handle centre at the handover location."""
+                      p_world_shoulder: Array | None = None, max_reach_m: float = 0.85,
+                      R_world_tool_now: Array | None = None) -> PresentationPlan:
+    """Tool horizontal, handle toward the palm, handle centre at the handover location.
+
+    With ``R_world_tool_now`` (the tool's orientation as grasped) the presentation is that
+    orientation turned about world z only, so the top-down grasp stays top-down; this is
+    also robust to a roll error of a perceived round tool about its own axis. Without it,
+    the tool frame's z is kept as close to world up as possible.
+    """
     p_h = np.asarray(p_world_handover, float)
     to_palm = np.asarray(p_world_palm, float) - p_h
     to_palm[2] = 0.0
@@ -80,7 +87,10 @@ def plan_handle_first(p_world_handover: Array, p_world_palm: Array, T_tool_tcp: 
                                     p_world_handover=p_h, strategy="handle_first")
     # The handle axis points toward the functional end: it must point away from the palm.
     a_world = -to_palm
-    R_world_tool = _R_mapping(np.asarray(handle_axis_tool, float), a_world)
+    if R_world_tool_now is not None:
+        R_world_tool = _R_yaw_to(np.asarray(R_world_tool_now, float), np.asarray(handle_axis_tool, float), a_world)
+    else:
+        R_world_tool = _R_mapping(np.asarray(handle_axis_tool, float), a_world)
     p_tool = p_h - R_world_tool @ np.asarray(handle_center_tool, float)
     T_world_tool = make_T(R_world_tool, p_tool)
     T_tcp = T_world_tool @ T_tool_tcp
@@ -92,6 +102,17 @@ def plan_handle_first(p_world_handover: Array, p_world_palm: Array, T_tool_tcp: 
                                 strategy="handle_first", failure="unreachable")
     return PresentationPlan(True, "", T_world_tool_present=T_world_tool, T_world_tcp_present=T_tcp, p_world_handover=p_h,
                             q_present=sol.q, strategy="handle_first")
+
+
+def _R_yaw_to(R_world_tool: Array, axis_tool: Array, axis_world: Array) -> Array:
+    """``R_world_tool`` turned about world z so the horizontal part of the tool axis points
+    along the horizontal part of ``axis_world``."""
+    a = R_world_tool @ (axis_tool / np.linalg.norm(axis_tool))
+    yaw_now = np.arctan2(a[1], a[0])
+    yaw_goal = np.arctan2(axis_world[1], axis_world[0])
+    d = yaw_goal - yaw_now
+    c, s_ = np.cos(d), np.sin(d)
+    return np.array([[c, -s_, 0.0], [s_, c, 0.0], [0.0, 0.0, 1.0]]) @ R_world_tool
 
 
 def _R_mapping(axis_tool: Array, axis_world: Array) -> Array:

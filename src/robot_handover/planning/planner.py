@@ -98,7 +98,7 @@ class HandleFirstPlanner:
             return g, PresentationPlan(False, "no grasp", strategy="handle_first")
         c, axis = handle_centre_and_axis(view)
         pres = plan_handle_first(ctx.handover_location(), ctx.p_world_palm, g.T_tool_tcp, c, axis, ctx.ik, g.q_grasp,
-                                 ctx.p_world_shoulder(), ctx.handover.max_reach_m)
+                                 ctx.p_world_shoulder(), ctx.handover.max_reach_m, R_world_tool_now=T_world_view[:3, :3])
         g = replace(g, T_tool_tcp=T_tool_view @ g.T_tool_tcp)
         pres = replace(pres, T_world_tool_present=pres.T_world_tool_present @ np.linalg.inv(T_tool_view))
         return g, pres
