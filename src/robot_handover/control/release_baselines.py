@@ -14,6 +14,8 @@ factor, as the grip-force controller starts with) and open on one condition:
 
 from __future__ import annotations
 
+import abc
+
 import math
 from dataclasses import dataclass
 from typing import Callable
@@ -27,7 +29,7 @@ from robot_handover.control.release import GripForceReleaseConfig, ReleaseComman
 Array = NDArray[np.float64]
 
 
-class _ConstantGripRelease:
+class _ConstantGripRelease(abc.ABC):
     """Holds ``f_G0`` until :meth:`_should_release` says otherwise, then stays open."""
 
     name = "constant"
@@ -60,8 +62,9 @@ class _ConstantGripRelease:
     def _reset_rule(self, tool_mass_kg: float, t0: float) -> None:
         pass
 
+    @abc.abstractmethod
     def _should_release(self, inp: ReleaseInputs) -> bool:
-        raise NotImplementedError
+        """The baseline's rule: release now?"""
 
     def step(self, inp: ReleaseInputs) -> ReleaseCommand:
         if not self._released:

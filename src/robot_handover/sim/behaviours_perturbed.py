@@ -35,6 +35,8 @@ paper's results.
 
 from __future__ import annotations
 
+import abc
+
 import math
 from dataclasses import dataclass, field
 
@@ -175,7 +177,7 @@ class EndOfHandover:
     withdraw_s: float = 1.0
 
 
-class _PlannedReceiver:
+class _PlannedReceiver(abc.ABC):
     """Shared machinery: the plan, traits, and the end of the handover."""
 
     def __init__(
@@ -190,9 +192,9 @@ class _PlannedReceiver:
         self.t_onset = math.nan
         self.path: _Path | None = None
 
-    # subclasses build self.path in _plan()
-    def _plan(self) -> None:  # pragma: no cover - abstract
-        raise NotImplementedError
+    @abc.abstractmethod
+    def _plan(self) -> None:
+        """Build ``self.path`` for this trial (each scenario defines it)."""
 
     def _dur(self, nominal_s: float) -> float:
         """A movement duration for this participant and trial [s]."""
