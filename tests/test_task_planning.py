@@ -292,17 +292,27 @@ def test_workshop_frames_standing_and_view(kin):
     assert ext[0] == pytest.approx(max(ext), rel=1e-6) and ext[0] > 0.3
     from robot_handover.sim.cell import SimCell
 
-    for name, ok in (("workshop:hammer", True), ("workshop:screwdriver", False)):
+    # The cell lays every tool down in its adjusted frame, so both Workshop tools are
+    # graspable top-down away from the handle ...
+    for name in ("workshop:hammer", "workshop:screwdriver"):
         tool = get_tool(name)
         c = SimCell(tool, seed=0)
         ctx = PlanningContext(tool, c.truth_T_world_tool(), c.p_hand_rest.copy(), None, TABLE, kin,
                               DampedLeastSquaresIK(kin), "knock" if "hammer" in name else "screw")
         c.close()
         g, p = make_strategy("typical").plan(ctx)
-        if ok:
-            assert g.feasible and g.part != "handle", g.reason
-        else:  # the cell stands the Workshop screwdriver on its handle: no top-down grasp
-            assert not g.feasible and "stands" in g.reason
+        assert g.feasible and g.part != "handle", (name, g.reason)
+    # ... while a tool standing on its handle (long axis vertical) has no top-down grasp.
+    tool = get_tool("workshop:screwdriver")
+    _, T_tv = adjusted_tool_view(tool)
+    R_world_view = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]]).T  # view x -> world z
+    T_world_view = np.eye(4)
+    T_world_view[:3, :3] = R_world_view
+    T_world_view[:3, 3] = [0.48, -0.2, TABLE + 0.15]
+    ctx = PlanningContext(tool, T_world_view @ np.linalg.inv(T_tv), np.array([0.5, 0.72, 0.92]), None, TABLE, kin,
+                          DampedLeastSquaresIK(kin), "screw")
+    g, p = make_strategy("typical").plan(ctx)
+    assert not g.feasible and "stands" in g.reason, g.reason
 
 
 @needs_workshop

@@ -135,6 +135,9 @@ class SimCell:
         self.data = mujoco.MjData(self.model)
         self.control_dt = config.scene.timestep_s
         self.handle = HandleGeometry.of(tool)
+        from robot_handover.planning.task_grasp import adjusted_tool_view
+
+        self._R_view_tool = adjusted_tool_view(tool)[1][:3, :3].T
         m = self.model
         self._arm_q = np.array([m.jnt_qposadr[m.joint(j).id] for j in rd.ARM_JOINTS])
         self._arm_v = np.array([m.jnt_dofadr[m.joint(j).id] for j in rd.ARM_JOINTS])
@@ -189,12 +192,16 @@ class SimCell:
         self._q_cmd = rd.Q_HOME.copy()
         self._grip_cmd = 0.0
         d.ctrl[self._grip_act] = 0.0
-        # Tool: resting pose (tool z up), seeded position and yaw, dropped 3 mm above the table.
+        # Tool: lying in its resting pose — its adjusted frame (longest box edge horizontal,
+        # as the planners see it; for a procedural tool the tool frame itself, for a
+        # Workshop mesh not its file frame) — at a seeded position and yaw, dropped 3 mm
+        # above the table, then settled.
         xy = np.asarray(c.tool_xy_m) + rng.uniform(-1, 1, 2) * np.asarray(c.tool_xy_range_m)
         yaw = c.tool_yaw_rad + rng.uniform(-1, 1) * c.tool_yaw_range_rad
-        zmin = float(self.tool.bounds_m()[0, 2])
+        R_world_tool = R_from_axis_angle([0, 0, 1], yaw) @ self._R_view_tool
+        zmin = float(np.min(np.asarray(self.tool.mesh().vertices) @ R_world_tool[2]))
         d.qpos[self._tool_q:self._tool_q + 3] = [xy[0], xy[1], c.scene.table_height_m - zmin + 0.003]
-        d.qpos[self._tool_q + 3:self._tool_q + 7] = [np.cos(yaw / 2), 0, 0, np.sin(yaw / 2)]
+        d.qpos[self._tool_q + 3:self._tool_q + 7] = R_to_quat(R_world_tool)
         self.tool_yaw_rad = float(yaw)
         # Receiver.
         self.p_hand_rest = np.asarray(c.hand_rest_m) + rng.uniform(-1, 1, 3) * np.asarray(c.hand_rest_range_m)
