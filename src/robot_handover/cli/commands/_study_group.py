@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import sys
+import time
+from typing import Callable
 
 
 def study_subparsers(subparsers: argparse._SubParsersAction) -> argparse._SubParsersAction:
@@ -29,3 +32,17 @@ def study_subparsers(subparsers: argparse._SubParsersAction) -> argparse._SubPar
                 sub = action
                 break
     return sub
+
+
+def progress_printer(width: int = 40) -> Callable[[int, int, str], None]:
+    """A ``progress(done, total, what)`` callback that rewrites one stderr line with the
+    elapsed time and an estimate of the time left."""
+    t0 = time.perf_counter()
+
+    def progress(done: int, total: int, what: str) -> None:
+        el = time.perf_counter() - t0
+        eta = el / done * (total - done)
+        print(f"\r[{done}/{total}] {what:{width}s} {el:6.0f} s elapsed, ~{eta:4.0f} s left", end="",
+              file=sys.stderr, flush=True)
+
+    return progress

@@ -7,6 +7,8 @@ import sys
 import time
 from pathlib import Path
 
+from robot_handover.cli.commands._study_group import study_subparsers
+
 EXAMPLES = """examples:
   handover study perception                              every tool (procedural + Workshop Tools), 50 scenes each
   handover study perception --tools screwdriver knife    two tools
@@ -16,29 +18,8 @@ EXAMPLES = """examples:
 """
 
 
-def _study_subparsers(subparsers) -> argparse._SubParsersAction:
-    """The ``study`` command's sub-commands, creating ``study`` if no other module has."""
-    existing = subparsers._name_parser_map.get("study")  # argparse has no public lookup
-    if existing is None:
-        study = subparsers.add_parser(
-            "study",
-            help="run a study that reproduces a paper's experiment",
-            description="Studies that reproduce the papers' experiments.",
-            formatter_class=argparse.RawDescriptionHelpFormatter,
-        )
-        sub = study.add_subparsers(dest="study", metavar="STUDY")
-        study.set_defaults(func=lambda args: (study.print_help(), 2)[1])
-        # study_tool_use looks its sub-parsers up under this attribute when "study" exists.
-        study._tool_use_sub = sub
-        return sub
-    for action in existing._actions:
-        if isinstance(action, argparse._SubParsersAction):
-            return action
-    return existing.add_subparsers(dest="study", metavar="STUDY")
-
-
 def register(subparsers) -> None:
-    sub = _study_subparsers(subparsers)
+    sub = study_subparsers(subparsers)
     p = sub.add_parser(
         "perception",
         help="RGB-D perception of tools: pose error, gates, latency, handle keypoints (000 §II-B, 001 §IV)",

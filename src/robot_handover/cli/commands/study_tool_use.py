@@ -6,6 +6,8 @@ import argparse
 import json
 from pathlib import Path
 
+from robot_handover.cli.commands._study_group import study_subparsers
+
 DESCRIPTION = """Run the tool-use study: no-tool and tool trials of Tasks A and B over seeded
 placements and seeded candidate tool sets, each executed in the MuJoCo cell, plus the
 bad-input cases; writes trials.csv, table.md, config.json, scores.png, paths.png,
@@ -18,27 +20,8 @@ examples:
 """
 
 
-def _study_subparsers(subparsers) -> argparse._SubParsersAction:
-    """The ``study`` command's sub-commands, creating ``study`` if no other module has."""
-    existing = subparsers._name_parser_map.get("study")  # argparse has no public lookup
-    if existing is None:
-        study = subparsers.add_parser(
-            "study",
-            help="run a study that reproduces a paper's experiment",
-            description="Studies that reproduce the papers' experiments.",
-            formatter_class=argparse.RawDescriptionHelpFormatter,
-        )
-        sub = study.add_subparsers(dest="study", metavar="STUDY")
-        study.set_defaults(func=lambda args: (study.print_help(), 2)[1])
-        return sub
-    for action in existing._actions:
-        if isinstance(action, argparse._SubParsersAction):
-            return action
-    return existing.add_subparsers(dest="study", metavar="STUDY")
-
-
 def register(subparsers) -> None:
-    sub = _study_subparsers(subparsers)
+    sub = study_subparsers(subparsers)
     p = sub.add_parser("tool-use", description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter,
                        help="tool recognition and use without tool learning (paper 004)")
     p.add_argument("--tool-sets", type=int, default=24, help="seeded tool trials (>= 1)")

@@ -8,7 +8,7 @@ import sys
 import time
 from pathlib import Path
 
-from robot_handover.cli.commands._study_group import study_subparsers
+from robot_handover.cli.commands._study_group import progress_printer, study_subparsers
 
 EXAMPLES = """examples:
   handover study transfer                                 all conditions, 20 seeded trials each
@@ -69,12 +69,7 @@ def run(args) -> int:
         raise ValueError("no condition left after --only/--scenarios")
     cfg = TransferStudyConfig(trials=args.trials, seed=args.seed, conditions=conds)
     out = args.out or Path("runs") / time.strftime("study_transfer_%Y%m%d_%H%M%S")
-    t0 = time.perf_counter()
-
-    def progress(done: int, total: int, what: str) -> None:
-        el = time.perf_counter() - t0
-        eta = el / done * (total - done)
-        print(f"\r[{done}/{total}] {what:48s} {el:6.0f} s elapsed, ~{eta:4.0f} s left", end="", file=sys.stderr, flush=True)
+    progress = progress_printer(48)
 
     res, paths = main_study(cfg, out, progress)
     print(file=sys.stderr)

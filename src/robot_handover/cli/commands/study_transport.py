@@ -8,7 +8,7 @@ import sys
 import time
 from pathlib import Path
 
-from robot_handover.cli.commands._study_group import study_subparsers
+from robot_handover.cli.commands._study_group import progress_printer, study_subparsers
 
 EXAMPLES = """examples:
   handover study transport                                 the full protocol (21 participants, 5 trials per setting)
@@ -56,12 +56,7 @@ def run(args) -> int:
         follower=args.follower,
     )
     out = args.out or Path("runs") / time.strftime("study_transport_%Y%m%d_%H%M%S")
-    t0 = time.perf_counter()
-
-    def progress(done: int, total: int, what: str) -> None:
-        el = time.perf_counter() - t0
-        eta = el / done * (total - done)
-        print(f"\r[{done}/{total}] {what:40s} {el:6.0f} s elapsed, ~{eta:4.0f} s left", end="", file=sys.stderr, flush=True)
+    progress = progress_printer(40)
 
     res, paths = main_study(cfg, out, progress)
     print(file=sys.stderr)
