@@ -170,14 +170,19 @@ def tool_with_inferred_parts(tool: ToolModel, config: HandleInferenceConfig = Ha
                              hazardous_functional: bool = False) -> tuple[ToolModel, HandleInference]:
     """``tool`` re-segmented from its whole mesh alone: a "handle" part (role handle) and a
     "functional" part (role functional), cut by the plane across the primary axis at the
-    inferred handle's end (trimesh's plane slicing, capped). Mass properties and frames
-    are kept; the given labels are ignored."""
+    inferred handle's end: each face goes to the side of its centroid (the cut follows the
+    mesh's own faces, so it is exact to within one face's size; trimesh's plane slicing
+    would need shapely). The parts are left open at the cut: nothing downstream needs
+    closed parts (the planners sample the parts' surfaces, the cell collides with each
+    part's convex hull, and the tool's mass properties are kept from the whole mesh).
+    Frames are kept; the given labels are ignored."""
     mesh = tool.mesh()
     inf = infer_handle(mesh, config)
     n = inf.T_mesh_box[:3, 0]
     o = inf.T_mesh_box[:3, 3] + inf.handle_interval_m[1] * n
-    handle = trimesh.intersections.slice_mesh_plane(mesh, -n, o, cap=True)
-    func = trimesh.intersections.slice_mesh_plane(mesh, n, o, cap=True)
+    side = (np.asarray(mesh.triangles_center) - o) @ n > 0.0
+    handle = mesh.submesh([np.flatnonzero(~side)], append=True) if np.any(~side) else None
+    func = mesh.submesh([np.flatnonzero(side)], append=True) if np.any(side) else None
     parts = []
     if handle is not None and len(handle.faces):
         parts.append(ToolPart("handle", handle, False, HANDLE))

@@ -117,3 +117,16 @@ def build_robot_spec(mount: RobotMount = RobotMount()) -> mujoco.MjSpec:
 def tcp_site_name() -> str:
     """Full name of the tool centre point site in a compiled model."""
     return GRIPPER_PREFIX + TCP_SITE
+
+
+def kinematic_model(mount: RobotMount = RobotMount()) -> "KinematicModel":
+    """The robot alone as a :class:`~robot_handover.signals.KinematicModel` at ``mount``
+    (for planning without a cell: the same joints, limits and TCP as the cell's robot)."""
+    from robot_handover.signals import KinematicModel
+
+    km = build_robot_spec(mount).compile()
+    lo = np.array([km.jnt_range[km.joint(j).id, 0] for j in ARM_JOINTS])
+    hi = np.array([km.jnt_range[km.joint(j).id, 1] for j in ARM_JOINTS])
+    return KinematicModel(model=km, T_world_model=np.eye(4), p_world_base=np.asarray(mount.p_world_base, float),
+                          joint_names=ARM_JOINTS, tcp_site=tcp_site_name(), q_home=Q_HOME.copy(), q_min=lo, q_max=hi,
+                          dq_max=DQ_MAX.copy(), gripper_max_opening_m=GRIPPER_MAX_OPENING_M)

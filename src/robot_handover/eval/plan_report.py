@@ -1,0 +1,216 @@
+"""One handover plan without a cell: what ``handover plan`` prints (issue: task-oriented
+grasp and presentation, paper 000 §II-D/E, 001 §IV-D/§V-B).
+
+:func:`plan_report` builds the robot's kinematics at the cell's mount, places the tool
+as the cell lays it down (its adjusted frame, §II-D1, at the cell's nominal position
+and yaw) unless a pose is given, runs one strategy and returns a JSON-ready dict.
+Bad input (an unknown tool or task, a tool wider than the gripper everywhere, an
+unreachable presentation) gives ``feasible: false`` with the reason, never an exception.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from robot_handover.geometry import R_from_axis_angle, make_T, quat_to_R
+
+Array = NDArray[np.float64]
+
+#: The cell's nominal tool rest (``sim.cell.CellConfig``): position (x, y) [m], yaw [rad].
+NOMINAL_TOOL_XY_M = (0.48, -0.22)
+NOMINAL_TOOL_YAW_RAD = float(np.pi / 2)
+#: The cell's nominal resting palm of the receiver [m].
+NOMINAL_PALM_M = (0.50, 0.72, 0.92)
+TABLE_HEIGHT_M = 0.75
+
+
+@dataclass(frozen=True)
+class PlanRequest:
+    """What ``handover plan`` asks for.
+
+    Attributes:
+        tool: library name, ``workshop:<name>``, a Workshop folder or a mesh file.
+        task: the receiver's next task (e.g. "screw"), or None.
+        strategy: "task", "auto", "safe" or "typical".
+        T_world_manipulandum: (4, 4) pose of the manipulandum (level III), or None.
+        T_world_tool: (4, 4) pose of the tool on the table, or None for the cell's rest.
+        p_world_palm: the receiver's palm (3,) [m].
+        p_world_handover: a configured handover location (3,) [m], or None (001 §V-B:
+            on the base→palm line at a safety distance).
+        infer_parts: ignore the tool's part labels and infer handle / functional parts
+            from its shape (:mod:`robot_handover.planning.handle_inference`). A mesh with
+            no handle part is always inferred.
+        table_height_m: table top height [m].
+    """
+
+    tool: str
+    task: str | None
+    strategy: str = "task"
+    T_world_manipulandum: Array | None = None
+    T_world_tool: Array | None = None
+    p_world_palm: tuple[float, float, float] = NOMINAL_PALM_M
+    p_world_handover: tuple[float, float, float] | None = None
+    infer_parts: bool = False
+    table_height_m: float = TABLE_HEIGHT_M
+
+
+def pose_from_text(text: str, name: str) -> Array:
+    """``"x y z qw qx qy qz"`` (m, unit quaternion w first) → (4, 4).
+
+    Raises:
+        ValueError: not seven numbers, or a quaternion far from unit length (named).
+    """
+    try:
+        v = np.array([float(s) for s in text.replace(",", " ").split()])
+    except ValueError:
+        raise ValueError(f"{name}: expected 'x y z qw qx qy qz' (seven numbers), got {text!r}") from None
+    if v.shape != (7,) or not np.all(np.isfinite(v)):
+        raise ValueError(f"{name}: expected 'x y z qw qx qy qz' (seven finite numbers), got {text!r}")
+    n = float(np.linalg.norm(v[3:]))
+    if abs(n - 1.0) > 1e-3:
+        raise ValueError(f"{name}: the quaternion (qw qx qy qz) must have unit length, got |q| = {n:.4f}")
+    return make_T(quat_to_R(v[3:] / n), v[:3])
+
+
+def rest_pose(tool, table_height_m: float = TABLE_HEIGHT_M, xy=NOMINAL_TOOL_XY_M, yaw=NOMINAL_TOOL_YAW_RAD) -> Array:
+    """The tool lying in its adjusted frame at ``xy`` with ``yaw`` (as the cell lays it down)."""
+    from robot_handover.planning.task_grasp import adjusted_tool_view
+
+    R = R_from_axis_angle([0, 0, 1], yaw) @ adjusted_tool_view(tool)[1][:3, :3].T
+    zmin = float(np.min(np.asarray(tool.mesh().vertices) @ R[2]))
+    return make_T(R, [xy[0], xy[1], table_height_m - zmin])
+
+
+def _unit(v: Array) -> list[float]:
+    n = float(np.linalg.norm(v))
+    return (np.asarray(v) / n).tolist() if n > 1e-12 else [0.0, 0.0, 0.0]
+
+
+def _T(T: Array) -> list[list[float]]:
+    return np.asarray(T, float).round(6).tolist()
+
+
+_KIN_CACHE: dict = {}
+
+
+def _kinematics(table_height_m: float):
+    from robot_handover.kinematics.ik import DampedLeastSquaresIK
+    from robot_handover.robot.description import RobotMount, kinematic_model
+
+    key = round(table_height_m, 6)
+    if key not in _KIN_CACHE:
+        kin = kinematic_model(RobotMount((0.0, 0.0, table_height_m)))
+        _KIN_CACHE[key] = (kin, DampedLeastSquaresIK(kin))
+    return _KIN_CACHE[key]
+
+
+def plan_report(req: PlanRequest) -> dict:
+    """Plan one handover and describe it (see the module docstring for the fields)."""
+    from robot_handover.planning.handle_inference import tool_with_inferred_parts
+    from robot_handover.planning.in_hand import in_hand_adjustment_deg
+    from robot_handover.planning.planner import PlanningContext
+    from robot_handover.planning.presentation import handle_centre_tool
+    from robot_handover.planning.strategies import STRATEGIES, functional_centre_tool, hazard_angle_deg, make_strategy
+    from robot_handover.tools import get_tool
+
+    out: dict = {"tool": req.tool, "task": req.task, "strategy": req.strategy, "feasible": False, "reason": "",
+                 "level": ""}
+    if req.strategy not in STRATEGIES:
+        out["reason"] = f"unknown strategy {req.strategy!r}; known: {', '.join(STRATEGIES)}"
+        return out
+    try:
+        tool = get_tool(req.tool)
+    except (KeyError, FileNotFoundError, ValueError) as e:
+        out["reason"] = e.args[0] if e.args else str(e)
+        return out
+    if req.infer_parts or not tool.parts_with_role("handle"):
+        try:
+            tool, inf = tool_with_inferred_parts(tool)
+        except ValueError as e:
+            out["reason"] = str(e)
+            return out
+        out["inferred_parts"] = {"confidence": inf.confidence, "reason": inf.reason,
+                                 "handle_interval_m": list(inf.handle_interval_m)}
+    if req.task is not None:
+        from robot_handover.skills.tasks import get_task
+
+        try:
+            get_task(req.task)
+        except KeyError as e:
+            out["reason"] = e.args[0] if e.args else str(e)
+            return out
+    kin, ik = _kinematics(req.table_height_m)
+    T_wt = rest_pose(tool, req.table_height_m) if req.T_world_tool is None else np.asarray(req.T_world_tool, float)
+    ctx = PlanningContext(tool, T_wt, np.asarray(req.p_world_palm, float),
+                          None if req.p_world_handover is None else np.asarray(req.p_world_handover, float),
+                          req.table_height_m, kin, ik, req.task, req.T_world_manipulandum)
+    planner = make_strategy(req.strategy, req.T_world_manipulandum)
+    t0 = time.perf_counter()
+    grasp, pres = planner.plan(ctx)
+    out["plan_time_s"] = time.perf_counter() - t0
+    out["level"] = pres.level
+    out["feasible"] = bool(grasp.feasible and pres.feasible)
+    out["reason"] = "" if out["feasible"] else (pres.reason or grasp.reason)
+    out["failure"] = "" if out["feasible"] else (grasp.failure if not grasp.feasible else pres.failure)
+    out["T_world_tool_on_table"] = _T(T_wt)
+    c_h = handle_centre_tool(tool)
+    c_f = functional_centre_tool(tool)
+    out["p_tool_handle"] = c_h.round(6).tolist()
+    if grasp.feasible:
+        out["grasp"] = {"T_world_ee": _T(grasp.T_world_tcp_grasp), "T_world_ee_pregrasp": _T(grasp.T_world_tcp_pregrasp),
+                        "p_tool_grasp": np.asarray(grasp.T_tool_tcp[:3, 3]).round(6).tolist(),
+                        "T_tool_ee": _T(grasp.T_tool_tcp), "width_m": grasp.width_m, "part": grasp.part,
+                        "fallback": str(pres.info.get("grasp_fallback", ""))}
+    if pres.feasible:
+        R = pres.T_world_tool_present[:3, :3]
+        pres_out = {"T_world_tool": _T(pres.T_world_tool_present), "T_world_ee": _T(pres.T_world_tcp_present),
+                    "p_world_handover": np.asarray(pres.p_world_handover).round(6).tolist(),
+                    "d_world_handle": _unit(R @ (c_h - c_f)), "d_world_functional": _unit(R @ (c_f - c_h)),
+                    "constraints": dict(pres.constraints),
+                    "hazard_angle_deg": hazard_angle_deg(tool, pres.T_world_tool_present, ctx.p_world_palm)}
+        out["presentation"] = pres_out
+        out["in_hand_adjustment_deg"] = None
+        if req.task is not None:
+            from robot_handover.skills.usage import skill_for
+
+            try:
+                u = skill_for(req.task, tool, req.T_world_manipulandum)
+                out["in_hand_adjustment_deg"] = in_hand_adjustment_deg(R, u.R_world_tool_candidates,
+                                                                       u.symmetry_angles_rad)
+            except (KeyError, FileNotFoundError, ValueError) as e:
+                out["in_hand_note"] = f"no skill to measure against: {e.args[0] if e.args else e}"
+    info = {k: v for k, v in pres.info.items() if isinstance(v, (str, int, float, bool)) and k != "grasp_fallback"}
+    out["info"] = info
+    return out
+
+
+def format_report(r: dict) -> str:
+    """A few human-readable lines of a :func:`plan_report` dict."""
+    lines = [f"tool {r['tool']}, task {r['task']}, strategy {r['strategy']}, level {r['level'] or '-'}: "
+             + ("feasible" if r["feasible"] else f"NOT feasible ({r.get('failure', '')}): {r['reason']}")]
+    if "inferred_parts" in r:
+        ip = r["inferred_parts"]
+        lines.append(f"parts inferred from the shape (confidence {ip['confidence']:.2f}): {ip['reason']}")
+    if "grasp" in r:
+        g = r["grasp"]
+        lines.append(f"grasp at p_tool_grasp {np.round(g['p_tool_grasp'], 3).tolist()} m on {g['part']!r}, "
+                     f"width {1000 * g['width_m']:.0f} mm" + (f"; {g['fallback']}" if g["fallback"] else ""))
+    if "p_tool_handle" in r:
+        lines.append(f"receiver holds p_tool_handle {np.round(r['p_tool_handle'], 3).tolist()} m")
+    if "presentation" in r:
+        p = r["presentation"]
+        lines.append(f"present at {np.round(p['p_world_handover'], 3).tolist()} m, handle toward "
+                     f"{np.round(p['d_world_handle'], 2).tolist()}, hazard angle {p['hazard_angle_deg']:.0f} deg")
+        if r.get("in_hand_adjustment_deg") is not None:
+            lines.append(f"in-hand adjustment to the start of use: {r['in_hand_adjustment_deg']:.1f} deg")
+    if "plan_time_s" in r:
+        lines.append(f"planned in {1000 * r['plan_time_s']:.0f} ms")
+    return "\n".join(lines)
+
+
+__all__ = ["PlanRequest", "plan_report", "format_report", "pose_from_text", "rest_pose"]
