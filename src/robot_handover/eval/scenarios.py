@@ -191,6 +191,7 @@ def run_scenario(cfg: ScenarioConfig, out_dir: Path | None = None, video: Path |
     result.metrics["cell_build_wall_time_s"] = build_s
     result.metrics.update(_transfer_metrics(result, tool.mass_kg * 9.81))
     result.metrics.update(_perception_metrics(result, tool))
+    result.metrics.update(_in_hand_metrics(result, tool, cfg))
     scen = config_to_dict(cfg)
     if out_dir is not None:
         from robot_handover.eval.record import write_record
@@ -233,6 +234,31 @@ def _transfer_metrics(result: EpisodeResult, weight_n: float) -> dict:
     if release_t is not None and "truth_receiver_holds" in tr:
         out["dropped"] = bool(tr["truth_receiver_holds"][-1] < 0.5)
     return out
+
+
+def _in_hand_metrics(result: EpisodeResult, tool, cfg: ScenarioConfig) -> dict:
+    """000's in-hand adjustment in the cell: the rotation [deg] the receiver needs to turn
+    the tool, as its hand took it (the first tick it holds the tool), to the nearest
+    start-of-use orientation of the task's contact-pose class; empty when the episode has
+    no task or the receiver never held the tool."""
+    task = cfg.episode.task
+    tr = result.trace
+    held = np.asarray(tr.get("truth_receiver_holds", []))
+    if not task or "tool_quat" not in tr or not held.size or not np.any(held > 0.5):
+        return {}
+    from robot_handover.geometry import quat_to_R
+    from robot_handover.planning.in_hand import in_hand_adjustment_deg
+    from robot_handover.skills.usage import skill_for
+
+    Tm = None if cfg.episode.T_world_manipulandum is None else np.asarray(cfg.episode.T_world_manipulandum, float)
+    try:
+        u = skill_for(task, tool, Tm)
+    except (KeyError, ValueError, FileNotFoundError):
+        return {}
+    i = int(np.argmax(held > 0.5))
+    return {"in_hand_adjustment_deg": in_hand_adjustment_deg(quat_to_R(tr["tool_quat"][i]), u.R_world_tool_candidates,
+                                                             u.symmetry_angles_rad),
+            "in_hand_measured_at_s": float(tr["t"][i])}
 
 
 def _perception_metrics(result: EpisodeResult, tool) -> dict:

@@ -16,6 +16,8 @@ DEMO_EPILOG = """examples:
   handover demo --tool hammer --video hammer.mp4
   handover demo --scenario out-of-reach         a receiver the robot cannot reach (ends 'unreachable')
   handover demo --json | jq .metrics            print the record
+  handover demo --tool stubby_screwdriver --task screw --strategy task
+                                                task-oriented (000): metrics.in_hand_adjustment_deg
 """
 
 BATCH_EPILOG = """examples:
@@ -35,7 +37,10 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--release", default=None, help="release controller (default: the scenario's)")
     p.add_argument("--receiver", default=None, help="receiver behaviour model (default: the scenario's)")
     p.add_argument("--perception", default=None, help="'truth' (simulator) or 'rgbd' (default: the scenario's)")
-    p.add_argument("--planner", default=None, help="handover strategy, e.g. handle-first (default: the scenario's)")
+    p.add_argument("--planner", "--strategy", dest="planner", default=None,
+                   help="handover strategy: handle-first, task, auto, safe, typical (default: the scenario's)")
+    p.add_argument("--manipulandum-pose", default=None, metavar='"x y z qw qx qy qz"',
+                   help="pose of the task's manipulandum (level III), metres and a unit quaternion")
     p.add_argument("--task", default=None, help="the receiver's next task for task-oriented planners (e.g. screw)")
 
 
@@ -80,6 +85,12 @@ def _config(args):
                if getattr(args, k, None) is not None}
     if getattr(args, "task", None) is not None:
         changes["episode"] = replace(cfg.episode, task=args.task)
+    if getattr(args, "manipulandum_pose", None) is not None:
+        from robot_handover.eval.plan_report import pose_from_text
+
+        T_m = pose_from_text(args.manipulandum_pose, "--manipulandum-pose")
+        changes["episode"] = replace(changes.get("episode", cfg.episode),
+                                     T_world_manipulandum=tuple(tuple(float(v) for v in r) for r in T_m))
     if getattr(args, "seed", None) is not None:
         changes["seed"] = args.seed
     return replace(cfg, **changes)
@@ -96,7 +107,8 @@ def _summary_line(rec: dict) -> str:
     return (f"{status} | sim {_num(m, 'episode_sim_time_s')} s, wall {_num(m, 'episode_wall_time_s')} s "
             f"(real-time x{_num(m, 'real_time_factor', fmt='.2f')}) | peak wrist force {_num(m, 'peak_wrist_force_n')} N | "
             f"carry load {_num(m, 'carry_load_median_n', fmt='.2f')} N of {_num(m, 'tool_weight_n', fmt='.2f')} N | "
-            f"min robot-receiver distance {_num(m, 'min_robot_receiver_distance_m', 100)} cm")
+            f"min robot-receiver distance {_num(m, 'min_robot_receiver_distance_m', 100)} cm"
+            + (f" | in-hand adjustment {_num(m, 'in_hand_adjustment_deg')} deg" if "in_hand_adjustment_deg" in m else ""))
 
 
 def run_demo(args) -> int:
