@@ -1,4 +1,5 @@
-"""``handover study presentation``: the task-oriented presentation study (papers 000 and 001)."""
+"""``handover study presentation`` (alias ``task-oriented``): the task-oriented presentation
+study (papers 000 and 001)."""
 
 from __future__ import annotations
 
@@ -9,13 +10,15 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-from robot_handover.cli.commands._study_group import study_subparsers
+from robot_handover.cli.commands._study_group import progress_printer, study_subparsers
 
 EXAMPLES = """examples:
   handover study presentation                                  the whole matrix, 5 seeds per cell
+  handover study task-oriented                                 the same study (000's name for it)
   handover study presentation --seeds 1 --strategies task typical   a quick comparison
   handover study presentation --cells metal_spoon/stir stubby_screwdriver/screw@screw_wall
-  handover study presentation --out runs/presentation          where table.md/csv, in_hand.png, config.json go
+  handover study presentation --out runs/presentation          where table.md/csv, in_hand.png, presented.png,
+                                                               config.json go
 """
 
 
@@ -23,6 +26,7 @@ def register(subparsers) -> None:
     sub = study_subparsers(subparsers)
     p = sub.add_parser(
         "presentation",
+        aliases=["task-oriented"],
         help="task-oriented grasp and presentation vs typical/safe handovers (papers 000, 001)",
         description=(
             "Runs the matrix tools x tasks (000 Exp. I: novel spoon stir/push/cut, novel screwdriver\n"
@@ -31,7 +35,8 @@ def register(subparsers) -> None:
             "tools) x strategies (task, auto, safe, typical) x seeds as episodes in the MuJoCo cell, and\n"
             "measures the in-hand adjustment, whether the fingers touched the handle, the hazard angle\n"
             "over the transport (after the turn above the grasp point, and over the whole transport) and\n"
-            "success. Writes table.md, table.csv, episodes.json, in_hand.png and config.json."
+            "success. Writes table.md, table.csv, episodes.json, in_hand.png, presented.png (the presented\n"
+            "tool seen from the receiver, one panel per cell and strategy, like 000's Fig. 4) and config.json."
         ),
         epilog=EXAMPLES,
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -70,16 +75,14 @@ def run(args) -> int:
             raise ValueError(f"unknown cells {bad}; known: {sorted(known)}")
         cfg = replace(cfg, cells=tuple(known[c] for c in args.cells))
     out = args.out or Path("runs") / time.strftime("study_presentation_%Y%m%d_%H%M%S")
-    t0 = time.perf_counter()
-
-    def progress(done: int, total: int, what: str) -> None:
-        el = time.perf_counter() - t0
-        print(f"\r[{done}/{total}] {what:52s} {el:6.0f} s, ~{el / done * (total - done):5.0f} s left", end="",
-              file=sys.stderr, flush=True)
-
-    rows = run_study(cfg, progress)
+    rows = run_study(cfg, progress_printer(52))
     print(file=sys.stderr)
     paths = write_outputs(cfg, rows, out)
+    from robot_handover.eval.studies.presentation_figure import presented_panels
+
+    panels = presented_panels(rows, Path(out) / "presented.png", cfg.strategies)
+    if panels is not None:
+        paths["presented"] = panels
     print(format_table(summarize(rows)))
     print(json.dumps(overall(rows), indent=1))
     print(f"wrote {', '.join(str(p) for p in paths.values())}")
