@@ -98,9 +98,10 @@ def test_task_grasp_keeps_the_handle_free_and_is_nearest(kin):
     for g in grasps:
         s = g.info["s_m"]
         assert s - 0.0125 >= f.handle_interval_m[1] + 0.008 - 1e-9  # pads off the handle
-        # opening perpendicular to the primary axis, fingers down
+        # opening perpendicular to the primary axis, fingers down (tilted about the primary
+        # axis by the squeeze rule's tilt where the shaft lies corners across the pads)
         assert abs(np.dot(g.T_world_tcp_grasp[:3, 1], f.T_world_adj[:3, 0])) < 1e-9
-        assert g.T_world_tcp_grasp[2, 2] == pytest.approx(-1.0)
+        assert g.T_world_tcp_grasp[2, 2] == pytest.approx(-np.cos(g.info["tilt_rad"]))
     # the contact centre (the tip, 97 mm out) overhangs: the fallback moved inward by the least amount
     s0 = grasps[0].info["s_contact_m"]
     assert grasps[0].info["fallback_shift_m"] < 0 and abs(grasps[0].info["fallback_shift_m"]) < 0.03
@@ -330,3 +331,65 @@ def test_handle_inference_on_workshop_meshes():
         p_near = S[np.argmin(np.linalg.norm(S - g, axis=1))]
         assert inf.in_handle(p_near)[0], (name, inf.handle_interval_m, inf.reason)
         assert 0.0 < inf.confidence <= 1.0
+
+
+def test_joint_space_turn_where_the_cartesian_turn_cannot_track(kin):
+    """auto / push with the stubby screwdriver: no Cartesian way from the lift pose passes
+    the checks (the hazard rule after the turn, the wrist's speed or the table); the plan
+    turns in joint space to a configuration with the delivery orientation above the grasp."""
+    from robot_handover.planning.presentation import (PresentationConfig, check_joint_turn, check_way,
+                                                      way_to_presentation)
+
+    tool = get_tool("stubby_screwdriver")
+    ctx = _ctx(kin, tool, "push", palm=(0.45, 0.70, 0.90))
+    g, p = make_strategy("auto").plan(ctx)
+    assert g.feasible and p.feasible, p.reason
+    assert "q_turn" in p.info and p.constraints.get("z_rotation_only")
+    cfg = PresentationConfig()
+    ik = ctx.ik
+    q_lift, q_turn = np.asarray(p.info["q_lift"]), np.asarray(p.info["q_turn"])
+    T_turn = ik.fk(q_turn)
+    T_lift = g.T_world_tcp_grasp.copy()
+    T_lift[2, 3] += cfg.lift_height_m
+    # the turned pose: the presentation's orientation, above the lift point by one of the rises
+    np.testing.assert_allclose(T_turn[:3, :3], p.T_world_tcp_present[:3, :3], atol=2e-3)
+    np.testing.assert_allclose(T_turn[:2, 3], T_lift[:2, 3], atol=2e-3)
+    assert min(abs(T_turn[2, 3] - T_lift[2, 3] - r) for r in cfg.joint_turn_rises_m) < 2e-3
+    H = np.asarray(tool.mesh().convex_hull.vertices)
+    T_tcp_tool = np.linalg.inv(g.T_tool_tcp)
+    assert check_joint_turn(ik, q_lift, q_turn, cfg, T_tcp_tool, H, TABLE)[0]
+    # the Cartesian ways from the lift pose (turn in place, or turn while moving) do not pass
+    # the checks with the auto hazard rule on the way (>= 95 deg after the turn)
+    rule = lambda T: hazard_angle_deg(tool, T, ctx.p_world_palm) >= 95.0  # noqa: E731
+    for turn_first in (True, False):
+        ok, _, _ = check_way(ik, q_lift, way_to_presentation(T_lift, p.T_world_tcp_present, turn_first, cfg),
+                             np.asarray(kin.dq_max), cfg, T_tcp_tool, H, TABLE, rule)
+        assert not ok
+    # a joint move down to the grasp configuration brings the tool to the table: refused
+    ok, why = check_joint_turn(ik, q_lift, np.asarray(g.q_grasp), cfg, T_tcp_tool, H, TABLE)
+    assert not ok and "table" in why
+
+
+def test_retreat_next_to_the_wrist_singularity_is_refused(kin):
+    """The episode's retreat after the release (12 cm away from the base, 5 cm up, the
+    orientation kept) is checked: from 4.3 deg off the wrist singularity (outside the 4 deg
+    band refused at the presentation itself) the wrist passes it; from 11 deg it does not."""
+    from robot_handover.planning.presentation import PresentationConfig, check_way, retract_way
+
+    cfg = PresentationConfig()
+    ik = DampedLeastSquaresIK(kin)
+    for d5, expect in ((0.075, False), (0.2, True)):
+        q = np.array([-0.33, -0.7, 1.76, -3.31, -np.pi + d5, -2.51])
+        T = ik.fk(q)
+        way = retract_way(T, kin.p_world_base, cfg)
+        assert len(way) == cfg.path_samples and all(leg == "retract" for _, _, leg in way)
+        d = way[-1][0][:3, 3] - T[:3, 3]
+        r = T[:2, 3] - kin.p_world_base[:2]
+        assert d[2] == pytest.approx(cfg.retract_up_m, abs=1e-9)
+        assert np.linalg.norm(d[:2]) == pytest.approx(cfg.retract_m, abs=1e-9)
+        assert float(np.dot(d[:2], r)) < -0.99 * cfg.retract_m * np.linalg.norm(r)
+        np.testing.assert_allclose(way[-1][0][:3, :3], T[:3, :3], atol=1e-12)
+        ok, why, _ = check_way(ik, q, way, np.asarray(kin.dq_max), cfg, table_height_m=TABLE)
+        assert ok is expect, why
+        if not expect:
+            assert "singularity" in why

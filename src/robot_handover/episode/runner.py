@@ -363,9 +363,18 @@ class Episode:
             # Paper 001 §V-B: take the delivery orientation first, then move with rotations
             # about world z only; the turn happens above the grasp, away from the person.
             self._begin("transport")
-            T_re = self.ik.fk(self.q_cmd)
-            T_re[:3, :3] = T_goal[:3, :3]
-            self._move_line(T_re, check_held=True)
+            q_turn = self.present.info.get("q_turn")
+            if q_turn is not None:
+                # The planner found the Cartesian turn in place untrackable (joint speed, wrist
+                # near the table) and checked a joint-space turn to this configuration instead.
+                self._move_joints(np.asarray(q_turn, float))
+                if not self._held():
+                    raise EpisodeFailure("dropped", "the tool slipped out of the gripper during the turn")
+            else:
+                T_re = self.ik.fk(self.q_cmd)
+                T_re[:3, :3] = T_goal[:3, :3]
+                self._move_line(T_re, check_held=True)
+            self._event("turned", joint_space=q_turn is not None)
         else:
             self._begin("transport")
         configure = getattr(self.transport, "configure", None)

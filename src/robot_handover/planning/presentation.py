@@ -100,6 +100,25 @@ class PresentationConfig:
         default min-jerk transport: 0.35 m/s, 1.2 rad/s) that set its duration.
     turn_rot_speed_rad_s: mean rotation speed of the episode's re-orientation in place
         (its straight-line moves: 1 rad/s).
+    retract_m / retract_up_m: the episode's retreat after the release, horizontally away
+        from the base and up [m] (``EpisodeConfig.retract_m`` and its 5 cm rise);
+        ``retract_speed_m_s``: its mean speed (the straight-line moves' 0.15 m/s). The
+        retreat is checked like the way there: a presentation next to the wrist
+        singularity may be reached and still leave the arm unable to back away from it.
+    joint_turn: when neither the combined way nor the Cartesian turn in place passes the
+        checks, try the re-orientation above the grasp as a joint-space move (the episode's
+        ``_move_joints``: linear in joint space, min-jerk timed at ``joint_speed_rad_s``
+        mean, ``EpisodeConfig.approach_speed_rad_s``) to an IK solution of the delivery
+        orientation at the lift position, then the pure translation. A Cartesian turn in
+        place asks the wrist for whatever joint motion keeps the TCP still, which near the
+        wrist singularity exceeds the joint speed limits (a 90 deg turn of the stubby
+        screwdriver asked joint 6 for 4.1 rad/s) or swings the wrist toward the table; a
+        joint move is trackable by construction, so only its sweep is checked: the tool
+        and the wrist above the table, the tool off the arm, the elbow unfolded
+        (``joint_turn_samples`` samples). The turned configuration is sought at the lift
+        position raised by each of ``joint_turn_rises_m`` [m] in turn (a long tool swept
+        about the wrist at the lift height may reach the table). The plan's info carries
+        ``q_turn``.
     """
 
     deviation_step_rad: float = float(np.deg2rad(15.0))
@@ -124,6 +143,13 @@ class PresentationConfig:
     transport_speed_m_s: float = 0.35
     transport_rot_speed_rad_s: float = 1.2
     turn_rot_speed_rad_s: float = 1.0
+    retract_m: float = 0.12
+    retract_up_m: float = 0.05
+    retract_speed_m_s: float = 0.15
+    joint_turn: bool = True
+    joint_turn_samples: int = 12
+    joint_turn_rises_m: tuple[float, ...] = (0.0, 0.1)
+    joint_speed_rad_s: float = 1.4
 
 
 @functools.lru_cache(maxsize=64)
@@ -206,6 +232,43 @@ def way_to_presentation(T_world_tcp_lift: Array, T_world_tcp_present: Array, z_r
     return out
 
 
+def retract_way(T_world_tcp_present: Array, p_world_base: Array,
+                cfg: PresentationConfig) -> list[tuple[Array, float, str]]:
+    """The TCP poses of the episode's retreat after the release (as
+    :func:`way_to_presentation`): a straight line ``retract_m`` horizontally away from the
+    base and ``retract_up_m`` up, orientation kept."""
+    p0 = T_world_tcp_present[:3, 3]
+    back = p0 - np.asarray(p_world_base, float)
+    back[2] = 0.0
+    back = -back / max(float(np.linalg.norm(back)), 1e-9)
+    d = cfg.retract_m * back + np.array([0.0, 0.0, cfg.retract_up_m])
+    n = cfg.path_samples
+    T_all = max(0.4, 1.875 * float(np.linalg.norm(d)) / cfg.retract_speed_m_s)
+    return [(make_T(T_world_tcp_present[:3, :3], p0 + i / n * d), T_all / (1.875 * n), "retract") for i in range(1, n + 1)]
+
+
+def check_joint_turn(ik: DampedLeastSquaresIK, q_from: Array, q_to: Array, cfg: PresentationConfig,
+                     T_tcp_tool: Array, hull_tool: Array, table_height_m: float) -> tuple[bool, str]:
+    """Check the sweep of a joint-space move ``q_from`` -> ``q_to`` (6,) [rad] holding the
+    tool (``T_tcp_tool`` (4, 4), hull (N, 3) in the tool frame): the tool's lowest point and
+    the wrist links above the table, the tool off the arm's links, the elbow unfolded."""
+    for i in range(1, cfg.joint_turn_samples + 1):
+        q = q_from + i / cfg.joint_turn_samples * (q_to - q_from)
+        if abs(q[2]) > cfg.elbow_max_rad:
+            return False, f"the elbow would fold to {np.degrees(q[2]):.0f} deg in the joint-space turn"
+        T_tool = ik.fk(q) @ T_tcp_tool
+        hull_w = hull_tool @ T_tool[:3, :3].T + T_tool[:3, 3]
+        low = float(hull_w[:, 2].min())
+        if low < table_height_m + cfg.path_table_clearance_m:
+            return False, f"the tool would dip to {1000 * (low - table_height_m):.0f} mm above the table in the joint-space turn"
+        low_w = float(body_points(ik, q, _ABOVE_TABLE)[:, 2].min())
+        if low_w < table_height_m + cfg.wrist_above_table_m:
+            return False, f"the wrist would come {1000 * (low_w - table_height_m):.0f} mm above the table in the joint-space turn"
+        if tool_meets_arm(ik, q, hull_w, cfg.arm_radius_m):
+            return False, "the tool would meet the arm's links in the joint-space turn"
+    return True, ""
+
+
 def check_way(ik: DampedLeastSquaresIK, q_lift: Array, way: list[tuple[Array, float, str]], dq_max: Array,
               cfg: PresentationConfig, T_tcp_tool: Array | None = None, hull_tool: Array | None = None,
               table_height_m: float | None = None,
@@ -253,6 +316,32 @@ def check_way(ik: DampedLeastSquaresIK, q_lift: Array, way: list[tuple[Array, fl
                 return False, f"the tool would meet the arm's links on the way (sample {k + 1}/{len(way)})", q
     return True, "", q
 
+
+
+def _joint_turn_way(ik: DampedLeastSquaresIK, q_lift: Array, T_world_tcp_lift: Array, T_world_tcp_present: Array,
+                    q_present: Array, dq_max: Array, cfg: PresentationConfig, T_tcp_tool: Array, hull_tool: Array,
+                    table_height_m: float, admissible_tool: Callable[[Array], bool] | None):
+    """The joint-space turn above the grasp and the translation after it (see
+    ``PresentationConfig.joint_turn``). Returns (ok, reason, q at the presentation, q_turn)."""
+    why = "no inverse-kinematics solution for the delivery orientation above the grasp"
+    tried: list[Array] = []
+    for rise, seed in ((r, q) for r in cfg.joint_turn_rises_m for q in (q_lift, q_present)):
+        T_turn = make_T(T_world_tcp_present[:3, :3], T_world_tcp_lift[:3, 3] + np.array([0.0, 0.0, rise]))
+        move = [w for w in way_to_presentation(T_turn, T_world_tcp_present, True, cfg) if w[2] == "move"]
+        sol = ik.solve(T_turn, [seed])
+        if not sol.ok or any(np.max(np.abs(sol.q - q)) < 1e-3 for q in tried):
+            continue
+        tried.append(sol.q)
+        if abs(np.sin(sol.q[4])) < np.sin(cfg.wrist_singular_rad):
+            why = f"the turned configuration is at the wrist's singularity (q5 {np.degrees(sol.q[4]):.0f} deg)"
+            continue
+        ok, why = check_joint_turn(ik, q_lift, sol.q, cfg, T_tcp_tool, hull_tool, table_height_m)
+        if not ok:
+            continue
+        ok, why, q_end = check_way(ik, sol.q, move, dq_max, cfg, T_tcp_tool, hull_tool, table_height_m, admissible_tool)
+        if ok:
+            return True, "", q_end, sol.q
+    return False, why, q_lift, None
 
 
 #: Arm bodies whose origins chain the links the held tool must not meet (the wrist 3 and
@@ -348,7 +437,10 @@ def plan_presentation(tool: ToolModel, T_world_tool_desk: Array, grasps: list[Gr
         return 0, PresentationPlan(False, "no grasp to present from", p_world_handover=p_h, strategy=strategy, level=level)
     R_use = np.asarray(R_world_use, float).reshape(-1, 3, 3)
     H, c_h = _hull_and_handle(tool)
-    T_tool_tcps = [np.linalg.inv(T_world_tool_desk) @ g.T_world_tcp_grasp for g in grasps]
+    # The tool-in-gripper transform held during the transport: the grasp's own
+    # ``T_tool_tcp`` (a grasp planner that predicts how the tool settles in the pads gives
+    # the settled one), which for a rigid grasp is T_world_tool_desk^-1 T_world_ee_grasp.
+    T_tool_tcps = [np.asarray(g.T_tool_tcp, float) for g in grasps]
     lifts: dict[int, tuple[Array, Array] | None] = {}
 
     def lift(gi: int):
@@ -433,6 +525,21 @@ def plan_presentation(tool: ToolModel, T_world_tool_desk: Array, grasps: list[Gr
                         ok, q_end, turn_first = True, q_end2, True
                     else:
                         why = f"{why}; turning first: {why2}"
+                q_turn = None
+                if not ok and cfg.joint_turn:
+                    # Neither Cartesian way tracks: turn in joint space above the grasp, then move.
+                    okj, whyj, q_endj, q_turn = _joint_turn_way(ik, q_l, T_l, T_tcp, q_sol, dq_lim, cfg, T_tcp_tool, H,
+                                                                table_height_m, admissible_on_way)
+                    if okj:
+                        ok, q_end, turn_first = True, q_endj, True
+                    else:
+                        q_turn = None
+                        why = f"{why}; joint-space turn: {whyj}"
+                if ok and p_world_base is not None:
+                    ok, why_r, _ = check_way(ik, q_end, retract_way(T_tcp, p_world_base, cfg), dq_lim, cfg,
+                                             table_height_m=table_height_m)
+                    if not ok:
+                        why = f"the retreat after the release fails: {why_r}"
                 if not ok:
                     way_refused += 1
                     last_way = why
@@ -443,6 +550,8 @@ def plan_presentation(tool: ToolModel, T_world_tool_desk: Array, grasps: list[Gr
                         "ik_failures": fails, "refused": refused, "refused_on_way": way_refused,
                         "turn_from_grasp_deg": float(np.degrees(turn)), "joint_distance_rad": jd,
                         "q_lift": q_l, "refused_on_way_reasons": way_reasons}
+                if q_turn is not None:
+                    info["q_turn"] = np.asarray(q_turn, float)
                 # The configuration the tracker arrives in (continuous from the lift) is the
                 # one the episode will hold; report it rather than the planning seed's branch.
                 out_cons = dict(cons, z_rotation_only=True) if turn_first else cons

@@ -92,9 +92,13 @@ class ReachGraspPullConfig:
         reach_s: (min, max) duration of the minimum-jerk reach [s].
         grasp_tol_m: palm-to-grasp-point distance under which the hand closes [m].
         close_s: time to close the fingers [s].
-        lift_m: lift of the tool once held [m]; pull_m: pull toward the body [m].
+        lift_m: lift of the tool once held [m]; pull_m: pull toward the body [m]: the
+            first leg of the withdrawal once the robot lets go (the take itself is
+            force-based in the cell, which ignores ``pull_world``).
         take_s: duration of the take (lift + pull) [s] (003 §II-B: ~0.5 s).
-        withdraw_s: duration of the withdrawal with the tool [s].
+        clear_s: duration of the withdrawal's first leg, the lift and pull that draw the
+            tool out of the robot's opening gripper [s].
+        withdraw_s: duration of the withdrawal with the tool from there to the rest [s].
     """
 
     reaction_s: tuple[float, float] = (0.2, 0.5)
@@ -104,12 +108,19 @@ class ReachGraspPullConfig:
     lift_m: float = 0.02
     pull_m: float = 0.03
     take_s: float = 0.5
+    clear_s: float = 0.4
     withdraw_s: float = 1.2
 
 
 class ReachGraspPull:
     """Reach the presented handle, close on it, take the load by lifting and pulling,
     then withdraw toward the body once the robot lets go.
+
+    The withdrawal first lifts the tool by ``lift_m`` and pulls it ``pull_m`` toward the
+    body (people draw an object up and out of the giver's hand before carrying it away),
+    then carries it to the resting position. Going straight to the rest would drag the
+    tool down when the rest lies below the handover, and a hand that overhangs the butt
+    of a short upright handle would be pulled onto the robot's opening finger links.
 
     The hand starts reaching when the robot starts presenting (``p_world_handle`` is
     not None) plus a reaction time, and follows the handle as it moves.
@@ -162,9 +173,15 @@ class ReachGraspPull:
         if self.state == "take":
             s = float(min_jerk((t - self.t_state) / c.take_s))
             if not sense.robot_holding:
-                self._to("withdraw", t)
+                self._to("clear", t)
                 self.p_from = sense.p_world_palm.copy()
             return ReceiverCommand(self.p_hold, True, s * full_pull)
+        if self.state == "clear":
+            s = float(min_jerk((t - self.t_state) / c.clear_s))
+            if s >= 1.0:
+                self.p_from = self.p_from + full_pull
+                self._to("withdraw", t)
+            return ReceiverCommand(self.p_from + s * full_pull, True, zero)
         if self.state == "withdraw":
             s = float(min_jerk((t - self.t_state) / c.withdraw_s))
             p = self.p_from + s * (self.p_rest - self.p_from)

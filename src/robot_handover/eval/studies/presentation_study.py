@@ -26,8 +26,9 @@ the grasp point (``hazard_min_deg``: the motion toward the receiver, where 001 Â
 the delivery pose), and over the whole transport phase including that turn
 (``hazard_min_all_deg``): the cell lays every tool with its functional end toward the
 receiver's side of the table, so before the turn the angle is small whatever the plan.
-The turn ends at the first transport tick where the commanded TCP has left the lift
-position by more than ``turn_end_m``.
+The turn ends at the episode's ``turned`` event (recorded after the re-orientation,
+Cartesian or joint-space); in a record without it, at the first transport tick where the
+commanded TCP has left the lift position by more than ``turn_end_m``.
 
 Level III cells put the manipulandum in the cell as a static prop
 (:mod:`robot_handover.sim.task_props`, ``SceneConfig.props``) and pass its frame to the
@@ -191,7 +192,13 @@ def measure(result, cell: Cell, tool, turn_end_m: float = 0.002) -> dict:
     if hazard_centre_tool(tool) is not None and idx.size:
         angs = np.array([hazard_angle_deg(tool, make_T(quat_to_R(tr["tool_quat"][k]), tr["tool_pos"][k]),
                                           tr["palm_pos"][k]) for k in idx[::5]])
-        moved = np.linalg.norm(tr["tcp_target_pos"][idx[::5]] - tr["tcp_target_pos"][idx[0]], axis=1) > turn_end_m
+        turned = [e["t"] for e in result.events if e["event"] == "turned"]
+        if turned:
+            # The episode marks the end of the turn above the grasp (a joint-space turn moves
+            # the TCP during the turn, so the distance rule below would end it early).
+            moved = np.asarray(tr["t"])[idx[::5]] >= turned[0]
+        else:
+            moved = np.linalg.norm(tr["tcp_target_pos"][idx[::5]] - tr["tcp_target_pos"][idx[0]], axis=1) > turn_end_m
         after = angs[np.argmax(moved):] if np.any(moved) else angs[-1:]
         out["hazard_min_deg"] = float(np.min(after))
         out["hazard_min_all_deg"] = float(np.min(angs))
