@@ -45,10 +45,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robot_handover.kinematics.ik import DampedLeastSquaresIK
-from robot_handover.geometry import make_T
+from robot_handover.geometry import R_from_axis_angle, make_T
 from robot_handover.geometry.bbox import min_volume_obb
 from robot_handover.planning.grasp_topdown import TopDownGraspConfig
 from robot_handover.planning.plans import GraspPlan
+from robot_handover.planning.squeeze import SqueezeConfig, SqueezeResult, squeeze
 from robot_handover.tools.model import ToolModel
 
 Array = NDArray[np.float64]
@@ -104,6 +105,25 @@ class TaskGraspConfig:
     search_step_m: step of the fallback search along the axis [m].
     profile_bin_m: bin length of the width profile [m].
     n_samples: surface samples for the profile.
+    roll_tilt_rad: tilt of the gripper about the primary axis [rad] where the section
+        between the pads sits at a maximum of its diameter function (a hexagonal shaft
+        across its corners): the squeeze then turns the part toward the flats on the
+        tilt's side, so the settled tool-in-gripper transform is known (10 deg; 0 leaves
+        the grasp untilted and the roll's direction to chance).
+    max_settle_turn_rad: largest squeeze turn taken as real [rad]: polygonal shafts turn
+        by half a facet (a hexagon 30 deg, measured 30.0 deg in the cell); a slab whose
+        nearest minimum is ~90 deg away (a spoon's bowl across its width) is held by the
+        pads' friction and is not turned (45 deg).
+    pad_depth_below_tcp_m: the pads' lower edge below the TCP [m] on a thin shaft (the
+        2F-85 model's pad boxes, measured closed on 6-12 mm: 9.4-9.6 mm; the finger links
+        stay above it), for the tilt's clearance.
+    pad_depth_table: (opening, depth of the fingers' lowest point below the TCP) pairs [m],
+        measured on the cell's 2F-85 (all its finger collision geoms, closed to each
+        opening): the finger tips ride higher the wider they stand.
+    pad_thickness_m: the pads' thickness across the opening [m] (pad box 8 mm).
+    body_half_width_m: half the gripper body's extent across the opening [m] (base 42.4 mm):
+        a tilted body's lower edge drops by this times the sine of the tilt.
+    squeeze: the diameter-function descent (:mod:`robot_handover.planning.squeeze`).
     """
 
     pregrasp_height_m: float = 0.10
@@ -127,6 +147,23 @@ class TaskGraspConfig:
     search_step_m: float = 0.001
     profile_bin_m: float = 0.004
     n_samples: int = 6000
+    roll_tilt_rad: float = float(np.deg2rad(10.0))
+    max_settle_turn_rad: float = float(np.deg2rad(45.0))
+    pad_depth_below_tcp_m: float = 0.0095
+    pad_thickness_m: float = 0.008
+    body_half_width_m: float = 0.0424
+    squeeze: SqueezeConfig = SqueezeConfig()
+    pad_depth_table: tuple[tuple[float, float], ...] = ((0.0111, 0.0096), (0.0158, 0.0095), (0.0252, 0.0091),
+                                                        (0.0345, 0.0083), (0.0436, 0.0071), (0.0525, 0.0056),
+                                                        (0.0611, 0.0037))
+
+    def pad_depth_m(self, width_m: float) -> float:
+        """Depth [m] of the 2F-85's lowest point (its pads' lower edge) below the TCP once
+        closed on a part ``width_m`` wide: the fingers swing on their four-bar linkage, so
+        the tips sit lower the narrower the part (``pad_depth_table``, measured on the
+        cell's 2F-85 model: collision geometry of the fingers in the TCP frame)."""
+        w, d = np.asarray(self.pad_depth_table, float).T
+        return float(np.interp(width_m, w, d))
 
     def receiver_front_m(self, handle_interval_m: tuple[float, float]) -> float:
         """Axis coordinate [m] of the receiver's hand's functional-side edge when it holds a
@@ -280,6 +317,80 @@ class GraspCheck:
     plans: tuple = field(default_factory=tuple)
 
 
+def _clip_z(P: Array, z_lo: float, z_hi: float) -> Array:
+    """The convex polygon ``P`` (K, 2) in (y, z), ordered, clipped to z_lo <= z <= z_hi
+    (Sutherland-Hodgman against the two lines)."""
+    def clip(poly: Array, keep) -> Array:
+        out = []
+        n = len(poly)
+        for i in range(n):
+            a, b = poly[i], poly[(i + 1) % n]
+            fa, fb = keep(a), keep(b)
+            if fa >= 0:
+                out.append(a)
+            if (fa >= 0) != (fb >= 0):
+                t = fa / (fa - fb)
+                out.append(a + t * (b - a))
+        return np.asarray(out, float).reshape(-1, 2)
+    P = clip(P, lambda q: q[1] - z_lo)
+    return clip(P, lambda q: z_hi - q[1]) if len(P) else P
+
+
+def pad_section(tool: ToolModel, frame: AdjustedFrame, T_world_tool: Array, lo: float, hi: float, z_lo: float,
+                z_hi: float) -> Array:
+    """The part of the tool's cross-section the pads close on, as a convex polygon (K, 2)
+    in the adjusted frame's (y, z) [m]: the hull of the mesh's sections across the primary
+    axis at the pads' ends and middle (``lo``, ``hi`` along x, 1 mm inside), clipped to the
+    pads' span ``z_lo``..``z_hi`` (adjusted-frame heights). Empty (0, 2) when no section."""
+    from robot_handover.planning.squeeze import section_hull
+
+    mesh = tool.mesh()
+    T_tool_adj = np.linalg.inv(T_world_tool) @ frame.T_world_adj
+    n_tool = T_tool_adj[:3, 0]
+    pts = []
+    for x in (lo + 0.001, 0.5 * (lo + hi), hi - 0.001):
+        o = (T_tool_adj @ np.array([x, 0.0, 0.0, 1.0]))[:3]
+        sl = mesh.section(plane_origin=o, plane_normal=n_tool)
+        if sl is None:
+            continue
+        V = np.asarray(sl.vertices, float)
+        Q = (V - T_tool_adj[:3, 3]) @ T_tool_adj[:3, :3]
+        pts.append(Q[:, 1:3])
+    if not pts:
+        return np.zeros((0, 2))
+    H = section_hull(np.vstack(pts))
+    if len(H) >= 3:
+        H = _clip_z(H, z_lo, z_hi)
+    return H
+
+
+def _settle(H: Array, tilt_rad: float, cfg: TaskGraspConfig) -> tuple[SqueezeResult, float]:
+    """Squeeze of the pads' section ``H`` (K, 2): (result at the chosen tilt, the tilt [rad]).
+    At a maximum of the diameter function the gripper is tilted by ``tilt_rad`` (the turn
+    then goes toward the flats on that side)."""
+    r0 = squeeze(H, 0.0, 1.0, cfg.squeeze)
+    if abs(r0.turn_rad) > cfg.max_settle_turn_rad:
+        # A flat slab whose minimum lies far away (a bowl squeezed across its width, where
+        # the squeeze would stand it on edge): the pads' friction holds it in the cell.
+        return SqueezeResult(0.0, 0.0, 0.0, r0.width0_m, r0.width0_m, False), 0.0
+    if not r0.at_maximum or tilt_rad == 0.0:
+        return r0, 0.0
+    return squeeze(H, tilt_rad, 1.0, cfg.squeeze), tilt_rad
+
+
+def _polygon_centroid(H: Array) -> Array:
+    """Area centroid (2,) of the ordered polygon ``H`` (K, 2); the vertex mean when degenerate."""
+    if len(H) < 3:
+        return H.mean(axis=0)
+    x, y = H[:, 0], H[:, 1]
+    xs, ys = np.roll(x, -1), np.roll(y, -1)
+    c = x * ys - xs * y
+    A = 0.5 * c.sum()
+    if abs(A) < 1e-12:
+        return H.mean(axis=0)
+    return np.array([((x + xs) * c).sum(), ((y + ys) * c).sum()]) / (6.0 * A)
+
+
 def _check_position(tool: ToolModel, frame: AdjustedFrame, s: float, table_height_m: float, ik: DampedLeastSquaresIK,
                     max_opening_m: float, T_world_tool: Array, cfg: TaskGraspConfig, q_seed: Array | None) -> GraspCheck:
     lo, hi = s - cfg.pad_half_length_m, s + cfg.pad_half_length_m
@@ -301,8 +412,9 @@ def _check_position(tool: ToolModel, frame: AdjustedFrame, s: float, table_heigh
     # TCP height as in grasp_topdown: the section's mid height, but the finger links' lowest
     # point at least tip_clearance_m above the table.
     z_mid = c_z + 0.5 * (top + bottom)
-    z_tcp = max(z_mid, table_height_m + cfg.tip_clearance_m + cfg.tcp_above_tip_m)
-    contact = frame.side_contact_height(lo, hi, z_tcp - cfg.tcp_above_tip_m - c_z, cfg.pad_length_m, cfg.side_band_m)
+    depth = cfg.pad_depth_m(width)
+    z_tcp = max(z_mid, table_height_m + cfg.tip_clearance_m + depth)
+    contact = frame.side_contact_height(lo, hi, z_tcp - depth - c_z, cfg.pad_length_m, cfg.side_band_m)
     if contact < cfg.min_contact_height_m:
         return GraspCheck(s, False, f"the tool lies too flat at {s * 1000:+.0f} mm for a top-down grasp: the pads would "
                                     f"touch {contact * 1000:.1f} mm of its sides (at least "
@@ -325,11 +437,45 @@ def _check_position(tool: ToolModel, frame: AdjustedFrame, s: float, table_heigh
     x = frame.T_world_adj[:3, 0]
     p = frame.T_world_adj[:3, 3] + s * x
     p = np.array([p[0], p[1], z_tcp])
+    # The squeeze (Goldberg's diameter function of the section between the pads): where the
+    # section sits at a maximum of its width (a hexagon across its corners) the gripper is
+    # tilted about the primary axis so that the part turns toward one known side; the plan's
+    # T_tool_tcp is the settled transform, the one that holds during the transport.
+    z_pad_lo = z_tcp - depth - c_z
+    H = pad_section(tool, frame, T_world_tool, lo, hi, z_pad_lo, z_pad_lo + cfg.pad_length_m)
+    tilt, sq = 0.0, None
+    if len(H) >= 2:
+        sq, tilt = _settle(H, cfg.roll_tilt_rad, cfg)
+        if tilt != 0.0:
+            # The tilted pads' and body's lowest edges must keep their clearances.
+            w_half = 0.5 * width
+            drop = depth * np.cos(tilt) + (w_half + cfg.pad_thickness_m) * np.sin(abs(tilt))
+            body = cfg.body_above_tcp_m * np.cos(tilt) - cfg.body_half_width_m * np.sin(abs(tilt))
+            # The TCP rises where the tilted pads would come too low (the pads are 37 mm
+            # long: a thin shaft stays between them).
+            z_tilt = max(z_tcp, table_height_m + cfg.tip_clearance_m + drop)
+            if z_tilt - z_tcp > 0.25 * cfg.pad_length_m or c_z + top_body > z_tilt + body:
+                sq, tilt = squeeze(H, 0.0, 1.0, cfg.squeeze), 0.0
+            else:
+                z_tcp = z_tilt
+    R_tilt = R_from_axis_angle(x, tilt)
+    p[2] = z_tcp
+    T_world_tool_settled = np.asarray(T_world_tool, float)
+    if sq is not None and sq.turn_rad != 0.0 and not (sq.at_maximum and tilt == 0.0):
+        c_sec = _polygon_centroid(H)
+        p_axis = frame.T_world_adj[:3, 3] + s * x + frame.T_world_adj[:3, :3] @ np.array([0.0, c_sec[0], c_sec[1]])
+        R_turn = R_from_axis_angle(x, sq.turn_rad)
+        T_turn = make_T(R_turn, p_axis - R_turn @ p_axis)
+        T_world_tool_settled = T_turn @ T_world_tool_settled
+    settle_info = {"tilt_rad": tilt, "roll_turn_rad": 0.0 if sq is None else sq.turn_rad,
+                   "roll_at_maximum": bool(sq is not None and sq.at_maximum),
+                   "roll_predicted": not (sq is not None and sq.at_maximum and tilt == 0.0),
+                   "width_settled_m": width if sq is None else sq.width_m}
     plans = []
     for sign in (1.0, -1.0):
         x_tcp = sign * x
         z_ee = np.array([0.0, 0.0, -1.0])
-        R = np.column_stack([x_tcp, np.cross(z_ee, x_tcp), z_ee])
+        R = R_tilt @ np.column_stack([x_tcp, np.cross(z_ee, x_tcp), z_ee])
         T_grasp = make_T(R, p)
         T_pre = make_T(R, p + [0.0, 0.0, cfg.pregrasp_height_m])
         sol_pre = ik.solve(T_pre, None if q_seed is None else [q_seed])
@@ -340,8 +486,8 @@ def _check_position(tool: ToolModel, frame: AdjustedFrame, s: float, table_heigh
             continue
         part = _part_at(tool, T_world_tool, p, cfg.n_samples)
         plans.append(GraspPlan(True, "", "", T_world_tcp_grasp=T_grasp, T_world_tcp_pregrasp=T_pre,
-                               T_tool_tcp=np.linalg.inv(T_world_tool) @ T_grasp, width_m=width, part=part, q_grasp=sol.q,
-                               info={"q_pregrasp": sol_pre.q, "s_m": s, "sign": sign}))
+                               T_tool_tcp=np.linalg.inv(T_world_tool_settled) @ T_grasp, width_m=width, part=part,
+                               q_grasp=sol.q, info={"q_pregrasp": sol_pre.q, "s_m": s, "sign": sign, **settle_info}))
     if not plans:
         return GraspCheck(s, False, f"no inverse-kinematics solution for a top-down grasp at "
                                     f"{np.round(p, 3).tolist()}", width, "ik_failed")
