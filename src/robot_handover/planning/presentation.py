@@ -100,6 +100,11 @@ class PresentationConfig:
         default min-jerk transport: 0.35 m/s, 1.2 rad/s) that set its duration.
     turn_rot_speed_rad_s: mean rotation speed of the episode's re-orientation in place
         (its straight-line moves: 1 rad/s).
+    gripper_arm_clear_m: least distance from the gripper's bodies' origins (base, followers)
+        to the arm's link chain from the upper arm to wrist 1 [m] (the forearm's collision
+        tube is 38 mm in radius, the 2F-85 base ~42 mm: a folded wrist put the gripper base
+        on the forearm at 64 mm and stalled a Workshop hammer's transport; ordinary
+        presentations keep ~100 mm).
     retract_m / retract_up_m: the episode's retreat after the release, horizontally away
         from the base and up [m] (``EpisodeConfig.retract_m`` and its 5 cm rise);
         ``retract_speed_m_s``: its mean speed (the straight-line moves' 0.15 m/s). The
@@ -146,6 +151,7 @@ class PresentationConfig:
     retract_m: float = 0.12
     retract_up_m: float = 0.05
     retract_speed_m_s: float = 0.15
+    gripper_arm_clear_m: float = 0.08
     joint_turn: bool = True
     joint_turn_samples: int = 12
     joint_turn_rises_m: tuple[float, ...] = (0.0, 0.1)
@@ -266,6 +272,8 @@ def check_joint_turn(ik: DampedLeastSquaresIK, q_from: Array, q_to: Array, cfg: 
             return False, f"the wrist would come {1000 * (low_w - table_height_m):.0f} mm above the table in the joint-space turn"
         if tool_meets_arm(ik, q, hull_w, cfg.arm_radius_m):
             return False, "the tool would meet the arm's links in the joint-space turn"
+        if gripper_meets_arm(ik, q, cfg.gripper_arm_clear_m):
+            return False, "the gripper would meet the forearm in the joint-space turn"
     return True, ""
 
 
@@ -310,6 +318,8 @@ def check_way(ik: DampedLeastSquaresIK, q_lift: Array, way: list[tuple[Array, fl
             if low < table_height_m + cfg.wrist_above_table_m:
                 return False, (f"the wrist would come {1000 * (low - table_height_m):.0f} mm above the table on the way "
                                f"(sample {k + 1}/{len(way)})"), q
+        if gripper_meets_arm(ik, q, cfg.gripper_arm_clear_m):
+            return False, f"the gripper would meet the forearm on the way (sample {k + 1}/{len(way)})", q
         if geo:
             T_tool = T @ T_tcp_tool
             if tool_meets_arm(ik, q, hull_tool @ T_tool[:3, :3].T + T_tool[:3, 3], cfg.arm_radius_m):
@@ -349,6 +359,8 @@ def _joint_turn_way(ik: DampedLeastSquaresIK, q_lift: Array, T_world_tcp_lift: A
 _ARM_CHAIN = ("shoulder_link", "upper_arm_link", "forearm_link", "wrist_1_link", "wrist_2_link")
 _WRIST = ("wrist_1_link", "wrist_2_link", "wrist_3_link")
 _GRIPPER = ("gripper/base", "gripper/right_follower", "gripper/left_follower", "gripper/right_pad", "gripper/left_pad")
+#: Gripper bodies checked against the forearm (self-collision of a folded wrist).
+_GRIPPER_BODIES = ("gripper/base", "gripper/right_follower", "gripper/left_follower")
 #: Links that must stay above the table on the way (their origins, with ``arm_radius_m``).
 _ABOVE_TABLE = ("forearm_link", "wrist_1_link", "wrist_2_link", "wrist_3_link")
 
@@ -379,6 +391,14 @@ def tool_meets_arm(ik: DampedLeastSquaresIK, q: Array, hull_world: Array, radius
     """Whether any tool hull point (N, 3) lies within ``radius_m`` of the arm's link chain."""
     C = body_points(ik, q, _ARM_CHAIN)
     return any(float(_seg_dist(hull_world, C[i], C[i + 1]).min()) < radius_m for i in range(len(C) - 1))
+
+
+def gripper_meets_arm(ik: DampedLeastSquaresIK, q: Array, clear_m: float) -> bool:
+    """Whether a gripper body's origin lies within ``clear_m`` [m] of the arm's links from
+    the upper arm to wrist 1 at ``q`` (the wrist folded back onto the forearm)."""
+    C = body_points(ik, q, _ARM_CHAIN[1:4])
+    P = body_points(ik, q, _GRIPPER_BODIES)
+    return any(float(_seg_dist(P, C[i], C[i + 1]).min()) < clear_m for i in range(len(C) - 1))
 
 
 def palm_target(T_world_tool: Array, c_tool_handle: Array, p_world_palm: Array, offset_m: float = 0.03) -> Array:
