@@ -29,18 +29,54 @@ def register(subparsers) -> None:
     p.set_defaults(func=_run)
 
 
-def _run(args) -> int:
+#: ``handover demo --task`` names of the four prior skills.
+DEMO_TASKS = {"pull-back": "pull_back", "push-forward": "push_forward", "push-sideways": "push_sideways", "channel": "channel"}
+
+
+def _trial(skill: str, seed: int, no_tool: bool, video: Path | None) -> dict:
+    """One seeded trial of ``skill`` (the study's trial ``4 * seed + skill index``); its row."""
     from robot_handover.eval.studies.tool_use_study import SKILLS, ToolUseStudyConfig, run_trial
 
-    if args.seed < 0:
-        raise ValueError(f"--seed must be >= 0, got {args.seed}")
-    skill = TASKS[args.task]
-    i = 4 * args.seed + SKILLS.index(skill)
-    row, extra = run_trial("no_tool" if args.no_tool else "tool", i, ToolUseStudyConfig(), video=args.video is not None)
-    if args.video is not None:
+    if seed < 0:
+        raise ValueError(f"--seed must be >= 0, got {seed}")
+    i = 4 * seed + SKILLS.index(skill)
+    row, extra = run_trial("no_tool" if no_tool else "tool", i, ToolUseStudyConfig(), video=video is not None)
+    if video is not None:
         import imageio
 
-        imageio.mimsave(str(args.video), extra.get("frames", []), fps=25)
-        row["video"] = str(args.video)
+        imageio.mimsave(str(video), extra.get("frames", []), fps=25)
+        row["video"] = str(video)
+    return row
+
+
+def run_tool_use_demo(task: str, seed: int, out: Path | None, no_tool: bool, video: Path | None) -> int:
+    """``handover demo --task pull-back|push-forward|push-sideways|channel``: one seeded
+    tool-use trial in the cell; prints its outcome and, when ``out`` is given, writes
+    ``out/tool_use.json`` (the resolved configuration and the outcome). Returns 0 when the
+    task succeeded (or, for a trial that needs no execution, when the choice was right), else 1."""
+    from dataclasses import asdict
+
+    from robot_handover.eval.studies.tool_use_study import ToolUseStudyConfig
+    from robot_handover.planning.tool_use.opd import OPDConfig
+    from robot_handover.sim.tool_use.executor import ExecutorConfig
+
+    if task not in DEMO_TASKS:
+        raise ValueError(f"unknown tool-use task {task!r}; expected one of {sorted(DEMO_TASKS)}")
+    skill = DEMO_TASKS[task]
+    row = _trial(skill, seed, no_tool, video)
+    record = dict(
+        command="demo", task=task, skill=skill, seed=seed, no_tool=no_tool,
+        config=dict(study=asdict(ToolUseStudyConfig()), opd=asdict(OPDConfig()), executor=asdict(ExecutorConfig())),
+        outcome=row,
+    )
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "tool_use.json").write_text(json.dumps(record, indent=2, default=str))
+        row["record"] = str(out / "tool_use.json")
     print(json.dumps(row, indent=2, default=str))
+    return 0 if bool(row.get("success", row.get("correct"))) else 1
+
+
+def _run(args) -> int:
+    print(json.dumps(_trial(TASKS[args.task], args.seed, args.no_tool, args.video), indent=2, default=str))
     return 0

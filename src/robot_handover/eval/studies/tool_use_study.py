@@ -112,7 +112,7 @@ def need_for(skill: str, o: np.ndarray, g: np.ndarray, w_c: float | None, cfg: T
     reach = cascaded_reach(ik or _ik(), path.points, geo.R_world_hand, list(Q_SEEDS))
     if skill == "channel" and w_c is not None:
         # Depth past the mouth the controlled point must go: the pusher's face at the end.
-        depth = float(path.points[-3][0] + geo.face_offset_m - mouth_x(o, cfg))
+        depth = float(path.points[max(k for k, kind in enumerate(path.kinds) if kind == "task")][0] + geo.face_offset_m - mouth_x(o, cfg))
         ch = channel_width_test(hand_feature(skill).width_m, w_c, cfg.channel_clearance_m, depth)
         needed = (not ch.fits) or reach.shortfall_m > 0
         L_hand = max(reach.shortfall_m, ch.depth_shortfall_m)

@@ -12,22 +12,36 @@ The paper is terse about the descriptor; this is the construction used here.
    are the shape's task-relevant feature (§III-E: the hand's silhouette "fitted with a
    skeleton"; the object's cloud is reduced the same way so that both sides of eq 1 are
    the same kind of feature).
-3. **Profiles.** The paper's YZ descriptor is the profile across the axis; its principal
-   peak is where the shaft lies. Both shapes are shifted across so that this peak is at
-   ``v = 0`` ("the peak of the YZ descriptor of a potential tool was first aligned with
-   the peak of the YZ descriptor of the hand skeleton"). Then the skeleton is "sampled
-   into equal number of bins along the X and Z directions": here ``H_X`` counts skeleton
-   pixels in ``n_bins`` bins along the axis over the shape's own length (so the size of a
-   tool does not enter its functionality; size is the augmentation's business, §III-G),
-   and ``H_Z`` counts them in ``n_bins`` bins across the axis over a fixed metric window
-   ``[-cross_half_range_m, +cross_half_range_m]`` (hand and tool heads are of the same
-   scale). We read the paper's X as the along-axis and its Z as the across-axis direction
-   of the top view.
-4. **Score.** ``d = (d_X + d_Z) / 2`` with each ``d_k`` the normalised correlation of
-   eq 1. The paper sums the two correlations; we average them so that ``d`` stays in
-   ``[-1, 1]`` and the paper's threshold ``d > 1 - epsilon`` keeps its meaning. A planar
-   tool turned over is the same tool, so ``d_Z`` is the better of the shape and its
-   mirror image across the axis.
+3. **Axis alignment.** The paper's YZ descriptor is the profile across the axis; its
+   principal peak is where the shaft lies. Both shapes are shifted across so that this
+   peak is at ``v = 0`` ("the peak of the YZ descriptor of a potential tool was first
+   aligned with the peak of the YZ descriptor of the hand skeleton").
+4. **X and Z bins (deviation: a weighted, span-normalised 2D grid).** The paper then
+   samples the shape "into equal number of bins along the X and Z directions" and sums
+   the two 1D correlations. Two 1D profiles cannot tell a T from an L (both have a bar
+   across the distal end), and over a window as long as the hand a plain skeleton count
+   is dominated by the straight stick every tool shares (the first construction scored
+   matching pairs 0.60-1.0 and non-matching ones up to 0.89 with no threshold between).
+   Here, read as the top view's along-axis (X) and across-axis (Z) directions:
+
+   * along: ``n_bins_x`` bins over a metric window of ``window_m`` ending at the distal
+     extremity (a shape shorter than the window is stretched over it);
+   * across: ``n_bins_z`` bins over ``±cross_half_range_m`` after the shape's own half
+     span (98th percentile of ``|v|`` in the window, at least ``min_half_span_m``) is
+     rescaled to ``span_ref_m``: every head fills the same Z bins whatever its width
+     (the open hand's fingers 9 cm apart and a U-pusher's prongs 12 cm apart meet);
+   * weights: the head begins at the first skeleton point farther than ``head_band_m``
+     from the axis; proximal of it (the stick, the wrist) skeleton pixels count
+     ``stick_weight``, the head's 1, so the distinguishing distal features (the L hook,
+     the T bar, the U prongs, a fork's middle prong) decide; a shape without a head
+     (a stick, the closed hand pointing forward) is weighted uniformly;
+   * a Gaussian blur, wider along (``blur_along_m``: the hand's fork leaves the axis a few
+     cm before a U-pusher's cross bar) than across (``blur_across_m``).
+
+5. **Score.** ``d`` is eq 1 over all X-by-Z bins of the two grids jointly. A planar tool
+   turned over is the same tool, so ``d`` is the better of the shape and its mirror image
+   across the axis. ``d_x``, ``d_z`` (eq 1 on the grid's marginals, the paper's two
+   profiles) are reported alongside. A match when ``d > 1 - epsilon``.
 """
 
 from __future__ import annotations
@@ -44,31 +58,53 @@ Array = NDArray[np.float64]
 
 @dataclass(frozen=True)
 class OPDConfig:
-    """Descriptor settings (the paper gives no values; these are ours).
+    """Descriptor settings (the paper gives no values; these are ours, chosen from the
+    score distributions of all candidate shapes against all four hand features that
+    ``handover study tool-use`` reports).
 
     Attributes:
         cell_m: raster cell of the top-view occupancy [m]; a few times the cloud noise.
-        n_bins_x: bins along the axis over the distal window (1 cm each by default).
-        n_bins_z: bins across the axis (1 cm each by default).
         window_m: length of the distal window along the axis [m]: the hand (2F-85,
-            0.17 m) with its wrist's start; a tool's head and the end of its stick.
-        cross_half_range_m: half width of the across-axis window [m]; covers the widest
-            hand silhouette (the 2F-85 pointing across the forearm, 0.17 m).
-        blur_m: Gaussian blur of the skeleton density [m]: tolerance to the hand's and the
-            tool's different part sizes and to cloud noise.
+            0.17 m) with its wrist's start; a tool's head and the end of its stick. A
+            shape shorter than the window is stretched over it (its along-axis bins then
+            span its own length: "an equal number of bins", §III-F).
+        n_bins_x: bins along the axis over the window (1 cm each by default).
+        span_ref_m: a shape's across-axis half span (robust extent of its skeleton on
+            either side of the axis, within the window) is rescaled to this [m], so that
+            the across-axis bins cover each shape's own extent (§III-F: "sampled into
+            equal number of bins along the X and Z directions"): a U-pusher's prongs and
+            the open hand's fingers fall in the same bins though they are 12 and 9 cm apart.
+        min_half_span_m: the rescaling never magnifies a half span below this [m], so a
+            straight shape's noise across its axis is not blown up to a head.
+        cross_half_range_m: half width of the across-axis window at the reference scale [m].
+        n_bins_z: bins across the axis over ``[-cross_half_range_m, cross_half_range_m]``.
+        head_band_m: the head begins at the first skeleton point farther than this from
+            the axis [m] (proximal of it the skeleton is the stick, or the wrist).
+        stick_weight: weight of the skeleton proximal of the head (the stick, the wrist)
+            against the head's 1: the shared straight stick must not dominate the
+            descriptor. A shape without a head is weighted uniformly, so the weight does
+            not change a straight shape's descriptor.
+        blur_along_m: Gaussian blur of the skeleton density along the axis [m]: the hand's
+            fork starts a few cm before a U-pusher's cross bar.
+        blur_across_m: blur across the axis, at the reference scale [m]: small enough that
+            a fork's middle prong stays apart from its outer prongs.
         peak_bin_m: bin width of the across-axis histogram whose peak locates the axis [m].
-        epsilon: match when ``d > 1 - epsilon`` (paper's preset threshold; ours chosen from
-            the score distributions reported by ``handover study tool-use``).
+        epsilon: match when ``d > 1 - epsilon`` (paper's preset threshold).
     """
 
     cell_m: float = 0.005
-    n_bins_x: int = 24
-    n_bins_z: int = 36
     window_m: float = 0.24
-    cross_half_range_m: float = 0.18
-    blur_m: float = 0.015
+    n_bins_x: int = 24
+    span_ref_m: float = 0.08
+    min_half_span_m: float = 0.07
+    cross_half_range_m: float = 0.10
+    n_bins_z: int = 20
+    head_band_m: float = 0.02
+    stick_weight: float = 0.5
+    blur_along_m: float = 0.04
+    blur_across_m: float = 0.02
     peak_bin_m: float = 0.01
-    epsilon: float = 0.4
+    epsilon: float = 0.2
 
 
 @dataclass(frozen=True)
@@ -122,7 +158,8 @@ def skeleton_points(mask: NDArray[np.bool_], origin: Array, cell_m: float, close
 
 
 def compute_opd(skel_uv: Array, config: OPDConfig = OPDConfig()) -> OPD:
-    """The descriptor of a skeleton (K, 2) [m] given in its canonical (u along, v across) frame."""
+    """The descriptor of a skeleton (K, 2) [m] given in its canonical (u along, v across)
+    frame (see the module docstring for the construction)."""
     skel_uv = np.asarray(skel_uv, dtype=float)
     if skel_uv.ndim != 2 or skel_uv.shape[1] != 2 or len(skel_uv) < 3:
         raise ValueError(f"expected a skeleton of (K>=3, 2) points, got shape {skel_uv.shape}")
@@ -131,15 +168,25 @@ def compute_opd(skel_uv: Array, config: OPDConfig = OPDConfig()) -> OPD:
     edges = np.arange(v.min() - config.peak_bin_m, v.max() + 2 * config.peak_bin_m, config.peak_bin_m)
     counts, edges = np.histogram(v, bins=edges)
     k = int(np.argmax(counts))
-    v_peak = float(np.mean(v[(v >= edges[k]) & (v < edges[k + 1])]))
+    v = v - float(np.mean(v[(v >= edges[k]) & (v < edges[k + 1])]))
     length = float(u.max() - u.min())
-    # The task-relevant end: a metric window ending at the distal extremity.
-    du = u - u.max() + config.window_m
+    W = config.window_m
+    # The task-relevant end: a metric window ending at the distal extremity; a shorter
+    # shape is stretched over it.
+    du = (u - u.min()) * (W / length) if 0.0 < length < W else u - u.max() + W
+    inw = (du >= 0.0) & (du <= W)
+    # Across: the shape's own half span is rescaled to the reference.
+    half_span = max(float(np.quantile(np.abs(v[inw]), 0.98)), config.min_half_span_m)
+    vn = v * (config.span_ref_m / half_span)
+    # The head begins where the skeleton first leaves the axis; proximal of it, the stick.
+    off = inw & (np.abs(v) > config.head_band_m)
+    u_head = float(u[off].min()) if off.any() else np.inf
+    w = np.where(u < u_head, config.stick_weight, 1.0)
     r = config.cross_half_range_m
     grid, _, _ = np.histogram2d(
-        du, v - v_peak, bins=(config.n_bins_x, config.n_bins_z), range=((0.0, config.window_m), (-r, r))
+        du, vn, bins=(config.n_bins_x, config.n_bins_z), range=((0.0, W), (-r, r)), weights=w
     )
-    sigma_cells = (config.blur_m * config.n_bins_x / config.window_m, config.blur_m * config.n_bins_z / (2 * r))
+    sigma_cells = (config.blur_along_m * config.n_bins_x / W, config.blur_across_m * config.n_bins_z / (2 * r))
     grid = ndimage.gaussian_filter(grid, sigma=sigma_cells, mode="constant")
     total = float(grid.sum())
     grid = grid / total if total > 0 else grid

@@ -35,7 +35,11 @@ class SkillConfig:
     Attributes:
         clearance_m: gap between the pusher's face and the object at the start [m].
         lift_m: height of the approach and withdrawal via-points above the start/end [m].
-        backoff_m: withdrawal distance against the push direction before lifting [m].
+        release_m: first withdrawal step against the push direction [m]: just off the
+            object, so the pusher no longer presses on it.
+        backoff_m: withdrawal distance against the push direction, made after lifting
+            [m]: a pusher that backs out along the table while touching the object drags
+            it back (the rolled fist in a channel did), so it lifts clear first.
         via_step_m: spacing of intermediate via-points (paper: 5 cm).
         via_threshold_m: object-goal distance above which they are inserted (paper: 10 cm).
         segment_time_s: duration of one fifth-order segment [s].
@@ -43,6 +47,7 @@ class SkillConfig:
     """
 
     clearance_m: float = 0.02
+    release_m: float = 0.005
     lift_m: float = 0.14
     backoff_m: float = 0.04
     via_step_m: float = 0.05
@@ -113,9 +118,9 @@ def skill_path(
         task = [start + (end - start) * i / k for i in range(1, k + 1)]
     else:
         task = [end]
-    back = end - n * config.backoff_m
-    pts = [start + up, start, *task, back, back + up]
-    kinds = ("approach", "start", *("task",) * len(task), "withdraw", "withdraw")
+    release = end - n * config.release_m
+    pts = [start + up, start, *task, release, release + up, end - n * config.backoff_m + up]
+    kinds = ("approach", "start", *("task",) * len(task), "withdraw", "withdraw", "withdraw")
     return SkillPath(np.array(pts), kinds, n)
 
 

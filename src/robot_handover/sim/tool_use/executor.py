@@ -187,6 +187,45 @@ def run_skill_path(mover: _Mover, points: Array, kinds: tuple[str, ...], R: Arra
     return err
 
 
+def run_tip_push(
+    mover: _Mover, cell: ToolUseCell, path, R: Array, cfg: ExecutorConfig, r_obj_m: float, face_offset_m: float,
+    p_goal: Array, map_fn, tip_fn,
+) -> float:
+    """The skill path with a point-like pusher (a stick's tip): before each task via-point
+    the object is observed again and the tip is aimed behind it on the line from the
+    object to the goal, one planned step ahead (a round object pushed at a point moves
+    along the line from the contact through its centre). Approach, start and the
+    withdrawal (off the object, up, back) are as planned. Returns the largest eq 10 tip
+    error at the task points [m]."""
+    kinds = list(path.kinds)
+    P = np.asarray(path.points, float)
+    n = np.asarray(path.push_dir, float)
+    first_task = kinds.index("task")
+    last_task = max(k for k, kind in enumerate(kinds) if kind == "task")
+    err = run_skill_path(mover, P[:first_task], tuple(kinds[:first_task]), R, cfg, map_fn=map_fn, tip_fn=tip_fn)
+    reach = r_obj_m + face_offset_m
+    prev = P[first_task - 1]
+    p_ctrl = prev
+    for k in range(first_task, last_task + 1):
+        step = float(np.linalg.norm(P[k, :2] - prev[:2]))
+        prev = P[k]
+        o = cell.p_world_object()[:2]
+        d = np.asarray(p_goal[:2], float) - o
+        dist = float(np.linalg.norm(d))
+        if dist < 1e-4:
+            break
+        e = d / dist
+        o_next = np.asarray(p_goal[:2], float) if k == last_task else o + e * min(step, dist)
+        p_ctrl = np.array([*(o_next - e * reach), P[k, 2]])
+        mover.phase = "skill task (tip)"
+        mover.to(map_fn(p_ctrl[None])[0], R, pause_s=cfg.skill.pause_s)
+        err = max(err, float(tip_fn(p_ctrl)))
+    rel = [p_ctrl - n * cfg.skill.release_m]
+    rel += [rel[0] + [0.0, 0.0, cfg.skill.lift_m], p_ctrl - n * cfg.skill.backoff_m + [0.0, 0.0, cfg.skill.lift_m]]
+    run_skill_path(mover, np.array(rel), ("withdraw",) * 3, R, cfg, map_fn=map_fn)
+    return err
+
+
 def execute_no_tool(cell: ToolUseCell, skill: str, ik: IKSolver, cfg: ExecutorConfig = ExecutorConfig()) -> ExecutionResult:
     """The bare-hand prior skill from the object's observed position to the goal."""
     r = cell.obj.radius_m
@@ -279,7 +318,14 @@ def execute_with_tool(
         p_true = transform_points(cell.T_world_candidate(i), p_cand_ctrl[None])[0]
         return float(np.linalg.norm(tool_position_for(T_th, cell.T_world_tcp()[:3, 3]) - p_true))
 
-    err = run_skill_path(mover, path.points, path.kinds, R_task, cfg, map_fn=lambda P: hand_position_for(T_th, P), tip_fn=tip)
+    map_fn = lambda P: hand_position_for(T_th, P)  # noqa: E731
+    if skill in ("push_forward", "channel") and not seg.has_head:
+        # A straight stick pushes with its tip: a face as narrow as the stick on a round
+        # object, which slides off it sideways at the first lateral error (the open loop
+        # lost the object in the channel). The tip follows the object instead.
+        err = run_tip_push(mover, cell, path, R_task, cfg, r, geo.face_offset_m, g, map_fn, tip)
+    else:
+        err = run_skill_path(mover, path.points, path.kinds, R_task, cfg, map_fn=map_fn, tip_fn=tip)
     return _result(cell, "tool", f"{skill} with {selection.chosen_name}", True, mover, err, cfg)
 
 

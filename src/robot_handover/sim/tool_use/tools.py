@@ -168,3 +168,22 @@ def random_tool_set(
     out.append(plate("cand_plate"))
     order = rng.permutation(len(out))
     return [out[i] for i in order]
+
+
+def catalogue() -> dict[str, ProceduralTool]:
+    """The named procedural candidates ``handover select`` presents (shape, stick length):
+    rakes (L), pushers (U, T), sticks and a paddle (I), and distractors (plate, fork)."""
+    tools = [
+        l_hook("rake", 0.45),
+        l_hook("rake_long", 0.60),
+        l_hook("rake_short", 0.15),
+        u_pusher("u_pusher", 0.40),
+        u_pusher("u_pusher_short", 0.15),
+        t_pusher("t_pusher", 0.40),
+        stick("stick", 0.45),
+        stick("stick_short", 0.15),
+        paddle("paddle", 0.40),
+        e_fork("fork", 0.35),
+        plate("plate"),
+    ]
+    return {t.name: t for t in tools}
