@@ -53,7 +53,9 @@ def test_matching_shape_scores_above_threshold_and_above_every_other_shape(skill
     bad = [n for n in scores if shape[n] != need]
     assert all(scores[n].shape_match for n in good), {n: scores[n].d for n in good}
     assert min(scores[n].d for n in good) > max(scores[n].d for n in bad), {n: round(s.d, 2) for n, s in scores.items()}
-    assert not scores["plate"].shape_match
+    # The acceptance of eq 1 itself decides: every other shape (the T bar, the fork, the
+    # paddle's flat end, the plate) stays below 1 - epsilon.
+    assert not any(scores[n].shape_match for n in bad), {n: round(scores[n].d, 2) for n in bad}
 
 
 @pytest.mark.parametrize("tool", [stick("s", 0.3), paddle("p", 0.4), l_hook("l", 0.3), u_pusher("u", 0.45)])

@@ -125,3 +125,24 @@ def test_seeded_tool_sets_hold_a_sufficient_tool_inside_the_usable_range():
         assert short.shaft_length_m < L - 0.02
     with pytest.raises(ValueError, match="no usable stick length"):
         random_tool_set(np.random.default_rng(0), "pull_back", 0.3, 6, 0.32)
+
+
+def test_withdrawal_lifts_clear_before_backing_off():
+    from robot_handover.planning.tool_use.skills import SkillConfig
+
+    cfg = SkillConfig()
+    p = skill_path("channel", np.array([0.5, 0, 0]), np.array([0.75, 0, 0]), 0.03, 0.01, 0.06, cfg)
+    end = p.points[max(k for k, kind in enumerate(p.kinds) if kind == "task")]
+    w = p.points[[k == "withdraw" for k in p.kinds]]
+    assert len(w) == 3
+    # Off the object by release_m at task height, straight up by lift_m, then back by backoff_m.
+    assert np.allclose(w[0], end - [cfg.release_m, 0, 0])
+    assert np.allclose(w[1], w[0] + [0, 0, cfg.lift_m])
+    assert np.allclose(w[2], end + [-cfg.backoff_m, 0, cfg.lift_m])
+
+
+def test_demo_rejects_an_unknown_task():
+    from robot_handover.cli.commands.tool_use import run_tool_use_demo
+
+    with pytest.raises(ValueError, match="unknown tool-use task 'push'"):
+        run_tool_use_demo("push", 0, None, False, None)
