@@ -187,45 +187,6 @@ def run_skill_path(mover: _Mover, points: Array, kinds: tuple[str, ...], R: Arra
     return err
 
 
-def run_tip_push(
-    mover: _Mover, cell: ToolUseCell, path, R: Array, cfg: ExecutorConfig, r_obj_m: float, face_offset_m: float,
-    p_goal: Array, map_fn, tip_fn,
-) -> float:
-    """The skill path with a point-like pusher (a stick's tip): before each task via-point
-    the object is observed again and the tip is aimed behind it on the line from the
-    object to the goal, one planned step ahead (a round object pushed at a point moves
-    along the line from the contact through its centre). Approach, start and the
-    withdrawal (off the object, up, back) are as planned. Returns the largest eq 10 tip
-    error at the task points [m]."""
-    kinds = list(path.kinds)
-    P = np.asarray(path.points, float)
-    n = np.asarray(path.push_dir, float)
-    first_task = kinds.index("task")
-    last_task = max(k for k, kind in enumerate(kinds) if kind == "task")
-    err = run_skill_path(mover, P[:first_task], tuple(kinds[:first_task]), R, cfg, map_fn=map_fn, tip_fn=tip_fn)
-    reach = r_obj_m + face_offset_m
-    prev = P[first_task - 1]
-    p_ctrl = prev
-    for k in range(first_task, last_task + 1):
-        step = float(np.linalg.norm(P[k, :2] - prev[:2]))
-        prev = P[k]
-        o = cell.p_world_object()[:2]
-        d = np.asarray(p_goal[:2], float) - o
-        dist = float(np.linalg.norm(d))
-        if dist < 1e-4:
-            break
-        e = d / dist
-        o_next = np.asarray(p_goal[:2], float) if k == last_task else o + e * min(step, dist)
-        p_ctrl = np.array([*(o_next - e * reach), P[k, 2]])
-        mover.phase = "skill task (tip)"
-        mover.to(map_fn(p_ctrl[None])[0], R, pause_s=cfg.skill.pause_s)
-        err = max(err, float(tip_fn(p_ctrl)))
-    rel = [p_ctrl - n * cfg.skill.release_m]
-    rel += [rel[0] + [0.0, 0.0, cfg.skill.lift_m], p_ctrl - n * cfg.skill.backoff_m + [0.0, 0.0, cfg.skill.lift_m]]
-    run_skill_path(mover, np.array(rel), ("withdraw",) * 3, R, cfg, map_fn=map_fn)
-    return err
-
-
 def execute_no_tool(cell: ToolUseCell, skill: str, ik: IKSolver, cfg: ExecutorConfig = ExecutorConfig()) -> ExecutionResult:
     """The bare-hand prior skill from the object's observed position to the goal."""
     r = cell.obj.radius_m
@@ -264,6 +225,11 @@ def execute_with_tool(
     i = selection.chosen
     r = cell.obj.radius_m
     mover = _Mover(cell, ik, cfg)
+    # The controlled point (head centroid, §III-C) is a point of the tool as the cloud saw
+    # it: fixed in the tool's frame at the pose it was observed in. (Taken after the grasp,
+    # it would move with whatever the closing fingers turned the tool by: 3 degrees about
+    # the handle put a stick's tip point 2 cm off its axis, and the tip beside the object.)
+    p_cand_ctrl = transform_points(np.linalg.inv(cell.T_world_candidate(i)), seg.p_world_head[None])[0]
     # -- grasp at the handle, hand x along the stick axis, top-down (§III-C) --------------
     ax = seg.axis_world / np.linalg.norm(seg.axis_world)
     R_grasp = np.column_stack([ax, np.cross([0.0, 0.0, -1.0], ax), [0.0, 0.0, -1.0]])
@@ -274,8 +240,6 @@ def execute_with_tool(
     mover.to(p_grasp, R_grasp, speed=0.05, pause_s=0.2)
     cell.gripper(1.0, 0.8)
     cell.weld_candidate(i)
-    # The controlled point (head centroid, §III-C) is a point of the tool: fixed in its frame.
-    p_cand_ctrl = transform_points(np.linalg.inv(cell.T_world_candidate(i)), seg.p_world_head[None])[0]
     body_low = float(seg.p_world_axis_origin[2]) - 0.015  # the body's underside, ~ the table
     z_carry = p_grasp[2] - body_low + cfg.carry_clearance_m
     mover.to([p_grasp[0], p_grasp[1], z_carry], R_grasp, speed=0.1)
@@ -318,14 +282,7 @@ def execute_with_tool(
         p_true = transform_points(cell.T_world_candidate(i), p_cand_ctrl[None])[0]
         return float(np.linalg.norm(tool_position_for(T_th, cell.T_world_tcp()[:3, 3]) - p_true))
 
-    map_fn = lambda P: hand_position_for(T_th, P)  # noqa: E731
-    if skill in ("push_forward", "channel") and not seg.has_head:
-        # A straight stick pushes with its tip: a face as narrow as the stick on a round
-        # object, which slides off it sideways at the first lateral error (the open loop
-        # lost the object in the channel). The tip follows the object instead.
-        err = run_tip_push(mover, cell, path, R_task, cfg, r, geo.face_offset_m, g, map_fn, tip)
-    else:
-        err = run_skill_path(mover, path.points, path.kinds, R_task, cfg, map_fn=map_fn, tip_fn=tip)
+    err = run_skill_path(mover, path.points, path.kinds, R_task, cfg, map_fn=lambda P: hand_position_for(T_th, P), tip_fn=tip)
     return _result(cell, "tool", f"{skill} with {selection.chosen_name}", True, mover, err, cfg)
 
 
