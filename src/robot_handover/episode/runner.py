@@ -318,7 +318,7 @@ class Episode:
                               None if cfg.handover_point_m is None else np.asarray(cfg.handover_point_m, float),
                               self.table_height_m, self.kin, self.ik, cfg.task,
                               None if cfg.T_world_manipulandum is None else np.asarray(cfg.T_world_manipulandum, float),
-                              cfg.handover)
+                              cfg.handover, getattr(self.cell, "p_world_receiver_body", None))
         t0 = time.perf_counter()
         g, pres = self.planner.plan(ctx)
         self._event("planned", wall_s=time.perf_counter() - t0, strategy=pres.strategy, level=pres.level)

@@ -19,6 +19,7 @@ from robot_handover.kinematics.ik import DampedLeastSquaresIK
 from robot_handover.planning.grasp_topdown import TopDownGraspConfig, plan_topdown_grasp
 from robot_handover.planning.handle_first import HandoverPointConfig, handover_point, plan_handle_first
 from robot_handover.planning.plans import GraspPlan, PresentationPlan
+from robot_handover.planning.receiver_hand import default_receiver_body
 from robot_handover.signals import KinematicModel
 from robot_handover.tools.model import ToolModel
 
@@ -38,6 +39,9 @@ class PlanningContext:
         task: the receiver's next task (e.g. "screw"), or None when unknown.
         T_world_manipulandum: the manipulandum's pose (4, 4) when known (level III).
         handover: the handover-location rule (001 §V-B).
+        p_world_receiver_body: the receiver's upper body (3,) [m], from where the palm
+            faces a presented handle (``receiver_hand.palm_orientation``); None: assumed
+            behind the palm (``receiver_hand.default_receiver_body``).
     """
 
     tool: ToolModel
@@ -50,6 +54,13 @@ class PlanningContext:
     task: str | None = None
     T_world_manipulandum: Array | None = None
     handover: HandoverPointConfig = HandoverPointConfig()
+    p_world_receiver_body: Array | None = None
+
+    def receiver_body(self) -> Array:
+        """The receiver's upper body (3,) [m]: observed, or assumed behind the palm."""
+        if self.p_world_receiver_body is not None:
+            return np.asarray(self.p_world_receiver_body, float)
+        return default_receiver_body(self.p_world_palm, self.kin.p_world_base, self.table_height_m)
 
     def handover_location(self) -> Array:
         """The configured handover location or the one on the base→palm line."""

@@ -50,6 +50,14 @@ from numpy.typing import NDArray
 from robot_handover.kinematics.ik import DampedLeastSquaresIK
 from robot_handover.geometry import R_from_axis_angle, angle_between_rotations, make_T, so3_exp, so3_log
 from robot_handover.planning.plans import GraspPlan, PresentationPlan
+from robot_handover.planning.receiver_hand import (
+    CURL_CLOSED,
+    HandleGeometry,
+    default_receiver_body,
+    hand_spheres_local,
+    palm_grasp_target,
+    palm_orientation,
+)
 from robot_handover.tools.model import ToolModel
 
 Array = NDArray[np.float64]
@@ -124,6 +132,22 @@ class PresentationConfig:
         position raised by each of ``joint_turn_rises_m`` [m] in turn (a long tool swept
         about the wrist at the lift height may reach the table). The plan's info carries
         ``q_turn``.
+    max_sample_jump_rad / max_substeps: a joint change larger than this between two
+        samples of the way [rad] is followed again in up to ``max_substeps`` sub-steps, each
+        checked for the elbow's fold and the wrist's singularity; a sign change of sin(q5)
+        between two configurations is a pass through the wrist singularity (the episode's
+        tracker moves continuously; 8 samples over a 0.8 m transport once leapt from q5 =
+        33 to -72 deg, and the arm then stalled at q5 = 3 deg with the elbow folded).
+    hand_gap_m: least gap between the receiver's hand volume (palm box and finger capsules,
+        ``receiver_hand.hand_spheres_local``) and the robot's collision geometry from the
+        forearm to the gripper (each geom's bounding box, ``geom_aabb``, posed by the IK
+        model with the gripper closed to the grasp's width) at the presentation [m]. The
+        hand is placed by the receiver's own rule (``receiver_hand.palm_orientation`` /
+        ``palm_grasp_target``, as the cell does) and sampled with the fingers flat over the
+        last ``hand_approach_m`` [m] of its straight reach from the palm's rest
+        (``hand_approach_samples`` samples) and at the handle while the fingers close
+        (``hand_curl_samples`` curls up to ``CURL_CLOSED``). The boxes enclose the meshes,
+        so the gap is a lower bound; 8 mm covers the tool's settling in the pads (a few mm).
     """
 
     deviation_step_rad: float = float(np.deg2rad(15.0))
@@ -156,6 +180,12 @@ class PresentationConfig:
     joint_turn_samples: int = 12
     joint_turn_rises_m: tuple[float, ...] = (0.0, 0.1)
     joint_speed_rad_s: float = 1.4
+    max_sample_jump_rad: float = 0.25
+    max_substeps: int = 8
+    hand_gap_m: float = 0.008
+    hand_approach_m: float = 0.04
+    hand_approach_samples: int = 3
+    hand_curl_samples: int = 3
 
 
 @functools.lru_cache(maxsize=64)
@@ -296,10 +326,34 @@ def check_way(ik: DampedLeastSquaresIK, q_lift: Array, way: list[tuple[Array, fl
                 return False, f"the tool would dip to {1000 * (low - table_height_m):.0f} mm above the table on the way", q
             if leg == "move" and admissible_tool is not None and not admissible_tool(T_tool):
                 return False, "the tool would break the strategy's rule on the way", q
+    T_prev = ik.fk(q)
     for k, (T, dt, leg) in enumerate(way):
         q_prev = q.copy()
         for _ in range(cfg.track_steps):
             q, pe, re = ik.step(q, T)
+        jump = float(np.max(np.abs(q - q_prev)))
+        if jump > cfg.max_sample_jump_rad:
+            # A large joint change between two samples may leap over the wrist's singularity
+            # or the elbow's fold that the episode's tracker, moving continuously, passes
+            # through: follow the step in sub-steps and check each.
+            n_sub = min(int(np.ceil(jump / cfg.max_sample_jump_rad)), cfg.max_substeps)
+            q = q_prev.copy()
+            for j in range(1, n_sub + 1):
+                a = j / n_sub
+                T_j = make_T(_slerp_R(T_prev[:3, :3], T[:3, :3], a), T_prev[:3, 3] + a * (T[:3, 3] - T_prev[:3, 3]))
+                q_j = q.copy()
+                for _ in range(cfg.track_steps):
+                    q, pe, re = ik.step(q, T_j)
+                if abs(q[2]) > cfg.elbow_max_rad:
+                    return False, (f"the elbow would fold to {np.degrees(q[2]):.0f} deg on the way (sample "
+                                   f"{k + 1}/{len(way)})"), q
+                if abs(np.sin(q[4])) < s5 or np.sin(q[4]) * np.sin(q_j[4]) < 0.0:
+                    return False, (f"the wrist passes its singularity on the way (q5 {np.degrees(q_j[4]):.0f} -> "
+                                   f"{np.degrees(q[4]):.0f} deg, sample {k + 1}/{len(way)})"), q
+        if np.sin(q[4]) * np.sin(q_prev[4]) < 0.0:
+            return False, (f"the wrist passes its singularity on the way (q5 {np.degrees(q_prev[4]):.0f} -> "
+                           f"{np.degrees(q[4]):.0f} deg, sample {k + 1}/{len(way)})"), q
+        T_prev = T
         _, pe, re = ik.step(q, T)
         if pe > cfg.path_tol_m or re > cfg.path_tol_rad:
             return False, (f"the arm would lag its target on the way ({pe * 1000:.0f} mm, {np.degrees(re):.0f} deg at "
@@ -401,6 +455,154 @@ def gripper_meets_arm(ik: DampedLeastSquaresIK, q: Array, clear_m: float) -> boo
     return any(float(_seg_dist(P, C[i], C[i + 1]).min()) < clear_m for i in range(len(C) - 1))
 
 
+@functools.lru_cache(maxsize=64)
+def _handle_geometry(tool: ToolModel) -> HandleGeometry | None:
+    """The receiver's view of the tool's handle (cached), None without a handle part."""
+    try:
+        return HandleGeometry.of(tool)
+    except ValueError:
+        return None
+
+
+#: The 2F-85's linkage joints in the IK model and their share of the closure angle: the
+#: driver and the spring link turn by theta, the follower by -theta (the pads stay
+#: parallel), the coupler stays (measured in the cell: closing on nothing gives driver
+#: 0.782, spring link 0.781, follower -0.758, coupler 0.000 rad).
+_GRIPPER_LINKAGE = (("right_driver_joint", 1.0), ("right_spring_link_joint", 1.0), ("right_follower_joint", -1.0),
+                    ("left_driver_joint", 1.0), ("left_spring_link_joint", 1.0), ("left_follower_joint", -1.0))
+_CLOSURE_TABLE: dict[int, tuple[Array, Array, Array]] = {}
+
+
+def _linkage(ik: DampedLeastSquaresIK) -> tuple[Array, Array, Array]:
+    """(qpos addresses (K,), signs (K,), and the closure table (2, M): pad-body distance [m]
+    (decreasing) against theta [rad]) of the IK model's gripper linkage (cached per model)."""
+    import mujoco
+
+    key = id(ik.model)
+    if key in _CLOSURE_TABLE:
+        return _CLOSURE_TABLE[key]
+    m = ik.model
+    adr, sgn = [], []
+    prefix = next((m.joint(j).name[: -len(_GRIPPER_LINKAGE[0][0])] for j in range(m.njnt)
+                   if m.joint(j).name.endswith(_GRIPPER_LINKAGE[0][0])), None)
+    if prefix is None:
+        _CLOSURE_TABLE[key] = (np.zeros(0, int), np.zeros(0), np.zeros((2, 0)))
+        return _CLOSURE_TABLE[key]
+    for name, s in _GRIPPER_LINKAGE:
+        j = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, prefix + name)
+        adr.append(int(m.jnt_qposadr[j]))
+        sgn.append(s)
+    adr_a, sgn_a = np.asarray(adr), np.asarray(sgn, float)
+    pads = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, prefix + n) for n in ("right_pad", "left_pad")]
+    d = mujoco.MjData(m)
+    th = np.linspace(0.0, 0.8, 17)
+    dist = []
+    for t in th:
+        d.qpos[adr_a] = sgn_a * t
+        mujoco.mj_kinematics(m, d)
+        dist.append(float(np.linalg.norm(d.xpos[pads[0]] - d.xpos[pads[1]])))
+    _CLOSURE_TABLE[key] = (adr_a, sgn_a, np.array([dist, th]))
+    return _CLOSURE_TABLE[key]
+
+
+#: Pad-body distance when the pads touch (theta ~ 0.78 in the cell) minus the pad gap [m]:
+#: the pads' own thickness between the bodies' origins (IK model at theta 0.78: 15.3 mm).
+_PAD_BODY_OFFSET_M = 0.0153
+
+#: Bodies whose collision geoms the receiver's hand must stay clear of (the arm's links
+#: beyond the elbow and the gripper: the only ones that come near a handle at arm's length).
+_HAND_CLEAR_ROOTS = ("forearm_link", "wrist_1_link", "wrist_2_link", "wrist_3_link", "gripper/")
+
+
+def robot_boxes(ik: DampedLeastSquaresIK, q: Array, width_m: float) -> tuple[list[str], Array, Array, Array]:
+    """The robot's collision geoms from the forearm to the gripper as oriented boxes (each
+    geom's ``geom_aabb`` in its own frame, posed after ``mj_kinematics``) at arm
+    configuration ``q`` (6,) [rad] with the gripper closed to ``width_m`` [m] between the
+    pads: names (M), centres (M, 3) [m, world], rotations (M, 3, 3), half sizes (M, 3) [m].
+    The IK model's gripper joints are restored afterwards."""
+    import mujoco
+
+    m, d = ik.model, ik.data
+    adr, sgn, table = _linkage(ik)
+    saved = d.qpos[adr].copy()
+    if len(adr):
+        th = float(np.interp(width_m + _PAD_BODY_OFFSET_M, table[0][::-1], table[1][::-1]))
+        d.qpos[adr] = sgn * th
+    ik.fk(q)
+    geoms = _hand_clear_geoms(ik)
+    R = d.geom_xmat[geoms].reshape(-1, 3, 3)
+    C = d.geom_xpos[geoms] + np.einsum("mij,mj->mi", R, m.geom_aabb[geoms, :3])
+    H = m.geom_aabb[geoms, 3:].copy()
+    if len(adr):
+        d.qpos[adr] = saved
+        mujoco.mj_kinematics(m, d)
+    T = ik.kin.T_world_model
+    names = [m.geom(g).name or m.body(m.geom_bodyid[g]).name for g in geoms]
+    return names, C @ T[:3, :3].T + T[:3, 3], np.einsum("ij,mjk->mik", T[:3, :3], R), H
+
+
+_GEOMS_CACHE: dict[int, Array] = {}
+
+
+def _hand_clear_geoms(ik: DampedLeastSquaresIK) -> Array:
+    key = id(ik.model)
+    if key not in _GEOMS_CACHE:
+        m = ik.model
+        out = []
+        for g in range(m.ngeom):
+            if m.geom_contype[g] == 0 and m.geom_conaffinity[g] == 0:
+                continue
+            b = m.body(m.geom_bodyid[g]).name
+            if any(b == r or (r.endswith("/") and b.startswith(r)) for r in _HAND_CLEAR_ROOTS):
+                out.append(g)
+        _GEOMS_CACHE[key] = np.asarray(out, int)
+    return _GEOMS_CACHE[key]
+
+
+def spheres_to_boxes(P: Array, r: Array, C: Array, R: Array, H: Array) -> tuple[float, int, int]:
+    """Least gap [m] between spheres (centres P (N, 3), radii r (N,)) and oriented boxes
+    (centres C (M, 3), rotations R (M, 3, 3), half sizes H (M, 3)), negative when they
+    overlap, with the indices (sphere, box) of the closest pair."""
+    local = np.einsum("mji,nmj->nmi", R, P[:, None, :] - C[None, :, :])
+    out = np.maximum(np.abs(local) - H[None], 0.0)
+    gap = np.linalg.norm(out, axis=2) - r[:, None]
+    k = int(np.argmin(gap))
+    i, j = divmod(k, gap.shape[1])
+    return float(gap[i, j]), i, j
+
+
+def hand_samples_world(T_world_tool: Array, handle: HandleGeometry, p_world_palm_from: Array,
+                       p_world_body: Array, cfg: "PresentationConfig") -> tuple[Array, Array]:
+    """The receiver's hand volume at the presented tool ``T_world_tool`` (4, 4) as spheres
+    in the world: centres (N, 3) [m] and radii (N,) [m], for the palm on the handle (the
+    receiver's rule) with the fingers flat over the last ``hand_approach_m`` of the reach
+    from ``p_world_palm_from`` (3,) and with the fingers closing at the handle."""
+    R_p = palm_orientation(T_world_tool, handle, p_world_body)
+    p_t = palm_grasp_target(T_world_tool, handle, R_p)
+    u = np.asarray(p_world_palm_from, float) - p_t
+    n = float(np.linalg.norm(u))
+    u = np.zeros(3) if n < 1e-9 else u / n
+    poses = [(p_t + dd * u, 0.0) for dd in np.linspace(0.0, cfg.hand_approach_m, cfg.hand_approach_samples)]
+    poses += [(p_t, CURL_CLOSED * k / cfg.hand_curl_samples) for k in range(1, cfg.hand_curl_samples + 1)]
+    Ps, rs = [], []
+    for p, curl in poses:
+        C, r = hand_spheres_local(curl)
+        Ps.append(C @ R_p.T + p)
+        rs.append(r)
+    return np.concatenate(Ps), np.concatenate(rs)
+
+
+def hand_robot_gap(ik: DampedLeastSquaresIK, q: Array, width_m: float, T_world_tool: Array, handle: HandleGeometry,
+                   p_world_palm_from: Array, p_world_body: Array,
+                   cfg: "PresentationConfig") -> tuple[float, str]:
+    """Least gap [m] between the receiver's hand (``hand_samples_world``) and the robot's
+    collision boxes (``robot_boxes``) at ``q`` (6,), and the robot geom nearest to it."""
+    P, r = hand_samples_world(T_world_tool, handle, p_world_palm_from, p_world_body, cfg)
+    names, C, R, H = robot_boxes(ik, q, width_m)
+    gap, _, j = spheres_to_boxes(P, r, C, R, H)
+    return gap, names[j]
+
+
 def palm_target(T_world_tool: Array, c_tool_handle: Array, p_world_palm: Array, offset_m: float = 0.03) -> Array:
     """Where the receiver's palm will be on the presented handle (3,) [m]: the handle
     centre moved ``offset_m`` toward the palm across the handle (the palm closes on its
@@ -419,7 +621,8 @@ def plan_presentation(tool: ToolModel, T_world_tool_desk: Array, grasps: list[Gr
                       constraints: dict | None = None, q_home: Array | None = None,
                       p_world_base: Array | None = None,
                       admissible_on_way: Callable[[Array], bool] | None = None,
-                      dq_max: Array | None = None, p_world_palm: Array | None = None) -> tuple[int, PresentationPlan]:
+                      dq_max: Array | None = None, p_world_palm: Array | None = None,
+                      p_world_receiver_body: Array | None = None) -> tuple[int, PresentationPlan]:
     """The presentation for the first grasp (of ``grasps``) and orientation that works.
 
     Args:
@@ -436,7 +639,12 @@ def plan_presentation(tool: ToolModel, T_world_tool_desk: Array, grasps: list[Gr
         dq_max: the arm's joint speed limits (6,) [rad/s] (default pi).
         p_world_palm: the receiver's palm (3,) [m]; when given, presentations whose wrist
             or gripper bodies come within ``hand_clear_*`` of the palm's target on the
-            handle are refused (the hand closing on the handle would touch the robot).
+            handle are refused (the hand closing on the handle would touch the robot), and
+            so are those where the hand's volume, placed on the handle by the receiver's rule
+            and approaching from ``p_world_palm``, comes within ``hand_gap_m`` of the robot's
+            collision geometry (``hand_robot_gap``).
+        p_world_receiver_body: the receiver's upper body (3,) [m] that orients the palm on
+            the handle (default ``receiver_hand.default_receiver_body``).
     Returns:
         (index of the grasp used, the plan). The plan's ``info`` holds the deviation from
         the nearest use orientation (``deviation_deg``), the candidate used, its joint
@@ -461,6 +669,12 @@ def plan_presentation(tool: ToolModel, T_world_tool_desk: Array, grasps: list[Gr
     # ``T_tool_tcp`` (a grasp planner that predicts how the tool settles in the pads gives
     # the settled one), which for a rigid grasp is T_world_tool_desk^-1 T_world_ee_grasp.
     T_tool_tcps = [np.asarray(g.T_tool_tcp, float) for g in grasps]
+    hg = _handle_geometry(tool) if p_world_palm is not None else None
+    p_body = None
+    if hg is not None:
+        p_body = (np.asarray(p_world_receiver_body, float) if p_world_receiver_body is not None else
+                  default_receiver_body(p_world_palm, np.zeros(3) if p_world_base is None else p_world_base,
+                                        table_height_m))
     lifts: dict[int, tuple[Array, Array] | None] = {}
 
     def lift(gi: int):
@@ -526,6 +740,16 @@ def plan_presentation(tool: ToolModel, T_world_tool_desk: Array, grasps: list[Gr
                         if len(way_reasons) < 6:
                             way_reasons.append(f"{np.degrees(dev):.0f} deg/cand {k}/grasp {gi}: {last_way}")
                         continue
+                    if hg is not None:
+                        gap, near = hand_robot_gap(ik, sol.q, float(grasps[gi].width_m), T_tool, hg, p_world_palm,
+                                                   p_body, cfg)
+                        if gap < cfg.hand_gap_m:
+                            way_refused += 1
+                            last_way = (f"the receiver's hand would come {gap * 1000:.0f} mm from {near} (least gap "
+                                        f"{cfg.hand_gap_m * 1000:.0f} mm)")
+                            if len(way_reasons) < 6:
+                                way_reasons.append(f"{np.degrees(dev):.0f} deg/cand {k}/grasp {gi}: {last_way}")
+                            continue
                 jd = float(np.max(np.abs(sol.q - lf[1])))
                 ranked.append((jd, turn, gi, k, T_tool, T_tcp, sol.q))
             ranked.sort(key=lambda o: o[0])

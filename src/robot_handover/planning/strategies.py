@@ -94,6 +94,37 @@ def functional_centre_tool(tool: ToolModel) -> Array:
     return _centre(f)
 
 
+def neck_centre_tool(tool: ToolModel, slab_m: float, n_samples: int = 4000) -> Array:
+    """Centre (3,) [m, tool frame] of the functional side's section next to the handle: the
+    bounding-box centre of the functional (else non-handle) parts' surface within ``slab_m``
+    [m] beyond the handle's functional-side end, along the handle centre → functional
+    centre direction (surface points sampled with a fixed seed, ``n_samples``; a part's
+    long faces, e.g. a shaft running through the handle, have no vertices there). Raises
+    ValueError when the tool has no such part, the two centres coincide or the functional
+    parts do not extend beyond the handle."""
+    import trimesh
+
+    c_h = handle_centre_tool(tool)
+    c_f = functional_centre_tool(tool)
+    u = c_f - c_h
+    n = float(np.linalg.norm(u))
+    parts = tool.parts_with_role("functional") or tuple(p for p in tool.parts if p.role != "handle")
+    handles = tool.parts_with_role("handle")
+    if not parts or not handles or n < 1e-6:
+        raise ValueError(f"tool {tool.name!r}: no functional part apart from the handle to grasp next to it "
+                         f"(parts {[p.name for p in tool.parts]}, handle-to-functional distance {n * 1000:.1f} mm)")
+    u = u / n
+    t_end = max(float(np.max((np.asarray(h.mesh.vertices) - c_h) @ u)) for h in handles)
+    mesh = trimesh.util.concatenate([p.mesh for p in parts])
+    P, _ = trimesh.sample.sample_surface(mesh, n_samples, seed=0)
+    t = (np.asarray(P) - c_h) @ u
+    S = P[(t >= t_end) & (t <= t_end + slab_m)]
+    if len(S) < 3:
+        raise ValueError(f"tool {tool.name!r}: the functional parts have no surface within {slab_m * 1000:.0f} mm "
+                         f"beyond the handle's end")
+    return 0.5 * (S.min(axis=0) + S.max(axis=0))
+
+
 def hazard_angle_deg(tool: ToolModel, T_world_tool: Array, p_world_palm: Array) -> float:
     """Angle [deg] between the functional part's direction (handle centre → functional
     centre) and the direction from the functional centre to the palm; 180 = pointing
@@ -183,7 +214,8 @@ class TaskOrientedPlanner:
                                      p_h, ctx.table_height_m, ctx.ik, self.name, level,
                                      self.presentation, admissible, ctx.p_world_shoulder(), ctx.handover.max_reach_m,
                                      constraints=constraints, q_home=ctx.kin.q_home, p_world_base=ctx.kin.p_world_base,
-                                     admissible_on_way=on_way, dq_max=ctx.kin.dq_max, p_world_palm=ctx.p_world_palm)
+                                     admissible_on_way=on_way, dq_max=ctx.kin.dq_max, p_world_palm=ctx.p_world_palm,
+                                     p_world_receiver_body=ctx.receiver_body())
         g = grasps[gi]
         info = dict(pres.info)
         info.update(task=ctx.task, goal_frame=usage.goal_frame, alignment=usage.alignment, fitness=usage.fitness,
@@ -222,7 +254,11 @@ class SafePlanner:
 
     Keypoints from the tool model: handle = handle centre, danger = the hazardous (else
     functional) part's centre, grasp = the centre of the parts between them (the
-    "other" parts: shaft, neck), else the functional part's centre. The grasp point is
+    "other" parts: shaft, neck), else (a tool with only a handle and a functional part,
+    e.g. parts inferred from a bare mesh) the functional part's section nearest the handle
+    (``neck_centre_tool``: 001 grasps between handle and danger, and with the functional
+    centre as the grasp point the grasp would sit on the danger keypoint and α would be
+    undefined). The grasp point is
     checked like the task grasp (off the handle, width, approach, IK; same fallback);
     its orientation is the 001 angle α (the task grasp's orientation closest to it).
     Presentation: handle up, functional part down, yaw free (24 yaws, the one needing
@@ -240,6 +276,11 @@ class SafePlanner:
             hand; at arm's length the hand is level with the tool, so a slight lean keeps
             the angle above 90 deg with a margin).
         T_world_manipulandum: reported for the level only (the safe pose ignores the task).
+        neck_slab_m: length along the handle → danger direction of the functional part's
+            section nearest the handle whose centre is the grasp keypoint when the tool has
+            no "other" part [m] (10 mm: the shaft right beyond the handle; a Workshop
+            hammer's head starts 15 mm beyond its inferred handle, and a longer section
+            would pull the centre off the shaft).
     """
 
     grasp: TaskGraspConfig = TaskGraspConfig()
@@ -249,6 +290,7 @@ class SafePlanner:
     hazard_margin_way_rad: float = float(np.deg2rad(5.0))
     tilts_rad: tuple[float, ...] = (0.0, float(np.deg2rad(15.0)), float(np.deg2rad(30.0)))
     T_world_manipulandum: tuple | None = None
+    neck_slab_m: float = 0.01
     name: str = "safe"
 
     def plan(self, ctx: PlanningContext) -> tuple[GraspPlan, PresentationPlan]:
@@ -257,10 +299,10 @@ class SafePlanner:
         if not tool.parts_with_role("handle"):
             return _fail(self.name, level, f"tool {tool.name!r} has no handle part: the safe pose needs handle and danger")
         others = tool.parts_with_role("other")
-        p_grasp_tool = _centre(others) if others else functional_centre_tool(tool)
         p_danger_tool = functional_centre_tool(tool)
         R, t = ctx.T_world_tool[:3, :3], ctx.T_world_tool[:3, 3]
         try:
+            p_grasp_tool = _centre(others) if others else neck_centre_tool(tool, self.neck_slab_m)
             kg = keypoint_grasp(R @ p_grasp_tool + t, R @ p_danger_tool + t, ctx.table_height_m, self.keypoint)
         except ValueError as e:
             return _fail(self.name, level, str(e))
@@ -299,7 +341,8 @@ class SafePlanner:
                                      ctx.handover.max_reach_m, constraints={"z_rotation_only": True, "straight_line": True},
                                      q_home=ctx.kin.q_home, p_world_base=ctx.kin.p_world_base,
                                      admissible_on_way=lambda T_tool: hazard_angle_deg(tool, T_tool, palm) >= 90.0
-                                     + float(np.degrees(self.hazard_margin_way_rad)), dq_max=ctx.kin.dq_max, p_world_palm=ctx.p_world_palm)
+                                     + float(np.degrees(self.hazard_margin_way_rad)), dq_max=ctx.kin.dq_max, p_world_palm=ctx.p_world_palm,
+                                     p_world_receiver_body=ctx.receiver_body())
         info = dict(pres.info, alpha_rad=kg.alpha_rad, beta_m=kg.beta_m, grasp_fallback=why,
                     rule="handle up, functional part down, rotation about world Z only")
         if pres.feasible:

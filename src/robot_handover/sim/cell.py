@@ -34,12 +34,17 @@ from robot_handover.sim.scene import (
     SceneConfig,
     build_scene_spec,
 )
+from robot_handover.planning.receiver_hand import (  # noqa: F401  (HandleGeometry, PALM_CLEAR_OF_END_M re-exported)
+    PALM_CLEAR_OF_END_M,
+    RECEIVER_BODY_ABOVE_TABLE_M,
+    HandleGeometry,
+    palm_grasp_target,
+    palm_orientation,
+)
 from robot_handover.tools.model import ToolModel
 
 Array = NDArray[np.float64]
 G = 9.81
-#: Least distance from the palm centre to the handle's functional-side end [m].
-PALM_CLEAR_OF_END_M = 0.045
 #: Distance between the two distal pad box centres along the closing axis when the pads
 #: touch (measured in this model by closing on nothing) [m].
 PAD_GAP_CLOSED_M = 0.0084
@@ -91,35 +96,6 @@ class CellConfig:
     take_max_weights: float = 2.5
     pad_force_per_actuator_n: float = 5.0
     extra: dict = field(default_factory=dict)
-
-
-@dataclass(frozen=True)
-class HandleGeometry:
-    """The tool's handle in the tool frame: centre (3,), unit axis (3,) pointing toward
-    the functional end, and the handle's vertices (N, 3) [m]."""
-
-    center: Array
-    axis: Array
-    vertices: Array
-
-    @staticmethod
-    def of(tool: ToolModel) -> "HandleGeometry":
-        handles = tool.parts_with_role("handle")
-        if not handles:
-            raise ValueError(f"tool {tool.name!r} has no part with role 'handle'; parts: {[p.name for p in tool.parts]}")
-        V = np.concatenate([np.asarray(p.mesh.convex_hull.vertices) for p in handles])
-        c = V.mean(axis=0)
-        _, _, Vt = np.linalg.svd(V - c, full_matrices=False)
-        a = Vt[0]
-        others = [p for p in tool.parts if p.role != "handle"]
-        if others:
-            rest = np.concatenate([np.asarray(p.mesh.vertices) for p in others]).mean(axis=0)
-            if np.dot(rest - c, a) < 0:
-                a = -a
-        # Centre along the axis: middle of the handle's extent.
-        t = (V - c) @ a
-        c = c + a * 0.5 * (t.max() + t.min())
-        return HandleGeometry(c, a, V)
 
 
 class SimCell:
@@ -465,21 +441,20 @@ class SimCell:
         d.eq_active[self._weld] = 1
         self.events.append((self.time(), "receiver_grasped"))
 
+    @property
+    def p_world_receiver_body(self) -> Array:
+        """The receiver's upper body (3,) [m], the point the palm faces a handle from
+        (``planning.receiver_hand.palm_orientation``)."""
+        return np.array([*self.config.scene.receiver_body_xy_m,
+                         self.config.scene.table_height_m + RECEIVER_BODY_ABOVE_TABLE_M])
+
     def _palm_orientation(self, T_world_tool: Array | None) -> Array:
-        """Palm facing the handle across its axis, thumb toward the functional end; palm
-        down and fingers toward -x while nothing is presented."""
+        """Palm facing the handle across its axis, thumb toward the functional end
+        (``planning.receiver_hand.palm_orientation``); palm down and fingers toward -x while
+        nothing is presented."""
         if T_world_tool is None:
             return np.array([[-1.0, 0, 0], [0, 1.0, 0], [0, 0, -1.0]]) @ np.eye(3)
-        a = T_world_tool[:3, :3] @ self.handle.axis
-        c = T_world_tool[:3, :3] @ self.handle.center + T_world_tool[:3, 3]
-        v = c - np.array([*self.config.scene.receiver_body_xy_m, self.config.scene.table_height_m + 0.45])
-        v_perp = v - np.dot(v, a) * a
-        if np.linalg.norm(v_perp) < 0.3 * np.linalg.norm(v):
-            down = np.array([0.0, 0.0, -1.0])
-            v_perp = down - np.dot(down, a) * a
-        z = v_perp / np.linalg.norm(v_perp)
-        x = np.cross(a, z)
-        return np.column_stack([x, a, z])
+        return palm_orientation(T_world_tool, self.handle, self.p_world_receiver_body)
 
     def _set_hand_mocap(self) -> None:
         d = self.data
@@ -549,18 +524,7 @@ class SimCell:
         """Where the palm centre goes to hold the handle: against the handle's surface on
         the side the palm faces, at the middle of the handle [m]."""
         T = self.truth_T_world_tool()
-        R_pt = self._palm_orientation(T)
-        z = R_pt[:, 2]
-        # Along the handle: its middle, but no closer than PALM_CLEAR_OF_END_M to the handle's
-        # functional-side end, so the thumb of a hand on a short handle stays off the
-        # robot's fingers (the hand then overhangs the butt, as people do).
-        c_tool = self.handle.center.copy()
-        t_end = float(np.max((self.handle.vertices - self.handle.center) @ self.handle.axis))
-        c_tool -= self.handle.axis * max(0.0, PALM_CLEAR_OF_END_M - t_end)
-        c = T[:3, :3] @ c_tool + T[:3, 3]
-        Vw = self.handle.vertices @ T[:3, :3].T + T[:3, 3]
-        reach = float(np.max((Vw - c) @ (-z)))
-        return c - z * (reach + rx.PALM_HALF_EXTENTS[2] + 0.002)
+        return palm_grasp_target(T, self.handle, self._palm_orientation(T))
 
     def truth_presenting(self) -> bool:
         """The receiver sees the tool being offered: the robot holds it, lifted at least

@@ -26,15 +26,22 @@ from numpy.typing import NDArray
 
 from robot_handover.geometry import min_jerk
 
-Array = NDArray[np.float64]
+# The hand geometry has one source, shared with the planners (re-exported here).
+from robot_handover.planning.receiver_hand import (  # noqa: F401
+    CURL_CLOSED,
+    FINGER_LENGTHS,
+    FINGER_RADIUS,
+    FINGERS,
+    PALM_HALF_EXTENTS,
+    SEGMENT_SHARES,
+    THUMB_LENGTH,
+    _Ry,
+    _Rz,
+    hand_chain_local,
+    segment_lengths,
+)
 
-#: Hand proxy dimensions [m].
-PALM_HALF_EXTENTS = (0.050, 0.042, 0.013)  # length/2 (x), breadth/2 (y), thickness/2 (z)
-FINGER_RADIUS = 0.0085
-FINGER_LENGTHS = (0.075, 0.080, 0.075, 0.062)  # index, middle, ring, pinky
-THUMB_LENGTH = 0.060
-#: Finger curl at "closed" [rad] (about the finger base's y axis).
-CURL_CLOSED = 1.9
+Array = NDArray[np.float64]
 
 
 @dataclass(frozen=True)
@@ -189,24 +196,6 @@ class ReachGraspPull:
         raise RuntimeError(f"unknown receiver state {self.state!r}")
 
 
-FINGERS = ("index", "middle", "ring", "pinky")
-#: Share of a finger's length in its three segments (proximal, middle, distal).
-SEGMENT_SHARES = (0.45, 0.30, 0.25)
-
-
-def segment_lengths() -> dict[str, float]:
-    """Length [m] of each finger segment body: ``thumb1..3``, ``index1..3``, ... ``pinky1..3``."""
-    out = {f"thumb{k + 1}": THUMB_LENGTH * SEGMENT_SHARES[k] for k in range(3)}
-    for f, L in zip(FINGERS, FINGER_LENGTHS):
-        out.update({f"{f}{k + 1}": L * SEGMENT_SHARES[k] for k in range(3)})
-    return out
-
-
-def _Ry(a: float) -> Array:
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
-
-
 class StartOnLift:
     """Runs a time-driven behaviour (e.g. the perturbed receivers of paper 002, which start
     moving at their reset) from the moment the robot has lifted the tool, as in the
@@ -240,63 +229,3 @@ def hand_chain(T_world_palm: Array, curl: float) -> tuple[Array, dict[str, Array
     kp, frames = hand_chain_local(float(curl))
     R_wp, p_wp = T_world_palm[:3, :3], T_world_palm[:3, 3]
     return kp @ R_wp.T + p_wp, {n: T_world_palm @ T for n, T in frames.items()}
-
-
-_LOCAL_CACHE: dict[float, tuple[Array, dict[str, Array]]] = {}
-
-
-def hand_chain_local(curl: float) -> tuple[Array, dict[str, Array]]:
-    """Keypoints and segment frames of the hand proxy for a palm pose and a curl.
-
-    In the palm frame; cached per curl value (the curl moves in fixed steps).
-
-    Args:
-        curl: finger flexion [rad], 0 = flat, ``CURL_CLOSED`` = closed; each of the
-            three joints of a finger flexes by ``curl / 3`` toward the palm normal (+z).
-
-    Returns:
-        keypoints (21, 3) [m] in the world, MediaPipe order (0 wrist; thumb 1-4 CMC, MCP,
-        IP, tip; index 5-8, middle 9-12, ring 13-16, pinky 17-20: MCP, PIP, DIP, tip), and
-        the pose (4, 4) of every finger segment body (origin at its proximal joint, x along it).
-    """
-    if curl in _LOCAL_CACHE:
-        return _LOCAL_CACHE[curl]
-    hx, hy, _ = PALM_HALF_EXTENTS
-    lengths = segment_lengths()
-    kp = np.zeros((21, 3))
-    frames: dict[str, Array] = {}
-    kp[0] = [-hx, 0.0, 0.0]
-    # Flexion toward +z is a rotation about -y.
-    bend = _Ry(-curl / 3.0)
-    ys = np.linspace(0.75 * hy, -0.75 * hy, 4)
-    for f, (name, y) in enumerate(zip(FINGERS, ys)):
-        p = np.array([hx, y, 0.0])
-        R = np.eye(3)
-        kp[5 + 4 * f] = p
-        for k in range(3):
-            R = R @ bend
-            T = np.eye(4)
-            T[:3, :3], T[:3, 3] = R, p
-            frames[f"{name}{k + 1}"] = T
-            p = p + R[:, 0] * lengths[f"{name}{k + 1}"]
-            kp[6 + 4 * f + k] = p
-    # Thumb: from the palm's thumb-side edge, pointing forward-out, opposing the fingers.
-    p = np.array([-0.35 * hx, 0.65 * hy, 0.0])
-    R = _Rz(0.12) @ _Ry(-0.35)
-    kp[1] = p
-    for k in range(3):
-        R = R @ _Ry(-curl / 4.0)
-        T = np.eye(4)
-        T[:3, :3], T[:3, 3] = R, p
-        frames[f"thumb{k + 1}"] = T
-        p = p + R[:, 0] * lengths[f"thumb{k + 1}"]
-        kp[2 + k] = p
-    if len(_LOCAL_CACHE) > 4096:
-        _LOCAL_CACHE.clear()
-    _LOCAL_CACHE[curl] = (kp, frames)
-    return kp, frames
-
-
-def _Rz(a: float) -> Array:
-    c, s = np.cos(a), np.sin(a)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
