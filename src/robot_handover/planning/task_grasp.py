@@ -124,6 +124,26 @@ class TaskGraspConfig:
     body_half_width_m: half the gripper body's extent across the opening [m] (base 42.4 mm):
         a tilted body's lower edge drops by this times the sine of the tilt.
     squeeze: the diameter-function descent (:mod:`robot_handover.planning.squeeze`).
+    along_axis: offer the along-axis fallback (closing along the primary axis over a
+        block of the tool, see :func:`plan_along_axis_grasps`) when no grasp across the
+        axis holds. Off by default: in the cell the metal spoon so grasped holds its pitch
+        (about 1 deg against the handle's moment) but creeps down the pads and rolls about
+        the line of the two contacts (-8 to -13 deg by the end of the lift) until it drops,
+        18/18 episodes (the cell's pads have no torsional friction, condim 3, and the
+        bowl's bevelled ends are an 11 deg wedge that the grip pushes down): a plan that is
+        known to drop is not offered.
+    along_min_contact_height_m: least height of each end face of the block that the pads
+        touch when closing along the axis [m] (3 mm): squeezed along its length, the block
+        cannot pitch without pushing the pads apart (its extent along the closing
+        direction, ``L cos t + h sin t``, is smallest at t = 0), so the end faces need not
+        resist a slip over them as a thin side squeezed across does (the 4 mm rule).
+    along_pass_clearance_m: gap kept between the fingers' lower edge and the material they
+        pass over outside the block (a spoon's neck) [m].
+    along_finger_depth_m: the fingers' extent behind the pad face along the closing
+        direction over their lowest 10 mm [m] (2F-85 model: 12 mm, pad 8 mm plus the tip
+        link; from the fingers' collision geometry closed on 11 mm).
+    along_pad_half_width_m: half the pads' extent across the closing direction [m] (the
+        pad box's 11 mm): the contact at each end must lie within it.
     """
 
     pregrasp_height_m: float = 0.10
@@ -153,6 +173,11 @@ class TaskGraspConfig:
     pad_thickness_m: float = 0.008
     body_half_width_m: float = 0.0424
     squeeze: SqueezeConfig = SqueezeConfig()
+    along_axis: bool = False
+    along_min_contact_height_m: float = 0.003
+    along_pass_clearance_m: float = 0.0003
+    along_finger_depth_m: float = 0.012
+    along_pad_half_width_m: float = 0.011
     pad_depth_table: tuple[tuple[float, float], ...] = ((0.0111, 0.0096), (0.0158, 0.0095), (0.0252, 0.0091),
                                                         (0.0345, 0.0083), (0.0436, 0.0071), (0.0525, 0.0056),
                                                         (0.0611, 0.0037))
@@ -467,7 +492,7 @@ def _check_position(tool: ToolModel, frame: AdjustedFrame, s: float, table_heigh
         R_turn = R_from_axis_angle(x, sq.turn_rad)
         T_turn = make_T(R_turn, p_axis - R_turn @ p_axis)
         T_world_tool_settled = T_turn @ T_world_tool_settled
-    settle_info = {"tilt_rad": tilt, "roll_turn_rad": 0.0 if sq is None else sq.turn_rad,
+    settle_info = {"closing": "across", "tilt_rad": tilt, "roll_turn_rad": 0.0 if sq is None else sq.turn_rad,
                    "roll_at_maximum": bool(sq is not None and sq.at_maximum),
                    "roll_predicted": not (sq is not None and sq.at_maximum and tilt == 0.0),
                    "width_settled_m": width if sq is None else sq.width_m}
@@ -492,6 +517,173 @@ def _check_position(tool: ToolModel, frame: AdjustedFrame, s: float, table_heigh
         return GraspCheck(s, False, f"no inverse-kinematics solution for a top-down grasp at "
                                     f"{np.round(p, 3).tolist()}", width, "ik_failed")
     return GraspCheck(s, True, "", width, "", tuple(plans))
+
+
+def _along_blocks(frame: AdjustedFrame, z_lo: float, cfg: TaskGraspConfig) -> list[tuple[float, float]]:
+    """Blocks along the axis the pads can close on lengthwise: maximal runs of profile bins
+    whose top reaches ``z_lo + along_min_contact_height_m`` (adjusted-frame heights [m]);
+    each as the (lo, hi) extent [m] of its samples above ``z_lo`` (the pads touch only
+    material above their lower edge)."""
+    tall = np.isfinite(frame.top_m) & (frame.top_m >= z_lo + cfg.along_min_contact_height_m)
+    half = 0.5 * (frame.bins_m[1] - frame.bins_m[0]) if len(frame.bins_m) > 1 else 0.5 * cfg.profile_bin_m
+    Q = frame.points_adj
+    above = Q[Q[:, 2] >= z_lo]
+    out = []
+    k = 0
+    n = len(tall)
+    while k < n:
+        if not tall[k]:
+            k += 1
+            continue
+        j = k
+        while j + 1 < n and tall[j + 1]:
+            j += 1
+        x0, x1 = frame.bins_m[k] - 3 * half, frame.bins_m[j] + 3 * half
+        q = above[(above[:, 0] >= x0) & (above[:, 0] <= x1)]
+        if len(q):
+            out.append((float(q[:, 0].min()), float(q[:, 0].max())))
+        k = j + 1
+    return out
+
+
+def _check_along(tool: ToolModel, frame: AdjustedFrame, block: tuple[float, float], table_height_m: float,
+                 ik: DampedLeastSquaresIK, max_opening_m: float, T_world_tool: Array, cfg: TaskGraspConfig,
+                 q_seed: Array | None) -> GraspCheck:
+    """The along-axis grasp over ``block`` (lo, hi) [m along the axis]: the opening (TCP y)
+    along the primary axis, the pads on the block's two end faces, their lower edge
+    ``tip_clearance_m`` above the table or ``along_pass_clearance_m`` above whatever lies
+    under the fingers outside the block (a spoon's neck), whichever is higher.
+
+    Checks: the block's length plus the margin against the opening (and the finger-tip
+    model's ``max_width_m``); the contact height on both end faces; the contacts within
+    the pads' band across the axis; the fingers off the handle and the receiver's hand;
+    the open fingers and the gripper body clear of the tool on the approach; IK.
+    """
+    a, b = block
+    Q = frame.points_adj
+    c_z = frame.T_world_adj[2, 3]
+    z_t = table_height_m - c_z
+    f = cfg.along_finger_depth_m
+    across = np.abs(Q[:, 1]) <= cfg.gripper_half_width_m
+    s = 0.5 * (a + b)
+    L = b - a
+    if L + cfg.width_margin_m > max_opening_m:
+        return GraspCheck(s, False, f"the block [{a * 1000:+.0f}, {b * 1000:+.0f}] mm is {L * 1000:.0f} mm long; the "
+                                    f"gripper opens {max_opening_m * 1000:.0f} mm (margin {cfg.width_margin_m * 1000:.0f} mm)", L)
+    if L > cfg.max_width_m:
+        return GraspCheck(s, False, f"the block [{a * 1000:+.0f}, {b * 1000:+.0f}] mm is {L * 1000:.0f} mm long, more than "
+                                    f"the {cfg.max_width_m * 1000:.0f} mm the finger-tip model allows", L)
+    if frame.handle_interval_m is not None:
+        h0, h1 = frame.handle_interval_m
+        if b + f > h0 - cfg.handle_clearance_m and a - f < h1 + cfg.handle_clearance_m:
+            return GraspCheck(s, False, f"the fingers on [{(a - f) * 1000:+.0f}, {(b + f) * 1000:+.0f}] mm would touch "
+                                        f"the handle [{h0 * 1000:+.0f}, {h1 * 1000:+.0f}] mm", L)
+        front = cfg.receiver_front_m(frame.handle_interval_m)
+        if a - f < front + cfg.receiver_gap_m:
+            return GraspCheck(s, False, f"the finger behind {a * 1000:+.0f} mm (to {(a - f) * 1000:+.0f} mm) would meet "
+                                        f"the receiver's hand on the handle (its edge at {front * 1000:+.0f} mm, gap "
+                                        f"{cfg.receiver_gap_m * 1000:.0f} mm)", L)
+    # The pads' lower edge: above the table, and above the material under the closed fingers
+    # outside the block (they pass over it).
+    outside = across & (((Q[:, 0] >= a - f) & (Q[:, 0] < a - 1e-4)) | ((Q[:, 0] > b + 1e-4) & (Q[:, 0] <= b + f)))
+    under = float(Q[outside, 2].max()) if np.any(outside) else -np.inf
+    z_lo = max(z_t + cfg.tip_clearance_m, under + cfg.along_pass_clearance_m)
+    z_hi = z_lo + cfg.pad_length_m
+    contact = []
+    for end, sgn in ((a, 1.0), (b, -1.0)):
+        band = (sgn * (Q[:, 0] - end) <= cfg.side_band_m) & (sgn * (Q[:, 0] - end) >= -1e-4) & (Q[:, 2] >= z_lo) \
+               & (Q[:, 2] <= z_hi)
+        q = Q[band]
+        if len(q) == 0:
+            contact.append((0.0, 0.0))
+            continue
+        contact.append((float(q[:, 2].max() - q[:, 2].min()), float(np.abs(q[:, 1]).min())))
+    h_min = min(h for h, _ in contact)
+    if h_min < cfg.along_min_contact_height_m:
+        return GraspCheck(s, False, f"closing along the axis over [{a * 1000:+.0f}, {b * 1000:+.0f}] mm the pads (lower edge "
+                                    f"{(z_lo - z_t) * 1000:.1f} mm above the table) would touch {h_min * 1000:.1f} mm of "
+                                    f"its end faces (at least {cfg.along_min_contact_height_m * 1000:.0f} mm)", L, "too_flat")
+    y_off = max(y for _, y in contact)
+    if y_off > cfg.along_pad_half_width_m:
+        return GraspCheck(s, False, f"the block's end faces lie {y_off * 1000:.0f} mm off the axis, beyond the pads' "
+                                    f"+-{cfg.along_pad_half_width_m * 1000:.0f} mm", L)
+    depth = cfg.pad_depth_m(L)
+    z_tcp_adj = z_lo + depth
+    # Approach: the open fingers (at +-max_opening/2 along the axis, their tips higher than
+    # when closed; the table's narrowest entry bounds the rise) come down outside the block.
+    z_open = z_tcp_adj - cfg.pad_depth_m(max_opening_m)
+    o = 0.5 * max_opening_m
+    fingers_open = across & (np.abs(Q[:, 0] - s) >= o) & (np.abs(Q[:, 0] - s) <= o + f)
+    if np.any(fingers_open) and float(Q[fingers_open, 2].max()) > z_open - cfg.along_pass_clearance_m:
+        return GraspCheck(s, False, f"the open fingers at +-{o * 1000:.0f} mm around {s * 1000:+.0f} mm would come down "
+                                    f"on the tool", L)
+    body = (np.abs(Q[:, 0] - s) <= cfg.body_half_width_m) & (np.abs(Q[:, 1]) <= cfg.body_half_depth_m)
+    if np.any(body) and float(Q[body, 2].max()) > z_tcp_adj + cfg.body_above_tcp_m:
+        return GraspCheck(s, False, f"the tool rises above the gripper body's underside around {s * 1000:+.0f} mm", L)
+    x, y = frame.T_world_adj[:3, 0], frame.T_world_adj[:3, 1]
+    p = frame.T_world_adj[:3, 3] + s * x
+    p = np.array([p[0], p[1], c_z + z_tcp_adj])
+    info = {"tilt_rad": 0.0, "roll_turn_rad": 0.0, "roll_at_maximum": False, "roll_predicted": True,
+            "width_settled_m": L, "closing": "along", "block_m": (a, b), "pad_lower_edge_above_table_m": z_lo - z_t,
+            "contact_height_m": h_min}
+    plans = []
+    for sign in (1.0, -1.0):
+        x_tcp = sign * y
+        z_ee = np.array([0.0, 0.0, -1.0])
+        R = np.column_stack([x_tcp, np.cross(z_ee, x_tcp), z_ee])
+        T_grasp = make_T(R, p)
+        T_pre = make_T(R, p + [0.0, 0.0, cfg.pregrasp_height_m])
+        sol_pre = ik.solve(T_pre, None if q_seed is None else [q_seed])
+        if not sol_pre.ok:
+            continue
+        sol = ik.solve(T_grasp, [sol_pre.q])
+        if not sol.ok:
+            continue
+        part = _part_at(tool, T_world_tool, p, cfg.n_samples)
+        plans.append(GraspPlan(True, "", "", T_world_tcp_grasp=T_grasp, T_world_tcp_pregrasp=T_pre,
+                               T_tool_tcp=np.linalg.inv(T_world_tool) @ T_grasp, width_m=L, part=part,
+                               q_grasp=sol.q, info={"q_pregrasp": sol_pre.q, "s_m": s, "sign": sign, **info}))
+    if not plans:
+        return GraspCheck(s, False, f"no inverse-kinematics solution for an along-axis grasp at "
+                                    f"{np.round(p, 3).tolist()}", L, "ik_failed")
+    return GraspCheck(s, True, "", L, "", tuple(plans))
+
+
+def plan_along_axis_grasps(tool: ToolModel, frame: AdjustedFrame, s0: float, table_height_m: float,
+                           ik: DampedLeastSquaresIK, max_opening_m: float, T_world_tool: Array,
+                           config: TaskGraspConfig = TaskGraspConfig(), q_seed: Array | None = None
+                           ) -> tuple[list[GraspPlan], str]:
+    """The along-axis fallback (documented rule; 000 §II-D closes across the axis only).
+
+    When no grasp across the primary axis holds (a flat tool: the spoon's bowl across its
+    width touches each flat pad at one vertical strip and pitches out on lift), the
+    gripper closes along the axis over a block of the tool shorter than the opening: the
+    pads on the block's two end faces, the fingers passing over lower material beyond
+    them (a spoon's neck). Squeezed along its length the block cannot pitch without
+    pushing the pads apart (the diameter function ``L cos t + h sin t`` of its side
+    section has its minimum at t = 0), and the pads' friction at the ends holds the
+    moment of the part outside. Blocks are tried nearest ``s0`` first (their centre's
+    distance); a block under or beside the handle is never taken.
+
+    Returns (plans best first, both TCP x signs each, ``info["closing"] = "along"``;
+    reason when empty).
+    """
+    c_z = frame.T_world_adj[2, 3]
+    z_lo = table_height_m - c_z + config.tip_clearance_m
+    blocks = _along_blocks(frame, z_lo, config)
+    if not blocks:
+        return [], (f"no block of {tool.name!r} reaches {config.along_min_contact_height_m * 1000:.0f} mm above the pads' "
+                    f"lower edge for an along-axis grasp")
+    blocks.sort(key=lambda ab: abs(0.5 * (ab[0] + ab[1]) - s0))
+    reasons = []
+    for blk in blocks:
+        chk = _check_along(tool, frame, blk, table_height_m, ik, max_opening_m, T_world_tool, config, q_seed)
+        if chk.ok:
+            return [GraspPlan(True, "", "", g.T_world_tcp_grasp, g.T_world_tcp_pregrasp, g.T_tool_tcp, g.width_m, g.part,
+                              g.q_grasp, dict(g.info, s_contact_m=s0, fallback_shift_m=g.info["s_m"] - s0))
+                    for g in chk.plans], ""
+        reasons.append(chk.reason)
+    return [], "; ".join(reasons)
 
 
 def _part_at(tool: ToolModel, T_world_tool: Array, p_world: Array, n: int) -> str:
@@ -553,6 +745,14 @@ def plan_task_grasps(tool: ToolModel, T_world_tool: Array, p_tool_contact: Array
     if out:
         return out, ("" if out[0].info["fallback_shift_m"] == 0.0 else
                      f"moved {out[0].info['fallback_shift_m'] * 1000:+.0f} mm along the axis: {first_reason}")
+    across_why = first_reason
+    if config.along_axis:
+        along, along_why = plan_along_axis_grasps(tool, frame, s0, table_height_m, ik, max_opening_m, T_world_tool,
+                                                  config, q_seed)
+        if along:
+            a, b = along[0].info["block_m"]
+            return along, (f"no grasp across the primary axis holds (at the contact centre: {across_why}); closing "
+                           f"along the axis over [{a * 1000:+.0f}, {b * 1000:+.0f}] mm ({along[0].part})")
     if widths and min(widths) + config.width_margin_m > max_opening_m:
         return [], (f"tool {tool.name!r} is wider than the gripper's opening ({max_opening_m * 1000:.0f} mm) everywhere "
                     f"off the handle (narrowest {min(widths) * 1000:.0f} mm)")
@@ -564,7 +764,7 @@ def plan_task_grasps(tool: ToolModel, T_world_tool: Array, p_tool_contact: Array
     if flat:
         return [], (f"tool {tool.name!r} lies too flat for a top-down grasp wherever it fits the gripper off the "
                     f"handle (the pads would touch less than {config.min_contact_height_m * 1000:.0f} mm of its "
-                    f"sides; e.g. {flat[0]})")
+                    f"sides; e.g. {flat[0]})" + (f"; closing along the axis: {along_why}" if config.along_axis else ""))
     return [], f"no grasp of {tool.name!r} off the handle passes the checks (at the contact centre: {first_reason})"
 
 
