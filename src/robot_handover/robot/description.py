@@ -46,9 +46,15 @@ TCP_DEPTH_M = 0.1533
 TIP_BEYOND_TCP_CLOSED_M = 0.0095
 #: Torsional friction coefficient of the pads on a tool [m]: the pads resist a twist about
 #: the closing axis with up to this times the squeeze force, per pad. The Menagerie pad
-#: boxes have contact priority 1, so their own friction (sliding 0.6-0.7, MuJoCo's default
-#: torsional 0.005 m) governs every pad contact whatever the tool's surface.
+#: boxes have contact priority 1, so their own contact parameters (sliding 0.6-0.7,
+#: torsional 0.005 m) govern every pad contact whatever the tool's surface. The Menagerie
+#: leaves the pads at condim 3 (sliding friction only), so a tool touching a pad at one
+#: point or along one line (a round shaft, a curved outline) could spin freely about the
+#: contact normal; a real pad's rubber patch resists that twist. ``build_robot_spec``
+#: therefore sets the pads to condim 4 (``PAD_CONDIM``), which adds this torsional term.
 PAD_TORSIONAL_FRICTION_M = 0.005
+#: MuJoCo contact dimensionality of the pad boxes (4: sliding + torsional friction).
+PAD_CONDIM = 4
 #: Sliding friction coefficient of the pads (the lower of the Menagerie's two pad boxes).
 PAD_SLIDING_FRICTION = 0.6
 #: Distance between the 2F-85 pads fully open [m] (datasheet stroke 85 mm).
@@ -88,6 +94,10 @@ def build_robot_spec(mount: RobotMount = RobotMount()) -> mujoco.MjSpec:
     arm.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     # The force/torque sensor measures the interaction between the site's body and its
     # parent: the site goes on the gripper's mount body, child of the flange.
+    for pad in PAD_GEOMS:
+        g = gripper.geom(pad[len(GRIPPER_PREFIX):])
+        g.condim = PAD_CONDIM
+        g.friction = [g.friction[0], PAD_TORSIONAL_FRICTION_M, g.friction[2]]
     gripper.body("base_mount").add_site(name=FT_SITE, pos=[0, 0, 0], size=[0.005, 0.005, 0.005], group=4)
     # Tool centre point: midway between the distal pad boxes when the gripper is closed on
     # a small object. The 2F-85's linkage moves the pads ~13 mm toward the tips while

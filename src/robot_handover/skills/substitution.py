@@ -123,6 +123,12 @@ class SubstitutionConfig:
         max_extra_contact_patches: a substitution is unreliable when the transferred contact
             area splits into more counted patches than the source's area plus this number: the
             alignment then smeared one working surface over separate places of the novel tool.
+        local_tie_tolerance: in *local* mode, candidates scoring within this much of the best
+            are ties (a symmetric working end - an oval bowl, a flat blade - fits the same way
+            turned end for end, and a small detail such as a bevel decides by a few hundredths);
+            among the ties the one that also maps the rest of the tool to the same side as the
+            source's (the direction from the functional part's centroid to the whole tool's)
+            wins, so a spoon's bowl is not substituted upside down with the handle in the pot.
         n_points: points sampled on a novel tool's surface.
         n_functional_points: points sampled on a novel tool's functional part(s) alone for the
             local alignment.
@@ -142,6 +148,7 @@ class SubstitutionConfig:
     contact_link: float = 0.1
     contact_patch_min_fraction: float = 0.1
     max_extra_contact_patches: int = 0
+    local_tie_tolerance: float = 0.05
     n_points: int = 2000
     n_functional_points: int = 1000
     min_functional_points: int = 30
@@ -257,13 +264,16 @@ def _fitness(A: Array, B: Array, d: float, tA: cKDTree | None = None, tB: cKDTre
     return 0.5 * (fa + fb)
 
 
-def _register(src_norm: Array, nov_norm: Array, nov_per_candidate: list[Array], cfg: SubstitutionConfig) -> tuple[Array, float]:
+def _register(src_norm: Array, nov_norm: Array, nov_per_candidate: list[Array], cfg: SubstitutionConfig,
+              tie_break=None, tie_tolerance: float = 0.0) -> tuple[Array, float]:
     """Best 4x4 map (on top of the candidate's pre-map) from normalised novel to normalised source.
 
     Args:
         src_norm: normalised source cloud (N, 3).
         nov_norm: normalised novel cloud (M, 3) (RANSAC candidate input).
         nov_per_candidate: for each pre-map candidate, the novel cloud after it.
+        tie_break: ``(candidate index, refinement (4, 4)) -> float``; among the candidates
+            scoring within ``tie_tolerance`` of the best, the one it rates highest wins.
 
     Returns:
         (index of the winning candidate (len(nov_per_candidate) for RANSAC), 4x4 refinement), score.
@@ -294,20 +304,30 @@ def _register(src_norm: Array, nov_norm: Array, nov_per_candidate: list[Array], 
         )
         ransac_T = np.asarray(res.transformation)
         inputs.append(_apply(ransac_T, nov_norm))
+    results = []
     for k, P in enumerate(inputs):
         src = _pcd(P).voxel_down_sample(v)
         r = o3d.pipelines.registration.registration_icp(src, tgt, d, np.eye(4), est, crit)
         T = np.asarray(r.transformation)
         score = _fitness(_apply(T, np.asarray(src.points)), tgt_np, d, tB=t_tree)
+        T_full = T @ (ransac_T if (ransac_T is not None and k == len(inputs) - 1) else np.eye(4))
+        results.append((score, k, T_full))
         if score > best[0]:
-            best = (score, k, T @ (ransac_T if (ransac_T is not None and k == len(inputs) - 1) else np.eye(4)))
+            best = (score, k, T_full)
+    if tie_break is not None:
+        ties = [r for r in results if r[0] >= best[0] - tie_tolerance]
+        best = max(ties, key=lambda r: (tie_break(r[1], r[2]), r[0]))
     return (best[1], best[2]), best[0]
 
 
 def _align(
-    src: Array, nov: Array, mode: str, cfg: SubstitutionConfig
+    src: Array, nov: Array, mode: str, cfg: SubstitutionConfig, rest_dirs: tuple[Array, Array] | None = None
 ) -> tuple[Array, float, Array, Array]:
     """Align ``nov`` onto ``src`` (both (·, 3) tool-frame clouds) in ``mode``.
+
+    ``rest_dirs`` = (source, novel) unit directions (3,) in their tool frames from the
+    aligned part's centroid toward the whole tool's: ties within ``local_tie_tolerance``
+    go to the candidate that maps the novel direction closest onto the source's.
 
     Returns:
         M (4, 4) affine map novel tool frame -> source tool frame, score,
@@ -328,7 +348,18 @@ def _align(
             e = np.abs(G) @ (ext_n / ext_n.max())  # novel box extents after G
             A[:3, :3] = np.diag((ext_s * s_s) / np.maximum(e, 1e-9)) @ G
         pre.append(A)
-    (k, T), score = _register(src_n, nov_n, [_apply(A, nov_n) for A in pre], cfg)
+    tie_break = None
+    if rest_dirs is not None:
+        d_src, d_nov = rest_dirs
+
+        def tie_break(k: int, T: Array) -> float:
+            A = pre[k] if k < len(pre) else np.eye(4)
+            L = (np.linalg.inv(N_s) @ T @ A @ N_n)[:3, :3]
+            m = L @ d_nov
+            return float(np.dot(m, d_src) / max(np.linalg.norm(m), 1e-12))
+
+    (k, T), score = _register(src_n, nov_n, [_apply(A, nov_n) for A in pre], cfg, tie_break,
+                              cfg.local_tie_tolerance)
     pre_k = pre[k] if k < len(pre) else np.eye(4)
     to_src_norm = T @ pre_k @ N_n
     M = np.linalg.inv(N_s) @ to_src_norm
@@ -421,7 +452,13 @@ def substitute(
 
     results: dict[str, tuple[Array, float, Array, Array]] = {GLOBAL: _align(src, P, GLOBAL, cfg)}
     if len(F_src) >= cfg.min_functional_points and len(F_nov) >= cfg.min_functional_points and nov_func.any():
-        results[LOCAL] = _align(F_src, F_nov, LOCAL, cfg)
+        def _rest_dir(whole: Array, part: Array) -> Array | None:
+            d = np.mean(whole, axis=0) - np.mean(part, axis=0)
+            n = float(np.linalg.norm(d))
+            return d / n if n > 1e-6 else None
+
+        d_s, d_n = _rest_dir(src, F_src), _rest_dir(P, F_nov)
+        results[LOCAL] = _align(F_src, F_nov, LOCAL, cfg, None if d_s is None or d_n is None else (d_s, d_n))
     scores = {k: float(v[1]) for k, v in results.items()}
     # Mode choice (see the module docstring, step 4): the local alignment when its functional
     # parts match (score >= local_min_fitness), else the global one.

@@ -138,22 +138,28 @@ def _prism(
     return _hull(*sets)
 
 
-def _slab(outline_xy: ArrayLike, z0: float, z1: float, top_inset_m: float = 0.0) -> trimesh.Trimesh:
+def _inset(xy: Array, inset_m: float) -> Array:
+    """The convex outline (k, 2) shrunk toward its centroid by ``inset_m`` [m]."""
+    if inset_m <= 0:
+        return xy
+    c = xy.mean(axis=0)
+    d = xy - c
+    r = np.linalg.norm(d, axis=1, keepdims=True)
+    return c + d * np.clip(1.0 - inset_m / np.maximum(r, 1e-12), 0.1, 1.0)
+
+
+def _slab(outline_xy: ArrayLike, z0: float, z1: float, top_inset_m: float = 0.0,
+          bottom_inset_m: float = 0.0) -> trimesh.Trimesh:
     """A flat convex slab: the convex outline (k, 2) in xy extruded from z0 to z1 [m].
 
     ``top_inset_m`` shrinks the top face toward the outline's centroid by that
-    distance (a bevelled edge), keeping the bottom face exactly the outline.
+    distance (a bevelled upper edge, as a carved bowl); ``bottom_inset_m`` shrinks the
+    bottom face instead (a pressed shell whose rim is its widest part, as a metal spoon's
+    bowl). The other face is exactly the outline.
     """
     xy = np.asarray(outline_xy, dtype=float)
-    bottom = np.column_stack([xy, np.full(len(xy), z0)])
-    if top_inset_m > 0:
-        c = xy.mean(axis=0)
-        d = xy - c
-        r = np.linalg.norm(d, axis=1, keepdims=True)
-        xy_top = c + d * np.clip(1.0 - top_inset_m / np.maximum(r, 1e-12), 0.1, 1.0)
-    else:
-        xy_top = xy
-    top = np.column_stack([xy_top, np.full(len(xy_top), z1)])
+    bottom = np.column_stack([_inset(xy, bottom_inset_m), np.full(len(xy), z0)])
+    top = np.column_stack([_inset(xy, top_inset_m), np.full(len(xy), z1)])
     return _hull(bottom, top)
 
 
@@ -382,6 +388,7 @@ def make_spoon(
     bowl_density_kg_m3: float = WOOD,
     rgba: tuple[float, float, float, float] = RGBA_WOOD,
     name: str = "spoon",
+    bowl_rim_widest: bool = False,
 ) -> ToolModel:
     """A spoon lying face-up: flat-sided handle, tapering neck, flat-bottomed oval bowl.
 
@@ -406,7 +413,9 @@ def make_spoon(
         _section_at([x_b + 0.004, 0, nz], [1, 0, 0], _ngon_section(8, neck_width_m / 2, nz)),
     )
     bowl_xy = _ellipse(x_b + bowl_length_m / 2, 0.0, bowl_length_m / 2, bowl_width_m / 2)
-    bowl = _slab(bowl_xy, 0.0, bowl_thickness_m, top_inset_m=0.2 * bowl_thickness_m)
+    bevel = 0.2 * bowl_thickness_m
+    bowl = (_slab(bowl_xy, 0.0, bowl_thickness_m, bottom_inset_m=bevel) if bowl_rim_widest
+            else _slab(bowl_xy, 0.0, bowl_thickness_m, top_inset_m=bevel))
     specs = [
         PartSpec("handle", handle, "handle", handle_density_kg_m3, rgba),
         PartSpec("neck", neck, "other", handle_density_kg_m3, rgba),
@@ -420,7 +429,9 @@ def make_metal_spoon() -> ToolModel:
 
     A novel tool for paper 000 Exp. I: thinner, shorter and ten times denser than
     the wooden source spoon. The bowl is a 1 mm shell whose convex hull is a
-    7 mm slab, so its solid-equivalent density is 0.25 x stainless.
+    7 mm slab, so its solid-equivalent density is 0.25 x stainless; as a pressed
+    shell its rim is the widest part (the slab's bevel is at the bottom: the curved
+    back), unlike the carved wooden bowl.
     """
     return make_spoon(
         handle_length_m=0.115,
@@ -435,6 +446,7 @@ def make_metal_spoon() -> ToolModel:
         bowl_density_kg_m3=0.25 * STAINLESS,
         rgba=RGBA_STEEL,
         name="metal_spoon",
+        bowl_rim_widest=True,
     )
 
 

@@ -18,6 +18,7 @@ DEMO_EPILOG = """examples:
   handover demo --json | jq .metrics            print the record
   handover demo --tool stubby_screwdriver --task screw --strategy task
                                                 task-oriented (000): metrics.in_hand_adjustment_deg
+  handover demo --task pull-back --seed 3       tool use (004): pull-back, push-forward, push-sideways, channel
 """
 
 BATCH_EPILOG = """examples:
@@ -41,7 +42,9 @@ def _common(p: argparse.ArgumentParser) -> None:
                    help="handover strategy: handle-first, task, auto, safe, typical (default: the scenario's)")
     p.add_argument("--manipulandum-pose", default=None, metavar='"x y z qw qx qy qz"',
                    help="pose of the task's manipulandum (level III), metres and a unit quaternion")
-    p.add_argument("--task", default=None, help="the receiver's next task for task-oriented planners (e.g. screw)")
+    p.add_argument("--task", default=None, help="the receiver's next task for task-oriented planners (e.g. screw); "
+                                               "pull-back, push-forward, push-sideways or channel run a tool-use "
+                                               "trial (paper 004) instead")
 
 
 def register(sub) -> None:
@@ -111,9 +114,18 @@ def _summary_line(rec: dict) -> str:
             + (f" | in-hand adjustment {_num(m, 'in_hand_adjustment_deg')} deg" if "in_hand_adjustment_deg" in m else ""))
 
 
+#: ``--task`` values that are paper 004's tool-use tasks rather than a receiver's next task.
+TOOL_USE_TASKS = ("pull-back", "push-forward", "push-sideways", "channel")
+
+
 def run_demo(args) -> int:
     from robot_handover.eval.scenarios import run_scenario
 
+    if args.task in TOOL_USE_TASKS:
+        from robot_handover.cli.commands.tool_use import run_tool_use_demo
+
+        out = args.out or Path("runs") / datetime.now().strftime("%Y%m%d-%H%M%S")
+        return run_tool_use_demo(args.task, args.seed, out, False, args.video)
     cfg = _config(args)
     out = args.out or Path("runs") / datetime.now().strftime("%Y%m%d-%H%M%S")
     run = run_scenario(cfg, out, video=args.video, viewer=args.viewer, plots=not args.no_plots)
