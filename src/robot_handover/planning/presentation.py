@@ -132,6 +132,23 @@ class PresentationConfig:
         position raised by each of ``joint_turn_rises_m`` [m] in turn (a long tool swept
         about the wrist at the lift height may reach the table). The plan's info carries
         ``q_turn``.
+    handover_raise_m: at each deviation level, after the handover location, the same
+        location raised by each of these [m] (within the arm's reach) is tried before a
+        larger deviation: a use orientation that turns the top-down grasp over (a hammer
+        presented for knocking from a grasp whose striking face looked up on the table)
+        hangs the wrist 0.2-0.25 m below the gripper, and at the default height the way
+        there brings the wrist to the table (a Workshop hammer: every candidate within
+        60 deg refused at 1.03 m; at 1.19 m the exact use orientation is reached directly).
+        The paper prefers the use orientation (least in-hand adjustment); 001 §V-B fixes the
+        horizontal distance to the palm, which raising keeps.
+    present_wrist_above_table_m: least height of the forearm's and wrists' origins above
+        the table at the presentation itself [m], checked before the way (the way from
+        above to a presentation with the wrist hanging lower passes it by the table: the
+        presentations the checks of the way accept keep it >= 120 mm over the study's
+        tools and tasks).
+    distinct_grasp_m / distinct_grasp_rad: grasps whose tool-in-gripper transforms differ
+        by less than these [m] / [rad] from an earlier one are not tried again (the grasp
+        search may return neighbours 1 mm apart).
     max_sample_jump_rad / max_substeps: a joint change larger than this between two
         samples of the way [rad] is followed again in up to ``max_substeps`` sub-steps, each
         checked for the elbow's fold and the wrist's singularity; a sign change of sin(q5)
@@ -140,14 +157,15 @@ class PresentationConfig:
         33 to -72 deg, and the arm then stalled at q5 = 3 deg with the elbow folded).
     hand_gap_m: least gap between the receiver's hand volume (palm box and finger capsules,
         ``receiver_hand.hand_spheres_local``) and the robot's collision geometry from the
-        forearm to the gripper (each geom's bounding box, ``geom_aabb``, posed by the IK
-        model with the gripper closed to the grasp's width) at the presentation [m]. The
+        forearm to the gripper (posed by the IK model with the gripper closed to the grasp's
+        width; ``spheres_to_robot``: capsules exactly, meshes by their convex hulls' face
+        planes, other geoms by their bounding boxes) at the presentation [m]. The
         hand is placed by the receiver's own rule (``receiver_hand.palm_orientation`` /
         ``palm_grasp_target``, as the cell does) and sampled with the fingers flat over the
         last ``hand_approach_m`` [m] of its straight reach from the palm's rest
         (``hand_approach_samples`` samples) and at the handle while the fingers close
-        (``hand_curl_samples`` curls up to ``CURL_CLOSED``). The boxes enclose the meshes,
-        so the gap is a lower bound; 8 mm covers the tool's settling in the pads (a few mm).
+        (``hand_curl_samples`` curls up to ``CURL_CLOSED``). The gap is a lower bound; 8 mm
+        covers the tool's settling in the pads (a few mm).
     """
 
     deviation_step_rad: float = float(np.deg2rad(15.0))
@@ -180,6 +198,10 @@ class PresentationConfig:
     joint_turn_samples: int = 12
     joint_turn_rises_m: tuple[float, ...] = (0.0, 0.1)
     joint_speed_rad_s: float = 1.4
+    handover_raise_m: tuple[float, ...] = (0.08, 0.16)
+    present_wrist_above_table_m: float = 0.10
+    distinct_grasp_m: float = 0.003
+    distinct_grasp_rad: float = float(np.deg2rad(3.0))
     max_sample_jump_rad: float = 0.25
     max_substeps: int = 8
     hand_gap_m: float = 0.008
@@ -408,6 +430,9 @@ def _joint_turn_way(ik: DampedLeastSquaresIK, q_lift: Array, T_world_tcp_lift: A
     return False, why, q_lift, None
 
 
+#: Refusals on the way kept in a plan's info (``refused_on_way_reasons``).
+_N_REASONS = 6
+
 #: Arm bodies whose origins chain the links the held tool must not meet (the wrist 3 and
 #: the gripper hold the tool and are left out).
 _ARM_CHAIN = ("shoulder_link", "upper_arm_link", "forearm_link", "wrist_1_link", "wrist_2_link")
@@ -520,6 +545,65 @@ def robot_boxes(ik: DampedLeastSquaresIK, q: Array, width_m: float) -> tuple[lis
     configuration ``q`` (6,) [rad] with the gripper closed to ``width_m`` [m] between the
     pads: names (M), centres (M, 3) [m, world], rotations (M, 3, 3), half sizes (M, 3) [m].
     The IK model's gripper joints are restored afterwards."""
+    names, P, R = _posed_geoms(ik, q, width_m)
+    shapes = _geom_shapes(ik)
+    C = P + np.einsum("mij,mj->mi", R, shapes.aabb_centre)
+    return names, C, R, shapes.aabb_half.copy()
+
+
+@dataclass(frozen=True)
+class _GeomShapes:
+    """Shapes of the robot geoms the hand must clear, in each geom's frame: the model's geom
+    ids (M,), names, types (MuJoCo ``mjtGeom``), sizes (M, 3), bounding boxes (centre and
+    half sizes, (M, 3) each) and, for meshes, the convex hull's face planes (F, 4):
+    ``n . x + d <= 0`` inside."""
+
+    ids: Array
+    names: tuple[str, ...]
+    types: Array
+    sizes: Array
+    aabb_centre: Array
+    aabb_half: Array
+    planes: tuple[Array | None, ...]
+
+
+_SHAPES_CACHE: dict[int, _GeomShapes] = {}
+
+
+def _geom_shapes(ik: DampedLeastSquaresIK) -> _GeomShapes:
+    import mujoco
+    from scipy.spatial import ConvexHull
+
+    key = id(ik.model)
+    if key in _SHAPES_CACHE:
+        return _SHAPES_CACHE[key]
+    m = ik.model
+    ids = []
+    for g in range(m.ngeom):
+        if m.geom_contype[g] == 0 and m.geom_conaffinity[g] == 0:
+            continue
+        b = m.body(m.geom_bodyid[g]).name
+        if any(b == r or (r.endswith("/") and b.startswith(r)) for r in _HAND_CLEAR_ROOTS):
+            ids.append(g)
+    planes: list[Array | None] = []
+    for g in ids:
+        if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH and m.geom_dataid[g] >= 0:
+            k = int(m.geom_dataid[g])
+            V = m.mesh_vert[m.mesh_vertadr[k]: m.mesh_vertadr[k] + m.mesh_vertnum[k]]
+            planes.append(np.asarray(ConvexHull(V).equations, float))
+        else:
+            planes.append(None)
+    ida = np.asarray(ids, int)
+    out = _GeomShapes(ida, tuple(m.geom(g).name or m.body(m.geom_bodyid[g]).name for g in ids),
+                      np.asarray(m.geom_type[ida], int), np.asarray(m.geom_size[ida], float),
+                      np.asarray(m.geom_aabb[ida, :3], float), np.asarray(m.geom_aabb[ida, 3:], float), tuple(planes))
+    _SHAPES_CACHE[key] = out
+    return out
+
+
+def _posed_geoms(ik: DampedLeastSquaresIK, q: Array, width_m: float) -> tuple[list[str], Array, Array]:
+    """Names, world positions (M, 3) [m] and rotations (M, 3, 3) of the hand-clearance geoms
+    at ``q`` (6,) with the gripper closed to ``width_m`` [m] (restored afterwards)."""
     import mujoco
 
     m, d = ik.model, ik.data
@@ -529,46 +613,64 @@ def robot_boxes(ik: DampedLeastSquaresIK, q: Array, width_m: float) -> tuple[lis
         th = float(np.interp(width_m + _PAD_BODY_OFFSET_M, table[0][::-1], table[1][::-1]))
         d.qpos[adr] = sgn * th
     ik.fk(q)
-    geoms = _hand_clear_geoms(ik)
-    R = d.geom_xmat[geoms].reshape(-1, 3, 3)
-    C = d.geom_xpos[geoms] + np.einsum("mij,mj->mi", R, m.geom_aabb[geoms, :3])
-    H = m.geom_aabb[geoms, 3:].copy()
+    sh = _geom_shapes(ik)
+    R = d.geom_xmat[sh.ids].reshape(-1, 3, 3).copy()
+    P = d.geom_xpos[sh.ids].copy()
     if len(adr):
         d.qpos[adr] = saved
         mujoco.mj_kinematics(m, d)
     T = ik.kin.T_world_model
-    names = [m.geom(g).name or m.body(m.geom_bodyid[g]).name for g in geoms]
-    return names, C @ T[:3, :3].T + T[:3, 3], np.einsum("ij,mjk->mik", T[:3, :3], R), H
-
-
-_GEOMS_CACHE: dict[int, Array] = {}
-
-
-def _hand_clear_geoms(ik: DampedLeastSquaresIK) -> Array:
-    key = id(ik.model)
-    if key not in _GEOMS_CACHE:
-        m = ik.model
-        out = []
-        for g in range(m.ngeom):
-            if m.geom_contype[g] == 0 and m.geom_conaffinity[g] == 0:
-                continue
-            b = m.body(m.geom_bodyid[g]).name
-            if any(b == r or (r.endswith("/") and b.startswith(r)) for r in _HAND_CLEAR_ROOTS):
-                out.append(g)
-        _GEOMS_CACHE[key] = np.asarray(out, int)
-    return _GEOMS_CACHE[key]
+    return list(sh.names), P @ T[:3, :3].T + T[:3, 3], np.einsum("ij,mjk->mik", T[:3, :3], R)
 
 
 def spheres_to_boxes(P: Array, r: Array, C: Array, R: Array, H: Array) -> tuple[float, int, int]:
     """Least gap [m] between spheres (centres P (N, 3), radii r (N,)) and oriented boxes
     (centres C (M, 3), rotations R (M, 3, 3), half sizes H (M, 3)), negative when they
     overlap, with the indices (sphere, box) of the closest pair."""
-    local = np.einsum("mji,nmj->nmi", R, P[:, None, :] - C[None, :, :])
-    out = np.maximum(np.abs(local) - H[None], 0.0)
-    gap = np.linalg.norm(out, axis=2) - r[:, None]
+    gap = _box_gaps(P, r, C, R, H)
     k = int(np.argmin(gap))
     i, j = divmod(k, gap.shape[1])
     return float(gap[i, j]), i, j
+
+
+def _box_gaps(P: Array, r: Array, C: Array, R: Array, H: Array) -> Array:
+    """Gaps (N, M) [m] between spheres and oriented boxes (see ``spheres_to_boxes``)."""
+    local = np.einsum("mji,nmj->nmi", R, P[:, None, :] - C[None, :, :])
+    out = np.maximum(np.abs(local) - H[None], 0.0)
+    return np.linalg.norm(out, axis=2) - r[:, None]
+
+
+def spheres_to_robot(ik: DampedLeastSquaresIK, q: Array, width_m: float, P: Array, r: Array,
+                     refine_below_m: float) -> tuple[float, str]:
+    """Least gap [m] (a lower bound) between spheres (centres P (N, 3) [m, world], radii r
+    (N,)) and the robot's hand-clearance geoms at ``q`` with the gripper closed to
+    ``width_m``, and the nearest geom's name. Every pair is first bounded by the geom's
+    bounding box; pairs closer than ``refine_below_m`` are refined by the geom's own shape:
+    a capsule exactly, a mesh by its convex hull's face planes (the largest signed plane
+    distance, a lower bound of the distance to the hull)."""
+    import mujoco
+
+    names, Pg, Rg = _posed_geoms(ik, q, width_m)
+    sh = _geom_shapes(ik)
+    C = Pg + np.einsum("mij,mj->mi", Rg, sh.aabb_centre)
+    gap = _box_gaps(P, r, C, Rg, sh.aabb_half)
+    for j in np.flatnonzero(gap.min(axis=0) < refine_below_m):
+        rows = np.flatnonzero(gap[:, j] < refine_below_m)
+        local = (P[rows] - Pg[j]) @ Rg[j]
+        t = int(sh.types[j])
+        if t == mujoco.mjtGeom.mjGEOM_CAPSULE:
+            rad, half = sh.sizes[j, 0], sh.sizes[j, 1]
+            z = np.clip(local[:, 2], -half, half)
+            dd = np.linalg.norm(local - np.column_stack([np.zeros_like(z), np.zeros_like(z), z]), axis=1) - rad
+        elif t == mujoco.mjtGeom.mjGEOM_MESH and sh.planes[j] is not None:
+            E = sh.planes[j]
+            dd = np.max(local @ E[:, :3].T + E[:, 3], axis=1)
+        else:
+            continue
+        gap[rows, j] = np.maximum(gap[rows, j], dd - r[rows])
+    k = int(np.argmin(gap))
+    i, j = divmod(k, gap.shape[1])
+    return float(gap[i, j]), names[j]
 
 
 def hand_samples_world(T_world_tool: Array, handle: HandleGeometry, p_world_palm_from: Array,
@@ -596,11 +698,9 @@ def hand_robot_gap(ik: DampedLeastSquaresIK, q: Array, width_m: float, T_world_t
                    p_world_palm_from: Array, p_world_body: Array,
                    cfg: "PresentationConfig") -> tuple[float, str]:
     """Least gap [m] between the receiver's hand (``hand_samples_world``) and the robot's
-    collision boxes (``robot_boxes``) at ``q`` (6,), and the robot geom nearest to it."""
+    collision geometry (``spheres_to_robot``) at ``q`` (6,), and the robot geom nearest to it."""
     P, r = hand_samples_world(T_world_tool, handle, p_world_palm_from, p_world_body, cfg)
-    names, C, R, H = robot_boxes(ik, q, width_m)
-    gap, _, j = spheres_to_boxes(P, r, C, R, H)
-    return gap, names[j]
+    return spheres_to_robot(ik, q, width_m, P, r, cfg.hand_gap_m)
 
 
 def palm_target(T_world_tool: Array, c_tool_handle: Array, p_world_palm: Array, offset_m: float = 0.03) -> Array:
@@ -669,6 +769,12 @@ def plan_presentation(tool: ToolModel, T_world_tool_desk: Array, grasps: list[Gr
     # ``T_tool_tcp`` (a grasp planner that predicts how the tool settles in the pads gives
     # the settled one), which for a rigid grasp is T_world_tool_desk^-1 T_world_ee_grasp.
     T_tool_tcps = [np.asarray(g.T_tool_tcp, float) for g in grasps]
+    distinct: list[int] = []
+    for gi, T in enumerate(T_tool_tcps):
+        if not any(np.linalg.norm(T[:3, 3] - T_tool_tcps[j][:3, 3]) < cfg.distinct_grasp_m
+                   and angle_between_rotations(T[:3, :3], T_tool_tcps[j][:3, :3]) < cfg.distinct_grasp_rad
+                   for j in distinct):
+            distinct.append(gi)
     hg = _handle_geometry(tool) if p_world_palm is not None else None
     p_body = None
     if hg is not None:
@@ -686,125 +792,143 @@ def plan_presentation(tool: ToolModel, T_world_tool_desk: Array, grasps: list[Gr
             lifts[gi] = (T_l, sol.q) if sol.ok else None
         return lifts[gi]
 
-    fails, refused, way_refused = 0, 0, 0
+    refused, way_refused = 0, 0
+    # The handover location, then the same raised (see ``handover_raise_m``) within reach.
+    locations = [p_h]
+    for dz in cfg.handover_raise_m:
+        p_up = p_h + np.array([0.0, 0.0, dz])
+        if p_world_shoulder is None or float(np.linalg.norm(p_up - p_world_shoulder)) <= max_reach_m:
+            locations.append(p_up)
+    fails_loc = [0] * len(locations)
     way_reasons: list[str] = []
     last, last_way = "", ""
     for dev, level_R in _deviation_levels(R_use, cfg):
-        options = []
-        for k, R in level_R:
-            T_tool = place_tool(tool, R, p_h, table_height_m, cfg, H, c_h)
-            for gi, g in enumerate(grasps):
-                T_tcp = T_tool @ T_tool_tcps[gi]
-                turn = angle_between_rotations(g.T_world_tcp_grasp[:3, :3], T_tcp[:3, :3])
-                options.append((turn, gi, k, T_tool, T_tcp))
-        options.sort(key=lambda o: o[0])
-        # Batches of up to n_ranked IK-feasible candidates, in the order of the rotation
-        # from the grasp; within a batch the one nearest in joint space is checked first.
-        i_opt = 0
-        while i_opt < len(options) and fails < cfg.max_ik_failures:
-            ranked = []
-            while i_opt < len(options) and len(ranked) < cfg.n_ranked and fails < cfg.max_ik_failures:
-                turn, gi, k, T_tool, T_tcp = options[i_opt]
-                i_opt += 1
-                if p_world_base is not None:
-                    r = T_tcp[:2, 3] - p_world_base[:2]
-                    if np.dot(T_tcp[:2, 2], r) < cfg.min_outward * np.linalg.norm(r):
+        for i_loc, p_loc in enumerate(locations):
+            if fails_loc[i_loc] >= cfg.max_ik_failures:
+                continue
+            options = []
+            for k, R in level_R:
+                T_tool = place_tool(tool, R, p_loc, table_height_m, cfg, H, c_h)
+                for gi in distinct:
+                    g = grasps[gi]
+                    T_tcp = T_tool @ T_tool_tcps[gi]
+                    turn = angle_between_rotations(g.T_world_tcp_grasp[:3, :3], T_tcp[:3, :3])
+                    options.append((turn, gi, k, T_tool, T_tcp))
+            options.sort(key=lambda o: o[0])
+            # Batches of up to n_ranked IK-feasible candidates, in the order of the rotation
+            # from the grasp; within a batch the one nearest in joint space is checked first.
+            i_opt = 0
+            while i_opt < len(options) and fails_loc[i_loc] < cfg.max_ik_failures:
+                ranked = []
+                while i_opt < len(options) and len(ranked) < cfg.n_ranked and fails_loc[i_loc] < cfg.max_ik_failures:
+                    turn, gi, k, T_tool, T_tcp = options[i_opt]
+                    i_opt += 1
+                    if p_world_base is not None:
+                        r = T_tcp[:2, 3] - p_world_base[:2]
+                        if np.dot(T_tcp[:2, 2], r) < cfg.min_outward * np.linalg.norm(r):
+                            continue
+                    if admissible is not None and not admissible(T_tool, T_tcp):
+                        refused += 1
                         continue
-                if admissible is not None and not admissible(T_tool, T_tcp):
-                    refused += 1
-                    continue
-                lf = lift(gi)
-                if lf is None:
-                    continue
-                g = grasps[gi]
-                seeds = [q for q in (lf[1], g.q_grasp, q_home) if q is not None]
-                sol = ik.solve(T_tcp, seeds or None)
-                if not sol.ok:
-                    fails += 1
-                    last = (f"residual {sol.pos_err_m * 1000:.1f} mm, {np.degrees(sol.rot_err_rad):.1f} deg at "
-                            f"{T_tcp[:3, 3].round(3).tolist()}")
-                    continue
-                if abs(sol.q[2]) > cfg.elbow_max_rad or abs(np.sin(sol.q[4])) < np.sin(cfg.wrist_singular_rad):
-                    way_refused += 1
-                    last_way = (f"the presentation's configuration is at the elbow's fold or the wrist's singularity "
-                                f"(q3 {np.degrees(sol.q[2]):.0f}, q5 {np.degrees(sol.q[4]):.0f} deg)")
-                    continue
-                if p_world_palm is not None:
-                    pt = palm_target(T_tool, c_h, p_world_palm)
-                    dw = np.linalg.norm(body_points(ik, sol.q, _WRIST) - pt, axis=1).min()
-                    dg = np.linalg.norm(body_points(ik, sol.q, _GRIPPER) - pt, axis=1).min()
-                    if dw < cfg.hand_clear_wrist_m or dg < cfg.hand_clear_gripper_m:
+                    lf = lift(gi)
+                    if lf is None:
+                        continue
+                    g = grasps[gi]
+                    seeds = [q for q in (lf[1], g.q_grasp, q_home) if q is not None]
+                    sol = ik.solve(T_tcp, seeds or None)
+                    if not sol.ok:
+                        fails_loc[i_loc] += 1
+                        last = (f"residual {sol.pos_err_m * 1000:.1f} mm, {np.degrees(sol.rot_err_rad):.1f} deg at "
+                                f"{T_tcp[:3, 3].round(3).tolist()}")
+                        continue
+                    if abs(sol.q[2]) > cfg.elbow_max_rad or abs(np.sin(sol.q[4])) < np.sin(cfg.wrist_singular_rad):
                         way_refused += 1
-                        last_way = (f"the receiver's hand would touch the robot (wrist {dw * 1000:.0f} mm, gripper "
-                                    f"{dg * 1000:.0f} mm from the palm)")
-                        if len(way_reasons) < 6:
-                            way_reasons.append(f"{np.degrees(dev):.0f} deg/cand {k}/grasp {gi}: {last_way}")
+                        last_way = (f"the presentation's configuration is at the elbow's fold or the wrist's singularity "
+                                    f"(q3 {np.degrees(sol.q[2]):.0f}, q5 {np.degrees(sol.q[4]):.0f} deg)")
                         continue
-                    if hg is not None:
-                        gap, near = hand_robot_gap(ik, sol.q, float(grasps[gi].width_m), T_tool, hg, p_world_palm,
-                                                   p_body, cfg)
-                        if gap < cfg.hand_gap_m:
+                    low_w = float(body_points(ik, sol.q, _ABOVE_TABLE)[:, 2].min()) - table_height_m
+                    if low_w < cfg.present_wrist_above_table_m:
+                        way_refused += 1
+                        last_way = (f"the wrist would hang {low_w * 1000:.0f} mm above the table at the presentation "
+                                    f"(at least {cfg.present_wrist_above_table_m * 1000:.0f} mm)")
+                        continue
+                    if p_world_palm is not None:
+                        pt = palm_target(T_tool, c_h, p_world_palm)
+                        dw = np.linalg.norm(body_points(ik, sol.q, _WRIST) - pt, axis=1).min()
+                        dg = np.linalg.norm(body_points(ik, sol.q, _GRIPPER) - pt, axis=1).min()
+                        if dw < cfg.hand_clear_wrist_m or dg < cfg.hand_clear_gripper_m:
                             way_refused += 1
-                            last_way = (f"the receiver's hand would come {gap * 1000:.0f} mm from {near} (least gap "
-                                        f"{cfg.hand_gap_m * 1000:.0f} mm)")
-                            if len(way_reasons) < 6:
+                            last_way = (f"the receiver's hand would touch the robot (wrist {dw * 1000:.0f} mm, gripper "
+                                        f"{dg * 1000:.0f} mm from the palm)")
+                            if len(way_reasons) < _N_REASONS:
                                 way_reasons.append(f"{np.degrees(dev):.0f} deg/cand {k}/grasp {gi}: {last_way}")
                             continue
-                jd = float(np.max(np.abs(sol.q - lf[1])))
-                ranked.append((jd, turn, gi, k, T_tool, T_tcp, sol.q))
-            ranked.sort(key=lambda o: o[0])
-            for jd, turn, gi, k, T_tool, T_tcp, q_sol in ranked:
-                T_l, q_l = lift(gi)
-                T_tcp_tool = np.linalg.inv(T_tool_tcps[gi])
-                turn_first = z_only
-                way = way_to_presentation(T_l, T_tcp, turn_first, cfg)
-                ok, why, q_end = check_way(ik, q_l, way, dq_lim, cfg, T_tcp_tool, H, table_height_m,
-                                           admissible_on_way)
-                if not ok and not z_only and cfg.try_turn_first:
-                    # The combined turn-and-move fails: turn in place above the grasp, then move.
-                    way = way_to_presentation(T_l, T_tcp, True, cfg)
-                    ok2, why2, q_end2 = check_way(ik, q_l, way, dq_lim, cfg, T_tcp_tool, H, table_height_m,
-                                                  admissible_on_way)
-                    if ok2:
-                        ok, q_end, turn_first = True, q_end2, True
-                    else:
-                        why = f"{why}; turning first: {why2}"
-                q_turn = None
-                if not ok and cfg.joint_turn:
-                    # Neither Cartesian way tracks: turn in joint space above the grasp, then move.
-                    okj, whyj, q_endj, q_turn = _joint_turn_way(ik, q_l, T_l, T_tcp, q_sol, dq_lim, cfg, T_tcp_tool, H,
-                                                                table_height_m, admissible_on_way)
-                    if okj:
-                        ok, q_end, turn_first = True, q_endj, True
-                    else:
-                        q_turn = None
-                        why = f"{why}; joint-space turn: {whyj}"
-                if ok and p_world_base is not None:
-                    ok, why_r, _ = check_way(ik, q_end, retract_way(T_tcp, p_world_base, cfg), dq_lim, cfg,
-                                             table_height_m=table_height_m)
+                        if hg is not None:
+                            gap, near = hand_robot_gap(ik, sol.q, float(grasps[gi].width_m), T_tool, hg, p_world_palm,
+                                                       p_body, cfg)
+                            if gap < cfg.hand_gap_m:
+                                way_refused += 1
+                                last_way = (f"the receiver's hand would come {gap * 1000:.0f} mm from {near} (least gap "
+                                            f"{cfg.hand_gap_m * 1000:.0f} mm)")
+                                if len(way_reasons) < _N_REASONS:
+                                    way_reasons.append(f"{np.degrees(dev):.0f} deg/cand {k}/grasp {gi}: {last_way}")
+                                continue
+                    jd = float(np.max(np.abs(sol.q - lf[1])))
+                    ranked.append((jd, turn, gi, k, T_tool, T_tcp, sol.q))
+                ranked.sort(key=lambda o: o[0])
+                for jd, turn, gi, k, T_tool, T_tcp, q_sol in ranked:
+                    T_l, q_l = lift(gi)
+                    T_tcp_tool = np.linalg.inv(T_tool_tcps[gi])
+                    turn_first = z_only
+                    way = way_to_presentation(T_l, T_tcp, turn_first, cfg)
+                    ok, why, q_end = check_way(ik, q_l, way, dq_lim, cfg, T_tcp_tool, H, table_height_m,
+                                               admissible_on_way)
+                    if not ok and not z_only and cfg.try_turn_first:
+                        # The combined turn-and-move fails: turn in place above the grasp, then move.
+                        way = way_to_presentation(T_l, T_tcp, True, cfg)
+                        ok2, why2, q_end2 = check_way(ik, q_l, way, dq_lim, cfg, T_tcp_tool, H, table_height_m,
+                                                      admissible_on_way)
+                        if ok2:
+                            ok, q_end, turn_first = True, q_end2, True
+                        else:
+                            why = f"{why}; turning first: {why2}"
+                    q_turn = None
+                    if not ok and cfg.joint_turn:
+                        # Neither Cartesian way tracks: turn in joint space above the grasp, then move.
+                        okj, whyj, q_endj, q_turn = _joint_turn_way(ik, q_l, T_l, T_tcp, q_sol, dq_lim, cfg, T_tcp_tool, H,
+                                                                    table_height_m, admissible_on_way)
+                        if okj:
+                            ok, q_end, turn_first = True, q_endj, True
+                        else:
+                            q_turn = None
+                            why = f"{why}; joint-space turn: {whyj}"
+                    if ok and p_world_base is not None:
+                        ok, why_r, _ = check_way(ik, q_end, retract_way(T_tcp, p_world_base, cfg), dq_lim, cfg,
+                                                 table_height_m=table_height_m)
+                        if not ok:
+                            why = f"the retreat after the release fails: {why_r}"
                     if not ok:
-                        why = f"the retreat after the release fails: {why_r}"
-                if not ok:
-                    way_refused += 1
-                    last_way = why
-                    if len(way_reasons) < 6:
-                        way_reasons.append(f"{np.degrees(dev):.0f} deg/cand {k}/grasp {gi}: {why}")
-                    continue
-                info = {"deviation_deg": float(np.degrees(dev)), "candidate": int(k), "grasp_index": int(gi),
-                        "ik_failures": fails, "refused": refused, "refused_on_way": way_refused,
-                        "turn_from_grasp_deg": float(np.degrees(turn)), "joint_distance_rad": jd,
-                        "q_lift": q_l, "refused_on_way_reasons": way_reasons}
-                if q_turn is not None:
-                    info["q_turn"] = np.asarray(q_turn, float)
-                # The configuration the tracker arrives in (continuous from the lift) is the
-                # one the episode will hold; report it rather than the planning seed's branch.
-                out_cons = dict(cons, z_rotation_only=True) if turn_first else cons
-                info["turn_first"] = bool(turn_first)
-                return gi, PresentationPlan(True, "", T_world_tool_present=T_tool, T_world_tcp_present=T_tcp,
-                                            p_world_handover=p_h, q_present=q_end, strategy=strategy, level=level,
-                                            constraints=out_cons, info=info)
-        if fails >= cfg.max_ik_failures:
+                        way_refused += 1
+                        last_way = why
+                        if len(way_reasons) < _N_REASONS:
+                            way_reasons.append(f"{np.degrees(dev):.0f} deg/cand {k}/grasp {gi}: {why}")
+                        continue
+                    info = {"deviation_deg": float(np.degrees(dev)), "candidate": int(k), "grasp_index": int(gi),
+                            "ik_failures": int(sum(fails_loc)), "handover_raised_m": float(p_loc[2] - p_h[2]), "refused": refused, "refused_on_way": way_refused,
+                            "turn_from_grasp_deg": float(np.degrees(turn)), "joint_distance_rad": jd,
+                            "q_lift": q_l, "refused_on_way_reasons": way_reasons}
+                    if q_turn is not None:
+                        info["q_turn"] = np.asarray(q_turn, float)
+                    # The configuration the tracker arrives in (continuous from the lift) is the
+                    # one the episode will hold; report it rather than the planning seed's branch.
+                    out_cons = dict(cons, z_rotation_only=True) if turn_first else cons
+                    info["turn_first"] = bool(turn_first)
+                    return gi, PresentationPlan(True, "", T_world_tool_present=T_tool, T_world_tcp_present=T_tcp,
+                                                p_world_handover=p_loc, q_present=q_end, strategy=strategy, level=level,
+                                                constraints=out_cons, info=info)
+        if all(f >= cfg.max_ik_failures for f in fails_loc):
             break
+    fails = int(sum(fails_loc))
     if refused and not fails and not way_refused:
         why = (f"every orientation within {np.degrees(cfg.max_deviation_rad):.0f} deg of the use orientations breaks "
                f"the strategy's rule ({refused} refused)")

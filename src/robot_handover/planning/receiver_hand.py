@@ -22,6 +22,7 @@ the robot's fingers; the hand then overhangs the butt, as people do).
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -124,19 +125,25 @@ def hand_chain_local(curl: float) -> tuple[Array, dict[str, Array]]:
     return kp, frames
 
 
-def hand_spheres_local(curl: float, per_segment: int = 3, palm_grid: tuple[int, int] = (5, 4)) -> tuple[Array, Array]:
+@functools.lru_cache(maxsize=64)
+def hand_spheres_local(curl: float, spacing_m: float = FINGER_RADIUS,
+                       palm_grid: tuple[int, int] = (7, 6)) -> tuple[Array, Array]:
     """The hand's volume as spheres in the palm frame: centres (N, 3) [m] and radii (N,) [m].
 
     Each finger segment (a capsule of ``FINGER_RADIUS`` along its x, as in the cell's
-    scene) is covered by ``per_segment`` spheres from its proximal joint to its tip; the
-    palm box by a grid of spheres of its half thickness on its mid plane, inset by that
-    radius (the box's corners are under-covered by at most 0.41 half thicknesses, 5 mm).
+    scene) is covered by spheres of that radius from its proximal joint to its tip at most
+    ``spacing_m`` apart (between two spheres the capsule's surface is under-covered by at
+    most r (1 - cos(asin(spacing / 2r))), 1.1 mm at the default); the palm box by a grid
+    of spheres of its half thickness on its mid plane, inset by that radius (its edges are
+    under-covered by < 2 mm between spheres, its corners by 0.41 half thicknesses, 5 mm).
+    Cached per argument: the arrays returned are shared and must not be modified.
     """
     _, frames = hand_chain_local(float(curl))
     lengths = segment_lengths()
     C, r = [], []
     for name, T in frames.items():
-        for s in np.linspace(0.0, 1.0, per_segment):
+        n = int(np.ceil(lengths[name] / spacing_m)) + 1
+        for s in np.linspace(0.0, 1.0, n):
             C.append(T[:3, 3] + s * lengths[name] * T[:3, 0])
             r.append(FINGER_RADIUS)
     hx, hy, hz = PALM_HALF_EXTENTS
@@ -144,7 +151,10 @@ def hand_spheres_local(curl: float, per_segment: int = 3, palm_grid: tuple[int, 
         for y in np.linspace(-hy + hz, hy - hz, palm_grid[1]):
             C.append(np.array([x, y, 0.0]))
             r.append(hz)
-    return np.asarray(C, float), np.asarray(r, float)
+    C_a, r_a = np.asarray(C, float), np.asarray(r, float)
+    C_a.setflags(write=False)
+    r_a.setflags(write=False)
+    return C_a, r_a
 
 
 @dataclass(frozen=True)
