@@ -45,7 +45,7 @@ def _extent(tool, T, frame, part):
 def test_metal_spoon_bowl_is_grasped_along_the_axis(ik):
     tool = get_tool("metal_spoon")
     T = _pose(tool)
-    cfg = replace(TaskGraspConfig(), along_axis=True)
+    cfg = replace(TaskGraspConfig(), along_axis=True, along_linkage_depth_m=0.012)  # geometry of the grasp itself
     u = skill_for("stir", tool)
     grasps, why = plan_task_grasps(tool, T, u.contact_center_tool, TABLE, ik, OPENING, cfg)
     assert grasps, why
@@ -74,7 +74,8 @@ def test_metal_spoon_bowl_is_grasped_along_the_axis(ik):
         under = Pn[(sn >= a - cfg.along_finger_depth_m) & (sn <= a - 0.0005), 2] - TABLE
         # the neck under the finger (2.55-2.85 mm high, the fingers' lower edge above it)
         assert 0.0024 < under.max() < 0.0029
-        assert under.size and edge >= under.max() + cfg.along_pass_clearance_m - 1e-9
+        # (to 0.1 mm: the planner's surface samples are another draw than this test's)
+        assert under.size and edge >= under.max() + cfg.along_pass_clearance_m - 1e-4
         # the TCP sits the pads' depth above that edge
         assert g.T_world_tcp_grasp[2, 3] - TABLE == pytest.approx(edge + cfg.pad_depth_m(b - a), abs=1e-9)
         assert g.info["contact_height_m"] >= cfg.along_min_contact_height_m
@@ -86,12 +87,17 @@ def test_metal_spoon_bowl_is_grasped_along_the_axis(ik):
         np.testing.assert_allclose(T @ g.T_tool_tcp, g.T_world_tcp_grasp, atol=1e-9)
 
 
-def test_along_axis_is_only_a_fallback_and_off_by_default(ik):
+def test_along_axis_is_only_a_fallback_and_keeps_the_linkage_off_the_receiver(ik):
     spoon = get_tool("metal_spoon")
     T = _pose(spoon)
     u = skill_for("push", spoon)
     grasps, why = plan_task_grasps(spoon, T, u.contact_center_tool, TABLE, ik, OPENING)
-    assert not grasps and "too flat" in why and "closing along" not in why
+    # across: too flat; along the bowl: the follower links 32 mm behind the neck-side pad
+    # would reach the receiver's hand on the handle (the cell's palm touched one).
+    assert not grasps and "too flat" in why and "finger linkage" in why and "receiver's hand" in why
+    short = replace(TaskGraspConfig(), along_linkage_depth_m=0.012)
+    grasps, why = plan_task_grasps(spoon, T, u.contact_center_tool, TABLE, ik, OPENING, short)
+    assert grasps and all(g.info["closing"] == "along" for g in grasps), why
     # a tool with a grasp across the axis keeps it
     sd = get_tool("stubby_screwdriver")
     T = _pose(sd)

@@ -126,12 +126,14 @@ class TaskGraspConfig:
     squeeze: the diameter-function descent (:mod:`robot_handover.planning.squeeze`).
     along_axis: offer the along-axis fallback (closing along the primary axis over a
         block of the tool, see :func:`plan_along_axis_grasps`) when no grasp across the
-        axis holds. Off by default: in the cell the metal spoon so grasped holds its pitch
-        (about 1 deg against the handle's moment) but creeps down the pads and rolls about
-        the line of the two contacts (-8 to -13 deg by the end of the lift) until it drops,
-        18/18 episodes (the cell's pads have no torsional friction, condim 3, and the
-        bowl's bevelled ends are an 11 deg wedge that the grip pushes down): a plan that is
-        known to drop is not offered.
+        axis holds. Measured in the cell on the metal spoon's bowl (stir, seed 0): with the
+        pads at condim 3 (no torsional friction) and the bowl's ends an 11 deg wedge, the
+        spoon rolled about the line of the two contacts and crept down the pads until it
+        dropped (18/18 episodes); with the pads' torsional friction (condim 4) and the
+        pressed bowl widest at its rim it holds through the lift and the transport
+        (rotation in the pads <= 5 deg, 8 mm slide along them). The receiver's palm then
+        touched a follower link behind the neck-side pad, which the linkage check
+        (``along_linkage_depth_m``) now refuses for this spoon and this receiver model.
     along_min_contact_height_m: least height of each end face of the block that the pads
         touch when closing along the axis [m] (3 mm): squeezed along its length, the block
         cannot pitch without pushing the pads apart (its extent along the closing
@@ -144,6 +146,12 @@ class TaskGraspConfig:
         link; from the fingers' collision geometry closed on 11 mm).
     along_pad_half_width_m: half the pads' extent across the closing direction [m] (the
         pad box's 11 mm): the contact at each end must lie within it.
+    along_linkage_depth_m: the whole finger linkage's extent behind the pad face along the
+        closing direction [m]: the 2F-85 follower links reach 30-32 mm beyond the pads'
+        inner faces at every opening (this model's collision geometry, open to closed), from
+        about the TCP's height upward. Closing along the axis puts that linkage over the
+        tool toward the handle, where the receiver's hand is; the pads alone (12 mm) missed
+        it and the receiver's palm touched a follower link in the cell.
     """
 
     pregrasp_height_m: float = 0.10
@@ -173,11 +181,12 @@ class TaskGraspConfig:
     pad_thickness_m: float = 0.008
     body_half_width_m: float = 0.0424
     squeeze: SqueezeConfig = SqueezeConfig()
-    along_axis: bool = False
+    along_axis: bool = True
     along_min_contact_height_m: float = 0.003
     along_pass_clearance_m: float = 0.0003
     along_finger_depth_m: float = 0.012
     along_pad_half_width_m: float = 0.011
+    along_linkage_depth_m: float = 0.032
     pad_depth_table: tuple[tuple[float, float], ...] = ((0.0111, 0.0096), (0.0158, 0.0095), (0.0252, 0.0091),
                                                         (0.0345, 0.0083), (0.0436, 0.0071), (0.0525, 0.0056),
                                                         (0.0611, 0.0037))
@@ -579,9 +588,10 @@ def _check_along(tool: ToolModel, frame: AdjustedFrame, block: tuple[float, floa
             return GraspCheck(s, False, f"the fingers on [{(a - f) * 1000:+.0f}, {(b + f) * 1000:+.0f}] mm would touch "
                                         f"the handle [{h0 * 1000:+.0f}, {h1 * 1000:+.0f}] mm", L)
         front = cfg.receiver_front_m(frame.handle_interval_m)
-        if a - f < front + cfg.receiver_gap_m:
-            return GraspCheck(s, False, f"the finger behind {a * 1000:+.0f} mm (to {(a - f) * 1000:+.0f} mm) would meet "
-                                        f"the receiver's hand on the handle (its edge at {front * 1000:+.0f} mm, gap "
+        fl = cfg.along_linkage_depth_m
+        if a - fl < front + cfg.receiver_gap_m:
+            return GraspCheck(s, False, f"the finger linkage behind {a * 1000:+.0f} mm (to {(a - fl) * 1000:+.0f} mm) would "
+                                        f"meet the receiver's hand on the handle (its edge at {front * 1000:+.0f} mm, gap "
                                         f"{cfg.receiver_gap_m * 1000:.0f} mm)", L)
     # The pads' lower edge: above the table, and above the material under the closed fingers
     # outside the block (they pass over it).
