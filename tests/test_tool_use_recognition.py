@@ -7,7 +7,7 @@ from robot_handover.geometry.transforms import R_from_axis_angle, make_T
 from robot_handover.planning.tool_use.augmentation import segment_tool
 from robot_handover.planning.tool_use.hand_feature import HAND_SKILLS, hand_feature
 from robot_handover.planning.tool_use.selection import ToolNeed, assess_candidate
-from robot_handover.planning.tool_use.opd import OPDConfig, correlation
+from robot_handover.planning.tool_use.opd import OPDConfig, compute_opd, correlation, match_score, rasterise, skeleton_points
 from robot_handover.sim.tool_use.clouds import sample_cloud
 from robot_handover.sim.tool_use.tools import SHAPE_FOR_SKILL, e_fork, l_hook, paddle, plate, stick, t_pusher, u_pusher
 
@@ -86,3 +86,38 @@ def test_short_tool_stick_found_from_its_handle(tool):
         assert seg.axis_world[:2] @ [np.cos(yaw), np.sin(yaw)] > np.cos(np.deg2rad(12.0)), seed
         assert seg.length_m == pytest.approx(tool.shaft_length_m, abs=0.035), seed
         assert seg.has_head
+
+
+def _descriptor(tool, seed=0):
+    rng = np.random.default_rng(seed)
+    T = make_T(R_from_axis_angle([0, 0, 1], rng.uniform(-0.5, 0.5)), [0.35, 0.45, 0.0])
+    seg = segment_tool(sample_cloud(tool, T, rng))
+    mask, origin = rasterise(seg.uv_body, CFG.cell_m)
+    return compute_opd(skeleton_points(mask, origin, CFG.cell_m), CFG)
+
+
+def test_head_topology_from_the_tool_geometry():
+    # Per half span s (the 98th percentile of |v|, at least min_half_span_m = 0.07 m).
+    u = _descriptor(u_pusher("U", 0.35))  # prongs 0.08 m ahead of the bar, s = 0.07 m
+    assert u.cage == pytest.approx(0.08 / 0.07, abs=0.25)
+    fork = _descriptor(e_fork("E", 0.35))  # the middle prong reaches the distal end
+    assert fork.cage < 0.3
+    hook = _descriptor(l_hook("L", 0.40))  # 0.16 m hook on one side, s about the hook length
+    assert hook.hook == pytest.approx(1.0, abs=0.15) and hook.other_side < 0.1
+    t = _descriptor(t_pusher("T", 0.40))  # 0.08 m either side, s = 0.08 m
+    assert t.hook < 0.6 and t.other_side > 0.6
+    # The hand's own feature has the same topology as its shape class.
+    assert hand_feature("push_forward").opd.cage > 1.0 and hand_feature("pull_back").opd.hook > 1.0
+    assert hand_feature("pull_back").opd.other_side < 0.1
+
+
+def test_topology_decides_where_the_grid_alone_is_close():
+    # The fork's grid is close to the open hand's, but its middle prong fills the cage.
+    ms = match_score(hand_feature("push_forward").opd, _descriptor(e_fork("E", 0.35)), CFG)
+    assert ms.penalty > 0.3 and ms.d < ms.d_grid and not ms.match
+    # A T's bar fills the side the inverted L leaves free.
+    ms = match_score(hand_feature("pull_back").opd, _descriptor(t_pusher("T", 0.40)), CFG)
+    assert ms.penalty > 0.3 and not ms.match
+    # A matching U-pusher loses nothing.
+    ms = match_score(hand_feature("push_forward").opd, _descriptor(u_pusher("U", 0.35)), CFG)
+    assert ms.penalty == 0.0 and ms.d == ms.d_grid and ms.match
