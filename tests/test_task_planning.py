@@ -393,3 +393,29 @@ def test_retreat_next_to_the_wrist_singularity_is_refused(kin):
         assert ok is expect, why
         if not expect:
             assert "singularity" in why
+
+
+
+def test_low_handover_is_raised_before_the_orientation_deviates(kin):
+    """A handover location 10 cm over the table: the use orientation there hangs the wrist
+    too low (``present_wrist_above_table_m``), so the planner raises the location (same
+    horizontal place: 001 §V-B's distance to the palm kept) before deviating from the use
+    orientation; without the raise the same request needs a deviation or fails."""
+    import dataclasses
+
+    from robot_handover.planning.presentation import _ABOVE_TABLE, PresentationConfig, body_points
+
+    tool = get_tool("stubby_screwdriver")
+    ctx = _ctx(kin, tool, "push", handover=(0.38, 0.54, 0.85))
+    strat = make_strategy("task")
+    g, p = strat.plan(ctx)
+    assert g.feasible and p.feasible, p.reason
+    assert p.info["deviation_deg"] == pytest.approx(0.0)
+    raise_m = p.info["handover_raised_m"]
+    assert min(abs(raise_m - dz) for dz in PresentationConfig().handover_raise_m) < 1e-9
+    np.testing.assert_allclose(p.p_world_handover, [0.38, 0.54, 0.85 + raise_m], atol=1e-9)
+    low = float(body_points(ctx.ik, p.q_present, _ABOVE_TABLE)[:, 2].min()) - TABLE
+    assert low >= PresentationConfig().present_wrist_above_table_m
+    no_raise = dataclasses.replace(strat, presentation=dataclasses.replace(strat.presentation, handover_raise_m=()))
+    _, p2 = no_raise.plan(ctx)
+    assert not p2.feasible or p2.info["deviation_deg"] > 0.0

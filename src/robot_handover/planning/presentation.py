@@ -165,7 +165,15 @@ class PresentationConfig:
         last ``hand_approach_m`` [m] of its straight reach from the palm's rest
         (``hand_approach_samples`` samples) and at the handle while the fingers close
         (``hand_curl_samples`` curls up to ``CURL_CLOSED``). The gap is a lower bound; 8 mm
-        covers the tool's settling in the pads (a few mm).
+        covers the tool's settling in the pads (a few mm). The same gap is kept over the
+        last ``hand_way_samples`` samples of the way there (the receiver reaches for the
+        moving handle and may hold it before the arm stops: a Workshop hammer's receiver
+        touched a coupler link during the transport) and on the retreat after the release
+        with the gripper open (``gripper_open_width_m``, the 2F-85's 85 mm) and the hand
+        closed on the handle, where the robot let go and after the receiver's first
+        withdrawal, ``hand_clear_lift_m`` up and ``hand_clear_pull_m`` toward the body (the
+        receiver model's ``ReachGraspPullConfig.lift_m`` / ``pull_m``; a test checks they
+        agree): a retreat toward the base once drew the open pads into the fingers.
     """
 
     deviation_step_rad: float = float(np.deg2rad(15.0))
@@ -205,6 +213,10 @@ class PresentationConfig:
     max_sample_jump_rad: float = 0.25
     max_substeps: int = 8
     hand_gap_m: float = 0.008
+    hand_way_samples: int = 2
+    gripper_open_width_m: float = 0.085
+    hand_clear_lift_m: float = 0.02
+    hand_clear_pull_m: float = 0.03
     hand_approach_m: float = 0.04
     hand_approach_samples: int = 3
     hand_curl_samples: int = 3
@@ -332,10 +344,13 @@ def check_joint_turn(ik: DampedLeastSquaresIK, q_from: Array, q_to: Array, cfg: 
 def check_way(ik: DampedLeastSquaresIK, q_lift: Array, way: list[tuple[Array, float, str]], dq_max: Array,
               cfg: PresentationConfig, T_tcp_tool: Array | None = None, hull_tool: Array | None = None,
               table_height_m: float | None = None,
-              admissible_tool: Callable[[Array], bool] | None = None) -> tuple[bool, str, Array]:
+              admissible_tool: Callable[[Array], bool] | None = None,
+              sample_check: Callable[[int, int, Array, Array, str], str] | None = None) -> tuple[bool, str, Array]:
     """Follow ``way`` from ``q_lift`` with the control-rate IK step (as the episode's
     tracker does) and check it (see the module docstring); ``admissible_tool`` is tested on
-    the "move" leg (after the re-orientation). Returns (ok, reason, q_end)."""
+    the "move" leg (after the re-orientation); ``sample_check(k, n, T_world_tcp, q, leg)``,
+    when given, is called at each sample ``k`` of ``n`` that passed the other checks and
+    returns a reason to refuse the way, or "". Returns (ok, reason, q_end)."""
     q = np.asarray(q_lift, float).copy()
     s5 = np.sin(cfg.wrist_singular_rad)
     geo = T_tcp_tool is not None and hull_tool is not None and table_height_m is not None
@@ -400,13 +415,18 @@ def check_way(ik: DampedLeastSquaresIK, q_lift: Array, way: list[tuple[Array, fl
             T_tool = T @ T_tcp_tool
             if tool_meets_arm(ik, q, hull_tool @ T_tool[:3, :3].T + T_tool[:3, 3], cfg.arm_radius_m):
                 return False, f"the tool would meet the arm's links on the way (sample {k + 1}/{len(way)})", q
+        if sample_check is not None:
+            why = sample_check(k, len(way), T, q, leg)
+            if why:
+                return False, why, q
     return True, "", q
 
 
 
 def _joint_turn_way(ik: DampedLeastSquaresIK, q_lift: Array, T_world_tcp_lift: Array, T_world_tcp_present: Array,
                     q_present: Array, dq_max: Array, cfg: PresentationConfig, T_tcp_tool: Array, hull_tool: Array,
-                    table_height_m: float, admissible_tool: Callable[[Array], bool] | None):
+                    table_height_m: float, admissible_tool: Callable[[Array], bool] | None,
+                    sample_check: Callable[[int, int, Array, Array, str], str] | None = None):
     """The joint-space turn above the grasp and the translation after it (see
     ``PresentationConfig.joint_turn``). Returns (ok, reason, q at the presentation, q_turn)."""
     why = "no inverse-kinematics solution for the delivery orientation above the grasp"
@@ -424,7 +444,8 @@ def _joint_turn_way(ik: DampedLeastSquaresIK, q_lift: Array, T_world_tcp_lift: A
         ok, why = check_joint_turn(ik, q_lift, sol.q, cfg, T_tcp_tool, hull_tool, table_height_m)
         if not ok:
             continue
-        ok, why, q_end = check_way(ik, sol.q, move, dq_max, cfg, T_tcp_tool, hull_tool, table_height_m, admissible_tool)
+        ok, why, q_end = check_way(ik, sol.q, move, dq_max, cfg, T_tcp_tool, hull_tool, table_height_m, admissible_tool,
+                                   sample_check)
         if ok:
             return True, "", q_end, sol.q
     return False, why, q_lift, None
@@ -703,6 +724,47 @@ def hand_robot_gap(ik: DampedLeastSquaresIK, q: Array, width_m: float, T_world_t
     return spheres_to_robot(ik, q, width_m, P, r, cfg.hand_gap_m)
 
 
+def _hand_on_way(ik: DampedLeastSquaresIK, width_m: float, T_tcp_tool: Array, handle: HandleGeometry,
+                 p_world_palm_from: Array, p_world_body: Array, cfg: "PresentationConfig",
+                 k: int, n: int, T_world_tcp: Array, q: Array, leg: str) -> str:
+    """``check_way`` sample check of the way there: over the last ``hand_way_samples`` samples
+    of the move toward the receiver (who reaches for the handle as it comes and may close on
+    it before the arm stops), the hand on the handle where it is then keeps ``hand_gap_m``
+    from the robot. Returns the reason to refuse, or ""."""
+    if leg != "move" or k < n - cfg.hand_way_samples:
+        return ""
+    gap, near = hand_robot_gap(ik, q, width_m, T_world_tcp @ T_tcp_tool, handle, p_world_palm_from, p_world_body, cfg)
+    if gap < cfg.hand_gap_m:
+        return (f"the receiver's hand would come {gap * 1000:.0f} mm from {near} on the way (sample {k + 1}/{n}; "
+                f"least gap {cfg.hand_gap_m * 1000:.0f} mm)")
+    return ""
+
+
+def _hand_on_retract(ik: DampedLeastSquaresIK, T_world_tool_present: Array, handle: HandleGeometry,
+                     p_world_body: Array, cfg: "PresentationConfig",
+                     k: int, n: int, T_world_tcp: Array, q: Array, leg: str) -> str:
+    """``check_way`` sample check of the retreat after the release: the open gripper
+    (``gripper_open_width_m``) keeps ``hand_gap_m`` from the closed hand on the handle, both
+    where the robot let go and after the receiver's own first withdrawal (up
+    ``hand_clear_lift_m`` and ``hand_clear_pull_m`` toward the body; the two move together,
+    so the hand is checked at both ends at every sample). Returns the reason, or ""."""
+    R_p = palm_orientation(T_world_tool_present, handle, p_world_body)
+    p_t = palm_grasp_target(T_world_tool_present, handle, R_p)
+    C, r = hand_spheres_local(CURL_CLOSED)
+    to_body = np.asarray(p_world_body, float) - p_t
+    to_body[2] = 0.0
+    nb = float(np.linalg.norm(to_body))
+    to_body = np.zeros(3) if nb < 1e-9 else to_body / nb
+    P0 = C @ R_p.T + p_t
+    P1 = P0 + np.array([0.0, 0.0, cfg.hand_clear_lift_m]) + cfg.hand_clear_pull_m * to_body
+    gap, near = spheres_to_robot(ik, q, cfg.gripper_open_width_m, np.concatenate([P0, P1]), np.concatenate([r, r]),
+                                 cfg.hand_gap_m)
+    if gap < cfg.hand_gap_m:
+        return (f"the open gripper would come {gap * 1000:.0f} mm from the receiver's hand on the retreat (sample "
+                f"{k + 1}/{n}; least gap {cfg.hand_gap_m * 1000:.0f} mm)")
+    return ""
+
+
 def palm_target(T_world_tool: Array, c_tool_handle: Array, p_world_palm: Array, offset_m: float = 0.03) -> Array:
     """Where the receiver's palm will be on the presented handle (3,) [m]: the handle
     centre moved ``offset_m`` toward the palm across the handle (the palm closes on its
@@ -881,13 +943,17 @@ def plan_presentation(tool: ToolModel, T_world_tool_desk: Array, grasps: list[Gr
                     T_tcp_tool = np.linalg.inv(T_tool_tcps[gi])
                     turn_first = z_only
                     way = way_to_presentation(T_l, T_tcp, turn_first, cfg)
+                    on_sample = None
+                    if hg is not None:
+                        on_sample = functools.partial(_hand_on_way, ik, float(grasps[gi].width_m), T_tcp_tool, hg,
+                                                      p_world_palm, p_body, cfg)
                     ok, why, q_end = check_way(ik, q_l, way, dq_lim, cfg, T_tcp_tool, H, table_height_m,
-                                               admissible_on_way)
+                                               admissible_on_way, on_sample)
                     if not ok and not z_only and cfg.try_turn_first:
                         # The combined turn-and-move fails: turn in place above the grasp, then move.
                         way = way_to_presentation(T_l, T_tcp, True, cfg)
                         ok2, why2, q_end2 = check_way(ik, q_l, way, dq_lim, cfg, T_tcp_tool, H, table_height_m,
-                                                      admissible_on_way)
+                                                      admissible_on_way, on_sample)
                         if ok2:
                             ok, q_end, turn_first = True, q_end2, True
                         else:
@@ -896,15 +962,18 @@ def plan_presentation(tool: ToolModel, T_world_tool_desk: Array, grasps: list[Gr
                     if not ok and cfg.joint_turn:
                         # Neither Cartesian way tracks: turn in joint space above the grasp, then move.
                         okj, whyj, q_endj, q_turn = _joint_turn_way(ik, q_l, T_l, T_tcp, q_sol, dq_lim, cfg, T_tcp_tool, H,
-                                                                    table_height_m, admissible_on_way)
+                                                                    table_height_m, admissible_on_way, on_sample)
                         if okj:
                             ok, q_end, turn_first = True, q_endj, True
                         else:
                             q_turn = None
                             why = f"{why}; joint-space turn: {whyj}"
                     if ok and p_world_base is not None:
+                        on_retract = None
+                        if hg is not None:
+                            on_retract = functools.partial(_hand_on_retract, ik, T_tool, hg, p_body, cfg)
                         ok, why_r, _ = check_way(ik, q_end, retract_way(T_tcp, p_world_base, cfg), dq_lim, cfg,
-                                                 table_height_m=table_height_m)
+                                                 table_height_m=table_height_m, sample_check=on_retract)
                         if not ok:
                             why = f"the retreat after the release fails: {why_r}"
                     if not ok:

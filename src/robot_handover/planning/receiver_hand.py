@@ -126,16 +126,15 @@ def hand_chain_local(curl: float) -> tuple[Array, dict[str, Array]]:
 
 
 @functools.lru_cache(maxsize=64)
-def hand_spheres_local(curl: float, spacing_m: float = FINGER_RADIUS,
-                       palm_grid: tuple[int, int] = (7, 6)) -> tuple[Array, Array]:
+def hand_spheres_local(curl: float, spacing_m: float = FINGER_RADIUS) -> tuple[Array, Array]:
     """The hand's volume as spheres in the palm frame: centres (N, 3) [m] and radii (N,) [m].
 
     Each finger segment (a capsule of ``FINGER_RADIUS`` along its x, as in the cell's
     scene) is covered by spheres of that radius from its proximal joint to its tip at most
     ``spacing_m`` apart (between two spheres the capsule's surface is under-covered by at
-    most r (1 - cos(asin(spacing / 2r))), 1.1 mm at the default); the palm box by a grid
-    of spheres of its half thickness on its mid plane, inset by that radius (its edges are
-    under-covered by < 2 mm between spheres, its corners by 0.41 half thicknesses, 5 mm).
+    most r (1 - cos(asin(spacing / 2r))), 1.1 mm at the default); the palm box by two
+    layers of spheres of a quarter of its thickness in radius, at most ``spacing_m`` apart,
+    inset by that radius (its edges are under-covered by at most 0.41 radii, 2.7 mm).
     Cached per argument: the arrays returned are shared and must not be modified.
     """
     _, frames = hand_chain_local(float(curl))
@@ -147,10 +146,14 @@ def hand_spheres_local(curl: float, spacing_m: float = FINGER_RADIUS,
             C.append(T[:3, 3] + s * lengths[name] * T[:3, 0])
             r.append(FINGER_RADIUS)
     hx, hy, hz = PALM_HALF_EXTENTS
-    for x in np.linspace(-hx + hz, hx - hz, palm_grid[0]):
-        for y in np.linspace(-hy + hz, hy - hz, palm_grid[1]):
-            C.append(np.array([x, y, 0.0]))
-            r.append(hz)
+    rp = 0.5 * hz
+    nx = int(np.ceil((2 * (hx - rp)) / spacing_m)) + 1
+    ny = int(np.ceil((2 * (hy - rp)) / spacing_m)) + 1
+    for z in (-rp, rp):
+        for x in np.linspace(-hx + rp, hx - rp, nx):
+            for y in np.linspace(-hy + rp, hy - rp, ny):
+                C.append(np.array([x, y, z]))
+                r.append(rp)
     C_a, r_a = np.asarray(C, float), np.asarray(r, float)
     C_a.setflags(write=False)
     r_a.setflags(write=False)
