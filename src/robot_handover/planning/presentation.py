@@ -41,7 +41,7 @@ raised when needed so that the tool's lowest point clears the table.
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Callable
 
 import numpy as np
@@ -146,6 +146,10 @@ class PresentationConfig:
         above to a presentation with the wrist hanging lower passes it by the table: the
         presentations the checks of the way accept keep it >= 120 mm over the study's
         tools and tasks).
+    present_wrist_singular_rad: least distance of q5 from 0 and pi at the presentation and
+        over the retreat after the release [rad]: the retreat starts wherever the receiver's
+        take left the arm (the tool pulled 20 mm in the pads), and a wrist 7 deg from its
+        singularity there lagged its target by 50 mm (a Workshop hammer's safe episode).
     distinct_grasp_m / distinct_grasp_rad: grasps whose tool-in-gripper transforms differ
         by less than these [m] / [rad] from an earlier one are not tried again (the grasp
         search may return neighbours 1 mm apart).
@@ -208,6 +212,7 @@ class PresentationConfig:
     joint_speed_rad_s: float = 1.4
     handover_raise_m: tuple[float, ...] = (0.08, 0.16)
     present_wrist_above_table_m: float = 0.10
+    present_wrist_singular_rad: float = float(np.deg2rad(10.0))
     distinct_grasp_m: float = 0.003
     distinct_grasp_rad: float = float(np.deg2rad(3.0))
     max_sample_jump_rad: float = 0.25
@@ -855,6 +860,7 @@ def plan_presentation(tool: ToolModel, T_world_tool_desk: Array, grasps: list[Gr
         return lifts[gi]
 
     refused, way_refused = 0, 0
+    cfg_retract = replace(cfg, wrist_singular_rad=cfg.present_wrist_singular_rad)
     # The handover location, then the same raised (see ``handover_raise_m``) within reach.
     locations = [p_h]
     for dz in cfg.handover_raise_m:
@@ -903,7 +909,7 @@ def plan_presentation(tool: ToolModel, T_world_tool_desk: Array, grasps: list[Gr
                         last = (f"residual {sol.pos_err_m * 1000:.1f} mm, {np.degrees(sol.rot_err_rad):.1f} deg at "
                                 f"{T_tcp[:3, 3].round(3).tolist()}")
                         continue
-                    if abs(sol.q[2]) > cfg.elbow_max_rad or abs(np.sin(sol.q[4])) < np.sin(cfg.wrist_singular_rad):
+                    if abs(sol.q[2]) > cfg.elbow_max_rad or abs(np.sin(sol.q[4])) < np.sin(cfg.present_wrist_singular_rad):
                         way_refused += 1
                         last_way = (f"the presentation's configuration is at the elbow's fold or the wrist's singularity "
                                     f"(q3 {np.degrees(sol.q[2]):.0f}, q5 {np.degrees(sol.q[4]):.0f} deg)")
@@ -972,8 +978,12 @@ def plan_presentation(tool: ToolModel, T_world_tool_desk: Array, grasps: list[Gr
                         on_retract = None
                         if hg is not None:
                             on_retract = functools.partial(_hand_on_retract, ik, T_tool, hg, p_body, cfg)
-                        ok, why_r, _ = check_way(ik, q_end, retract_way(T_tcp, p_world_base, cfg), dq_lim, cfg,
-                                                 table_height_m=table_height_m, sample_check=on_retract)
+                        if abs(np.sin(q_end[4])) < np.sin(cfg.present_wrist_singular_rad):
+                            ok, why_r = False, (f"the wrist arrives {np.degrees(abs(np.arcsin(np.sin(q_end[4])))):.0f} deg "
+                                                f"from its singularity")
+                        else:
+                            ok, why_r, _ = check_way(ik, q_end, retract_way(T_tcp, p_world_base, cfg), dq_lim, cfg_retract,
+                                                     table_height_m=table_height_m, sample_check=on_retract)
                         if not ok:
                             why = f"the retreat after the release fails: {why_r}"
                     if not ok:
