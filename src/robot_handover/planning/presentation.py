@@ -35,7 +35,16 @@ point dips below the table on the way.
 The handover position is where the receiver's hand will hold the tool: the handle
 centre goes to the configured handover location or to the point on the base→palm line
 at the safety distance (001 §V-B, :func:`robot_handover.planning.handle_first.handover_point`),
-raised when needed so that the tool's lowest point clears the table.
+raised when needed so that the tool's lowest point clears the table. When no candidate
+of a deviation level works there, the same location raised by ``handover_raise_m`` is
+tried before the next deviation level (the use orientation is worth more than the height;
+001's distance to the palm is horizontal and kept).
+
+**The receiver's hand** (paper 000 is silent; 001 §V-B keeps the robot off the person):
+the hand's volume, placed on the handle by the receiver's own rule
+(:mod:`robot_handover.planning.receiver_hand`, the same functions the cell uses), is kept
+``hand_gap_m`` from the robot's collision geometry at the presentation (approach and
+closing), over the last samples of the way there and on the retreat with the gripper open.
 """
 
 from __future__ import annotations
