@@ -9,9 +9,10 @@ import mujoco
 import numpy as np
 import pytest
 
-from robot_handover.geometry import R_from_axis_angle
+from robot_handover.geometry import R_from_axis_angle, make_T
 from robot_handover.kinematics.ik import DampedLeastSquaresIK
 from robot_handover.planning import receiver_hand as rh
+from robot_handover.planning import presentation
 from robot_handover.planning.handle_inference import tool_with_inferred_parts
 from robot_handover.planning.presentation import (
     _PAD_BODY_OFFSET_M,
@@ -39,6 +40,13 @@ def test_one_source_for_the_hand_geometry():
     assert rx.PALM_HALF_EXTENTS is rh.PALM_HALF_EXTENTS and rx.FINGER_RADIUS == rh.FINGER_RADIUS
     assert sim_cell.HandleGeometry is rh.HandleGeometry
     assert sim_cell.PALM_CLEAR_OF_END_M == rh.PALM_CLEAR_OF_END_M == pytest.approx(0.045)
+    from robot_handover.planning.task_grasp import TaskGraspConfig
+
+    tg = TaskGraspConfig()
+    assert tg.receiver_gripper_gap_m == rh.PALM_CLEAR_OF_GRIPPER_M
+    assert tg.receiver_palm_half_breadth_m == rh.PALM_HALF_EXTENTS[1]
+    assert tg.receiver_reach_along_handle_m == pytest.approx(rh.hand_reach_along_handle_m(), abs=1e-4)
+    assert presentation._HAND_CLEAR_ROOTS is rh.ROBOT_HAND_CLEAR_ROOTS
 
 
 def test_planner_palm_placement_is_the_cells(cell):
@@ -48,7 +56,8 @@ def test_planner_palm_placement_is_the_cells(cell):
     h = rh.HandleGeometry.of(cell.tool)
     R = rh.palm_orientation(T, h, cell.p_world_receiver_body)
     np.testing.assert_allclose(R, cell._palm_orientation(T), atol=1e-12)
-    np.testing.assert_allclose(rh.palm_grasp_target(T, h, R), cell.truth_palm_grasp_target(), atol=1e-12)
+    np.testing.assert_allclose(rh.palm_grasp_target(T, h, R, cell.truth_gripper_limit_on_handle(T)),
+                               cell.truth_palm_grasp_target(), atol=1e-12)
     # the palm sits against the handle: its centre is one handle radius plus the palm's half
     # thickness (13 mm) and the 2 mm gap from the handle's axis (handle radius 10-20 mm)
     c = T[:3, :3] @ h.center + T[:3, 3]
@@ -152,3 +161,107 @@ def test_planner_withdrawal_and_opening_match_the_cell(cell):
     assert cfg.hand_clear_lift_m == rx.ReachGraspPullConfig().lift_m
     assert cfg.hand_clear_pull_m == rx.ReachGraspPullConfig().pull_m
     assert cfg.gripper_open_width_m == pytest.approx(cell.kinematics().gripper_max_opening_m, abs=0.002)
+
+
+def _spoon_handle():
+    tool = get_tool("metal_spoon")
+    return tool, rh.HandleGeometry.of(tool)
+
+
+def test_palm_moves_onto_the_free_handle_by_the_right_amount():
+    """With the gripper's limit along the handle, the palm centre moves toward the butt so
+    that its reach (42.5 mm) plus the 8 mm gap ends at the limit, never so far that the
+    palm's half breadth (42 mm) leaves the handle (then the default stays)."""
+    tool, h = _spoon_handle()
+    T = make_T(np.eye(3), [0.4, 0.5, 1.0])
+    R = rh.palm_orientation(T, h, np.array([0.4, 0.9, 1.2]))
+    reach = rh.hand_reach_along_handle_m()
+    assert reach == pytest.approx(rh.FINGER_RADIUS + 0.034, abs=5e-4)  # the flat thumb's tip
+    assert rh.PALM_CLEAR_OF_GRIPPER_M == PresentationConfig().hand_gap_m
+    t = (h.vertices - h.center) @ h.axis
+    t0, t1 = float(t.min()), float(t.max())  # the spoon's handle: +-57.5 mm
+    p_def = rh.palm_grasp_target(T, h, R)
+    a_w = T[:3, :3] @ h.axis
+
+    def along(p):
+        return float((p - p_def) @ a_w)
+
+    # far gripper: the default (the handle's middle)
+    assert along(rh.palm_grasp_target(T, h, R, t1 + 0.2)) == pytest.approx(0.0, abs=1e-12)
+    assert rh.palm_centre_along_handle(t0, t1, None) == pytest.approx(0.5 * (t0 + t1), abs=1e-12)
+    # a gripper 5 mm into the hand's default reach: the palm moves back by 5 + 8 mm
+    lim = 0.5 * (t0 + t1) + reach - 0.005
+    assert along(rh.palm_grasp_target(T, h, R, lim)) == pytest.approx(-0.013, abs=1e-9)
+    # the hand's edge then ends exactly the gap short of the limit
+    assert rh.palm_centre_along_handle(t0, t1, lim) + reach + rh.PALM_CLEAR_OF_GRIPPER_M == pytest.approx(lim, abs=1e-12)
+    # as far back as the palm stays on the handle (centre 42 mm from the butt) ...
+    lim_max = t0 + rh.PALM_HALF_EXTENTS[1] + reach + rh.PALM_CLEAR_OF_GRIPPER_M
+    assert rh.palm_centre_along_handle(t0, t1, lim_max) == pytest.approx(t0 + rh.PALM_HALF_EXTENTS[1], abs=1e-12)
+    # ... and no further: a free handle too short keeps the default (the checks refuse)
+    assert along(rh.palm_grasp_target(T, h, R, lim_max - 0.001)) == pytest.approx(0.0, abs=1e-12)
+    # the same radial placement (only the along-axis position moves)
+    d = rh.palm_grasp_target(T, h, R, lim) - p_def
+    np.testing.assert_allclose(d - (d @ a_w) * a_w, 0.0, atol=1e-12)
+
+
+def test_gripper_limit_counts_the_hand_at_the_points_distance():
+    """A robot point on the axis' side of the palm counts where the palm's edge reaches it;
+    a point far from the axis, beyond the hand's reach about it, does not count."""
+    tool, h = _spoon_handle()
+    T = make_T(np.eye(3), [0.4, 0.5, 1.0])
+    R = rh.palm_orientation(T, h, np.array([0.4, 0.9, 1.2]))
+    p = rh.palm_grasp_target(T, h, R)
+    a_w, c = T[:3, :3] @ h.axis, T[:3, :3] @ h.center + T[:3, 3]
+    front = rh.hand_front_profile(T, h, R)
+    assert np.nanmax(front[np.isfinite(front)]) == pytest.approx(rh.hand_reach_along_handle_m(), abs=1e-3)
+    # a point 30 mm ahead of the palm centre at the palm centre's distance from the axis
+    d_palm = p - c - ((p - c) @ a_w) * a_w
+    q = c + d_palm + (float((p - c) @ a_w) + 0.030) * a_w
+    lim = rh.gripper_limit_along_handle(T, h, R, q[None])
+    k = int(np.linalg.norm(d_palm) / rh.HAND_PROFILE_BIN_M)
+    assert lim == pytest.approx(float((p - c) @ a_w) + 0.030 - front[k] + rh.hand_reach_along_handle_m(), abs=1e-9)
+    assert rh.gripper_limit_along_handle(T, h, R, (c + 0.5 * np.array([0, 0, 1.0]))[None]) is None
+
+
+def test_cell_and_planner_take_the_same_free_handle(cell):
+    """The tool held in the pads with its handle beside the fingers: the cell's receiver
+    (its gripper's collision geometry as posed in MuJoCo) and the planner (the IK model's
+    gripper at the cell's joints and opening) find the same gripper limit along the handle
+    and the same palm target, moved toward the butt onto the free part."""
+    m, d = cell.model, cell.data
+    ik = DampedLeastSquaresIK(cell.kinematics())
+    q = cell.joint_state().q
+    pads = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, n) for n in ("gripper/right_pad", "gripper/left_pad")]
+    width = float(np.linalg.norm(d.xpos[pads[0]] - d.xpos[pads[1]])) - _PAD_BODY_OFFSET_M
+    h = cell.handle
+    T_tcp = cell.truth_T_world_tcp()
+    # the handle's axis along the approach (TCP z), its functional end toward the pads and
+    # 15 mm beyond the TCP, outside the fingers
+    ax_t = -T_tcp[:3, 2]
+    v = np.cross(h.axis, ax_t)
+    ang = float(np.arctan2(np.linalg.norm(v), h.axis @ ax_t))
+    R_tool = R_from_axis_angle(v if np.linalg.norm(v) > 1e-9 else [1.0, 0, 0], ang)
+    t_end = float(np.max((h.vertices - h.center) @ h.axis))
+    p_c = T_tcp[:3, 3] - (0.015 + t_end) * ax_t
+    T = make_T(R_tool, p_c - R_tool @ h.center)
+    lim_cell = cell.truth_gripper_limit_on_handle(T)
+    lim_plan = presentation.gripper_limit_at(ik, q, width, T, h, cell.p_world_receiver_body)
+    assert lim_cell is not None and lim_plan is not None
+    # same model geometry; the IK model's gripper linkage is posed from a width table (1 mm)
+    assert lim_plan == pytest.approx(lim_cell, abs=0.001)
+    # the gripper begins beyond the handle's end, near the TCP (15 mm on): the open pads'
+    # tips reach ~4 mm beyond it, and where they lie off the axis the hand's front is up to
+    # a few mm behind its edge, which counts them farther on
+    assert t_end < lim_cell < t_end + 0.015 + 0.01
+    R = rh.palm_orientation(T, h, cell.p_world_receiver_body)
+    p_cell = rh.palm_grasp_target(T, h, R, lim_cell)
+    p_plan = rh.palm_grasp_target(T, h, R, lim_plan)
+    np.testing.assert_allclose(p_plan, p_cell, atol=0.001)
+    # moved toward the butt by the gripper's intrusion into the hand's default reach plus the gap
+    moved = float((p_cell - rh.palm_grasp_target(T, h, R)) @ (T[:3, :3] @ h.axis))
+    t = (h.vertices - h.center) @ h.axis
+    t_def = rh.palm_centre_along_handle(float(t.min()), float(t.max()))
+    expect = min(0.0, lim_cell - rh.hand_reach_along_handle_m() - rh.PALM_CLEAR_OF_GRIPPER_M - t_def)
+    if t_def + expect < float(t.min()) + rh.PALM_HALF_EXTENTS[1]:
+        expect = 0.0
+    assert moved == pytest.approx(expect, abs=1e-9)

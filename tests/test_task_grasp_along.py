@@ -87,17 +87,35 @@ def test_metal_spoon_bowl_is_grasped_along_the_axis(ik):
         np.testing.assert_allclose(T @ g.T_tool_tcp, g.T_world_tcp_grasp, atol=1e-9)
 
 
-def test_along_axis_is_only_a_fallback_and_keeps_the_linkage_off_the_receiver(ik):
+def test_along_axis_is_only_a_fallback_and_the_receiver_takes_the_free_handle(ik):
     spoon = get_tool("metal_spoon")
     T = _pose(spoon)
     u = skill_for("push", spoon)
-    grasps, why = plan_task_grasps(spoon, T, u.contact_center_tool, TABLE, ik, OPENING)
-    # across: too flat; along the bowl: the follower links 32 mm behind the neck-side pad
-    # would reach the receiver's hand on the handle (the cell's palm touched one).
-    assert not grasps and "too flat" in why and "finger linkage" in why and "receiver's hand" in why
-    short = replace(TaskGraspConfig(), along_linkage_depth_m=0.012)
-    grasps, why = plan_task_grasps(spoon, T, u.contact_center_tool, TABLE, ik, OPENING, short)
+    cfg = TaskGraspConfig()
+    f = adjusted_frame(spoon, T, cfg)
+    h0, h1 = f.handle_interval_m  # the spoon's handle: [-92, +23] mm
+    # across: too flat; along the bowl [+43, +92] mm: the follower links 32 mm behind the
+    # neck-side pad reach +11 mm, 3 mm into the default hand's edge (+8 mm: palm centre at
+    # the handle's middle, -35 mm, plus 42.5 mm). The receiver takes the handle's free part:
+    # palm centre at +11 - 42.5 - 8 = -40 mm (5 mm back, still 52 mm from the butt, more
+    # than the palm's 42 mm half breadth), its edge at +3 mm, 8 mm short of the linkage.
+    grasps, why = plan_task_grasps(spoon, T, u.contact_center_tool, TABLE, ik, OPENING, cfg)
     assert grasps and all(g.info["closing"] == "along" for g in grasps), why
+    assert "too flat" in why
+    a, _ = grasps[0].info["block_m"]
+    edge = a - cfg.along_linkage_depth_m
+    assert edge == pytest.approx(0.011, abs=0.0015)
+    front_default = cfg.receiver_front_m(f.handle_interval_m)
+    front = cfg.receiver_front_m(f.handle_interval_m, edge)
+    assert front_default == pytest.approx(0.5 * (h0 + h1) + 0.0425, abs=1e-9)
+    assert front_default > edge - cfg.receiver_gap_m  # the old refusal
+    assert front == pytest.approx(edge - cfg.receiver_gripper_gap_m, abs=1e-9)
+    assert front - cfg.receiver_reach_along_handle_m - cfg.receiver_palm_half_breadth_m >= h0
+    # a linkage reaching 20 mm farther: the free handle (to -9 mm) is too short for the hand
+    # (palm centre at -9 - 42.5 - 8 = -60 mm, its breadth 10 mm off the butt): refused
+    deep = replace(cfg, along_linkage_depth_m=0.052)
+    grasps, why = plan_task_grasps(spoon, T, u.contact_center_tool, TABLE, ik, OPENING, deep)
+    assert not grasps and "finger linkage" in why and "receiver's hand" in why
     # a tool with a grasp across the axis keeps it
     sd = get_tool("stubby_screwdriver")
     T = _pose(sd)

@@ -218,8 +218,26 @@ def test_stubby_screwdriver_grasp_leaves_room_for_the_hand(kin):
         assert g.part in ("shaft", "tip")
 
 
+def test_metal_spoon_is_planned_with_an_along_axis_grasp(kin):
+    """The metal spoon lies too flat for a grasp across its axis; closing along the bowl
+    with the receiver on the handle's free part (short of the finger linkage), the task
+    plan for stirring is feasible end to end, at the use orientation."""
+    from robot_handover.planning.task_grasp import TaskGraspConfig
+
+    tool = get_tool("metal_spoon")
+    ctx = _ctx(kin, tool, "stir")
+    g, p = make_strategy("task").plan(ctx)
+    assert g.feasible and p.feasible, (g.reason, p.reason)
+    assert g.info["closing"] == "along" and g.part == "bowl"
+    cfg = TaskGraspConfig()
+    f = adjusted_frame(tool, ctx.T_world_tool)
+    edge = g.info["block_m"][0] - cfg.along_linkage_depth_m
+    assert cfg.receiver_front_m(f.handle_interval_m, edge) + cfg.receiver_gap_m <= edge
+    assert p.info["in_hand_adjustment_deg"] < 15.0
+
+
 def test_flat_tools_are_refused_with_the_reason(kin):
-    for name in ("metal_spoon", "knife", "spatula", "wrench"):
+    for name in ("knife", "spatula", "wrench"):
         tool = get_tool(name)
         g, p = make_strategy("task").plan(_ctx(kin, tool, "push"))
         assert not g.feasible and not p.feasible

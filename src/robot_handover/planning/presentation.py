@@ -61,11 +61,14 @@ from robot_handover.geometry import R_from_axis_angle, angle_between_rotations, 
 from robot_handover.planning.plans import GraspPlan, PresentationPlan
 from robot_handover.planning.receiver_hand import (
     CURL_CLOSED,
+    ROBOT_HAND_CLEAR_ROOTS,
     HandleGeometry,
     default_receiver_body,
+    gripper_limit_along_handle,
     hand_spheres_local,
     palm_grasp_target,
     palm_orientation,
+    posed_geom_points,
 )
 from robot_handover.tools.model import ToolModel
 
@@ -571,7 +574,7 @@ _PAD_BODY_OFFSET_M = 0.0153
 
 #: Bodies whose collision geoms the receiver's hand must stay clear of (the arm's links
 #: beyond the elbow and the gripper: the only ones that come near a handle at arm's length).
-_HAND_CLEAR_ROOTS = ("forearm_link", "wrist_1_link", "wrist_2_link", "wrist_3_link", "gripper/")
+_HAND_CLEAR_ROOTS = ROBOT_HAND_CLEAR_ROOTS
 
 
 def robot_boxes(ik: DampedLeastSquaresIK, q: Array, width_m: float) -> tuple[list[str], Array, Array, Array]:
@@ -708,14 +711,28 @@ def spheres_to_robot(ik: DampedLeastSquaresIK, q: Array, width_m: float, P: Arra
     return float(gap[i, j]), names[j]
 
 
+def gripper_limit_at(ik: DampedLeastSquaresIK, q: Array, width_m: float, T_world_tool: Array,
+                     handle: HandleGeometry, p_world_body: Array) -> float | None:
+    """Where the robot's gripper begins along the handle's axis, from the handle's side [m]
+    (``receiver_hand.gripper_limit_along_handle``, tool frame from the handle centre), at arm
+    configuration ``q`` (6,) with the gripper closed to ``width_m``: the hull vertices of the
+    same collision geoms the cell's receiver looks at (``ROBOT_HAND_CLEAR_ROOTS``), posed by
+    the IK model. None when none lies within the hand's radius about the axis."""
+    _, P, R = _posed_geoms(ik, q, width_m)
+    pts = posed_geom_points(ik.model, _geom_shapes(ik).ids, P, R)
+    return gripper_limit_along_handle(T_world_tool, handle, palm_orientation(T_world_tool, handle, p_world_body), pts)
+
+
 def hand_samples_world(T_world_tool: Array, handle: HandleGeometry, p_world_palm_from: Array,
-                       p_world_body: Array, cfg: "PresentationConfig") -> tuple[Array, Array]:
+                       p_world_body: Array, cfg: "PresentationConfig",
+                       gripper_limit_m: float | None = None) -> tuple[Array, Array]:
     """The receiver's hand volume at the presented tool ``T_world_tool`` (4, 4) as spheres
     in the world: centres (N, 3) [m] and radii (N,) [m], for the palm on the handle (the
-    receiver's rule) with the fingers flat over the last ``hand_approach_m`` of the reach
+    receiver's rule, on the handle's free part short of ``gripper_limit_m``, see
+    ``gripper_limit_at``) with the fingers flat over the last ``hand_approach_m`` of the reach
     from ``p_world_palm_from`` (3,) and with the fingers closing at the handle."""
     R_p = palm_orientation(T_world_tool, handle, p_world_body)
-    p_t = palm_grasp_target(T_world_tool, handle, R_p)
+    p_t = palm_grasp_target(T_world_tool, handle, R_p, gripper_limit_m)
     u = np.asarray(p_world_palm_from, float) - p_t
     n = float(np.linalg.norm(u))
     u = np.zeros(3) if n < 1e-9 else u / n
@@ -733,8 +750,11 @@ def hand_robot_gap(ik: DampedLeastSquaresIK, q: Array, width_m: float, T_world_t
                    p_world_palm_from: Array, p_world_body: Array,
                    cfg: "PresentationConfig") -> tuple[float, str]:
     """Least gap [m] between the receiver's hand (``hand_samples_world``) and the robot's
-    collision geometry (``spheres_to_robot``) at ``q`` (6,), and the robot geom nearest to it."""
-    P, r = hand_samples_world(T_world_tool, handle, p_world_palm_from, p_world_body, cfg)
+    collision geometry (``spheres_to_robot``) at ``q`` (6,), and the robot geom nearest to it;
+    the hand on the handle's free part short of the gripper as it is at ``q``
+    (``gripper_limit_at``, as the cell's receiver picks its grasp)."""
+    lim = gripper_limit_at(ik, q, width_m, T_world_tool, handle, p_world_body)
+    P, r = hand_samples_world(T_world_tool, handle, p_world_palm_from, p_world_body, cfg, lim)
     return spheres_to_robot(ik, q, width_m, P, r, cfg.hand_gap_m)
 
 
@@ -755,15 +775,17 @@ def _hand_on_way(ik: DampedLeastSquaresIK, width_m: float, T_tcp_tool: Array, ha
 
 
 def _hand_on_retract(ik: DampedLeastSquaresIK, T_world_tool_present: Array, handle: HandleGeometry,
-                     p_world_body: Array, cfg: "PresentationConfig",
+                     p_world_body: Array, cfg: "PresentationConfig", gripper_limit_m: float | None,
                      k: int, n: int, T_world_tcp: Array, q: Array, leg: str) -> str:
     """``check_way`` sample check of the retreat after the release: the open gripper
     (``gripper_open_width_m``) keeps ``hand_gap_m`` from the closed hand on the handle, both
     where the robot let go and after the receiver's own first withdrawal (up
     ``hand_clear_lift_m`` and ``hand_clear_pull_m`` toward the body; the two move together,
-    so the hand is checked at both ends at every sample). Returns the reason, or ""."""
+    so the hand is checked at both ends at every sample). The hand holds the handle where it
+    took it: short of ``gripper_limit_m``, the gripper's limit at the presentation
+    (``gripper_limit_at``). Returns the reason, or ""."""
     R_p = palm_orientation(T_world_tool_present, handle, p_world_body)
-    p_t = palm_grasp_target(T_world_tool_present, handle, R_p)
+    p_t = palm_grasp_target(T_world_tool_present, handle, R_p, gripper_limit_m)
     C, r = hand_spheres_local(CURL_CLOSED)
     to_body = np.asarray(p_world_body, float) - p_t
     to_body[2] = 0.0
@@ -986,7 +1008,8 @@ def plan_presentation(tool: ToolModel, T_world_tool_desk: Array, grasps: list[Gr
                     if ok and p_world_base is not None:
                         on_retract = None
                         if hg is not None:
-                            on_retract = functools.partial(_hand_on_retract, ik, T_tool, hg, p_body, cfg)
+                            lim = gripper_limit_at(ik, q_end, float(grasps[gi].width_m), T_tool, hg, p_body)
+                            on_retract = functools.partial(_hand_on_retract, ik, T_tool, hg, p_body, cfg, lim)
                         if abs(np.sin(q_end[4])) < np.sin(cfg.present_wrist_singular_rad):
                             ok, why_r = False, (f"the wrist arrives {np.degrees(abs(np.arcsin(np.sin(q_end[4])))):.0f} deg "
                                                 f"from its singularity")

@@ -18,6 +18,17 @@ the thumb side y toward the functional end, and the palm centre lies against the
 handle's surface at the middle of the handle, but no closer than ``PALM_CLEAR_OF_END_M``
 to the handle's functional-side end (so the thumb of a hand on a short handle stays off
 the robot's fingers; the hand then overhangs the butt, as people do).
+
+The free part of the handle (``palm_grasp_target``'s ``gripper_limit_m``): a person takes
+a handle away from the hand that offers it. Where the robot's gripper reaches over the
+handle's axis on the handle's side (``gripper_limit_along_handle``: the nearest point, along
+the axis, of the robot's collision geometry within the hand's radius about the axis), the
+palm centre moves toward the butt until the hand's reach along the handle toward the
+functional end (``hand_reach_along_handle_m``, 42.5 mm) plus ``PALM_CLEAR_OF_GRIPPER_M``
+stays short of that point, but never so far that the palm's half breadth (42 mm) leaves the
+handle at the butt: then the default placement stays and the robot's clearance checks
+refuse the presentation (``palm_centre_along_handle`` holds the rule in one dimension, for
+the cell and the planners alike).
 """
 
 from __future__ import annotations
@@ -44,6 +55,16 @@ FINGERS = ("index", "middle", "ring", "pinky")
 SEGMENT_SHARES = (0.45, 0.30, 0.25)
 #: Least distance from the palm centre to the handle's functional-side end [m].
 PALM_CLEAR_OF_END_M = 0.045
+#: Gap kept along the handle between the receiver's hand (its functional-side edge) and the
+#: nearest point of the robot's gripper when the palm moves onto the free part of the
+#: handle [m]: the presentation's least hand-to-robot gap (8 mm,
+#: ``PresentationConfig.hand_gap_m``; a test checks they agree). The cell's receiver
+#: measures the gripper as it is when it reaches (``SimCell.truth_gripper_limit_on_handle``),
+#: so the tool's settling in the pads needs no margin of its own here.
+PALM_CLEAR_OF_GRIPPER_M = 0.008
+#: Bodies whose collision geoms the receiver's hand must stay clear of (the arm's links
+#: beyond the elbow and the gripper: the only ones that come near a handle at arm's length).
+ROBOT_HAND_CLEAR_ROOTS = ("forearm_link", "wrist_1_link", "wrist_2_link", "wrist_3_link", "gripper/")
 #: Height of the receiver's upper body (the point the palm faces the handle from) above
 #: the table [m] (seated adult's chest).
 RECEIVER_BODY_ABOVE_TABLE_M = 0.45
@@ -208,18 +229,179 @@ def palm_orientation(T_world_tool: Array, handle: HandleGeometry, p_world_body: 
     return np.column_stack([x, a, z])
 
 
-def palm_grasp_target(T_world_tool: Array, handle: HandleGeometry, R_world_palm: Array) -> Array:
+@functools.lru_cache(maxsize=1)
+def hand_reach_along_handle_m() -> float:
+    """How far the hand reaches from the palm centre along the handle toward the functional
+    end [m] (palm y, the thumb side), over the curl range: the largest ``y + r`` of the hand's
+    spheres (``hand_spheres_local``) at 9 curls from flat to ``CURL_CLOSED`` (42.5 mm: the
+    flat thumb's tip 34.0 mm plus the finger radius; the palm's half breadth is 42 mm)."""
+    best = 0.0
+    for curl in np.linspace(0.0, CURL_CLOSED, 9):
+        C, r = hand_spheres_local(float(curl))
+        best = max(best, float(np.max(C[:, 1] + r)))
+    # The keypoint chain's tips lie on the capsules' axes: their end caps reach r beyond.
+    kp, _ = hand_chain_local(0.0)
+    return max(best, float(np.max(kp[:, 1])) + FINGER_RADIUS)
+
+
+def palm_centre_along_handle(t_start_m: float, t_end_m: float, gripper_limit_m: float | None = None,
+                             clear_of_end_m: float = PALM_CLEAR_OF_END_M, reach_m: float | None = None,
+                             gap_m: float = PALM_CLEAR_OF_GRIPPER_M,
+                             half_breadth_m: float = PALM_HALF_EXTENTS[1]) -> float:
+    """The palm centre's coordinate along the handle axis [m] for a handle spanning
+    ``t_start_m`` (butt) to ``t_end_m`` (functional side) on that axis (any origin; the axis
+    points toward the functional end).
+
+    Default: the handle's middle, but at least ``clear_of_end_m`` short of ``t_end_m``.
+    With ``gripper_limit_m`` (the robot's nearest point on the handle's side, same axis): the
+    palm centre moves toward the butt to ``gripper_limit_m - reach_m - gap_m`` when the
+    default would bring the hand's edge (centre + ``reach_m``, default
+    ``hand_reach_along_handle_m()``) closer than ``gap_m`` to it, but only while the palm's
+    half breadth still lies on the handle (centre >= ``t_start_m + half_breadth_m``); else
+    the default stays (and the robot's clearance checks refuse the hand there)."""
+    reach = hand_reach_along_handle_m() if reach_m is None else float(reach_m)
+    t = min(0.5 * (t_start_m + t_end_m), t_end_m - clear_of_end_m)
+    if gripper_limit_m is None or not np.isfinite(gripper_limit_m):
+        return float(t)
+    t_free = float(gripper_limit_m) - reach - gap_m
+    if t_free < t and t_free >= t_start_m + half_breadth_m:
+        return t_free
+    return float(t)
+
+
+def palm_grasp_target(T_world_tool: Array, handle: HandleGeometry, R_world_palm: Array,
+                      gripper_limit_m: float | None = None) -> Array:
     """Where the palm centre goes to hold the handle (3,) [m]: against the handle's surface
-    on the side the palm (``R_world_palm``, its z toward the handle) faces, at the middle of
-    the handle but at least ``PALM_CLEAR_OF_END_M`` from its functional-side end."""
+    on the side the palm (``R_world_palm``, its z toward the handle) faces, along the handle
+    at ``palm_centre_along_handle``: the middle of the handle but at least
+    ``PALM_CLEAR_OF_END_M`` from its functional-side end, moved toward the butt onto the
+    handle's free part when ``gripper_limit_m`` (axis coordinate [m] from ``handle.center``
+    along ``handle.axis``, tool frame: ``gripper_limit_along_handle``) says where the robot's
+    gripper begins."""
     z = R_world_palm[:, 2]
-    c_tool = handle.center.copy()
-    t_end = float(np.max((handle.vertices - handle.center) @ handle.axis))
-    c_tool -= handle.axis * max(0.0, PALM_CLEAR_OF_END_M - t_end)
+    t = (handle.vertices - handle.center) @ handle.axis
+    c_tool = handle.center + handle.axis * palm_centre_along_handle(float(t.min()), float(t.max()), gripper_limit_m)
     c = T_world_tool[:3, :3] @ c_tool + T_world_tool[:3, 3]
     Vw = handle.vertices @ T_world_tool[:3, :3].T + T_world_tool[:3, 3]
     reach = float(np.max((Vw - c) @ (-z)))
     return c - z * (reach + PALM_HALF_EXTENTS[2] + PALM_SURFACE_GAP_M)
+
+
+#: Radial bin of the hand's front profile about the handle axis [m].
+HAND_PROFILE_BIN_M = 0.002
+
+
+def hand_front_profile(T_world_tool: Array, handle: HandleGeometry, R_world_palm: Array) -> Array:
+    """The hand's reach along the handle toward the functional end by distance from the
+    handle's axis: (B,) [m] from the palm centre, bin k covering distances
+    [k, k + 1) * ``HAND_PROFILE_BIN_M`` [m]; -inf where the hand has no volume at that
+    distance. The hand holds the handle (the default placement; moving it along the axis
+    leaves the profile unchanged) and is swept about the axis (conservative: a robot part
+    on the far side of the handle counts as if it lay on the hand's side); its spheres
+    (``hand_spheres_local``) at 9 curls from flat to ``CURL_CLOSED``. The largest entry is
+    ``hand_reach_along_handle_m()`` up to the bins' rounding."""
+    p = palm_grasp_target(T_world_tool, handle, R_world_palm)
+    a = T_world_tool[:3, :3] @ handle.axis
+    t_list, rad_list, r_list = [], [], []
+    for curl in np.linspace(0.0, CURL_CLOSED, 9):
+        C, r = hand_spheres_local(float(curl))
+        d = C @ R_world_palm.T   # from the palm centre
+        t = d @ a
+        p_rel = d + p - (T_world_tool[:3, :3] @ handle.center + T_world_tool[:3, 3])
+        rad = np.linalg.norm(p_rel - np.outer(p_rel @ a, a), axis=1)
+        t_list.append(t), rad_list.append(rad), r_list.append(r)
+    t, rad, r = np.concatenate(t_list), np.concatenate(rad_list), np.concatenate(r_list)
+    b = HAND_PROFILE_BIN_M
+    nb = int(np.ceil(float(np.max(rad + r)) / b)) + 1
+    lo = np.arange(nb) * b
+    hi = lo + b
+    # Nearest distance of each sphere's centre radius to each bin's interval.
+    dr = np.maximum(0.0, np.maximum(lo[None, :] - rad[:, None], rad[:, None] - hi[None, :]))
+    inside = dr < r[:, None]
+    front = np.where(inside, t[:, None] + np.sqrt(np.clip(r[:, None] ** 2 - dr ** 2, 0.0, None)), -np.inf)
+    return front.max(axis=0)
+
+
+def gripper_limit_along_handle(T_world_tool: Array, handle: HandleGeometry, R_world_palm: Array,
+                               P_world_robot: Array) -> float | None:
+    """Where the robot begins along the handle's axis, from the handle's side, as the hand
+    meets it [m] (axis coordinate from ``handle.center`` along ``handle.axis``, tool frame),
+    for ``palm_grasp_target``'s ``gripper_limit_m``: over the robot's points ``P_world_robot``
+    (N, 3) [m, world] (its collision geoms' hull vertices, ``geom_points_local``) that lie
+    within the hand's reach about the axis, the least ``t_p - front(d_p) + reach`` (t_p the
+    point's axis coordinate, d_p its distance from the axis, ``front`` the hand's reach at
+    that distance, ``hand_front_profile``, ``reach = hand_reach_along_handle_m()``). A palm
+    centre at ``limit - reach - gap`` then keeps every such point at least ``gap`` ahead of
+    the hand's volume at the point's distance from the axis (a point where only the fingers
+    reach, behind the palm's edge, counts as far as the fingers lie behind it). None when no
+    point lies within the hand's reach about the axis."""
+    P = np.asarray(P_world_robot, float).reshape(-1, 3)
+    if P.size == 0:
+        return None
+    front = hand_front_profile(T_world_tool, handle, R_world_palm)
+    a = T_world_tool[:3, :3] @ handle.axis
+    c = T_world_tool[:3, :3] @ handle.center + T_world_tool[:3, 3]
+    d = P - c
+    t = d @ a
+    k = (np.linalg.norm(d - np.outer(t, a), axis=1) / HAND_PROFILE_BIN_M).astype(int)
+    ok = k < len(front)
+    if not np.any(ok):
+        return None
+    f = front[k[ok]]
+    hit = np.isfinite(f)
+    if not np.any(hit):
+        return None
+    return float(np.min(t[ok][hit] - f[hit])) + hand_reach_along_handle_m()
+
+
+_POINTS_CACHE: dict[tuple[int, int], Array] = {}
+
+
+def geom_points_local(model: object, geom_id: int) -> Array:
+    """Points (K, 3) [m] in the frame of MuJoCo geom ``geom_id`` of ``model`` whose convex
+    hull contains the geom: a mesh's convex-hull vertices, else the corners of its bounding
+    box (``geom_aabb``). Cached per model and geom; the array returned is shared."""
+    import mujoco
+    from scipy.spatial import ConvexHull
+
+    key = (id(model), int(geom_id))
+    if key in _POINTS_CACHE:
+        return _POINTS_CACHE[key]
+    m = model
+    g = int(geom_id)
+    if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH and m.geom_dataid[g] >= 0:
+        k = int(m.geom_dataid[g])
+        V = np.asarray(m.mesh_vert[m.mesh_vertadr[k]: m.mesh_vertadr[k] + m.mesh_vertnum[k]], float)
+        P = V[ConvexHull(V).vertices]
+    else:
+        c, h = np.asarray(m.geom_aabb[g, :3], float), np.asarray(m.geom_aabb[g, 3:], float)
+        signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
+        P = c + signs * h
+    P.setflags(write=False)
+    _POINTS_CACHE[key] = P
+    return P
+
+
+def hand_clear_geom_ids(model: object) -> Array:
+    """Ids (M,) of ``model``'s collision geoms (contype or conaffinity set) on the bodies of
+    ``ROBOT_HAND_CLEAR_ROOTS`` (a name ending in "/" is a prefix)."""
+    ids = []
+    for g in range(model.ngeom):
+        if model.geom_contype[g] == 0 and model.geom_conaffinity[g] == 0:
+            continue
+        b = model.body(model.geom_bodyid[g]).name
+        if any(b == r or (r.endswith("/") and b.startswith(r)) for r in ROBOT_HAND_CLEAR_ROOTS):
+            ids.append(g)
+    return np.asarray(ids, int)
+
+
+def posed_geom_points(model: object, geom_ids: Array, geom_xpos: Array, geom_xmat: Array) -> Array:
+    """The points of ``geom_points_local`` of the geoms ``geom_ids`` (M,) posed at their
+    world positions ``geom_xpos`` (M, 3) [m] and rotations ``geom_xmat`` (M, 3, 3) or (M, 9):
+    (K, 3) [m]."""
+    R = np.asarray(geom_xmat, float).reshape(-1, 3, 3)
+    out = [geom_points_local(model, int(g)) @ R[i].T + geom_xpos[i] for i, g in enumerate(geom_ids)]
+    return np.concatenate(out) if out else np.zeros((0, 3))
 
 
 #: Horizontal distance of the receiver's upper body behind the resting palm, along the

@@ -19,7 +19,8 @@
 4. **Checks.** The pads (their extent along the axis) must not touch the handle (with a
    clearance) nor the receiver's hand holding it (the cell's receiver model: palm centre
    at the handle's middle but >= 45 mm from its functional-side end, reaching 42.5 mm
-   along the handle; :meth:`TaskGraspConfig.receiver_front_m`), the pads must touch at
+   along the handle, moved toward the butt onto the handle's free part short of the
+   gripper; :meth:`TaskGraspConfig.receiver_front_m`), the pads must touch at
    least 4 mm of the part's sides (``grasp_topdown``'s "lies too flat" rule and 2F-85
    constants, here on the outermost samples of each side), the tool's width between the
    pads plus a margin must fit the opening,
@@ -49,6 +50,7 @@ from robot_handover.geometry import R_from_axis_angle, make_T
 from robot_handover.geometry.bbox import min_volume_obb
 from robot_handover.planning.grasp_topdown import TopDownGraspConfig
 from robot_handover.planning.plans import GraspPlan
+from robot_handover.planning.receiver_hand import palm_centre_along_handle
 from robot_handover.planning.squeeze import SqueezeConfig, SqueezeResult, squeeze
 from robot_handover.tools.model import ToolModel
 
@@ -96,6 +98,13 @@ class TaskGraspConfig:
         keypoint of ``sim.receiver.hand_chain`` plus the finger radius over the curl range
         (34.0 + 8.5 mm, open hand); a test recomputes it from the model.
     receiver_gap_m: gap kept between the receiver's hand and the gripper's fingers [m].
+    receiver_gripper_gap_m: gap the receiver leaves along the handle between its hand and
+        the gripper when it takes the handle's free part [m] (``receiver_hand``'s
+        ``PALM_CLEAR_OF_GRIPPER_M``, 8 mm; a test checks they agree): see
+        :meth:`receiver_front_m`.
+    receiver_palm_half_breadth_m: the palm's half breadth along the handle [m]
+        (``receiver_hand.PALM_HALF_EXTENTS[1]``, 42 mm): the palm never moves so far toward
+        the butt that it would leave the handle.
     gripper_half_width_m: half the 2F-85 fingers' extent along the primary axis (TCP x)
         [m]: the spring links span +-19.5 mm (their mesh in this model, closed), wider
         than the pads' +-11 mm; the receiver's curled index finger touched them when only
@@ -170,6 +179,8 @@ class TaskGraspConfig:
     receiver_palm_clear_of_end_m: float = 0.045
     receiver_reach_along_handle_m: float = 0.0425
     receiver_gap_m: float = 0.005
+    receiver_gripper_gap_m: float = 0.008
+    receiver_palm_half_breadth_m: float = 0.042
     gripper_half_width_m: float = 0.0195
     max_primary_tilt_rad: float = float(np.deg2rad(35.0))
     search_step_m: float = 0.001
@@ -199,14 +210,24 @@ class TaskGraspConfig:
         w, d = np.asarray(self.pad_depth_table, float).T
         return float(np.interp(width_m, w, d))
 
-    def receiver_front_m(self, handle_interval_m: tuple[float, float]) -> float:
+    def receiver_front_m(self, handle_interval_m: tuple[float, float], gripper_edge_m: float | None = None) -> float:
         """Axis coordinate [m] of the receiver's hand's functional-side edge when it holds a
         handle spanning ``handle_interval_m`` (lo, hi) along the axis (hi = functional
         side): the palm centre at the handle's middle, but at least
         ``receiver_palm_clear_of_end_m`` short of its end (the cell's rule), plus the hand's
-        reach along the handle."""
+        reach along the handle.
+
+        ``gripper_edge_m``: where the gripper begins along the axis from the handle's side
+        (the fingers' or the linkage's handle-side edge). The receiver then takes the
+        handle's free part (the cell's rule, ``receiver_hand.palm_centre_along_handle``): its
+        edge becomes min(default, ``gripper_edge_m - receiver_gripper_gap_m``), as long as
+        the palm's half breadth stays on the handle (palm centre >= lo +
+        ``receiver_palm_half_breadth_m``); on a free handle too short for the hand the
+        default stays, and the checks against it refuse the grasp."""
         h0, h1 = handle_interval_m
-        s_palm = min(0.5 * (h0 + h1), h1 - self.receiver_palm_clear_of_end_m)
+        s_palm = palm_centre_along_handle(h0, h1, gripper_edge_m, self.receiver_palm_clear_of_end_m,
+                                          self.receiver_reach_along_handle_m, self.receiver_gripper_gap_m,
+                                          self.receiver_palm_half_breadth_m)
         return s_palm + self.receiver_reach_along_handle_m
 
 
@@ -433,7 +454,7 @@ def _check_position(tool: ToolModel, frame: AdjustedFrame, s: float, table_heigh
         if hi > h0 - cfg.handle_clearance_m and lo < h1 + cfg.handle_clearance_m:
             return GraspCheck(s, False, f"the pads at {s * 1000:+.0f} mm would touch the handle "
                                         f"[{h0 * 1000:+.0f}, {h1 * 1000:+.0f}] mm")
-        front = cfg.receiver_front_m(frame.handle_interval_m)
+        front = cfg.receiver_front_m(frame.handle_interval_m, s - cfg.gripper_half_width_m)
         if s - cfg.gripper_half_width_m < front + cfg.receiver_gap_m:
             return GraspCheck(s, False, f"the fingers at {s * 1000:+.0f} mm (+-{cfg.gripper_half_width_m * 1000:.1f} mm) would meet the receiver's hand on the handle "
                                         f"(its edge at {front * 1000:+.0f} mm, gap {cfg.receiver_gap_m * 1000:.0f} mm)")
@@ -587,8 +608,8 @@ def _check_along(tool: ToolModel, frame: AdjustedFrame, block: tuple[float, floa
         if b + f > h0 - cfg.handle_clearance_m and a - f < h1 + cfg.handle_clearance_m:
             return GraspCheck(s, False, f"the fingers on [{(a - f) * 1000:+.0f}, {(b + f) * 1000:+.0f}] mm would touch "
                                         f"the handle [{h0 * 1000:+.0f}, {h1 * 1000:+.0f}] mm", L)
-        front = cfg.receiver_front_m(frame.handle_interval_m)
         fl = cfg.along_linkage_depth_m
+        front = cfg.receiver_front_m(frame.handle_interval_m, a - fl)
         if a - fl < front + cfg.receiver_gap_m:
             return GraspCheck(s, False, f"the finger linkage behind {a * 1000:+.0f} mm (to {(a - fl) * 1000:+.0f} mm) would "
                                         f"meet the receiver's hand on the handle (its edge at {front * 1000:+.0f} mm, gap "

@@ -38,8 +38,11 @@ from robot_handover.planning.receiver_hand import (  # noqa: F401  (HandleGeomet
     PALM_CLEAR_OF_END_M,
     RECEIVER_BODY_ABOVE_TABLE_M,
     HandleGeometry,
+    gripper_limit_along_handle,
+    hand_clear_geom_ids,
     palm_grasp_target,
     palm_orientation,
+    posed_geom_points,
 )
 from robot_handover.tools.model import ToolModel
 
@@ -138,6 +141,7 @@ class SimCell:
         self._robot_geoms = np.array([g for g in range(m.ngeom)
                                       if m.geom_bodyid[g] in self._robot_bodies and m.geom_contype[g] & 1])
         self._hand_geoms = np.array([g for g in range(m.ngeom) if m.geom_bodyid[g] in self._hand_bodies])
+        self._hand_clear_geoms = hand_clear_geom_ids(m)
         self._tool_geoms = {g for g in range(m.ngeom) if m.geom_bodyid[g] == self._tool_body}
         self._grip_force_limit = float(m.actuator_forcerange[self._grip_act, 1]) * config.pad_force_per_actuator_n
         self._grip_cmd = 0.0
@@ -520,11 +524,25 @@ class SimCell:
     def truth_T_world_palm(self) -> Array:
         return make_T(self.R_world_palm, self.p_world_palm)
 
+    def truth_gripper_limit_on_handle(self, T_world_tool: Array | None = None) -> float | None:
+        """Where the robot's gripper begins along the presented handle's axis, from the
+        handle's side [m] (from the handle centre along its axis, tool frame;
+        ``planning.receiver_hand.gripper_limit_along_handle`` over the hull vertices of the
+        robot's collision geoms from the forearm to the gripper as they are now), or None
+        when nothing of the robot lies within the hand's radius about the axis."""
+        T = self.truth_T_world_tool() if T_world_tool is None else T_world_tool
+        ids = self._hand_clear_geoms
+        P = posed_geom_points(self.model, ids, self.data.geom_xpos[ids], self.data.geom_xmat[ids])
+        return gripper_limit_along_handle(T, self.handle, self._palm_orientation(T), P)
+
     def truth_palm_grasp_target(self) -> Array:
         """Where the palm centre goes to hold the handle: against the handle's surface on
-        the side the palm faces, at the middle of the handle [m]."""
+        the side the palm faces, at the middle of the handle, moved toward the butt onto the
+        handle's free part when the robot's gripper reaches over it
+        (``planning.receiver_hand.palm_grasp_target`` with the gripper's limit along the
+        handle at this moment, :meth:`truth_gripper_limit_on_handle`) [m]."""
         T = self.truth_T_world_tool()
-        return palm_grasp_target(T, self.handle, self._palm_orientation(T))
+        return palm_grasp_target(T, self.handle, self._palm_orientation(T), self.truth_gripper_limit_on_handle(T))
 
     def truth_presenting(self) -> bool:
         """The receiver sees the tool being offered: the robot holds it, lifted at least
