@@ -26,8 +26,9 @@ def test_plan_json_has_the_fields_and_reaches_the_use_orientation(capsys):
     # p_tool_grasp is the grasp TCP expressed in the tool frame.
     p = np.linalg.inv(T_tool) @ T_ee[:, 3]
     np.testing.assert_allclose(p[:3], r["grasp"]["p_tool_grasp"], atol=1e-5)
-    # The TCP is top-down at the grasp (000 §II-D).
-    assert T_ee[2, 2] == pytest.approx(-1.0, abs=1e-6)
+    # The TCP is top-down at the grasp (000 §II-D), tilted at most 10 deg about the primary
+    # axis where a hexagonal shaft lies corners across (the squeeze decides its turn).
+    assert T_ee[2, 2] <= -np.cos(np.deg2rad(10.0)) + 1e-6
     # The grasp is off the handle: the receiver's handle point and the grasp are apart.
     assert np.linalg.norm(np.subtract(r["grasp"]["p_tool_grasp"], r["p_tool_handle"])) > 0.02
     pres = r["presentation"]
