@@ -206,6 +206,7 @@ class SimCell:
             mujoco.mj_step(m, d)
         d.time = 0.0
         self.tick = 0
+        self._gripper_limit = None
         self.events: list[tuple[float, str]] = []
         self.first_robot_receiver_contact: float | None = None
         self.min_robot_receiver_distance_m = np.inf
@@ -542,7 +543,19 @@ class SimCell:
         (``planning.receiver_hand.palm_grasp_target`` with the gripper's limit along the
         handle at this moment, :meth:`truth_gripper_limit_on_handle`) [m]."""
         T = self.truth_T_world_tool()
-        return palm_grasp_target(T, self.handle, self._palm_orientation(T), self.truth_gripper_limit_on_handle(T))
+        return palm_grasp_target(T, self.handle, self._palm_orientation(T), self._gripper_limit_cached(T))
+
+    #: Ticks between updates of the gripper's limit on the handle for the receiver's target
+    #: (50 ms): the limit is a tool-frame coordinate and the robot holds the tool, so it
+    #: changes only as the tool turns in the pads or the palm's orientation changes - slowly
+    #: against a reach; one update costs ~2.6 ms, more than a 2 ms control tick.
+    GRIPPER_LIMIT_EVERY = 25
+
+    def _gripper_limit_cached(self, T_world_tool: Array) -> float | None:
+        cached = getattr(self, "_gripper_limit", None)
+        if cached is None or self.tick - cached[0] >= self.GRIPPER_LIMIT_EVERY or cached[0] > self.tick:
+            self._gripper_limit = (self.tick, self.truth_gripper_limit_on_handle(T_world_tool))
+        return self._gripper_limit[1]
 
     def truth_presenting(self) -> bool:
         """The receiver sees the tool being offered: the robot holds it, lifted at least
