@@ -526,9 +526,20 @@ def _check_position(tool: ToolModel, frame: AdjustedFrame, s: float, table_heigh
                    "roll_at_maximum": bool(sq is not None and sq.at_maximum),
                    "roll_predicted": not (sq is not None and sq.at_maximum and tilt == 0.0),
                    "width_settled_m": width if sq is None else sq.width_m}
+    return _grasps_at(tool, T_world_tool, T_world_tool_settled, p, x, R_tilt, s, width, settle_info, "a top-down",
+                      ik, cfg, q_seed)
+
+
+def _grasps_at(tool: ToolModel, T_world_tool: Array, T_world_tool_settled: Array, p: Array, x_world: Array,
+               R_tilt: Array, s: float, width: float, info: dict, kind: str, ik: DampedLeastSquaresIK,
+               cfg: TaskGraspConfig, q_seed: Array | None) -> GraspCheck:
+    """The grasp plans at TCP position ``p`` (3,) [m] with TCP x = +-``x_world`` (3,), the
+    approach straight down turned by ``R_tilt`` (3, 3), both signs that have an IK solution
+    for the pre-grasp and the grasp; ``T_tool_tcp`` relative to the tool as it will settle
+    in the pads (``T_world_tool_settled``)."""
     plans = []
     for sign in (1.0, -1.0):
-        x_tcp = sign * x
+        x_tcp = sign * x_world
         z_ee = np.array([0.0, 0.0, -1.0])
         R = R_tilt @ np.column_stack([x_tcp, np.cross(z_ee, x_tcp), z_ee])
         T_grasp = make_T(R, p)
@@ -542,9 +553,9 @@ def _check_position(tool: ToolModel, frame: AdjustedFrame, s: float, table_heigh
         part = _part_at(tool, T_world_tool, p, cfg.n_samples)
         plans.append(GraspPlan(True, "", "", T_world_tcp_grasp=T_grasp, T_world_tcp_pregrasp=T_pre,
                                T_tool_tcp=np.linalg.inv(T_world_tool_settled) @ T_grasp, width_m=width, part=part,
-                               q_grasp=sol.q, info={"q_pregrasp": sol_pre.q, "s_m": s, "sign": sign, **settle_info}))
+                               q_grasp=sol.q, info={"q_pregrasp": sol_pre.q, "s_m": s, "sign": sign, **info}))
     if not plans:
-        return GraspCheck(s, False, f"no inverse-kinematics solution for a top-down grasp at "
+        return GraspCheck(s, False, f"no inverse-kinematics solution for {kind} grasp at "
                                     f"{np.round(p, 3).tolist()}", width, "ik_failed")
     return GraspCheck(s, True, "", width, "", tuple(plans))
 
@@ -657,27 +668,7 @@ def _check_along(tool: ToolModel, frame: AdjustedFrame, block: tuple[float, floa
     info = {"tilt_rad": 0.0, "roll_turn_rad": 0.0, "roll_at_maximum": False, "roll_predicted": True,
             "width_settled_m": L, "closing": "along", "block_m": (a, b), "pad_lower_edge_above_table_m": z_lo - z_t,
             "contact_height_m": h_min}
-    plans = []
-    for sign in (1.0, -1.0):
-        x_tcp = sign * y
-        z_ee = np.array([0.0, 0.0, -1.0])
-        R = np.column_stack([x_tcp, np.cross(z_ee, x_tcp), z_ee])
-        T_grasp = make_T(R, p)
-        T_pre = make_T(R, p + [0.0, 0.0, cfg.pregrasp_height_m])
-        sol_pre = ik.solve(T_pre, None if q_seed is None else [q_seed])
-        if not sol_pre.ok:
-            continue
-        sol = ik.solve(T_grasp, [sol_pre.q])
-        if not sol.ok:
-            continue
-        part = _part_at(tool, T_world_tool, p, cfg.n_samples)
-        plans.append(GraspPlan(True, "", "", T_world_tcp_grasp=T_grasp, T_world_tcp_pregrasp=T_pre,
-                               T_tool_tcp=np.linalg.inv(T_world_tool) @ T_grasp, width_m=L, part=part,
-                               q_grasp=sol.q, info={"q_pregrasp": sol_pre.q, "s_m": s, "sign": sign, **info}))
-    if not plans:
-        return GraspCheck(s, False, f"no inverse-kinematics solution for an along-axis grasp at "
-                                    f"{np.round(p, 3).tolist()}", L, "ik_failed")
-    return GraspCheck(s, True, "", L, "", tuple(plans))
+    return _grasps_at(tool, T_world_tool, T_world_tool, p, y, np.eye(3), s, L, info, "an along-axis", ik, cfg, q_seed)
 
 
 def plan_along_axis_grasps(tool: ToolModel, frame: AdjustedFrame, s0: float, table_height_m: float,

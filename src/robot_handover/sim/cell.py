@@ -220,15 +220,9 @@ class SimCell:
 
     def kinematics(self) -> KinematicModel:
         if self._kin is None:
-            spec = rd.build_robot_spec(rd.RobotMount((0.0, 0.0, self.config.scene.table_height_m), -np.pi / 2))
-            km = spec.compile()
-            lo = np.array([km.jnt_range[km.joint(j).id, 0] for j in rd.ARM_JOINTS])
-            hi = np.array([km.jnt_range[km.joint(j).id, 1] for j in rd.ARM_JOINTS])
-            self._kin = KinematicModel(
-                model=km, T_world_model=np.eye(4), p_world_base=np.array([0.0, 0.0, self.config.scene.table_height_m]),
-                joint_names=rd.ARM_JOINTS, tcp_site=rd.tcp_site_name(), q_home=rd.Q_HOME.copy(), q_min=lo, q_max=hi,
-                dq_max=rd.DQ_MAX.copy(), gripper_max_opening_m=rd.GRIPPER_MAX_OPENING_M,
-            )
+            from robot_handover.robot.description import kinematic_model
+
+            self._kin = kinematic_model(rd.RobotMount((0.0, 0.0, self.config.scene.table_height_m), -np.pi / 2))
         return self._kin
 
     def joint_state(self) -> JointState:
