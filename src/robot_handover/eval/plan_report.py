@@ -21,12 +21,15 @@ from robot_handover.geometry import R_from_axis_angle, make_T, quat_to_R
 
 Array = NDArray[np.float64]
 
-#: The cell's nominal tool rest (``sim.cell.CellConfig``): position (x, y) [m], yaw [rad].
-NOMINAL_TOOL_XY_M = (0.48, -0.22)
-NOMINAL_TOOL_YAW_RAD = float(np.pi / 2)
+from robot_handover.sim.cell import CellConfig
+
+_CELL = CellConfig()
+#: The cell's nominal tool rest: position (x, y) [m], yaw [rad] (``CellConfig``).
+NOMINAL_TOOL_XY_M = tuple(_CELL.tool_xy_m)
+NOMINAL_TOOL_YAW_RAD = float(_CELL.tool_yaw_rad)
 #: The cell's nominal resting palm of the receiver [m].
-NOMINAL_PALM_M = (0.50, 0.72, 0.92)
-TABLE_HEIGHT_M = 0.75
+NOMINAL_PALM_M = tuple(_CELL.hand_rest_m)
+TABLE_HEIGHT_M = float(_CELL.scene.table_height_m)
 
 
 @dataclass(frozen=True)
