@@ -23,6 +23,8 @@ from robot_handover.planning.grasp_topdown import TopDownGraspConfig
 from robot_handover.planning.handle_first import HandoverPointConfig, palm_centre
 from robot_handover.planning.planner import HandleFirstPlanner, HandoverPlanner, PlanningContext
 from robot_handover.planning.plans import GraspPlan, PresentationPlan
+from robot_handover.planning.receiver_hand import HandleGeometry
+from robot_handover.planning.release_opening import release_shift, release_shift_direction
 from robot_handover.robot.interface import CellMonitor, RobotCell
 from robot_handover.signals import Wrench
 from robot_handover.tools.model import ToolModel
@@ -167,6 +169,7 @@ class Episode:
         self.tcp_accel = np.zeros(3)
         self.tare_carry: Wrench | None = None
         self._carry_loads: list[float] = []
+        self._p_palm_seen: Array | None = None
 
     # ------------------------------------------------------------------ ticking
     def _tick(self) -> None:
@@ -179,6 +182,8 @@ class Episode:
         g = c.gripper_state()
         hand = c.receiver_hand()
         p_palm = palm_centre(hand.keypoints_world) if hand.valid else np.full(3, np.nan)
+        if hand.valid:
+            self._p_palm_seen = p_palm
         T_tcp = self.ik.fk(js.q)
         self._update_accel(T_tcp[:3, 3], js.t)
         row = dict(t=js.t, q=js.q, q_cmd=self.q_cmd.copy(), tcp_pos=T_tcp[:3, 3], tcp_quat=R_to_quat(T_tcp[:3, :3]),
@@ -467,8 +472,34 @@ class Episode:
                 raise EpisodeFailure("dropped", "the tool slipped out of the gripper while waiting for the receiver")
         else:
             raise EpisodeFailure("timeout", f"the receiver did not take the tool within {cfg.transfer_timeout_s:.1f} s")
+        self._open_clear_of_hand(cfg.open_s)
+
+    def _open_clear_of_hand(self, seconds: float) -> None:
+        """Open the gripper for ``seconds`` [s]; where the handle runs out past a pad toward
+        the receiver's hand (``planning.release_opening``), the TCP follows the measured
+        opening along the closing axis away from the hand, so the finger on the hand's side
+        stays where it was (the presentation planner checks the same motion)."""
+        T0 = self.ik.fk(self.q_cmd)
+        w0 = self.cell.gripper_state().opening_m
+        direction = np.zeros(3)
+        if self.grasp is not None and self._p_palm_seen is not None:
+            try:
+                handle = HandleGeometry.of(self.tool)
+            except ValueError:
+                handle = None
+            if handle is not None:
+                T_world_tool = T0 @ np.linalg.inv(np.asarray(self.grasp.T_tool_tcp, float))
+                direction = release_shift_direction(T0, self._p_palm_seen, T_world_tool[:3, :3] @ handle.axis, w0)
+        if np.any(direction):
+            self._event("release_shift", direction=[float(v) for v in direction])
         self.grip_close = 0.0
-        self._wait(cfg.open_s)
+        for _ in range(int(round(seconds / self.cell.control_dt))):
+            if np.any(direction):
+                T = T0.copy()
+                T[:3, 3] = T0[:3, 3] + release_shift(direction, w0, self.cell.gripper_state().opening_m)
+                self.tcp_target = T
+                self._ik_track()
+            self._tick()
 
     def _grasp_moment_arm(self) -> float:
         """Lever arm [m] of the tool's weight about the pads' closing axis, at the current pose."""

@@ -59,6 +59,7 @@ from numpy.typing import NDArray
 from robot_handover.kinematics.ik import DampedLeastSquaresIK
 from robot_handover.geometry import R_from_axis_angle, angle_between_rotations, make_T, so3_exp, so3_log
 from robot_handover.planning.plans import GraspPlan, PresentationPlan
+from robot_handover.planning.release_opening import release_shift, release_shift_direction
 from robot_handover.planning.receiver_hand import (
     CURL_CLOSED,
     ROBOT_HAND_CLEAR_ROOTS,
@@ -332,6 +333,28 @@ def retract_way(T_world_tcp_present: Array, p_world_base: Array,
     n = cfg.path_samples
     T_all = max(0.4, 1.875 * float(np.linalg.norm(d)) / cfg.retract_speed_m_s)
     return [(make_T(T_world_tcp_present[:3, :3], p0 + i / n * d), T_all / (1.875 * n), "retract") for i in range(1, n + 1)]
+
+
+def release_and_retract_way(T_world_tcp_present: Array, T_world_tool_present: Array,
+                            handle: HandleGeometry | None, p_world_body: Array | None,
+                            gripper_limit_m: float | None, width_m: float, p_world_base: Array,
+                            cfg: PresentationConfig) -> list[tuple[Array, float, str]]:
+    """The TCP poses after the release: where the handle runs out past a pad toward the
+    receiver's hand, first the move along the closing axis that keeps the hand's finger in
+    place while the gripper opens from ``width_m`` to ``cfg.gripper_open_width_m``
+    (``planning.release_opening``, as the episode does), then ``retract_way`` from there.
+    The hand is where the receiver holds the presented handle (``palm_grasp_target``)."""
+    T_from = T_world_tcp_present
+    out: list[tuple[Array, float, str]] = []
+    if handle is not None and p_world_body is not None:
+        R_p = palm_orientation(T_world_tool_present, handle, p_world_body)
+        p_t = palm_grasp_target(T_world_tool_present, handle, R_p, gripper_limit_m)
+        d = release_shift_direction(T_world_tcp_present, p_t, T_world_tool_present[:3, :3] @ handle.axis, width_m)
+        if np.any(d):
+            T_from = T_world_tcp_present.copy()
+            T_from[:3, 3] = T_world_tcp_present[:3, 3] + release_shift(d, width_m, cfg.gripper_open_width_m)
+            out.append((T_from, 0.4 / 1.875, "retract"))
+    return out + retract_way(T_from, p_world_base, cfg)
 
 
 def check_joint_turn(ik: DampedLeastSquaresIK, q_from: Array, q_to: Array, cfg: PresentationConfig,
@@ -1006,7 +1029,7 @@ def plan_presentation(tool: ToolModel, T_world_tool_desk: Array, grasps: list[Gr
                             q_turn = None
                             why = f"{why}; joint-space turn: {whyj}"
                     if ok and p_world_base is not None:
-                        on_retract = None
+                        on_retract, lim = None, None
                         if hg is not None:
                             lim = gripper_limit_at(ik, q_end, float(grasps[gi].width_m), T_tool, hg, p_body)
                             on_retract = functools.partial(_hand_on_retract, ik, T_tool, hg, p_body, cfg, lim)
@@ -1014,8 +1037,9 @@ def plan_presentation(tool: ToolModel, T_world_tool_desk: Array, grasps: list[Gr
                             ok, why_r = False, (f"the wrist arrives {np.degrees(abs(np.arcsin(np.sin(q_end[4])))):.0f} deg "
                                                 f"from its singularity")
                         else:
-                            ok, why_r, _ = check_way(ik, q_end, retract_way(T_tcp, p_world_base, cfg), dq_lim, cfg_retract,
-                                                     table_height_m=table_height_m, sample_check=on_retract)
+                            ok, why_r, _ = check_way(ik, q_end, release_and_retract_way(
+                                T_tcp, T_tool, hg, p_body, lim, float(grasps[gi].width_m), p_world_base, cfg),
+                                dq_lim, cfg_retract, table_height_m=table_height_m, sample_check=on_retract)
                         if not ok:
                             why = f"the retreat after the release fails: {why_r}"
                     if not ok:
