@@ -115,7 +115,7 @@ def _kinematics(table_height_m: float):
 def plan_report(req: PlanRequest) -> dict:
     """Plan one handover and describe it (see the module docstring for the fields)."""
     from robot_handover.planning.handle_inference import tool_with_inferred_parts
-    from robot_handover.planning.in_hand import in_hand_adjustment_deg
+    from robot_handover.planning.in_hand import usage_adjustment_deg
     from robot_handover.planning.planner import PlanningContext
     from robot_handover.planning.presentation import handle_centre_tool
     from robot_handover.planning.strategies import STRATEGIES, functional_centre_tool, hazard_angle_deg, make_strategy
@@ -183,8 +183,7 @@ def plan_report(req: PlanRequest) -> dict:
 
             try:
                 u = skill_for(req.task, tool, req.T_world_manipulandum)
-                out["in_hand_adjustment_deg"] = in_hand_adjustment_deg(R, u.R_world_tool_candidates,
-                                                                       u.symmetry_angles_rad)
+                out["in_hand_adjustment_deg"] = usage_adjustment_deg(u, R)
             except (KeyError, FileNotFoundError, ValueError) as e:
                 out["in_hand_note"] = f"no skill to measure against: {e.args[0] if e.args else e}"
     info = {k: v for k, v in pres.info.items() if isinstance(v, (str, int, float, bool)) and k != "grasp_fallback"}

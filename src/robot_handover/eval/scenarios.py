@@ -247,7 +247,7 @@ def _in_hand_metrics(result: EpisodeResult, tool, cfg: ScenarioConfig) -> dict:
     if not task or "tool_quat" not in tr or not held.size or not np.any(held > 0.5):
         return {}
     from robot_handover.geometry import quat_to_R
-    from robot_handover.planning.in_hand import in_hand_adjustment_deg
+    from robot_handover.planning.in_hand import usage_adjustment_deg
     from robot_handover.skills.usage import skill_for
 
     Tm = None if cfg.episode.T_world_manipulandum is None else np.asarray(cfg.episode.T_world_manipulandum, float)
@@ -256,8 +256,7 @@ def _in_hand_metrics(result: EpisodeResult, tool, cfg: ScenarioConfig) -> dict:
     except (KeyError, ValueError, FileNotFoundError):
         return {}
     i = int(np.argmax(held > 0.5))
-    return {"in_hand_adjustment_deg": in_hand_adjustment_deg(quat_to_R(tr["tool_quat"][i]), u.R_world_tool_candidates,
-                                                             u.symmetry_angles_rad),
+    return {"in_hand_adjustment_deg": usage_adjustment_deg(u, quat_to_R(tr["tool_quat"][i])),
             "in_hand_measured_at_s": float(tr["t"][i])}
 
 

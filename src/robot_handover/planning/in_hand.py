@@ -14,10 +14,15 @@ class's angle interval (closed form below), not only at the enumerated 15 deg st
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from robot_handover.geometry import angle_between_rotations, so3_log
+
+if TYPE_CHECKING:
+    from robot_handover.skills.usage import ToolUsage
 
 Array = NDArray[np.float64]
 
@@ -100,3 +105,14 @@ def in_hand_adjustment_deg(R_world_tool_held: ArrayLike, R_world_tool_use: Array
                            symmetry_angles_rad: ArrayLike | None = None) -> float:
     """:func:`in_hand_adjustment_rad` in degrees."""
     return float(np.degrees(in_hand_adjustment_rad(R_world_tool_held, R_world_tool_use, symmetry_angles_rad)))
+
+
+def usage_adjustment_deg(usage: "ToolUsage", R_world_tool_held: ArrayLike) -> float:
+    """The in-hand adjustment [deg] of a tool held at ``R_world_tool_held`` (3, 3) for a
+    :class:`~robot_handover.skills.usage.ToolUsage`: the rotation to the nearest of its
+    start-of-use orientations and, where it has them, their mirror twins
+    (``skills.mirror_twin``: the same use with the tool turned half a turn about its axis)."""
+    best = in_hand_adjustment_deg(R_world_tool_held, usage.R_world_tool_candidates, usage.symmetry_angles_rad)
+    if usage.R_world_tool_twins is not None:
+        best = min(best, in_hand_adjustment_deg(R_world_tool_held, usage.R_world_tool_twins, usage.symmetry_angles_rad))
+    return float(best)

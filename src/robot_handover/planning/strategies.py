@@ -40,12 +40,20 @@ from numpy.typing import NDArray
 from robot_handover.geometry import R_from_axis_angle, R_from_two_axes
 from robot_handover.planning.grasp_topdown import TopDownGraspConfig, plan_topdown_grasp
 from robot_handover.planning.handle_first import plan_handle_first
-from robot_handover.planning.in_hand import in_hand_adjustment_deg
+from robot_handover.planning.in_hand import usage_adjustment_deg
 from robot_handover.planning.keypoint_grasp import KeypointGraspConfig, keypoint_grasp
 from robot_handover.planning.planner import PlanningContext, handle_centre_and_axis
 from robot_handover.planning.plans import GraspPlan, PresentationPlan
 from robot_handover.planning.presentation import PresentationConfig, handle_centre_tool, plan_presentation
-from robot_handover.planning.task_grasp import TaskGraspConfig, adjusted_frame, adjusted_tool_view, grasp_failure, plan_task_grasps
+from robot_handover.planning.task_grasp import (
+    TaskGraspConfig,
+    adjusted_frame,
+    adjusted_tool_view,
+    grasp_failure,
+    plan_along_axis_grasps,
+    plan_task_grasps,
+    project_on_primary_axis,
+)
 from robot_handover.tools.model import ToolModel
 
 Array = NDArray[np.float64]
@@ -210,20 +218,33 @@ class TaskOrientedPlanner:
                     f"presentation and >= {limit_way:.0f} deg on the way after the turn above the grasp")
         elif self.hazard_rule:
             rule = "task orientation (no hazardous part)"
-        gi, pres = plan_presentation(ctx.tool, ctx.T_world_tool, grasps, usage.R_world_tool_candidates,
+        def present(R_use):
+            return plan_presentation(ctx.tool, ctx.T_world_tool, grasps, R_use,
                                      p_h, ctx.table_height_m, ctx.ik, self.name, level,
                                      self.presentation, admissible, ctx.p_world_shoulder(), ctx.handover.max_reach_m,
                                      constraints=constraints, q_home=ctx.kin.q_home, p_world_base=ctx.kin.p_world_base,
                                      admissible_on_way=on_way, dq_max=ctx.kin.dq_max, p_world_palm=ctx.p_world_palm,
                                      p_world_receiver_body=ctx.receiver_body())
+
+        gi, pres = present(usage.R_world_tool_candidates)
+        twin = False
+        if not pres.feasible and pres.failure == "unreachable" and usage.R_world_tool_twins is not None:
+            # The learned orientations cannot be presented: their mirror twins (the tool
+            # turned half a turn about its axis) do the same task with this tool.
+            gi_t, pres_t = present(usage.R_world_tool_twins)
+            if pres_t.feasible:
+                gi, pres, twin = gi_t, pres_t, True
+            else:
+                pres = _with_info(PresentationPlan(False, f"{pres.reason}; its mirror twins: {pres_t.reason}",
+                                                   p_world_handover=pres.p_world_handover, strategy=pres.strategy,
+                                                   level=pres.level, failure=pres.failure), dict(pres.info))
         g = grasps[gi]
         info = dict(pres.info)
         info.update(task=ctx.task, goal_frame=usage.goal_frame, alignment=usage.alignment, fitness=usage.fitness,
-                    rule=rule, grasp_fallback=why, p_tool_contact=usage.contact_center_tool.tolist())
+                    rule=rule, grasp_fallback=why, p_tool_contact=usage.contact_center_tool.tolist(),
+                    mirror_twin=twin, mirror_twin_reason=usage.twin_reason)
         if pres.feasible:
-            info["in_hand_adjustment_deg"] = in_hand_adjustment_deg(pres.T_world_tool_present[:3, :3],
-                                                                    usage.R_world_tool_candidates,
-                                                                    usage.symmetry_angles_rad)
+            info["in_hand_adjustment_deg"] = usage_adjustment_deg(usage, pres.T_world_tool_present[:3, :3])
             info["hazard_angle_deg"] = hazard_angle_deg(ctx.tool, pres.T_world_tool_present, ctx.p_world_palm)
         return g, _with_info(pres, info)
 
@@ -384,7 +405,7 @@ class TypicalPlanner:
         # grasp_topdown and handle_first read the primary axis off the tool frame's x: give
         # them the tool in its adjusted frame (a Workshop mesh's frame is the file's).
         try:
-            adjusted_frame(ctx.tool, ctx.T_world_tool)
+            frame = adjusted_frame(ctx.tool, ctx.T_world_tool)
         except ValueError as e:
             return _fail(self.name, level, str(e))
         view, T_tv = adjusted_tool_view(ctx.tool)
@@ -392,18 +413,46 @@ class TypicalPlanner:
         T_world_view = ctx.T_world_tool @ T_tv
         g = plan_topdown_grasp(view, T_world_view, ctx.table_height_m, ctx.ik,
                                ctx.kin.gripper_max_opening_m, self.grasp)
-        if not g.feasible:
+        rule = "fixed grasp location, handle horizontal toward the receiver"
+        if g.feasible:
+            g = replace(g, T_tool_tcp=T_tv @ g.T_tool_tcp)
+        elif "too flat" in g.reason:
+            # A tool too flat to close on across its axis (a spoon's bowl) is closed on along
+            # it, at the block nearest the same fixed location (the task strategies'
+            # fallback, ``plan_along_axis_grasps``): the baseline keeps its grasp rule's
+            # location and presentation, and needs a grasp that holds.
+            g_along = self._along_axis_grasp(ctx, view, T_world_view, frame)
+            if g_along is None:
+                return g, PresentationPlan(False, f"no grasp: {g.reason}", strategy=self.name, level=level,
+                                           failure=g.failure)
+            g = g_along
+            rule += " (closed along the axis: too flat across it)"
+        else:
             return g, PresentationPlan(False, f"no grasp: {g.reason}", strategy=self.name, level=level, failure=g.failure)
-        g = replace(g, T_tool_tcp=T_tv @ g.T_tool_tcp)
         c, axis = handle_centre_and_axis(view)
         p = plan_handle_first(ctx.handover_location(), ctx.p_world_palm, T_vt @ g.T_tool_tcp, c, axis, ctx.ik,
                               g.q_grasp, ctx.p_world_shoulder(), ctx.handover.max_reach_m)
-        info = dict(p.info, rule="fixed grasp location, handle horizontal toward the receiver")
+        info = dict(p.info, rule=rule)
         T_tool_present = p.T_world_tool_present @ T_vt
         if p.feasible:
             info["hazard_angle_deg"] = hazard_angle_deg(ctx.tool, T_tool_present, ctx.p_world_palm)
         return g, PresentationPlan(p.feasible, p.reason, T_tool_present, p.T_world_tcp_present,
                                    p.p_world_handover, p.q_present, self.name, level, {}, p.failure, info)
+
+
+    def _along_axis_grasp(self, ctx: PlanningContext, view: ToolModel, T_world_view: NDArray[np.float64],
+                          frame) -> GraspPlan | None:
+        """The along-axis grasp nearest the rule's location (``offset_from_handle_m`` past
+        the handle's end on the primary axis), in the tool frame, or None."""
+        handle_x = np.concatenate([np.asarray(p.mesh.vertices)[:, 0] for p in view.parts_with_role("handle")])
+        rest_x = np.concatenate([np.asarray(p.mesh.vertices)[:, 0] for p in view.parts if p.role != "handle"])
+        forward = 1.0 if rest_x.mean() > handle_x.mean() else -1.0
+        x_end = handle_x.max() if forward > 0 else handle_x.min()
+        p_view = np.array([x_end + forward * self.grasp.offset_from_handle_m, 0.0, 0.0, 1.0])
+        s0 = project_on_primary_axis(frame, (T_world_view @ p_view)[:3])
+        plans, _ = plan_along_axis_grasps(ctx.tool, frame, s0, ctx.table_height_m, ctx.ik,
+                                          ctx.kin.gripper_max_opening_m, ctx.T_world_tool)
+        return plans[0] if plans else None
 
 
 def make_strategy(name: str, T_world_manipulandum: Array | None = None):

@@ -90,6 +90,11 @@ class ToolUsage:
         alignment: "identity" (the source tool), "global" or "local".
         fitness: substitution score in [0, 1].
         reliable: the substitution passed its fitness threshold.
+        T_world_tool_twins: the candidates' mirror twins (K, 4, 4): each turned half a turn
+            about the tool's primary axis, where a substitute's shape and the task's motion
+            allow it (``skills.mirror_twin``), else None; the planners try them only when
+            no candidate can be presented.
+        twin_reason: why there are twins or not.
     """
 
     task: str
@@ -102,17 +107,27 @@ class ToolUsage:
     alignment: str
     fitness: float
     reliable: bool
+    T_world_tool_twins: Array | None = None
+    twin_reason: str = ""
 
     @property
     def R_world_tool_candidates(self) -> Array:
         """Start-of-use orientations (K, 3, 3) in the world."""
         return self.T_world_tool_candidates[:, :3, :3]
 
+    @property
+    def R_world_tool_twins(self) -> Array | None:
+        """The twins' orientations (K, 3, 3) in the world, or None."""
+        return None if self.T_world_tool_twins is None else self.T_world_tool_twins[:, :3, :3]
+
 
 def usage_from(
-    skill: TaskSkill, sub: Substitution, T_world_manip: Array | None, step_rad: float = CANDIDATE_STEP_RAD
+    skill: TaskSkill, sub: Substitution, T_world_manip: Array | None, step_rad: float = CANDIDATE_STEP_RAD,
+    tool: ToolModel | None = None,
 ) -> ToolUsage:
-    """Assemble a :class:`ToolUsage` from a skill and a substitution (see :func:`skill_for`)."""
+    """Assemble a :class:`ToolUsage` from a skill and a substitution (see :func:`skill_for`);
+    with ``tool`` (a substitute, not the skill's source tool) its mirror twins where
+    ``skills.mirror_twin.twin_allowed``."""
     T_wm = np.eye(4) if T_world_manip is None else check_transform(T_world_manip, "T_world_manip")
     if skill.task_type.goal_frame == "world":
         T_world_goal = make_T(np.eye(3), T_wm[:3, 3])
@@ -123,6 +138,13 @@ def usage_from(
     angles = cls.allowed_angles(step_rad)
     T_cand = np.stack([T_world_goal @ cls.rotation_about_axis(a) @ T_goal_novel for a in angles])
     pts = sub.contact_points_tool
+    twins, twin_reason = None, "the skill's source tool (its class holds its symmetry)"
+    if tool is not None and not is_source_tool(skill, tool):
+        from robot_handover.skills.mirror_twin import T_TWIN, twin_allowed
+
+        ok, twin_reason = twin_allowed(skill, tool, sub.R_source_novel)
+        if ok:
+            twins = T_cand @ T_TWIN
     return ToolUsage(
         task=skill.task,
         tool_name=sub.tool_name,
@@ -134,6 +156,8 @@ def usage_from(
         alignment=sub.alignment,
         fitness=sub.fitness,
         reliable=sub.reliable,
+        T_world_tool_twins=twins,
+        twin_reason=twin_reason,
     )
 
 
@@ -185,4 +209,4 @@ def skill_for(
             f"substituting {tool.name!r} for {skill.source_tool!r} in task {task!r} is unreliable: "
             f"{sub.reason}"
         )
-    return usage_from(skill, sub, manipulandum_pose)
+    return usage_from(skill, sub, manipulandum_pose, tool=tool)

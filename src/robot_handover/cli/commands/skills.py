@@ -138,7 +138,7 @@ def _transfer(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     sub = identity_substitution(skill) if is_source_tool(skill, tool) else substitute(skill, tool)
     dt = time.perf_counter() - t0
-    use = usage_from(skill, sub, T_wm)
+    use = usage_from(skill, sub, T_wm, tool=tool)
     R_manip = skill.contact_pose_class.R_goal_tool_start @ sub.R_source_novel
     roles = np.asarray([p.role for p in tool.parts])
     on = {str(r): int((roles[sub.novel_part_index[sub.contact_indices]] == r).sum()) for r in np.unique(roles)} if (sub.novel_part_index >= 0).all() else {}
@@ -159,6 +159,8 @@ def _transfer(args: argparse.Namespace) -> int:
         "contact_points_per_role": on,
         "start_orientation_manipulandum": np.round(R_manip, 5).tolist(),
         "R_world_tool_candidates": np.round(use.R_world_tool_candidates, 5).tolist(),
+        "mirror_twins": use.T_world_tool_twins is not None,
+        "mirror_twin_reason": use.twin_reason,
         "transfer_time_s": round(dt, 3),
     }
     if args.json:

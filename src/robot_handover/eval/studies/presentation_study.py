@@ -134,8 +134,8 @@ def manipulandum_pose(cell: Cell) -> np.ndarray | None:
 
 def measure(result, cell: Cell, tool, turn_end_m: float = 0.002) -> dict:
     """Per-episode measurements from the trace (see the module docstring)."""
-    from robot_handover.planning.in_hand import in_hand_adjustment_deg
     from robot_handover.planning.strategies import hazard_angle_deg, hazard_centre_tool
+    from robot_handover.planning.in_hand import usage_adjustment_deg
     from robot_handover.skills.usage import skill_for
 
     tr = result.trace
@@ -155,16 +155,14 @@ def measure(result, cell: Cell, tool, turn_end_m: float = 0.002) -> dict:
         i = int(np.argmax(held > 0.5))
         try:
             u = skill_for(cell.task, tool, Tm)
-            out["in_hand_deg"] = in_hand_adjustment_deg(quat_to_R(tr["tool_quat"][i]), u.R_world_tool_candidates,
-                                                        u.symmetry_angles_rad)
+            out["in_hand_deg"] = usage_adjustment_deg(u, quat_to_R(tr["tool_quat"][i]))
             # Without the tool's pivot in the pads: the tool where the gripper holds it by
             # the planned tool-in-gripper transform (the planner's share of the adjustment).
             g = result.plans.get("grasp", {})
             if "T_tool_tcp" in g:
                 R_tcp = quat_to_R(tr["tcp_quat"][i])
                 R_tool_planned = R_tcp @ np.asarray(g["T_tool_tcp"], float)[:3, :3].T
-                out["in_hand_no_slip_deg"] = in_hand_adjustment_deg(R_tool_planned, u.R_world_tool_candidates,
-                                                                    u.symmetry_angles_rad)
+                out["in_hand_no_slip_deg"] = usage_adjustment_deg(u, R_tool_planned)
         except (KeyError, ValueError, FileNotFoundError):
             pass
     # The tool's rotation in the pads: from the planned grasp to the end of the closing,
