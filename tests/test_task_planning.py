@@ -437,3 +437,18 @@ def test_low_handover_is_raised_before_the_orientation_deviates(kin):
     no_raise = dataclasses.replace(strat, presentation=dataclasses.replace(strat.presentation, handover_raise_m=()))
     _, p2 = no_raise.plan(ctx)
     assert not p2.feasible or p2.info["deviation_deg"] > 0.0
+
+
+def test_typical_closes_along_the_axis_on_a_tool_too_flat_across_it(kin):
+    """The baseline keeps its fixed location and handle-horizontal presentation; on the
+    metal spoon (too flat for the pads across its bowl) it closes along the axis there."""
+    spoon = get_tool("metal_spoon")
+    g, p = make_strategy("typical").plan(_ctx(kin, spoon, "stir"))
+    assert g.feasible and p.feasible, (g.reason, p.reason)
+    assert g.info.get("closing") == "along" and g.part != "handle"
+    assert "closed along the axis" in p.info["rule"]
+    # the handle horizontal at the presentation (the typical rule), within 5 deg
+    from robot_handover.planning.receiver_hand import HandleGeometry
+
+    a = p.T_world_tool_present[:3, :3] @ HandleGeometry.of(spoon).axis
+    assert abs(np.degrees(np.arcsin(abs(a[2])))) < 5.0, a

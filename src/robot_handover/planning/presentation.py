@@ -44,7 +44,9 @@ tried before the next deviation level (the use orientation is worth more than th
 the hand's volume, placed on the handle by the receiver's own rule
 (:mod:`robot_handover.planning.receiver_hand`, the same functions the cell uses), is kept
 ``hand_gap_m`` from the robot's collision geometry at the presentation (approach and
-closing), over the last samples of the way there and on the retreat with the gripper open.
+closing), over the last samples of the way there and on the retreat with the gripper open,
+which starts where the release left the TCP (``release_and_retract_way``: an along-axis
+grasp opens with the hand's finger held in place, :mod:`robot_handover.planning.release_opening`).
 """
 
 from __future__ import annotations

@@ -394,7 +394,10 @@ def _R_axis_to(a_tool: Array, a_world: Array) -> Array:
 class TypicalPlanner:
     """The typical handover of prior work (000 Fig. 4): the same grasp location on every
     tool (the first section ``offset_from_handle_m`` past the handle) and the handle
-    horizontal toward the receiver."""
+    horizontal toward the receiver. A tool too flat to close on across its axis there (a
+    spoon's bowl) is closed on along the axis at the block nearest that location (the
+    along-axis grasp the task strategies fall back to), so that the baseline is compared on
+    the same tools rather than failing on them."""
 
     grasp: TopDownGraspConfig = TopDownGraspConfig()
     T_world_manipulandum: tuple | None = None
