@@ -13,7 +13,7 @@ from robot_handover.eval.studies.presentation_study import Cell, ContactMonitor,
 from robot_handover.geometry import make_T
 from robot_handover.planning.presentation import PresentationConfig, release_and_retract_way, retract_way
 from robot_handover.planning.receiver_hand import HandleGeometry
-from robot_handover.planning.release_opening import release_shift, release_shift_direction
+from robot_handover.planning.release_opening import RELEASE_FREE_M, release_shift, release_shift_direction
 from robot_handover.tools import get_tool
 
 #: A TCP at the origin with its closing axis (y) along world x.
@@ -27,13 +27,20 @@ def test_the_tcp_moves_away_from_a_palm_beyond_a_pad_along_the_closing_axis():
     np.testing.assert_allclose(d, -y, atol=1e-12)
     d = release_shift_direction(T_TCP, -0.06 * y + np.array([0.0, 0.0, 0.01]), -y, 0.048)
     np.testing.assert_allclose(d, y, atol=1e-12)
-    # half the opening gained: 48 -> 85 mm moves the TCP 18.5 mm, the near pad stays put
+    # half the opening gained beyond the first 2 mm: 48 -> 85 mm moves the TCP 17.5 mm,
+    # the near pad ends 1 mm off where it was (off the tool), not 18.5 mm
     s = release_shift(d, 0.048, 0.085)
-    assert np.isclose(np.linalg.norm(s), 0.0185)
+    assert np.isclose(np.linalg.norm(s), 0.0175)
     near_pad_before = -0.5 * 0.048 * y
     near_pad_after = s - 0.5 * 0.085 * y
-    np.testing.assert_allclose(near_pad_after, near_pad_before, atol=1e-12)
+    np.testing.assert_allclose(near_pad_after, near_pad_before - 0.001 * y, atol=1e-12)
     assert np.all(release_shift(d, 0.048, 0.040) == 0.0)  # closing gains nothing
+    # both pads leave the tool first: the TCP starts slowly (no velocity step), continuous
+    # in value and slope where the blend ends
+    assert np.linalg.norm(release_shift(d, 0.048, 0.0485)) < 0.0001
+    g = 2 * RELEASE_FREE_M
+    a, b = release_shift(d, 0.048, 0.048 + g - 1e-7), release_shift(d, 0.048, 0.048 + g + 1e-7)
+    assert np.linalg.norm(b - a) < 1e-7
 
 
 def test_grasps_across_the_handle_and_an_unseen_palm_keep_the_tcp_in_place():
@@ -61,7 +68,7 @@ def test_the_planned_retreat_starts_from_the_shifted_pose_only_for_the_along_gra
     plain = retract_way(T_tcp, base, cfg)
     assert len(way) == len(plain) + 1
     shift = way[0][0][:3, 3] - T_tcp[:3, 3]
-    assert np.isclose(np.linalg.norm(shift), 0.5 * (cfg.gripper_open_width_m - 0.048))
+    assert np.isclose(np.linalg.norm(shift), 0.5 * (cfg.gripper_open_width_m - 0.048 - RELEASE_FREE_M))
     # away from the hand on the handle
     p_hand = T_tool[:3, :3] @ hg.center + T_tool[:3, 3]
     assert np.dot(shift, p_hand - T_tcp[:3, 3]) < 0.0

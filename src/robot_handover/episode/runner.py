@@ -490,16 +490,27 @@ class Episode:
             if handle is not None:
                 T_world_tool = T0 @ np.linalg.inv(np.asarray(self.grasp.T_tool_tcp, float))
                 direction = release_shift_direction(T0, self._p_palm_seen, T_world_tool[:3, :3] @ handle.axis, w0)
-        if np.any(direction):
+        shift = bool(np.any(direction))
+        if shift:
             self._event("release_shift", direction=[float(v) for v in direction])
-        self.grip_close = 0.0
-        for _ in range(int(round(seconds / self.cell.control_dt))):
-            if np.any(direction):
+        w_open = float(self.kin.gripper_max_opening_m)
+        n = int(round(seconds / self.cell.control_dt))
+        for i in range(n):
+            if shift:
+                # The opening eases over the first 3/4 of the time (minimum jerk, the command
+                # read as a linear opening): a step would open the fingers at full speed and
+                # the TCP, following them, would jerk the gripper's mass (a 37-46 N
+                # wrist-force spike for 10 ms, measured).
+                w_des = w0 + (w_open - w0) * float(min_jerk((i + 1) / (0.75 * n)))
+                self.grip_close = float(np.clip(1.0 - w_des / w_open, 0.0, 1.0))
                 T = T0.copy()
                 T[:3, 3] = T0[:3, 3] + release_shift(direction, w0, self.cell.gripper_state().opening_m)
                 self.tcp_target = T
                 self._ik_track()
+            else:
+                self.grip_close = 0.0
             self._tick()
+        self.grip_close = 0.0
 
     def _grasp_moment_arm(self) -> float:
         """Lever arm [m] of the tool's weight about the pads' closing axis, at the current pose."""

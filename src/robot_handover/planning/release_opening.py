@@ -9,8 +9,9 @@ the handle straight toward the receiver's hand, which took the handle 8 mm short
 18.5 mm.
 
 The rule: in that case the TCP moves along the closing axis away from the hand by half the
-opening gained while the gripper opens, so that the finger on the hand's side stays where
-it was and only the far finger moves (off the tool's far end, where there is nothing). The
+opening gained (beyond the first ``RELEASE_FREE_M``, over which both pads leave the tool)
+while the gripper opens, so that the finger on the hand's side stays where it was, 1 mm off
+the tool, and only the far finger moves (off the tool's far end, where there is nothing). The
 episode follows the measured opening (``release_shift``'s ``width_now_m``); the
 presentation planner checks the open gripper at the shifted pose and starts the retreat
 from there, so both see the same motion. Grasps across the handle are unaffected (their
@@ -50,9 +51,21 @@ def release_shift_direction(T_world_tcp: Array, p_world_palm: Array, d_world_han
     return -np.sign(s) * y
 
 
-def release_shift(direction: Array, width_at_release_m: float, width_now_m: float) -> Array:
+#: Opening [m] over which both pads leave the tool before the TCP follows: the near pad
+#: backs off 1 mm, so it does not keep pressing the tool with the squeeze while the far one
+#: has let go (measured without it: a 37 N wrist-force spike for 12 ms at the release).
+RELEASE_FREE_M = 0.002
+
+
+def release_shift(direction: Array, width_at_release_m: float, width_now_m: float,
+                  free_m: float = RELEASE_FREE_M) -> Array:
     """The TCP's displacement (3,) [m] from its pose at the release when the pads have
     opened from ``width_at_release_m`` to ``width_now_m`` [m]: half the opening gained
-    along ``direction`` (``release_shift_direction``; zeros keep the TCP in place)."""
-    gained = max(0.0, float(width_now_m) - float(width_at_release_m))
-    return 0.5 * gained * np.asarray(direction, float)
+    beyond the first ``free_m`` [m], along ``direction`` (``release_shift_direction``; zeros
+    keep the TCP in place). Blended in over the first ``2 free_m`` of opening (``g^2 /
+    (4 free_m)`` instead of ``g - free_m``, equal in value and slope at ``g = 2 free_m``) so
+    the TCP starts without a velocity step."""
+    g = max(0.0, float(width_now_m) - float(width_at_release_m))
+    f = float(free_m)
+    moved = g - f if g >= 2.0 * f else (g * g / (4.0 * f) if f > 0.0 else g)
+    return 0.5 * moved * np.asarray(direction, float)
