@@ -170,7 +170,8 @@ def _transfer(args: argparse.Namespace) -> int:
             f"{skill.task}: {tool.name} for {skill.source_tool}: {sub.alignment} alignment, fitness {sub.fitness:.3f} "
             f"({'reliable' if sub.reliable else 'UNRELIABLE'}), {len(sub.contact_indices)} contact points {on}, "
             f"contact centre {np.round(sub.contact_center_tool, 4).tolist()} m, {len(use.symmetry_angles_rad)} start "
-            f"orientation(s); {dt:.2f} s"
+            f"orientation(s){' and their mirror twins' if use.T_world_tool_twins is not None else ''} "
+            f"({use.twin_reason}); {dt:.2f} s"
         )
     return 0 if sub.reliable else 1
 
