@@ -22,7 +22,8 @@ from robot_handover.planning.strategies import STRATEGIES, make_strategy
 from robot_handover.tools import get_tool
 
 CASES = [("stubby_screwdriver", "push"), ("stubby_screwdriver", "knock"), ("stubby_screwdriver", "screw"),
-         ("metal_spoon", "stir"), ("screwdriver", "screw"), ("workshop:hammer", "knock")]
+         ("metal_spoon", "stir"), ("metal_spoon", "push"), ("metal_spoon", "cut"), ("screwdriver", "screw"),
+         ("workshop:hammer", "knock")]
 
 
 def main() -> None:

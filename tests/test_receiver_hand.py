@@ -265,3 +265,46 @@ def test_cell_and_planner_take_the_same_free_handle(cell):
     if t_def + expect < float(t.min()) + rh.PALM_HALF_EXTENTS[1]:
         expect = 0.0
     assert moved == pytest.approx(expect, abs=1e-9)
+
+
+def test_hand_front_profile_equals_the_brute_force_over_every_bin():
+    """The windowed evaluation (each sphere only over the bins it can reach) gives exactly
+    the profile of evaluating every sphere over every bin."""
+    from scipy.spatial.transform import Rotation
+
+    from robot_handover.planning.receiver_hand import (
+        CURL_CLOSED,
+        HAND_PROFILE_BIN_M,
+        HandleGeometry,
+        hand_front_profile,
+        hand_spheres_local,
+        palm_grasp_target,
+        palm_orientation,
+    )
+
+    def brute(T, handle, R_p):
+        p = palm_grasp_target(T, handle, R_p)
+        a = T[:3, :3] @ handle.axis
+        ts, rads, rs = [], [], []
+        for curl in np.linspace(0.0, CURL_CLOSED, 9):
+            C, r = hand_spheres_local(float(curl))
+            d = C @ R_p.T
+            p_rel = d + p - (T[:3, :3] @ handle.center + T[:3, 3])
+            ts.append(d @ a), rads.append(np.linalg.norm(p_rel - np.outer(p_rel @ a, a), axis=1)), rs.append(r)
+        t, rad, r = np.concatenate(ts), np.concatenate(rads), np.concatenate(rs)
+        b = HAND_PROFILE_BIN_M
+        nb = int(np.ceil(float(np.max(rad + r)) / b)) + 1
+        lo = np.arange(nb) * b
+        dr = np.maximum(0.0, np.maximum(lo[None, :] - rad[:, None], rad[:, None] - (lo + b)[None, :]))
+        vals = t[:, None] + np.sqrt(np.clip(r[:, None] ** 2 - dr**2, 0.0, None))
+        return np.where(dr < r[:, None], vals, -np.inf).max(axis=0)
+
+    rng = np.random.default_rng(3)
+    for name in ("metal_spoon", "stubby_screwdriver", "hammer"):
+        hg = HandleGeometry.of(get_tool(name))
+        for _ in range(20):
+            T = np.eye(4)
+            T[:3, :3] = Rotation.random(random_state=int(rng.integers(2**31))).as_matrix()
+            T[:3, 3] = rng.uniform(-0.5, 0.5, 3)
+            R_p = palm_orientation(T, hg, rng.uniform(-1.0, 1.0, 3) + np.array([0.0, 1.0, 1.0]))
+            np.testing.assert_array_equal(hand_front_profile(T, hg, R_p), brute(T, hg, R_p))

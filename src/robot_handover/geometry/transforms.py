@@ -76,7 +76,9 @@ def so3_exp(omega: ArrayLike) -> Array:
 def so3_log(R: ArrayLike) -> Array:
     """Logarithm map: R (3, 3) to rotation vector (3,) with norm in [0, pi]."""
     R = np.asarray(R, dtype=float)
-    cos_t = np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)
+    # (A scalar min/max instead of np.clip and the diagonal summed in np.trace's order: the
+    # same values, a fifth of the time; this runs in every IK iteration.)
+    cos_t = min(1.0, max(-1.0, (float(R[0, 0]) + float(R[1, 1]) + float(R[2, 2]) - 1.0) / 2.0))
     theta = float(np.arccos(cos_t))
     if theta < 1e-9:
         return np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]) / 2.0
@@ -93,7 +95,7 @@ def so3_log(R: ArrayLike) -> Array:
 def rotation_angle(R: ArrayLike) -> float:
     """Angle [rad] in [0, pi] of the rotation R (3, 3)."""
     R = np.asarray(R, dtype=float)
-    return float(np.arccos(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)))
+    return float(np.arccos(min(1.0, max(-1.0, (float(R[0, 0]) + float(R[1, 1]) + float(R[2, 2]) - 1.0) / 2.0))))
 
 
 def angle_between_rotations(R_a: ArrayLike, R_b: ArrayLike) -> float:

@@ -153,9 +153,15 @@ class DampedLeastSquaresIK:
                     break
                 J = self._jacobian()
                 dq = self._dls(J, e)
-                # Null-space pull toward the seed posture keeps the solution near it.
-                Jp = np.linalg.pinv(J)
-                dq += (np.eye(6) - Jp @ J) @ (c.posture_gain * (q_pref - q))
+                # Null-space pull toward the seed posture keeps the solution near it. The
+                # 6 x 6 Jacobian has a null space (pinv's cut-off: singular values below
+                # 1e-15 of the largest) only at an exact singularity. Since s_min >=
+                # |det J| / s_max^5 and s_max <= |J|_F, |det J| >= 1e-12 |J|_F^6 rules one
+                # out, and the pseudo-inverse (an SVD, a third of a planning solve's time)
+                # is computed only where this bound cannot.
+                if abs(np.linalg.det(J)) < 1e-12 * float(np.sum(J * J)) ** 3:
+                    Jp = np.linalg.pinv(J)
+                    dq += (np.eye(6) - Jp @ J) @ (c.posture_gain * (q_pref - q))
                 peak = float(np.max(np.abs(dq)))
                 if peak > c.max_step_rad:
                     dq *= c.max_step_rad / peak

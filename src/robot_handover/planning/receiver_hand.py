@@ -313,13 +313,23 @@ def hand_front_profile(T_world_tool: Array, handle: HandleGeometry, R_world_palm
     t, rad, r = np.concatenate(t_list), np.concatenate(rad_list), np.concatenate(r_list)
     b = HAND_PROFILE_BIN_M
     nb = int(np.ceil(float(np.max(rad + r)) / b)) + 1
-    lo = np.arange(nb) * b
+    # Each sphere reaches only the bins its radial interval [rad - r, rad + r] meets: the
+    # window of bins from floor((rad - r) / b) - 1 to floor((rad + r) / b) + 1 holds all of
+    # them (the others get -inf below in any case), so the profile is evaluated on those
+    # (sphere, bin) pairs only.
+    k0 = np.floor((rad - r) / b).astype(int) - 1
+    width = int(np.max(np.floor((rad + r) / b).astype(int) + 1 - k0)) + 1
+    k = k0[:, None] + np.arange(width)[None, :]
+    valid = (k >= 0) & (k < nb)
+    lo = k * b
     hi = lo + b
     # Nearest distance of each sphere's centre radius to each bin's interval.
-    dr = np.maximum(0.0, np.maximum(lo[None, :] - rad[:, None], rad[:, None] - hi[None, :]))
-    inside = dr < r[:, None]
-    front = np.where(inside, t[:, None] + np.sqrt(np.clip(r[:, None] ** 2 - dr ** 2, 0.0, None)), -np.inf)
-    return front.max(axis=0)
+    dr = np.maximum(0.0, np.maximum(lo - rad[:, None], rad[:, None] - hi))
+    inside = valid & (dr < r[:, None])
+    vals = t[:, None] + np.sqrt(np.clip(r[:, None] ** 2 - dr ** 2, 0.0, None))
+    front = np.full(nb, -np.inf)
+    np.maximum.at(front, k[inside], vals[inside])
+    return front
 
 
 def gripper_limit_along_handle(T_world_tool: Array, handle: HandleGeometry, R_world_palm: Array,
