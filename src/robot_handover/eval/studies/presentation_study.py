@@ -23,7 +23,8 @@ with :class:`ContactMonitor`, the cell's monitor plus that one ground-truth colu
 
 The hazard angle is reported twice: over the transport after the re-orientation above
 the grasp point (``hazard_min_deg``: the motion toward the receiver, where 001 §V-B keeps
-the delivery pose), and over the whole transport phase including that turn
+the delivery pose; 001's experiment, Fig. 9, likewise orients the object at a safe position
+after the grasp, (c), before the handover motion to the hand, (e)-(f)), and over the whole transport phase including that turn
 (``hazard_min_all_deg``): the cell lays every tool with its functional end toward the
 receiver's side of the table, so before the turn the angle is small whatever the plan.
 The turn ends at the episode's ``turned`` event (recorded after the re-orientation,
