@@ -127,7 +127,7 @@ def plan_topdown_grasp(tool: ToolModel, T_world_tool: Array, table_height_m: flo
     widths = [w for _, w, _ in tried]
     if not candidates and all(c < config.min_contact_height_m for _, w, c in tried
                               if w + config.width_margin_m <= max_opening_m) and min(widths) + config.width_margin_m <= max_opening_m:
-        return GraspPlan(False, failure="grasp_infeasible",
+        return GraspPlan(False, failure="grasp_infeasible", info={"too_flat": True},
                          reason=f"tool {tool.name!r}: where it fits the gripper it lies too flat for a top-down grasp "
                                 f"(the pads would touch less than {config.min_contact_height_m * 1000:.0f} mm of its side "
                                 f"above the table)")

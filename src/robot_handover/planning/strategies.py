@@ -46,6 +46,7 @@ from robot_handover.planning.planner import PlanningContext, handle_centre_and_a
 from robot_handover.planning.plans import GraspPlan, PresentationPlan
 from robot_handover.planning.presentation import PresentationConfig, handle_centre_tool, plan_presentation
 from robot_handover.planning.task_grasp import (
+    AdjustedFrame,
     TaskGraspConfig,
     adjusted_frame,
     adjusted_tool_view,
@@ -419,7 +420,7 @@ class TypicalPlanner:
         rule = "fixed grasp location, handle horizontal toward the receiver"
         if g.feasible:
             g = replace(g, T_tool_tcp=T_tv @ g.T_tool_tcp)
-        elif "too flat" in g.reason:
+        elif g.info.get("too_flat"):
             # A tool too flat to close on across its axis (a spoon's bowl) is closed on along
             # it, at the block nearest the same fixed location (the task strategies'
             # fallback, ``plan_along_axis_grasps``): the baseline keeps its grasp rule's
@@ -442,9 +443,8 @@ class TypicalPlanner:
         return g, PresentationPlan(p.feasible, p.reason, T_tool_present, p.T_world_tcp_present,
                                    p.p_world_handover, p.q_present, self.name, level, {}, p.failure, info)
 
-
     def _along_axis_grasp(self, ctx: PlanningContext, view: ToolModel, T_world_view: NDArray[np.float64],
-                          frame) -> GraspPlan | None:
+                          frame: AdjustedFrame) -> GraspPlan | None:
         """The along-axis grasp nearest the rule's location (``offset_from_handle_m`` past
         the handle's end on the primary axis), in the tool frame, or None."""
         handle_x = np.concatenate([np.asarray(p.mesh.vertices)[:, 0] for p in view.parts_with_role("handle")])
