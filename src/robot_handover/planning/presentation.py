@@ -64,10 +64,10 @@ from robot_handover.planning.plans import GraspPlan, PresentationPlan
 from robot_handover.planning.release_opening import release_shift, release_shift_direction
 from robot_handover.planning.receiver_hand import (
     CURL_CLOSED,
+    ROBOT_HAND_CLEAR_ROOTS,
     HandleGeometry,
     default_receiver_body,
     gripper_limit_along_handle,
-    hand_clear_geom_ids,
     hand_spheres_local,
     palm_grasp_target,
     palm_orientation,
@@ -597,6 +597,10 @@ def _linkage(ik: DampedLeastSquaresIK) -> tuple[Array, Array, Array]:
 #: the pads' own thickness between the bodies' origins (IK model at theta 0.78: 15.3 mm).
 _PAD_BODY_OFFSET_M = 0.0153
 
+#: Bodies whose collision geoms the receiver's hand must stay clear of (the arm's links
+#: beyond the elbow and the gripper: the only ones that come near a handle at arm's length).
+_HAND_CLEAR_ROOTS = ROBOT_HAND_CLEAR_ROOTS
+
 
 def robot_boxes(ik: DampedLeastSquaresIK, q: Array, width_m: float) -> tuple[list[str], Array, Array, Array]:
     """The robot's collision geoms from the forearm to the gripper as oriented boxes (each
@@ -637,7 +641,13 @@ def _geom_shapes(ik: DampedLeastSquaresIK) -> _GeomShapes:
     if key in _SHAPES_CACHE:
         return _SHAPES_CACHE[key]
     m = ik.model
-    ids = [int(g) for g in hand_clear_geom_ids(m)]
+    ids = []
+    for g in range(m.ngeom):
+        if m.geom_contype[g] == 0 and m.geom_conaffinity[g] == 0:
+            continue
+        b = m.body(m.geom_bodyid[g]).name
+        if any(b == r or (r.endswith("/") and b.startswith(r)) for r in _HAND_CLEAR_ROOTS):
+            ids.append(g)
     planes: list[Array | None] = []
     for g in ids:
         if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH and m.geom_dataid[g] >= 0:
