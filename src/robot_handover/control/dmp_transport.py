@@ -89,6 +89,12 @@ class DMPTransportConfig:
         done_tol_m: ``done`` once within this of the goal [m] ...
         done_speed_mps: ... and slower than this [m/s].
         goal_update_tol_m: goal moves smaller than this are ignored [m].
+        d0_m: ``d0`` of eq (10), the hand's distance to the handover position at the start of
+            the interaction [m], when the caller knows it (the palm at the receiver's
+            gesture, 001); None: the distance at the first usable observation of the
+            transport, which is the same when the receiver starts reaching with the robot
+            but not when the receiver reached before the carry began (then ``d_f / d0``
+            would read ~1, "far", for a hand already waiting at the handover position).
     """
 
     setting: str = "R2"
@@ -103,6 +109,7 @@ class DMPTransportConfig:
     done_tol_m: float = 0.01
     done_speed_mps: float = 0.01
     goal_update_tol_m: float = 1e-5
+    d0_m: float | None = None
 
     def __post_init__(self) -> None:
         _in_range("dt_s", self.dt_s, 0.0, 0.02, lo_open=True)
@@ -313,7 +320,7 @@ class DMPTransport:
         coup = self.coupling
         active = coup.params.active
         if self._d0 is None:
-            self._d0 = max(d, 1e-3)
+            self._d0 = max(d if cfg.d0_m is None else max(cfg.d0_m, d), 1e-3)
             coup.reset(self._d0)
         elif self._resume_filter:
             coup.filter.reset(d)

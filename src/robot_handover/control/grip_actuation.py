@@ -240,3 +240,76 @@ class CompliantGripActuator:
         """Grip force from the finger error, linear through the grasp threshold [N]."""
         theta_cmd, theta = self.config.travel_from_state(gripper)
         return max(0.0, self.model.f_g0_n * (theta_cmd - theta) / self.model.dtheta_grasp_m)
+
+
+@dataclass(frozen=True)
+class ForceTrackingPositionConfig:
+    """A position-commanded gripper whose grip force is regulated through its own force
+    reading (the 2F-85 reports its motor current; the cell's gripper state carries the
+    squeeze it measures).
+
+    The 2F-85's force setting starts at 20 N, far above 003's zero-load grip of ~2 N, so
+    the force limit cannot follow eq 1. Its fingers are position servos with a finite
+    stiffness near contact (in the cell ~5 N of squeeze per 1 % of the close command,
+    measured), so a position just past the contact squeezes with a small force: the
+    compliant actuation of 003 §V-C (eqs 6-8), here closed around the gripper's force
+    reading instead of a calibrated linear map, so that no grasp procedure is needed and
+    the grip stays right as the contact point shifts. Integral action:
+    ``close' = gain (f_G - f_measured)``.
+
+    Attributes:
+        gain_per_n_s: integral gain [1/(N s)] (0.1: a ~20 ms time constant on the
+            cell's ~500 N per unit close).
+        force_limit_n: the force setting held meanwhile [N] (the gripper's maximum, so
+            the position alone sets the grip).
+        dt_s: control period [s].
+        max_rate_per_s: the command never moves faster than this [1/s] (a grip that
+            collapses in one step would let the tool slip before the loop settles).
+    """
+
+    gain_per_n_s: float = 0.1
+    force_limit_n: float = 60.0
+    dt_s: float = 0.002
+    max_rate_per_s: float = 2.0
+
+    def __post_init__(self) -> None:
+        for name in ("gain_per_n_s", "force_limit_n", "dt_s", "max_rate_per_s"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ValueError(f"{name}={v!r} must be a positive finite number")
+
+
+class ForceTrackingPositionActuator:
+    """Grip force by the close command, tracked on the gripper's force reading
+    (see :class:`ForceTrackingPositionConfig`). Call :meth:`observe` with the gripper
+    state before each :meth:`command`."""
+
+    name = "position-force"
+
+    def __init__(self, config: ForceTrackingPositionConfig = ForceTrackingPositionConfig()) -> None:
+        self.config = config
+        self._close = 1.0
+        self._f_meas = math.nan
+
+    def reset(self, f_g0_n: float) -> None:
+        if not (math.isfinite(f_g0_n) and f_g0_n > 0):
+            raise ValueError(f"f_g0_n={f_g0_n!r} must be a positive force in N")
+        self._close = 1.0
+        self._f_meas = math.nan
+
+    def observe(self, gripper) -> None:
+        """The gripper's state this tick: its command and its squeeze reading [N]."""
+        self._f_meas = float(getattr(gripper, "grip_force_n", math.nan))
+        if self._close > float(gripper.command) + 1e-9 and math.isnan(self._f_meas):
+            self._close = float(gripper.command)
+
+    def command(self, f_g_n: float) -> tuple[float, float | None]:
+        c = self.config
+        if math.isfinite(self._f_meas):
+            rate = c.gain_per_n_s * (f_g_n - self._f_meas)
+            rate = max(-c.max_rate_per_s, min(c.max_rate_per_s, rate))
+            self._close = min(1.0, max(0.0, self._close + rate * c.dt_s))
+        return self._close, c.force_limit_n
+
+    def open(self) -> tuple[float, float | None]:
+        return 0.0, None

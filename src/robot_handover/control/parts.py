@@ -52,7 +52,9 @@ class ReleaseInputs:
         t: time [s]; wrench: current wrist reading; wrench_tare: reading while holding the
         tool still before the transfer (tool weight included); joint: arm joint state;
         gripper: gripper state; near_goal: the TCP is within tolerance of the handover pose;
-        tcp_accel_world: TCP linear acceleration (3,) [m/s^2].
+        tcp_accel_world: TCP linear acceleration (3,) [m/s^2];
+        hand_at_handle: the receiver's tracked hand is at the handle (within the episode's
+        ``met_distance_m`` of it, seen within the last 0.2 s): a release is allowed only then.
     """
 
     t: float
@@ -62,6 +64,7 @@ class ReleaseInputs:
     gripper: GripperState
     near_goal: bool
     tcp_accel_world: Array
+    hand_at_handle: bool = True
 
 
 @dataclass(frozen=True)
@@ -181,7 +184,7 @@ class ThresholdRelease:
         if not np.all(np.isfinite(added)):
             return ReleaseCommand(1.0, self.config.force_limit_n, False, fault="wrist force is not finite")
         taken = np.linalg.norm(added) >= self.config.load_share * self._weight_n
-        if inp.near_goal and taken:
+        if inp.near_goal and inp.hand_at_handle and taken:
             self._since = inp.t if self._since is None else self._since
             if inp.t - self._since >= self.config.hold_s:
                 self._released = True

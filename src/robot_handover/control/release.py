@@ -87,6 +87,7 @@ class GripForceReleaseConfig:
             threshold [s]. Not in 003's flow chart: the low-pass filtered load lags the
             acceleration and rings after an impact, so without a hold-off the release
             could fire on the filtered bump just after the acceleration subsides.
+        epsilon_floor_n: with ``epsilon_fraction_of_weight``, the smallest ``|ε|`` [N].
     """
 
     f_zlg_n: float = 2.0
@@ -99,6 +100,7 @@ class GripForceReleaseConfig:
     accel_guard: bool = True
     accel_threshold_mps2: float = 3.0
     accel_hold_s: float = 0.25
+    epsilon_floor_n: float = 0.1
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.f_zlg_n) and self.f_zlg_n > 0):
@@ -138,10 +140,12 @@ class GripForceReleaseConfig:
         return replace(cls(f_zlg_n=2.3, epsilon_fraction_of_weight=0.0236), **overrides)
 
     def epsilon_for(self, weight_n: float) -> float:
-        """``ε`` [N] for an object of weight ``weight_n`` [N]."""
+        """``ε`` [N] for an object of weight ``weight_n`` [N], never smaller in size than
+        ``epsilon_floor_n`` (a pull of 2.36 % of a 1 N screwdriver's weight, 0.02 N, lies
+        inside the wrist signal's settling noise at the handover pose, ~0.05-0.1 N)."""
         if self.epsilon_fraction_of_weight is None:
             return self.epsilon_n
-        return -self.epsilon_fraction_of_weight * weight_n
+        return -max(self.epsilon_fraction_of_weight * weight_n, self.epsilon_floor_n)
 
     def f_g0_for(self, mass_kg: float) -> float:
         """``f_G0`` [N] for an object of mass ``mass_kg`` (never below ``f_ZLG``)."""
@@ -260,6 +264,8 @@ class GripForceRelease:
         return min(self.config.f_zlg_n + s.slope * max(f_l_n, 0.0), self.config.f_max_n)
 
     def _hold(self, fault: str | None) -> ReleaseCommand:
+        if fault is not None:  # fail safe: the full grasp, not the load-following grip
+            return ReleaseCommand(close=1.0, force_limit_n=None, released=False, fault=fault)
         close, limit = self.actuator.command(self._s.f_g_n)
         return ReleaseCommand(close=close, force_limit_n=limit, released=False, fault=fault)
 
@@ -289,11 +295,14 @@ class GripForceRelease:
             s.guarded = inp.t - s.t_last_accel < c.accel_hold_s
             if s.guarded:
                 return self._hold(None)  # Fig. 4: acceleration out of bounds -> keep holding
-        if f_l < s.epsilon_n:
+        if f_l < s.epsilon_n and inp.hand_at_handle:
             s.released = True
             s.t_release = inp.t
             close, limit = self.actuator.open()
             return ReleaseCommand(close=close, force_limit_n=limit, released=True)
         s.f_g_n = self.grip_for_load(f_l)
+        observe = getattr(self.actuator, "observe", None)
+        if observe is not None:
+            observe(inp.gripper)
         close, limit = self.actuator.command(s.f_g_n)
         return ReleaseCommand(close=close, force_limit_n=limit, released=False)

@@ -12,6 +12,7 @@
 ``transport_refused``        the transport controller rejected the planned motion
 ``timeout``                  a phase did not finish within its time limit
 ``released_without_receiver``  the gripper opened while nobody held the tool
+``no_gesture``               the receiver never asked for the tool (no open palm); tool held
 ============================ =====================================================
 """
 
@@ -29,6 +30,7 @@ FAILURES: tuple[str, ...] = (
     "transport_refused",
     "timeout",
     "released_without_receiver",
+    "no_gesture",
 )
 
 

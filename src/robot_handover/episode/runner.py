@@ -1,9 +1,19 @@
 """One handover as a sequence of stages, run against the ``robot`` interfaces.
 
-Stages: perceive → plan → approach → descend → close → lift → transport →
-transfer → retract. The plan, the transport and the release are replaceable
-parts (``planning``, :class:`TransportController`, :class:`ReleasePolicy`).
-This module never imports the simulator: the same episode drives a real robot.
+Stages: perceive → plan → approach → descend → close → lift → gesture →
+transport → transfer → retract. The plan, the transport, the release and the hand
+tracker are replaceable parts (``planning``, :class:`TransportController`,
+:class:`ReleasePolicy`, ``perception.hand_backends.HandTracker``). This module never
+imports the simulator: the same episode drives a real robot.
+
+Time the robot computes is time the person waits (``charge_compute_time``): the
+robot holds still, ticking, for as long as perception and planning took in wall time,
+so the simulated clock (and the receiver, who lives on it) sees the delay.
+
+With ``gesture_start`` the robot, holding the lifted tool, waits for the receiver's
+open palm (001 §V-A: the handover starts on the person's gesture) before it carries
+the tool; the hand as the episode sees it is the tracker's (noise, latency, dropouts),
+read at the tracker's frame rate.
 """
 
 from __future__ import annotations
@@ -31,7 +41,11 @@ from robot_handover.tools.model import ToolModel
 
 Array = NDArray[np.float64]
 G = 9.81
-PHASES: tuple[str, ...] = ("perceive", "plan", "approach", "descend", "close", "lift", "transport", "transfer", "retract")
+#: Peak over mean speed of a minimum-jerk profile (15/8): a move of length L at peak
+#: speed v takes 1.875 L / v.
+MIN_JERK_PEAK = 1.875
+PHASES: tuple[str, ...] = ("perceive", "plan", "approach", "descend", "close", "lift", "gesture", "transport", "transfer",
+                           "retract")
 
 
 @dataclass(frozen=True)
@@ -60,6 +74,34 @@ class EpisodeConfig:
         met_speed_m_s / met_distance_m: the transport ends early when the commanded TCP
             speed is below ``met_speed_m_s`` [m/s] while the palm is within
             ``met_distance_m`` [m] of the handle (the receiver met the tool on the way).
+        lift_speed_m_s: mean TCP speed of the lift [m/s] (None: ``cartesian_speed_m_s``).
+        turn_speed_rad_s: peak rotation speed of the turn into the delivery orientation
+            above the grasp, far from the person [rad/s].
+        retract_speed_m_s: mean TCP speed of the retreat from the hand [m/s] (None:
+            ``cartesian_speed_m_s``); the speed rule below caps it near the hand.
+        home_speed_rad_s: joint speed of the move home after the retreat [rad/s] (None:
+            ``approach_speed_rad_s``).
+        charge_compute_time: the robot waits in simulated time for as long as perception
+            and planning computed in wall time (honest time: the person waits for it).
+        perception_attempts: frames the tool is located on before the episode gives up
+            (a refused pose is re-observed on a new frame).
+        gesture_start: wait, holding the lifted tool, for the receiver's open palm (001).
+        gesture_frames: consecutive tracked frames that must show the open palm [-].
+        gesture_timeout_s: longest wait for the gesture [s]; then ``no_gesture``, the tool held.
+        hand_rate_hz: the hand tracker's frame rate [Hz] (a 30 Hz RGB-D camera).
+        hand_wait_s: longest wait for a tracked hand at planning time [s].
+        speed_near_hand_m_s / speed_far_m_s / near_hand_m / far_hand_m: the speed-and-
+            separation rule (None: off): the commanded TCP speed is capped at
+            ``speed_near_hand_m_s`` while the tool's handle point is within ``near_hand_m``
+            of the tracked palm, rising linearly to ``speed_far_m_s`` at ``far_hand_m``.
+            0.25 m/s is ISO 10218-1's reduced speed for collaborative operation; the
+            linear rise stands in for ISO/TS 15066's speed-and-separation distance
+            S = v_h (T_r + T_s) + v_r T_r + C, which grows with the robot's speed.
+        release_tare: the wrist reading the release measures the load against: "transfer"
+            (taken at the handover pose before the release starts) or "carry" (taken at
+            rest holding the tool before the carry, nobody touching it, so a receiver who
+            took part of the load on the way is seen; the "transfer" tare would count that
+            part as the tool's weight and never see the load leave).
     """
 
     handover_point_m: tuple[float, float, float] | None = None
@@ -81,6 +123,40 @@ class EpisodeConfig:
     transport_timeout_s: float = 20.0
     met_speed_m_s: float = 0.02
     met_distance_m: float = 0.06
+    lift_speed_m_s: float | None = None
+    turn_speed_rad_s: float = 1.0
+    retract_speed_m_s: float | None = None
+    home_speed_rad_s: float | None = None
+    charge_compute_time: bool = True
+    perception_attempts: int = 1
+    gesture_start: bool = False
+    gesture_frames: int = 3
+    gesture_timeout_s: float = 15.0
+    hand_rate_hz: float = 30.0
+    hand_wait_s: float = 2.0
+    speed_near_hand_m_s: float | None = None
+    release_tare: str = "transfer"
+    speed_far_m_s: float = 1.0
+    near_hand_m: float = 0.15
+    far_hand_m: float = 0.45
+
+    def __post_init__(self) -> None:
+        for name in ("approach_speed_rad_s", "cartesian_speed_m_s", "gesture_timeout_s", "hand_rate_hz",
+                     "transfer_timeout_s", "transport_timeout_s", "speed_far_m_s"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v > 0):
+                raise ValueError(f"EpisodeConfig.{name}={v!r} must be a positive number")
+        for name in ("lift_speed_m_s", "retract_speed_m_s", "home_speed_rad_s", "speed_near_hand_m_s"):
+            v = getattr(self, name)
+            if v is not None and not (np.isfinite(v) and v > 0):
+                raise ValueError(f"EpisodeConfig.{name}={v!r} must be a positive number or None")
+        if int(self.perception_attempts) < 1 or int(self.gesture_frames) < 1:
+            raise ValueError(f"EpisodeConfig.perception_attempts={self.perception_attempts!r} and gesture_frames="
+                             f"{self.gesture_frames!r} must be >= 1")
+        if self.release_tare not in ("transfer", "carry"):
+            raise ValueError(f"EpisodeConfig.release_tare={self.release_tare!r}; expected 'transfer' or 'carry'")
+        if not 0.0 <= self.near_hand_m < self.far_hand_m:
+            raise ValueError(f"EpisodeConfig: need 0 <= near_hand_m ({self.near_hand_m}) < far_hand_m ({self.far_hand_m})")
 
 
 @dataclass
@@ -137,7 +213,8 @@ class Episode:
 
     def __init__(self, cell: RobotCell, tool: ToolModel, locator: ToolLocator, transport: TransportController,
                  release: ReleasePolicy, monitor: CellMonitor | None = None, config: EpisodeConfig = EpisodeConfig(),
-                 table_height_m: float = 0.75, frame_hook=None, planner: HandoverPlanner | None = None) -> None:
+                 table_height_m: float = 0.75, frame_hook=None, planner: HandoverPlanner | None = None,
+                 hand_tracker=None) -> None:
         self.cell = cell
         self.tool = tool
         self.locator = locator
@@ -170,6 +247,15 @@ class Episode:
         self.tare_carry: Wrench | None = None
         self._carry_loads: list[float] = []
         self._p_palm_seen: Array | None = None
+        self.hand_tracker = hand_tracker
+        self.hand = cell.receiver_hand() if hand_tracker is None else None
+        self._next_hand_t = -np.inf
+        self.compute_charged_s = 0.0
+        self._gesture_seen_t: float | None = None
+        self._palm_at_gesture: Array | None = None
+        self._t_palm_seen: float | None = None
+        self._recent_fz: list[float] = []
+        self.tare_still: Wrench | None = None
 
     # ------------------------------------------------------------------ ticking
     def _tick(self) -> None:
@@ -180,10 +266,11 @@ class Episode:
         js = c.joint_state()
         w = c.wrist_wrench()
         g = c.gripper_state()
-        hand = c.receiver_hand()
+        hand = self._observe_hand()
         p_palm = palm_centre(hand.keypoints_world) if hand.valid else np.full(3, np.nan)
         if hand.valid:
             self._p_palm_seen = p_palm
+            self._t_palm_seen = js.t
         T_tcp = self.ik.fk(js.q)
         self._update_accel(T_tcp[:3, 3], js.t)
         row = dict(t=js.t, q=js.q, q_cmd=self.q_cmd.copy(), tcp_pos=T_tcp[:3, 3], tcp_quat=R_to_quat(T_tcp[:3, :3]),
@@ -212,6 +299,28 @@ class Episode:
         err = float(np.linalg.norm(T_tcp[:3, 3] - self.tcp_target[:3, 3]))
         if err > self.config.max_tracking_error_m and self.phase in ("descend", "lift", "transport", "retract"):
             raise EpisodeFailure("ik_failed", f"TCP tracking error {err * 1000:.0f} mm in phase {self.phase}")
+
+    def _observe_hand(self) -> "HandObservation":
+        """The receiver's hand as the episode sees it this tick: the cell's observation, or
+        the hand tracker's at its frame rate (held between frames, with its own stamp)."""
+        if self.hand_tracker is None:
+            self.hand = self.cell.receiver_hand()
+            return self.hand
+        t = self.cell.time()
+        if t + 1e-9 >= self._next_hand_t or self.hand is None:
+            self.hand = self.hand_tracker.track(t, None, self.cell.receiver_hand())
+            self._next_hand_t = t + 1.0 / self.config.hand_rate_hz
+        return self.hand
+
+    def _charge(self, wall_s: float, what: str) -> None:
+        """Hold still, ticking, for ``wall_s`` [s] of computation (honest time)."""
+        if not self.config.charge_compute_time or wall_s <= 0:
+            return
+        n = int(np.ceil(wall_s / self.cell.control_dt))
+        for _ in range(n):
+            self._tick()
+        self.compute_charged_s += n * self.cell.control_dt
+        self._event("compute_charged", stage=what, wall_s=float(wall_s))
 
     def _update_accel(self, p: Array, t: float) -> None:
         """TCP acceleration (3,) [m/s^2] from the measured joint positions' forward
@@ -244,10 +353,11 @@ class Episode:
         return opening > self.config.hold_opening_ratio * self.grasp.width_m
 
     # ------------------------------------------------------------------ motions
-    def _move_joints(self, q_goal: Array) -> None:
+    def _move_joints(self, q_goal: Array, speed_rad_s: float | None = None) -> None:
         q0 = self.q_cmd.copy()
         dist = float(np.max(np.abs(q_goal - q0)))
-        duration = max(0.5, 1.875 * dist / self.config.approach_speed_rad_s)
+        speed = self.config.approach_speed_rad_s if speed_rad_s is None else speed_rad_s
+        duration = max(0.5, MIN_JERK_PEAK * dist / speed)
         t0 = self.cell.time()
         while True:
             s = (self.cell.time() - t0) / duration
@@ -259,12 +369,14 @@ class Episode:
         for _ in range(int(0.1 / self.cell.control_dt)):
             self._tick()
 
-    def _move_line(self, T_goal: Array, check_held: bool = False) -> None:
+    def _move_line(self, T_goal: Array, check_held: bool = False, speed_m_s: float | None = None,
+                   turn_speed_rad_s: float = 1.0) -> None:
         T0 = self.ik.fk(self.q_cmd)
         p0, q0 = T0[:3, 3], R_to_quat(T0[:3, :3])
         dist = float(np.linalg.norm(T_goal[:3, 3] - p0))
         ang = angle_between_rotations(T0[:3, :3], T_goal[:3, :3])
-        duration = max(0.4, 1.875 * dist / self.config.cartesian_speed_m_s, 1.875 * ang / 1.0)
+        speed = self.config.cartesian_speed_m_s if speed_m_s is None else speed_m_s
+        duration = max(0.4, MIN_JERK_PEAK * dist / speed, MIN_JERK_PEAK * ang / turn_speed_rad_s)
         t0 = self.cell.time()
         qg = R_to_quat(T_goal[:3, :3])
         while True:
@@ -297,9 +409,25 @@ class Episode:
         return Wrench(self.cell.time(), np.mean(fs, axis=0), np.mean(ts, axis=0))
 
     # ------------------------------------------------------------------ stages
-    def _perceive(self):
-        self._begin("perceive")
-        est = self.locator.locate(self.cell, self.tool)
+    def _perceive(self, attempts: int | None = None):
+        """Locate the tool; a refused pose is re-observed on a new frame (the camera's next
+        frame, ~0.1 s later) up to ``perception_attempts`` times. The computation's wall
+        time is charged to the clock."""
+        if not self.phases or self.phase != "perceive":
+            self._begin("perceive")
+        n = self.config.perception_attempts if attempts is None else attempts
+        for k in range(n):
+            t0 = time.perf_counter()
+            est = self.locator.locate(self.cell, self.tool)
+            # The pipeline's own compute when it reports it: the simulator rendering the
+            # camera image (and the renderer's first set-up) is no cost a real camera, which
+            # streams frames anyway, puts on the robot.
+            spent = est.info.get("total_s")
+            self._charge(float(spent) if isinstance(spent, (int, float)) else time.perf_counter() - t0, "perception")
+            if est.ok or k == n - 1:
+                break
+            self._event("tool_reobserve", attempt=k + 1, reason=est.reason)
+            self._wait(0.1)
         info: dict = {k: v for k, v in est.info.items() if isinstance(v, (int, float, str))}
         truth = self.monitor.tool_pose() if self.monitor is not None else None
         if est.ok:
@@ -316,9 +444,10 @@ class Episode:
     def _plan(self, T_world_tool: Array) -> None:
         self._begin("plan")
         cfg = self.config
-        hand = self.cell.receiver_hand()
+        hand = self._wait_for_hand(cfg.hand_wait_s)
         if not hand.valid:
-            raise EpisodeFailure("receiver_lost", "the receiver's hand is not tracked at planning time")
+            raise EpisodeFailure("receiver_lost", f"the receiver's hand was not tracked within {cfg.hand_wait_s:.1f} s "
+                                                  "at planning time")
         ctx = PlanningContext(self.tool, T_world_tool, palm_centre(hand.keypoints_world),
                               None if cfg.handover_point_m is None else np.asarray(cfg.handover_point_m, float),
                               self.table_height_m, self.kin, self.ik, cfg.task,
@@ -326,7 +455,9 @@ class Episode:
                               cfg.handover, getattr(self.cell, "p_world_receiver_body", None))
         t0 = time.perf_counter()
         g, pres = self.planner.plan(ctx)
-        self._event("planned", wall_s=time.perf_counter() - t0, strategy=pres.strategy, level=pres.level)
+        wall = time.perf_counter() - t0
+        self._event("planned", wall_s=wall, strategy=pres.strategy, level=pres.level)
+        self._charge(wall, "planning")
         self.grasp, self.present = g, pres
         if not g.feasible:
             raise EpisodeFailure(g.failure, g.reason)
@@ -335,6 +466,45 @@ class Episode:
         configure = getattr(self.transport, "configure", None)
         if pres.constraints and configure is not None:
             configure(**pres.constraints)
+
+    def _wait_for_hand(self, seconds: float):
+        """The first valid tracked hand within ``seconds`` [s] (ticking), else the last one."""
+        hand = self._observe_hand()
+        t_end = self.cell.time() + seconds
+        while not hand.valid and self.cell.time() < t_end:
+            self._tick()
+            hand = self.hand
+        return hand
+
+    def _wait_gesture(self) -> None:
+        """Hold the lifted tool until the tracked hand shows the open palm on
+        ``gesture_frames`` consecutive frames (001 §V-A); ``no_gesture`` after the timeout,
+        the tool still held (fail safe)."""
+        from robot_handover.perception.hand import OPEN_PALM, classify_gesture
+
+        cfg = self.config
+        self._begin("gesture")
+        t_end = self.cell.time() + cfg.gesture_timeout_s
+        run, last_t = 0, None
+        forces: list[Array] = []
+        while self.cell.time() < t_end:
+            self._tick()
+            forces = (forces + [self.cell.wrist_wrench().force])[-50:]
+            self.tare_still = Wrench(self.cell.time(), np.mean(forces, axis=0), np.zeros(3))
+            h = self.hand
+            if h.t == last_t:
+                continue
+            last_t = h.t
+            run = run + 1 if (h.valid and classify_gesture(h.keypoints_world) == OPEN_PALM) else 0
+            if run >= cfg.gesture_frames and len(forces) >= 50:
+                self._gesture_seen_t = self.cell.time()
+                self._palm_at_gesture = palm_centre(h.keypoints_world)
+                self._event("gesture_detected", frames=run)
+                return
+            if not self._held():
+                raise EpisodeFailure("dropped", "the tool slipped out of the gripper while waiting for the gesture")
+        raise EpisodeFailure("no_gesture", f"the receiver did not show an open palm within {cfg.gesture_timeout_s:.0f} s; "
+                                           "holding the tool")
 
     def _grasp(self) -> None:
         assert self.grasp is not None
@@ -353,7 +523,7 @@ class Episode:
         self._begin("lift")
         T_lift = g.T_world_tcp_grasp.copy()
         T_lift[2, 3] += cfg.lift_height_m
-        self._move_line(T_lift, check_held=True)
+        self._move_line(T_lift, check_held=True, speed_m_s=cfg.lift_speed_m_s)
         w = self._average_wrench(0.1)
         load = float(self.tare_empty.force[2] - w.force[2])
         self._event("lifted", load_n=load, expected_n=self.tool.mass_kg * G, tare_z=float(self.tare_empty.force[2]), w_z=float(w.force[2]))
@@ -378,7 +548,7 @@ class Episode:
             else:
                 T_re = self.ik.fk(self.q_cmd)
                 T_re[:3, :3] = T_goal[:3, :3]
-                self._move_line(T_re, check_held=True)
+                self._move_line(T_re, check_held=True, turn_speed_rad_s=self.config.turn_speed_rad_s)
             self._event("turned", joint_space=q_turn is not None)
         else:
             self._begin("transport")
@@ -390,24 +560,32 @@ class Episode:
                 configure(p_tcp_handover_point=tuple(float(x) for x in p_tcp_h))
             except ValueError:
                 pass  # a transport without that setting
+            if self._palm_at_gesture is not None:
+                # The interaction started at the gesture (001): d0 of 002's eq (10) is the
+                # palm's distance then to where the handle will be handed over.
+                p_goal_handle = T_goal[:3, :3] @ p_tcp_h + T_goal[:3, 3]
+                try:
+                    configure(d0_m=float(np.linalg.norm(self._palm_at_gesture - p_goal_handle)))
+                except ValueError:
+                    pass
         try:
             self.transport.reset(self.ik.fk(self.q_cmd), T_goal, self.cell.time())
         except ValueError as exc:
             raise EpisodeFailure("transport_refused", str(exc)) from None
         wants_force = "f_ext_world_n" in getattr(self.transport.step, "__code__", type("c", (), {"co_varnames": ()})).co_varnames
-        self.tare_carry = self._average_wrench(0.02)
+        self.tare_carry = self.tare_still if self.tare_still is not None else self._average_wrench(0.02)
         t0 = self.cell.time()
         t_limit = t0 + self.config.transport_timeout_s
         c_tool, _ = _handle_centre(self.tool)
         p_tcp_handle = (np.linalg.inv(self.grasp.T_tool_tcp) @ np.append(c_tool, 1.0))[:3]
         while True:
-            hand = self.cell.receiver_hand()
+            hand = self.hand
             if wants_force:
                 f_ext = self.cell.wrist_wrench().force - self.tare_carry.force
                 cmd = self.transport.step(self.cell.time(), hand, T_goal, f_ext_world_n=f_ext)
             else:
                 cmd = self.transport.step(self.cell.time(), hand, T_goal)
-            self.tcp_target = cmd.T_world_tcp_desired
+            lagging = self._follow_with_speed_rule(cmd.T_world_tcp_desired, p_tcp_handle)
             self._ik_track()
             self._tick()
             w = self.cell.wrist_wrench()
@@ -415,15 +593,78 @@ class Episode:
                 self._carry_loads.append(float(self.tare_empty.force[2] - w.force[2]))
             if not self._held():
                 raise EpisodeFailure("dropped", "the tool slipped out of the gripper during transport")
-            if cmd.done:
+            if cmd.done and not lagging:
                 break
-            if self._met_on_the_way(cmd, hand, p_tcp_handle, t0):
+            if not lagging and self._met_on_the_way(cmd, hand, p_tcp_handle, t0):
                 self._event("met_before_goal", distance_to_goal_m=float(np.linalg.norm(
+                    self.tcp_target[:3, 3] - T_goal[:3, 3])))
+                break
+            if self._taken_on_the_way(cmd, w, t0):
+                self._event("taking_before_goal", distance_to_goal_m=float(np.linalg.norm(
                     self.tcp_target[:3, 3] - T_goal[:3, 3])))
                 break
             if self.cell.time() > t_limit:
                 raise EpisodeFailure("timeout", f"transport did not reach the handover pose within "
                                                 f"{self.config.transport_timeout_s:.0f} s")
+
+    def speed_limit_m_s(self, distance_m: float) -> float:
+        """The speed-and-separation rule: the TCP speed cap [m/s] at ``distance_m`` [m]
+        between the held handle and the receiver's palm (see :class:`EpisodeConfig`)."""
+        c = self.config
+        if c.speed_near_hand_m_s is None:
+            return np.inf
+        s = float(np.clip((distance_m - c.near_hand_m) / (c.far_hand_m - c.near_hand_m), 0.0, 1.0))
+        return c.speed_near_hand_m_s + s * (max(c.speed_far_m_s, c.speed_near_hand_m_s) - c.speed_near_hand_m_s)
+
+    def _follow_with_speed_rule(self, T_desired: Array, p_tcp_handle: Array) -> bool:
+        """Set the TCP target toward ``T_desired``, its position advancing no faster than the
+        speed rule allows near the palm (the last tracked one while the hand is lost).
+        Returns True while the target lags the desired position by more than 1 mm."""
+        if self.config.speed_near_hand_m_s is None:
+            self.tcp_target = T_desired
+            return False
+        p_prev = self.tcp_target[:3, 3]
+        palm = self._p_palm_seen
+        if palm is None:
+            v = self.config.speed_near_hand_m_s
+        else:
+            p_handle = self.tcp_target[:3, :3] @ p_tcp_handle + p_prev
+            v = self.speed_limit_m_s(float(np.linalg.norm(p_handle - palm)))
+        step = T_desired[:3, 3] - p_prev
+        n = float(np.linalg.norm(step))
+        max_step = v * self.cell.control_dt
+        T = T_desired.copy()
+        if n > max_step:
+            T[:3, 3] = p_prev + step * (max_step / n)
+        self.tcp_target = T
+        return n > max_step + 1e-3
+
+    def _hand_at_handle(self) -> bool:
+        """The tracked palm was within ``met_distance_m`` of the held handle at its last
+        valid observation, no older than 0.2 s (the release interlock: no let-go without
+        the receiver's hand on the handle)."""
+        if self.grasp is None or self._p_palm_seen is None or self._t_palm_seen is None:
+            return False
+        if self.cell.time() - self._t_palm_seen > 0.2:
+            return False
+        c, _ = _handle_centre(self.tool)
+        p_tcp_handle = (np.linalg.inv(self.grasp.T_tool_tcp) @ np.append(c, 1.0))[:3]
+        T = self.ik.fk(self.cell.joint_state().q)
+        p_handle = T[:3, :3] @ p_tcp_handle + T[:3, 3]
+        return float(np.linalg.norm(self._p_palm_seen - p_handle)) < self.config.met_distance_m
+
+    def _taken_on_the_way(self, cmd, w: Wrench, t0: float) -> bool:
+        """The receiver has started to take the tool before the goal: with the hand at the
+        handle, the wrist sees a quarter of the tool's weight gone (against the carry tare,
+        averaged over 50 ms) while the commanded TCP has nearly stopped, so the transfer
+        starts where they met (002)."""
+        self._recent_fz = (self._recent_fz + [float(w.force[2])])[-25:]
+        if self.tare_carry is None or self.cell.time() - t0 < 0.5 or len(self._recent_fz) < 25:
+            return False
+        if float(np.linalg.norm(cmd.v_world_tcp_desired)) > self.config.met_speed_m_s:
+            return False
+        taken = float(np.mean(self._recent_fz) - self.tare_carry.force[2])  # +: the receiver lifts
+        return taken > 0.25 * self.tool.mass_kg * G and self._hand_at_handle()
 
     def _met_on_the_way(self, cmd, hand, p_tcp_handle: Array, t0: float) -> bool:
         """A reactive transport may stop short of the planned location when the receiver's
@@ -442,6 +683,8 @@ class Episode:
         self._begin("transfer")
         self._wait(cfg.settle_s)
         self.tare_holding = self._average_wrench(0.1)
+        if cfg.release_tare == "carry" and self.tare_carry is not None:
+            self.tare_holding = self.tare_carry
         set_moment = getattr(self.release, "set_grasp_moment", None)
         if set_moment is not None:
             from robot_handover.robot.description import PAD_TORSIONAL_FRICTION_M
@@ -457,7 +700,7 @@ class Episode:
             T_tcp = self.ik.fk(js.q)
             near = float(np.linalg.norm(T_tcp[:3, 3] - T_goal[:3, 3])) < cfg.near_goal_tol_m
             inp = ReleaseInputs(self.cell.time(), self.cell.wrist_wrench(), self.tare_holding, js,
-                                self.cell.gripper_state(), near, self.tcp_accel.copy())
+                                self.cell.gripper_state(), near, self.tcp_accel.copy(), self._hand_at_handle())
             rc = self.release.step(inp)
             if rc.fault:
                 self._event("release_fault", fault=rc.fault)
@@ -531,8 +774,8 @@ class Episode:
         back = -back / max(np.linalg.norm(back), 1e-9)
         T_r = T.copy()
         T_r[:3, 3] += cfg.retract_m * back + np.array([0, 0, 0.05])
-        self._move_line(T_r)
-        self._move_joints(self.kin.q_home)
+        self._move_line(T_r, speed_m_s=cfg.retract_speed_m_s)
+        self._move_joints(self.kin.q_home, speed_rad_s=cfg.home_speed_rad_s)
         if self.monitor is not None:
             if self.monitor.tool_dropped():
                 raise EpisodeFailure("dropped", "the tool fell after the release")
@@ -549,6 +792,8 @@ class Episode:
             self._plan(est.T_world_tool)
             plan_wall = time.perf_counter() - wall0
             self._grasp()
+            if self.config.gesture_start:
+                self._wait_gesture()
             self._transport()
             self._transfer()
             self._retract()
@@ -588,6 +833,7 @@ class Episode:
             "execution_wall_time_s": wall - plan_wall,
             "real_time_factor": sim_t / max(wall - plan_wall, 1e-9),
             "peak_wrist_force_n": self._peak_added_force,
+            "compute_charged_s": self.compute_charged_s,
             "tool_weight_n": self.tool.mass_kg * G,
         }
         for p in self.phases:
@@ -602,6 +848,8 @@ class Episode:
                 m["post_release_load_n"] = float(-np.median(after))
         if self.released_at is not None:
             m["release_time_s"] = self.released_at
+        if self._gesture_seen_t is not None:
+            m["gesture_detected_s"] = self._gesture_seen_t
         if self.monitor is not None:
             m.update(self.monitor.summary())
         return m

@@ -15,7 +15,11 @@ def _dmp(setting: str) -> Callable:
     def make(cfg):
         from robot_handover.control.dmp_transport import DMPTransport, DMPTransportConfig
 
-        return DMPTransport(DMPTransportConfig(setting=setting, dt_s=cfg.cell.scene.timestep_s))
+        # The hand is stale after three tracker frames past the tracker's own latency (a
+        # fixed 0.1 s would hold the arm on every dropout of a tracker 50 ms late).
+        latency = float(cfg.options.get("hand_latency_s", SIM_HAND_LATENCY_S)) if cfg.hand_tracker == "sim" else 0.0
+        return DMPTransport(DMPTransportConfig(setting=setting, dt_s=cfg.cell.scene.timestep_s,
+                                               hand_timeout_s=0.1 + latency))
 
     return make
 
@@ -28,18 +32,35 @@ TRANSPORTS: dict[str, Callable] = {
 }
 
 
-def _grip_force(params: str, sensing: str) -> Callable:
+def _grip_force(params: str, sensing: str, actuation: str = "force") -> Callable:
     def make(cfg):
-        from robot_handover.control.grip_actuation import ForceGripActuator
+        from robot_handover.control import grip_actuation as ga
         from robot_handover.control.load_estimation import WristForceLoadEstimator
         from robot_handover.control.release import GripForceRelease, GripForceReleaseConfig
 
         grip = GripForceReleaseConfig.human() if params == "human" else GripForceReleaseConfig.experiment()
-        if sensing != "wrist":
-            raise KeyError(f"load sensing {sensing!r} is not available in the cell; use 'wrist'")
-        return GripForceRelease(grip, WristForceLoadEstimator(), ForceGripActuator())
+        if sensing == "wrist":
+            load = WristForceLoadEstimator()
+        elif sensing == "joint-torque":
+            load = _joint_torque_estimator(cfg)
+        else:
+            raise KeyError(f"load sensing {sensing!r} is not available in the cell; use 'wrist' or 'joint-torque'")
+        if actuation == "force":
+            return GripForceRelease(grip, load, ga.ForceGripActuator())
+        dt = cfg.cell.scene.timestep_s
+        return GripForceRelease(grip, load, ga.ForceTrackingPositionActuator(ga.ForceTrackingPositionConfig(dt_s=dt)))
 
     return make
+
+
+def _joint_torque_estimator(cfg):
+    """003 eq 2 on the UR5e's shoulder-lift joint (its motor current is the torque reading of
+    a UR arm without a wrist sensor): the lever arm is taken at the transfer's pose by the
+    estimator's tare, see :class:`JointTorqueLoadEstimator`."""
+    from robot_handover.control.load_estimation import JointTorqueLoadConfig, JointTorqueLoadEstimator
+
+    return JointTorqueLoadEstimator(JointTorqueLoadConfig(joint_index=1, lever_arm_m=0.55, cutoff_hz=10.0,
+                                                          saturation_nm=150.0))
 
 
 def _baseline(kind: str) -> Callable:
@@ -60,6 +81,9 @@ RELEASES: dict[str, Callable] = {
     "threshold": lambda cfg: ThresholdRelease(),
     "grip-force": _grip_force("human", "wrist"),
     "grip-force-experiment": _grip_force("experiment", "wrist"),
+    # 003 on the cell's 2F-85: the grip follows the load through the finger position.
+    "grip-force-compliant": _grip_force("human", "wrist", "position"),
+    "grip-force-compliant-joint-torque": _grip_force("human", "joint-torque", "position"),
     "timer": _baseline("timer"),
     "force-threshold": _baseline("force-threshold"),
 }
@@ -74,6 +98,9 @@ def _perturbed(name: str) -> Callable:
 
 RECEIVERS: dict[str, Callable] = {
     "reach-grasp-pull": lambda cfg: rx.ReachGraspPull(),
+    # 001's protocol: the receiver asks with an open palm once the tool is lifted, then reaches
+    # as soon as the robot carries it toward them.
+    "gesture": lambda cfg: rx.ReachGraspPull(rx.ReachGraspPullConfig(gesture=True)),
     **{name: _perturbed(name) for name in ("straight", "stop", "push", "withdraw", "box")},
 }
 
@@ -123,6 +150,37 @@ LOCATORS: dict[str, Callable] = {
     "truth": _ground_truth,
     "rgbd": _rgbd,
 }
+
+
+#: The simulated hand tracker's defaults for the cell's camera at ~1 m from the hand: keypoint
+#: noise 5 mm (MediaPipe landmarks lifted with a consumer depth camera: 3-10 mm at 1 m),
+#: 50 ms latency (a 30 Hz frame's exposure and transfer plus ~20 ms of inference on a CPU),
+#: 5 % of frames without a detection (motion blur, the hand turning edge-on).
+SIM_HAND_NOISE_M = 0.005
+SIM_HAND_LATENCY_S = 0.05
+SIM_HAND_DROPOUT = 0.05
+
+
+def _sim_hand(cfg):
+    from robot_handover.perception.hand_backends import SimHandConfig, SimHandTracker
+
+    o = cfg.options
+    return SimHandTracker(SimHandConfig(noise_m=float(o.get("hand_noise_m", SIM_HAND_NOISE_M)),
+                                        latency_s=float(o.get("hand_latency_s", SIM_HAND_LATENCY_S)),
+                                        dropout=float(o.get("hand_dropout", SIM_HAND_DROPOUT)),
+                                        seed=int(cfg.seed) * 7919 + 17))
+
+
+#: Where the episode's view of the receiver's hand comes from: "truth" the cell's exact
+#: keypoints every tick, "sim" the simulated tracker (noise, latency, dropouts, 30 Hz).
+HAND_TRACKERS: dict[str, Callable] = {
+    "truth": lambda cfg: None,
+    "sim": _sim_hand,
+}
+
+
+def make_hand_tracker(name: str, cfg):
+    return _make(HAND_TRACKERS, "hand tracker", name, cfg)
 
 
 def _make(table: dict[str, Callable], kind: str, name: str, cfg):

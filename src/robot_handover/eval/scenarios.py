@@ -31,8 +31,12 @@ class ScenarioConfig:
         name: scenario name in the registry.
         tool: a library tool name, a Workshop Tools folder or a mesh file.
         seed: varies the tool's pose on the table and the receiver (see CellConfig ranges).
-        transport / release / receiver / perception / planner: names in :mod:`parts_registry`.
-        cell: the cell and its randomisation ranges. episode: timing and geometry.
+        transport / release / receiver / perception / planner / hand_tracker: names in
+            :mod:`parts_registry`.
+        preset: the preset the parts came from ("full" or "baseline", see :data:`PRESETS`);
+            a part set by name afterwards overrides it.
+        cell: the cell and its randomisation ranges. episode: timing and geometry;
+            ``episode.task`` "designated" means the tool's designated task (000 level I).
     """
 
     name: str = "demo"
@@ -46,6 +50,50 @@ class ScenarioConfig:
     cell: CellConfig = CellConfig()
     episode: EpisodeConfig = EpisodeConfig()
     options: dict = field(default_factory=dict)
+    hand_tracker: str = "truth"
+    preset: str = "baseline"
+
+
+#: The episode pace of the full system: fast away from the person (joint moves at 2.4 rad/s
+#: peak, below the UR5e's pi rad/s; the lift at 0.3 m/s), the speed rule near the hand
+#: (0.25 m/s within 15 cm of the palm), the retreat at the reduced speed.
+FULL_PACE = dict(approach_speed_rad_s=2.4, cartesian_speed_m_s=0.2, lift_speed_m_s=0.3, retract_speed_m_s=0.25,
+                 turn_speed_rad_s=2.5,
+                 home_speed_rad_s=2.4, speed_near_hand_m_s=0.25)
+
+
+def full_system(cfg: ScenarioConfig) -> ScenarioConfig:
+    """The whole chain (the default): the RGB-D tool pipeline (re-observing a refused pose),
+    the simulated hand tracker, the start on the receiver's open palm (001), the ``auto``
+    strategy for the tool's designated task (000/001), the reactive DMP R2 transport (002)
+    coupled to the tracked hand, and the load-following release on the cell's gripper (003)."""
+    ep = replace(cfg.episode, task="designated", gesture_start=True, perception_attempts=3, release_tare="carry",
+                 **FULL_PACE)
+    return replace(cfg, preset="full", perception="rgbd", hand_tracker="sim", receiver="gesture", planner="auto",
+                   transport="dmp-r2", release="grip-force-compliant", episode=ep)
+
+
+def baseline(cfg: ScenarioConfig) -> ScenarioConfig:
+    """What the default ran before the full system: ground-truth tool pose and hand, the
+    plain receiver (reaches once the tool is offered), handle first, minimum-jerk carry,
+    the load-threshold release, the slower pace, no gesture."""
+    ep = replace(cfg.episode, task=None, gesture_start=False, perception_attempts=1, release_tare="transfer",
+                 approach_speed_rad_s=1.4, cartesian_speed_m_s=0.15, lift_speed_m_s=None, retract_speed_m_s=None,
+                 turn_speed_rad_s=1.0,
+                 home_speed_rad_s=None, speed_near_hand_m_s=None)
+    return replace(cfg, preset="baseline", perception="truth", hand_tracker="truth", receiver="reach-grasp-pull",
+                   planner="handle-first", transport="minjerk", release="threshold", episode=ep)
+
+
+#: Named presets: each maps a configuration to one with that preset's parts and pace.
+PRESETS: dict[str, Callable[[ScenarioConfig], ScenarioConfig]] = {"full": full_system, "baseline": baseline}
+
+
+def apply_preset(cfg: ScenarioConfig, name: str) -> ScenarioConfig:
+    """``cfg`` with preset ``name``'s parts; the error lists the known presets."""
+    if name not in PRESETS:
+        raise KeyError(f"unknown preset {name!r}; known presets: {sorted(PRESETS)}")
+    return PRESETS[name](cfg)
 
 
 SCENARIOS: dict[str, Callable[[], ScenarioConfig]] = {}
@@ -63,15 +111,15 @@ def scenario(name: str):
 
 @scenario("demo")
 def _demo() -> ScenarioConfig:
-    """The default handover: a screwdriver, handle first, released when the receiver lifts."""
-    return ScenarioConfig(name="demo")
+    """The default handover: a screwdriver, the whole chain (:func:`full_system`)."""
+    return full_system(ScenarioConfig(name="demo"))
 
 
 @scenario("out-of-reach")
 def _out_of_reach() -> ScenarioConfig:
     """The receiver stands out of the robot's reach: the episode must end ``unreachable``."""
     cell = CellConfig(hand_rest_m=(0.6, 1.45, 0.95), hand_rest_range_m=(0.0, 0.0, 0.0))
-    return ScenarioConfig(name="out-of-reach", cell=cell, episode=EpisodeConfig(transfer_timeout_s=2.0))
+    return full_system(ScenarioConfig(name="out-of-reach", cell=cell, episode=EpisodeConfig(transfer_timeout_s=2.0)))
 
 
 def default_config(name: str) -> ScenarioConfig:
@@ -157,6 +205,7 @@ def run_scenario(cfg: ScenarioConfig, out_dir: Path | None = None, video: Path |
 
     t0 = time.perf_counter()
     tool = get_tool(cfg.tool)
+    cfg = resolve(cfg, tool)
     behaviour = parts.make_receiver(cfg.receiver, cfg)
     cell = SimCell(tool, cfg.cell, behaviour, seed=cfg.seed)
     build_s = time.perf_counter() - t0
@@ -179,7 +228,8 @@ def run_scenario(cfg: ScenarioConfig, out_dir: Path | None = None, video: Path |
     locator = parts.make_locator(cfg.perception, cfg)
     episode = Episode(cell, tool, locator, parts.make_transport(cfg.transport, cfg), parts.make_release(cfg.release, cfg),
                       monitor_factory(cell), cfg.episode, cfg.cell.scene.table_height_m, hook if hooks else None,
-                      planner=parts.make_planner(cfg.planner, cfg))
+                      planner=parts.make_planner(cfg.planner, cfg),
+                      hand_tracker=parts.make_hand_tracker(cfg.hand_tracker, cfg))
     try:
         result = episode.run()
     finally:
@@ -192,6 +242,7 @@ def run_scenario(cfg: ScenarioConfig, out_dir: Path | None = None, video: Path |
     result.metrics.update(_transfer_metrics(result, tool.mass_kg * 9.81))
     result.metrics.update(_perception_metrics(result, tool))
     result.metrics.update(_in_hand_metrics(result, tool, cfg))
+    result.metrics.update(_cycle_metrics(result, cell, tool))
     scen = config_to_dict(cfg)
     if out_dir is not None:
         from robot_handover.eval.record import write_record
@@ -204,6 +255,48 @@ def run_scenario(cfg: ScenarioConfig, out_dir: Path | None = None, video: Path |
     if video is not None:
         rec["video"] = str(video)
     return RunOutput(result, rec, Path(out_dir) if out_dir is not None else None)
+
+
+def resolve(cfg: ScenarioConfig, tool) -> ScenarioConfig:
+    """``cfg`` with what depends on the tool resolved, as the record keeps it: the task
+    "designated" becomes the tool's designated task (000 level I), and a task-oriented
+    planner without any task falls back to 001's ``safe`` strategy (which needs none)."""
+    from robot_handover.planning.strategies import designated_tasks
+
+    ep = cfg.episode
+    if ep.task == "designated":
+        tasks = designated_tasks(tool)
+        ep = replace(ep, task=tasks[0] if tasks else None)
+        cfg = replace(cfg, episode=ep)
+    if ep.task is None and cfg.planner in ("task", "auto"):
+        cfg = replace(cfg, planner="safe")
+    return cfg
+
+
+def _cycle_metrics(result: EpisodeResult, cell: SimCell, tool) -> dict:
+    """The handover cycle as the person lives it [s]: from the receiver's open palm (the
+    cell's truth, not the robot's detection) to the receiver holding the tool (carrying its
+    whole weight, or holding it alone), and the detection delay of the gesture."""
+    tr = result.trace
+    out: dict = {}
+    t_gesture = next((t for t, e in cell.events if e.startswith("receiver_gesture")), None)
+    if t_gesture is not None:
+        out["gesture_time_s"] = float(t_gesture)
+        if "gesture_detected_s" in result.metrics:
+            out["gesture_detection_delay_s"] = float(result.metrics["gesture_detected_s"] - t_gesture)
+    if "truth_receiver_load_z_n" not in tr or not len(tr["t"]):
+        return out
+    W = tool.mass_kg * 9.81
+    holds = (np.asarray(tr["truth_receiver_load_z_n"]) >= 0.95 * W) | (np.asarray(tr["truth_receiver_holds"]) > 0.5)
+    t = np.asarray(tr["t"])
+    if np.any(holds):
+        t_hold = float(t[np.argmax(holds)])
+        out["receiver_holds_time_s"] = t_hold
+        start = t_gesture if t_gesture is not None else next(
+            (p["start_s"] for p in result.phases if p["name"] == "transport"), None)
+        if start is not None:
+            out["cycle_time_s"] = t_hold - float(start)
+    return out
 
 
 def _transfer_metrics(result: EpisodeResult, weight_n: float) -> dict:
@@ -224,8 +317,11 @@ def _transfer_metrics(result: EpisodeResult, weight_n: float) -> dict:
     sos = butter(2, 30.0, fs=1.0 / dt, output="sos")
     load = tr["truth_receiver_load_z_n"]
     load_f = sosfilt(sos, load - load[0]) + load[0]
-    out = episode_transfer_metrics(tr["t"], load_f, tr["tool_pos"][:, 2], release_t,
-                                   np.zeros(len(tr["t"]), bool), weight_n)
+    from robot_handover.eval.transfer_metrics import TransferMetricsConfig
+
+    bumps = _bump_flags(tr["t"], tr["tool_pos"])
+    out = episode_transfer_metrics(tr["t"], load_f, tr["tool_pos"][:, 2], release_t, bumps, weight_n,
+                                   TransferMetricsConfig.for_weight(weight_n))
     if release_t is None:
         out["merl_percent"] = None
     # In the cell the receiver carries the tool away (and down to its resting hand), so a
@@ -234,6 +330,26 @@ def _transfer_metrics(result: EpisodeResult, weight_n: float) -> dict:
     if release_t is not None and "truth_receiver_holds" in tr:
         out["dropped"] = bool(tr["truth_receiver_holds"][-1] < 0.5)
     return out
+
+
+#: A bump: the tool's acceleration above 003's guard threshold (3 m/s^2, above a 1.3 s
+#: minimum-jerk carry's ~1.5 m/s^2 peak, well below an impact).
+BUMP_ACCEL_M_S2 = 3.0
+
+
+def _bump_flags(t, tool_pos) -> np.ndarray:
+    """(N,) bool: the tool's acceleration (second differences of its true position,
+    low-passed at 25 Hz) above :data:`BUMP_ACCEL_M_S2` - a bump or a push on the tool."""
+    from scipy.signal import butter, sosfiltfilt
+
+    t, p = np.asarray(t, float), np.asarray(tool_pos, float)
+    if len(t) < 16:
+        return np.zeros(len(t), bool)
+    dt = float(np.median(np.diff(t)))
+    a = np.gradient(np.gradient(p, dt, axis=0), dt, axis=0)
+    sos = butter(2, 25.0, fs=1.0 / dt, output="sos")
+    a = sosfiltfilt(sos, a, axis=0)
+    return np.linalg.norm(a, axis=1) > BUMP_ACCEL_M_S2
 
 
 def _in_hand_metrics(result: EpisodeResult, tool, cfg: ScenarioConfig) -> dict:

@@ -50,6 +50,21 @@ class TransferMetricsConfig:
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"{name}={v!r} must be a positive finite number")
 
+    @classmethod
+    def for_weight(cls, weight_n: float) -> "TransferMetricsConfig":
+        """δ1 = δ2 scaled with the object's weight: 003's 0.7 N for its ~4 N objects is
+        17.5 % of the weight, kept as that share (capped at 0.7 N). Deviation from 003:
+        with a fixed 0.7 N a 1 N screwdriver's transfer "starts" only when the receiver
+        already carries 70 % of it and "ends" at once, so ``transfer_time_s`` read 0."""
+        if not (math.isfinite(weight_n) and weight_n > 0):
+            raise ValueError(f"weight_n={weight_n!r} must be a positive weight in N")
+        d = min(0.7, DELTA_SHARE_OF_WEIGHT * weight_n)
+        return cls(delta1_n=d, delta2_n=d)
+
+
+#: 003's δ = 0.7 N over its ~4 N test objects (the 10 N grip for a 4 N bottle, §VI-A).
+DELTA_SHARE_OF_WEIGHT = 0.175
+
 
 def _series(name: str, x: ArrayLike, n: int | None = None) -> Array:
     a = np.asarray(x, dtype=float).reshape(-1)

@@ -128,12 +128,15 @@ def tool_symmetries(
             R = R_from_axis_angle(axis, np.pi)
             if is_sym(R, tol_m):
                 flips.append(R)
-    rots: list[Array] = []
-    for F in flips:
-        for R in best_rot:
-            Q = R @ F
-            if not any(np.allclose(Q, P, atol=1e-6) for P in rots):
-                rots.append(Q)
+    # Distinct products R F (a flip can map one rotation of the axis group onto another),
+    # deduplicated on all of them at once: the pairwise allclose over ~1,400 rotations of a
+    # round handle took seconds.
+    cand = np.array([R @ F for F in flips for R in best_rot])
+    keep: list[int] = []
+    for i in range(len(cand)):
+        if not keep or np.min(np.max(np.abs(cand[keep] - cand[i]), axis=(1, 2))) > 1e-6:
+            keep.append(i)
+    rots = [cand[i] for i in keep]
     result = tuple(about_point(R, c) for R in rots)
     _SYM_CACHE[model] = result
     return result

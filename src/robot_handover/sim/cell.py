@@ -189,6 +189,7 @@ class SimCell:
         self.R_world_palm = self._palm_orientation(None)
         self.curl = 0.0
         self._close_hand = False
+        self._gesture = ""
         self._push = np.zeros(3)
         self._pull = np.zeros(3)
         d.eq_active[self._weld] = 0
@@ -314,7 +315,12 @@ class SimCell:
         r.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
 
     def receiver_hand(self) -> HandObservation:
-        kp, _ = rx.hand_chain_local(self.curl)
+        """The receiver's 21 hand keypoints as they are (the truth a hand tracker sees);
+        the open-palm gesture spreads the thumb (:func:`receiver.open_palm_keypoints_local`)."""
+        if self._gesture == "open_palm" and self.curl == 0.0:
+            kp = rx.open_palm_keypoints_local()
+        else:
+            kp, _ = rx.hand_chain_local(self.curl)
         return HandObservation(self.time(), kp @ self.R_world_palm.T + self.p_world_palm, True)
 
     # ------------------------------------------------------------------ stepping
@@ -353,10 +359,16 @@ class SimCell:
         taking = self._take_t0 is not None and not welded
         holding = self.truth_robot_holding()
         lifted = holding and float(d.xpos[self._tool_body][2]) > self.config.scene.table_height_m + 0.05
-        sense = rx.ReceiverSense(self.time(), self.p_world_palm.copy(),
-                                 self.truth_palm_grasp_target() if self.truth_presenting() else None,
-                                 holding, welded or taking, lifted)
+        presenting = self.truth_presenting()
+        watches = lifted and bool(getattr(getattr(self.behaviour, "config", None), "gesture", False))
+        target = self.truth_palm_grasp_target() if (presenting or watches) else None
+        sense = rx.ReceiverSense(self.time(), self.p_world_palm.copy(), target if presenting else None,
+                                 holding, welded or taking, lifted, target if watches else None,
+                                 np.array([0.0, 0.0, self.config.scene.table_height_m]))
         cmd = self.behaviour.command(self.time(), sense)
+        if cmd.gesture and not self._gesture:
+            self.events.append((self.time(), f"receiver_gesture_{cmd.gesture}"))
+        self._gesture = cmd.gesture
         rate = rx.CURL_CLOSED / 0.3 * self.control_dt
         self.curl = float(np.clip(self.curl + (rate if cmd.close_hand else -rate), 0.0, rx.CURL_CLOSED))
         self._close_hand = bool(cmd.close_hand)

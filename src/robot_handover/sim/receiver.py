@@ -54,6 +54,10 @@ class ReceiverSense:
             starts presenting; robot_holding: the robot's gripper still holds the tool;
         tool_in_hand: the receiver's hand holds the tool (weld active).
         tool_lifted: the robot holds the tool lifted off the table (the handover is coming).
+        p_world_handle_carried: where the receiver would take the handle (3,) [m] whenever the
+            robot holds the tool lifted, also before it is offered within reach (None otherwise):
+            a receiver who has asked for the tool watches it come.
+        p_world_giver: where the giver stands (the robot's base) (3,) [m], or None.
     """
 
     t: float
@@ -62,6 +66,8 @@ class ReceiverSense:
     robot_holding: bool
     tool_in_hand: bool
     tool_lifted: bool = False
+    p_world_handle_carried: Array | None = None
+    p_world_giver: Array | None = None
 
 
 @dataclass(frozen=True)
@@ -74,12 +80,15 @@ class ReceiverCommand:
         pull_world: the palm offset a kinematic take would add while holding the tool (3,)
             [m]; the cell takes the tool by force instead (see ``SimCell``) and ignores it.
         push_force_world_n: force applied to the robot's wrist (3,) [N] (perturbations).
+        gesture: the hand gesture shown this tick ("open_palm": "give it to me", 001 §V-A),
+            or "" for none; the cell shapes the hand's keypoints after it.
     """
 
     p_world_palm_target: Array
     close_hand: bool
     pull_world: Array = field(default_factory=lambda: np.zeros(3))
     push_force_world_n: Array = field(default_factory=lambda: np.zeros(3))
+    gesture: str = ""
 
 
 class ReceiverBehaviour(Protocol):
@@ -106,6 +115,24 @@ class ReachGraspPullConfig:
         clear_s: duration of the withdrawal's first leg, the lift and pull that draw the
             tool out of the robot's opening gripper [s].
         withdraw_s: duration of the withdrawal with the tool from there to the rest [s].
+        gesture: ask for the tool with an open palm (001 §V-A) before reaching: once the robot
+            has lifted the tool, after ``gesture_delay_s`` the receiver shows the open palm and
+            keeps it up; it reaches as soon as the robot carries the tool toward it (plus the
+            reaction time), without waiting for the tool to come within reach. False: the plain
+            receiver, which reaches only once the tool is offered within reach.
+        gesture_delay_s: (min, max) time from the lift to the open palm [s] (the person
+            finishes what they were doing: 001 starts the handover on the person's cue).
+        toward_speed_m_s: the handle approaching the palm faster than this counts as
+            "coming toward me" [m/s].
+        max_reach_m: the farthest the palm goes from its resting place [m] (an arm's
+            comfortable reach beyond the resting hand; a person does not lean across the
+            table): a handle farther away is waited for there, the hand held out.
+        hold_out_m: (min, max) how far the receiver holds its open hand out toward the
+            giver while the tool comes [m]: people meet about midway between the two bodies
+            (human handover studies put the handover location near the interpersonal
+            midpoint); drawn per receiver.
+        grab_radius_m: the held-out hand goes for the handle once it is this close [m].
+        grab_s: (min, max) duration of that last reach onto the handle [s].
     """
 
     reaction_s: tuple[float, float] = (0.2, 0.5)
@@ -117,6 +144,13 @@ class ReachGraspPullConfig:
     take_s: float = 0.5
     clear_s: float = 0.4
     withdraw_s: float = 1.2
+    gesture: bool = False
+    gesture_delay_s: tuple[float, float] = (0.3, 0.8)
+    toward_speed_m_s: float = 0.05
+    max_reach_m: float = 0.40
+    hold_out_m: tuple[float, float] = (0.17, 0.27)
+    grab_radius_m: float = 0.12
+    grab_s: tuple[float, float] = (0.35, 0.5)
 
 
 class ReachGraspPull:
@@ -143,7 +177,14 @@ class ReachGraspPull:
         self.p_rest = np.asarray(p_world_palm_start, float).copy()
         self.reaction_s = float(rng.uniform(*c.reaction_s))
         self.reach_s = float(rng.uniform(*c.reach_s))
+        self.gesture_delay_s = float(rng.uniform(*c.gesture_delay_s))
+        self.hold_out_m = float(rng.uniform(*c.hold_out_m))
+        self.grab_s = float(rng.uniform(*c.grab_s))
         self.state = "wait"
+        self.t_lifted: float | None = None
+        self.t_coming: float | None = None
+        self._d_prev: float | None = None
+        self._t_prev: float | None = None
         self.t_state = t0
         self.t_seen: float | None = None
         self.p_from = self.p_rest.copy()
@@ -152,9 +193,66 @@ class ReachGraspPull:
     def _to(self, state: str, t: float) -> None:
         self.state, self.t_state = state, t
 
+    def _within_reach(self, p: Array) -> Array:
+        """``p`` moved onto the sphere of ``max_reach_m`` about the resting palm if beyond it."""
+        v = p - self.p_rest
+        n = float(np.linalg.norm(v))
+        r = self.config.max_reach_m
+        return p if n <= r else self.p_rest + v * (r / n)
+
+    def _offer(self, t: float, sense: ReceiverSense) -> ReceiverCommand:
+        """The gesture protocol: wait for the lift, show the open palm, reach once the tool
+        comes toward the hand (its handle's distance to the palm falling)."""
+        c = self.config
+        if self.state == "wait":
+            if sense.tool_lifted and self.t_lifted is None:
+                self.t_lifted = t
+            if self.t_lifted is not None and t - self.t_lifted >= self.gesture_delay_s:
+                self._to("offer", t)
+            return ReceiverCommand(self.p_rest, False)
+        h = sense.p_world_handle if sense.p_world_handle is not None else sense.p_world_handle_carried
+        if h is not None:
+            d = float(np.linalg.norm(h - sense.p_world_palm))
+            if self._d_prev is not None and t > self._t_prev:
+                coming = (self._d_prev - d) / (t - self._t_prev) > c.toward_speed_m_s
+                if coming and self.t_coming is None:
+                    self.t_coming = t
+            self._d_prev, self._t_prev = d, t
+        if self.state == "hold_out":
+            if h is not None and float(np.linalg.norm(h - sense.p_world_palm)) < c.grab_radius_m:
+                self.p_from = sense.p_world_palm.copy()
+                self.reach_s = self.grab_s
+                self._to("reach", t)
+                return ReceiverCommand(self.p_from, False)
+            s = float(min_jerk((t - self.t_state) / self.reach_s))
+            if h is not None:  # the hand rises and sinks with the tool as it comes
+                self.p_out[2] = float(np.clip(h[2], self.p_rest[2], self.p_rest[2] + 0.2))
+            return ReceiverCommand(self.p_from + s * (self.p_out - self.p_from), False, gesture="open_palm")
+        if self.t_coming is not None and t - self.t_coming >= self.reaction_s and h is not None:
+            self.p_from = sense.p_world_palm.copy()
+            self.p_out = self._hold_out_point(sense, h)
+            self._to("hold_out", t)
+        return ReceiverCommand(self.p_rest, False, gesture="open_palm")
+
+    def _hold_out_point(self, sense: ReceiverSense, p_handle: Array) -> Array:
+        """Where the open hand waits: ``hold_out_m`` from the resting palm toward the giver
+        (horizontally), at the height the tool is carried at (at most 20 cm above the
+        resting hand; updated as the tool comes)."""
+        giver = sense.p_world_giver
+        if giver is None:
+            return self.p_rest.copy()
+        v = np.asarray(giver, float) - self.p_rest
+        v[2] = 0.0
+        v /= max(float(np.linalg.norm(v)), 1e-9)
+        p = self.p_rest + self.hold_out_m * v
+        p[2] = float(np.clip(p_handle[2], self.p_rest[2], self.p_rest[2] + 0.2))
+        return p
+
     def command(self, t: float, sense: ReceiverSense) -> ReceiverCommand:
         c = self.config
         zero = np.zeros(3)
+        if c.gesture and self.state in ("wait", "offer", "hold_out"):
+            return self._offer(t, sense)
         if self.state == "wait":
             if sense.p_world_handle is not None:
                 self.t_seen = t if self.t_seen is None else self.t_seen
@@ -163,7 +261,8 @@ class ReachGraspPull:
                     self._to("reach", t)
             return ReceiverCommand(self.p_rest, False)
         if self.state == "reach":
-            target = sense.p_world_handle if sense.p_world_handle is not None else self.p_rest
+            target = sense.p_world_handle if sense.p_world_handle is not None else sense.p_world_handle_carried
+            target = self.p_rest if target is None else self._within_reach(target)
             s = (t - self.t_state) / self.reach_s
             p = self.p_from + float(min_jerk(s)) * (target - self.p_from)
             if s >= 1.0 and np.linalg.norm(sense.p_world_palm - target) < c.grasp_tol_m:
@@ -221,6 +320,25 @@ class StartOnLift:
     @property
     def state(self) -> str:
         return getattr(self.inner, "state", "wait") if self.started else "before_lift"
+
+
+#: Thumb abduction of the open-palm gesture [rad]: the thumb swings out about the palm
+#: normal, away from the fingers (an open hand spreads it by ~50-60 deg from the index).
+OPEN_PALM_THUMB_ABDUCTION_RAD = 1.0
+
+
+def open_palm_keypoints_local() -> Array:
+    """Keypoints (21, 3) [m] of the open-palm gesture in the palm frame: the flat hand with
+    the thumb spread out (the proxy's flat hand keeps the thumb along the fingers, which a
+    gesture classifier reads as no gesture). Only the keypoints change: the proxy's
+    capsules keep their pose, the thumb's a few centimetres apart while the hand is raised
+    far from the robot."""
+    kp, _ = hand_chain_local(0.0)
+    kp = kp.copy()
+    a = OPEN_PALM_THUMB_ABDUCTION_RAD
+    R = np.array([[np.cos(a), -np.sin(a), 0.0], [np.sin(a), np.cos(a), 0.0], [0.0, 0.0, 1.0]])
+    kp[2:5] = (kp[2:5] - kp[1]) @ R.T + kp[1]
+    return kp
 
 
 def hand_chain(T_world_palm: Array, curl: float) -> tuple[Array, dict[str, Array]]:

@@ -11,7 +11,9 @@ from datetime import datetime
 from pathlib import Path
 
 DEMO_EPILOG = """examples:
-  handover demo                                 the default handover, record in runs/<timestamp>/
+  handover demo                                 the whole chain by default, record in runs/<timestamp>/
+  handover demo --preset baseline               ground truth, handle first, min-jerk, threshold release
+  handover demo --hand-tracker truth            the exact hand keypoints instead of the tracker
   handover demo --seed 7 --out runs/seed7       another tool pose and receiver position
   handover demo --tool hammer --video hammer.mp4
   handover demo --scenario out-of-reach         a receiver the robot cannot reach (ends 'unreachable')
@@ -33,6 +35,13 @@ REPLAY_EPILOG = """examples:
 
 def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scenario", default="demo", help="scenario name (default: demo)")
+    p.add_argument("--preset", default=None, choices=("full", "baseline"),
+                   help="the parts at once: 'full' the whole chain (the default: rgbd, tracked hand, gesture start, "
+                        "auto, dmp-r2, grip-force-compliant), 'baseline' what the default ran before (truth, "
+                        "handle-first, minjerk, threshold); a part named below overrides the preset")
+    p.add_argument("--hand-tracker", default=None, dest="hand_tracker",
+                   help="where the robot's view of the receiver's hand comes from: 'sim' (tracker with noise, "
+                        "latency, dropouts) or 'truth' (exact keypoints) (default: the preset's)")
     p.add_argument("--tool", default=None, help="library tool name, Workshop Tools folder or mesh file")
     p.add_argument("--transport", default=None, help="transport controller (default: the scenario's)")
     p.add_argument("--release", default=None, help="release controller (default: the scenario's)")
@@ -84,7 +93,12 @@ def _config(args):
     from robot_handover.eval.scenarios import default_config
 
     cfg = default_config(args.scenario)
-    changes = {k: getattr(args, k) for k in ("tool", "transport", "release", "receiver", "perception", "planner")
+    if getattr(args, "preset", None) is not None:
+        from robot_handover.eval.scenarios import apply_preset
+
+        cfg = apply_preset(cfg, args.preset)
+    changes = {k: getattr(args, k) for k in ("tool", "transport", "release", "receiver", "perception", "planner",
+                                             "hand_tracker")
                if getattr(args, k, None) is not None}
     if getattr(args, "task", None) is not None:
         changes["episode"] = replace(cfg.episode, task=args.task)
