@@ -10,7 +10,8 @@ import pytest
 
 from robot_handover.cli.main import main
 from robot_handover.episode.failures import FAILURES
-from robot_handover.eval.scenarios import ScenarioConfig, config_from_dict, config_to_dict, default_config, run_scenario
+from robot_handover.eval.scenarios import (ScenarioConfig, baseline, config_from_dict, config_to_dict, default_config,
+                                          run_scenario)
 
 G = 9.81
 
@@ -26,16 +27,40 @@ def test_demo_handover_succeeds(demo) -> None:
     assert run.result.success, run.result.failure_detail
     assert run.result.failure is None
     names = [p["name"] for p in run.result.phases]
-    assert names == ["perceive", "plan", "approach", "descend", "close", "lift", "transport", "transfer", "retract"]
+    assert names == ["perceive", "plan", "approach", "descend", "close", "lift", "gesture", "transport", "transfer",
+                     "retract"]
+
+
+def test_the_default_is_the_whole_chain(demo) -> None:
+    """The default demo runs every part of the full system, by its resolved name."""
+    run, _ = demo
+    scen = run.record["config"]["scenario"]
+    assert (scen["preset"], scen["perception"], scen["hand_tracker"], scen["receiver"], scen["planner"],
+            scen["transport"], scen["release"]) == ("full", "rgbd", "sim", "gesture", "auto", "dmp-r2",
+                                                     "grip-force-compliant")
+    assert scen["episode"]["task"] == "screw" and scen["episode"]["gesture_start"]
+    ev = [e["event"] for e in run.result.events]
+    assert "gesture_detected" in ev and ev.index("gesture_detected") < ev.index("released")
+    m = run.result.metrics
+    # Honest time: perception and planning were charged to the clock.
+    assert m["compute_charged_s"] > 0.0
+    assert m["episode_sim_time_s"] > m["compute_charged_s"]
+    # The cycle the person waits, gesture to holding, is positive and shorter than the episode.
+    assert 0.5 < m["cycle_time_s"] < m["episode_sim_time_s"]
+    # 003's transfer: the load rises to the weight in a human-like time, little overshoot.
+    assert 0.05 < m["transfer_time_s"] < 1.5
+    assert m["merl_percent"] < 60.0
+    assert not m["dropped"] and not m["released_on_bump"]
 
 
 def test_wrist_sees_the_tool_weight_while_carrying_and_not_after(demo) -> None:
     run, _ = demo
     m = run.result.metrics
     weight = m["tool_weight_n"]
-    # Carried on a minimum-jerk profile (peak acceleration < 1.5 m/s^2 << g): the median
-    # wrist load stays within 5 % of m g.
-    assert m["carry_load_median_n"] == pytest.approx(weight, rel=0.05)
+    # Carried by the DMP (peak acceleration ~1.5 m/s^2 << g), after the turn into the
+    # delivery orientation: the median wrist load stays within 8 % of m g (the pads' hold
+    # of the upright screwdriver shifts the reading by ~0.05 N, 5 %, measured).
+    assert m["carry_load_median_n"] == pytest.approx(weight, rel=0.08)
     # After the release the wrist no longer carries it (within 10 % of the weight).
     assert abs(m["post_release_load_n"]) < 0.1 * weight
 
@@ -76,7 +101,8 @@ def test_config_round_trips_through_the_record(demo) -> None:
 
 def test_same_seed_same_episode(demo) -> None:
     run, _ = demo
-    again = run_scenario(default_config("demo"), None)
+    # The same seed with the recorded compute charges (as ``handover replay`` does).
+    again = run_scenario(config_from_dict(ScenarioConfig, run.record["config"]["scenario"]), None)
     for k in ("episode_sim_time_s", "carry_load_median_n", "peak_wrist_force_n"):
         assert again.result.metrics[k] == pytest.approx(run.result.metrics[k], rel=1e-9, abs=1e-12)
 
@@ -133,7 +159,7 @@ def test_rgbd_perception_locates_the_tool_and_the_handover_succeeds() -> None:
 
 
 def test_reactive_dmp_transport_hands_over_to_a_reaching_receiver() -> None:
-    cfg = replace(default_config("demo"), transport="dmp-r2", receiver="straight", seed=1)
+    cfg = replace(baseline(default_config("demo")), transport="dmp-r2", receiver="straight", seed=1)
     run = run_scenario(cfg, None)
     assert run.result.success, run.result.failure_detail
     assert run.result.metrics["phase_transport_s"] < 6.0

@@ -83,6 +83,9 @@ class EpisodeConfig:
             ``approach_speed_rad_s``).
         charge_compute_time: the robot waits in simulated time for as long as perception
             and planning computed in wall time (honest time: the person waits for it).
+        compute_charges_s: charge these durations [s], in order, instead of the measured
+            ones (a replay takes them from the record, so the episode repeats exactly;
+            measured wall times differ from run to run).
         perception_attempts: frames the tool is located on before the episode gives up
             (a refused pose is re-observed on a new frame).
         gesture_start: wait, holding the lifted tool, for the receiver's open palm (001).
@@ -128,6 +131,7 @@ class EpisodeConfig:
     retract_speed_m_s: float | None = None
     home_speed_rad_s: float | None = None
     charge_compute_time: bool = True
+    compute_charges_s: tuple[float, ...] | None = None
     perception_attempts: int = 1
     gesture_start: bool = False
     gesture_frames: int = 3
@@ -251,6 +255,8 @@ class Episode:
         self.hand = cell.receiver_hand() if hand_tracker is None else None
         self._next_hand_t = -np.inf
         self.compute_charged_s = 0.0
+        self._n_charges = 0
+        self.charges_s: list[float] = []
         self._gesture_seen_t: float | None = None
         self._palm_at_gesture: Array | None = None
         self._t_palm_seen: float | None = None
@@ -314,7 +320,15 @@ class Episode:
 
     def _charge(self, wall_s: float, what: str) -> None:
         """Hold still, ticking, for ``wall_s`` [s] of computation (honest time)."""
-        if not self.config.charge_compute_time or wall_s <= 0:
+        if not self.config.charge_compute_time:
+            return
+        given = self.config.compute_charges_s
+        if given is not None:
+            k = self._n_charges
+            wall_s = float(given[k]) if k < len(given) else 0.0
+        self._n_charges += 1
+        self.charges_s.append(float(wall_s))
+        if wall_s <= 0:
             return
         n = int(np.ceil(wall_s / self.cell.control_dt))
         for _ in range(n):
@@ -821,8 +835,10 @@ class Episode:
                                      "strategy": self.present.strategy,
                                      "p_world_handover_m": self.present.p_world_handover.tolist(),
                                      "T_world_tool_present": self.present.T_world_tool_present.tolist()}
+        config = _config_dict(self.config)
+        config["compute_charges_s"] = list(self.charges_s)  # what was charged: replays repeat it
         return EpisodeResult(failure is None, failure, detail, metrics, self.phases, self.events,
-                             self.trace.arrays(), plans, _config_dict(self.config))
+                             self.trace.arrays(), plans, config)
 
     def _metrics(self, wall: float, plan_wall: float) -> dict[str, float]:
         sim_t = self.cell.time()

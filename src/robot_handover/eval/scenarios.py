@@ -244,6 +244,10 @@ def run_scenario(cfg: ScenarioConfig, out_dir: Path | None = None, video: Path |
     result.metrics.update(_in_hand_metrics(result, tool, cfg))
     result.metrics.update(_cycle_metrics(result, cell, tool))
     scen = config_to_dict(cfg)
+    if cfg.episode.compute_charges_s is None and cfg.episode.charge_compute_time:
+        # The measured compute charges go into the record's configuration, so that a
+        # replay charges the same durations and repeats the episode exactly.
+        scen["episode"]["compute_charges_s"] = list(result.config.get("compute_charges_s", []))
     if out_dir is not None:
         from robot_handover.eval.record import write_record
 

@@ -18,6 +18,7 @@ control tick.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -301,8 +302,9 @@ class StartOnLift:
     paper's protocol where the trial starts with the robot's transport. Before that the
     palm rests where it is."""
 
-    def __init__(self, inner: ReceiverBehaviour) -> None:
+    def __init__(self, inner: ReceiverBehaviour, gesture: bool = True) -> None:
         self.inner = inner
+        self.gesture = gesture
         self.started = False
 
     def reset(self, rng: np.random.Generator, p_world_palm_start: Array, p_world_handover: Array, t0: float) -> None:
@@ -315,7 +317,12 @@ class StartOnLift:
                 return ReceiverCommand(self._p0.copy(), False)
             self.inner.reset(self._rng, sense.p_world_palm, self._ph, t)
             self.started = True
-        return self.inner.command(t, sense)
+        cmd = self.inner.command(t, sense)
+        if self.gesture and not cmd.close_hand and not cmd.gesture and sense.robot_holding:
+            # 002's participants are ready from the lift on: they show it with the open palm
+            # that 001's robot waits for, while their hand is open and the robot holds the tool.
+            cmd = dataclasses.replace(cmd, gesture="open_palm")
+        return cmd
 
     @property
     def state(self) -> str:

@@ -26,7 +26,7 @@ from typing import Callable
 import numpy as np
 
 from robot_handover.episode.runner import PHASES
-from robot_handover.eval.scenarios import config_to_dict, default_config, run_scenario
+from robot_handover.eval.scenarios import baseline, config_to_dict, default_config, run_scenario
 from robot_handover.eval.studies.transport_study import PAPER_TABLE2, kruskal_p, summarize
 
 SETTINGS = ("NR", "R1", "R2")
@@ -40,6 +40,7 @@ class TransportCellStudyConfig:
     episodes: episodes per scenario and setting (each its own seed: tool pose, receiver
         position, participant traits).
     seed: first seed. idle_speed_mps: idle threshold [m/s]. tool: the tool handed over.
+        preset: the other parts' preset, "baseline" (isolates the transport) or "full".
     """
 
     scenarios: tuple[str, ...] = SCENARIOS
@@ -48,6 +49,7 @@ class TransportCellStudyConfig:
     seed: int = 0
     idle_speed_mps: float = 0.01
     tool: str = "screwdriver"
+    preset: str = "baseline"
 
 
 def episode_metrics(trace: dict[str, np.ndarray], idle_speed_mps: float) -> dict[str, float]:
@@ -74,7 +76,11 @@ def run_study(cfg: TransportCellStudyConfig, out_dir: Path,
     ``config.json`` and ``completion_idle.png`` into ``out_dir``; returns the results."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    # 002's protocol on the baseline's other parts (truth, handle first, threshold release),
+    # so that the table isolates the transport; ``preset="full"`` runs it in the whole chain.
     base = replace(default_config("demo"), tool=cfg.tool)
+    if cfg.preset == "baseline":
+        base = baseline(base)
     jobs = [(sc, st, k) for sc in cfg.scenarios for st in cfg.settings for k in range(cfg.episodes)]
     rows = []
     t_start = time.perf_counter()

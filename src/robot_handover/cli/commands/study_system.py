@@ -1,0 +1,56 @@
+"""``handover study system``: the whole chain, the baseline and each part's ablation in the cell."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from robot_handover.cli.commands._study_group import progress_printer, study_subparsers
+
+EXAMPLES = """examples:
+  handover study system                                   8 configurations x 5 tools x 5 seeds (~1-2 h)
+  handover study system --variants full baseline --seeds 0-1 --tools screwdriver hammer
+  handover study system --out runs/system                 rerun the same command to resume
+"""
+
+
+def register(subparsers) -> None:
+    sub = study_subparsers(subparsers)
+    p = sub.add_parser("system", help="the whole system, the baseline and each part's ablation in the cell",
+                       description="Run the full system (the default demo), the baseline preset and the full system "
+                                   "with each part swapped back to its baseline, over tools x seeds; writes "
+                                   "rows.jsonl (one row per episode, appended as it finishes; a rerun resumes), "
+                                   "table.md, results.json, config.json and system.png.",
+                       epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--variants", nargs="+", default=None, help="configurations (default: all)")
+    p.add_argument("--tools", nargs="+", default=None, help="tools (default: five procedural tools with a grasp)")
+    p.add_argument("--seeds", default="0-4", help="a range 'A-B' or a list 'A,B,C' (default 0-4)")
+    p.add_argument("--out", type=Path, default=Path("runs/study_system"), help="output folder")
+    p.set_defaults(func=_run)
+
+
+def _seeds(text: str) -> tuple[int, ...]:
+    try:
+        if "-" in text:
+            a, b = (int(x) for x in text.split("-", 1))
+            seeds = tuple(range(a, b + 1))
+        else:
+            seeds = tuple(int(s) for s in text.split(",") if s.strip())
+    except ValueError:
+        raise ValueError(f"--seeds must look like '0-4' or '1,4,7', got {text!r}") from None
+    if not seeds:
+        raise ValueError(f"--seeds {text!r} names no seed")
+    return seeds
+
+
+def _run(args) -> int:
+    from robot_handover.eval.studies import system_study as ss
+
+    cfg = ss.SystemStudyConfig(variants=tuple(args.variants) if args.variants else tuple(ss.VARIANTS),
+                               tools=tuple(args.tools) if args.tools else ss.DEFAULT_TOOLS, seeds=_seeds(args.seeds))
+    summary = ss.run_study(cfg, args.out, progress_printer())
+    print(file=sys.stderr)
+    print(ss.format_table(summary))
+    print(f"written: {args.out}/table.md, results.json, rows.jsonl, config.json, system.png")
+    return 0

@@ -1,0 +1,237 @@
+"""The whole system in the cell: the full chain, the baseline, and each part swapped back
+to its baseline (an ablation), over tools x seeds.
+
+One trial is one :func:`robot_handover.eval.scenarios.run_scenario` episode; its row holds
+the outcome and the metrics the issue of the system names: success and failure reason,
+MERL, transfer time, in-hand adjustment, the hazard's least angle to the palm over the
+transport, the robot's idle share, the cycle time (the receiver's gesture to the receiver
+holding the tool) and the whole episode's simulated time, computation charged.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from robot_handover.eval.scenarios import ScenarioConfig, baseline, config_to_dict, default_config, run_scenario
+
+#: Each configuration: a name and how it changes the full system (``default_config("demo")``).
+VARIANTS: dict[str, Callable[[ScenarioConfig], ScenarioConfig]] = {
+    "full": lambda c: c,
+    "baseline": baseline,
+    "perception=truth": lambda c: replace(c, perception="truth"),
+    "hand=truth": lambda c: replace(c, hand_tracker="truth"),
+    "no-gesture": lambda c: replace(c, receiver="reach-grasp-pull", episode=replace(c.episode, gesture_start=False)),
+    "planner=handle-first": lambda c: replace(c, planner="handle-first"),
+    "transport=minjerk": lambda c: replace(c, transport="minjerk"),
+    "release=threshold": lambda c: replace(c, release="threshold"),
+}
+
+#: Tools with a grasp in the cell (procedural; Workshop Tools are added when present).
+DEFAULT_TOOLS: tuple[str, ...] = ("screwdriver", "hammer", "stubby_screwdriver", "mallet", "ladle")
+
+
+@dataclass(frozen=True)
+class SystemStudyConfig:
+    """Attributes: variants (names in :data:`VARIANTS`), tools, seeds (the seed list)."""
+
+    variants: tuple[str, ...] = tuple(VARIANTS)
+    tools: tuple[str, ...] = DEFAULT_TOOLS
+    seeds: tuple[int, ...] = (0, 1, 2, 3, 4)
+    extra: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        unknown = [v for v in self.variants if v not in VARIANTS]
+        if unknown:
+            raise ValueError(f"unknown system-study variants {unknown}; known: {list(VARIANTS)}")
+        if not self.tools or not self.seeds:
+            raise ValueError("the system study needs at least one tool and one seed")
+
+
+def _hazard_min_angle_deg(result, tool) -> float | None:
+    """Least angle [deg] between the hazardous part's direction (from the handle centre)
+    and the direction to the palm, over the transport (001: the danger kept away)."""
+    from robot_handover.geometry import quat_to_R
+    from robot_handover.tools.model import FUNCTIONAL, HANDLE
+
+    tr = result.trace
+    try:
+        h = np.mean([np.asarray(p.mesh().vertices).mean(axis=0) for p in tool.parts_with_role(HANDLE)], axis=0)
+        f = np.mean([np.asarray(p.mesh().vertices).mean(axis=0) for p in tool.parts_with_role(FUNCTIONAL)], axis=0)
+    except (KeyError, ValueError):
+        return None
+    ph = np.asarray(tr.get("phase", []))
+    idx = np.flatnonzero(ph == 7)  # transport
+    if not idx.size or "tool_quat" not in tr:
+        return None
+    best = 180.0
+    for i in idx[::25]:
+        R = quat_to_R(tr["tool_quat"][i])
+        p_h = R @ h + tr["tool_pos"][i]
+        d = R @ (f - h)
+        to_palm = tr["palm_pos"][i] - p_h
+        if not np.all(np.isfinite(to_palm)):
+            continue
+        c = float(d @ to_palm / max(np.linalg.norm(d) * np.linalg.norm(to_palm), 1e-9))
+        best = min(best, float(np.degrees(np.arccos(np.clip(c, -1, 1)))))
+    return best
+
+
+def _idle_share(result) -> float | None:
+    """Share of the transport and transfer time the robot's TCP stood still (< 1 cm/s) [-]
+    (002's robot idle %)."""
+    tr = result.trace
+    ph = np.asarray(tr.get("phase", []))
+    m = (ph == 7) | (ph == 8)
+    if m.sum() < 3:
+        return None
+    t, p = np.asarray(tr["t"])[m], np.asarray(tr["tcp_pos"])[m]
+    v = np.linalg.norm(np.gradient(p, t, axis=0), axis=1)
+    return float(np.mean(v < 0.01))
+
+
+def run_trial(variant: str, tool: str, seed: int) -> dict:
+    """One episode of ``variant`` with ``tool`` and ``seed``: its row."""
+    from robot_handover.tools.registry import get_tool
+
+    cfg = VARIANTS[variant](replace(default_config("demo"), tool=tool, seed=int(seed)))
+    try:
+        run = run_scenario(cfg, None, plots=False)
+    except (KeyError, ValueError, RuntimeError) as exc:
+        return {"variant": variant, "tool": tool, "seed": seed, "success": False, "failure": "setup_failed",
+                "detail": str(exc)}
+    m, tl = run.record["metrics"], get_tool(tool)
+    keys = ("merl_percent", "transfer_time_s", "in_hand_adjustment_deg", "cycle_time_s", "episode_sim_time_s",
+            "compute_charged_s", "dropped", "released_on_bump", "peak_wrist_force_n", "min_robot_receiver_distance_m")
+    row = {"variant": variant, "tool": tool, "seed": seed, "success": bool(run.record["success"]),
+           "failure": run.record["failure"], "detail": run.record["failure_detail"],
+           "planner": run.record["config"]["scenario"]["planner"], **{k: m.get(k) for k in keys}}
+    row["hazard_min_angle_deg"] = _hazard_min_angle_deg(run.result, tl)
+    row["robot_idle_share"] = _idle_share(run.result)
+    return row
+
+
+def _append_row(path: Path, row: dict) -> None:
+    with open(path, "a") as f:
+        f.write(json.dumps(row) + "\n")
+        f.flush()
+        os.fsync(f.fileno())
+
+
+def _median(rows: list[dict], key: str) -> float | None:
+    v = [r[key] for r in rows if isinstance(r.get(key), (int, float)) and r.get(key) is not None]
+    return float(np.median(v)) if v else None
+
+
+def summarize(rows: list[dict], variants: tuple[str, ...]) -> list[dict]:
+    """One summary per variant: successes, failures by reason, medians of the metrics."""
+    out = []
+    for v in variants:
+        rs = [r for r in rows if r["variant"] == v]
+        if not rs:
+            continue
+        fails: dict[str, int] = {}
+        for r in rs:
+            if not r["success"]:
+                fails[r["failure"]] = fails.get(r["failure"], 0) + 1
+        ok = [r for r in rs if r["success"]]
+        s = {"variant": v, "episodes": len(rs), "successes": len(ok), "failures": fails}
+        for k in ("merl_percent", "transfer_time_s", "in_hand_adjustment_deg", "hazard_min_angle_deg",
+                  "robot_idle_share", "cycle_time_s", "episode_sim_time_s", "compute_charged_s"):
+            s[k] = _median(ok, k)
+        out.append(s)
+    return out
+
+
+def format_table(summary: list[dict]) -> str:
+    def f(x, fmt=".1f"):
+        return "n/a" if x is None else format(x, fmt)
+
+    lines = ["| configuration | success | failures | MERL % | transfer s | in-hand ° | hazard min ° | idle % | "
+             "cycle s | episode s | compute s |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for s in summary:
+        fails = ", ".join(f"{k} {n}" for k, n in sorted(s["failures"].items())) or "none"
+        idle = None if s["robot_idle_share"] is None else 100 * s["robot_idle_share"]
+        lines.append(f"| {s['variant']} | {s['successes']}/{s['episodes']} | {fails} | {f(s['merl_percent'])} | "
+                     f"{f(s['transfer_time_s'], '.2f')} | {f(s['in_hand_adjustment_deg'])} | "
+                     f"{f(s['hazard_min_angle_deg'])} | {f(idle)} | {f(s['cycle_time_s'], '.2f')} | "
+                     f"{f(s['episode_sim_time_s'])} | {f(s['compute_charged_s'], '.2f')} |")
+    return "\n".join(lines) + "\n"
+
+
+def _write_atomic(path: Path, text: str) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+    with os.fdopen(fd, "w") as f:
+        f.write(text)
+    os.replace(tmp, path)
+
+
+def _plot(summary: list[dict], out: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = [s["variant"] for s in summary]
+    fig, axes = plt.subplots(1, 3, figsize=(13, 4.2), constrained_layout=True)
+    axes[0].bar(names, [100 * s["successes"] / s["episodes"] for s in summary], color="tab:green")
+    axes[0].set_ylabel("success [%]")
+    axes[0].set_ylim(0, 105)
+    axes[1].bar(names, [s["cycle_time_s"] or 0 for s in summary], color="tab:blue")
+    axes[1].axhline(3.0, color="k", ls="--", lw=1, label="target 3 s")
+    axes[1].set_ylabel("cycle time, gesture to holding [s]")
+    axes[1].legend(fontsize=8)
+    axes[2].bar(names, [s["merl_percent"] or 0 for s in summary], color="tab:orange")
+    axes[2].axhline(15.0, color="k", ls="--", lw=1, label="target 15 %")
+    axes[2].set_ylabel("MERL [%]")
+    axes[2].legend(fontsize=8)
+    for ax in axes:
+        ax.tick_params(axis="x", rotation=40, labelsize=7)
+        for lab in ax.get_xticklabels():
+            lab.set_ha("right")
+    fig.suptitle("The whole system and its ablations (medians over successful episodes)")
+    fig.savefig(out / "system.png", dpi=110)
+    plt.close(fig)
+
+
+def run_study(cfg: SystemStudyConfig, out: Path, progress: Callable[[int, int, str], None] | None = None) -> list[dict]:
+    """Run every (variant, tool, seed) trial not yet in ``out/rows.jsonl`` (a rerun resumes),
+    then write ``table.md``, ``results.json``, ``config.json`` and ``system.png``."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    rows_path = out / "rows.jsonl"
+    rows = [json.loads(line) for line in rows_path.read_text().splitlines() if line.strip()] if rows_path.exists() else []
+    done = {(r["variant"], r["tool"], int(r["seed"])) for r in rows}
+    _write_atomic(out / "config.json", json.dumps({"study": "system", "variants": list(cfg.variants),
+                                                   "tools": list(cfg.tools), "seeds": list(cfg.seeds),
+                                                   "full_system": config_to_dict(default_config("demo"))}, indent=2))
+    trials = [(v, t, s) for t in cfg.tools for s in cfg.seeds for v in cfg.variants]
+    for k, (v, t, s) in enumerate(trials):
+        if (v, t, int(s)) in done:
+            continue
+        try:
+            row = run_trial(v, t, s)
+        except Exception as exc:  # one trial's unexpected failure is that trial's outcome
+            row = {"variant": v, "tool": t, "seed": s, "success": False, "failure": "trial_error",
+                   "detail": f"{type(exc).__name__}: {exc}"}
+        _append_row(rows_path, row)
+        rows.append(row)
+        if progress is not None:
+            progress(k + 1, len(trials), f"{v} {t} seed {s}: {'ok' if row['success'] else row['failure']}")
+    summary = summarize(rows, cfg.variants)
+    per_tool = {t: {v: f"{sum(r['success'] for r in rows if r['tool'] == t and r['variant'] == v)}/"
+                       f"{sum(1 for r in rows if r['tool'] == t and r['variant'] == v)}" for v in cfg.variants}
+                for t in cfg.tools}
+    table = format_table(summary) + "\n| tool | " + " | ".join(cfg.variants) + " |\n|---|" + "---|" * len(cfg.variants) + "\n"
+    table += "".join(f"| {t} | " + " | ".join(per_tool[t][v] for v in cfg.variants) + " |\n" for t in cfg.tools)
+    _write_atomic(out / "table.md", "# System study\n\n" + table)
+    _write_atomic(out / "results.json", json.dumps({"summary": summary, "per_tool": per_tool}, indent=2))
+    if summary:
+        _plot(summary, out)
+    return summary
