@@ -139,7 +139,7 @@ class EpisodeConfig:
     hand_rate_hz: float = 30.0
     hand_wait_s: float = 2.0
     speed_near_hand_m_s: float | None = None
-    release_tare: str = "transfer"
+    release_tare: str = "carry"
     speed_far_m_s: float = 1.0
     near_hand_m: float = 0.15
     far_hand_m: float = 0.45
@@ -587,7 +587,10 @@ class Episode:
         except ValueError as exc:
             raise EpisodeFailure("transport_refused", str(exc)) from None
         wants_force = "f_ext_world_n" in getattr(self.transport.step, "__code__", type("c", (), {"co_varnames": ()})).co_varnames
-        self.tare_carry = self.tare_still if self.tare_still is not None else self._average_wrench(0.02)
+        if self.tare_still is not None:
+            self.tare_carry = self.tare_still
+        else:  # at rest before the carry: 0.1 s when the release measures against it
+            self.tare_carry = self._average_wrench(0.1 if self.config.release_tare == "carry" else 0.02)
         t0 = self.cell.time()
         t_limit = t0 + self.config.transport_timeout_s
         c_tool, _ = _handle_centre(self.tool)

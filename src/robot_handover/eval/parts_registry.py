@@ -168,7 +168,9 @@ def _sim_hand(cfg):
     return SimHandTracker(SimHandConfig(noise_m=float(o.get("hand_noise_m", SIM_HAND_NOISE_M)),
                                         latency_s=float(o.get("hand_latency_s", SIM_HAND_LATENCY_S)),
                                         dropout=float(o.get("hand_dropout", SIM_HAND_DROPOUT)),
-                                        seed=int(cfg.seed) * 7919 + 17))
+                                        seed=int(cfg.seed) * 7919 + 17,
+                                        blackout_s=None if o.get("hand_blackout_s") is None
+                                        else tuple(float(x) for x in o["hand_blackout_s"])))
 
 
 #: Where the episode's view of the receiver's hand comes from: "truth" the cell's exact

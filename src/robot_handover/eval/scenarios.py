@@ -77,7 +77,7 @@ def baseline(cfg: ScenarioConfig) -> ScenarioConfig:
     """What the default ran before the full system: ground-truth tool pose and hand, the
     plain receiver (reaches once the tool is offered), handle first, minimum-jerk carry,
     the load-threshold release, the slower pace, no gesture."""
-    ep = replace(cfg.episode, task=None, gesture_start=False, perception_attempts=1, release_tare="transfer",
+    ep = replace(cfg.episode, task=None, gesture_start=False, perception_attempts=1,
                  approach_speed_rad_s=1.4, cartesian_speed_m_s=0.15, lift_speed_m_s=None, retract_speed_m_s=None,
                  turn_speed_rad_s=1.0,
                  home_speed_rad_s=None, speed_near_hand_m_s=None)
@@ -226,6 +226,8 @@ def run_scenario(cfg: ScenarioConfig, out_dir: Path | None = None, video: Path |
             h(ep)
 
     locator = parts.make_locator(cfg.perception, cfg)
+    prepare = getattr(locator, "prepare", None)
+    tool_prep_s = prepare(tool) if prepare is not None else 0.0
     episode = Episode(cell, tool, locator, parts.make_transport(cfg.transport, cfg), parts.make_release(cfg.release, cfg),
                       monitor_factory(cell), cfg.episode, cfg.cell.scene.table_height_m, hook if hooks else None,
                       planner=parts.make_planner(cfg.planner, cfg),
@@ -239,6 +241,7 @@ def run_scenario(cfg: ScenarioConfig, out_dir: Path | None = None, video: Path |
             view.close()
         cell.close()
     result.metrics["cell_build_wall_time_s"] = build_s
+    result.metrics["tool_preparation_wall_time_s"] = tool_prep_s
     result.metrics.update(_transfer_metrics(result, tool.mass_kg * 9.81))
     result.metrics.update(_perception_metrics(result, tool))
     result.metrics.update(_in_hand_metrics(result, tool, cfg))

@@ -50,12 +50,15 @@ class SimHandConfig:
             ~30–60 ms, camera included).
         dropout: probability that a frame has no detection.
         seed: seed of the noise and dropouts.
+        blackout_s: (start, end) [s]: no detection at all in this window (the hand leaves
+            the camera's view, or is occluded), for fault tests; None: none.
     """
 
     noise_m: float = 0.0
     latency_s: float = 0.0
     dropout: float = 0.0
     seed: int = 0
+    blackout_s: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
         if self.noise_m < 0 or self.latency_s < 0:
@@ -102,6 +105,9 @@ class SimHandTracker:
         if not self._history or self._history[0].t > t_seen + 1e-12:
             return lost(t_seen)
         obs = self._history[0]
+        b = self.config.blackout_s
+        if b is not None and b[0] <= t < b[1]:
+            return lost(obs.t)
         if not obs.valid or not self.in_view(obs.keypoints_world) or self._rng.random() < self.config.dropout:
             return lost(obs.t)
         k = np.asarray(obs.keypoints_world, float)

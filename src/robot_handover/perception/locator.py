@@ -8,6 +8,7 @@ unusable frame: ``ok`` is False and ``reason`` says why, and the episode stops s
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 from typing import Callable, Protocol
 
@@ -56,9 +57,28 @@ class RGBDToolLocator:
         self._background = background
         self.config = config
 
-    def locate(self, cell: CameraSource, tool: ToolModel) -> ToolEstimate:
+    def prepare(self, tool: ToolModel) -> float:
+        """Per-tool preparation done once when a tool enters the library (its surface
+        samples, principal axes and symmetries), so that an episode's perception costs what
+        it costs per frame; returns the time it took [s]."""
+        from robot_handover.perception.registration import _model
+
+        t0 = time.perf_counter()
+        _model(tool, self.config.registration)
+        return time.perf_counter() - t0
+
+    def _background_model(self):
+        """The background, captured and processed once (a fixed camera's empty workspace)."""
         if callable(self._background):
             self._background = self._background()
+        if isinstance(self._background, RGBDFrame):
+            from robot_handover.perception.segmentation import prepare_background
+
+            self._background = prepare_background(self._background, self.config.cloud, self.config.segmentation)
+        return self._background
+
+    def locate(self, cell: CameraSource, tool: ToolModel) -> ToolEstimate:
+        self._background_model()
         frame = cell.camera_frame()
         res = perceive_tool(frame, tool, self._background, self.config)
         info = {"source": "rgbd", "fitness": float(res.fitness), "rmse_m": float(res.rmse_m),

@@ -114,6 +114,7 @@ def rgbd_locator(cell_config) -> RGBDToolLocator:
         def locate(self, cell, tool):
             if self._background is None:
                 self._background = background_frame(cell)
+                self._background_model()
             return super().locate(cell, tool)
 
     return _CellLocator(None, cell_perception_config(cell_config))

@@ -1,0 +1,111 @@
+"""The whole chain's fault paths in the cell: the hand lost during the carry, a gesture never
+made, a hand never shown, a tool never found. Each ends with its reason and the tool held
+or left where it was; a lost hand holds the arm."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from robot_handover.eval import parts_registry as parts
+from robot_handover.eval.scenarios import default_config, run_scenario
+from robot_handover.perception.hand_backends import lost
+from robot_handover.sim.cell import CellConfig
+
+
+class _DarkWhileReaching:
+    """The simulated tracker, blind for ``dark_s`` from the moment the true palm has left its
+    resting place by 5 cm (the receiver reaching: the hand is lost mid-carry)."""
+
+    def __init__(self, inner, dark_s: float) -> None:
+        self.inner, self.dark_s = inner, dark_s
+        self.p0 = None
+        self.t_dark: float | None = None
+        self.window: tuple[float, float] | None = None
+
+    def track(self, t, frame, truth):
+        obs = self.inner.track(t, frame, truth)
+        p = truth.keypoints_world[[0, 1, 5, 9, 13, 17]].mean(axis=0)
+        if self.p0 is None:
+            self.p0 = p
+        if self.t_dark is None and np.linalg.norm(p - self.p0) > 0.05:
+            self.t_dark = t
+            self.window = (t, t + self.dark_s)
+        if self.window is not None and self.window[0] <= t < self.window[1]:
+            return lost(obs.t)
+        return obs
+
+
+def test_the_carry_holds_while_the_hand_is_lost(monkeypatch) -> None:
+    trackers: list[_DarkWhileReaching] = []
+
+    def make(cfg):
+        trackers.append(_DarkWhileReaching(parts._sim_hand(cfg), 1.5))
+        return trackers[-1]
+
+    monkeypatch.setitem(parts.HAND_TRACKERS, "dark-while-reaching", make)
+    cfg = replace(default_config("demo"), perception="truth", hand_tracker="dark-while-reaching")
+    run = run_scenario(cfg, None, plots=False)
+    w = trackers[0].window
+    assert w is not None, "the receiver never reached"
+    tr = run.result.trace
+    t, ph = tr["t"], tr["phase"]
+    # Inside the blind window (after the DMP's 0.15 s staleness limit), once the carry has
+    # begun (the turn into the delivery orientation above the grasp does not follow the
+    # hand), the commanded TCP does not move toward the person.
+    t_turned = next((e["t"] for e in run.result.events if e["event"] == "turned"), 0.0)
+    m = (t > max(w[0], t_turned) + 0.2) & (t < w[1]) & (ph == 7)
+    assert m.sum() > 50
+    p = tr["tcp_target_pos"][m]
+    assert np.max(np.linalg.norm(p - p[0], axis=1)) < 0.005
+    # The hand returns and the handover completes.
+    assert run.result.success, run.result.failure_detail
+
+
+def test_no_gesture_ends_with_the_tool_held() -> None:
+    cfg = default_config("demo")
+    cfg = replace(cfg, perception="truth", receiver="reach-grasp-pull",
+                  episode=replace(cfg.episode, gesture_timeout_s=2.0))
+    run = run_scenario(cfg, None, plots=False)
+    assert run.result.failure == "no_gesture"
+    tr = run.result.trace
+    assert tr["truth_robot_holds"][-1] == 1.0
+    assert tr["tool_pos"][-1][2] > cfg.cell.scene.table_height_m + 0.05  # still held up, not dropped
+
+
+def test_a_hand_never_shown_leaves_the_tool_on_the_table() -> None:
+    cfg = replace(default_config("demo"), perception="truth", options={"hand_dropout": 1.0})
+    run = run_scenario(cfg, None, plots=False)
+    assert run.result.failure == "receiver_lost"
+    assert "not tracked" in run.result.failure_detail
+    tr = run.result.trace
+    assert np.linalg.norm(tr["tool_pos"][-1] - tr["tool_pos"][0]) < 1e-3
+
+
+def test_a_tool_never_found_is_reobserved_then_left_where_it_was() -> None:
+    # The tool lies on the table, outside the camera's view (under its near edge).
+    cfg = default_config("demo")
+    cfg = replace(cfg, cell=replace(cfg.cell, tool_xy_m=(1.0, -0.65), tool_xy_range_m=(0.0, 0.0)))
+    run = run_scenario(cfg, None, plots=False)
+    assert run.result.failure == "perception_failed"
+    assert sum(e["event"] == "tool_reobserve" for e in run.result.events) == cfg.episode.perception_attempts - 1
+    tr = run.result.trace
+    assert np.linalg.norm(tr["tool_pos"][-1] - tr["tool_pos"][0]) < 1e-3
+    assert tr["gripper_cmd"][-1] == pytest.approx(0.0)
+
+
+def test_the_baseline_preset_is_the_old_default() -> None:
+    from robot_handover.eval.scenarios import apply_preset
+
+    cfg = apply_preset(default_config("demo"), "baseline")
+    assert (cfg.perception, cfg.hand_tracker, cfg.receiver, cfg.planner, cfg.transport, cfg.release) == (
+        "truth", "truth", "reach-grasp-pull", "handle-first", "minjerk", "threshold")
+    assert not cfg.episode.gesture_start
+    with pytest.raises(KeyError, match="known presets"):
+        apply_preset(cfg, "fastest")
+
+
+def test_cell_config_default_is_unchanged_by_the_presets() -> None:
+    assert default_config("demo").cell == CellConfig()
