@@ -258,22 +258,26 @@ class ForceTrackingPositionConfig:
     ``close' = gain (f_G - f_measured)``.
 
     Attributes:
-        gain_per_n_s: integral gain [1/(N s)] (0.1: a ~20 ms time constant on the
-            cell's ~500 N per unit close).
+        gain_per_n_s: integral gain [1/(N s)] (0.03: a ~70 ms time constant on the
+            cell's ~500 N per unit close; faster loops overshoot through the fingers' lag
+            and let the grip fall to zero for a moment, measured).
         force_limit_n: the force setting held meanwhile [N] (the gripper's maximum, so
             the position alone sets the grip).
         dt_s: control period [s].
         max_rate_per_s: the command never moves faster than this [1/s] (a grip that
             collapses in one step would let the tool slip before the loop settles).
+        windup_share: anti-windup: while the reading is below this share of the wanted
+            grip, the command is not opened further (only closed).
     """
 
-    gain_per_n_s: float = 0.1
+    gain_per_n_s: float = 0.03
     force_limit_n: float = 60.0
     dt_s: float = 0.002
-    max_rate_per_s: float = 2.0
+    max_rate_per_s: float = 0.3
+    windup_share: float = 0.7
 
     def __post_init__(self) -> None:
-        for name in ("gain_per_n_s", "force_limit_n", "dt_s", "max_rate_per_s"):
+        for name in ("gain_per_n_s", "force_limit_n", "dt_s", "max_rate_per_s", "windup_share"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"{name}={v!r} must be a positive finite number")
@@ -308,6 +312,8 @@ class ForceTrackingPositionActuator:
         if math.isfinite(self._f_meas):
             rate = c.gain_per_n_s * (f_g_n - self._f_meas)
             rate = max(-c.max_rate_per_s, min(c.max_rate_per_s, rate))
+            if self._f_meas < c.windup_share * f_g_n:
+                rate = max(rate, 0.0)
             self._close = min(1.0, max(0.0, self._close + rate * c.dt_s))
         return self._close, c.force_limit_n
 

@@ -258,7 +258,10 @@ class Episode:
         self._n_charges = 0
         self.charges_s: list[float] = []
         self._gesture_seen_t: float | None = None
+        self._turned = False
         self._palm_at_gesture: Array | None = None
+        self._palm_at_plan: Array | None = None
+        self._handle_segment: tuple | None = None
         self._t_palm_seen: float | None = None
         self._recent_fz: list[float] = []
         self.tare_still: Wrench | None = None
@@ -462,6 +465,7 @@ class Episode:
         if not hand.valid:
             raise EpisodeFailure("receiver_lost", f"the receiver's hand was not tracked within {cfg.hand_wait_s:.1f} s "
                                                   "at planning time")
+        self._palm_at_plan = palm_centre(hand.keypoints_world)
         ctx = PlanningContext(self.tool, T_world_tool, palm_centre(hand.keypoints_world),
                               None if cfg.handover_point_m is None else np.asarray(cfg.handover_point_m, float),
                               self.table_height_m, self.kin, self.ik, cfg.task,
@@ -491,13 +495,14 @@ class Episode:
         return hand
 
     def _wait_gesture(self) -> None:
-        """Hold the lifted tool until the tracked hand shows the open palm on
-        ``gesture_frames`` consecutive frames (001 §V-A); ``no_gesture`` after the timeout,
-        the tool still held (fail safe)."""
+        """Turn the tool into its delivery orientation (001 §V-B) and hold it until the
+        tracked hand shows the open palm on ``gesture_frames`` consecutive frames (001
+        §V-A); ``no_gesture`` after the timeout, the tool still held (fail safe)."""
         from robot_handover.perception.hand import OPEN_PALM, classify_gesture
 
         cfg = self.config
         self._begin("gesture")
+        self._turn()
         t_end = self.cell.time() + cfg.gesture_timeout_s
         run, last_t = 0, None
         forces: list[Array] = []
@@ -545,27 +550,33 @@ class Episode:
             raise EpisodeFailure("grasp_failed", f"after lifting the wrist sees {load:.2f} N of the tool's "
                                                  f"{self.tool.mass_kg * G:.2f} N")
 
+    def _turn(self) -> None:
+        """001 §V-B: take the delivery orientation first, above the grasp and away from the
+        person (the carry then rotates about world z only). With the gesture start this runs
+        while the robot waits for the receiver, so the person does not wait for it."""
+        assert self.present is not None
+        if self._turned or not self.present.constraints.get("z_rotation_only"):
+            return
+        T_goal = self.present.T_world_tcp_present
+        q_turn = self.present.info.get("q_turn")
+        if q_turn is not None:
+            # The planner found the Cartesian turn in place untrackable (joint speed, wrist
+            # near the table) and checked a joint-space turn to this configuration instead.
+            self._move_joints(np.asarray(q_turn, float))
+            if not self._held():
+                raise EpisodeFailure("dropped", "the tool slipped out of the gripper during the turn")
+        else:
+            T_re = self.ik.fk(self.q_cmd)
+            T_re[:3, :3] = T_goal[:3, :3]
+            self._move_line(T_re, check_held=True, turn_speed_rad_s=self.config.turn_speed_rad_s)
+        self._event("turned", joint_space=q_turn is not None)
+        self._turned = True
+
     def _transport(self) -> None:
         assert self.present is not None and self.grasp is not None
         T_goal = self.present.T_world_tcp_present
-        if self.present.constraints.get("z_rotation_only"):
-            # Paper 001 §V-B: take the delivery orientation first, then move with rotations
-            # about world z only; the turn happens above the grasp, away from the person.
-            self._begin("transport")
-            q_turn = self.present.info.get("q_turn")
-            if q_turn is not None:
-                # The planner found the Cartesian turn in place untrackable (joint speed, wrist
-                # near the table) and checked a joint-space turn to this configuration instead.
-                self._move_joints(np.asarray(q_turn, float))
-                if not self._held():
-                    raise EpisodeFailure("dropped", "the tool slipped out of the gripper during the turn")
-            else:
-                T_re = self.ik.fk(self.q_cmd)
-                T_re[:3, :3] = T_goal[:3, :3]
-                self._move_line(T_re, check_held=True, turn_speed_rad_s=self.config.turn_speed_rad_s)
-            self._event("turned", joint_space=q_turn is not None)
-        else:
-            self._begin("transport")
+        self._begin("transport")
+        self._turn()
         configure = getattr(self.transport, "configure", None)
         if configure is not None:
             c, _ = _handle_centre(self.tool)
@@ -574,12 +585,13 @@ class Episode:
                 configure(p_tcp_handover_point=tuple(float(x) for x in p_tcp_h))
             except ValueError:
                 pass  # a transport without that setting
-            if self._palm_at_gesture is not None:
-                # The interaction started at the gesture (001): d0 of 002's eq (10) is the
-                # palm's distance then to where the handle will be handed over.
+            if self.config.gesture_start and self._palm_at_plan is not None:
+                # The interaction started from the receiver's resting hand (who then asked
+                # for the tool and may already hold the hand out): d0 of 002's eq (10) is that
+                # palm's distance to where the handle will be handed over.
                 p_goal_handle = T_goal[:3, :3] @ p_tcp_h + T_goal[:3, 3]
                 try:
-                    configure(d0_m=float(np.linalg.norm(self._palm_at_gesture - p_goal_handle)))
+                    configure(d0_m=float(np.linalg.norm(self._palm_at_plan - p_goal_handle)))
                 except ValueError:
                     pass
         try:
@@ -657,18 +669,25 @@ class Episode:
         return n > max_step + 1e-3
 
     def _hand_at_handle(self) -> bool:
-        """The tracked palm was within ``met_distance_m`` of the held handle at its last
-        valid observation, no older than 0.2 s (the release interlock: no let-go without
-        the receiver's hand on the handle)."""
+        """The tracked palm was within ``met_distance_m`` of the held handle's axis segment
+        at its last valid observation, no older than 0.2 s (the release interlock: no
+        let-go without the receiver's hand on the handle)."""
         if self.grasp is None or self._p_palm_seen is None or self._t_palm_seen is None:
             return False
         if self.cell.time() - self._t_palm_seen > 0.2:
             return False
-        c, _ = _handle_centre(self.tool)
-        p_tcp_handle = (np.linalg.inv(self.grasp.T_tool_tcp) @ np.append(c, 1.0))[:3]
-        T = self.ik.fk(self.cell.joint_state().q)
-        p_handle = T[:3, :3] @ p_tcp_handle + T[:3, 3]
-        return float(np.linalg.norm(self._p_palm_seen - p_handle)) < self.config.met_distance_m
+        if self._handle_segment is None:
+            try:
+                h = HandleGeometry.of(self.tool)
+            except ValueError:
+                return False
+            half = float(np.max(np.abs((h.vertices - h.center) @ h.axis)))
+            self._handle_segment = (h.center, h.axis, half)
+        c, a, half = self._handle_segment
+        T_tool = self.ik.fk(self.cell.joint_state().q) @ np.linalg.inv(self.grasp.T_tool_tcp)
+        p_tool = T_tool[:3, :3].T @ (self._p_palm_seen - T_tool[:3, 3])  # palm in the tool frame
+        s = float(np.clip((p_tool - c) @ a, -half, half))
+        return float(np.linalg.norm(p_tool - (c + s * a))) < self.config.met_distance_m
 
     def _taken_on_the_way(self, cmd, w: Wrench, t0: float) -> bool:
         """The receiver has started to take the tool before the goal: with the hand at the
@@ -698,10 +717,14 @@ class Episode:
         assert self.present is not None
         cfg = self.config
         self._begin("transfer")
-        self._wait(cfg.settle_s)
-        self.tare_holding = self._average_wrench(0.1)
         if cfg.release_tare == "carry" and self.tare_carry is not None:
+            # The load is measured against the carry's tare: no settling or new tare here, the
+            # release follows the load from the first tick (003's controller runs through the
+            # transfer; a receiver who already pulls is not kept waiting 0.25 s).
             self.tare_holding = self.tare_carry
+        else:
+            self._wait(cfg.settle_s)
+            self.tare_holding = self._average_wrench(0.1)
         set_moment = getattr(self.release, "set_grasp_moment", None)
         if set_moment is not None:
             from robot_handover.robot.description import PAD_TORSIONAL_FRICTION_M
