@@ -3,18 +3,54 @@
 Each module in :mod:`robot_handover.cli.commands` adds one sub-command by
 defining ``register(subparsers) -> None``; modules are discovered in name order,
 so a new command is a new file and nothing else changes.
+
+Errors: a :class:`~robot_handover.errors.HandoverError` (bad input: a name, a value,
+a record) or a missing/unreadable file is printed as one line and the exit status is
+2; any other exception is a bug and shows its traceback. Ctrl-C ends with status 130
+after the command has kept what it finished; a closed output pipe (``--json | head``)
+ends quietly.
 """
 
 from __future__ import annotations
 
-import argparse
-import importlib
+import ctypes.util
 import os
-import pkgutil
 import sys
 
-from robot_handover import __version__
-from robot_handover.cli import commands as _commands
+
+def default_gl_backend(environ: dict | None = None, platform: str | None = None) -> str | None:
+    """The ``MUJOCO_GL`` backend to use when none is set: None (MuJoCo's own choice, GLFW)
+    where a display exists or the platform is not Linux; else ``egl`` when libEGL is
+    installed, else ``osmesa`` when libOSMesa is, else None."""
+    env = os.environ if environ is None else environ
+    if env.get("MUJOCO_GL") or (platform or sys.platform) != "linux":
+        return None
+    if env.get("DISPLAY") or env.get("WAYLAND_DISPLAY"):
+        return None
+    for backend, lib in (("egl", "EGL"), ("osmesa", "OSMesa")):
+        if ctypes.util.find_library(lib):
+            return backend
+    return None
+
+
+def _set_gl_backend() -> None:
+    """Choose a headless OpenGL backend before anything imports mujoco (the choice is
+    read once, at import)."""
+    backend = default_gl_backend()
+    if backend is not None:
+        os.environ["MUJOCO_GL"] = backend
+        os.environ.setdefault("PYOPENGL_PLATFORM", backend)
+
+
+_set_gl_backend()
+
+import argparse  # noqa: E402
+import importlib  # noqa: E402
+import pkgutil  # noqa: E402
+
+from robot_handover import __version__  # noqa: E402
+from robot_handover.cli import commands as _commands  # noqa: E402
+from robot_handover.errors import HandoverError  # noqa: E402
 
 EPILOG = """examples:
   handover demo                       one simulated handover, record under runs/<timestamp>/
@@ -22,6 +58,10 @@ EPILOG = """examples:
   handover tools list                 the tools the library knows
   handover <command> --help           help and examples for one command
 """
+
+#: Exceptions that are the user's input, not a bug: printed as one line, exit status 2.
+INPUT_ERRORS = (HandoverError, FileNotFoundError, IsADirectoryError, NotADirectoryError, PermissionError,
+                FileExistsError)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -42,6 +82,26 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _gl_hint(exc: BaseException) -> str | None:
+    """A hint for MuJoCo's OpenGL start-up failures (no display, no EGL), else None."""
+    text = f"{type(exc).__name__}: {exc}"
+    if type(exc).__module__.startswith("mujoco") and ("gl" in text.lower() or "display" in text.lower()):
+        return (f"{text}\nrendering needs an OpenGL backend: set MUJOCO_GL=egl (GPU or Mesa EGL) or "
+                f"MUJOCO_GL=osmesa (software), currently MUJOCO_GL={os.environ.get('MUJOCO_GL', '(unset)')}")
+    return None
+
+
+def _quiet_broken_pipe() -> int:
+    """The reader of our standard output went away: point stdout at /dev/null so the
+    interpreter's final flush does not fail again, and end with SIGPIPE's status."""
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
+    return 141
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the process exit status."""
     parser = build_parser()
@@ -51,12 +111,22 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         return int(args.func(args) or 0)
-    except (ValueError, FileNotFoundError, KeyError) as exc:
+    except INPUT_ERRORS as exc:
         # Bad input: one clear line, no traceback (HANDOVER_DEBUG=1 shows it).
         if os.environ.get("HANDOVER_DEBUG"):
             raise
-        msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else exc
-        print(f"handover {args.command}: error: {msg}", file=sys.stderr)
+        print(f"handover {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"\nhandover {args.command}: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return _quiet_broken_pipe()
+    except Exception as exc:
+        hint = _gl_hint(exc)
+        if hint is None or os.environ.get("HANDOVER_DEBUG"):
+            raise
+        print(f"handover {args.command}: error: {hint}", file=sys.stderr)
         return 2
 
 

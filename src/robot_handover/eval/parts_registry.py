@@ -9,6 +9,7 @@ from __future__ import annotations
 from typing import Callable
 
 from robot_handover.control.parts import MinJerkTransport, ThresholdRelease
+from robot_handover.errors import UnknownNameError
 from robot_handover.sim import receiver as rx
 
 def _dmp(setting: str) -> Callable:
@@ -36,7 +37,7 @@ def _grip_force(params: str, sensing: str) -> Callable:
 
         grip = GripForceReleaseConfig.human() if params == "human" else GripForceReleaseConfig.experiment()
         if sensing != "wrist":
-            raise KeyError(f"load sensing {sensing!r} is not available in the cell; use 'wrist'")
+            raise UnknownNameError(f"load sensing {sensing!r} is not available in the cell; use 'wrist'")
         return GripForceRelease(grip, WristForceLoadEstimator(), ForceGripActuator())
 
     return make
@@ -127,7 +128,7 @@ LOCATORS: dict[str, Callable] = {
 
 def _make(table: dict[str, Callable], kind: str, name: str, cfg):
     if name not in table:
-        raise KeyError(f"unknown {kind} {name!r}; known: {sorted(table)}")
+        raise UnknownNameError(f"unknown {kind} {name!r}; known: {sorted(table)}")
     return table[name](cfg)
 
 

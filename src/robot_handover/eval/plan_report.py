@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from robot_handover.errors import ConfigError
 from robot_handover.geometry import R_from_axis_angle, make_T, quat_to_R
 
 Array = NDArray[np.float64]
@@ -71,12 +72,12 @@ def pose_from_text(text: str, name: str) -> Array:
     try:
         v = np.array([float(s) for s in text.replace(",", " ").split()])
     except ValueError:
-        raise ValueError(f"{name}: expected 'x y z qw qx qy qz' (seven numbers), got {text!r}") from None
+        raise ConfigError(f"{name}: expected 'x y z qw qx qy qz' (seven numbers), got {text!r}") from None
     if v.shape != (7,) or not np.all(np.isfinite(v)):
-        raise ValueError(f"{name}: expected 'x y z qw qx qy qz' (seven finite numbers), got {text!r}")
+        raise ConfigError(f"{name}: expected 'x y z qw qx qy qz' (seven finite numbers), got {text!r}")
     n = float(np.linalg.norm(v[3:]))
     if abs(n - 1.0) > 1e-3:
-        raise ValueError(f"{name}: the quaternion (qw qx qy qz) must have unit length, got |q| = {n:.4f}")
+        raise ConfigError(f"{name}: the quaternion (qw qx qy qz) must have unit length, got |q| = {n:.4f}")
     return make_T(quat_to_R(v[3:] / n), v[:3])
 
 

@@ -18,6 +18,7 @@ from typing import Callable
 import numpy as np
 
 from robot_handover.episode.runner import Episode, EpisodeConfig, EpisodeResult
+from robot_handover.errors import ConfigError, UnknownNameError
 from robot_handover.eval import parts_registry as parts
 from robot_handover.sim.cell import CellConfig, SimCell
 from robot_handover.sim.truth import SimMonitor
@@ -77,7 +78,7 @@ def _out_of_reach() -> ScenarioConfig:
 def default_config(name: str) -> ScenarioConfig:
     """The default configuration of scenario ``name``; the error lists the known ones."""
     if name not in SCENARIOS:
-        raise KeyError(f"unknown scenario {name!r}; known scenarios: {sorted(SCENARIOS)}")
+        raise UnknownNameError(f"unknown scenario {name!r}; known scenarios: {sorted(SCENARIOS)}")
     return SCENARIOS[name]()
 
 
@@ -277,7 +278,7 @@ def _open_viewer(cell: SimCell):
     import os
 
     if not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
-        raise ValueError("--viewer needs a display (DISPLAY is not set); use --video PATH.mp4 to render offscreen")
+        raise ConfigError("--viewer needs a display (DISPLAY is not set); use --video PATH.mp4 to render offscreen")
     import mujoco.viewer
 
     return mujoco.viewer.launch_passive(cell.model, cell.data)

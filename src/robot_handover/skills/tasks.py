@@ -17,6 +17,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from robot_handover.errors import UnknownNameError
+
 
 @dataclass(frozen=True)
 class TaskSpec:
@@ -62,4 +64,4 @@ def get_task(name: str) -> TaskSpec:
     try:
         return TASKS[name]
     except KeyError:
-        raise KeyError(f"unknown task {name!r}; known tasks: {', '.join(known_tasks())}") from None
+        raise UnknownNameError(f"unknown task {name!r}; known tasks: {', '.join(known_tasks())}") from None

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from robot_handover.errors import MeshError, ToolNotFoundError
 from robot_handover.tools.library import build, library_names
 from robot_handover.tools.loaders import (
     MESH_SUFFIXES,
@@ -67,11 +68,11 @@ def get_tool(name_or_path: str | Path) -> ToolModel:
         if path.is_dir():
             if is_workshop_folder(path):
                 return load_workshop_tool(path)
-            raise ValueError(f"folder {path} is not a Workshop Tools folder (needs mesh.ply and Inertia.yaml)")
+            raise MeshError(f"folder {path} is not a Workshop Tools folder (needs mesh.ply and Inertia.yaml)")
         return load_mesh_tool(path)
     if _looks_like_path(s):
         raise FileNotFoundError(f"tool file not found: {path}")
-    raise KeyError(
+    raise ToolNotFoundError(
         f"unknown tool {s!r}; known: {', '.join(list_tools(include_workshop=True))} "
         "(or a Workshop Tools folder or a .stl/.obj/.ply path)"
     )

@@ -12,6 +12,8 @@ import argparse
 import json
 from typing import Sequence
 
+from robot_handover.errors import ConfigError
+
 TASK_SKILL = {"reach": "pull_back", "channel": "channel"}
 #: Depth past a channel's mouth the tool must reach when --depth is not given [m].
 DEFAULT_CHANNEL_DEPTH_M = 0.15
@@ -74,28 +76,28 @@ def select_for_task(task: str, distance_m: float | None = None, width_m: float |
     from robot_handover.sim.tool_use.tools import catalogue
 
     if task not in TASK_SKILL:
-        raise ValueError(f"unknown task {task!r}; expected one of {sorted(TASK_SKILL)}")
+        raise ConfigError(f"unknown task {task!r}; expected one of {sorted(TASK_SKILL)}")
     skill = TASK_SKILL[task]
     if task == "reach":
         if distance_m is None or width_m is not None:
-            raise ValueError("task 'reach' takes --distance (how far beyond the hand the target lies), not --width")
+            raise ConfigError("task 'reach' takes --distance (how far beyond the hand the target lies), not --width")
         if not np.isfinite(distance_m) or distance_m < 0:
-            raise ValueError(f"--distance must be >= 0 m, got {distance_m}")
+            raise ConfigError(f"--distance must be >= 0 m, got {distance_m}")
         need = ToolNeed(skill, distance_m > 0, float(distance_m), None, float(distance_m))
     else:
         if width_m is None or distance_m is not None:
-            raise ValueError("task 'channel' takes --width (the channel's width), not --distance")
+            raise ConfigError("task 'channel' takes --width (the channel's width), not --distance")
         if not np.isfinite(width_m) or width_m <= 0:
-            raise ValueError(f"--width must be > 0 m, got {width_m}")
+            raise ConfigError(f"--width must be > 0 m, got {width_m}")
         if not np.isfinite(depth_m) or depth_m <= 0:
-            raise ValueError(f"--depth must be > 0 m, got {depth_m}")
+            raise ConfigError(f"--depth must be > 0 m, got {depth_m}")
         ch = channel_width_test(hand_feature(skill).width_m, float(width_m), 0.01, float(depth_m))
         need = ToolNeed(skill, not ch.fits, float(depth_m) if not ch.fits else 0.0, float(width_m), ch.delta_min_m)
     cat = catalogue()
     names = list(cat) if objects is None else list(objects)
     unknown = [n for n in names if n not in cat]
     if unknown:
-        raise ValueError(f"unknown object(s) {unknown}; expected names from {sorted(cat)}")
+        raise ConfigError(f"unknown object(s) {unknown}; expected names from {sorted(cat)}")
     tools = [cat[n] for n in names]
     rng = np.random.default_rng(seed)
     # Each candidate's cloud is segmented on its own, so beyond the cell's slots objects

@@ -10,6 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
+from robot_handover.errors import ConfigError
+
 DESCRIPTION = """Tool-use skills (TRI-STAR, paper 000 §II-C).
 
   learn     record scripted demonstrations in MuJoCo with the task's source tool and
@@ -46,9 +48,9 @@ def _learn(args: argparse.Namespace) -> int:
     elif task:
         tasks = [task]
     else:
-        raise ValueError("name a task (e.g. `handover skills learn screw`) or give --all")
+        raise ConfigError("name a task (e.g. `handover skills learn screw`) or give --all")
     if args.out and len(tasks) > 1:
-        raise ValueError("--out names one file; with --all the skills go to the store (or use --out-dir)")
+        raise ConfigError("--out names one file; with --all the skills go to the store (or use --out-dir)")
     for t in tasks:
         spec = get_task(t)
         tool = get_tool(args.tool or spec.source_tool)
@@ -121,18 +123,18 @@ def _transfer(args: argparse.Namespace) -> int:
 
     tool_name = args.tool_opt or args.tool
     if not tool_name:
-        raise ValueError("name the novel tool (positional TOOL or --tool NAME|PATH)")
+        raise ConfigError("name the novel tool (positional TOOL or --tool NAME|PATH)")
     if args.skill:
         skill = load_skill(args.skill)
     elif args.task:
         skill = load_task_skill(args.task)
     else:
-        raise ValueError("name a task (positional TASK) or a skill file (--skill FILE)")
+        raise ConfigError("name a task (positional TASK) or a skill file (--skill FILE)")
     T_wm = None
     if args.manip_pose:
         v = [float(x) for x in args.manip_pose.replace(",", " ").split()]
         if len(v) != 7:
-            raise ValueError(f"--manip-pose needs 7 numbers 'x y z qw qx qy qz', got {len(v)}: {args.manip_pose!r}")
+            raise ConfigError(f"--manip-pose needs 7 numbers 'x y z qw qx qy qz', got {len(v)}: {args.manip_pose!r}")
         T_wm = T_from_pos_quat(v[:3], v[3:])
     tool = get_tool(tool_name)
     t0 = time.perf_counter()

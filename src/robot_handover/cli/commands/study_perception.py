@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 
 from robot_handover.cli.commands._study_group import study_subparsers
+from robot_handover.errors import ConfigError
 
 EXAMPLES = """examples:
   handover study perception                              every tool (procedural + Workshop Tools), 50 scenes each
@@ -50,7 +51,7 @@ def run(args) -> int:
     from robot_handover.eval.studies.perception_study import PerceptionStudyConfig, format_table, run_study
 
     if args.scenes < 1:
-        raise ValueError(f"--scenes must be >= 1, got {args.scenes}")
+        raise ConfigError(f"--scenes must be >= 1, got {args.scenes}")
     cfg = PerceptionStudyConfig(
         tools=tuple(args.tools), scenes_per_tool=args.scenes, seed=args.seed, use_background=not args.no_background
     )

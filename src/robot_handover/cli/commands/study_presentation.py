@@ -11,6 +11,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from robot_handover.cli.commands._study_group import progress_printer, study_subparsers
+from robot_handover.errors import ConfigError
 
 EXAMPLES = """examples:
   handover study presentation                                  the whole matrix, 5 seeds per cell
@@ -62,17 +63,17 @@ def run(args) -> int:
 
     cfg = PresentationStudyConfig(seeds=args.seeds, seed=args.seed)
     if args.seeds < 1:
-        raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
+        raise ConfigError(f"--seeds must be >= 1, got {args.seeds}")
     if args.strategies:
         bad = [s for s in args.strategies if s not in STRATEGIES]
         if bad:
-            raise ValueError(f"unknown strategies {bad}; expected some of {list(STRATEGIES)}")
+            raise ConfigError(f"unknown strategies {bad}; expected some of {list(STRATEGIES)}")
         cfg = replace(cfg, strategies=tuple(args.strategies))
     if args.cells:
         known = {c.label: c for c in cfg.cells}
         bad = [c for c in args.cells if c not in known]
         if bad:
-            raise ValueError(f"unknown cells {bad}; known: {sorted(known)}")
+            raise ConfigError(f"unknown cells {bad}; known: {sorted(known)}")
         cfg = replace(cfg, cells=tuple(known[c] for c in args.cells))
     out = args.out or Path("runs") / time.strftime("study_presentation_%Y%m%d_%H%M%S")
     rows = run_study(cfg, progress_printer(52))

@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 from robot_handover.cli.commands._study_group import study_subparsers
+from robot_handover.errors import ConfigError
 
 DESCRIPTION = """Run the tool-use study: no-tool and tool trials of Tasks A and B over seeded
 placements and seeded candidate tool sets, each executed in the MuJoCo cell, plus the
@@ -36,7 +37,7 @@ def _run(args) -> int:
     from robot_handover.eval.studies.tool_use_study import ToolUseStudyConfig, run_study
 
     if args.tool_sets < 1 or args.no_tool < 1:
-        raise ValueError(f"--tool-sets and --no-tool must be >= 1, got {args.tool_sets}, {args.no_tool}")
+        raise ConfigError(f"--tool-sets and --no-tool must be >= 1, got {args.tool_sets}, {args.no_tool}")
     cfg = ToolUseStudyConfig(n_tool_sets=args.tool_sets, n_no_tool=args.no_tool, seed=args.seed, execute=not args.no_execute)
     summary = run_study(cfg, args.out)
     print(json.dumps(summary, indent=2))

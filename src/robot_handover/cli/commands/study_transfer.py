@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 
 from robot_handover.cli.commands._study_group import progress_printer, study_subparsers
+from robot_handover.errors import ConfigError
 
 EXAMPLES = """examples:
   handover study transfer                                 all conditions, 20 seeded trials each
@@ -58,15 +59,15 @@ def run(args) -> int:
     if args.only:
         bad = [c for c in args.only if c not in CONTROLLERS]
         if bad:
-            raise ValueError(f"unknown controller(s) {bad}: expected some of {list(CONTROLLERS)}")
+            raise ConfigError(f"unknown controller(s) {bad}: expected some of {list(CONTROLLERS)}")
         conds = tuple(c for c in conds if c.controller in args.only)
     if args.scenarios:
         bad = [s for s in args.scenarios if s not in ("transfer", "late", "bump")]
         if bad:
-            raise ValueError(f"unknown scenario(s) {bad}: expected some of ['transfer', 'late', 'bump']")
+            raise ConfigError(f"unknown scenario(s) {bad}: expected some of ['transfer', 'late', 'bump']")
         conds = tuple(c for c in conds if c.scenario in args.scenarios)
     if not conds:
-        raise ValueError("no condition left after --only/--scenarios")
+        raise ConfigError("no condition left after --only/--scenarios")
     cfg = TransferStudyConfig(trials=args.trials, seed=args.seed, conditions=conds)
     out = args.out or Path("runs") / time.strftime("study_transfer_%Y%m%d_%H%M%S")
     progress = progress_printer(48)

@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 
 from robot_handover.cli.commands._study_group import study_subparsers
+from robot_handover.errors import ConfigError
 
 EXAMPLES = """examples:
   handover study transport-cell                              5 scenarios x NR/R1/R2 x 6 episodes (~15 min)
@@ -36,17 +37,17 @@ def _run(args) -> int:
     from robot_handover.eval.studies import transport_cell_study as tcs
 
     if args.episodes < 1:
-        raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
+        raise ConfigError(f"--episodes must be >= 1, got {args.episodes}")
     cfg = tcs.TransportCellStudyConfig(
         scenarios=tuple(args.scenarios) if args.scenarios else tcs.SCENARIOS,
         settings=tuple(s.upper() for s in args.settings) if args.settings else tcs.SETTINGS,
         episodes=args.episodes, seed=args.seed, tool=args.tool)
     for s in cfg.settings:
         if s not in tcs.SETTINGS:
-            raise ValueError(f"unknown setting {s!r}; known: {tcs.SETTINGS}")
+            raise ConfigError(f"unknown setting {s!r}; known: {tcs.SETTINGS}")
     for s in cfg.scenarios:
         if s not in tcs.SCENARIOS:
-            raise ValueError(f"unknown scenario {s!r}; known: {tcs.SCENARIOS}")
+            raise ConfigError(f"unknown scenario {s!r}; known: {tcs.SCENARIOS}")
     t0 = time.perf_counter()
 
     def progress(n, total, msg):

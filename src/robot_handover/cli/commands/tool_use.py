@@ -6,6 +6,8 @@ import argparse
 import json
 from pathlib import Path
 
+from robot_handover.errors import ConfigError
+
 TASKS = {"pull": "pull_back", "push": "push_forward", "side": "push_sideways", "channel": "channel"}
 
 DESCRIPTION = """Run one seeded trial: place the object and goal, decide whether a tool is needed
@@ -38,7 +40,7 @@ def _trial(skill: str, seed: int, no_tool: bool, video: Path | None) -> dict:
     from robot_handover.eval.studies.tool_use_study import SKILLS, ToolUseStudyConfig, run_trial
 
     if seed < 0:
-        raise ValueError(f"--seed must be >= 0, got {seed}")
+        raise ConfigError(f"--seed must be >= 0, got {seed}")
     i = 4 * seed + SKILLS.index(skill)
     row, extra = run_trial("no_tool" if no_tool else "tool", i, ToolUseStudyConfig(), video=video is not None)
     if video is not None:
@@ -61,7 +63,7 @@ def run_tool_use_demo(task: str, seed: int, out: Path | None, no_tool: bool, vid
     from robot_handover.sim.tool_use.executor import ExecutorConfig
 
     if task not in DEMO_TASKS:
-        raise ValueError(f"unknown tool-use task {task!r}; expected one of {sorted(DEMO_TASKS)}")
+        raise ConfigError(f"unknown tool-use task {task!r}; expected one of {sorted(DEMO_TASKS)}")
     skill = DEMO_TASKS[task]
     row = _trial(skill, seed, no_tool, video)
     record = dict(

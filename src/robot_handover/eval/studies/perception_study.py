@@ -29,6 +29,7 @@ from typing import Any, Callable
 import numpy as np
 import open3d as o3d
 
+from robot_handover.errors import ConfigError
 from robot_handover.geometry.transforms import T_inv, transform_points
 from robot_handover.perception.keypoints import GeometricKeypointDetector, KeypointConfig
 from robot_handover.perception.registration import PerceptionConfig, perceive_tool
@@ -73,7 +74,7 @@ class PerceptionStudyConfig:
 
     def __post_init__(self) -> None:
         if self.scenes_per_tool < 1:
-            raise ValueError(f"scenes_per_tool must be >= 1, got {self.scenes_per_tool}")
+            raise ConfigError(f"scenes_per_tool must be >= 1, got {self.scenes_per_tool}")
 
     def resolved_tools(self) -> tuple[str, ...]:
         """The tool names actually run."""

@@ -37,6 +37,7 @@ from robot_handover.control.load_estimation import (
 )
 from robot_handover.control.release import GripForceRelease, GripForceReleaseConfig
 from robot_handover.control.release_baselines import DisplacementRelease, ForceThresholdRelease, TimerRelease
+from robot_handover.errors import ConfigError
 from robot_handover.eval.transfer_metrics import TransferMetricsConfig, episode_transfer_metrics
 from robot_handover.sim.transfer_bench import BenchConfig, BenchHardware, TransferBench, TransferResult
 
@@ -101,10 +102,10 @@ class TransferStudyConfig:
 
     def __post_init__(self) -> None:
         if self.trials < 1:
-            raise ValueError(f"trials={self.trials!r} must be >= 1")
+            raise ConfigError(f"trials={self.trials!r} must be >= 1")
         for c in self.conditions:
             if c.controller not in CONTROLLERS or c.sensing not in SENSING or c.actuation not in ACTUATION:
-                raise ValueError(f"unknown condition {c}: controllers {CONTROLLERS}, sensing {SENSING}, actuation {ACTUATION}")
+                raise ConfigError(f"unknown condition {c}: controllers {CONTROLLERS}, sensing {SENSING}, actuation {ACTUATION}")
 
 
 def workshop_tools_dir(explicit: str | None = None) -> Path:

@@ -50,6 +50,7 @@ from numpy.typing import NDArray
 from robot_handover.control.coupling import paper_setting
 from robot_handover.control.dmp_forcing import learn_min_jerk_forcing
 from robot_handover.control.dmp_transport import DMPTransport, DMPTransportConfig
+from robot_handover.errors import ConfigError
 from robot_handover.geometry import make_T, R_from_axis_angle
 from robot_handover.signals import HandObservation
 from robot_handover.sim.behaviours_perturbed import SCENARIOS, ParticipantTraits, ReceiverSense, make_behaviour
@@ -120,11 +121,11 @@ class TransportStudyConfig:
             paper_setting(s)
         for s in self.scenarios:
             if s not in SCENARIOS:
-                raise ValueError(f"unknown scenario {s!r}, expected some of {sorted(SCENARIOS)}")
+                raise ConfigError(f"unknown scenario {s!r}, expected some of {sorted(SCENARIOS)}")
         if self.participants < 1 or self.trials_per_setting < 1:
-            raise ValueError(f"participants ({self.participants}) and trials_per_setting ({self.trials_per_setting}) must be >= 1")
+            raise ConfigError(f"participants ({self.participants}) and trials_per_setting ({self.trials_per_setting}) must be >= 1")
         if self.follower not in ("ik", "ideal"):
-            raise ValueError(f"follower = {self.follower!r}, expected 'ik' or 'ideal'")
+            raise ConfigError(f"follower = {self.follower!r}, expected 'ik' or 'ideal'")
 
 
 # -- followers -------------------------------------------------------------------------
