@@ -24,9 +24,13 @@ Angles in radians, lengths in metres, transforms 4x4 row-major nested lists.
 from __future__ import annotations
 
 import json
+import os
+import zipfile
 from pathlib import Path
 
 import numpy as np
+
+from robot_handover.errors import SkillFileError
 
 from robot_handover.skills.types import (
     READABLE_SKILL_VERSIONS,
@@ -39,6 +43,7 @@ from robot_handover.skills.types import (
 )
 
 FORMAT_NAME = "robot_handover.skill"
+_REQUIRED_ARRAYS = ("source_points_tool", "source_part_index", "contact_indices")
 
 
 def _paths(path: str | Path) -> tuple[Path, Path]:
@@ -92,9 +97,81 @@ def save_skill(skill: TaskSkill, path: str | Path) -> Path:
     }
     if skill.functional_points_tool is not None:
         arrays["functional_points_tool"] = skill.functional_points_tool
-    np.savez_compressed(npz, **arrays)
-    jp.write_text(json.dumps(doc, indent=1))
+    # The arrays first, the JSON that names them last, each to a temporary name renamed
+    # into place: an interrupted save never leaves a JSON pointing at a partial NPZ.
+    _atomic(npz, lambda f: np.savez_compressed(f, **arrays))
+    _atomic(jp, lambda f: f.write(json.dumps(doc, indent=1).encode()))
     return jp
+
+
+def _atomic(path: Path, write) -> None:
+    """``write(binary file)`` to a temporary name beside ``path``, then rename it."""
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    try:
+        with open(tmp, "wb") as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def _read_arrays(npz: Path, jp: Path) -> dict[str, np.ndarray]:
+    """The arrays of a skill, each read in full (a truncated or corrupt file fails here)."""
+    try:
+        with np.load(npz, allow_pickle=False) as a:
+            missing = [k for k in _REQUIRED_ARRAYS if k not in a.files]
+            if missing:
+                raise SkillFileError(f"skill arrays {npz} (named by {jp}) lack {', '.join(missing)}")
+            return {k: np.asarray(a[k]) for k in a.files}
+    except SkillFileError:
+        raise
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError) as exc:
+        raise SkillFileError(f"skill arrays {npz} (named by {jp}) cannot be read, truncated or corrupt? "
+                             f"({type(exc).__name__}: {exc})") from exc
+
+
+def _check_arrays(arr: dict[str, np.ndarray], n_parts: int, where: Path) -> tuple[np.ndarray, ...]:
+    """The checked arrays: points (N, 3) finite, part indices (N,) in ``[0, n_parts)``,
+    contact indices (M,) in ``[0, N)``, functional points (F, 3) or None."""
+    pts = np.asarray(arr["source_points_tool"], dtype=float)
+    if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) == 0 or not np.all(np.isfinite(pts)):
+        raise SkillFileError(f"{where}: source_points_tool must be finite (N, 3) with N >= 1, got shape {pts.shape}")
+    pidx, cidx = arr["source_part_index"], arr["contact_indices"]
+    for name, idx, hi in (("source_part_index", pidx, n_parts), ("contact_indices", cidx, len(pts))):
+        if idx.ndim != 1 or not np.issubdtype(idx.dtype, np.integer) or (idx.size and (idx.min() < 0 or idx.max() >= hi)):
+            raise SkillFileError(f"{where}: {name} must be integers in [0, {hi}), got dtype {idx.dtype}, shape {idx.shape}")
+    if len(pidx) != len(pts):
+        raise SkillFileError(f"{where}: source_part_index has {len(pidx)} entries for {len(pts)} points")
+    fpts = arr.get("functional_points_tool")
+    if fpts is not None:
+        fpts = np.asarray(fpts, dtype=float)
+        if fpts.ndim != 2 or fpts.shape[1] != 3 or not np.all(np.isfinite(fpts)):
+            raise SkillFileError(f"{where}: functional_points_tool must be finite (F, 3), got shape {fpts.shape}")
+    return pts, pidx.astype(np.int64), cidx.astype(np.int64), fpts
+
+
+def _read_doc(jp: Path) -> dict:
+    """The JSON half, checked for format, version and a known task."""
+    from robot_handover.skills.tasks import known_tasks
+
+    try:
+        doc = json.loads(jp.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise SkillFileError(f"skill file {jp} is not valid JSON: {exc}") from exc
+    if not isinstance(doc, dict) or doc.get("format") != FORMAT_NAME:
+        raise SkillFileError(f"{jp} is not a robot_handover skill file (format field "
+                             f"{doc.get('format') if isinstance(doc, dict) else None!r})")
+    version = doc.get("version")
+    if isinstance(version, bool) or version not in READABLE_SKILL_VERSIONS:
+        raise SkillFileError(f"{jp}: skill format version {version!r}, this code reads {READABLE_SKILL_VERSIONS}")
+    if doc.get("task") not in known_tasks():
+        raise SkillFileError(f"{jp}: task {doc.get('task')!r} is not a known task ({', '.join(known_tasks())})")
+    if not isinstance(doc.get("arrays"), str) or Path(doc["arrays"]).name != doc["arrays"]:
+        raise SkillFileError(f"{jp}: 'arrays' must name the NPZ file beside it, got {doc.get('arrays')!r}")
+    return doc
 
 
 def load_skill(path: str | Path) -> TaskSkill:
@@ -102,27 +179,30 @@ def load_skill(path: str | Path) -> TaskSkill:
 
     Raises:
         FileNotFoundError: the JSON or its NPZ is missing (named).
-        ValueError: not a skill file, or a version this code does not read.
+        SkillFileError (a ValueError): not a skill file, a version this code does not
+            read, an unknown task, a truncated or corrupt NPZ, a missing or malformed field.
     """
     jp, _ = _paths(path)
-    if not jp.exists():
+    if not jp.is_file():
         raise FileNotFoundError(f"skill file not found: {jp}")
-    try:
-        doc = json.loads(jp.read_text())
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"skill file {jp} is not valid JSON: {exc}") from exc
-    if not isinstance(doc, dict) or doc.get("format") != FORMAT_NAME:
-        raise ValueError(f"{jp} is not a robot_handover skill file (format field {doc.get('format') if isinstance(doc, dict) else None!r})")
-    if doc.get("version") not in READABLE_SKILL_VERSIONS:
-        raise ValueError(f"{jp}: skill format version {doc.get('version')!r}, this code reads {READABLE_SKILL_VERSIONS}")
+    doc = _read_doc(jp)
     npz = jp.with_name(doc["arrays"])
-    if not npz.exists():
+    if not npz.is_file():
         raise FileNotFoundError(f"skill arrays not found: {npz} (named by {jp})")
-    with np.load(npz) as a:
-        pts = np.asarray(a["source_points_tool"], dtype=float)
-        pidx = np.asarray(a["source_part_index"], dtype=np.int64)
-        cidx = np.asarray(a["contact_indices"], dtype=np.int64)
-        fpts = np.asarray(a["functional_points_tool"], dtype=float) if "functional_points_tool" in a.files else None
+    arr = _read_arrays(npz, jp)
+    try:
+        return _skill_from(doc, arr, jp)
+    except SkillFileError:
+        raise
+    except (KeyError, TypeError, ValueError, IndexError, AttributeError) as exc:
+        raise SkillFileError(f"{jp}: malformed skill field ({type(exc).__name__}: {exc})") from exc
+
+
+def _skill_from(doc: dict, arr: dict[str, np.ndarray], jp: Path) -> TaskSkill:
+    names, roles = tuple(doc["source_part_names"]), tuple(doc["source_part_roles"])
+    if len(names) != len(roles) or not names:
+        raise SkillFileError(f"{jp}: {len(names)} part names for {len(roles)} part roles")
+    pts, pidx, cidx, fpts = _check_arrays(arr, len(names), jp)
     c = doc["contact_pose_class"]
     return TaskSkill(
         task=doc["task"],
@@ -130,8 +210,8 @@ def load_skill(path: str | Path) -> TaskSkill:
         source_tool=doc["source_tool"],
         source_points_tool=pts,
         source_part_index=pidx,
-        source_part_names=tuple(doc["source_part_names"]),
-        source_part_roles=tuple(doc["source_part_roles"]),
+        source_part_names=names,
+        source_part_roles=roles,
         contact_area=ContactArea(indices=cidx, points_tool=pts[cidx]),
         contact_pose_class=ContactPoseClass(
             T_goal_tool_start=np.asarray(c["T_goal_tool_start"], dtype=float),

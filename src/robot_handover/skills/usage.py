@@ -6,8 +6,9 @@ position, the part least likely to be the handle) and the start-of-use orientati
 in the world, ``R_world_tool_usage = R_world_goal @ R_goal_tool_usage`` (§II-D3:
 "R_tool.usage^world was obtained using R_manipulandum^world x R_tool.usage^manipulandum").
 
-Skills are read from the skill store: ``$HANDOVER_SKILLS_DIR`` when set, else the
-``data/`` folder beside this module (written by ``handover skills learn --all``).
+Skills are read from the user's skill store (``$HANDOVER_SKILLS_DIR`` when set, else
+``$XDG_DATA_HOME/robot-handover/skills``, written by ``handover skills learn``), falling
+back to the skills shipped in the ``data/`` folder beside this module.
 """
 
 from __future__ import annotations
@@ -40,15 +41,34 @@ SKILLS_ENV = "HANDOVER_SKILLS_DIR"
 CANDIDATE_STEP_RAD = float(np.deg2rad(15.0))
 
 
+def shipped_skills_dir() -> Path:
+    """The skills installed with the package (read only: nothing writes there)."""
+    return Path(__file__).resolve().parent / "data"
+
+
 def skills_dir() -> Path:
-    """The skill store folder."""
+    """The user's skill store, where ``handover skills learn`` writes:
+    ``$HANDOVER_SKILLS_DIR`` when set, else ``$XDG_DATA_HOME/robot-handover/skills``
+    (``~/.local/share/robot-handover/skills`` when XDG_DATA_HOME is unset)."""
     env = os.environ.get(SKILLS_ENV)
-    return Path(env) if env else Path(__file__).resolve().parent / "data"
+    if env:
+        return Path(env)
+    data = os.environ.get("XDG_DATA_HOME") or str(Path.home() / ".local" / "share")
+    return Path(data) / "robot-handover" / "skills"
+
+
+def learned_skill_path(task: str) -> Path:
+    """Where ``handover skills learn`` stores the skill of ``task`` (JSON path)."""
+    return skills_dir() / f"{task}.json"
 
 
 def skill_path(task: str) -> Path:
-    """Where the store keeps the skill of ``task`` (JSON path)."""
-    return skills_dir() / f"{task}.json"
+    """The skill of ``task`` that is read (JSON path): the user's store's when it holds
+    one (or ``$HANDOVER_SKILLS_DIR`` is set), else the one shipped with the package."""
+    p = learned_skill_path(task)
+    if os.environ.get(SKILLS_ENV) or p.exists():
+        return p
+    return shipped_skills_dir() / f"{task}.json"
 
 
 @functools.lru_cache(maxsize=16)

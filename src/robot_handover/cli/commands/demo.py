@@ -3,12 +3,17 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import os
 import sys
 import time
 from dataclasses import replace
 from datetime import datetime
 from pathlib import Path
+
+from robot_handover.cli.commands._inputs import seed_value
+from robot_handover.errors import ConfigError, RecordError
 
 DEMO_EPILOG = """examples:
   handover demo                                 the default handover, record in runs/<timestamp>/
@@ -24,6 +29,8 @@ DEMO_EPILOG = """examples:
 BATCH_EPILOG = """examples:
   handover batch --seeds 0-19                   20 seeds of the demo, a tally and a table
   handover batch --seeds 0-4 --tool knife --out runs/knife
+  handover batch --seeds 0-4 --tool knife --out runs/knife --resume
+                                                finish it after Ctrl-C (finished seeds are kept)
 """
 
 REPLAY_EPILOG = """examples:
@@ -54,12 +61,13 @@ def register(sub) -> None:
                                    "retract. Writes episode.json, trace.npz and plots.",
                        epilog=DEMO_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     _common(p)
-    p.add_argument("--seed", type=int, default=0, help="varies the tool pose and the receiver position (default 0)")
+    p.add_argument("--seed", type=seed_value, default=0, help="varies the tool pose and the receiver position (default 0)")
     p.add_argument("--out", type=Path, default=None, help="record folder (default runs/<timestamp>/)")
     p.add_argument("--json", action="store_true", help="print the record to standard output")
     p.add_argument("--video", type=Path, default=None, metavar="PATH.mp4", help="render the episode offscreen")
     p.add_argument("--viewer", action="store_true", help="open MuJoCo's interactive viewer (needs a display)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.add_argument("--overwrite", action="store_true", help="replace a record already in --out (and --video)")
     p.set_defaults(func=run_demo)
 
     b = sub.add_parser("batch", help="run many seeds and tally the outcomes",
@@ -69,6 +77,9 @@ def register(sub) -> None:
     _common(b)
     b.add_argument("--seeds", default="0-19", help="a range 'A-B' or a list 'A,B,C' (default 0-19)")
     b.add_argument("--out", type=Path, default=None, help="folder (default runs/batch-<timestamp>/)")
+    b.add_argument("--resume", action="store_true", help="finish an interrupted batch in --out: keep the seeds whose "
+                                                          "complete record matches the configuration, run the rest")
+    b.add_argument("--overwrite", action="store_true", help="replace a batch already in --out")
     b.set_defaults(func=run_batch)
 
     r = sub.add_parser("replay", help="re-run an episode from its record and compare",
@@ -77,6 +88,7 @@ def register(sub) -> None:
                        epilog=REPLAY_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     r.add_argument("record", type=Path, help="episode.json or its folder")
     r.add_argument("--out", type=Path, default=None, help="where to write the new record (default: none)")
+    r.add_argument("--overwrite", action="store_true", help="replace a record already in --out")
     r.set_defaults(func=run_replay)
 
 
@@ -116,19 +128,75 @@ def _summary_line(rec: dict) -> str:
 
 #: ``--task`` values that are paper 004's tool-use tasks rather than a receiver's next task.
 TOOL_USE_TASKS = ("pull-back", "push-forward", "push-sideways", "channel")
+#: Planners that read the receiver's task (``handle-first`` plans without one).
+TASK_PLANNERS = ("task", "auto", "safe", "typical")
+
+
+def _check_task(cfg) -> None:
+    """A ``--task`` must be one the chosen planner can use: a known skill task, with a
+    planner that reads it.
+
+    Raises:
+        UnknownNameError: an unknown task (lists the known ones).
+        ConfigError: a task given to a planner that ignores tasks.
+    """
+    from robot_handover.errors import ConfigError, UnknownNameError
+    from robot_handover.skills.tasks import known_tasks
+
+    task = cfg.episode.task
+    if task is None:
+        return
+    if task not in known_tasks():
+        raise UnknownNameError(f"unknown --task {task!r}; known tasks: {', '.join(known_tasks())} (receiver's next "
+                               f"task, with --strategy {'|'.join(TASK_PLANNERS)}) or {', '.join(TOOL_USE_TASKS)} "
+                               "(a tool-use trial)")
+    if cfg.planner not in TASK_PLANNERS:
+        raise ConfigError(f"--task {task!r}: planner {cfg.planner!r} plans without a task; choose one that uses it "
+                          f"(--strategy {'|'.join(TASK_PLANNERS)}) or drop --task")
+
+
+def _default_out(prefix: str = "") -> Path:
+    from robot_handover.eval.record import unique_default_dir
+
+    return unique_default_dir(Path("runs") / f"{prefix}{datetime.now().strftime('%Y%m%d-%H%M%S')}")
+
+
+def _run_with_video(cfg, out: Path, args):
+    """``run_scenario`` with the video rendered to a temporary name beside ``--video`` and
+    renamed when the episode ended (an interrupted run leaves no partial video)."""
+    from robot_handover.eval.record import _tmp_name
+    from robot_handover.eval.scenarios import run_scenario
+
+    tmp = _tmp_name(args.video) if args.video is not None else None
+    try:
+        run = run_scenario(cfg, out, video=tmp, viewer=args.viewer, plots=not args.no_plots)
+        if tmp is not None:
+            os.replace(tmp, args.video)
+            run.record["video"] = str(args.video)
+    finally:
+        if tmp is not None:
+            tmp.unlink(missing_ok=True)
+    return run
 
 
 def run_demo(args) -> int:
-    from robot_handover.eval.scenarios import run_scenario
+    from robot_handover.cli.commands._inputs import check_video_path
+    from robot_handover.eval.record import OutDirLock, check_out_dir, clear_record
 
+    out = args.out if args.out is not None else _default_out()
+    check_out_dir(out, args.overwrite)
+    check_video_path(args.video, args.overwrite)
     if args.task in TOOL_USE_TASKS:
         from robot_handover.cli.commands.tool_use import run_tool_use_demo
 
-        out = args.out or Path("runs") / datetime.now().strftime("%Y%m%d-%H%M%S")
-        return run_tool_use_demo(args.task, args.seed, out, False, args.video)
+        with OutDirLock(out):
+            return run_tool_use_demo(args.task, args.seed, out, False, args.video)
     cfg = _config(args)
-    out = args.out or Path("runs") / datetime.now().strftime("%Y%m%d-%H%M%S")
-    run = run_scenario(cfg, out, video=args.video, viewer=args.viewer, plots=not args.no_plots)
+    _check_task(cfg)
+    with OutDirLock(out):
+        if args.overwrite:
+            clear_record(out)
+        run = _run_with_video(cfg, out, args)
     if args.json:
         print(json.dumps(run.record, indent=2))
     else:
@@ -136,81 +204,174 @@ def run_demo(args) -> int:
         print(_summary_line(run.record))
         phases = ", ".join(f"{p['name']} {p['duration_s']:.2f}" for p in run.record["phases"])
         print(f"phases [s]: {phases}")
-        print(f"record: {out}/episode.json, trace.npz, phases.png, distance.png, wrist_force.png"
+        print(f"record: {out}/{', '.join(['episode.json', 'trace.npz', *run.record.get('plots', [])])}"
               + (f"; video: {args.video}" if args.video else ""))
     return 0 if run.result.success else 1
 
 
 def _parse_seeds(text: str) -> list[int]:
+    from robot_handover.cli.commands._inputs import parse_seeds
+
+    return parse_seeds(text)
+
+
+def _row(seed: int, rec: dict) -> dict:
+    m = rec["metrics"]
+    return {"seed": seed, "success": rec["success"], "failure": rec["failure"], "detail": rec["failure_detail"],
+            "wall_s": m.get("episode_wall_time_s"), "sim_s": m.get("episode_sim_time_s"), "rtf": m.get("real_time_factor"),
+            "peak_wrist_force_n": m.get("peak_wrist_force_n"), "min_distance_m": m.get("min_robot_receiver_distance_m")}
+
+
+def _batch_manifest(out: Path, base_dict: dict, seeds: list[int], resume: bool, overwrite: bool) -> dict:
+    """Check ``out`` for a batch (fresh, ``--overwrite`` or ``--resume``) and return its
+    manifest (``batch.json``: the configuration every seed shares and the seeds)."""
+    from robot_handover.errors import RecordError
+    from robot_handover.eval.record import RECORD_VERSION, as_json_data, check_out_dir
+
+    manifest = {"record_version": RECORD_VERSION, "kind": "batch", "config": base_dict, "seeds": seeds}
+    if not resume:
+        check_out_dir(out, overwrite)
+        return manifest
+    path = out / "batch.json"
+    if not path.is_file():
+        raise RecordError(f"--resume: {out} holds no batch (no batch.json); run without --resume first")
     try:
-        if "-" in text:
-            a, b = text.split("-", 1)
-            return list(range(int(a), int(b) + 1))
-        return [int(s) for s in text.split(",") if s.strip()]
-    except ValueError:
-        raise ValueError(f"--seeds must look like '0-19' or '1,4,7', got {text!r}") from None
+        old = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise RecordError(f"--resume: {path} is not valid JSON ({exc})") from None
+    if not isinstance(old, dict) or old.get("config") != as_json_data(base_dict):
+        raise RecordError(f"--resume: the batch in {out} was run with another configuration (see {path}); "
+                          "give the same options, or a new --out")
+    return manifest
 
 
-def run_batch(args) -> int:
-    from robot_handover.eval.scenarios import run_scenario
+def _run_seeds(base, seeds: list[int], out: Path, resume: bool, overwrite: bool) -> tuple[list[dict], bool]:
+    """Run (or with ``resume`` keep) each seed's record; returns the rows of the finished
+    seeds and whether Ctrl-C stopped the loop."""
+    from robot_handover.eval.record import clear_record, complete_record
+    from robot_handover.eval.scenarios import config_to_dict, run_scenario
 
-    seeds = _parse_seeds(args.seeds)
-    base = _config(argparse.Namespace(**{**vars(args), "seed": None}))
-    out = args.out or Path("runs") / f"batch-{datetime.now().strftime('%Y%m%d-%H%M%S')}"
-    rows = []
+    rows: list[dict] = []
     t0 = time.perf_counter()
-    for i, seed in enumerate(seeds):
-        run = run_scenario(replace(base, seed=seed), out / f"seed{seed:03d}", plots=False)
-        m = run.record["metrics"]
-        rows.append({"seed": seed, "success": run.record["success"], "failure": run.record["failure"],
-                     "detail": run.record["failure_detail"], "wall_s": m.get("episode_wall_time_s"),
-                     "sim_s": m.get("episode_sim_time_s"), "rtf": m.get("real_time_factor"),
-                     "peak_wrist_force_n": m.get("peak_wrist_force_n"),
-                     "min_distance_m": m.get("min_robot_receiver_distance_m")})
-        done = i + 1
-        eta = (time.perf_counter() - t0) / done * (len(seeds) - done)
-        print(f"[{done}/{len(seeds)}] seed {seed}: {'ok' if rows[-1]['success'] else rows[-1]['failure']} "
-              f"({m.get('episode_wall_time_s', 0):.1f} s wall) eta {eta:.0f} s", file=sys.stderr, flush=True)
+    ran = 0
+    try:
+        for i, seed in enumerate(seeds):
+            cfg = replace(base, seed=seed)
+            folder = out / f"seed{seed:03d}"
+            rec = complete_record(folder, config_to_dict(cfg)) if resume else None
+            if rec is not None:
+                rows.append(_row(seed, rec))
+                print(f"[{i + 1}/{len(seeds)}] seed {seed}: kept ({'ok' if rec['success'] else rec['failure']})",
+                      file=sys.stderr, flush=True)
+                continue
+            if resume or overwrite:
+                clear_record(folder)
+            rec = run_scenario(cfg, folder, plots=False).record
+            rows.append(_row(seed, rec))
+            ran += 1
+            eta = (time.perf_counter() - t0) / ran * (len(seeds) - i - 1)
+            print(f"[{i + 1}/{len(seeds)}] seed {seed}: {'ok' if rec['success'] else rec['failure']} "
+                  f"({rec['metrics'].get('episode_wall_time_s', 0):.1f} s wall) eta {eta:.0f} s", file=sys.stderr, flush=True)
+    except KeyboardInterrupt:
+        return rows, True
+    return rows, False
+
+
+def _fmt(v, scale: float = 1.0, fmt: str = ".1f") -> str:
+    return "n/a" if v is None else format(v * scale, fmt)
+
+
+def _write_summary(out: Path, base, seeds: list[int], rows: list[dict], interrupted: bool) -> dict:
+    """``summary.json`` and ``summary.md`` of the finished ``rows`` (atomic)."""
+    import numpy as np
+
+    from robot_handover.eval.record import RECORD_VERSION, atomic_write_json, atomic_write_text
+
     ok = sum(r["success"] for r in rows)
     reasons: dict[str, int] = {}
     for r in rows:
         if not r["success"]:
             reasons[r["failure"]] = reasons.get(r["failure"], 0) + 1
-    import numpy as np
-
-    summary = {"scenario": base.name, "tool": base.tool, "seeds": seeds, "successes": ok, "episodes": len(rows),
-               "failures": reasons, "median_wall_s": float(np.median([r["wall_s"] for r in rows])),
-               "median_real_time_factor": float(np.median([r["rtf"] for r in rows])), "rows": rows}
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
-    lines = [f"# {base.name}: {base.tool}, {ok}/{len(rows)} succeeded", "",
-             "| seed | outcome | wall [s] | sim [s] | RTF | peak wrist force [N] | min distance [cm] |",
+    walls = [r["wall_s"] for r in rows if r["wall_s"] is not None]
+    rtfs = [r["rtf"] for r in rows if r["rtf"] is not None]
+    done = {r["seed"] for r in rows}
+    summary = {"record_version": RECORD_VERSION, "scenario": base.name, "tool": base.tool, "seeds": seeds,
+               "successes": ok, "episodes": len(rows), "complete": not interrupted and len(rows) == len(seeds),
+               "pending_seeds": [s for s in seeds if s not in done], "failures": reasons,
+               "median_wall_s": float(np.median(walls)) if walls else None,
+               "median_real_time_factor": float(np.median(rtfs)) if rtfs else None, "rows": rows}
+    title = f"# {base.name}: {base.tool}, {ok}/{len(rows)} succeeded"
+    if summary["pending_seeds"]:
+        title += f" (interrupted: {len(summary['pending_seeds'])} of {len(seeds)} seeds not run; finish with --resume)"
+    lines = [title, "", "| seed | outcome | wall [s] | sim [s] | RTF | peak wrist force [N] | min distance [cm] |",
              "|---|---|---|---|---|---|---|"]
     for r in rows:
-        lines.append(f"| {r['seed']} | {'ok' if r['success'] else r['failure']} | {r['wall_s']:.1f} | {r['sim_s']:.1f} | "
-                     f"{r['rtf']:.2f} | {r['peak_wrist_force_n']:.1f} | "
-                     f"{'n/a' if r['min_distance_m'] is None else format(100 * r['min_distance_m'], '.1f')} |")
-    (out / "summary.md").write_text("\n".join(lines) + "\n")
-    print(f"{ok}/{len(rows)} succeeded; failures: {reasons or 'none'}; median wall {summary['median_wall_s']:.1f} s, "
-          f"median real-time factor {summary['median_real_time_factor']:.2f}; summary: {out}/summary.md")
+        lines.append(f"| {r['seed']} | {'ok' if r['success'] else r['failure']} | {_fmt(r['wall_s'])} | {_fmt(r['sim_s'])} | "
+                     f"{_fmt(r['rtf'], fmt='.2f')} | {_fmt(r['peak_wrist_force_n'])} | {_fmt(r['min_distance_m'], 100)} |")
+    atomic_write_json(out / "summary.json", summary)
+    atomic_write_text(out / "summary.md", "\n".join(lines) + "\n")
+    return summary
+
+
+def run_batch(args) -> int:
+    import signal
+
+    from robot_handover.eval.record import OutDirLock, atomic_write_json
+    from robot_handover.eval.scenarios import config_to_dict
+
+    seeds = _parse_seeds(args.seeds)
+    base = _config(argparse.Namespace(**{**vars(args), "seed": None}))
+    _check_task(base)
+    if args.resume and args.out is None:
+        raise ConfigError("--resume needs --out (the batch folder to finish)")
+    out = args.out if args.out is not None else _default_out("batch-")
+    base_dict = {k: v for k, v in config_to_dict(base).items() if k != "seed"}
+    manifest = _batch_manifest(out, base_dict, seeds, args.resume, args.overwrite)
+    # SIGTERM ends the batch like Ctrl-C: the finished seeds and their summary stay.
+    old_term = signal.signal(signal.SIGTERM, signal.default_int_handler)
+    try:
+        with OutDirLock(out):
+            atomic_write_json(out / "batch.json", manifest)
+            rows, interrupted = _run_seeds(base, seeds, out, args.resume, args.overwrite)
+            summary = _write_summary(out, base, seeds, rows, interrupted)
+    finally:
+        signal.signal(signal.SIGTERM, old_term)
+    if interrupted:
+        print(f"interrupted: {len(rows)}/{len(seeds)} seeds finished and summarised in {out}/summary.md; "
+              f"finish with: handover batch ... --out {out} --resume", file=sys.stderr)
+        return 130
+    print(f"{summary['successes']}/{len(rows)} succeeded; failures: {summary['failures'] or 'none'}; "
+          f"median wall {_fmt(summary['median_wall_s'])} s, median real-time factor "
+          f"{_fmt(summary['median_real_time_factor'], fmt='.2f')}; summary: {out}/summary.md")
     return 0
 
 
 def run_replay(args) -> int:
-    from robot_handover.eval.record import load_record
+    from robot_handover.eval.record import OutDirLock, check_out_dir, clear_record, load_record, unknown_keys
     from robot_handover.eval.scenarios import ScenarioConfig, config_from_dict, run_scenario
 
     rec = load_record(args.record)
+    extra = unknown_keys(rec)
+    if extra:
+        print(f"handover replay: warning: {args.record}: keys this version does not know, ignored: "
+              f"{', '.join(extra)}", file=sys.stderr)
     try:
         cfg = config_from_dict(ScenarioConfig, rec["config"]["scenario"])
-    except (KeyError, TypeError) as exc:
-        raise ValueError(f"{args.record}: the record has no usable scenario configuration ({exc})") from None
-    run = run_scenario(cfg, args.out, plots=args.out is not None)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise RecordError(f"{args.record}: the record has no usable scenario configuration ({exc})") from None
+    if args.out is not None:
+        check_out_dir(args.out, args.overwrite)
+    lock = OutDirLock(args.out) if args.out is not None else contextlib.nullcontext()
+    with lock:
+        if args.out is not None and args.overwrite:
+            clear_record(args.out)
+        run = run_scenario(cfg, args.out, plots=args.out is not None)
     new = run.record
     same = new["success"] == rec["success"] and new["failure"] == rec["failure"]
     print(f"recorded: {'success' if rec['success'] else rec['failure']}; replayed: "
           f"{'success' if new['success'] else new['failure']} -> {'same outcome' if same else 'DIFFERENT outcome'}")
     for k in ("episode_sim_time_s", "peak_wrist_force_n", "carry_load_median_n", "min_robot_receiver_distance_m"):
-        if k in rec["metrics"] and k in new["metrics"]:
-            print(f"  {k}: {rec['metrics'][k]:.4f} -> {new['metrics'][k]:.4f}")
+        a, b = rec["metrics"].get(k), new["metrics"].get(k)
+        if isinstance(a, (int, float)) and isinstance(b, (int, float)):
+            print(f"  {k}: {a:.4f} -> {b:.4f}")
     return 0 if same else 1

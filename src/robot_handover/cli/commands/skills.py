@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from robot_handover.cli.commands._inputs import seed_value
 from robot_handover.errors import ConfigError
 
 DESCRIPTION = """Tool-use skills (TRI-STAR, paper 000 §II-C).
@@ -39,7 +40,7 @@ def _learn(args: argparse.Namespace) -> int:
     from robot_handover.skills.io import save_skill
     from robot_handover.skills.learn import learn_skill, start_orientation_errors
     from robot_handover.skills.tasks import get_task, known_tasks
-    from robot_handover.skills.usage import skill_path
+    from robot_handover.skills.usage import learned_skill_path
     from robot_handover.tools.registry import get_tool
 
     task = args.task_opt or args.task
@@ -52,6 +53,14 @@ def _learn(args: argparse.Namespace) -> int:
     if args.out and len(tasks) > 1:
         raise ConfigError("--out names one file; with --all the skills go to the store (or use --out-dir)")
     for t in tasks:
+        get_task(t)
+    if args.demos < 1:
+        raise ConfigError(f"--demos must be >= 1, got {args.demos}")
+    if args.out:
+        _check_skill_out(Path(args.out), args.overwrite)
+    if args.out_dir and Path(args.out_dir).exists() and not Path(args.out_dir).is_dir():
+        raise ConfigError(f"--out-dir {args.out_dir} is an existing file; expected a folder")
+    for t in tasks:
         spec = get_task(t)
         tool = get_tool(args.tool or spec.source_tool)
         t0 = time.perf_counter()
@@ -59,7 +68,7 @@ def _learn(args: argparse.Namespace) -> int:
         t1 = time.perf_counter()
         skill = learn_skill(demos, tool)
         t2 = time.perf_counter()
-        out = Path(args.out) if args.out else (Path(args.out_dir) / f"{t}.json" if args.out_dir else skill_path(t))
+        out = Path(args.out) if args.out else (Path(args.out_dir) / f"{t}.json" if args.out_dir else learned_skill_path(t))
         path = save_skill(skill, out)
         err = np.rad2deg(start_orientation_errors(skill, demos))
         print(
@@ -71,16 +80,34 @@ def _learn(args: argparse.Namespace) -> int:
     return 0
 
 
+def _check_skill_out(path: Path, overwrite: bool) -> None:
+    """``skills learn --out``: a ``.json`` (or suffix-less) file path whose folder can be
+    made; an existing skill only with ``--overwrite``."""
+    if path.suffix not in ("", ".json", ".npz"):
+        raise ConfigError(f"--out {path}: a skill file is <name>.json (+ <name>.npz), got suffix {path.suffix!r}")
+    jp = path.with_suffix(".json")
+    if path.is_dir() or jp.is_dir():
+        raise ConfigError(f"--out {path} is a folder; give a file such as {path / 'skill.json'} (or use --out-dir)")
+    if (jp.exists() or jp.with_suffix(".npz").exists()) and not overwrite:
+        raise ConfigError(f"--out {jp} exists; choose another name or pass --overwrite")
+    for parent in jp.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise ConfigError(f"--out {path}: {parent} is a file, not a folder")
+            break
+
+
 def _show(args: argparse.Namespace) -> int:
     from robot_handover.skills.io import load_skill
     from robot_handover.skills.tasks import TASKS
-    from robot_handover.skills.usage import skill_path, skills_dir
+    from robot_handover.skills.usage import learned_skill_path, skill_path, skills_dir
 
     if not args.file:
-        print(f"skill store: {skills_dir()}")
+        print(f"skill store: {skills_dir()} (falls back to the skills shipped with the package)")
         for t in TASKS:
             p = skill_path(t)
-            print(f"  {t:6s} {'learned' if p.exists() else 'not learned'}  {p}")
+            state = "learned" if p == learned_skill_path(t) and p.exists() else ("shipped" if p.exists() else "not learned")
+            print(f"  {t:6s} {state:11s}  {p}")
         return 0
     p = Path(args.file)
     if not p.exists() and args.file in TASKS:
@@ -132,9 +159,13 @@ def _transfer(args: argparse.Namespace) -> int:
         raise ConfigError("name a task (positional TASK) or a skill file (--skill FILE)")
     T_wm = None
     if args.manip_pose:
-        v = [float(x) for x in args.manip_pose.replace(",", " ").split()]
-        if len(v) != 7:
-            raise ConfigError(f"--manip-pose needs 7 numbers 'x y z qw qx qy qz', got {len(v)}: {args.manip_pose!r}")
+        try:
+            v = [float(x) for x in args.manip_pose.replace(",", " ").split()]
+        except ValueError:
+            raise ConfigError(f"--manip-pose needs 7 numbers 'x y z qw qx qy qz', got {args.manip_pose!r}") from None
+        if len(v) != 7 or not np.all(np.isfinite(v)) or np.linalg.norm(v[3:]) < 1e-9:
+            raise ConfigError(f"--manip-pose needs 7 finite numbers 'x y z qw qx qy qz' (a non-zero quaternion), "
+                              f"got {len(v)}: {args.manip_pose!r}")
         T_wm = T_from_pos_quat(v[:3], v[3:])
     tool = get_tool(tool_name)
     t0 = time.perf_counter()
@@ -195,8 +226,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     lp.add_argument("--task", dest="task_opt", help="same as the positional TASK")
     lp.add_argument("--tool", help="source tool (default: the task's training tool)")
     lp.add_argument("--demos", type=int, default=20, help="demonstrations (default 20, paper 000)")
-    lp.add_argument("--seed", type=int, default=0, help="seed of every random choice (default 0)")
-    lp.add_argument("--out", help="skill file (default: the skill store)")
+    lp.add_argument("--seed", type=seed_value, default=0, help="seed of every random choice (default 0)")
+    lp.add_argument("--out", help="skill file (default: the user's skill store, $XDG_DATA_HOME/robot-handover/skills)")
+    lp.add_argument("--overwrite", action="store_true", help="replace an existing --out skill file")
     lp.add_argument("--out-dir", help="folder for the skill files (with --all)")
     lp.add_argument("--all", action="store_true", help="learn all five tasks")
     lp.set_defaults(func=_learn)

@@ -6,6 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
+from robot_handover.cli.commands._inputs import seed_value
 from robot_handover.errors import ConfigError
 
 TASKS = {"pull": "pull_back", "push": "push_forward", "side": "push_sideways", "channel": "channel"}
@@ -25,7 +26,7 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("tool-use", description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter,
                               help="one seeded tool-use trial (paper 004)")
     p.add_argument("--task", choices=sorted(TASKS), default="pull", help="pull back, push forward, push sideways, channel")
-    p.add_argument("--seed", type=int, default=0, help="trial seed (>= 0)")
+    p.add_argument("--seed", type=seed_value, default=0, help="trial seed (>= 0)")
     p.add_argument("--no-tool", action="store_true", help="a placement within the bare hand's constraints")
     p.add_argument("--video", type=Path, default=None, help="write an MP4 of the trial")
     p.set_defaults(func=_run)
@@ -46,7 +47,9 @@ def _trial(skill: str, seed: int, no_tool: bool, video: Path | None) -> dict:
     if video is not None:
         import imageio
 
-        imageio.mimsave(str(video), extra.get("frames", []), fps=25)
+        from robot_handover.eval.record import atomic_write
+
+        atomic_write(Path(video), lambda tmp: imageio.mimsave(str(tmp), extra.get("frames", []), fps=25))
         row["video"] = str(video)
     return row
 
@@ -72,13 +75,18 @@ def run_tool_use_demo(task: str, seed: int, out: Path | None, no_tool: bool, vid
         outcome=row,
     )
     if out is not None:
+        from robot_handover.eval.record import atomic_write_text
+
         out.mkdir(parents=True, exist_ok=True)
-        (out / "tool_use.json").write_text(json.dumps(record, indent=2, default=str))
+        atomic_write_text(out / "tool_use.json", json.dumps(record, indent=2, default=str))
         row["record"] = str(out / "tool_use.json")
     print(json.dumps(row, indent=2, default=str))
     return 0 if bool(row.get("success", row.get("correct"))) else 1
 
 
 def _run(args) -> int:
+    from robot_handover.cli.commands._inputs import check_video_path
+
+    check_video_path(args.video)
     print(json.dumps(_trial(TASKS[args.task], args.seed, args.no_tool, args.video), indent=2, default=str))
     return 0
