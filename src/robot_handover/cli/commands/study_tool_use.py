@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 from robot_handover.cli.commands._study_group import study_subparsers
+from robot_handover.cli.commands._inputs import seed_value
 from robot_handover.errors import ConfigError
 
 DESCRIPTION = """Run the tool-use study: no-tool and tool trials of Tasks A and B over seeded
@@ -27,19 +28,22 @@ def register(subparsers) -> None:
                        help="tool recognition and use without tool learning (paper 004)")
     p.add_argument("--tool-sets", type=int, default=24, help="seeded tool trials (>= 1)")
     p.add_argument("--no-tool", type=int, default=20, help="seeded no-tool trials (>= 1)")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=seed_value, default=0, help="study seed (default 0)")
     p.add_argument("--no-execute", action="store_true", help="skip the MuJoCo execution")
     p.add_argument("--out", type=Path, default=Path("runs/tool_use"))
     p.set_defaults(func=_run)
 
 
 def _run(args) -> int:
+    from robot_handover.eval.record import check_out_dir
     from robot_handover.eval.studies.tool_use_study import ToolUseStudyConfig, run_study
 
     if args.tool_sets < 1 or args.no_tool < 1:
         raise ConfigError(f"--tool-sets and --no-tool must be >= 1, got {args.tool_sets}, {args.no_tool}")
     cfg = ToolUseStudyConfig(n_tool_sets=args.tool_sets, n_no_tool=args.no_tool, seed=args.seed, execute=not args.no_execute)
+    check_out_dir(args.out, overwrite=True)
     summary = run_study(cfg, args.out)
     print(json.dumps(summary, indent=2))
-    print(f"wrote {args.out}/trials.csv, table.md, config.json, scores.png, paths.png, bad_inputs.json")
+    extra = ", trial_failures.json" if summary["trials_not_run"] else ""
+    print(f"wrote {args.out}/trials.csv, table.md, config.json, scores.png, paths.png, bad_inputs.json{extra}")
     return 0

@@ -30,6 +30,7 @@ import numpy as np
 import open3d as o3d
 
 from robot_handover.errors import ConfigError
+from robot_handover.eval.studies.trials import failure_note, guarded, write_failures
 from robot_handover.geometry.transforms import T_inv, transform_points
 from robot_handover.perception.keypoints import GeometricKeypointDetector, KeypointConfig
 from robot_handover.perception.registration import PerceptionConfig, perceive_tool
@@ -316,18 +317,28 @@ def run_study(
     config: PerceptionStudyConfig, out_dir: Path | None = None, progress: Callable[[str], None] | None = None
 ) -> tuple[list[dict[str, Any]], list[SceneRecord]]:
     """Run every tool; when ``out_dir`` is given write table.md, results.json, config.json, perception.png."""
-    rows, records = [], []
+    rows, records, failures = [], [], []
     for k, name in enumerate(config.resolved_tools()):
-        rec, sym = run_tool(name, config, seed=config.seed * 1000 + k, progress=progress)
+        out, fail = guarded(run_tool, name, config, seed=config.seed * 1000 + k, progress=progress)
+        if fail is not None:
+            # A tool that cannot be loaded or whose scenes break is this trial's outcome.
+            failures.append(({"tool": name}, fail))
+            continue
+        rec, sym = out
         records += rec
         rows.append(summarise(rec, sym))
     if out_dir is not None:
         out_dir = Path(out_dir)
         out_dir.mkdir(parents=True, exist_ok=True)
-        (out_dir / "table.md").write_text(format_table(rows))
+        write_failures(out_dir / "trial_failures.json", failures)
+        not_run = "".join(f"\nNot run: {ident['tool']}: {f.reason}" for ident, f in failures)
+        (out_dir / "table.md").write_text(format_table(rows) + (not_run + "\n" if not_run else ""))
         (out_dir / "results.json").write_text(json.dumps(_jsonable({"summary": rows, "scenes": records}), indent=1))
         cfg = _jsonable(config)
         cfg["tools"] = list(config.resolved_tools())
         (out_dir / "config.json").write_text(json.dumps(cfg, indent=1))
-        plot_study(records, rows, out_dir / "perception.png")
+        if rows:
+            plot_study(records, rows, out_dir / "perception.png")
+    if failures and progress is not None:
+        progress(failure_note(failures))
     return rows, records

@@ -21,6 +21,7 @@ from typing import Callable
 
 import numpy as np
 
+from robot_handover.eval.studies.trials import failure_note, guarded, write_failures
 from robot_handover.planning.tool_use.hand_feature import finger_overhang_m, hand_feature
 from robot_handover.planning.tool_use.opd import OPDConfig
 from robot_handover.planning.tool_use.reach import cascaded_reach, channel_width_test, tool_holding_shortfall
@@ -262,21 +263,36 @@ def run_study(cfg: ToolUseStudyConfig, out_dir: Path, progress: Callable[[str], 
     eps = OPDConfig().epsilon
     t0 = time.time()
     plan = [("no_tool", i) for i in range(cfg.n_no_tool)] + [("tool", i) for i in range(cfg.n_tool_sets)]
+    failures: list = []
     for k, (kind, i) in enumerate(plan):
-        row, extra = run_trial(kind, i, cfg)
+        out, fail = guarded(run_trial, kind, i, cfg)
+        if fail is not None:
+            # A placement the study drew that admits no tool set (or a trial that broke)
+            # is this trial's outcome; the study goes on.
+            ident = dict(kind=kind, trial=i, skill=SKILLS[i % 4])
+            failures.append((ident, fail))
+            rows.append({**ident, **fail.as_row()})
+            progress(f"[{k + 1}/{len(plan)} {time.time() - t0:.0f}s] {kind} {i}: NOT RUN ({fail.reason})")
+            continue
+        row, extra = out
+        row["status"] = "ok"
         rows.append(row)
         extras.append(extra)
         progress(f"[{k + 1}/{len(plan)} {time.time() - t0:.0f}s] {kind} {i}: {row['skill']} needed={row['needed']} "
                  f"L={row['L_m']:.3f} chosen={row['chosen']} correct={row['correct']}"
                  + (f" dist={row['final_dist_m'] * 100:.1f}cm success={row['success']}" if cfg.execute else ""))
+    write_failures(out_dir / "trial_failures.json", failures)
+    if failures:
+        progress(failure_note(failures))
+    all_rows, rows = rows, [r for r in rows if r["status"] == "ok"]
     bad = run_bad_inputs(cfg) if cfg.execute else []
     for b in bad:
         progress(f"bad input {b['case']}: {b['reason']}, object moved {b['object_moved_m'] * 1000:.1f} mm")
-    keys = list(dict.fromkeys(k for r in rows for k in r))
+    keys = list(dict.fromkeys(k for r in all_rows for k in r))
     with open(out_dir / "trials.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=keys)
         w.writeheader()
-        w.writerows(rows)
+        w.writerows(all_rows)
     match_d = [d for e in extras for m, d in e["scores"] if m]
     other_d = [d for e in extras for m, d in e["scores"] if not m]
     thr = 1.0 - eps
@@ -295,6 +311,9 @@ def run_study(cfg: ToolUseStudyConfig, out_dir: Path, progress: Callable[[str], 
         margin_nonmatching_below_threshold=float(thr - np.max(other_d)) if other_d else float("nan"),
         nonmatching_above_threshold_fraction=float(np.mean(np.array(other_d) > thr)) if other_d else float("nan"),
         runtime_s=round(time.time() - t0, 1),
+        trials_run=len(rows),
+        trials_not_run=len(failures),
+        not_run=[f"{ident['kind']} {ident['trial']}: {f.reason}" for ident, f in failures],
     )
     if cfg.execute:
         summary.update(
@@ -312,14 +331,16 @@ def run_study(cfg: ToolUseStudyConfig, out_dir: Path, progress: Callable[[str], 
     (out_dir / "bad_inputs.json").write_text(json.dumps(bad, indent=2))
     (out_dir / "config.json").write_text(json.dumps(dict(study=asdict(cfg), opd=asdict(OPDConfig()), executor=asdict(ExecutorConfig()),
                                                          summary=summary), indent=2, default=str))
-    _table(out_dir / "table.md", rows, summary, bad)
+    _table(out_dir / "table.md", all_rows, summary, bad)
     _plots(out_dir, match_d, other_d, thr, extras)
     return summary
 
 
 def _table(path: Path, rows: list[dict], summary: dict, bad: list[dict]) -> None:
-    keys = [k for k in ("kind", "trial", "skill", "needed", "L_hand_m", "L_m", "delta_min_m", "channel_w_m", "chosen", "chosen_shape", "correct",
-                        "success", "final_dist_m", "eq10_err_mm", "wall_ticks", "scores") if k in rows[0]]
+    present = {k for r in rows for k in r}
+    keys = [k for k in ("kind", "trial", "skill", "status", "needed", "L_hand_m", "L_m", "delta_min_m", "channel_w_m", "chosen",
+                        "chosen_shape", "correct", "success", "final_dist_m", "eq10_err_mm", "wall_ticks", "scores", "reason")
+            if k in present]
     lines = ["# Tool use study (paper 004)", "", "| " + " | ".join(keys) + " |", "|" + "---|" * len(keys)]
     lines += ["| " + " | ".join(str(r.get(k, "")) for k in keys) + " |" for r in rows]
     lines += ["", "## Bad input", "", "| case | reason | object moved [mm] | robot moved | message |", "|---|---|---|---|---|"]

@@ -38,6 +38,7 @@ from robot_handover.control.load_estimation import (
 from robot_handover.control.release import GripForceRelease, GripForceReleaseConfig
 from robot_handover.control.release_baselines import DisplacementRelease, ForceThresholdRelease, TimerRelease
 from robot_handover.errors import ConfigError
+from robot_handover.eval.studies.trials import guarded, write_failures
 from robot_handover.eval.transfer_metrics import TransferMetricsConfig, episode_transfer_metrics
 from robot_handover.sim.transfer_bench import BenchConfig, BenchHardware, TransferBench, TransferResult
 
@@ -289,10 +290,19 @@ def main_study(cfg: TransferStudyConfig, out: Path,
     traces: dict[str, list[TransferResult]] = {}
     total = len(cfg.conditions) * cfg.trials
     done = 0
+    failures: list = []
     for cond in cfg.conditions:
         for i in range(cfg.trials):
             tool = tools[i % len(tools)]
-            row, res = run_trial(cond, cfg, tool, cfg.seed + i)
+            out_trial, fail = guarded(run_trial, cond, cfg, tool, cfg.seed + i)
+            if fail is not None:
+                # A trial that cannot be set up (or breaks) is recorded with its reason.
+                failures.append(({"condition": cond.label, "tool": tool[0], "seed": cfg.seed + i}, fail))
+                done += 1
+                if progress is not None:
+                    progress(done, total, f"{cond.label} NOT RUN")
+                continue
+            row, res = out_trial
             rows.append(row)
             if len(traces.setdefault(cond.label, [])) < 4:  # Fig. 6 showed four trials
                 traces[cond.label].append(res)
@@ -302,15 +312,20 @@ def main_study(cfg: TransferStudyConfig, out: Path,
     summary = summarise(rows)
     paths = {"table_md": out / "table.md", "table_csv": out / "table.csv", "trials_csv": out / "trials.csv",
              "config_json": out / "config.json"}
-    paths["table_md"].write_text(format_table(summary) + "\n")
+    not_run = "".join(f"\nNot run: {ident['condition']} {ident['tool']} seed {ident['seed']}: {f.reason}"
+                      for ident, f in failures)
+    paths["table_md"].write_text(format_table(summary) + "\n" + (not_run + "\n" if not_run else ""))
     with paths["table_csv"].open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(summary[0]))
+        w = csv.DictWriter(fh, fieldnames=list(summary[0]) if summary else ["condition"])
         w.writeheader()
         w.writerows(summary)
     with paths["trials_csv"].open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]) if rows else ["condition"])
         w.writeheader()
         w.writerows(rows)
+    failures_path = write_failures(out / "trial_failures.json", failures)
+    if failures_path is not None:
+        paths["trial_failures_json"] = failures_path
     conf = asdict(cfg)
     conf["tools"] = [{"name": n, "mass_kg": m} for n, m in tools]
     conf["bench"] = asdict(BenchConfig())

@@ -28,6 +28,7 @@ import numpy as np
 from robot_handover.episode.runner import PHASES
 from robot_handover.eval.scenarios import config_to_dict, default_config, run_scenario
 from robot_handover.eval.studies.transport_study import PAPER_TABLE2, kruskal_p, summarize
+from robot_handover.eval.studies.trials import guarded, write_failures
 
 SETTINGS = ("NR", "R1", "R2")
 SCENARIOS = ("straight", "stop", "push", "withdraw", "box")
@@ -68,6 +69,12 @@ def episode_metrics(trace: dict[str, np.ndarray], idle_speed_mps: float) -> dict
     return {"task_completion_s": float(t1 - t0), "robot_idle_percent": 100.0 * float(np.mean(v[win] < idle_speed_mps))}
 
 
+def _episode(scen, idle_speed_mps: float) -> tuple:
+    """One episode of the study and its completion/idle metrics."""
+    run = run_scenario(scen, None, plots=False)
+    return run, episode_metrics(run.result.trace, idle_speed_mps)
+
+
 def run_study(cfg: TransportCellStudyConfig, out_dir: Path,
               progress: Callable[[int, int, str], None] | None = None) -> dict:
     """Run every (scenario, setting, episode), write ``table.md``, ``results.json``,
@@ -78,10 +85,17 @@ def run_study(cfg: TransportCellStudyConfig, out_dir: Path,
     jobs = [(sc, st, k) for sc in cfg.scenarios for st in cfg.settings for k in range(cfg.episodes)]
     rows = []
     t_start = time.perf_counter()
+    failures: list = []
     for n, (sc, st, k) in enumerate(jobs, 1):
         scen = replace(base, seed=cfg.seed + k, transport=f"dmp-{st.lower()}", receiver=sc)
-        run = run_scenario(scen, None, plots=False)
-        m = episode_metrics(run.result.trace, cfg.idle_speed_mps)
+        out, fail = guarded(_episode, scen, cfg.idle_speed_mps)
+        if fail is not None:
+            # An episode that cannot be set up (or breaks) is recorded with its reason.
+            failures.append(({"scenario": sc, "setting": st, "seed": scen.seed}, fail))
+            if progress is not None:
+                progress(n, len(jobs), f"{sc}/{st} seed {scen.seed}: NOT RUN ({fail.reason[:60]})")
+            continue
+        run, m = out
         rows.append({"scenario": sc, "setting": st, "seed": scen.seed, "success": run.result.success,
                      "failure": run.result.failure, **m})
         if progress is not None:
@@ -104,11 +118,14 @@ def run_study(cfg: TransportCellStudyConfig, out_dir: Path,
                 row["p_completion_vs_NR"] = kruskal_p(nr, comp) if nr else None
                 row["p_idle_vs_NR"] = kruskal_p(nri, idle) if nri else None
             table.append(row)
-    result = {"rows": rows, "table": table, "elapsed_s": time.perf_counter() - t_start}
+    result = {"rows": rows, "table": table, "elapsed_s": time.perf_counter() - t_start,
+              "not_run": [{**ident, "reason": f.reason} for ident, f in failures]}
+    write_failures(out_dir / "trial_failures.json", failures)
     (out_dir / "results.json").write_text(json.dumps(result, indent=2, default=float))
     (out_dir / "config.json").write_text(json.dumps({"study": config_to_dict(cfg),
                                                      "episode_scenario": config_to_dict(base)}, indent=2))
-    (out_dir / "table.md").write_text(format_table(table))
+    not_run = "".join(f"\nNot run: {i['scenario']}/{i['setting']} seed {i['seed']}: {f.reason}" for i, f in failures)
+    (out_dir / "table.md").write_text(format_table(table) + (not_run + "\n" if not_run else ""))
     _plot(table, out_dir / "completion_idle.png")
     return result
 

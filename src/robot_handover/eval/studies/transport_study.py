@@ -51,6 +51,7 @@ from robot_handover.control.coupling import paper_setting
 from robot_handover.control.dmp_forcing import learn_min_jerk_forcing
 from robot_handover.control.dmp_transport import DMPTransport, DMPTransportConfig
 from robot_handover.errors import ConfigError
+from robot_handover.eval.studies.trials import guarded, write_failures
 from robot_handover.geometry import make_T, R_from_axis_angle
 from robot_handover.signals import HandObservation
 from robot_handover.sim.behaviours_perturbed import SCENARIOS, ParticipantTraits, ReceiverSense, make_behaviour
@@ -375,6 +376,7 @@ def run_study(cfg: TransportStudyConfig, progress: Callable[[int, int, str], Non
     examples: dict[tuple[str, str], EpisodeTrace] = {}
     total = cfg.participants * len(cfg.scenarios) * len(cfg.settings) * cfg.trials_per_setting
     done = 0
+    failures: list = []
     for p in range(cfg.participants):
         traits = ParticipantTraits.sample(_child_rng(cfg.seed, p))
         for si, scen in enumerate(cfg.scenarios):
@@ -384,16 +386,22 @@ def run_study(cfg: TransportStudyConfig, progress: Callable[[int, int, str], Non
             counts = {s: 0 for s in cfg.settings}
             for k, setting in enumerate(order):
                 rng = _child_rng(cfg.seed, p, si, k)
-                tr = run_episode(setting, scen, rng, cfg, traits, forcing, p, counts[setting])
+                tr, fail = guarded(run_episode, setting, scen, rng, cfg, traits, forcing, p, counts[setting])
                 counts[setting] += 1
+                done += 1
+                if fail is not None:
+                    # A trial that cannot be set up (or breaks) is recorded with its reason.
+                    failures.append(({"participant": p, "scenario": scen, "setting": setting, "order": k}, fail))
+                    if progress is not None:
+                        progress(done, total, f"participant {p + 1}/{cfg.participants} {scen} {setting} NOT RUN")
+                    continue
                 rows.append({"participant": p, "scenario": scen, "setting": setting, "trial": tr.trial,
                              "order": k, **tr.metrics})
                 if p == 0 and (scen, setting) not in examples:
                     examples[(scen, setting)] = tr
-                done += 1
                 if progress is not None:
                     progress(done, total, f"participant {p + 1}/{cfg.participants} {scen} {setting}")
-    return {"rows": rows, "examples": examples, "table": summary_table(rows, cfg)}
+    return {"rows": rows, "examples": examples, "table": summary_table(rows, cfg), "failures": failures}
 
 
 def summary_table(rows: list[dict], cfg: TransportStudyConfig) -> list[dict]:
@@ -518,4 +526,7 @@ def main_study(cfg: TransportStudyConfig, out_dir: Path, progress=None) -> tuple
     t0 = time.perf_counter()
     res = run_study(cfg, progress)
     paths = write_results(res, cfg, out_dir, time.perf_counter() - t0)
+    failures_path = write_failures(Path(out_dir) / "trial_failures.json", res["failures"])
+    if failures_path is not None:
+        paths["trial_failures_json"] = failures_path
     return res, paths
