@@ -24,7 +24,6 @@ import shutil
 import socket
 import sys
 import tempfile
-import zipfile
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Callable, Iterable
@@ -346,10 +345,13 @@ def complete_record(folder: Path, scenario_config: dict | None = None) -> dict |
     folder = Path(folder)
     try:
         rec = load_record(folder)
-        with np.load(folder / "trace.npz") as z:
+    except (OSError, RecordError):
+        return None
+    try:
+        with np.load(folder / "trace.npz", allow_pickle=False) as z:
             for k in z.files:
                 z[k]  # reads (and CRC-checks) each array
-    except (OSError, ValueError, KeyError, EOFError, zipfile.BadZipFile):
+    except Exception:  # noqa: BLE001 - numpy's reader of a damaged file raises zipfile, zlib, tokenize... errors
         return None
     if scenario_config is not None and rec["config"]["scenario"] != as_json_data(scenario_config):
         return None

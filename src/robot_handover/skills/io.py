@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import json
 import os
-import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -128,7 +127,7 @@ def _read_arrays(npz: Path, jp: Path) -> dict[str, np.ndarray]:
             return {k: np.asarray(a[k]) for k in a.files}
     except SkillFileError:
         raise
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError) as exc:
+    except Exception as exc:  # noqa: BLE001 - numpy's reader of a damaged file raises zipfile, zlib, tokenize... errors
         raise SkillFileError(f"skill arrays {npz} (named by {jp}) cannot be read, truncated or corrupt? "
                              f"({type(exc).__name__}: {exc})") from exc
 
