@@ -55,7 +55,26 @@ def register(subparsers) -> None:
     p.add_argument("--infer-parts", action="store_true", help="ignore part labels; infer the handle from the shape")
     p.add_argument("--json", action="store_true", help="print the plan as JSON")
     p.add_argument("--out", type=Path, default=None, help="also write the plan as JSON to this file")
+    p.add_argument("--overwrite", action="store_true", help="replace an existing --out file")
     p.set_defaults(func=run_plan)
+
+
+def _check_out_file(path: Path | None, overwrite: bool) -> None:
+    """``--out``, checked before planning: a file path (not a folder, not under a file),
+    an existing file only with ``--overwrite``."""
+    from robot_handover.errors import ConfigError
+
+    if path is None:
+        return
+    if path.is_dir():
+        raise ConfigError(f"--out {path} is a folder; expected a file such as {path / 'plan.json'}")
+    if path.exists() and not overwrite:
+        raise ConfigError(f"--out {path} exists; choose another name or pass --overwrite")
+    for parent in path.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise ConfigError(f"--out {path}: {parent} is a file, not a folder")
+            break
 
 
 def run_plan(args) -> int:
@@ -67,6 +86,7 @@ def run_plan(args) -> int:
     except ValueError as e:
         print(f"handover plan: {e}", file=sys.stderr)
         return 2
+    _check_out_file(args.out, args.overwrite)
     req = PlanRequest(tool=args.tool, task=args.task, strategy=args.strategy, T_world_manipulandum=T_m,
                       T_world_tool=T_t, p_world_palm=args.palm or NOMINAL_PALM_M, p_world_handover=args.handover,
                       infer_parts=args.infer_parts)
@@ -76,7 +96,9 @@ def run_plan(args) -> int:
                       "palm": list(req.p_world_palm), "handover": args.handover, "infer_parts": args.infer_parts}
     text = json.dumps(rep, indent=2, default=float)
     if args.out is not None:
+        from robot_handover.eval.record import atomic_write_text
+
         args.out.parent.mkdir(parents=True, exist_ok=True)
-        args.out.write_text(text + "\n")
+        atomic_write_text(args.out, text + "\n")
     print(text if args.json else format_report(rep))
     return 0 if rep["feasible"] else 1
