@@ -246,25 +246,27 @@ def test_broken_pipe_ends_quietly() -> None:
 
 def test_tool_use_trial_that_cannot_be_set_up_is_recorded_and_the_study_goes_on(tmp_path, monkeypatch) -> None:
     from robot_handover.eval.studies import tool_use_study as tus
-    from robot_handover.eval.studies.trials import guarded
+    from robot_handover.sim.tool_use.tools import random_tool_set
 
     cfg = tus.ToolUseStudyConfig(n_tool_sets=3, n_no_tool=1, seed=4242, execute=False)
-    # The placement seed 4242 draws for tool trial 16 admits no stick length (the study
-    # used to end there, exit 2, with no table).
-    _, fail = guarded(tus.run_trial, "tool", 16, cfg)
-    assert fail is not None and fail.kind == "setup" and "no usable stick length" in fail.reason
-    real = tus.run_trial
-    cached = real("no_tool", 0, cfg)
+
+    def row(kind: str, i: int, needed: bool, correct: bool) -> tuple[dict, dict]:
+        """A finished trial's row as ``run_trial`` writes it without execution."""
+        r = dict(kind=kind, trial=i, skill=tus.SKILLS[i % 4], needed=needed, L_hand_m=0.0, L_m=0.0, L_max_m="",
+                 delta_min_m=0.0, channel_w_m="", chosen="no_tool_needed", chosen_shape="", correct=correct, scores="")
+        return r, dict(o=np.zeros(3), g=np.zeros(3), w_c=None, skill=r["skill"], kind=kind, scores=[])
 
     def trial(kind, i, c, video=False):
         if kind == "no_tool":
-            return cached
+            return row(kind, i, False, True)
         if i == 1:
-            return real("tool", 16, cfg)  # the real set-up failure
+            # What seed 4242's tool trial 16 drew (``study tool-use --no-execute --seed 4242
+            # --tool-sets 24 --no-tool 10`` used to end there, exit 2, with no table): a
+            # shortfall no stick can bridge within the reach limit.
+            random_tool_set(np.random.default_rng(0), "push_forward", 1.540, cfg.candidates_per_set, -0.04)
         if i == 2:
             raise RuntimeError("simulated crash")  # an unexpected failure
-        row, extra = cached
-        return {**row, "kind": "tool", "trial": i, "needed": True, "correct": False}, extra
+        return row(kind, i, True, False)
 
     monkeypatch.setattr(tus, "run_trial", trial)
     summary = tus.run_study(cfg, tmp_path, progress=lambda s: None)
