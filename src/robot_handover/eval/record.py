@@ -75,7 +75,7 @@ def as_json_data(obj) -> object:
 # -- atomic files -----------------------------------------------------------------
 
 
-def _tmp_name(path: Path) -> Path:
+def temporary_name(path: Path) -> Path:
     """A temporary name beside ``path`` (same folder, so the rename is atomic) that keeps
     its suffix (writers such as ffmpeg choose the format from it)."""
     return path.with_name(f".{path.stem}.tmp-{os.getpid()}{path.suffix}")
@@ -86,7 +86,7 @@ def atomic_write(path: Path, write: Callable[[Path], None]) -> Path:
     rename it to ``path``; on any exception (Ctrl-C included) the temporary is removed and
     ``path`` is untouched."""
     path = Path(path)
-    tmp = _tmp_name(path)
+    tmp = temporary_name(path)
     try:
         write(tmp)
         with open(tmp, "rb") as f:

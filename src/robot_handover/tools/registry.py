@@ -43,13 +43,24 @@ def _looks_like_path(s: str) -> bool:
     return "/" in s or "\\" in s or Path(s).suffix.lower() in MESH_SUFFIXES or s.startswith(".")
 
 
+def _loaded(load, path: Path) -> ToolModel:
+    """``load(path)`` for a path the user gave: a file it cannot make a tool of is bad
+    input (MeshError, a ValueError), not a bug."""
+    try:
+        return load(path)
+    except MeshError:
+        raise
+    except ValueError as exc:
+        raise MeshError(str(exc) if str(path) in str(exc) else f"{path}: {exc}") from exc
+
+
 def get_tool(name_or_path: str | Path) -> ToolModel:
     """The tool called ``name_or_path`` (library name, ``workshop:<tool>``, folder or mesh path).
 
     Raises:
-        KeyError: an unknown name; the message lists the known names.
+        ToolNotFoundError (a KeyError): an unknown name; the message lists the known names.
         FileNotFoundError: a path (or Workshop tool) that does not exist, named.
-        ValueError: a malformed file, named with the problem.
+        MeshError (a ValueError): a malformed file, named with the problem.
     """
     s = str(name_or_path)
     if s in library_names():
@@ -62,14 +73,14 @@ def get_tool(name_or_path: str | Path) -> ToolModel:
             known = workshop_tool_names(root)
             where = f"known: {', '.join(known)}" if known else f"the data set folder {root} is absent (set $HANDOVER_WORKSHOP_TOOLS)"
             raise FileNotFoundError(f"no Workshop tool {tool!r} under {root}; {where}")
-        return load_workshop_tool(folder)
+        return _loaded(load_workshop_tool, folder)
     path = Path(s).expanduser()
     if path.exists():
         if path.is_dir():
             if is_workshop_folder(path):
-                return load_workshop_tool(path)
+                return _loaded(load_workshop_tool, path)
             raise MeshError(f"folder {path} is not a Workshop Tools folder (needs mesh.ply and Inertia.yaml)")
-        return load_mesh_tool(path)
+        return _loaded(load_mesh_tool, path)
     if _looks_like_path(s):
         raise FileNotFoundError(f"tool file not found: {path}")
     raise ToolNotFoundError(

@@ -13,7 +13,7 @@ from datetime import datetime
 from pathlib import Path
 
 from robot_handover.cli.commands._inputs import seed_value
-from robot_handover.errors import ConfigError, RecordError
+from robot_handover.errors import ConfigError, RecordError, UnknownNameError
 
 DEMO_EPILOG = """examples:
   handover demo                                 the default handover, record in runs/<timestamp>/
@@ -140,7 +140,6 @@ def _check_task(cfg) -> None:
         UnknownNameError: an unknown task (lists the known ones).
         ConfigError: a task given to a planner that ignores tasks.
     """
-    from robot_handover.errors import ConfigError, UnknownNameError
     from robot_handover.skills.tasks import known_tasks
 
     task = cfg.episode.task
@@ -164,15 +163,17 @@ def _default_out(prefix: str = "") -> Path:
 def _run_with_video(cfg, out: Path, args):
     """``run_scenario`` with the video rendered to a temporary name beside ``--video`` and
     renamed when the episode ended (an interrupted run leaves no partial video)."""
-    from robot_handover.eval.record import _tmp_name
+    from robot_handover.eval.record import temporary_name
     from robot_handover.eval.scenarios import run_scenario
 
-    tmp = _tmp_name(args.video) if args.video is not None else None
+    tmp = temporary_name(args.video) if args.video is not None else None
     try:
         run = run_scenario(cfg, out, video=tmp, viewer=args.viewer, plots=not args.no_plots)
-        if tmp is not None:
+        if tmp is not None and tmp.exists():
             os.replace(tmp, args.video)
             run.record["video"] = str(args.video)
+        elif tmp is not None:  # the writer got no frame (an episode that ended at planning)
+            run.record["video"] = None
     finally:
         if tmp is not None:
             tmp.unlink(missing_ok=True)
@@ -205,7 +206,7 @@ def run_demo(args) -> int:
         phases = ", ".join(f"{p['name']} {p['duration_s']:.2f}" for p in run.record["phases"])
         print(f"phases [s]: {phases}")
         print(f"record: {out}/{', '.join(['episode.json', 'trace.npz', *run.record.get('plots', [])])}"
-              + (f"; video: {args.video}" if args.video else ""))
+              + (f"; video: {run.record['video'] or 'none (no frame was rendered)'}" if args.video else ""))
     return 0 if run.result.success else 1
 
 
