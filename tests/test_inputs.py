@@ -83,6 +83,13 @@ class _FixedParser:
         return self.args
 
 
+def test_an_unreadable_mesh_is_one_line_not_a_traceback(tmp_path, capsys) -> None:
+    bad = tmp_path / "empty.stl"
+    bad.write_text("solid x\nendsolid\n")
+    assert main(["tools", "show", str(bad)]) == 2
+    assert "empty.stl" in capsys.readouterr().err
+
+
 # -- seeds ------------------------------------------------------------------------------
 
 
