@@ -270,7 +270,7 @@ def test_tool_use_trial_that_cannot_be_set_up_is_recorded_and_the_study_goes_on(
             # What seed 4242's tool trial 16 drew (``study tool-use --no-execute --seed 4242
             # --tool-sets 24 --no-tool 10`` used to end there, exit 2, with no table): a
             # shortfall no stick can bridge within the reach limit.
-            random_tool_set(np.random.default_rng(0), "push_forward", 1.540, cfg.candidates_per_set, -0.04)
+            random_tool_set(np.random.default_rng(0), "pull_back", 1.540, cfg.candidates_per_set, -0.04)
         if i == 2:
             raise RuntimeError("simulated crash")  # an unexpected failure
         return row(kind, i, True, False)
