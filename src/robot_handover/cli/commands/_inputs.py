@@ -89,3 +89,11 @@ def check_video_path(path: Path | None, overwrite: bool = False) -> Path | None:
                 raise ConfigError(f"--video {path}: {parent} is a file, not a folder")
             break
     return path
+
+
+def positive_int(text: str) -> int:
+    """argparse ``type=`` for a count (episodes, trials, scenes...): an integer >= 1."""
+    t = text.strip()
+    if not t.isascii() or not t.isdigit() or int(t) < 1:
+        raise argparse.ArgumentTypeError(f"expected a whole number >= 1, got {text!r}")
+    return int(t)

@@ -12,6 +12,7 @@ import argparse
 import json
 from typing import Sequence
 
+from robot_handover.cli.commands._inputs import seed_value
 from robot_handover.errors import ConfigError
 
 TASK_SKILL = {"reach": "pull_back", "channel": "channel"}
@@ -52,7 +53,7 @@ def register(subparsers) -> None:
     p.add_argument("--depth", type=float, default=DEFAULT_CHANNEL_DEPTH_M,
                    help=f"channel: how far past the mouth the tool must reach [m] (default {DEFAULT_CHANNEL_DEPTH_M})")
     p.add_argument("--objects", nargs="+", default=None, metavar="NAME", help="candidates by name (default: all listed below)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the slots and the cloud noise (default 0)")
+    p.add_argument("--seed", type=seed_value, default=0, help="seed of the slots and the cloud noise (default 0)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(func=_run)
 

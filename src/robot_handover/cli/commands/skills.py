@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from robot_handover.cli.commands._inputs import seed_value
+from robot_handover.cli.commands._inputs import positive_int, seed_value
 from robot_handover.errors import ConfigError
 
 DESCRIPTION = """Tool-use skills (TRI-STAR, paper 000 §II-C).
@@ -225,7 +225,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     lp.add_argument("task", nargs="?", help="stir, push, cut, knock or screw")
     lp.add_argument("--task", dest="task_opt", help="same as the positional TASK")
     lp.add_argument("--tool", help="source tool (default: the task's training tool)")
-    lp.add_argument("--demos", type=int, default=20, help="demonstrations (default 20, paper 000)")
+    lp.add_argument("--demos", type=positive_int, default=20, help="demonstrations (default 20, paper 000)")
     lp.add_argument("--seed", type=seed_value, default=0, help="seed of every random choice (default 0)")
     lp.add_argument("--out", help="skill file (default: the user's skill store, $XDG_DATA_HOME/robot-handover/skills)")
     lp.add_argument("--overwrite", action="store_true", help="replace an existing --out skill file")

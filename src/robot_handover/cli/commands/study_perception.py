@@ -7,6 +7,7 @@ import sys
 import time
 from pathlib import Path
 
+from robot_handover.cli.commands._inputs import positive_int, seed_value
 from robot_handover.cli.commands._study_group import study_subparsers
 from robot_handover.errors import ConfigError
 
@@ -36,8 +37,8 @@ def register(subparsers) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--tools", nargs="+", default=[], metavar="TOOL", help="tool names (default: all)")
-    p.add_argument("--scenes", type=int, default=50, help="scenes per tool (default 50)")
-    p.add_argument("--seed", type=int, default=0, help="master seed")
+    p.add_argument("--scenes", type=positive_int, default=50, help="scenes per tool (default 50)")
+    p.add_argument("--seed", type=seed_value, default=0, help="master seed")
     p.add_argument("--no-background", action="store_true", help="no background frame (table removal only)")
     p.add_argument("--out", type=Path, default=None, help="output folder (default runs/study_perception_<time>)")
     p.set_defaults(func=run)

@@ -10,6 +10,7 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
+from robot_handover.cli.commands._inputs import positive_int, seed_value
 from robot_handover.cli.commands._study_group import progress_printer, study_subparsers
 from robot_handover.errors import ConfigError
 
@@ -42,8 +43,8 @@ def register(subparsers) -> None:
         epilog=EXAMPLES,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--seeds", type=int, default=5, help="seeds per cell and strategy (default 5)")
-    p.add_argument("--seed", type=int, default=0, help="base seed")
+    p.add_argument("--seeds", type=positive_int, default=5, help="seeds per cell and strategy (default 5)")
+    p.add_argument("--seed", type=seed_value, default=0, help="base seed")
     p.add_argument("--strategies", nargs="+", default=None, help="subset of: task auto safe typical")
     p.add_argument("--cells", nargs="+", default=None, help="subset of cell labels (tool/task[@manipulandum])")
     p.add_argument("--out", type=Path, default=None, help="output folder (default runs/study_presentation_<time>)")

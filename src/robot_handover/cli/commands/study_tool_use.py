@@ -6,8 +6,8 @@ import argparse
 import json
 from pathlib import Path
 
+from robot_handover.cli.commands._inputs import positive_int, seed_value
 from robot_handover.cli.commands._study_group import study_subparsers
-from robot_handover.cli.commands._inputs import seed_value
 from robot_handover.errors import ConfigError
 
 DESCRIPTION = """Run the tool-use study: no-tool and tool trials of Tasks A and B over seeded
@@ -26,8 +26,8 @@ def register(subparsers) -> None:
     sub = study_subparsers(subparsers)
     p = sub.add_parser("tool-use", description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter,
                        help="tool recognition and use without tool learning (paper 004)")
-    p.add_argument("--tool-sets", type=int, default=24, help="seeded tool trials (>= 1)")
-    p.add_argument("--no-tool", type=int, default=20, help="seeded no-tool trials (>= 1)")
+    p.add_argument("--tool-sets", type=positive_int, default=24, help="seeded tool trials (>= 1)")
+    p.add_argument("--no-tool", type=positive_int, default=20, help="seeded no-tool trials (>= 1)")
     p.add_argument("--seed", type=seed_value, default=0, help="study seed (default 0)")
     p.add_argument("--no-execute", action="store_true", help="skip the MuJoCo execution")
     p.add_argument("--out", type=Path, default=Path("runs/tool_use"))

@@ -8,6 +8,7 @@ import sys
 import time
 from pathlib import Path
 
+from robot_handover.cli.commands._inputs import positive_int, seed_value
 from robot_handover.cli.commands._study_group import progress_printer, study_subparsers
 from robot_handover.errors import ConfigError
 
@@ -37,8 +38,8 @@ def register(subparsers) -> None:
         epilog=EXAMPLES,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--trials", type=int, default=20, help="trials per condition (default 20)")
-    p.add_argument("--seed", type=int, default=0, help="base seed; trial i uses seed + i")
+    p.add_argument("--trials", type=positive_int, default=20, help="trials per condition (default 20)")
+    p.add_argument("--seed", type=seed_value, default=0, help="base seed; trial i uses seed + i")
     p.add_argument("--only", nargs="+", metavar="CONTROLLER", default=None,
                    help="keep only rows of these controllers (gripforce gripforce-exp gripforce-noguard timer displacement threshold)")
     p.add_argument("--scenarios", nargs="+", metavar="SC", default=None, help="keep only these scenarios (transfer late bump)")

@@ -8,6 +8,7 @@ import sys
 import time
 from pathlib import Path
 
+from robot_handover.cli.commands._inputs import positive_int, seed_value
 from robot_handover.cli.commands._study_group import progress_printer, study_subparsers
 
 EXAMPLES = """examples:
@@ -36,9 +37,9 @@ def register(subparsers) -> None:
     p.add_argument("--settings", nargs="+", default=["NR", "R1", "R2"], metavar="S", help="controller settings")
     p.add_argument("--scenarios", nargs="+", default=["straight", "stop", "push", "withdraw", "box"], metavar="SC",
                    help="receiver scenarios")
-    p.add_argument("--participants", type=int, default=21, help="simulated participants (paper: 21)")
-    p.add_argument("--trials", type=int, default=5, help="trials per setting and scenario (paper: 5)")
-    p.add_argument("--seed", type=int, default=0, help="master seed")
+    p.add_argument("--participants", type=positive_int, default=21, help="simulated participants (paper: 21)")
+    p.add_argument("--trials", type=positive_int, default=5, help="trials per setting and scenario (paper: 5)")
+    p.add_argument("--seed", type=seed_value, default=0, help="master seed")
     p.add_argument("--follower", choices=["ik", "ideal"], default="ik", help="how the arm follows the DMP")
     p.add_argument("--out", type=Path, default=None, help="output folder (default runs/study_transport_<time>)")
     p.set_defaults(func=run)

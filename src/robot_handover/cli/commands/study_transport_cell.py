@@ -7,6 +7,7 @@ import sys
 import time
 from pathlib import Path
 
+from robot_handover.cli.commands._inputs import positive_int, seed_value
 from robot_handover.cli.commands._study_group import study_subparsers
 from robot_handover.errors import ConfigError
 
@@ -26,8 +27,8 @@ def register(subparsers) -> None:
                        epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--scenarios", nargs="+", default=None, help="receiver scenarios (default: all five)")
     p.add_argument("--settings", nargs="+", default=None, help="DMP settings (default: NR R1 R2)")
-    p.add_argument("--episodes", type=int, default=6, help="episodes per scenario and setting (default 6)")
-    p.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
+    p.add_argument("--episodes", type=positive_int, default=6, help="episodes per scenario and setting (default 6)")
+    p.add_argument("--seed", type=seed_value, default=0, help="first seed (default 0)")
     p.add_argument("--tool", default="screwdriver", help="tool to hand over (default screwdriver)")
     p.add_argument("--out", type=Path, default=Path("runs/study_transport_cell"), help="output folder")
     p.set_defaults(func=_run)
