@@ -168,8 +168,9 @@ def _read_doc(jp: Path) -> dict:
         raise SkillFileError(f"{jp}: skill format version {version!r}, this code reads {READABLE_SKILL_VERSIONS}")
     if doc.get("task") not in known_tasks():
         raise SkillFileError(f"{jp}: task {doc.get('task')!r} is not a known task ({', '.join(known_tasks())})")
-    if not isinstance(doc.get("arrays"), str) or Path(doc["arrays"]).name != doc["arrays"]:
-        raise SkillFileError(f"{jp}: 'arrays' must name the NPZ file beside it, got {doc.get('arrays')!r}")
+    arrays = doc.get("arrays")
+    if not isinstance(arrays, str) or not arrays.endswith(".npz") or Path(arrays).name != arrays:
+        raise SkillFileError(f"{jp}: 'arrays' must name the .npz file beside it, got {arrays!r}")
     return doc
 
 

@@ -368,11 +368,11 @@ def run_replay(args) -> int:
             clear_record(args.out)
         run = run_scenario(cfg, args.out, plots=args.out is not None)
     new = run.record
-    same = new["success"] == rec["success"] and new["failure"] == rec["failure"]
-    print(f"recorded: {'success' if rec['success'] else rec['failure']}; replayed: "
+    same = new["success"] == rec["success"] and new["failure"] == rec.get("failure")
+    print(f"recorded: {'success' if rec['success'] else rec.get('failure')}; replayed: "
           f"{'success' if new['success'] else new['failure']} -> {'same outcome' if same else 'DIFFERENT outcome'}")
     for k in ("episode_sim_time_s", "peak_wrist_force_n", "carry_load_median_n", "min_robot_receiver_distance_m"):
-        a, b = rec["metrics"].get(k), new["metrics"].get(k)
+        a, b = rec.get("metrics", {}).get(k), new["metrics"].get(k)
         if isinstance(a, (int, float)) and isinstance(b, (int, float)):
             print(f"  {k}: {a:.4f} -> {b:.4f}")
     return 0 if same else 1
