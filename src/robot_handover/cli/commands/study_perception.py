@@ -70,5 +70,7 @@ def run(args) -> int:
     rows, _ = run_study(cfg, out, progress)
     print(file=sys.stderr)
     print(format_table(rows))
-    print(f"written: {out}/table.md, results.json, config.json, perception.png")
+    written = [n for n in ("table.md", "results.json", "config.json", "perception.png", "trial_failures.json")
+               if (out / n).is_file()]
+    print(f"written: {out}/{', '.join(written)}")
     return 0

@@ -57,5 +57,6 @@ def _run(args) -> int:
 
     tcs.run_study(cfg, args.out, progress)
     print((args.out / "table.md").read_text())
-    print(f"written: {args.out}/table.md, results.json, config.json, completion_idle.png")
+    extra = ", trial_failures.json" if (args.out / "trial_failures.json").is_file() else ""
+    print(f"written: {args.out}/table.md, results.json, config.json, completion_idle.png{extra}")
     return 0

@@ -54,8 +54,10 @@ def guarded(fn: Callable[..., Any], *args, **kwargs) -> tuple[Any, TrialFailure 
 
 def write_failures(path: Path, failures: list[tuple[dict, TrialFailure]]) -> Path | None:
     """``failures`` (the trial's identifying columns and its failure) as JSON at ``path``,
-    tracebacks included; None (and nothing written) when there are none."""
+    tracebacks included; None when there are none (a file left there by an earlier run of
+    the study into the same folder is removed, so it never describes this run)."""
     if not failures:
+        Path(path).unlink(missing_ok=True)
         return None
     import json
 
