@@ -261,3 +261,12 @@ def test_resume_refuses_another_configuration(tmp_path, capsys) -> None:
     assert "already holds a record" in capsys.readouterr().err
     assert main(["batch", *FAST, "--seeds", "0", "--tool", "knife", "--out", str(out), "--resume"]) == 2
     assert "another configuration" in capsys.readouterr().err
+
+
+def test_a_video_that_got_no_frame_is_not_claimed(tmp_path, capsys) -> None:
+    """An episode that ends at planning renders nothing: the command says so, and leaves
+    no temporary video behind."""
+    out = tmp_path / "r"
+    assert main(["demo", *FAST, "--out", str(out), "--video", str(tmp_path / "v.mp4")]) == 1
+    assert "video: none" in capsys.readouterr().out
+    assert not (tmp_path / "v.mp4").exists() and _leftovers(tmp_path) == []
