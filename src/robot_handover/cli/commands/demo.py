@@ -132,9 +132,9 @@ TOOL_USE_TASKS = ("pull-back", "push-forward", "push-sideways", "channel")
 TASK_PLANNERS = ("task", "auto", "safe", "typical")
 
 
-def _check_task(cfg) -> None:
-    """A ``--task`` must be one the chosen planner can use: a known skill task, with a
-    planner that reads it.
+def _check_task(cfg, given: bool = True) -> None:
+    """A task must be one the chosen planner can use: a known skill task and, when the
+    user ``given`` it (``--task``, not a scenario or preset default), a planner that reads it.
 
     Raises:
         UnknownNameError: an unknown task (lists the known ones).
@@ -149,7 +149,7 @@ def _check_task(cfg) -> None:
         raise UnknownNameError(f"unknown --task {task!r}; known tasks: {', '.join(known_tasks())} (receiver's next "
                                f"task, with --strategy {'|'.join(TASK_PLANNERS)}) or {', '.join(TOOL_USE_TASKS)} "
                                "(a tool-use trial)")
-    if cfg.planner not in TASK_PLANNERS:
+    if given and cfg.planner not in TASK_PLANNERS:
         raise ConfigError(f"--task {task!r}: planner {cfg.planner!r} plans without a task; choose one that uses it "
                           f"(--strategy {'|'.join(TASK_PLANNERS)}) or drop --task")
 
@@ -193,7 +193,7 @@ def run_demo(args) -> int:
         with OutDirLock(out):
             return run_tool_use_demo(args.task, args.seed, out, False, args.video)
     cfg = _config(args)
-    _check_task(cfg)
+    _check_task(cfg, given=args.task is not None)
     with OutDirLock(out):
         if args.overwrite:
             clear_record(out)
@@ -322,7 +322,7 @@ def run_batch(args) -> int:
 
     seeds = _parse_seeds(args.seeds)
     base = _config(argparse.Namespace(**{**vars(args), "seed": None}))
-    _check_task(base)
+    _check_task(base, given=args.task is not None)
     if args.resume and args.out is None:
         raise ConfigError("--resume needs --out (the batch folder to finish)")
     out = args.out if args.out is not None else _default_out("batch-")
