@@ -241,8 +241,10 @@ def test_sigint_during_batch_keeps_finished_seeds_and_resume_completes(tmp_path,
     done = _assert_only_complete(out)
     summary = json.loads((out / "summary.json").read_text())
     assert sorted(r["seed"] for r in summary["rows"]) == sorted(int(d.name[4:]) for d in done), msg
-    assert summary["complete"] == (rc == 0) and summary["pending_seeds"] == [s for s in (0, 1, 2)
-                                                                              if s not in {r["seed"] for r in summary["rows"]}]
+    finished = {r["seed"] for r in summary["rows"]}
+    assert summary["complete"] == (finished == {0, 1, 2}), msg
+    assert summary["pending_seeds"] == [s for s in (0, 1, 2) if s not in finished], msg
+    assert rc == 130 or summary["complete"], msg
     kept = {d.name: (d / "episode.json").read_text() for d in done}
     assert main([*args, "--resume"]) == 0, msg
     final = json.loads((out / "summary.json").read_text())

@@ -50,6 +50,7 @@ import pkgutil  # noqa: E402
 
 from robot_handover import __version__  # noqa: E402
 from robot_handover.cli import commands as _commands  # noqa: E402
+from robot_handover.cli import interrupts  # noqa: E402
 from robot_handover.errors import HandoverError  # noqa: E402
 
 EPILOG = """examples:
@@ -110,7 +111,8 @@ def main(argv: list[str] | None = None) -> int:
         parser.print_help()
         return 2
     try:
-        return int(args.func(args) or 0)
+        with interrupts.handled():
+            return int(args.func(args) or 0)
     except INPUT_ERRORS as exc:
         # Bad input: one clear line, no traceback (HANDOVER_DEBUG=1 shows it).
         if os.environ.get("HANDOVER_DEBUG"):
@@ -123,6 +125,10 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:
         return _quiet_broken_pipe()
     except Exception as exc:
+        if interrupts.received():  # the interrupt, surfacing through a library as another exception
+            print(f"\nhandover {args.command}: interrupted ({type(exc).__name__} raised by the interrupt)",
+                  file=sys.stderr)
+            return 130
         hint = _gl_hint(exc)
         if hint is None or os.environ.get("HANDOVER_DEBUG"):
             raise

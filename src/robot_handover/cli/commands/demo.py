@@ -6,12 +6,14 @@ import argparse
 import contextlib
 import json
 import os
+import signal
 import sys
 import time
 from dataclasses import replace
 from datetime import datetime
 from pathlib import Path
 
+from robot_handover.cli import interrupts
 from robot_handover.cli.commands._inputs import seed_value
 from robot_handover.errors import ConfigError, RecordError, UnknownNameError
 
@@ -274,8 +276,28 @@ def _run_seeds(base, seeds: list[int], out: Path, resume: bool, overwrite: bool)
             print(f"[{i + 1}/{len(seeds)}] seed {seed}: {'ok' if rec['success'] else rec['failure']} "
                   f"({rec['metrics'].get('episode_wall_time_s', 0):.1f} s wall) eta {eta:.0f} s", file=sys.stderr, flush=True)
     except KeyboardInterrupt:
+        _hold_signals()
         return rows, True
+    except Exception:
+        if not interrupts.received():
+            raise
+        _hold_signals()  # the interrupt, surfacing through a library as another exception
+        return rows, True
+    _hold_signals()
     return rows, False
+
+
+_HELD = (signal.SIGINT, signal.SIGTERM)
+
+
+def _hold_signals() -> None:
+    """Hold Ctrl-C and SIGTERM back (they stay pending) while the summary is written."""
+    signal.pthread_sigmask(signal.SIG_BLOCK, _HELD)
+
+
+def _release_signals() -> None:
+    """Deliver what :func:`_hold_signals` held back (a pending Ctrl-C raises here)."""
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, _HELD)
 
 
 def _fmt(v, scale: float = 1.0, fmt: str = ".1f") -> str:
@@ -315,8 +337,6 @@ def _write_summary(out: Path, base, seeds: list[int], rows: list[dict], interrup
 
 
 def run_batch(args) -> int:
-    import signal
-
     from robot_handover.eval.record import OutDirLock, atomic_write_json
     from robot_handover.eval.scenarios import config_to_dict
 
@@ -329,14 +349,14 @@ def run_batch(args) -> int:
     base_dict = {k: v for k, v in config_to_dict(base).items() if k != "seed"}
     manifest = _batch_manifest(out, base_dict, seeds, args.resume, args.overwrite)
     # SIGTERM ends the batch like Ctrl-C: the finished seeds and their summary stay.
-    old_term = signal.signal(signal.SIGTERM, signal.default_int_handler)
-    try:
+    with interrupts.handled(sigterm=True):
         with OutDirLock(out):
             atomic_write_json(out / "batch.json", manifest)
             rows, interrupted = _run_seeds(base, seeds, out, args.resume, args.overwrite)
-            summary = _write_summary(out, base, seeds, rows, interrupted)
-    finally:
-        signal.signal(signal.SIGTERM, old_term)
+            try:
+                summary = _write_summary(out, base, seeds, rows, interrupted)
+            finally:
+                _release_signals()
     if interrupted:
         print(f"interrupted: {len(rows)}/{len(seeds)} seeds finished and summarised in {out}/summary.md; "
               f"finish with: handover batch ... --out {out} --resume", file=sys.stderr)
