@@ -72,6 +72,28 @@ def _interrupt(args):
     raise KeyboardInterrupt
 
 
+def _interrupt_turned_into_a_type_error(args):
+    """What numpy does with a Ctrl-C that lands while it resolves a comparison's dtypes."""
+    try:
+        os.kill(os.getpid(), signal.SIGINT)
+        for _ in range(1000):  # the handler runs between bytecodes
+            pass
+    except KeyboardInterrupt:
+        raise TypeError("Cannot compare structured arrays unless they have a common dtype") from None
+    raise AssertionError("SIGINT was not delivered")
+
+
+def test_an_interrupt_that_surfaces_as_another_exception_is_still_an_interrupt(monkeypatch, capsys) -> None:
+    import robot_handover.cli.main as cli
+
+    args = cli.build_parser().parse_args(["tools", "list"])
+    monkeypatch.setattr(cli, "build_parser", lambda: _FixedParser(args, _interrupt_turned_into_a_type_error))
+    before = signal.getsignal(signal.SIGINT)
+    assert cli.main([]) == 130
+    assert "interrupted" in capsys.readouterr().err
+    assert signal.getsignal(signal.SIGINT) is before  # the previous handler is back
+
+
 class _FixedParser:
     """A parser stand-in that returns ``args`` with ``func`` replaced."""
 
