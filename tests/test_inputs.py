@@ -48,6 +48,18 @@ def test_error_tree_keeps_the_builtin_bases_callers_catch() -> None:
     assert str(UnknownNameError("unknown task 'x'")) == "unknown task 'x'"  # no KeyError quotes
 
 
+def test_the_error_module_imports_nothing_of_the_project() -> None:
+    """Every layer raises these, so the module sits below all of them."""
+    import ast
+
+    import robot_handover.errors as errors_mod
+
+    tree = ast.parse(Path(errors_mod.__file__).read_text())
+    mods = [n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)]
+    mods += [a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names]
+    assert not [m for m in mods if m and m.startswith("robot_handover")]
+
+
 def test_project_errors_are_one_line_and_bugs_are_tracebacks(monkeypatch, capsys) -> None:
     import robot_handover.cli.main as cli
 
