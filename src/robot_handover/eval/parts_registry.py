@@ -9,6 +9,7 @@ from __future__ import annotations
 from typing import Callable
 
 from robot_handover.control.parts import MinJerkTransport, ThresholdRelease
+from robot_handover.errors import UnknownNameError
 from robot_handover.sim import receiver as rx
 
 def _dmp(setting: str) -> Callable:
@@ -44,7 +45,7 @@ def _grip_force(params: str, sensing: str, actuation: str = "force") -> Callable
         elif sensing == "joint-torque":
             load = _joint_torque_estimator(cfg)
         else:
-            raise KeyError(f"load sensing {sensing!r} is not available in the cell; use 'wrist' or 'joint-torque'")
+            raise UnknownNameError(f"load sensing {sensing!r} is not available in the cell; use 'wrist' or 'joint-torque'")
         if actuation == "force":
             return GripForceRelease(grip, load, ga.ForceGripActuator())
         dt = cfg.cell.scene.timestep_s
@@ -187,7 +188,7 @@ def make_hand_tracker(name: str, cfg):
 
 def _make(table: dict[str, Callable], kind: str, name: str, cfg):
     if name not in table:
-        raise KeyError(f"unknown {kind} {name!r}; known: {sorted(table)}")
+        raise UnknownNameError(f"unknown {kind} {name!r}; known: {sorted(table)}")
     return table[name](cfg)
 
 

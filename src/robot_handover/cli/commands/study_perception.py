@@ -7,7 +7,9 @@ import sys
 import time
 from pathlib import Path
 
+from robot_handover.cli.commands._inputs import positive_int, seed_value
 from robot_handover.cli.commands._study_group import study_subparsers
+from robot_handover.errors import ConfigError
 
 EXAMPLES = """examples:
   handover study perception                              every tool (procedural + Workshop Tools), 50 scenes each
@@ -35,8 +37,8 @@ def register(subparsers) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--tools", nargs="+", default=[], metavar="TOOL", help="tool names (default: all)")
-    p.add_argument("--scenes", type=int, default=50, help="scenes per tool (default 50)")
-    p.add_argument("--seed", type=int, default=0, help="master seed")
+    p.add_argument("--scenes", type=positive_int, default=50, help="scenes per tool (default 50)")
+    p.add_argument("--seed", type=seed_value, default=0, help="master seed")
     p.add_argument("--no-background", action="store_true", help="no background frame (table removal only)")
     p.add_argument("--out", type=Path, default=None, help="output folder (default runs/study_perception_<time>)")
     p.set_defaults(func=run)
@@ -50,7 +52,7 @@ def run(args) -> int:
     from robot_handover.eval.studies.perception_study import PerceptionStudyConfig, format_table, run_study
 
     if args.scenes < 1:
-        raise ValueError(f"--scenes must be >= 1, got {args.scenes}")
+        raise ConfigError(f"--scenes must be >= 1, got {args.scenes}")
     cfg = PerceptionStudyConfig(
         tools=tuple(args.tools), scenes_per_tool=args.scenes, seed=args.seed, use_background=not args.no_background
     )
@@ -68,5 +70,7 @@ def run(args) -> int:
     rows, _ = run_study(cfg, out, progress)
     print(file=sys.stderr)
     print(format_table(rows))
-    print(f"written: {out}/table.md, results.json, config.json, perception.png")
+    written = [n for n in ("table.md", "results.json", "config.json", "perception.png", "trial_failures.json")
+               if (out / n).is_file()]
+    print(f"written: {out}/{', '.join(written)}")
     return 0

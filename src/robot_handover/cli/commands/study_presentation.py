@@ -10,7 +10,9 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
+from robot_handover.cli.commands._inputs import positive_int, seed_value
 from robot_handover.cli.commands._study_group import progress_printer, study_subparsers
+from robot_handover.errors import ConfigError
 
 EXAMPLES = """examples:
   handover study presentation                                  the whole matrix, 5 seeds per cell
@@ -41,8 +43,8 @@ def register(subparsers) -> None:
         epilog=EXAMPLES,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("--seeds", type=int, default=5, help="seeds per cell and strategy (default 5)")
-    p.add_argument("--seed", type=int, default=0, help="base seed")
+    p.add_argument("--seeds", type=positive_int, default=5, help="seeds per cell and strategy (default 5)")
+    p.add_argument("--seed", type=seed_value, default=0, help="base seed")
     p.add_argument("--strategies", nargs="+", default=None, help="subset of: task auto safe typical")
     p.add_argument("--cells", nargs="+", default=None, help="subset of cell labels (tool/task[@manipulandum])")
     p.add_argument("--out", type=Path, default=None, help="output folder (default runs/study_presentation_<time>)")
@@ -62,17 +64,17 @@ def run(args) -> int:
 
     cfg = PresentationStudyConfig(seeds=args.seeds, seed=args.seed)
     if args.seeds < 1:
-        raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
+        raise ConfigError(f"--seeds must be >= 1, got {args.seeds}")
     if args.strategies:
         bad = [s for s in args.strategies if s not in STRATEGIES]
         if bad:
-            raise ValueError(f"unknown strategies {bad}; expected some of {list(STRATEGIES)}")
+            raise ConfigError(f"unknown strategies {bad}; expected some of {list(STRATEGIES)}")
         cfg = replace(cfg, strategies=tuple(args.strategies))
     if args.cells:
         known = {c.label: c for c in cfg.cells}
         bad = [c for c in args.cells if c not in known]
         if bad:
-            raise ValueError(f"unknown cells {bad}; known: {sorted(known)}")
+            raise ConfigError(f"unknown cells {bad}; known: {sorted(known)}")
         cfg = replace(cfg, cells=tuple(known[c] for c in args.cells))
     out = args.out or Path("runs") / time.strftime("study_presentation_%Y%m%d_%H%M%S")
     rows = run_study(cfg, progress_printer(52))

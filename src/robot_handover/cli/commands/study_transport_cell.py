@@ -7,7 +7,9 @@ import sys
 import time
 from pathlib import Path
 
+from robot_handover.cli.commands._inputs import positive_int, seed_value
 from robot_handover.cli.commands._study_group import study_subparsers
+from robot_handover.errors import ConfigError
 
 EXAMPLES = """examples:
   handover study transport-cell                              5 scenarios x NR/R1/R2 x 6 episodes (~15 min)
@@ -25,8 +27,8 @@ def register(subparsers) -> None:
                        epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--scenarios", nargs="+", default=None, help="receiver scenarios (default: all five)")
     p.add_argument("--settings", nargs="+", default=None, help="DMP settings (default: NR R1 R2)")
-    p.add_argument("--episodes", type=int, default=6, help="episodes per scenario and setting (default 6)")
-    p.add_argument("--seed", type=int, default=0, help="first seed (default 0)")
+    p.add_argument("--episodes", type=positive_int, default=6, help="episodes per scenario and setting (default 6)")
+    p.add_argument("--seed", type=seed_value, default=0, help="first seed (default 0)")
     p.add_argument("--tool", default="screwdriver", help="tool to hand over (default screwdriver)")
     p.add_argument("--out", type=Path, default=Path("runs/study_transport_cell"), help="output folder")
     p.set_defaults(func=_run)
@@ -36,17 +38,17 @@ def _run(args) -> int:
     from robot_handover.eval.studies import transport_cell_study as tcs
 
     if args.episodes < 1:
-        raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
+        raise ConfigError(f"--episodes must be >= 1, got {args.episodes}")
     cfg = tcs.TransportCellStudyConfig(
         scenarios=tuple(args.scenarios) if args.scenarios else tcs.SCENARIOS,
         settings=tuple(s.upper() for s in args.settings) if args.settings else tcs.SETTINGS,
         episodes=args.episodes, seed=args.seed, tool=args.tool)
     for s in cfg.settings:
         if s not in tcs.SETTINGS:
-            raise ValueError(f"unknown setting {s!r}; known: {tcs.SETTINGS}")
+            raise ConfigError(f"unknown setting {s!r}; known: {tcs.SETTINGS}")
     for s in cfg.scenarios:
         if s not in tcs.SCENARIOS:
-            raise ValueError(f"unknown scenario {s!r}; known: {tcs.SCENARIOS}")
+            raise ConfigError(f"unknown scenario {s!r}; known: {tcs.SCENARIOS}")
     t0 = time.perf_counter()
 
     def progress(n, total, msg):
@@ -55,5 +57,6 @@ def _run(args) -> int:
 
     tcs.run_study(cfg, args.out, progress)
     print((args.out / "table.md").read_text())
-    print(f"written: {args.out}/table.md, results.json, config.json, completion_idle.png")
+    extra = ", trial_failures.json" if (args.out / "trial_failures.json").is_file() else ""
+    print(f"written: {args.out}/table.md, results.json, config.json, completion_idle.png{extra}")
     return 0

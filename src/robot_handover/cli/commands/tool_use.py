@@ -6,6 +6,9 @@ import argparse
 import json
 from pathlib import Path
 
+from robot_handover.cli.commands._inputs import seed_value
+from robot_handover.errors import ConfigError
+
 TASKS = {"pull": "pull_back", "push": "push_forward", "side": "push_sideways", "channel": "channel"}
 
 DESCRIPTION = """Run one seeded trial: place the object and goal, decide whether a tool is needed
@@ -23,7 +26,7 @@ def register(subparsers) -> None:
     p = subparsers.add_parser("tool-use", description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter,
                               help="one seeded tool-use trial (paper 004)")
     p.add_argument("--task", choices=sorted(TASKS), default="pull", help="pull back, push forward, push sideways, channel")
-    p.add_argument("--seed", type=int, default=0, help="trial seed (>= 0)")
+    p.add_argument("--seed", type=seed_value, default=0, help="trial seed (>= 0)")
     p.add_argument("--no-tool", action="store_true", help="a placement within the bare hand's constraints")
     p.add_argument("--video", type=Path, default=None, help="write an MP4 of the trial")
     p.set_defaults(func=_run)
@@ -38,13 +41,15 @@ def _trial(skill: str, seed: int, no_tool: bool, video: Path | None) -> dict:
     from robot_handover.eval.studies.tool_use_study import SKILLS, ToolUseStudyConfig, run_trial
 
     if seed < 0:
-        raise ValueError(f"--seed must be >= 0, got {seed}")
+        raise ConfigError(f"--seed must be >= 0, got {seed}")
     i = 4 * seed + SKILLS.index(skill)
     row, extra = run_trial("no_tool" if no_tool else "tool", i, ToolUseStudyConfig(), video=video is not None)
     if video is not None:
         import imageio
 
-        imageio.mimsave(str(video), extra.get("frames", []), fps=25)
+        from robot_handover.eval.record import atomic_write
+
+        atomic_write(Path(video), lambda tmp: imageio.mimsave(str(tmp), extra.get("frames", []), fps=25))
         row["video"] = str(video)
     return row
 
@@ -61,7 +66,7 @@ def run_tool_use_demo(task: str, seed: int, out: Path | None, no_tool: bool, vid
     from robot_handover.sim.tool_use.executor import ExecutorConfig
 
     if task not in DEMO_TASKS:
-        raise ValueError(f"unknown tool-use task {task!r}; expected one of {sorted(DEMO_TASKS)}")
+        raise ConfigError(f"unknown tool-use task {task!r}; expected one of {sorted(DEMO_TASKS)}")
     skill = DEMO_TASKS[task]
     row = _trial(skill, seed, no_tool, video)
     record = dict(
@@ -70,13 +75,18 @@ def run_tool_use_demo(task: str, seed: int, out: Path | None, no_tool: bool, vid
         outcome=row,
     )
     if out is not None:
+        from robot_handover.eval.record import atomic_write_text
+
         out.mkdir(parents=True, exist_ok=True)
-        (out / "tool_use.json").write_text(json.dumps(record, indent=2, default=str))
+        atomic_write_text(out / "tool_use.json", json.dumps(record, indent=2, default=str))
         row["record"] = str(out / "tool_use.json")
     print(json.dumps(row, indent=2, default=str))
     return 0 if bool(row.get("success", row.get("correct"))) else 1
 
 
 def _run(args) -> int:
+    from robot_handover.cli.commands._inputs import check_video_path
+
+    check_video_path(args.video)
     print(json.dumps(_trial(TASKS[args.task], args.seed, args.no_tool, args.video), indent=2, default=str))
     return 0
