@@ -160,7 +160,7 @@ def test_unknown_task_is_refused_with_the_known_ones(tmp_path, capsys) -> None:
 
 
 def test_task_with_a_planner_that_ignores_it_is_refused(tmp_path, capsys) -> None:
-    assert main(["demo", "--task", "screw", "--out", str(tmp_path / "r")]) == 2
+    assert main(["demo", "--preset", "baseline", "--task", "screw", "--out", str(tmp_path / "r")]) == 2
     assert "plans without a task" in capsys.readouterr().err
 
 

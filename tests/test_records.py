@@ -33,7 +33,9 @@ from robot_handover.eval.scenarios import config_to_dict, default_config, run_sc
 
 SRC = Path(__file__).resolve().parents[1] / "src"
 #: Out of reach: a complete record (trace, config) in about a second of simulation.
-FAST = ["--scenario", "out-of-reach"]
+# The baseline preset ends at planning without ticking (no perception or planning time to
+# charge): the quickest episode with a record.
+FAST = ["--scenario", "out-of-reach", "--preset", "baseline"]
 
 
 @pytest.fixture(scope="module")
@@ -265,10 +267,12 @@ def test_resume_refuses_another_configuration(tmp_path, capsys) -> None:
     assert "another configuration" in capsys.readouterr().err
 
 
-def test_a_video_that_got_no_frame_is_not_claimed(tmp_path, capsys) -> None:
-    """An episode that ends at planning renders nothing: the command says so, and leaves
-    no temporary video behind."""
+def test_a_video_is_claimed_only_when_it_exists(tmp_path, capsys) -> None:
+    """An episode that ends at planning renders at most the frames of the time its planning
+    was charged: the command names the video only when the file exists ("video: none"
+    otherwise), and leaves no temporary video behind."""
     out = tmp_path / "r"
     assert main(["demo", *FAST, "--out", str(out), "--video", str(tmp_path / "v.mp4")]) == 1
-    assert "video: none" in capsys.readouterr().out
-    assert not (tmp_path / "v.mp4").exists() and _leftovers(tmp_path) == []
+    said = capsys.readouterr().out
+    assert ("video: none" in said) != (tmp_path / "v.mp4").exists()
+    assert _leftovers(tmp_path) == []

@@ -264,9 +264,9 @@ class GripForceRelease:
         return min(self.config.f_zlg_n + s.slope * max(f_l_n, 0.0), self.config.f_max_n)
 
     def _hold(self, fault: str | None) -> ReleaseCommand:
-        if fault is not None:  # fail safe: the full grasp, not the load-following grip
-            return ReleaseCommand(close=1.0, force_limit_n=None, released=False, fault=fault)
         close, limit = self.actuator.command(self._s.f_g_n)
+        if fault is not None:  # fail safe: the fingers fully closed at the last grip's limit
+            return ReleaseCommand(close=1.0, force_limit_n=limit, released=False, fault=fault)
         return ReleaseCommand(close=close, force_limit_n=limit, released=False, fault=fault)
 
     def step(self, inp: ReleaseInputs) -> ReleaseCommand:

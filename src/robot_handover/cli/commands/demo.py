@@ -159,7 +159,7 @@ def _check_task(cfg, given: bool = True) -> None:
     from robot_handover.skills.tasks import known_tasks
 
     task = cfg.episode.task
-    if task is None:
+    if task is None or task == "designated":  # the tool's designated task, resolved at the run
         return
     if task not in known_tasks():
         raise UnknownNameError(f"unknown --task {task!r}; known tasks: {', '.join(known_tasks())} (receiver's next "
