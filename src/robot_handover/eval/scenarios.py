@@ -56,10 +56,11 @@ class ScenarioConfig:
 
 
 #: The episode pace of the full system: fast away from the person (joint moves at 2.4 rad/s
-#: peak, below the UR5e's pi rad/s; the lift at 0.3 m/s), the speed rule near the hand
-#: (0.25 m/s within 15 cm of the palm), the retreat at the reduced speed.
+#: peak and the turn into the delivery orientation at 3.0 rad/s, both below the UR5e's
+#: pi rad/s; the lift at 0.3 m/s), the speed rule near the hand (0.25 m/s within 15 cm of
+#: the palm), the retreat at the reduced speed.
 FULL_PACE = dict(approach_speed_rad_s=2.4, cartesian_speed_m_s=0.2, lift_speed_m_s=0.3, retract_speed_m_s=0.25,
-                 turn_speed_rad_s=2.5,
+                 turn_speed_rad_s=3.0,
                  home_speed_rad_s=2.4, speed_near_hand_m_s=0.25)
 
 
