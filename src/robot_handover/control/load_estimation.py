@@ -213,6 +213,17 @@ class JointTorqueLoadEstimator:
         self._load0 = float(load0_n)
         self._tau_o = None
 
+    def set_lever_arm(self, dz_dq: float) -> None:
+        """``L_T`` and the sign from the arm's pose: ``dz_dq`` [m/rad] is the TCP's vertical
+        Jacobian entry for this joint, so a load ``f`` down at the TCP needs ``f dz_dq`` more
+        joint torque (eq 2 with ``L_T = |dz_dq|``). Raises ValueError near ``dz_dq = 0``,
+        where the joint does not see the load."""
+        if not (math.isfinite(dz_dq) and abs(dz_dq) > 0.05):
+            raise ValueError(f"joint {self.config.joint_index} sees no vertical load here (dz/dq = {dz_dq!r} m/rad)")
+        from dataclasses import replace
+
+        self.config = replace(self.config, lever_arm_m=abs(float(dz_dq)), torque_sign=1.0 if dz_dq > 0 else -1.0)
+
     def update(self, inp: ReleaseInputsLike) -> float:
         c = self.config
         tau = float(inp.joint.tau[c.joint_index]) * c.torque_sign

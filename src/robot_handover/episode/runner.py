@@ -485,6 +485,25 @@ class Episode:
         if pres.constraints and configure is not None:
             configure(**pres.constraints)
 
+    def _perceive_and_plan(self) -> None:
+        """Locate the tool and plan; a grasp refused on a *located* pose is re-observed on a
+        new frame and planned again (up to ``perception_attempts`` frames in all), so that a
+        pose error (a shaft's slide along its axis under ICP) does not refuse a grasp the
+        true pose allows. A refusal that repeats on every frame stands."""
+        n = self.config.perception_attempts
+        for k in range(n):
+            est = self._perceive(attempts=n - k)
+            try:
+                self._plan(est.T_world_tool)
+                return
+            except EpisodeFailure as f:
+                located = est.info.get("source") not in (None, "ground_truth")
+                if f.reason not in ("grasp_infeasible", "ik_failed") or not located or k == n - 1:
+                    raise
+                self._event("replan_on_new_frame", attempt=k + 1, reason=f.reason, detail=f.detail)
+                self._begin("perceive")
+                self._wait(0.1)
+
     def _wait_for_hand(self, seconds: float):
         """The first valid tracked hand within ``seconds`` [s] (ticking), else the last one."""
         hand = self._observe_hand()
@@ -730,6 +749,11 @@ class Episode:
             from robot_handover.robot.description import PAD_TORSIONAL_FRICTION_M
 
             set_moment(self._grasp_moment_arm(), PAD_TORSIONAL_FRICTION_M)
+        est = getattr(self.release, "load_estimator", None)
+        if est is not None and hasattr(est, "set_lever_arm"):
+            # Load from a joint's torque (no wrist sensor, 003 eq 2): its lever arm at this pose.
+            J = self.ik.jacobian(self.cell.joint_state().q)
+            est.set_lever_arm(float(J[2, est.config.joint_index]))
         self.release.reset(self.tool.mass_kg, self.cell.time())
         t_end = self.cell.time() + cfg.transfer_timeout_s
         # The handover location is wherever the transport ended (the planned pose, or
@@ -828,8 +852,7 @@ class Episode:
         failure, detail = None, ""
         plan_wall = 0.0
         try:
-            est = self._perceive()
-            self._plan(est.T_world_tool)
+            self._perceive_and_plan()
             plan_wall = time.perf_counter() - wall0
             self._grasp()
             if self.config.gesture_start:

@@ -92,6 +92,12 @@ class DampedLeastSquaresIK:
         T[:3, 3] = self.data.site_xpos[self._site]
         return self.kin.T_world_model @ T
 
+    def jacobian(self, q: Array) -> Array:
+        """The TCP's geometric Jacobian (6, 6) at ``q``: linear rows first, in the robot
+        model's frame (its z is the world's z: the mount turns about z only)."""
+        self._set_q(q)
+        return self._jacobian().copy()
+
     def _set_q(self, q: Array) -> None:
         self.data.qpos[self._qadr] = q
         mujoco.mj_kinematics(self.model, self.data)
