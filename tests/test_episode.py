@@ -36,7 +36,7 @@ def test_the_default_is_the_whole_chain(demo) -> None:
     run, _ = demo
     scen = run.record["config"]["scenario"]
     assert (scen["preset"], scen["perception"], scen["hand_tracker"], scen["receiver"], scen["planner"],
-            scen["transport"], scen["release"]) == ("full", "rgbd", "sim", "gesture", "auto", "dmp-r2",
+            scen["transport"], scen["release"]) == ("full", "rgbd", "sim", "gesture", "auto-fallback", "dmp-r2",
                                                      "grip-force-compliant")
     assert scen["episode"]["task"] == "screw" and scen["episode"]["gesture_start"]
     ev = [e["event"] for e in run.result.events]

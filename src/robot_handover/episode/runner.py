@@ -100,6 +100,9 @@ class EpisodeConfig:
             0.25 m/s is ISO 10218-1's reduced speed for collaborative operation; the
             linear rise stands in for ISO/TS 15066's speed-and-separation distance
             S = v_h (T_r + T_s) + v_r T_r + C, which grows with the robot's speed.
+        follow_accel_m_s2: with the speed rule, the largest change of the commanded TCP
+            velocity [m/s^2] (2.5: above the DMP carry's ~1.5 m/s^2 peak; the gripper and
+            tool, ~1.5 kg, feel at most ~4 N of it).
         release_tare: the wrist reading the release measures the load against: "transfer"
             (taken at the handover pose before the release starts) or "carry" (taken at
             rest holding the tool before the carry, nobody touching it, so a receiver who
@@ -140,6 +143,7 @@ class EpisodeConfig:
     hand_wait_s: float = 2.0
     speed_near_hand_m_s: float | None = None
     release_tare: str = "carry"
+    follow_accel_m_s2: float = 2.5
     speed_far_m_s: float = 1.0
     near_hand_m: float = 0.15
     far_hand_m: float = 0.45
@@ -262,6 +266,7 @@ class Episode:
         self._palm_at_gesture: Array | None = None
         self._palm_at_plan: Array | None = None
         self._handle_segment: tuple | None = None
+        self._v_follow = np.zeros(3)
         self._t_palm_seen: float | None = None
         self._recent_fz: list[float] = []
         self.tare_still: Wrench | None = None
@@ -665,27 +670,37 @@ class Episode:
         return c.speed_near_hand_m_s + s * (max(c.speed_far_m_s, c.speed_near_hand_m_s) - c.speed_near_hand_m_s)
 
     def _follow_with_speed_rule(self, T_desired: Array, p_tcp_handle: Array) -> bool:
-        """Set the TCP target toward ``T_desired``, its position advancing no faster than the
-        speed rule allows near the palm (the last tracked one while the hand is lost).
-        Returns True while the target lags the desired position by more than 1 mm."""
-        if self.config.speed_near_hand_m_s is None:
+        """Set the TCP target toward ``T_desired``: its position advances no faster than the
+        speed rule allows near the palm (the last tracked one while the hand is lost) and
+        its velocity changes by at most ``follow_accel_m_s2`` (a transport that stops at
+        once - its hold on a lost hand, the speed cap letting go - would otherwise jerk
+        the gripper's mass: 50-110 N wrist-force spikes for one tick, measured), braking
+        to arrive. Returns True while the target lags the desired position by > 1 mm."""
+        c = self.config
+        if c.speed_near_hand_m_s is None:
             self.tcp_target = T_desired
             return False
+        dt = self.cell.control_dt
         p_prev = self.tcp_target[:3, 3]
         palm = self._p_palm_seen
         if palm is None:
-            v = self.config.speed_near_hand_m_s
+            v_cap = c.speed_near_hand_m_s
         else:
             p_handle = self.tcp_target[:3, :3] @ p_tcp_handle + p_prev
-            v = self.speed_limit_m_s(float(np.linalg.norm(p_handle - palm)))
-        step = T_desired[:3, 3] - p_prev
-        n = float(np.linalg.norm(step))
-        max_step = v * self.cell.control_dt
+            v_cap = self.speed_limit_m_s(float(np.linalg.norm(p_handle - palm)))
+        gap = T_desired[:3, 3] - p_prev
+        dist = float(np.linalg.norm(gap))
+        v_allow = min(v_cap, float(np.sqrt(2.0 * c.follow_accel_m_s2 * dist)), dist / dt)
+        v_des = gap * (v_allow / dist) if dist > 1e-12 else np.zeros(3)
+        dv = v_des - self._v_follow
+        n_dv = float(np.linalg.norm(dv))
+        if n_dv > c.follow_accel_m_s2 * dt:
+            dv *= c.follow_accel_m_s2 * dt / n_dv
+        self._v_follow = self._v_follow + dv
         T = T_desired.copy()
-        if n > max_step:
-            T[:3, 3] = p_prev + step * (max_step / n)
+        T[:3, 3] = p_prev + self._v_follow * dt
         self.tcp_target = T
-        return n > max_step + 1e-3
+        return float(np.linalg.norm(T_desired[:3, 3] - T[:3, 3])) > 1e-3
 
     def _hand_at_handle(self) -> bool:
         """The tracked palm was within ``met_distance_m`` of the held handle's axis segment

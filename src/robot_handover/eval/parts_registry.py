@@ -125,6 +125,15 @@ def _strategy(name: str) -> Callable:
     return make
 
 
+def _auto_fallback(cfg):
+    """``auto`` (000's task-oriented plan with 001's hazard rule), else ``safe`` (001), else
+    handle first: a tool pose or receiver for which no task-oriented presentation can be
+    reached is still handed over (see :mod:`robot_handover.planning.fallback`)."""
+    from robot_handover.planning.fallback import FallbackPlanner
+
+    return FallbackPlanner((_strategy("auto")(cfg), _strategy("safe")(cfg), _handle_first(cfg)))
+
+
 #: Handover planners (strategies). Each builds a fresh ``HandoverPlanner``.
 PLANNERS: dict[str, Callable] = {
     "handle-first": _handle_first,
@@ -132,6 +141,7 @@ PLANNERS: dict[str, Callable] = {
     "auto": _strategy("auto"),
     "safe": _strategy("safe"),
     "typical": _strategy("typical"),
+    "auto-fallback": _auto_fallback,
 }
 
 

@@ -68,10 +68,12 @@ def full_system(cfg: ScenarioConfig) -> ScenarioConfig:
     """The whole chain (the default): the RGB-D tool pipeline (re-observing a refused pose),
     the simulated hand tracker, the start on the receiver's open palm (001), the ``auto``
     strategy for the tool's designated task (000/001), the reactive DMP R2 transport (002)
-    coupled to the tracked hand, and the load-following release on the cell's gripper (003)."""
+    coupled to the tracked hand, and the load-following release on the cell's gripper (003).
+    Where no task-oriented presentation can be reached, the plan falls back to ``safe``, then
+    handle first (``auto-fallback``; the record names the strategy that planned)."""
     ep = replace(cfg.episode, task="designated", gesture_start=True, perception_attempts=3, release_tare="carry",
                  **FULL_PACE)
-    return replace(cfg, preset="full", perception="rgbd", hand_tracker="sim", receiver="gesture", planner="auto",
+    return replace(cfg, preset="full", perception="rgbd", hand_tracker="sim", receiver="gesture", planner="auto-fallback",
                    transport="dmp-r2", release="grip-force-compliant", episode=ep)
 
 
@@ -277,7 +279,7 @@ def resolve(cfg: ScenarioConfig, tool) -> ScenarioConfig:
         tasks = designated_tasks(tool)
         ep = replace(ep, task=tasks[0] if tasks else None)
         cfg = replace(cfg, episode=ep)
-    if ep.task is None and cfg.planner in ("task", "auto"):
+    if ep.task is None and cfg.planner in ("task", "auto", "auto-fallback"):
         cfg = replace(cfg, planner="safe")
     return cfg
 

@@ -145,7 +145,7 @@ def _summary_line(rec: dict) -> str:
 #: ``--task`` values that are paper 004's tool-use tasks rather than a receiver's next task.
 TOOL_USE_TASKS = ("pull-back", "push-forward", "push-sideways", "channel")
 #: Planners that read the receiver's task (``handle-first`` plans without one).
-TASK_PLANNERS = ("task", "auto", "safe", "typical")
+TASK_PLANNERS = ("task", "auto", "auto-fallback", "safe", "typical")
 
 
 def _check_task(cfg, given: bool = True) -> None:

@@ -111,7 +111,9 @@ def run_trial(variant: str, tool: str, seed: int) -> dict:
             "compute_charged_s", "dropped", "released_on_bump", "peak_wrist_force_n", "min_robot_receiver_distance_m")
     row = {"variant": variant, "tool": tool, "seed": seed, "success": bool(run.record["success"]),
            "failure": run.record["failure"], "detail": run.record["failure_detail"],
-           "planner": run.record["config"]["scenario"]["planner"], **{k: m.get(k) for k in keys}}
+           "planner": run.record["config"]["scenario"]["planner"],
+           "strategy": run.record.get("plans", {}).get("presentation", {}).get("strategy"),
+           **{k: m.get(k) for k in keys}}
     row["hazard_min_angle_deg"] = _hazard_min_angle_deg(run.result, tl)
     row["robot_idle_share"] = _idle_share(run.result)
     return row
