@@ -29,12 +29,15 @@ VARIANTS: dict[str, Callable[[ScenarioConfig], ScenarioConfig]] = {
     "hand=truth": lambda c: replace(c, hand_tracker="truth"),
     "no-gesture": lambda c: replace(c, receiver="reach-grasp-pull", episode=replace(c.episode, gesture_start=False)),
     "planner=handle-first": lambda c: replace(c, planner="handle-first"),
+    "planner=task": lambda c: replace(c, planner="task"),  # 000 without 001's hazard rule
     "transport=minjerk": lambda c: replace(c, transport="minjerk"),
     "release=threshold": lambda c: replace(c, release="threshold"),
 }
 
-#: Tools with a grasp in the cell (procedural; Workshop Tools are added when present).
-DEFAULT_TOOLS: tuple[str, ...] = ("screwdriver", "hammer", "stubby_screwdriver", "mallet", "ladle")
+#: Tools with a grasp in the cell: procedural ones and the Workshop Tools hammer and
+#: screwdriver (``handover study system --tools`` takes any others).
+DEFAULT_TOOLS: tuple[str, ...] = ("screwdriver", "hammer", "stubby_screwdriver", "mallet", "ladle",
+                                  "workshop:hammer", "workshop:screwdriver")
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,49 @@
+"""The system study's scaffold: resume from its rows, the summary, bad input."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from robot_handover.eval.studies import system_study as ss
+
+
+def _row(variant, tool, seed, ok, **m):
+    return {"variant": variant, "tool": tool, "seed": seed, "success": ok, "failure": None if ok else "timeout",
+            "detail": "", **m}
+
+
+def test_a_rerun_resumes_from_the_rows_and_summarises(tmp_path) -> None:
+    rows = [_row("full", "screwdriver", 0, True, merl_percent=10.0, cycle_time_s=4.0, robot_idle_share=0.2),
+            _row("full", "screwdriver", 1, True, merl_percent=14.0, cycle_time_s=5.0, robot_idle_share=0.4),
+            _row("baseline", "screwdriver", 0, False), _row("baseline", "screwdriver", 1, True, merl_percent=60.0)]
+    (tmp_path / "rows.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    cfg = ss.SystemStudyConfig(variants=("full", "baseline"), tools=("screwdriver",), seeds=(0, 1))
+    summary = ss.run_study(cfg, tmp_path)  # every trial is in the rows: nothing runs
+    by = {s["variant"]: s for s in summary}
+    assert (by["full"]["successes"], by["full"]["episodes"]) == (2, 2)
+    assert by["full"]["merl_percent"] == pytest.approx(12.0)
+    assert by["full"]["cycle_time_s"] == pytest.approx(4.5)
+    assert by["baseline"]["failures"] == {"timeout": 1}
+    assert by["baseline"]["merl_percent"] == pytest.approx(60.0)  # medians over successes only
+    table = (tmp_path / "table.md").read_text()
+    assert "| full | 2/2 |" in table and "| screwdriver | 2/2 | 1/2 |" in table
+    assert json.loads((tmp_path / "config.json").read_text())["variants"] == ["full", "baseline"]
+    assert (tmp_path / "system.png").stat().st_size > 1000
+
+
+def test_unknown_variant_is_refused_with_the_known_ones() -> None:
+    with pytest.raises(ValueError, match="known"):
+        ss.SystemStudyConfig(variants=("fastest",))
+    with pytest.raises(ValueError, match="at least one"):
+        ss.SystemStudyConfig(tools=())
+
+
+def test_every_variant_builds_a_configuration() -> None:
+    from robot_handover.eval.scenarios import default_config
+
+    for name, change in ss.VARIANTS.items():
+        cfg = change(default_config("demo"))
+        assert cfg.tool == "screwdriver", name
+    assert ss.VARIANTS["baseline"](default_config("demo")).preset == "baseline"
