@@ -15,51 +15,49 @@ from robot_handover.perception.hand_backends import lost
 from robot_handover.sim.cell import CellConfig
 
 
-class _DarkWhileReaching:
-    """The simulated tracker, blind for ``dark_s`` from the moment the true palm has left its
-    resting place by 5 cm (the receiver reaching: the hand is lost mid-carry)."""
+class _DarkDuringCarry:
+    """The simulated tracker, blind for ``dark_s`` from ``window[0]`` (set by the test once
+    the carry has begun): the hand is lost mid-carry."""
 
     def __init__(self, inner, dark_s: float) -> None:
         self.inner, self.dark_s = inner, dark_s
-        self.p0 = None
-        self.t_dark: float | None = None
         self.window: tuple[float, float] | None = None
+
+    def start(self, t: float) -> None:
+        if self.window is None:
+            self.window = (t, t + self.dark_s)
 
     def track(self, t, frame, truth):
         obs = self.inner.track(t, frame, truth)
-        p = truth.keypoints_world[[0, 1, 5, 9, 13, 17]].mean(axis=0)
-        if self.p0 is None:
-            self.p0 = p
-        if self.t_dark is None and np.linalg.norm(p - self.p0) > 0.05:
-            self.t_dark = t
-            self.window = (t, t + self.dark_s)
         if self.window is not None and self.window[0] <= t < self.window[1]:
             return lost(obs.t)
         return obs
 
 
 def test_the_carry_holds_while_the_hand_is_lost(monkeypatch) -> None:
-    trackers: list[_DarkWhileReaching] = []
+    trackers: list[_DarkDuringCarry] = []
 
     def make(cfg):
-        trackers.append(_DarkWhileReaching(parts._sim_hand(cfg), 1.5))
+        trackers.append(_DarkDuringCarry(parts._sim_hand(cfg), 0.6))
         return trackers[-1]
 
-    monkeypatch.setitem(parts.HAND_TRACKERS, "dark-while-reaching", make)
-    cfg = replace(default_config("demo"), perception="truth", hand_tracker="dark-while-reaching")
-    run = run_scenario(cfg, None, plots=False)
+    def hook(ep) -> None:  # 0.3 s into the carry, the hand is lost for 0.6 s
+        if ep.phase == "transport":
+            trackers[0].start(ep.cell.time() + 0.3)
+
+    monkeypatch.setitem(parts.HAND_TRACKERS, "dark-during-carry", make)
+    cfg = replace(default_config("demo"), perception="truth", hand_tracker="dark-during-carry")
+    run = run_scenario(cfg, None, plots=False, frame_hook=hook)
     w = trackers[0].window
-    assert w is not None, "the receiver never reached"
+    assert w is not None, "the carry never began"
     tr = run.result.trace
     t, ph = tr["t"], tr["phase"]
-    # Inside the blind window (after the DMP's 0.15 s staleness limit), once the carry has
-    # begun (the turn into the delivery orientation above the grasp does not follow the
-    # hand), the commanded TCP does not move toward the person.
-    t_turned = next((e["t"] for e in run.result.events if e["event"] == "turned"), 0.0)
-    m = (t > max(w[0], t_turned) + 0.2) & (t < w[1]) & (ph == 7)
-    assert m.sum() > 50
+    # Once the DMP's 0.15 s staleness limit has passed and the follower has braked (at most
+    # v^2 / 2a = 1^2 / 5 m at its 2.5 m/s^2), the commanded TCP stands still while blind.
+    m = (t > w[0] + 0.15 + 0.4) & (t < w[1]) & (ph == 7)
+    assert m.sum() > 20
     p = tr["tcp_target_pos"][m]
-    assert np.max(np.linalg.norm(p - p[0], axis=1)) < 0.005
+    assert np.max(np.linalg.norm(p - p[0], axis=1)) < 0.002
     # The hand returns and the handover completes.
     assert run.result.success, run.result.failure_detail
 
