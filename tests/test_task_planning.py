@@ -105,7 +105,7 @@ def test_task_grasp_keeps_the_handle_free_and_is_nearest(kin):
     # the contact centre (the tip, 97 mm out) overhangs: the fallback moved inward by the least amount
     s0 = grasps[0].info["s_contact_m"]
     assert grasps[0].info["fallback_shift_m"] < 0 and abs(grasps[0].info["fallback_shift_m"]) < 0.03
-    assert grasps[0].info["s_m"] + 0.0125 <= f.x_range_m[1] + 1e-9 < grasps[0].info["s_m"] + 0.0125 + 0.0021 + 1e-9 or s0
+    assert grasps[0].info["s_m"] + 0.0125 <= f.x_range_m[1] + 1e-9 < grasps[0].info["s_m"] + 0.0125 + 0.0021 + 1e-9
 
 
 def _wide_tool() -> ToolModel:
