@@ -133,12 +133,18 @@ def min_volume_obb(points: ArrayLike, max_normals: int = 2000) -> OrientedBox:
     c0 = p.mean(axis=0)
     q = p - c0
     # PCA axes: a candidate, and the frame for degenerate (planar / collinear) sets.
-    _, s, vt = np.linalg.svd(q, full_matrices=True)
-    R_pca = vt.T.copy()
+    # From the 3x3 scatter matrix, not an SVD of the (N, 3) points: O(N) memory for any N
+    # (a full SVD would build an N x N factor).
+    w, V = np.linalg.eigh(q.T @ q)
+    order = np.argsort(w)[::-1]
+    s = np.sqrt(np.clip(w[order], 0.0, None))
+    R_pca = V[:, order].copy()
     if np.linalg.det(R_pca) < 0:
         R_pca[:, 2] = -R_pca[:, 2]
     scale = max(float(np.abs(q).max()), 1e-12)
-    rank = int(np.sum(s > 1e-9 * scale * np.sqrt(len(q))))
+    # The eigenvalues carry round-off of ~1e-16 of the largest, i.e. ~1e-8 in s: the rank
+    # test allows for it.
+    rank = int(np.sum(s > max(1e-9 * scale * np.sqrt(len(q)), 1e-7 * s[0])))
     best = _box_from_axes(q, R_pca) + (R_pca,)
     if rank == 3:
         hull = ConvexHull(q)

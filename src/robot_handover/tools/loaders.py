@@ -42,9 +42,18 @@ import trimesh
 import yaml
 from numpy.typing import NDArray
 
+from robot_handover.geometry.bbox import min_volume_obb
 from robot_handover.geometry.transforms import check_transform
-from robot_handover.tools.library import part_mass_properties
-from robot_handover.tools.model import FUNCTIONAL, HANDLE, ToolModel, ToolPart
+from robot_handover.tools.mesh_checks import (
+    MAX_FACES,
+    check_hand_tool_shape,
+    check_units_plausible,
+    decimate,
+    mass_properties,
+    repair_mesh,
+    unit_scale,
+)
+from robot_handover.tools.model import FUNCTIONAL, HANDLE, ROLES, ToolModel, ToolPart
 
 Array = NDArray[np.float64]
 
@@ -53,8 +62,6 @@ WORKSHOP_MESH_SCALE = 1e-3
 
 #: Environment variable that overrides the Workshop Tools folder.
 WORKSHOP_ENV = "HANDOVER_WORKSHOP_TOOLS"
-
-ROLES = ("handle", "functional", "other")
 
 MESH_SUFFIXES = (".stl", ".obj", ".ply")
 
@@ -216,9 +223,7 @@ def _read_mesh(path: Path, units: str = "m") -> trimesh.Trimesh:
         raise ValueError(f"mesh path is not a file: {path}")
     if path.suffix.lower() not in MESH_SUFFIXES:
         raise ValueError(f"mesh file {path}: unsupported format {path.suffix!r}; expected one of {MESH_SUFFIXES}")
-    scale = {"m": 1.0, "mm": 1e-3}.get(units)
-    if scale is None:
-        raise ValueError(f"units must be 'm' or 'mm', got {units!r}")
+    scale = unit_scale(units)
     if path.stat().st_size == 0:
         raise ValueError(f"mesh file {path} is empty (0 bytes)")
     try:
@@ -537,17 +542,20 @@ def _read_labels(source: Path) -> Mapping[str, Any]:
 
 def load_mesh_tool(
     path: str | Path,
-    units: str = "m",
+    units: str | None = "m",
     mass_kg: float | None = None,
     density_kg_m3: float = 1000.0,
     labels: Mapping[str, Any] | str | Path | None = None,
     name: str | None = None,
+    max_faces: int = MAX_FACES,
 ) -> ToolModel:
     """A tool from a plain mesh file (``.stl``, ``.obj``, ``.ply``), in the file's frame.
 
     Args:
         path: the mesh file.
-        units: length unit of the file, "m" or "mm" (converted to metres).
+        units: length unit of the file, "m", "cm" or "mm" (converted to metres), or None:
+            not stated, taken as metres and refused unless its longest side is a hand
+            tool's (:func:`~robot_handover.tools.mesh_checks.check_units_plausible`).
         mass_kg: the tool's mass; default: enclosed volume x ``density_kg_m3``.
         density_kg_m3: density for the default mass and the inertia (uniform);
             1000 kg/m^3 (a plastic-like solid) when nothing better is known.
@@ -558,17 +566,28 @@ def load_mesh_tool(
             ``{"faces": [indices] | "colour": [r, g, b] (0-255), "role": ..., "hazardous": bool}``;
             faces no spec claims go to a part "rest".
         name: tool name (default: the file stem).
+        max_faces: parts with more faces are decimated to this many (after labelling,
+            so face indices refer to the file's faces).
 
-    Mass properties use the mesh itself when it is watertight, else its convex
-    hull (an upper bound on the volume, stated in ``source``).
+    Every mesh is checked to be a hand tool (size and proportions,
+    :func:`~robot_handover.tools.mesh_checks.check_hand_tool_shape`) and repaired
+    before its mass properties are computed (merge vertices, drop degenerate faces, fix
+    normals, fill small holes); they come from the repaired mesh when it is closed, else
+    from its convex hull (said in ``info["mass_note"]`` and in ``source``). ``info``
+    records the repair, the mass's source and any decimation.
 
     Raises:
         FileNotFoundError: the mesh or label file does not exist (named).
-        ValueError: the mesh is unreadable, empty, non-finite or encloses zero
-            volume, or the labels are malformed (file and problem named).
+        ValueError: the mesh is unreadable, empty, non-finite, encloses zero volume, is
+            no hand tool (too large, too small in unstated units, ball-like), or the
+            labels are malformed (file and problem named).
     """
     path = Path(path)
-    mesh = _read_mesh(path, units=units)
+    mesh = _read_mesh(path, units=units or "m")
+    mesh.merge_vertices()  # keeps the faces' order: labels by face index stay valid
+    if units is None:
+        check_units_plausible(mesh.extents, f"mesh file {path}")
+    check_hand_tool_shape(_obb_extents(mesh), f"mesh file {path}")
     if labels is None:
         side = _sidecar(path)
         spec = _read_labels(side) if side else None
@@ -580,26 +599,45 @@ def load_mesh_tool(
     else:
         spec = labels
     parts = _parts_from_spec(mesh, spec, path)
-    if not (density_kg_m3 > 0 and math.isfinite(density_kg_m3)):
-        raise ValueError(f"density_kg_m3 must be positive, got {density_kg_m3!r}")
-    solid = mesh if mesh.is_watertight and mesh.volume > 0 else mesh.convex_hull
-    m_vol, com, inertia = part_mass_properties(solid, density_kg_m3)
-    if mass_kg is None:
-        mass = m_vol
-    else:
-        if not (mass_kg > 0 and math.isfinite(mass_kg)):
-            raise ValueError(f"mass_kg must be positive, got {mass_kg!r}")
-        mass = float(mass_kg)
-        inertia = inertia * (mass / m_vol)
-    src = str(path) if solid is mesh else f"{path} (mass properties of its convex hull: mesh not watertight)"
+    info: dict = {"units": units or "m (not stated; size checked)", "labels": "given" if spec else "none"}
+    parts, dec = _decimate_parts(parts, max_faces, len(mesh.faces))
+    info.update(dec)
+    solid, rep = repair_mesh(decimate(mesh, max_faces)[0] if dec else mesh)
+    info["repair"] = rep.as_dict()
+    mass, com, inertia, minfo = mass_properties(solid, density_kg_m3, mass_kg, f"mesh file {path}")
+    info.update(minfo)
+    src = str(path) if minfo["volume_source"] == "mesh" else f"{path} (mass properties of its convex hull: not closed after repair)"
     return ToolModel(
         name=name or path.stem,
         parts=tuple(parts),
         mass_kg=mass,
         com_tool_m=com,
-        inertia_com_kgm2=0.5 * (inertia + inertia.T),
+        inertia_com_kgm2=inertia,
         source=src,
+        info=info,
     )
+
+
+def _obb_extents(mesh: trimesh.Trimesh) -> Array:
+    """Edge lengths (3,) [m] of the minimum-volume box of ``mesh``'s hull, descending."""
+    try:
+        V = np.asarray(mesh.convex_hull.vertices, float)
+    except Exception:  # qhull on a degenerate set: the axis-aligned box will do
+        return np.sort(mesh.extents)[::-1]
+    return np.asarray(min_volume_obb(V).extents_m, float)
+
+
+def _decimate_parts(parts: list[ToolPart], max_faces: int, n_faces: int) -> tuple[list[ToolPart], dict]:
+    """Each part decimated to its share of ``max_faces`` when the mesh has more faces."""
+    if n_faces <= max_faces:
+        return parts, {}
+    out = []
+    for p in parts:
+        share = max(200, int(max_faces * len(p.mesh.faces) / n_faces))
+        m, _ = decimate(p.mesh, share)
+        out.append(ToolPart(name=p.name, mesh=m, hazardous=p.hazardous, role=p.role))
+    total = sum(len(p.mesh.faces) for p in out)
+    return out, {"decimated_from_faces": int(n_faces), "decimated_to_faces": int(total)}
 
 
 def _parts_from_spec(mesh: trimesh.Trimesh, spec: Mapping[str, Any] | None, path: Path) -> list[ToolPart]:

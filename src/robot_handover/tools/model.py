@@ -19,6 +19,8 @@ from numpy.typing import NDArray
 #: Part names with a meaning to the planners. Other names are allowed (e.g. "neck").
 HANDLE = "handle"
 FUNCTIONAL = "functional"
+#: The roles a part may have.
+ROLES = ("handle", "functional", "other")
 
 
 @dataclass(frozen=True, eq=False)
@@ -39,6 +41,15 @@ class ToolPart:
     hazardous: bool = False
     role: str = "other"
 
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str) or not self.name:
+            raise ValueError(f"a tool part needs a non-empty name, got {self.name!r}")
+        if self.role not in ROLES:
+            raise ValueError(f"part {self.name!r} has role {self.role!r}; expected one of {ROLES}")
+        if not isinstance(self.mesh, trimesh.Trimesh) or len(self.mesh.faces) == 0:
+            raise ValueError(f"part {self.name!r} needs a trimesh.Trimesh with at least one face, "
+                             f"got {type(self.mesh).__name__}")
+
 
 @dataclass(frozen=True, eq=False)
 class ToolModel:
@@ -54,6 +65,15 @@ class ToolModel:
         friction: sliding friction coefficient of the tool's surface against rubber pads.
         source: where the model came from ("procedural", a file path, ...).
         rgba: display colour per part name (optional).
+        info: how the model was made, for the record (e.g. ``mass_source``:
+            "given", "measured", "mesh volume" or "convex hull volume"; the repairs made;
+            an inferred part split and its confidence).
+
+    Raises:
+        ValueError: no parts, a part that is not a :class:`ToolPart`, a mass that is not
+            positive and finite, a COM that is not a finite (3,), an inertia that is not a
+            finite positive-definite (3, 3), a grasp frame that is not (4, 4), or a
+            friction that is not positive (the field and its value named).
     """
 
     name: str
@@ -65,6 +85,31 @@ class ToolModel:
     friction: float = 0.9
     source: str = "procedural"
     rgba: dict[str, tuple[float, float, float, float]] = field(default_factory=dict)
+    info: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        who = f"tool {self.name!r}"
+        if not self.parts:
+            raise ValueError(f"{who} needs at least one part")
+        bad = [type(p).__name__ for p in self.parts if not isinstance(p, ToolPart)]
+        if bad:
+            raise ValueError(f"{who}: parts must be ToolPart objects, got {bad}")
+        m = self.mass_kg
+        if not (isinstance(m, (int, float, np.floating)) and np.isfinite(m) and m > 0):
+            raise ValueError(f"{who}: mass_kg must be a positive finite number [kg], got {m!r}")
+        com = np.asarray(self.com_tool_m, dtype=float)
+        if com.shape != (3,) or not np.all(np.isfinite(com)):
+            raise ValueError(f"{who}: com_tool_m must be a finite (3,) [m], got {com.tolist()}")
+        inertia = np.asarray(self.inertia_com_kgm2, dtype=float)
+        if inertia.shape != (3, 3) or not np.all(np.isfinite(inertia)):
+            raise ValueError(f"{who}: inertia_com_kgm2 must be a finite (3, 3) [kg m^2], got shape {inertia.shape}")
+        if not np.allclose(inertia, inertia.T, rtol=1e-6, atol=1e-12) or np.linalg.eigvalsh(inertia).min() <= 0:
+            raise ValueError(f"{who}: inertia_com_kgm2 must be symmetric positive definite, "
+                             f"got eigenvalues {np.linalg.eigvalsh(0.5 * (inertia + inertia.T)).tolist()}")
+        if self.T_tool_humangrasp is not None and np.asarray(self.T_tool_humangrasp).shape != (4, 4):
+            raise ValueError(f"{who}: T_tool_humangrasp must be (4, 4), got shape {np.asarray(self.T_tool_humangrasp).shape}")
+        if not (np.isfinite(self.friction) and self.friction > 0):
+            raise ValueError(f"{who}: friction must be positive, got {self.friction!r}")
 
     def part(self, name: str) -> ToolPart:
         """The part called ``name``; KeyError lists the known part names.

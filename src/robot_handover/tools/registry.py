@@ -6,13 +6,18 @@
 2. ``"workshop:<tool>"``: a folder of the Workshop Tools data set under
    :func:`~robot_handover.tools.loaders.default_workshop_root`;
 3. an existing path: a Workshop Tools folder, or a mesh file (``.stl``, ``.obj``,
-   ``.ply``, in metres; use :func:`~robot_handover.tools.loaders.load_mesh_tool`
-   directly for millimetres, a known mass or part labels).
+   ``.ply``; ``units`` stated, or metres checked for a hand tool's size; see
+   :func:`~robot_handover.tools.loaders.load_mesh_tool` for part labels).
+
+``mass_kg`` replaces any tool's mass (its inertia scaled with it).
 """
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
+
+import numpy as np
 
 from robot_handover.tools.library import build, library_names
 from robot_handover.tools.loaders import (
@@ -42,14 +47,33 @@ def _looks_like_path(s: str) -> bool:
     return "/" in s or "\\" in s or Path(s).suffix.lower() in MESH_SUFFIXES or s.startswith(".")
 
 
-def get_tool(name_or_path: str | Path) -> ToolModel:
+def with_mass(tool: ToolModel, mass_kg: float) -> ToolModel:
+    """``tool`` with the mass ``mass_kg`` [kg] (a known weight), its inertia scaled with it."""
+    if not (isinstance(mass_kg, (int, float)) and np.isfinite(mass_kg) and mass_kg > 0):
+        raise ValueError(f"mass must be a positive number of kg, got {mass_kg!r}")
+    k = float(mass_kg) / tool.mass_kg
+    return replace(tool, mass_kg=float(mass_kg), inertia_com_kgm2=np.asarray(tool.inertia_com_kgm2) * k,
+                   info={**tool.info, "mass_source": "given", "mass_before_kg": tool.mass_kg})
+
+
+def get_tool(name_or_path: str | Path, units: str | None = None, mass_kg: float | None = None) -> ToolModel:
     """The tool called ``name_or_path`` (library name, ``workshop:<tool>``, folder or mesh path).
+
+    Args:
+        units: a mesh file's length unit ("m", "cm", "mm"); None: metres, refused when
+            the size is no hand tool's. Ignored for library tools and Workshop folders.
+        mass_kg: the tool's known mass [kg], replacing the model's (None: keep it).
 
     Raises:
         KeyError: an unknown name; the message lists the known names.
         FileNotFoundError: a path (or Workshop tool) that does not exist, named.
-        ValueError: a malformed file, named with the problem.
+        ValueError: a malformed file, or a mesh that is no hand tool, named with the problem.
     """
+    tool = _resolve(name_or_path, units)
+    return tool if mass_kg is None else with_mass(tool, mass_kg)
+
+
+def _resolve(name_or_path: str | Path, units: str | None) -> ToolModel:
     s = str(name_or_path)
     if s in library_names():
         return build(s)
@@ -68,7 +92,7 @@ def get_tool(name_or_path: str | Path) -> ToolModel:
             if is_workshop_folder(path):
                 return load_workshop_tool(path)
             raise ValueError(f"folder {path} is not a Workshop Tools folder (needs mesh.ply and Inertia.yaml)")
-        return load_mesh_tool(path)
+        return load_mesh_tool(path, units=units)
     if _looks_like_path(s):
         raise FileNotFoundError(f"tool file not found: {path}")
     raise KeyError(
