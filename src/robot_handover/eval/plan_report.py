@@ -47,8 +47,10 @@ class PlanRequest:
             on the base→palm line at a safety distance).
         infer_parts: ignore the tool's part labels and infer handle / functional parts
             from its shape (:mod:`robot_handover.planning.handle_inference`). A mesh with
-            no handle part is always inferred.
+            no handle part is always inferred; a low-confidence inference is refused
+            unless ``infer_parts`` confirms it (:mod:`robot_handover.planning.tool_prep`).
         table_height_m: table top height [m].
+        units / mass_kg: a mesh file's units and the tool's known mass (see ``prepare_tool``).
     """
 
     tool: str
@@ -60,6 +62,8 @@ class PlanRequest:
     p_world_handover: tuple[float, float, float] | None = None
     infer_parts: bool = False
     table_height_m: float = TABLE_HEIGHT_M
+    units: str | None = None
+    mass_kg: float | None = None
 
 
 def pose_from_text(text: str, name: str) -> Array:
@@ -114,12 +118,11 @@ def _kinematics(table_height_m: float):
 
 def plan_report(req: PlanRequest) -> dict:
     """Plan one handover and describe it (see the module docstring for the fields)."""
-    from robot_handover.planning.handle_inference import tool_with_inferred_parts
+    from robot_handover.planning.tool_prep import prepare_tool
     from robot_handover.planning.in_hand import usage_adjustment_deg
     from robot_handover.planning.planner import PlanningContext
     from robot_handover.planning.presentation import handle_centre_tool
     from robot_handover.planning.strategies import STRATEGIES, functional_centre_tool, hazard_angle_deg, make_strategy
-    from robot_handover.tools import get_tool
 
     out: dict = {"tool": req.tool, "task": req.task, "strategy": req.strategy, "feasible": False, "reason": "",
                  "level": ""}
@@ -127,18 +130,12 @@ def plan_report(req: PlanRequest) -> dict:
         out["reason"] = f"unknown strategy {req.strategy!r}; known: {', '.join(STRATEGIES)}"
         return out
     try:
-        tool = get_tool(req.tool)
+        tool = prepare_tool(req.tool, units=req.units, mass_kg=req.mass_kg, infer_parts=req.infer_parts)
     except (KeyError, FileNotFoundError, ValueError) as e:
         out["reason"] = e.args[0] if e.args else str(e)
         return out
-    if req.infer_parts or not tool.parts_with_role("handle"):
-        try:
-            tool, inf = tool_with_inferred_parts(tool)
-        except ValueError as e:
-            out["reason"] = str(e)
-            return out
-        out["inferred_parts"] = {"confidence": inf.confidence, "reason": inf.reason,
-                                 "handle_interval_m": list(inf.handle_interval_m)}
+    if "inferred_parts" in tool.info:
+        out["inferred_parts"] = dict(tool.info["inferred_parts"])
     if req.task is not None:
         from robot_handover.skills.tasks import get_task
 

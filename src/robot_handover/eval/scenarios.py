@@ -153,10 +153,10 @@ def run_scenario(cfg: ScenarioConfig, out_dir: Path | None = None, video: Path |
     ``monitor_factory`` builds the ground-truth monitor from the cell (a study may log more);
     ``frame_hook(episode)`` is called every control tick.
     """
-    from robot_handover.tools.registry import get_tool
+    from robot_handover.planning.tool_prep import TOOL_OPTIONS, prepare_tool
 
     t0 = time.perf_counter()
-    tool = get_tool(cfg.tool)
+    tool = prepare_tool(cfg.tool, **{k: cfg.options[k] for k in TOOL_OPTIONS if k in cfg.options})
     behaviour = parts.make_receiver(cfg.receiver, cfg)
     cell = SimCell(tool, cfg.cell, behaviour, seed=cfg.seed)
     build_s = time.perf_counter() - t0

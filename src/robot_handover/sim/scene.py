@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
+import trimesh
 
 from robot_handover.robot.description import RobotMount, build_robot_spec
 from robot_handover.sim import receiver as rx
@@ -79,6 +80,29 @@ def _look_at_quat(pos: np.ndarray, target: np.ndarray) -> list[float]:
     return R_to_quat(np.column_stack([x, y, z])).tolist()
 
 
+#: Thinnest collision shape of a tool part [m]: a flatter part (coplanar vertices, whose
+#: hull MuJoCo cannot compute) collides as a box this thick around it.
+MIN_PART_THICKNESS_M = 0.001
+
+
+def collision_hull(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
+    """The convex collision shape of one tool part: its convex hull, or, when the part is
+    flat or degenerate (hull thinner than :data:`MIN_PART_THICKNESS_M`, or none), its
+    minimum-volume box grown to that thickness (so a cut face or a sheet builds)."""
+    from robot_handover.geometry.bbox import min_volume_obb
+
+    try:
+        hull = mesh.convex_hull
+        # A slab of thickness t has volume ~ t x area / 2: the hull's mean thickness.
+        if len(hull.faces) >= 4 and hull.area > 0 and 2.0 * hull.volume / hull.area >= 0.5 * MIN_PART_THICKNESS_M:
+            return hull
+    except Exception:  # qhull on a degenerate point set: the box below
+        pass
+    box = min_volume_obb(np.asarray(mesh.vertices, float))
+    ext = np.maximum(np.asarray(box.extents_m, float), MIN_PART_THICKNESS_M)
+    return trimesh.creation.box(extents=ext, transform=box.T_world_box)
+
+
 def _add_tool(spec: mujoco.MjSpec, tool: ToolModel, cfg: SceneConfig) -> None:
     body = spec.worldbody.add_body(name=TOOL_BODY, pos=[0.45, -0.2, cfg.table_height_m + 0.1])
     body.add_freejoint(name="tool_free")
@@ -89,7 +113,7 @@ def _add_tool(spec: mujoco.MjSpec, tool: ToolModel, cfg: SceneConfig) -> None:
     body.fullinertia = [I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]
     for i, part in enumerate(tool.parts):
         mesh_name = f"tool_part{i}_{part.name}"
-        hull = part.mesh.convex_hull
+        hull = collision_hull(part.mesh)
         spec.add_mesh(name=mesh_name, uservert=np.asarray(hull.vertices, float).ravel().tolist(),
                       userface=np.asarray(hull.faces, int).ravel().tolist())
         rgba = tool.rgba.get(part.name, (0.8, 0.2, 0.2, 1.0) if part.hazardous else (0.55, 0.45, 0.35, 1.0))

@@ -19,6 +19,8 @@ DEMO_EPILOG = """examples:
   handover demo --tool stubby_screwdriver --task screw --strategy task
                                                 task-oriented (000): metrics.in_hand_adjustment_deg
   handover demo --task pull-back --seed 3       tool use (004): pull-back, push-forward, push-sideways, channel
+  handover demo --tool scan.stl --units mm --mass 0.45
+                                                a bare mesh: parts inferred from its shape (confidence checked)
 """
 
 BATCH_EPILOG = """examples:
@@ -45,6 +47,11 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--task", default=None, help="the receiver's next task for task-oriented planners (e.g. screw); "
                                                "pull-back, push-forward, push-sideways or channel run a tool-use "
                                                "trial (paper 004) instead")
+    p.add_argument("--units", default=None, choices=("mm", "cm", "m"),
+                   help="a mesh file's length unit (default: metres, refused when the size is no hand tool's)")
+    p.add_argument("--mass", type=float, default=None, metavar="KG", help="the tool's known mass [kg]")
+    p.add_argument("--infer-parts", action="store_true",
+                   help="infer handle and functional part from the shape, and accept a low-confidence inference")
 
 
 def register(sub) -> None:
@@ -96,6 +103,10 @@ def _config(args):
                                      T_world_manipulandum=tuple(tuple(float(v) for v in r) for r in T_m))
     if getattr(args, "seed", None) is not None:
         changes["seed"] = args.seed
+    tool_opts = {k: v for k, v in (("units", getattr(args, "units", None)), ("mass_kg", getattr(args, "mass", None)),
+                                   ("infer_parts", getattr(args, "infer_parts", False) or None)) if v is not None}
+    if tool_opts:
+        changes["options"] = {**cfg.options, **tool_opts}
     return replace(cfg, **changes)
 
 

@@ -18,7 +18,10 @@ still needs to reach the start orientation of use.
 The tool lies as the cell lays it down (its adjusted frame at (0.48, -0.22) m, yaw 90 deg)
 unless --tool-pose is given; the receiver's palm rests at (0.50, 0.72, 0.92) m unless
 --palm is given. A mesh without part labels (or any tool with --infer-parts) gets its
-handle and functional part inferred from its shape, with a confidence."""
+handle and functional part inferred from its shape, with a confidence; below 0.6 the
+inference is refused with its reason unless --infer-parts confirms it. A mesh file is
+read in metres unless --units says otherwise, and refused when its size is no hand
+tool's; its mass comes from its repaired volume at 1000 kg/m^3 unless --mass is given."""
 
 EPILOG = """examples:
   handover plan --tool stubby_screwdriver --task screw
@@ -26,6 +29,7 @@ EPILOG = """examples:
   handover plan --tool knife --task cut --strategy auto
   handover plan --tool workshop:hammer --task knock --strategy safe --infer-parts
   handover plan --tool my_tool.stl --task push --tool-pose "0.5 -0.2 0.76 1 0 0 0"
+  handover plan --tool scan_in_mm.stl --units mm --mass 0.3 --task push
   handover plan --tool spoon --task fly                      (unknown task: feasible false, exit 1)
 """
 
@@ -52,7 +56,11 @@ def register(subparsers) -> None:
     p.add_argument("--palm", type=_triple, default=None, metavar='"x y z"', help="receiver's palm centre [m]")
     p.add_argument("--handover", type=_triple, default=None, metavar='"x y z"',
                    help="a configured handover location [m] (default: on the base-palm line, 001 §V-B)")
-    p.add_argument("--infer-parts", action="store_true", help="ignore part labels; infer the handle from the shape")
+    p.add_argument("--infer-parts", action="store_true",
+                   help="ignore part labels; infer the handle from the shape and accept a low-confidence inference")
+    p.add_argument("--units", default=None, choices=("mm", "cm", "m"),
+                   help="a mesh file's length unit (default: metres, refused when the size is no hand tool's)")
+    p.add_argument("--mass", type=float, default=None, metavar="KG", help="the tool's known mass [kg]")
     p.add_argument("--json", action="store_true", help="print the plan as JSON")
     p.add_argument("--out", type=Path, default=None, help="also write the plan as JSON to this file")
     p.set_defaults(func=run_plan)
@@ -69,7 +77,7 @@ def run_plan(args) -> int:
         return 2
     req = PlanRequest(tool=args.tool, task=args.task, strategy=args.strategy, T_world_manipulandum=T_m,
                       T_world_tool=T_t, p_world_palm=args.palm or NOMINAL_PALM_M, p_world_handover=args.handover,
-                      infer_parts=args.infer_parts)
+                      infer_parts=args.infer_parts, units=args.units, mass_kg=args.mass)
     rep = plan_report(req)
     rep["request"] = {"tool": args.tool, "task": args.task, "strategy": args.strategy,
                       "manipulandum_pose": args.manipulandum_pose, "tool_pose": args.tool_pose,
