@@ -63,7 +63,11 @@ def test_unreachable_presentation_is_infeasible(capsys):
 def test_too_wide_mesh_everywhere_is_infeasible(tmp_path, capsys):
     path = tmp_path / "slab.stl"
     trimesh.creation.box((0.25, 0.10, 0.03)).export(path)
+    # No end of a plain slab looks like a handle: the inference is refused with its reason...
     rc, r = _run(["--tool", str(path), "--task", "push"], capsys)
+    assert rc == 1 and not r["feasible"] and "confidence 0.00" in r["reason"] and "--infer-parts" in r["reason"]
+    # ...and, confirmed, the slab is too wide for the gripper everywhere.
+    rc, r = _run(["--tool", str(path), "--task", "push", "--infer-parts"], capsys)
     assert rc == 1 and not r["feasible"] and "wider than the gripper" in r["reason"] and "100 mm" in r["reason"]
     assert "inferred_parts" in r  # a bare mesh gets parts inferred from its shape
 

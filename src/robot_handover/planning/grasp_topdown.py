@@ -37,6 +37,11 @@ class TopDownGraspConfig:
         part [m] (2F-85 model: the pads reach 9.5 mm past the TCP for parts under 16 mm
         wide and the finger links ~3 mm more).
     width_margin_m: required free opening beyond the part's width [m].
+    min_width_m: narrowest part the pads hold [m] (a ruler on its 1 mm edge slips out of
+        the closing pads in the cell).
+    pad_half_depth_m: the sections this far either side of the grasp centre along the
+        axis [m] (within the pads' 22 mm) must be single pieces whose widths differ from
+        the centre's by at most ``pad_width_tolerance_m`` [m].
     """
 
     offset_from_handle_m: float = 0.045
@@ -47,12 +52,32 @@ class TopDownGraspConfig:
     tip_clearance_m: float = 0.003
     tcp_above_tip_m: float = 0.013
     width_margin_m: float = 0.012
+    min_width_m: float = 0.003
+    pad_half_depth_m: float = 0.008
+    pad_width_tolerance_m: float = 0.01
 
 
-def _section(tool: ToolModel, x: float) -> tuple[float, Array | None, str]:
-    """Width across the tool's y [m], the section's points (K, 3) in the tool frame, and the
-    part name, of the non-handle parts cut by the plane at tool-frame ``x``."""
-    pts, name = [], ""
+#: Two loops of a section whose extents across the axis are this far apart [m] are two
+#: pieces: the pads would meet the outer one and slip off the inner (a C-clamp's frame).
+PIECE_GAP_M = 0.004
+
+
+def _pieces_across(loops: list[Array]) -> int:
+    """Number of separate pieces across y of a section given as closed loops (K_i, 3)."""
+    iv = sorted((float(L[:, 1].min()), float(L[:, 1].max())) for L in loops if len(L))
+    n, end = 0, -np.inf
+    for lo, hi in iv:
+        if lo > end + PIECE_GAP_M:
+            n += 1
+        end = max(end, hi)
+    return n
+
+
+def _section(tool: ToolModel, x: float) -> tuple[float, Array | None, str, int]:
+    """Width across the tool's y [m], the section's points (K, 3) in the tool frame, the
+    part name, and the number of separate pieces across y, of the non-handle parts cut
+    by the plane at tool-frame ``x``."""
+    pts, name, loops = [], "", []
     for part in tool.parts:
         if part.role == "handle":
             continue
@@ -60,11 +85,24 @@ def _section(tool: ToolModel, x: float) -> tuple[float, Array | None, str]:
         if sl is None:
             continue
         pts.append(np.asarray(sl.vertices))
+        loops.extend(np.asarray(d) for d in sl.discrete)
         name = part.name
     if not pts:
-        return np.inf, None, ""
+        return np.inf, None, "", 0
     P = np.concatenate(pts)
-    return float(np.ptp(P[:, 1])), P, name
+    return float(np.ptp(P[:, 1])), P, name, _pieces_across(loops)
+
+
+def _uniform_under_pads(tool: ToolModel, x: float, width: float, config: TopDownGraspConfig) -> bool:
+    """True when the sections ``pad_half_depth_m`` either side of ``x`` are single pieces
+    about as wide as at ``x`` (within ``pad_width_tolerance_m``): the pads then press on
+    faces, not on the end of a rod that runs along the closing direction (a C-clamp's
+    T-bar) or on an edge that turns under them."""
+    for dx in (-config.pad_half_depth_m, config.pad_half_depth_m):
+        w, P, _, pieces = _section(tool, x + dx)
+        if P is None or pieces > 1 or abs(w - width) > config.pad_width_tolerance_m:
+            return False
+    return True
 
 
 def plan_topdown_grasp(tool: ToolModel, T_world_tool: Array, table_height_m: float, ik: DampedLeastSquaresIK,
@@ -83,11 +121,15 @@ def plan_topdown_grasp(tool: ToolModel, T_world_tool: Array, table_height_m: flo
     x_end = handle_x.max() if forward > 0 else handle_x.min()
     x_far = rest_x.max() if forward > 0 else rest_x.min()
     tried: list[tuple[float, float, float]] = []  # (offset, width, contact height)
+    uneven = 0  # sections of two pieces, or changing under the pads
     candidates = []
     for off in np.arange(config.min_offset_from_handle_m, abs(x_far - x_end) - 0.004, 0.005):
         x = x_end + forward * off
-        width, P, part = _section(tool, x)
+        width, P, part, pieces = _section(tool, x)
         if P is None:
+            continue
+        if pieces > 1 or not _uniform_under_pads(tool, x, width, config):
+            uneven += 1
             continue
         Pw = P @ T_world_tool[:3, :3].T + T_world_tool[:3, 3]
         z_top, z_bot = float(Pw[:, 2].max()), float(Pw[:, 2].min())
@@ -95,7 +137,8 @@ def plan_topdown_grasp(tool: ToolModel, T_world_tool: Array, table_height_m: flo
         tip = z_tcp - config.tcp_above_tip_m
         contact = min(z_top, tip + config.pad_length_m) - max(z_bot, tip)
         tried.append((float(off), width, contact))
-        if width + config.width_margin_m > max_opening_m or contact < config.min_contact_height_m:
+        if width + config.width_margin_m > max_opening_m or contact < config.min_contact_height_m \
+                or width < config.min_width_m:
             continue
         centre = Pw.mean(axis=0)
         candidates.append((abs(off - config.offset_from_handle_m), float(off), np.array([centre[0], centre[1], z_tcp]),
@@ -122,6 +165,10 @@ def plan_topdown_grasp(tool: ToolModel, T_world_tool: Array, table_height_m: flo
                              T_tool_tcp=np.linalg.inv(T_world_tool) @ T_grasp, width_m=width, part=part, q_grasp=sol.q,
                              info={"offset_from_handle_m": off, "sign": sign, "q_pregrasp": sol_pre.q,
                                    "contact_height_m": contact})
+    if not tried and uneven:
+        return GraspPlan(False, f"tool {tool.name!r}: beyond the handle, no section across the axis is one piece of "
+                                f"even width under the pads ({uneven} sections split or changing by over "
+                                f"{config.pad_width_tolerance_m * 1000:.0f} mm)", "grasp_infeasible")
     if not tried:
         return GraspPlan(False, f"tool {tool.name!r}: no non-handle section beyond the handle", "grasp_infeasible")
     widths = [w for _, w, _ in tried]

@@ -16,7 +16,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robot_handover.kinematics.ik import DampedLeastSquaresIK
-from robot_handover.planning.grasp_topdown import TopDownGraspConfig, plan_topdown_grasp
+from robot_handover.planning.grasp_handle_free import plan_handle_free_grasp
+from robot_handover.planning.grasp_topdown import TopDownGraspConfig
 from robot_handover.planning.handle_first import HandoverPointConfig, handover_point, plan_handle_first
 from robot_handover.planning.plans import GraspPlan, PresentationPlan
 from robot_handover.planning.receiver_hand import default_receiver_body
@@ -104,7 +105,8 @@ class HandleFirstPlanner:
 
         view, T_tool_view = _view(ctx.tool)
         T_world_view = ctx.T_world_tool @ T_tool_view
-        g = plan_topdown_grasp(view, T_world_view, ctx.table_height_m, ctx.ik, ctx.kin.gripper_max_opening_m, self.grasp)
+        g, view = plan_handle_free_grasp(view, T_world_view, ctx.table_height_m, ctx.ik,
+                                         ctx.kin.gripper_max_opening_m, self.grasp)
         if not g.feasible:
             return g, PresentationPlan(False, "no grasp", strategy="handle_first")
         c, axis = handle_centre_and_axis(view)
