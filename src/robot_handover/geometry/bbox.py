@@ -12,6 +12,8 @@ optimum is face-flush. The PCA axes are added as one more candidate.
 
 from __future__ import annotations
 
+import hashlib
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -64,6 +66,23 @@ class OrientedBox:
         return self.center_m + (signs * self.extents_m / 2) @ self.axes.T
 
 
+def _angular_dedupe(normals: Array, order: Array, tol_rad: float) -> Array:
+    """The indices ``order`` (largest first) less those whose normal lies within
+    ``tol_rad`` (up to sign) of an earlier kept one."""
+    if tol_rad <= 0 or len(order) < 2:
+        return order
+    n = normals[order] / np.linalg.norm(normals[order], axis=1, keepdims=True)
+    cos_tol = np.cos(tol_rad)
+    alive = np.ones(len(order), bool)
+    keep = []
+    for i in range(len(order)):
+        if not alive[i]:
+            continue
+        keep.append(i)
+        alive &= np.abs(n @ n[i]) < cos_tol
+    return order[np.asarray(keep, dtype=np.int64)]
+
+
 def _min_area_rect(p2: Array) -> tuple[float, Array, Array, Array]:
     """Minimum-area rectangle of 2D points (N, 2): area, axis u (2,), centre (2,), extents (2,)."""
     try:
@@ -110,13 +129,41 @@ def _canonical(R: Array, centre: Array, ext: Array) -> OrientedBox:
     return OrientedBox(T_world_box=T, extents_m=ext.copy())
 
 
-def min_volume_obb(points: ArrayLike, max_normals: int = 2000) -> OrientedBox:
+#: Results of :func:`min_volume_obb` by the points' bytes (the same hull is boxed by the
+#: loader, the part inference and the planners' views).
+_OBB_MEMO: "OrderedDict[tuple, OrientedBox]" = OrderedDict()
+_OBB_MEMO_SIZE = 256
+#: Hulls with more distinct face normals than this get them thinned by angle.
+DEDUPE_ABOVE_NORMALS = 400
+#: Hulls with more vertices than this search their axes on a snapped copy (see below).
+SNAP_ABOVE_VERTICES = 400
+SNAP_CELLS = 300
+
+
+def min_volume_obb(points: ArrayLike, max_normals: int = 2000, normal_tol_rad: float = np.radians(0.5)) -> OrientedBox:
+    """Memoised :func:`_min_volume_obb` (same points, same options: the same box)."""
+    p = np.ascontiguousarray(np.asarray(points, dtype=float))
+    key = (hashlib.sha1(p.tobytes()).hexdigest(), p.shape, int(max_normals), float(normal_tol_rad))
+    hit = _OBB_MEMO.get(key)
+    if hit is not None:
+        _OBB_MEMO.move_to_end(key)
+        return hit
+    box = _min_volume_obb(p, max_normals, normal_tol_rad)
+    _OBB_MEMO[key] = box
+    if len(_OBB_MEMO) > _OBB_MEMO_SIZE:
+        _OBB_MEMO.popitem(last=False)
+    return box
+
+
+def _min_volume_obb(points: ArrayLike, max_normals: int = 2000, normal_tol_rad: float = np.radians(0.5)) -> OrientedBox:
     """Minimum-volume oriented bounding box of points (N, 3) [m] (face-flush search).
 
     Args:
         points: at least 1 finite point (N, 3).
         max_normals: cap on the number of distinct hull-face normals tried
             (the largest faces first), to bound the cost on dense hulls.
+        normal_tol_rad: a hull-face normal within this angle of a larger face's is not
+            tried again [rad].
 
     Returns:
         The box, x along its longest edge. Planar or collinear sets give a box
@@ -149,14 +196,35 @@ def min_volume_obb(points: ArrayLike, max_normals: int = 2000) -> OrientedBox:
     if rank == 3:
         hull = ConvexHull(q)
         hv = q[hull.vertices]
+        if len(hv) > SNAP_ABOVE_VERTICES:
+            # A dense (scanned) hull: search the axes on its vertices snapped to a grid of
+            # 1/SNAP_CELLS of the largest extent (~1 mm for a 30 cm tool), which has a few
+            # hundred faces; the box's extents are still taken over every point, so it
+            # contains them all and is at most a grid cell's tilt from the optimum.
+            cell = float(np.ptp(hv, axis=0).max()) / SNAP_CELLS
+            snapped = np.unique(np.round(hv / cell) * cell, axis=0)
+            try:
+                hull = ConvexHull(snapped)
+                q_search = snapped
+            except QhullError:
+                q_search = q
+        else:
+            q_search = q
+        hv = q_search[hull.vertices]
         normals = hull.equations[:, :3]
-        areas = np.array([
-            0.5 * np.linalg.norm(np.cross(q[f[1]] - q[f[0]], q[f[2]] - q[f[0]])) for f in hull.simplices
-        ])
-        # Distinct normals up to sign, the largest faces first.
+        tri = q_search[hull.simplices]
+        areas = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+        # Distinct normals up to sign, the largest faces first; normals within
+        # ``normal_tol_rad`` of a larger face's are not tried again when there are more
+        # than DEDUPE_ABOVE_NORMALS (a scanned, curved surface has thousands of hull faces
+        # a fraction of a degree apart: the box flush with one of them is within that
+        # angle of the box flush with the others; small hulls keep the exact search).
         key = np.round(np.where(normals[:, [0]] < 0, -normals, normals), 6)
         _, first = np.unique(key, axis=0, return_index=True)
-        first = first[np.argsort(-areas[first])][:max_normals]
+        first = first[np.argsort(-areas[first])]
+        if len(first) > DEDUPE_ABOVE_NORMALS:
+            first = _angular_dedupe(normals, first, normal_tol_rad)
+        first = first[:max_normals]
         for n in normals[first]:
             n = n / np.linalg.norm(n)
             a = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])

@@ -18,9 +18,13 @@ labels is segmented by its **cross-section profile along the primary axis**:
    segment's share of the two ends' segment lengths times its share of the
    ``min_handle_m`` needed for a full hand (0 when no end qualifies).
 
+A bin whose section is two separate arms that one hand closes around (pliers', locking
+pliers' handles: each arm 6-30 mm, both within 75 mm) counts with the larger arm's size,
+so two handles side by side read as one handle (a single 57 mm section would not).
+
 The method needs no labels and no learning; it fails on tools whose handle is not at an
-end of the primary axis (a C-clamp's screw handle) or whose two ends both look like
-handles (pliers' jaws closed to a handle-like taper): the confidence then is low.
+end of the primary axis (a C-clamp's screw handle), on compact tools (a tape measure's
+case) and on thin ones held in a pinch (an Allen key): the confidence then is low.
 """
 
 from __future__ import annotations
@@ -48,6 +52,13 @@ class HandleInferenceConfig:
     min_handle_m: a segment this long holds a whole hand (palm breadth ~85 mm) [m].
     max_handle_m: longest handle reported [m] (1.5 hands).
     n_samples: surface samples. seed: their seed.
+    arm_min_m / arm_max_m / arms_max_span_m: a bin whose section is two pieces (pliers'
+        or locking pliers' two handles) is handle-like when each piece's size lies in
+        [arm_min_m, arm_max_m] and both together span at most ``arms_max_span_m`` (one
+        hand closes around both handles, ~75 mm open); its size is then the larger
+        arm's [m].
+    piece_gap_m: a gap across the section at least this wide separates two pieces [m].
+    max_skip_bins: bins that may break a segment without ending it (see ``_grow``).
     """
 
     bin_m: float = 0.005
@@ -58,6 +69,11 @@ class HandleInferenceConfig:
     max_handle_m: float = 0.13
     n_samples: int = 6000
     seed: int = 0
+    arm_min_m: float = 0.010
+    arm_max_m: float = 0.030
+    arms_max_span_m: float = 0.075
+    piece_gap_m: float = 0.006
+    max_skip_bins: int = 2
 
 
 @dataclass(frozen=True, eq=False)
@@ -95,24 +111,60 @@ class HandleInference:
 
 
 def _grow(size: Array, cfg: HandleInferenceConfig) -> int:
-    """Number of leading bins of ``size`` that form a handle-like segment."""
-    n = 0
-    run: list[float] = []
-    for v in size:
-        if not np.isfinite(v):
-            if run:
-                n += 1  # an empty bin inside a segment (sparse samples) does not end it
-                continue
-            break
+    """Number of leading bins of ``size`` that form a handle-like segment.
+
+    Up to ``max_skip_bins`` consecutive bins that break the segment (a hanging hole, a
+    ridge) do not end it when the bin after them continues it; empty bins inside a
+    segment (sparse samples) never do."""
+
+    def fits(v: float, run: list[float]) -> bool:
         if not (cfg.grip_min_m <= v <= cfg.grip_max_m):
-            break
+            return False
         if run:
             med = float(np.median(run))
-            if abs(v - med) > cfg.max_rel_change * med:
+            return abs(v - med) <= cfg.max_rel_change * med
+        return True
+
+    n, i = 0, 0
+    run: list[float] = []
+    while i < len(size):
+        v = size[i]
+        if not np.isfinite(v):
+            if not run:
                 break
-        run.append(float(v))
-        n += 1
+            n, i = n + 1, i + 1
+            continue
+        if fits(float(v), run):
+            run.append(float(v))
+            n, i = n + 1, i + 1
+            continue
+        if not run:
+            break
+        ahead = [j for j in range(i + 1, min(len(size), i + 1 + cfg.max_skip_bins))
+                 if np.isfinite(size[j]) and fits(float(size[j]), run)]
+        if not ahead:
+            break
+        n, i = n + (ahead[0] - i), ahead[0]
     return n
+
+
+def _bin_size(q: Array, cfg: HandleInferenceConfig) -> float:
+    """The grip size [m] of one bin's samples (K, 3) in the box frame: the larger of its
+    width and thickness; for a section of two arms that one hand closes around (each in
+    the arm range, both within the span), the larger arm's size instead."""
+    whole = float(max(np.ptp(q[:, 1]), np.ptp(q[:, 2])))
+    if np.ptp(q[:, 1]) > cfg.arms_max_span_m:
+        return whole
+    order = np.argsort(q[:, 1])
+    y = q[order, 1]
+    cut = np.flatnonzero(np.diff(y) > cfg.piece_gap_m)
+    if len(cut) != 1:
+        return whole
+    arms = (q[order[: cut[0] + 1]], q[order[cut[0] + 1:]])
+    sizes = [float(max(np.ptp(a[:, 1]), np.ptp(a[:, 2]))) if len(a) >= 2 else 0.0 for a in arms]
+    if all(cfg.arm_min_m <= v <= cfg.arm_max_m for v in sizes):
+        return max(sizes)
+    return whole
 
 
 def infer_handle(mesh: trimesh.Trimesh, config: HandleInferenceConfig = HandleInferenceConfig()) -> HandleInference:
@@ -138,7 +190,7 @@ def infer_handle(mesh: trimesh.Trimesh, config: HandleInferenceConfig = HandleIn
     for b in range(nb):
         q = Q[k == b]
         if len(q) >= 3:
-            size[b] = float(max(np.ptp(q[:, 1]), np.ptp(q[:, 2])))
+            size[b] = _bin_size(q, cfg)
     step = (hi - lo) / nb
     n_lo, n_hi = _grow(size, cfg), _grow(size[::-1], cfg)
     L_lo, L_hi = n_lo * step, n_hi * step

@@ -49,6 +49,7 @@ from robot_handover.tools.mesh_checks import (
     check_hand_tool_shape,
     check_units_plausible,
     decimate,
+    is_closed_surface,
     mass_properties,
     repair_mesh,
     unit_scale,
@@ -584,6 +585,7 @@ def load_mesh_tool(
     """
     path = Path(path)
     mesh = _read_mesh(path, units=units or "m")
+    as_read = {"watertight_before": is_closed_surface(mesh), "vertices_before": len(mesh.vertices)}
     mesh.merge_vertices()  # keeps the faces' order: labels by face index stay valid
     if units is None:
         check_units_plausible(mesh.extents, f"mesh file {path}")
@@ -603,7 +605,7 @@ def load_mesh_tool(
     parts, dec = _decimate_parts(parts, max_faces, len(mesh.faces))
     info.update(dec)
     solid, rep = repair_mesh(decimate(mesh, max_faces)[0] if dec else mesh)
-    info["repair"] = rep.as_dict()
+    info["repair"] = {**rep.as_dict(), **as_read}  # "before": the file as read, not yet merged
     mass, com, inertia, minfo = mass_properties(solid, density_kg_m3, mass_kg, f"mesh file {path}")
     info.update(minfo)
     src = str(path) if minfo["volume_source"] == "mesh" else f"{path} (mass properties of its convex hull: not closed after repair)"

@@ -12,7 +12,9 @@ DESCRIPTION = """List the tools the library knows, or show one tool's parts, bou
 
 A tool is a procedural library name (see `handover tools list`), a Workshop Tools
 folder (or `workshop:<tool>` for one of ../shared/datasets/workshop-tools, or
-$HANDOVER_WORKSHOP_TOOLS), or a mesh file (.stl, .obj, .ply, in metres).
+$HANDOVER_WORKSHOP_TOOLS), or a mesh file (.stl, .obj, .ply; metres unless --units).
+`show` prints a mesh file's repair, where its mass comes from (a convex hull when the
+mesh stays open after repair), and its inferred parts with their confidence.
 """
 
 EPILOG = """examples:
@@ -21,6 +23,7 @@ EPILOG = """examples:
   handover tools show screwdriver             parts with roles and hazards, bounds, mass, COM, inertia
   handover tools show workshop:hammer         a tool of the Workshop Tools data set
   handover tools show path/to/tool.stl --json a mesh file, printed as JSON
+  handover tools show scan.stl --units mm --mass 0.3 --infer-parts
 """
 
 
@@ -61,6 +64,7 @@ def tool_details(tool: Any) -> dict[str, Any]:
         "friction": float(tool.friction),
         "parts": parts,
         "T_tool_humangrasp": None if tool.T_tool_humangrasp is None else np.round(tool.T_tool_humangrasp, 6).tolist(),
+        "info": json.loads(json.dumps(tool.info, default=float)),
     }
     return out
 
@@ -79,15 +83,29 @@ def _cmd_list(args: argparse.Namespace) -> int:
 
 
 def _cmd_show(args: argparse.Namespace) -> int:
-    from robot_handover.tools import get_tool
+    from robot_handover.planning.tool_prep import prepare_tool
 
-    d = tool_details(get_tool(args.tool))
+    d = tool_details(prepare_tool(args.tool, units=args.units, mass_kg=args.mass, infer_parts=args.infer_parts))
     if args.json:
         print(json.dumps(d, indent=2))
         return 0
     f3 = lambda v: "[" + ", ".join(f"{x:+.4f}" for x in v) + "]"  # noqa: E731
     print(f"tool      {d['name']}  ({d['source']})")
-    print(f"mass      {d['mass_kg']:.4f} kg")
+    info = d["info"]
+    print(f"mass      {d['mass_kg']:.4f} kg" + (f"  ({info['mass_source']})" if "mass_source" in info else ""))
+    if "mass_note" in info:
+        print(f"          NOTE: {info['mass_note']}")
+    if "repair" in info:
+        r = info["repair"]
+        print(f"repair    closed {r['watertight_before']} -> {r['watertight_after']}, vertices {r['vertices_before']} -> "
+              f"{r['vertices_after']}, faces {r['faces_before']} -> {r['faces_after']}"
+              + (", holes filled" if r["holes_filled"] else ""))
+    if "decimated_from_faces" in info:
+        print(f"decimated {info['decimated_from_faces']} -> {info['decimated_to_faces']} faces")
+    if "inferred_parts" in info:
+        ip = info["inferred_parts"]
+        print(f"parts     inferred from the shape, confidence {ip['confidence']:.2f}"
+              + (" (confirmed with --infer-parts)" if ip["confirmed"] else "") + f": {ip['reason']}")
     print(f"extents   {f3(d['extents_m'])} m   bounds min {f3(d['bounds_m'][0])} max {f3(d['bounds_m'][1])}")
     print(f"COM       {f3(d['com_tool_m'])} m (tool frame)")
     print("inertia   about the COM [kg m^2]:")
@@ -131,6 +149,11 @@ def register(subparsers: Any) -> None:
     )
     ps.add_argument("tool", metavar="NAME|PATH", help="library name, workshop:<tool>, Workshop folder, or mesh file")
     ps.add_argument("--json", action="store_true", help="print JSON")
+    ps.add_argument("--units", default=None, choices=("mm", "cm", "m"),
+                    help="a mesh file's length unit (default: metres, refused when the size is no hand tool's)")
+    ps.add_argument("--mass", type=float, default=None, metavar="KG", help="the tool's known mass [kg]")
+    ps.add_argument("--infer-parts", action="store_true",
+                    help="infer handle and functional part from the shape, and accept a low-confidence inference")
     ps.set_defaults(func=_cmd_show)
 
     def _no_sub(args: argparse.Namespace) -> int:
