@@ -174,3 +174,24 @@ def test_bare_mesh_is_handed_over_by_demo(tmp_path):
     m = rec["metrics"]
     # The carried load is the inferred solid's weight (1000 kg/m^3 x its volume).
     assert m["carry_load_median_n"] == pytest.approx(m["tool_weight_n"], rel=0.3)
+
+
+def test_huge_mesh_is_decimated_before_dense_steps(tmp_path):
+    m = _stick()
+    m = m.subdivide().subdivide().subdivide()  # ~2.6k faces
+    path = tmp_path / "dense.stl"
+    m.export(path)
+    t = load_mesh_tool(path, units=None, max_faces=800)
+    assert t.info["decimated_from_faces"] == len(m.faces)
+    assert sum(len(p.mesh.faces) for p in t.parts) <= 1.05 * 800
+    assert t.mass_kg == pytest.approx(1000.0 * m.volume, rel=0.03)  # the shape survives
+
+
+def test_demo_options_reach_the_scenario_and_the_record():
+    from robot_handover.cli.commands.demo import _config
+    from robot_handover.cli.main import build_parser
+
+    args = build_parser().parse_args(["demo", "--tool", "scan.stl", "--units", "mm", "--mass", "0.4", "--infer-parts"])
+    cfg = _config(args)
+    assert cfg.options == {"units": "mm", "mass_kg": 0.4, "infer_parts": True}
+    assert _config(build_parser().parse_args(["demo"])).options == {}

@@ -604,9 +604,10 @@ def load_mesh_tool(
     info: dict = {"units": units or "m (not stated; size checked)", "labels": "given" if spec else "none"}
     parts, dec = _decimate_parts(parts, max_faces, len(mesh.faces))
     info.update(dec)
-    solid, rep = repair_mesh(decimate(mesh, max_faces)[0] if dec else mesh)
+    solid, rep = repair_mesh(decimate(mesh, max_faces)[0] if dec else mesh, merged=True)
     info["repair"] = {**rep.as_dict(), **as_read}  # "before": the file as read, not yet merged
-    mass, com, inertia, minfo = mass_properties(solid, density_kg_m3, mass_kg, f"mesh file {path}")
+    mass, com, inertia, minfo = mass_properties(solid, density_kg_m3, mass_kg, f"mesh file {path}",
+                                                closed=rep.watertight_after)
     info.update(minfo)
     src = str(path) if minfo["volume_source"] == "mesh" else f"{path} (mass properties of its convex hull: not closed after repair)"
     return ToolModel(

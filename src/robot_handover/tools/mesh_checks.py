@@ -146,7 +146,7 @@ def is_closed_surface(mesh: trimesh.Trimesh) -> bool:
     return bool(np.array_equal(fwd[0], rev[0]) and np.array_equal(fwd[1], rev[1]))
 
 
-def repair_mesh(mesh: trimesh.Trimesh) -> tuple[trimesh.Trimesh, RepairReport]:
+def repair_mesh(mesh: trimesh.Trimesh, merged: bool = False) -> tuple[trimesh.Trimesh, RepairReport]:
     """A repaired copy of ``mesh`` (see the module docstring, step 4).
 
     Normals are re-oriented (trimesh's ``fix_normals``, per connected shell) only where
@@ -155,9 +155,11 @@ def repair_mesh(mesh: trimesh.Trimesh) -> tuple[trimesh.Trimesh, RepairReport]:
     """
     m = mesh.copy()
     wt0, nv0, nf0 = bool(is_closed_surface(m)), len(m.vertices), len(m.faces)
-    m.merge_vertices()
+    if not merged:  # ``merged``: the caller already merged coincident vertices
+        m.merge_vertices()
+    closed = wt0 if merged else is_closed_surface(m)
     filled = False
-    if not is_closed_surface(m):
+    if not closed:
         # Only an open surface loses its degenerate and duplicated faces: in a closed one
         # they pair with others (two shells face to face), and dropping one would open it.
         m.update_faces(m.nondegenerate_faces())
@@ -166,17 +168,20 @@ def repair_mesh(mesh: trimesh.Trimesh) -> tuple[trimesh.Trimesh, RepairReport]:
         n = len(m.faces)
         trimesh.repair.fill_holes(m)
         filled = len(m.faces) != n
-    if not is_closed_surface(m) or m.volume <= 0:
+        closed = is_closed_surface(m)
+    if not closed or m.volume <= 0:
         trimesh.repair.fix_normals(m)
-    return m, RepairReport(wt0, bool(is_closed_surface(m)), nv0, len(m.vertices), nf0, len(m.faces), filled)
+        closed = is_closed_surface(m)
+    return m, RepairReport(wt0, bool(closed), nv0, len(m.vertices), nf0, len(m.faces), filled)
 
 
 def mass_properties(solid_source: trimesh.Trimesh, density_kg_m3: float, mass_kg: float | None,
-                    where: str) -> tuple[float, Array, Array, dict]:
+                    where: str, closed: bool | None = None) -> tuple[float, Array, Array, dict]:
     """Mass [kg], COM (3,) [m] and inertia about the COM (3, 3) [kg m^2] of a uniform solid.
 
     The solid is ``solid_source`` when it is closed with a positive volume, else its
-    convex hull. ``mass_kg`` (given) scales the inertia; else mass = volume x density.
+    convex hull (``closed``: known already, else tested). ``mass_kg`` (given) scales the
+    inertia; else mass = volume x density.
 
     Returns:
         (mass, com, inertia, info) with ``info`` naming ``mass_source`` ("given" or
@@ -185,7 +190,7 @@ def mass_properties(solid_source: trimesh.Trimesh, density_kg_m3: float, mass_kg
     """
     if not (density_kg_m3 > 0 and math.isfinite(density_kg_m3)):
         raise ValueError(f"density_kg_m3 must be positive and finite, got {density_kg_m3!r}")
-    closed = is_closed_surface(solid_source) and solid_source.volume > 0
+    closed = (is_closed_surface(solid_source) if closed is None else closed) and solid_source.volume > 0
     solid = solid_source if closed else solid_source.convex_hull
     vol = float(solid.volume)
     if not vol > 0:
