@@ -7,6 +7,7 @@ simulator knows and flags robot-receiver contact.
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 
 from robot_handover.perception.locator import RGBDToolLocator, ToolEstimate
@@ -34,22 +35,61 @@ class GroundTruthLocator:
 
 
 class SimMonitor:
-    """Ground truth of one :class:`SimCell` for the episode record and its safety check."""
+    """Ground truth of one :class:`SimCell` for the episode record and its safety check.
+
+    :meth:`sample` runs every control tick, so it reads the contact list once, as arrays
+    (``data.contact.geom``), instead of through the cell's per-contact ``truth_*``
+    loops; it returns the same values as those (``truth_robot_holding``,
+    ``truth_grip_force_n``; checked in the tests).
+    """
 
     def __init__(self, cell: SimCell) -> None:
         self.cell = cell
+        m = cell.model
+        pads = np.asarray(cell._pad_geoms)
+        self._left = np.zeros(m.ngeom, bool)
+        self._left[pads[:2]] = True
+        self._right = np.zeros(m.ngeom, bool)
+        self._right[pads[2:]] = True
+        self._tool = np.zeros(m.ngeom, bool)
+        self._tool[sorted(cell._tool_geoms)] = True
+        self._robot = np.isin(m.geom_bodyid, sorted(cell._robot_bodies))
+        handles = {f"tool/{p.name}" for p in cell.tool.parts if p.role == "handle"}
+        self._handle = np.array([self._tool[g] and m.geom(g).name in handles for g in range(m.ngeom)], bool)
+        self._f6 = np.zeros(6)
+
+    def _contacts(self) -> tuple[bool, float, int]:
+        """(both pads touch the tool, squeeze force [N], robot-handle contacts) this tick."""
+        d = self.cell.data
+        if d.ncon == 0:
+            return False, 0.0, 0
+        g = d.contact.geom[: d.ncon]
+        g1, g2 = g[:, 0], g[:, 1]
+        t1, t2 = self._tool[g1], self._tool[g2]
+        left = bool(np.any((self._left[g1] & t2) | (self._left[g2] & t1)))
+        right = bool(np.any((self._right[g1] & t2) | (self._right[g2] & t1)))
+        pad = self._left | self._right
+        force = 0.0
+        for i in np.nonzero((pad[g1] & t2) | (pad[g2] & t1))[0]:
+            mujoco.mj_contactForce(self.cell.model, d, int(i), self._f6)
+            force += abs(self._f6[0])
+        on_handle = int(np.count_nonzero((self._handle[g1] & self._robot[g2]) | (self._handle[g2] & self._robot[g1])))
+        return left and right, force / 2.0, on_handle
 
     def sample(self) -> dict[str, float]:
         c = self.cell
         load = c.truth_receiver_load_n()
+        holds, grip, on_handle = self._contacts()
         return {
             "receiver_load_z_n": float(load[2]),
             "receiver_load_n": float(np.linalg.norm(load)),
             "robot_receiver_distance_m": float(c._last_distance_m),
             "receiver_holds": float(c.truth_receiver_holds()),
             "receiver_taking": float(c.truth_receiver_taking()),
-            "robot_holds": float(c.truth_robot_holding()),
-            "grip_force_n": float(c.truth_grip_force_n()),
+            "robot_holds": float(holds),
+            "grip_force_n": float(grip),
+            # Robot geoms touching the tool's handle part(s) (the benchmark's affordance check).
+            "finger_handle_contacts": float(on_handle),
         }
 
     def tool_pose(self) -> np.ndarray:
