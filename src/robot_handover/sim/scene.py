@@ -26,6 +26,8 @@ HAND_BODY = "receiver/palm"
 HAND_WELD = "receiver/grasp"
 SCENE_CAMERA = "rgbd"
 VIDEO_CAMERA = "overview"
+#: A close view of the hand-off region between the robot and the receiver's resting hand.
+CLOSE_CAMERA = "handover_close"
 HAND_BIT = 2
 
 
@@ -154,6 +156,8 @@ def build_scene_spec(tool: ToolModel, cfg: SceneConfig = SceneConfig()) -> mujoc
                   fovy=cfg.camera_fovy_deg)
     ov = np.array([1.55, -1.15, 1.65])
     wb.add_camera(name=VIDEO_CAMERA, pos=ov.tolist(), quat=_look_at_quat(ov, np.array([0.45, 0.25, 0.9])), fovy=50.0)
+    close = np.array([1.0, 0.12, 1.38])
+    wb.add_camera(name=CLOSE_CAMERA, pos=close.tolist(), quat=_look_at_quat(close, np.array([0.38, 0.55, 1.0])), fovy=40.0)
     _add_tool(spec, tool, cfg)
     _add_receiver(spec, cfg)
     if cfg.props:
