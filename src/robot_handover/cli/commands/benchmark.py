@@ -18,6 +18,7 @@ EPILOG = """examples:
   handover benchmark run --split seen --address 10.0.0.5:6379 --out runs/bench
                                                               on a Ray cluster (pip install 'robot-handover[distributed]')
   handover benchmark report runs/bench-small                  static HTML report: runs/bench-small/report/index.html
+  handover benchmark report runs/bench-small --check          ... and open it in headless Chromium
 
 Running the same 'run' command again resumes an interrupted run (finished episodes are skipped).
 """
@@ -52,6 +53,10 @@ def register(sub) -> None:
     rep.add_argument("run_dir", type=Path, help="a benchmark run folder")
     rep.add_argument("--videos", type=int, default=6, help="episodes with a video (failures first; default 6)")
     rep.add_argument("--gallery", type=int, default=24, help="failures rendered in the gallery (default 24)")
+    rep.add_argument("--rescore", action="store_true",
+                     help="score the episodes again with the current protocol first (rewrites results.jsonl)")
+    rep.add_argument("--check", action="store_true",
+                     help="open the report in headless Chromium: images and videos resolve, no console errors")
     rep.set_defaults(func=_report)
     p.set_defaults(func=lambda a: (p.print_help(), 2)[1])
 
@@ -104,5 +109,20 @@ def _run(args) -> int:
 def _report(args) -> int:
     from robot_handover.eval.benchmark.report import write_report
 
-    print(write_report(args.run_dir, videos=args.videos, gallery=args.gallery))
-    return 0
+    if args.rescore:
+        from robot_handover.eval.benchmark.runner import rescore
+
+        rescore(args.run_dir)
+    index = write_report(args.run_dir, videos=args.videos, gallery=args.gallery)
+    print(index)
+    if not args.check:
+        return 0
+    from robot_handover.eval.benchmark.browser import check_pages
+
+    pages = [index] + sorted((index.parent / "episodes").glob("*.html"))
+    bad = [c for c in check_pages(pages) if not c.ok]
+    for c in bad:
+        print(f"{c.url}: loaded={c.loaded} broken images {c.broken_images} broken videos {c.broken_videos} "
+              f"console errors {c.console_errors}", file=sys.stderr)
+    print(f"checked {len(pages)} pages in headless Chromium: {len(pages) - len(bad)} ok", file=sys.stderr)
+    return 1 if bad else 0

@@ -13,7 +13,8 @@ check       fails when (thresholds in :class:`ProtocolConfig`, each with its sou
 perception  the episode ended ``perception_failed``/``receiver_lost``, or the located
             tool pose is off by more than 15 mm or 10 deg (``perception_*``)
 plan        no feasible grasp/presentation (``grasp_infeasible``, ``unreachable``,
-            ``transport_refused``) or a planned motion could not be tracked (``ik_failed``)
+            ``transport_refused``) or a planned motion could not be tracked before the
+            transfer (``ik_failed``; from the transfer on it is a transfer failure)
 stability   the grasp failed or the tool dropped before the transfer, or the tool
             moved in the grasp by more than 10 mm or 10 deg between the start of the
             transport and the receiver's grasp (trace ``tool_*`` vs ``tcp_*``; rotation
@@ -48,7 +49,8 @@ from robot_handover.episode.runner import PHASES
 CHECKS: tuple[str, ...] = ("perception", "plan", "stability", "reach", "affordance", "safety", "transfer", "time")
 
 #: Which check an episode's own failure reason (``episode.failures.FAILURES``) belongs to;
-#: ``dropped`` is split by phase (before the transfer: stability; from it on: transfer).
+#: ``dropped`` and ``ik_failed`` are split by phase (before the transfer: stability / plan;
+#: from it on, the retreat included: transfer).
 FAILURE_CHECK: dict[str, str] = {
     "perception_failed": "perception",
     "receiver_lost": "perception",
@@ -169,9 +171,13 @@ class _Episode:
     def failed_in(self, check: str) -> bool:
         if self.failure is None:
             return False
-        if self.failure == "dropped":
+        if self.failure in ("dropped", "ik_failed"):
+            # By phase: before the transfer a drop is a grasp that did not hold and an
+            # untrackable motion a plan that was not executable; from the transfer on
+            # (the retreat from the receiver's hand included) both end the transfer.
             in_transfer = self.t_fail is not None and self.i_transfer is not None and self.t_fail >= self.t[self.i_transfer]
-            return check == ("transfer" if in_transfer else "stability")
+            before = "stability" if self.failure == "dropped" else "plan"
+            return check == ("transfer" if in_transfer else before)
         return FAILURE_CHECK.get(self.failure) == check
 
     def index_at(self, t: float) -> int:

@@ -32,8 +32,9 @@ RUN_FILE = "run.json"
 #: Row fields (and metric-name fragments) that measure the machine, not the episode.
 WALL_FIELDS: tuple[str, ...] = ("wall_s", "worker", "finished_at", "attempt")
 WALL_METRIC_MARKERS: tuple[str, ...] = ("wall_time", "real_time_factor", "wall_s")
-#: Fault injection for the runner's tests: a folder; a worker dies (``os._exit``) the
-#: first time it starts each episode, leaving a marker file there.
+#: Fault injection for the runner's tests: a folder; a worker that starts an episode
+#: with a file ``<episode folder name>.crash`` there renames it ``.crashed`` and dies
+#: (``os._exit``), as a worker killed by the machine would.
 CRASH_ONCE_ENV = "HANDOVER_BENCH_CRASH_ONCE_DIR"
 
 
@@ -62,9 +63,9 @@ def run_episode(ep: BenchEpisode, run_dir: str | None) -> dict:
     """
     crash_dir = os.environ.get(CRASH_ONCE_ENV)
     if crash_dir:
-        marker = Path(crash_dir) / _safe_name(ep.episode_id)
-        if not marker.exists():
-            marker.write_text("crashed once\n")
+        marker = Path(crash_dir) / (_safe_name(ep.episode_id) + ".crash")
+        if marker.exists():
+            marker.rename(marker.with_suffix(".crashed"))
             os._exit(3)
     from robot_handover.eval.benchmark.protocol import evaluate
     from robot_handover.eval.scenarios import config_to_dict, run_scenario
@@ -313,3 +314,35 @@ def run_benchmark(episodes: list[BenchEpisode], run_dir: Path, workers: int = 1,
     order = {i: k for k, i in enumerate(ids)}
     return sorted((r for r in read_results(run_dir / RESULTS) if r["episode_id"] in order),
                   key=lambda r: order[r["episode_id"]])
+
+
+def rescore(run_dir: Path) -> list[dict]:
+    """Score every row of a run again with the current protocol from the records on disk
+    (``episode.json`` + ``trace.npz``), and replace ``results.jsonl`` atomically.
+    Rows without a record (an error row) are kept as they are."""
+    import numpy as np
+
+    from robot_handover.eval.benchmark.protocol import evaluate
+    from robot_handover.tools.registry import get_tool
+
+    run_dir = Path(run_dir)
+    rows = read_results(run_dir / RESULTS)
+    if not rows:
+        raise FileNotFoundError(f"no benchmark results in {run_dir / RESULTS}")
+    for row in rows:
+        if not row.get("record_dir") or row.get("error"):
+            continue
+        rec_dir = run_dir / row["record_dir"]
+        rec = json.loads((rec_dir / "episode.json").read_text())
+        trace = dict(np.load(rec_dir / "trace.npz"))
+        verdict = evaluate(rec, trace, get_tool(row["scenario"]["tool"]))
+        row.update(verdict.to_dict())
+        row["failure_t_s"] = verdict.failure_time_s()
+    tmp = run_dir / (RESULTS + ".tmp")
+    with open(tmp, "w") as f:
+        for row in rows:
+            f.write(json.dumps(row, sort_keys=True, allow_nan=False, default=_json_default) + "\n")
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, run_dir / RESULTS)
+    return rows
