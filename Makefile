@@ -47,6 +47,13 @@ bench: $(STAMP)
 	$(PY) bench/bench_perception.py --out bench/results/bench_perception.json
 	$(PY) bench/bench_skills.py --repeats 3 --out bench/results/bench_skills.json
 	$(VENV)/bin/handover batch --seeds 0-19 --out bench/results/demo-batch
+	@command -v chromium >/dev/null 2>&1 || { if [ "$$(id -u)" = "0" ]; then echo "installing chromium (report check)"; \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium; \
+	  else echo "the benchmark report check needs Chromium: apt-get install chromium"; fi; }
+	$(PY) -m pip install -q -e ".[distributed]"
+	$(PY) bench/profile_episode.py --seed 1 --out bench/results/profile_episode.json
+	$(VENV)/bin/handover benchmark run --split all --subset 8 --workers 2 --out bench/results/benchmark
+	$(VENV)/bin/handover benchmark report bench/results/benchmark --check
 
 clean:
 	rm -rf $(VENV) $(SYSSTAMP) runs

@@ -271,7 +271,9 @@ def _render(rows: list[dict], rep: Path, videos: int, gallery: int) -> dict[str,
     """Stills (failures) and videos by episode id: {'still': relpath|None, 'video': relpath|None}."""
     from robot_handover.eval.benchmark.media import render_episode
 
-    with_video = {r["episode_id"] for r in _pick(rows, videos)} if videos > 0 else set()
+    # Only episodes that moved get a video (one that failed while planning has no motion).
+    moving = [r for r in rows if r["phases"] and r["phases"][-1]["end_s"] > 0.1]
+    with_video = {r["episode_id"] for r in _pick(moving, videos)} if videos > 0 else set()
     with_still = {r["episode_id"] for r in _pick([r for r in rows if not r["success"]], gallery)}
     out: dict[str, dict] = {}
     todo = [r for r in rows if r["episode_id"] in with_video | with_still]
