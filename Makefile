@@ -52,8 +52,8 @@ bench: $(STAMP)
 	  else echo "the benchmark report check needs Chromium: apt-get install chromium"; fi; }
 	$(PY) -m pip install -q -e ".[distributed]"
 	$(PY) bench/profile_episode.py --seed 1 --out bench/results/profile_episode.json
-	$(VENV)/bin/handover benchmark run --split all --subset 8 --workers 2 --out bench/results/benchmark
-	$(VENV)/bin/handover benchmark report bench/results/benchmark --check
+	$(VENV)/bin/handover benchmark run --split all --subset 8 --workers 2 --out runs/benchmark
+	$(VENV)/bin/handover benchmark report runs/benchmark --check
 
 clean:
 	rm -rf $(VENV) $(SYSSTAMP) runs
