@@ -30,7 +30,7 @@ from robot_handover.eval.benchmark.splits import BenchEpisode
 RESULTS = "results.jsonl"
 RUN_FILE = "run.json"
 #: Row fields (and metric-name fragments) that measure the machine, not the episode.
-WALL_FIELDS: tuple[str, ...] = ("wall_s", "worker", "finished_at", "attempt")
+WALL_FIELDS: tuple[str, ...] = ("wall_s", "cpu_s", "worker", "finished_at", "attempt")
 WALL_METRIC_MARKERS: tuple[str, ...] = ("wall_time", "real_time_factor", "wall_s")
 #: Fault injection for the runner's tests: a folder; a worker that starts an episode
 #: with a file ``<episode folder name>.crash`` there renames it ``.crashed`` and dies
@@ -71,7 +71,7 @@ def run_episode(ep: BenchEpisode, run_dir: str | None) -> dict:
     from robot_handover.eval.scenarios import config_to_dict, run_scenario
     from robot_handover.tools.registry import get_tool
 
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     cfg = ep.scenario()
     row = {"episode_id": ep.episode_id, "split": ep.spec.split, "split_version": ep.spec.version,
            "index": ep.spec.index, "parts": asdict(ep.parts), "spec": asdict(ep.spec),
@@ -89,6 +89,7 @@ def run_episode(ep: BenchEpisode, run_dir: str | None) -> dict:
                    episode_success=False, failure=None, failure_detail="", failure_t_s=None, metrics={}, phases=[])
     row["record_dir"] = None if out_dir is None else str(out_dir.relative_to(run_dir))
     row["wall_s"] = time.perf_counter() - t0
+    row["cpu_s"] = time.process_time() - c0  # this process's CPU time: the episode's cost on an idle core
     row["worker"] = f"{socket.gethostname()}:{os.getpid()}"
     row["finished_at"] = time.time()
     return row
