@@ -143,6 +143,9 @@ class SimCell:
         self._hand_geoms = np.array([g for g in range(m.ngeom) if m.geom_bodyid[g] in self._hand_bodies])
         self._hand_clear_geoms = hand_clear_geom_ids(m)
         self._tool_geoms = {g for g in range(m.ngeom) if m.geom_bodyid[g] == self._tool_body}
+        # Pad geom ids as sets, built once (truth_robot_holding and truth_grip_force_n run several times a tick).
+        self._left_pads, self._right_pads = set(self._pad_geoms[:2].tolist()), set(self._pad_geoms[2:].tolist())
+        self._pads = self._left_pads | self._right_pads
         self._grip_force_limit = float(m.actuator_forcerange[self._grip_act, 1]) * config.pad_force_per_actuator_n
         self._grip_cmd = 0.0
         self._q_cmd = rd.Q_HOME.copy()
@@ -585,18 +588,22 @@ class SimCell:
                     out.append((m.geom(a).name, con.pos.copy()))
         return out
 
+    def _contact_geoms(self) -> list[list[int]]:
+        """[geom1, geom2] of each contact of the current step (one array read, not one
+        ``MjContact`` wrapper per contact)."""
+        return self.data.contact.geom[: self.data.ncon].tolist()
+
     def truth_robot_holding(self) -> bool:
         """Both pads touch the tool."""
-        d = self.data
-        left = set(self._pad_geoms[:2].tolist())
-        right = set(self._pad_geoms[2:].tolist())
+        tool, left, right = self._tool_geoms, self._left_pads, self._right_pads
         l = r = False
-        for i in range(d.ncon):
-            g1, g2 = d.contact[i].geom1, d.contact[i].geom2
-            for a, b in ((g1, g2), (g2, g1)):
-                if b in self._tool_geoms:
-                    l |= a in left
-                    r |= a in right
+        for g1, g2 in self._contact_geoms():
+            if g2 in tool:
+                l |= g1 in left
+                r |= g1 in right
+            if g1 in tool:
+                l |= g2 in left
+                r |= g2 in right
         return l and r
 
     def truth_grip_force_n(self) -> float:
@@ -604,10 +611,9 @@ class SimCell:
         d, m = self.data, self.model
         total = 0.0
         f6 = np.zeros(6)
-        pads = set(self._pad_geoms.tolist())
-        for i in range(d.ncon):
-            con = d.contact[i]
-            if (con.geom1 in pads and con.geom2 in self._tool_geoms) or (con.geom2 in pads and con.geom1 in self._tool_geoms):
+        pads, tool = self._pads, self._tool_geoms
+        for i, (g1, g2) in enumerate(self._contact_geoms()):
+            if (g1 in pads and g2 in tool) or (g2 in pads and g1 in tool):
                 mujoco.mj_contactForce(m, d, i, f6)
                 total += abs(f6[0])
         return total / 2.0
