@@ -217,7 +217,7 @@ def test_bad_input_gets_a_clear_error(tmp_path, capsys):
     assert main(["benchmark", "run", "--split", "nosuch", "--out", str(tmp_path / "a")]) == 2
     assert "unknown split 'nosuch'" in capsys.readouterr().err
     (tmp_path / "empty").mkdir()
-    assert main(["benchmark", "run", "--split", "", "--tools-dir", str(tmp_path / "empty"),
+    assert main(["benchmark", "run", "--tools-dir", str(tmp_path / "empty"),
                  "--out", str(tmp_path / "b")]) == 2
     assert "holds no meshes" in capsys.readouterr().err
     assert main(["benchmark", "run", "--address", "127.0.0.1:9", "--out", str(tmp_path / "c")]) == 2

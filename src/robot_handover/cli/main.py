@@ -20,6 +20,7 @@ EPILOG = """examples:
   handover demo                       one simulated handover, record under runs/<timestamp>/
   handover demo --seed 3 --json       another seed, print the record
   handover tools list                 the tools the library knows
+  handover benchmark splits           the benchmark's named splits (then: handover benchmark run --help)
   handover <command> --help           help and examples for one command
 """
 

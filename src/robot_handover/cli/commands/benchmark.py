@@ -36,7 +36,8 @@ def register(sub) -> None:
     s.set_defaults(func=_splits)
     r = bsub.add_parser("run", help="run (or resume) a benchmark", epilog=EPILOG,
                         formatter_class=argparse.RawDescriptionHelpFormatter)
-    r.add_argument("--split", default="seen", help="comma list of splits or 'all' (default: seen)")
+    r.add_argument("--split", default=None,
+                   help="comma list of splits or 'all' (default: seen, or none when --tools-dir is given)")
     r.add_argument("--tools-dir", type=Path, default=None, help="also run 'novel-dir': every mesh in this folder")
     r.add_argument("--parts", default="default",
                    help="comma list of part configurations, 'alternatives' or 'all' (default: default)")
@@ -78,7 +79,10 @@ def _splits(args) -> int:
 def _run(args) -> int:
     from robot_handover.eval.benchmark import runner, splits as S
 
-    chosen = S.splits_from_arg(args.split) if args.split else []
+    split = args.split if args.split is not None else ("" if args.tools_dir is not None else "seen")
+    chosen = S.splits_from_arg(split) if split else []
+    if not chosen and args.tools_dir is None:
+        raise ValueError("no split to run: name one with --split (see 'handover benchmark splits') or give --tools-dir")
     if args.tools_dir is not None:
         chosen.append(S.tools_dir_split(args.tools_dir))
     configs = S.part_configs(args.parts)
