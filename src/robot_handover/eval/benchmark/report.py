@@ -180,7 +180,8 @@ def _plot_failures(groups, path: Path) -> None:
     table = np.asarray(table)
     fig, ax = plt.subplots(figsize=(8, 0.45 * len(labels) + 1.8), layout="constrained")
     left = np.zeros(len(labels))
-    colors = ["#3a923a"] + [plt.cm.tab10(i) for i in range(len(CHECKS))] + ["#000000"]
+    # Success green; the checks take the other tab10 colours (no second green).
+    colors = ["#3a923a"] + [plt.cm.tab10(i) for i in (1, 3, 4, 5, 6, 7, 8, 9)][: len(CHECKS)] + ["#000000"]
     for j, c in enumerate(cols):
         if table[:, j].any():
             ax.barh(np.arange(len(labels)), table[:, j], left=left, color=colors[j], label=c)
