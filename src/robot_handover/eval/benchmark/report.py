@@ -205,6 +205,11 @@ def _episode_plots(run_dir: Path, row: dict, out_dir: Path) -> list[str]:
     if not row.get("record_dir"):
         return []
     rec_dir = run_dir / row["record_dir"]
+    names = ["phases.png", "distance.png", "wrist_force.png"]
+    trace_file = rec_dir / "trace.npz"
+    if trace_file.is_file() and all((out_dir / n).is_file() and (out_dir / n).stat().st_mtime >= trace_file.stat().st_mtime
+                                    for n in names):
+        return names  # drawn by an earlier report from the same trace
     try:
         rec = json.loads((rec_dir / "episode.json").read_text())
         trace = dict(np.load(rec_dir / "trace.npz"))
