@@ -261,14 +261,15 @@ def _episode_page(run_dir: Path, rep: Path, row: dict, video: str | None, still:
 
 
 def _pick(rows: list[dict], count: int) -> list[dict]:
-    """Up to ``count`` rows: one failure per first-failure kind first, then further
-    failures, then successes (all in run order)."""
+    """Up to ``count`` rows: one failure per first-failure kind first, then one per (split,
+    part configuration, kind), then further failures, then successes (all in run order)."""
     fails = [r for r in rows if not r["success"]]
     first_kind, seen = [], set()
-    for r in fails:
-        if r["first_failure"] not in seen:
-            seen.add(r["first_failure"])
-            first_kind.append(r)
+    for key in (lambda r: r["first_failure"], lambda r: (r["split"], r["parts"]["name"], r["first_failure"])):
+        for r in fails:
+            if key(r) not in seen and r not in first_kind:
+                seen.add(key(r))
+                first_kind.append(r)
     rest = [r for r in fails if r not in first_kind] + [r for r in rows if r["success"]]
     return (first_kind + rest)[:count]
 
