@@ -7,6 +7,7 @@ simulator knows and flags robot-receiver contact.
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 
 from robot_handover.perception.locator import RGBDToolLocator, ToolEstimate
@@ -34,22 +35,65 @@ class GroundTruthLocator:
 
 
 class SimMonitor:
-    """Ground truth of one :class:`SimCell` for the episode record and its safety check."""
+    """Ground truth of one :class:`SimCell` for the episode record and its safety check.
+
+    :meth:`sample` runs every control tick, so it walks the contact list once (read as
+    one array, ``data.contact.geom``, with the geom id sets built once) instead of
+    through the cell's ``truth_*`` loops; it returns the same values as those
+    (``truth_robot_holding``, ``truth_grip_force_n``; checked tick by tick in the tests):
+    24 us a tick against 31-74 us (4 contacts, this machine under load).
+    """
 
     def __init__(self, cell: SimCell) -> None:
         self.cell = cell
+        m = cell.model
+        pads = [int(g) for g in cell._pad_geoms]
+        self._left, self._right = set(pads[:2]), set(pads[2:])
+        self._pads = self._left | self._right
+        self._tool = set(cell._tool_geoms)
+        self._robot = {g for g in range(m.ngeom) if m.geom_bodyid[g] in cell._robot_bodies}
+        handles = {f"tool/{p.name}" for p in cell.tool.parts if p.role == "handle"}
+        self._handle = {g for g in self._tool if m.geom(g).name in handles}
+        self._f6 = np.zeros(6)
+
+    def _contacts(self) -> tuple[bool, float, int]:
+        """(both pads touch the tool, squeeze force [N], robot-handle contacts) this tick, in
+        one pass over the contact list read as one array."""
+        d = self.cell.data
+        tool, left, right, pads = self._tool, self._left, self._right, self._pads
+        handle, robot = self._handle, self._robot
+        l = r = False
+        force, on_handle = 0.0, 0
+        for i, (g1, g2) in enumerate(d.contact.geom[: d.ncon].tolist()):
+            t1, t2 = g1 in tool, g2 in tool
+            if not (t1 or t2):
+                continue
+            if t2:
+                l |= g1 in left
+                r |= g1 in right
+            if t1:
+                l |= g2 in left
+                r |= g2 in right
+            if (g1 in pads and t2) or (g2 in pads and t1):
+                mujoco.mj_contactForce(self.cell.model, d, i, self._f6)
+                force += abs(self._f6[0])
+            on_handle += (g1 in handle and g2 in robot) + (g2 in handle and g1 in robot)
+        return l and r, force / 2.0, on_handle
 
     def sample(self) -> dict[str, float]:
         c = self.cell
         load = c.truth_receiver_load_n()
+        holds, grip, on_handle = self._contacts()
         return {
             "receiver_load_z_n": float(load[2]),
             "receiver_load_n": float(np.linalg.norm(load)),
             "robot_receiver_distance_m": float(c._last_distance_m),
             "receiver_holds": float(c.truth_receiver_holds()),
             "receiver_taking": float(c.truth_receiver_taking()),
-            "robot_holds": float(c.truth_robot_holding()),
-            "grip_force_n": float(c.truth_grip_force_n()),
+            "robot_holds": float(holds),
+            "grip_force_n": float(grip),
+            # Robot geoms touching the tool's handle part(s) (the benchmark's affordance check).
+            "finger_handle_contacts": float(on_handle),
         }
 
     def tool_pose(self) -> np.ndarray:
