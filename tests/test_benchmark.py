@@ -28,7 +28,7 @@ def test_splits_are_fixed_and_versioned():
     assert [s.seed for s in a.specs[:5]] == [1000, 1001, 1002, 1003, 1004]
     place = S.get_split("placement")
     assert len(place.specs) == len(S.PLACEMENT_X_M) * len(S.PLACEMENT_Y_M) * len(S.PLACEMENT_Z_M) * 2
-    cfg = S.BenchEpisode(place.specs[0], S.PART_CONFIGS["default"]).scenario()
+    cfg = S.BenchEpisode(place.specs[0], S.PART_CONFIGS["baseline"]).scenario()
     assert cfg.cell.hand_rest_range_m == (0.0, 0.0, 0.0) and cfg.cell.hand_rest_m == place.specs[0].hand_rest_m
     beh = S.get_split("behaviour")
     assert {s.receiver for s in beh.specs} == set(S.parts.RECEIVERS)
@@ -168,7 +168,7 @@ def test_monitor_contact_pass_matches_the_cell():
                          abs(s["grip_force_n"] - c.truth_grip_force_n()) < 1e-9, s["robot_holds"]))
             return s
 
-    cfg = S.BenchEpisode(S.EpisodeSpec("t", "v", 0, "spoon", 1002), S.PART_CONFIGS["default"]).scenario()
+    cfg = S.BenchEpisode(S.EpisodeSpec("t", "v", 0, "spoon", 1002), S.PART_CONFIGS["baseline"]).scenario()
     out = run_scenario(cfg, plots=False, monitor_factory=Checking)
     assert out.record["failure"] == "grasp_failed"
     assert len(seen) > 1000 and all(a and b for a, b, _ in seen)
@@ -179,7 +179,7 @@ def test_monitor_contact_pass_matches_the_cell():
 
 def short_episodes():
     """Three short episodes: two that end while planning, one whose grasp fails."""
-    d = S.PART_CONFIGS["default"]
+    d = S.PART_CONFIGS["baseline"]
     specs = [S.EpisodeSpec("t", "v1", 0, "knife", 1002),
              S.EpisodeSpec("t", "v1", 1, "screwdriver", 7, hand_rest_m=(0.6, 1.45, 0.95)),
              S.EpisodeSpec("t", "v1", 2, "spoon", 1002)]

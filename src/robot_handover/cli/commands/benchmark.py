@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+
 import argparse
 import json
 import sys
 from pathlib import Path
+
+from robot_handover.errors import ConfigError
 
 EPILOG = """examples:
   handover benchmark splits                                   the splits, versions and sizes
@@ -82,7 +85,7 @@ def _run(args) -> int:
     split = args.split if args.split is not None else ("" if args.tools_dir is not None else "seen")
     chosen = S.splits_from_arg(split) if split else []
     if not chosen and args.tools_dir is None:
-        raise ValueError("no split to run: name one with --split (see 'handover benchmark splits') or give --tools-dir")
+        raise ConfigError("no split to run: name one with --split (see 'handover benchmark splits') or give --tools-dir")
     if args.tools_dir is not None:
         chosen.append(S.tools_dir_split(args.tools_dir))
     configs = S.part_configs(args.parts)
@@ -99,7 +102,7 @@ def _run(args) -> int:
         rows = runner.run_benchmark(eps, args.out, workers=args.workers, address=args.address, run_info=info,
                                     progress=not args.no_progress, retries=args.retries)
     except ImportError as exc:
-        raise ValueError(str(exc)) from None
+        raise ConfigError(str(exc)) from None
     ok = sum(bool(r["success"]) for r in rows)
     print(json.dumps({"episodes": len(rows), "of": len(eps), "success": ok,
                       "results": str(Path(args.out) / runner.RESULTS)}))

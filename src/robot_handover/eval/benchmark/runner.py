@@ -16,6 +16,7 @@ only ones that depend on the machine or the number of workers.
 
 from __future__ import annotations
 
+
 import json
 import os
 import socket
@@ -26,6 +27,7 @@ from pathlib import Path
 from typing import Callable, Iterable
 
 from robot_handover.eval.benchmark.splits import BenchEpisode
+from robot_handover.errors import ConfigError
 
 RESULTS = "results.jsonl"
 RUN_FILE = "run.json"
@@ -157,7 +159,7 @@ def _write_run_file(run_dir: Path, run_info: dict) -> None:
     if path.is_file():
         old = json.loads(path.read_text())
         if old.get("episodes") != run_info["episodes"]:
-            raise ValueError(f"{run_dir} holds a different benchmark run (splits, part configurations or subset "
+            raise ConfigError(f"{run_dir} holds a different benchmark run (splits, part configurations or subset "
                              f"differ: {old.get('args')}); use another --out folder")
         return
     tmp = path.with_suffix(".tmp")
@@ -226,12 +228,12 @@ def check_address(address: str, timeout_s: float = 5.0) -> None:
     hostport = address.split("://", 1)[-1]
     host, _, port = hostport.rpartition(":")
     if not host or not port.isdigit():
-        raise ValueError(f"--address {address!r}: expected host:port (e.g. 10.0.0.5:6379), ray://host:10001 or auto")
+        raise ConfigError(f"--address {address!r}: expected host:port (e.g. 10.0.0.5:6379), ray://host:10001 or auto")
     try:
         with socket.create_connection((host, int(port)), timeout=timeout_s):
             pass
     except OSError as exc:
-        raise ValueError(f"no Ray cluster answers at {address!r} ({type(exc).__name__}: {exc}); start one with "
+        raise ConfigError(f"no Ray cluster answers at {address!r} ({type(exc).__name__}: {exc}); start one with "
                          "'ray start --head' there or run locally with --workers N") from None
 
 
@@ -283,10 +285,10 @@ def run_benchmark(episodes: list[BenchEpisode], run_dir: Path, workers: int = 1,
         retries: reruns of an episode whose worker died (Ray ``max_retries``).
     """
     if workers < 1:
-        raise ValueError(f"--workers must be >= 1, got {workers}")
+        raise ConfigError(f"--workers must be >= 1, got {workers}")
     ids = [e.episode_id for e in episodes]
     if len(set(ids)) != len(ids):
-        raise ValueError("duplicate episode ids in the run")
+        raise ConfigError("duplicate episode ids in the run")
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     info = dict(run_info or {})

@@ -31,6 +31,7 @@ the part configurations are listed in :data:`PART_CONFIGS`.
 
 from __future__ import annotations
 
+
 import hashlib
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -38,6 +39,7 @@ from typing import Callable
 
 from robot_handover.eval import parts_registry as parts
 from robot_handover.eval.scenarios import ScenarioConfig, default_config
+from robot_handover.errors import ConfigError, UnknownNameError
 
 #: Palm rest positions of the placement grid: x (along the table, away from the robot
 #: base), y (toward the receiver), z (height above the floor; the table top is at
@@ -50,27 +52,35 @@ PLACEMENT_Z_M: tuple[float, ...] = (0.84, 0.94, 1.04)
 
 @dataclass(frozen=True)
 class PartConfig:
-    """One configuration of the replaceable parts (names in ``eval.parts_registry``)."""
+    """One configuration of the replaceable parts (names in ``eval.parts_registry``):
+    a preset of ``eval.scenarios.PRESETS`` and the parts named to differ from it (None:
+    the preset's)."""
 
     name: str
-    transport: str = "minjerk"
-    release: str = "threshold"
-    planner: str = "handle-first"
-    perception: str = "truth"
+    preset: str = "full"
+    transport: str | None = None
+    release: str | None = None
+    planner: str | None = None
+    perception: str | None = None
+    hand_tracker: str | None = None
 
 
-#: The current default system and each part's alternatives. ``default`` is
-#: ``ScenarioConfig``'s defaults; each other entry changes one part.
-PART_CONFIGS: dict[str, PartConfig] = {"default": PartConfig("default")}
+#: The default system (the full chain), the baseline preset, and every part's other
+#: choices on the full chain.
+PART_CONFIGS: dict[str, PartConfig] = {"default": PartConfig("default"),
+                                       "baseline": PartConfig("baseline", preset="baseline")}
+_FULL = default_config("demo")
 for _kind, _table in (("transport", parts.TRANSPORTS), ("release", parts.RELEASES),
-                      ("planner", parts.PLANNERS), ("perception", parts.LOCATORS)):
+                      ("planner", parts.PLANNERS), ("perception", parts.LOCATORS),
+                      ("hand_tracker", parts.HAND_TRACKERS)):
     for _name in _table:
-        if _name != getattr(PART_CONFIGS["default"], _kind):
+        if _name != getattr(_FULL, _kind):
             PART_CONFIGS[f"{_kind}={_name}"] = replace(PartConfig("default"), name=f"{_kind}={_name}", **{_kind: _name})
 
-#: One alternative per part: the configurations a newcomer's first table compares.
-ALTERNATIVES: tuple[str, ...] = ("default", "transport=dmp-r2", "release=grip-force", "planner=typical",
-                                 "perception=rgbd")
+#: The full chain, the baseline, and each part swapped back to its baseline: the
+#: configurations a newcomer's first table compares.
+ALTERNATIVES: tuple[str, ...] = ("default", "baseline", "transport=minjerk", "release=threshold",
+                                 "planner=handle-first", "perception=truth", "hand_tracker=truth")
 
 
 def part_configs(spec: str) -> list[PartConfig]:
@@ -85,11 +95,11 @@ def part_configs(spec: str) -> list[PartConfig]:
         names = {"alternatives": list(ALTERNATIVES), "all": list(PART_CONFIGS)}.get(name, [name])
         for n in names:
             if n not in PART_CONFIGS:
-                raise KeyError(f"unknown part configuration {n!r}; known: alternatives, all, {', '.join(PART_CONFIGS)}")
+                raise UnknownNameError(f"unknown part configuration {n!r}; known: alternatives, all, {', '.join(PART_CONFIGS)}")
             if PART_CONFIGS[n] not in out:
                 out.append(PART_CONFIGS[n])
     if not out:
-        raise ValueError(f"no part configuration in {spec!r}; known: alternatives, all, {', '.join(PART_CONFIGS)}")
+        raise ConfigError(f"no part configuration in {spec!r}; known: alternatives, all, {', '.join(PART_CONFIGS)}")
     return out
 
 
@@ -132,14 +142,20 @@ class BenchEpisode:
 
     def scenario(self) -> ScenarioConfig:
         """The resolved scenario configuration of this episode (saved in its result row)."""
-        cfg = default_config("demo")
+        from robot_handover.eval.scenarios import apply_preset
+
+        p = self.parts
+        cfg = apply_preset(default_config("demo"), p.preset)
         cell = cfg.cell
         if self.spec.hand_rest_m is not None:
             cell = replace(cell, hand_rest_m=tuple(self.spec.hand_rest_m), hand_rest_range_m=(0.0, 0.0, 0.0))
-        p = self.parts
+        named = {k: getattr(p, k) for k in ("transport", "release", "planner", "perception", "hand_tracker")
+                 if getattr(p, k) is not None}
+        receiver = self.spec.receiver
+        if receiver == "reach-grasp-pull" and cfg.episode.gesture_start:
+            receiver = "gesture"  # the plain receiver, asking with the open palm the robot waits for
         return replace(cfg, name=f"benchmark-{self.spec.split}", tool=self.spec.tool, seed=self.spec.seed,
-                       receiver=self.spec.receiver, transport=p.transport, release=p.release, planner=p.planner,
-                       perception=p.perception, cell=cell)
+                       receiver=receiver, cell=cell, **named)
 
 
 @dataclass(frozen=True)
@@ -214,7 +230,7 @@ def tools_dir_split(folder: str | Path, seeds: tuple[int, ...] = (5000, 5001, 50
     items = sorted(str(p) for p in folder.iterdir()
                    if (p.is_file() and p.suffix.lower() in MESH_SUFFIXES) or is_workshop_folder(p))
     if not items:
-        raise ValueError(f"--tools-dir {folder} holds no meshes: expected .stl/.obj/.ply files or Workshop Tools "
+        raise ConfigError(f"--tools-dir {folder} holds no meshes: expected .stl/.obj/.ply files or Workshop Tools "
                          "folders (mesh.ply + Inertia.yaml) directly inside it")
     version = hashlib.sha256("\n".join(Path(i).name for i in items).encode()).hexdigest()[:8]
     specs = [(t, s) for t in items for s in seeds]
@@ -230,10 +246,10 @@ def get_split(name: str) -> Split:
     """
     base, _, version = name.partition("@")
     if base not in SPLITS:
-        raise KeyError(f"unknown split {name!r}; known: {', '.join(SPLITS)} (or --tools-dir DIR)")
+        raise UnknownNameError(f"unknown split {name!r}; known: {', '.join(SPLITS)} (or --tools-dir DIR)")
     split = SPLITS[base]()
     if version and version != split.version:
-        raise KeyError(f"split {base!r} has version {split.version!r} in this release, not {version!r}")
+        raise UnknownNameError(f"split {base!r} has version {split.version!r} in this release, not {version!r}")
     return split
 
 
@@ -241,7 +257,7 @@ def splits_from_arg(spec: str) -> list[Split]:
     """Splits from a comma list of names, or ``all``."""
     names = list(SPLITS) if spec.strip() == "all" else [s.strip() for s in spec.split(",") if s.strip()]
     if not names:
-        raise ValueError(f"no split named in {spec!r}; known: {', '.join(SPLITS)}")
+        raise ConfigError(f"no split named in {spec!r}; known: {', '.join(SPLITS)}")
     return [get_split(n) for n in names]
 
 
@@ -255,7 +271,7 @@ def episodes(splits: list[Split], configs: list[PartConfig], subset: int | None 
         specs = list(split.specs)
         if subset is not None and subset < len(specs):
             if subset < 1:
-                raise ValueError(f"--subset must be >= 1, got {subset}")
+                raise ConfigError(f"--subset must be >= 1, got {subset}")
             step = len(specs) / subset
             specs = [specs[int(i * step)] for i in range(subset)]
         for pc in configs:

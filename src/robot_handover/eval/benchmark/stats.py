@@ -7,9 +7,12 @@ and :func:`bootstrap_median` returns None below :data:`MIN_BOOTSTRAP_N`.
 
 from __future__ import annotations
 
+
 import math
 
 import numpy as np
+
+from robot_handover.errors import ConfigError
 
 #: Below this many episodes a rate is marked "small sample" in the report: the 95 %
 #: Wilson interval at n = 20 is still about +-0.2 wide at p = 0.5.
@@ -26,7 +29,7 @@ def wilson(k: int, n: int, z: float = 1.959964) -> tuple[float, float]:
         ValueError: n < 1 or k outside [0, n].
     """
     if n < 1 or not 0 <= k <= n:
-        raise ValueError(f"need 0 <= k <= n and n >= 1, got k={k}, n={n}")
+        raise ConfigError(f"need 0 <= k <= n and n >= 1, got k={k}, n={n}")
     p = k / n
     denom = 1.0 + z * z / n
     centre = (p + z * z / (2 * n)) / denom
