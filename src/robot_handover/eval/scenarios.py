@@ -96,7 +96,7 @@ PRESETS: dict[str, Callable[[ScenarioConfig], ScenarioConfig]] = {"full": full_s
 def apply_preset(cfg: ScenarioConfig, name: str) -> ScenarioConfig:
     """``cfg`` with preset ``name``'s parts; the error lists the known presets."""
     if name not in PRESETS:
-        raise KeyError(f"unknown preset {name!r}; known presets: {sorted(PRESETS)}")
+        raise UnknownNameError(f"unknown preset {name!r}; known presets: {sorted(PRESETS)}")
     return PRESETS[name](cfg)
 
 

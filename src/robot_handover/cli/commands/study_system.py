@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from robot_handover.cli.commands._study_group import progress_printer, study_subparsers
+from robot_handover.cli.commands._inputs import parse_seeds
 
 EXAMPLES = """examples:
   handover study system                                   8 configurations x 5 tools x 5 seeds (~1-2 h)
@@ -30,25 +31,11 @@ def register(subparsers) -> None:
     p.set_defaults(func=_run)
 
 
-def _seeds(text: str) -> tuple[int, ...]:
-    try:
-        if "-" in text:
-            a, b = (int(x) for x in text.split("-", 1))
-            seeds = tuple(range(a, b + 1))
-        else:
-            seeds = tuple(int(s) for s in text.split(",") if s.strip())
-    except ValueError:
-        raise ValueError(f"--seeds must look like '0-4' or '1,4,7', got {text!r}") from None
-    if not seeds:
-        raise ValueError(f"--seeds {text!r} names no seed")
-    return seeds
-
-
 def _run(args) -> int:
     from robot_handover.eval.studies import system_study as ss
 
     cfg = ss.SystemStudyConfig(variants=tuple(args.variants) if args.variants else tuple(ss.VARIANTS),
-                               tools=tuple(args.tools) if args.tools else ss.DEFAULT_TOOLS, seeds=_seeds(args.seeds))
+                               tools=tuple(args.tools) if args.tools else ss.DEFAULT_TOOLS, seeds=tuple(parse_seeds(args.seeds)))
     summary = ss.run_study(cfg, args.out, progress_printer())
     print(file=sys.stderr)
     print(ss.format_table(summary))

@@ -19,6 +19,7 @@ from typing import Callable
 
 import numpy as np
 
+from robot_handover.errors import ConfigError
 from robot_handover.eval.scenarios import ScenarioConfig, baseline, config_to_dict, default_config, run_scenario
 
 #: Each configuration: a name and how it changes the full system (``default_config("demo")``).
@@ -52,9 +53,9 @@ class SystemStudyConfig:
     def __post_init__(self) -> None:
         unknown = [v for v in self.variants if v not in VARIANTS]
         if unknown:
-            raise ValueError(f"unknown system-study variants {unknown}; known: {list(VARIANTS)}")
+            raise ConfigError(f"unknown system-study variants {unknown}; known: {list(VARIANTS)}")
         if not self.tools or not self.seeds:
-            raise ValueError("the system study needs at least one tool and one seed")
+            raise ConfigError("the system study needs at least one tool and one seed")
 
 
 def _hazard_min_angle_deg(result, tool) -> float | None:
