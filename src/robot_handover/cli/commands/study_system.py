@@ -10,7 +10,7 @@ from robot_handover.cli.commands._study_group import progress_printer, study_sub
 from robot_handover.cli.commands._inputs import parse_seeds
 
 EXAMPLES = """examples:
-  handover study system                                   8 configurations x 5 tools x 5 seeds (~1-2 h)
+  handover study system                                   9 configurations x 7 tools x 5 seeds (~1.5-3 h)
   handover study system --variants full baseline --seeds 0-1 --tools screwdriver hammer
   handover study system --out runs/system                 rerun the same command to resume
 """
@@ -25,7 +25,7 @@ def register(subparsers) -> None:
                                    "table.md, results.json, config.json and system.png.",
                        epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--variants", nargs="+", default=None, help="configurations (default: all)")
-    p.add_argument("--tools", nargs="+", default=None, help="tools (default: five procedural tools with a grasp)")
+    p.add_argument("--tools", nargs="+", default=None, help="tools (default: five procedural and two Workshop tools)")
     p.add_argument("--seeds", default="0-4", help="a range 'A-B' or a list 'A,B,C' (default 0-4)")
     p.add_argument("--out", type=Path, default=Path("runs/study_system"), help="output folder")
     p.set_defaults(func=_run)
