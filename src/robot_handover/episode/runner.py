@@ -726,15 +726,18 @@ class Episode:
     def _taken_on_the_way(self, cmd, w: Wrench, t0: float) -> bool:
         """The receiver has started to take the tool before the goal: with the hand at the
         handle, the wrist sees a quarter of the tool's weight gone (against the carry tare,
-        averaged over 50 ms) while the commanded TCP has nearly stopped, so the transfer
-        starts where they met (002)."""
+        averaged over 50 ms) while the commanded TCP has nearly stopped, or half of it
+        whatever the transport does, so the transfer starts where they met (002)."""
         self._recent_fz = (self._recent_fz + [float(w.force[2])])[-25:]
         if self.tare_carry is None or self.cell.time() - t0 < 0.5 or len(self._recent_fz) < 25:
             return False
-        if float(np.linalg.norm(cmd.v_world_tcp_desired)) > self.config.met_speed_m_s:
-            return False
         taken = float(np.mean(self._recent_fz) - self.tare_carry.force[2])  # +: the receiver lifts
-        return taken > 0.25 * self.tool.mass_kg * G and self._hand_at_handle()
+        W = self.tool.mass_kg * G
+        slow = float(np.linalg.norm(cmd.v_world_tcp_desired)) <= self.config.met_speed_m_s
+        # Half the weight taken ends the carry even while the transport still moves: its
+        # virtual compliance (002 eq 11) follows the receiver's pull, so the commanded speed
+        # need not fall (a receiver and the robot had dragged the tool along for 9 s).
+        return (taken > 0.5 * W or (slow and taken > 0.25 * W)) and self._hand_at_handle()
 
     def _met_on_the_way(self, cmd, hand, p_tcp_handle: Array, t0: float) -> bool:
         """A reactive transport may stop short of the planned location when the receiver's

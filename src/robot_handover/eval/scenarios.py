@@ -56,12 +56,12 @@ class ScenarioConfig:
 
 
 #: The episode pace of the full system: fast away from the person (joint moves at 2.4 rad/s
-#: peak and the turn into the delivery orientation at 3.0 rad/s, both below the UR5e's
-#: pi rad/s; the lift at 0.3 m/s), the speed rule near the hand (0.25 m/s within 15 cm of
-#: the palm), the retreat at the reduced speed.
+#: peak, the turn into the delivery orientation and the move home after the retreat at
+#: 3.0 rad/s, all below the UR5e's pi rad/s; the lift at 0.3 m/s), the speed rule near the
+#: hand (0.25 m/s within 15 cm of the palm), the retreat at the reduced speed.
 FULL_PACE = dict(approach_speed_rad_s=2.4, cartesian_speed_m_s=0.2, lift_speed_m_s=0.3, retract_speed_m_s=0.25,
                  turn_speed_rad_s=3.0,
-                 home_speed_rad_s=2.4, speed_near_hand_m_s=0.25)
+                 home_speed_rad_s=3.0, speed_near_hand_m_s=0.25)
 
 
 def full_system(cfg: ScenarioConfig) -> ScenarioConfig:
