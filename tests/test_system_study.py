@@ -47,3 +47,22 @@ def test_every_variant_builds_a_configuration() -> None:
         cfg = change(default_config("demo"))
         assert cfg.tool == "screwdriver", name
     assert ss.VARIANTS["baseline"](default_config("demo")).preset == "baseline"
+
+
+def test_hazard_angle_reads_the_trace_of_the_transport() -> None:
+    """The functional end pointing straight at the palm reads 0 deg, away from it 180 deg."""
+    from types import SimpleNamespace
+
+    import numpy as np
+
+    from robot_handover.tools import get_tool
+
+    tool = get_tool("screwdriver")
+    n = 60
+    tr = {"phase": np.full(n, 7), "tool_quat": np.tile([1.0, 0, 0, 0], (n, 1)), "tool_pos": np.zeros((n, 3)),
+          "palm_pos": np.tile([1.0, 0, 0], (n, 1))}
+    toward = ss._hazard_min_angle_deg(SimpleNamespace(trace=tr), tool)
+    tr["palm_pos"] = np.tile([-1.0, 0, 0], (n, 1))
+    away = ss._hazard_min_angle_deg(SimpleNamespace(trace=tr), tool)
+    assert toward is not None and away is not None
+    assert min(toward, away) < 20.0 and max(toward, away) > 160.0

@@ -66,8 +66,8 @@ def _hazard_min_angle_deg(result, tool) -> float | None:
 
     tr = result.trace
     try:
-        h = np.mean([np.asarray(p.mesh().vertices).mean(axis=0) for p in tool.parts_with_role(HANDLE)], axis=0)
-        f = np.mean([np.asarray(p.mesh().vertices).mean(axis=0) for p in tool.parts_with_role(FUNCTIONAL)], axis=0)
+        h = np.mean(np.concatenate([np.asarray(p.mesh.vertices) for p in tool.parts_with_role(HANDLE)]), axis=0)
+        f = np.mean(np.concatenate([np.asarray(p.mesh.vertices) for p in tool.parts_with_role(FUNCTIONAL)]), axis=0)
     except (KeyError, ValueError):
         return None
     ph = np.asarray(tr.get("phase", []))
