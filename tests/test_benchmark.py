@@ -223,3 +223,23 @@ def test_bad_input_gets_a_clear_error(tmp_path, capsys):
     assert main(["benchmark", "run", "--address", "127.0.0.1:9", "--out", str(tmp_path / "c")]) == 2
     assert "no Ray cluster answers at '127.0.0.1:9'" in capsys.readouterr().err
     assert not (tmp_path / "c").exists()
+
+
+def test_unlabelled_meshes_get_inferred_parts_in_a_copy(tmp_path):
+    import trimesh
+
+    from robot_handover.tools.loaders import default_workshop_root
+
+    src = default_workshop_root() / "screwdriver" / "mesh.ply"
+    if not src.is_file():
+        pytest.skip(f"the Workshop Tools data set is not at {src.parent.parent}")
+    meshes = tmp_path / "meshes"
+    meshes.mkdir()
+    m = trimesh.load(src, force="mesh")
+    m.apply_scale(1e-3)  # the data set is in millimetres, a bare mesh file in metres
+    m.export(meshes / "screwdriver.stl")
+    sp = S.with_inferred_parts(S.tools_dir_split(meshes), tmp_path / "run" / "tools")
+    copy = tmp_path / "run" / "tools" / "screwdriver.stl"
+    assert {s.tool for s in sp.specs} == {str(copy)} and (copy.parent / "screwdriver.parts.json").is_file()
+    assert get_tool(str(copy)).parts_with_role("handle") and not get_tool(str(meshes / "screwdriver.stl")).parts_with_role("handle")
+    assert sorted(p.name for p in meshes.iterdir()) == ["screwdriver.stl"]  # the user's folder untouched

@@ -84,7 +84,7 @@ def _run(args) -> int:
     if not chosen and args.tools_dir is None:
         raise ValueError("no split to run: name one with --split (see 'handover benchmark splits') or give --tools-dir")
     if args.tools_dir is not None:
-        chosen.append(S.tools_dir_split(args.tools_dir))
+        chosen.append(S.with_inferred_parts(S.tools_dir_split(args.tools_dir), Path(args.out).resolve() / "tools"))
     configs = S.part_configs(args.parts)
     eps = S.episodes(chosen, configs, args.subset)
     if args.address is not None:

@@ -261,3 +261,48 @@ def episodes(splits: list[Split], configs: list[PartConfig], subset: int | None 
         for pc in configs:
             out.extend(BenchEpisode(s, pc) for s in specs)
     return out
+
+
+def with_inferred_parts(split: Split, folder: str | Path) -> Split:
+    """``split`` with every mesh that has no handle label replaced by a copy under
+    ``folder`` carrying a ``<stem>.parts.json`` sidecar: handle and functional parts
+    inferred from the shape (``planning.handle_inference.tool_with_inferred_parts``, the
+    same inference ``handover plan --infer-parts`` uses). The user's folder is not touched;
+    a mesh whose handle cannot be inferred is kept as it is (its episodes then end with
+    the reason). Workshop folders and labelled meshes are kept."""
+    import json
+    import shutil
+
+    import numpy as np
+
+    from robot_handover.planning.handle_inference import tool_with_inferred_parts
+    from robot_handover.tools.registry import get_tool
+
+    folder = Path(folder)
+    new: dict[str, str] = {}
+    for tool in sorted({s.tool for s in split.specs}):
+        path = Path(tool)
+        if not path.is_file():
+            continue
+        model = get_tool(tool)
+        if model.parts_with_role("handle"):
+            continue
+        try:
+            _, inf = tool_with_inferred_parts(model)
+        except ValueError:
+            continue
+        mesh = model.mesh()
+        n = inf.T_mesh_box[:3, 0]
+        o = inf.T_mesh_box[:3, 3] + inf.handle_interval_m[1] * n
+        side = (np.asarray(mesh.triangles_center) - o) @ n > 0.0
+        folder.mkdir(parents=True, exist_ok=True)
+        copy = folder / path.name
+        shutil.copyfile(path, copy)
+        labels = {"handle": {"faces": np.flatnonzero(~side).tolist(), "role": "handle"},
+                  "functional": {"faces": np.flatnonzero(side).tolist(), "role": "functional"}}
+        (folder / f"{path.stem}.parts.json").write_text(json.dumps(labels))
+        new[tool] = str(copy)
+    if not new:
+        return split
+    specs = tuple(replace(s, tool=new.get(s.tool, s.tool)) for s in split.specs)
+    return replace(split, specs=specs, description=split.description + f" ({len(new)} with inferred parts)")
