@@ -12,6 +12,8 @@
 ``transport_refused``        the transport controller rejected the planned motion
 ``timeout``                  a phase did not finish within its time limit
 ``released_without_receiver``  the gripper opened while nobody held the tool
+``receiver_cannot_grasp``    the receiver's hand closed on what it was offered but its
+                             contacts do not pinch it (it cannot hold it there)
 ============================ =====================================================
 """
 
@@ -29,6 +31,7 @@ FAILURES: tuple[str, ...] = (
     "transport_refused",
     "timeout",
     "released_without_receiver",
+    "receiver_cannot_grasp",
 )
 
 

@@ -19,7 +19,7 @@ import numpy as np
 
 from robot_handover.episode.runner import Episode, EpisodeConfig, EpisodeResult
 from robot_handover.eval import parts_registry as parts
-from robot_handover.sim.cell import CellConfig, SimCell
+from robot_handover.sim.cell import CellConfig, SimCell, make_cell
 from robot_handover.sim.truth import SimMonitor
 
 
@@ -33,6 +33,8 @@ class ScenarioConfig:
         seed: varies the tool's pose on the table and the receiver (see CellConfig ranges).
         transport / release / receiver / perception / planner: names in :mod:`parts_registry`.
         cell: the cell and its randomisation ranges. episode: timing and geometry.
+        hand: the receiver's hand, "proxy" or "physical" (``sim.cell.HANDS``); with
+            "physical", ``receiver`` names the person's profile (``sim.person.population``).
     """
 
     name: str = "demo"
@@ -46,6 +48,7 @@ class ScenarioConfig:
     cell: CellConfig = CellConfig()
     episode: EpisodeConfig = EpisodeConfig()
     options: dict = field(default_factory=dict)
+    hand: str = "proxy"
 
 
 SCENARIOS: dict[str, Callable[[], ScenarioConfig]] = {}
@@ -157,8 +160,11 @@ def run_scenario(cfg: ScenarioConfig, out_dir: Path | None = None, video: Path |
 
     t0 = time.perf_counter()
     tool = get_tool(cfg.tool)
-    behaviour = parts.make_receiver(cfg.receiver, cfg)
-    cell = SimCell(tool, cfg.cell, behaviour, seed=cfg.seed)
+    if cfg.hand == "physical":
+        cell = make_cell(tool, replace(cfg.cell, hand="physical"), cfg.receiver, seed=cfg.seed)
+    else:
+        behaviour = parts.make_receiver(cfg.receiver, cfg)
+        cell = make_cell(tool, replace(cfg.cell, hand=cfg.hand), behaviour, seed=cfg.seed)
     build_s = time.perf_counter() - t0
     hooks = []
     writer = None

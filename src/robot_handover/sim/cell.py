@@ -99,6 +99,25 @@ class CellConfig:
     take_max_weights: float = 2.5
     pad_force_per_actuator_n: float = 5.0
     extra: dict = field(default_factory=dict)
+    #: The receiver's hand: "proxy" (the mocap palm, :class:`SimCell`) or "physical" (the
+    #: person's articulated hand holding by contact, ``sim.person_cell``); see :func:`make_cell`.
+    hand: str = "proxy"
+
+
+#: The receiver hands :func:`make_cell` builds.
+HANDS = ("proxy", "physical")
+
+
+def make_cell(tool: ToolModel, config: CellConfig = CellConfig(), behaviour=None, seed: int = 0) -> "SimCell":
+    """The cell for ``config.hand``: :class:`SimCell` with the proxy hand, or
+    ``sim.person_cell.PhysicalHandCell`` (``behaviour`` then names the person's profile)."""
+    if config.hand == "physical":
+        from robot_handover.sim.person_cell import PhysicalHandCell
+
+        return PhysicalHandCell(tool, config, behaviour, seed)
+    if config.hand != "proxy":
+        raise ValueError(f"unknown receiver hand {config.hand!r}; valid: {HANDS}")
+    return SimCell(tool, config, behaviour, seed)
 
 
 class SimCell:
@@ -109,7 +128,7 @@ class SimCell:
         self.tool = tool
         self.config = config
         self.behaviour = behaviour if behaviour is not None else rx.ReachGraspPull()
-        self.spec = build_scene_spec(tool, config.scene)
+        self.spec = self._scene_spec(tool, config)
         self.model = self.spec.compile()
         self.data = mujoco.MjData(self.model)
         self.control_dt = config.scene.timestep_s
@@ -151,6 +170,10 @@ class SimCell:
         self.reset(seed)
 
     # ------------------------------------------------------------------ set-up
+    def _scene_spec(self, tool: ToolModel, config: CellConfig) -> mujoco.MjSpec:
+        """The cell's MuJoCo spec (a cell with another receiver hand adds it here)."""
+        return build_scene_spec(tool, config.scene)
+
     def _is_descendant(self, b: int, root: int) -> bool:
         while b != 0:
             if b == root:
@@ -634,6 +657,10 @@ class SimCell:
     def truth_tool_on_floor(self) -> bool:
         return float(self.data.xpos[self._tool_body][2]) < self.config.scene.table_height_m - 0.1
 
+    def truth_tool_dropped(self) -> bool:
+        """The tool fell (here: it lies on the floor)."""
+        return self.truth_tool_on_floor()
+
     def truth_tool_speed(self) -> float:
         return float(np.linalg.norm(self.data.qvel[self.model.jnt_dofadr[self.model.joint("tool_free").id]:][:3]))
 
@@ -649,4 +676,4 @@ def tool_rest_T(tool: ToolModel, xy: tuple[float, float], yaw: float, table_heig
     return make_T(R_from_axis_angle([0, 0, 1], yaw), [xy[0], xy[1], table_height_m - zmin])
 
 
-__all__ = ["CellConfig", "HandleGeometry", "SimCell", "tool_rest_T", "quat_to_R"]
+__all__ = ["CellConfig", "HANDS", "HandleGeometry", "SimCell", "make_cell", "tool_rest_T", "quat_to_R"]

@@ -59,6 +59,9 @@ class SimMonitor:
         return self.cell.truth_T_world_palm()
 
     def violation(self) -> tuple[str, str] | None:
+        why = getattr(self.cell, "receiver_grasp_failure", None)
+        if why:
+            return "receiver_cannot_grasp", why
         t = self.cell.first_robot_receiver_contact
         if t is not None:
             a, b = self.cell.first_contact_geoms
@@ -69,7 +72,7 @@ class SimMonitor:
         return self.cell.truth_receiver_holds()
 
     def tool_dropped(self) -> bool:
-        return self.cell.truth_tool_on_floor()
+        return self.cell.truth_tool_dropped()
 
     def summary(self) -> dict[str, float]:
         c = self.cell

@@ -1,0 +1,346 @@
+"""The person's own rules: where it takes the handle, how it turns its palm, when it reaches,
+how its arm takes the load and carries the tool away. A seeded state machine, called every
+control tick with what the person senses (:class:`PersonSense`); it commands its wrist
+(through the arm's mocap target) and its grasp synergy.
+
+Rules (none of them the robot planner's):
+
+- **Where**: on the handle's free part, the stretch from the butt to the giver's nearest
+  point on the handle side (the robot's geometry within the hand's reach about the axis)
+  less a 20 mm clearance; the hand, ``HAND_EXTENT_*`` to either side of the palm centre,
+  must fit on it, overhanging the butt by at most 40 % of its little-finger side. The palm
+  centre goes to ``profile.grasp_fraction`` of the room left. A ``wrong-end`` person takes
+  the middle of the tool's functional part instead.
+- **Palm**: across the handle, the handle along the palm's y (the thumb toward the
+  functional end), the palm facing the handle horizontally from the taking hand's side
+  (a right hand from the person's right), fingers wrapping down and under; turned about the
+  handle by ``profile.palm_roll_rad``. A near-vertical handle is faced from the body.
+- **When**: ``reaction_s`` after the robot starts presenting (holding the tool lifted
+  within reach); a minimum-jerk reach to a pre-grasp pose 6 cm back along the palm normal,
+  then, once the tool is still (the giver has stopped), a 0.35 s approach; ``hesitates`` and ``withdraws`` interrupt the reach.
+- **Take**: the synergy closes over ``close_s`` with the arm compliant (the wrist target
+  follows the hand, so the grip's squeeze is the hand's own); once the contacts pinch the
+  handle, the arm's force on the hand rises to the tool's expected weight (seen size, so
+  the true weight) over ``rise_s`` (minimum jerk, 003 §II-B) and grows after that as a pull
+  up and toward the body; the force is the person's own loop on the load it feels in its
+  hand. When the giver lets go, the arm holds the hand where it is and carries the tool
+  up, back and to the rest.
+- A hand that has closed without pinching the handle gives up: :attr:`Person.grasp_failure`
+  says why (the episode's ``receiver_cannot_grasp``), and the hand opens and goes back.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation, Slerp
+
+from robot_handover.geometry import make_T, min_jerk
+from robot_handover.sim.person.handle import SeenHandle
+from robot_handover.sim.person.hand_model import HAND_EXTENT_LITTLE_SIDE_M, HAND_EXTENT_THUMB_SIDE_M
+from robot_handover.sim.person.load import HandLoad
+from robot_handover.sim.person.population import PersonProfile
+
+Array = NDArray[np.float64]
+
+STANDOFF_M = 0.06
+APPROACH_S = 0.35
+#: Gap the person keeps between its hand and the giver's hand on the handle [m] (the giver's
+#: fingers swing open by some 2 cm when they let go).
+CLEARANCE_M = 0.02
+#: Grip effort (share of the fingers' strength) while closing on the handle; during the take
+#: it rises with the load (grip force follows load force, Johansson & Westling 1984,
+#: Exp. Brain Res. 56: 550-564) to 1 at the tool's weight.
+CLOSE_EFFORT = 0.02
+#: The tool is still (the giver has stopped) below this speed for ``STILL_S`` [m/s, s]:
+#: the person closes in on the handle only then.
+STILL_SPEED_M_S, STILL_S = 0.02, 0.15
+PALM_GAP_M = 0.012
+#: Integral gain of the arm's load loop [m / (N s)]: with the arm weld's stiffness (~500 N/m
+#: on the hand) the felt load follows the intended one with a ~40 ms time constant.
+LOAD_GAIN = 0.05
+#: Largest pull, in tool weights [-].
+MAX_WEIGHTS = 2.5
+CLEAR_LIFT_M, CLEAR_PULL_M, CLEAR_S, WITHDRAW_S = 0.02, 0.03, 0.4, 1.2
+
+
+@dataclass(frozen=True)
+class PersonSense:
+    """What the person senses at time ``t``.
+
+    Attributes:
+        T_world_tool: the tool's pose (4, 4) (seen). presenting: the giver holds the tool
+            lifted within reach. giver_holding: the giver's fingers hold the tool.
+        P_world_giver: points (N, 3) [m] of the giver's hand and arm near the tool (seen),
+            or None when not refreshed this tick. T_world_palm: own palm pose (4, 4).
+        load: what the hand's contacts carry (felt).
+    """
+
+    t: float
+    T_world_tool: Array
+    presenting: bool
+    giver_holding: bool
+    P_world_giver: Array | None
+    T_world_palm: Array
+    load: HandLoad
+
+
+@dataclass(frozen=True)
+class PersonCommand:
+    """The wrist's target pose (4, 4) (the arm's mocap), the grasp synergy in [0, 1] and
+    the grip effort in [0, 1] (share of the fingers' strength)."""
+
+    T_world_palm_target: Array
+    closure: float
+    effort: float = CLOSE_EFFORT
+
+
+@dataclass
+class GraspChoice:
+    """Where the person decided to hold: the palm pose in the tool frame (4, 4), its
+    coordinate along the handle axis [m] and whether it lies on the handle."""
+
+    T_tool_palm: Array
+    t_along_m: float
+    on_handle: bool = True
+    free_hi_m: float | None = None
+
+
+def choose_grasp(T_world_tool: Array, handle: SeenHandle, profile: PersonProfile, scale: float,
+                 p_world_body: Array, P_world_giver: Array | None) -> GraspChoice:
+    """The person's grasp on the presented tool (see the module's rules)."""
+    o, a = handle.world(T_world_tool)
+    front, back = HAND_EXTENT_THUMB_SIDE_M * scale, HAND_EXTENT_LITTLE_SIDE_M * scale
+    free_hi = handle.t_hi_m
+    if P_world_giver is not None and len(P_world_giver):
+        d = np.asarray(P_world_giver, float) - o
+        t = d @ a
+        radial = np.linalg.norm(d - np.outer(t, a), axis=1)
+        near = radial < handle.radius_m + 0.06
+        if np.any(near):
+            free_hi = min(free_hi, float(np.min(t[near])) - CLEARANCE_M)
+    if profile.behaviour == "wrong-end":
+        t_c, on_handle = 0.5 * (max(handle.t_hi_m, handle.t_far_lo_m) + handle.t_far_hi_m), False
+    else:
+        lo, hi = handle.t_lo_m + 0.6 * back, free_hi - front
+        t_c = hi if hi < lo else lo + profile.grasp_fraction * (hi - lo)
+        on_handle = True
+    R = palm_orientation(a, o + a * t_c, p_world_body, profile)
+    p = o + a * t_c - R[:, 2] * (handle.radius_m + PALM_GAP_M)
+    T_tool_palm = np.linalg.inv(T_world_tool) @ make_T(R, p)
+    return GraspChoice(T_tool_palm, float(t_c), on_handle, float(free_hi))
+
+
+def palm_orientation(a_world: Array, p_world_grip: Array, p_world_body: Array, profile: PersonProfile) -> Array:
+    """R_world_palm (3, 3): the handle axis ``a_world`` along the palm's y (thumb toward the
+    functional end: -y for a right hand, +y for a left), the palm normal z horizontal and
+    across the axis, facing the handle from the taking hand's side, turned about the axis by
+    ``profile.palm_roll_rad``."""
+    a = np.asarray(a_world, float) / np.linalg.norm(a_world)
+    up = np.array([0.0, 0.0, 1.0])
+    fwd = np.asarray(p_world_grip, float) - np.asarray(p_world_body, float)
+    fwd[2] = 0.0
+    fwd = fwd / max(np.linalg.norm(fwd), 1e-9)
+    right = np.cross(fwd, up)
+    if abs(a[2]) < 0.8:
+        h = np.cross(up, a)
+        h /= np.linalg.norm(h)
+        side = 1.0 if profile.side == "right" else -1.0
+        z = -h if side * np.dot(h, right) > 0 else h
+    else:
+        z = fwd - np.dot(fwd, a) * a
+        z /= np.linalg.norm(z)
+    z = Rotation.from_rotvec(a * profile.palm_roll_rad).apply(z)
+    y = -a if profile.side == "right" else a
+    return np.column_stack([np.cross(y, z), y, z])
+
+
+def _blend(T0: Array, T1: Array, s: float) -> Array:
+    """Pose between T0 and T1 (4, 4): position linear, rotation slerp, at s in [0, 1]."""
+    s = float(np.clip(s, 0.0, 1.0))
+    rots = Rotation.from_matrix(np.stack([T0[:3, :3], T1[:3, :3]]))
+    R = Slerp([0.0, 1.0], rots)([s]).as_matrix()[0]
+    return make_T(R, (1 - s) * T0[:3, 3] + s * T1[:3, 3])
+
+
+@dataclass
+class Person:
+    """One receiver acting by its profile. ``command`` is called every control tick.
+
+    Attributes (after construction): ``state`` (wait, reach, pause, back, approach, close,
+    take, let-go, carry, withdraw, rest), ``grasp`` (the :class:`GraspChoice` once made),
+    ``events`` [(t, name)], ``grasp_failure`` (why the hand could not hold, or None).
+    """
+
+    profile: PersonProfile
+    handle: SeenHandle
+    weight_n: float
+    scale: float
+    T_world_rest: Array
+    p_world_body: Array
+    dt: float = 0.002
+    state: str = "wait"
+    grasp: GraspChoice | None = None
+    grasp_failure: str | None = None
+    events: list = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        self._t_state = 0.0
+        self._t_seen: float | None = None
+        self._T_from = self.T_world_rest.copy()
+        self._T_hold = self.T_world_rest.copy()
+        self._closure = 0.0
+        self._offset = np.zeros(3)
+        self._reaches = 0
+        self._p_tool_prev: Array | None = None
+        self._still_since: float | None = None
+
+    def _to(self, state: str, t: float, sense: PersonSense | None = None) -> None:
+        self.state, self._t_state = state, t
+        if sense is not None:
+            self._T_from = sense.T_world_palm.copy()
+        self.events.append((t, f"person_{state}"))
+
+    def _grasp_pose(self, sense: PersonSense, standoff: float = 0.0) -> Array:
+        T = sense.T_world_tool @ self.grasp.T_tool_palm
+        if standoff:
+            T = T.copy()
+            T[:3, 3] -= T[:3, 2] * standoff
+        return T
+
+    def _watch_tool(self, sense: PersonSense) -> None:
+        p = sense.T_world_tool[:3, 3]
+        if self._p_tool_prev is not None:
+            still = np.linalg.norm(p - self._p_tool_prev) / self.dt < STILL_SPEED_M_S
+            self._still_since = (self._still_since if self._still_since is not None else sense.t) if still else None
+        self._p_tool_prev = p.copy()
+
+    def command(self, sense: PersonSense) -> PersonCommand:
+        self._watch_tool(sense)
+        t, pf = sense.t, self.profile
+        el = t - self._t_state
+        st = self.state
+        if st == "wait":
+            if sense.presenting:
+                self._t_seen = t if self._t_seen is None else self._t_seen
+                if t - self._t_seen >= pf.reaction_s and sense.P_world_giver is not None:
+                    self._start_reach(sense, t)
+            return PersonCommand(self.T_world_rest, 0.0)
+        if st in ("reach", "pause", "back"):
+            return self._reach(sense, t, el)
+        if st == "approach":
+            s = float(min_jerk(el / APPROACH_S))
+            T = _blend(self._T_from, self._grasp_pose(sense), s)
+            if el >= APPROACH_S:
+                self._to("close", t)
+            return PersonCommand(T, 0.0)
+        if st == "close":
+            return self._close(sense, t, el)
+        if st == "take":
+            return self._take(sense, t, el)
+        if st in ("carry", "withdraw", "rest", "let-go"):
+            return self._after(sense, t, el)
+        raise RuntimeError(f"unknown person state {st!r}")
+
+    def _start_reach(self, sense: PersonSense, t: float) -> None:
+        self.grasp = choose_grasp(sense.T_world_tool, self.handle, self.profile, self.scale, self.p_world_body,
+                                  sense.P_world_giver)
+        self._reaches += 1
+        self._to("reach", t, sense)
+
+    def _reach(self, sense: PersonSense, t: float, el: float) -> PersonCommand:
+        pf = self.profile
+        goal = self._grasp_pose(sense, STANDOFF_M)
+        if self.state == "back":
+            s = float(min_jerk(el / 0.5))
+            if el >= 0.5 + pf.pause_s:
+                self._to("reach", t, sense)
+            return PersonCommand(_blend(self._T_from, self.T_world_rest, s), 0.0)
+        if self.state == "pause":
+            if el >= pf.pause_s:
+                self._to("reach", t, sense)
+            return PersonCommand(self._T_from, 0.0)
+        first = self._reaches == 1 and not getattr(self, "_interrupted", False)
+        s = el / pf.reach_s
+        if first and pf.behaviour == "hesitates" and s >= 0.5:
+            self._interrupted = True
+            self._to("pause", t, sense)
+        elif first and pf.behaviour == "withdraws" and s >= 0.6:
+            self._interrupted = True
+            self._to("back", t, sense)
+        elif s >= 1.0 and self._still_since is not None and t - self._still_since >= STILL_S:
+            if sense.P_world_giver is not None:
+                self.grasp = choose_grasp(sense.T_world_tool, self.handle, pf, self.scale, self.p_world_body,
+                                          sense.P_world_giver)
+            self._to("approach", t, sense)
+        return PersonCommand(_blend(self._T_from, goal, float(min_jerk(s))), 0.0)
+
+    def _close(self, sense: PersonSense, t: float, el: float) -> PersonCommand:
+        pf = self.profile
+        self._closure = min(1.0, el / pf.close_s)
+        # Compliant arm while the fingers close: once they touch, the wrist follows the hand.
+        T = sense.T_world_palm if sense.load.n_contacts else self._grasp_pose(sense)
+        # A giver that lets go while the hand closes: the grip reflex squeezes at once
+        # (grip force rises ~70 ms after a slip, Johansson & Westling 1984).
+        effort = 1.0 if not sense.giver_holding else CLOSE_EFFORT
+        if self._closure >= 1.0 and sense.load.opposing():
+            self._offset = np.zeros(3)
+            self._T_hold = sense.T_world_palm.copy()
+            self._to("take", t)
+        elif el >= pf.close_s + 0.3:
+            self.grasp_failure = (f"the hand closed on the offered tool at {self.grasp.t_along_m * 1000:.0f} mm along "
+                                  f"its handle axis but {sense.load.n_contacts} contacts do not pinch it")
+            self._to("let-go", t, sense)
+        return PersonCommand(T, self._closure, effort)
+
+    def _intended_load(self, el: float) -> Array:
+        pf, W = self.profile, self.weight_n
+        lift = W * float(min_jerk(min(el / pf.rise_s, 1.0))) + pf.pull_rate_weights_per_s * W * max(0.0, el - pf.rise_s)
+        toward = self.p_world_body - self._T_hold[:3, 3]
+        toward[2] = 0.0
+        toward /= max(np.linalg.norm(toward), 1e-9)
+        pull = pf.pull_rate_weights_per_s * W * max(0.0, el - 0.5 * pf.rise_s)
+        return np.array([0.0, 0.0, min(lift, MAX_WEIGHTS * W)]) + min(pull, MAX_WEIGHTS * W) * toward
+
+    def _take(self, sense: PersonSense, t: float, el: float) -> PersonCommand:
+        pf = self.profile
+        if pf.behaviour == "lets-go" and el >= pf.let_go_after_s:
+            self._to("let-go", t, sense)
+            return PersonCommand(sense.T_world_palm, 0.0)
+        if not sense.giver_holding:
+            self._to("carry", t, sense)
+            return PersonCommand(sense.T_world_palm, 1.0, 1.0)
+        # The arm's load loop: the wrist target leads the hand by an offset that grows
+        # while the felt load is short of the intended one.
+        self._offset += LOAD_GAIN * (self._intended_load(el) - sense.load.force_world_n) * self.dt
+        T = sense.T_world_palm.copy()
+        T[:3, 3] = sense.T_world_palm[:3, 3] + self._offset
+        share = float(np.clip(self._intended_load(el)[2] / self.weight_n, 0.0, 1.0))
+        return PersonCommand(T, 1.0, CLOSE_EFFORT + (1.0 - CLOSE_EFFORT) * share)
+
+    def _after(self, sense: PersonSense, t: float, el: float) -> PersonCommand:
+        if self.state == "let-go":
+            s = float(min_jerk(el / WITHDRAW_S))
+            back = self._T_from.copy()
+            back[:3, 3] -= back[:3, 2] * STANDOFF_M
+            T = _blend(self._T_from, back, min(1.0, 2 * s)) if s < 0.5 else _blend(back, self.T_world_rest, 2 * s - 1)
+            return PersonCommand(T, 0.0)
+        if self.state == "carry":
+            toward = self.p_world_body - self._T_from[:3, 3]
+            toward[2] = 0.0
+            toward /= max(np.linalg.norm(toward), 1e-9)
+            T = self._T_from.copy()
+            T[:3, 3] += float(min_jerk(el / CLEAR_S)) * (np.array([0.0, 0.0, CLEAR_LIFT_M]) + CLEAR_PULL_M * toward)
+            if el >= CLEAR_S:
+                self._to("withdraw", t)
+                self._T_from = T
+            return PersonCommand(T, 1.0, 1.0)
+        if self.state == "withdraw":
+            # To the resting place, the tool kept as it was taken.
+            T = _blend(self._T_from, make_T(self._T_from[:3, :3], self.T_world_rest[:3, 3]), float(min_jerk(el / WITHDRAW_S)))
+            if el >= WITHDRAW_S:
+                self._to("rest", t)
+            return PersonCommand(T, 1.0, 1.0)
+        return PersonCommand(make_T(self._T_from[:3, :3], self.T_world_rest[:3, 3]), 1.0, 1.0)
