@@ -62,6 +62,36 @@ def test_no_lower_layer_imports_a_higher_one() -> None:
     assert not bad, "layer rule broken:\n" + "\n".join(bad)
 
 
+#: The receiver (a measuring instrument of the robot) and the robot layers it must not know.
+RECEIVER_MODULES = ["sim/receiver.py", *sorted(str(p.relative_to(SRC)) for p in (SRC / "sim" / "person").glob("*.py"))]
+ROBOT_LAYERS = ("robot_handover.planning", "robot_handover.control", "robot_handover.episode")
+
+
+@pytest.mark.parametrize("rel", RECEIVER_MODULES)
+def test_the_receiver_does_not_import_the_robot(rel: str) -> None:
+    """The receiver's code never imports the robot's planning, control or episode, directly
+    or through another module of the package (followed transitively)."""
+    seen, todo, bad = set(), [rel], []
+    while todo:
+        cur = todo.pop()
+        if cur in seen:
+            continue
+        seen.add(cur)
+        for mod in _imports(SRC / cur):
+            if mod.startswith(ROBOT_LAYERS):
+                bad.append(f"{cur} imports {mod}")
+                continue
+            path = SRC.joinpath(*mod.split(".")[1:])
+            for cand in (path.with_suffix(".py"), path / "__init__.py"):
+                if cand.is_file():
+                    todo.append(str(cand.relative_to(SRC)))
+    assert not bad, f"{rel} reaches the robot's layers:\n" + "\n".join(bad)
+
+
+def test_the_receiver_modules_are_found() -> None:
+    assert "sim/receiver.py" in RECEIVER_MODULES and "sim/person/behaviour.py" in RECEIVER_MODULES
+
+
 @pytest.mark.parametrize("module", ["robot_handover.episode.runner", "robot_handover.planning.planner"])
 def test_the_episode_and_planning_do_not_import_the_simulator(module: str) -> None:
     path = SRC.joinpath(*module.split(".")[1:]).with_suffix(".py")

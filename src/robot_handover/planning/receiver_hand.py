@@ -1,9 +1,11 @@
 """The receiver's hand: its sizes, its keypoint chain and where it holds a presented handle.
 
-One source for the hand geometry used by the simulated receiver (``sim.receiver``,
-``sim.cell``, which re-export these names) and by the planners that keep the robot off
-the receiver's hand (``planning.presentation``): the planner assumes exactly the palm
-placement and the finger volumes the cell produces.
+The planners' model of the receiver's hand (``planning.presentation`` keeps the robot off
+it). The simulator's proxy hand is built from its own copy of this shape
+(``sim.person.proxy_hand``; the two agree, ``tests/test_person_proxy_hand.py``) and, for the
+proxy, the cell still places the palm with this module's rule, so for the proxy the planner
+assumes exactly the palm placement the cell produces. The physical receiver
+(``sim.person``) has its own hand and its own rule, which the planner does not know.
 
 Hand model: a palm box and four fingers and a thumb of three capsule segments each. Sizes
 follow adult anthropometry (palm breadth ~85 mm, palm length ~100 mm, finger radius

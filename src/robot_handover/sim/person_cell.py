@@ -22,7 +22,14 @@ from numpy.typing import NDArray
 
 from robot_handover.geometry import make_T
 from robot_handover.signals import HandObservation
-from robot_handover.sim.cell import CellConfig, SimCell, posed_geom_points
+from robot_handover.sim.cell import (
+    CellConfig,
+    HandleGeometry,
+    SimCell,
+    palm_grasp_target,
+    palm_orientation,
+    posed_geom_points,
+)
 from robot_handover.sim.person import hand_model as hm
 from robot_handover.sim.person.behaviour import Person, PersonSense
 from robot_handover.sim.person.handle import SeenHandle
@@ -109,6 +116,8 @@ class PhysicalHandCell(SimCell):
         self._giver_points: Array | None = None
         self._n_person_events = 0
         self.receiver_grasp_failure: str | None = None
+        self.grasp_prediction: dict | None = None
+        self._tool_was_lifted = False
         self.R_world_palm, self.p_world_palm = T_rest[:3, :3].copy(), T_rest[:3, 3].copy()
 
     def _place_hand(self, T_world_palm: Array) -> None:
@@ -141,6 +150,7 @@ class PhysicalHandCell(SimCell):
     def _receiver_tick(self) -> None:
         d = self.data
         presenting = self.truth_presenting()
+        self._tool_was_lifted |= presenting
         if presenting and self.person.state in ("wait", "reach") and (self._giver_points is None or self.tick % SEE_GIVER_EVERY == 0):
             ids = self._hand_clear_geoms
             self._giver_points = posed_geom_points(self.model, ids, d.geom_xpos[ids], d.geom_xmat[ids])
@@ -171,6 +181,31 @@ class PhysicalHandCell(SimCell):
         self._n_person_events = len(self.person.events)
         if self.person.grasp_failure and self.receiver_grasp_failure is None:
             self.receiver_grasp_failure = self.person.grasp_failure
+        if self.grasp_prediction is None and self.person.state in ("take", "let-go") and self.person.grasp is not None:
+            self.grasp_prediction = self._compare_with_planner(T_palm)
+
+    def _compare_with_planner(self, T_world_palm: Array) -> dict:
+        """Where the hand holds the handle as it closes, against where the robot's planner
+        expects it (``planning.receiver_hand``: its palm orientation and grasp target for the
+        tool as it is now): the palm centres' coordinates along the planner's handle axis
+        from its handle centre [m] and the angle between the palm normals [deg]."""
+        T = self.truth_T_world_tool()
+        h = HandleGeometry.of(self.tool)
+        R_pred = palm_orientation(T, h, self.p_world_receiver_body)
+        p_pred = palm_grasp_target(T, h, R_pred, self._gripper_limit_cached(T))
+        a, c = T[:3, :3] @ h.axis, T[:3, :3] @ h.center + T[:3, 3]
+        along_pred, along_true = float(np.dot(p_pred - c, a)), float(np.dot(T_world_palm[:3, 3] - c, a))
+        cos = float(np.clip(np.dot(R_pred[:, 2], T_world_palm[:3, 2]), -1.0, 1.0))
+        return {"receiver_grasp_along_m": along_true, "planner_grasp_along_m": along_pred,
+                "grasp_along_error_m": abs(along_true - along_pred), "palm_normal_error_deg": float(np.degrees(np.arccos(cos)))}
+
+    def receiver_summary(self) -> dict:
+        """The person and where it held, for the episode's metrics."""
+        pf = self.profile
+        out = {"receiver_hand": "physical", "receiver_profile": pf.name, "receiver_behaviour": pf.behaviour,
+               "receiver_side": pf.side, "receiver_hand_length_m": pf.hand_length_m}
+        out.update(self.grasp_prediction or {})
+        return out
 
     # ------------------------------------------------------------------ what the cell reports
     def receiver_hand(self) -> HandObservation:
@@ -193,12 +228,13 @@ class PhysicalHandCell(SimCell):
         return self.person.state in ("take", "carry", "withdraw", "rest") or self.truth_receiver_holds()
 
     def truth_tool_dropped(self) -> bool:
-        """The tool fell: nobody holds it and it lies low (on the floor, or within 5 cm of
-        the table top: it fell from the handover onto the table)."""
+        """The tool fell: it lies on the floor, or, once the robot has lifted it, nobody
+        holds it and it lies within 5 cm of the table top (it fell from the handover onto
+        the table)."""
         if self.truth_tool_on_floor():
             return True
         low = float(self.data.xpos[self._tool_body][2]) < self.config.scene.table_height_m + 0.05
-        return low and not self.truth_robot_holding() and not self.truth_receiver_holds()
+        return self._tool_was_lifted and low and not self.truth_robot_holding() and not self.truth_receiver_holds()
 
     def truth_receiver_grasp_location(self) -> dict | None:
         """Where the person chose to hold (tool frame): the palm pose (4, 4) and its

@@ -26,8 +26,9 @@ from numpy.typing import NDArray
 
 from robot_handover.geometry import min_jerk
 
-# The hand geometry has one source, shared with the planners (re-exported here).
-from robot_handover.planning.receiver_hand import (  # noqa: F401
+# The proxy hand's shape is the simulator's own (re-exported here); the planner keeps its
+# own model of it (``planning.receiver_hand``).
+from robot_handover.sim.person.proxy_hand import (  # noqa: F401
     CURL_CLOSED,
     FINGER_LENGTHS,
     FINGER_RADIUS,

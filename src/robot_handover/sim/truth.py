@@ -76,7 +76,9 @@ class SimMonitor:
 
     def summary(self) -> dict[str, float]:
         c = self.cell
-        return {"min_robot_receiver_distance_m": float(c.min_robot_receiver_distance_m)}
+        out = {"min_robot_receiver_distance_m": float(c.min_robot_receiver_distance_m)}
+        receiver = getattr(c, "receiver_summary", None)
+        return out if receiver is None else {**out, **receiver()}
 
 
 def background_frame(cell: SimCell) -> "RGBDFrame":

@@ -16,8 +16,8 @@ Rules (none of them the robot planner's):
   (a right hand from the person's right), fingers wrapping down and under; turned about the
   handle by ``profile.palm_roll_rad``. A near-vertical handle is faced from the body.
 - **When**: ``reaction_s`` after the robot starts presenting (holding the tool lifted
-  within reach); a minimum-jerk reach to a pre-grasp pose 6 cm back along the palm normal,
-  then, once the tool is still (the giver has stopped), a 0.35 s approach; ``hesitates`` and ``withdraws`` interrupt the reach.
+  within reach); a minimum-jerk reach to a pre-grasp pose 10 cm back along the palm normal,
+  then, once the tool is still (the giver has stopped), a 0.5 s approach; ``hesitates`` and ``withdraws`` interrupt the reach.
 - **Take**: the synergy closes over ``close_s`` with the arm compliant (the wrist target
   follows the hand, so the grip's squeeze is the hand's own); once the contacts pinch the
   handle, the arm's force on the hand rises to the tool's expected weight (seen size, so
@@ -45,8 +45,11 @@ from robot_handover.sim.person.population import PersonProfile
 
 Array = NDArray[np.float64]
 
-STANDOFF_M = 0.06
-APPROACH_S = 0.35
+#: The pre-grasp pose lies this far back along the palm normal; the hand closes in on the
+#: handle from there in ``APPROACH_S`` [m, s] (far enough that the hanging fingers pass
+#: beside the handle's butt on the way).
+STANDOFF_M = 0.10
+APPROACH_S = 0.5
 #: Gap the person keeps between its hand and the giver's hand on the handle [m] (the giver's
 #: fingers swing open by some 2 cm when they let go).
 CLEARANCE_M = 0.02
@@ -56,7 +59,7 @@ CLEARANCE_M = 0.02
 CLOSE_EFFORT = 0.02
 #: The tool is still (the giver has stopped) below this speed for ``STILL_S`` [m/s, s]:
 #: the person closes in on the handle only then.
-STILL_SPEED_M_S, STILL_S = 0.02, 0.15
+STILL_SPEED_M_S, STILL_S = 0.01, 0.3
 PALM_GAP_M = 0.012
 #: Integral gain of the arm's load loop [m / (N s)]: with the arm weld's stiffness (~500 N/m
 #: on the hand) the felt load follows the intended one with a ~40 ms time constant.
@@ -157,11 +160,13 @@ def palm_orientation(a_world: Array, p_world_grip: Array, p_world_body: Array, p
     return np.column_stack([np.cross(y, z), y, z])
 
 
-def _blend(T0: Array, T1: Array, s: float) -> Array:
-    """Pose between T0 and T1 (4, 4): position linear, rotation slerp, at s in [0, 1]."""
+def _blend(T0: Array, T1: Array, s: float, s_rot: float | None = None) -> Array:
+    """Pose between T0 and T1 (4, 4): position linear at s in [0, 1], rotation slerp at
+    ``s_rot`` (default s)."""
     s = float(np.clip(s, 0.0, 1.0))
+    u = s if s_rot is None else float(np.clip(s_rot, 0.0, 1.0))
     rots = Rotation.from_matrix(np.stack([T0[:3, :3], T1[:3, :3]]))
-    R = Slerp([0.0, 1.0], rots)([s]).as_matrix()[0]
+    R = Slerp([0.0, 1.0], rots)([u]).as_matrix()[0]
     return make_T(R, (1 - s) * T0[:3, 3] + s * T1[:3, 3])
 
 
@@ -275,16 +280,20 @@ class Person:
                 self.grasp = choose_grasp(sense.T_world_tool, self.handle, pf, self.scale, self.p_world_body,
                                           sense.P_world_giver)
             self._to("approach", t, sense)
-        return PersonCommand(_blend(self._T_from, goal, float(min_jerk(s))), 0.0)
+        # The hand turns to its grasp orientation early in the reach (people shape the hand
+        # on the way, Jeannerod 1984), so its fingers do not lead into the handle.
+        return PersonCommand(_blend(self._T_from, goal, float(min_jerk(s)), float(min_jerk(s / 0.4))), 0.0)
 
     def _close(self, sense: PersonSense, t: float, el: float) -> PersonCommand:
         pf = self.profile
         self._closure = min(1.0, el / pf.close_s)
         # Compliant arm while the fingers close: once they touch, the wrist follows the hand.
         T = sense.T_world_palm if sense.load.n_contacts else self._grasp_pose(sense)
-        # A giver that lets go while the hand closes: the grip reflex squeezes at once
-        # (grip force rises ~70 ms after a slip, Johansson & Westling 1984).
-        effort = 1.0 if not sense.giver_holding else CLOSE_EFFORT
+        # A giver that lets go while the hand closes: the grip reflex closes and squeezes at
+        # once (grip force rises ~70 ms after a slip, Johansson & Westling 1984).
+        effort = CLOSE_EFFORT
+        if not sense.giver_holding:
+            self._closure, effort = 1.0, 1.0
         if self._closure >= 1.0 and sense.load.opposing():
             self._offset = np.zeros(3)
             self._T_hold = sense.T_world_palm.copy()

@@ -96,6 +96,10 @@ ACTUATOR_KP = 3.0
 #: human finger joint's (~0.01-0.03, e.g. Kuo & Deshpande 2012, J. Biomech. Eng. 134), not
 #: the published servo's 0.1, which would keep a lightly squeezing hand from closing.
 FINGER_DAMPING = 0.005
+#: Reflected inertia added to each finger joint [kg m^2] at the published size (scaled by
+#: s**5): a fifth of the published servo's, so a light squeeze still closes the hand within
+#: the closing time, but enough for the 2 ms step to stay stable.
+FINGER_ARMATURE = 0.0002
 
 
 @dataclass(frozen=True)
@@ -233,7 +237,7 @@ def _add_joints(src: mujoco.MjModel, b: int, body, left: bool, acts: list[str], 
         rng = np.degrees(src.jnt_range[j]) if spec.compiler.degree else src.jnt_range[j]
         body.add_joint(name=PREFIX + short, type=mujoco.mjtJoint.mjJNT_HINGE, axis=axis,
                        pos=_mirror_vec(src.jnt_pos[j], left, s), range=np.asarray(rng, float).tolist(),
-                       damping=FINGER_DAMPING * s ** 3, armature=float(src.dof_armature[dof]) * s ** 5)
+                       damping=FINGER_DAMPING * s ** 3, armature=FINGER_ARMATURE * s ** 5)
         # The published force range of this joint's actuator (for J1 and J0 the coupled
         # tendon's actuator A_xxJ1).
         a_src = _source_actuator(src, short)

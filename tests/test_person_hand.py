@@ -1,0 +1,64 @@
+"""The physical receiver holds the tool by contact alone: it falls from a hand that has not
+closed, stays in one that has for 2 s after the giver has gone, and the contacts carry its
+weight. On a bench without the robot (``person_rig``): the cell runs the same person."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytest.importorskip("gymnasium_robotics", reason="the physical hand needs the 'person' extra")
+
+from person_rig import make_rig  # noqa: E402
+
+
+def test_a_giver_that_lets_go_before_the_hand_closes_drops_the_tool():
+    rig = make_rig()
+    assert rig.run_until(lambda r: r.person.state == "close", 4.0), rig.person.state
+    z0 = float(rig.data.xpos[rig.tool_body][2])
+    rig.let_go()
+    rig.run_until(lambda r: False, float(rig.data.time) + 1.0)
+    assert float(rig.data.xpos[rig.tool_body][2]) < z0 - 0.5, "the tool must fall to the floor"
+    assert not rig.load().holds(rig.weight_n)
+
+
+@pytest.fixture(scope="module")
+def taken():
+    """The giver lets go as a threshold release would: the hand carries half the weight for 50 ms."""
+    rig = make_rig()
+    since = []
+
+    def half_taken(r):
+        if r.load().force_world_n[2] >= 0.5 * r.weight_n:
+            since.append(r.data.time)
+            return r.data.time - since[0] >= 0.05
+        since.clear()
+        return False
+
+    assert rig.run_until(half_taken, 6.0), f"the hand never took half the load (state {rig.person.state})"
+    rig.let_go()
+    return rig
+
+
+def test_the_hand_holds_the_tool_2_s_after_the_giver_has_gone(taken):
+    rig = taken
+    t_end = float(rig.data.time) + 2.0
+    while rig.data.time < t_end:
+        rig.step()
+        T_palm, T_tool = rig.T_world_palm(), rig.T_world_tool()
+        assert np.linalg.norm(T_tool[:3, 3] - T_palm[:3, 3]) < 0.15, "the tool left the hand"
+    assert rig.load().holds(rig.weight_n)
+    assert float(rig.data.xpos[rig.tool_body][2]) > 0.8
+
+
+def test_the_contacts_carry_the_tools_weight_when_held_still(taken):
+    rig = taken
+    rig.run_until(lambda r: r.person.state == "rest", float(rig.data.time) + 3.0)
+    rig.run_until(lambda r: False, float(rig.data.time) + 0.3)
+    loads = []
+    for _ in range(250):
+        rig.step()
+        loads.append(rig.load().force_world_n)
+    F = np.mean(loads, axis=0)
+    assert F[2] == pytest.approx(rig.weight_n, rel=0.10)
+    assert np.linalg.norm(F[:2]) < 0.1 * rig.weight_n
