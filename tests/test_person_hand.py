@@ -13,8 +13,13 @@ from person_rig import make_rig  # noqa: E402
 
 
 def test_a_giver_that_lets_go_before_the_hand_closes_drops_the_tool():
+    """The giver opens as the open hand arrives at the handle (0.1 s before it would start
+    to close): nothing but contacts could hold the tool, and the open hand has none."""
+    from robot_handover.sim.person.behaviour import APPROACH_S
+
     rig = make_rig()
-    assert rig.run_until(lambda r: r.person.state == "close", 4.0), rig.person.state
+    assert rig.run_until(lambda r: r.person.state == "approach", 4.0), rig.person.state
+    rig.run_until(lambda r: False, float(rig.data.time) + APPROACH_S - 0.1)
     z0 = float(rig.data.xpos[rig.tool_body][2])
     rig.let_go()
     rig.run_until(lambda r: False, float(rig.data.time) + 1.0)

@@ -233,6 +233,10 @@ class Person:
                 if t - self._t_seen >= pf.reaction_s and sense.P_world_giver is not None:
                     self._start_reach(sense, t)
             return PersonCommand(self.T_world_rest, 0.0)
+        if st in ("reach", "pause", "back", "approach", "close") and not sense.giver_holding and not sense.load.n_contacts:
+            # The giver let go of a tool the hand does not touch: it falls, nobody chases it.
+            self._to("let-go", t, sense)
+            return PersonCommand(sense.T_world_palm, 0.0)
         if st in ("reach", "pause", "back"):
             return self._reach(sense, t, el)
         if st == "approach":
@@ -292,7 +296,7 @@ class Person:
         # A giver that lets go while the hand closes: the grip reflex closes and squeezes at
         # once (grip force rises ~70 ms after a slip, Johansson & Westling 1984).
         effort = CLOSE_EFFORT
-        if not sense.giver_holding:
+        if not sense.giver_holding and sense.load.n_contacts:
             self._closure, effort = 1.0, 1.0
         if self._closure >= 1.0 and sense.load.opposing():
             self._offset = np.zeros(3)
