@@ -19,11 +19,13 @@ DEMO_EPILOG = """examples:
   handover demo --tool stubby_screwdriver --task screw --strategy task
                                                 task-oriented (000): metrics.in_hand_adjustment_deg
   handover demo --task pull-back --seed 3       tool use (004): pull-back, push-forward, push-sideways, channel
+  handover demo --hand physical --receiver hesitates   a receiver whose own hand holds by contact
 """
 
 BATCH_EPILOG = """examples:
   handover batch --seeds 0-19                   20 seeds of the demo, a tally and a table
   handover batch --seeds 0-4 --tool knife --out runs/knife
+  handover batch --hand physical --receiver population --seeds 0-49   50 drawn receivers
 """
 
 REPLAY_EPILOG = """examples:
