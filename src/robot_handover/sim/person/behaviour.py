@@ -199,6 +199,8 @@ class Person:
         self._closure = 0.0
         self._offset = np.zeros(3)
         self._reaches = 0
+        self._interrupted = False
+        self._t_take: float | None = None
         self._p_tool_prev: Array | None = None
         self._still_since: float | None = None
 
@@ -271,7 +273,7 @@ class Person:
             if el >= pf.pause_s:
                 self._to("reach", t, sense)
             return PersonCommand(self._T_from, 0.0)
-        first = self._reaches == 1 and not getattr(self, "_interrupted", False)
+        first = self._reaches == 1 and not self._interrupted
         s = el / pf.reach_s
         if first and pf.behaviour == "hesitates" and s >= 0.5:
             self._interrupted = True
@@ -301,6 +303,7 @@ class Person:
         if self._closure >= 1.0 and sense.load.opposing():
             self._offset = np.zeros(3)
             self._T_hold = sense.T_world_palm.copy()
+            self._t_take = t
             self._to("take", t)
         elif el >= pf.close_s + 0.3:
             self.grasp_failure = (f"the hand closed on the offered tool at {self.grasp.t_along_m * 1000:.0f} mm along "
@@ -334,6 +337,11 @@ class Person:
         return PersonCommand(T, 1.0, CLOSE_EFFORT + (1.0 - CLOSE_EFFORT) * share)
 
     def _after(self, sense: PersonSense, t: float, el: float) -> PersonCommand:
+        if (self.profile.behaviour == "lets-go" and self.state == "carry" and self._t_take is not None
+                and t - self._t_take >= self.profile.let_go_after_s):
+            # Lets go whether or not the giver still holds: the case a release must survive.
+            self._to("let-go", t, sense)
+            return PersonCommand(sense.T_world_palm, 0.0)
         if self.state == "let-go":
             s = float(min_jerk(el / WITHDRAW_S))
             back = self._T_from.copy()
