@@ -39,7 +39,8 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--transport", default=None, help="transport controller (default: the scenario's)")
     p.add_argument("--release", default=None, help="release controller (default: the scenario's)")
     p.add_argument("--receiver", default=None, help="receiver behaviour model (default: the scenario's)")
-    p.add_argument("--hand", choices=("proxy", "physical"), default=None, help="receiver hand: proxy (mocap palm, default) or physical (a hand holding by contact; --receiver then names a profile: typical, population, hesitates, ...)")
+    p.add_argument("--hand", choices=("proxy", "physical"), default=None, help="receiver hand: proxy (default) or physical "
+                   "(holds by contact; --receiver then names its profile: typical, population, hesitates, ...)")
     p.add_argument("--perception", default=None, help="'truth' (simulator) or 'rgbd' (default: the scenario's)")
     p.add_argument("--planner", "--strategy", dest="planner", default=None,
                    help="handover strategy: handle-first, task, auto, safe, typical (default: the scenario's)")
