@@ -56,7 +56,7 @@ CLEARANCE_M = 0.02
 #: Grip effort (share of the fingers' strength) while closing on the handle; during the take
 #: it rises with the load (grip force follows load force, Johansson & Westling 1984,
 #: Exp. Brain Res. 56: 550-564) to 1 at the tool's weight.
-CLOSE_EFFORT = 0.02
+CLOSE_EFFORT = 0.01
 #: The tool is still (the giver has stopped) below this speed for ``STILL_S`` [m/s, s]:
 #: the person closes in on the handle only then.
 STILL_SPEED_M_S, STILL_S = 0.01, 0.3

@@ -95,7 +95,7 @@ ACTUATOR_KP = 3.0
 #: Joint damping of the fingers [N m s / rad] at the published size (scaled by s**3): a
 #: human finger joint's (~0.01-0.03, e.g. Kuo & Deshpande 2012, J. Biomech. Eng. 134), not
 #: the published servo's 0.1, which would keep a lightly squeezing hand from closing.
-FINGER_DAMPING = 0.005
+FINGER_DAMPING = 0.002
 #: Reflected inertia added to each finger joint [kg m^2] at the published size (scaled by
 #: s**5): a fifth of the published servo's, so a light squeeze still closes the hand within
 #: the closing time, but enough for the 2 ms step to stay stable.
