@@ -53,8 +53,11 @@ APPROACH_S = 0.5
 #: Gap the person keeps between its hand and the giver's hand on the handle [m] (the giver's
 #: fingers swing open by some 2 cm when they let go).
 CLEARANCE_M = 0.02
-#: Grip effort (share of the fingers' strength) while closing on the handle; during the take
-#: it rises with the load (grip force follows load force, Johansson & Westling 1984,
+#: Grip effort (share of the fingers' strength) while closing on the handle: light enough
+#: that the fingers' first touch moves the compliant hand rather than the offered tool (a
+#: giver releasing on half the tool's weight, 0.5 N for a screwdriver, sensed for 50 ms,
+#: would otherwise let go before the hand has wrapped: 3 of 20 default demos dropped the tool
+#: at 0.02). During the take it rises with the load (grip force follows load force, Johansson & Westling 1984,
 #: Exp. Brain Res. 56: 550-564) to 1 at the tool's weight.
 CLOSE_EFFORT = 0.01
 #: The tool is still (the giver has stopped) below this speed for ``STILL_S`` [m/s, s]:

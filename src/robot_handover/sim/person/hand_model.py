@@ -92,9 +92,9 @@ SYNERGY_CLOSED = {**{f"{f.upper()}J{k}": v for f in FLEX_FINGERS for k, v in ((2
 #: Position gain of the finger actuators at the published size [N m / rad]; their force
 #: range is the published one, scaled by s**3 (muscle force ~ cross-section s**2, lever s).
 ACTUATOR_KP = 3.0
-#: Joint damping of the fingers [N m s / rad] at the published size (scaled by s**3): a
-#: human finger joint's (~0.01-0.03, e.g. Kuo & Deshpande 2012, J. Biomech. Eng. 134), not
-#: the published servo's 0.1, which would keep a lightly squeezing hand from closing.
+#: Joint damping of the fingers [N m s / rad] at the published size (scaled by s**3):
+#: chosen, not measured, so that a light squeeze (``behaviour.CLOSE_EFFORT``) still closes
+#: the hand within its closing time; the published servo's 0.1 would keep it open.
 FINGER_DAMPING = 0.002
 #: Reflected inertia added to each finger joint [kg m^2] at the published size (scaled by
 #: s**5): a fifth of the published servo's, so a light squeeze still closes the hand within
