@@ -20,8 +20,9 @@ weld to a mocap body, ``WRIST_SOLREF``); the finger abduction joints (J3), the l
 finger's metacarpal joint (LFJ4) and the thumb's hub joint (THJ2) are fixed at zero; the
 tendons coupling J1 and J0 are replaced by one position actuator per joint, driven together
 by the grasp synergy (:func:`synergy_targets`), each with the published force range
-(``kp`` raised so that the force range, not the gain, limits the squeeze; a human finger's
-damping, ``FINGER_DAMPING``); gravity is
+(``kp`` raised so that the force range, not the gain, limits the squeeze; the person scales
+the range by its grip effort); the joints' damping and armature are lowered
+(``FINGER_DAMPING``, ``FINGER_ARMATURE``) so that a light squeeze closes the hand; gravity is
 compensated on the hand (the arm carries its own hand), so what the wrist weld carries
 beyond the hand's inertia is what the hand's contacts carry.
 
