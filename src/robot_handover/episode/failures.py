@@ -13,6 +13,8 @@
 ``timeout``                  a phase did not finish within its time limit
 ``released_without_receiver``  the gripper opened while nobody held the tool
 ``no_gesture``               the receiver never asked for the tool (no open palm); tool held
+``receiver_cannot_grasp``    the receiver's hand closed on what it was offered but its
+                             contacts do not pinch it (it cannot hold it there)
 ============================ =====================================================
 """
 
@@ -31,6 +33,7 @@ FAILURES: tuple[str, ...] = (
     "timeout",
     "released_without_receiver",
     "no_gesture",
+    "receiver_cannot_grasp",
 )
 
 

@@ -20,7 +20,7 @@ import numpy as np
 from robot_handover.episode.runner import Episode, EpisodeConfig, EpisodeResult
 from robot_handover.errors import ConfigError, UnknownNameError
 from robot_handover.eval import parts_registry as parts
-from robot_handover.sim.cell import CellConfig, SimCell
+from robot_handover.sim.cell import CellConfig, SimCell, make_cell
 from robot_handover.sim.truth import SimMonitor
 
 
@@ -38,6 +38,8 @@ class ScenarioConfig:
             a part set by name afterwards overrides it.
         cell: the cell and its randomisation ranges. episode: timing and geometry;
             ``episode.task`` "designated" means the tool's designated task (000 level I).
+        hand: the receiver's hand, "proxy" or "physical" (``sim.cell.HANDS``); with
+            "physical", ``receiver`` names the person's profile (``sim.person.population``).
     """
 
     name: str = "demo"
@@ -51,6 +53,7 @@ class ScenarioConfig:
     cell: CellConfig = CellConfig()
     episode: EpisodeConfig = EpisodeConfig()
     options: dict = field(default_factory=dict)
+    hand: str = "proxy"
     hand_tracker: str = "truth"
     preset: str = "baseline"
 
@@ -210,8 +213,11 @@ def run_scenario(cfg: ScenarioConfig, out_dir: Path | None = None, video: Path |
     t0 = time.perf_counter()
     tool = prepare_tool(cfg.tool, **{k: cfg.options[k] for k in TOOL_OPTIONS if k in cfg.options})
     cfg = resolve(cfg, tool)
-    behaviour = parts.make_receiver(cfg.receiver, cfg)
-    cell = SimCell(tool, cfg.cell, behaviour, seed=cfg.seed)
+    if cfg.hand == "physical":
+        cell = make_cell(tool, replace(cfg.cell, hand="physical"), cfg.receiver, seed=cfg.seed)
+    else:
+        behaviour = parts.make_receiver(cfg.receiver, cfg)
+        cell = make_cell(tool, replace(cfg.cell, hand=cfg.hand), behaviour, seed=cfg.seed)
     build_s = time.perf_counter() - t0
     hooks = []
     writer = None
@@ -270,8 +276,9 @@ def run_scenario(cfg: ScenarioConfig, out_dir: Path | None = None, video: Path |
 
 def resolve(cfg: ScenarioConfig, tool) -> ScenarioConfig:
     """``cfg`` with what depends on the tool resolved, as the record keeps it: the task
-    "designated" becomes the tool's designated task (000 level I), and a task-oriented
-    planner without any task falls back to 001's ``safe`` strategy (which needs none)."""
+    "designated" becomes the tool's designated task (000 level I), a task-oriented
+    planner without any task falls back to 001's ``safe`` strategy (which needs none), and
+    the physical person (who makes no gesture yet) is not waited for."""
     from robot_handover.planning.strategies import designated_tasks
 
     ep = cfg.episode
@@ -281,6 +288,11 @@ def resolve(cfg: ScenarioConfig, tool) -> ScenarioConfig:
         cfg = replace(cfg, episode=ep)
     if ep.task is None and cfg.planner in ("task", "auto", "auto-fallback"):
         cfg = replace(cfg, planner="safe")
+    if cfg.hand == "physical" and cfg.episode.gesture_start:
+        # The articulated person does not make 001's open-palm gesture yet: the robot starts
+        # the carry without waiting for it, and the person follows its own profile.
+        receiver = "typical" if cfg.receiver in ("gesture", "reach-grasp-pull") else cfg.receiver
+        cfg = replace(cfg, receiver=receiver, episode=replace(cfg.episode, gesture_start=False))
     return cfg
 
 

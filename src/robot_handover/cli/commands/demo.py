@@ -30,6 +30,7 @@ DEMO_EPILOG = """examples:
   handover demo --task pull-back --seed 3       tool use (004): pull-back, push-forward, push-sideways, channel
   handover demo --tool scan.stl --units mm --mass 0.45
                                                 a bare mesh: parts inferred from its shape (confidence checked)
+  handover demo --hand physical --receiver hesitates   a receiver whose own hand holds by contact
 """
 
 BATCH_EPILOG = """examples:
@@ -37,6 +38,7 @@ BATCH_EPILOG = """examples:
   handover batch --seeds 0-4 --tool knife --out runs/knife
   handover batch --seeds 0-4 --tool knife --out runs/knife --resume
                                                 finish it after Ctrl-C (finished seeds are kept)
+  handover batch --hand physical --receiver population --seeds 0-49   50 drawn receivers
 """
 
 REPLAY_EPILOG = """examples:
@@ -57,6 +59,8 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--transport", default=None, help="transport controller (default: the scenario's)")
     p.add_argument("--release", default=None, help="release controller (default: the scenario's)")
     p.add_argument("--receiver", default=None, help="receiver behaviour model (default: the scenario's)")
+    p.add_argument("--hand", choices=("proxy", "physical"), default=None, help="receiver hand: proxy (default) or physical "
+                   "(holds by contact; --receiver then names its profile: typical, population, hesitates, ...)")
     p.add_argument("--perception", default=None, help="'truth' (simulator) or 'rgbd' (default: the scenario's)")
     p.add_argument("--planner", "--strategy", dest="planner", default=None,
                    help="handover strategy: handle-first, task, auto, safe, typical (default: the scenario's)")
@@ -119,7 +123,7 @@ def _config(args):
 
         cfg = apply_preset(cfg, args.preset)
     changes = {k: getattr(args, k) for k in ("tool", "transport", "release", "receiver", "perception", "planner",
-                                             "hand_tracker")
+                                             "hand_tracker", "hand")
                if getattr(args, k, None) is not None}
     if getattr(args, "task", None) is not None:
         changes["episode"] = replace(cfg.episode, task=args.task)
