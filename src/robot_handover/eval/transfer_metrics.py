@@ -52,18 +52,22 @@ class TransferMetricsConfig:
 
     @classmethod
     def for_weight(cls, weight_n: float) -> "TransferMetricsConfig":
-        """δ1 = δ2 scaled with the object's weight: 003's 0.7 N for its ~4 N objects is
-        17.5 % of the weight, kept as that share (capped at 0.7 N). Deviation from 003:
-        with a fixed 0.7 N a 1 N screwdriver's transfer "starts" only when the receiver
-        already carries 70 % of it and "ends" at once, so ``transfer_time_s`` read 0."""
+        """δ1 = δ2 for an object of weight ``weight_n`` [N]: 003 set 0.7 N "a small constant
+        sufficiently greater than the observed noise" of its load sensor, for objects of
+        ~4-5 N. The cell's load signal is noise-free to ~1 mN, while 0.7 N is 73 % of a
+        screwdriver's weight (its transfer would "start" with most of the load taken and
+        read ~0 s); the threshold is kept small against the weight instead:
+        :data:`DELTA_SHARE_OF_WEIGHT` of it, capped at 003's 0.7 N. Deviation from 003."""
         if not (math.isfinite(weight_n) and weight_n > 0):
             raise ValueError(f"weight_n={weight_n!r} must be a positive weight in N")
         d = min(0.7, DELTA_SHARE_OF_WEIGHT * weight_n)
         return cls(delta1_n=d, delta2_n=d)
 
 
-#: 003's δ = 0.7 N over its ~4 N test objects (the 10 N grip for a 4 N bottle, §VI-A).
-DELTA_SHARE_OF_WEIGHT = 0.175
+#: δ as a share of the weight: 5 %, small against the load (50x the cell's load-signal noise
+#: for a 1 N tool). At 17.5 % (003's 0.7 N over its ~4 N objects) the default handover's
+#: transfer read 0.18-0.21 s; at 5 % it reads the take's rise (~0.3-0.4 s).
+DELTA_SHARE_OF_WEIGHT = 0.05
 
 
 def _series(name: str, x: ArrayLike, n: int | None = None) -> Array:
