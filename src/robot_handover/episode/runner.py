@@ -86,6 +86,9 @@ class EpisodeConfig:
         compute_charges_s: charge these durations [s], in order, instead of the measured
             ones (a replay takes them from the record, so the episode repeats exactly;
             measured wall times differ from run to run).
+        compute_budget_s: (perception, planning) [s]: charge these fixed durations for each
+            perception frame and each plan instead of the measured ones (a benchmark whose
+            results must not depend on the machine's load or the number of workers).
         perception_attempts: frames the tool is located on before the episode gives up
             (a refused pose is re-observed on a new frame).
         gesture_start: wait, holding the lifted tool, for the receiver's open palm (001).
@@ -135,6 +138,7 @@ class EpisodeConfig:
     home_speed_rad_s: float | None = None
     charge_compute_time: bool = True
     compute_charges_s: tuple[float, ...] | None = None
+    compute_budget_s: tuple[float, float] | None = None
     perception_attempts: int = 1
     gesture_start: bool = False
     gesture_frames: int = 3
@@ -331,7 +335,10 @@ class Episode:
         if not self.config.charge_compute_time:
             return
         given = self.config.compute_charges_s
-        if given is not None:
+        budget = self.config.compute_budget_s
+        if budget is not None:
+            wall_s = float(budget[0] if what == "perception" else budget[1])
+        elif given is not None:
             k = self._n_charges
             wall_s = float(given[k]) if k < len(given) else 0.0
         self._n_charges += 1
@@ -659,6 +666,22 @@ class Episode:
             if self.cell.time() > t_limit:
                 raise EpisodeFailure("timeout", f"transport did not reach the handover pose within "
                                                 f"{self.config.transport_timeout_s:.0f} s")
+        self._come_to_rest(p_tcp_handle)
+
+    def _come_to_rest(self, p_tcp_handle: Array, max_s: float = 0.5) -> None:
+        """Brake the carry's follower to a stop where it is (at ``follow_accel_m_s2``) before
+        the transfer holds the pose: holding at once from the follower's last speed had
+        put 35-110 N of the gripper's inertia on the wrist for a tick, measured."""
+        if self.config.speed_near_hand_m_s is None:
+            return
+        T_hold = self.tcp_target.copy()
+        for _ in range(int(max_s / self.cell.control_dt)):
+            if float(np.linalg.norm(self._v_follow)) < 1e-3:
+                break
+            self._follow_with_speed_rule(T_hold, p_tcp_handle)
+            self._ik_track()
+            self._tick()
+        self._v_follow = np.zeros(3)
 
     def speed_limit_m_s(self, distance_m: float) -> float:
         """The speed-and-separation rule: the TCP speed cap [m/s] at ``distance_m`` [m]

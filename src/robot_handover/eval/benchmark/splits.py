@@ -50,6 +50,10 @@ PLACEMENT_Y_M: tuple[float, ...] = (0.66, 0.78)
 PLACEMENT_Z_M: tuple[float, ...] = (0.84, 0.94, 1.04)
 
 
+#: (perception per frame, planning per plan) [s] charged to the clock in benchmark episodes.
+BENCHMARK_COMPUTE_BUDGET_S: tuple[float, float] = (0.1, 0.5)
+
+
 @dataclass(frozen=True)
 class PartConfig:
     """One configuration of the replaceable parts (names in ``eval.parts_registry``):
@@ -154,8 +158,12 @@ class BenchEpisode:
         receiver = self.spec.receiver
         if receiver == "reach-grasp-pull" and cfg.episode.gesture_start:
             receiver = "gesture"  # the plain receiver, asking with the open palm the robot waits for
+        # A fixed compute budget (the full chain's medians on an idle machine: perception
+        # 0.1 s a frame, a plan 0.5 s) instead of measured times, so that a run's rows do not
+        # depend on the machine's load or the number of workers.
+        ep = replace(cfg.episode, compute_budget_s=BENCHMARK_COMPUTE_BUDGET_S)
         return replace(cfg, name=f"benchmark-{self.spec.split}", tool=self.spec.tool, seed=self.spec.seed,
-                       receiver=receiver, cell=cell, **named)
+                       receiver=receiver, cell=cell, episode=ep, **named)
 
 
 @dataclass(frozen=True)
