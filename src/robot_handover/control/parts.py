@@ -54,7 +54,8 @@ class ReleaseInputs:
         gripper: gripper state; near_goal: the TCP is within tolerance of the handover pose;
         tcp_accel_world: TCP linear acceleration (3,) [m/s^2];
         hand_at_handle: the receiver's tracked hand is at the handle (within the episode's
-        ``met_distance_m`` of it, seen within the last 0.2 s): a release is allowed only then.
+        ``met_distance_m`` of it, seen within the last 0.2 s) and the arm is at rest: a
+        release is allowed only then.
     """
 
     t: float

@@ -139,7 +139,7 @@ class EpisodeConfig:
     charge_compute_time: bool = True
     compute_charges_s: tuple[float, ...] | None = None
     compute_budget_s: tuple[float, float] | None = None
-    perception_attempts: int = 1
+    perception_attempts: int = 3
     gesture_start: bool = False
     gesture_frames: int = 3
     gesture_timeout_s: float = 15.0
@@ -271,6 +271,7 @@ class Episode:
         self._palm_at_plan: Array | None = None
         self._handle_segment: tuple | None = None
         self._v_follow = np.zeros(3)
+        self._still_since: float | None = None
         self._t_palm_seen: float | None = None
         self._recent_fz: list[float] = []
         self.tare_still: Wrench | None = None
@@ -632,8 +633,14 @@ class Episode:
         wants_force = "f_ext_world_n" in getattr(self.transport.step, "__code__", type("c", (), {"co_varnames": ()})).co_varnames
         if self.tare_still is not None:
             self.tare_carry = self.tare_still
-        else:  # at rest before the carry: 0.1 s when the release measures against it
-            self.tare_carry = self._average_wrench(0.1 if self.config.release_tare == "carry" else 0.02)
+        elif self.config.release_tare == "carry":
+            # At rest before the carry, the release's reference: the arm settles first (a tare
+            # taken while it still rings after the turn was biased by ~0.1 N, enough for a
+            # load-following release to let go before the receiver had closed the hand).
+            self._wait(self.config.settle_s)
+            self.tare_carry = self._average_wrench(0.1)
+        else:
+            self.tare_carry = self._average_wrench(0.02)
         t0 = self.cell.time()
         t_limit = t0 + self.config.transport_timeout_s
         c_tool, _ = _handle_centre(self.tool)
@@ -725,6 +732,20 @@ class Episode:
         self.tcp_target = T
         return float(np.linalg.norm(T_desired[:3, 3] - T[:3, 3])) > 1e-3
 
+    def _arm_still(self, speed_m_s: float = 0.02, accel_m_s2: float = 1.0) -> bool:
+        """The TCP is at rest: slower than ``speed_m_s`` and accelerating less than
+        ``accel_m_s2`` (003's load estimate is quasi-static: an arm still braking from the
+        carry puts ~1-3 N of the gripper's inertia on the wrist, which read as a pull had
+        let a release fire before the receiver closed the hand, measured)."""
+        v = self._v_prev if self._v_prev is not None else np.zeros(3)
+        now = self.cell.time()
+        if float(np.linalg.norm(v)) < speed_m_s and float(np.linalg.norm(self.tcp_accel)) < accel_m_s2:
+            self._still_since = now if self._still_since is None else self._still_since
+        else:
+            self._still_since = None
+        # ... and has been for 0.1 s (the wrist reading rings for a few tens of ms after a stop).
+        return self._still_since is not None and now - self._still_since >= 0.1
+
     def _hand_at_handle(self) -> bool:
         """The tracked palm was within ``met_distance_m`` of the held handle's axis segment
         at its last valid observation, no older than 0.2 s (the release interlock: no
@@ -805,7 +826,8 @@ class Episode:
             T_tcp = self.ik.fk(js.q)
             near = float(np.linalg.norm(T_tcp[:3, 3] - T_goal[:3, 3])) < cfg.near_goal_tol_m
             inp = ReleaseInputs(self.cell.time(), self.cell.wrist_wrench(), self.tare_holding, js,
-                                self.cell.gripper_state(), near, self.tcp_accel.copy(), self._hand_at_handle())
+                                self.cell.gripper_state(), near, self.tcp_accel.copy(),
+                                self._hand_at_handle() and self._arm_still())
             rc = self.release.step(inp)
             if rc.fault:
                 self._event("release_fault", fault=rc.fault)

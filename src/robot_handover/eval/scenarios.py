@@ -74,7 +74,7 @@ def full_system(cfg: ScenarioConfig) -> ScenarioConfig:
     coupled to the tracked hand, and the load-following release on the cell's gripper (003).
     Where no task-oriented presentation can be reached, the plan falls back to ``safe``, then
     handle first (``auto-fallback``; the record names the strategy that planned)."""
-    ep = replace(cfg.episode, task="designated", gesture_start=True, perception_attempts=3, release_tare="carry",
+    ep = replace(cfg.episode, task="designated", gesture_start=True, release_tare="carry",
                  **FULL_PACE)
     return replace(cfg, preset="full", perception="rgbd", hand_tracker="sim", receiver="gesture", planner="auto-fallback",
                    transport="dmp-r2", release="grip-force-compliant", episode=ep)
@@ -84,7 +84,7 @@ def baseline(cfg: ScenarioConfig) -> ScenarioConfig:
     """What the default ran before the full system: ground-truth tool pose and hand, the
     plain receiver (reaches once the tool is offered), handle first, minimum-jerk carry,
     the load-threshold release, the slower pace, no gesture."""
-    ep = replace(cfg.episode, task=None, gesture_start=False, perception_attempts=1,
+    ep = replace(cfg.episode, task=None, gesture_start=False,
                  approach_speed_rad_s=1.4, cartesian_speed_m_s=0.15, lift_speed_m_s=None, retract_speed_m_s=None,
                  turn_speed_rad_s=1.0,
                  home_speed_rad_s=None, speed_near_hand_m_s=None)
