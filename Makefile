@@ -1,4 +1,4 @@
-# robot-handover: `make demo` runs one simulated handover, `make test` runs the tests.
+# robot-handover: `make demo` runs one simulated handover (the whole chain), `make test` the tests.
 # Both create everything they need on a fresh machine (.venv, pinned packages,
 # and, when run as root, the Debian packages for headless rendering and Open3D).
 
@@ -29,7 +29,7 @@ $(STAMP): pyproject.toml $(SYSSTAMP)
 	@command -v $(PYTHON) >/dev/null 2>&1 || { echo "need $(PYTHON)"; exit 1; }
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q -e ".[test,bench,collision]"
+	$(PY) -m pip install -q -e ".[test,bench,collision,person,distributed]"
 	@touch $(STAMP)
 
 venv: $(STAMP)
@@ -46,7 +46,9 @@ bench: $(STAMP)
 	$(PY) bench/bench_planning.py --repeats 5
 	$(PY) bench/bench_perception.py --out bench/results/bench_perception.json
 	$(PY) bench/bench_skills.py --repeats 3 --out bench/results/bench_skills.json
+	$(PY) bench/bench_first_perception.py --repeats 5 --out bench/results/first_perception.json
 	$(VENV)/bin/handover batch --seeds 0-19 --out bench/results/demo-batch
+	$(PY) bench/bench_combinations.py --out bench/results/combinations.json
 	@command -v chromium >/dev/null 2>&1 || { if [ "$$(id -u)" = "0" ]; then echo "installing chromium (report check)"; \
 	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium; \
 	  else echo "the benchmark report check needs Chromium: apt-get install chromium"; fi; }
