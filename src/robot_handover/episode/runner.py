@@ -271,7 +271,7 @@ class Episode:
         self._palm_at_plan: Array | None = None
         self._handle_segment: tuple | None = None
         self._v_follow = np.zeros(3)
-        self._still_since: float | None = None
+        self._transfer_t0: float | None = None
         self._t_palm_seen: float | None = None
         self._recent_fz: list[float] = []
         self.tare_still: Wrench | None = None
@@ -732,19 +732,13 @@ class Episode:
         self.tcp_target = T
         return float(np.linalg.norm(T_desired[:3, 3] - T[:3, 3])) > 1e-3
 
-    def _arm_still(self, speed_m_s: float = 0.02, accel_m_s2: float = 1.0) -> bool:
-        """The TCP is at rest: slower than ``speed_m_s`` and accelerating less than
-        ``accel_m_s2`` (003's load estimate is quasi-static: an arm still braking from the
-        carry puts ~1-3 N of the gripper's inertia on the wrist, which read as a pull had
-        let a release fire before the receiver closed the hand, measured)."""
-        v = self._v_prev if self._v_prev is not None else np.zeros(3)
-        now = self.cell.time()
-        if float(np.linalg.norm(v)) < speed_m_s and float(np.linalg.norm(self.tcp_accel)) < accel_m_s2:
-            self._still_since = now if self._still_since is None else self._still_since
-        else:
-            self._still_since = None
-        # ... and has been for 0.1 s (the wrist reading rings for a few tens of ms after a stop).
-        return self._still_since is not None and now - self._still_since >= 0.1
+    def _arm_still(self, settle_s: float = 0.1) -> bool:
+        """The arm has held the handover pose for ``settle_s`` [s] since the carry ended
+        (003's load estimate is quasi-static: right after a stop the wrist reading rings with
+        ~1-3 N of the gripper's inertia, which read as a pull had let a release fire before
+        the receiver closed the hand, measured). A time gate, not a speed one: a receiver's
+        pull moves the compliant arm too."""
+        return self._transfer_t0 is not None and self.cell.time() - self._transfer_t0 >= settle_s
 
     def _hand_at_handle(self) -> bool:
         """The tracked palm was within ``met_distance_m`` of the held handle's axis segment
@@ -798,6 +792,7 @@ class Episode:
         assert self.present is not None
         cfg = self.config
         self._begin("transfer")
+        self._transfer_t0 = self.cell.time()
         if cfg.release_tare == "carry" and self.tare_carry is not None:
             # The load is measured against the carry's tare: no settling or new tare here, the
             # release follows the load from the first tick (003's controller runs through the
