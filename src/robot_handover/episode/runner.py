@@ -19,6 +19,7 @@ read at the tracker's frame rate.
 from __future__ import annotations
 
 import time
+from collections import deque
 from dataclasses import asdict, dataclass, field, is_dataclass
 
 import numpy as np
@@ -273,7 +274,7 @@ class Episode:
         self._v_follow = np.zeros(3)
         self._transfer_t0: float | None = None
         self._t_palm_seen: float | None = None
-        self._recent_fz: list[float] = []
+        self._recent_fz: deque[float] = deque(maxlen=25)
         self.tare_still: Wrench | None = None
 
     # ------------------------------------------------------------------ ticking
@@ -537,11 +538,10 @@ class Episode:
         self._turn()
         t_end = self.cell.time() + cfg.gesture_timeout_s
         run, last_t = 0, None
-        forces: list[Array] = []
+        forces: deque[Array] = deque(maxlen=50)  # the last 0.1 s: the still tare at the gesture
         while self.cell.time() < t_end:
             self._tick()
-            forces = (forces + [self.cell.wrist_wrench().force])[-50:]
-            self.tare_still = Wrench(self.cell.time(), np.mean(forces, axis=0), np.zeros(3))
+            forces.append(self.cell.wrist_wrench().force)
             h = self.hand
             if h.t == last_t:
                 continue
@@ -550,6 +550,7 @@ class Episode:
             if run >= cfg.gesture_frames and len(forces) >= 50:
                 self._gesture_seen_t = self.cell.time()
                 self._palm_at_gesture = palm_centre(h.keypoints_world)
+                self.tare_still = Wrench(self.cell.time(), np.mean(forces, axis=0), np.zeros(3))
                 self._event("gesture_detected", frames=run)
                 return
             if not self._held():
@@ -766,7 +767,7 @@ class Episode:
         handle, the wrist sees a quarter of the tool's weight gone (against the carry tare,
         averaged over 50 ms) while the commanded TCP has nearly stopped, or half of it
         whatever the transport does, so the transfer starts where they met (002)."""
-        self._recent_fz = (self._recent_fz + [float(w.force[2])])[-25:]
+        self._recent_fz.append(float(w.force[2]))
         if self.tare_carry is None or self.cell.time() - t0 < 0.5 or len(self._recent_fz) < 25:
             return False
         taken = float(np.mean(self._recent_fz) - self.tare_carry.force[2])  # +: the receiver lifts
