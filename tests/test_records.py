@@ -258,6 +258,19 @@ def test_sigint_during_batch_keeps_finished_seeds_and_resume_completes(tmp_path,
     assert err.count(": kept") == len(kept)
 
 
+def test_resume_keeps_a_seed_run_with_measured_compute_charges(tmp_path, capsys) -> None:
+    """A finished seed's record holds the compute durations it measured (for replay); a
+    resume asking for the same configuration keeps it instead of running it again."""
+    out = tmp_path / "b"
+    assert main(["batch", *FAST, "--seeds", "0", "--out", str(out)]) == 0
+    text = (out / "seed000" / "episode.json").read_text()
+    assert json.loads(text)["config"]["scenario"]["episode"]["compute_charges_s"]  # measured, recorded
+    capsys.readouterr()
+    assert main(["batch", *FAST, "--seeds", "0-1", "--out", str(out), "--resume"]) == 0
+    assert "seed 0: kept" in capsys.readouterr().err
+    assert (out / "seed000" / "episode.json").read_text() == text
+
+
 def test_resume_refuses_another_configuration(tmp_path, capsys) -> None:
     out = tmp_path / "b"
     assert main(["batch", *FAST, "--seeds", "0", "--out", str(out)]) == 0

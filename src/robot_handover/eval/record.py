@@ -353,6 +353,18 @@ def complete_record(folder: Path, scenario_config: dict | None = None) -> dict |
                 z[k]  # reads (and CRC-checks) each array
     except Exception:  # noqa: BLE001 - numpy's reader of a damaged file raises zipfile, zlib, tokenize... errors
         return None
-    if scenario_config is not None and rec["config"]["scenario"] != as_json_data(scenario_config):
+    if scenario_config is not None and not same_scenario(rec["config"]["scenario"], scenario_config):
         return None
     return rec
+
+
+def same_scenario(recorded: dict, requested: dict) -> bool:
+    """Whether a record's scenario configuration is the one ``requested``: equal, except
+    that a record run with measured compute charges (``episode.compute_charges_s`` None
+    asked, the measured durations written for replay) matches the request without them."""
+    recorded = as_json_data(recorded)
+    requested = as_json_data(requested)
+    rec_ep, req_ep = recorded.get("episode"), requested.get("episode")
+    if isinstance(rec_ep, dict) and isinstance(req_ep, dict) and req_ep.get("compute_charges_s") is None:
+        recorded = {**recorded, "episode": {**rec_ep, "compute_charges_s": None}}
+    return recorded == requested
