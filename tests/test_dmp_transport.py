@@ -230,3 +230,29 @@ def test_config_out_of_range_is_refused():
         DMPTransportConfig(hand_timeout_s=-1.0)
     with pytest.raises(ValueError, match="unknown controller setting"):
         DMPTransport(DMPTransportConfig(setting="R9"), forcing=FORCING)
+
+
+@pytest.mark.parametrize("share", [1.0, 0.6])
+def test_orientation_never_leads_the_position_along_the_way(share):
+    """With a receiver's hand far away, R2's spatial coupling damps the position while the
+    phase runs on: the orientation still follows the position's share of the way (over
+    ``orientation_share`` of it), so the carry keeps to the planned straight-line-and-slerp
+    way, and arrives in the goal orientation."""
+    from robot_handover.geometry import angle_between_rotations
+
+    tr = make("R2", orientation_share=share)
+    far = np.array([0.5, 1.6, 0.9])
+    ts, ps, _, infos, cmds = run(tr, lambda t: obs(t, far), 8.0)
+    way = float(np.linalg.norm(T_GOAL[:3, 3] - T_START[:3, 3]))
+    tol = tr.config.done_tol_m
+    covered = 1.0 - np.clip((np.linalg.norm(ps - T_GOAL[:3, 3], axis=1) - tol) / (way - tol), 0.0, 1.0)
+    lam = np.array([i["orientation_progress"] for i in infos])
+    assert np.all(lam <= np.minimum(covered / share, 1.0) + 1e-9)
+    assert np.all(np.diff(lam) >= -1e-12)
+    k = int(np.argmax(covered > 0.5))  # half way: the turn is half done (share 1) or more
+    assert lam[k] >= min(0.5 / share, 1.0) - 0.05
+    assert 0.3 < covered[-1] < 1.0  # damped: part of the way in 8 s
+    tr_near = make("R2", orientation_share=share)  # a hand waiting at the handover point: it arrives
+    _, _, _, _, cmds = run(tr_near, lambda t: obs(t, T_GOAL[:3, 3]), 6.0)
+    assert cmds[-1].done
+    assert angle_between_rotations(cmds[-1].T_world_tcp_desired[:3, :3], T_GOAL[:3, :3]) < 1e-3

@@ -53,6 +53,20 @@ def test_the_default_is_the_whole_chain(demo) -> None:
     assert not m["dropped"] and not m["released_on_bump"]
 
 
+def test_the_arm_turns_while_lifting_within_its_joint_speed_limits(demo) -> None:
+    """The turn into the delivery orientation runs during the lift (the receiver asks once
+    the tool leaves the table), and no tick commands a joint faster than the UR5e allows."""
+    from robot_handover.robot.description import DQ_MAX
+
+    run, _ = demo
+    turned = next(e for e in run.result.events if e["event"] == "turned")
+    lift = next(p for p in run.result.phases if p["name"] == "lift")
+    assert turned.get("during_lift") and lift["start_s"] < turned["t"] <= lift["end_s"] + 1e-9
+    tr = run.result.trace
+    dq = np.abs(np.diff(tr["q_cmd"], axis=0)) / np.diff(tr["t"])[:, None]
+    assert np.all(dq <= np.asarray(DQ_MAX) * (1.0 + 1e-6)), dq.max(axis=0)
+
+
 def test_wrist_sees_the_tool_weight_while_carrying_and_not_after(demo) -> None:
     run, _ = demo
     m = run.result.metrics

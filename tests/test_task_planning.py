@@ -257,7 +257,8 @@ def test_presentation_way_is_trackable_and_ranked(kin):
     cfg = PresentationConfig()
     T_l = g.T_world_tcp_grasp.copy()
     T_l[2, 3] += cfg.lift_height_m
-    way = way_to_presentation(T_l, p.T_world_tcp_present, bool(p.constraints.get("z_rotation_only")), cfg)
+    way = way_to_presentation(T_l, p.T_world_tcp_present, bool(p.constraints.get("z_rotation_only")), cfg,
+                              p.info.get("turn_share"))
     ok, why, q_end = check_way(ctx.ik, p.info["q_lift"], way, kin.dq_max, cfg)
     assert ok, why
     assert abs(np.sin(q_end[4])) >= np.sin(cfg.wrist_singular_rad)
@@ -389,9 +390,10 @@ def test_joint_space_turn_where_the_cartesian_turn_cannot_track(kin):
 
 
 def test_retreat_next_to_the_wrist_singularity_is_refused(kin):
-    """The episode's retreat after the release (12 cm away from the base, 5 cm up, the
-    orientation kept) is checked: from 4.3 deg off the wrist singularity (outside the 4 deg
-    band refused at the presentation itself) the wrist passes it; from 11 deg it does not."""
+    """The episode's retreat after the release (5 cm back along the approach axis, then
+    12 cm toward the base and 5 cm up, the orientation kept) is checked: from 4.3 deg off
+    the wrist singularity (outside the 4 deg band refused at the presentation itself) the
+    wrist passes it; from 11 deg it does not."""
     from robot_handover.planning.presentation import PresentationConfig, check_way, retract_way
 
     cfg = PresentationConfig()
@@ -400,9 +402,11 @@ def test_retreat_next_to_the_wrist_singularity_is_refused(kin):
         q = np.array([-0.33, -0.7, 1.76, -3.31, -np.pi + d5, -2.51])
         T = ik.fk(q)
         way = retract_way(T, kin.p_world_base, cfg)
-        assert len(way) == cfg.path_samples and all(leg == "retract" for _, _, leg in way)
-        d = way[-1][0][:3, 3] - T[:3, 3]
-        r = T[:2, 3] - kin.p_world_base[:2]
+        assert len(way) == 2 * cfg.path_samples and all(leg == "retract" for _, _, leg in way)
+        p_back = way[cfg.path_samples - 1][0][:3, 3]
+        np.testing.assert_allclose(p_back, T[:3, 3] - cfg.retract_back_m * T[:3, 2], atol=1e-12)
+        d = way[-1][0][:3, 3] - p_back
+        r = p_back[:2] - kin.p_world_base[:2]
         assert d[2] == pytest.approx(cfg.retract_up_m, abs=1e-9)
         assert np.linalg.norm(d[:2]) == pytest.approx(cfg.retract_m, abs=1e-9)
         assert float(np.dot(d[:2], r)) < -0.99 * cfg.retract_m * np.linalg.norm(r)
@@ -452,3 +456,19 @@ def test_typical_closes_along_the_axis_on_a_tool_too_flat_across_it(kin):
 
     a = p.T_world_tool_present[:3, :3] @ HandleGeometry.of(spoon).axis
     assert abs(np.degrees(np.arcsin(abs(a[2])))) < 5.0, a
+
+
+def test_a_grasp_keeps_the_open_fingers_clear_of_a_head_wider_than_the_gripper(kin):
+    """The receiver's pull slides the tool through the opening fingers: the hammer's 96 mm
+    head (the 2F-85 opens to 85 mm) stays ``release_slide_m`` beyond the pads."""
+    from robot_handover.planning.task_grasp import TaskGraspConfig
+
+    tool = get_tool("hammer")
+    head = tool.part("head")
+    head_lo = float(np.asarray(head.mesh.bounds)[0, 0])
+    assert float(np.ptp(np.asarray(head.mesh.bounds)[:, 1])) > 0.085  # wider than the opening
+    g, p = make_strategy("auto").plan(_ctx(kin, tool, "knock"))
+    assert g.feasible, g.reason
+    cfg = TaskGraspConfig()
+    s = float(g.T_tool_tcp[0, 3])  # the pads' centre along the tool's axis
+    assert s + cfg.pad_half_length_m + cfg.release_slide_m <= head_lo + 2e-3, (s, head_lo)

@@ -31,7 +31,12 @@ What one :meth:`DMPTransport.step` does:
    of the reference minimum-jerk motion at the current phase,
    ``lambda(s) = min_jerk(t(s) / T)``, ``t(s) = -tau0 ln(s) / alpha_s`` (no quaternion DMP),
    never decreasing. The temporal coupling slows it with the position; the spatial
-   coupling (a damping on the position only) can let it lead the position a little.
+   coupling (a damping on the position only) would let it lead the position - by seconds
+   while a far receiver's hand damps the carry - so that the TCP turned on the spot: a
+   path in SE(3) the planner never checked, which took a hammer's wrist through its
+   singularity into the forearm. With ``orientation_with_position`` (default) the
+   progress is also held to the position's share of the way to the goal, so the carry
+   keeps to the straight-line-and-slerp way the planner checks, only timed by the DMP.
    With ``z_rotation_only`` the goal rotation is reduced to its twist about world z, so the
    slerp is a rotation about world z only (paper 001 §V-B, the safe strategy).
 
@@ -95,6 +100,11 @@ class DMPTransportConfig:
             transport, which is the same when the receiver starts reaching with the robot
             but not when the receiver reached before the carry began (then ``d_f / d0``
             would read ~1, "far", for a hand already waiting at the handover position).
+        orientation_with_position: the orientation's progress never leads the position's
+            share of the way from where the goal was set to the goal (item 5 above).
+        orientation_share: ... divided by this share (0, 1] of the way: the orientation
+            arrives once the position has covered it (the plan's ``turn_share``: the turn
+            done before the tool nears the receiver's hand).
     """
 
     setting: str = "R2"
@@ -110,6 +120,8 @@ class DMPTransportConfig:
     done_speed_mps: float = 0.01
     goal_update_tol_m: float = 1e-5
     d0_m: float | None = None
+    orientation_with_position: bool = True
+    orientation_share: float = 1.0
 
     def __post_init__(self) -> None:
         _in_range("dt_s", self.dt_s, 0.0, 0.02, lo_open=True)
@@ -120,6 +132,7 @@ class DMPTransportConfig:
         _in_range("done_tol_m", self.done_tol_m, 0.0, 1.0, lo_open=True)
         _in_range("done_speed_mps", self.done_speed_mps, 0.0, 10.0, lo_open=True)
         _in_range("goal_update_tol_m", self.goal_update_tol_m, 0.0, 1.0)
+        _in_range("orientation_share", self.orientation_share, 0.0, 1.0, lo_open=True)
         p = np.asarray(self.p_tcp_handover_point, dtype=float)
         if p.shape != (3,) or not np.all(np.isfinite(p)):
             raise ValueError(f"p_tcp_handover_point must be a finite (3,) offset [m], got {self.p_tcp_handover_point!r}")
@@ -233,6 +246,7 @@ class DMPTransport:
         self._q0 = tuple(float(v) for v in q0)
         self._q1 = tuple(float(v) for v in q1)
         self._slerp_theta = math.acos(min(1.0, dot))
+        self._way_m = float(np.linalg.norm(self.dmp.position() - self._p_goal))
         if self.config.straight_line:
             # The constraint line runs from where the TCP is now to the new goal.
             self._anchor = self.dmp.position()
@@ -361,6 +375,13 @@ class DMPTransport:
         dmp = self.dmp
         s = dmp.s
         lam = self.forcing.progress_of_phase(s)
+        tol = self.config.done_tol_m
+        if self.config.orientation_with_position and self._way_m > tol:
+            a, b, c = dmp.dofs
+            g = self._p_goal
+            left = math.sqrt((a.x - g[0]) ** 2 + (b.x - g[1]) ** 2 + (c.x - g[2]) ** 2) - tol
+            covered = 1.0 - min(max(left, 0.0) / (self._way_m - tol), 1.0)
+            lam = min(lam, min(covered / self.config.orientation_share, 1.0))
         if lam < self._lam:
             lam = self._lam
         self._lam = lam

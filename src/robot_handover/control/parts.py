@@ -116,6 +116,24 @@ class MinJerkTransport:
         self._q0 = np.array([1.0, 0, 0, 0])
         self._t0 = 0.0
         self.duration_s = 1.0
+        self.orientation_share = 1.0
+
+    def configure(self, **changes) -> None:
+        """Set ``orientation_share`` in (0, 1]: the orientation arrives once the position
+        has covered this share of the way (the plan's ``turn_share``). The plan's
+        constraints ``straight_line`` and ``z_rotation_only`` are accepted: this carry is
+        a straight line, and after the turn in place only a turn about z is left. Other
+        names raise ValueError."""
+        known = {"orientation_share", "straight_line", "z_rotation_only"}
+        unknown = sorted(set(changes) - known)
+        if unknown:
+            raise ValueError(f"unknown transport settings {unknown}; known: {sorted(known)}")
+        if "orientation_share" not in changes:
+            return
+        share = float(changes["orientation_share"])
+        if not 0.0 < share <= 1.0:
+            raise ValueError(f"orientation_share must be in (0, 1], got {share!r}")
+        self.orientation_share = share
 
     def reset(self, T_world_tcp_start: Array, T_world_tcp_goal: Array, t0: float) -> None:
         self._p0 = T_world_tcp_start[:3, 3].copy()
@@ -124,14 +142,15 @@ class MinJerkTransport:
         dist = float(np.linalg.norm(T_world_tcp_goal[:3, 3] - self._p0))
         ang = float(np.arccos(np.clip((np.trace(T_world_tcp_start[:3, :3].T @ T_world_tcp_goal[:3, :3]) - 1) / 2, -1, 1)))
         c = self.config
-        self.duration_s = max(c.min_duration_s, 1.875 * dist / c.speed_m_s, 1.875 * ang / c.angular_speed_rad_s)
+        self.duration_s = max(c.min_duration_s, 1.875 * dist / c.speed_m_s,
+                              1.875 * ang / (self.orientation_share * c.angular_speed_rad_s))
 
     def step(self, t: float, hand: HandObservation | None, T_world_tcp_goal: Array) -> TransportCommand:
         s = (t - self._t0) / self.duration_s
         a = float(min_jerk(s))
         p_goal = T_world_tcp_goal[:3, 3]
         p = self._p0 + a * (p_goal - self._p0)
-        q = quat_slerp(self._q0, R_to_quat(T_world_tcp_goal[:3, :3]), a)
+        q = quat_slerp(self._q0, R_to_quat(T_world_tcp_goal[:3, :3]), min(a / self.orientation_share, 1.0))
         T = np.eye(4)
         T[:3, :3] = quat_to_R(q)
         T[:3, 3] = p

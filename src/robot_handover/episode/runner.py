@@ -45,6 +45,9 @@ G = 9.81
 #: Peak over mean speed of a minimum-jerk profile (15/8): a move of length L at peak
 #: speed v takes 1.875 L / v.
 MIN_JERK_PEAK = 1.875
+#: With a fixed compute budget, the charge for timing a motion on-line (the lift and turn's
+#: joint-speed check, 10-30 ms measured on the 2-core workstation) [s].
+MOTION_TIMING_BUDGET_S = 0.03
 PHASES: tuple[str, ...] = ("perceive", "plan", "approach", "descend", "close", "lift", "gesture", "transport", "transfer",
                            "retract")
 
@@ -66,7 +69,9 @@ class EpisodeConfig:
         settle_s: still time at the handover pose before the tare [s].
         transfer_timeout_s: longest wait at the handover pose for the receiver [s].
         open_s: time for the gripper to open after the release [s].
-        retract_m: retreat of the TCP after the release [m].
+        retract_m: retreat of the TCP after the release [m] (toward the base, 5 cm up).
+        retract_back_m: before it, the TCP backs out of the grasp along its approach axis
+            by this [m] (``planning.presentation.retreat_points``).
         near_goal_tol_m: TCP distance to the handover pose counted as "near the goal" [m].
         hold_opening_ratio: the tool counts as held while the pad opening stays above this
             share of the grasped width [-].
@@ -78,6 +83,10 @@ class EpisodeConfig:
         lift_speed_m_s: mean TCP speed of the lift [m/s] (None: ``cartesian_speed_m_s``).
         turn_speed_rad_s: peak rotation speed of the turn into the delivery orientation
             above the grasp, far from the person [rad/s].
+        turn_while_lifting: start the (Cartesian) turn during the lift, as soon as the tool
+            clears the table by ``turn_clearance_m`` [m] (:mod:`episode.lift_turn`), rather
+            than after it: the receiver, who asks for the tool once it leaves the table,
+            waits less.
         retract_speed_m_s: mean TCP speed of the retreat from the hand [m/s] (None:
             ``cartesian_speed_m_s``); the speed rule below caps it near the hand.
         home_speed_rad_s: joint speed of the move home after the retreat [rad/s] (None:
@@ -127,6 +136,7 @@ class EpisodeConfig:
     transfer_timeout_s: float = 8.0
     open_s: float = 0.4
     retract_m: float = 0.12
+    retract_back_m: float = 0.05
     near_goal_tol_m: float = 0.02
     hold_opening_ratio: float = 0.6
     max_tracking_error_m: float = 0.05
@@ -135,6 +145,8 @@ class EpisodeConfig:
     met_distance_m: float = 0.06
     lift_speed_m_s: float | None = None
     turn_speed_rad_s: float = 1.0
+    turn_while_lifting: bool = False
+    turn_clearance_m: float = 0.01
     retract_speed_m_s: float | None = None
     home_speed_rad_s: float | None = None
     charge_compute_time: bool = True
@@ -267,7 +279,10 @@ class Episode:
         self._n_charges = 0
         self.charges_s: list[float] = []
         self._gesture_seen_t: float | None = None
+        self._gesture_run = 0  # consecutive tracked frames showing the open palm
+        self._gesture_frame_t: float | None = None
         self._turned = False
+        self._hull_tool: Array | None = None
         self._palm_at_gesture: Array | None = None
         self._palm_at_plan: Array | None = None
         self._handle_segment: tuple | None = None
@@ -325,12 +340,25 @@ class Episode:
         the hand tracker's at its frame rate (held between frames, with its own stamp)."""
         if self.hand_tracker is None:
             self.hand = self.cell.receiver_hand()
+            self._count_gesture(self.hand)
             return self.hand
         t = self.cell.time()
         if t + 1e-9 >= self._next_hand_t or self.hand is None:
             self.hand = self.hand_tracker.track(t, None, self.cell.receiver_hand())
             self._next_hand_t = t + 1.0 / self.config.hand_rate_hz
+            self._count_gesture(self.hand)
         return self.hand
+
+    def _count_gesture(self, h: "HandObservation") -> None:
+        """Count the consecutive new frames that show the open palm (001 §V-A) from the lift
+        on: the robot watches the receiver while it lifts and turns the tool."""
+        if not self.config.gesture_start or self.phase not in ("lift", "gesture") or h.t == self._gesture_frame_t:
+            return
+        from robot_handover.perception.hand import OPEN_PALM, classify_gesture
+
+        self._gesture_frame_t = h.t
+        open_palm = h.valid and classify_gesture(h.keypoints_world) == OPEN_PALM
+        self._gesture_run = self._gesture_run + 1 if open_palm else 0
 
     def _charge(self, wall_s: float, what: str) -> None:
         """Hold still, ticking, for ``wall_s`` [s] of computation (honest time)."""
@@ -339,7 +367,7 @@ class Episode:
         given = self.config.compute_charges_s
         budget = self.config.compute_budget_s
         if budget is not None:
-            wall_s = float(budget[0] if what == "perception" else budget[1])
+            wall_s = float(budget[0] if what == "perception" else budget[1] if what == "planning" else MOTION_TIMING_BUDGET_S)
         elif given is not None:
             k = self._n_charges
             wall_s = float(given[k]) if k < len(given) else 0.0
@@ -421,10 +449,38 @@ class Episode:
             if s >= 1.0:
                 break
 
-    def _ik_track(self) -> None:
-        max_dq = float(np.max(self.kin.dq_max)) * self.cell.control_dt
+    def _ik_track(self) -> float:
+        """Two IK steps toward ``tcp_target``; the joint change of the tick is scaled down
+        as a whole (its direction kept, so the TCP stays on its path) to within each joint's
+        speed limit: two steps of the largest joint's limit had commanded up to 3.4 rad/s
+        on the UR5e's pi-rad/s wrist in a fast turn. Returns the factor by which the tick's
+        joint change was too fast (<= 1: none)."""
+        dt = self.cell.control_dt
+        max_dq = float(np.max(self.kin.dq_max)) * dt
+        q0 = self.q_cmd
+        q = q0
         for _ in range(2):
-            self.q_cmd, _, _ = self.ik.step(self.q_cmd, self.tcp_target, max_dq)
+            q, _, _ = self.ik.step(q, self.tcp_target, max_dq)
+        dq = q - q0
+        over = float(np.max(np.abs(dq) / (np.asarray(self.kin.dq_max, float) * dt)))
+        self.q_cmd = q0 + dq / over if over > 1.0 else q
+        return over
+
+    def _track_carry(self) -> bool:
+        """:meth:`_ik_track` for the carry's follower: where the joints cannot keep up
+        (a path near the wrist's singularity asks for more than its limit), the target is
+        taken back to where the joints got and the follower's speed scaled down, so that
+        the carry slows down along its path instead of leaving the TCP behind its target
+        (which had ended hammer carries ``ik_failed`` with the arm stopped holding 4.7 N).
+        Returns True when it slowed the carry."""
+        over = self._ik_track()
+        if over <= 1.0:
+            return False
+        T = self.tcp_target.copy()
+        T[:3, 3] = self.ik.fk(self.q_cmd)[:3, 3]
+        self.tcp_target = T
+        self._v_follow = self._v_follow / over
+        return True
 
     def _wait(self, seconds: float) -> None:
         for _ in range(int(round(seconds / self.cell.control_dt))):
@@ -531,27 +587,23 @@ class Episode:
         """Turn the tool into its delivery orientation (001 §V-B) and hold it until the
         tracked hand shows the open palm on ``gesture_frames`` consecutive frames (001
         §V-A); ``no_gesture`` after the timeout, the tool still held (fail safe)."""
-        from robot_handover.perception.hand import OPEN_PALM, classify_gesture
-
         cfg = self.config
         self._begin("gesture")
         self._turn()
         t_end = self.cell.time() + cfg.gesture_timeout_s
-        run, last_t = 0, None
-        forces: deque[Array] = deque(maxlen=50)  # the last 0.1 s: the still tare at the gesture
+        n_still = max(1, int(round(0.1 / self.cell.control_dt)))
+        forces: deque[Array] = deque(maxlen=n_still)  # the last 0.1 s: the still tare at the gesture
         while self.cell.time() < t_end:
             self._tick()
             forces.append(self.cell.wrist_wrench().force)
             h = self.hand
-            if h.t == last_t:
-                continue
-            last_t = h.t
-            run = run + 1 if (h.valid and classify_gesture(h.keypoints_world) == OPEN_PALM) else 0
-            if run >= cfg.gesture_frames and len(forces) >= 50:
+            if self._gesture_run >= cfg.gesture_frames and len(forces) >= n_still and h.valid:
+                # Frames counted since the lift (the robot watched while it lifted and
+                # turned); the still tare needs 0.1 s at rest after the motion.
                 self._gesture_seen_t = self.cell.time()
                 self._palm_at_gesture = palm_centre(h.keypoints_world)
                 self.tare_still = Wrench(self.cell.time(), np.mean(forces, axis=0), np.zeros(3))
-                self._event("gesture_detected", frames=run)
+                self._event("gesture_detected", frames=self._gesture_run)
                 return
             if not self._held():
                 raise EpisodeFailure("dropped", "the tool slipped out of the gripper while waiting for the gesture")
@@ -573,15 +625,63 @@ class Episode:
             raise EpisodeFailure("grasp_failed", f"the pads closed to {self.cell.gripper_state().opening_m * 1000:.1f} mm "
                                                  f"on a {g.width_m * 1000:.1f} mm part")
         self._begin("lift")
-        T_lift = g.T_world_tcp_grasp.copy()
-        T_lift[2, 3] += cfg.lift_height_m
-        self._move_line(T_lift, check_held=True, speed_m_s=cfg.lift_speed_m_s)
+        if not self._lift_and_turn():
+            T_lift = g.T_world_tcp_grasp.copy()
+            T_lift[2, 3] += cfg.lift_height_m
+            self._move_line(T_lift, check_held=True, speed_m_s=cfg.lift_speed_m_s)
         w = self._average_wrench(0.1)
         load = float(self.tare_empty.force[2] - w.force[2])
         self._event("lifted", load_n=load, expected_n=self.tool.mass_kg * G, tare_z=float(self.tare_empty.force[2]), w_z=float(w.force[2]))
         if not self._held() or load < 0.3 * self.tool.mass_kg * G:
             raise EpisodeFailure("grasp_failed", f"after lifting the wrist sees {load:.2f} N of the tool's "
                                                  f"{self.tool.mass_kg * G:.2f} N")
+
+    def _lift_and_turn(self) -> bool:
+        """With ``turn_while_lifting`` and a Cartesian turn planned: lift and turn into the
+        delivery orientation in one motion, the turn starting once the tool clears the table
+        (:func:`episode.lift_turn.earliest_turn_start_s`). Returns False (nothing moved)
+        where it does not apply: the plain lift and the turn after it run instead."""
+        from robot_handover.episode.lift_turn import earliest_turn_start_s, lift_turn_pose, timed_turn_s, turn_duration_s
+
+        cfg, g, pres = self.config, self.grasp, self.present
+        if (not cfg.turn_while_lifting or pres is None or self._turned or not pres.constraints.get("z_rotation_only")
+                or pres.info.get("q_turn") is not None):
+            return False
+        T0 = self.ik.fk(self.q_cmd)
+        R_goal = pres.T_world_tcp_present[:3, :3]
+        speed = cfg.cartesian_speed_m_s if cfg.lift_speed_m_s is None else cfg.lift_speed_m_s
+        lift_s = max(0.4, MIN_JERK_PEAK * cfg.lift_height_m / speed)
+        turn_s = turn_duration_s(angle_between_rotations(T0[:3, :3], R_goal), cfg.turn_speed_rad_s)
+        hull, T_tcp_tool = self._tool_hull(), np.linalg.inv(g.T_tool_tcp)
+        wall0 = time.perf_counter()
+        t_turn = earliest_turn_start_s(T0, cfg.lift_height_m, R_goal, lift_s, turn_s, T_tcp_tool, hull,
+                                       self.table_height_m, cfg.turn_clearance_m)
+        turn_s_fast = turn_s
+        turn_s = timed_turn_s(self.ik, self.q_cmd, T0, cfg.lift_height_m, R_goal, lift_s, t_turn, turn_s,
+                              self.kin.dq_max)
+        if turn_s > turn_s_fast:  # a slower turn sweeps otherwise: check the table again
+            t_turn = earliest_turn_start_s(T0, cfg.lift_height_m, R_goal, lift_s, turn_s, T_tcp_tool, hull,
+                                           self.table_height_m, cfg.turn_clearance_m)
+        self._charge(time.perf_counter() - wall0, "lift_turn")
+        t0, end = self.cell.time(), max(lift_s, t_turn + turn_s)
+        while True:
+            t = self.cell.time() - t0
+            self.tcp_target = lift_turn_pose(T0, cfg.lift_height_m, R_goal, min(t, end), lift_s, t_turn, turn_s)
+            self._ik_track()
+            self._tick()
+            if not self._held():
+                raise EpisodeFailure("dropped", "the tool slipped out of the gripper during the lift and turn")
+            if t >= end:
+                break
+        self._event("turned", joint_space=False, during_lift=True, turn_start_s=t_turn, turn_s=turn_s)
+        self._turned = True
+        return True
+
+    def _tool_hull(self) -> Array:
+        """The tool's convex-hull vertices (N, 3) [m, tool frame], computed once."""
+        if self._hull_tool is None:
+            self._hull_tool = np.asarray(self.tool.mesh().convex_hull.vertices, float)
+        return self._hull_tool
 
     def _turn(self) -> None:
         """001 §V-B: take the delivery orientation first, above the grasp and away from the
@@ -618,6 +718,10 @@ class Episode:
                 configure(p_tcp_handover_point=tuple(float(x) for x in p_tcp_h))
             except ValueError:
                 pass  # a transport without that setting
+            try:  # the share of the way the plan turns over (a combined way), or all of it
+                configure(orientation_share=float(self.present.info.get("turn_share", 1.0)))
+            except ValueError:
+                pass
             if self.config.gesture_start and self._palm_at_plan is not None:
                 # The interaction started from the receiver's resting hand (who then asked
                 # for the tool and may already hold the hand out): d0 of 002's eq (10) is that
@@ -654,7 +758,7 @@ class Episode:
             else:
                 cmd = self.transport.step(self.cell.time(), hand, T_goal)
             lagging = self._follow_with_speed_rule(cmd.T_world_tcp_desired, p_tcp_handle)
-            self._ik_track()
+            lagging = self._track_carry() or lagging
             self._tick()
             w = self.cell.wrist_wrench()
             if self.tare_empty is not None:
@@ -687,7 +791,7 @@ class Episode:
             if float(np.linalg.norm(self._v_follow)) < 1e-3:
                 break
             self._follow_with_speed_rule(T_hold, p_tcp_handle)
-            self._ik_track()
+            self._track_carry()
             self._tick()
         self._v_follow = np.zeros(3)
 
@@ -891,13 +995,12 @@ class Episode:
     def _retract(self) -> None:
         cfg = self.config
         self._begin("retract")
+        from robot_handover.planning.presentation import retreat_points
+
         T = self.ik.fk(self.q_cmd)
-        back = T[:3, 3] - self.kin.p_world_base
-        back[2] = 0.0
-        back = -back / max(np.linalg.norm(back), 1e-9)
-        T_r = T.copy()
-        T_r[:3, 3] += cfg.retract_m * back + np.array([0, 0, 0.05])
-        self._move_line(T_r, speed_m_s=cfg.retract_speed_m_s)
+        for p in retreat_points(T, self.kin.p_world_base, cfg.retract_back_m, cfg.retract_m, 0.05):
+            if float(np.linalg.norm(p - self.tcp_target[:3, 3])) > 1e-6:
+                self._move_line(make_T(T[:3, :3], p), speed_m_s=cfg.retract_speed_m_s)
         self._move_joints(self.kin.q_home, speed_rad_s=cfg.home_speed_rad_s)
         if self.monitor is not None:
             if self.monitor.tool_dropped():

@@ -61,9 +61,10 @@ class ScenarioConfig:
 #: The episode pace of the full system: fast away from the person (joint moves at 2.4 rad/s
 #: peak, the turn into the delivery orientation and the move home after the retreat at
 #: 3.0 rad/s, all below the UR5e's pi rad/s; the lift at 0.3 m/s), the speed rule near the
-#: hand (0.25 m/s within 15 cm of the palm), the retreat at the reduced speed.
+#: hand (0.25 m/s within 15 cm of the palm), the retreat at the reduced speed; the turn
+#: starts during the lift, once the tool clears the table.
 FULL_PACE = dict(approach_speed_rad_s=2.4, cartesian_speed_m_s=0.2, lift_speed_m_s=0.3, retract_speed_m_s=0.25,
-                 turn_speed_rad_s=3.0,
+                 turn_speed_rad_s=3.0, turn_while_lifting=True,
                  home_speed_rad_s=3.0, speed_near_hand_m_s=0.25)
 
 
@@ -394,9 +395,14 @@ def _in_hand_metrics(result: EpisodeResult, tool, cfg: ScenarioConfig) -> dict:
         u = skill_for(task, tool, Tm)
     except (KeyError, ValueError, FileNotFoundError):
         return {}
+    from robot_handover.perception.symmetry import tool_symmetries
+
     i = int(np.argmax(held > 0.5))
-    return {"in_hand_adjustment_deg": usage_adjustment_deg(u, quat_to_R(tr["tool_quat"][i])),
-            "in_hand_measured_at_s": float(tr["t"][i])}
+    R_held = quat_to_R(tr["tool_quat"][i])
+    # Modulo the tool's shape symmetry, as the located pose's error: a hammer held half a
+    # turn about its axis (its two faces swapped) is the same tool in the receiver's hand.
+    adj = min(usage_adjustment_deg(u, R_held @ np.asarray(S, float)[:3, :3]) for S in tool_symmetries(tool))
+    return {"in_hand_adjustment_deg": float(adj), "in_hand_measured_at_s": float(tr["t"][i])}
 
 
 def _perception_metrics(result: EpisodeResult, tool) -> dict:

@@ -119,6 +119,16 @@ class PresentationConfig:
     try_turn_first: when the combined turn-and-move way of a plan without
         ``z_rotation_only`` fails the checks, try turning in place above the grasp first
         (the plan then carries ``z_rotation_only``, which the episode executes that way).
+    combined_turn_share: on a combined way, the share of the way over which the tool turns
+        (the rest only translates): the turn ends before the tool nears the receiver, whose
+        hand, held out toward the robot (001's gesture), the gripper had met still turning.
+        The transport follows it (``DMPTransportConfig.orientation_share``, the plan's
+        ``info["turn_share"]``).
+    prefer_turn_first: try the turn in place above the grasp first, the combined way only
+        when it fails (001 §V-B: the tool is re-oriented away from the person, and the
+        carry toward the person only translates and turns about world z; a combined way
+        that a reactive transport follows at its own pace had carried a hammer gripper
+        first into the receiver's hand, still turning).
     transport_speed_m_s / transport_rot_speed_rad_s: the transport's mean speeds (the
         default min-jerk transport: 0.35 m/s, 1.2 rad/s) that set its duration.
     turn_rot_speed_rad_s: mean rotation speed of the episode's re-orientation in place
@@ -128,8 +138,10 @@ class PresentationConfig:
         tube is 38 mm in radius, the 2F-85 base ~42 mm: a folded wrist put the gripper base
         on the forearm at 64 mm and stalled a Workshop hammer's transport; ordinary
         presentations keep ~100 mm).
-    retract_m / retract_up_m: the episode's retreat after the release, horizontally away
-        from the base and up [m] (``EpisodeConfig.retract_m`` and its 5 cm rise);
+    retract_m / retract_up_m / retract_back_m: the episode's retreat after the release
+        (:func:`retreat_points`): back out along the approach axis, then horizontally
+        toward the base and up [m] (``EpisodeConfig.retract_m``, its 5 cm rise and
+        ``EpisodeConfig.retract_back_m``);
         ``retract_speed_m_s``: its mean speed (the straight-line moves' 0.15 m/s). The
         retreat is checked like the way there: a presentation next to the wrist
         singularity may be reached and still leave the arm unable to back away from it.
@@ -205,6 +217,8 @@ class PresentationConfig:
     path_samples: int = 8
     track_steps: int = 6
     try_turn_first: bool = True
+    prefer_turn_first: bool = True
+    combined_turn_share: float = 0.6
     path_tol_m: float = 0.004
     path_tol_rad: float = float(np.deg2rad(3.0))
     wrist_singular_rad: float = float(np.deg2rad(4.0))
@@ -219,6 +233,7 @@ class PresentationConfig:
     turn_rot_speed_rad_s: float = 1.0
     retract_m: float = 0.12
     retract_up_m: float = 0.05
+    retract_back_m: float = 0.05
     retract_speed_m_s: float = 0.15
     gripper_arm_clear_m: float = 0.08
     joint_turn: bool = True
@@ -294,13 +309,32 @@ def _slerp_R(R0: Array, R1: Array, a: float) -> Array:
     return so3_exp(a * so3_log(R1 @ R0.T)) @ R0
 
 
+def way_kinds(z_rotation_only: bool, cfg: PresentationConfig) -> list[tuple[bool, float]]:
+    """The ways tried to a presentation, best first, as (turn first, turn share): with
+    ``z_rotation_only`` only the turn in place; with ``prefer_turn_first`` the turn in
+    place, then the combined way turning over ``combined_turn_share`` of it, then over all
+    of it; else the combined way, then (``try_turn_first``) the turn in place."""
+    if z_rotation_only:
+        return [(True, 1.0)]
+    share = float(cfg.combined_turn_share)
+    if cfg.prefer_turn_first:
+        return [(True, 1.0), (False, share)] + ([(False, 1.0)] if share < 1.0 else [])
+    return [(False, share)] + ([(True, 1.0)] if cfg.try_turn_first else [])
+
+
+def way_name(turn_first: bool, share: float) -> str:
+    """A way of :func:`way_kinds` in words, for refusal reasons."""
+    return "turning first" if turn_first else f"combined (turn over {share:.0%} of the way)"
+
+
 def way_to_presentation(T_world_tcp_lift: Array, T_world_tcp_present: Array, z_rotation_only: bool,
-                        cfg: PresentationConfig) -> list[tuple[Array, float, str]]:
+                        cfg: PresentationConfig, turn_share: float | None = None) -> list[tuple[Array, float, str]]:
     """The TCP poses the episode passes through from the lift pose to the presentation
     (each with the time [s] the min-jerk timing gives the step to it from the previous one
     at its peak speed, and the leg: "turn" for the re-orientation in place, "move" for the
     motion toward the receiver): with ``z_rotation_only`` the re-orientation in place, then
-    the translation; else one slerp/straight line."""
+    the translation; else one slerp/straight line, the slerp done over the first
+    ``turn_share`` of it (default ``cfg.combined_turn_share``)."""
     n = cfg.path_samples
     out: list[tuple[Array, float, str]] = []
     R0, p0 = T_world_tcp_lift[:3, :3], T_world_tcp_lift[:3, 3]
@@ -315,26 +349,47 @@ def way_to_presentation(T_world_tcp_lift: Array, T_world_tcp_present: Array, z_r
         for i in range(1, n + 1):
             out.append((make_T(R1, p0 + i / n * (p1 - p0)), T_tr / (1.875 * n), "move"))
     else:
-        T_tr = max(1.0, 1.875 * dist / cfg.transport_speed_m_s, 1.875 * ang / cfg.transport_rot_speed_rad_s)
+        share = cfg.combined_turn_share if turn_share is None else float(turn_share)
+        T_tr = max(1.0, 1.875 * dist / cfg.transport_speed_m_s, 1.875 * ang / (share * cfg.transport_rot_speed_rad_s))
         for i in range(1, n + 1):
             a = i / n
-            out.append((make_T(_slerp_R(R0, R1, a), p0 + a * (p1 - p0)), T_tr / (1.875 * n), "move"))
+            out.append((make_T(_slerp_R(R0, R1, min(a / share, 1.0)), p0 + a * (p1 - p0)), T_tr / (1.875 * n), "move"))
     return out
+
+
+def retreat_points(T_world_tcp: Array, p_world_base: Array, back_m: float, retract_m: float,
+                   up_m: float) -> tuple[Array, Array]:
+    """The retreat after the release, shared by the episode and the planner's check: the
+    TCP first backs out of the grasp along its approach axis (-z of the TCP) by ``back_m``
+    [m], so the open fingers slide off the part they held, then moves ``retract_m`` [m]
+    horizontally toward the base and ``up_m`` [m] up. A retreat straight toward the base
+    had dragged the open fingers along a hammer's neck into its 96 mm head (the 2F-85
+    opens to 85 mm) and stopped the arm at 180 N. Returns the two TCP positions (3,) [m]."""
+    p0 = np.asarray(T_world_tcp[:3, 3], float)
+    p_back = p0 - back_m * np.asarray(T_world_tcp[:3, 2], float)
+    away = p_back - np.asarray(p_world_base, float)
+    away[2] = 0.0
+    away = -away / max(float(np.linalg.norm(away)), 1e-9)
+    return p_back, p_back + retract_m * away + np.array([0.0, 0.0, up_m])
 
 
 def retract_way(T_world_tcp_present: Array, p_world_base: Array,
                 cfg: PresentationConfig) -> list[tuple[Array, float, str]]:
     """The TCP poses of the episode's retreat after the release (as
-    :func:`way_to_presentation`): a straight line ``retract_m`` horizontally away from the
-    base and ``retract_up_m`` up, orientation kept."""
+    :func:`way_to_presentation`): :func:`retreat_points`' two straight legs, orientation kept."""
     p0 = T_world_tcp_present[:3, 3]
-    back = p0 - np.asarray(p_world_base, float)
-    back[2] = 0.0
-    back = -back / max(float(np.linalg.norm(back)), 1e-9)
-    d = cfg.retract_m * back + np.array([0.0, 0.0, cfg.retract_up_m])
+    p_back, p_end = retreat_points(T_world_tcp_present, p_world_base, cfg.retract_back_m, cfg.retract_m,
+                                   cfg.retract_up_m)
+    R = T_world_tcp_present[:3, :3]
     n = cfg.path_samples
-    T_all = max(0.4, 1.875 * float(np.linalg.norm(d)) / cfg.retract_speed_m_s)
-    return [(make_T(T_world_tcp_present[:3, :3], p0 + i / n * d), T_all / (1.875 * n), "retract") for i in range(1, n + 1)]
+    out = []
+    for a, b in ((p0, p_back), (p_back, p_end)):
+        dist = float(np.linalg.norm(b - a))
+        if dist < 1e-9:
+            continue
+        T_leg = max(0.4, 1.875 * dist / cfg.retract_speed_m_s)
+        out += [(make_T(R, a + i / n * (b - a)), T_leg / (1.875 * n), "retract") for i in range(1, n + 1)]
+    return out
 
 
 def release_and_retract_way(T_world_tcp_present: Array, T_world_tool_present: Array,
@@ -926,6 +981,7 @@ def plan_presentation(tool: ToolModel, T_world_tool_desk: Array, grasps: list[Gr
     fails_loc = [0] * len(locations)
     way_reasons: list[str] = []
     last, last_way = "", ""
+    held: tuple[int, int, PresentationPlan] | None = None  # (way rank, grasp, plan)
     for dev, level_R in _deviation_levels(R_use, cfg):
         for i_loc, p_loc in enumerate(locations):
             if fails_loc[i_loc] >= cfg.max_ik_failures:
@@ -1003,30 +1059,28 @@ def plan_presentation(tool: ToolModel, T_world_tool_desk: Array, grasps: list[Gr
                 for jd, turn, gi, k, T_tool, T_tcp, q_sol in ranked:
                     T_l, q_l = lift(gi)
                     T_tcp_tool = np.linalg.inv(T_tool_tcps[gi])
-                    turn_first = z_only
-                    way = way_to_presentation(T_l, T_tcp, turn_first, cfg)
                     on_sample = None
                     if hg is not None:
                         on_sample = functools.partial(_hand_on_way, ik, float(grasps[gi].width_m), T_tcp_tool, hg,
                                                       p_world_palm, p_body, cfg)
-                    ok, why, q_end = check_way(ik, q_l, way, dq_lim, cfg, T_tcp_tool, H, table_height_m,
-                                               admissible_on_way, on_sample)
-                    if not ok and not z_only and cfg.try_turn_first:
-                        # The combined turn-and-move fails: turn in place above the grasp, then move.
-                        way = way_to_presentation(T_l, T_tcp, True, cfg)
-                        ok2, why2, q_end2 = check_way(ik, q_l, way, dq_lim, cfg, T_tcp_tool, H, table_height_m,
-                                                      admissible_on_way, on_sample)
-                        if ok2:
-                            ok, q_end, turn_first = True, q_end2, True
-                        else:
-                            why = f"{why}; turning first: {why2}"
+                    kinds = way_kinds(z_only, cfg)
+                    refusals: list[str] = []
+                    for rank, (turn_first, share) in enumerate(kinds):
+                        way = way_to_presentation(T_l, T_tcp, turn_first, cfg, share)
+                        ok, why_k, q_end = check_way(ik, q_l, way, dq_lim, cfg, T_tcp_tool, H, table_height_m,
+                                                     admissible_on_way, on_sample)
+                        if ok:
+                            break
+                        refusals.append(f"{way_name(turn_first, share)}: {why_k}")
+                    why = "; ".join(refusals)
+                    first_refused = refusals[0] if ok and refusals else ""
                     q_turn = None
                     if not ok and cfg.joint_turn:
                         # Neither Cartesian way tracks: turn in joint space above the grasp, then move.
                         okj, whyj, q_endj, q_turn = _joint_turn_way(ik, q_l, T_l, T_tcp, q_sol, dq_lim, cfg, T_tcp_tool, H,
                                                                     table_height_m, admissible_on_way, on_sample)
                         if okj:
-                            ok, q_end, turn_first = True, q_endj, True
+                            ok, q_end, turn_first, share, rank = True, q_endj, True, 1.0, len(kinds)
                         else:
                             q_turn = None
                             why = f"{why}; joint-space turn: {whyj}"
@@ -1060,9 +1114,26 @@ def plan_presentation(tool: ToolModel, T_world_tool_desk: Array, grasps: list[Gr
                     # one the episode will hold; report it rather than the planning seed's branch.
                     out_cons = dict(cons, z_rotation_only=True) if turn_first else cons
                     info["turn_first"] = bool(turn_first)
-                    return gi, PresentationPlan(True, "", T_world_tool_present=T_tool, T_world_tcp_present=T_tcp,
-                                                p_world_handover=p_loc, q_present=q_end, strategy=strategy, level=level,
-                                                constraints=out_cons, info=info)
+                    if not turn_first:
+                        info["turn_share"] = float(share)
+                    if first_refused:
+                        info["first_way_refused"] = first_refused
+                    plan = PresentationPlan(True, "", T_world_tool_present=T_tool, T_world_tcp_present=T_tcp,
+                                            p_world_handover=p_loc, q_present=q_end, strategy=strategy, level=level,
+                                            constraints=out_cons, info=info)
+                    if rank == 0 or not cfg.prefer_turn_first:
+                        return gi, plan
+                    # A way other than the preferred one: kept while the batch's other
+                    # candidates (and, for a way that turns over all of it, the other batches
+                    # at this deviation and location) are tried for a better one (001 §V-B:
+                    # turned away from the person first; a hammer still turning had met the
+                    # held-out hand with its gripper).
+                    if held is None or rank < held[0]:
+                        held = (rank, gi, plan)
+                if held is not None and held[0] <= 1:
+                    return held[1], held[2]
+            if held is not None:
+                return held[1], held[2]
         if all(f >= cfg.max_ik_failures for f in fails_loc):
             break
     fails = int(sum(fails_loc))

@@ -81,6 +81,10 @@ class TaskGraspConfig:
     pad_half_length_m: half the pads' extent along the primary axis [m] (2F-85 pad box
         half size 11 mm, plus 1.5 mm of finger rim).
     handle_clearance_m: gap kept between the pads' band and the handle [m].
+    release_slide_m: no part wider than the open gripper within this of the pads along the
+        axis [m]: the receiver's pull (003: a slight pull starts the release) slides the tool
+        through the opening fingers, and a hammer head 6 mm from the pads had caught them
+        (96 mm head, 85 mm opening) so that the receiver dragged the arm at 90-180 N.
     body_half_depth_m: half the gripper body's extent along the primary axis [m]; the
         tool must stay below the body over this band.
     body_above_tcp_m: height of the gripper body's underside above the TCP [m].
@@ -172,6 +176,7 @@ class TaskGraspConfig:
     width_margin_m: float = _TOPDOWN.width_margin_m
     pad_half_length_m: float = 0.0125
     handle_clearance_m: float = 0.004
+    release_slide_m: float = 0.03
     body_half_depth_m: float = 0.03
     body_above_tcp_m: float = 0.045
     max_width_m: float = 0.060
@@ -484,6 +489,12 @@ def _check_position(tool: ToolModel, frame: AdjustedFrame, s: float, table_heigh
     if width + cfg.width_margin_m > max_opening_m:
         return GraspCheck(s, False, f"the tool is {width * 1000:.0f} mm wide at {s * 1000:+.0f} mm; the gripper opens "
                                     f"{max_opening_m * 1000:.0f} mm (margin {cfg.width_margin_m * 1000:.0f} mm)", width)
+    for a, b in ((lo - cfg.release_slide_m, lo - 1e-4), (hi + 1e-4, hi + cfg.release_slide_m)):
+        w_near, _, _, n_near = frame.band(a, b)
+        if n_near and w_near + cfg.width_margin_m > max_opening_m:
+            return GraspCheck(s, False, f"a part {w_near * 1000:.0f} mm wide within {cfg.release_slide_m * 1000:.0f} mm of "
+                                        f"the pads at {s * 1000:+.0f} mm would catch the open fingers (opening "
+                                        f"{max_opening_m * 1000:.0f} mm) as the receiver pulls the tool", width)
     # Collision-free approach: the gripper body passes above the tool around the grasp.
     _, top_body, _, _ = frame.band(s - cfg.body_half_depth_m, s + cfg.body_half_depth_m)
     if c_z + top_body > z_tcp + cfg.body_above_tcp_m:

@@ -1,0 +1,77 @@
+"""The lift and the turn into the delivery orientation as one motion: the speed profile,
+the turn's start clear of the table, its timing within the joints' speed limits, and the
+whole chain's commanded joint speeds within the UR5e's limits."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from robot_handover.episode.lift_turn import (
+    RAMP_SHARE,
+    earliest_turn_start_s,
+    lift_turn_pose,
+    lowest_point_m,
+    s_curve,
+    turn_duration_s,
+)
+from robot_handover.geometry import R_from_axis_angle, angle_between_rotations, make_T
+
+TABLE = 0.75
+R_DOWN = np.diag([1.0, -1.0, -1.0])  # the TCP pointing down
+#: A 30 cm bar along the TCP's x, its far end 25 cm out, lying on the table under the TCP.
+HULL = np.array([[x, y, z] for x in (-0.05, 0.25) for y in (-0.01, 0.01) for z in (-0.01, 0.01)])
+T_START = make_T(R_DOWN, [0.5, 0.0, TABLE + 0.011])
+T_TCP_TOOL = np.eye(4)
+
+
+@given(st.floats(0.0, 1.0))
+@settings(max_examples=60, deadline=None)
+def test_s_curve_is_monotone_from_0_to_1_with_bounded_speed(s: float) -> None:
+    h = 1e-4
+    assert s_curve(0.0) == 0.0 and s_curve(1.0) == pytest.approx(1.0, abs=1e-12)
+    a, b = s_curve(max(s - h, 0.0)), s_curve(min(s + h, 1.0))
+    assert b >= a - 1e-12
+    # the cruise speed 1 / (1 - RAMP_SHARE) is the peak: the turn never exceeds its peak speed
+    assert (b - a) / max(min(s + h, 1.0) - max(s - h, 0.0), 1e-12) <= 1.0 / (1.0 - RAMP_SHARE) + 1e-6
+
+
+def test_turn_duration_keeps_the_peak_speed() -> None:
+    T = turn_duration_s(2.4, 3.0)
+    n = 2001
+    ts = np.linspace(0.0, T, n)
+    angle = np.array([2.4 * s_curve(t / T) for t in ts])
+    peak = float(np.max(np.diff(angle) / np.diff(ts)))
+    assert peak == pytest.approx(3.0, rel=1e-2)
+    assert T < 1.875 * 2.4 / 3.0  # faster than the minimum-jerk turn at the same peak
+    assert turn_duration_s(0.01, 3.0) == pytest.approx(0.4)
+    with pytest.raises(ValueError, match="peak_rad_s"):
+        turn_duration_s(1.0, 0.0)
+
+
+def test_a_turn_that_would_swing_the_tool_into_the_table_waits_for_the_lift() -> None:
+    """Tilting the bar's far end down by 60 deg about the TCP needs ~22 cm of height: the
+    turn starts only once the lift has gained enough, and the tool stays 1 cm clear."""
+    R_goal = R_from_axis_angle([0.0, 1.0, 0.0], math.radians(60.0)) @ R_DOWN
+    lift_m, lift_s, turn_s = 0.30, 1.0, 0.8
+    # the bar's far end goes down: check the sign of the test's own geometry first
+    T_end = lift_turn_pose(T_START, lift_m, R_goal, 10.0, lift_s, 0.0, turn_s)
+    assert lowest_point_m(T_end, T_TCP_TOOL, HULL) < T_end[2, 3] - 0.15
+    t0 = earliest_turn_start_s(T_START, lift_m, R_goal, lift_s, turn_s, T_TCP_TOOL, HULL, TABLE, 0.01)
+    assert 0.0 < t0 < lift_s
+    for t in np.linspace(t0, t0 + turn_s + lift_s, 200):
+        T = lift_turn_pose(T_START, lift_m, R_goal, float(t), lift_s, t0, turn_s)
+        assert lowest_point_m(T, T_TCP_TOOL, HULL) >= TABLE + 0.01 - 1e-9
+    # a turn about the vertical keeps the bar level: it may start at once
+    R_yaw = R_from_axis_angle([0.0, 0.0, 1.0], math.radians(90.0)) @ R_DOWN
+    assert earliest_turn_start_s(T_START, 0.12, R_yaw, 0.6, 0.8, T_TCP_TOOL, HULL, TABLE, 0.0) == 0.0
+
+
+def test_the_combined_motion_ends_at_the_lift_in_the_goal_orientation() -> None:
+    R_goal = R_from_axis_angle([1.0, 0.0, 0.0], 1.0) @ R_DOWN
+    T = lift_turn_pose(T_START, 0.12, R_goal, 2.0, 0.6, 0.3, 1.2)
+    np.testing.assert_allclose(T[:3, 3], T_START[:3, 3] + [0.0, 0.0, 0.12], atol=1e-12)
+    assert angle_between_rotations(T[:3, :3], R_goal) < 1e-9
