@@ -119,10 +119,40 @@ def _add_tool(spec: mujoco.MjSpec, tool: ToolModel, cfg: SceneConfig) -> None:
         spec.add_mesh(name=mesh_name, uservert=np.asarray(hull.vertices, float).ravel().tolist(),
                       userface=np.asarray(hull.faces, int).ravel().tolist())
         rgba = tool.rgba.get(part.name, (0.8, 0.2, 0.2, 1.0) if part.hazardous else (0.55, 0.45, 0.35, 1.0))
+        shown = _part_is_convex(part.mesh)
         body.add_geom(name=f"tool/{part.name}", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=mesh_name,
                       rgba=list(rgba), friction=list(cfg.tool_friction), condim=4, contype=1, conaffinity=1,
-                      density=0.0)
+                      density=0.0, group=0 if shown else COLLISION_ONLY_GROUP)
+        if not shown:
+            _add_visual_part(spec, body, part.mesh, f"{mesh_name}_visual", f"tool_visual/{part.name}", rgba)
     body.add_site(name="tool_origin", size=[0.004] * 3, group=4)
+
+
+#: Geom group of collision shapes that the cameras do not see (MuJoCo renders groups 0-2 by
+#: default; the robot's collision geoms are in this group too).
+COLLISION_ONLY_GROUP = 3
+
+
+def _part_is_convex(mesh: trimesh.Trimesh) -> bool:
+    """True when a part's collision hull is its own surface (a convex, watertight part), so
+    the hull is what a camera sees."""
+    try:
+        return bool(mesh.is_watertight and mesh.is_convex)
+    except Exception:  # a degenerate mesh: rendered as it is, beside its collision box
+        return False
+
+
+def _add_visual_part(spec: mujoco.MjSpec, body: mujoco.MjsBody, mesh: trimesh.Trimesh, mesh_name: str,
+                     geom_name: str, rgba) -> None:
+    """A non-colliding geom with the part's own surface, so that the camera sees the tool's
+    shape rather than its convex collision hull (a non-convex scanned part's hull is up to
+    2.4x its volume: the Workshop hammer's head). Shell inertia: a scan need not be closed;
+    the body's inertia is given explicitly anyway."""
+    spec.add_mesh(name=mesh_name, uservert=np.asarray(mesh.vertices, float).ravel().tolist(),
+                  userface=np.asarray(mesh.faces, int).ravel().tolist(),
+                  inertia=mujoco.mjtMeshInertia.mjMESH_INERTIA_SHELL)
+    body.add_geom(name=geom_name, type=mujoco.mjtGeom.mjGEOM_MESH, meshname=mesh_name, rgba=list(rgba),
+                  contype=0, conaffinity=0, density=0.0, group=0)
 
 
 def _add_receiver(spec: mujoco.MjSpec, cfg: SceneConfig) -> None:
