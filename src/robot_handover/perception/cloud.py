@@ -123,9 +123,10 @@ def pixel_rays(intrinsics: CameraIntrinsics) -> Array:
     return rays
 
 
-def pixels_to_cloud(frame: RGBDFrame, v: NDArray[np.int64], u: NDArray[np.int64]) -> PointCloud:
-    """The world points of the given pixels (their depths must be valid)."""
-    z = np.asarray(frame.depth, dtype=float)[v, u]
+def pixels_to_cloud(frame: RGBDFrame, v: NDArray[np.int64], u: NDArray[np.int64], z: Array | None = None) -> PointCloud:
+    """The world points of the given pixels (their depths must be valid); ``z`` (N,) [m]
+    replaces the frame's depths of those pixels (e.g. filtered ones)."""
+    z = np.asarray(frame.depth, dtype=float)[v, u] if z is None else np.asarray(z, dtype=float)
     p_cam = pixel_rays(frame.intrinsics)[v, u] * z[:, None]
     T = np.asarray(frame.T_world_camera, dtype=float)
     p_world = p_cam @ T[:3, :3].T + T[:3, 3]

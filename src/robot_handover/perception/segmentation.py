@@ -15,7 +15,16 @@ Pipeline for one frame (the camera's cloud already cropped to the workspace):
    (a 2 mm knife blade) that no depth threshold can separate from the table. When
    the camera moved, the processed background cloud is subtracted geometrically
    (points within ``background_depth_m`` of a background point are removed).
-3. **What is left** above the table (height above ``min_height_m``, or kept by the
+3. **Depth median filter** of the object pixels: each takes the median of the valid
+   depths in its (2 ``depth_median_px`` + 1)² neighbourhood, and a pixel that the filter
+   brings down to the table is dropped. Along a silhouette the sensor mixes the depths of
+   the tool and the table behind it (the lateral noise of Nguyen et al. 2012: a pixel reads
+   a displaced pixel's depth), which leaves points floating 4–12 mm off the tool's surface:
+   5–9 % of a thin tool's points, so that even the true pose of a 16 mm screwdriver
+   scored a fitness of 0.91. A 3 × 3 median (missing pixels ignored; it keeps an edge
+   where the majority of the window lies) raises the true poses' fitness to 0.99–1.0 and
+   halves the inlier RMSE (1.7 → 1.0 mm) in the rendered scenes.
+4. **What is left** above the table (height above ``min_height_m``, or kept by the
    colour test and near the table) is clustered into object candidates (004: "by
    clustering these points, and assuming no object occlusion, we readily obtained
    candidate object regions"): the points are merged into small voxels and the voxel
@@ -25,7 +34,7 @@ Pipeline for one frame (the camera's cloud already cropped to the workspace):
    agree (a voxel centre has no noise points to reject); the Euclidean variant is the
    default because Open3D's DBSCAN costs ~10 ms per frame on two busy cores against
    ~1 ms.
-4. **Self-occlusion**: clusters that touch in the image are merged (one object whose
+5. **Self-occlusion**: clusters that touch in the image are merged (one object whose
    joint it hides itself; :func:`merge_occluded`).
 """
 
@@ -89,6 +98,8 @@ class SegmentationConfig:
         colour_grid_px: the colour test runs coarse to fine on this pixel grid (speed).
         colour_max_height_m: colour-only foreground points must lie within this height of the
             table (thin parts lying on it) [m].
+        depth_median_px: half-size of the median filter of the object pixels' depths [px]
+            (1: 3 x 3); 0 disables it.
         cluster_voxel_m: points are merged into voxels of this size before DBSCAN (speed);
             every point takes its voxel's label [m].
         cluster_method: "euclidean" (SciPy connected components) or "dbscan" (Open3D).
@@ -115,6 +126,7 @@ class SegmentationConfig:
     background_rgb_change: int = 24
     colour_grid_px: int = 4
     colour_max_height_m: float = 0.006
+    depth_median_px: int = 1
     cluster_voxel_m: float = 0.004
     cluster_method: str = "euclidean"
     cluster_eps_m: float = 0.012
@@ -232,19 +244,58 @@ def make_candidate(cloud: PointCloud) -> ObjectCandidate:
 def _object_pixels(
     frame: RGBDFrame, valid: NDArray[np.bool_], height: Array, background: BackgroundModel | None,
     config: SegmentationConfig,
-) -> NDArray[np.bool_]:
-    """(H, W) mask of the pixels that belong to objects (height above the table, background)."""
+) -> tuple[NDArray[np.bool_], NDArray[np.bool_] | None]:
+    """(H, W) masks of the pixels that belong to objects (height above the table, background):
+    all of them, and those kept by the colour test alone near the table (None without it)."""
     with np.errstate(invalid="ignore"):
         above = valid & (height > config.min_height_m) & (height < config.max_height_m)
     if background is None or not _same_camera(frame, background.frame):
-        return above
+        return above, None
     depth = np.asarray(frame.depth, np.float32)
+    colour = None
     with np.errstate(invalid="ignore"):
         keep = above & (background.depth_or_inf - depth > config.background_depth_m)
         if config.background_chroma > 0:
             near_table = valid & (height > -config.plane_distance_m) & (height <= config.colour_max_height_m)
-            keep |= _colour_changed(frame, background, near_table, config)
-    return keep
+            colour = _colour_changed(frame, background, near_table, config)
+            keep |= colour
+    return keep, colour
+
+
+def median_depth(depth: NDArray[np.float32], v: NDArray[np.int64], u: NDArray[np.int64], half_px: int) -> Array:
+    """(N,) median [m] of the valid (finite, > 0) depths in the (2 half_px + 1)² window around
+    each pixel (v, u); a pixel's own depth must be valid, so every window has one."""
+    h, w = depth.shape
+    offs = np.arange(-half_px, half_px + 1)
+    dv, du = np.meshgrid(offs, offs, indexing="ij")
+    vv = np.clip(v[:, None] + dv.ravel()[None], 0, h - 1)
+    uu = np.clip(u[:, None] + du.ravel()[None], 0, w - 1)
+    nb = depth[vv, uu].astype(float)
+    with np.errstate(invalid="ignore"):
+        nb = np.where(np.isfinite(nb) & (nb > 0), nb, np.inf)
+    nb.sort(axis=1)  # missing (inf) last
+    n = np.isfinite(nb).sum(axis=1)
+    rows = np.arange(len(v))
+    lo, hi = nb[rows, (n - 1) // 2], nb[rows, n // 2]
+    return 0.5 * (lo + hi)
+
+
+def _filtered_object_pixels(
+    depth: NDArray[np.float32], mask: NDArray[np.bool_], colour: NDArray[np.bool_] | None, ray_n: NDArray[np.float32],
+    plane_offset: float, config: SegmentationConfig,
+) -> tuple[NDArray[np.int64], NDArray[np.int64], Array]:
+    """Pixels (v, u) of ``mask`` and their median-filtered depths z [m] (module docstring, step 3):
+    a pixel the filter puts at most ``min_height_m`` above the table (or above ``max_height_m``)
+    is dropped, unless the colour test alone kept it (a thin part lying on the table)."""
+    v, u = np.nonzero(mask)
+    if config.depth_median_px <= 0 or len(v) == 0:
+        return v, u, depth[v, u].astype(float)
+    z = median_depth(depth, v, u, int(config.depth_median_px))
+    h = z * ray_n[v, u] + plane_offset
+    keep = (h > config.min_height_m) & (h < config.max_height_m)
+    if colour is not None:
+        keep |= colour[v, u]
+    return v[keep], u[keep], z[keep]
 
 
 def _chroma_change(rgb: NDArray[np.uint8], rgb_bg16: NDArray[np.int16], chroma_bg: NDArray[np.float32], config: SegmentationConfig) -> NDArray[np.bool_]:
@@ -363,9 +414,9 @@ def segment_objects(
     ry = ((np.arange(intr.height) - intr.cy) / intr.fy).astype(np.float32)
     ray_n = np.float32(n_cam[0]) * rx[None, :] + (np.float32(n_cam[1]) * ry[:, None] + np.float32(n_cam[2]))
     height = depth * ray_n + np.float32(plane[:3] @ T[:3, 3] + plane[3])
-    mask = _object_pixels(frame, valid, height, background, config)
-    v, u = np.nonzero(mask)
-    obj = pixels_to_cloud(frame, v, u)
+    mask, colour = _object_pixels(frame, valid, height, background, config)
+    v, u, z = _filtered_object_pixels(depth, mask, colour, ray_n, float(plane[:3] @ T[:3, 3] + plane[3]), config)
+    obj = pixels_to_cloud(frame, v, u, z)
     obj = obj.subset(in_workspace(obj.points_world, cloud_config))
     if background is not None and not _same_camera(frame, background.frame):
         obj = _subtract_cloud(obj, background, config)
