@@ -9,11 +9,15 @@ Initial alignment by principal axes with the symmetric alternatives tried: the
 cluster's principal axes are matched to the model's, and since the signs of the
 axes and the order of the two minor axes are not observable from a partial view,
 eight alternatives are tried (the primary axis flipped or not × rotations by 0,
-90, 180, 270° about it). Each is first shifted by a few translation-only
-nearest-neighbour steps (the visible side's centroid is off the model's) and
-ranked by its inlier fraction (the cheap prescore); at most ``coarse_candidates``
-of the best are refined by a short coarse ICP — only one when the best prescore
-leads the next by ``prescore_margin`` — and the best of those by the pose cost
+90, 180, 270° about it). When the view is shorter than the model (a thin part such
+as a stubby screwdriver's 6 mm shaft leaves only a few pixels), each is also tried
+with the view's ends aligned to the model's. Each is first shifted by a few
+translation-only nearest-neighbour steps (the visible side's centroid is off the
+model's) and ranked by its inlier fraction less its free-space violation (the cheap
+prescore; the free-space term tells which way round a handle lies whose shaft the
+camera does not see, by where that shaft would hide the table); at most ``coarse_candidates``
+of the best are refined by a short coarse ICP — those within ``prescore_margin`` of
+the best prescore, so only one when it leads — and the best of those by the pose cost
 (below) by a fine ICP.
 
 Near-symmetric tools (a spoon upside down, an adjustable wrench flipped over, a
@@ -110,10 +114,15 @@ class RegistrationConfig:
             the fitness and RMSE change by less than ``icp_relative_change``).
         icp_relative_change: ICP convergence: relative change of fitness and RMSE.
         rotations_about_primary: alternatives about the primary axis (4: every 90°).
-        coarse_candidates: at most this many of the ranked alternatives get the coarse ICP.
-        prescore_margin: when the best prescore (inlier fraction) leads the next by this much,
-            only the best gets the coarse ICP (early exit).
+        coarse_candidates: at most this many of the ranked alternatives get the coarse ICP
+            (4: a stubby screwdriver seen without its shaft had its right alternative 4th
+            among prescores within 0.05 of each other; each costs ~3 ms).
+        prescore_margin: the alternatives whose prescore is within this of the best get the
+            coarse ICP (so only the best when it leads the next by this much: early exit).
         max_prescore_points: at most this many (voxelised) cluster points in the prescore.
+        prescore_free_space_points: model samples in the prescore's free-space term.
+        min_length_gap_m: a view shorter than the model's length by more than this also gets
+            the alternatives with its ends aligned to the model's (:func:`initial_hypotheses`) [m].
         max_coarse_points: at most this many in the coarse ICP (a seeded subset; speed).
         max_fine_points: at most this many in the fine ICP and the pose cost.
         max_gate_points: the fitness and RMSE gates are evaluated on at most this many of the
@@ -166,9 +175,11 @@ class RegistrationConfig:
     fine_iterations: int = 10
     icp_relative_change: float = 1e-4
     rotations_about_primary: int = 4
-    coarse_candidates: int = 2
+    coarse_candidates: int = 4
     prescore_margin: float = 0.15
     max_prescore_points: int = 100
+    prescore_free_space_points: int = 300
+    min_length_gap_m: float = 0.010
     max_coarse_points: int = 200
     max_fine_points: int = 500
     max_gate_points: int = 2000
@@ -264,12 +275,17 @@ def _midrange(points: Array, axes: Array) -> Array:
     return axes @ (0.5 * (proj.min(axis=0) + proj.max(axis=0)))
 
 
-def initial_hypotheses(candidate: ObjectCandidate, model: _ModelCache, n_rot: int = 4) -> list[Array]:
+def initial_hypotheses(candidate: ObjectCandidate, model: _ModelCache, n_rot: int = 4,
+                       min_length_gap_m: float | None = None) -> list[Array]:
     """Initial T_world_tool (4, 4) alternatives from matched principal axes (see module docstring).
 
     The translation matches the centres of the bounding boxes along the principal axes, not
     the centroids: a partial view's centroid is pulled toward the densely seen parts, while
-    the view's extent along the primary axis is nearly the tool's whole length.
+    the view's extent along the primary axis is nearly the tool's whole length. When it is
+    not — the view is shorter than the model along the model's primary axis by more than
+    ``min_length_gap_m`` [m], e.g. a 6 mm shaft that leaves 9 of 300 pixels beside its
+    handle — the unseen length may lie at either end, so each alternative is also tried
+    with the view's two ends aligned to the model's (:func:`_end_aligned`).
     """
     A, E = candidate.axes_world, model.axes
     a1 = A[:, 0]
@@ -286,15 +302,40 @@ def initial_hypotheses(candidate: ObjectCandidate, model: _ModelCache, n_rot: in
             F = np.eye(3) if not flip else R_from_axis_angle(A[:, 2], np.pi)
             for k in range(n_rot):
                 R = S @ R_from_axis_angle(a1 if not flip else -a1, 2 * np.pi * k / n_rot) @ F @ A @ E.T
-                out.append(make_T(R, c_obs - R @ c_model))
+                T = make_T(R, c_obs - R @ c_model)
+                out.append(T)
+                if min_length_gap_m is not None:
+                    out.extend(_end_aligned(T, candidate.cloud.points_world, model, min_length_gap_m))
+    return out
+
+
+def _end_aligned(T_world_tool: Array, points_world: Array, model: _ModelCache, min_gap_m: float) -> list[Array]:
+    """``T_world_tool`` shifted along the model's primary axis so that one end of the view's
+    extent along it meets the same end of the model's (two poses), or [] when the view is
+    at most ``min_gap_m`` [m] shorter than the model's length."""
+    d_world = T_world_tool[:3, :3] @ model.axes[:, 0]
+    proj = points_world @ d_world
+    gap = float(model.extent[0] - (proj.max() - proj.min()))
+    if gap <= min_gap_m:
+        return []
+    out = []
+    for sign in (-1.0, 1.0):
+        T = T_world_tool.copy()
+        T[:3, 3] += sign * 0.5 * gap * d_world
+        out.append(T)
     return out
 
 
 def prescore(
-    hypotheses: list[Array], source_world: Array, model: _ModelCache, steps: int = 2
+    hypotheses: list[Array], source_world: Array, model: _ModelCache, steps: int = 2,
+    free_space: FreeSpaceCheck | None = None,
 ) -> list[tuple[Array, float]]:
-    """Translation-only nearest-neighbour alignment of each hypothesis and its inlier fraction (5 mm).
+    """Translation-only nearest-neighbour alignment of each hypothesis and its score: the
+    inlier fraction (5 mm), less the free-space violation fraction when ``free_space`` is given.
 
+    The free-space term tells apart alternatives that fit the seen points about equally (a
+    hexagonal handle seen without its thin shaft fits either way round) by where the unseen
+    rest of the model would be: over table the camera saw.
     All hypotheses are processed together (one KD-tree query per step).
     """
     H = len(hypotheses)
@@ -313,12 +354,50 @@ def prescore(
         shift += (diff.sum(axis=1) / cnt)[:, None, :]
     d, _ = model.tree.query((p_tool + shift).reshape(-1, 3), k=1, distance_upper_bound=0.005)
     score = np.isfinite(d).reshape(H, n).mean(axis=1)
-    out = []
-    for h in range(H):
-        T = Ts[h].copy()
-        T[:3, 3] -= R[h] @ shift[h, 0]
-        out.append((T, float(score[h])))
-    return out
+    aligned = Ts.copy()
+    aligned[:, :3, 3] -= np.einsum("hij,hj->hi", R, shift[:, 0])
+    if free_space is not None:
+        score = score - free_space.violations(aligned, model)
+    return [(aligned[h], float(score[h])) for h in range(H)]
+
+
+@dataclass(frozen=True, eq=False)
+class FreeSpaceCheck:
+    """A batched, cheap free-space test of many poses for the prescore.
+
+    Attributes:
+        frame: the RGB-D frame.
+        nearest: its nearest depths around the cluster; only model points projecting into
+            this region are counted.
+        tolerance_m: a model point this far in front of the measured surface violates free
+            space [m].
+        n_points: the first this many model samples are tested.
+    """
+
+    frame: RGBDFrame
+    nearest: NearestDepth
+    tolerance_m: float
+    n_points: int
+
+    def violations(self, T_world_tool: Array, model: _ModelCache) -> Array:
+        """(H,) fraction of camera-facing model samples in front of the measured surface for
+        the poses (H, 4, 4) (as :func:`free_space_violation`, inside the ``nearest`` region)."""
+        T = np.einsum("ij,hjk->hik", T_inv(self.frame.T_world_camera), T_world_tool)
+        pts, nrm = model.points[: self.n_points], model.normals[: self.n_points]
+        p = np.einsum("nj,hij->hni", pts, T[:, :3, :3]) + T[:, None, :3, 3]
+        n = np.einsum("nj,hij->hni", nrm, T[:, :3, :3])
+        facing = (np.sum(n * p, axis=2) < 0) & (p[..., 2] > 1e-3)
+        intr = self.frame.intrinsics
+        z = np.where(facing, p[..., 2], 1.0)
+        u = np.rint(intr.fx * p[..., 0] / z + intr.cx).astype(np.int64) - self.nearest.u0
+        v = np.rint(intr.fy * p[..., 1] / z + intr.cy).astype(np.int64) - self.nearest.v0
+        hr, wr = self.nearest.near.shape
+        inr = facing & (u >= 0) & (u < wr) & (v >= 0) & (v < hr)
+        d = np.full(p.shape[:2], np.inf)
+        d[inr] = self.nearest.near[v[inr], u[inr]]
+        counted = inr & np.isfinite(d)
+        bad = counted & (p[..., 2] < d - self.tolerance_m)
+        return bad.sum(axis=1) / np.maximum(counted.sum(axis=1), 1)
 
 
 def colour_ratio(colours: Array, groups: NDArray[np.int64]) -> float:
@@ -554,6 +633,13 @@ def fit_metrics(source_world: Array, T_world_tool: Array, model: _ModelCache, in
     return fitness, rmse
 
 
+def _n_coarse(scores: Array, config: RegistrationConfig) -> int:
+    """How many of the prescores (descending, (H,)) get the coarse ICP: those within
+    ``prescore_margin`` of the best, at least one and at most ``coarse_candidates``."""
+    close = int(np.sum(scores >= scores[0] - config.prescore_margin))
+    return int(np.clip(close, 1, config.coarse_candidates))
+
+
 def register_tool(
     candidate: ObjectCandidate,
     model: ToolModel,
@@ -577,12 +663,11 @@ def register_tool(
     fine_pts, fine_rgb = np.asarray(fine.points), np.asarray(fine.colors)
     near = NearestDepth.around(frame, candidate.cloud.pixels)
     # 1. Prescore every principal-axes hypothesis on a small subset (cheap), early exit when one leads.
-    hyps = initial_hypotheses(candidate, mc, config.rotations_about_primary)
+    hyps = initial_hypotheses(candidate, mc, config.rotations_about_primary, config.min_length_gap_m)
     pre = np.asarray(_capped(coarse, config.max_prescore_points, rng).points)
-    ranked = sorted(prescore(hyps, pre, mc), key=lambda x: -x[1])
-    n_coarse = min(config.coarse_candidates, len(ranked))
-    if n_coarse > 1 and ranked[0][1] - ranked[1][1] >= config.prescore_margin:
-        n_coarse = 1
+    fs_check = FreeSpaceCheck(frame, near, config.free_space_tolerance_m, config.prescore_free_space_points)
+    ranked = sorted(prescore(hyps, pre, mc, free_space=fs_check), key=lambda x: -x[1])
+    n_coarse = _n_coarse(np.array([sc for _, sc in ranked]), config)
     # 2. Coarse ICP of the survivors, ranked by the pose cost on the coarse cloud.
     coarse_pts, coarse_rgb = np.asarray(coarse.points), np.asarray(coarse.colors)
     best, best_cost = None, np.inf
