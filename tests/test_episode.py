@@ -18,8 +18,12 @@ G = 9.81
 
 @pytest.fixture(scope="module")
 def demo(tmp_path_factory):
+    """The default demo, its compute charged at a fixed budget (0.1 s per frame, 0.5 s per
+    plan, as the benchmark) so that the episode does not depend on the test machine's load."""
     out = tmp_path_factory.mktemp("demo")
-    return run_scenario(default_config("demo"), out), out
+    cfg = default_config("demo")
+    cfg = replace(cfg, episode=replace(cfg.episode, compute_budget_s=(0.1, 0.5)))
+    return run_scenario(cfg, out), out
 
 
 def test_demo_handover_succeeds(demo) -> None:
@@ -65,6 +69,27 @@ def test_the_arm_turns_while_lifting_within_its_joint_speed_limits(demo) -> None
     tr = run.result.trace
     dq = np.abs(np.diff(tr["q_cmd"], axis=0)) / np.diff(tr["t"])[:, None]
     assert np.all(dq <= np.asarray(DQ_MAX) * (1.0 + 1e-6)), dq.max(axis=0)
+
+
+def test_the_handle_is_brought_to_the_held_out_hand(demo) -> None:
+    """001: the receiver held the open hand out toward the robot; the carry's goal moved
+    once toward it (by at most 20 cm) and the carry ended there."""
+    run, _ = demo
+    ev = [e for e in run.result.events if e["event"] == "goal_to_hand"]
+    assert len(ev) == 1 and ev[0]["moved"], ev
+    shift = np.asarray(ev[0]["shift_m"])
+    assert 0.0 < np.linalg.norm(shift) <= 0.2 + 1e-9
+    T_planned = np.asarray(run.record["plans"]["presentation"]["T_world_tool_present"])
+    tr = run.result.trace
+    names = [p["name"] for p in run.result.phases]
+    end = next(p for p in run.result.phases if p["name"] == "transport")["end_s"]
+    i = int(np.searchsorted(tr["t"], end))
+    tool_end = np.asarray(tr["tool_pos"][i])
+    assert "transfer" in names
+    # the tool ended at the moved goal (within the perception's and the follower's error)
+    assert np.linalg.norm(tool_end - (T_planned[:3, 3] + shift)) < 0.02
+    if np.linalg.norm(shift) > 0.04:
+        assert np.linalg.norm(tool_end - T_planned[:3, 3]) > 0.5 * np.linalg.norm(shift)
 
 
 def test_wrist_sees_the_tool_weight_while_carrying_and_not_after(demo) -> None:

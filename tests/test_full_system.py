@@ -101,6 +101,14 @@ def test_the_baseline_preset_is_the_old_default() -> None:
     assert (cfg.perception, cfg.hand_tracker, cfg.receiver, cfg.planner, cfg.transport, cfg.release) == (
         "truth", "truth", "reach-grasp-pull", "handle-first", "minjerk", "threshold")
     assert not cfg.episode.gesture_start
+    # none of the full system's pace stays behind (the turn while lifting, the goal moved to
+    # the held-out hand, the speed rule)
+    from robot_handover.episode.runner import EpisodeConfig
+    from robot_handover.eval.scenarios import FULL_PACE
+
+    for k in FULL_PACE:
+        if k not in ("approach_speed_rad_s", "cartesian_speed_m_s", "turn_speed_rad_s"):
+            assert getattr(cfg.episode, k) == getattr(EpisodeConfig(), k), k
     with pytest.raises(KeyError, match="known presets"):
         apply_preset(cfg, "fastest")
 

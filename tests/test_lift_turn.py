@@ -75,3 +75,20 @@ def test_the_combined_motion_ends_at_the_lift_in_the_goal_orientation() -> None:
     T = lift_turn_pose(T_START, 0.12, R_goal, 2.0, 0.6, 0.3, 1.2)
     np.testing.assert_allclose(T[:3, 3], T_START[:3, 3] + [0.0, 0.0, 0.12], atol=1e-12)
     assert angle_between_rotations(T[:3, :3], R_goal) < 1e-9
+
+
+def test_the_joint_space_lift_and_turn_reaches_the_planned_turn_within_the_speed_caps() -> None:
+    from robot_handover.episode.lift_turn import joint_lift_turn_q, joint_turn_duration_s
+
+    q_grasp = np.array([-1.0, -1.5, 1.8, -1.9, -1.57, 0.3])
+    q_lift = q_grasp + np.array([0.0, -0.05, -0.08, 0.13, 0.0, 0.0])
+    q_turn = q_lift + np.array([0.2, -0.1, 0.3, -1.6, 0.4, 2.2])
+    cap = np.full(6, 2.0)
+    turn_s = joint_turn_duration_s(q_lift, q_turn, cap)
+    assert turn_s == pytest.approx(2.2 / 2.0 / (1.0 - RAMP_SHARE))
+    np.testing.assert_allclose(joint_lift_turn_q(q_grasp, q_lift, q_turn, 0.0, 0.5, 0.2, turn_s), q_grasp)
+    np.testing.assert_allclose(joint_lift_turn_q(q_grasp, q_lift, q_turn, 9.0, 0.5, 0.2, turn_s), q_turn, atol=1e-12)
+    ts = np.linspace(0.2, 0.2 + turn_s, 2001)
+    turn_only = np.array([joint_lift_turn_q(q_lift, q_lift, q_turn, t, 0.5, 0.2, turn_s) for t in ts])
+    speed = np.abs(np.diff(turn_only, axis=0)) / np.diff(ts)[:, None]
+    assert np.all(speed <= cap * (1.0 + 1e-2))

@@ -396,7 +396,7 @@ def test_retreat_next_to_the_wrist_singularity_is_refused(kin):
     wrist passes it; from 11 deg it does not."""
     from robot_handover.planning.presentation import PresentationConfig, check_way, retract_way
 
-    cfg = PresentationConfig()
+    cfg = PresentationConfig(retract_back_m=0.05)
     ik = DampedLeastSquaresIK(kin)
     for d5, expect in ((0.075, False), (0.2, True)):
         q = np.array([-0.33, -0.7, 1.76, -3.31, -np.pi + d5, -2.51])

@@ -119,3 +119,36 @@ def timed_turn_s(ik, q_start: Array, T_world_tcp_start: Array, lift_m: float, R_
                                    turn_s, np.asarray(dq_max, float)) / speed_share
     # The turn's joint speeds scale with 1 / turn_s (the lift's, slower, add little).
     return turn_s * min(ratio, 3.0) if ratio > 1.0 else turn_s
+
+
+def joint_lift_turn_q(q_grasp: Array, q_lift: Array, q_turn: Array, t_s: float, lift_s: float, t_turn_s: float,
+                      turn_s: float) -> Array:
+    """The joint positions (6,) [rad] at ``t_s`` [s] of a lift and a joint-space turn as one
+    motion: ``q_grasp`` -> ``q_lift`` (the planner's lift configuration, 12 cm above the
+    grasp) on a minimum-jerk profile of ``lift_s`` [s], plus the planner's joint-space turn
+    ``q_lift`` -> ``q_turn`` on an :func:`s_curve` of ``turn_s`` [s] from ``t_turn_s`` [s]."""
+    a_p = float(min_jerk(min(max(t_s / lift_s, 0.0), 1.0)))
+    a_r = s_curve((t_s - t_turn_s) / turn_s)
+    q_grasp, q_lift, q_turn = (np.asarray(q, float) for q in (q_grasp, q_lift, q_turn))
+    return q_grasp + a_p * (q_lift - q_grasp) + a_r * (q_turn - q_lift)
+
+
+def joint_turn_duration_s(q_lift: Array, q_turn: Array, peak_rad_s: Array, min_s: float = 0.5) -> float:
+    """Duration [s] of the joint-space turn on :func:`s_curve` with no joint above its
+    ``peak_rad_s`` (6,) [rad/s]."""
+    dq = np.abs(np.asarray(q_turn, float) - np.asarray(q_lift, float))
+    return max(min_s, float(np.max(dq / np.asarray(peak_rad_s, float))) / (1.0 - RAMP_SHARE))
+
+
+def earliest_joint_turn_start_s(fk, q_grasp: Array, q_lift: Array, q_turn: Array, lift_s: float, turn_s: float,
+                                T_tcp_tool: Array, hull_tool: Array, table_height_m: float,
+                                clearance_m: float = 0.01, n_starts: int = 9, n_samples: int = 40) -> float:
+    """As :func:`earliest_turn_start_s` for :func:`joint_lift_turn_q`, the TCP from
+    ``fk(q)`` (4, 4); ``lift_s`` (the turn after the lift, as planned) when none earlier."""
+    floor = table_height_m + clearance_m
+    for t_turn in np.linspace(0.0, lift_s, n_starts)[:-1]:
+        times = np.linspace(t_turn, max(lift_s, t_turn + turn_s), n_samples)
+        if all(lowest_point_m(fk(joint_lift_turn_q(q_grasp, q_lift, q_turn, t, lift_s, t_turn, turn_s)), T_tcp_tool,
+                              hull_tool) >= floor for t in times[1:]):
+            return float(t_turn)
+    return float(lift_s)

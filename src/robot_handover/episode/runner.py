@@ -116,6 +116,12 @@ class EpisodeConfig:
         follow_accel_m_s2: with the speed rule, the largest change of the commanded TCP
             velocity [m/s^2] (2.5: above the DMP carry's ~1.5 m/s^2 peak; the gripper and
             tool, ~1.5 kg, feel at most ~4 N of it).
+        hand_goal_max_move_m / hand_goal_min_move_m / hand_goal_offset_m / hand_goal_still_s /
+            hand_still_m: the goal moved to a held-out hand (001; 0: off): the palm
+            ``hand_goal_min_move_m`` [m] or more nearer the planned handle than at planning and
+            within ``hand_still_m`` [m] for ``hand_goal_still_s`` [s]; the goal moves by at most
+            ``hand_goal_max_move_m`` [m], the handle centre ``hand_goal_offset_m`` [m] before the
+            palm (the planner's palm target is 3 cm from the handle's centre).
         release_tare: the wrist reading the release measures the load against: "transfer"
             (taken at the handover pose before the release starts) or "carry" (taken at
             rest holding the tool before the carry, nobody touching it, so a receiver who
@@ -164,6 +170,11 @@ class EpisodeConfig:
     speed_far_m_s: float = 1.0
     near_hand_m: float = 0.15
     far_hand_m: float = 0.45
+    hand_goal_max_move_m: float = 0.0
+    hand_goal_min_move_m: float = 0.05
+    hand_goal_offset_m: float = 0.03
+    hand_goal_still_s: float = 0.15
+    hand_still_m: float = 0.015
 
     def __post_init__(self) -> None:
         for name in ("approach_speed_rad_s", "cartesian_speed_m_s", "gesture_timeout_s", "hand_rate_hz",
@@ -289,6 +300,9 @@ class Episode:
         self._v_follow = np.zeros(3)
         self._transfer_t0: float | None = None
         self._t_palm_seen: float | None = None
+        self._p_palm_anchor: Array | None = None
+        self._t_palm_still: float | None = None
+        self._hand_goal_moved = False
         self._recent_fz: deque[float] = deque(maxlen=25)
         self.tare_still: Wrench | None = None
 
@@ -304,6 +318,8 @@ class Episode:
         hand = self._observe_hand()
         p_palm = palm_centre(hand.keypoints_world) if hand.valid else np.full(3, np.nan)
         if hand.valid:
+            if self._p_palm_seen is None or float(np.linalg.norm(p_palm - self._p_palm_anchor)) > self.config.hand_still_m:
+                self._p_palm_anchor, self._t_palm_still = p_palm, js.t  # moved: still from now on
             self._p_palm_seen = p_palm
             self._t_palm_seen = js.t
         T_tcp = self.ik.fk(js.q)
@@ -362,8 +378,21 @@ class Episode:
 
     def _charge(self, wall_s: float, what: str) -> None:
         """Hold still, ticking, for ``wall_s`` [s] of computation (honest time)."""
-        if not self.config.charge_compute_time:
+        wall_s = self._compute_delay_s(wall_s, what)
+        if wall_s <= 0:
             return
+        n = int(np.ceil(wall_s / self.cell.control_dt))
+        for _ in range(n):
+            self._tick()
+        self.compute_charged_s += n * self.cell.control_dt
+        self._event("compute_charged", stage=what, wall_s=float(wall_s))
+
+    def _compute_delay_s(self, wall_s: float, what: str) -> float:
+        """The simulated time [s] a computation of ``wall_s`` [s] of wall time costs: the
+        measured one, the replayed one (``compute_charges_s``, in order) or the budget's;
+        recorded for replay. 0 when compute time is not charged."""
+        if not self.config.charge_compute_time:
+            return 0.0
         given = self.config.compute_charges_s
         budget = self.config.compute_budget_s
         if budget is not None:
@@ -373,13 +402,7 @@ class Episode:
             wall_s = float(given[k]) if k < len(given) else 0.0
         self._n_charges += 1
         self.charges_s.append(float(wall_s))
-        if wall_s <= 0:
-            return
-        n = int(np.ceil(wall_s / self.cell.control_dt))
-        for _ in range(n):
-            self._tick()
-        self.compute_charged_s += n * self.cell.control_dt
-        self._event("compute_charged", stage=what, wall_s=float(wall_s))
+        return float(wall_s)
 
     def _update_accel(self, p: Array, t: float) -> None:
         """TCP acceleration (3,) [m/s^2] from the measured joint positions' forward
@@ -644,9 +667,10 @@ class Episode:
         from robot_handover.episode.lift_turn import earliest_turn_start_s, lift_turn_pose, timed_turn_s, turn_duration_s
 
         cfg, g, pres = self.config, self.grasp, self.present
-        if (not cfg.turn_while_lifting or pres is None or self._turned or not pres.constraints.get("z_rotation_only")
-                or pres.info.get("q_turn") is not None):
+        if not cfg.turn_while_lifting or pres is None or self._turned or not pres.constraints.get("z_rotation_only"):
             return False
+        if pres.info.get("q_turn") is not None:
+            return self._lift_and_joint_turn()
         T0 = self.ik.fk(self.q_cmd)
         R_goal = pres.T_world_tcp_present[:3, :3]
         speed = cfg.cartesian_speed_m_s if cfg.lift_speed_m_s is None else cfg.lift_speed_m_s
@@ -674,6 +698,42 @@ class Episode:
             if t >= end:
                 break
         self._event("turned", joint_space=False, during_lift=True, turn_start_s=t_turn, turn_s=turn_s)
+        self._turned = True
+        return True
+
+    def _lift_and_joint_turn(self) -> bool:
+        """:meth:`_lift_and_turn` for a plan that turns in joint space (the planner's
+        ``q_turn`` from its lift configuration ``q_lift``): both in joint space, the turn
+        starting once the tool clears the table, no joint above 75 % of its limit (the lift's
+        own joint speeds add to the turn's), nor the approach speed."""
+        from robot_handover.episode.lift_turn import (earliest_joint_turn_start_s, joint_lift_turn_q,
+                                                      joint_turn_duration_s)
+
+        cfg, g, pres = self.config, self.grasp, self.present
+        q_lift = pres.info.get("q_lift")
+        if q_lift is None:
+            return False
+        q0, q_lift, q_turn = self.q_cmd.copy(), np.asarray(q_lift, float), np.asarray(pres.info["q_turn"], float)
+        speed = cfg.cartesian_speed_m_s if cfg.lift_speed_m_s is None else cfg.lift_speed_m_s
+        lift_s = max(0.4, MIN_JERK_PEAK * cfg.lift_height_m / speed)
+        peak = np.minimum(0.75 * np.asarray(self.kin.dq_max, float), cfg.approach_speed_rad_s)
+        turn_s = joint_turn_duration_s(q_lift, q_turn, peak)
+        wall0 = time.perf_counter()
+        t_turn = earliest_joint_turn_start_s(self.ik.fk, q0, q_lift, q_turn, lift_s, turn_s,
+                                             np.linalg.inv(g.T_tool_tcp), self._tool_hull(), self.table_height_m,
+                                             cfg.turn_clearance_m)
+        self._charge(time.perf_counter() - wall0, "lift_turn")
+        t0, end = self.cell.time(), max(lift_s, t_turn + turn_s)
+        while True:
+            t = self.cell.time() - t0
+            self.q_cmd = joint_lift_turn_q(q0, q_lift, q_turn, min(t, end), lift_s, t_turn, turn_s)
+            self.tcp_target = self.ik.fk(self.q_cmd)
+            self._tick()
+            if not self._held():
+                raise EpisodeFailure("dropped", "the tool slipped out of the gripper during the lift and turn")
+            if t >= end:
+                break
+        self._event("turned", joint_space=True, during_lift=True, turn_start_s=t_turn, turn_s=turn_s)
         self._turned = True
         return True
 
@@ -750,8 +810,11 @@ class Episode:
         t_limit = t0 + self.config.transport_timeout_s
         c_tool, _ = _handle_centre(self.tool)
         p_tcp_handle = (np.linalg.inv(self.grasp.T_tool_tcp) @ np.append(c_tool, 1.0))[:3]
+        self._hand_goal_moved = False
+        self._pending_goal: tuple[float, Array | None] | None = None
         while True:
             hand = self.hand
+            T_goal = self._goal_now(self._goal_to_held_out_hand(T_goal, hand, p_tcp_handle))
             if wants_force:
                 f_ext = self.cell.wrist_wrench().force - self.tare_carry.force
                 cmd = self.transport.step(self.cell.time(), hand, T_goal, f_ext_world_n=f_ext)
@@ -779,6 +842,59 @@ class Episode:
                 raise EpisodeFailure("timeout", f"transport did not reach the handover pose within "
                                                 f"{self.config.transport_timeout_s:.0f} s")
         self._come_to_rest(p_tcp_handle)
+
+    def _goal_to_held_out_hand(self, T_goal: Array, hand, p_tcp_handle: Array) -> Array:
+        """001: the handle is brought to the hand. The plan put the handover where the
+        receiver's resting hand would reach; a receiver who asked with the open palm
+        (``gesture_start``) and holds the hand out, still, ``hand_goal_min_move_m`` or more toward the robot, wants
+        the tool there: the goal moves once, by a translation of at most
+        ``hand_goal_max_move_m``, so that the handle centre comes ``hand_goal_offset_m``
+        before the palm along the planned approach (the planned relation of hand, tool and
+        gripper kept). Only where the arm reaches the moved pose (IK, the wrist off its
+        singularity, the tool above the table); else the planned goal stays. Not for a
+        handle-first plan, whose grasp of the tool's far end leaves no gap for the hand
+        once moved (the 5-seed study: ladle and mallet carries pushed into the hand,
+        300-500 N on the wrist, the receiver unable to take them)."""
+        cfg = self.config
+        if (self._hand_goal_moved or cfg.hand_goal_max_move_m <= 0.0 or not cfg.gesture_start or not hand.valid
+                or self._palm_at_plan is None or self.present.strategy == "handle_first"
+                or self._t_palm_still is None or self.cell.time() - self._t_palm_still < cfg.hand_goal_still_s):
+            return T_goal
+        palm = palm_centre(hand.keypoints_world)
+        c_goal = T_goal[:3, :3] @ p_tcp_handle + T_goal[:3, 3]
+        if float(np.linalg.norm(self._palm_at_plan - c_goal) - np.linalg.norm(palm - c_goal)) < cfg.hand_goal_min_move_m:
+            return T_goal
+        u = self._palm_at_plan - c_goal
+        u = u / max(float(np.linalg.norm(u)), 1e-9)
+        shift = palm - cfg.hand_goal_offset_m * u - c_goal
+        n = float(np.linalg.norm(shift))
+        if n > cfg.hand_goal_max_move_m:
+            shift *= cfg.hand_goal_max_move_m / n
+        T_new = T_goal.copy()
+        T_new[:3, 3] = T_goal[:3, 3] + shift
+        wall0 = time.perf_counter()
+        sol = self.ik.solve(T_new, [self.present.q_present] if self.present.q_present is not None else None)
+        hull = self._tool_hull()
+        T_tool = T_new @ np.linalg.inv(self.grasp.T_tool_tcp)
+        low = float((hull @ T_tool[:3, :3].T + T_tool[:3, 3])[:, 2].min())
+        ok = (sol.ok and abs(np.sin(sol.q[4])) >= np.sin(np.radians(6.0))
+              and low > self.table_height_m + 0.05)
+        # The carry goes on toward the planned goal while the check computes (no hold in
+        # mid-carry): the moved goal applies once its computing time has passed.
+        delay = self._compute_delay_s(time.perf_counter() - wall0, "goal_check")
+        self._hand_goal_moved = True  # decided once, whatever the check finds
+        self._pending_goal = (self.cell.time() + delay, T_new if ok else None)
+        self._event("goal_to_hand", moved=bool(ok), shift_m=[float(x) for x in shift], compute_s=delay)
+        return T_goal
+
+    def _goal_now(self, T_goal: Array) -> Array:
+        """The goal in force: a moved one (:meth:`_goal_to_held_out_hand`) once its check
+        has computed, else ``T_goal``."""
+        pending = self._pending_goal
+        if pending is None or self.cell.time() + 1e-9 < pending[0]:
+            return T_goal
+        self._pending_goal = None
+        return T_goal if pending[1] is None else pending[1]
 
     def _come_to_rest(self, p_tcp_handle: Array, max_s: float = 0.5) -> None:
         """Brake the carry's follower to a stop where it is (at ``follow_accel_m_s2``) before

@@ -64,7 +64,7 @@ class ScenarioConfig:
 #: hand (0.25 m/s within 15 cm of the palm), the retreat at the reduced speed; the turn
 #: starts during the lift, once the tool clears the table.
 FULL_PACE = dict(approach_speed_rad_s=2.4, cartesian_speed_m_s=0.2, lift_speed_m_s=0.3, retract_speed_m_s=0.25,
-                 turn_speed_rad_s=3.0, turn_while_lifting=True,
+                 turn_speed_rad_s=3.0, turn_while_lifting=True, hand_goal_max_move_m=0.2,
                  home_speed_rad_s=3.0, speed_near_hand_m_s=0.25)
 
 
@@ -85,7 +85,9 @@ def baseline(cfg: ScenarioConfig) -> ScenarioConfig:
     """What the default ran before the full system: ground-truth tool pose and hand, the
     plain receiver (reaches once the tool is offered), handle first, minimum-jerk carry,
     the load-threshold release, the slower pace, no gesture."""
-    ep = replace(cfg.episode, task=None, gesture_start=False,
+    pace = {k: getattr(EpisodeConfig(), k) for k in FULL_PACE}  # the full pace's settings back at their defaults
+    ep = replace(cfg.episode, **pace)
+    ep = replace(ep, task=None, gesture_start=False,
                  approach_speed_rad_s=1.4, cartesian_speed_m_s=0.15, lift_speed_m_s=None, retract_speed_m_s=None,
                  turn_speed_rad_s=1.0,
                  home_speed_rad_s=None, speed_near_hand_m_s=None)
