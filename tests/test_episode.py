@@ -32,7 +32,7 @@ def test_demo_handover_succeeds(demo) -> None:
     assert run.result.failure is None
     names = [p["name"] for p in run.result.phases]
     assert names == ["perceive", "plan", "approach", "descend", "close", "lift", "gesture", "transport", "transfer",
-                     "retract"]
+                     "retract", "home"]
 
 
 def test_the_default_is_the_whole_chain(demo) -> None:

@@ -48,8 +48,10 @@ MIN_JERK_PEAK = 1.875
 #: With a fixed compute budget, the charge for timing a motion on-line (the lift and turn's
 #: joint-speed check, 10-30 ms measured on the 2-core workstation) [s].
 MOTION_TIMING_BUDGET_S = 0.03
+#: The episode's phases in order ("retract": the retreat from the receiver's hand; "home":
+#: the joint move back to the home configuration, away from the person).
 PHASES: tuple[str, ...] = ("perceive", "plan", "approach", "descend", "close", "lift", "gesture", "transport", "transfer",
-                           "retract")
+                           "retract", "home")
 
 
 @dataclass(frozen=True)
@@ -348,7 +350,7 @@ class Episode:
         if self.frame_hook is not None:
             self.frame_hook(self)
         err = float(np.linalg.norm(T_tcp[:3, 3] - self.tcp_target[:3, 3]))
-        if err > self.config.max_tracking_error_m and self.phase in ("descend", "lift", "transport", "retract"):
+        if err > self.config.max_tracking_error_m and self.phase in ("descend", "lift", "transport", "retract", "home"):
             raise EpisodeFailure("ik_failed", f"TCP tracking error {err * 1000:.0f} mm in phase {self.phase}")
 
     def _observe_hand(self) -> "HandObservation":
@@ -1117,6 +1119,7 @@ class Episode:
         for p in retreat_points(T, self.kin.p_world_base, cfg.retract_back_m, cfg.retract_m, 0.05):
             if float(np.linalg.norm(p - self.tcp_target[:3, 3])) > 1e-6:
                 self._move_line(make_T(T[:3, :3], p), speed_m_s=cfg.retract_speed_m_s)
+        self._begin("home")
         self._move_joints(self.kin.q_home, speed_rad_s=cfg.home_speed_rad_s)
         if self.monitor is not None:
             if self.monitor.tool_dropped():
