@@ -861,6 +861,11 @@ def _hand_on_way(ik: DampedLeastSquaresIK, width_m: float, T_tcp_tool: Array, ha
     return ""
 
 
+#: The farthest a gripper point lies from the TCP [m] (the 2F-85 and wrist_3 link: ~0.17),
+#: with a margin: bounds the points' motion under a TCP rotation.
+_GRIPPER_REACH_M = 0.25
+
+
 def _waiting_hand_on_way(ik: DampedLeastSquaresIK, width_m: float, q_present: Array, T_world_tcp_present: Array,
                         T_world_tool_present: Array, handle: HandleGeometry, p_world_palm_from: Array,
                         p_world_body: Array, way: list[tuple[Array, float, str]], *, cfg: "PresentationConfig",
@@ -906,8 +911,22 @@ def _waiting_hand_on_way(ik: DampedLeastSquaresIK, width_m: float, q_present: Ar
         T_prev = T
     import mujoco
 
+    # Conservative advancement: between two checks the gripper's points move by at most the
+    # TCP's travel plus its rotation times the gripper's reach from the TCP, so a pose is
+    # checked only once that bound has used up the last gap measured (exact, and it skips
+    # most samples of a way that stays clear of the hand).
+    reach = _GRIPPER_REACH_M
+    budget, T_last = -1.0, None
     for i, T in enumerate(poses):
-        if float(np.linalg.norm(T[:3, 3] - c_h)) > R_g + R_h + cfg.hand_gap_m:
+        if T_last is not None:
+            budget -= float(np.linalg.norm(T[:3, 3] - T_last[:3, 3])) + reach * angle_between_rotations(
+                T[:3, :3], T_last[:3, :3])
+        T_last = T
+        if budget > 0.0:
+            continue
+        far = float(np.linalg.norm(T[:3, 3] - c_h)) - (R_g + R_h)
+        if far > cfg.hand_gap_m:
+            budget = far - cfg.hand_gap_m
             continue
         # The gripper at T sees the world hand as the gripper at the presentation sees the
         # hand moved by T_present T^-1.
@@ -929,6 +948,7 @@ def _waiting_hand_on_way(ik: DampedLeastSquaresIK, width_m: float, q_present: Ar
                 continue
             gap[rows, j] = np.maximum(gap[rows, j], dd - r[rows])
         g = float(gap.min())
+        budget = g - cfg.hand_gap_m
         if g < cfg.hand_gap_m:
             j = int(np.argmin(gap.min(axis=0)))
             return (f"the gripper would sweep through the receiver's waiting hand on the way ({g * 1000:.0f} mm from "
