@@ -115,3 +115,20 @@ def test_the_baseline_preset_is_the_old_default() -> None:
 
 def test_cell_config_default_is_unchanged_by_the_presets() -> None:
     assert default_config("demo").cell == CellConfig()
+
+
+def test_the_workshop_hammer_is_carried_clear_of_the_waiting_hand() -> None:
+    """The scanned hammer's "knock" presentation points its head at the receiver, whose open
+    hand waits, held out, where the handle will come: a carry along the tool's axis would
+    take the gripper through that hand (every seed ended ``contact_with_receiver``). The
+    planner refuses such ways; the whole chain hands the hammer over, the robot kept off
+    the hand."""
+    from robot_handover.tools.loaders import default_workshop_root
+
+    if not (default_workshop_root() / "hammer").is_dir():
+        pytest.skip(f"Workshop Tools data set not found at {default_workshop_root()} (set HANDOVER_WORKSHOP_TOOLS)")
+    cfg = default_config("demo")
+    cfg = replace(cfg, tool="workshop:hammer", seed=0, episode=replace(cfg.episode, compute_budget_s=(0.1, 0.5)))
+    run = run_scenario(cfg, None)
+    assert run.result.success, run.result.failure_detail
+    assert run.result.metrics["min_robot_receiver_distance_m"] > 0.0
