@@ -876,9 +876,9 @@ class Episode:
         T_new[:3, 3] = T_goal[:3, 3] + shift
         wall0 = time.perf_counter()
         sol = self.ik.solve(T_new, [self.present.q_present] if self.present.q_present is not None else None)
-        hull = self._tool_hull()
-        T_tool = T_new @ np.linalg.inv(self.grasp.T_tool_tcp)
-        low = float((hull @ T_tool[:3, :3].T + T_tool[:3, 3])[:, 2].min())
+        from robot_handover.episode.lift_turn import lowest_point_m
+
+        low = lowest_point_m(T_new, np.linalg.inv(self.grasp.T_tool_tcp), self._tool_hull())
         ok = (sol.ok and abs(np.sin(sol.q[4])) >= np.sin(np.radians(6.0))
               and low > self.table_height_m + 0.05)
         # The carry goes on toward the planned goal while the check computes (no hold in
