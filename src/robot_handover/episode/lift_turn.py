@@ -149,6 +149,17 @@ def joint_turn_duration_s(q_lift: Array, q_turn: Array, peak_rad_s: Array, min_s
     return max(min_s, float(np.max(dq / np.asarray(peak_rad_s, float))) / (1.0 - RAMP_SHARE))
 
 
+def joint_lift_turn_speed_ratio(q_grasp: Array, q_lift: Array, q_turn: Array, lift_s: float, t_turn_s: float,
+                                turn_s: float, dq_max: Array, n_samples: int = 200) -> float:
+    """The largest joint speed of :func:`joint_lift_turn_q` (the lift's and the turn's
+    added) as a share of ``dq_max`` (6,) [rad/s], from differences at ``n_samples`` times."""
+    end = max(lift_s, t_turn_s + turn_s)
+    t = np.linspace(0.0, end, n_samples)
+    Q = np.array([joint_lift_turn_q(q_grasp, q_lift, q_turn, float(x), lift_s, t_turn_s, turn_s) for x in t])
+    dq = np.abs(np.diff(Q, axis=0)) / np.diff(t)[:, None]
+    return float(np.max(dq / np.asarray(dq_max, float)))
+
+
 def earliest_joint_turn_start_s(fk, q_grasp: Array, q_lift: Array, q_turn: Array, lift_s: float, turn_s: float,
                                 T_tcp_tool: Array, hull_tool: Array, table_height_m: float,
                                 clearance_m: float = 0.01, n_starts: int = 9, n_samples: int = 40) -> float:

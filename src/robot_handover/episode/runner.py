@@ -27,7 +27,10 @@ from numpy.typing import NDArray
 
 from robot_handover.kinematics.ik import DampedLeastSquaresIK
 from robot_handover.control.parts import ReleaseInputs, ReleasePolicy, TransportController
+from robot_handover.control.speed_separation import SpeedSeparationConfig
 from robot_handover.episode.failures import EpisodeFailure
+from robot_handover.episode.lift_turn import RAMP_SHARE, s_curve
+from robot_handover.perception.gesture_vote import GestureVote
 from robot_handover.perception.locator import ToolLocator
 from robot_handover.geometry import make_T, min_jerk, quat_slerp, quat_to_R, R_to_quat, angle_between_rotations
 from robot_handover.planning.grasp_topdown import TopDownGraspConfig
@@ -42,6 +45,10 @@ from robot_handover.tools.model import ToolModel
 
 Array = NDArray[np.float64]
 G = 9.81
+#: Largest share of a joint's speed limit the joint-space lift and turn may use (the lift's
+#: speeds and the turn's added; the arm follows joint commands exactly, no IK in the loop).
+SPEED_SHARE_JOINT_TURN = 0.9
+
 #: Peak over mean speed of a minimum-jerk profile (15/8): a move of length L at peak
 #: speed v takes 1.875 L / v.
 MIN_JERK_PEAK = 1.875
@@ -64,7 +71,10 @@ class EpisodeConfig:
         handover: handover-location rule. grasp: grasp rule (of the default planner).
         task: the receiver's next task (for task-oriented planners), or None.
         T_world_manipulandum: the manipulandum's pose (4x4 nested tuples) when known (level III).
-        approach_speed_rad_s: mean joint speed of joint-space moves [rad/s].
+        approach_speed_rad_s: peak joint speed of joint-space moves [rad/s].
+        joint_profile: the speed profile of joint-space moves: "min-jerk" (peak 1.875 x the
+            mean speed) or "s-curve" (raised-cosine ramps over 30 % of the time each, then
+            cruise: peak 1.43 x the mean, so ~24 % shorter at the same peak speed).
         cartesian_speed_m_s: mean TCP speed of straight-line moves [m/s].
         close_s: time given to the gripper to close [s].
         lift_height_m: lift above the grasp before transport [m].
@@ -104,17 +114,18 @@ class EpisodeConfig:
         perception_attempts: frames the tool is located on before the episode gives up
             (a refused pose is re-observed on a new frame).
         gesture_start: wait, holding the lifted tool, for the receiver's open palm (001).
-        gesture_frames: consecutive tracked frames that must show the open palm [-].
+        gesture_frames / gesture_window_frames: the open palm must show on ``gesture_frames``
+            of the last ``gesture_window_frames`` tracked frames [-] (a vote: the per-frame
+            classifier flickers on the tracker's 5 mm keypoint noise; frames without a
+            detection are skipped, more than ``gesture_frames`` of them in a row clear it).
         gesture_timeout_s: longest wait for the gesture [s]; then ``no_gesture``, the tool held.
         hand_rate_hz: the hand tracker's frame rate [Hz] (a 30 Hz RGB-D camera).
         hand_wait_s: longest wait for a tracked hand at planning time [s].
-        speed_near_hand_m_s / speed_far_m_s / near_hand_m / far_hand_m: the speed-and-
-            separation rule (None: off): the commanded TCP speed is capped at
-            ``speed_near_hand_m_s`` while the tool's handle point is within ``near_hand_m``
-            of the tracked palm, rising linearly to ``speed_far_m_s`` at ``far_hand_m``.
-            0.25 m/s is ISO 10218-1's reduced speed for collaborative operation; the
-            linear rise stands in for ISO/TS 15066's speed-and-separation distance
-            S = v_h (T_r + T_s) + v_r T_r + C, which grows with the robot's speed.
+        speed_separation: the speed cap near the receiver (None: off): ISO/TS 15066's
+            speed-and-separation distance far from the hand, its power-and-force limit for
+            the hand near it (:mod:`robot_handover.control.speed_separation`), at the
+            distance between the held handle and the tracked palm and the palm's tracked
+            approach speed.
         follow_accel_m_s2: with the speed rule, the largest change of the commanded TCP
             velocity [m/s^2] (2.5: above the DMP carry's ~1.5 m/s^2 peak; the gripper and
             tool, ~1.5 kg, feel at most ~4 N of it).
@@ -137,6 +148,7 @@ class EpisodeConfig:
     task: str | None = None
     T_world_manipulandum: tuple | None = None
     approach_speed_rad_s: float = 1.4
+    joint_profile: str = "min-jerk"
     cartesian_speed_m_s: float = 0.15
     close_s: float = 0.6
     lift_height_m: float = 0.12
@@ -163,15 +175,13 @@ class EpisodeConfig:
     perception_attempts: int = 3
     gesture_start: bool = False
     gesture_frames: int = 3
+    gesture_window_frames: int = 4
     gesture_timeout_s: float = 15.0
     hand_rate_hz: float = 30.0
     hand_wait_s: float = 2.0
-    speed_near_hand_m_s: float | None = None
+    speed_separation: SpeedSeparationConfig | None = None
     release_tare: str = "carry"
     follow_accel_m_s2: float = 2.5
-    speed_far_m_s: float = 1.0
-    near_hand_m: float = 0.15
-    far_hand_m: float = 0.45
     hand_goal_max_move_m: float = 0.0
     hand_goal_min_move_m: float = 0.05
     hand_goal_offset_m: float = 0.03
@@ -180,21 +190,24 @@ class EpisodeConfig:
 
     def __post_init__(self) -> None:
         for name in ("approach_speed_rad_s", "cartesian_speed_m_s", "gesture_timeout_s", "hand_rate_hz",
-                     "transfer_timeout_s", "transport_timeout_s", "speed_far_m_s"):
+                     "transfer_timeout_s", "transport_timeout_s"):
             v = getattr(self, name)
             if not (np.isfinite(v) and v > 0):
                 raise ValueError(f"EpisodeConfig.{name}={v!r} must be a positive number")
-        for name in ("lift_speed_m_s", "retract_speed_m_s", "home_speed_rad_s", "speed_near_hand_m_s"):
+        for name in ("lift_speed_m_s", "retract_speed_m_s", "home_speed_rad_s"):
             v = getattr(self, name)
             if v is not None and not (np.isfinite(v) and v > 0):
                 raise ValueError(f"EpisodeConfig.{name}={v!r} must be a positive number or None")
         if int(self.perception_attempts) < 1 or int(self.gesture_frames) < 1:
             raise ValueError(f"EpisodeConfig.perception_attempts={self.perception_attempts!r} and gesture_frames="
                              f"{self.gesture_frames!r} must be >= 1")
+        if int(self.gesture_window_frames) < int(self.gesture_frames):
+            raise ValueError(f"EpisodeConfig.gesture_window_frames={self.gesture_window_frames!r} must be >= "
+                             f"gesture_frames={self.gesture_frames!r}")
+        if self.joint_profile not in ("min-jerk", "s-curve"):
+            raise ValueError(f"EpisodeConfig.joint_profile={self.joint_profile!r}; expected 'min-jerk' or 's-curve'")
         if self.release_tare not in ("transfer", "carry"):
             raise ValueError(f"EpisodeConfig.release_tare={self.release_tare!r}; expected 'transfer' or 'carry'")
-        if not 0.0 <= self.near_hand_m < self.far_hand_m:
-            raise ValueError(f"EpisodeConfig: need 0 <= near_hand_m ({self.near_hand_m}) < far_hand_m ({self.far_hand_m})")
 
 
 @dataclass
@@ -292,7 +305,7 @@ class Episode:
         self._n_charges = 0
         self.charges_s: list[float] = []
         self._gesture_seen_t: float | None = None
-        self._gesture_run = 0  # consecutive tracked frames showing the open palm
+        self._gesture = GestureVote(self.config.gesture_frames, self.config.gesture_window_frames)
         self._gesture_frame_t: float | None = None
         self._turned = False
         self._hull_tool: Array | None = None
@@ -302,6 +315,7 @@ class Episode:
         self._v_follow = np.zeros(3)
         self._transfer_t0: float | None = None
         self._t_palm_seen: float | None = None
+        self._palm_track: deque[tuple[float, Array]] = deque(maxlen=5)  # the last tracked palms (t [s], p [m])
         self._p_palm_anchor: Array | None = None
         self._t_palm_still: float | None = None
         self._hand_goal_moved = False
@@ -322,6 +336,8 @@ class Episode:
         if hand.valid:
             if self._p_palm_seen is None or float(np.linalg.norm(p_palm - self._p_palm_anchor)) > self.config.hand_still_m:
                 self._p_palm_anchor, self._t_palm_still = p_palm, js.t  # moved: still from now on
+            if not self._palm_track or hand.t > self._palm_track[-1][0]:
+                self._palm_track.append((float(hand.t), p_palm))
             self._p_palm_seen = p_palm
             self._t_palm_seen = js.t
         T_tcp = self.ik.fk(js.q)
@@ -368,15 +384,15 @@ class Episode:
         return self.hand
 
     def _count_gesture(self, h: "HandObservation") -> None:
-        """Count the consecutive new frames that show the open palm (001 §V-A) from the lift
-        on: the robot watches the receiver while it lifts and turns the tool."""
+        """Vote on each new tracked frame whether it shows the open palm (001 §V-A), from the
+        lift on: the robot watches the receiver while it lifts and turns the tool
+        (:class:`~robot_handover.perception.gesture_vote.GestureVote`)."""
         if not self.config.gesture_start or self.phase not in ("lift", "gesture") or h.t == self._gesture_frame_t:
             return
         from robot_handover.perception.hand import OPEN_PALM, classify_gesture
 
         self._gesture_frame_t = h.t
-        open_palm = h.valid and classify_gesture(h.keypoints_world) == OPEN_PALM
-        self._gesture_run = self._gesture_run + 1 if open_palm else 0
+        self._gesture.update(h.valid, h.valid and classify_gesture(h.keypoints_world) == OPEN_PALM)
 
     def _charge(self, wall_s: float, what: str) -> None:
         """Hold still, ticking, for ``wall_s`` [s] of computation (honest time)."""
@@ -441,11 +457,14 @@ class Episode:
         q0 = self.q_cmd.copy()
         dist = float(np.max(np.abs(q_goal - q0)))
         speed = self.config.approach_speed_rad_s if speed_rad_s is None else speed_rad_s
-        duration = max(0.5, MIN_JERK_PEAK * dist / speed)
+        if self.config.joint_profile == "s-curve":
+            duration, profile = max(0.5, dist / (speed * (1.0 - RAMP_SHARE))), s_curve
+        else:
+            duration, profile = max(0.5, MIN_JERK_PEAK * dist / speed), min_jerk
         t0 = self.cell.time()
         while True:
             s = (self.cell.time() - t0) / duration
-            self.q_cmd = q0 + float(min_jerk(s)) * (q_goal - q0)
+            self.q_cmd = q0 + float(profile(min(s, 1.0))) * (q_goal - q0)
             self.tcp_target = self.ik.fk(self.q_cmd)
             self._tick()
             if s >= 1.0:
@@ -461,18 +480,22 @@ class Episode:
         ang = angle_between_rotations(T0[:3, :3], T_goal[:3, :3])
         speed = self.config.cartesian_speed_m_s if speed_m_s is None else speed_m_s
         duration = max(0.4, MIN_JERK_PEAK * dist / speed, MIN_JERK_PEAK * ang / turn_speed_rad_s)
-        t0 = self.cell.time()
         qg = R_to_quat(T_goal[:3, :3])
+        s = 0.0
         while True:
-            s = (self.cell.time() - t0) / duration
             a = float(min_jerk(s))
             self.tcp_target = make_T(quat_to_R(quat_slerp(q0, qg, a)), p0 + a * (T_goal[:3, 3] - p0))
-            self._ik_track()
+            over = self._ik_track()
             self._tick()
             if check_held and not self._held():
                 raise EpisodeFailure("dropped", f"the tool slipped out of the gripper during {self.phase}")
             if s >= 1.0:
                 break
+            # Where the joints cannot keep up (a pose near the wrist's singularity asks for more
+            # than pi rad/s), the line's clock slows by as much: the TCP stays on the line at
+            # the speed the arm can give, instead of falling behind its target (a 0.4 m/s
+            # retreat from such a pose had ended ik_failed 50 mm behind, measured).
+            s = min(1.0, s + self.cell.control_dt / duration / max(over, 1.0))
 
     def _ik_track(self) -> float:
         """Two IK steps toward ``tcp_target``; the joint change of the tick is scaled down
@@ -621,14 +644,14 @@ class Episode:
         while self.cell.time() < t_end:
             self._tick()
             forces.append(self.cell.wrist_wrench().force)
-            h = self.hand
-            if self._gesture_run >= cfg.gesture_frames and len(forces) >= n_still and h.valid:
+            seen = self._t_palm_seen is not None and self.cell.time() - self._t_palm_seen <= 0.1
+            if self._gesture.shown and len(forces) >= n_still and seen:
                 # Frames counted since the lift (the robot watched while it lifted and
                 # turned); the still tare needs 0.1 s at rest after the motion.
                 self._gesture_seen_t = self.cell.time()
-                self._palm_at_gesture = palm_centre(h.keypoints_world)
+                self._palm_at_gesture = self._p_palm_seen.copy()
                 self.tare_still = Wrench(self.cell.time(), np.mean(forces, axis=0), np.zeros(3))
-                self._event("gesture_detected", frames=self._gesture_run)
+                self._event("gesture_detected", frames=self._gesture.count)
                 return
             if not self._held():
                 raise EpisodeFailure("dropped", "the tool slipped out of the gripper while waiting for the gesture")
@@ -706,10 +729,11 @@ class Episode:
     def _lift_and_joint_turn(self) -> bool:
         """:meth:`_lift_and_turn` for a plan that turns in joint space (the planner's
         ``q_turn`` from its lift configuration ``q_lift``): both in joint space, the turn
-        starting once the tool clears the table, no joint above 75 % of its limit (the lift's
-        own joint speeds add to the turn's), nor the approach speed."""
+        starting once the tool clears the table, no joint above :data:`SPEED_SHARE_JOINT_TURN`
+        of its limit (the lift's and the turn's speeds added, measured along the motion),
+        the turn alone not above ``turn_speed_rad_s``."""
         from robot_handover.episode.lift_turn import (earliest_joint_turn_start_s, joint_lift_turn_q,
-                                                      joint_turn_duration_s)
+                                                      joint_lift_turn_speed_ratio, joint_turn_duration_s)
 
         cfg, g, pres = self.config, self.grasp, self.present
         q_lift = pres.info.get("q_lift")
@@ -718,12 +742,17 @@ class Episode:
         q0, q_lift, q_turn = self.q_cmd.copy(), np.asarray(q_lift, float), np.asarray(pres.info["q_turn"], float)
         speed = cfg.cartesian_speed_m_s if cfg.lift_speed_m_s is None else cfg.lift_speed_m_s
         lift_s = max(0.4, MIN_JERK_PEAK * cfg.lift_height_m / speed)
-        peak = np.minimum(0.75 * np.asarray(self.kin.dq_max, float), cfg.approach_speed_rad_s)
-        turn_s = joint_turn_duration_s(q_lift, q_turn, peak)
+        dq_max = np.asarray(self.kin.dq_max, float)
+        turn_s = joint_turn_duration_s(q_lift, q_turn, np.minimum(SPEED_SHARE_JOINT_TURN * dq_max, cfg.turn_speed_rad_s))
         wall0 = time.perf_counter()
-        t_turn = earliest_joint_turn_start_s(self.ik.fk, q0, q_lift, q_turn, lift_s, turn_s,
-                                             np.linalg.inv(g.T_tool_tcp), self._tool_hull(), self.table_height_m,
-                                             cfg.turn_clearance_m)
+        hull, T_tcp_tool = self._tool_hull(), np.linalg.inv(g.T_tool_tcp)
+        for _ in range(4):  # the lift's joint speeds add to the turn's where they overlap
+            t_turn = earliest_joint_turn_start_s(self.ik.fk, q0, q_lift, q_turn, lift_s, turn_s, T_tcp_tool, hull,
+                                                 self.table_height_m, cfg.turn_clearance_m)
+            ratio = joint_lift_turn_speed_ratio(q0, q_lift, q_turn, lift_s, t_turn, turn_s, dq_max) / SPEED_SHARE_JOINT_TURN
+            if ratio <= 1.0:
+                break
+            turn_s *= min(ratio, 2.0)
         self._charge(time.perf_counter() - wall0, "lift_turn")
         t0, end = self.cell.time(), max(lift_s, t_turn + turn_s)
         while True:
@@ -902,7 +931,7 @@ class Episode:
         """Brake the carry's follower to a stop where it is (at ``follow_accel_m_s2``) before
         the transfer holds the pose: holding at once from the follower's last speed had
         put 35-110 N of the gripper's inertia on the wrist for a tick, measured."""
-        if self.config.speed_near_hand_m_s is None:
+        if self.config.speed_separation is None:
             return
         T_hold = self.tcp_target.copy()
         for _ in range(int(max_s / self.cell.control_dt)):
@@ -913,14 +942,36 @@ class Episode:
             self._tick()
         self._v_follow = np.zeros(3)
 
-    def speed_limit_m_s(self, distance_m: float) -> float:
+    def speed_limit_m_s(self, distance_m: float, hand_speed_m_s: float = 0.0) -> float:
         """The speed-and-separation rule: the TCP speed cap [m/s] at ``distance_m`` [m]
-        between the held handle and the receiver's palm (see :class:`EpisodeConfig`)."""
-        c = self.config
-        if c.speed_near_hand_m_s is None:
-            return np.inf
-        s = float(np.clip((distance_m - c.near_hand_m) / (c.far_hand_m - c.near_hand_m), 0.0, 1.0))
-        return c.speed_near_hand_m_s + s * (max(c.speed_far_m_s, c.speed_near_hand_m_s) - c.speed_near_hand_m_s)
+        between the held handle and the receiver's palm, the palm approaching at
+        ``hand_speed_m_s`` [m/s] (see :class:`EpisodeConfig`); inf when the rule is off."""
+        rule = self.config.speed_separation
+        return np.inf if rule is None else rule.limit_m_s(distance_m, hand_speed_m_s)
+
+    def _palm_velocity(self) -> Array | None:
+        """The tracked palm's velocity (3,) [m/s]: a line fit over the last five tracker
+        frames (~0.15 s at 30 Hz); None with fewer than three, or when the newest is older
+        than 0.2 s."""
+        track = self._palm_track
+        if len(track) < 3 or self.cell.time() - track[-1][0] > 0.2:
+            return None
+        t = np.array([x[0] for x in track])
+        P = np.array([x[1] for x in track])
+        t = t - t.mean()
+        if float(np.dot(t, t)) < 1e-9:
+            return None
+        return (t @ (P - P.mean(axis=0))) / float(np.dot(t, t))
+
+    def _palm_approach_speed_m_s(self, p_handle: Array) -> float:
+        """The tracked palm's speed toward ``p_handle`` (3,) [m] [m/s] (>= 0; 0 when its
+        velocity is unknown: the transport itself holds on a lost hand)."""
+        v = self._palm_velocity()
+        if v is None:
+            return 0.0
+        u = p_handle - self._palm_track[-1][1]
+        n = float(np.linalg.norm(u))
+        return 0.0 if n < 1e-9 else max(0.0, float(v @ u) / n)
 
     def _follow_with_speed_rule(self, T_desired: Array, p_tcp_handle: Array) -> bool:
         """Set the TCP target toward ``T_desired``: its position advances no faster than the
@@ -930,17 +981,17 @@ class Episode:
         the gripper's mass: 50-110 N wrist-force spikes for one tick, measured), braking
         to arrive. Returns True while the target lags the desired position by > 1 mm."""
         c = self.config
-        if c.speed_near_hand_m_s is None:
+        if c.speed_separation is None:
             self.tcp_target = T_desired
             return False
         dt = self.cell.control_dt
         p_prev = self.tcp_target[:3, 3]
         palm = self._p_palm_seen
         if palm is None:
-            v_cap = c.speed_near_hand_m_s
+            v_cap = self.speed_limit_m_s(0.0)  # no hand seen yet: as if it were at the handle
         else:
             p_handle = self.tcp_target[:3, :3] @ p_tcp_handle + p_prev
-            v_cap = self.speed_limit_m_s(float(np.linalg.norm(p_handle - palm)))
+            v_cap = self.speed_limit_m_s(float(np.linalg.norm(p_handle - palm)), self._palm_approach_speed_m_s(p_handle))
         gap = T_desired[:3, 3] - p_prev
         dist = float(np.linalg.norm(gap))
         v_allow = min(v_cap, float(np.sqrt(2.0 * c.follow_accel_m_s2 * dist)), dist / dt)
@@ -1189,7 +1240,11 @@ class Episode:
         tr = self.trace.cols
         if self.released_at is not None and self.tare_empty is not None and "added_force_z" in tr:
             t = np.asarray(tr["t"])
-            after = np.asarray(tr["added_force_z"])[t > self.released_at + self.config.open_s * 0.75]
+            p = np.asarray(tr["tcp_pos"], float)
+            speed = np.r_[0.0, np.linalg.norm(np.diff(p, axis=0), axis=1) / np.maximum(np.diff(t), 1e-9)]
+            # Read at rest (TCP below 1 cm/s): a moving gripper's inertia is not a load.
+            at_rest = (t > self.released_at + self.config.open_s * 0.75) & (speed < 0.01)
+            after = np.asarray(tr["added_force_z"])[at_rest]
             if after.size:
                 m["post_release_load_n"] = float(-np.median(after))
         if self.released_at is not None:

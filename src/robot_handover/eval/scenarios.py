@@ -11,12 +11,14 @@ from __future__ import annotations
 import dataclasses
 import time
 import typing
+import types
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
+from robot_handover.control.speed_separation import SpeedSeparationConfig
 from robot_handover.episode.runner import Episode, EpisodeConfig, EpisodeResult
 from robot_handover.errors import ConfigError, UnknownNameError
 from robot_handover.eval import parts_registry as parts
@@ -58,14 +60,15 @@ class ScenarioConfig:
     preset: str = "baseline"
 
 
-#: The episode pace of the full system: fast away from the person (joint moves at 2.4 rad/s
-#: peak, the turn into the delivery orientation and the move home after the retreat at
-#: 3.0 rad/s, all below the UR5e's pi rad/s; the lift at 0.3 m/s), the speed rule near the
-#: hand (0.25 m/s within 15 cm of the palm), the retreat at the reduced speed; the turn
+#: The episode pace of the full system: fast away from the person (joint moves on S-curves
+#: at 2.4 rad/s peak, the turn into the delivery orientation and the move home after the
+#: retreat at 3.0 rad/s, all below the UR5e's pi rad/s; the lift at 0.3 m/s), ISO/TS
+#: 15066's speed-and-separation rule toward the hand (its power-and-force limit for the hand,
+#: 0.68 m/s relative, at contact range), the retreat from the hand at 0.4 m/s; the turn
 #: starts during the lift, once the tool clears the table.
-FULL_PACE = dict(approach_speed_rad_s=2.4, cartesian_speed_m_s=0.2, lift_speed_m_s=0.3, retract_speed_m_s=0.25,
-                 turn_speed_rad_s=3.0, turn_while_lifting=True, hand_goal_max_move_m=0.2,
-                 home_speed_rad_s=3.0, speed_near_hand_m_s=0.25)
+FULL_PACE = dict(approach_speed_rad_s=2.4, joint_profile="s-curve", cartesian_speed_m_s=0.2, lift_speed_m_s=0.3,
+                 retract_speed_m_s=0.4, turn_speed_rad_s=3.0, turn_while_lifting=True, hand_goal_max_move_m=0.2,
+                 home_speed_rad_s=3.0, speed_separation=SpeedSeparationConfig())
 
 
 def full_system(cfg: ScenarioConfig) -> ScenarioConfig:
@@ -90,7 +93,7 @@ def baseline(cfg: ScenarioConfig) -> ScenarioConfig:
     ep = replace(ep, task=None, gesture_start=False,
                  approach_speed_rad_s=1.4, cartesian_speed_m_s=0.15, lift_speed_m_s=None, retract_speed_m_s=None,
                  turn_speed_rad_s=1.0,
-                 home_speed_rad_s=None, speed_near_hand_m_s=None)
+                 home_speed_rad_s=None, speed_separation=None)
     return replace(cfg, preset="baseline", perception="truth", hand_tracker="truth", receiver="reach-grasp-pull",
                    planner="handle-first", transport="minjerk", release="threshold", episode=ep)
 
@@ -162,6 +165,8 @@ def config_from_dict(cls, data: dict):
         if f.name not in data:
             continue
         v, tp = data[f.name], hints[f.name]
+        if typing.get_origin(tp) in (typing.Union, types.UnionType):  # ``X | None``: the dataclass X
+            tp = next((a for a in typing.get_args(tp) if dataclasses.is_dataclass(a)), tp)
         if dataclasses.is_dataclass(tp) and isinstance(v, dict):
             v = config_from_dict(tp, v)
         elif isinstance(v, list):
