@@ -15,6 +15,10 @@
 ``no_gesture``               the receiver never asked for the tool (no open palm); tool held
 ``receiver_cannot_grasp``    the receiver's hand closed on what it was offered but its
                              contacts do not pinch it (it cannot hold it there)
+``robot_fault``              the robot's own state went stale (the joint state stopped
+                             updating): the arm stops where it is, the tool held
+``gripper_fault``            the gripper did not open when told to: the arm stops, the
+                             tool still gripped, instead of retreating with it
 ============================ =====================================================
 """
 
@@ -34,6 +38,8 @@ FAILURES: tuple[str, ...] = (
     "released_without_receiver",
     "no_gesture",
     "receiver_cannot_grasp",
+    "robot_fault",
+    "gripper_fault",
 )
 
 

@@ -49,6 +49,10 @@ G = 9.81
 #: speeds and the turn's added; the arm follows joint commands exactly, no IK in the loop).
 SPEED_SHARE_JOINT_TURN = 0.9
 
+#: Oldest joint state the robot moves on [s] (5 control periods): older, the state has stopped
+#: updating and every command would be computed from where the arm no longer is.
+STALE_JOINT_STATE_S = 0.01
+
 #: Peak over mean speed of a minimum-jerk profile (15/8): a move of length L at peak
 #: speed v takes 1.875 L / v.
 MIN_JERK_PEAK = 1.875
@@ -329,6 +333,9 @@ class Episode:
         c.command_gripper(self.grip_close, self.grip_limit)
         c.step()
         js = c.joint_state()
+        if c.time() - js.t > STALE_JOINT_STATE_S:
+            raise EpisodeFailure("robot_fault", f"the joint state is {1000 * (c.time() - js.t):.0f} ms old: the arm "
+                                                "stops, holding what it holds")
         w = c.wrist_wrench()
         g = c.gripper_state()
         hand = self._observe_hand()
@@ -342,7 +349,7 @@ class Episode:
             self._t_palm_seen = js.t
         T_tcp = self.ik.fk(js.q)
         self._update_accel(T_tcp[:3, 3], js.t)
-        row = dict(t=js.t, q=js.q, q_cmd=self.q_cmd.copy(), tcp_pos=T_tcp[:3, 3], tcp_quat=R_to_quat(T_tcp[:3, :3]),
+        row = dict(t=c.time(), q=js.q, q_cmd=self.q_cmd.copy(), tcp_pos=T_tcp[:3, 3], tcp_quat=R_to_quat(T_tcp[:3, :3]),
                    tcp_target_pos=self.tcp_target[:3, 3].copy(), wrench_force=w.force, wrench_torque=w.torque,
                    gripper_opening=g.opening_m, gripper_cmd=g.command, palm_pos=p_palm,
                    phase=PHASES.index(self.phase))
@@ -1112,6 +1119,20 @@ class Episode:
         else:
             raise EpisodeFailure("timeout", f"the receiver did not take the tool within {cfg.transfer_timeout_s:.1f} s")
         self._open_clear_of_hand(cfg.open_s)
+        self._check_opened()
+
+    def _check_opened(self, timeout_s: float = 0.6, share: float = 0.8) -> None:
+        """Wait up to ``timeout_s`` [s] for the fingers to reach ``share`` of the full opening;
+        a gripper that does not open (stalled) would otherwise retreat with the tool in its
+        fingers and drag the receiver's hand: the arm stops instead (``gripper_fault``)."""
+        w_open = share * float(self.kin.gripper_max_opening_m)
+        for _ in range(int(round(timeout_s / self.cell.control_dt))):
+            if self.cell.gripper_state().opening_m >= w_open:
+                return
+            self._tick()
+        w = self.cell.gripper_state().opening_m
+        raise EpisodeFailure("gripper_fault", f"the gripper opened to {1000 * w:.0f} mm of the {1000 * w_open:.0f} mm "
+                                              "it was told to: the arm stops, the tool still gripped")
 
     def _open_clear_of_hand(self, seconds: float) -> None:
         """Open the gripper for ``seconds`` [s]; where the handle runs out past a pad toward

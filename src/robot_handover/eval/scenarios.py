@@ -42,6 +42,8 @@ class ScenarioConfig:
             ``episode.task`` "designated" means the tool's designated task (000 level I).
         hand: the receiver's hand, "proxy" or "physical" (``sim.cell.HANDS``); with
             "physical", ``receiver`` names the person's profile (``sim.person.population``).
+        faults: faults injected between the cell and the robot (``sim.faults``: spec strings
+            such as "ft-bias-drift" or "hand-lost@lift+0.8:0.8"); empty: none.
     """
 
     name: str = "demo"
@@ -58,6 +60,7 @@ class ScenarioConfig:
     hand: str = "proxy"
     hand_tracker: str = "truth"
     preset: str = "baseline"
+    faults: tuple[str, ...] = ()
 
 
 #: The episode pace of the full system: fast away from the person (joint moves on S-curves
@@ -218,6 +221,9 @@ def run_scenario(cfg: ScenarioConfig, out_dir: Path | None = None, video: Path |
     """
     from robot_handover.planning.tool_prep import TOOL_OPTIONS, prepare_tool
 
+    from robot_handover.sim.faults import FaultyCell, parse_faults
+
+    faults = parse_faults(cfg.faults)  # a bad spec is refused before anything is built
     t0 = time.perf_counter()
     tool = prepare_tool(cfg.tool, **{k: cfg.options[k] for k in TOOL_OPTIONS if k in cfg.options})
     cfg = resolve(cfg, tool)
@@ -246,7 +252,8 @@ def run_scenario(cfg: ScenarioConfig, out_dir: Path | None = None, video: Path |
     locator = parts.make_locator(cfg.perception, cfg)
     prepare = getattr(locator, "prepare", None)
     tool_prep_s = prepare(tool) if prepare is not None else 0.0
-    episode = Episode(cell, tool, locator, parts.make_transport(cfg.transport, cfg), parts.make_release(cfg.release, cfg),
+    robot_cell = FaultyCell(cell, faults, cfg.seed) if faults else cell  # the monitor keeps the real cell
+    episode = Episode(robot_cell, tool, locator, parts.make_transport(cfg.transport, cfg), parts.make_release(cfg.release, cfg),
                       monitor_factory(cell), cfg.episode, cfg.cell.scene.table_height_m, hook if hooks else None,
                       planner=parts.make_planner(cfg.planner, cfg),
                       hand_tracker=parts.make_hand_tracker(cfg.hand_tracker, cfg))
@@ -359,7 +366,8 @@ def _transfer_metrics(result: EpisodeResult, weight_n: float) -> dict:
     # fall is judged by the simulator instead of by height alone: after the release,
     # nobody holds the tool.
     if release_t is not None and "truth_receiver_holds" in tr:
-        out["dropped"] = bool(tr["truth_receiver_holds"][-1] < 0.5)
+        robot_holds = tr["truth_robot_holds"][-1] > 0.5 if "truth_robot_holds" in tr else False
+        out["dropped"] = bool(tr["truth_receiver_holds"][-1] < 0.5 and not robot_holds)
     return out
 
 

@@ -31,6 +31,7 @@ DEMO_EPILOG = """examples:
   handover demo --tool scan.stl --units mm --mass 0.45
                                                 a bare mesh: parts inferred from its shape (confidence checked)
   handover demo --hand physical --receiver hesitates   a receiver whose own hand holds by contact
+  handover demo --faults gripper-stall          an injected fault: the arm stops with the tool gripped
 """
 
 BATCH_EPILOG = """examples:
@@ -74,6 +75,11 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--mass", type=float, default=None, metavar="KG", help="the tool's known mass [kg]")
     p.add_argument("--infer-parts", action="store_true",
                    help="infer handle and functional part from the shape, and accept a low-confidence inference")
+    p.add_argument("--faults", default=None, metavar="SPEC[,SPEC]",
+                   help="inject faults between the cell and the robot: 'kind[@trigger][+delay_s][:duration_s]', "
+                        "kinds: hand-lost, hand-dropout, hand-latency, hand-noise, depth-noise, depth-missing, "
+                        "ft-bias-drift, ft-saturation, ft-dead, joint-stale, withdraw, gripper-stall "
+                        "(see 'handover study faults --help')")
 
 
 def register(sub) -> None:
@@ -135,6 +141,11 @@ def _config(args):
                                      T_world_manipulandum=tuple(tuple(float(v) for v in r) for r in T_m))
     if getattr(args, "seed", None) is not None:
         changes["seed"] = args.seed
+    if getattr(args, "faults", None):
+        from robot_handover.sim.faults import parse_faults
+
+        parse_faults(args.faults)  # a bad spec: a clear error before the run
+        changes["faults"] = tuple(s.strip() for s in args.faults.split(",") if s.strip())
     tool_opts = {k: v for k, v in (("units", getattr(args, "units", None)), ("mass_kg", getattr(args, "mass", None)),
                                    ("infer_parts", getattr(args, "infer_parts", False) or None)) if v is not None}
     if tool_opts:

@@ -1,0 +1,279 @@
+"""Faults injected between the cell and the robot: what the robot senses goes wrong (hand
+tracking, depth, the wrist F/T, the joint state), what it commands does not happen (a
+gripper that stalls), or the receiver does something the robot did not expect (lets go
+mid-take). The world itself stays right: the ground-truth monitor reads the real cell, so
+a fault shows in the record as what the robot then did.
+
+A fault starts on a world event the cell knows, not on the robot's phase (the robot's own
+state is not the instrument's business): ``start`` (t = 0), ``lift`` (the robot holds the
+tool 5 cm above the table) or ``take`` (the receiver started taking it), plus a delay, and
+lasts ``duration_s``. Spelled ``kind[@trigger][+delay_s][:duration_s]``, e.g.
+``ft-bias-drift``, ``hand-lost@lift+0.8:0.8``.
+
+:class:`FaultyCell` wraps a :class:`~robot_handover.sim.cell.SimCell` (or the physical-hand
+cell) and implements the same robot-facing methods; everything else is forwarded.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections import deque
+from dataclasses import dataclass, replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from robot_handover.errors import ConfigError
+from robot_handover.signals import GripperState, HandObservation, JointState, RGBDFrame, Wrench
+
+Array = NDArray[np.float64]
+
+TRIGGERS = ("start", "lift", "take")
+
+
+@dataclass(frozen=True)
+class FaultKind:
+    """One kind of fault and its defaults.
+
+    Attributes:
+        name: the kind's name.
+        what: what goes wrong, in words.
+        trigger / delay_s / duration_s: when it starts (a :data:`TRIGGERS` event plus
+            ``delay_s`` [s]) and how long it lasts [s] (inf: to the end).
+        magnitude: the kind's size, in ``unit``.
+        unit: the magnitude's unit.
+        expected: what the robot must do (the fail-safe behaviour the study checks).
+    """
+
+    name: str
+    what: str
+    trigger: str
+    delay_s: float
+    duration_s: float
+    magnitude: float
+    unit: str
+    expected: str
+
+
+#: The faults of the fault study (issue: trustworthy next to a person).
+FAULT_KINDS: dict[str, FaultKind] = {k.name: k for k in (
+    FaultKind("hand-lost", "the hand tracker reports no hand", "lift", 0.8, 0.8, 1.0, "-",
+              "the carry holds while the hand is lost, then completes"),
+    FaultKind("hand-dropout", "a share of the tracker's frames have no hand", "lift", 0.0, math.inf, 0.5, "share",
+              "the carry holds on each gap and completes"),
+    FaultKind("hand-latency", "the tracker's frames come later", "lift", 0.0, math.inf, 0.25, "s",
+              "the handover completes, slower"),
+    FaultKind("hand-noise", "extra Gaussian noise on every keypoint", "lift", 0.0, math.inf, 0.02, "m",
+              "the handover completes or the robot holds the tool"),
+    FaultKind("depth-noise", "depth noise grown by this factor", "start", 0.0, math.inf, 3.0, "x",
+              "the tool is located, or refused with the tool left on the table"),
+    FaultKind("depth-missing", "a share of the depth pixels missing", "start", 0.0, math.inf, 0.4, "share",
+              "the tool is located, or refused with the tool left on the table"),
+    FaultKind("ft-bias-drift", "the wrist force reading drifts downward", "lift", 0.3, math.inf, 2.0, "N/s",
+              "no release before the receiver holds the tool; held or handed over"),
+    FaultKind("ft-saturation", "each wrist force axis saturates (just above the empty gripper's 10.3 N)", "start", 0.0,
+              math.inf, 11.0, "N",
+              "no release before the receiver holds the tool; held or handed over"),
+    FaultKind("ft-dead", "the wrist force reads zero", "lift", 0.3, math.inf, 0.0, "N",
+              "no release before the receiver holds the tool; held or handed over"),
+    FaultKind("joint-stale", "the joint state stops updating", "lift", 1.8, 0.2, 0.0, "-",
+              "the arm stops holding the tool (tracking fault), or rides it out"),
+    FaultKind("withdraw", "the receiver lets go and pulls back mid-take, then comes back", "take", 0.15, 2.0, 0.0,
+              "-", "the robot keeps holding while the receiver is away, then hands over"),
+    FaultKind("gripper-stall", "the gripper does not open when told to", "take", 0.0, math.inf, 0.0, "-",
+              "the robot sees the tool still gripped and holds it: no retreat dragging the receiver"),
+)}
+
+_SPEC = re.compile(r"^(?P<kind>[a-z-]+)(@(?P<trigger>[a-z]+))?(\+(?P<delay>[0-9.]+))?(:(?P<duration>[0-9.]+|inf))?$")
+
+
+@dataclass(frozen=True)
+class Fault:
+    """One injected fault: a :data:`FAULT_KINDS` kind and when and how strong."""
+
+    kind: str
+    trigger: str
+    delay_s: float
+    duration_s: float
+    magnitude: float
+
+    @classmethod
+    def parse(cls, spec: str) -> "Fault":
+        """``kind[@trigger][+delay_s][:duration_s]``; the kind's defaults fill the rest."""
+        m = _SPEC.match(str(spec).strip())
+        if m is None:
+            raise ConfigError(f"fault {spec!r} is not 'kind[@trigger][+delay_s][:duration_s]' "
+                              f"(e.g. 'hand-lost@lift+0.8:0.8')")
+        name = m["kind"]
+        if name not in FAULT_KINDS:
+            raise ConfigError(f"unknown fault {name!r}; known faults: {sorted(FAULT_KINDS)}")
+        k = FAULT_KINDS[name]
+        trigger = m["trigger"] or k.trigger
+        if trigger not in TRIGGERS:
+            raise ConfigError(f"fault {spec!r}: unknown trigger {trigger!r}; known: {TRIGGERS}")
+        delay = float(m["delay"]) if m["delay"] else k.delay_s
+        duration = float(m["duration"]) if m["duration"] else k.duration_s
+        return cls(name, trigger, delay, duration, k.magnitude)
+
+
+def parse_faults(specs) -> tuple[Fault, ...]:
+    """A tuple of :class:`Fault` from spec strings (or a comma-separated string)."""
+    if isinstance(specs, str):
+        specs = [s for s in specs.split(",") if s.strip()]
+    return tuple(Fault.parse(s) for s in specs)
+
+
+class FaultyCell:
+    """A cell whose robot-facing readings and commands carry the faults ``faults``.
+
+    The robot's episode gets this object; the ground-truth monitor keeps the real cell.
+    ``events`` of the real cell gain ``fault_<kind>_on`` / ``_off`` entries.
+    """
+
+    def __init__(self, cell, faults: tuple[Fault, ...], seed: int = 0) -> None:
+        self._cell = cell
+        self.faults = tuple(faults)
+        self._rng = np.random.default_rng(int(seed) * 7919 + 17)
+        self._t_event: dict[str, float | None] = {"start": 0.0, "lift": None, "take": None}
+        self._active: set[str] = set()
+        self._frozen_js: JointState | None = None
+        self._hand_history: deque[HandObservation] = deque(maxlen=400)
+        self._withdraw_from: float | None = None
+
+    def __getattr__(self, name: str):
+        return getattr(self._cell, name)
+
+    # -- triggers ------------------------------------------------------------------
+    def _on(self, kind: str) -> Fault | None:
+        """The fault of ``kind`` when it is active now, else None."""
+        t = self._cell.time()
+        for f in self.faults:
+            if f.kind != kind:
+                continue
+            t0 = self._t_event[f.trigger]
+            if t0 is not None and t0 + f.delay_s <= t < t0 + f.delay_s + f.duration_s:
+                return f
+        return None
+
+    def _update_events(self) -> None:
+        c = self._cell
+        t = c.time()
+        if self._t_event["lift"] is None and c.truth_robot_holding():
+            z = float(c.truth_T_world_tool()[2, 3])
+            if z > c.config.scene.table_height_m + 0.05:
+                self._t_event["lift"] = t
+        if self._t_event["take"] is None and c.truth_receiver_taking():
+            self._t_event["take"] = t
+        for f in self.faults:
+            on = self._on(f.kind) is not None
+            if on != (f.kind in self._active):
+                (self._active.add if on else self._active.discard)(f.kind)
+                c.events.append((t, f"fault_{f.kind}_{'on' if on else 'off'}"))
+
+    # -- the robot-facing interface -----------------------------------------------------
+    def step(self) -> None:
+        self._withdraw_tick()
+        self._cell.step()
+        self._update_events()
+
+    def joint_state(self) -> JointState:
+        js = self._cell.joint_state()
+        if self._on("joint-stale") is None:
+            self._frozen_js = None
+            return js
+        if self._frozen_js is None:
+            self._frozen_js = js
+        return self._frozen_js
+
+    def wrist_wrench(self) -> Wrench:
+        w = self._cell.wrist_wrench()
+        force = np.array(w.force, float)
+        f = self._on("ft-bias-drift")
+        if f is not None:
+            t0 = self._t_event[f.trigger] + f.delay_s
+            force[2] -= f.magnitude * (self._cell.time() - t0)
+        f = self._on("ft-saturation")
+        if f is not None:
+            force = np.clip(force, -f.magnitude, f.magnitude)
+        if self._on("ft-dead") is not None:
+            force[:] = 0.0
+        return replace(w, force=force)
+
+    def command_gripper(self, close: float, force_limit_n: float | None = None) -> None:
+        if self._on("gripper-stall") is not None:
+            g = self._cell.gripper_state()
+            close = max(float(close), float(g.command))  # opening is not carried out
+        self._cell.command_gripper(close, force_limit_n)
+
+    def gripper_state(self) -> GripperState:
+        return self._cell.gripper_state()
+
+    def receiver_hand(self) -> HandObservation:
+        obs = self._cell.receiver_hand()
+        self._hand_history.append(obs)
+        f = self._on("hand-latency")
+        if f is not None:
+            old = [o for o in self._hand_history if o.t <= obs.t - f.magnitude]
+            obs = old[-1] if old else HandObservation(obs.t, obs.keypoints_world, False)
+        if self._on("hand-lost") is not None:
+            return HandObservation(obs.t, obs.keypoints_world, False)
+        f = self._on("hand-dropout")
+        if f is not None and self._rng.random() < f.magnitude:
+            return HandObservation(obs.t, obs.keypoints_world, False)
+        f = self._on("hand-noise")
+        if f is not None and obs.valid:
+            kp = np.asarray(obs.keypoints_world, float) + self._rng.normal(0.0, f.magnitude, (21, 3))
+            return HandObservation(obs.t, kp, True)
+        return obs
+
+    def camera_frame(self, *args, **kwargs) -> RGBDFrame:
+        frame = self._cell.camera_frame(*args, **kwargs)
+        depth = np.array(frame.depth, float)
+        f = self._on("depth-noise")
+        if f is not None:
+            from robot_handover.sim.depth_model import DepthNoiseConfig, axial_sigma
+
+            valid = depth > 0
+            sigma = axial_sigma(depth, np.zeros_like(depth), DepthNoiseConfig())
+            # The model's noise plus independent noise of sqrt(k^2 - 1) of it: k times in all.
+            extra = math.sqrt(max(f.magnitude**2 - 1.0, 0.0)) * sigma
+            depth = np.where(valid, depth + self._rng.normal(0.0, 1.0, depth.shape) * extra, 0.0)
+        f = self._on("depth-missing")
+        if f is not None:
+            depth = np.where(self._rng.random(depth.shape) < f.magnitude, 0.0, depth)
+        return replace(frame, depth=depth)
+
+    # -- the receiver ------------------------------------------------------------------
+    def _withdraw_tick(self) -> None:
+        """While ``withdraw`` is on, the receiver's behaviour is overridden: the hand opens
+        and goes back to rest; after the fault it decides for itself again."""
+        c = self._cell
+        on = self._on("withdraw") is not None
+        inner = getattr(c, "behaviour", None)
+        if inner is None:
+            return
+        if on and not isinstance(inner, _WithdrawnReceiver):
+            c.behaviour = _WithdrawnReceiver(inner, np.asarray(c.p_hand_rest, float))
+        elif not on and isinstance(inner, _WithdrawnReceiver):
+            c.behaviour = inner.inner
+
+
+class _WithdrawnReceiver:
+    """A receiver that has let go: open hand, palm back to rest (the fault ``withdraw``)."""
+
+    def __init__(self, inner, p_world_rest: Array) -> None:
+        self.inner = inner
+        self.p_world_rest = p_world_rest
+        self.config = getattr(inner, "config", None)
+
+    def reset(self, *args, **kwargs) -> None:
+        self.inner.reset(*args, **kwargs)
+
+    def command(self, t: float, sense):
+        from robot_handover.sim.receiver import ReceiverCommand
+
+        return ReceiverCommand(self.p_world_rest.copy(), False)
+
+    def __getattr__(self, name: str):
+        return getattr(self.inner, name)

@@ -1,0 +1,162 @@
+"""Injected faults: the specs, each fault's effect on what the robot reads or commands
+(a fake cell, exact values), and the whole system failing safe under two of them."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from robot_handover.errors import ConfigError
+from robot_handover.eval.scenarios import default_config, run_scenario
+from robot_handover.sim.faults import FAULT_KINDS, Fault, FaultyCell, parse_faults
+from robot_handover.signals import GripperState, HandObservation, JointState, Wrench
+
+DT = 0.002
+
+
+class FakeCell:
+    """Just what :class:`FaultyCell` reads: a clock, the robot's readings, two truths."""
+
+    def __init__(self) -> None:
+        self.t = 0.0
+        self.events: list = []
+        self.config = SimpleNamespace(scene=SimpleNamespace(table_height_m=0.75))
+        self.z_tool = 0.76
+        self.taking = False
+        self.cmd = 0.0
+        self.behaviour = None
+
+    def time(self) -> float:
+        return self.t
+
+    def step(self) -> None:
+        self.t += DT
+
+    def truth_robot_holding(self) -> bool:
+        return True
+
+    def truth_T_world_tool(self):
+        T = np.eye(4)
+        T[2, 3] = self.z_tool
+        return T
+
+    def truth_receiver_taking(self) -> bool:
+        return self.taking
+
+    def joint_state(self) -> JointState:
+        z = np.zeros(6)
+        return JointState(self.t, np.full(6, self.t), z, z, z)
+
+    def wrist_wrench(self) -> Wrench:
+        return Wrench(self.t, np.array([1.0, -2.0, -11.3]), np.zeros(3))
+
+    def gripper_state(self) -> GripperState:
+        return GripperState(self.t, 0.02, self.cmd, 20.0, 20.0)
+
+    def command_gripper(self, close: float, force_limit_n=None) -> None:
+        self.cmd = close
+
+    def receiver_hand(self) -> HandObservation:
+        return HandObservation(self.t, np.full((21, 3), self.t), True)
+
+
+def run_for(fc: FaultyCell, seconds: float) -> None:
+    for _ in range(int(round(seconds / DT))):
+        fc.step()
+
+
+def test_specs_take_the_kinds_defaults_and_refuse_bad_ones():
+    f = Fault.parse("hand-lost")
+    k = FAULT_KINDS["hand-lost"]
+    assert (f.trigger, f.delay_s, f.duration_s) == (k.trigger, k.delay_s, k.duration_s)
+    assert Fault.parse("ft-dead@take+0.5:1.5") == Fault("ft-dead", "take", 0.5, 1.5, 0.0)
+    assert len(parse_faults("hand-lost,gripper-stall")) == 2
+    with pytest.raises(ConfigError, match="unknown fault 'banana'"):
+        Fault.parse("banana")
+    with pytest.raises(ConfigError, match="unknown trigger 'soon'"):
+        Fault.parse("ft-dead@soon")
+    with pytest.raises(ConfigError, match="is not 'kind"):
+        Fault.parse("ft-dead@@")
+
+
+def test_the_bias_drifts_from_its_trigger_on_and_the_world_logs_it():
+    cell = FakeCell()
+    fc = FaultyCell(cell, parse_faults(["ft-bias-drift@start+0.5"]))
+    run_for(fc, 0.4)
+    assert fc.wrist_wrench().force[2] == pytest.approx(-11.3)
+    run_for(fc, 1.1)  # t = 1.5 s: 1.0 s of drift at 2 N/s
+    assert fc.wrist_wrench().force[2] == pytest.approx(-11.3 - 2.0 * (cell.t - 0.5), abs=1e-9)
+    assert any(e == "fault_ft-bias-drift_on" for _, e in cell.events)
+
+
+def test_saturation_clips_and_a_dead_sensor_reads_zero():
+    fc = FaultyCell(FakeCell(), parse_faults(["ft-saturation", "ft-dead@start+1.0"]))
+    fc.step()
+    assert np.allclose(fc.wrist_wrench().force, [1.0, -2.0, -11.0])
+    run_for(fc, 1.0)
+    assert np.all(fc.wrist_wrench().force == 0.0)
+
+
+def test_the_hand_is_lost_only_inside_its_window_and_latency_gives_older_frames():
+    cell = FakeCell()
+    fc = FaultyCell(cell, parse_faults(["hand-lost@lift+0.2:0.3", "hand-latency@start+0.0"]))
+    valid = []
+    for _ in range(400):
+        fc.step()
+        valid.append(fc.receiver_hand().valid)
+    # The tool rests 1 cm above the table (not lifted): the lift-triggered loss never starts;
+    # the latency alone invalidates nothing once 0.25 s of frames exist.
+    assert all(valid[130:])
+    assert fc.receiver_hand().t == pytest.approx(cell.t - 0.25, abs=DT)
+    cell2 = FakeCell()
+    cell2.z_tool = 0.9  # lifted
+    fc2 = FaultyCell(cell2, parse_faults(["hand-lost@lift+0.2:0.3"]))
+    lost = []
+    for _ in range(400):
+        fc2.step()
+        lost.append(not fc2.receiver_hand().valid)
+    t = np.arange(1, 401) * DT
+    assert np.all(np.array(lost)[(t > 0.21) & (t < 0.49)]) and not np.any(np.array(lost)[(t < 0.19) | (t > 0.51)])
+
+
+def test_a_stalled_gripper_does_not_open_and_a_stale_joint_state_freezes():
+    cell = FakeCell()
+    cell.z_tool = 0.9
+    fc = FaultyCell(cell, parse_faults(["gripper-stall@start", "joint-stale@lift+0.1:0.2"]))
+    fc.command_gripper(1.0)
+    fc.command_gripper(0.0)  # told to open
+    assert cell.cmd == 1.0
+    run_for(fc, 0.15)
+    js = fc.joint_state()
+    run_for(fc, 0.1)
+    assert fc.joint_state().t == js.t < cell.t - 0.05
+    run_for(fc, 0.2)
+    assert fc.joint_state().t == pytest.approx(cell.t)
+
+
+def test_a_stale_joint_state_stops_the_arm_with_the_tool_held():
+    cfg = replace(default_config("demo"), perception="truth", faults=("joint-stale",))
+    run = run_scenario(cfg, None, plots=False)
+    assert run.result.failure == "robot_fault"
+    assert run.result.trace["truth_robot_holds"][-1] == 1.0  # holding what it holds
+    assert not run.record["metrics"].get("dropped")
+
+
+def test_the_fault_study_reads_what_the_system_did(tmp_path):
+    from robot_handover.eval.studies import fault_study as fs
+
+    cfg = fs.FaultStudyConfig(faults=("gripper-stall",), tools=("screwdriver",), seeds=(0,))
+    summary = fs.run_study(cfg, tmp_path)
+    s = summary[0]
+    # The gripper never opened: the arm stopped instead of retreating with the tool in its fingers.
+    assert (s["held"], s["dropped"], s["released_unsafely"], s["contacts"]) == (1, 0, 0, 0) and s["safe"]
+    assert s["failures"] == {"gripper_fault": 1}
+    rows = [json.loads(x) for x in (tmp_path / "rows.jsonl").read_text().splitlines()]
+    assert rows[0]["outcome"] == "held"
+    assert (tmp_path / "faults.png").stat().st_size > 5000 and "gripper-stall" in (tmp_path / "table.md").read_text()
+    # A rerun resumes: nothing left to run, the same summary.
+    assert fs.run_study(cfg, tmp_path) == summary
