@@ -168,3 +168,41 @@ def test_threshold_needs_near_goal() -> None:
     p.reset(MASS, 0.0)
     assert not p.step(inputs(0.0, MASS * G - 3.5, near_goal=False)).released  # inertia during transport
     assert p.step(inputs(0.1, MASS * G - 3.5, near_goal=True)).released
+
+
+def _with_side_force(inp: ReleaseInputs, side_n: float) -> ReleaseInputs:
+    """``inp`` with ``side_n`` [N] more on the flange along world +y (a sideways pull)."""
+    from dataclasses import replace as _replace
+
+    f = np.asarray(inp.wrench.force, float) + np.array([0.0, side_n, 0.0])
+    return _replace(inp, wrench=_replace(inp.wrench, force=f))
+
+
+def _take_then_pull(c: GripForceRelease, side_n: float, carried_load_n: float) -> bool:
+    """The receiver takes the load down to ``carried_load_n`` left on the robot over 0.5 s, then pulls sideways."""
+    t, W = 0.0, MASS * G
+    for k in range(250):
+        t = k * 0.002
+        load = W + (carried_load_n - W) * min(1.0, k / 200)
+        if c.step(inputs(t, load)).released:
+            return True
+    for k in range(1, 150):  # the sideways pull rises to side_n over 0.1 s, then holds
+        if c.step(_with_side_force(inputs(t + k * 0.002, carried_load_n), side_n * min(1.0, k / 50))).released:
+            return True
+    return False
+
+
+def test_a_receiver_carrying_the_weight_who_pulls_sideways_is_let_go() -> None:
+    # 003's rule alone waits for a pull along gravity: the sideways pull of a receiver who
+    # draws the tool toward the body is not one (the grip had held a ladle against 300 N).
+    c = controller()
+    assert _take_then_pull(c, side_n=3.0, carried_load_n=0.0) and c.released_by == "pull in any direction"
+    assert not _take_then_pull(controller(pull_any_direction=False), side_n=3.0, carried_load_n=0.0)
+    assert controller().released_by == ""
+
+
+def test_a_sideways_force_before_the_receiver_carries_the_weight_does_not_let_go() -> None:
+    # Half the weight still on the robot: a sideways push is no take.
+    assert not _take_then_pull(controller(), side_n=3.0, carried_load_n=0.5 * MASS * G)
+    # Carried, but the force's change is below max(1 N, 25 % of the 4 N weight).
+    assert not _take_then_pull(controller(), side_n=0.8, carried_load_n=0.0)

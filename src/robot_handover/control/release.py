@@ -88,6 +88,10 @@ class GripForceReleaseConfig:
             acceleration and rings after an impact, so without a hold-off the release
             could fire on the filtered bump just after the acceleration subsides.
         epsilon_floor_n: with ``epsilon_fraction_of_weight``, the smallest ``|ε|`` [N].
+        pull_any_direction: once the receiver has carried ``carried_share`` of the weight
+            (with the hand at the handle), a pull in any direction of more than
+            ``pull_any_n`` or ``pull_any_share_of_weight`` of the weight, whichever is larger,
+            lets go too (wrist sensing only; not in 003, see :meth:`GripForceRelease._pulled`).
     """
 
     f_zlg_n: float = 2.0
@@ -101,6 +105,10 @@ class GripForceReleaseConfig:
     accel_threshold_mps2: float = 3.0
     accel_hold_s: float = 0.25
     epsilon_floor_n: float = 0.1
+    pull_any_direction: bool = True
+    carried_share: float = 0.9
+    pull_any_n: float = 1.0
+    pull_any_share_of_weight: float = 0.25
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.f_zlg_n) and self.f_zlg_n > 0):
@@ -128,6 +136,11 @@ class GripForceReleaseConfig:
             raise ValueError(f"accel_threshold_mps2={self.accel_threshold_mps2!r} must be > 0 m/s^2")
         if not (math.isfinite(self.accel_hold_s) and self.accel_hold_s >= 0):
             raise ValueError(f"accel_hold_s={self.accel_hold_s!r} must be >= 0 s")
+        if not 0.5 <= self.carried_share <= 1.0:
+            raise ValueError(f"carried_share={self.carried_share!r} must lie in [0.5, 1] (the receiver's share)")
+        if not (self.pull_any_n > 0 and self.pull_any_share_of_weight > 0):
+            raise ValueError(f"pull_any_n={self.pull_any_n!r} and pull_any_share_of_weight="
+                             f"{self.pull_any_share_of_weight!r} must be > 0")
 
     @classmethod
     def experiment(cls, **overrides: Any) -> "GripForceReleaseConfig":
@@ -168,6 +181,8 @@ class _State:
     fault: str | None = None
     t_last_accel: float = -math.inf
     guarded: bool = False
+    f_world_carried: Any = None  # the wrist force (3,) [N] when the receiver first carried the weight
+    released_by: str = ""
 
 
 class GripForceRelease:
@@ -269,6 +284,37 @@ class GripForceRelease:
             return ReleaseCommand(close=1.0, force_limit_n=limit, released=False, fault=fault)
         return ReleaseCommand(close=close, force_limit_n=limit, released=False, fault=fault)
 
+    def _pulled(self, inp: ReleaseInputs, f_l: float) -> bool:
+        """A receiver who carries the weight and pulls in any direction (not in 003).
+
+        003 lets go on a slight pull *along gravity*: the receiver lifts a little more than
+        the weight. A receiver who takes a long tool by its far end and draws it toward
+        the body pulls sideways or down instead, which the load along gravity reads as
+        the weight coming back: the grip tightened and held a ladle against the receiver's
+        pull until the wrist reading saturated at 300 N (measured in the cell). So once the
+        receiver has carried ``carried_share`` of the weight with the hand at the handle,
+        the wrist force's change since then, in any direction, beyond ``pull_any_n`` or
+        ``pull_any_share_of_weight`` of the weight counts as the pull. Wrist sensing only
+        (a joint torque does not resolve the direction)."""
+        c, s = self.config, self._s
+        if not c.pull_any_direction or getattr(self.load_estimator, "name", "") != "wrist":
+            return False
+        if not inp.hand_at_handle:
+            s.f_world_carried = None
+            return False
+        F = np.asarray(inp.wrench.force, dtype=float)
+        if s.f_world_carried is None:
+            if f_l <= (1.0 - c.carried_share) * s.weight_n:
+                s.f_world_carried = F.copy()
+            return False
+        threshold = max(c.pull_any_n, c.pull_any_share_of_weight * s.weight_n)
+        return float(np.linalg.norm(F - s.f_world_carried)) > threshold
+
+    @property
+    def released_by(self) -> str:
+        """Which rule let go: "pull along gravity" (003's ε) or "pull in any direction"; "" before."""
+        return self._s.released_by
+
     def step(self, inp: ReleaseInputs) -> ReleaseCommand:
         """One control period: the grip for the load now, or the release."""
         s, c = self._s, self.config
@@ -295,9 +341,11 @@ class GripForceRelease:
             s.guarded = inp.t - s.t_last_accel < c.accel_hold_s
             if s.guarded:
                 return self._hold(None)  # Fig. 4: acceleration out of bounds -> keep holding
-        if f_l < s.epsilon_n and inp.hand_at_handle:
+        pulled = self._pulled(inp, f_l)
+        if (f_l < s.epsilon_n or pulled) and inp.hand_at_handle:
             s.released = True
             s.t_release = inp.t
+            s.released_by = "pull in any direction" if pulled and not f_l < s.epsilon_n else "pull along gravity"
             close, limit = self.actuator.open()
             return ReleaseCommand(close=close, force_limit_n=limit, released=True)
         s.f_g_n = self.grip_for_load(f_l)

@@ -1112,7 +1112,7 @@ class Episode:
             self._tick()
             if rc.released:
                 self.released_at = self.cell.time()
-                self._event("released")
+                self._event("released", by=getattr(self.release, "released_by", ""))
                 break
             if not self._held() and self.monitor is not None and self.monitor.receiver_holds_tool() is False:
                 raise EpisodeFailure("dropped", "the tool slipped out of the gripper while waiting for the receiver")
