@@ -472,3 +472,81 @@ def test_a_grasp_keeps_the_open_fingers_clear_of_a_head_wider_than_the_gripper(k
     cfg = TaskGraspConfig()
     s = float(g.T_tool_tcp[0, 3])  # the pads' centre along the tool's axis
     assert s + cfg.pad_half_length_m + cfg.release_slide_m <= head_lo + 2e-3, (s, head_lo)
+
+
+# ---------------------------------------------------------------- plans from located poses
+def _located(T_world_tool: np.ndarray, rotvec_deg, t_mm) -> np.ndarray:
+    """A located pose: ``T_world_tool`` (4, 4) moved by an error in its own frame, a rotation
+    vector [deg] and a translation [mm]."""
+    from robot_handover.geometry import so3_exp
+
+    return T_world_tool @ make_T(so3_exp(np.deg2rad(np.asarray(rotvec_deg, float))), np.asarray(t_mm, float) * 1e-3)
+
+
+#: The RGB-D pipeline's error on the stubby screwdriver in the demo cell's first frame of seed
+#: 101, in the tool frame: a rotation vector [deg] and a translation [mm] (0.8 mm toward the tip).
+STUBBY_LOCATED_ERROR = ((-2.55, 1.30, -0.96), (0.83, 0.07, -0.08))
+
+
+def test_stubby_grasp_narrower_than_the_search_step_is_found_on_the_located_pose(kin):
+    """The stubby's shaft leaves a 0.5 mm interval between the receiver's hand (the fingers
+    5 mm from its edge) and the tip's end (the pads on the tool). On the pose the RGB-D
+    pipeline located (0.8 mm along the axis, 3 deg) the handle's end projects 0.3 mm further
+    and the interval is 0.1 mm long, between two 1 mm steps of the search: the grasp is
+    still planned, since the true pose has one, inside the interval the checks give."""
+    from robot_handover.planning.task_grasp import TaskGraspConfig
+    from robot_handover.skills.usage import skill_for
+
+    tool = get_tool("stubby_screwdriver")
+    c = skill_for("screw", tool).contact_center_tool
+    ik = DampedLeastSquaresIK(kin)
+    T_true = _ctx(kin, tool, "screw", yaw=np.deg2rad(101.4)).T_world_tool
+    T_est = _located(T_true, *STUBBY_LOCATED_ERROR)
+    assert plan_task_grasps(tool, T_true, c, TABLE, ik, 0.085)[0]
+    grasps, why = plan_task_grasps(tool, T_est, c, TABLE, ik, 0.085)
+    assert grasps, why
+    cfg = TaskGraspConfig()
+    f = adjusted_frame(tool, T_est)
+    s = grasps[0].info["s_m"]
+    lo = cfg.receiver_front_m(f.handle_interval_m, s - cfg.gripper_half_width_m) + cfg.receiver_gap_m \
+        + cfg.gripper_half_width_m
+    hi = f.x_range_m[1] - cfg.pad_half_length_m
+    assert 0.0 < hi - lo < cfg.search_step_m
+    assert lo - 1e-9 <= s <= hi + 1e-9
+    steps = (s - grasps[0].info["s_contact_m"]) / cfg.search_step_m
+    assert abs(steps - round(steps)) > 0.05  # between two steps of the search from the contact centre
+    # With the located error bound as margin the grasp takes the interval's middle.
+    robust, _ = plan_task_grasps(tool, T_est, c, TABLE, ik, 0.085, margin_m=0.002)
+    a, b = robust[0].info["feasible_interval_m"]
+    assert robust[0].info["s_m"] == pytest.approx(0.5 * (a + b), abs=cfg.search_tol_m)
+    assert b - a == pytest.approx(hi - lo, abs=2 * cfg.search_tol_m)
+
+
+@pytest.mark.parametrize("axial_mm", (-1.5, 1.5))
+def test_grasp_planned_on_a_located_pose_passes_the_checks_on_the_true_pose(kin, axial_mm):
+    """The screwdriver located 1.5 mm off along its axis (the RGB-D pipeline's error reaches
+    2 mm in the demo cell): the grasp planned on the located pose with that error bound as
+    margin, taken where the true tool lies, passes every check there. At the feasible
+    interval's edge (no margin) the pads overhang the true tip when the error points to it."""
+    from robot_handover.skills.usage import skill_for
+
+    tool = get_tool("screwdriver")
+    c = skill_for("screw", tool).contact_center_tool
+    ik = DampedLeastSquaresIK(kin)
+    T_true = _ctx(kin, tool, "screw").T_world_tool
+    T_est = _located(T_true, (0.0, 0.0, 0.0), (axial_mm, 0.0, 0.0))
+
+    def holds_on_true_pose(g) -> bool:
+        p_tool = (np.linalg.inv(T_true) @ g.T_world_tcp_grasp[:, 3])[:3]
+        again, _ = plan_task_grasps(tool, T_true, p_tool, TABLE, ik, 0.085, max_positions=1)
+        return bool(again) and again[0].info["fallback_shift_m"] == 0.0
+
+    grasps, why = plan_task_grasps(tool, T_est, c, TABLE, ik, 0.085, margin_m=0.002)
+    assert grasps, why
+    assert holds_on_true_pose(grasps[0])
+    a, b = grasps[0].info["feasible_interval_m"]
+    s = grasps[0].info["s_m"]
+    assert min(s - a, b - s) >= 0.002 - 1e-6
+    edge, _ = plan_task_grasps(tool, T_est, c, TABLE, ik, 0.085)
+    assert holds_on_true_pose(edge[0]) == (axial_mm < 0)
+

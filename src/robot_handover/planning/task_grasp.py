@@ -31,7 +31,15 @@
 5. **Fallback** (documented rule, the paper is silent): when the projected contact
    centre fails a check, the grasp slides along the primary axis in ``search_step_m``
    steps, nearest first, to the first position that passes every check and leaves the
-   handle free. A grasp on the handle is never returned.
+   handle free. A grasp on the handle is never returned. When no step passes, a window
+   narrower than the step is sought by bisection where one check's refusal gives way to
+   another's (the receiver's hand below, the tool's end above).
+6. **Located poses** (documented rule): a pose from perception misplaces the tool along
+   its axis by up to its error bound (``margin_m``: ~2 mm in the cell's RGB-D frames, while
+   the stubby screwdriver's feasible interval is 0.5 mm long), and a grasp at the edge of
+   the interval found on it is then off the interval on the true pose. The first grasp
+   keeps the error bound from the ends of its interval where the interval is long enough,
+   else it takes the interval's middle.
 
 Widths come from a width profile of the tool's surface samples along the primary axis
 (:func:`robot_handover.geometry.bbox.width_profile`), so a check is a table look-up.
@@ -41,6 +49,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass, field, replace
+from typing import Callable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -116,6 +125,11 @@ class TaskGraspConfig:
     max_primary_tilt_rad: largest angle of the primary axis above the table plane [rad]:
         a tool standing on end has no horizontal primary axis for 000's top-down grasp.
     search_step_m: step of the fallback search along the axis [m].
+    search_tol_m: resolution [m] with which a feasible window narrower than the step is
+        sought between two refusals of different checks, and the ends of a feasible interval
+        are found for a grasp kept off them (``plan_task_grasps``' ``margin_m``): the stubby
+        screwdriver's interval on the shaft, between the receiver's hand and the tip's end,
+        is 0.5 mm long.
     profile_bin_m: bin length of the width profile [m].
     n_samples: surface samples for the profile.
     roll_tilt_rad: tilt of the gripper about the primary axis [rad] where the section
@@ -189,6 +203,7 @@ class TaskGraspConfig:
     gripper_half_width_m: float = 0.0195
     max_primary_tilt_rad: float = float(np.deg2rad(35.0))
     search_step_m: float = 0.001
+    search_tol_m: float = 0.0001
     profile_bin_m: float = 0.004
     n_samples: int = 6000
     roll_tilt_rad: float = float(np.deg2rad(10.0))
@@ -367,7 +382,9 @@ def project_on_primary_axis(frame: AdjustedFrame, p_world: Array) -> float:
 
 @dataclass(frozen=True)
 class GraspCheck:
-    """Outcome of the checks at one axis position ``s_m`` [m]: ``ok`` or the ``reason``."""
+    """Outcome of the checks at one axis position ``s_m`` [m]: ``ok`` or the ``reason``;
+    ``check`` names the check that refused ("handle", "receiver", "end", "material",
+    "flat", "wide", "wedge", "opening", "slide", "body", "ik")."""
 
     s_m: float
     ok: bool
@@ -375,6 +392,7 @@ class GraspCheck:
     width_m: float = 0.0
     failure: str = "grasp_infeasible"
     plans: tuple = field(default_factory=tuple)
+    check: str = ""
 
 
 def _clip_z(P: Array, z_lo: float, z_hi: float) -> Array:
@@ -452,22 +470,27 @@ def _polygon_centroid(H: Array) -> Array:
 
 
 def _check_position(tool: ToolModel, frame: AdjustedFrame, s: float, table_height_m: float, ik: DampedLeastSquaresIK,
-                    max_opening_m: float, T_world_tool: Array, cfg: TaskGraspConfig, q_seed: Array | None) -> GraspCheck:
+                    max_opening_m: float, T_world_tool: Array, cfg: TaskGraspConfig, q_seed: Array | None,
+                    solve_ik: bool = True) -> GraspCheck:
+    """The checks of a grasp across the axis at ``s`` [m along the primary axis]; the plans
+    at ``s`` when they pass. ``solve_ik`` False stops after the geometric checks (no plans:
+    the extent of a feasible interval is sought with it)."""
     lo, hi = s - cfg.pad_half_length_m, s + cfg.pad_half_length_m
     if frame.handle_interval_m is not None:
         h0, h1 = frame.handle_interval_m
         if hi > h0 - cfg.handle_clearance_m and lo < h1 + cfg.handle_clearance_m:
             return GraspCheck(s, False, f"the pads at {s * 1000:+.0f} mm would touch the handle "
-                                        f"[{h0 * 1000:+.0f}, {h1 * 1000:+.0f}] mm")
+                                        f"[{h0 * 1000:+.0f}, {h1 * 1000:+.0f}] mm", check="handle")
         front = cfg.receiver_front_m(frame.handle_interval_m, s - cfg.gripper_half_width_m)
         if s - cfg.gripper_half_width_m < front + cfg.receiver_gap_m:
             return GraspCheck(s, False, f"the fingers at {s * 1000:+.0f} mm (+-{cfg.gripper_half_width_m * 1000:.1f} mm) would meet the receiver's hand on the handle "
-                                        f"(its edge at {front * 1000:+.0f} mm, gap {cfg.receiver_gap_m * 1000:.0f} mm)")
+                                        f"(its edge at {front * 1000:+.0f} mm, gap {cfg.receiver_gap_m * 1000:.0f} mm)",
+                              check="receiver")
     if lo < frame.x_range_m[0] or hi > frame.x_range_m[1]:
-        return GraspCheck(s, False, f"the pads at {s * 1000:+.0f} mm would overhang the tool's end")
+        return GraspCheck(s, False, f"the pads at {s * 1000:+.0f} mm would overhang the tool's end", check="end")
     width, top, bottom, nfill = frame.band(lo, hi)
     if nfill == 0 or width < 1e-3:
-        return GraspCheck(s, False, f"no material between the pads at {s * 1000:+.0f} mm")
+        return GraspCheck(s, False, f"no material between the pads at {s * 1000:+.0f} mm", check="material")
     c_z = frame.T_world_adj[2, 3]
     # TCP height as in grasp_topdown: the section's mid height, but the finger links' lowest
     # point at least tip_clearance_m above the table.
@@ -478,28 +501,33 @@ def _check_position(tool: ToolModel, frame: AdjustedFrame, s: float, table_heigh
     if contact < cfg.min_contact_height_m:
         return GraspCheck(s, False, f"the tool lies too flat at {s * 1000:+.0f} mm for a top-down grasp: the pads would "
                                     f"touch {contact * 1000:.1f} mm of its sides (at least "
-                                    f"{cfg.min_contact_height_m * 1000:.0f} mm)", width, "too_flat")
+                                    f"{cfg.min_contact_height_m * 1000:.0f} mm)", width, "too_flat", check="flat")
     if width > cfg.max_width_m:
         return GraspCheck(s, False, f"the tool is {width * 1000:.0f} mm wide at {s * 1000:+.0f} mm, wider than the "
-                                    f"{cfg.max_width_m * 1000:.0f} mm the finger-tip model allows", width)
+                                    f"{cfg.max_width_m * 1000:.0f} mm the finger-tip model allows", width, check="wide")
     w_min = frame.band_min_width(lo, hi)
     if width - w_min > cfg.max_width_change_m:
         return GraspCheck(s, False, f"the tool's width changes {1000 * (width - w_min):.0f} mm across the pads at "
-                                    f"{s * 1000:+.0f} mm: the pads would squeeze it out", width)
+                                    f"{s * 1000:+.0f} mm: the pads would squeeze it out", width,
+                          check="wedge")
     if width + cfg.width_margin_m > max_opening_m:
         return GraspCheck(s, False, f"the tool is {width * 1000:.0f} mm wide at {s * 1000:+.0f} mm; the gripper opens "
-                                    f"{max_opening_m * 1000:.0f} mm (margin {cfg.width_margin_m * 1000:.0f} mm)", width)
+                                    f"{max_opening_m * 1000:.0f} mm (margin {cfg.width_margin_m * 1000:.0f} mm)", width,
+                          check="opening")
     for a, b in ((lo - cfg.release_slide_m, lo - 1e-4), (hi + 1e-4, hi + cfg.release_slide_m)):
         w_near, _, _, n_near = frame.band(a, b)
         if n_near and w_near + cfg.width_margin_m > max_opening_m:
             return GraspCheck(s, False, f"a part {w_near * 1000:.0f} mm wide within {cfg.release_slide_m * 1000:.0f} mm of "
                                         f"the pads at {s * 1000:+.0f} mm would catch the open fingers (opening "
-                                        f"{max_opening_m * 1000:.0f} mm) as the receiver pulls the tool", width)
+                                        f"{max_opening_m * 1000:.0f} mm) as the receiver pulls the tool", width,
+                              check="slide")
     # Collision-free approach: the gripper body passes above the tool around the grasp.
     _, top_body, _, _ = frame.band(s - cfg.body_half_depth_m, s + cfg.body_half_depth_m)
     if c_z + top_body > z_tcp + cfg.body_above_tcp_m:
         return GraspCheck(s, False, f"the tool rises {1000 * (c_z + top_body - table_height_m):.0f} mm above the table "
-                                    f"near {s * 1000:+.0f} mm: the gripper body would hit it", width)
+                                    f"near {s * 1000:+.0f} mm: the gripper body would hit it", width, check="body")
+    if not solve_ik:
+        return GraspCheck(s, True, "", width)
     x = frame.T_world_adj[:3, 0]
     p = frame.T_world_adj[:3, 3] + s * x
     p = np.array([p[0], p[1], z_tcp])
@@ -567,7 +595,7 @@ def _grasps_at(tool: ToolModel, T_world_tool: Array, T_world_tool_settled: Array
                                q_grasp=sol.q, info={"q_pregrasp": sol_pre.q, "s_m": s, "sign": sign, **info}))
     if not plans:
         return GraspCheck(s, False, f"no inverse-kinematics solution for {kind} grasp at "
-                                    f"{np.round(p, 3).tolist()}", width, "ik_failed")
+                                    f"{np.round(p, 3).tolist()}", width, "ik_failed", check="ik")
     return GraspCheck(s, True, "", width, "", tuple(plans))
 
 
@@ -727,13 +755,139 @@ def _part_at(tool: ToolModel, T_world_tool: Array, p_world: Array, n: int) -> st
     return tool.parts[int(idx[int(np.argmin(d))])].name
 
 
+def _window_between_refusals(check: Callable[..., GraspCheck], scanned: list[GraspCheck], s_pref_m: float,
+                             step_m: float, tol_m: float) -> GraspCheck | None:
+    """A passing position between two neighbouring positions of the search that two
+    different checks refused (one check's refusal gives way to another's: a feasible
+    window narrower than the step may lie between them), by bisection to ``tol_m`` [m];
+    the pairs nearest ``s_pref_m`` [m] first. None when no such window is found."""
+    pts = sorted(scanned, key=lambda c: c.s_m)
+    pairs = [(c0, c1) for c0, c1 in zip(pts, pts[1:])
+             if not c0.ok and not c1.ok and c0.check != c1.check and c1.s_m - c0.s_m <= 1.5 * step_m]
+    pairs.sort(key=lambda pr: abs(0.5 * (pr[0].s_m + pr[1].s_m) - s_pref_m))
+    for c0, c1 in pairs:
+        lo, hi = c0.s_m, c1.s_m
+        while hi - lo > tol_m:
+            mid = 0.5 * (lo + hi)
+            c = check(mid, solve_ik=False)
+            if c.ok:
+                full = check(mid)
+                return full if full.ok else None
+            if c.check == c0.check:
+                lo = mid
+            elif c.check == c1.check:
+                hi = mid
+            else:
+                break
+    return None
+
+
+def _interval_end(passes: Callable[[float], bool], s_ok_m: float, direction: float, reach_m: float, step_m: float,
+                  tol_m: float) -> float:
+    """Where the feasible interval around the passing position ``s_ok_m`` [m] ends in
+    ``direction`` (+1 or -1 along the axis): the last passing position, to within ``tol_m``
+    [m] (steps of ``step_m``, then bisection), or ``s_ok_m + direction * reach_m`` when it
+    reaches that far."""
+    inside = 0.0
+    while inside < reach_m:
+        d = min(inside + step_m, reach_m)
+        if not passes(s_ok_m + direction * d):
+            out = d
+            while out - inside > tol_m:
+                mid = 0.5 * (inside + out)
+                if passes(s_ok_m + direction * mid):
+                    inside = mid
+                else:
+                    out = mid
+            return s_ok_m + direction * inside
+        inside = d
+    return s_ok_m + direction * inside
+
+
+def robust_position(interval_m: tuple[float, float], s_pref_m: float, margin_m: float) -> float:
+    """The position [m] nearest ``s_pref_m`` that keeps ``margin_m`` [m] from both ends of the
+    feasible ``interval_m`` (lo, hi) [m]; its middle when it is shorter than twice the margin."""
+    a, b = interval_m
+    if b - a < 2.0 * margin_m:
+        return 0.5 * (a + b)
+    return float(np.clip(s_pref_m, a + margin_m, b - margin_m))
+
+
+def _with_margin(check: Callable[..., GraspCheck], chk: GraspCheck, s_pref_m: float, margin_m: float,
+                 cfg: TaskGraspConfig) -> tuple[GraspCheck, tuple[float, float]]:
+    """The passing grasp ``chk`` moved inside its feasible interval so that it keeps
+    ``margin_m`` [m] from the interval's ends (:func:`robust_position`, the interval sought
+    up to twice the margin on each side with the geometric checks); ``chk`` itself when the
+    moved position fails (an interval with a gap). Returns (the grasp, the interval)."""
+    passes = lambda s: check(s, solve_ik=False).ok  # noqa: E731
+    reach = 2.0 * margin_m
+    interval = (_interval_end(passes, chk.s_m, -1.0, reach, cfg.search_step_m, cfg.search_tol_m),
+                _interval_end(passes, chk.s_m, 1.0, reach, cfg.search_step_m, cfg.search_tol_m))
+    s = robust_position(interval, s_pref_m, margin_m)
+    if abs(s - chk.s_m) <= cfg.search_tol_m:
+        return chk, interval
+    moved = check(s)
+    return (moved if moved.ok else chk), interval
+
+
+def _plans_of(passing: list[GraspCheck], s0_m: float, first_reason: str, interval_m: tuple[float, float] | None,
+              margin_m: float) -> list[GraspPlan]:
+    """The plans of the passing positions, in order, with where they lie relative to the
+    contact centre ``s0_m`` [m] (``fallback_shift_m``) and why they moved; the first one
+    with its feasible interval ``interval_m`` [m] when a margin was kept."""
+    out: list[GraspPlan] = []
+    for i, chk in enumerate(passing):
+        shift = chk.s_m - s0_m
+        extra = {"feasible_interval_m": interval_m, "margin_sought_m": margin_m} if i == 0 and interval_m else {}
+        for g in chk.plans:
+            info = dict(g.info, s_contact_m=s0_m, fallback_shift_m=shift,
+                        fallback_reason=first_reason if shift != 0.0 else "", **extra)
+            out.append(GraspPlan(True, "", "", g.T_world_tcp_grasp, g.T_world_tcp_pregrasp, g.T_tool_tcp, g.width_m,
+                                 g.part, g.q_grasp, info))
+    return out
+
+
+def _moved_reason(shift_m: float, first_reason: str, interval_m: tuple[float, float] | None, margin_m: float) -> str:
+    """What the search did to the contact centre's grasp: "" when it stayed, else how far it
+    moved [mm] and why (the centre's refusal, the margin kept inside the feasible interval)."""
+    if shift_m == 0.0:
+        return ""
+    why = [first_reason] if first_reason else []
+    if interval_m is not None:
+        a, b = interval_m
+        why.append(f"{margin_m * 1000:.1f} mm kept from the ends of the feasible interval "
+                   f"[{a * 1000:+.1f}, {b * 1000:+.1f}] mm where it is long enough")
+    return f"moved {shift_m * 1000:+.1f} mm along the axis: " + "; ".join(why)
+
+
+def _search_offsets(s0_m: float, x_range_m: tuple[float, float], step_m: float) -> list[float]:
+    """Offsets [m] from ``s0_m`` in ``step_m`` steps, nearest first (0, +step, -step, ...),
+    until both ends of ``x_range_m`` are passed."""
+    lo, hi = x_range_m
+    offsets = [0.0]
+    k = 1
+    while True:
+        d = k * step_m
+        if s0_m + d > hi and s0_m - d < lo:
+            return offsets
+        offsets += [d, -d]
+        k += 1
+
+
 def plan_task_grasps(tool: ToolModel, T_world_tool: Array, p_tool_contact: Array, table_height_m: float,
                      ik: DampedLeastSquaresIK, max_opening_m: float, config: TaskGraspConfig = TaskGraspConfig(),
-                     max_positions: int = 2, q_seed: Array | None = None) -> tuple[list[GraspPlan], str]:
+                     max_positions: int = 2, q_seed: Array | None = None,
+                     margin_m: float = 0.0) -> tuple[list[GraspPlan], str]:
     """Feasible grasps for the contact centre ``p_tool_contact`` (3,) [m, tool frame], best
     first (the projected contact centre, then the fallback positions nearest to it; both
     orientation signs at each). Returns (plans, reason): ``reason`` says why the list is
     empty, or what the fallback moved, else "".
+
+    ``margin_m`` [m]: how far the pose ``T_world_tool`` may misplace the tool along its
+    axis (a located pose's error bound; 0 for a known pose). The first grasp then keeps
+    that far from the ends of its feasible interval along the axis where the interval is
+    long enough, else it takes the interval's middle, so that the grasp planned on the
+    located pose also holds on the true one as far as the interval allows.
     """
     try:
         frame = adjusted_frame(tool, T_world_tool, config)
@@ -741,43 +895,37 @@ def plan_task_grasps(tool: ToolModel, T_world_tool: Array, p_tool_contact: Array
         return [], str(e)
     p_world = T_world_tool[:3, :3] @ np.asarray(p_tool_contact, float) + T_world_tool[:3, 3]
     s0 = project_on_primary_axis(frame, p_world)
-    lo, hi = frame.x_range_m
-    offsets = [0.0]
-    k = 1
-    while True:
-        step = k * config.search_step_m
-        if s0 + step > hi and s0 - step < lo:
-            break
-        offsets += [step, -step]
-        k += 1
-    out: list[GraspPlan] = []
+
+    def check(s: float, solve_ik: bool = True) -> GraspCheck:
+        return _check_position(tool, frame, s, table_height_m, ik, max_opening_m, T_world_tool, config, q_seed,
+                               solve_ik)
+
+    scanned: list[GraspCheck] = []
+    passing: list[GraspCheck] = []
     first_reason = ""
-    last_ik = ""
-    widths = []
-    flat = []
-    for off in offsets:
-        s = s0 + off
-        chk = _check_position(tool, frame, s, table_height_m, ik, max_opening_m, T_world_tool, config, q_seed)
-        if chk.width_m > 0:
-            widths.append(chk.width_m)
+    for off in _search_offsets(s0, frame.x_range_m, config.search_step_m):
+        chk = check(s0 + off)
+        scanned.append(chk)
         if not chk.ok:
             if off == 0.0:
                 first_reason = chk.reason
-            if chk.failure == "ik_failed":
-                last_ik = chk.reason
-            if chk.failure == "too_flat":
-                flat.append(chk.reason)
             continue
-        for g in chk.plans:
-            info = dict(g.info, s_contact_m=s0, fallback_shift_m=off,
-                        fallback_reason=first_reason if off != 0.0 else "")
-            out.append(GraspPlan(True, "", "", g.T_world_tcp_grasp, g.T_world_tcp_pregrasp, g.T_tool_tcp, g.width_m,
-                                 g.part, g.q_grasp, info))
-        if len({round(g.info["s_m"], 6) for g in out}) >= max_positions:
+        passing.append(chk)
+        if len(passing) >= max_positions:
             break
+    if not passing:
+        narrow = _window_between_refusals(check, scanned, s0, config.search_step_m, config.search_tol_m)
+        passing = [] if narrow is None else [narrow]
+    interval = None
+    if passing and margin_m > 0.0:
+        passing[0], interval = _with_margin(check, passing[0], s0, margin_m, config)
+    out = _plans_of(passing, s0, first_reason, interval, margin_m)
     if out:
-        return out, ("" if out[0].info["fallback_shift_m"] == 0.0 else
-                     f"moved {out[0].info['fallback_shift_m'] * 1000:+.0f} mm along the axis: {first_reason}")
+        return out, _moved_reason(out[0].info["fallback_shift_m"], first_reason, interval, margin_m)
+    widths = [c.width_m for c in scanned if c.width_m > 0]
+    ik_refusals = [c.reason for c in scanned if c.failure == "ik_failed"]
+    last_ik = ik_refusals[-1] if ik_refusals else ""
+    flat = [c.reason for c in scanned if c.failure == "too_flat"]
     across_why = first_reason
     if config.along_axis:
         along, along_why = plan_along_axis_grasps(tool, frame, s0, table_height_m, ik, max_opening_m, T_world_tool,
