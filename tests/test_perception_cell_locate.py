@@ -131,3 +131,39 @@ def test_batched_free_space_matches_the_gate(workshop_hammer) -> None:
     gate = [free_space_violation(T, _subset_model(mc, 300), frame, 0.008, nearest=near) for T in (T_world_tool, raised)]
     assert batched == pytest.approx(gate, abs=0.02)
     assert batched[0] < 0.05 and batched[1] > 0.5
+
+
+class _Frames:
+    """A camera source that returns one recorded frame."""
+
+    def __init__(self, frame) -> None:
+        self.frame = frame
+
+    def camera_frame(self):
+        return self.frame
+
+
+def test_a_located_pose_comes_with_its_error_bound_and_its_equivalent_frames() -> None:
+    # Seed 404: the stubby's hexagonal handle is located turned by 62 deg about its axis (a
+    # sixth of a turn the camera cannot see); one of the poses the locator reports as
+    # equivalent (the located pose turned by the handle's symmetries) is the true frame.
+    from robot_handover.geometry import angle_between_rotations
+    from robot_handover.perception.locator import RGBDToolLocator
+
+    s = _demo_scene("stubby_screwdriver", 404)
+    est = RGBDToolLocator(s["background"], s["config"]).locate(_Frames(s["frame"]), s["tool"])
+    assert est.ok, est.reason
+    assert est.error_bound_m == pytest.approx(s["config"].axial_error_bound_m)
+    assert len(est.T_world_tool_equivalents) == 5
+    T_true = s["T_world_tool_true"]
+
+    def raw_deg(T) -> float:
+        return float(np.degrees(angle_between_rotations(T[:3, :3], T_true[:3, :3])))
+
+    assert raw_deg(est.T_world_tool) > 30.0
+    assert min(raw_deg(T) for T in est.T_world_tool_equivalents) < 5.0
+    syms = tool_symmetries(s["tool"])
+    dt, dr = pose_error(est.T_world_tool, T_true, syms)
+    for T in est.T_world_tool_equivalents:  # the same surface: the same error modulo the symmetry
+        dt_k, dr_k = pose_error(T, T_true, syms)
+        assert dt_k == pytest.approx(dt, abs=1e-6) and dr_k == pytest.approx(dr, abs=1e-6)

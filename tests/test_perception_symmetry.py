@@ -99,3 +99,18 @@ def test_clusters_touching_in_the_image_are_merged() -> None:
     out = merge_occluded(labels, np.array([0, 1, 2]), px, radius_px=4)
     assert set(out[labels == 1]) == {0} and set(out[labels == 2]) == {2}
     assert set(merge_occluded(labels, np.array([0, 1, 2]), px, radius_px=1)) == {0, 1, 2}
+
+
+def test_distinct_symmetries_are_the_frames_a_located_pose_stands_for() -> None:
+    from robot_handover.geometry.transforms import angle_between_rotations
+    from robot_handover.perception.symmetry import distinct_symmetries
+    from robot_handover.tools import get_tool
+
+    hexagon = tool_symmetries(get_tool("stubby_screwdriver"))  # 6-fold about x
+    kept = distinct_symmetries(hexagon, np.deg2rad(60.0))
+    assert len(kept) == 6 and np.allclose(kept[0], np.eye(4))
+    angles = sorted(float(np.degrees(angle_between_rotations(np.eye(3), S[:3, :3]))) for S in kept)
+    assert angles == pytest.approx([0.0, 60.0, 60.0, 120.0, 120.0, 180.0], abs=1e-6)
+    assert len(distinct_symmetries(hexagon, np.deg2rad(90.0))) == 3  # 0, 120 and 240 deg
+    plate = tool_symmetries(_plate(offset=True))  # the three half-turns about the centre
+    assert len(distinct_symmetries(plate, np.deg2rad(60.0))) == 4

@@ -550,3 +550,38 @@ def test_grasp_planned_on_a_located_pose_passes_the_checks_on_the_true_pose(kin,
     edge, _ = plan_task_grasps(tool, T_est, c, TABLE, ik, 0.085)
     assert holds_on_true_pose(edge[0]) == (axial_mm < 0)
 
+
+#: The stubby screwdriver's true pose in the demo cell at seed 404 and the receiver's palm and
+#: body the episode planned for; the RGB-D pipeline located the hexagonal handle turned by
+#: 62 deg about its axis (a sixth of a turn, which the camera cannot see, and 2 deg).
+T_STUBBY_404 = np.array([[0.13652, -0.990637, 0.000204, 0.460294], [0.990636, 0.136521, 0.00148, -0.224736],
+                         [-0.001494, 0.0, 0.999999, 0.766866], [0.0, 0.0, 0.0, 1.0]])
+PALM_404, BODY_404 = (0.48358, 0.71718, 0.91033), (0.5, 0.95, 1.2)
+
+
+def test_a_presentation_refused_in_the_located_frame_is_planned_in_an_equivalent_one(kin):
+    """Located with its hexagonal handle turned by 62 deg, the stubby's use orientation for
+    screwing cannot be presented within 60 deg in the located frame, while the true frame
+    can; the located pose turned by the handle's symmetry (the same surface in the same
+    place) presents it, the hazardous tip kept away from the palm (auto's rule)."""
+    from dataclasses import replace
+
+    from robot_handover.perception.symmetry import distinct_symmetries, tool_symmetries
+
+    tool = get_tool("stubby_screwdriver")
+    ik = DampedLeastSquaresIK(kin)
+    T_est = _located(T_STUBBY_404, (62.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+    ctx = PlanningContext(tool, T_est, np.asarray(PALM_404), None, TABLE, kin, ik, "screw", None,
+                          HandoverPointConfig(), np.asarray(BODY_404))
+    auto = make_strategy("auto")
+    g, p = auto.plan(replace(ctx, T_world_tool=T_STUBBY_404))
+    assert g.feasible and p.feasible, p.reason
+    g, p = auto.plan(ctx)
+    assert g.feasible and not p.feasible and p.failure == "unreachable"
+    syms = distinct_symmetries(tool_symmetries(tool), np.deg2rad(60.0))
+    assert len(syms) == 6
+    g, p = auto.plan(replace(ctx, T_world_tool_equivalents=tuple(T_est @ S for S in syms[1:])))
+    assert g.feasible and p.feasible, p.reason
+    assert p.info["equivalent_pose"] >= 1 and "no presentation" in p.info["located_frame_refused"]
+    assert p.info["hazard_angle_deg"] >= 100.0 - 1e-6
+    assert p.info["deviation_deg"] <= 60.0 + 1e-6

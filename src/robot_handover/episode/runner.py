@@ -31,7 +31,7 @@ from robot_handover.control.speed_separation import SpeedSeparationConfig
 from robot_handover.episode.failures import EpisodeFailure
 from robot_handover.episode.lift_turn import RAMP_SHARE, s_curve
 from robot_handover.perception.gesture_vote import GestureVote
-from robot_handover.perception.locator import ToolLocator
+from robot_handover.perception.locator import ToolEstimate, ToolLocator
 from robot_handover.geometry import make_T, min_jerk, quat_slerp, quat_to_R, R_to_quat, angle_between_rotations
 from robot_handover.planning.grasp_topdown import TopDownGraspConfig
 from robot_handover.planning.handle_first import HandoverPointConfig, palm_centre
@@ -583,7 +583,8 @@ class Episode:
             raise EpisodeFailure("perception_failed", est.reason)
         return est
 
-    def _plan(self, T_world_tool: Array) -> None:
+    def _plan(self, est: ToolEstimate) -> None:
+        """Plan from the located tool ``est``: its pose, error bound and equivalent poses."""
         self._begin("plan")
         cfg = self.config
         hand = self._wait_for_hand(cfg.hand_wait_s)
@@ -591,15 +592,20 @@ class Episode:
             raise EpisodeFailure("receiver_lost", f"the receiver's hand was not tracked within {cfg.hand_wait_s:.1f} s "
                                                   "at planning time")
         self._palm_at_plan = palm_centre(hand.keypoints_world)
-        ctx = PlanningContext(self.tool, T_world_tool, palm_centre(hand.keypoints_world),
+        ctx = PlanningContext(self.tool, np.asarray(est.T_world_tool, float), palm_centre(hand.keypoints_world),
                               None if cfg.handover_point_m is None else np.asarray(cfg.handover_point_m, float),
                               self.table_height_m, self.kin, self.ik, cfg.task,
                               None if cfg.T_world_manipulandum is None else np.asarray(cfg.T_world_manipulandum, float),
-                              cfg.handover, getattr(self.cell, "p_world_receiver_body", None))
+                              cfg.handover, getattr(self.cell, "p_world_receiver_body", None),
+                              est.error_bound_m, tuple(est.T_world_tool_equivalents))
         t0 = time.perf_counter()
         g, pres = self.planner.plan(ctx)
         wall = time.perf_counter() - t0
-        self._event("planned", wall_s=wall, strategy=pres.strategy, level=pres.level)
+        extra = {k: pres.info[k] for k in ("equivalent_pose",) if k in pres.info}
+        if "feasible_interval_m" in g.info:
+            extra["grasp_s_m"] = float(g.info["s_m"])
+            extra["grasp_feasible_interval_m"] = [float(v) for v in g.info["feasible_interval_m"]]
+        self._event("planned", wall_s=wall, strategy=pres.strategy, level=pres.level, **extra)
         self._charge(wall, "planning")
         self.grasp, self.present = g, pres
         if not g.feasible:
@@ -619,7 +625,7 @@ class Episode:
         for k in range(n):
             est = self._perceive(attempts=n - k)
             try:
-                self._plan(est.T_world_tool)
+                self._plan(est)
                 return
             except EpisodeFailure as f:
                 located = est.info.get("source") not in (None, "ground_truth")

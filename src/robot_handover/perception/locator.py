@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robot_handover.perception.registration import PerceptionConfig, perceive_tool
+from robot_handover.perception.symmetry import distinct_symmetries, tool_symmetries
 from robot_handover.signals import RGBDFrame
 from robot_handover.tools.model import ToolModel
 
@@ -25,12 +26,22 @@ Array = NDArray[np.float64]
 @dataclass(frozen=True)
 class ToolEstimate:
     """Result of locating the tool: ``ok`` with its pose ``T_world_tool`` (4, 4), or a
-    ``reason`` why not; ``info`` holds quality numbers (fitness, rmse, timings)."""
+    ``reason`` why not; ``info`` holds quality numbers (fitness, rmse, timings).
+
+    Attributes:
+        error_bound_m: how far the pose may misplace the tool along its primary axis [m]
+            (0 for a pose known exactly, e.g. the simulator's).
+        T_world_tool_equivalents: the other poses (4, 4) the observation cannot tell from
+            ``T_world_tool``: it turned by the tool's exact shape symmetries (a hexagonal
+            handle's roll); empty for a pose known exactly.
+    """
 
     ok: bool
     T_world_tool: Array = field(default_factory=lambda: np.eye(4))
     reason: str = ""
     info: dict = field(default_factory=dict)
+    error_bound_m: float = 0.0
+    T_world_tool_equivalents: tuple[Array, ...] = ()
 
 
 class CameraSource(Protocol):
@@ -83,4 +94,12 @@ class RGBDToolLocator:
         res = perceive_tool(frame, tool, self._background, self.config)
         info = {"source": "rgbd", "fitness": float(res.fitness), "rmse_m": float(res.rmse_m),
                 **{f"{k}_s": float(v) for k, v in res.timings_s.items()}}
-        return ToolEstimate(bool(res.ok), np.asarray(res.T_world_tool, float), res.reason, info)
+        T = np.asarray(res.T_world_tool, float)
+        return ToolEstimate(bool(res.ok), T, res.reason, info, self.config.axial_error_bound_m,
+                            self._equivalents(tool, T) if res.ok else ())
+
+    def _equivalents(self, tool: ToolModel, T_world_tool: Array) -> tuple[Array, ...]:
+        """``T_world_tool`` (4, 4) turned by each of the tool's distinct shape symmetries but
+        the identity (``PerceptionConfig.equivalent_min_angle_rad`` apart)."""
+        sym = distinct_symmetries(tool_symmetries(tool), self.config.equivalent_min_angle_rad)
+        return tuple(T_world_tool @ S for S in sym[1:])

@@ -723,11 +723,28 @@ def register_tool(
 
 @dataclass(frozen=True)
 class PerceptionConfig:
-    """Configuration of the whole tool perception (cloud, segmentation, registration)."""
+    """Configuration of the whole tool perception (cloud, segmentation, registration) and
+    of what it reports with a pose.
+
+    Attributes:
+        axial_error_bound_m: how far a located pose may misplace the tool along its primary
+            axis [m], reported with every pose (``ToolEstimate.error_bound_m``, the grasp
+            planner's margin). Measured on the demo cell's first frames, the error along the
+            tool's x modulo its shape symmetries: stubby screwdriver |e| <= 1.6 mm over 15
+            seeds, screwdriver and hammer <= 2.0 mm over 10 seeds each (a shaft slides along
+            its axis under ICP; only the ends and steps of the profile hold it).
+        equivalent_min_angle_rad: the poses the frame cannot be told from (the located pose
+            turned by the tool's exact shape symmetries, ``ToolEstimate.T_world_tool_equivalents``)
+            are reported at least this far apart [rad]: a hexagonal handle's six, a round
+            handle's continuous symmetry every 60 deg (a presentation search turns up to
+            60 deg from each).
+    """
 
     cloud: CloudConfig = CloudConfig()
     segmentation: SegmentationConfig = SegmentationConfig()
     registration: RegistrationConfig = RegistrationConfig()
+    axial_error_bound_m: float = 0.002
+    equivalent_min_angle_rad: float = float(np.deg2rad(60.0))
 
 
 def select_candidate(

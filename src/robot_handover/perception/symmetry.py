@@ -170,6 +170,19 @@ def near_symmetries(
     return tuple(out)
 
 
+def distinct_symmetries(symmetries: tuple[Array, ...], min_angle_rad: float) -> tuple[Array, ...]:
+    """The symmetries (4, 4) of :func:`tool_symmetries` thinned so that every rotation kept is
+    at least ``min_angle_rad`` [rad] from the ones kept before it, in order of their rotation
+    angle (the identity first): the distinct frames a located pose stands for."""
+    order = sorted(symmetries, key=lambda S: float(angle_between_rotations(np.eye(3), _as_transform(S)[:3, :3])))
+    kept: list[Array] = []
+    for S in order:
+        R = _as_transform(S)[:3, :3]
+        if all(angle_between_rotations(_as_transform(K)[:3, :3], R) >= min_angle_rad - 1e-9 for K in kept):
+            kept.append(_as_transform(S))
+    return tuple(kept)
+
+
 def _as_transform(S: Array) -> Array:
     S = np.asarray(S, float)
     if S.shape == (4, 4):

@@ -9,8 +9,8 @@ task-oriented, safety-first and typical strategies are planners; the first one,
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Protocol
+from dataclasses import dataclass, replace
+from typing import Callable, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -43,6 +43,12 @@ class PlanningContext:
         p_world_receiver_body: the receiver's upper body (3,) [m], from where the palm
             faces a presented handle (``receiver_hand.palm_orientation``); None: assumed
             behind the palm (``receiver_hand.default_receiver_body``).
+        pose_error_bound_m: how far ``T_world_tool`` may misplace the tool along its axis
+            [m] (``ToolEstimate.error_bound_m``; 0 for a pose known exactly): the margin the
+            grasp keeps from the ends of its feasible interval.
+        T_world_tool_equivalents: poses (4, 4) the observation cannot tell from
+            ``T_world_tool`` (``ToolEstimate.T_world_tool_equivalents``: the tool's shape
+            symmetries), tried by :func:`plan_over_equivalent_poses`.
     """
 
     tool: ToolModel
@@ -56,6 +62,8 @@ class PlanningContext:
     T_world_manipulandum: Array | None = None
     handover: HandoverPointConfig = HandoverPointConfig()
     p_world_receiver_body: Array | None = None
+    pose_error_bound_m: float = 0.0
+    T_world_tool_equivalents: tuple[Array, ...] = ()
 
     def receiver_body(self) -> Array:
         """The receiver's upper body (3,) [m]: observed, or assumed behind the palm."""
@@ -76,6 +84,25 @@ class PlanningContext:
 
 class HandoverPlanner(Protocol):
     def plan(self, ctx: PlanningContext) -> tuple[GraspPlan, PresentationPlan]: ...
+
+
+def plan_over_equivalent_poses(plan_at: Callable[[PlanningContext], tuple[GraspPlan, PresentationPlan]],
+                               ctx: PlanningContext) -> tuple[GraspPlan, PresentationPlan]:
+    """``plan_at(ctx)``; where it grasps but cannot present, the same from each pose the
+    observation cannot tell from the located one (``ctx.T_world_tool_equivalents``, in
+    order) until one plans. A located frame's roll about a symmetric handle is the
+    registration's choice, not the tool's: the use orientation presented in another of
+    the equivalent frames puts the same surface in the same place. The plan's info names
+    the equivalent used (``equivalent_pose``, 1-based) and the located frame's refusal.
+    """
+    g, p = plan_at(ctx)
+    if not g.feasible or p.feasible or p.failure != "unreachable":
+        return g, p
+    for k, T in enumerate(ctx.T_world_tool_equivalents, start=1):
+        g_k, p_k = plan_at(replace(ctx, T_world_tool=np.asarray(T, float), T_world_tool_equivalents=()))
+        if g_k.feasible and p_k.feasible:
+            return g_k, replace(p_k, info={**p_k.info, "equivalent_pose": k, "located_frame_refused": p.reason})
+    return g, p
 
 
 def handle_centre_and_axis(tool: ToolModel) -> tuple[Array, Array]:

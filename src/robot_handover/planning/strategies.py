@@ -42,7 +42,7 @@ from robot_handover.planning.grasp_topdown import TopDownGraspConfig, plan_topdo
 from robot_handover.planning.handle_first import plan_handle_first
 from robot_handover.planning.in_hand import usage_adjustment_deg
 from robot_handover.planning.keypoint_grasp import KeypointGraspConfig, keypoint_grasp
-from robot_handover.planning.planner import PlanningContext, handle_centre_and_axis
+from robot_handover.planning.planner import PlanningContext, handle_centre_and_axis, plan_over_equivalent_poses
 from robot_handover.planning.plans import GraspPlan, PresentationPlan
 from robot_handover.planning.presentation import PresentationConfig, handle_centre_tool, plan_presentation
 from robot_handover.planning.task_grasp import (
@@ -181,6 +181,11 @@ class TaskOrientedPlanner:
     name: str = "task"
 
     def plan(self, ctx: PlanningContext) -> tuple[GraspPlan, PresentationPlan]:
+        """The plan from the located pose, else from a pose the observation cannot tell from
+        it (:func:`~robot_handover.planning.planner.plan_over_equivalent_poses`)."""
+        return plan_over_equivalent_poses(self._plan_at, ctx)
+
+    def _plan_at(self, ctx: PlanningContext) -> tuple[GraspPlan, PresentationPlan]:
         from robot_handover.skills.usage import skill_for
 
         if ctx.task is None:
@@ -195,7 +200,8 @@ class TaskOrientedPlanner:
             return _fail(self.name, "", f"no usable skill for task {ctx.task!r} with tool {ctx.tool.name!r}: {msg}")
         level = task_level(ctx.tool, ctx.task, usage.goal_frame, T_m is not None)
         grasps, why = plan_task_grasps(ctx.tool, ctx.T_world_tool, usage.contact_center_tool, ctx.table_height_m,
-                                       ctx.ik, ctx.kin.gripper_max_opening_m, self.grasp, max_positions=2)
+                                       ctx.ik, ctx.kin.gripper_max_opening_m, self.grasp, max_positions=2,
+                                       margin_m=ctx.pose_error_bound_m)
         if not grasps:
             g = GraspPlan(False, why, grasp_failure(why))
             return g, PresentationPlan(False, f"no grasp: {why}", strategy=self.name, level=level,
@@ -329,7 +335,8 @@ class SafePlanner:
         except ValueError as e:
             return _fail(self.name, level, str(e))
         grasps, why = plan_task_grasps(tool, ctx.T_world_tool, p_grasp_tool, ctx.table_height_m, ctx.ik,
-                                       min(ctx.kin.gripper_max_opening_m, kg.beta_m), self.grasp, max_positions=2)
+                                       min(ctx.kin.gripper_max_opening_m, kg.beta_m), self.grasp, max_positions=2,
+                                       margin_m=ctx.pose_error_bound_m)
         if not grasps:
             g = GraspPlan(False, why, grasp_failure(why))
             return g, PresentationPlan(False, f"no grasp: {why}", strategy=self.name, level=level, failure=g.failure)
