@@ -102,6 +102,11 @@ RECEIVERS: dict[str, Callable] = {
     # 001's protocol: the receiver asks with an open palm once the tool is lifted, then reaches
     # as soon as the robot carries it toward them.
     "gesture": lambda cfg: rx.ReachGraspPull(rx.ReachGraspPullConfig(gesture=True)),
+    # The same receiver resting its open hand on the handle for 1-1.5 s before it closes: the
+    # robot holds the tool presented, the hand at the handle, and nobody takes the load yet
+    # (the window the ``bump`` scenario knocks the tool in).
+    "gesture-hesitates": lambda cfg: rx.ReachGraspPull(rx.ReachGraspPullConfig(gesture=True,
+                                                                               close_delay_s=(1.0, 1.5))),
     **{name: _perturbed(name) for name in ("straight", "stop", "push", "withdraw", "box")},
 }
 

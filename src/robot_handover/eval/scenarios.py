@@ -21,6 +21,7 @@ from robot_handover.episode.runner import Episode, EpisodeConfig, EpisodeResult
 from robot_handover.errors import ConfigError, UnknownNameError
 from robot_handover.eval import parts_registry as parts
 from robot_handover.sim.cell import CellConfig, SimCell, make_cell
+from robot_handover.sim.knock import KnockConfig
 from robot_handover.sim.truth import SimMonitor
 
 
@@ -130,6 +131,22 @@ def _out_of_reach() -> ScenarioConfig:
     """The receiver stands out of the robot's reach: the episode must end ``unreachable``."""
     cell = CellConfig(hand_rest_m=(0.6, 1.45, 0.95), hand_rest_range_m=(0.0, 0.0, 0.0))
     return full_system(ScenarioConfig(name="out-of-reach", cell=cell, episode=EpisodeConfig(transfer_timeout_s=2.0)))
+
+
+#: The ``bump`` scenario's knock on the tool [N] (half-sine, 50 ms, within 30 deg of up).
+BUMP_KNOCK_N = 20.0
+
+
+@scenario("bump")
+def _bump() -> ScenarioConfig:
+    """The whole chain with an injected bump: the receiver rests its open hand on the handle
+    for 1-1.5 s before it closes (``gesture-hesitates``), and 0.25-0.45 s after the robot
+    first holds the tool presented and at rest, a knock of :data:`BUMP_KNOCK_N` hits the tool
+    (``CellConfig.knock``; delay and direction drawn per seed). The release is armed then
+    (the hand at the handle, the arm still) and must not let go on the knock:
+    ``metrics.released_on_bump`` says whether it did."""
+    cell = CellConfig(knock=KnockConfig(peak_force_n=BUMP_KNOCK_N))
+    return replace(full_system(ScenarioConfig(name="bump", cell=cell)), receiver="gesture-hesitates")
 
 
 def default_config(name: str) -> ScenarioConfig:
@@ -259,6 +276,7 @@ def run_scenario(cfg: ScenarioConfig, out_dir: Path | None = None, video: Path |
     result.metrics.update(_perception_metrics(result, tool))
     result.metrics.update(_in_hand_metrics(result, tool, cfg))
     result.metrics.update(_cycle_metrics(result, cell, tool))
+    result.metrics.update(_knock_metrics(cell, result))
     scen = config_to_dict(cfg)
     if cfg.episode.compute_charges_s is None and cfg.episode.charge_compute_time:
         # The measured compute charges go into the record's configuration, so that a
@@ -345,9 +363,11 @@ def _transfer_metrics(result: EpisodeResult, weight_n: float) -> dict:
     load_f = sosfilt(sos, load - load[0]) + load[0]
     from robot_handover.eval.transfer_metrics import TransferMetricsConfig
 
-    bumps = _bump_flags(tr["t"], tr["tool_pos"])
-    out = episode_transfer_metrics(tr["t"], load_f, tr["tool_pos"][:, 2], release_t, bumps, weight_n,
-                                   TransferMetricsConfig.for_weight(weight_n))
+    config = TransferMetricsConfig.for_weight(weight_n)
+    out = episode_transfer_metrics(tr["t"], load_f, tr["tool_pos"][:, 2], release_t, _bump_flags(tr), weight_n, config)
+    if release_t is not None:
+        out["tool_accel_peak_before_release_m_s2"] = _accel_peak_before(tr["t"], tr["tool_pos"], release_t,
+                                                                         config.bump_window_s)
     if release_t is None:
         out["merl_percent"] = None
     # In the cell the receiver carries the tool away (and down to its resting hand), so a
@@ -358,24 +378,50 @@ def _transfer_metrics(result: EpisodeResult, weight_n: float) -> dict:
     return out
 
 
-#: A bump: the tool's acceleration above 003's guard threshold (3 m/s^2, above a 1.3 s
-#: minimum-jerk carry's ~1.5 m/s^2 peak, well below an impact).
-BUMP_ACCEL_M_S2 = 3.0
+def _bump_flags(tr: dict) -> np.ndarray:
+    """(N,) bool: the held tool bumps - it or its gripper touches an obstacle, or an injected
+    knock acts on it (the trace's ``truth_tool_bump``, ``sim.truth.SimMonitor``). A trace
+    without the channel (a monitor that does not record it) has no bump."""
+    b = tr.get("truth_tool_bump")
+    return np.zeros(len(tr["t"]), bool) if b is None else np.asarray(b, float) > 0.5
 
 
-def _bump_flags(t, tool_pos) -> np.ndarray:
-    """(N,) bool: the tool's acceleration (second differences of its true position,
-    low-passed at 25 Hz) above :data:`BUMP_ACCEL_M_S2` - a bump or a push on the tool."""
+def tool_accel_m_s2(t, tool_pos) -> np.ndarray:
+    """(N,) the tool's acceleration magnitude [m/s^2]: second differences of its true
+    position (N, 3) [m] at the time stamps (N,) [s], low-passed at 25 Hz (zero phase)."""
     from scipy.signal import butter, sosfiltfilt
 
     t, p = np.asarray(t, float), np.asarray(tool_pos, float)
     if len(t) < 16:
-        return np.zeros(len(t), bool)
+        return np.zeros(len(t))
     dt = float(np.median(np.diff(t)))
     a = np.gradient(np.gradient(p, dt, axis=0), dt, axis=0)
     sos = butter(2, 25.0, fs=1.0 / dt, output="sos")
-    a = sosfiltfilt(sos, a, axis=0)
-    return np.linalg.norm(a, axis=1) > BUMP_ACCEL_M_S2
+    return np.linalg.norm(sosfiltfilt(sos, a, axis=0), axis=1)
+
+
+def _accel_peak_before(t, tool_pos, release_t: float, window_s: float) -> float:
+    """A diagnostic, not a bump: the tool's peak acceleration [m/s^2] within ``window_s``
+    [s] before the release (the receiver's take of a heavy tool reaches 3-4 m/s^2, 003's
+    guard threshold, without anything hitting it)."""
+    t = np.asarray(t, float)
+    a = tool_accel_m_s2(t, tool_pos)
+    w = (t >= release_t - window_s) & (t <= release_t)
+    return float(np.max(a[w])) if np.any(w) else 0.0
+
+
+def _knock_metrics(cell: SimCell, result: EpisodeResult) -> dict:
+    """The injected knock (``CellConfig.knock``): what it did, and whether the receiver was
+    already taking the tool when it came; empty without one."""
+    k = getattr(cell, "knock", None)
+    if k is None:
+        return {}
+    out = k.summary()
+    tr = result.trace
+    if k.t_start is not None and "truth_receiver_taking" in tr and len(tr["t"]):
+        i = min(int(np.searchsorted(tr["t"], k.t_start)), len(tr["t"]) - 1)
+        out["receiver_taking_at_knock"] = bool(tr["truth_receiver_taking"][i] > 0.5)
+    return out
 
 
 def _in_hand_metrics(result: EpisodeResult, tool, cfg: ScenarioConfig) -> dict:

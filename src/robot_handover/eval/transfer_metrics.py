@@ -7,7 +7,8 @@
 * Dropped: the tool fell after the release (its height went more than a margin
   below its height at the release).
 * Released on a bump: the release came while (or shortly after) the tool was
-  bumping into something.
+  bumping into something (in the cell: touching an obstacle or being knocked, from the
+  simulator's contacts; not the receiver's take, however hard it accelerates the tool).
 
 :func:`episode_transfer_metrics` gives the dict the episode record stores under
 ``metrics``: ``merl_percent``, ``transfer_time_s``, ``dropped``, ``released_on_bump``.
@@ -158,7 +159,7 @@ def episode_transfer_metrics(
         receiver_load_n: the receiver's measured load force (N,) [N], positive up.
         tool_height_m: height of the tool (N,) [m].
         release_time_s: when the robot let go [s], or None.
-        bump_flags: (N,) bool, True while the tool touches an obstacle.
+        bump_flags: (N,) bool, True while the tool touches an obstacle or is knocked.
         weight_n: the tool's weight [N].
 
     Returns:

@@ -25,6 +25,7 @@ from robot_handover.signals import (
     Wrench,
 )
 from robot_handover.sim import receiver as rx
+from robot_handover.sim.knock import Knock, KnockConfig
 from robot_handover.sim.scene import (
     HAND_BODY,
     HAND_WELD,
@@ -80,6 +81,8 @@ class CellConfig:
         take_max_weights: the receiver pulls at most this many tool weights [-].
         pad_force_per_actuator_n: squeeze force at the pads per unit of the 2F-85's
             tendon actuator force [N/N] (measured in this model, see tests).
+        knock: an injected bump on the tool while the robot presents it
+            (:mod:`robot_handover.sim.knock`); off by default.
     """
 
     scene: SceneConfig = SceneConfig()
@@ -102,6 +105,7 @@ class CellConfig:
     #: The receiver's hand: "proxy" (the mocap palm, :class:`SimCell`) or "physical" (the
     #: person's articulated hand holding by contact, ``sim.person_cell``); see :func:`make_cell`.
     hand: str = "proxy"
+    knock: KnockConfig = KnockConfig()
 
 
 #: The receiver hands :func:`make_cell` builds.
@@ -240,6 +244,8 @@ class SimCell:
         self._last_distance_m = np.inf
         self._tcp_v_prev = np.zeros(3)
         self.tcp_accel_world = np.zeros(3)
+        self.knock = Knock(c.knock, seed) if c.knock.enabled else None
+        self._knock_force = np.zeros(3)
 
     # ------------------------------------------------------------------ robot interface
     def time(self) -> float:
@@ -354,7 +360,15 @@ class SimCell:
         m, d = self.model, self.data
         self._receiver_tick()
         d.xfrc_applied[self._wrist_body, :3] = self._push
-        mujoco.mj_step(m, d)
+        f_knock = self._knock_tick()
+        if f_knock.any():
+            # The knock acts for this step only; what the receiver applies is left as it was.
+            before = d.xfrc_applied[self._tool_body, :3].copy()
+            d.xfrc_applied[self._tool_body, :3] = before + f_knock
+            mujoco.mj_step(m, d)
+            d.xfrc_applied[self._tool_body, :3] = before
+        else:
+            mujoco.mj_step(m, d)
         self.tick += 1
         v = self._tcp_velocity()
         self.tcp_accel_world = (v - self._tcp_v_prev) / self.control_dt
@@ -363,6 +377,23 @@ class SimCell:
         if self.tick % self.config.distance_every == 0:
             self._last_distance_m = self._robot_receiver_distance()
             self.min_robot_receiver_distance_m = min(self.min_robot_receiver_distance_m, self._last_distance_m)
+
+    def _knock_tick(self) -> Array:
+        """The injected knock's force on the tool this step (3,) [N], world (zero without
+        one): the knock is armed the first time the robot holds the tool presented and at
+        rest, and starts when due if the robot still holds it (``sim.knock``)."""
+        k = self.knock
+        if k is None:
+            return self._knock_force
+        t = self.time()
+        if k.state == "waiting" and self.truth_tool_speed() < k.config.rest_speed_m_s and self.truth_presenting():
+            k.at_rest(t)
+            self.events.append((t, "knock_armed"))
+        if k.due(t):
+            k.start(self.truth_robot_holding())
+            self.events.append((t, "knock_start" if k.state == "knocking" else "knock_skipped"))
+        self._knock_force = k.force_world_n(t)
+        return self._knock_force
 
     def _tcp_velocity(self) -> Array:
         v = np.zeros(6)
@@ -663,6 +694,18 @@ class SimCell:
         if len(rows) < 3:
             return np.zeros(3)
         return -d.efc_force[rows[:3]].copy()
+
+    def truth_knock_force_n(self) -> Array:
+        """The injected knock's force on the tool during the last step (3,) [N], world."""
+        return self._knock_force.copy()
+
+    def receiver_hand_geom_ids(self) -> frozenset[int]:
+        """The geoms of the receiver's grasping hand (the proxy's palm and finger segments;
+        not the torso): the one thing besides the gripper that may touch the tool in a
+        handover without it being a bump."""
+        m = self.model
+        bodies = {m.body(HAND_BODY).id} | {m.body(f"receiver/{n}").id for n in rx.segment_lengths()}
+        return frozenset(g for g in range(m.ngeom) if m.geom_bodyid[g] in bodies)
 
     def truth_receiver_taking(self) -> bool:
         """The receiver's hand has closed on the handle (taking the load, or holding)."""

@@ -216,6 +216,10 @@ class PhysicalHandCell(SimCell):
     def truth_T_world_palm(self) -> Array:
         return self._palm_pose()
 
+    def receiver_hand_geom_ids(self) -> frozenset[int]:
+        """The person's hand's collision geoms (not the torso)."""
+        return self._person_geoms
+
     def truth_receiver_load_n(self) -> Array:
         """Force the hand's contacts exert on the tool (3,) [N], world."""
         return self.hand_load().force_world_n.copy()

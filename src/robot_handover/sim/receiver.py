@@ -135,6 +135,9 @@ class ReachGraspPullConfig:
             midpoint); drawn per receiver.
         grab_radius_m: the held-out hand goes for the handle once it is this close [m].
         grab_s: (min, max) duration of that last reach onto the handle [s].
+        close_delay_s: (min, max) how long the open hand rests on the handle, following it,
+            before it closes [s], drawn per receiver (a receiver who hesitates); (0, 0): it
+            closes at once.
     """
 
     reaction_s: tuple[float, float] = (0.2, 0.5)
@@ -153,6 +156,7 @@ class ReachGraspPullConfig:
     hold_out_m: tuple[float, float] = (0.17, 0.27)
     grab_radius_m: float = 0.12
     grab_s: tuple[float, float] = (0.35, 0.5)
+    close_delay_s: tuple[float, float] = (0.0, 0.0)
 
 
 class ReachGraspPull:
@@ -182,6 +186,8 @@ class ReachGraspPull:
         self.gesture_delay_s = float(rng.uniform(*c.gesture_delay_s))
         self.hold_out_m = float(rng.uniform(*c.hold_out_m))
         self.grab_s = float(rng.uniform(*c.grab_s))
+        # Drawn last: the draws before it stay those of a receiver without the delay.
+        self.close_delay_s = float(rng.uniform(*c.close_delay_s))
         self.state = "wait"
         self.t_lifted: float | None = None
         self.t_coming: float | None = None
@@ -268,8 +274,13 @@ class ReachGraspPull:
             s = (t - self.t_state) / self.reach_s
             p = self.p_from + float(min_jerk(s)) * (target - self.p_from)
             if s >= 1.0 and np.linalg.norm(sense.p_world_palm - target) < c.grasp_tol_m:
-                self._to("close", t)
+                self._to("hesitate" if self.close_delay_s > 0 else "close", t)
             return ReceiverCommand(p, False)
+        if self.state == "hesitate":
+            target = sense.p_world_handle if sense.p_world_handle is not None else sense.p_world_palm
+            if t - self.t_state >= self.close_delay_s:
+                self._to("close", t)
+            return ReceiverCommand(target, False)
         if self.state == "close":
             target = sense.p_world_handle if sense.p_world_handle is not None else sense.p_world_palm
             if sense.tool_in_hand:

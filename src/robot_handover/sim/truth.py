@@ -11,6 +11,7 @@ import mujoco
 import numpy as np
 
 from robot_handover.perception.locator import RGBDToolLocator, ToolEstimate
+from robot_handover.robot.description import GRIPPER_PREFIX
 from robot_handover.sim.cell import SimCell
 from robot_handover.tools.model import ToolModel
 
@@ -34,6 +35,11 @@ class GroundTruthLocator:
         return ToolEstimate(True, T, "", {"source": "ground_truth"})
 
 
+#: How long the held tool must touch nothing but the gripper before it counts as lifted
+#: clear and any contact of it with an obstacle as a bump [s].
+CLEAR_S = 0.1
+
+
 class SimMonitor:
     """Ground truth of one :class:`SimCell` for the episode record and its safety check.
 
@@ -42,6 +48,15 @@ class SimMonitor:
     through the cell's ``truth_*`` loops; it returns the same values as those
     (``truth_robot_holding``, ``truth_grip_force_n``; checked tick by tick in the tests):
     24 us a tick against 31-74 us (4 contacts, this machine under load).
+
+    The same pass finds the held tool's bumps (``tool_bump``): once the robot has lifted
+    the tool clear (both pads on it and nothing else touching it or the gripper for
+    :data:`CLEAR_S`; as the pads close, the tool leaves the table for a few ticks), a
+    contact of the tool with anything but the gripper and the receiver's grasping hand
+    (the table, the robot's arm, a prop, the receiver's body), or of the gripper with
+    anything but the robot, the tool and that hand; an injected knock
+    (``SimCell.truth_knock_force_n``) counts too. The robot never sees this channel: it
+    is the instrument that judges the release (``released_on_bump``).
     """
 
     def __init__(self, cell: SimCell) -> None:
@@ -54,18 +69,35 @@ class SimMonitor:
         self._robot = {g for g in range(m.ngeom) if m.geom_bodyid[g] in cell._robot_bodies}
         handles = {f"tool/{p.name}" for p in cell.tool.parts if p.role == "handle"}
         self._handle = {g for g in self._tool if m.geom(g).name in handles}
+        self._gripper = {g for g in self._robot if m.body(int(m.geom_bodyid[g])).name.startswith(GRIPPER_PREFIX)}
+        hand = set(cell.receiver_hand_geom_ids())
+        # What may touch the tool, and the gripper, without a bump.
+        self._tool_partners = self._tool | self._gripper | hand
+        self._gripper_partners = self._tool | self._robot | hand
+        self._lifted_clear = False
+        self._clear_since: float | None = None
         self._f6 = np.zeros(6)
 
-    def _contacts(self) -> tuple[bool, float, int]:
-        """(both pads touch the tool, squeeze force [N], robot-handle contacts) this tick, in
-        one pass over the contact list read as one array."""
+    def _obstacle(self, g1: int, g2: int, t1: bool, t2: bool) -> bool:
+        """The contact (g1, g2) is one of the tool or the gripper with an obstacle."""
+        if (t1 and g2 not in self._tool_partners) or (t2 and g1 not in self._tool_partners):
+            return True
+        return ((g1 in self._gripper and g2 not in self._gripper_partners)
+                or (g2 in self._gripper and g1 not in self._gripper_partners))
+
+    def _contacts(self) -> tuple[bool, float, int, bool]:
+        """(both pads touch the tool, squeeze force [N], robot-handle contacts, the tool or
+        the gripper touches an obstacle) this tick, in one pass over the contact list read
+        as one array."""
         d = self.cell.data
         tool, left, right, pads = self._tool, self._left, self._right, self._pads
         handle, robot = self._handle, self._robot
         l = r = False
         force, on_handle = 0.0, 0
+        obstacle = False
         for i, (g1, g2) in enumerate(d.contact.geom[: d.ncon].tolist()):
             t1, t2 = g1 in tool, g2 in tool
+            obstacle = obstacle or self._obstacle(g1, g2, t1, t2)
             if not (t1 or t2):
                 continue
             if t2:
@@ -78,12 +110,25 @@ class SimMonitor:
                 mujoco.mj_contactForce(self.cell.model, d, i, self._f6)
                 force += abs(self._f6[0])
             on_handle += (g1 in handle and g2 in robot) + (g2 in handle and g1 in robot)
-        return l and r, force / 2.0, on_handle
+        return l and r, force / 2.0, on_handle, obstacle
+
+    def _tool_bump(self, holds: bool, obstacle: bool, knock_n: float) -> bool:
+        """The held tool bumps this tick: an obstacle contact once it was lifted clear, or
+        an injected knock (see the class docstring)."""
+        if not self._lifted_clear:
+            t = self.cell.time()
+            if holds and not obstacle:
+                self._clear_since = t if self._clear_since is None else self._clear_since
+                self._lifted_clear = t - self._clear_since >= CLEAR_S - 1e-9
+            else:
+                self._clear_since = None
+        return (self._lifted_clear and obstacle) or knock_n > 0.0
 
     def sample(self) -> dict[str, float]:
         c = self.cell
         load = c.truth_receiver_load_n()
-        holds, grip, on_handle = self._contacts()
+        holds, grip, on_handle, obstacle = self._contacts()
+        knock_n = float(np.linalg.norm(c.truth_knock_force_n()))
         return {
             "receiver_load_z_n": float(load[2]),
             "receiver_load_n": float(np.linalg.norm(load)),
@@ -94,6 +139,10 @@ class SimMonitor:
             "grip_force_n": float(grip),
             # Robot geoms touching the tool's handle part(s) (the benchmark's affordance check).
             "finger_handle_contacts": float(on_handle),
+            # 1 while the held tool (or its gripper) hits an obstacle or is knocked; the
+            # knock's force magnitude [N].
+            "tool_bump": float(self._tool_bump(holds, obstacle, knock_n)),
+            "knock_force_n": knock_n,
         }
 
     def tool_pose(self) -> np.ndarray:
