@@ -208,6 +208,31 @@ def run_bump(tool: str, release: str, knock_n: float, seed: int, scenario: str =
     return run_scenario(cfg, plots=False).result
 
 
+def test_the_default_release_holds_through_a_knock_and_hands_over() -> None:
+    res = run_bump("hammer", "grip-force-compliant", 20.0, seed=2)
+    m, tr = res.metrics, res.trace
+    assert m["knock_state"] == "done" and m["receiver_taking_at_knock"] is False
+    t = tr["t"]
+    knocked = tr["truth_knock_force_n"] > 0
+    assert np.array_equal(knocked, (tr["truth_tool_bump"] > 0.5) & knocked)  # the channel sees it
+    # The knock reached the tool through the robot's own sensor: the wrist force moved by
+    # more than half the knock's peak.
+    fz = tr["wrench_force"][:, 2]
+    i0 = int(np.argmax(knocked))
+    assert np.max(np.abs(fz[knocked] - fz[i0 - 1])) > 10.0
+    assert res.success and not m["released_on_bump"] and not m["dropped"]
+    assert m["release_time_s"] > m["knock_start_s"] + 0.5  # to the receiver, after the take
+    assert float(t[np.argmax(tr["truth_receiver_taking"] > 0.5)]) > m["knock_start_s"]
+
+
+def test_a_release_that_lets_go_on_the_knock_is_flagged() -> None:
+    res = run_bump("hammer", "grip-force-compliant-accel-guard-only", 20.0, seed=2)
+    m = res.metrics
+    assert m["knock_state"] == "done"
+    assert m["knock_start_s"] <= m["release_time_s"] <= m["knock_start_s"] + 0.05  # during the knock
+    assert m["released_on_bump"] and m["dropped"] and not res.success
+
+
 def test_a_normal_hammer_take_is_no_bump() -> None:
     """The receiver's own take of the hammer accelerates it past 003's 3 m/s^2 guard
     threshold; nothing hits it, so the release is not one on a bump."""

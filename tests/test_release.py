@@ -117,21 +117,90 @@ def test_bad_load_signal_holds_the_grip_and_reports(bad: float) -> None:
     assert not cmd.released and cmd.fault is not None
 
 
+def bumped(load_n, accel_mps2: float = 0.0, steps: int = 200, **kw) -> tuple[bool, GripForceRelease]:
+    """Hold the object for 0.2 s, then feed ``load_n(k)`` [N] (k = 0.. steps-1, 2 ms ticks),
+    with ``accel_mps2`` [m/s^2] up while the load is below zero; True once released."""
+    c = controller(**kw)
+    for k in range(100):
+        c.step(inputs(0.002 * k, MASS * G))
+    released = False
+    for k in range(steps):
+        f = load_n(k)
+        released |= c.step(inputs(0.2 + 0.002 * k, f, accel=(0, 0, accel_mps2 if f < 0 else 0.0))).released
+    return released, c
+
+
+def knock(k: int) -> float:
+    """The load under a 20 ms knock: kicked to -3 N, then back to the weight."""
+    return -3.0 if k < 10 else MASS * G
+
+
 def test_acceleration_guard_holds_through_a_bump() -> None:
     # A bump: 20 ms of a 15 m/s^2 jolt with the load signal kicked to -3 N.
-    def run(guard: bool) -> bool:
-        c = controller(accel_guard=guard)
-        for k in range(100):
-            c.step(inputs(0.002 * k, MASS * G))
+    assert bumped(knock, 15.0, accel_guard=False, load_rate_guard=False)[0]  # no guard: lets go on it
+    assert not bumped(knock, 15.0, load_rate_guard=False)[0]
+
+
+def test_load_rate_guard_holds_through_a_knock_the_arm_does_not_feel() -> None:
+    # A stiff arm: the knock moves the load, not the hand (no acceleration).
+    assert bumped(knock, accel_guard=False, load_rate_guard=False)[0]
+    released, c = bumped(knock)
+    assert not released
+    # The knock is held with the grip it had: f_G0, not the zero-load grip of a taken load.
+    assert c.grip_n == pytest.approx(c.f_g0_n, abs=0.05)
+
+
+def test_a_light_tool_knocked_below_epsilon_before_its_rate_shows_is_held() -> None:
+    # A 1 N tool knocked to -0.5 N for 30 ms: a 1.5 N fall (~75 N/s over the rate's 20 ms
+    # window, below the 100 N/s floor) reaches epsilon within fast_fall_s.
+    def run(**kw) -> bool:
+        c = GripForceRelease(GripForceReleaseConfig.experiment(**kw), WristForceLoadEstimator(), ForceGripActuator())
+        mass = 1.0 / G
+        c.reset(mass, 0.0)
         released = False
-        for k in range(100, 200):
-            bumping = 100 <= k < 110
-            cmd = c.step(inputs(0.002 * k, -3.0 if bumping else MASS * G, accel=(0, 0, 15.0) if bumping else (0, 0, 0)))
-            released |= cmd.released
+        for k in range(300):
+            f = -0.5 if 100 <= k < 115 else 1.0
+            w = Wrench(t=0.002 * k, force=np.array([0.0, 0.0, -(GRIPPER_WEIGHT + f)]), torque=np.zeros(3))
+            tare = Wrench(t=0.0, force=np.array([0.0, 0.0, -(GRIPPER_WEIGHT + 1.0)]), torque=np.zeros(3))
+            inp = inputs(0.002 * k, f)
+            released |= c.step(ReleaseInputs(inp.t, w, tare, inp.joint, inp.gripper, True, np.zeros(3))).released
         return released
 
-    assert run(guard=False)  # the same controller without the guard lets go on the bump
-    assert not run(guard=True)
+    assert run(accel_guard=False, load_rate_guard=False)
+    assert not run(accel_guard=False)
+
+
+def test_a_receiver_who_snatches_is_let_go_once_the_pull_lasts() -> None:
+    # The load falls as fast as under the knock but stays below epsilon: released once the
+    # pull has lasted pull_confirm_s (0.08 s) after the load reached it.
+    cfg = GripForceReleaseConfig.experiment()
+    released, c = bumped(lambda k: -3.0)
+    assert released
+    assert 0.2 + cfg.pull_confirm_s <= c.t_release <= 0.2 + cfg.pull_confirm_s + 0.03
+
+
+def test_a_human_take_is_released_at_once_with_the_rate_guard() -> None:
+    # A minimum-jerk take of the weight over 0.4 s and a slight pull: the same release time
+    # with and without the rate guard.
+    w = MASS * G
+
+    def take(k: int) -> float:
+        s = min(0.002 * k / 0.4, 1.0)
+        return w * (1.0 - (10 * s**3 - 15 * s**4 + 6 * s**5)) - 2.0 * max(0.0, 0.002 * k - 0.4)
+
+    released, c = bumped(take, steps=400)
+    released_off, c_off = bumped(take, steps=400, load_rate_guard=False)
+    assert released and released_off and c.t_release == pytest.approx(c_off.t_release, abs=1e-9)
+
+
+def test_load_rate_limit_scales_with_the_weight_above_its_floor() -> None:
+    cfg = GripForceReleaseConfig.human()
+    assert cfg.load_rate_limit_for(1.0) == cfg.load_rate_floor_n_s
+    assert cfg.load_rate_limit_for(10.0) == pytest.approx(cfg.load_rate_weights_per_s * 10.0)
+    with pytest.raises(ValueError, match="load_rate_weights_per_s"):
+        GripForceReleaseConfig(load_rate_weights_per_s=0.0)
+    with pytest.raises(ValueError, match="pull_confirm_s"):
+        GripForceReleaseConfig(pull_confirm_s=-0.1)
 
 
 def test_compliant_actuator_maps_force_to_travel_eq6() -> None:

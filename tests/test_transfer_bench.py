@@ -66,7 +66,8 @@ def test_gripforce_wrist_force_transfer_is_human_like() -> None:
 
 @pytest.mark.parametrize("guard", [True, False])
 def test_bump_releases_only_without_the_guard(guard: bool) -> None:
-    pol = GripForceRelease(GripForceReleaseConfig.human(accel_guard=guard), WristForceLoadEstimator(), ForceGripActuator())
+    pol = GripForceRelease(GripForceReleaseConfig.human(accel_guard=guard, load_rate_guard=guard), WristForceLoadEstimator(),
+                           ForceGripActuator())
     res, m = run(pol, scenario="bump", seed=2)
     assert res.trace.bump.any()  # the obstacle did hit the tool
     if guard:

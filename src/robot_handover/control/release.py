@@ -6,6 +6,16 @@ load force ``f_L`` it still carries, from ``(f_L0, f_G0)`` to the zero-load grip
 completely once ``f_L`` drops below ``ε < 0``, i.e. once the receiver pulls
 slightly. While the hand's acceleration exceeds a threshold (a bump, a
 collision), the grip is held as it is and no release happens (flow chart, Fig. 4).
+A stiff arm hardly accelerates when something knocks the held object (a 20 N, 50 ms
+knock moves the cell's UR5e TCP at under 1 m/s^2) while the wrist sees the load fall
+within milliseconds; so the load's own rate is watched as well (not in 003): a receiver
+takes the weight over ~0.5 s (003 §II-B), a knock changes the load tens of times faster.
+After such a fast change the grip is held as it is, and the load below ``ε`` lets go only
+once it has stayed there for ``pull_confirm_s``: a knock's load comes back within its
+few tens of milliseconds, a receiver who snatches the object keeps pulling. A light
+object's load reaches ``ε`` before its rate shows (1 N gone in 10 ms is 50 N/s over the
+rate's 20 ms window); so a fall from half the weight to below ``ε`` within
+``fast_fall_s`` counts as a fast change too.
 
 The controller implements the release seam of the episode: it sees only
 :class:`ReleaseInputs` and returns :class:`ReleaseCommand`; load sensing
@@ -24,7 +34,8 @@ until the next :meth:`GripForceRelease.reset`.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from collections import deque
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 __all__ = ["GripForceRelease", "GripForceReleaseConfig", "ReleaseCommand", "ReleaseInputs", "min_grip_force_n"]
@@ -88,6 +99,25 @@ class GripForceReleaseConfig:
             acceleration and rings after an impact, so without a hold-off the release
             could fire on the filtered bump just after the acceleration subsides.
         epsilon_floor_n: with ``epsilon_fraction_of_weight``, the smallest ``|ε|`` [N].
+        load_rate_guard: after a load change faster than a take, hold the grip for
+            ``accel_hold_s`` and let go within it only on a pull that lasts
+            ``pull_confirm_s`` (not in 003; see the module docstring).
+        load_rate_weights_per_s: the load rate threshold in the object's weights per
+            second [1/s]: 20 would take the whole weight in 50 ms, 4x the cell's fastest
+            take (a minimum-jerk rise over 0.4 s peaks at 4.7 weights/s).
+        load_rate_floor_n_s: the smallest load rate threshold [N/s] (light objects): the
+            fingers of the cell's physical hand closing on a 1 N screwdriver move its load
+            at ~30 N/s (measured), a 30 Hz-filtered wrist signal with 0.03 N of noise at
+            ~6 N/s rms; a 20 N knock at ~800 N/s.
+        load_rate_window_s: the rate is the load's change over this time [s]: a single
+            control tick's contact flicker moves the wrist reading by ~0.3 N (150 N/s over
+            2 ms in a hammer's take, 31-48 N/s over 20 ms), a knock's rate lasts for its rise.
+        pull_confirm_s: after a fast load change, how long the load must stay below ``ε``
+            before the release [s]: longer than a knock's pull-like part (a 50 ms
+            half-sine knock of 20 N lifts a 5 N tool's load below ``ε`` for ~40 ms).
+        fast_fall_s: a fall of the load from half the weight to below ``ε`` within this
+            time is a fast change [s]: the cell's fastest take (a minimum-jerk rise over
+            0.4 s) takes 0.2 s for the second half of the weight, a knock ~10 ms.
     """
 
     f_zlg_n: float = 2.0
@@ -101,6 +131,12 @@ class GripForceReleaseConfig:
     accel_threshold_mps2: float = 3.0
     accel_hold_s: float = 0.25
     epsilon_floor_n: float = 0.1
+    load_rate_guard: bool = True
+    load_rate_weights_per_s: float = 20.0
+    load_rate_floor_n_s: float = 100.0
+    load_rate_window_s: float = 0.02
+    pull_confirm_s: float = 0.08
+    fast_fall_s: float = 0.1
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.f_zlg_n) and self.f_zlg_n > 0):
@@ -128,6 +164,16 @@ class GripForceReleaseConfig:
             raise ValueError(f"accel_threshold_mps2={self.accel_threshold_mps2!r} must be > 0 m/s^2")
         if not (math.isfinite(self.accel_hold_s) and self.accel_hold_s >= 0):
             raise ValueError(f"accel_hold_s={self.accel_hold_s!r} must be >= 0 s")
+        if not (math.isfinite(self.load_rate_weights_per_s) and self.load_rate_weights_per_s > 0):
+            raise ValueError(f"load_rate_weights_per_s={self.load_rate_weights_per_s!r} must be > 0 weights/s")
+        if not (math.isfinite(self.load_rate_floor_n_s) and self.load_rate_floor_n_s > 0):
+            raise ValueError(f"load_rate_floor_n_s={self.load_rate_floor_n_s!r} must be > 0 N/s")
+        if not (math.isfinite(self.load_rate_window_s) and self.load_rate_window_s > 0):
+            raise ValueError(f"load_rate_window_s={self.load_rate_window_s!r} must be > 0 s")
+        if not (math.isfinite(self.pull_confirm_s) and self.pull_confirm_s >= 0):
+            raise ValueError(f"pull_confirm_s={self.pull_confirm_s!r} must be >= 0 s")
+        if not (math.isfinite(self.fast_fall_s) and self.fast_fall_s >= 0):
+            raise ValueError(f"fast_fall_s={self.fast_fall_s!r} must be >= 0 s")
 
     @classmethod
     def experiment(cls, **overrides: Any) -> "GripForceReleaseConfig":
@@ -146,6 +192,11 @@ class GripForceReleaseConfig:
         if self.epsilon_fraction_of_weight is None:
             return self.epsilon_n
         return -max(self.epsilon_fraction_of_weight * weight_n, self.epsilon_floor_n)
+
+    def load_rate_limit_for(self, weight_n: float) -> float:
+        """The load rate [N/s] above which the rate guard holds, for an object of weight
+        ``weight_n`` [N]."""
+        return max(self.load_rate_weights_per_s * weight_n, self.load_rate_floor_n_s)
 
     def f_g0_for(self, mass_kg: float) -> float:
         """``f_G0`` [N] for an object of mass ``mass_kg`` (never below ``f_ZLG``)."""
@@ -167,7 +218,14 @@ class _State:
     t_release: float | None = None
     fault: str | None = None
     t_last_accel: float = -math.inf
+    t_last_fast_load: float = -math.inf
+    t_pull_since: float | None = None
+    t_above_half: float = -math.inf
+    fast_fall: bool = False
     guarded: bool = False
+    load_rate_limit_n_s: float = math.inf
+    #: (t [s], f_L [N]) of the last ``load_rate_window_s``, oldest first.
+    load_history: deque = field(default_factory=deque)
 
 
 class GripForceRelease:
@@ -206,7 +264,9 @@ class GripForceRelease:
 
     @property
     def name(self) -> str:
-        guard = "" if self.config.accel_guard else "-noguard"
+        c = self.config
+        guard = {(True, True): "", (False, False): "-noguard", (False, True): "-noaccelguard",
+                 (True, False): "-norateguard"}[(c.accel_guard, c.load_rate_guard)]
         return f"gripforce{guard}/{self.load_estimator.name}/{self.actuator.name}"
 
     def reset(self, tool_mass_kg: float, t0: float) -> None:
@@ -223,6 +283,7 @@ class GripForceRelease:
             epsilon_n=c.epsilon_for(weight),
             f_g_n=f_g0,
             t_last_accel=-math.inf,
+            load_rate_limit_n_s=c.load_rate_limit_for(weight),
         )
         self.load_estimator.reset(weight)
         self.actuator.reset(f_g0)
@@ -240,7 +301,7 @@ class GripForceRelease:
 
     @property
     def guarded(self) -> bool:
-        """True while the acceleration guard holds the grip."""
+        """True while the acceleration guard or the load-rate guard holds the grip."""
         return self._s.guarded
 
     @property
@@ -269,9 +330,62 @@ class GripForceRelease:
             return ReleaseCommand(close=1.0, force_limit_n=limit, released=False, fault=fault)
         return ReleaseCommand(close=close, force_limit_n=limit, released=False, fault=fault)
 
+    def _load_rate_n_s(self, t: float, f_l: float) -> float:
+        """The load's rate of change [N/s] over the last ``load_rate_window_s`` (over the
+        samples there are, at the start of a transfer; 0 at its first step). A time stamp
+        before the last one starts the history anew."""
+        h = self._s.load_history
+        if h and t < h[-1][0]:
+            h.clear()
+        h.append((t, f_l))
+        while len(h) > 1 and t - h[1][0] >= self.config.load_rate_window_s - 1e-9:
+            h.popleft()
+        t0, f0 = h[0]
+        return 0.0 if t <= t0 else (f_l - f0) / (t - t0)
+
+    def _accel_guarded(self, inp: ReleaseInputs) -> bool:
+        """003's guard (Fig. 4): True within ``accel_hold_s`` of the hand's acceleration
+        above ``accel_threshold_mps2``. A non-finite acceleration is a fault (``_State.fault``)."""
+        s, c = self._s, self.config
+        if not c.accel_guard:
+            return False
+        accel = np.asarray(inp.tcp_accel_world, dtype=float)
+        a_norm = float(np.sqrt(accel @ accel))
+        if not math.isfinite(a_norm):
+            s.fault = f"acceleration signal is not finite at t={inp.t:.3f} s, holding the grip"
+            return True
+        if a_norm > c.accel_threshold_mps2:
+            s.t_last_accel = inp.t
+        return inp.t - s.t_last_accel < c.accel_hold_s
+
+    def _load_changed_fast(self, t: float, f_l: float) -> bool:
+        """True within ``accel_hold_s`` of the load's rate above its limit (the rate guard)."""
+        s, c = self._s, self.config
+        rate = self._load_rate_n_s(t, f_l)
+        if not c.load_rate_guard:
+            return False
+        if abs(rate) > s.load_rate_limit_n_s:
+            s.t_last_fast_load = t
+        return t - s.t_last_fast_load < c.accel_hold_s
+
+    def _pull_confirmed(self, inp: ReleaseInputs, f_l: float, fast: bool) -> bool:
+        """The release condition: the load below ``ε`` with the receiver's hand at the
+        handle - at once, or, after a fast load change (``fast``, or the load fallen from
+        half the weight within ``fast_fall_s``), once it has stayed so for ``pull_confirm_s``."""
+        s, c = self._s, self.config
+        if not (f_l < s.epsilon_n and inp.hand_at_handle):
+            s.t_pull_since = None
+            return False
+        if s.t_pull_since is None:
+            s.t_pull_since = inp.t
+            s.fast_fall = c.load_rate_guard and inp.t - s.t_above_half < c.fast_fall_s
+        if not (fast or s.fast_fall):
+            return True
+        return inp.t - s.t_pull_since >= c.pull_confirm_s - 1e-9
+
     def step(self, inp: ReleaseInputs) -> ReleaseCommand:
         """One control period: the grip for the load now, or the release."""
-        s, c = self._s, self.config
+        s = self._s
         if s.released:
             close, limit = self.actuator.open()
             return ReleaseCommand(close=close, force_limit_n=limit, released=True)
@@ -284,22 +398,21 @@ class GripForceRelease:
             s.load_n = float("nan")
             return self._hold(s.fault)
         s.load_n = f_l
-        accel = np.asarray(inp.tcp_accel_world, dtype=float)
-        a_norm = float(np.sqrt(accel @ accel))
-        if c.accel_guard:
-            if not math.isfinite(a_norm):
-                s.fault = f"acceleration signal is not finite at t={inp.t:.3f} s, holding the grip"
-                return self._hold(s.fault)
-            if a_norm > c.accel_threshold_mps2:
-                s.t_last_accel = inp.t
-            s.guarded = inp.t - s.t_last_accel < c.accel_hold_s
-            if s.guarded:
-                return self._hold(None)  # Fig. 4: acceleration out of bounds -> keep holding
-        if f_l < s.epsilon_n and inp.hand_at_handle:
+        if f_l >= 0.5 * s.weight_n:
+            s.t_above_half = inp.t
+        fast = self._load_changed_fast(inp.t, f_l)
+        accel = self._accel_guarded(inp)
+        s.guarded = accel or fast
+        if accel:
+            return self._hold(s.fault)  # Fig. 4: acceleration out of bounds -> keep holding
+        if self._pull_confirmed(inp, f_l, fast):
             s.released = True
             s.t_release = inp.t
             close, limit = self.actuator.open()
             return ReleaseCommand(close=close, force_limit_n=limit, released=True)
+        s.guarded = fast or (s.t_pull_since is not None and s.fast_fall)
+        if s.guarded:
+            return self._hold(None)  # the grip as it was before the fast change
         s.f_g_n = self.grip_for_load(f_l)
         observe = getattr(self.actuator, "observe", None)
         if observe is not None:

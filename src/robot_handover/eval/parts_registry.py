@@ -6,6 +6,7 @@ import lazily, so a missing extra only fails when that part is asked for.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Callable
 
 from robot_handover.control.parts import MinJerkTransport, ThresholdRelease
@@ -33,13 +34,14 @@ TRANSPORTS: dict[str, Callable] = {
 }
 
 
-def _grip_force(params: str, sensing: str, actuation: str = "force") -> Callable:
+def _grip_force(params: str, sensing: str, actuation: str = "force", load_rate_guard: bool = True) -> Callable:
     def make(cfg):
         from robot_handover.control import grip_actuation as ga
         from robot_handover.control.load_estimation import WristForceLoadEstimator
         from robot_handover.control.release import GripForceRelease, GripForceReleaseConfig
 
         grip = GripForceReleaseConfig.human() if params == "human" else GripForceReleaseConfig.experiment()
+        grip = replace(grip, load_rate_guard=load_rate_guard)
         if sensing == "wrist":
             load = WristForceLoadEstimator()
         elif sensing == "joint-torque":
@@ -85,6 +87,9 @@ RELEASES: dict[str, Callable] = {
     # 003 on the cell's 2F-85: the grip follows the load through the finger position.
     "grip-force-compliant": _grip_force("human", "wrist", "position"),
     "grip-force-compliant-joint-torque": _grip_force("human", "joint-torque", "position"),
+    # The same with 003's acceleration guard alone (no load-rate guard): lets go on a knock
+    # the stiff arm does not feel as an acceleration (the ``bump`` scenario).
+    "grip-force-compliant-accel-guard-only": _grip_force("human", "wrist", "position", load_rate_guard=False),
     "timer": _baseline("timer"),
     "force-threshold": _baseline("force-threshold"),
 }

@@ -153,7 +153,7 @@ def build_policy(cond: Condition, cfg: TransferStudyConfig, hw: BenchHardware):
     if cond.controller == "gripforce-exp":
         return GripForceRelease(cfg.experiment, est, act)
     if cond.controller == "gripforce-noguard":
-        return GripForceRelease(GripForceReleaseConfig.human(accel_guard=False), est, act)
+        return GripForceRelease(GripForceReleaseConfig.human(accel_guard=False, load_rate_guard=False), est, act)
     if cond.controller == "timer":
         return TimerRelease(act, grip=grip)
     if cond.controller == "displacement":
