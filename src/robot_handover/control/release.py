@@ -100,7 +100,7 @@ class GripForceReleaseConfig:
             could fire on the filtered bump just after the acceleration subsides.
         epsilon_floor_n: with ``epsilon_fraction_of_weight``, the smallest ``|ε|`` [N].
         pull_any_direction: once the receiver has carried ``carried_share`` of the weight
-            (with the hand at the handle), a pull in any direction of more than
+            for ``carried_for_s`` [s] (with the hand at the handle), a pull in any direction of more than
             ``pull_any_n`` or ``pull_any_share_of_weight`` of the weight, whichever is larger,
             lets go too (wrist sensing only; not in 003, see :meth:`GripForceRelease._pulled`).
         load_rate_guard: after a load change faster than a take, hold the grip for
@@ -137,6 +137,7 @@ class GripForceReleaseConfig:
     epsilon_floor_n: float = 0.1
     pull_any_direction: bool = True
     carried_share: float = 0.9
+    carried_for_s: float = 0.1
     pull_any_n: float = 1.0
     pull_any_share_of_weight: float = 0.25
     load_rate_guard: bool = True
@@ -236,7 +237,8 @@ class _State:
     t_above_half: float = -math.inf
     fast_fall: bool = False
     guarded: bool = False
-    f_world_carried: Any = None  # the wrist force (3,) [N] when the receiver first carried the weight
+    f_world_carried: Any = None  # the wrist force (3,) [N] once the receiver has carried the weight
+    t_carried_since: float | None = None
     released_by: str = ""
     load_rate_limit_n_s: float = math.inf
     #: (t [s], f_L [N]) of the last ``load_rate_window_s``, oldest first.
@@ -369,7 +371,13 @@ class GripForceRelease:
             return False
         F = np.asarray(inp.wrench.force, dtype=float)
         if s.f_world_carried is None:
-            if f_l <= (1.0 - c.carried_share) * s.weight_n:
+            # Carried for ``carried_for_s`` on end: a knock that lifts the load for its few
+            # tens of milliseconds is no take.
+            if f_l > (1.0 - c.carried_share) * s.weight_n:
+                s.t_carried_since = None
+            elif s.t_carried_since is None:
+                s.t_carried_since = inp.t
+            elif inp.t - s.t_carried_since >= c.carried_for_s - 1e-9:
                 s.f_world_carried = F.copy()
             return False
         threshold = max(c.pull_any_n, c.pull_any_share_of_weight * s.weight_n)
