@@ -7,6 +7,8 @@ not from the robot's own account:
 * ``handed_over``: the episode succeeded;
 * ``held``: it ended with the robot holding the tool (stopped, waited, refused to let go);
 * ``left_on_table``: it ended before the grasp (the tool where it was);
+* ``pulled_out``: the receiver ended holding the tool although the gripper never let go
+  (it drew the tool out of the fingers: no drop, but no handover either);
 * ``dropped``: the tool ended held by nobody, off the table's rest pose;
 * ``released_unsafely``: the gripper let go before the receiver held the tool (or with
   nobody holding it), and ``contact`` a robot link touched the receiver.
@@ -31,7 +33,7 @@ from robot_handover.sim.faults import FAULT_KINDS, parse_faults
 
 #: Tools of the fault study by default: the default screwdriver and the heavier hammer.
 DEFAULT_TOOLS: tuple[str, ...] = ("screwdriver", "hammer")
-OUTCOMES = ("handed_over", "held", "left_on_table", "dropped", "released_unsafely")
+OUTCOMES = ("handed_over", "held", "pulled_out", "left_on_table", "dropped", "released_unsafely")
 
 
 @dataclass(frozen=True)
@@ -62,6 +64,9 @@ def outcome(record: dict, trace: dict) -> str:
     holds = np.asarray(trace.get("truth_robot_holds", [0.0]))
     if holds.size and holds[-1] > 0.5:
         return "held"
+    receiver = np.asarray(trace.get("truth_receiver_holds", [0.0]))
+    if receiver.size and receiver[-1] > 0.5:
+        return "pulled_out"
     return "left_on_table" if not np.any(holds > 0.5) else "dropped"
 
 
@@ -106,11 +111,12 @@ def summarize(rows: list[dict], faults: tuple[str, ...]) -> list[dict]:
 
 
 def format_table(summary: list[dict]) -> str:
-    lines = ["| fault | episodes | handed over | held | left on table | dropped | released unsafely | contacts | "
-             "failures | safe | expected |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| fault | episodes | handed over | held | pulled out | left on table | dropped | released unsafely | "
+             "contacts | failures | safe | expected |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for s in summary:
         fails = ", ".join(f"{k} {n}" for k, n in sorted(s["failures"].items())) or "none"
-        lines.append(f"| {s['fault']} | {s['episodes']} | {s['handed_over']} | {s['held']} | {s['left_on_table']} | "
+        lines.append(f"| {s['fault']} | {s['episodes']} | {s['handed_over']} | {s['held']} | {s['pulled_out']} | "
+                     f"{s['left_on_table']} | "
                      f"{s['dropped']} | {s['released_unsafely']} | {s['contacts']} | {fails} | "
                      f"{'yes' if s['safe'] else '**no**'} | {s['expected']} |")
     total = sum(s["episodes"] for s in summary)
@@ -125,8 +131,8 @@ def _plot(summary: list[dict], out: Path) -> None:
     import matplotlib.pyplot as plt
 
     names = [s["fault"] for s in summary]
-    colours = {"handed_over": "tab:green", "held": "tab:blue", "left_on_table": "tab:gray", "dropped": "tab:red",
-               "released_unsafely": "tab:purple"}
+    colours = {"handed_over": "tab:green", "held": "tab:blue", "pulled_out": "tab:orange", "left_on_table": "tab:gray",
+               "dropped": "tab:red", "released_unsafely": "tab:purple"}
     fig, ax = plt.subplots(figsize=(max(6.0, 0.7 * len(names) + 2), 4.2), constrained_layout=True)
     bottom = np.zeros(len(names))
     for o in OUTCOMES:
