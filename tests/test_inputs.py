@@ -9,6 +9,8 @@ import os
 import signal
 import subprocess
 import sys
+import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -87,9 +89,13 @@ def _interrupt(args):
 def _interrupt_turned_into_a_type_error(args):
     """What numpy does with a Ctrl-C that lands while it resolves a comparison's dtypes."""
     try:
-        os.kill(os.getpid(), signal.SIGINT)
-        for _ in range(1000):  # the handler runs between bytecodes
-            pass
+        # To the main thread itself (a process-wide signal may land on a C library's thread,
+        # and the handler then runs only once that thread has been scheduled: under load,
+        # after a short busy loop had ended); waited for up to 5 s.
+        signal.pthread_kill(threading.main_thread().ident, signal.SIGINT)
+        deadline = time.monotonic() + 5.0
+        while time.monotonic() < deadline:
+            time.sleep(0.001)
     except KeyboardInterrupt:
         raise TypeError("Cannot compare structured arrays unless they have a common dtype") from None
     raise AssertionError("SIGINT was not delivered")
