@@ -63,7 +63,7 @@ FAULT_KINDS: dict[str, FaultKind] = {k.name: k for k in (
     FaultKind("hand-dropout", "a share of the tracker's frames have no hand", "lift", 0.0, math.inf, 0.5, "share",
               "the carry holds on each gap and completes"),
     FaultKind("hand-latency", "the tracker's frames come later", "lift", 0.0, math.inf, 0.25, "s",
-              "the handover completes, slower"),
+              "the handover completes, or the carry holds on hand data older than its 0.1 s limit, tool held"),
     FaultKind("hand-noise", "extra Gaussian noise on every keypoint", "lift", 0.0, math.inf, 0.02, "m",
               "the handover completes or the robot holds the tool"),
     FaultKind("depth-noise", "depth noise grown by this factor", "start", 0.0, math.inf, 3.0, "x",
