@@ -144,7 +144,7 @@ def _plot(summary: list[dict], out: Path) -> None:
     ax.tick_params(axis="x", rotation=40, labelsize=8)
     for lab in ax.get_xticklabels():
         lab.set_ha("right")
-    ax.legend(fontsize=8, loc="lower left")
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.set_title("What the whole system did under each injected fault")
     fig.savefig(out / "faults.png", dpi=110)
     plt.close(fig)
