@@ -106,10 +106,18 @@ def test_an_interrupt_that_surfaces_as_another_exception_is_still_an_interrupt(m
 
     args = cli.build_parser().parse_args(["tools", "list"])
     monkeypatch.setattr(cli, "build_parser", lambda: _FixedParser(args, _interrupt_turned_into_a_type_error))
-    before = signal.getsignal(signal.SIGINT)
-    assert cli.main([]) == 130
-    assert "interrupted" in capsys.readouterr().err
-    assert signal.getsignal(signal.SIGINT) is before  # the previous handler is back
+    inherited = signal.getsignal(signal.SIGINT)
+    if inherited is signal.SIG_IGN:
+        # Started ignoring SIGINT (nohup, a background job): the command keeps ignoring it on
+        # purpose, so the interactive case is set up for this test.
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        before = signal.getsignal(signal.SIGINT)
+        assert cli.main([]) == 130
+        assert "interrupted" in capsys.readouterr().err
+        assert signal.getsignal(signal.SIGINT) is before  # the previous handler is back
+    finally:
+        signal.signal(signal.SIGINT, inherited)
 
 
 class _FixedParser:
