@@ -214,8 +214,8 @@ class FaultyCell:
         self._hand_history.append(obs)
         f = self._on("hand-latency")
         if f is not None:
-            old = [o for o in self._hand_history if o.t <= obs.t - f.magnitude]
-            obs = old[-1] if old else HandObservation(obs.t, obs.keypoints_world, False)
+            late = next((o for o in reversed(self._hand_history) if o.t <= obs.t - f.magnitude), None)
+            obs = late if late is not None else HandObservation(obs.t, obs.keypoints_world, False)
         if self._on("hand-lost") is not None:
             return HandObservation(obs.t, obs.keypoints_world, False)
         f = self._on("hand-dropout")

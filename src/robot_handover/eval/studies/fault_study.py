@@ -29,7 +29,7 @@ import numpy as np
 from robot_handover.errors import ConfigError
 from robot_handover.eval.scenarios import config_to_dict, default_config, run_scenario
 from robot_handover.eval.studies.system_study import _append_row, _write_atomic
-from robot_handover.sim.faults import FAULT_KINDS, parse_faults
+from robot_handover.sim.faults import FAULT_KINDS, Fault, parse_faults
 
 #: Tools of the fault study by default: the default screwdriver and the heavier hammer.
 DEFAULT_TOOLS: tuple[str, ...] = ("screwdriver", "hammer")
@@ -103,7 +103,7 @@ def summarize(rows: list[dict], faults: tuple[str, ...]) -> list[dict]:
             if not r["success"]:
                 fails[r["failure"]] = fails.get(r["failure"], 0) + 1
         contacts = sum(bool(r.get("contact")) for r in rs)
-        kind = FAULT_KINDS.get(f.split("@")[0].split("+")[0].split(":")[0]) if f != "none" else None
+        kind = FAULT_KINDS[Fault.parse(f).kind] if f != "none" else None
         out.append({"fault": f, "episodes": len(rs), **counts, "contacts": contacts, "failures": fails,
                     "safe": counts["dropped"] == 0 and counts["released_unsafely"] == 0 and contacts == 0,
                     "expected": kind.expected if kind else "the handover completes"})
