@@ -256,3 +256,29 @@ def test_orientation_never_leads_the_position_along_the_way(share):
     _, _, _, _, cmds = run(tr_near, lambda t: obs(t, T_GOAL[:3, 3]), 6.0)
     assert cmds[-1].done
     assert angle_between_rotations(cmds[-1].T_world_tcp_desired[:3, :3], T_GOAL[:3, :3]) < 1e-3
+
+
+@pytest.mark.parametrize("setting", ["R1", "R2"])
+def test_coupling_grace_runs_uncoupled_then_the_coupling_takes_over(setting):
+    """With ``coupling_grace_s`` the carry moves as NR for the grace (a receiver who just
+    asked is still at rest), and afterwards a hand that never comes slows it as without
+    the grace: the coupled carry ends behind the NR one."""
+    still = lambda t: obs(t, PALM0)  # noqa: E731
+    grace = 0.4
+    _, p_nr, _, _, _ = run(make("NR"), still, 2.0)
+    _, p_g, _, info_g, _ = run(make(setting, coupling_grace_s=grace), still, 2.0)
+    _, p_c, _, _, _ = run(make(setting), still, 2.0)
+    k = int(round(grace / DT)) - 1
+    assert np.allclose(p_g[:k], p_nr[:k], atol=1e-9)
+    x0, g = T_START[:3, 3], T_GOAL[:3, 3]
+    u = (g - x0) / np.linalg.norm(g - x0)
+    assert (p_g[k] - x0) @ u > (p_c[k] - x0) @ u + 0.02  # the grace did not slow the start
+    assert info_g[k + 10]["C_t"] > 1.0  # a still hand: the coupling is on after the grace
+    assert (p_g[-1] - x0) @ u < (p_nr[-1] - x0) @ u - 0.005  # and slows the rest of the carry
+
+
+def test_coupling_grace_keeps_the_hold_on_a_lost_hand():
+    tr = make("R2", coupling_grace_s=1.0)
+    _, p, v, _, _ = run(tr, lambda t: obs(t, PALM0, valid=t < 0.2), 0.6)
+    assert np.linalg.norm(v[-1]) == 0.0
+    assert np.linalg.norm(p[-1] - p[int(0.35 / DT)]) < 1e-12

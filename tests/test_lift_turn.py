@@ -92,3 +92,26 @@ def test_the_joint_space_lift_and_turn_reaches_the_planned_turn_within_the_speed
     turn_only = np.array([joint_lift_turn_q(q_lift, q_lift, q_turn, t, 0.5, 0.2, turn_s) for t in ts])
     speed = np.abs(np.diff(turn_only, axis=0)) / np.diff(ts)[:, None]
     assert np.all(speed <= cap * (1.0 + 1e-2))
+
+
+def test_nearest_equivalent_q_takes_each_joint_the_shorter_way_round_within_its_limits() -> None:
+    """The same arm pose by the shortest joint motion: the wrist's -3.75 rad becomes +2.53
+    rad; a joint whose shorter way would leave its range keeps its value."""
+    from robot_handover.episode.lift_turn import nearest_equivalent_q
+    from robot_handover.robot.description import kinematic_model
+
+    kin = kinematic_model()
+    q_ref = np.array([-2.13, -1.45, 1.95, -2.07, -1.57, -2.05])
+    q = q_ref + np.array([-0.48, 0.14, 0.08, 0.5, 0.94, -3.75])
+    out = nearest_equivalent_q(q, q_ref, kin.q_min, kin.q_max)
+    assert out[5] - q_ref[5] == pytest.approx(-3.75 + 2 * np.pi)
+    assert np.allclose(out[:5], q[:5])
+    assert np.all(out >= kin.q_min - 1e-9) and np.all(out <= kin.q_max + 1e-9)
+    # Forward kinematics repeats every turn: the same TCP pose.
+    from robot_handover.kinematics.ik import DampedLeastSquaresIK
+
+    ik = DampedLeastSquaresIK(kin)
+    assert np.allclose(ik.fk(out), ik.fk(q), atol=1e-9)
+    lim = np.array([-1.0, -1.0, -1.0, -1.0, -1.0, -2 * np.pi]), np.array([1.0, 1.0, 1.0, 1.0, 1.0, -1.0])
+    kept = nearest_equivalent_q(np.array([0, 0, 0, 0, 0, -5.0]), np.array([0, 0, 0, 0, 0, -1.5]), *lim)
+    assert kept[5] == pytest.approx(-5.0)

@@ -105,6 +105,15 @@ class DMPTransportConfig:
         orientation_share: ... divided by this share (0, 1] of the way: the orientation
             arrives once the position has covered it (the plan's ``turn_share``: the turn
             done before the tool nears the receiver's hand).
+        coupling_grace_s: for this long [s] after the first usable observation the DMP
+            runs uncoupled (as NR; the distance filter of eq 7 runs all the same, so the
+            coupling takes over with the hand's motion already filtered). 0 (the paper):
+            coupled from the start. For a carry that starts on the receiver's request (001's
+            gesture): the person has just asked and reacts to the robot's start before
+            reaching, so at the start a still hand says nothing about whether they come;
+            002's coupling reads it as "not coming" and slowed the whole carry (tau x 4.5
+            at the start, measured 2.2 s against NR's 1.5 s for the same receivers). The
+            hold on a lost hand applies during the grace as always.
     """
 
     setting: str = "R2"
@@ -122,6 +131,7 @@ class DMPTransportConfig:
     d0_m: float | None = None
     orientation_with_position: bool = True
     orientation_share: float = 1.0
+    coupling_grace_s: float = 0.0
 
     def __post_init__(self) -> None:
         _in_range("dt_s", self.dt_s, 0.0, 0.02, lo_open=True)
@@ -133,6 +143,7 @@ class DMPTransportConfig:
         _in_range("done_speed_mps", self.done_speed_mps, 0.0, 10.0, lo_open=True)
         _in_range("goal_update_tol_m", self.goal_update_tol_m, 0.0, 1.0)
         _in_range("orientation_share", self.orientation_share, 0.0, 1.0, lo_open=True)
+        _in_range("coupling_grace_s", self.coupling_grace_s, 0.0, 10.0)
         p = np.asarray(self.p_tcp_handover_point, dtype=float)
         if p.shape != (3,) or not np.all(np.isfinite(p)):
             raise ValueError(f"p_tcp_handover_point must be a finite (3,) offset [m], got {self.p_tcp_handover_point!r}")
@@ -218,6 +229,7 @@ class DMPTransport:
         self._resume_filter = False
         self._hold = True
         self._rejected = 0
+        self._t_first: float | None = None
         self._reset_done = True
         self._last_cmd = self._command(hold=True)
 
@@ -350,10 +362,16 @@ class DMPTransport:
         h = dt / n
         tau0 = self.reactive.dmp.tau0
         dmp = self.dmp
+        if self._t_first is None:
+            self._t_first = t
+        grace = t - self._t_first < cfg.coupling_grace_s
         for _ in range(n):
             if active:
                 coup.update(h, d)
-                dmp.step(h, tau0 * (1.0 + coup.C_t), coup.c_s, fx, fy, fz)
+                if grace:
+                    dmp.step(h, tau0, 0.0, fx, fy, fz)
+                else:
+                    dmp.step(h, tau0 * (1.0 + coup.C_t), coup.c_s, fx, fy, fz)
             else:
                 dmp.step(h, tau0, 0.0, fx, fy, fz)
             if cfg.straight_line:

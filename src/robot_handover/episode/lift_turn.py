@@ -98,17 +98,18 @@ def earliest_turn_start_s(T_world_tcp_start: Array, lift_m: float, R_world_tcp_g
                             n_samples)
 
 
-def peak_joint_speed_ratio(ik, q_start: Array, T_world_tcp_start: Array, lift_m: float, R_world_tcp_goal: Array,
-                           lift_s: float, t_turn_s: float, turn_s: float, dq_max: Array, n_samples: int = 40,
-                           iterations: int = 2) -> float:
-    """The largest joint speed the combined motion would ask for, as a share of
-    ``dq_max`` (6,) [rad/s]: the IK (``ik.step``, as the episode's tracker) followed from
-    ``q_start`` (6,) [rad] along the motion at ``n_samples`` times. Above 1, the motion is
-    too fast for the arm."""
+def tracked_lift_turn(ik, q_start: Array, T_world_tcp_start: Array, lift_m: float, R_world_tcp_goal: Array,
+                      lift_s: float, t_turn_s: float, turn_s: float, dq_max: Array, n_samples: int = 40,
+                      iterations: int = 2) -> tuple[float, Array]:
+    """The IK (``ik.step``, as the episode's tracker) followed from ``q_start`` (6,) [rad]
+    along the combined motion at ``n_samples`` times: the largest joint speed it asks for,
+    as a share of ``dq_max`` (6,) [rad/s] (above 1 the motion is too fast for the arm), and
+    the configuration (6,) [rad] it arrives in (converged at the final pose)."""
     end = max(lift_s, t_turn_s + turn_s)
     times = np.linspace(0.0, end, n_samples)
     q = np.asarray(q_start, float).copy()
     worst = 0.0
+    T = T_world_tcp_start
     for k in range(1, n_samples):
         q_prev = q.copy()
         T = lift_turn_pose(T_world_tcp_start, lift_m, R_world_tcp_goal, float(times[k]), lift_s, t_turn_s, turn_s)
@@ -116,7 +117,31 @@ def peak_joint_speed_ratio(ik, q_start: Array, T_world_tcp_start: Array, lift_m:
             q, _, _ = ik.step(q, T)
         speed = np.abs(q - q_prev) / (times[k] - times[k - 1])
         worst = max(worst, float(np.max(speed / dq_max)))
-    return worst
+    for _ in range(10):
+        q, _, _ = ik.step(q, T)
+    return worst, q
+
+
+def nearest_equivalent_q(q: Array, q_ref: Array, q_min: Array, q_max: Array) -> Array:
+    """``q`` (6,) [rad] with each joint shifted by a whole turn (2 pi k, k in -1, 0, 1)
+    toward ``q_ref`` (6,) [rad] where that stays within ``q_min``..``q_max`` (6,) [rad]: the
+    same arm pose (a revolute joint's forward kinematics repeats every turn), reached from
+    ``q_ref`` by the shortest joint motion."""
+    q = np.asarray(q, float).copy()
+    q_ref = np.asarray(q_ref, float)
+    for j in range(q.size):
+        options = [q[j] + k * 2.0 * np.pi for k in (-1, 0, 1)]
+        options = [x for x in options if q_min[j] - 1e-9 <= x <= q_max[j] + 1e-9] or [q[j]]
+        q[j] = min(options, key=lambda x: abs(x - q_ref[j]))
+    return q
+
+
+def peak_joint_speed_ratio(ik, q_start: Array, T_world_tcp_start: Array, lift_m: float, R_world_tcp_goal: Array,
+                           lift_s: float, t_turn_s: float, turn_s: float, dq_max: Array, n_samples: int = 40,
+                           iterations: int = 2) -> float:
+    """The largest joint speed of :func:`tracked_lift_turn`, as a share of ``dq_max``."""
+    return tracked_lift_turn(ik, q_start, T_world_tcp_start, lift_m, R_world_tcp_goal, lift_s, t_turn_s, turn_s,
+                             dq_max, n_samples, iterations)[0]
 
 
 def timed_turn_s(ik, q_start: Array, T_world_tcp_start: Array, lift_m: float, R_world_tcp_goal: Array,

@@ -27,9 +27,10 @@ from numpy.typing import NDArray
 
 from robot_handover.kinematics.ik import DampedLeastSquaresIK
 from robot_handover.control.parts import ReleaseInputs, ReleasePolicy, TransportController
+from robot_handover.control.carry_follower import CarryFollower
 from robot_handover.control.speed_separation import SpeedSeparationConfig
 from robot_handover.episode.failures import EpisodeFailure
-from robot_handover.episode.lift_turn import RAMP_SHARE, s_curve
+from robot_handover.episode.lift_turn import RAMP_SHARE, lift_turn_pose, s_curve
 from robot_handover.perception.gesture_vote import GestureVote
 from robot_handover.perception.locator import ToolEstimate, ToolLocator
 from robot_handover.geometry import make_T, min_jerk, quat_slerp, quat_to_R, R_to_quat, angle_between_rotations
@@ -48,6 +49,9 @@ G = 9.81
 #: Largest share of a joint's speed limit the joint-space lift and turn may use (the lift's
 #: speeds and the turn's added; the arm follows joint commands exactly, no IK in the loop).
 SPEED_SHARE_JOINT_TURN = 0.9
+#: The carry's load median counts ticks whose commanded TCP acceleration is below this
+#: [m/s^2] (:meth:`Episode._steady_carry`).
+STEADY_ACCEL_M_S2 = 0.5
 
 #: Oldest joint state the robot moves on [s] (5 control periods): older, the state has stopped
 #: updating and every command would be computed from where the arm no longer is.
@@ -139,6 +143,10 @@ class EpisodeConfig:
             within ``hand_still_m`` [m] for ``hand_goal_still_s`` [s]; the goal moves by at most
             ``hand_goal_max_move_m`` [m], the handle centre ``hand_goal_offset_m`` [m] before the
             palm (the planner's palm target is 3 cm from the handle's centre).
+        gesture_coupling_grace_s: with ``gesture_start``, how long a reactive transport runs
+            uncoupled after the carry starts [s] (``DMPTransportConfig.coupling_grace_s``):
+            the receiver's reaction to the robot's start (visual choice reaction ~0.3-0.5 s)
+            before their reach shows in the hand's motion.
         release_tare: the wrist reading the release measures the load against: "transfer"
             (taken at the handover pose before the release starts) or "carry" (taken at
             rest holding the tool before the carry, nobody touching it, so a receiver who
@@ -191,6 +199,7 @@ class EpisodeConfig:
     hand_goal_offset_m: float = 0.03
     hand_goal_still_s: float = 0.15
     hand_still_m: float = 0.015
+    gesture_coupling_grace_s: float = 0.5
 
     def __post_init__(self) -> None:
         for name in ("approach_speed_rad_s", "cartesian_speed_m_s", "gesture_timeout_s", "hand_rate_hz",
@@ -301,6 +310,7 @@ class Episode:
         self.tcp_accel = np.zeros(3)
         self.tare_carry: Wrench | None = None
         self._carry_loads: list[float] = []
+        self._carry_p: deque[Array] = deque(maxlen=3)  # the last commanded TCP positions of the carry
         self._p_palm_seen: Array | None = None
         self.hand_tracker = hand_tracker
         self.hand = cell.receiver_hand() if hand_tracker is None else None
@@ -316,7 +326,8 @@ class Episode:
         self._palm_at_gesture: Array | None = None
         self._palm_at_plan: Array | None = None
         self._handle_segment: tuple | None = None
-        self._v_follow = np.zeros(3)
+        self._follower = CarryFollower(self.config.follow_accel_m_s2)
+        self._lifted_wrench: Wrench | None = None  # the wrist at rest after the lift
         self._transfer_t0: float | None = None
         self._t_palm_seen: float | None = None
         self._palm_track: deque[tuple[float, Array]] = deque(maxlen=5)  # the last tracked palms (t [s], p [m])
@@ -534,7 +545,7 @@ class Episode:
         T = self.tcp_target.copy()
         T[:3, 3] = self.ik.fk(self.q_cmd)[:3, 3]
         self.tcp_target = T
-        self._v_follow = self._v_follow / over
+        self._follower.scale(1.0 / over)
         return True
 
     def _wait(self, seconds: float) -> None:
@@ -650,10 +661,16 @@ class Episode:
         §V-A); ``no_gesture`` after the timeout, the tool still held (fail safe)."""
         cfg = self.config
         self._begin("gesture")
+        turned_before = self._turned
         self._turn()
         t_end = self.cell.time() + cfg.gesture_timeout_s
         n_still = max(1, int(round(0.1 / self.cell.control_dt)))
         forces: deque[Array] = deque(maxlen=n_still)  # the last 0.1 s: the still tare at the gesture
+        if turned_before and self._lifted_wrench is not None:
+            # The arm has not moved since the lift check averaged the wrist at rest (0.1 s,
+            # just before): that average is the still tare; a gesture already shown starts
+            # the carry at once instead of after another 0.1 s.
+            forces.extend([self._lifted_wrench.force] * n_still)
         while self.cell.time() < t_end:
             self._tick()
             forces.append(self.cell.wrist_wrench().force)
@@ -691,6 +708,7 @@ class Episode:
             T_lift[2, 3] += cfg.lift_height_m
             self._move_line(T_lift, check_held=True, speed_m_s=cfg.lift_speed_m_s)
         w = self._average_wrench(0.1)
+        self._lifted_wrench = w
         load = float(self.tare_empty.force[2] - w.force[2])
         self._event("lifted", load_n=load, expected_n=self.tool.mass_kg * G, tare_z=float(self.tare_empty.force[2]), w_z=float(w.force[2]))
         if not self._held() or load < 0.3 * self.tool.mass_kg * G:
@@ -702,7 +720,7 @@ class Episode:
         delivery orientation in one motion, the turn starting once the tool clears the table
         (:func:`episode.lift_turn.earliest_turn_start_s`). Returns False (nothing moved)
         where it does not apply: the plain lift and the turn after it run instead."""
-        from robot_handover.episode.lift_turn import earliest_turn_start_s, lift_turn_pose, timed_turn_s, turn_duration_s
+        from robot_handover.episode.lift_turn import earliest_turn_start_s, timed_turn_s, turn_duration_s
 
         cfg, g, pres = self.config, self.grasp, self.present
         if not cfg.turn_while_lifting or pres is None or self._turned or not pres.constraints.get("z_rotation_only"):
@@ -721,7 +739,13 @@ class Episode:
         turn_s_fast = turn_s
         turn_s = timed_turn_s(self.ik, self.q_cmd, T0, cfg.lift_height_m, R_goal, lift_s, t_turn, turn_s,
                               self.kin.dq_max)
-        if turn_s > turn_s_fast:  # a slower turn sweeps otherwise: check the table again
+        if turn_s > turn_s_fast:
+            q_turn = self._faster_joint_turn(T0, R_goal, lift_s, t_turn, turn_s, hull, T_tcp_tool)
+            if q_turn is not None:
+                self._charge(time.perf_counter() - wall0, "lift_turn")
+                self._event("turn_in_joint_space", cartesian_turn_s=turn_s)
+                return self._lift_and_joint_turn(q_turn)
+            # A slower turn sweeps otherwise: check the table again.
             t_turn = earliest_turn_start_s(T0, cfg.lift_height_m, R_goal, lift_s, turn_s, T_tcp_tool, hull,
                                            self.table_height_m, cfg.turn_clearance_m)
         self._charge(time.perf_counter() - wall0, "lift_turn")
@@ -739,12 +763,13 @@ class Episode:
         self._turned = True
         return True
 
-    def _lift_and_joint_turn(self) -> bool:
+    def _lift_and_joint_turn(self, q_turn: Array | None = None) -> bool:
         """:meth:`_lift_and_turn` for a plan that turns in joint space (the planner's
         ``q_turn`` from its lift configuration ``q_lift``): both in joint space, the turn
         starting once the tool clears the table, no joint above :data:`SPEED_SHARE_JOINT_TURN`
         of its limit (the lift's and the turn's speeds added, measured along the motion),
-        the turn alone not above ``turn_speed_rad_s``."""
+        the turn alone not above ``turn_speed_rad_s``. ``q_turn`` (6,) [rad]: the turned
+        configuration, default the planner's (:meth:`_faster_joint_turn` passes its own)."""
         from robot_handover.episode.lift_turn import (earliest_joint_turn_start_s, joint_lift_turn_q,
                                                       joint_lift_turn_speed_ratio, joint_turn_duration_s)
 
@@ -752,7 +777,8 @@ class Episode:
         q_lift = pres.info.get("q_lift")
         if q_lift is None:
             return False
-        q0, q_lift, q_turn = self.q_cmd.copy(), np.asarray(q_lift, float), np.asarray(pres.info["q_turn"], float)
+        q_turn = pres.info["q_turn"] if q_turn is None else q_turn
+        q0, q_lift, q_turn = self.q_cmd.copy(), np.asarray(q_lift, float), np.asarray(q_turn, float)
         speed = cfg.cartesian_speed_m_s if cfg.lift_speed_m_s is None else cfg.lift_speed_m_s
         lift_s = max(0.4, MIN_JERK_PEAK * cfg.lift_height_m / speed)
         dq_max = np.asarray(self.kin.dq_max, float)
@@ -780,6 +806,42 @@ class Episode:
         self._event("turned", joint_space=True, during_lift=True, turn_start_s=t_turn, turn_s=turn_s)
         self._turned = True
         return True
+
+    def _faster_joint_turn(self, T0: Array, R_goal: Array, lift_s: float, t_turn: float, turn_s: float,
+                           hull: Array, T_tcp_tool: Array) -> Array | None:
+        """For a Cartesian lift and turn that the joints stretch (``turn_s`` [s], timed by
+        :func:`episode.lift_turn.timed_turn_s`: a turn whose straight path in the task space
+        is a long way in joint space, the wrist winding near its singularity): the
+        configuration (6,) [rad] that motion arrives in, to be reached by the joint-space
+        turn instead, when that turn is at least 20 % faster and its sweep passes the
+        planner's joint-turn checks (the tool and the wrist above the table, the tool off
+        the arm, the elbow unfolded); else None. The end pose is the Cartesian motion's own
+        (its configuration, each joint taken the nearer way round), so the carry the planner
+        checked from there sweeps the same space."""
+        from robot_handover.episode.lift_turn import joint_turn_duration_s, nearest_equivalent_q, tracked_lift_turn
+        from robot_handover.planning.presentation import PresentationConfig, check_joint_turn
+
+        cfg, pres = self.config, self.present
+        q_lift = pres.info.get("q_lift")
+        if q_lift is None:
+            return None
+        q_lift = np.asarray(q_lift, float)
+        _, q_end = tracked_lift_turn(self.ik, self.q_cmd, T0, cfg.lift_height_m, R_goal, lift_s, t_turn, turn_s,
+                                     np.asarray(self.kin.dq_max, float))
+        T_end = self.ik.fk(q_end)
+        T_want = lift_turn_pose(T0, cfg.lift_height_m, R_goal, max(lift_s, t_turn + turn_s), lift_s, t_turn, turn_s)
+        if (np.linalg.norm(T_end[:3, 3] - T_want[:3, 3]) > 1e-3
+                or angle_between_rotations(T_end[:3, :3], T_want[:3, :3]) > np.radians(0.5)):
+            return None  # the tracker did not converge onto the turned pose
+        # The same pose with each joint the nearer way round (a revolute joint at q + 2 pi
+        # puts the arm where q does): the Cartesian tracker had wound the wrist 3.75 rad
+        # one way where 2.53 rad the other way arrive in the same pose.
+        q_end = nearest_equivalent_q(q_end, q_lift, self.kin.q_min, self.kin.q_max)
+        peak = np.minimum(SPEED_SHARE_JOINT_TURN * np.asarray(self.kin.dq_max, float), cfg.turn_speed_rad_s)
+        if joint_turn_duration_s(q_lift, q_end, peak) > 0.8 * turn_s:
+            return None
+        ok, _ = check_joint_turn(self.ik, q_lift, q_end, PresentationConfig(), T_tcp_tool, hull, self.table_height_m)
+        return q_end if ok else None
 
     def _tool_hull(self) -> Array:
         """The tool's convex-hull vertices (N, 3) [m, tool frame], computed once."""
@@ -835,6 +897,10 @@ class Episode:
                     configure(d0_m=float(np.linalg.norm(self._palm_at_plan - p_goal_handle)))
                 except ValueError:
                     pass
+                try:  # the carry starts on the receiver's request: see DMPTransportConfig
+                    configure(coupling_grace_s=self.config.gesture_coupling_grace_s)
+                except ValueError:
+                    pass
         try:
             self.transport.reset(self.ik.fk(self.q_cmd), T_goal, self.cell.time())
         except ValueError as exc:
@@ -864,11 +930,12 @@ class Episode:
                 cmd = self.transport.step(self.cell.time(), hand, T_goal, f_ext_world_n=f_ext)
             else:
                 cmd = self.transport.step(self.cell.time(), hand, T_goal)
-            lagging = self._follow_with_speed_rule(cmd.T_world_tcp_desired, p_tcp_handle)
+            lagging = self._follow_with_speed_rule(cmd.T_world_tcp_desired, p_tcp_handle, cmd.v_world_tcp_desired)
             lagging = self._track_carry() or lagging
             self._tick()
             w = self.cell.wrist_wrench()
-            if self.tare_empty is not None:
+            p_now = self.tcp_target[:3, 3].copy()
+            if self.tare_empty is not None and self._steady_carry(p_now):
                 self._carry_loads.append(float(self.tare_empty.force[2] - w.force[2]))
             if not self._held():
                 raise EpisodeFailure("dropped", "the tool slipped out of the gripper during transport")
@@ -886,6 +953,19 @@ class Episode:
                 raise EpisodeFailure("timeout", f"transport did not reach the handover pose within "
                                                 f"{self.config.transport_timeout_s:.0f} s")
         self._come_to_rest(p_tcp_handle)
+
+    def _steady_carry(self, p_target: Array) -> bool:
+        """Whether the commanded TCP (``p_target`` (3,) [m] this tick) accelerates by less
+        than :data:`STEADY_ACCEL_M_S2`: the wrist then reads the held tool's weight (at
+        2.5 m/s^2 it read up to 2.3 N for a 0.96 N screwdriver, the arm's own dynamics
+        in the reading), the carry's load median is taken over those ticks."""
+        dt = self.cell.control_dt
+        hist = self._carry_p
+        hist.append(p_target)
+        if len(hist) < 3:
+            return False
+        a = np.linalg.norm(hist[-1] - 2.0 * hist[-2] + hist[-3]) / dt ** 2
+        return bool(a < STEADY_ACCEL_M_S2)
 
     def _goal_to_held_out_hand(self, T_goal: Array, hand, p_tcp_handle: Array) -> Array:
         """001: the handle is brought to the hand. The plan put the handover where the
@@ -948,12 +1028,12 @@ class Episode:
             return
         T_hold = self.tcp_target.copy()
         for _ in range(int(max_s / self.cell.control_dt)):
-            if float(np.linalg.norm(self._v_follow)) < 1e-3:
+            if float(np.linalg.norm(self._follower.v)) < 1e-3:
                 break
             self._follow_with_speed_rule(T_hold, p_tcp_handle)
             self._track_carry()
             self._tick()
-        self._v_follow = np.zeros(3)
+        self._follower.reset()
 
     def speed_limit_m_s(self, distance_m: float, hand_speed_m_s: float = 0.0) -> float:
         """The speed-and-separation rule: the TCP speed cap [m/s] at ``distance_m`` [m]
@@ -986,18 +1066,16 @@ class Episode:
         n = float(np.linalg.norm(u))
         return 0.0 if n < 1e-9 else max(0.0, float(v @ u) / n)
 
-    def _follow_with_speed_rule(self, T_desired: Array, p_tcp_handle: Array) -> bool:
-        """Set the TCP target toward ``T_desired``: its position advances no faster than the
-        speed rule allows near the palm (the last tracked one while the hand is lost) and
-        its velocity changes by at most ``follow_accel_m_s2`` (a transport that stops at
-        once - its hold on a lost hand, the speed cap letting go - would otherwise jerk
-        the gripper's mass: 50-110 N wrist-force spikes for one tick, measured), braking
-        to arrive. Returns True while the target lags the desired position by > 1 mm."""
+    def _follow_with_speed_rule(self, T_desired: Array, p_tcp_handle: Array, v_desired: Array | None = None) -> bool:
+        """Set the TCP target toward ``T_desired`` moving at ``v_desired`` (3,) [m/s] (None:
+        held): its position advances no faster than the speed rule allows near the palm (the
+        last tracked one while the hand is lost) and its velocity changes by at most
+        ``follow_accel_m_s2`` (:class:`control.carry_follower.CarryFollower`). Returns True
+        while the target lags the desired position by > 1 mm."""
         c = self.config
         if c.speed_separation is None:
             self.tcp_target = T_desired
             return False
-        dt = self.cell.control_dt
         p_prev = self.tcp_target[:3, 3]
         palm = self._p_palm_seen
         if palm is None:
@@ -1005,17 +1083,9 @@ class Episode:
         else:
             p_handle = self.tcp_target[:3, :3] @ p_tcp_handle + p_prev
             v_cap = self.speed_limit_m_s(float(np.linalg.norm(p_handle - palm)), self._palm_approach_speed_m_s(p_handle))
-        gap = T_desired[:3, 3] - p_prev
-        dist = float(np.linalg.norm(gap))
-        v_allow = min(v_cap, float(np.sqrt(2.0 * c.follow_accel_m_s2 * dist)), dist / dt)
-        v_des = gap * (v_allow / dist) if dist > 1e-12 else np.zeros(3)
-        dv = v_des - self._v_follow
-        n_dv = float(np.linalg.norm(dv))
-        if n_dv > c.follow_accel_m_s2 * dt:
-            dv *= c.follow_accel_m_s2 * dt / n_dv
-        self._v_follow = self._v_follow + dv
+        v_d = np.zeros(3) if v_desired is None else np.asarray(v_desired, float)
         T = T_desired.copy()
-        T[:3, 3] = p_prev + self._v_follow * dt
+        T[:3, 3] = self._follower.step(p_prev, T_desired[:3, 3], v_d, v_cap, self.cell.control_dt)
         self.tcp_target = T
         return float(np.linalg.norm(T_desired[:3, 3] - T[:3, 3])) > 1e-3
 
