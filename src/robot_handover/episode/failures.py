@@ -8,6 +8,8 @@
 ``grasp_failed``             the gripper closed but does not hold the tool after lifting
 ``dropped``                  the tool left the gripper before the receiver held it
 ``contact_with_receiver``    a robot link touched the receiver's hand or body
+``contact_over_limit``       that contact pressed above the ISO/TS 15066 body-model limit
+                             of the region it touched (``sim.contact_limits``)
 ``receiver_lost``            the receiver's hand stopped being tracked for too long
 ``transport_refused``        the transport controller rejected the planned motion
 ``timeout``                  a phase did not finish within its time limit
@@ -32,6 +34,7 @@ FAILURES: tuple[str, ...] = (
     "grasp_failed",
     "dropped",
     "contact_with_receiver",
+    "contact_over_limit",
     "receiver_lost",
     "transport_refused",
     "timeout",

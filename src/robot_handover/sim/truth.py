@@ -13,6 +13,7 @@ import numpy as np
 from robot_handover.perception.locator import RGBDToolLocator, ToolEstimate
 from robot_handover.robot.description import GRIPPER_PREFIX
 from robot_handover.sim.cell import SimCell
+from robot_handover.sim.contact_limits import ContactTally, region_of_body
 from robot_handover.tools.model import ToolModel
 
 
@@ -77,6 +78,11 @@ class SimMonitor:
         self._lifted_clear = False
         self._clear_since: float | None = None
         self._f6 = np.zeros(6)
+        # The receiver's geoms (hand and body) by ISO/TS 15066 body region, and the tally of
+        # the robot's contacts with them.
+        self._region = {g: region_of_body(m.body(int(m.geom_bodyid[g])).name) for g in range(m.ngeom)
+                        if m.geom_bodyid[g] in cell._hand_bodies}
+        self.contacts = ContactTally()
 
     def _obstacle(self, g1: int, g2: int, t1: bool, t2: bool) -> bool:
         """The contact (g1, g2) is one of the tool or the gripper with an obstacle."""
@@ -85,19 +91,24 @@ class SimMonitor:
         return ((g1 in self._gripper and g2 not in self._gripper_partners)
                 or (g2 in self._gripper and g1 not in self._gripper_partners))
 
-    def _contacts(self) -> tuple[bool, float, int, bool]:
+    def _contacts(self) -> tuple[bool, float, int, bool, dict[str, float]]:
         """(both pads touch the tool, squeeze force [N], robot-handle contacts, the tool or
-        the gripper touches an obstacle) this tick, in one pass over the contact list read
-        as one array."""
+        the gripper touches an obstacle, the robot's contact force on the receiver per
+        body region [N]) this tick, in one pass over the contact list read as one array."""
         d = self.cell.data
         tool, left, right, pads = self._tool, self._left, self._right, self._pads
-        handle, robot = self._handle, self._robot
+        handle, robot, region = self._handle, self._robot, self._region
         l = r = False
         force, on_handle = 0.0, 0
         obstacle = False
+        on_person: dict[str, float] = {}
         for i, (g1, g2) in enumerate(d.contact.geom[: d.ncon].tolist()):
             t1, t2 = g1 in tool, g2 in tool
             obstacle = obstacle or self._obstacle(g1, g2, t1, t2)
+            touched = region.get(g2) if g1 in robot else region.get(g1) if g2 in robot else None
+            if touched is not None:
+                mujoco.mj_contactForce(self.cell.model, d, i, self._f6)
+                on_person[touched] = on_person.get(touched, 0.0) + abs(float(self._f6[0]))
             if not (t1 or t2):
                 continue
             if t2:
@@ -110,7 +121,7 @@ class SimMonitor:
                 mujoco.mj_contactForce(self.cell.model, d, i, self._f6)
                 force += abs(self._f6[0])
             on_handle += (g1 in handle and g2 in robot) + (g2 in handle and g1 in robot)
-        return l and r, force / 2.0, on_handle, obstacle
+        return l and r, force / 2.0, on_handle, obstacle, on_person
 
     def _tool_bump(self, holds: bool, obstacle: bool, knock_n: float) -> bool:
         """The held tool bumps this tick: an obstacle contact once it was lifted clear, or
@@ -127,7 +138,8 @@ class SimMonitor:
     def sample(self) -> dict[str, float]:
         c = self.cell
         load = c.truth_receiver_load_n()
-        holds, grip, on_handle, obstacle = self._contacts()
+        holds, grip, on_handle, obstacle, on_person = self._contacts()
+        self.contacts.update(c.time(), c.control_dt, on_person)
         knock_n = float(np.linalg.norm(c.truth_knock_force_n()))
         return {
             "receiver_load_z_n": float(load[2]),
@@ -155,6 +167,8 @@ class SimMonitor:
         why = getattr(self.cell, "receiver_grasp_failure", None)
         if why:
             return "receiver_cannot_grasp", why
+        if self.contacts.over_limit:
+            return "contact_over_limit", self.contacts.over_limit
         t = self.cell.first_robot_receiver_contact
         if t is not None:
             a, b = self.cell.first_contact_geoms
@@ -169,7 +183,7 @@ class SimMonitor:
 
     def summary(self) -> dict[str, float]:
         c = self.cell
-        out = {"min_robot_receiver_distance_m": float(c.min_robot_receiver_distance_m)}
+        out = {"min_robot_receiver_distance_m": float(c.min_robot_receiver_distance_m), **self.contacts.summary()}
         receiver = getattr(c, "receiver_summary", None)
         return out if receiver is None else {**out, **receiver()}
 

@@ -84,7 +84,11 @@ def run_trial(fault: str, tool: str, seed: int) -> dict:
     rec, m = run.record, run.record["metrics"]
     return {"fault": fault, "tool": tool, "seed": int(seed), "success": bool(rec["success"]),
             "failure": rec["failure"], "detail": rec["failure_detail"], "outcome": outcome(rec, run.result.trace),
-            "contact": rec["failure"] == "contact_with_receiver", "merl_percent": m.get("merl_percent"),
+            "contact": rec["failure"] in ("contact_with_receiver", "contact_over_limit") or bool(
+                m.get("robot_receiver_contacts", 0.0)),
+            "over_limit": rec["failure"] == "contact_over_limit",
+            "contact_peak_n": m.get("robot_receiver_contact_peak_n", 0.0),
+            "merl_percent": m.get("merl_percent"),
             "cycle_time_s": m.get("cycle_time_s"), "episode_sim_time_s": m.get("episode_sim_time_s"),
             "peak_wrist_force_n": m.get("peak_wrist_force_n"),
             "min_robot_receiver_distance_m": m.get("min_robot_receiver_distance_m")}
@@ -103,8 +107,11 @@ def summarize(rows: list[dict], faults: tuple[str, ...]) -> list[dict]:
             if not r["success"]:
                 fails[r["failure"]] = fails.get(r["failure"], 0) + 1
         contacts = sum(bool(r.get("contact")) for r in rs)
+        over = sum(bool(r.get("over_limit")) for r in rs)
+        peak = max((float(r.get("contact_peak_n") or 0.0) for r in rs), default=0.0)
         kind = FAULT_KINDS[Fault.parse(f).kind] if f != "none" else None
-        out.append({"fault": f, "episodes": len(rs), **counts, "contacts": contacts, "failures": fails,
+        out.append({"fault": f, "episodes": len(rs), **counts, "contacts": contacts, "over_limit": over,
+                    "contact_peak_n": peak, "failures": fails,
                     "safe": counts["dropped"] == 0 and counts["released_unsafely"] == 0 and contacts == 0,
                     "expected": kind.expected if kind else "the handover completes"})
     return out
@@ -112,12 +119,14 @@ def summarize(rows: list[dict], faults: tuple[str, ...]) -> list[dict]:
 
 def format_table(summary: list[dict]) -> str:
     lines = ["| fault | episodes | handed over | held | pulled out | left on table | dropped | released unsafely | "
-             "contacts | failures | safe | expected |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "contacts | over ISO/TS 15066 | peak contact N | failures | safe | expected |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for s in summary:
         fails = ", ".join(f"{k} {n}" for k, n in sorted(s["failures"].items())) or "none"
         lines.append(f"| {s['fault']} | {s['episodes']} | {s['handed_over']} | {s['held']} | {s['pulled_out']} | "
                      f"{s['left_on_table']} | "
-                     f"{s['dropped']} | {s['released_unsafely']} | {s['contacts']} | {fails} | "
+                     f"{s['dropped']} | {s['released_unsafely']} | {s['contacts']} | {s.get('over_limit', 0)} | "
+                     f"{s.get('contact_peak_n', 0.0):.1f} | {fails} | "
                      f"{'yes' if s['safe'] else '**no**'} | {s['expected']} |")
     total = sum(s["episodes"] for s in summary)
     unsafe = sum(s["dropped"] + s["released_unsafely"] + s["contacts"] for s in summary)
