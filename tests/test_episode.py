@@ -112,6 +112,22 @@ def test_receiver_ends_up_holding_the_tool_and_the_robot_kept_clear(demo) -> Non
     assert 0.0 < run.result.metrics["min_robot_receiver_distance_m"] < 0.5
     # The handle was offered: the receiver's palm ends near the handle, the tool left with it.
     assert np.linalg.norm(tr["tool_pos"][-1] - tr["palm_pos"][-1]) < 0.15
+    m = run.result.metrics
+    assert m["robot_receiver_contacts"] == 0.0 and m["robot_receiver_contact_peak_n"] == 0.0
+
+
+def test_the_opened_gripper_backs_out_as_soon_as_it_clears_the_part(demo) -> None:
+    """The retreat starts once the pads are 80 % open and clear the held part by 10 mm a
+    side, before the whole opening time (0.4 s): a receiver lifting the tool out meets no
+    waiting pad. The fingers were open that wide when it started."""
+    run, _ = demo
+    res = run.result
+    t_rel = res.metrics["release_time_s"]
+    t_retract = next(p["start_s"] for p in res.phases if p["name"] == "retract")
+    assert 0.05 < t_retract - t_rel < run.record["config"]["episode"]["open_s"]
+    tr = res.trace
+    i = int(np.searchsorted(tr["t"], t_retract))
+    assert tr["gripper_opening"][i] >= 0.8 * 0.085 - 1e-3
 
 
 def test_record_folder_has_the_promised_files_and_keys(demo) -> None:

@@ -49,6 +49,10 @@ G = 9.81
 #: Largest share of a joint's speed limit the joint-space lift and turn may use (the lift's
 #: speeds and the turn's added; the arm follows joint commands exactly, no IK in the loop).
 SPEED_SHARE_JOINT_TURN = 0.9
+#: The opened gripper starts its retreat at this share of the full opening, once the pads
+#: also clear the part they held by ``OPEN_CLEAR_PER_SIDE_M`` a side [-, m].
+OPEN_ENOUGH_SHARE = 0.8
+OPEN_CLEAR_PER_SIDE_M = 0.01
 #: The carry's load median counts ticks whose commanded TCP acceleration is below this
 #: [m/s^2] (:meth:`Episode._steady_carry`).
 STEADY_ACCEL_M_S2 = 0.5
@@ -1230,6 +1234,10 @@ class Episode:
         if shift:
             self._event("release_shift", direction=[float(v) for v in direction])
         w_open = float(self.kin.gripper_max_opening_m)
+        # Wide enough to back out: 80 % of the opening and the held part's width plus 10 mm a
+        # side, never beyond 98 % of the opening (else the whole opening time is waited).
+        w_clear = max(OPEN_ENOUGH_SHARE * w_open, w0 + 2.0 * OPEN_CLEAR_PER_SIDE_M)
+        w_clear = w_clear if w_clear <= 0.98 * w_open else np.inf
         n = int(round(seconds / self.cell.control_dt))
         for i in range(n):
             if shift:
@@ -1246,6 +1254,11 @@ class Episode:
             else:
                 self.grip_close = 0.0
             self._tick()
+            if not shift and self.cell.gripper_state().opening_m >= w_clear:
+                # Open enough to back out past the part: the retreat starts now instead of
+                # after the whole opening time (a receiver lifting the tool out had met the
+                # waiting pad with the blade, a 2-4 N knock that their hand felt).
+                break
         self.grip_close = 0.0
 
     def _grasp_moment_arm(self) -> float:
@@ -1339,8 +1352,14 @@ class Episode:
             t = np.asarray(tr["t"])
             p = np.asarray(tr["tcp_pos"], float)
             speed = np.r_[0.0, np.linalg.norm(np.diff(p, axis=0), axis=1) / np.maximum(np.diff(t), 1e-9)]
-            # Read at rest (TCP below 1 cm/s): a moving gripper's inertia is not a load.
-            at_rest = (t > self.released_at + self.config.open_s * 0.75) & (speed < 0.01)
+            # Read at rest (TCP below 1 cm/s): a moving gripper's inertia is not a load. First
+            # choice: the opened gripper still at the handover pose, from 50 ms after the
+            # release to the retreat (the arm's stops between the retreat's legs and at home
+            # read its deceleration, 0.1-0.3 N); else any rest after the opening time.
+            t_retract = next((p["start_s"] for p in self.phases if p["name"] == "retract"), np.inf)
+            at_rest = (t > self.released_at + 0.05) & (t < t_retract) & (speed < 0.01)
+            if not np.any(at_rest):
+                at_rest = (t > self.released_at + self.config.open_s * 0.75) & (speed < 0.01)
             after = np.asarray(tr["added_force_z"])[at_rest]
             if after.size:
                 m["post_release_load_n"] = float(-np.median(after))
