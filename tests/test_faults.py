@@ -160,3 +160,47 @@ def test_the_fault_study_reads_what_the_system_did(tmp_path):
     assert (tmp_path / "faults.png").stat().st_size > 5000 and "gripper-stall" in (tmp_path / "table.md").read_text()
     # A rerun resumes: nothing left to run, the same summary.
     assert fs.run_study(cfg, tmp_path) == summary
+
+
+class _KnockCell(FakeCell):
+    """A fake cell with the knock channel the push acts through."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self._knock_force = np.zeros(3)
+
+    def _knock_tick(self):
+        self._knock_force = np.zeros(3)
+        return self._knock_force
+
+
+def test_a_push_is_a_half_sine_sideways_force_on_the_tool_reported_as_a_knock():
+    cell = _KnockCell()
+    cell.z_tool = 0.9  # lifted: the trigger fires at once
+    fc = FaultyCell(cell, parse_faults(["push@lift+0.1:0.1"]), seed=3)
+    forces = []
+    for _ in range(int(round(0.3 / DT))):
+        fc.step()
+        forces.append(cell._knock_tick())
+        assert np.allclose(cell._knock_force, forces[-1])
+    F = np.array(forces)
+    mag = np.linalg.norm(F, axis=1)
+    assert mag.max() == pytest.approx(FAULT_KINDS["push"].magnitude, rel=0.01)
+    assert np.allclose(F[:, 2], 0.0)  # sideways
+    on = np.flatnonzero(mag > 0)
+    assert (on[-1] - on[0] + 1) * DT == pytest.approx(0.1, abs=2 * DT)
+    d = F[on] / mag[on, None]
+    assert np.allclose(d, d[0])  # one direction, drawn per seed
+    other = FaultyCell(_KnockCell(), parse_faults(["push"]), seed=4)
+    assert not np.allclose(other._push_dir, fc._push_dir)
+
+
+def test_a_push_during_the_carry_does_not_make_the_robot_drop_or_release():
+    cfg = replace(default_config("demo"), perception="truth", faults=("push",))
+    run = run_scenario(cfg, None, plots=False)
+    m, tr = run.record["metrics"], run.result.trace
+    pushed = np.flatnonzero(np.asarray(tr["truth_knock_force_n"]) > 0.0)
+    assert pushed.size > 0  # the push came, while the robot carried the tool
+    assert tr["phase"][pushed[0]] == tr["phase"][pushed[-1]] and tr["truth_robot_holds"][pushed[0]] == 1.0
+    assert not m.get("dropped") and not m.get("released_on_bump")
+    assert run.result.success or tr["truth_robot_holds"][-1] == 1.0

@@ -30,6 +30,8 @@ from robot_handover.signals import GripperState, HandObservation, JointState, RG
 Array = NDArray[np.float64]
 
 TRIGGERS = ("start", "lift", "take")
+#: Second word of the push direction's seed sequence ``[seed, PUSH_STREAM]``.
+PUSH_STREAM = 0x70757368
 
 
 @dataclass(frozen=True)
@@ -83,6 +85,11 @@ FAULT_KINDS: dict[str, FaultKind] = {k.name: k for k in (
               "-", "the robot keeps holding while the receiver is away, then hands over"),
     FaultKind("gripper-stall", "the gripper does not open when told to", "take", 0.0, math.inf, 0.0, "-",
               "the robot sees the tool still gripped and holds it: no retreat dragging the receiver"),
+    # 10 N over 0.1 s: a hand or an object bumping the carried tool. Measured: 20 N pushed
+    # the 0.1 kg screwdriver out of the 2F-85's 44 N grip (a drop); 5 and 10 N did not.
+    FaultKind("push", "a sideways push on the held tool during the carry (half-sine, 0.1 s, a direction per seed)",
+              "lift", 2.0, 0.1, 10.0, "N",
+              "the robot keeps the tool through the push (no drop, no release on it) and hands over or holds"),
 )}
 
 _SPEC = re.compile(r"^(?P<kind>[a-z-]+)(@(?P<trigger>[a-z]+))?(\+(?P<delay>[0-9.]+))?(:(?P<duration>[0-9.]+|inf))?$")
@@ -140,6 +147,12 @@ class FaultyCell:
         self._frozen_js: JointState | None = None
         self._hand_history: deque[HandObservation] = deque(maxlen=400)
         self._withdraw_from: float | None = None
+        # The push's horizontal direction, from a generator of its own (the other faults'
+        # draws stay those of the seed without it).
+        a = np.random.default_rng([int(seed), PUSH_STREAM]).uniform(0.0, 2.0 * math.pi)
+        self._push_dir = np.array([math.cos(a), math.sin(a), 0.0])
+        if any(f.kind == "push" for f in self.faults):
+            self._wrap_knock()
 
     def __getattr__(self, name: str):
         return getattr(self._cell, name)
@@ -243,6 +256,34 @@ class FaultyCell:
         if f is not None:
             depth = np.where(self._rng.random(depth.shape) < f.magnitude, 0.0, depth)
         return replace(frame, depth=depth)
+
+    # -- the world ---------------------------------------------------------------------
+    def _wrap_knock(self) -> None:
+        """The ``push`` acts on the tool through the cell's knock channel (a force on the
+        tool for one step, reported as ground truth like a knock, so that the instrument
+        judges a release during it as one on a bump)."""
+        cell = self._cell
+        own = cell._knock_tick
+        knock_only = [np.zeros(3)]  # the cell's own knock, without the push added on top
+
+        def knock_and_push() -> Array:
+            cell._knock_force = knock_only[0]
+            knock_only[0] = np.array(own(), float)
+            f = knock_only[0] + self._push_force()
+            cell._knock_force = f
+            return f
+
+        cell._knock_tick = knock_and_push
+
+    def _push_force(self) -> Array:
+        """The push this step (3,) [N], world: a half-sine of the fault's magnitude over its
+        duration, in this episode's direction."""
+        f = self._on("push")
+        if f is None:
+            return np.zeros(3)
+        t0 = self._t_event[f.trigger] + f.delay_s
+        s = (self._cell.time() - t0) / f.duration_s
+        return f.magnitude * math.sin(math.pi * min(max(s, 0.0), 1.0)) * self._push_dir
 
     # -- the receiver ------------------------------------------------------------------
     def _withdraw_tick(self) -> None:

@@ -10,7 +10,7 @@ from robot_handover.cli.commands._inputs import parse_seeds
 from robot_handover.cli.commands._study_group import progress_printer, study_subparsers
 
 EXAMPLES = """examples:
-  handover study faults                                   13 configurations x 2 tools x 5 seeds (~40-60 min)
+  handover study faults                                   14 configurations x 2 tools x 5 seeds (~45-70 min)
   handover study faults --faults none hand-lost gripper-stall --tools screwdriver --seeds 0-1
   handover study faults --faults "ft-bias-drift@lift+1.0" --seeds 0-9
   handover study faults --out runs/faults                 rerun the same command to resume
