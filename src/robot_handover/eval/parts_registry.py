@@ -10,7 +10,7 @@ from dataclasses import replace
 from typing import Callable
 
 from robot_handover.control.parts import MinJerkTransport, ThresholdRelease
-from robot_handover.errors import UnknownNameError
+from robot_handover.errors import ConfigError, UnknownNameError
 from robot_handover.sim import receiver as rx
 
 def _dmp(setting: str) -> Callable:
@@ -202,31 +202,84 @@ HAND_TRACKERS: dict[str, Callable] = {
 }
 
 
-def make_hand_tracker(name: str, cfg):
-    return _make(HAND_TRACKERS, "hand tracker", name, cfg)
+#: Every registry above by the kind of part it names (the errors and the CLI's help use the kind).
+REGISTRIES: dict[str, dict[str, Callable]] = {
+    "transport": TRANSPORTS,
+    "release": RELEASES,
+    "receiver behaviour": RECEIVERS,
+    "planner": PLANNERS,
+    "perception": LOCATORS,
+    "hand tracker": HAND_TRACKERS,
+}
 
 
-def _make(table: dict[str, Callable], kind: str, name: str, cfg):
+def register_part(kind: str, name: str, factory: Callable, *, replace: bool = False) -> None:
+    """Add a part of ``kind`` (a key of :data:`REGISTRIES`) under ``name``, so that a scenario
+    selects it by name like a shipped one (``ScenarioConfig(release=name)``).
+
+    Args:
+        factory: ``factory(cfg) -> part``, called once per episode with the resolved
+            :class:`~robot_handover.eval.scenarios.ScenarioConfig`; it must build a fresh object
+            (a part keeps per-episode state).
+        replace: allow ``name`` to replace a part already registered (a shipped one included).
+
+    The record keeps the name only: a record of such an episode replays where the same name
+    is registered again.
+
+    Raises:
+        UnknownNameError: an unknown ``kind`` (the known kinds are listed).
+        ConfigError (a ValueError): a name that is empty or holds whitespace or a comma (it
+            would not survive the command line), a factory that is not callable, or a name
+            already registered without ``replace``.
+    """
+    if kind not in REGISTRIES:
+        raise UnknownNameError(f"unknown part kind {kind!r}; known: {sorted(REGISTRIES)}")
+    if not isinstance(name, str) or not name or any(c.isspace() or c == "," for c in name):
+        raise ConfigError(f"a {kind} name must be a non-empty string without whitespace or commas, got {name!r}")
+    if not callable(factory):
+        raise ConfigError(f"the factory for {kind} {name!r} must be callable (cfg -> part), got {factory!r}")
+    table = REGISTRIES[kind]
+    if name in table and not replace:
+        raise ConfigError(f"{kind} {name!r} is already registered; pass replace=True to replace it")
+    table[name] = factory
+
+
+def register_transport(name: str, factory: Callable, *, replace: bool = False) -> None:
+    """:func:`register_part` for a :class:`~robot_handover.control.parts.TransportController`."""
+    register_part("transport", name, factory, replace=replace)
+
+
+def register_release(name: str, factory: Callable, *, replace: bool = False) -> None:
+    """:func:`register_part` for a :class:`~robot_handover.control.parts.ReleasePolicy`."""
+    register_part("release", name, factory, replace=replace)
+
+
+def _make(kind: str, name: str, cfg):
+    table = REGISTRIES[kind]
     if name not in table:
         raise UnknownNameError(f"unknown {kind} {name!r}; known: {sorted(table)}")
     return table[name](cfg)
 
 
 def make_transport(name: str, cfg):
-    return _make(TRANSPORTS, "transport", name, cfg)
+    return _make("transport", name, cfg)
 
 
 def make_release(name: str, cfg):
-    return _make(RELEASES, "release", name, cfg)
+    return _make("release", name, cfg)
 
 
 def make_receiver(name: str, cfg):
-    return _make(RECEIVERS, "receiver behaviour", name, cfg)
+    return _make("receiver behaviour", name, cfg)
 
 
 def make_planner(name: str, cfg):
-    return _make(PLANNERS, "planner", name, cfg)
+    return _make("planner", name, cfg)
 
 
 def make_locator(name: str, cfg):
-    return _make(LOCATORS, "perception", name, cfg)
+    return _make("perception", name, cfg)
+
+
+def make_hand_tracker(name: str, cfg):
+    return _make("hand tracker", name, cfg)

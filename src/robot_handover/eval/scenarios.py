@@ -9,6 +9,7 @@ is saved resolved in every record and can be rebuilt from it
 from __future__ import annotations
 
 import dataclasses
+import operator
 import time
 import typing
 import types
@@ -196,7 +197,21 @@ def config_from_dict(cls, data: dict):
 
 
 def with_seed(cfg: ScenarioConfig, seed: int) -> ScenarioConfig:
-    return replace(cfg, seed=int(seed))
+    """``cfg`` with ``seed``, which draws the tool's pose on the table and the receiver
+    (``CellConfig``'s ranges).
+
+    Raises:
+        ConfigError: a seed that is not a non-negative integer (a float, a string, a bool).
+    """
+    if isinstance(seed, bool):
+        raise ConfigError(f"seed must be a non-negative integer, got {seed!r}")
+    try:
+        value = operator.index(seed)
+    except TypeError:
+        raise ConfigError(f"seed must be a non-negative integer, got {seed!r}") from None
+    if value < 0:
+        raise ConfigError(f"seed must be a non-negative integer, got {seed!r}")
+    return replace(cfg, seed=value)
 
 
 @dataclass
