@@ -8,6 +8,7 @@ import json
 import os
 import signal
 import sys
+import textwrap
 import time
 from dataclasses import replace
 from datetime import datetime
@@ -47,24 +48,53 @@ REPLAY_EPILOG = """examples:
 """
 
 
+class HelpFormatter(argparse.RawDescriptionHelpFormatter):
+    """The examples kept as written, and a hyphenated part name (``grip-force-compliant``)
+    never split across lines of an option's help."""
+
+    def _split_lines(self, text: str, width: int) -> list[str]:
+        return textwrap.wrap(" ".join(text.split()), width, break_on_hyphens=False)
+
+
+#: The option of ``demo`` and ``batch`` that names a part of each kind in
+#: :data:`robot_handover.eval.parts_registry.REGISTRIES`.
+PART_OPTIONS: dict[str, str] = {"transport": "--transport", "release": "--release",
+                                "receiver behaviour": "--receiver", "planner": "--planner",
+                                "perception": "--perception", "hand tracker": "--hand-tracker"}
+
+
+def _names(kind: str) -> str:
+    """The registered names of a part ``kind``, sorted, as one comma-separated string."""
+    from robot_handover.eval.parts_registry import REGISTRIES
+
+    return ", ".join(sorted(REGISTRIES[kind]))
+
+
 def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--scenario", default="demo", help="scenario name (default: demo)")
     p.add_argument("--preset", default=None, choices=("full", "baseline"),
                    help="the parts at once: 'full' the whole chain (the default: rgbd, tracked hand, gesture start, "
                         "auto, dmp-r2, grip-force-compliant), 'baseline' what the default ran before (truth, "
                         "handle-first, minjerk, threshold); a part named below overrides the preset")
-    p.add_argument("--hand-tracker", default=None, dest="hand_tracker",
-                   help="where the robot's view of the receiver's hand comes from: 'sim' (tracker with noise, "
-                        "latency, dropouts) or 'truth' (exact keypoints) (default: the preset's)")
+    p.add_argument("--hand-tracker", default=None, dest="hand_tracker", metavar="NAME",
+                   help=f"where the robot's view of the receiver's hand comes from: {_names('hand tracker')} "
+                        "(sim: a tracker with noise, latency and dropouts; truth: the exact keypoints) "
+                        "(default: the preset's)")
     p.add_argument("--tool", default=None, help="library tool name, Workshop Tools folder or mesh file")
-    p.add_argument("--transport", default=None, help="transport controller (default: the scenario's)")
-    p.add_argument("--release", default=None, help="release controller (default: the scenario's)")
-    p.add_argument("--receiver", default=None, help="receiver behaviour model (default: the scenario's)")
+    p.add_argument("--transport", default=None, metavar="NAME",
+                   help=f"transport controller: {_names('transport')} (default: the scenario's)")
+    p.add_argument("--release", default=None, metavar="NAME",
+                   help=f"release controller: {_names('release')} (default: the scenario's)")
+    p.add_argument("--receiver", default=None, metavar="NAME",
+                   help=f"receiver behaviour model: {_names('receiver behaviour')}; with --hand physical the "
+                        "person's profile instead (default: the scenario's)")
     p.add_argument("--hand", choices=("proxy", "physical"), default=None, help="receiver hand: proxy (default) or physical "
                    "(holds by contact; --receiver then names its profile: typical, population, hesitates, ...)")
-    p.add_argument("--perception", default=None, help="'truth' (simulator) or 'rgbd' (default: the scenario's)")
-    p.add_argument("--planner", "--strategy", dest="planner", default=None,
-                   help="handover strategy: handle-first, task, auto, safe, typical (default: the scenario's)")
+    p.add_argument("--perception", default=None, metavar="NAME",
+                   help=f"where the tool's pose comes from: {_names('perception')} (truth: the simulator; "
+                        "rgbd: the camera pipeline) (default: the scenario's)")
+    p.add_argument("--planner", "--strategy", dest="planner", default=None, metavar="NAME",
+                   help=f"handover strategy: {_names('planner')} (default: the scenario's)")
     p.add_argument("--manipulandum-pose", default=None, metavar='"x y z qw qx qy qz"',
                    help="pose of the task's manipulandum (level III), metres and a unit quaternion")
     p.add_argument("--task", default=None, help="the receiver's next task for task-oriented planners (e.g. screw); "
@@ -87,7 +117,7 @@ def register(sub) -> None:
                        description="Run one handover in the simulated cell: grasp the tool away from its handle, "
                                    "carry it handle-first to the receiver, release when the receiver holds the load, "
                                    "retract. Writes episode.json, trace.npz and plots.",
-                       epilog=DEMO_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+                       epilog=DEMO_EPILOG, formatter_class=HelpFormatter)
     _common(p)
     p.add_argument("--seed", type=seed_value, default=0, help="varies the tool pose and the receiver position (default 0)")
     p.add_argument("--out", type=Path, default=None, help="record folder (default runs/<timestamp>/)")
@@ -101,7 +131,7 @@ def register(sub) -> None:
     b = sub.add_parser("batch", help="run many seeds and tally the outcomes",
                        description="Run the scenario over several seeds; writes one record folder per seed and "
                                    "summary.json / summary.md with the success tally and failure reasons.",
-                       epilog=BATCH_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+                       epilog=BATCH_EPILOG, formatter_class=HelpFormatter)
     _common(b)
     b.add_argument("--seeds", default="0-19", help="a range 'A-B' or a list 'A,B,C' (default 0-19)")
     b.add_argument("--out", type=Path, default=None, help="folder (default runs/batch-<timestamp>/)")
