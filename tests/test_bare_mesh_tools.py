@@ -172,8 +172,11 @@ def test_bare_mesh_is_handed_over_by_demo(tmp_path):
     rec = json.loads((out / "episode.json").read_text())
     assert rec["success"]
     m = rec["metrics"]
-    # The carried load is the inferred solid's weight (1000 kg/m^3 x its volume).
-    assert m["carry_load_median_n"] == pytest.approx(m["tool_weight_n"], rel=0.3)
+    # The carried load is the inferred solid's weight (1000 kg/m^3 x its volume): within the
+    # pads' hold's ~0.05 N shift of the reading (test_episode) and 5 % for the carry's
+    # accelerations, 0.08 N of the stick's 0.65 N (a density off by 15 % is told apart).
+    weight = m["tool_weight_n"]
+    assert m["carry_load_median_n"] == pytest.approx(weight, abs=0.05 + 0.05 * weight)
 
 
 def test_huge_mesh_is_decimated_before_dense_steps(tmp_path):

@@ -86,10 +86,10 @@ def test_the_handle_is_brought_to_the_held_out_hand(demo) -> None:
     i = int(np.searchsorted(tr["t"], end))
     tool_end = np.asarray(tr["tool_pos"][i])
     assert "transfer" in names
-    # the tool ended at the moved goal (within the perception's and the follower's error)
+    # the tool ended at the moved goal (within the perception's and the follower's error) ...
     assert np.linalg.norm(tool_end - (T_planned[:3, 3] + shift)) < 0.02
-    if np.linalg.norm(shift) > 0.04:
-        assert np.linalg.norm(tool_end - T_planned[:3, 3]) > 0.5 * np.linalg.norm(shift)
+    # ... and not at the planned one, told apart by more than that error
+    assert np.linalg.norm(tool_end - T_planned[:3, 3]) > 0.02
 
 
 def test_wrist_sees_the_tool_weight_while_carrying_and_not_after(demo) -> None:

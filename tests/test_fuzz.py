@@ -23,7 +23,7 @@ from robot_handover.eval.record import RECORD_VERSION, load_record
 from robot_handover.skills.io import load_skill
 from robot_handover.skills.usage import shipped_skills_dir
 from robot_handover.tools.model import ToolModel
-from robot_handover.tools.registry import get_tool
+from robot_handover.tools.registry import get_tool, list_tools
 
 FUZZ = settings(max_examples=60, deadline=None, database=None,
                 suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])
@@ -89,7 +89,9 @@ def test_tool_names_resolve_or_fail_clearly(name: str) -> None:
         tool = get_tool(name)
     except (HandoverError, FileNotFoundError):
         return
-    assert isinstance(tool, ToolModel)
+    # what resolves is a name the registry lists (the alphabet makes no mesh path), a real tool
+    assert name in list_tools(include_workshop=True), name
+    assert isinstance(tool, ToolModel) and tool.mass_kg > 0 and tool.parts
 
 
 @pytest.fixture(scope="module")

@@ -43,6 +43,7 @@ def test_cut_and_knock_move_in_the_mirror_plane_stir_and_push_do_not():
 def test_twins_are_the_candidates_turned_half_a_turn_about_the_tool_axis():
     u = skill_for("cut", get_tool("metal_spoon"))
     assert u.T_world_tool_twins is not None and u.twin_reason.startswith("mirror-symmetric")
+    assert len(u.T_world_tool_twins) == len(u.T_world_tool_candidates) >= 1  # one twin per candidate
     for T, Tt in zip(u.T_world_tool_candidates, u.T_world_tool_twins):
         np.testing.assert_allclose(Tt, T @ T_TWIN, atol=1e-12)
         assert np.isclose(np.degrees(angle_between_rotations(T[:3, :3], Tt[:3, :3])), 180.0)

@@ -45,8 +45,10 @@ def test_level_three_turns_the_presentation_with_the_manipulandum():
     b = plan_report(PlanRequest("stubby_screwdriver", "screw", T_world_manipulandum=prop_pose("screw_wall", 0.75)))
     assert a["level"] == b["level"] == "III" and a["feasible"] and b["feasible"]
     fa, fb = np.asarray(a["presentation"]["d_world_functional"]), np.asarray(b["presentation"]["d_world_functional"])
-    # Table screw: tip down; wall screw (wall normal -x): tip toward +x, i.e. ~90 deg apart.
-    assert np.degrees(np.arccos(np.clip(fa @ fb, -1, 1))) == pytest.approx(90.0, abs=20.0)
+    # Table screw: tip down; wall screw (wall normal -x): tip toward +x, i.e. 90 deg apart, each
+    # within the deviation its presentation reports from its use orientation.
+    tol_deg = a["info"]["deviation_deg"] + b["info"]["deviation_deg"] + 0.5
+    assert np.degrees(np.arccos(np.clip(fa @ fb, -1, 1))) == pytest.approx(90.0, abs=tol_deg)
     assert fb[0] > 0.8
 
 

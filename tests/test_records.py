@@ -57,8 +57,8 @@ def test_record_is_versioned_and_lists_only_the_plots_it_wrote(tmp_path, fast_ru
     assert rec["record_version"] == RECORD_VERSION
     on_disk = json.loads((tmp_path / "r" / "episode.json").read_text())
     assert on_disk["record_version"] == RECORD_VERSION and on_disk["plots"] == rec["plots"]
-    for name in on_disk["plots"]:
-        assert (tmp_path / "r" / name).is_file()
+    # plots were asked for: some were written, and the record lists exactly those on disk
+    assert on_disk["plots"] and set(on_disk["plots"]) == {p.name for p in (tmp_path / "r").glob("*.png")}
     assert _leftovers(tmp_path) == []
 
 

@@ -104,6 +104,8 @@ def test_task_grasp_keeps_the_handle_free_and_is_nearest(kin):
         assert g.T_world_tcp_grasp[2, 2] == pytest.approx(-np.cos(g.info["tilt_rad"]))
     # the contact centre (the tip, 97 mm out) overhangs: the fallback moved inward by the least amount
     s0 = grasps[0].info["s_contact_m"]
+    assert s0 == pytest.approx(0.097, abs=1e-3)
+    assert s0 + 0.0125 > f.x_range_m[1]  # the pads centred on it would reach past the tool's end
     assert grasps[0].info["fallback_shift_m"] < 0 and abs(grasps[0].info["fallback_shift_m"]) < 0.03
     assert grasps[0].info["s_m"] + 0.0125 <= f.x_range_m[1] + 1e-9 < grasps[0].info["s_m"] + 0.0125 + 0.0021 + 1e-9
 
@@ -168,11 +170,11 @@ def test_safe_and_auto_hazard(kin):
     assert p.constraints == {"z_rotation_only": True, "straight_line": True}
     # handle up: the functional -> handle direction is world +z
     assert p.info["hazard_angle_deg"] >= 90.0
+    # auto (000's task-oriented plan with 001's hazard rule) presents for the push with the
+    # hazardous tip kept at least 100 deg from the palm
     ga, pa = make_strategy("auto").plan(_ctx(kin, tool, "push", palm=palm))
-    if pa.feasible:
-        assert hazard_angle_deg(tool, pa.T_world_tool_present, palm) >= 100.0 - 1e-6
-    else:
-        assert pa.reason
+    assert ga.feasible and pa.feasible, pa.reason
+    assert hazard_angle_deg(tool, pa.T_world_tool_present, palm) >= 100.0 - 1e-6
 
 
 # ---------------------------------------------------------------- second pass
@@ -285,19 +287,23 @@ def test_safe_and_auto_keep_the_hazard_away_on_the_way(kin):
 def test_level_three_screw_table_vs_wall(kin):
     """000 level III: the same screw in the table and in a wall turns the presented
     screwdriver by ~90 deg."""
-    from robot_handover.geometry import angle_between_rotations
     from robot_handover.sim.task_props import prop_pose
 
     tool = get_tool("stubby_screwdriver")
-    R = {}
+    R, dev = {}, {}
     for prop in ("screw_table", "screw_wall"):
         g, p = make_strategy("task").plan(_ctx(kin, tool, "screw", T_m=prop_pose(prop, TABLE)))
         assert p.feasible and p.level == "III", p.reason
-        R[prop] = p.T_world_tool_present[:3, :3]
+        R[prop], dev[prop] = p.T_world_tool_present[:3, :3], p.info["deviation_deg"]
     # the tool's axis (tool x) turns from vertical to horizontal
     assert abs(R["screw_table"][2, 0]) > np.cos(np.deg2rad(20))
     assert abs(R["screw_wall"][2, 0]) < np.sin(np.deg2rad(20))
-    assert np.degrees(angle_between_rotations(R["screw_table"], R["screw_wall"])) == pytest.approx(90.0, abs=35.0)
+    # The two screws' axes are 90 deg apart, and so are the tool's axes in the two use
+    # orientations; each presentation may deviate from its use orientation by its reported
+    # deviation, so the presented axes are 90 deg apart within the two deviations (the roll
+    # about the axis is free: the stubby screwdriver's handle is round).
+    axis_deg = np.degrees(np.arccos(np.clip(abs(R["screw_table"][:, 0] @ R["screw_wall"][:, 0]), 0.0, 1.0)))
+    assert axis_deg == pytest.approx(90.0, abs=dev["screw_table"] + dev["screw_wall"] + 0.5)
 
 
 @needs_workshop
