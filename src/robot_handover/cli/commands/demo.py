@@ -105,11 +105,11 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--mass", type=float, default=None, metavar="KG", help="the tool's known mass [kg]")
     p.add_argument("--infer-parts", action="store_true",
                    help="infer handle and functional part from the shape, and accept a low-confidence inference")
+    from robot_handover.sim.faults import FAULT_KINDS  # numpy only: the parser stays fast
+
     p.add_argument("--faults", default=None, metavar="SPEC[,SPEC]",
                    help="inject faults between the cell and the robot: 'kind[@trigger][+delay_s][:duration_s]', "
-                        "kinds: hand-lost, hand-dropout, hand-latency, hand-noise, depth-noise, depth-missing, "
-                        "ft-bias-drift, ft-saturation, ft-dead, joint-stale, withdraw, gripper-stall "
-                        "(see 'handover study faults --help')")
+                        f"kinds: {', '.join(FAULT_KINDS)} (see 'handover study faults --help')")
 
 
 def register(sub) -> None:
