@@ -48,7 +48,7 @@ Widths come from a width profile of the tool's surface samples along the primary
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
@@ -62,6 +62,7 @@ from robot_handover.planning.plans import GraspPlan
 from robot_handover.planning.receiver_hand import palm_centre_along_handle
 from robot_handover.planning.squeeze import SqueezeConfig, SqueezeResult, squeeze
 from robot_handover.tools.model import ToolModel
+from robot_handover.tools.view import adjusted_tool_view  # noqa: F401  (re-exported: the planners' name for it)
 
 Array = NDArray[np.float64]
 
@@ -952,46 +953,3 @@ def plan_task_grasps(tool: ToolModel, T_world_tool: Array, p_tool_contact: Array
 def grasp_failure(reason: str) -> str:
     """Episode failure name for a grasp ``reason``."""
     return "ik_failed" if "inverse-kinematics" in reason else "grasp_infeasible"
-
-
-@functools.lru_cache(maxsize=64)
-def adjusted_tool_view(tool: ToolModel) -> tuple[ToolModel, Array]:
-    """The tool re-expressed in its adjusted frame (000 §II-D1), for rules that read the
-    primary axis off the tool frame's x (``grasp_topdown``, ``handle_first``).
-
-    The frame ``view``: x along the longest edge of the whole tool's minimum-volume
-    bounding box (:func:`min_volume_obb` of its hull), pointing from the handle toward the
-    rest of the tool; z the tool frame's z made orthogonal to x (the side that is up when
-    the tool rests z-up, as the cell places it), or the box's shortest edge when x is
-    along the tool's z; origin at the box centre. For a procedural tool (x already the
-    primary axis) this is the tool frame up to the origin; for a Workshop Tools mesh, whose
-    tool frame is the file's frame (the hammer's long axis is its y), it is not.
-
-    Returns:
-        (the view: the same parts, mass, COM, inertia and human grasp frame expressed in
-        ``view``; ``T_tool_view`` (4, 4)). A pose of the view is a pose of the tool by
-        ``T_world_tool = T_world_view T_tool_view^-1``.
-    """
-    V = np.asarray(tool.mesh().convex_hull.vertices, float)
-    box = min_volume_obb(V)
-    x = box.axes[:, 0].copy()
-    P, idx, _ = _tool_samples(tool, 2000)
-    hmask = np.isin(idx, handle_part_indices(tool))
-    if hmask.any() and (~hmask).any() and np.dot(P[~hmask].mean(axis=0) - P[hmask].mean(axis=0), x) < 0:
-        x = -x
-    z = np.array([0.0, 0.0, 1.0]) - x[2] * x
-    if np.linalg.norm(z) < 0.3:
-        z = box.axes[:, 2] - np.dot(box.axes[:, 2], x) * x
-    z /= np.linalg.norm(z)
-    T_tool_view = make_T(np.column_stack([x, np.cross(z, x), z]), box.center_m)
-    T_view_tool = np.linalg.inv(T_tool_view)
-    R = T_view_tool[:3, :3]
-    parts = []
-    for p in tool.parts:
-        m = p.mesh.copy()
-        m.apply_transform(T_view_tool)
-        parts.append(replace(p, mesh=m))
-    hg = None if tool.T_tool_humangrasp is None else T_view_tool @ np.asarray(tool.T_tool_humangrasp, float)
-    view = replace(tool, parts=tuple(parts), com_tool_m=R @ np.asarray(tool.com_tool_m, float) + T_view_tool[:3, 3],
-                   inertia_com_kgm2=R @ np.asarray(tool.inertia_com_kgm2, float) @ R.T, T_tool_humangrasp=hg)
-    return view, T_tool_view
