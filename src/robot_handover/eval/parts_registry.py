@@ -93,11 +93,26 @@ RELEASES: dict[str, Callable] = {
     "timer": _baseline("timer"),
     "force-threshold": _baseline("force-threshold"),
 }
+def _shown_handover(cfg) -> Callable:
+    """002's predetermined handover location as the experimenters show it to a participant:
+    where the robot's rule puts the handover for the participant's resting palm (the robot
+    at the world origin on the table), ``planning.handle_first.handover_point``."""
+    import numpy as np
+
+    from robot_handover.planning.handle_first import handover_point
+
+    h = cfg.cell.scene.table_height_m
+    base = np.array([0.0, 0.0, h])
+    return lambda p_world_palm_rest: handover_point(base, p_world_palm_rest, h, cfg.episode.handover)
+
+
 def _perturbed(name: str) -> Callable:
     def make(cfg):
         from robot_handover.sim.behaviours_perturbed import make_behaviour
 
-        return rx.StartOnLift(make_behaviour(name))
+        # 002's participants reach for the location the protocol fixed and showed them
+        # (the robot stood there in their training), not for one of their own.
+        return rx.StartOnLift(make_behaviour(name), shown_handover=_shown_handover(cfg))
 
     return make
 

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Callable, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -312,15 +312,28 @@ class StartOnLift:
     """Runs a time-driven behaviour (e.g. the perturbed receivers of paper 002, which start
     moving at their reset) from the moment the robot has lifted the tool, as in the
     paper's protocol where the trial starts with the robot's transport. Before that the
-    palm rests where it is."""
+    palm rests where it is.
 
-    def __init__(self, inner: ReceiverBehaviour, gesture: bool = True) -> None:
+    Args:
+        shown_handover: the experiment's predetermined handover location (3,) [m] as a
+            function of the receiver's resting palm (3,) [m], which the receiver then reaches
+            for instead of its own expectation: 002's participants were told that the object
+            always arrives at the same location and trained with the robot standing still at
+            it (002 §5.3.1-5.3.2). The experiment (the eval layer) supplies it; None: the
+            receiver's own expectation (the cell's ``p_world_handover_expected``).
+    """
+
+    def __init__(self, inner: ReceiverBehaviour, gesture: bool = True,
+                 shown_handover: Callable[[Array], Array] | None = None) -> None:
         self.inner = inner
         self.gesture = gesture
+        self.shown_handover = shown_handover
         self.started = False
 
     def reset(self, rng: np.random.Generator, p_world_palm_start: Array, p_world_handover: Array, t0: float) -> None:
-        self._rng, self._p0, self._ph = rng, np.asarray(p_world_palm_start, float), np.asarray(p_world_handover, float)
+        p0 = np.asarray(p_world_palm_start, float)
+        ph = p_world_handover if self.shown_handover is None else self.shown_handover(p0.copy())
+        self._rng, self._p0, self._ph = rng, p0, np.asarray(ph, float)
         self.started = False
 
     def command(self, t: float, sense: ReceiverSense) -> ReceiverCommand:
