@@ -62,15 +62,29 @@ def test_no_lower_layer_imports_a_higher_one() -> None:
     assert not bad, "layer rule broken:\n" + "\n".join(bad)
 
 
-#: The receiver (a measuring instrument of the robot) and the robot layers it must not know.
-RECEIVER_MODULES = ["sim/receiver.py", *sorted(str(p.relative_to(SRC)) for p in (SRC / "sim" / "person").glob("*.py"))]
+#: The receiver (a measuring instrument of the robot) and the robot layers it must not know:
+#: the proxy's behaviours, the person, and the two cells that host them (their hands' rules
+#: run there). ``sim/transfer_bench.py`` is a bench of the robot's release and may use it.
+RECEIVER_MODULES = ["sim/receiver.py", "sim/cell.py", "sim/person_cell.py",
+                    *sorted(str(p.relative_to(SRC)) for p in (SRC / "sim" / "person").glob("*.py"))]
 ROBOT_LAYERS = ("robot_handover.planning", "robot_handover.control", "robot_handover.episode")
 
 
-@pytest.mark.parametrize("rel", RECEIVER_MODULES)
-def test_the_receiver_does_not_import_the_robot(rel: str) -> None:
-    """The receiver's code never imports the robot's planning, control or episode, directly
-    or through another module of the package (followed transitively)."""
+def _module_files(module: str) -> list[str]:
+    """The source files Python runs to import ``module``: each enclosing package's
+    ``__init__.py`` and the module itself (relative to ``SRC``)."""
+    parts = module.split(".")[1:]
+    out = []
+    for k in range(1, len(parts) + 1):
+        path = SRC.joinpath(*parts[:k])
+        for cand in (path / "__init__.py", path.with_suffix(".py")):
+            if cand.is_file():
+                out.append(str(cand.relative_to(SRC)))
+    return out
+
+
+def _robot_imports(rel: str) -> list[str]:
+    """Every import of the robot's layers reached from ``rel``, followed transitively."""
     seen, todo, bad = set(), [rel], []
     while todo:
         cur = todo.pop()
@@ -81,15 +95,30 @@ def test_the_receiver_does_not_import_the_robot(rel: str) -> None:
             if mod.startswith(ROBOT_LAYERS):
                 bad.append(f"{cur} imports {mod}")
                 continue
-            path = SRC.joinpath(*mod.split(".")[1:])
-            for cand in (path.with_suffix(".py"), path / "__init__.py"):
-                if cand.is_file():
-                    todo.append(str(cand.relative_to(SRC)))
+            todo.extend(_module_files(mod))
+    return bad
+
+
+@pytest.mark.parametrize("rel", RECEIVER_MODULES)
+def test_the_receiver_does_not_import_the_robot(rel: str) -> None:
+    """The receiver's code never imports the robot's planning, control or episode, directly
+    or through another module of the package (followed transitively, packages included)."""
+    bad = _robot_imports(rel)
     assert not bad, f"{rel} reaches the robot's layers:\n" + "\n".join(bad)
 
 
 def test_the_receiver_modules_are_found() -> None:
-    assert "sim/receiver.py" in RECEIVER_MODULES and "sim/person/behaviour.py" in RECEIVER_MODULES
+    for rel in ("sim/receiver.py", "sim/cell.py", "sim/person_cell.py", "sim/person/behaviour.py",
+                "sim/person/proxy_grasp.py"):
+        assert rel in RECEIVER_MODULES and (SRC / rel).is_file(), rel
+
+
+def test_the_transitive_check_sees_an_indirect_import() -> None:
+    """The check follows imports: the release bench reaches control (allowed there, but the
+    check must see it), and a module that imports the cell inherits the cell's imports."""
+    assert any("robot_handover.control" in b for b in _robot_imports("sim/transfer_bench.py"))
+    assert "sim/person/proxy_grasp.py" in _module_files("robot_handover.sim.person.proxy_grasp")
+    assert "sim/person/__init__.py" in _module_files("robot_handover.sim.person.proxy_grasp")
 
 
 @pytest.mark.parametrize("module", ["robot_handover.episode.runner", "robot_handover.planning.planner"])

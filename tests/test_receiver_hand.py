@@ -1,7 +1,9 @@
 """The receiver's hand as the planner sees it (planning/receiver_hand.py) against the cell:
-one source of hand geometry, the same palm placement, and a hand-to-robot gap that bounds
-MuJoCo's own distance from below; the way check's wrist-singularity test; the safe
-grasp keypoint of a tool with only a handle and a functional part."""
+hand geometry that agrees with the proxy's own, a palm placement that agrees with the
+proxy's own rule within the receiver's documented spread (not by construction), a gripper
+limit that matches MuJoCo's geometry, and a hand-to-robot gap that bounds MuJoCo's own
+distance from below; the way check's wrist-singularity test; the safe grasp keypoint of a
+tool with only a handle and a functional part."""
 
 from __future__ import annotations
 
@@ -21,8 +23,9 @@ from robot_handover.planning.presentation import (
     spheres_to_robot,
 )
 from robot_handover.planning.strategies import functional_centre_tool, neck_centre_tool
-from robot_handover.sim import cell as sim_cell
 from robot_handover.sim import receiver as rx
+from robot_handover.sim.person import giver_view
+from robot_handover.sim.person import proxy_grasp as pg
 from robot_handover.sim.cell import SimCell
 from robot_handover.tools import get_tool
 
@@ -35,12 +38,15 @@ def cell():
     c.close()
 
 
-def test_one_source_for_the_hand_geometry():
-    # The simulator builds the proxy hand from its own copy (sim.person.proxy_hand); the
-    # planner's model of it agrees (tests/test_person_proxy_hand.py).
+def test_the_planners_hand_agrees_with_the_proxys_own():
+    # The simulator builds the proxy hand from its own copy (sim.person.proxy_hand) and places
+    # it by its own rule (sim.person.proxy_grasp); the planner's model of both agrees
+    # (tests/test_person_proxy_hand.py) without sharing code.
     assert rx.PALM_HALF_EXTENTS == rh.PALM_HALF_EXTENTS and rx.FINGER_RADIUS == rh.FINGER_RADIUS
-    assert sim_cell.HandleGeometry is rh.HandleGeometry
-    assert sim_cell.PALM_CLEAR_OF_END_M == rh.PALM_CLEAR_OF_END_M == pytest.approx(0.045)
+    assert rh.PALM_CLEAR_OF_END_M == pytest.approx(0.045)
+    assert pg.THUMB_SIDE_REACH_M == pytest.approx(rh.hand_reach_along_handle_m(), abs=5e-4)
+    assert pg.LITTLE_SIDE_REACH_M == rh.PALM_HALF_EXTENTS[1]
+    assert giver_view.GIVER_HAND_BODIES == rh.ROBOT_HAND_CLEAR_ROOTS
     from robot_handover.planning.task_grasp import TaskGraspConfig
 
     tg = TaskGraspConfig()
@@ -50,21 +56,44 @@ def test_one_source_for_the_hand_geometry():
     assert presentation._HAND_CLEAR_ROOTS is rh.ROBOT_HAND_CLEAR_ROOTS
 
 
-def test_planner_palm_placement_is_the_cells(cell):
-    """The palm target and orientation the planner computes for a tool pose equal the
-    cell's own (the cell calls the same functions with its receiver's body point)."""
-    T = cell.truth_T_world_tool()
-    h = rh.HandleGeometry.of(cell.tool)
-    R = rh.palm_orientation(T, h, cell.p_world_receiver_body)
-    np.testing.assert_allclose(R, cell._palm_orientation(T), atol=1e-12)
-    np.testing.assert_allclose(rh.palm_grasp_target(T, h, R, cell.truth_gripper_limit_on_handle(T)),
-                               cell.truth_palm_grasp_target(), atol=1e-12)
-    # the palm sits against the handle: its centre is one handle radius plus the palm's half
-    # thickness (13 mm) and the 2 mm gap from the handle's axis (handle radius 10-20 mm)
-    c = T[:3, :3] @ h.center + T[:3, 3]
-    p = rh.palm_grasp_target(T, h, R)
-    d_axis = np.linalg.norm(np.cross(p - c, T[:3, :3] @ h.axis))
-    assert 0.013 + 0.002 + 0.008 < d_axis < 0.013 + 0.002 + 0.022
+#: How far the planner's default placement may lie from the middle of the proxy's room on a
+#: handle with nothing near it, before the receiver's own variation [m]: the planner keeps
+#: the palm centre 45 mm from the handle's functional-side end, the proxy its thumb side's
+#: 42.5 mm reach; the planner takes the handle's middle, the proxy the middle of the room
+#: its hand has (0.25 mm toward the butt).
+RULES_APART_ALONG_M = 0.003
+
+
+@pytest.mark.parametrize("tool", ["stubby_screwdriver", "screwdriver", "hammer"])
+def test_planner_palm_placement_agrees_with_the_cells_within_the_receivers_spread(tool):
+    """The palm target and orientation the planner predicts for the tool as it lies agree with
+    the cell's receiver, which places its palm by its own rule and style: along the handle
+    within the style's spread (10 mm) plus the rules' difference, the palm normal within the
+    style's roll (5 deg); both palms lie against the handle."""
+    c = SimCell(get_tool(tool))
+    try:
+        for seed in range(6):
+            c.reset(seed)
+            T = c.truth_T_world_tool()
+            h = rh.HandleGeometry.of(c.tool)
+            R = rh.palm_orientation(T, h, c.p_world_receiver_body)
+            R_cell = c._palm_orientation(T)
+            p_plan, p_cell = rh.palm_grasp_target(T, h, R), c.truth_palm_grasp_target()
+            a_w = T[:3, :3] @ h.axis
+            along = float((p_cell - p_plan) @ a_w)
+            assert abs(along) <= pg.ALONG_SPREAD_M + RULES_APART_ALONG_M, (seed, along)
+            angle = float(np.arccos(np.clip(R[:, 2] @ R_cell[:, 2], -1.0, 1.0)))
+            assert angle == pytest.approx(abs(c.grasp_style.palm_roll_rad), abs=1e-9)
+            assert angle <= pg.ROLL_SPREAD_RAD
+            np.testing.assert_allclose(R[:, 1], R_cell[:, 1], atol=1e-9)
+            # the palm sits against the handle: its centre is one handle radius plus the
+            # palm's half thickness (13 mm) and the 2 mm gap from the handle's axis
+            ctr = T[:3, :3] @ h.center + T[:3, 3]
+            for p in (p_plan, p_cell):
+                d_axis = np.linalg.norm(np.cross(p - ctr, a_w))
+                assert 0.013 + 0.002 + 0.005 < d_axis < 0.013 + 0.002 + 0.022
+    finally:
+        c.close()
     assert np.allclose(R.T @ R, np.eye(3), atol=1e-12) and np.linalg.det(R) == pytest.approx(1.0)
 
 
@@ -224,17 +253,17 @@ def test_gripper_limit_counts_the_hand_at_the_points_distance():
     assert rh.gripper_limit_along_handle(T, h, R, (c + 0.5 * np.array([0, 0, 1.0]))[None]) is None
 
 
-def test_cell_and_planner_take_the_same_free_handle(cell):
-    """The tool held in the pads with its handle beside the fingers: the cell's receiver
-    (its gripper's collision geometry as posed in MuJoCo) and the planner (the IK model's
-    gripper at the cell's joints and opening) find the same gripper limit along the handle
-    and the same palm target, moved toward the butt onto the free part."""
+def test_planner_gripper_limit_matches_the_cells_geometry(cell):
+    """The tool held in the pads with its handle beside the fingers: the planner's rule on the
+    gripper's collision geometry as MuJoCo poses it and on the IK model's gripper at the cell's
+    joints and opening finds the same gripper limit along the handle and the same palm
+    target, moved toward the butt onto the free part."""
     m, d = cell.model, cell.data
     ik = DampedLeastSquaresIK(cell.kinematics())
     q = cell.joint_state().q
     pads = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, n) for n in ("gripper/right_pad", "gripper/left_pad")]
     width = float(np.linalg.norm(d.xpos[pads[0]] - d.xpos[pads[1]])) - _PAD_BODY_OFFSET_M
-    h = cell.handle
+    h = rh.HandleGeometry.of(cell.tool)
     T_tcp = cell.truth_T_world_tcp()
     # the handle's axis along the approach (TCP z), its functional end toward the pads and
     # 15 mm beyond the TCP, outside the fingers
@@ -245,7 +274,9 @@ def test_cell_and_planner_take_the_same_free_handle(cell):
     t_end = float(np.max((h.vertices - h.center) @ h.axis))
     p_c = T_tcp[:3, 3] - (0.015 + t_end) * ax_t
     T = make_T(R_tool, p_c - R_tool @ h.center)
-    lim_cell = cell.truth_gripper_limit_on_handle(T)
+    R = rh.palm_orientation(T, h, cell.p_world_receiver_body)
+    ids = rh.hand_clear_geom_ids(m)
+    lim_cell = rh.gripper_limit_along_handle(T, h, R, rh.posed_geom_points(m, ids, d.geom_xpos[ids], d.geom_xmat[ids]))
     lim_plan = presentation.gripper_limit_at(ik, q, width, T, h, cell.p_world_receiver_body)
     assert lim_cell is not None and lim_plan is not None
     # same model geometry; the IK model's gripper linkage is posed from a width table (1 mm)
@@ -254,7 +285,6 @@ def test_cell_and_planner_take_the_same_free_handle(cell):
     # tips reach ~4 mm beyond it, and where they lie off the axis the hand's front is up to
     # a few mm behind its edge, which counts them farther on
     assert t_end < lim_cell < t_end + 0.015 + 0.01
-    R = rh.palm_orientation(T, h, cell.p_world_receiver_body)
     p_cell = rh.palm_grasp_target(T, h, R, lim_cell)
     p_plan = rh.palm_grasp_target(T, h, R, lim_plan)
     np.testing.assert_allclose(p_plan, p_cell, atol=0.001)

@@ -186,13 +186,16 @@ needs_workshop = pytest.mark.skipif(not (WORKSHOP / "hammer").is_dir(),
 
 
 def test_receiver_clearance_is_the_receiver_models_geometry():
-    """The task grasp keeps its pads off the receiver's hand as the cell models it."""
+    """The task grasp keeps its pads off the receiver's hand as the cell models it: the
+    planner's least palm-to-end distance (45 mm) agrees within 3 mm with the proxy's own
+    rule, whose palm centre comes no nearer the handle's end than its thumb side's reach."""
     from robot_handover.planning.task_grasp import TaskGraspConfig
     from robot_handover.sim import receiver as rx
-    from robot_handover.sim.cell import PALM_CLEAR_OF_END_M
+    from robot_handover.sim.person import proxy_grasp
 
     cfg = TaskGraspConfig()
-    assert cfg.receiver_palm_clear_of_end_m == pytest.approx(PALM_CLEAR_OF_END_M)
+    assert cfg.receiver_palm_clear_of_end_m == pytest.approx(proxy_grasp.THUMB_SIDE_REACH_M, abs=0.003)
+    assert cfg.receiver_palm_clear_of_end_m >= proxy_grasp.THUMB_SIDE_REACH_M
     reach = rx.PALM_HALF_EXTENTS[1]
     for curl in np.linspace(0.0, rx.CURL_CLOSED, 7):
         kp, _ = rx.hand_chain_local(float(curl))

@@ -26,26 +26,21 @@ from robot_handover.signals import (
 )
 from robot_handover.sim import receiver as rx
 from robot_handover.sim.knock import Knock, KnockConfig
+from robot_handover.sim.person import proxy_grasp as pg
+from robot_handover.sim.person.giver_view import giver_geom_ids, giver_points
+from robot_handover.sim.person.handover_place import expected_handover_place
 from robot_handover.sim.scene import (
     HAND_BODY,
     HAND_WELD,
+    RECEIVER_CHEST_ABOVE_TABLE_M,
     SCENE_CAMERA,
     TOOL_BODY,
     VIDEO_CAMERA,
     SceneConfig,
     build_scene_spec,
 )
-from robot_handover.planning.receiver_hand import (  # noqa: F401  (HandleGeometry, PALM_CLEAR_OF_END_M re-exported)
-    PALM_CLEAR_OF_END_M,
-    RECEIVER_BODY_ABOVE_TABLE_M,
-    HandleGeometry,
-    gripper_limit_along_handle,
-    hand_clear_geom_ids,
-    palm_grasp_target,
-    palm_orientation,
-    posed_geom_points,
-)
 from robot_handover.tools.model import ToolModel
+from robot_handover.tools.view import adjusted_tool_view
 
 Array = NDArray[np.float64]
 G = 9.81
@@ -70,8 +65,9 @@ class CellConfig:
         distance_every: compute the robot-receiver distance every this many ticks.
         reach_radius_m: the receiver starts reaching once the offered handle is this close
             to the resting palm [m].
-        receiver_handover_m: where the receiver expects the handover [m]; None: the
-            planner's default rule.
+        receiver_handover_m: where the receiver expects the handover [m]; None: its own
+            rule (``sim.person.handover_place``: the midpoint between the robot's shoulder
+            and the receiver's upper body).
         depth_noise: apply the RGB-D sensor model (noise growing with distance, missing
             pixels at grazing angles and edges; ``sim.depth_model``) to rendered depth.
         take_rise_s: (min, max) time for the receiver's load to rise to the tool's weight
@@ -110,6 +106,22 @@ class CellConfig:
 
 #: The receiver hands :func:`make_cell` builds.
 HANDS = ("proxy", "physical")
+#: The robot's body the receiver measures the handover place from: its arm's shoulder.
+GIVER_BODY = "shoulder_link"
+
+
+@dataclass(frozen=True)
+class ReceiverGraspMoment:
+    """The scene when the receiver's hand closes on the handle: time ``t_s`` [s], the tool's
+    pose (4, 4), the receiver's palm pose (4, 4) (its palm centre and frame, x toward the
+    finger tips, z the palm normal) and every geom's pose, ``geom_xpos`` (ngeom, 3) [m] and
+    ``geom_xmat`` (ngeom, 9), world frame."""
+
+    t_s: float
+    T_world_tool: Array
+    T_world_palm: Array
+    geom_xpos: Array
+    geom_xmat: Array
 
 
 def make_cell(tool: ToolModel, config: CellConfig = CellConfig(), behaviour=None, seed: int = 0) -> "SimCell":
@@ -136,9 +148,7 @@ class SimCell:
         self.model = self.spec.compile()
         self.data = mujoco.MjData(self.model)
         self.control_dt = config.scene.timestep_s
-        self.handle = HandleGeometry.of(tool)
-        from robot_handover.planning.task_grasp import adjusted_tool_view
-
+        self.handle = pg.ProxyHandle.of(tool)
         self._R_view_tool = adjusted_tool_view(tool)[1][:3, :3].T
         m = self.model
         self._arm_q = np.array([m.jnt_qposadr[m.joint(j).id] for j in rd.ARM_JOINTS])
@@ -164,7 +174,7 @@ class SimCell:
         self._robot_geoms = np.array([g for g in range(m.ngeom)
                                       if m.geom_bodyid[g] in self._robot_bodies and m.geom_contype[g] & 1])
         self._hand_geoms = np.array([g for g in range(m.ngeom) if m.geom_bodyid[g] in self._hand_bodies])
-        self._hand_clear_geoms = hand_clear_geom_ids(m)
+        self._giver_geoms = giver_geom_ids(m)
         self._tool_geoms = {g for g in range(m.ngeom) if m.geom_bodyid[g] == self._tool_body}
         # Pad geom ids as sets, built once (truth_robot_holding and truth_grip_force_n run several times a tick).
         self._left_pads, self._right_pads = set(self._pad_geoms[:2].tolist()), set(self._pad_geoms[2:].tolist())
@@ -216,6 +226,8 @@ class SimCell:
         # Receiver.
         self.p_hand_rest = np.asarray(c.hand_rest_m) + rng.uniform(-1, 1, 3) * np.asarray(c.hand_rest_range_m)
         self.p_world_palm = self.p_hand_rest.copy()
+        # How this receiver takes a handle: its own generator, so the draws above and below stay.
+        self.grasp_style = pg.style_for_seed(seed)
         self.R_world_palm = self._palm_orientation(None)
         self.curl = 0.0
         self._close_hand = False
@@ -229,15 +241,16 @@ class SimCell:
         self._take_rise_s = 0.5
         self._mocap_key = None
         self._set_hand_mocap()
+        mujoco.mj_forward(m, d)
         self.p_world_handover_expected = self._expected_handover()
         self.behaviour.reset(np.random.default_rng(rng.integers(2**31)), self.p_hand_rest,
                              self.p_world_handover_expected, 0.0)
-        mujoco.mj_forward(m, d)
         for _ in range(int(c.settle_s / m.opt.timestep)):
             mujoco.mj_step(m, d)
         d.time = 0.0
         self.tick = 0
-        self._gripper_limit = None
+        self._free_end: tuple[int, float] | None = None
+        self.receiver_grasp_moment: ReceiverGraspMoment | None = None
         self.events: list[tuple[float, str]] = []
         self.first_robot_receiver_contact: float | None = None
         self.min_robot_receiver_distance_m = np.inf
@@ -461,6 +474,7 @@ class SimCell:
                     self._T_tool_palm = np.linalg.inv(self.truth_T_world_tool()) @ make_T(self.R_world_palm, self.p_world_palm)
                     self._take_rise_s = float(self.rng.uniform(*self.config.take_rise_s))
                     self.events.append((self.time(), "receiver_grasped"))
+                    self._record_grasp_moment(self.truth_T_world_palm())
         if welded and not cmd.close_hand:
             d.eq_active[self._weld] = 0
             self._take_t0 = None
@@ -488,14 +502,13 @@ class SimCell:
         self._take_force = f
 
     def _expected_handover(self) -> Array:
-        """Where the receiver expects to take the tool: the configured location, or the
-        point the robot's planner uses by default (001 §V-B, on the base→palm line)."""
+        """Where the receiver expects to take the tool: the configured location, or its own
+        rule (``sim.person.handover_place``: midway between the robot arm's shoulder, as it
+        stands in the scene, and the receiver's upper body). Needs the model's kinematics."""
         if self.config.receiver_handover_m is not None:
             return np.asarray(self.config.receiver_handover_m, float)
-        from robot_handover.planning.handle_first import handover_point
-
-        base = np.array([0.0, 0.0, self.config.scene.table_height_m])
-        return handover_point(base, self.p_hand_rest, self.config.scene.table_height_m)
+        p_shoulder = self.data.xpos[self.model.body(GIVER_BODY).id].copy()
+        return expected_handover_place(p_shoulder, self.p_world_receiver_body)
 
     def _activate_weld(self) -> None:
         d, m = self.data, self.model
@@ -512,17 +525,32 @@ class SimCell:
     @property
     def p_world_receiver_body(self) -> Array:
         """The receiver's upper body (3,) [m], the point the palm faces a handle from
-        (``planning.receiver_hand.palm_orientation``)."""
+        (``sim.person.proxy_grasp.palm_orientation``)."""
         return np.array([*self.config.scene.receiver_body_xy_m,
-                         self.config.scene.table_height_m + RECEIVER_BODY_ABOVE_TABLE_M])
+                         self.config.scene.table_height_m + RECEIVER_CHEST_ABOVE_TABLE_M])
 
     def _palm_orientation(self, T_world_tool: Array | None) -> Array:
-        """Palm facing the handle across its axis, thumb toward the functional end
-        (``planning.receiver_hand.palm_orientation``); palm down and fingers toward -x while
-        nothing is presented."""
+        """The receiver's palm on the presented handle, by its own rule and style
+        (``sim.person.proxy_grasp.palm_orientation``); palm down and fingers toward -x
+        while nothing is presented."""
         if T_world_tool is None:
             return np.array([[-1.0, 0, 0], [0, 1.0, 0], [0, 0, -1.0]]) @ np.eye(3)
-        return palm_orientation(T_world_tool, self.handle, self.p_world_receiver_body)
+        return pg.palm_orientation(T_world_tool, self.handle, self.p_world_receiver_body, self.grasp_style.palm_roll_rad)
+
+    def seen_giver_points(self) -> Array:
+        """What the receiver sees of the robot near the tool now: the surface points (K, 3)
+        [m] of its forearm, wrist and gripper (``sim.person.giver_view``)."""
+        d = self.data
+        return giver_points(self.model, self._giver_geoms, d.geom_xpos, d.geom_xmat)
+
+    def _record_grasp_moment(self, T_world_palm: Array) -> None:
+        """Keep the scene as it is when the receiver's hand closes on the handle (the first
+        time): the eval layer measures the planner's prediction against it."""
+        if self.receiver_grasp_moment is None:
+            d = self.data
+            self.receiver_grasp_moment = ReceiverGraspMoment(self.time(), self.truth_T_world_tool(),
+                                                             np.asarray(T_world_palm, float).copy(),
+                                                             d.geom_xpos.copy(), d.geom_xmat.copy())
 
     def _set_hand_mocap(self) -> None:
         d = self.data
@@ -588,37 +616,30 @@ class SimCell:
     def truth_T_world_palm(self) -> Array:
         return make_T(self.R_world_palm, self.p_world_palm)
 
-    def truth_gripper_limit_on_handle(self, T_world_tool: Array | None = None) -> float | None:
-        """Where the robot's gripper begins along the presented handle's axis, from the
-        handle's side [m] (from the handle centre along its axis, tool frame;
-        ``planning.receiver_hand.gripper_limit_along_handle`` over the hull vertices of the
-        robot's collision geoms from the forearm to the gripper as they are now), or None
-        when nothing of the robot lies within the hand's radius about the axis."""
+    def truth_handle_free_end_m(self, T_world_tool: Array | None = None) -> float:
+        """Where the free part of the presented handle ends toward the functional end, as the
+        receiver sees the robot now (``sim.person.proxy_grasp.free_end_m``: axis coordinate
+        [m] from ``self.handle.seen.origin``, tool frame)."""
         T = self.truth_T_world_tool() if T_world_tool is None else T_world_tool
-        ids = self._hand_clear_geoms
-        P = posed_geom_points(self.model, ids, self.data.geom_xpos[ids], self.data.geom_xmat[ids])
-        return gripper_limit_along_handle(T, self.handle, self._palm_orientation(T), P)
+        return pg.free_end_m(self.handle, T, self.seen_giver_points())
 
     def truth_palm_grasp_target(self) -> Array:
-        """Where the palm centre goes to hold the handle: against the handle's surface on
-        the side the palm faces, at the middle of the handle, moved toward the butt onto the
-        handle's free part when the robot's gripper reaches over it
-        (``planning.receiver_hand.palm_grasp_target`` with the gripper's limit along the
-        handle at this moment, :meth:`truth_gripper_limit_on_handle`) [m]."""
+        """Where the palm centre goes to hold the handle (3,) [m]: the receiver's own rule
+        and style (``sim.person.proxy_grasp.palm_pose``) on the free part of the handle as
+        it sees it (refreshed every ``FREE_END_EVERY`` ticks)."""
         T = self.truth_T_world_tool()
-        return palm_grasp_target(T, self.handle, self._palm_orientation(T), self._gripper_limit_cached(T))
+        return pg.palm_pose(T, self.handle, self.grasp_style, self.p_world_receiver_body, self._free_end_cached(T))[:3, 3]
 
-    #: Ticks between updates of the gripper's limit on the handle for the receiver's target
-    #: (50 ms): the limit is a tool-frame coordinate and the robot holds the tool, so it
-    #: changes only as the tool turns in the pads or the palm's orientation changes - slowly
-    #: against a reach; one update costs ~2.6 ms, more than a 2 ms control tick.
-    GRIPPER_LIMIT_EVERY = 25
+    #: Ticks between the receiver's looks at the robot on the handle (50 ms): the free part's
+    #: end is a tool-frame coordinate and the robot holds the tool, so it changes only as the
+    #: tool turns in the pads - slowly against a reach.
+    FREE_END_EVERY = 25
 
-    def _gripper_limit_cached(self, T_world_tool: Array) -> float | None:
-        cached = getattr(self, "_gripper_limit", None)
-        if cached is None or self.tick - cached[0] >= self.GRIPPER_LIMIT_EVERY or cached[0] > self.tick:
-            self._gripper_limit = (self.tick, self.truth_gripper_limit_on_handle(T_world_tool))
-        return self._gripper_limit[1]
+    def _free_end_cached(self, T_world_tool: Array) -> float:
+        cached = self._free_end
+        if cached is None or self.tick - cached[0] >= self.FREE_END_EVERY or cached[0] > self.tick:
+            self._free_end = (self.tick, self.truth_handle_free_end_m(T_world_tool))
+        return self._free_end[1]
 
     def truth_presenting(self) -> bool:
         """The receiver sees the tool being offered: the robot holds it, lifted at least
@@ -737,4 +758,4 @@ def tool_rest_T(tool: ToolModel, xy: tuple[float, float], yaw: float, table_heig
     return make_T(R_from_axis_angle([0, 0, 1], yaw), [xy[0], xy[1], table_height_m - zmin])
 
 
-__all__ = ["CellConfig", "HANDS", "HandleGeometry", "SimCell", "make_cell", "tool_rest_T", "quat_to_R"]
+__all__ = ["CellConfig", "HANDS", "ReceiverGraspMoment", "SimCell", "make_cell", "tool_rest_T", "quat_to_R"]

@@ -8,7 +8,9 @@ contacts: its load (:meth:`truth_receiver_load_n`, the contact forces on the too
 whether it holds (:meth:`truth_receiver_holds`: opposing contacts carrying at least half the
 tool's weight). The cell gives the person what a person sees and feels
 (``person.behaviour.PersonSense``): the tool's pose, whether the robot presents it, the
-robot's geometry near the tool, its own hand pose and the load in its hand.
+robot's geometry near the tool, its own hand pose and the load in its hand. When the hand
+takes the tool the cell keeps the scene (``SimCell.receiver_grasp_moment``), against which
+the eval layer measures where the robot's planner expected the hand.
 
 The person is drawn once per cell, from its construction seed (``reset`` with another seed
 keeps the same person and varies the rest).
@@ -22,14 +24,7 @@ from numpy.typing import NDArray
 
 from robot_handover.geometry import make_T
 from robot_handover.signals import HandObservation
-from robot_handover.sim.cell import (
-    CellConfig,
-    HandleGeometry,
-    SimCell,
-    palm_grasp_target,
-    palm_orientation,
-    posed_geom_points,
-)
+from robot_handover.sim.cell import CellConfig, SimCell
 from robot_handover.sim.person import hand_model as hm
 from robot_handover.sim.person.behaviour import Person, PersonSense
 from robot_handover.sim.person.handle import SeenHandle
@@ -116,7 +111,6 @@ class PhysicalHandCell(SimCell):
         self._giver_points: Array | None = None
         self._n_person_events = 0
         self.receiver_grasp_failure: str | None = None
-        self.grasp_prediction: dict | None = None
         self._tool_was_lifted = False
         self.R_world_palm, self.p_world_palm = T_rest[:3, :3].copy(), T_rest[:3, 3].copy()
 
@@ -152,8 +146,7 @@ class PhysicalHandCell(SimCell):
         presenting = self.truth_presenting()
         self._tool_was_lifted |= presenting
         if presenting and self.person.state in ("wait", "reach") and (self._giver_points is None or self.tick % SEE_GIVER_EVERY == 0):
-            ids = self._hand_clear_geoms
-            self._giver_points = posed_geom_points(self.model, ids, d.geom_xpos[ids], d.geom_xmat[ids])
+            self._giver_points = self.seen_giver_points()
             seen = self._giver_points
         else:
             seen = None
@@ -181,31 +174,14 @@ class PhysicalHandCell(SimCell):
         self._n_person_events = len(self.person.events)
         if self.person.grasp_failure and self.receiver_grasp_failure is None:
             self.receiver_grasp_failure = self.person.grasp_failure
-        if self.grasp_prediction is None and self.person.state in ("take", "let-go") and self.person.grasp is not None:
-            self.grasp_prediction = self._compare_with_planner(T_palm)
-
-    def _compare_with_planner(self, T_world_palm: Array) -> dict:
-        """Where the hand holds the handle as it closes, against where the robot's planner
-        expects it (``planning.receiver_hand``: its palm orientation and grasp target for the
-        tool as it is now): the palm centres' coordinates along the planner's handle axis
-        from its handle centre [m] and the angle between the palm normals [deg]."""
-        T = self.truth_T_world_tool()
-        h = HandleGeometry.of(self.tool)
-        R_pred = palm_orientation(T, h, self.p_world_receiver_body)
-        p_pred = palm_grasp_target(T, h, R_pred, self._gripper_limit_cached(T))
-        a, c = T[:3, :3] @ h.axis, T[:3, :3] @ h.center + T[:3, 3]
-        along_pred, along_true = float(np.dot(p_pred - c, a)), float(np.dot(T_world_palm[:3, 3] - c, a))
-        cos = float(np.clip(np.dot(R_pred[:, 2], T_world_palm[:3, 2]), -1.0, 1.0))
-        return {"receiver_grasp_along_m": along_true, "planner_grasp_along_m": along_pred,
-                "grasp_along_error_m": abs(along_true - along_pred), "palm_normal_error_deg": float(np.degrees(np.arccos(cos)))}
+        if self.person.state == "take" and self.person.grasp is not None:
+            self._record_grasp_moment(T_palm)
 
     def receiver_summary(self) -> dict:
-        """The person and where it held, for the episode's metrics."""
+        """The person, for the episode's metrics."""
         pf = self.profile
-        out = {"receiver_hand": "physical", "receiver_profile": pf.name, "receiver_behaviour": pf.behaviour,
-               "receiver_side": pf.side, "receiver_hand_length_m": pf.hand_length_m}
-        out.update(self.grasp_prediction or {})
-        return out
+        return {"receiver_hand": "physical", "receiver_profile": pf.name, "receiver_behaviour": pf.behaviour,
+                "receiver_side": pf.side, "receiver_hand_length_m": pf.hand_length_m}
 
     # ------------------------------------------------------------------ what the cell reports
     def receiver_hand(self) -> HandObservation:

@@ -30,6 +30,9 @@ VIDEO_CAMERA = "overview"
 #: A close view of the hand-off region between the robot and the receiver's resting hand.
 CLOSE_CAMERA = "handover_close"
 HAND_BIT = 2
+#: Height of the receiver's upper body (a seated adult's chest, on the torso's axis at
+#: ``SceneConfig.receiver_body_xy_m``) above the table top [m].
+RECEIVER_CHEST_ABOVE_TABLE_M = 0.45
 
 
 @dataclass(frozen=True)
