@@ -71,6 +71,20 @@ def test_the_arm_turns_while_lifting_within_its_joint_speed_limits(demo) -> None
     assert np.all(dq <= np.asarray(DQ_MAX) * (1.0 + 1e-6)), dq.max(axis=0)
 
 
+def test_the_planners_prediction_of_the_receivers_grasp_is_measured(demo) -> None:
+    """The proxy places its palm by its own rule and seeded style; the episode measures the
+    planner's prediction of it at the grasp: within the style's spread (10 mm along the
+    handle, 5 deg of roll) plus the two rules' few millimetres, not zero by construction."""
+    from robot_handover.sim.person import proxy_grasp as pg
+
+    m = demo[0].result.metrics
+    assert m["receiver_grasp_prediction_error_along_handle_m"] <= pg.ALONG_SPREAD_M + 0.003
+    assert m["receiver_grasp_prediction_error_along_handle_m"] <= m["receiver_grasp_prediction_error_m"]
+    assert m["receiver_grasp_prediction_error_m"] <= pg.ALONG_SPREAD_M + 0.006
+    assert m["receiver_grasp_prediction_error_deg"] <= np.degrees(pg.ROLL_SPREAD_RAD) + 0.5
+    assert m["receiver_grasp_prediction_error_m"] > 0.0
+
+
 def test_the_handle_is_brought_to_the_held_out_hand(demo) -> None:
     """001: the receiver held the open hand out toward the robot; the carry's goal moved
     once toward it (by at most 20 cm) and the carry ended there."""

@@ -22,6 +22,7 @@ from robot_handover.control.speed_separation import SpeedSeparationConfig
 from robot_handover.episode.runner import Episode, EpisodeConfig, EpisodeResult
 from robot_handover.errors import ConfigError, UnknownNameError
 from robot_handover.eval import parts_registry as parts
+from robot_handover.eval.grasp_prediction import grasp_prediction_metrics
 from robot_handover.sim.cell import CellConfig, SimCell, make_cell
 from robot_handover.sim.knock import KnockConfig
 from robot_handover.sim.truth import SimMonitor
@@ -289,6 +290,7 @@ def run_scenario(cfg: ScenarioConfig, out_dir: Path | None = None, video: Path |
     result.metrics.update(_in_hand_metrics(result, tool, cfg))
     result.metrics.update(_cycle_metrics(result, cell, tool))
     result.metrics.update(_knock_metrics(cell, result))
+    result.metrics.update(grasp_prediction_metrics(cell, tool))
     scen = config_to_dict(cfg)
     if cfg.episode.compute_charges_s is None and cfg.episode.charge_compute_time:
         # The measured compute charges go into the record's configuration, so that a

@@ -1,11 +1,14 @@
 """The receiver's hand: its sizes, its keypoint chain and where it holds a presented handle.
 
 The planners' model of the receiver's hand (``planning.presentation`` keeps the robot off
-it). The simulator's proxy hand is built from its own copy of this shape
-(``sim.person.proxy_hand``; the two agree, ``tests/test_person_proxy_hand.py``) and, for the
-proxy, the cell still places the palm with this module's rule, so for the proxy the planner
-assumes exactly the palm placement the cell produces. The physical receiver
-(``sim.person``) has its own hand and its own rule, which the planner does not know.
+it): a prediction of where a receiver holds, not the receiver's rule. The simulator's proxy
+hand is built from its own copy of this shape (``sim.person.proxy_hand``; the two agree,
+``tests/test_person_proxy_hand.py``), and both simulated receivers decide for themselves
+where and how they hold: the proxy by its own rule with a seeded per-receiver variation
+(``sim.person.proxy_grasp``), the physical person by its own (``sim.person.behaviour``).
+Neither reads this module; ``eval.grasp_prediction`` measures this module's prediction
+against where the receiver's palm actually is when it grasps (the episode's
+``receiver_grasp_prediction_error_*`` metrics).
 
 Hand model: a palm box and four fingers and a thumb of three capsule segments each. Sizes
 follow adult anthropometry (palm breadth ~85 mm, palm length ~100 mm, finger radius
@@ -30,7 +33,7 @@ functional end (``hand_reach_along_handle_m``, 42.5 mm) plus ``PALM_CLEAR_OF_GRI
 stays short of that point, but never so far that the palm's half breadth (42 mm) leaves the
 handle at the butt: then the default placement stays and the robot's clearance checks
 refuse the presentation (``palm_centre_along_handle`` holds the rule in one dimension, for
-the cell and the planners alike).
+the planners and the task grasp alike).
 """
 
 from __future__ import annotations
@@ -60,9 +63,10 @@ PALM_CLEAR_OF_END_M = 0.045
 #: Gap kept along the handle between the receiver's hand (its functional-side edge) and the
 #: nearest point of the robot's gripper when the palm moves onto the free part of the
 #: handle [m]: the presentation's least hand-to-robot gap (8 mm,
-#: ``PresentationConfig.hand_gap_m``; a test checks they agree). The cell's receiver
-#: measures the gripper as it is when it reaches (``SimCell.truth_gripper_limit_on_handle``),
-#: so the tool's settling in the pads needs no margin of its own here.
+#: ``PresentationConfig.hand_gap_m``; a test checks they agree). The prediction is made
+#: for the gripper as it stands when the hand reaches (the presentation's pose; the
+#: episode's metrics apply it to the pose at the grasp), so the tool's settling in the pads
+#: needs no margin of its own here.
 PALM_CLEAR_OF_GRIPPER_M = 0.008
 #: Bodies whose collision geoms the receiver's hand must stay clear of (the arm's links
 #: beyond the elbow and the gripper: the only ones that come near a handle at arm's length).
