@@ -339,3 +339,22 @@ def test_hand_front_profile_equals_the_brute_force_over_every_bin():
             T[:3, 3] = rng.uniform(-0.5, 0.5, 3)
             R_p = palm_orientation(T, hg, rng.uniform(-1.0, 1.0, 3) + np.array([0.0, 1.0, 1.0]))
             np.testing.assert_array_equal(hand_front_profile(T, hg, R_p), brute(T, hg, R_p))
+
+
+def test_geom_points_cache_is_not_fooled_by_a_reused_model_id() -> None:
+    """The cache is keyed by the model's id, which a later model may reuse once the first
+    is freed: a model whose geom has another shape under the same key gets its own points."""
+    import mujoco
+
+    from robot_handover.planning import receiver_hand as rh
+
+    def box(half: float):
+        return mujoco.MjModel.from_xml_string(
+            f'<mujoco><worldbody><geom type="box" size="{half} {half} {half}"/></worldbody></mujoco>')
+
+    a, b = box(0.01), box(0.03)
+    pa = rh.geom_points_local(a, 0)
+    # Plant a's entry under b's key, as if b had been allocated where a was.
+    rh._POINTS_CACHE[(id(b), 0)] = rh._POINTS_CACHE[(id(a), 0)]
+    pb = rh.geom_points_local(b, 0)
+    assert np.abs(pa).max() == pytest.approx(0.01) and np.abs(pb).max() == pytest.approx(0.03)

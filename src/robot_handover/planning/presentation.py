@@ -692,17 +692,20 @@ class _GeomShapes:
     planes: tuple[Array | None, ...]
 
 
-_SHAPES_CACHE: dict[int, _GeomShapes] = {}
+_SHAPES_CACHE: dict[int, tuple[tuple, _GeomShapes]] = {}
 
 
 def _geom_shapes(ik: DampedLeastSquaresIK) -> _GeomShapes:
     import mujoco
     from scipy.spatial import ConvexHull
 
-    key = id(ik.model)
-    if key in _SHAPES_CACHE:
-        return _SHAPES_CACHE[key]
     m = ik.model
+    # Keyed by the model's id (which a later model may reuse), checked against its sizes.
+    key = id(m)
+    hit = _SHAPES_CACHE.get(key)
+    sig = (m.ngeom, m.nbody, m.nmesh, m.nmeshvert, round(float(np.sum(m.geom_size)), 9))
+    if hit is not None and hit[0] == sig:
+        return hit[1]
     ids = []
     for g in range(m.ngeom):
         if m.geom_contype[g] == 0 and m.geom_conaffinity[g] == 0:
@@ -722,7 +725,7 @@ def _geom_shapes(ik: DampedLeastSquaresIK) -> _GeomShapes:
     out = _GeomShapes(ida, tuple(m.geom(g).name or m.body(m.geom_bodyid[g]).name for g in ids),
                       np.asarray(m.geom_type[ida], int), np.asarray(m.geom_size[ida], float),
                       np.asarray(m.geom_aabb[ida, :3], float), np.asarray(m.geom_aabb[ida, 3:], float), tuple(planes))
-    _SHAPES_CACHE[key] = out
+    _SHAPES_CACHE[key] = (sig, out)
     return out
 
 

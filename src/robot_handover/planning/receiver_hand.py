@@ -370,7 +370,7 @@ def gripper_limit_along_handle(T_world_tool: Array, handle: HandleGeometry, R_wo
     return float(np.min(t[ok][hit] - f[hit])) + hand_reach_along_handle_m()
 
 
-_POINTS_CACHE: dict[tuple[int, int], Array] = {}
+_POINTS_CACHE: dict[tuple[int, int], tuple[tuple, Array]] = {}
 
 
 def geom_points_local(model: object, geom_id: int) -> Array:
@@ -380,11 +380,16 @@ def geom_points_local(model: object, geom_id: int) -> Array:
     import mujoco
     from scipy.spatial import ConvexHull
 
-    key = (id(model), int(geom_id))
-    if key in _POINTS_CACHE:
-        return _POINTS_CACHE[key]
     m = model
     g = int(geom_id)
+    # Keyed by the model's id, which a new model may reuse once the old one is freed: the
+    # entry also holds the geom's shape, and a mismatch recomputes it (a stale entry had
+    # given a later model another model's geometry, depending on the garbage collector).
+    key = (id(model), g)
+    sig = (int(m.geom_type[g]), int(m.geom_dataid[g]), *np.round(m.geom_size[g], 9), *np.round(m.geom_aabb[g], 9))
+    hit = _POINTS_CACHE.get(key)
+    if hit is not None and hit[0] == sig:
+        return hit[1]
     if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH and m.geom_dataid[g] >= 0:
         k = int(m.geom_dataid[g])
         V = np.asarray(m.mesh_vert[m.mesh_vertadr[k]: m.mesh_vertadr[k] + m.mesh_vertnum[k]], float)
@@ -394,7 +399,7 @@ def geom_points_local(model: object, geom_id: int) -> Array:
         signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
         P = c + signs * h
     P.setflags(write=False)
-    _POINTS_CACHE[key] = P
+    _POINTS_CACHE[key] = (sig, P)
     return P
 
 
