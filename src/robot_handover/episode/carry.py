@@ -1,0 +1,307 @@
+"""The carry to the receiver (002's reactive transport behind the
+``TransportController`` seam, the follower under the speed-and-separation rule, the goal
+brought to the held-out hand, 001): the :class:`Carry` part of
+:class:`robot_handover.episode.runner.Episode`.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from numpy.typing import NDArray
+
+from robot_handover.episode.constants import G, STEADY_ACCEL_M_S2
+from robot_handover.episode.failures import EpisodeFailure
+from robot_handover.planning.handle_first import palm_centre
+from robot_handover.planning.receiver_hand import HandleGeometry
+from robot_handover.signals import Wrench
+from robot_handover.tools.model import ToolModel
+
+Array = NDArray[np.float64]
+
+
+def handle_centre(tool: ToolModel) -> tuple[Array, Array]:
+    """The tool's handle centre (3,) [m] and axis (3,) in the tool frame."""
+    from robot_handover.planning.planner import handle_centre_and_axis
+
+    return handle_centre_and_axis(tool)
+
+
+class Carry:
+    """The carry (methods of :class:`~robot_handover.episode.runner.Episode`, which holds
+    the state they use)."""
+
+    def _transport(self) -> None:
+        assert self.present is not None and self.grasp is not None
+        T_goal = self.present.T_world_tcp_present
+        self._begin("transport")
+        self._turn()
+        configure = getattr(self.transport, "configure", None)
+        if configure is not None:
+            c, _ = handle_centre(self.tool)
+            p_tcp_h = (np.linalg.inv(self.grasp.T_tool_tcp) @ np.append(c, 1.0))[:3]
+            try:
+                configure(p_tcp_handover_point=tuple(float(x) for x in p_tcp_h))
+            except ValueError:
+                pass  # a transport without that setting
+            try:  # the share of the way the plan turns over (a combined way), or all of it
+                configure(orientation_share=float(self.present.info.get("turn_share", 1.0)))
+            except ValueError:
+                pass
+            if self.config.gesture_start and self._palm_at_plan is not None:
+                # The interaction started from the receiver's resting hand (who then asked
+                # for the tool and may already hold the hand out): d0 of 002's eq (10) is that
+                # palm's distance to where the handle will be handed over.
+                p_goal_handle = T_goal[:3, :3] @ p_tcp_h + T_goal[:3, 3]
+                try:
+                    configure(d0_m=float(np.linalg.norm(self._palm_at_plan - p_goal_handle)))
+                except ValueError:
+                    pass
+                try:  # the carry starts on the receiver's request: see DMPTransportConfig
+                    configure(coupling_grace_s=self.config.gesture_coupling_grace_s)
+                except ValueError:
+                    pass
+        try:
+            self.transport.reset(self.ik.fk(self.q_cmd), T_goal, self.cell.time())
+        except ValueError as exc:
+            raise EpisodeFailure("transport_refused", str(exc)) from None
+        wants_force = "f_ext_world_n" in getattr(self.transport.step, "__code__", type("c", (), {"co_varnames": ()})).co_varnames
+        if self.tare_still is not None:
+            self.tare_carry = self.tare_still
+        elif self.config.release_tare == "carry":
+            # At rest before the carry, the release's reference: the arm settles first (a tare
+            # taken while it still rings after the turn was biased by ~0.1 N, enough for a
+            # load-following release to let go before the receiver had closed the hand).
+            self._wait(self.config.settle_s)
+            self.tare_carry = self._average_wrench(0.1)
+        else:
+            self.tare_carry = self._average_wrench(0.02)
+        t0 = self.cell.time()
+        t_limit = t0 + self.config.transport_timeout_s
+        c_tool, _ = handle_centre(self.tool)
+        p_tcp_handle = (np.linalg.inv(self.grasp.T_tool_tcp) @ np.append(c_tool, 1.0))[:3]
+        self._hand_goal_moved = False
+        self._pending_goal: tuple[float, Array | None] | None = None
+        while True:
+            hand = self.hand
+            T_goal = self._goal_now(self._goal_to_held_out_hand(T_goal, hand, p_tcp_handle))
+            if wants_force:
+                f_ext = self.cell.wrist_wrench().force - self.tare_carry.force
+                cmd = self.transport.step(self.cell.time(), hand, T_goal, f_ext_world_n=f_ext)
+            else:
+                cmd = self.transport.step(self.cell.time(), hand, T_goal)
+            lagging = self._follow_with_speed_rule(cmd.T_world_tcp_desired, p_tcp_handle, cmd.v_world_tcp_desired)
+            lagging = self._track_carry() or lagging
+            self._tick()
+            w = self.cell.wrist_wrench()
+            p_now = self.tcp_target[:3, 3].copy()
+            if self.tare_empty is not None and self._steady_carry(p_now):
+                self._carry_loads.append(float(self.tare_empty.force[2] - w.force[2]))
+            if not self._held():
+                raise EpisodeFailure("dropped", "the tool slipped out of the gripper during transport")
+            if cmd.done and not lagging:
+                break
+            if not lagging and self._met_on_the_way(cmd, hand, p_tcp_handle, t0):
+                self._event("met_before_goal", distance_to_goal_m=float(np.linalg.norm(
+                    self.tcp_target[:3, 3] - T_goal[:3, 3])))
+                break
+            if self._taken_on_the_way(cmd, w, t0):
+                self._event("taking_before_goal", distance_to_goal_m=float(np.linalg.norm(
+                    self.tcp_target[:3, 3] - T_goal[:3, 3])))
+                break
+            if self.cell.time() > t_limit:
+                raise EpisodeFailure("timeout", f"transport did not reach the handover pose within "
+                                                f"{self.config.transport_timeout_s:.0f} s")
+        self._come_to_rest(p_tcp_handle)
+
+    def _steady_carry(self, p_target: Array) -> bool:
+        """Whether the commanded TCP (``p_target`` (3,) [m] this tick) accelerates by less
+        than :data:`STEADY_ACCEL_M_S2`: the wrist then reads the held tool's weight (at
+        2.5 m/s^2 it read up to 2.3 N for a 0.96 N screwdriver, the arm's own dynamics
+        in the reading), the carry's load median is taken over those ticks."""
+        dt = self.cell.control_dt
+        hist = self._carry_p
+        hist.append(p_target)
+        if len(hist) < 3:
+            return False
+        a = np.linalg.norm(hist[-1] - 2.0 * hist[-2] + hist[-3]) / dt ** 2
+        return bool(a < STEADY_ACCEL_M_S2)
+
+    def _goal_to_held_out_hand(self, T_goal: Array, hand, p_tcp_handle: Array) -> Array:
+        """001: the handle is brought to the hand. The plan put the handover where the
+        receiver's resting hand would reach; a receiver who asked with the open palm
+        (``gesture_start``) and holds the hand out, still, ``hand_goal_min_move_m`` or more toward the robot, wants
+        the tool there: the goal moves once, by a translation of at most
+        ``hand_goal_max_move_m``, so that the handle centre comes ``hand_goal_offset_m``
+        before the palm along the planned approach (the planned relation of hand, tool and
+        gripper kept). Only where the arm reaches the moved pose (IK, the wrist off its
+        singularity, the tool above the table); else the planned goal stays. Not for a
+        handle-first plan, whose grasp of the tool's far end leaves no gap for the hand
+        once moved (the 5-seed study: ladle and mallet carries pushed into the hand,
+        300-500 N on the wrist, the receiver unable to take them)."""
+        cfg = self.config
+        if (self._hand_goal_moved or cfg.hand_goal_max_move_m <= 0.0 or not cfg.gesture_start or not hand.valid
+                or self._palm_at_plan is None or self.present.strategy == "handle_first"
+                or self._t_palm_still is None or self.cell.time() - self._t_palm_still < cfg.hand_goal_still_s):
+            return T_goal
+        palm = palm_centre(hand.keypoints_world)
+        c_goal = T_goal[:3, :3] @ p_tcp_handle + T_goal[:3, 3]
+        if float(np.linalg.norm(self._palm_at_plan - c_goal) - np.linalg.norm(palm - c_goal)) < cfg.hand_goal_min_move_m:
+            return T_goal
+        u = self._palm_at_plan - c_goal
+        u = u / max(float(np.linalg.norm(u)), 1e-9)
+        shift = palm - cfg.hand_goal_offset_m * u - c_goal
+        n = float(np.linalg.norm(shift))
+        if n > cfg.hand_goal_max_move_m:
+            shift *= cfg.hand_goal_max_move_m / n
+        T_new = T_goal.copy()
+        T_new[:3, 3] = T_goal[:3, 3] + shift
+        wall0 = time.perf_counter()
+        sol = self.ik.solve(T_new, [self.present.q_present] if self.present.q_present is not None else None)
+        from robot_handover.episode.lift_turn import lowest_point_m
+
+        low = lowest_point_m(T_new, np.linalg.inv(self.grasp.T_tool_tcp), self._tool_hull())
+        ok = (sol.ok and abs(np.sin(sol.q[4])) >= np.sin(np.radians(6.0))
+              and low > self.table_height_m + 0.05)
+        # The carry goes on toward the planned goal while the check computes (no hold in
+        # mid-carry): the moved goal applies once its computing time has passed.
+        delay = self._compute_delay_s(time.perf_counter() - wall0, "goal_check")
+        self._hand_goal_moved = True  # decided once, whatever the check finds
+        self._pending_goal = (self.cell.time() + delay, T_new if ok else None)
+        self._event("goal_to_hand", moved=bool(ok), shift_m=[float(x) for x in shift], compute_s=delay)
+        return T_goal
+
+    def _goal_now(self, T_goal: Array) -> Array:
+        """The goal in force: a moved one (:meth:`_goal_to_held_out_hand`) once its check
+        has computed, else ``T_goal``."""
+        pending = self._pending_goal
+        if pending is None or self.cell.time() + 1e-9 < pending[0]:
+            return T_goal
+        self._pending_goal = None
+        return T_goal if pending[1] is None else pending[1]
+
+    def _come_to_rest(self, p_tcp_handle: Array, max_s: float = 0.5) -> None:
+        """Brake the carry's follower to a stop where it is (at ``follow_accel_m_s2``) before
+        the transfer holds the pose: holding at once from the follower's last speed had
+        put 35-110 N of the gripper's inertia on the wrist for a tick, measured."""
+        if self.config.speed_separation is None:
+            return
+        T_hold = self.tcp_target.copy()
+        for _ in range(int(max_s / self.cell.control_dt)):
+            if float(np.linalg.norm(self._follower.v)) < 1e-3:
+                break
+            self._follow_with_speed_rule(T_hold, p_tcp_handle)
+            self._track_carry()
+            self._tick()
+        self._follower.reset()
+
+    def speed_limit_m_s(self, distance_m: float, hand_speed_m_s: float = 0.0) -> float:
+        """The speed-and-separation rule: the TCP speed cap [m/s] at ``distance_m`` [m]
+        between the held handle and the receiver's palm, the palm approaching at
+        ``hand_speed_m_s`` [m/s] (see :class:`EpisodeConfig`); inf when the rule is off."""
+        rule = self.config.speed_separation
+        return np.inf if rule is None else rule.limit_m_s(distance_m, hand_speed_m_s)
+
+    def _palm_velocity(self) -> Array | None:
+        """The tracked palm's velocity (3,) [m/s]: a line fit over the last five tracker
+        frames (~0.15 s at 30 Hz); None with fewer than three, or when the newest is older
+        than 0.2 s."""
+        track = self._palm_track
+        if len(track) < 3 or self.cell.time() - track[-1][0] > 0.2:
+            return None
+        t = np.array([x[0] for x in track])
+        P = np.array([x[1] for x in track])
+        t = t - t.mean()
+        if float(np.dot(t, t)) < 1e-9:
+            return None
+        return (t @ (P - P.mean(axis=0))) / float(np.dot(t, t))
+
+    def _palm_approach_speed_m_s(self, p_handle: Array) -> float:
+        """The tracked palm's speed toward ``p_handle`` (3,) [m] [m/s] (>= 0; 0 when its
+        velocity is unknown: the transport itself holds on a lost hand)."""
+        v = self._palm_velocity()
+        if v is None:
+            return 0.0
+        u = p_handle - self._palm_track[-1][1]
+        n = float(np.linalg.norm(u))
+        return 0.0 if n < 1e-9 else max(0.0, float(v @ u) / n)
+
+    def _follow_with_speed_rule(self, T_desired: Array, p_tcp_handle: Array, v_desired: Array | None = None) -> bool:
+        """Set the TCP target toward ``T_desired`` moving at ``v_desired`` (3,) [m/s] (None:
+        held): its position advances no faster than the speed rule allows near the palm (the
+        last tracked one while the hand is lost) and its velocity changes by at most
+        ``follow_accel_m_s2`` (:class:`control.carry_follower.CarryFollower`). Returns True
+        while the target lags the desired position by > 1 mm."""
+        c = self.config
+        if c.speed_separation is None:
+            self.tcp_target = T_desired
+            return False
+        p_prev = self.tcp_target[:3, 3]
+        palm = self._p_palm_seen
+        if palm is None:
+            v_cap = self.speed_limit_m_s(0.0)  # no hand seen yet: as if it were at the handle
+        else:
+            p_handle = self.tcp_target[:3, :3] @ p_tcp_handle + p_prev
+            v_cap = self.speed_limit_m_s(float(np.linalg.norm(p_handle - palm)), self._palm_approach_speed_m_s(p_handle))
+        v_d = np.zeros(3) if v_desired is None else np.asarray(v_desired, float)
+        T = T_desired.copy()
+        T[:3, 3] = self._follower.step(p_prev, T_desired[:3, 3], v_d, v_cap, self.cell.control_dt)
+        self.tcp_target = T
+        return float(np.linalg.norm(T_desired[:3, 3] - T[:3, 3])) > 1e-3
+
+    def _arm_still(self, settle_s: float = 0.1) -> bool:
+        """The arm has held the handover pose for ``settle_s`` [s] since the carry ended
+        (003's load estimate is quasi-static: right after a stop the wrist reading rings with
+        ~1-3 N of the gripper's inertia, which read as a pull had let a release fire before
+        the receiver closed the hand, measured). A time gate, not a speed one: a receiver's
+        pull moves the compliant arm too."""
+        return self._transfer_t0 is not None and self.cell.time() - self._transfer_t0 >= settle_s
+
+    def _hand_at_handle(self) -> bool:
+        """The tracked palm was within ``met_distance_m`` of the held handle's axis segment
+        at its last valid observation, no older than 0.2 s (the release interlock: no
+        let-go without the receiver's hand on the handle)."""
+        if self.grasp is None or self._p_palm_seen is None or self._t_palm_seen is None:
+            return False
+        if self.cell.time() - self._t_palm_seen > 0.2:
+            return False
+        if self._handle_segment is None:
+            try:
+                h = HandleGeometry.of(self.tool)
+            except ValueError:
+                return False
+            half = float(np.max(np.abs((h.vertices - h.center) @ h.axis)))
+            self._handle_segment = (h.center, h.axis, half)
+        c, a, half = self._handle_segment
+        T_tool = self.ik.fk(self.cell.joint_state().q) @ np.linalg.inv(self.grasp.T_tool_tcp)
+        p_tool = T_tool[:3, :3].T @ (self._p_palm_seen - T_tool[:3, 3])  # palm in the tool frame
+        s = float(np.clip((p_tool - c) @ a, -half, half))
+        return float(np.linalg.norm(p_tool - (c + s * a))) < self.config.met_distance_m
+
+    def _taken_on_the_way(self, cmd, w: Wrench, t0: float) -> bool:
+        """The receiver has started to take the tool before the goal: with the hand at the
+        handle, the wrist sees a quarter of the tool's weight gone (against the carry tare,
+        averaged over 50 ms) while the commanded TCP has nearly stopped, or half of it
+        whatever the transport does, so the transfer starts where they met (002)."""
+        self._recent_fz.append(float(w.force[2]))
+        if self.tare_carry is None or self.cell.time() - t0 < 0.5 or len(self._recent_fz) < 25:
+            return False
+        taken = float(np.mean(self._recent_fz) - self.tare_carry.force[2])  # +: the receiver lifts
+        W = self.tool.mass_kg * G
+        slow = float(np.linalg.norm(cmd.v_world_tcp_desired)) <= self.config.met_speed_m_s
+        # Half the weight taken ends the carry even while the transport still moves: its
+        # virtual compliance (002 eq 11) follows the receiver's pull, so the commanded speed
+        # need not fall (a receiver and the robot had dragged the tool along for 9 s).
+        return (taken > 0.5 * W or (slow and taken > 0.25 * W)) and self._hand_at_handle()
+
+    def _met_on_the_way(self, cmd, hand, p_tcp_handle: Array, t0: float) -> bool:
+        """A reactive transport may stop short of the planned location when the receiver's
+        hand is already on the handle (paper 002: the handover happens where they meet).
+        True when the commanded TCP has nearly stopped and the palm is at the handle."""
+        if self.cell.time() - t0 < 0.5 or not hand.valid:
+            return False
+        if float(np.linalg.norm(cmd.v_world_tcp_desired)) > self.config.met_speed_m_s:
+            return False
+        p_handle = self.tcp_target[:3, :3] @ p_tcp_handle + self.tcp_target[:3, 3]
+        return float(np.linalg.norm(palm_centre(hand.keypoints_world) - p_handle)) < self.config.met_distance_m
