@@ -132,3 +132,30 @@ def test_the_workshop_hammer_is_carried_clear_of_the_waiting_hand() -> None:
     run = run_scenario(cfg, None)
     assert run.result.success, run.result.failure_detail
     assert run.result.metrics["min_robot_receiver_distance_m"] > 0.0
+
+
+#: The compute charges [s] (perception, planning, lift-and-turn timing, goal check) of a
+#: seed-3 episode measured on the 2-core machine under load, in which the joint-torque
+#: release let go with nobody holding the tool; replayed so that the episode is that one.
+SEED3_CHARGES_S = (0.22106256500410382, 4.862752225999429, 0.16822200300521217, 0.00043478400039020926)
+
+
+@pytest.mark.parametrize("seed, charges", [(3, SEED3_CHARGES_S), (4, None)])
+def test_the_release_without_a_wrist_sensor_waits_for_the_receiver(seed: int, charges) -> None:
+    """003's load from the shoulder-lift joint's torque (no wrist F/T): the joint is tared at
+    the release's first reading, so the arm must have settled after the carry; tared while
+    it rang, the settled arm read as the load gone and the gripper let go with nobody
+    holding the tool (seed 3 with its measured charges). The release comes after the
+    receiver holds the tool."""
+    from robot_handover.eval.scenarios import with_seed
+
+    cfg = with_seed(default_config("demo"), seed)
+    ep = (replace(cfg.episode, compute_charges_s=charges) if charges is not None
+          else replace(cfg.episode, compute_budget_s=(0.1, 0.5)))
+    cfg = replace(cfg, release="grip-force-compliant-joint-torque", episode=ep)
+    run = run_scenario(cfg, None, plots=False)
+    m = run.result.metrics
+    assert run.result.failure != "released_without_receiver"
+    assert not run.record["metrics"].get("dropped")
+    if "release_time_s" in m:
+        assert m.get("receiver_holds_time_s") is not None and m["release_time_s"] >= m["receiver_holds_time_s"] - 0.002

@@ -42,6 +42,12 @@ class Handoff:
             # Load from a joint's torque (no wrist sensor, 003 eq 2): its lever arm at this pose.
             J = self.ik.jacobian(self.cell.joint_state().q)
             est.set_lever_arm(float(J[2, est.config.joint_index]))
+        if est is not None and getattr(est, "name", "wrist") != "wrist":
+            # A joint's torque (or position error) is tared at the release's first reading,
+            # the whole weight held then: taken while the just-stopped arm still rang, the
+            # tare was off by the ringing and the settled arm read as the load gone (a release
+            # with nobody holding the tool, measured). The arm settles first.
+            self._wait(cfg.settle_s)
         self.release.reset(self.tool.mass_kg, self.cell.time())
         t_end = self.cell.time() + cfg.transfer_timeout_s
         # The handover location is wherever the transport ended (the planned pose, or
