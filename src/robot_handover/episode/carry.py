@@ -116,8 +116,8 @@ class Carry:
         self._come_to_rest(p_tcp_handle)
 
     def _steady_carry(self, p_target: Array) -> bool:
-        """Whether the commanded TCP (``p_target`` (3,) [m] this tick) accelerates by less
-        than :data:`STEADY_ACCEL_M_S2`: the wrist then reads the held tool's weight (at
+        """Whether the commanded TCP (``p_target`` (3,) [m] this tick) and the measured one
+        accelerate by less than :data:`STEADY_ACCEL_M_S2`: the wrist then reads the held tool's weight (at
         2.5 m/s^2 it read up to 2.3 N for a 0.96 N screwdriver, the arm's own dynamics
         in the reading), the carry's load median is taken over those ticks."""
         dt = self.cell.control_dt
@@ -126,7 +126,9 @@ class Carry:
         if len(hist) < 3:
             return False
         a = np.linalg.norm(hist[-1] - 2.0 * hist[-2] + hist[-3]) / dt ** 2
-        return bool(a < STEADY_ACCEL_M_S2)
+        # The measured TCP's too (the arm tracks the command with a lag and rings after a
+        # change: the commanded test alone left a stick's median 33 % high in one episode).
+        return bool(a < STEADY_ACCEL_M_S2 and float(np.linalg.norm(self.tcp_accel)) < STEADY_ACCEL_M_S2)
 
     def _goal_to_held_out_hand(self, T_goal: Array, hand, p_tcp_handle: Array) -> Array:
         """001: the handle is brought to the hand. The plan put the handover where the
