@@ -172,8 +172,11 @@ def test_same_seed_same_episode(demo) -> None:
     run, _ = demo
     # The same seed with the recorded compute charges (as ``handover replay`` does).
     again = run_scenario(config_from_dict(ScenarioConfig, run.record["config"]["scenario"]), None)
-    for k in ("episode_sim_time_s", "carry_load_median_n", "peak_wrist_force_n"):
-        assert again.result.metrics[k] == pytest.approx(run.result.metrics[k], rel=1e-9, abs=1e-12)
+    assert again.result.metrics["episode_sim_time_s"] == run.result.metrics["episode_sim_time_s"]
+    # The same episode up to floating-point rounding: threaded reductions (BLAS, the point-cloud
+    # registration's OpenMP) may sum in another order under load; measured 1.3e-9 relative.
+    for k in ("carry_load_median_n", "peak_wrist_force_n"):
+        assert again.result.metrics[k] == pytest.approx(run.result.metrics[k], rel=1e-6, abs=1e-9)
 
 
 def test_receiver_out_of_reach_ends_unreachable_not_a_crash() -> None:
