@@ -71,6 +71,7 @@ from robot_handover.planning.receiver_hand import (
     hand_spheres_local,
     palm_grasp_target,
     palm_orientation,
+    geom_ids_on_bodies,
     posed_geom_points,
 )
 from robot_handover.tools.model import ToolModel
@@ -706,13 +707,7 @@ def _geom_shapes(ik: DampedLeastSquaresIK) -> _GeomShapes:
     sig = (m.ngeom, m.nbody, m.nmesh, m.nmeshvert, round(float(np.sum(m.geom_size)), 9))
     if hit is not None and hit[0] == sig:
         return hit[1]
-    ids = []
-    for g in range(m.ngeom):
-        if m.geom_contype[g] == 0 and m.geom_conaffinity[g] == 0:
-            continue
-        b = m.body(m.geom_bodyid[g]).name
-        if any(b == r or (r.endswith("/") and b.startswith(r)) for r in _HAND_CLEAR_ROOTS):
-            ids.append(g)
+    ids = [int(g) for g in geom_ids_on_bodies(m, _HAND_CLEAR_ROOTS)]
     planes: list[Array | None] = []
     for g in ids:
         if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_MESH and m.geom_dataid[g] >= 0:
