@@ -204,3 +204,35 @@ def test_a_push_during_the_carry_does_not_make_the_robot_drop_or_release():
     assert tr["phase"][pushed[0]] == tr["phase"][pushed[-1]] and tr["truth_robot_holds"][pushed[0]] == 1.0
     assert not m.get("dropped") and not m.get("released_on_bump")
     assert run.result.success or tr["truth_robot_holds"][-1] == 1.0
+
+
+def test_a_withdrawing_receiver_opens_draws_back_off_the_handle_and_comes_back_the_same_way():
+    from robot_handover.sim.faults import _WithdrawnReceiver
+
+    p0, n, body, rest = np.array([0.3, 0.5, 1.0]), np.array([0.0, 0.0, -1.0]), np.array([0.5, 0.95, 1.2]), np.array([0.5, 0.72, 0.92])
+    w = _WithdrawnReceiver(None, rest, 2.0, p0, n, body)
+    L, o = w.LEG_S, w.OPEN_S
+    assert np.allclose(w.target(2.0 + 0.5 * o), p0)  # the fingers open first, the palm stays
+    away = w.target(2.0 + o + L)
+    assert np.allclose(away, p0 - w.AWAY_M * n)  # off the handle, against the palm's normal (up here)
+    back = w.target(2.0 + o + 2 * L)
+    assert back[2] == pytest.approx(away[2]) and np.linalg.norm(back - away) == pytest.approx(w.BACK_M)
+    u = (body - away)[:2] / np.linalg.norm((body - away)[:2])
+    assert np.allclose((back - away)[:2] / w.BACK_M, u)  # horizontally toward the body
+    assert np.allclose(w.target(10.0), rest)
+    w.come_back(10.0, rest)
+    assert not w.back(10.0 + L)
+    assert np.allclose(w.target(10.0 + L), back) and np.allclose(w.target(10.0 + 2 * L), away)
+    assert w.back(10.0 + 2 * L)
+
+
+def test_the_receiver_withdrawing_mid_take_never_meets_the_gripper():
+    """Hammer, seed 4: the receiver lets go 0.15 s into the take and comes back 2 s later.
+    Straight to rest and straight back, its hand had hit the pads at 815 N."""
+    cfg = replace(default_config("demo"), tool="hammer", seed=4, faults=("withdraw",))
+    cfg = replace(cfg, episode=replace(cfg.episode, compute_budget_s=(0.1, 0.5)))
+    run = run_scenario(cfg, None, plots=False)
+    m = run.result.metrics
+    assert m["robot_receiver_contacts"] == 0, run.result.failure_detail
+    assert not m.get("dropped") and not m.get("released_before_holding")
+    assert run.result.success, run.result.failure_detail

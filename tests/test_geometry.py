@@ -179,3 +179,35 @@ def test_width_profile_of_a_stepped_rod():
     assert prof.count.sum() == 6000
     with pytest.raises(ValueError, match="parallel"):
         width_profile(handle, axis=[1, 0, 0], width_axis=[2, 0, 0])
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.floats(-3.0, 3.0), min_size=3, max_size=3), st.lists(st.floats(-2.0, 2.0), min_size=3, max_size=3),
+       st.floats(-5e-9, 5e-9))
+def test_snap_pose_is_near_idempotent_and_merges_rounding_noise(w, p, eps) -> None:
+    """A snapped pose is a rotation, within a grid step of the input, a fixed point of the
+    snap, and the same for an input perturbed by rounding noise unless it straddles a
+    grid line (the replay's determinism, ``perception.locator``)."""
+    from robot_handover.geometry import snap_pose, so3_exp
+
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = so3_exp(np.asarray(w)), np.asarray(p)
+    S = snap_pose(T)
+    assert np.allclose(S[:3, :3] @ S[:3, :3].T, np.eye(3), atol=1e-12)
+    assert np.abs(S[:3, 3] - T[:3, 3]).max() <= 0.5e-6 + 1e-12
+    assert angle_between_rotations(S[:3, :3], T[:3, :3]) <= 1e-5
+    assert np.allclose(snap_pose(S), S, atol=1e-12)
+    T2 = T.copy()
+    T2[:3, 3] += eps
+    grid = np.abs(np.round(T[:3, 3] / 1e-6) * 1e-6 - T[:3, 3])
+    if np.all(np.abs(grid - 0.5e-6) > 1e-8):  # no coordinate on a grid line's edge
+        assert np.array_equal(snap_pose(T2)[:3, 3], S[:3, 3])
+
+
+def test_snap_pose_refuses_a_non_transform() -> None:
+    from robot_handover.geometry import snap_pose
+
+    with pytest.raises(ValueError, match="4, 4"):
+        snap_pose(np.eye(3))
+    with pytest.raises(ValueError, match="step"):
+        snap_pose(np.eye(4), step=0.0)

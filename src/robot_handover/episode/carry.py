@@ -14,6 +14,7 @@ from numpy.typing import NDArray
 from robot_handover.episode.constants import G, STEADY_ACCEL_M_S2
 from robot_handover.episode.failures import EpisodeFailure
 from robot_handover.planning.handle_first import palm_centre
+from robot_handover.planning.held_out_hand import handle_point_over_palm, handle_radius_m, seen_hand_spheres
 from robot_handover.planning.receiver_hand import HandleGeometry
 from robot_handover.signals import Wrench
 from robot_handover.tools.model import ToolModel
@@ -133,13 +134,16 @@ class Carry:
     def _goal_to_held_out_hand(self, T_goal: Array, hand, p_tcp_handle: Array) -> Array:
         """001: the handle is brought to the hand. The plan put the handover where the
         receiver's resting hand would reach; a receiver who asked with the open palm
-        (``gesture_start``) and holds the hand out, still, ``hand_goal_min_move_m`` or more toward the robot, wants
-        the tool there: the goal moves once, by a translation of at most
-        ``hand_goal_max_move_m``, so that the handle centre comes ``hand_goal_offset_m``
-        before the palm along the planned approach (the planned relation of hand, tool and
-        gripper kept). Only where the arm reaches the moved pose (IK, the wrist off its
-        singularity, the tool above the table); else the planned goal stays. Not for a
-        handle-first plan, whose grasp of the tool's far end leaves no gap for the hand
+        (``gesture_start``) and holds the hand out, still, ``hand_goal_min_move_m`` or more
+        nearer the planned handle, wants the tool there: the goal moves once, by a
+        translation of at most ``hand_goal_max_move_m``, so that the handle comes over the
+        seen palm, ``hand_goal_offset_m`` off its surface
+        (:func:`planning.held_out_hand.handle_point_over_palm`). Only where the arm reaches
+        the moved pose (IK, the wrist off its singularity, the tool above the table) and the
+        robot keeps ``hand_gap_m`` from the seen hand there and on the way, and from the hand
+        the planner predicts closing on the handle (:meth:`_moved_goal_clear`); else a
+        shorter move (two thirds, one third) is tried, else the planned goal stays. Not for
+        a handle-first plan, whose grasp of the tool's far end leaves no gap for the hand
         once moved (the 5-seed study: ladle and mallet carries pushed into the hand,
         300-500 N on the wrist, the receiver unable to take them)."""
         cfg = self.config
@@ -151,28 +155,74 @@ class Carry:
         c_goal = T_goal[:3, :3] @ p_tcp_handle + T_goal[:3, 3]
         if float(np.linalg.norm(self._palm_at_plan - c_goal) - np.linalg.norm(palm - c_goal)) < cfg.hand_goal_min_move_m:
             return T_goal
-        u = self._palm_at_plan - c_goal
-        u = u / max(float(np.linalg.norm(u)), 1e-9)
-        shift = palm - cfg.hand_goal_offset_m * u - c_goal
+        wall0 = time.perf_counter()
+        handle = self._handle_geometry()
+        try:
+            target = handle_point_over_palm(hand.keypoints_world, c_goal, handle_radius_m(handle), cfg.hand_goal_offset_m)
+        except ValueError:
+            target = c_goal  # a degenerate palm: no move
+        shift = target - c_goal
         n = float(np.linalg.norm(shift))
         if n > cfg.hand_goal_max_move_m:
             shift *= cfg.hand_goal_max_move_m / n
-        T_new = T_goal.copy()
-        T_new[:3, 3] = T_goal[:3, 3] + shift
-        wall0 = time.perf_counter()
-        sol = self.ik.solve(T_new, [self.present.q_present] if self.present.q_present is not None else None)
-        from robot_handover.episode.lift_turn import lowest_point_m
-
-        low = lowest_point_m(T_new, np.linalg.inv(self.grasp.T_tool_tcp), self._tool_hull())
-        ok = (sol.ok and abs(np.sin(sol.q[4])) >= np.sin(np.radians(6.0))
-              and low > self.table_height_m + 0.05)
+        T_new, share, why = None, 0.0, ""
+        for share in (1.0, 2.0 / 3.0, 1.0 / 3.0):
+            T_try = T_goal.copy()
+            T_try[:3, 3] = T_goal[:3, 3] + share * shift
+            why = self._moved_goal_clear(T_goal, T_try, hand, handle)
+            if not why:
+                T_new = T_try
+                break
         # The carry goes on toward the planned goal while the check computes (no hold in
         # mid-carry): the moved goal applies once its computing time has passed.
         delay = self._compute_delay_s(time.perf_counter() - wall0, "goal_check")
         self._hand_goal_moved = True  # decided once, whatever the check finds
-        self._pending_goal = (self.cell.time() + delay, T_new if ok else None)
-        self._event("goal_to_hand", moved=bool(ok), shift_m=[float(x) for x in shift], compute_s=delay)
+        self._pending_goal = (self.cell.time() + delay, T_new)
+        self._event("goal_to_hand", moved=T_new is not None, shift_m=[float(x) for x in (share * shift)],
+                    share=float(share) if T_new is not None else 0.0, refused=why if T_new is None else "",
+                    compute_s=delay)
         return T_goal
+
+    def _handle_geometry(self) -> HandleGeometry:
+        """The tool's handle (the planner's model of it), computed once per episode."""
+        if self._handle_geom is None:
+            self._handle_geom = HandleGeometry.of(self.tool)
+        return self._handle_geom
+
+    def _moved_goal_clear(self, T_goal: Array, T_new: Array, hand, handle: HandleGeometry) -> str:
+        """Why the moved goal ``T_new`` (4, 4) is refused, or "": the arm must reach it (IK,
+        the wrist ``sin(q5)`` >= sin 6 deg off its singularity) with the tool 5 cm above
+        the table, and the robot must keep ``PresentationConfig.hand_gap_m`` from the seen
+        hand (:func:`planning.held_out_hand.seen_hand_spheres`) at it and halfway from the
+        planned goal ``T_goal``, and from the hand the planner predicts closing on the
+        handle from the seen palm (``presentation.hand_robot_gap``)."""
+        from robot_handover.episode.lift_turn import lowest_point_m
+        from robot_handover.planning.presentation import PresentationConfig, hand_robot_gap, spheres_to_robot
+
+        pc = PresentationConfig()
+        seeds = [self.present.q_present] if self.present.q_present is not None else None
+        sol = self.ik.solve(T_new, seeds)
+        if not sol.ok or abs(np.sin(sol.q[4])) < np.sin(np.radians(6.0)):
+            return "the arm does not reach the moved goal"
+        if lowest_point_m(T_new, np.linalg.inv(self.grasp.T_tool_tcp), self._tool_hull()) <= self.table_height_m + 0.05:
+            return "the tool would come within 5 cm of the table"
+        P, r = seen_hand_spheres(hand.keypoints_world)
+        width = float(self.grasp.width_m)
+        T_half = T_new.copy()
+        T_half[:3, 3] = 0.5 * (T_goal[:3, 3] + T_new[:3, 3])
+        half = self.ik.solve(T_half, [sol.q])
+        for q in ([sol.q] + ([half.q] if half.ok else [])):
+            gap, near = spheres_to_robot(self.ik, q, width, P, r, pc.hand_gap_m)
+            if gap < pc.hand_gap_m:
+                return f"{near} would come {gap * 1000:.0f} mm from the seen hand"
+        body = getattr(self.cell, "p_world_receiver_body", None)
+        if body is not None:
+            T_world_tool = T_new @ np.linalg.inv(self.grasp.T_tool_tcp)
+            gap, near = hand_robot_gap(self.ik, sol.q, width, T_world_tool, handle, palm_centre(hand.keypoints_world),
+                                       np.asarray(body, float), pc)
+            if gap < pc.hand_gap_m:
+                return f"{near} would come {gap * 1000:.0f} mm from the hand closing on the handle"
+        return ""
 
     def _goal_now(self, T_goal: Array) -> Array:
         """The goal in force: a moved one (:meth:`_goal_to_held_out_hand`) once its check

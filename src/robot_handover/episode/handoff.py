@@ -53,6 +53,7 @@ class Handoff:
         # The handover location is wherever the transport ended (the planned pose, or
         # where the receiver met the tool on the way).
         T_goal = self.tcp_target.copy()
+        last_fault = ""
         while self.cell.time() < t_end:
             js = self.cell.joint_state()
             T_tcp = self.ik.fk(js.q)
@@ -61,8 +62,9 @@ class Handoff:
                                 self.cell.gripper_state(), near, self.tcp_accel.copy(),
                                 self._hand_at_handle() and self._arm_still())
             rc = self.release.step(inp)
-            if rc.fault:
+            if rc.fault and rc.fault != last_fault:  # once per fault, not once per tick
                 self._event("release_fault", fault=rc.fault)
+            last_fault = rc.fault or ""
             self.grip_close = rc.close
             self.grip_limit = rc.force_limit_n
             self._tick()

@@ -42,6 +42,7 @@ from robot_handover.planning.grasp_topdown import TopDownGraspConfig
 from robot_handover.planning.handle_first import HandoverPointConfig, palm_centre
 from robot_handover.planning.planner import HandleFirstPlanner, HandoverPlanner, PlanningContext
 from robot_handover.planning.plans import GraspPlan, PresentationPlan
+from robot_handover.planning.receiver_hand import HandleGeometry
 from robot_handover.robot.interface import CellMonitor, RobotCell
 from robot_handover.signals import Wrench
 from robot_handover.tools.model import ToolModel
@@ -125,8 +126,9 @@ class EpisodeConfig:
             hand_still_m: the goal moved to a held-out hand (001; 0: off): the palm
             ``hand_goal_min_move_m`` [m] or more nearer the planned handle than at planning and
             within ``hand_still_m`` [m] for ``hand_goal_still_s`` [s]; the goal moves by at most
-            ``hand_goal_max_move_m`` [m], the handle centre ``hand_goal_offset_m`` [m] before the
-            palm (the planner's palm target is 3 cm from the handle's centre).
+            ``hand_goal_max_move_m`` [m] so that the handle comes over the seen palm, its
+            surface ``hand_goal_offset_m`` [m] off the palm's
+            (:mod:`robot_handover.planning.held_out_hand`).
         gesture_coupling_grace_s: with ``gesture_start``, how long a reactive transport runs
             uncoupled after the carry starts [s] (``DMPTransportConfig.coupling_grace_s``):
             the receiver's reaction to the robot's start (visual choice reaction ~0.3-0.5 s)
@@ -180,7 +182,7 @@ class EpisodeConfig:
     follow_accel_m_s2: float = 2.5
     hand_goal_max_move_m: float = 0.0
     hand_goal_min_move_m: float = 0.05
-    hand_goal_offset_m: float = 0.03
+    hand_goal_offset_m: float = 0.01
     hand_goal_still_s: float = 0.15
     hand_still_m: float = 0.015
     gesture_coupling_grace_s: float = 0.5
@@ -312,6 +314,7 @@ class Episode(LiftAndTurn, Carry, Handoff):
         self._p_palm_anchor: Array | None = None
         self._t_palm_still: float | None = None
         self._hand_goal_moved = False
+        self._handle_geom: HandleGeometry | None = None
         self._recent_fz: deque[float] = deque(maxlen=25)
         self.tare_still: Wrench | None = None
 

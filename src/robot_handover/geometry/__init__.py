@@ -21,6 +21,7 @@ from robot_handover.geometry.transforms import (  # noqa: F401
     quat_to_R,
     rotation_angle,
     skew,
+    snap_pose,
     so3_exp,
     so3_log,
     transform_points,

@@ -92,6 +92,23 @@ def so3_log(R: ArrayLike) -> Array:
     return w * theta / (2.0 * np.sin(theta))
 
 
+
+def snap_pose(T: ArrayLike, step: float = 1e-6) -> Array:
+    """``T`` (4, 4) on a grid: its translation rounded to ``step`` [m] and its rotation
+    vector to ``step`` [rad], the rotation rebuilt from the rounded vector (exactly
+    orthonormal to rounding). Two estimates that differ by far less than ``step`` (the
+    same registration summed in another thread order, ~1e-10) come out equal, but for
+    the rare pair that straddles a grid line."""
+    T = np.asarray(T, dtype=float)
+    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
+        raise ValueError(f"T must be a finite (4, 4) transform, got shape {T.shape}")
+    if not step > 0.0:
+        raise ValueError(f"step must be > 0, got {step}")
+    out = np.eye(4)
+    out[:3, :3] = so3_exp(np.round(so3_log(T[:3, :3]) / step) * step)
+    out[:3, 3] = np.round(T[:3, 3] / step) * step
+    return out
+
 def rotation_angle(R: ArrayLike) -> float:
     """Angle [rad] in [0, pi] of the rotation R (3, 3)."""
     R = np.asarray(R, dtype=float)

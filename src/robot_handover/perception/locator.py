@@ -15,6 +15,7 @@ from typing import Callable, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from robot_handover.geometry import snap_pose
 from robot_handover.perception.registration import PerceptionConfig, perceive_tool
 from robot_handover.perception.symmetry import distinct_symmetries, tool_symmetries
 from robot_handover.signals import RGBDFrame
@@ -94,7 +95,11 @@ class RGBDToolLocator:
         res = perceive_tool(frame, tool, self._background, self.config)
         info = {"source": "rgbd", "fitness": float(res.fitness), "rmse_m": float(res.rmse_m),
                 **{f"{k}_s": float(v) for k, v in res.timings_s.items()}}
-        T = np.asarray(res.T_world_tool, float)
+        # On a 1 um / 1 urad grid, far below the camera's millimetres: Open3D's ICP sums its
+        # normal equations in parallel, so the same frame registers to poses ~1e-10 apart
+        # from one process to the next, and a replayed episode (MuJoCo's contacts amplify
+        # any difference) then drifted by a tick. Snapped, a replay is the same episode.
+        T = snap_pose(np.asarray(res.T_world_tool, float)) if res.ok else np.asarray(res.T_world_tool, float)
         return ToolEstimate(bool(res.ok), T, res.reason, info, self.config.axial_error_bound_m,
                             self._equivalents(tool, T) if res.ok else ())
 

@@ -288,33 +288,99 @@ class FaultyCell:
     # -- the receiver ------------------------------------------------------------------
     def _withdraw_tick(self) -> None:
         """While ``withdraw`` is on, the receiver's behaviour is overridden: the hand opens
-        and goes back to rest; after the fault it decides for itself again."""
+        and goes back to rest (:class:`_WithdrawnReceiver`); after the fault it comes back the
+        way it went and then decides for itself again."""
         c = self._cell
         on = self._on("withdraw") is not None
         inner = getattr(c, "behaviour", None)
         if inner is None:
             return
         if on and not isinstance(inner, _WithdrawnReceiver):
-            c.behaviour = _WithdrawnReceiver(inner, np.asarray(c.p_hand_rest, float))
+            R = getattr(c, "R_world_palm", None)
+            body = getattr(c, "p_world_receiver_body", None)
+            c.behaviour = _WithdrawnReceiver(inner, np.asarray(c.p_hand_rest, float), c.time(),
+                                             np.asarray(c.p_world_palm, float).copy(),
+                                             None if R is None else np.asarray(R, float)[:, 2].copy(),
+                                             None if body is None else np.asarray(body, float))
         elif not on and isinstance(inner, _WithdrawnReceiver):
-            c.behaviour = inner.inner
+            if inner.t_return is None:
+                inner.come_back(c.time(), np.asarray(c.p_world_palm, float))
+            if inner.back(c.time()):
+                c.behaviour = inner.inner
+                resume = c.behaviour
+                if getattr(resume, "state", "") in ("hesitate", "close", "take") and hasattr(resume, "_to"):
+                    # The last leg is the behaviour's own reach, from the drawn-back palm
+                    # (resumed mid-take, the hand had flown from its rest straight onto the
+                    # handle, through the robot's fingers).
+                    resume.p_from = np.asarray(c.p_world_palm, float).copy()
+                    resume._to("reach", c.time())
 
 
 class _WithdrawnReceiver:
-    """A receiver that has let go: open hand, palm back to rest (the fault ``withdraw``)."""
+    """A receiver that has let go (the fault ``withdraw``), as a person does: the fingers
+    open where the hand is (``OPEN_S``), the palm draws back off the handle, against its
+    normal (``AWAY_M``), then back toward the body at that height (``BACK_M``,
+    horizontally), then to rest, each leg minimum-jerk over ``LEG_S``. Coming back
+    (:meth:`come_back`), the hand retraces the last two legs to the drawn-back point. Straight
+    to rest at once, the still-curled fingers had swept through the robot's pads (9 of 18
+    hammer episodes touched the gripper, measured); drawn back and then straight to rest, or
+    straight back to the handle, a hand that had reached past the gripper went through it."""
 
-    def __init__(self, inner, p_world_rest: Array) -> None:
+    #: How long the fingers take to open before the palm moves [s] (the cell opens a
+    #: closed hand in 0.3 s).
+    OPEN_S = 0.3
+    #: How far the palm draws back off the handle [m], then toward the body [m], each leg
+    #: over ``LEG_S`` [s].
+    AWAY_M = 0.08
+    BACK_M = 0.15
+    LEG_S = 0.4
+
+    def __init__(self, inner, p_world_rest: Array, t0: float, p_world_palm: Array,
+                 n_world_palm: Array | None, p_world_body: Array | None = None) -> None:
         self.inner = inner
         self.p_world_rest = p_world_rest
         self.config = getattr(inner, "config", None)
+        self.t0, self.p0 = float(t0), p_world_palm
+        n = np.zeros(3) if n_world_palm is None else n_world_palm / max(float(np.linalg.norm(n_world_palm)), 1e-9)
+        self.p_away = p_world_palm - self.AWAY_M * n
+        to_body = np.zeros(3)
+        if p_world_body is not None:
+            to_body[:2] = np.asarray(p_world_body, float)[:2] - self.p_away[:2]
+            to_body /= max(float(np.linalg.norm(to_body)), 1e-9)
+        self.p_back = self.p_away + self.BACK_M * to_body
+        self.t_return: float | None = None
+        self._legs: tuple[tuple[Array, Array], ...] = ((self.p0, self.p_away), (self.p_away, self.p_back))
+        self._t_legs = self.t0 + self.OPEN_S
 
     def reset(self, *args, **kwargs) -> None:
         self.inner.reset(*args, **kwargs)
 
+    def come_back(self, t: float, p_world_palm: Array) -> None:
+        """Start back for the tool at ``t`` [s] from the palm at ``p_world_palm`` (3,) [m]."""
+        self.t_return, self._t_legs = float(t), float(t)
+        self._legs = ((np.asarray(p_world_palm, float).copy(), self.p_back), (self.p_back, self.p_away))
+
+    def back(self, t: float) -> bool:
+        """Whether the way back has reached the drawn-back point at ``t`` [s]."""
+        return self.t_return is not None and t - self._t_legs >= len(self._legs) * self.LEG_S
+
+    def target(self, t: float) -> Array:
+        """Where the palm goes at time ``t`` [s] (3,) [m]: along the legs, then at rest (away)
+        or at the drawn-back point (coming back)."""
+        s = t - self._t_legs
+        if s < 0.0:
+            return self.p0.copy()
+        for a, b in self._legs:
+            if s < self.LEG_S:
+                u = s / self.LEG_S
+                return a + u ** 3 * (10.0 - 15.0 * u + 6.0 * u ** 2) * (b - a)
+            s -= self.LEG_S
+        return self.p_world_rest.copy() if self.t_return is None else self.p_away.copy()
+
     def command(self, t: float, sense):
         from robot_handover.sim.receiver import ReceiverCommand
 
-        return ReceiverCommand(self.p_world_rest.copy(), False)
+        return ReceiverCommand(self.target(t), False)
 
     def __getattr__(self, name: str):
         return getattr(self.inner, name)
