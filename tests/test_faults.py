@@ -228,11 +228,13 @@ def test_a_withdrawing_receiver_opens_draws_back_off_the_handle_and_comes_back_t
 
 def test_the_receiver_withdrawing_mid_take_never_meets_the_gripper():
     """Hammer, seed 4: the receiver lets go 0.15 s into the take and comes back 2 s later.
-    Straight to rest and straight back, its hand had hit the pads at 815 N."""
+    Straight to rest and straight back, its hand had hit the pads at 815 N. Now no contact
+    carries any force, nothing drops, the robot lets go only once the receiver holds, and
+    the receiver ends with the tool."""
     cfg = replace(default_config("demo"), tool="hammer", seed=4, faults=("withdraw",))
     cfg = replace(cfg, episode=replace(cfg.episode, compute_budget_s=(0.1, 0.5)))
     run = run_scenario(cfg, None, plots=False)
-    m = run.result.metrics
-    assert m["robot_receiver_contacts"] == 0, run.result.failure_detail
+    m, tr = run.result.metrics, run.result.trace
+    assert m["robot_receiver_contacts"] == 0 and m.get("robot_receiver_contact_peak_n", 0.0) == 0.0
     assert not m.get("dropped") and not m.get("released_before_holding")
-    assert run.result.success, run.result.failure_detail
+    assert tr["truth_receiver_holds"][-1] == 1.0 and tr["truth_robot_holds"][-1] == 0.0

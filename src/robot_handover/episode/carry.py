@@ -14,7 +14,16 @@ from numpy.typing import NDArray
 from robot_handover.episode.constants import G, STEADY_ACCEL_M_S2
 from robot_handover.episode.failures import EpisodeFailure
 from robot_handover.planning.handle_first import palm_centre
-from robot_handover.planning.held_out_hand import handle_point_over_palm, handle_radius_m, seen_hand_spheres
+from robot_handover.geometry import transform_points
+from robot_handover.planning.held_out_hand import (
+    MOVED_GOAL_MAX_LIFT_M,
+    MOVED_GOAL_SHARES,
+    handle_point_over_palm,
+    handle_radius_m,
+    palm_facing,
+    points_to_spheres_m,
+    seen_hand_spheres,
+)
 from robot_handover.planning.receiver_hand import HandleGeometry
 from robot_handover.signals import Wrench
 from robot_handover.tools.model import ToolModel
@@ -142,7 +151,9 @@ class Carry:
         the moved pose (IK, the wrist off its singularity, the tool above the table) and the
         robot keeps ``hand_gap_m`` from the seen hand there and on the way, and from the hand
         the planner predicts closing on the handle (:meth:`_moved_goal_clear`); else a
-        shorter move (two thirds, one third) is tried, else the planned goal stays. Not for
+        move lifted off the palm by what a gap to the seen hand lacks (up to
+        ``MOVED_GOAL_MAX_LIFT_M``: a tool whose other parts reach over the fingers) and shorter
+        moves (:data:`MOVED_GOAL_SHARES`) are tried, else the planned goal stays. Not for
         a handle-first plan, whose grasp of the tool's far end leaves no gap for the hand
         once moved (the 5-seed study: ladle and mallet carries pushed into the hand,
         300-500 N on the wrist, the receiver unable to take them)."""
@@ -159,29 +170,45 @@ class Carry:
         handle = self._handle_geometry()
         try:
             target = handle_point_over_palm(hand.keypoints_world, c_goal, handle_radius_m(handle), cfg.hand_goal_offset_m)
+            up = palm_facing(hand.keypoints_world, c_goal)
         except ValueError:
-            target = c_goal  # a degenerate palm: no move
-        shift = target - c_goal
-        n = float(np.linalg.norm(shift))
-        if n > cfg.hand_goal_max_move_m:
-            shift *= cfg.hand_goal_max_move_m / n
-        T_new, share, why = None, 0.0, ""
-        for share in (1.0, 2.0 / 3.0, 1.0 / 3.0):
-            T_try = T_goal.copy()
-            T_try[:3, 3] = T_goal[:3, 3] + share * shift
-            why = self._moved_goal_clear(T_goal, T_try, hand, handle)
+            target, up = c_goal, np.zeros(3)  # a degenerate palm: no move
+        T_new, why, moved = None, "", np.zeros(3)
+        for share in MOVED_GOAL_SHARES:
+            lift = 0.0
+            while True:
+                shift = share * (target - c_goal) + lift * up
+                n = float(np.linalg.norm(shift))
+                if n > cfg.hand_goal_max_move_m:
+                    shift *= cfg.hand_goal_max_move_m / n
+                T_try = T_goal.copy()
+                T_try[:3, 3] = T_goal[:3, 3] + shift
+                why, short_m = self._moved_goal_clear(T_goal, T_try, hand, handle)
+                if not why or short_m <= 0.0 or lift + short_m > MOVED_GOAL_MAX_LIFT_M:
+                    break
+                lift += short_m + 0.005  # off the palm by what the gap lacks, and 5 mm
             if not why:
-                T_new = T_try
+                T_new, moved = T_try, shift
                 break
         # The carry goes on toward the planned goal while the check computes (no hold in
         # mid-carry): the moved goal applies once its computing time has passed.
         delay = self._compute_delay_s(time.perf_counter() - wall0, "goal_check")
         self._hand_goal_moved = True  # decided once, whatever the check finds
         self._pending_goal = (self.cell.time() + delay, T_new)
-        self._event("goal_to_hand", moved=T_new is not None, shift_m=[float(x) for x in (share * shift)],
-                    share=float(share) if T_new is not None else 0.0, refused=why if T_new is None else "",
-                    compute_s=delay)
+        self._event("goal_to_hand", moved=T_new is not None, shift_m=[float(x) for x in moved],
+                    p_world_handle_m=[float(x) for x in (c_goal + moved)], p_world_palm_m=[float(x) for x in palm],
+                    refused=why if T_new is None else "", compute_s=delay)
         return T_goal
+
+    def _tool_surface(self) -> Array:
+        """Points (N, 3) [m, tool frame] on the tool's surface, a fixed sample of 1500 (some
+        3-5 mm apart on a hand tool's 0.01-0.03 m^2), computed once per episode."""
+        if self._tool_points is None:
+            import trimesh
+
+            pts, _ = trimesh.sample.sample_surface(self.tool.mesh(), 1500, seed=0)
+            self._tool_points = np.asarray(pts, float)
+        return self._tool_points
 
     def _handle_geometry(self) -> HandleGeometry:
         """The tool's handle (the planner's model of it), computed once per episode."""
@@ -189,8 +216,9 @@ class Carry:
             self._handle_geom = HandleGeometry.of(self.tool)
         return self._handle_geom
 
-    def _moved_goal_clear(self, T_goal: Array, T_new: Array, hand, handle: HandleGeometry) -> str:
-        """Why the moved goal ``T_new`` (4, 4) is refused, or "": the arm must reach it (IK,
+    def _moved_goal_clear(self, T_goal: Array, T_new: Array, hand, handle: HandleGeometry) -> tuple[str, float]:
+        """Why the moved goal ``T_new`` (4, 4) is refused, or "", and by how much [m] a gap to
+        the seen hand falls short (0 for other reasons): the arm must reach it (IK,
         the wrist ``sin(q5)`` >= sin 6 deg off its singularity) with the tool 5 cm above
         the table, and the robot must keep ``PresentationConfig.hand_gap_m`` from the seen
         hand (:func:`planning.held_out_hand.seen_hand_spheres`) at it and halfway from the
@@ -203,9 +231,9 @@ class Carry:
         seeds = [self.present.q_present] if self.present.q_present is not None else None
         sol = self.ik.solve(T_new, seeds)
         if not sol.ok or abs(np.sin(sol.q[4])) < np.sin(np.radians(6.0)):
-            return "the arm does not reach the moved goal"
+            return "the arm does not reach the moved goal", 0.0
         if lowest_point_m(T_new, np.linalg.inv(self.grasp.T_tool_tcp), self._tool_hull()) <= self.table_height_m + 0.05:
-            return "the tool would come within 5 cm of the table"
+            return "the tool would come within 5 cm of the table", 0.0
         P, r = seen_hand_spheres(hand.keypoints_world)
         width = float(self.grasp.width_m)
         T_half = T_new.copy()
@@ -214,15 +242,20 @@ class Carry:
         for q in ([sol.q] + ([half.q] if half.ok else [])):
             gap, near = spheres_to_robot(self.ik, q, width, P, r, pc.hand_gap_m)
             if gap < pc.hand_gap_m:
-                return f"{near} would come {gap * 1000:.0f} mm from the seen hand"
+                return f"{near} would come {gap * 1000:.0f} mm from the seen hand", pc.hand_gap_m - gap
+        T_tcp_tool = np.linalg.inv(self.grasp.T_tool_tcp)
+        for T in (T_new, T_half):
+            gap = points_to_spheres_m(transform_points(T @ T_tcp_tool, self._tool_surface()), P, r)
+            if gap < pc.hand_gap_m:
+                return f"the tool would come {gap * 1000:.0f} mm from the seen hand", pc.hand_gap_m - gap
         body = getattr(self.cell, "p_world_receiver_body", None)
         if body is not None:
             T_world_tool = T_new @ np.linalg.inv(self.grasp.T_tool_tcp)
             gap, near = hand_robot_gap(self.ik, sol.q, width, T_world_tool, handle, palm_centre(hand.keypoints_world),
                                        np.asarray(body, float), pc)
             if gap < pc.hand_gap_m:
-                return f"{near} would come {gap * 1000:.0f} mm from the hand closing on the handle"
-        return ""
+                return f"{near} would come {gap * 1000:.0f} mm from the hand closing on the handle", 0.0
+        return "", 0.0
 
     def _goal_now(self, T_goal: Array) -> Array:
         """The goal in force: a moved one (:meth:`_goal_to_held_out_hand`) once its check

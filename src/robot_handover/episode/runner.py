@@ -315,6 +315,7 @@ class Episode(LiftAndTurn, Carry, Handoff):
         self._t_palm_still: float | None = None
         self._hand_goal_moved = False
         self._handle_geom: HandleGeometry | None = None
+        self._tool_points: Array | None = None
         self._recent_fz: deque[float] = deque(maxlen=25)
         self.tare_still: Wrench | None = None
 

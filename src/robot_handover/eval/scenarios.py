@@ -328,7 +328,7 @@ def resolve(cfg: ScenarioConfig, tool) -> ScenarioConfig:
     """``cfg`` with what depends on the tool resolved, as the record keeps it: the task
     "designated" becomes the tool's designated task (000 level I), a task-oriented
     planner without any task falls back to 001's ``safe`` strategy (which needs none), and
-    the physical person (who makes no gesture yet) is not waited for."""
+    the physical person asks for the tool with the open palm when the robot waits for it."""
     from robot_handover.planning.strategies import designated_tasks
 
     ep = cfg.episode
@@ -338,11 +338,11 @@ def resolve(cfg: ScenarioConfig, tool) -> ScenarioConfig:
         cfg = replace(cfg, episode=ep)
     if ep.task is None and cfg.planner in ("task", "auto", "auto-fallback"):
         cfg = replace(cfg, planner="safe")
-    if cfg.hand == "physical" and cfg.episode.gesture_start:
-        # The articulated person does not make 001's open-palm gesture yet: the robot starts
-        # the carry without waiting for it, and the person follows its own profile.
+    if cfg.hand == "physical":
+        # The person by its profile (the proxy's behaviour names mean a plain take), asking
+        # with 001's open palm when the robot waits for it.
         receiver = "typical" if cfg.receiver in ("gesture", "reach-grasp-pull") else cfg.receiver
-        cfg = replace(cfg, receiver=receiver, episode=replace(cfg.episode, gesture_start=False))
+        cfg = replace(cfg, receiver=receiver, cell=replace(cfg.cell, person_asks=bool(cfg.episode.gesture_start)))
     return cfg
 
 

@@ -33,6 +33,13 @@ PALM_TRIANGLES = ((0, 5, 9), (0, 9, 13), (0, 13, 17), (0, 1, 5))
 #: over a held-out palm [m]: room for the fingers to start closing, no more (the palm then
 #: lifts the handle off the pads within its own reach, 001 §V).
 HELD_OUT_GAP_M = 0.01
+#: The moves of the goal tried, in order: shares of the way to the point over the palm (a
+#: move that brings the robot too near the hand is shortened) ...
+MOVED_GOAL_SHARES = (1.0, 2.0 / 3.0, 1.0 / 3.0)
+#: ... each lifted off the palm along its normal by what a gap to the hand lacks, up to this
+#: much in all [m] (a tool whose other parts reach over the fingers: a screwdriver's shaft
+#: over a palm held out flat).
+MOVED_GOAL_MAX_LIFT_M = 0.08
 
 
 def seen_hand_spheres(keypoints_world: ArrayLike, spacing_m: float = FINGER_RADIUS) -> tuple[Array, Array]:
@@ -60,6 +67,19 @@ def seen_hand_spheres(keypoints_world: ArrayLike, spacing_m: float = FINGER_RADI
                 C.append(K[a] + (u / n) * (K[b] - K[a]) + (v / n) * (K[c] - K[a]))
                 r.append(PALM_HALF_EXTENTS[2])
     return np.asarray(C, float), np.asarray(r, float)
+
+
+def points_to_spheres_m(points: ArrayLike, centres: ArrayLike, radii: ArrayLike) -> float:
+    """The least gap [m] between points (N, 3) and spheres (centres (M, 3), radii (M,)),
+    negative inside one; inf for no points."""
+    P, C, r = np.asarray(points, float), np.asarray(centres, float), np.asarray(radii, float)
+    if len(P) == 0 or len(C) == 0:
+        return float("inf")
+    from scipy.spatial import cKDTree
+
+    d, j = cKDTree(C).query(P, k=min(8, len(C)))
+    d, j = np.atleast_2d(d.T).T, np.atleast_2d(j.T).T
+    return float(np.min(d - r[j]))
 
 
 def palm_facing(keypoints_world: ArrayLike, p_world_toward: ArrayLike) -> Array:

@@ -102,6 +102,9 @@ class CellConfig:
     #: person's articulated hand holding by contact, ``sim.person_cell``); see :func:`make_cell`.
     hand: str = "proxy"
     knock: KnockConfig = KnockConfig()
+    #: The physical person asks for the tool with 001's open palm and holds the hand out
+    #: (``sim.person.behaviour``); off, it rests open and waits for the tool to come.
+    person_asks: bool = False
 
 
 #: The receiver hands :func:`make_cell` builds.

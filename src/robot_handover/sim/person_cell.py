@@ -105,7 +105,7 @@ class PhysicalHandCell(SimCell):
         T_rest = make_T(np.column_stack([np.cross(y, z), y, z]), p_rest)
         self._place_hand(T_rest)
         self.person = Person(pf, self.seen_handle, self.tool.mass_kg * G, self.hand_spec.scale, T_rest,
-                             self.p_world_receiver_body, self.control_dt)
+                             self.p_world_receiver_body, self.control_dt, asks=self.config.person_asks)
         self._load_tick = -1
         self._load: HandLoad | None = None
         self._giver_points: Array | None = None
@@ -145,14 +145,16 @@ class PhysicalHandCell(SimCell):
         d = self.data
         presenting = self.truth_presenting()
         self._tool_was_lifted |= presenting
-        if presenting and self.person.state in ("wait", "reach") and (self._giver_points is None or self.tick % SEE_GIVER_EVERY == 0):
+        if (presenting or self.person.state == "ask") and self.person.state in ("wait", "ask", "reach") and (self._giver_points is None or self.tick % SEE_GIVER_EVERY == 0):
             self._giver_points = self.seen_giver_points()
             seen = self._giver_points
         else:
             seen = None
         T_palm = self._palm_pose()
-        sense = PersonSense(self.time(), self.truth_T_world_tool(), presenting, self.truth_robot_holding(), seen,
-                            T_palm, self.hand_load())
+        holding = self.truth_robot_holding()
+        lifted = holding and float(d.xpos[self._tool_body][2]) > self.config.scene.table_height_m + 0.05
+        sense = PersonSense(self.time(), self.truth_T_world_tool(), presenting, holding, seen,
+                            T_palm, self.hand_load(), lifted)
         cmd = self.person.command(sense)
         T = cmd.T_world_palm_target @ self._T_palm_root
         q = np.zeros(4)

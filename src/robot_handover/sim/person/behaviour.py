@@ -15,6 +15,13 @@ Rules (none of them the robot planner's):
   functional end), the palm facing the handle horizontally from the taking hand's side
   (a right hand from the person's right), fingers wrapping down and under; turned about the
   handle by ``profile.palm_roll_rad``. A near-vertical handle is faced from the body.
+- **Asking** (``asks``, 001's protocol): the hand rests relaxed (``REST_CLOSURE``, no open
+  palm); ``gesture_delay_s`` after the person sees the tool lifted it opens the hand (the
+  open palm a hand tracker reads as "give it to me"), turns it palm up and holds it out
+  ``hold_out_m`` toward the tool, horizontally, 6 cm below the tool's height (at most 20 cm
+  above the rest) over ``reach_s``; it reaches for the handle once the tool comes within
+  ``ASK_REACH_M`` of that hand (or is offered, as below), and closes in on it once it comes
+  slower than ``ASK_CATCH_SPEED_M_S``.
 - **When**: ``reaction_s`` after the robot starts presenting (holding the tool lifted
   within reach); a minimum-jerk reach to a pre-grasp pose 10 cm back along the palm normal,
   then, once the tool is still (the giver has stopped), a 0.5 s approach; ``hesitates`` and ``withdraws`` interrupt the reach.
@@ -70,6 +77,22 @@ LOAD_GAIN = 0.05
 #: Largest pull, in tool weights [-].
 MAX_WEIGHTS = 2.5
 CLEAR_LIFT_M, CLEAR_PULL_M, CLEAR_S, WITHDRAW_S = 0.02, 0.03, 0.4, 1.2
+#: The grasp synergy of a relaxed hand at rest [-]: the fingers curled (the hand tracker's
+#: rule reads the articulated hand as an open palm up to 0.5 and as a fist from 0.55, for
+#: small, typical, large, left and right hands, measured).
+REST_CLOSURE = 0.65
+#: The highest the asking hand is held above its rest [m], and how far below the tool as it
+#: is carried [m] (a hand held out for a thing is held under it, to be put into).
+ASK_RISE_MAX_M = 0.2
+ASK_BELOW_TOOL_M = 0.06
+#: An asking person reaches for the offered handle once it is this close to the held-out
+#: hand [m] (the cell counts an offer from the resting hand, ``CellConfig.reach_radius_m``;
+#: at 0.45 m from the held-out hand the reach began with the tool still on its way, the
+#: robot's arm about the handle's axis, and a grasp chosen off the handle).
+ASK_REACH_M = 0.35
+#: ... and closes in on it once it comes slower than this [m/s] (a hand that asked takes the
+#: tool as it arrives; one that did not waits for the giver to stop, ``STILL_SPEED_M_S``).
+ASK_CATCH_SPEED_M_S = 0.15
 
 
 @dataclass(frozen=True)
@@ -81,7 +104,8 @@ class PersonSense:
             lifted within reach. giver_holding: the giver's fingers hold the tool.
         P_world_giver: points (N, 3) [m] of the giver's hand and arm near the tool (seen),
             or None when not refreshed this tick. T_world_palm: own palm pose (4, 4).
-        load: what the hand's contacts carry (felt).
+        load: what the hand's contacts carry (felt). tool_lifted: the giver holds the tool
+            lifted off the table (seen), anywhere.
     """
 
     t: float
@@ -91,6 +115,7 @@ class PersonSense:
     P_world_giver: Array | None
     T_world_palm: Array
     load: HandLoad
+    tool_lifted: bool = False
 
 
 @dataclass(frozen=True)
@@ -124,7 +149,10 @@ def choose_grasp(T_world_tool: Array, handle: SeenHandle, profile: PersonProfile
         d = np.asarray(P_world_giver, float) - o
         t = d @ a
         radial = np.linalg.norm(d - np.outer(t, a), axis=1)
-        near = radial < handle.radius_m + 0.06
+        # The giver's points about the axis, on the handle's side: one beyond the butt by
+        # more than the hand's overhang there does not bound where the hand goes (a tool
+        # still on its way had the arm behind the butt: a grasp 28 cm off the handle).
+        near = (radial < handle.radius_m + 0.06) & (t > handle.t_lo_m - back)
         if np.any(near):
             free_hi = min(free_hi, float(np.min(t[near])) - CLEARANCE_M)
     if profile.behaviour == "wrong-end":
@@ -177,8 +205,8 @@ def _blend(T0: Array, T1: Array, s: float, s_rot: float | None = None) -> Array:
 class Person:
     """One receiver acting by its profile. ``command`` is called every control tick.
 
-    Attributes (after construction): ``state`` (wait, reach, pause, back, approach, close,
-    take, let-go, carry, withdraw, rest), ``grasp`` (the :class:`GraspChoice` once made),
+    Attributes (after construction): ``state`` (wait, ask, reach, pause, back, approach,
+    close, take, let-go, carry, withdraw, rest), ``grasp`` (the :class:`GraspChoice` once made),
     ``events`` [(t, name)], ``grasp_failure`` (why the hand could not hold, or None).
     """
 
@@ -189,6 +217,7 @@ class Person:
     T_world_rest: Array
     p_world_body: Array
     dt: float = 0.002
+    asks: bool = False
     state: str = "wait"
     grasp: GraspChoice | None = None
     grasp_failure: str | None = None
@@ -206,6 +235,9 @@ class Person:
         self._t_take: float | None = None
         self._p_tool_prev: Array | None = None
         self._still_since: float | None = None
+        self._t_lifted: float | None = None
+        self._slow_since: float | None = None
+        self._T_out: Array | None = None
 
     def _to(self, state: str, t: float, sense: PersonSense | None = None) -> None:
         self.state, self._t_state = state, t
@@ -223,8 +255,11 @@ class Person:
     def _watch_tool(self, sense: PersonSense) -> None:
         p = sense.T_world_tool[:3, 3]
         if self._p_tool_prev is not None:
-            still = np.linalg.norm(p - self._p_tool_prev) / self.dt < STILL_SPEED_M_S
+            speed = float(np.linalg.norm(p - self._p_tool_prev)) / self.dt
+            still = speed < STILL_SPEED_M_S
             self._still_since = (self._still_since if self._still_since is not None else sense.t) if still else None
+            slow = speed < ASK_CATCH_SPEED_M_S
+            self._slow_since = (self._slow_since if self._slow_since is not None else sense.t) if slow else None
         self._p_tool_prev = p.copy()
 
     def command(self, sense: PersonSense) -> PersonCommand:
@@ -232,12 +267,13 @@ class Person:
         t, pf = sense.t, self.profile
         el = t - self._t_state
         st = self.state
-        if st == "wait":
-            if sense.presenting:
+        if st in ("wait", "ask"):
+            if sense.presenting or (st == "ask" and self._within_reach_of_hand(sense)):
                 self._t_seen = t if self._t_seen is None else self._t_seen
                 if t - self._t_seen >= pf.reaction_s and sense.P_world_giver is not None:
                     self._start_reach(sense, t)
-            return PersonCommand(self.T_world_rest, 0.0)
+                    return PersonCommand(sense.T_world_palm if self.asks else self.T_world_rest, 0.0)
+            return self._ask(sense, t, el) if self.asks else PersonCommand(self.T_world_rest, 0.0)
         if st in ("reach", "pause", "back", "approach", "close") and not sense.giver_holding and not sense.load.n_contacts:
             # The giver let go of a tool the hand does not touch: it falls, nobody chases it.
             self._to("let-go", t, sense)
@@ -257,6 +293,49 @@ class Person:
         if st in ("carry", "withdraw", "rest", "let-go"):
             return self._after(sense, t, el)
         raise RuntimeError(f"unknown person state {st!r}")
+
+    def _ask(self, sense: PersonSense, t: float, el: float) -> PersonCommand:
+        """Resting relaxed until ``gesture_delay_s`` after the tool was lifted, then the open
+        hand held out toward the tool (see the module's rules)."""
+        pf = self.profile
+        if self.state == "wait":
+            if sense.tool_lifted and self._t_lifted is None:
+                self._t_lifted = t
+            if self._t_lifted is None or t - self._t_lifted < pf.gesture_delay_s:
+                return PersonCommand(self.T_world_rest, REST_CLOSURE)
+            self._T_out = self._hold_out_pose(sense)
+            self._to("ask", t, sense)
+            el = 0.0
+        s = float(min_jerk(el / pf.reach_s))
+        return PersonCommand(_blend(self._T_from, self._T_out, s), 0.0)
+
+    def _ready_to_close_in(self, t: float) -> bool:
+        """The tool is still for ``STILL_S``, or, for a person who asked for it, slower than
+        ``ASK_CATCH_SPEED_M_S`` for that long (it takes the tool as it comes)."""
+        since = self._slow_since if self.asks else self._still_since
+        return since is not None and t - since >= STILL_S
+
+    def _within_reach_of_hand(self, sense: PersonSense) -> bool:
+        """The giver holds the tool lifted with its handle within ``ASK_REACH_M`` of the palm."""
+        if not (sense.tool_lifted and sense.giver_holding):
+            return False
+        p_handle, _ = self.handle.world(sense.T_world_tool)
+        return float(np.linalg.norm(p_handle - sense.T_world_palm[:3, 3])) < ASK_REACH_M
+
+    def _hold_out_pose(self, sense: PersonSense) -> Array:
+        """The asking hand's palm pose (4, 4): the rest pose turned palm up (about the
+        fingers' direction) and moved ``hold_out_m`` toward the tool horizontally,
+        ``ASK_BELOW_TOOL_M`` below the tool's height, within ``ASK_RISE_MAX_M`` above the rest."""
+        T = self.T_world_rest.copy()
+        if T[2, 2] < 0.0:  # palm down at rest: turned up to ask, as people hold out a hand for a thing
+            T[:3, 1], T[:3, 2] = -T[:3, 1], -T[:3, 2]
+        v = sense.T_world_tool[:3, 3] - T[:3, 3]
+        v[2] = 0.0
+        v /= max(float(np.linalg.norm(v)), 1e-9)
+        T[:3, 3] = T[:3, 3] + self.profile.hold_out_m * v
+        z_rest = float(self.T_world_rest[2, 3])
+        T[2, 3] = float(np.clip(sense.T_world_tool[2, 3] - ASK_BELOW_TOOL_M, z_rest, z_rest + ASK_RISE_MAX_M))
+        return T
 
     def _start_reach(self, sense: PersonSense, t: float) -> None:
         self.grasp = choose_grasp(sense.T_world_tool, self.handle, self.profile, self.scale, self.p_world_body,
@@ -284,7 +363,7 @@ class Person:
         elif first and pf.behaviour == "withdraws" and s >= 0.6:
             self._interrupted = True
             self._to("back", t, sense)
-        elif s >= 1.0 and self._still_since is not None and t - self._still_since >= STILL_S:
+        elif s >= 1.0 and self._ready_to_close_in(t):
             if sense.P_world_giver is not None:
                 self.grasp = choose_grasp(sense.T_world_tool, self.handle, pf, self.scale, self.p_world_body,
                                           sense.P_world_giver)

@@ -58,6 +58,9 @@ class PersonProfile:
         pull_rate_weights_per_s: growth of the pull after the rise [1/s].
         pause_s: the hesitation's or the withdrawal's wait [s].
         let_go_after_s: ``lets-go`` opens the hand this long into the take [s].
+        gesture_delay_s: a person who asks for the tool (001's open palm) does so this long
+            after seeing it lifted [s]; hold_out_m: and holds the open hand this far out
+            toward the tool [m] (the simulated proxy receiver's ranges, ``sim.receiver``).
     """
 
     name: str = "typical"
@@ -74,6 +77,8 @@ class PersonProfile:
     pull_rate_weights_per_s: float = 0.5
     pause_s: float = 1.0
     let_go_after_s: float = 0.25
+    gesture_delay_s: float = 0.5
+    hold_out_m: float = 0.22
 
     def __post_init__(self) -> None:
         lo, hi = HAND_LENGTH_RANGE_M
@@ -84,7 +89,9 @@ class PersonProfile:
             raise ValueError(f"hand side {self.side!r} is not one of {SIDES}")
         if self.behaviour not in BEHAVIOURS:
             raise ValueError(f"behaviour {self.behaviour!r} is not one of {BEHAVIOURS}")
-        for f in ("reaction_s", "reach_s", "close_s", "rise_s", "pause_s", "let_go_after_s"):
+        if not (np.isfinite(self.hold_out_m) and 0.0 <= self.hold_out_m <= 0.4):
+            raise ValueError(f"hold_out_m must be within 0-0.4 m, got {self.hold_out_m!r}")
+        for f in ("reaction_s", "reach_s", "close_s", "rise_s", "pause_s", "let_go_after_s", "gesture_delay_s"):
             v = getattr(self, f)
             if not (np.isfinite(v) and v > 0):
                 raise ValueError(f"{f} must be a positive time [s], got {v!r}")
@@ -110,7 +117,9 @@ def draw_profile(rng: np.random.Generator, behaviour: str = "takes", name: str =
         reaction_s=float(rng.uniform(0.2, 0.5)), reach_s=float(rng.uniform(1.1, 1.6)),
         close_s=float(rng.uniform(0.3, 0.5)), rise_s=float(rng.uniform(0.4, 0.6)),
         pull_rate_weights_per_s=float(rng.uniform(0.3, 0.7)), pause_s=float(rng.uniform(0.5, 1.5)),
-        let_go_after_s=float(rng.uniform(0.15, 0.4)))
+        let_go_after_s=float(rng.uniform(0.15, 0.4)),
+        # Drawn last: the draws before them stay those of a person without them.
+        gesture_delay_s=float(rng.uniform(0.3, 0.8)), hold_out_m=float(rng.uniform(0.17, 0.27)))
 
 
 def _fixed(name: str, behaviour: str = "takes", **kw):
