@@ -1,5 +1,9 @@
 """Constants of an episode shared by its parts (runner, lift, carry, hand-off)."""
 
+#: Peak over mean speed of a minimum-jerk profile (15/8): a move of length L at peak
+#: speed v takes 1.875 L / v (defined with the profile, in ``geometry``).
+from robot_handover.geometry import MIN_JERK_PEAK  # noqa: F401  (the episode's parts import it from here)
+
 G = 9.81
 #: Largest share of a joint's speed limit the joint-space lift and turn may use (the lift's
 #: speeds and the turn's added; the arm follows joint commands exactly, no IK in the loop).
@@ -16,9 +20,6 @@ STEADY_ACCEL_M_S2 = 0.5
 #: updating and every command would be computed from where the arm no longer is.
 STALE_JOINT_STATE_S = 0.01
 
-#: Peak over mean speed of a minimum-jerk profile (15/8): a move of length L at peak
-#: speed v takes 1.875 L / v.
-MIN_JERK_PEAK = 1.875
 #: With a fixed compute budget, the charge for timing a motion on-line (the lift and turn's
 #: joint-speed check, 10-30 ms measured on the 2-core workstation) [s].
 MOTION_TIMING_BUDGET_S = 0.03

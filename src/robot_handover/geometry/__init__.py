@@ -1,6 +1,7 @@
 """SE(3)/SO(3), frames, bounding boxes, screws. numpy only (layer 1)."""
 
 from robot_handover.geometry.transforms import (  # noqa: F401
+    MIN_JERK_PEAK,
     R_from_axis_angle,
     R_from_two_axes,
     R_to_quat,

@@ -256,6 +256,11 @@ def pos_quat_from_T(T: ArrayLike) -> tuple[Array, Array]:
     return T[:3, 3].copy(), R_to_quat(T[:3, :3])
 
 
+#: Peak over mean speed of the minimum-jerk profile :func:`min_jerk` (15/8): a move of
+#: length L [m or rad] at peak speed v [per s] takes ``MIN_JERK_PEAK * L / v`` [s].
+MIN_JERK_PEAK = 1.875
+
+
 def min_jerk(s: float | Array) -> float | Array:
     """Minimum-jerk time scaling 10 s^3 - 15 s^4 + 6 s^5 for phase s in [0, 1] (clipped)."""
     s = np.clip(s, 0.0, 1.0)

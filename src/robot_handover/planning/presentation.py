@@ -59,7 +59,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robot_handover.kinematics.ik import DampedLeastSquaresIK
-from robot_handover.geometry import R_from_axis_angle, angle_between_rotations, make_T, so3_exp, so3_log
+from robot_handover.geometry import MIN_JERK_PEAK, R_from_axis_angle, angle_between_rotations, make_T, so3_exp, so3_log
 from robot_handover.planning.plans import GraspPlan, PresentationPlan
 from robot_handover.planning.release_opening import release_shift, release_shift_direction
 from robot_handover.planning.receiver_hand import (
@@ -344,18 +344,18 @@ def way_to_presentation(T_world_tcp_lift: Array, T_world_tcp_present: Array, z_r
     ang = angle_between_rotations(R0, R1)
     dist = float(np.linalg.norm(p1 - p0))
     if z_rotation_only:
-        T_turn = max(0.4, 1.875 * ang / cfg.turn_rot_speed_rad_s)
+        T_turn = max(0.4, MIN_JERK_PEAK * ang / cfg.turn_rot_speed_rad_s)
         for i in range(1, n + 1):
-            out.append((make_T(_slerp_R(R0, R1, i / n), p0), T_turn / (1.875 * n), "turn"))
-        T_tr = max(1.0, 1.875 * dist / cfg.transport_speed_m_s)
+            out.append((make_T(_slerp_R(R0, R1, i / n), p0), T_turn / (MIN_JERK_PEAK * n), "turn"))
+        T_tr = max(1.0, MIN_JERK_PEAK * dist / cfg.transport_speed_m_s)
         for i in range(1, n + 1):
-            out.append((make_T(R1, p0 + i / n * (p1 - p0)), T_tr / (1.875 * n), "move"))
+            out.append((make_T(R1, p0 + i / n * (p1 - p0)), T_tr / (MIN_JERK_PEAK * n), "move"))
     else:
         share = cfg.combined_turn_share if turn_share is None else float(turn_share)
-        T_tr = max(1.0, 1.875 * dist / cfg.transport_speed_m_s, 1.875 * ang / (share * cfg.transport_rot_speed_rad_s))
+        T_tr = max(1.0, MIN_JERK_PEAK * dist / cfg.transport_speed_m_s, MIN_JERK_PEAK * ang / (share * cfg.transport_rot_speed_rad_s))
         for i in range(1, n + 1):
             a = i / n
-            out.append((make_T(_slerp_R(R0, R1, min(a / share, 1.0)), p0 + a * (p1 - p0)), T_tr / (1.875 * n), "move"))
+            out.append((make_T(_slerp_R(R0, R1, min(a / share, 1.0)), p0 + a * (p1 - p0)), T_tr / (MIN_JERK_PEAK * n), "move"))
     return out
 
 
@@ -389,8 +389,8 @@ def retract_way(T_world_tcp_present: Array, p_world_base: Array,
         dist = float(np.linalg.norm(b - a))
         if dist < 1e-9:
             continue
-        T_leg = max(0.4, 1.875 * dist / cfg.retract_speed_m_s)
-        out += [(make_T(R, a + i / n * (b - a)), T_leg / (1.875 * n), "retract") for i in range(1, n + 1)]
+        T_leg = max(0.4, MIN_JERK_PEAK * dist / cfg.retract_speed_m_s)
+        out += [(make_T(R, a + i / n * (b - a)), T_leg / (MIN_JERK_PEAK * n), "retract") for i in range(1, n + 1)]
     return out
 
 
@@ -412,7 +412,7 @@ def release_and_retract_way(T_world_tcp_present: Array, T_world_tool_present: Ar
         if np.any(d):
             T_from = T_world_tcp_present.copy()
             T_from[:3, 3] = T_world_tcp_present[:3, 3] + release_shift(d, width_m, cfg.gripper_open_width_m)
-            out.append((T_from, 0.4 / 1.875, "retract"))
+            out.append((T_from, 0.4 / MIN_JERK_PEAK, "retract"))
     return out + retract_way(T_from, p_world_base, cfg)
 
 
