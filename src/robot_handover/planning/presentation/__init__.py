@@ -60,6 +60,10 @@ The package, one concept a module:
   collision geoms as the IK model poses them;
 - :mod:`~robot_handover.planning.presentation.hand_clearance` and
   :mod:`~robot_handover.planning.presentation.waiting_hand`: the receiver's hand kept clear;
+- :mod:`~robot_handover.planning.presentation.present_checks`: the checks of a candidate
+  at the presentation itself;
+- :mod:`~robot_handover.planning.presentation.request`: :class:`PresentationRequest` (the
+  planner's arguments as one value) and what a search derives from it;
 - :mod:`~robot_handover.planning.presentation.search`: :func:`plan_presentation`.
 """
 
@@ -93,7 +97,8 @@ from robot_handover.planning.presentation.hand_clearance import (
     palm_target,
 )
 from robot_handover.planning.presentation.way_check import check_joint_turn, check_way
-from robot_handover.planning.presentation.search import plan_presentation
+from robot_handover.planning.presentation.request import PresentationRequest
+from robot_handover.planning.presentation.search import plan_presentation, plan_presentation_for
 
 __all__ = [
     PresentationConfig,
@@ -109,6 +114,7 @@ __all__ = [
     "palm_target",
     "place_tool",
     "plan_presentation",
+    "plan_presentation_for",
     "release_and_retract_way",
     "retract_way",
     "retreat_points",

@@ -7,6 +7,7 @@ by bounding boxes refined by each geom's own shape
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -220,26 +221,36 @@ def spheres_to_robot(ik: DampedLeastSquaresIK, q: Array, width_m: float, P: Arra
     bounding box; pairs closer than ``refine_below_m`` are refined by the geom's own shape:
     a capsule exactly, a mesh by its convex hull's face planes (the largest signed plane
     distance, a lower bound of the distance to the hull)."""
-    import mujoco
-
     names, Pg, Rg = _posed_geoms(ik, q, width_m)
     sh = _geom_shapes(ik)
     C = Pg + np.einsum("mij,mj->mi", Rg, sh.aabb_centre)
     gap = _box_gaps(P, r, C, Rg, sh.aabb_half)
+    _refine_by_shape(gap, P, r, Pg, Rg, sh.types, sh.sizes, sh.planes, refine_below_m)
+    k = int(np.argmin(gap))
+    i, j = divmod(k, gap.shape[1])
+    return float(gap[i, j]), names[j]
+
+
+def _refine_by_shape(gap: Array, P: Array, r: Array, Pg: Array, Rg: Array, types: Array, sizes: Array,
+                     planes: Sequence[Array | None], refine_below_m: float) -> None:
+    """Raise, in place, the box-bounded gaps ``gap`` (N, M) [m] between spheres (centres P
+    (N, 3) [m], radii r (N,)) and geoms (origins Pg (M, 3) [m], rotations Rg (M, 3, 3), MuJoCo
+    types (M,), sizes (M, 3), mesh hull face planes (F, 4) or None) to each geom's own shape
+    where they are below ``refine_below_m`` [m]: a capsule exactly, a mesh by its convex
+    hull's largest signed plane distance (a lower bound); other geoms keep their box's gap."""
+    import mujoco
+
     for j in np.flatnonzero(gap.min(axis=0) < refine_below_m):
         rows = np.flatnonzero(gap[:, j] < refine_below_m)
         local = (P[rows] - Pg[j]) @ Rg[j]
-        t = int(sh.types[j])
+        t = int(types[j])
         if t == mujoco.mjtGeom.mjGEOM_CAPSULE:
-            rad, half = sh.sizes[j, 0], sh.sizes[j, 1]
+            rad, half = sizes[j, 0], sizes[j, 1]
             z = np.clip(local[:, 2], -half, half)
             dd = np.linalg.norm(local - np.column_stack([np.zeros_like(z), np.zeros_like(z), z]), axis=1) - rad
-        elif t == mujoco.mjtGeom.mjGEOM_MESH and sh.planes[j] is not None:
-            E = sh.planes[j]
+        elif t == mujoco.mjtGeom.mjGEOM_MESH and planes[j] is not None:
+            E = planes[j]
             dd = np.max(local @ E[:, :3].T + E[:, 3], axis=1)
         else:
             continue
         gap[rows, j] = np.maximum(gap[rows, j], dd - r[rows])
-    k = int(np.argmin(gap))
-    i, j = divmod(k, gap.shape[1])
-    return float(gap[i, j]), names[j]

@@ -6,8 +6,8 @@ from the lift, each checked at the presentation, on the way there and on the ret
 from __future__ import annotations
 
 import functools
-from dataclasses import replace
-from typing import Callable
+from dataclasses import dataclass, replace
+from typing import Callable, NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -16,27 +16,28 @@ from robot_handover.geometry import angle_between_rotations
 from robot_handover.kinematics.ik import DampedLeastSquaresIK
 from robot_handover.planning.plans import GraspPlan, PresentationPlan
 from robot_handover.planning.presentation.config import PresentationConfig
-from robot_handover.planning.presentation.hand_clearance import (
-    _hand_on_retract,
-    _hand_on_way,
-    _handle_geometry,
-    gripper_limit_at,
-    hand_robot_gap,
-    palm_target,
+from robot_handover.planning.presentation.hand_clearance import _hand_on_retract, _hand_on_way, gripper_limit_at
+from robot_handover.planning.presentation.orientation import _deviation_levels, place_tool
+from robot_handover.planning.presentation.present_checks import (
+    configuration_refusal,
+    hand_gap_refusal,
+    palm_clear_refusal,
+    points_back,
+    wrist_height_refusal,
 )
-from robot_handover.planning.presentation.orientation import _deviation_levels, _hull_and_handle, place_tool
-from robot_handover.planning.presentation.robot_geometry import _ABOVE_TABLE, _GRIPPER, _WRIST, body_points
+from robot_handover.planning.presentation.request import (
+    PresentationRequest,
+    _request_refusal,
+    _Setup,
+    _setup,
+    _Tally,
+)
 from robot_handover.planning.presentation.waiting_hand import _waiting_hand_on_way
 from robot_handover.planning.presentation.way_check import _joint_turn_way, check_way
 from robot_handover.planning.presentation.ways import release_and_retract_way, way_kinds, way_name, way_to_presentation
-from robot_handover.planning.receiver_hand import default_receiver_body
 from robot_handover.tools.model import ToolModel
 
 Array = NDArray[np.float64]
-
-
-#: Refusals on the way kept in a plan's info (``refused_on_way_reasons``).
-_N_REASONS = 6
 
 
 def plan_presentation(tool: ToolModel, T_world_tool_desk: Array, grasps: list[GraspPlan], R_world_use: Array,
@@ -49,7 +50,8 @@ def plan_presentation(tool: ToolModel, T_world_tool_desk: Array, grasps: list[Gr
                       admissible_on_way: Callable[[Array], bool] | None = None,
                       dq_max: Array | None = None, p_world_palm: Array | None = None,
                       p_world_receiver_body: Array | None = None) -> tuple[int, PresentationPlan]:
-    """The presentation for the first grasp (of ``grasps``) and orientation that works.
+    """The presentation for the first grasp (of ``grasps``) and orientation that works
+    (the arguments as one :class:`PresentationRequest`: :func:`plan_presentation_for`).
 
     Args:
         T_world_tool_desk: the tool's pose on the table (4, 4).
@@ -76,232 +78,320 @@ def plan_presentation(tool: ToolModel, T_world_tool_desk: Array, grasps: list[Gr
         the nearest use orientation (``deviation_deg``), the candidate used, its joint
         distance from the lift configuration and the candidates refused on the way.
     """
-    cfg = config
-    cons = dict(constraints or {})
-    z_only = bool(cons.get("z_rotation_only"))
-    dq_lim = np.full(6, np.pi) if dq_max is None else np.asarray(dq_max, float)
-    p_h = np.asarray(p_world_handover, float)
-    if p_world_shoulder is not None:
-        reach = float(np.linalg.norm(p_h - p_world_shoulder))
-        if reach > max_reach_m:
-            return 0, PresentationPlan(False, f"handover location {p_h.round(3).tolist()} is {reach:.2f} m from the "
-                                              f"shoulder, beyond the arm's reach of {max_reach_m:.2f} m",
-                                       p_world_handover=p_h, strategy=strategy, level=level, failure="unreachable")
-    if not grasps:
-        return 0, PresentationPlan(False, "no grasp to present from", p_world_handover=p_h, strategy=strategy, level=level)
-    R_use = np.asarray(R_world_use, float).reshape(-1, 3, 3)
-    H, c_h = _hull_and_handle(tool)
-    # The tool-in-gripper transform held during the transport: the grasp's own
-    # ``T_tool_tcp`` (a grasp planner that predicts how the tool settles in the pads gives
-    # the settled one), which for a rigid grasp is T_world_tool_desk^-1 T_world_ee_grasp.
-    T_tool_tcps = [np.asarray(g.T_tool_tcp, float) for g in grasps]
-    distinct: list[int] = []
-    for gi, T in enumerate(T_tool_tcps):
-        if not any(np.linalg.norm(T[:3, 3] - T_tool_tcps[j][:3, 3]) < cfg.distinct_grasp_m
-                   and angle_between_rotations(T[:3, :3], T_tool_tcps[j][:3, :3]) < cfg.distinct_grasp_rad
-                   for j in distinct):
-            distinct.append(gi)
-    hg = _handle_geometry(tool) if p_world_palm is not None else None
-    p_body = None
-    if hg is not None:
-        p_body = (np.asarray(p_world_receiver_body, float) if p_world_receiver_body is not None else
-                  default_receiver_body(p_world_palm, np.zeros(3) if p_world_base is None else p_world_base,
-                                        table_height_m))
-    lifts: dict[int, tuple[Array, Array] | None] = {}
+    return plan_presentation_for(PresentationRequest(
+        tool, T_world_tool_desk, grasps, R_world_use, p_world_handover, table_height_m, ik, strategy, level, config,
+        admissible, p_world_shoulder, max_reach_m, constraints, q_home, p_world_base, admissible_on_way, dq_max,
+        p_world_palm, p_world_receiver_body))
 
-    def lift(gi: int):
-        if gi not in lifts:
-            g = grasps[gi]
-            T_l = g.T_world_tcp_grasp.copy()
-            T_l[2, 3] += cfg.lift_height_m
-            sol = ik.solve(T_l, [q for q in (g.q_grasp,) if q is not None] or None)
-            lifts[gi] = (T_l, sol.q) if sol.ok else None
-        return lifts[gi]
 
-    refused, way_refused = 0, 0
-    cfg_retract = replace(cfg, wrist_singular_rad=cfg.present_wrist_singular_rad)
-    # The handover location, then the same raised (see ``handover_raise_m``) within reach.
-    locations = [p_h]
-    for dz in cfg.handover_raise_m:
-        p_up = p_h + np.array([0.0, 0.0, dz])
-        if p_world_shoulder is None or float(np.linalg.norm(p_up - p_world_shoulder)) <= max_reach_m:
-            locations.append(p_up)
-    fails_loc = [0] * len(locations)
-    way_reasons: list[str] = []
-    last, last_way = "", ""
-    held: tuple[int, int, PresentationPlan] | None = None  # (way rank, grasp, plan)
-    for dev, level_R in _deviation_levels(R_use, cfg):
-        for i_loc, p_loc in enumerate(locations):
-            if fails_loc[i_loc] >= cfg.max_ik_failures:
+def plan_presentation_for(req: PresentationRequest) -> tuple[int, PresentationPlan]:
+    """:func:`plan_presentation` for the request ``req``: (index of the grasp used, the plan)."""
+    why = _request_refusal(req)
+    if why:
+        return 0, PresentationPlan(False, why, p_world_handover=np.asarray(req.p_world_handover, float),
+                                   strategy=req.strategy, level=req.level, failure="unreachable")
+    setup = _setup(req)
+    tally = _Tally([0] * len(setup.locations))
+    found = _search(setup, tally)
+    if found is not None:
+        return found
+    return 0, PresentationPlan(False, _search_refusal(setup, tally), p_world_handover=setup.p_h, strategy=req.strategy,
+                               level=req.level, failure="unreachable")
+
+
+class _Option(NamedTuple):
+    """A candidate: grasp ``gi`` presenting use orientation ``k`` (rotated by the deviation)
+    with the tool at ``T_tool`` (4, 4) and the TCP at ``T_tcp`` (4, 4), ``turn`` [rad] from
+    the grasp's orientation."""
+
+    turn: float
+    gi: int
+    k: int
+    T_tool: Array
+    T_tcp: Array
+
+
+class _Ranked(NamedTuple):
+    """An IK-feasible candidate: its configuration ``q`` (6,) [rad], ``jd`` [rad] (the
+    largest joint change) from the lift configuration."""
+
+    jd: float
+    opt: _Option
+    q: Array
+
+
+@dataclass(frozen=True)
+class _Way:
+    """The way found to a candidate: ``ok`` or the refusals ``why``; the configuration it
+    arrives in ``q_end`` (6,) [rad]; which way (``turn_first``, turn ``share``, ``rank``
+    among :func:`way_kinds`, past them for the joint-space turn); the preferred way's refusal
+    when a later one passed (``first_refused``); the joint-space turn's configuration."""
+
+    ok: bool
+    why: str
+    q_end: Array | None
+    turn_first: bool
+    share: float
+    rank: int
+    first_refused: str = ""
+    q_turn: Array | None = None
+
+
+def _search(setup: _Setup, tally: _Tally) -> tuple[int, PresentationPlan] | None:
+    """The first presentation that works, over the deviation levels and, at each, the
+    handover locations whose IK failures are within ``max_ik_failures``: (grasp, plan)."""
+    cfg = setup.cfg
+    for dev, level_R in _deviation_levels(setup.R_use, cfg):
+        for i_loc, p_loc in enumerate(setup.locations):
+            if tally.fails_loc[i_loc] >= cfg.max_ik_failures:
                 continue
-            options = []
-            for k, R in level_R:
-                T_tool = place_tool(tool, R, p_loc, table_height_m, cfg, H, c_h)
-                for gi in distinct:
-                    g = grasps[gi]
-                    T_tcp = T_tool @ T_tool_tcps[gi]
-                    turn = angle_between_rotations(g.T_world_tcp_grasp[:3, :3], T_tcp[:3, :3])
-                    options.append((turn, gi, k, T_tool, T_tcp))
-            options.sort(key=lambda o: o[0])
-            # Batches of up to n_ranked IK-feasible candidates, in the order of the rotation
-            # from the grasp; within a batch the one nearest in joint space is checked first.
-            i_opt = 0
-            while i_opt < len(options) and fails_loc[i_loc] < cfg.max_ik_failures:
-                ranked = []
-                while i_opt < len(options) and len(ranked) < cfg.n_ranked and fails_loc[i_loc] < cfg.max_ik_failures:
-                    turn, gi, k, T_tool, T_tcp = options[i_opt]
-                    i_opt += 1
-                    if p_world_base is not None:
-                        r = T_tcp[:2, 3] - p_world_base[:2]
-                        if np.dot(T_tcp[:2, 2], r) < cfg.min_outward * np.linalg.norm(r):
-                            continue
-                    if admissible is not None and not admissible(T_tool, T_tcp):
-                        refused += 1
-                        continue
-                    lf = lift(gi)
-                    if lf is None:
-                        continue
-                    g = grasps[gi]
-                    seeds = [q for q in (lf[1], g.q_grasp, q_home) if q is not None]
-                    sol = ik.solve(T_tcp, seeds or None)
-                    if not sol.ok:
-                        fails_loc[i_loc] += 1
-                        last = (f"residual {sol.pos_err_m * 1000:.1f} mm, {np.degrees(sol.rot_err_rad):.1f} deg at "
-                                f"{T_tcp[:3, 3].round(3).tolist()}")
-                        continue
-                    if abs(sol.q[2]) > cfg.elbow_max_rad or abs(np.sin(sol.q[4])) < np.sin(cfg.present_wrist_singular_rad):
-                        way_refused += 1
-                        last_way = (f"the presentation's configuration is at the elbow's fold or the wrist's singularity "
-                                    f"(q3 {np.degrees(sol.q[2]):.0f}, q5 {np.degrees(sol.q[4]):.0f} deg)")
-                        continue
-                    low_w = float(body_points(ik, sol.q, _ABOVE_TABLE)[:, 2].min()) - table_height_m
-                    if low_w < cfg.present_wrist_above_table_m:
-                        way_refused += 1
-                        last_way = (f"the wrist would hang {low_w * 1000:.0f} mm above the table at the presentation "
-                                    f"(at least {cfg.present_wrist_above_table_m * 1000:.0f} mm)")
-                        continue
-                    if p_world_palm is not None:
-                        pt = palm_target(T_tool, c_h, p_world_palm)
-                        dw = np.linalg.norm(body_points(ik, sol.q, _WRIST) - pt, axis=1).min()
-                        dg = np.linalg.norm(body_points(ik, sol.q, _GRIPPER) - pt, axis=1).min()
-                        if dw < cfg.hand_clear_wrist_m or dg < cfg.hand_clear_gripper_m:
-                            way_refused += 1
-                            last_way = (f"the receiver's hand would touch the robot (wrist {dw * 1000:.0f} mm, gripper "
-                                        f"{dg * 1000:.0f} mm from the palm)")
-                            if len(way_reasons) < _N_REASONS:
-                                way_reasons.append(f"{np.degrees(dev):.0f} deg/cand {k}/grasp {gi}: {last_way}")
-                            continue
-                        if hg is not None:
-                            gap, near = hand_robot_gap(ik, sol.q, float(grasps[gi].width_m), T_tool, hg, p_world_palm,
-                                                       p_body, cfg)
-                            if gap < cfg.hand_gap_m:
-                                way_refused += 1
-                                last_way = (f"the receiver's hand would come {gap * 1000:.0f} mm from {near} (least gap "
-                                            f"{cfg.hand_gap_m * 1000:.0f} mm)")
-                                if len(way_reasons) < _N_REASONS:
-                                    way_reasons.append(f"{np.degrees(dev):.0f} deg/cand {k}/grasp {gi}: {last_way}")
-                                continue
-                    jd = float(np.max(np.abs(sol.q - lf[1])))
-                    ranked.append((jd, turn, gi, k, T_tool, T_tcp, sol.q))
-                ranked.sort(key=lambda o: o[0])
-                for jd, turn, gi, k, T_tool, T_tcp, q_sol in ranked:
-                    T_l, q_l = lift(gi)
-                    T_tcp_tool = np.linalg.inv(T_tool_tcps[gi])
-                    on_sample = None
-                    if hg is not None:
-                        on_sample = functools.partial(_hand_on_way, ik, float(grasps[gi].width_m), T_tcp_tool, hg,
-                                                      p_world_palm, p_body, cfg)
-                    way_check = None
-                    if hg is not None:
-                        way_check = functools.partial(_waiting_hand_on_way, ik, float(grasps[gi].width_m), q_sol, T_tcp,
-                                                      T_tool, hg, p_world_palm, p_body, cfg=cfg, cache={})
-                    kinds = way_kinds(z_only, cfg)
-                    refusals: list[str] = []
-                    for rank, (turn_first, share) in enumerate(kinds):
-                        way = way_to_presentation(T_l, T_tcp, turn_first, cfg, share)
-                        why_w = "" if way_check is None else way_check(way)
-                        if why_w:
-                            ok, why_k = False, why_w
-                        else:
-                            ok, why_k, q_end = check_way(ik, q_l, way, dq_lim, cfg, T_tcp_tool, H, table_height_m,
-                                                         admissible_on_way, on_sample)
-                        if ok:
-                            break
-                        refusals.append(f"{way_name(turn_first, share)}: {why_k}")
-                    why = "; ".join(refusals)
-                    first_refused = refusals[0] if ok and refusals else ""
-                    q_turn = None
-                    if not ok and cfg.joint_turn:
-                        # Neither Cartesian way tracks: turn in joint space above the grasp, then move.
-                        okj, whyj, q_endj, q_turn = _joint_turn_way(ik, q_l, T_l, T_tcp, q_sol, dq_lim, cfg, T_tcp_tool, H,
-                                                                    table_height_m, admissible_on_way, on_sample,
-                                                                    way_check)
-                        if okj:
-                            ok, q_end, turn_first, share, rank = True, q_endj, True, 1.0, len(kinds)
-                        else:
-                            q_turn = None
-                            why = f"{why}; joint-space turn: {whyj}"
-                    if ok and p_world_base is not None:
-                        on_retract, lim = None, None
-                        if hg is not None:
-                            lim = gripper_limit_at(ik, q_end, float(grasps[gi].width_m), T_tool, hg, p_body)
-                            on_retract = functools.partial(_hand_on_retract, ik, T_tool, hg, p_body, cfg, lim)
-                        if abs(np.sin(q_end[4])) < np.sin(cfg.present_wrist_singular_rad):
-                            ok, why_r = False, (f"the wrist arrives {np.degrees(abs(np.arcsin(np.sin(q_end[4])))):.0f} deg "
-                                                f"from its singularity")
-                        else:
-                            ok, why_r, _ = check_way(ik, q_end, release_and_retract_way(
-                                T_tcp, T_tool, hg, p_body, lim, float(grasps[gi].width_m), p_world_base, cfg),
-                                dq_lim, cfg_retract, table_height_m=table_height_m, sample_check=on_retract)
-                        if not ok:
-                            why = f"the retreat after the release fails: {why_r}"
-                    if not ok:
-                        way_refused += 1
-                        last_way = why
-                        if len(way_reasons) < _N_REASONS:
-                            way_reasons.append(f"{np.degrees(dev):.0f} deg/cand {k}/grasp {gi}: {why}")
-                        continue
-                    info = {"deviation_deg": float(np.degrees(dev)), "candidate": int(k), "grasp_index": int(gi),
-                            "ik_failures": int(sum(fails_loc)), "handover_raised_m": float(p_loc[2] - p_h[2]), "refused": refused, "refused_on_way": way_refused,
-                            "turn_from_grasp_deg": float(np.degrees(turn)), "joint_distance_rad": jd,
-                            "q_lift": q_l, "refused_on_way_reasons": way_reasons}
-                    if q_turn is not None:
-                        info["q_turn"] = np.asarray(q_turn, float)
-                    # The configuration the tracker arrives in (continuous from the lift) is the
-                    # one the episode will hold; report it rather than the planning seed's branch.
-                    out_cons = dict(cons, z_rotation_only=True) if turn_first else cons
-                    info["turn_first"] = bool(turn_first)
-                    if not turn_first:
-                        info["turn_share"] = float(share)
-                    if first_refused:
-                        info["first_way_refused"] = first_refused
-                    plan = PresentationPlan(True, "", T_world_tool_present=T_tool, T_world_tcp_present=T_tcp,
-                                            p_world_handover=p_loc, q_present=q_end, strategy=strategy, level=level,
-                                            constraints=out_cons, info=info)
-                    if rank == 0 or not cfg.prefer_turn_first:
-                        return gi, plan
-                    # A way other than the preferred one: kept while the batch's other
-                    # candidates (and, for a way that turns over all of it, the other batches
-                    # at this deviation and location) are tried for a better one (001 §V-B:
-                    # turned away from the person first; a hammer still turning had met the
-                    # held-out hand with its gripper).
-                    if held is None or rank < held[0]:
-                        held = (rank, gi, plan)
-                if held is not None and held[0] <= 1:
-                    return held[1], held[2]
-            if held is not None:
-                return held[1], held[2]
-        if all(f >= cfg.max_ik_failures for f in fails_loc):
+            found = _search_location(setup, tally, dev, level_R, i_loc, p_loc)
+            if found is not None:
+                return found
+        if all(f >= cfg.max_ik_failures for f in tally.fails_loc):
             break
-    fails = int(sum(fails_loc))
+    return None
+
+
+def _search_location(setup: _Setup, tally: _Tally, dev: float, level_R: list[tuple[int, Array]], i_loc: int,
+                     p_loc: Array) -> tuple[int, PresentationPlan] | None:
+    """The presentation at one deviation ``dev`` [rad] (orientations ``level_R``) and
+    handover location ``p_loc`` (3,) [m]: batches of up to ``n_ranked`` IK-feasible
+    candidates, in the order of the rotation from the grasp; within a batch the one nearest
+    in joint space is checked first. (grasp, plan), or None."""
+    cfg = setup.cfg
+    options = _options(setup, level_R, p_loc)
+    held: tuple[int, int, PresentationPlan] | None = None  # (way rank, grasp, plan)
+    i_opt = 0
+    while i_opt < len(options) and tally.fails_loc[i_loc] < cfg.max_ik_failures:
+        ranked, i_opt = _next_batch(setup, tally, options, i_opt, i_loc, dev)
+        for cand in ranked:
+            found = _plan_candidate(setup, tally, cand, dev, p_loc)
+            if found is None:
+                continue
+            rank, plan = found
+            if rank == 0 or not cfg.prefer_turn_first:
+                return cand.opt.gi, plan
+            # A way other than the preferred one: kept while the batch's other
+            # candidates (and, for a way that turns over all of it, the other batches
+            # at this deviation and location) are tried for a better one (001 §V-B:
+            # turned away from the person first; a hammer still turning had met the
+            # held-out hand with its gripper).
+            if held is None or rank < held[0]:
+                held = (rank, cand.opt.gi, plan)
+        if held is not None and held[0] <= 1:
+            return held[1], held[2]
+    if held is not None:
+        return held[1], held[2]
+    return None
+
+
+def _options(setup: _Setup, level_R: list[tuple[int, Array]], p_loc: Array) -> list[_Option]:
+    """Every (orientation, distinct grasp) at the location ``p_loc`` (3,) [m], ordered by
+    the rotation from the grasp."""
+    req = setup.req
+    options = []
+    for k, R in level_R:
+        T_tool = place_tool(req.tool, R, p_loc, req.table_height_m, setup.cfg, setup.hull_tool, setup.c_tool_handle)
+        for gi in setup.distinct:
+            g = req.grasps[gi]
+            T_tcp = T_tool @ setup.T_tool_tcps[gi]
+            turn = angle_between_rotations(g.T_world_tcp_grasp[:3, :3], T_tcp[:3, :3])
+            options.append(_Option(turn, gi, k, T_tool, T_tcp))
+    options.sort(key=lambda o: o[0])
+    return options
+
+
+def _next_batch(setup: _Setup, tally: _Tally, options: list[_Option], i_opt: int, i_loc: int,
+                dev: float) -> tuple[list[_Ranked], int]:
+    """Up to ``n_ranked`` candidates from ``options[i_opt:]`` that pass the checks at the
+    presentation, nearest in joint space first, and the index of the next option."""
+    cfg = setup.cfg
+    ranked: list[_Ranked] = []
+    while i_opt < len(options) and len(ranked) < cfg.n_ranked and tally.fails_loc[i_loc] < cfg.max_ik_failures:
+        opt = options[i_opt]
+        i_opt += 1
+        cand = _rank_option(setup, tally, opt, i_loc, dev)
+        if cand is not None:
+            ranked.append(cand)
+    ranked.sort(key=lambda o: o[0])
+    return ranked, i_opt
+
+
+def _rank_option(setup: _Setup, tally: _Tally, opt: _Option, i_loc: int, dev: float) -> _Ranked | None:
+    """The candidate ``opt`` with its IK configuration when it passes the checks at the
+    presentation (outward, the strategy's rule, IK, the arm's configuration, the wrist's
+    height, the receiver's hand); None, counted in ``tally``, when not."""
+    req, cfg = setup.req, setup.cfg
+    if req.p_world_base is not None and points_back(opt.T_tcp, req.p_world_base, cfg):
+        return None
+    if req.admissible is not None and not req.admissible(opt.T_tool, opt.T_tcp):
+        tally.refused += 1
+        return None
+    lf = setup.lift(opt.gi)
+    if lf is None:
+        return None
+    seeds = [q for q in (lf[1], req.grasps[opt.gi].q_grasp, req.q_home) if q is not None]
+    sol = req.ik.solve(opt.T_tcp, seeds or None)
+    if not sol.ok:
+        tally.fails_loc[i_loc] += 1
+        tally.last = (f"residual {sol.pos_err_m * 1000:.1f} mm, {np.degrees(sol.rot_err_rad):.1f} deg at "
+                      f"{opt.T_tcp[:3, 3].round(3).tolist()}")
+        return None
+    why = configuration_refusal(sol.q, cfg) or wrist_height_refusal(req.ik, sol.q, req.table_height_m, cfg)
+    if why:
+        tally.refuse_way(why)
+        return None
+    why = _hand_refusal(setup, opt, sol.q)
+    if why:
+        tally.refuse_way(why, f"{np.degrees(dev):.0f} deg/cand {opt.k}/grasp {opt.gi}")
+        return None
+    return _Ranked(float(np.max(np.abs(sol.q - lf[1]))), opt, sol.q)
+
+
+def _hand_refusal(setup: _Setup, opt: _Option, q: Array) -> str:
+    """With a receiver's palm: the wrist and gripper clear of the palm's target, and the
+    hand's volume clear of the robot (with a handle): the reason, or ""."""
+    req, cfg = setup.req, setup.cfg
+    if req.p_world_palm is None:
+        return ""
+    why = palm_clear_refusal(req.ik, q, opt.T_tool, setup.c_tool_handle, req.p_world_palm, cfg)
+    if why or setup.handle is None:
+        return why
+    return hand_gap_refusal(req.ik, q, setup.width_m(opt.gi), opt.T_tool, setup.handle, req.p_world_palm,
+                            setup.p_body, cfg)
+
+
+def _plan_candidate(setup: _Setup, tally: _Tally, cand: _Ranked, dev: float,
+                    p_loc: Array) -> tuple[int, PresentationPlan] | None:
+    """The candidate's way there and its retreat after the release checked: (the way's rank,
+    the plan), or None, counted in ``tally``."""
+    opt = cand.opt
+    T_l, q_l = setup.lift(opt.gi)
+    way = _way_there(setup, cand, T_l, q_l)
+    if way.ok and setup.req.p_world_base is not None:
+        why_r = _retreat_refusal(setup, opt, way.q_end)
+        if why_r:
+            way = replace(way, ok=False, why=f"the retreat after the release fails: {why_r}")
+    if not way.ok:
+        tally.refuse_way(way.why, f"{np.degrees(dev):.0f} deg/cand {opt.k}/grasp {opt.gi}")
+        return None
+    return way.rank, _feasible_plan(setup, tally, cand, way, dev, p_loc, q_l)
+
+
+def _way_there(setup: _Setup, cand: _Ranked, T_l: Array, q_l: Array) -> _Way:
+    """The way from the lift (TCP ``T_l`` (4, 4), configuration ``q_l`` (6,) [rad]) to the
+    candidate: the Cartesian ways of :func:`way_kinds` in turn, then (``joint_turn``) the
+    joint-space turn above the grasp and the translation."""
+    req, cfg, opt = setup.req, setup.cfg, cand.opt
+    T_tcp_tool = np.linalg.inv(setup.T_tool_tcps[opt.gi])
+    on_sample, way_check = _hand_checks(setup, cand, T_tcp_tool)
+    kinds = way_kinds(setup.z_only, cfg)
+    way = _cartesian_way(setup, kinds, opt, T_l, q_l, T_tcp_tool, on_sample, way_check)
+    if way.ok or not cfg.joint_turn:
+        return way
+    # Neither Cartesian way tracks: turn in joint space above the grasp, then move.
+    okj, whyj, q_endj, q_turn = _joint_turn_way(req.ik, q_l, T_l, opt.T_tcp, cand.q, setup.dq_lim, cfg, T_tcp_tool,
+                                                setup.hull_tool, req.table_height_m, req.admissible_on_way, on_sample,
+                                                way_check)
+    if okj:
+        return _Way(True, way.why, q_endj, True, 1.0, len(kinds), "", q_turn)
+    return replace(way, why=f"{way.why}; joint-space turn: {whyj}")
+
+
+def _hand_checks(setup: _Setup, cand: _Ranked, T_tcp_tool: Array) -> tuple[Callable | None, Callable | None]:
+    """With the receiver's handle: ``check_way``'s sample check of the hand riding with the
+    handle (``_hand_on_way``) and the way check of the waiting hand
+    (``_waiting_hand_on_way``, its cache kept over this candidate's ways); else (None, None)."""
+    if setup.handle is None:
+        return None, None
+    req, cfg, opt = setup.req, setup.cfg, cand.opt
+    width = setup.width_m(opt.gi)
+    on_sample = functools.partial(_hand_on_way, req.ik, width, T_tcp_tool, setup.handle, req.p_world_palm,
+                                  setup.p_body, cfg)
+    way_check = functools.partial(_waiting_hand_on_way, req.ik, width, cand.q, opt.T_tcp, opt.T_tool, setup.handle,
+                                  req.p_world_palm, setup.p_body, cfg=cfg, cache={})
+    return on_sample, way_check
+
+
+def _cartesian_way(setup: _Setup, kinds: list[tuple[bool, float]], opt: _Option, T_l: Array, q_l: Array,
+                   T_tcp_tool: Array, on_sample: Callable | None, way_check: Callable | None) -> _Way:
+    """The first of the Cartesian ways ``kinds`` (turn first, turn share) that passes the
+    waiting hand's check and :func:`check_way`, or the refusals of all of them."""
+    req, cfg = setup.req, setup.cfg
+    refusals: list[str] = []
+    q_end = None
+    for rank, (turn_first, share) in enumerate(kinds):
+        way = way_to_presentation(T_l, opt.T_tcp, turn_first, cfg, share)
+        why_w = "" if way_check is None else way_check(way)
+        if why_w:
+            ok, why_k = False, why_w
+        else:
+            ok, why_k, q_end = check_way(req.ik, q_l, way, setup.dq_lim, cfg, T_tcp_tool, setup.hull_tool,
+                                         req.table_height_m, req.admissible_on_way, on_sample)
+        if ok:
+            break
+        refusals.append(f"{way_name(turn_first, share)}: {why_k}")
+    first_refused = refusals[0] if ok and refusals else ""
+    return _Way(ok, "; ".join(refusals), q_end, turn_first, share, rank, first_refused)
+
+
+def _retreat_refusal(setup: _Setup, opt: _Option, q_end: Array) -> str:
+    """The retreat after the release from the configuration ``q_end`` (6,) [rad] the way
+    arrives in: the wrist off its singularity there, and the release's shift and the
+    retreat (``release_and_retract_way``) passing :func:`check_way` with the receiver's
+    closed hand kept clear (``_hand_on_retract``). The reason to refuse, or ""."""
+    req, cfg = setup.req, setup.cfg
+    width = setup.width_m(opt.gi)
+    on_retract, lim = None, None
+    if setup.handle is not None:
+        lim = gripper_limit_at(req.ik, q_end, width, opt.T_tool, setup.handle, setup.p_body)
+        on_retract = functools.partial(_hand_on_retract, req.ik, opt.T_tool, setup.handle, setup.p_body, cfg, lim)
+    if abs(np.sin(q_end[4])) < np.sin(cfg.present_wrist_singular_rad):
+        return f"the wrist arrives {np.degrees(abs(np.arcsin(np.sin(q_end[4])))):.0f} deg from its singularity"
+    retreat = release_and_retract_way(opt.T_tcp, opt.T_tool, setup.handle, setup.p_body, lim, width, req.p_world_base,
+                                      cfg)
+    ok, why_r, _ = check_way(req.ik, q_end, retreat, setup.dq_lim, setup.cfg_retract,
+                             table_height_m=req.table_height_m, sample_check=on_retract)
+    return "" if ok else why_r
+
+
+def _feasible_plan(setup: _Setup, tally: _Tally, cand: _Ranked, way: _Way, dev: float, p_loc: Array,
+                   q_l: Array) -> PresentationPlan:
+    """The plan of a candidate whose way passed, with the search's record in its info."""
+    req, opt = setup.req, cand.opt
+    info = {"deviation_deg": float(np.degrees(dev)), "candidate": int(opt.k), "grasp_index": int(opt.gi),
+            "ik_failures": int(sum(tally.fails_loc)), "handover_raised_m": float(p_loc[2] - setup.p_h[2]),
+            "refused": tally.refused, "refused_on_way": tally.way_refused,
+            "turn_from_grasp_deg": float(np.degrees(opt.turn)), "joint_distance_rad": cand.jd,
+            "q_lift": q_l, "refused_on_way_reasons": tally.way_reasons}
+    if way.q_turn is not None:
+        info["q_turn"] = np.asarray(way.q_turn, float)
+    # The configuration the tracker arrives in (continuous from the lift) is the
+    # one the episode will hold; report it rather than the planning seed's branch.
+    out_cons = dict(setup.cons, z_rotation_only=True) if way.turn_first else setup.cons
+    info["turn_first"] = bool(way.turn_first)
+    if not way.turn_first:
+        info["turn_share"] = float(way.share)
+    if way.first_refused:
+        info["first_way_refused"] = way.first_refused
+    return PresentationPlan(True, "", T_world_tool_present=opt.T_tool, T_world_tcp_present=opt.T_tcp,
+                            p_world_handover=p_loc, q_present=way.q_end, strategy=req.strategy, level=req.level,
+                            constraints=out_cons, info=info)
+
+
+def _search_refusal(setup: _Setup, tally: _Tally) -> str:
+    """Why no presentation was found: every orientation broke the strategy's rule, or none
+    could be reached on a trackable way, or none had an IK solution."""
+    cfg, p_h = setup.cfg, setup.p_h
+    fails = int(sum(tally.fails_loc))
+    refused, way_refused = tally.refused, tally.way_refused
     if refused and not fails and not way_refused:
-        why = (f"every orientation within {np.degrees(cfg.max_deviation_rad):.0f} deg of the use orientations breaks "
-               f"the strategy's rule ({refused} refused)")
-    elif way_refused:
-        why = (f"no presentation within {np.degrees(cfg.max_deviation_rad):.0f} deg of the use orientation at "
-               f"{p_h.round(3).tolist()} can be reached on a trackable way ({way_refused} refused on the way; last: "
-               f"{last_way}; {fails} without IK, {refused} breaking the rule)")
-    else:
-        why = (f"no inverse-kinematics solution for a presentation within {np.degrees(cfg.max_deviation_rad):.0f} deg of "
-               f"the use orientation at {p_h.round(3).tolist()} ({fails} tried, {refused} refused; last: {last})")
-    return 0, PresentationPlan(False, why, p_world_handover=p_h, strategy=strategy, level=level, failure="unreachable")
+        return (f"every orientation within {np.degrees(cfg.max_deviation_rad):.0f} deg of the use orientations breaks "
+                f"the strategy's rule ({refused} refused)")
+    if way_refused:
+        return (f"no presentation within {np.degrees(cfg.max_deviation_rad):.0f} deg of the use orientation at "
+                f"{p_h.round(3).tolist()} can be reached on a trackable way ({way_refused} refused on the way; last: "
+                f"{tally.last_way}; {fails} without IK, {refused} breaking the rule)")
+    return (f"no inverse-kinematics solution for a presentation within {np.degrees(cfg.max_deviation_rad):.0f} deg of "
+            f"the use orientation at {p_h.round(3).tolist()} ({fails} tried, {refused} refused; last: {tally.last})")
