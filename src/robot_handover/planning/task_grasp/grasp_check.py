@@ -1,0 +1,63 @@
+"""The outcome of the checks at one grasp position (:class:`GraspCheck`) and the grasp
+plans at a TCP position that passed them, with their IK solutions (:mod:`robot_handover.planning.task_grasp`)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from robot_handover.geometry import make_T
+from robot_handover.kinematics.ik import DampedLeastSquaresIK
+from robot_handover.planning.plans import GraspPlan
+from robot_handover.planning.task_grasp.config import TaskGraspConfig
+from robot_handover.planning.task_grasp.frame import _part_at
+from robot_handover.tools.model import ToolModel
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class GraspCheck:
+    """Outcome of the checks at one axis position ``s_m`` [m]: ``ok`` or the ``reason``;
+    ``check`` names the check that refused ("handle", "receiver", "end", "material",
+    "flat", "wide", "wedge", "opening", "slide", "body", "ik")."""
+
+    s_m: float
+    ok: bool
+    reason: str = ""
+    width_m: float = 0.0
+    failure: str = "grasp_infeasible"
+    plans: tuple = field(default_factory=tuple)
+    check: str = ""
+
+
+def _grasps_at(tool: ToolModel, T_world_tool: Array, T_world_tool_settled: Array, p: Array, x_world: Array,
+               R_tilt: Array, s: float, width: float, info: dict, kind: str, ik: DampedLeastSquaresIK,
+               cfg: TaskGraspConfig, q_seed: Array | None) -> GraspCheck:
+    """The grasp plans at TCP position ``p`` (3,) [m] with TCP x = +-``x_world`` (3,), the
+    approach straight down turned by ``R_tilt`` (3, 3), both signs that have an IK solution
+    for the pre-grasp and the grasp; ``T_tool_tcp`` relative to the tool as it will settle
+    in the pads (``T_world_tool_settled``)."""
+    plans = []
+    for sign in (1.0, -1.0):
+        x_tcp = sign * x_world
+        z_ee = np.array([0.0, 0.0, -1.0])
+        R = R_tilt @ np.column_stack([x_tcp, np.cross(z_ee, x_tcp), z_ee])
+        T_grasp = make_T(R, p)
+        T_pre = make_T(R, p + [0.0, 0.0, cfg.pregrasp_height_m])
+        sol_pre = ik.solve(T_pre, None if q_seed is None else [q_seed])
+        if not sol_pre.ok:
+            continue
+        sol = ik.solve(T_grasp, [sol_pre.q])
+        if not sol.ok:
+            continue
+        part = _part_at(tool, T_world_tool, p, cfg.n_samples)
+        plans.append(GraspPlan(True, "", "", T_world_tcp_grasp=T_grasp, T_world_tcp_pregrasp=T_pre,
+                               T_tool_tcp=np.linalg.inv(T_world_tool_settled) @ T_grasp, width_m=width, part=part,
+                               q_grasp=sol.q, info={"q_pregrasp": sol_pre.q, "s_m": s, "sign": sign, **info}))
+    if not plans:
+        return GraspCheck(s, False, f"no inverse-kinematics solution for {kind} grasp at "
+                                    f"{np.round(p, 3).tolist()}", width, "ik_failed", check="ik")
+    return GraspCheck(s, True, "", width, "", tuple(plans))
