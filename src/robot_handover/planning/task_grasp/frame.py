@@ -121,7 +121,19 @@ def adjusted_frame(tool: ToolModel, T_world_tool: Array, config: TaskGraspConfig
     T_adj = make_T(np.column_stack([x, y, z]), c)
     Q = (Pw - c) @ T_adj[:3, :3]
     lo, hi = float(Q[:, 0].min()), float(Q[:, 0].max())
-    nb = max(1, int(np.ceil((hi - lo) / config.profile_bin_m)))
+    bins, width, top, bot = _profile(Q, lo, hi, config.profile_bin_m)
+    h_int = None
+    if hmask.any():
+        h_int = (float(Q[hmask, 0].min()), float(Q[hmask, 0].max()))
+    h_c = None if h_int is None else 0.5 * (h_int[0] + h_int[1])
+    return AdjustedFrame(T_adj, bins, width, top, bot, h_int, h_c, (lo, hi), Q)
+
+
+def _profile(Q: Array, lo: float, hi: float, bin_m: float) -> tuple[Array, Array, Array, Array]:
+    """The width profile of the samples ``Q`` (N, 3) [m, adjusted frame] along x over
+    [``lo``, ``hi``] [m] in bins of about ``bin_m`` [m]: bin centres (B,), width across y,
+    highest and lowest z (B,) each [m], NaN where a bin is empty."""
+    nb = max(1, int(np.ceil((hi - lo) / bin_m)))
     edges = np.linspace(lo, hi, nb + 1)
     k = np.clip(np.searchsorted(edges, Q[:, 0], side="right") - 1, 0, nb - 1)
     width = np.full(nb, np.nan)
@@ -133,11 +145,7 @@ def adjusted_frame(tool: ToolModel, T_world_tool: Array, config: TaskGraspConfig
             width[b] = float(np.ptp(q[:, 1]))
             top[b] = float(q[:, 2].max())
             bot[b] = float(q[:, 2].min())
-    h_int = None
-    if hmask.any():
-        h_int = (float(Q[hmask, 0].min()), float(Q[hmask, 0].max()))
-    h_c = None if h_int is None else 0.5 * (h_int[0] + h_int[1])
-    return AdjustedFrame(T_adj, 0.5 * (edges[:-1] + edges[1:]), width, top, bot, h_int, h_c, (lo, hi), Q)
+    return 0.5 * (edges[:-1] + edges[1:]), width, top, bot
 
 
 def project_on_primary_axis(frame: AdjustedFrame, p_world: Array) -> float:

@@ -1,5 +1,6 @@
-"""The outcome of the checks at one grasp position (:class:`GraspCheck`) and the grasp
-plans at a TCP position that passed them, with their IK solutions (:mod:`robot_handover.planning.task_grasp`)."""
+"""What the checks at every grasp position share (:class:`GraspScene`), the outcome of the
+checks at one position (:class:`GraspCheck`) and the grasp plans at a TCP position that
+passed them, with their IK solutions (:mod:`robot_handover.planning.task_grasp`)."""
 
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ from robot_handover.geometry import make_T
 from robot_handover.kinematics.ik import DampedLeastSquaresIK
 from robot_handover.planning.plans import GraspPlan
 from robot_handover.planning.task_grasp.config import TaskGraspConfig
-from robot_handover.planning.task_grasp.frame import _part_at
+from robot_handover.planning.task_grasp.frame import AdjustedFrame, _part_at
 from robot_handover.tools.model import ToolModel
 
 Array = NDArray[np.float64]
@@ -33,13 +34,34 @@ class GraspCheck:
     check: str = ""
 
 
-def _grasps_at(tool: ToolModel, T_world_tool: Array, T_world_tool_settled: Array, p: Array, x_world: Array,
-               R_tilt: Array, s: float, width: float, info: dict, kind: str, ik: DampedLeastSquaresIK,
-               cfg: TaskGraspConfig, q_seed: Array | None) -> GraspCheck:
+@dataclass(frozen=True, eq=False)
+class GraspScene:
+    """What the checks at every position along the axis share.
+
+    Attributes:
+        tool: the tool; T_world_tool: its pose (4, 4); frame: its adjusted frame there.
+        table_height_m: the table top's height [m].
+        ik: the IK solver; q_seed: its seed (6,) [rad] for the pre-grasp, or None.
+        max_opening_m: the gripper's opening [m]; cfg: the settings.
+    """
+
+    tool: ToolModel
+    frame: AdjustedFrame
+    T_world_tool: Array
+    table_height_m: float
+    ik: DampedLeastSquaresIK
+    max_opening_m: float
+    cfg: TaskGraspConfig
+    q_seed: Array | None
+
+
+def _grasps_at(scene: GraspScene, T_world_tool_settled: Array, p: Array, x_world: Array, R_tilt: Array, s: float,
+               width: float, info: dict, kind: str) -> GraspCheck:
     """The grasp plans at TCP position ``p`` (3,) [m] with TCP x = +-``x_world`` (3,), the
     approach straight down turned by ``R_tilt`` (3, 3), both signs that have an IK solution
     for the pre-grasp and the grasp; ``T_tool_tcp`` relative to the tool as it will settle
     in the pads (``T_world_tool_settled``)."""
+    tool, T_world_tool, ik, cfg, q_seed = scene.tool, scene.T_world_tool, scene.ik, scene.cfg, scene.q_seed
     plans = []
     for sign in (1.0, -1.0):
         x_tcp = sign * x_world

@@ -5,6 +5,7 @@ the along-axis fallback (:mod:`robot_handover.planning.task_grasp`)."""
 
 from __future__ import annotations
 
+import functools
 from typing import Callable
 
 import numpy as np
@@ -13,10 +14,10 @@ from numpy.typing import NDArray
 from robot_handover.kinematics.ik import DampedLeastSquaresIK
 from robot_handover.planning.plans import GraspPlan
 from robot_handover.planning.task_grasp.across import _check_position
-from robot_handover.planning.task_grasp.along import plan_along_axis_grasps
+from robot_handover.planning.task_grasp.along import _along_grasps
 from robot_handover.planning.task_grasp.config import TaskGraspConfig
 from robot_handover.planning.task_grasp.frame import adjusted_frame, project_on_primary_axis
-from robot_handover.planning.task_grasp.grasp_check import GraspCheck
+from robot_handover.planning.task_grasp.grasp_check import GraspCheck, GraspScene
 from robot_handover.tools.model import ToolModel
 
 Array = NDArray[np.float64]
@@ -162,24 +163,9 @@ def plan_task_grasps(tool: ToolModel, T_world_tool: Array, p_tool_contact: Array
         return [], str(e)
     p_world = T_world_tool[:3, :3] @ np.asarray(p_tool_contact, float) + T_world_tool[:3, 3]
     s0 = project_on_primary_axis(frame, p_world)
-
-    def check(s: float, solve_ik: bool = True) -> GraspCheck:
-        return _check_position(tool, frame, s, table_height_m, ik, max_opening_m, T_world_tool, config, q_seed,
-                               solve_ik)
-
-    scanned: list[GraspCheck] = []
-    passing: list[GraspCheck] = []
-    first_reason = ""
-    for off in _search_offsets(s0, frame.x_range_m, config.search_step_m):
-        chk = check(s0 + off)
-        scanned.append(chk)
-        if not chk.ok:
-            if off == 0.0:
-                first_reason = chk.reason
-            continue
-        passing.append(chk)
-        if len(passing) >= max_positions:
-            break
+    scene = GraspScene(tool, frame, T_world_tool, table_height_m, ik, max_opening_m, config, q_seed)
+    check = functools.partial(_check_position, scene)
+    scanned, passing, first_reason = _scan(check, s0, frame.x_range_m, config.search_step_m, max_positions)
     if not passing:
         narrow = _window_between_refusals(check, scanned, s0, config.search_step_m, config.search_tol_m)
         passing = [] if narrow is None else [narrow]
@@ -189,14 +175,43 @@ def plan_task_grasps(tool: ToolModel, T_world_tool: Array, p_tool_contact: Array
     out = _plans_of(passing, s0, first_reason, interval, margin_m)
     if out:
         return out, _moved_reason(out[0].info["fallback_shift_m"], first_reason, interval, margin_m)
+    return _no_grasp_across(scene, s0, scanned, first_reason)
+
+
+def _scan(check: Callable[..., GraspCheck], s0_m: float, x_range_m: tuple[float, float], step_m: float,
+          max_positions: int) -> tuple[list[GraspCheck], list[GraspCheck], str]:
+    """``check`` at the positions of :func:`_search_offsets` from ``s0_m`` [m], nearest first,
+    until ``max_positions`` pass: (every outcome, the passing ones, the refusal at ``s0_m``
+    or "")."""
+    scanned: list[GraspCheck] = []
+    passing: list[GraspCheck] = []
+    first_reason = ""
+    for off in _search_offsets(s0_m, x_range_m, step_m):
+        chk = check(s0_m + off)
+        scanned.append(chk)
+        if not chk.ok:
+            if off == 0.0:
+                first_reason = chk.reason
+            continue
+        passing.append(chk)
+        if len(passing) >= max_positions:
+            break
+    return scanned, passing, first_reason
+
+
+def _no_grasp_across(scene: GraspScene, s0_m: float, scanned: list[GraspCheck],
+                     first_reason: str) -> tuple[list[GraspPlan], str]:
+    """When no grasp across the axis passes: the along-axis fallback's plans (``along_axis``)
+    with why, else ([], why none holds), from the outcomes ``scanned``."""
+    config, tool, max_opening_m = scene.cfg, scene.tool, scene.max_opening_m
     widths = [c.width_m for c in scanned if c.width_m > 0]
     ik_refusals = [c.reason for c in scanned if c.failure == "ik_failed"]
     last_ik = ik_refusals[-1] if ik_refusals else ""
     flat = [c.reason for c in scanned if c.failure == "too_flat"]
     across_why = first_reason
+    along_why = ""
     if config.along_axis:
-        along, along_why = plan_along_axis_grasps(tool, frame, s0, table_height_m, ik, max_opening_m, T_world_tool,
-                                                  config, q_seed)
+        along, along_why = _along_grasps(scene, s0_m)
         if along:
             a, b = along[0].info["block_m"]
             return along, (f"no grasp across the primary axis holds (at the contact centre: {across_why}); closing "
