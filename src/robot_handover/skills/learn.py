@@ -40,6 +40,10 @@ Steps, with the details the paper leaves open chosen here:
    ``min_step_rad`` join their neighbour: TRI-STAR groups a trajectory by similar screw
    axes, and a wobble is no new motion. Segments are grouped by similar screw axes (same
    threshold, against each group's first segment).
+
+The tool clouds are sampled in :mod:`robot_handover.skills.clouds`, step 4 is
+:mod:`robot_handover.skills.contact_pose`, the cutting and merging of step 5
+:mod:`robot_handover.skills.trajectory`.
 """
 
 from __future__ import annotations
@@ -48,32 +52,28 @@ import time
 from dataclasses import dataclass
 
 import numpy as np
-import trimesh
 from numpy.typing import NDArray
-from scipy.signal import butter, filtfilt
 from scipy.spatial import cKDTree
 
-from robot_handover.geometry.screw import apply_screw, relative_screw, screw_similarity, swing_twist_angle
-from robot_handover.geometry.transforms import (
-    R_from_axis_angle,
-    R_to_quat,
-    T_inv,
-    make_T,
-    quat_to_R,
-    rotation_angle,
-    so3_log,
+from robot_handover.geometry.screw import apply_screw, swing_twist_angle
+from robot_handover.geometry.transforms import R_from_axis_angle, T_inv, make_T, rotation_angle
+# The clouds (step 3's input), the contact-pose class (step 4) and the screw segments
+# (step 5) have their own modules; their public names are also importable from here.
+from robot_handover.skills.clouds import MIN_TOOL_POINTS, functional_cloud, tool_cloud
+from robot_handover.skills.contact_pose import fit_contact_pose_class
+from robot_handover.skills.tasks import TaskSpec, get_task
+from robot_handover.skills.trajectory import (
+    merge_segments,
+    motion_axis,  # noqa: F401 (importable from here, as before)
+    segment_trajectory,
+    smooth_poses,
+    trajectory_segments,
 )
-from robot_handover.skills.tasks import get_task
 from robot_handover.skills.types import (
     OTHER,
-    PHASE_APPROACH,
-    PHASE_EFFECTIVE,
-    PHASE_WITHDRAWAL,
     POSE_CHANGE_GENERAL,
     POSE_CHANGE_SPECIFIC,
     SYMMETRY_CONTINUOUS,
-    SYMMETRY_DISCRETE,
-    SYMMETRY_NONE,
     ContactArea,
     ContactPoseClass,
     Demonstration,
@@ -115,7 +115,7 @@ class LearnConfig:
             [Hz] (below the demonstrator's 3-6 Hz tremor, above the tasks' 0.5-2 Hz motions);
             0 disables it.
         smooth_order: order of that Butterworth filter (applied forward and backward).
-        translation_rot_ratio: see :func:`motion_axis`.
+        translation_rot_ratio: see :func:`robot_handover.skills.trajectory.motion_axis`.
     """
 
     n_cloud_points: int = 2000
@@ -140,143 +140,6 @@ class LearnConfig:
     smooth_order: int = 2
 
 
-#: Fewest surface points a tool cloud may have for learning or substitution.
-MIN_TOOL_POINTS = 100
-
-
-def tool_cloud(tool: ToolModel, n: int = 2000, seed: int = 0) -> tuple[Array, NDArray[np.int64]]:
-    """Sample the tool's surface: points (n, 3) [m, tool frame] and part indices (n,).
-
-    Raises:
-        ValueError: the tool's mesh is too small to sample (fewer than 4 vertices or no
-            area), or ``n`` < MIN_TOOL_POINTS.
-    """
-    if n < MIN_TOOL_POINTS:
-        raise ValueError(f"a tool cloud needs at least {MIN_TOOL_POINTS} points, asked for {n}")
-    n_vert = sum(len(p.mesh.vertices) for p in tool.parts)
-    area = sum(float(p.mesh.area) for p in tool.parts)
-    if n_vert < 4 or area <= 0:
-        raise ValueError(
-            f"tool {tool.name!r} mesh has {n_vert} vertices and area {area:.3g} m^2: too few points "
-            f"for a surface (need >= 4 vertices and positive area)"
-        )
-    return tool.sample_surface(n, seed=seed)
-
-
-def functional_cloud(tool: ToolModel, n: int = 1000, seed: int = 0) -> Array:
-    """A dense sample (n, 3) [m, tool frame] of the tool's functional part(s) alone
-    (area-weighted over those parts); an empty (0, 3) array when no part has the role
-    "functional". The local alignment registers functional parts, and a small working end
-    gets only a few dozen points of a whole-tool sample."""
-    parts = [p for p in tool.parts if p.role == "functional" and float(p.mesh.area) > 0]
-    if not parts:
-        return np.zeros((0, 3))
-    rng = np.random.default_rng(seed)
-    areas = np.array([float(p.mesh.area) for p in parts])
-    counts = rng.multinomial(n, areas / areas.sum())
-    out = [
-        np.asarray(trimesh.sample.sample_surface(p.mesh, int(c), seed=int(rng.integers(2**31)))[0], dtype=float)
-        for p, c in zip(parts, counts)
-        if c > 0
-    ]
-    return np.concatenate(out)
-
-
-def _chordal_mean(Rs: Array) -> Array:
-    """Rotation (3, 3) closest (Frobenius) to the mean of rotations (n, 3, 3)."""
-    U, _, Vt = np.linalg.svd(Rs.mean(axis=0))
-    R = U @ Vt
-    if np.linalg.det(R) < 0:
-        U[:, -1] *= -1
-        R = U @ Vt
-    return R
-
-
-def _circ_mean(a: Array) -> float:
-    return float(np.arctan2(np.sin(a).mean(), np.cos(a).mean()))
-
-
-def _wrap(a: float | Array) -> float | Array:
-    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
-
-
-def fit_contact_pose_class(T_goal_tool: Array, cfg: LearnConfig) -> tuple[ContactPoseClass, Array]:
-    """Fit a contact-pose class to start-of-use poses (n, 4, 4) in one goal frame.
-
-    Returns:
-        the class, and each pose's angle [rad] to it (n,).
-    """
-    Rs = T_goal_tool[:, :3, :3]
-    n = len(Rs)
-    R0 = Rs[0]
-    rel = np.einsum("nij,kj->nik", Rs, R0)  # R_i R_0^T: rotation in the goal frame
-    w = np.array([so3_log(r) for r in rel])
-    ang = np.linalg.norm(w, axis=1)
-    big = ang > cfg.symmetry_min_rad
-    axis = np.array([0.0, 0.0, 1.0])
-    kind = SYMMETRY_NONE
-    angles: tuple[float, ...] = (0.0,)
-    rng_lo_hi = (0.0, 0.0)
-    phi_demo = np.zeros(n)  # the allowed angle that each demonstration used
-    if big.sum() >= 1:
-        u = w[big] / ang[big, None]
-        M = (u[:, :, None] * u[:, None, :]).sum(axis=0)
-        axis = np.linalg.eigh(M)[1][:, -1]
-        if abs(axis[2]) > 0.5:
-            axis = axis * np.sign(axis[2])
-        else:
-            axis = axis * np.sign(axis[np.argmax(np.abs(axis))])
-        phi = np.array([swing_twist_angle(r, axis) for r in rel])
-        srt = np.sort(np.mod(phi, 2 * np.pi))
-        gaps = np.diff(np.concatenate([srt, [srt[0] + 2 * np.pi]]))
-        if gaps.max() < cfg.continuous_max_gap_rad:
-            kind = SYMMETRY_CONTINUOUS
-            phi_demo = phi
-            arc = 2 * np.pi - gaps.max()
-            if arc > np.deg2rad(240.0):
-                rng_lo_hi = (-np.pi, np.pi)
-            else:
-                j = int(np.argmax(gaps))
-                lo = srt[(j + 1) % n]
-                rel_phi = _wrap(phi - lo) % (2 * np.pi)
-                rng_lo_hi = (float(_wrap(lo)), float(_wrap(lo) + rel_phi.max()))
-        else:
-            # Greedy clustering on the circle.
-            labels = -np.ones(n, dtype=int)
-            centres: list[float] = []
-            for i in np.argsort(np.mod(phi, 2 * np.pi)):
-                for c, cen in enumerate(centres):
-                    if abs(_wrap(phi[i] - cen)) < cfg.cluster_tol_rad:
-                        labels[i] = c
-                        break
-                else:
-                    centres.append(float(phi[i]))
-                    labels[i] = len(centres) - 1
-            cen = np.array([_circ_mean(phi[labels == c]) for c in range(len(centres))])
-            if len(cen) > 1:
-                counts = np.bincount(labels)
-                ref = cen[int(np.argmax(counts))]
-                kind = SYMMETRY_DISCRETE
-                angles = tuple(sorted(float(_wrap(c - ref)) for c in cen))
-                # Shift so the reference orientation is the largest cluster's.
-                phi_demo = cen[labels] - ref
-                R0 = R_from_axis_angle(axis, ref) @ R0
-                rel = np.einsum("nij,kj->nik", Rs, R0)
-    # Rotate every start pose back by its own allowed angle and average.
-    aligned_R = np.stack([R_from_axis_angle(axis, -phi_demo[i]) @ rel[i] @ R0 for i in range(n)])
-    R_start = _chordal_mean(aligned_R)
-    p_aligned = np.stack([R_from_axis_angle(axis, -phi_demo[i]) @ T_goal_tool[i, :3, 3] for i in range(n)])
-    cls = ContactPoseClass(
-        T_goal_tool_start=make_T(R_start, p_aligned.mean(axis=0)),
-        axis_goal=axis,
-        point_goal=np.zeros(3),
-        kind=kind,
-        angles_rad=angles,
-        angle_range_rad=rng_lo_hi,
-    )
-    err = np.array([cls.angle_to(R) for R in Rs])
-    return cls, err
-
 
 def _manip_variation(demos: list[Demonstration], cls_world: ContactPoseClass) -> float:
     """Median angle [rad] by which the manipulandum's start orientation varied across the
@@ -299,133 +162,14 @@ def _goal_frames(demo: Demonstration, i0: int) -> tuple[Array, Array]:
     return make_T(np.eye(3), T_wm0[:3, 3]), T_wm0
 
 
-def motion_axis(T_a: Array, T_b: Array, cfg: LearnConfig) -> Array:
-    """The screw axis (6,) of the motion ``T_a -> T_b`` (both (4, 4)) as compared when cutting
-    and merging segments: a motion whose rotation moves a point at the similarity length
-    scale (5 cm) by less than ``translation_rot_ratio`` of its translation counts as a pure
-    translation along that translation (a straight approach with a degree of wobble is a
-    translation, not a rotation about a far-away axis with a huge pitch)."""
-    T_rel = T_inv(T_a) @ T_b
-    p = T_rel[:3, 3]
-    ang = rotation_angle(T_rel[:3, :3])
-    dist = float(np.linalg.norm(p))
-    if dist > 0 and ang * 0.05 < cfg.translation_rot_ratio * dist:
-        return np.concatenate([np.zeros(3), p / dist])
-    return relative_screw(T_a, T_b).S
-
-
-def segment_trajectory(T_goal_tool: Array, cfg: LearnConfig) -> list[tuple[int, int]]:
-    """Key-point index pairs [(k0, k1), ...] cutting the poses (K, 4, 4) into screw segments.
-
-    The step screw at sample k is taken over ``step_window`` samples (k - w -> k), which
-    filters the demonstrator's tremor (a 50 Hz, 0.5 mm wobble would otherwise start a new
-    segment at every sample).
-    """
-    K = len(T_goal_tool)
-    if K < 2:
-        return []
-    w = max(1, cfg.step_window)
-    segs: list[tuple[int, int]] = []
-    k0 = 0
-    first_step = None
-    for k in range(w, K, w):
-        step = motion_axis(T_goal_tool[k - w], T_goal_tool[k], cfg)
-        T_rel = T_inv(T_goal_tool[k - w]) @ T_goal_tool[k]
-        tiny = np.linalg.norm(T_rel[:3, 3]) < cfg.min_step_m and rotation_angle(T_rel[:3, :3]) < cfg.min_step_rad
-        seg = relative_screw(T_goal_tool[k0], T_goal_tool[k])
-        too_long = (not seg.is_translation) and seg.theta > cfg.segment_max_rad
-        if first_step is None:
-            if not tiny:
-                first_step = step
-            continue
-        if too_long or (not tiny and screw_similarity(first_step, step) < cfg.segment_similarity):
-            segs.append((k0, k - w))
-            k0 = k - w
-            first_step = None if tiny else step
-    segs.append((k0, K - 1))
-    return [s for s in segs if s[1] > s[0]]
-
-
-def smooth_poses(T: Array, t_s: Array, cutoff_hz: float, order: int = 2) -> Array:
-    """Zero-phase low-passed copy (K, 4, 4) of the poses ``T`` (K, 4, 4) sampled at ``t_s`` (K,) [s]:
-    positions and sign-continuous unit quaternions filtered with a Butterworth filter of
-    ``order`` at ``cutoff_hz`` forward and backward (``scipy.signal.filtfilt``), the quaternions
-    renormalised. Too short sequences (or ``cutoff_hz`` <= 0) come back unchanged."""
-    K = len(T)
-    if cutoff_hz <= 0 or K < 3 * (order + 1) + 2:
-        return np.array(T, dtype=float, copy=True)
-    dt = float(np.median(np.diff(t_s)))
-    wn = cutoff_hz * 2.0 * dt  # normalised by the Nyquist frequency
-    if not (0.0 < wn < 1.0):
-        return np.array(T, dtype=float, copy=True)
-    b, a = butter(order, wn)
-    q = np.stack([R_to_quat(R) for R in T[:, :3, :3]])
-    for k in range(1, K):  # sign continuity: q and -q are the same rotation
-        if q[k] @ q[k - 1] < 0:
-            q[k] = -q[k]
-    pad = min(3 * max(len(a), len(b)), K - 1)
-    qf = filtfilt(b, a, q, axis=0, padlen=pad)
-    qf /= np.linalg.norm(qf, axis=1, keepdims=True)
-    pf = filtfilt(b, a, T[:, :3, 3], axis=0, padlen=pad)
-    out = np.repeat(np.eye(4)[None], K, axis=0)
-    out[:, :3, :3] = np.stack([quat_to_R(x) for x in qf])
-    out[:, :3, 3] = pf
-    return out
-
-
-def _is_tiny(T_a: Array, T_b: Array, cfg: LearnConfig) -> bool:
-    T_rel = T_inv(T_a) @ T_b
-    return bool(np.linalg.norm(T_rel[:3, 3]) < cfg.min_step_m and rotation_angle(T_rel[:3, :3]) < cfg.min_step_rad)
-
-
-def merge_segments(T: Array, segs: list[tuple[int, int]], cfg: LearnConfig) -> list[tuple[int, int]]:
-    """Merge consecutive key-point segments [(k0, k1), ...] of the poses ``T`` (K, 4, 4):
-    a segment that moves less than ``min_step_m`` / ``min_step_rad`` joins its predecessor
-    (the first one its successor), and two neighbours merge when their screw axes and the
-    merged screw are all similar (``segment_similarity``) and the merged angle stays within
-    ``segment_max_rad``. Repeats until nothing changes."""
-    segs = list(segs)
-    changed = True
-    while changed and len(segs) > 1:
-        changed = False
-        out: list[tuple[int, int]] = [segs[0]]
-        for k0, k1 in segs[1:]:
-            a0, a1 = out[-1]
-            tiny_prev, tiny_this = _is_tiny(T[a0], T[a1], cfg), _is_tiny(T[k0], T[k1], cfg)
-            merged = relative_screw(T[a0], T[k1])
-            ok_len = merged.is_translation or merged.theta <= cfg.segment_max_rad
-            if ok_len and (tiny_prev or tiny_this):
-                out[-1] = (a0, k1)
-                changed = True
-                continue
-            sa, sb = motion_axis(T[a0], T[a1], cfg), motion_axis(T[k0], T[k1], cfg)
-            sm = motion_axis(T[a0], T[k1], cfg)
-            if (
-                ok_len
-                and screw_similarity(sa, sb) >= cfg.segment_similarity
-                and screw_similarity(sa, sm) >= cfg.segment_similarity
-                and screw_similarity(sb, sm) >= cfg.segment_similarity
-            ):
-                out[-1] = (a0, k1)
-                changed = True
-            else:
-                out.append((k0, k1))
-        segs = out
-    return segs
-
-
-def learn_skill(
-    demos: list[Demonstration], tool: ToolModel, cfg: LearnConfig | None = None
-) -> TaskSkill:
-    """Learn the :class:`TaskSkill` of the demonstrations' task with the source ``tool``.
+def _checked_task(demos: list[Demonstration], tool: ToolModel) -> tuple[str, TaskSpec, list[int]]:
+    """The demonstrations' task, its registry entry and the indices of the demonstrations
+    without tool-manipulandum contact.
 
     Raises:
-        ValueError: no demonstrations, mixed tasks or tools, a demonstration with no
-            tool-manipulandum contact, or a tool mesh too small to sample.
-        KeyError: the demonstrations' task is not registered.
+        ValueError: no demonstrations, mixed tasks or tools, or contacts in fewer than half.
+        KeyError: the task is not registered.
     """
-    cfg = cfg or LearnConfig()
-    t_start = time.perf_counter()
     if not demos:
         raise ValueError("no demonstrations given; need at least one")
     task = demos[0].task
@@ -440,16 +184,36 @@ def learn_skill(
             f"{len(no_contact)} of {len(demos)} demonstrations of {task!r} have no tool-manipulandum contact "
             f"(indices {no_contact}); the contact area and the start of use need contacts in at least half"
         )
-    # A few demonstrations that missed the manipulandum are left out (and counted in the stats).
-    demos = [d for d in demos if d.has_contact]
-    points, part_idx = tool_cloud(tool, cfg.n_cloud_points, cfg.cloud_seed)
-    n = len(demos)
+    return task, spec, no_contact
 
-    # 1-2. effective part, pose change, start poses in both candidate goal frames.
-    i0s = np.array([int(d.contact_frame.min()) for d in demos])
-    i1s = np.array([int(d.contact_frame.max()) for d in demos])
+
+@dataclass(frozen=True, eq=False)
+class _GoalFrameFit:
+    """Steps 1-2 of learning: the task type and the contact-pose class in the chosen goal frame.
+
+    Attributes:
+        task_type: category, goal frame and the evidence for them.
+        pose_change: whether at least half of the demonstrations changed the manipulandum's pose.
+        cls: the contact-pose class fitted in the goal frame.
+        err: each demonstration's start-orientation angle to ``cls`` (n,) [rad].
+        disp_world: each demonstration's manipulandum displacement (n of (3,)) [m, world].
+    """
+
+    task_type: TaskType
+    pose_change: bool
+    cls: ContactPoseClass
+    err: Array
+    disp_world: list[Array]
+
+
+def _start_poses(
+    demos: list[Demonstration], i0s: Array, cfg: LearnConfig
+) -> tuple[list[bool], list[Array], dict[str, list[Array]]]:
+    """Per demonstration: whether it changed the manipulandum's pose (``pose_change_m`` /
+    ``pose_change_rad``), the manipulandum's displacement (3,) [m, world], and the tool's
+    start-of-use pose (4, 4) in each candidate goal frame ("world", "manipulandum")."""
     moved, disp_world = [], []
-    starts = {"world": [], "manipulandum": []}
+    starts: dict[str, list[Array]] = {"world": [], "manipulandum": []}
     for d, i0 in zip(demos, i0s):
         T0, T1 = d.T_world_manip[0], d.T_world_manip[-1]
         dpos = T1[:3, 3] - T0[:3, 3]
@@ -459,87 +223,123 @@ def learn_skill(
         Tw, Tm = _goal_frames(d, i0)
         starts["world"].append(T_inv(Tw) @ d.T_world_tool[i0])
         starts["manipulandum"].append(T_inv(Tm) @ d.T_world_tool[i0])
-    frac_moved = float(np.mean(moved))
-    fits = {f: fit_contact_pose_class(np.stack(starts[f]), cfg) for f in starts}
-    spread = {f: float(np.median(fits[f][1])) for f in fits}
+    return moved, disp_world, starts
+
+
+def _goal_frame(
+    demos: list[Demonstration],
+    fits: dict[str, tuple[ContactPoseClass, Array]],
+    spread: dict[str, float],
+    default_frame: str,
+    cfg: LearnConfig,
+) -> str:
+    """The frame whose start orientations agree best (least median ``spread`` [rad]), or
+    ``default_frame`` when the data cannot decide."""
     manip_var = _manip_variation(demos, fits["world"][0])
     if manip_var < cfg.manip_variation_min_rad or abs(spread["world"] - spread["manipulandum"]) < cfg.frame_tie_rad:
         # The manipulandum's orientation did not vary beyond the class symmetry (a pot only
         # turned about its own axis): the data cannot tell the frames apart.
-        frame = spec.default_goal_frame
-    else:
-        frame = min(spread, key=spread.get)
+        return default_frame
+    return min(spread, key=spread.get)
+
+
+def _fit_goal_frame(demos: list[Demonstration], i0s: Array, default_frame: str, cfg: LearnConfig) -> _GoalFrameFit:
+    """Steps 1-2: pose change, start poses in both candidate goal frames, the frame and its class."""
+    moved, disp_world, starts = _start_poses(demos, i0s, cfg)
+    frac_moved = float(np.mean(moved))
+    fits = {f: fit_contact_pose_class(np.stack(starts[f]), cfg) for f in starts}
+    spread = {f: float(np.median(fits[f][1])) for f in fits}
+    frame = _goal_frame(demos, fits, spread, default_frame, cfg)
     pose_change = frac_moved >= 0.5
     category = (POSE_CHANGE_GENERAL if frame == "world" else POSE_CHANGE_SPECIFIC) if pose_change else OTHER
     task_type = TaskType(category, frame, frac_moved, spread["world"], spread["manipulandum"])
     cls, err = fits[frame]
+    return _GoalFrameFit(task_type, pose_change, cls, err, disp_world)
 
-    # 3. contact area.
+
+def _contact_area(demos: list[Demonstration], i0s: Array, i1s: Array, points: Array, cfg: LearnConfig) -> ContactArea:
+    """Step 3: the points of the tool cloud ``points`` (N, 3) [m, tool frame] in contact
+    during the effective part (samples ``i0s`` to ``i1s``) of enough demonstrations."""
     counts = np.zeros(len(points), dtype=int)
     for d, i0, i1 in zip(demos, i0s, i1s):
         sel = (d.contact_frame >= i0) & (d.contact_frame <= i1)
         dist, _ = cKDTree(d.p_tool_contact[sel]).query(points, distance_upper_bound=cfg.contact_radius_m)
         counts += np.isfinite(dist)
-    idx = np.flatnonzero(counts >= max(1, int(np.ceil(cfg.contact_min_fraction * n))))
+    idx = np.flatnonzero(counts >= max(1, int(np.ceil(cfg.contact_min_fraction * len(demos)))))
     if len(idx) == 0:
         idx = np.flatnonzero(counts > 0)
     if len(idx) == 0:
         # Contacts exist but none within the radius of the sampled surface: use the nearest points.
         allp = np.vstack([d.p_tool_contact for d in demos])
         idx = np.unique(cKDTree(points).query(allp)[1])
-    area = ContactArea(indices=idx.astype(np.int64), points_tool=points[idx])
+    return ContactArea(indices=idx.astype(np.int64), points_tool=points[idx])
 
-    # 5. trajectory of the demonstration closest to the learned start pose.
+
+def _skill_trajectory(
+    demos: list[Demonstration], i0s: Array, i1s: Array, err: Array, frame: str, cfg: LearnConfig
+) -> tuple[int, Array, list[TrajectorySegment]]:
+    """Step 5: the index of the demonstration closest to the learned start pose (least
+    ``err`` (n,) [rad]), its tool poses in the goal ``frame`` (K, 4, 4), and its segments."""
     j = int(np.argmin(err))
     d = demos[j]
     T_goal = T_inv(_goal_frames(d, int(i0s[j]))[0 if frame == "world" else 1])
     T_gt = np.einsum("ij,njk->nik", T_goal, d.T_world_tool)
-    T_smooth = smooth_poses(T_gt, d.t_s, cfg.smooth_cutoff_hz, cfg.smooth_order)
-    segments: list[TrajectorySegment] = []
-    reps: list[Array] = []
-    for phase, (a, b) in (
-        (PHASE_APPROACH, (0, int(i0s[j]))),
-        (PHASE_EFFECTIVE, (int(i0s[j]), int(i1s[j]))),
-        (PHASE_WITHDRAWAL, (int(i1s[j]), d.n_samples - 1)),
-    ):
-        keys = segment_trajectory(T_smooth[a : b + 1], cfg)
-        keys = merge_segments(T_gt[a : b + 1], keys, cfg)
-        for k0, k1 in keys:
-            sc = relative_screw(T_gt[a + k0], T_gt[a + k1])
-            for g, rep in enumerate(reps):
-                if screw_similarity(rep, sc.S) >= cfg.segment_similarity:
-                    break
-            else:
-                reps.append(sc.S)
-                g = len(reps) - 1
-            segments.append(
-                TrajectorySegment(S=sc.S, theta=sc.theta, group=g, phase=phase, duration_s=float(d.t_s[a + k1] - d.t_s[a + k0]))
-            )
-    disp = np.mean(disp_world, axis=0)
-    if frame == "manipulandum":
-        disp = np.mean([dd.T_world_manip[0, :3, :3].T @ v for dd, v in zip(demos, disp_world)], axis=0)
-    goal_dir = disp / np.linalg.norm(disp) if pose_change and np.linalg.norm(disp) > 1e-9 else np.zeros(3)
+    return j, T_gt, trajectory_segments(T_gt, d.t_s, int(i0s[j]), int(i1s[j]), cfg)
+
+
+def _goal_direction(demos: list[Demonstration], fit: _GoalFrameFit) -> Array:
+    """Unit mean manipulandum displacement (3,) in the goal frame's orientation (zeros when
+    the task changes no pose or the mean is zero)."""
+    disp = np.mean(fit.disp_world, axis=0)
+    if fit.task_type.goal_frame == "manipulandum":
+        disp = np.mean([dd.T_world_manip[0, :3, :3].T @ v for dd, v in zip(demos, fit.disp_world)], axis=0)
+    return disp / np.linalg.norm(disp) if fit.pose_change and np.linalg.norm(disp) > 1e-9 else np.zeros(3)
+
+
+def learn_skill(
+    demos: list[Demonstration], tool: ToolModel, cfg: LearnConfig | None = None
+) -> TaskSkill:
+    """Learn the :class:`TaskSkill` of the demonstrations' task with the source ``tool``.
+
+    Raises:
+        ValueError: no demonstrations, mixed tasks or tools, a demonstration with no
+            tool-manipulandum contact, or a tool mesh too small to sample.
+        KeyError: the demonstrations' task is not registered.
+    """
+    cfg = cfg or LearnConfig()
+    t_start = time.perf_counter()
+    task, spec, no_contact = _checked_task(demos, tool)
+    # A few demonstrations that missed the manipulandum are left out (and counted in the stats).
+    demos = [d for d in demos if d.has_contact]
+    points, part_idx = tool_cloud(tool, cfg.n_cloud_points, cfg.cloud_seed)
+    # 1. effective part: from the first to the last contact.
+    i0s = np.array([int(d.contact_frame.min()) for d in demos])
+    i1s = np.array([int(d.contact_frame.max()) for d in demos])
+    fit = _fit_goal_frame(demos, i0s, spec.default_goal_frame, cfg)  # 2. (and 4.)
+    area = _contact_area(demos, i0s, i1s, points, cfg)  # 3.
+    j, T_gt, segments = _skill_trajectory(demos, i0s, i1s, fit.err, fit.task_type.goal_frame, cfg)  # 5.
+    goal_dir = _goal_direction(demos, fit)
     stats = {
-        "start_orientation_error_median_rad": float(np.median(err)),
-        "start_orientation_error_max_rad": float(np.max(err)),
+        "start_orientation_error_median_rad": float(np.median(fit.err)),
+        "start_orientation_error_max_rad": float(np.max(fit.err)),
         "trajectory_demo_index": float(j),
         "demos_without_contact": float(len(no_contact)),
         "learn_time_s": time.perf_counter() - t_start,
     }
     return TaskSkill(
         task=task,
-        task_type=task_type,
+        task_type=fit.task_type,
         source_tool=tool.name,
         source_points_tool=points,
         source_part_index=part_idx.astype(np.int64),
         source_part_names=tuple(p.name for p in tool.parts),
         source_part_roles=tuple(p.role for p in tool.parts),
         contact_area=area,
-        contact_pose_class=cls,
+        contact_pose_class=fit.cls,
         trajectory=tuple(segments),
         T_goal_tool_hover=T_gt[0],
         goal_direction_world=goal_dir,
-        n_demos=n,
+        n_demos=len(demos),
         stats=stats,
         functional_points_tool=functional_cloud(tool, cfg.n_functional_points, cfg.cloud_seed),
     )

@@ -69,7 +69,7 @@ from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from robot_handover.geometry.transforms import make_T
-from robot_handover.skills.learn import MIN_TOOL_POINTS, functional_cloud, tool_cloud
+from robot_handover.skills.clouds import MIN_TOOL_POINTS, functional_cloud, tool_cloud
 from robot_handover.skills.types import TaskSkill
 from robot_handover.tools.model import ToolModel
 
