@@ -58,29 +58,23 @@ decomposition of L) turns the learned start orientation into the novel tool's:
 
 from __future__ import annotations
 
-import itertools
 from dataclasses import dataclass
 
 import numpy as np
-import open3d as o3d
 from numpy.typing import NDArray
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
 from robot_handover.geometry.transforms import make_T
+
+# Steps 1-3 (normalisation, candidates, ICP, scores) are in skills/alignment.py.
+from robot_handover.skills.alignment import GLOBAL, LOCAL, align, apply_affine, pca_frame
 from robot_handover.skills.clouds import MIN_TOOL_POINTS, functional_cloud, tool_cloud
 from robot_handover.skills.types import TaskSkill
 from robot_handover.tools.model import ToolModel
 
 Array = NDArray[np.float64]
-
-GLOBAL = "global"
-LOCAL = "local"
-
-# RANSAC on small normalised clouds warns about few mutual-filter correspondences on stdout
-# (it then falls back to all correspondences, which is what we want): keep stdout for results.
-o3d.utility.set_verbosity_level(o3d.utility.VerbosityLevel.Error)
 
 
 @dataclass(frozen=True)
@@ -207,172 +201,13 @@ class Substitution:
         return 0.5 * (p.min(axis=0) + p.max(axis=0))
 
 
-def _box_rotations() -> list[Array]:
-    """The 24 proper rotations mapping coordinate axes onto coordinate axes."""
-    out = []
-    for perm in itertools.permutations(range(3)):
-        for signs in itertools.product((1.0, -1.0), repeat=3):
-            G = np.zeros((3, 3))
-            for i, j in enumerate(perm):
-                G[i, j] = signs[i]
-            if np.linalg.det(G) > 0:
-                out.append(G)
-    return out
-
-
-_ROTATIONS = _box_rotations()
-
-
-def _pca_frame(P: Array) -> tuple[Array, Array, Array]:
-    """(R (3, 3) principal axes as columns, right-handed, longest first; centre (3,) of the
-    box in world; box extents (3,))."""
-    m = P.mean(axis=0)
-    w, V = np.linalg.eigh(np.cov((P - m).T))
-    R = V[:, np.argsort(w)[::-1]]
-    if np.linalg.det(R) < 0:
-        R[:, 2] *= -1
-    Q = (P - m) @ R
-    lo, hi = Q.min(axis=0), Q.max(axis=0)
-    c = m + R @ ((lo + hi) / 2)
-    return R, c, hi - lo
-
-
-def _normaliser(P: Array, scale: Array) -> Array:
-    """4x4 affine: p -> diag(scale) R^T (p - c) with the PCA frame of P."""
-    R, c, _ = _pca_frame(P)
-    A = np.eye(4)
-    A[:3, :3] = np.diag(scale) @ R.T
-    A[:3, 3] = -A[:3, :3] @ c
-    return A
-
-
-def _apply(A: Array, P: Array) -> Array:
-    return P @ A[:3, :3].T + A[:3, 3]
-
-
-def _pcd(P: Array) -> o3d.geometry.PointCloud:
-    pc = o3d.geometry.PointCloud()
-    pc.points = o3d.utility.Vector3dVector(np.ascontiguousarray(P, dtype=float))
-    return pc
-
-
-def _fitness(A: Array, B: Array, d: float, tA: cKDTree | None = None, tB: cKDTree | None = None) -> float:
-    tA = tA or cKDTree(A)
-    tB = tB or cKDTree(B)
-    fa = float(np.mean(np.isfinite(tB.query(A, distance_upper_bound=d)[0])))
-    fb = float(np.mean(np.isfinite(tA.query(B, distance_upper_bound=d)[0])))
-    return 0.5 * (fa + fb)
-
-
-def _register(src_norm: Array, nov_norm: Array, nov_per_candidate: list[Array], cfg: SubstitutionConfig,
-              tie_break=None, tie_tolerance: float = 0.0) -> tuple[Array, float]:
-    """Best 4x4 map (on top of the candidate's pre-map) from normalised novel to normalised source.
-
-    Args:
-        src_norm: normalised source cloud (N, 3).
-        nov_norm: normalised novel cloud (M, 3) (RANSAC candidate input).
-        nov_per_candidate: for each pre-map candidate, the novel cloud after it.
-        tie_break: ``(candidate index, refinement (4, 4)) -> float``; among the candidates
-            scoring within ``tie_tolerance`` of the best, the one it rates highest wins.
-
-    Returns:
-        (index of the winning candidate (len(nov_per_candidate) for RANSAC), 4x4 refinement), score.
-    """
-    v = cfg.voxel
-    d = cfg.max_corr_factor * v
-    tgt = _pcd(src_norm).voxel_down_sample(v)
-    tgt_np = np.asarray(tgt.points)
-    t_tree = cKDTree(tgt_np)
-    crit = o3d.pipelines.registration.ICPConvergenceCriteria(max_iteration=cfg.icp_iterations)
-    est = o3d.pipelines.registration.TransformationEstimationPointToPoint()
-    best = (-1.0, 0, np.eye(4))
-    inputs = list(nov_per_candidate)
-    ransac_T = None
-    if cfg.use_ransac:
-        src_d = _pcd(nov_norm).voxel_down_sample(v)
-        for pc in (src_d, tgt):
-            pc.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=2 * v, max_nn=30))
-        feat = [
-            o3d.pipelines.registration.compute_fpfh_feature(pc, o3d.geometry.KDTreeSearchParamHybrid(radius=5 * v, max_nn=100))
-            for pc in (src_d, tgt)
-        ]
-        o3d.utility.random.seed(cfg.seed)
-        res = o3d.pipelines.registration.registration_ransac_based_on_feature_matching(
-            src_d, tgt, feat[0], feat[1], True, 1.5 * v, est, 3,
-            [o3d.pipelines.registration.CorrespondenceCheckerBasedOnDistance(1.5 * v)],
-            o3d.pipelines.registration.RANSACConvergenceCriteria(cfg.ransac_iterations, 0.999),
-        )
-        ransac_T = np.asarray(res.transformation)
-        inputs.append(_apply(ransac_T, nov_norm))
-    results = []
-    for k, P in enumerate(inputs):
-        src = _pcd(P).voxel_down_sample(v)
-        r = o3d.pipelines.registration.registration_icp(src, tgt, d, np.eye(4), est, crit)
-        T = np.asarray(r.transformation)
-        score = _fitness(_apply(T, np.asarray(src.points)), tgt_np, d, tB=t_tree)
-        T_full = T @ (ransac_T if (ransac_T is not None and k == len(inputs) - 1) else np.eye(4))
-        results.append((score, k, T_full))
-        if score > best[0]:
-            best = (score, k, T_full)
-    if tie_break is not None:
-        ties = [r for r in results if r[0] >= best[0] - tie_tolerance]
-        best = max(ties, key=lambda r: (tie_break(r[1], r[2]), r[0]))
-    return (best[1], best[2]), best[0]
-
-
-def _align(
-    src: Array, nov: Array, mode: str, cfg: SubstitutionConfig, rest_dirs: tuple[Array, Array] | None = None
-) -> tuple[Array, float, Array, Array]:
-    """Align ``nov`` onto ``src`` (both (·, 3) tool-frame clouds) in ``mode``.
-
-    ``rest_dirs`` = (source, novel) unit directions (3,) in their tool frames from the
-    aligned part's centroid toward the whole tool's: ties within ``local_tie_tolerance``
-    go to the candidate that maps the novel direction closest onto the source's.
-
-    Returns:
-        M (4, 4) affine map novel tool frame -> source tool frame, score,
-        N_s (4, 4) source normaliser, and the 4x4 map novel tool frame -> source normalised.
-    """
-    _, _, ext_s = _pca_frame(src)
-    _, _, ext_n = _pca_frame(nov)
-    s_s = 1.0 / ext_s.max()
-    N_s = _normaliser(src, np.full(3, s_s))
-    src_n = _apply(N_s, src)
-    N_n = _normaliser(nov, np.full(3, 1.0 / ext_n.max()))
-    nov_n = _apply(N_n, nov)
-    pre = []
-    for G in _ROTATIONS:
-        A = np.eye(4)
-        A[:3, :3] = G
-        if mode == GLOBAL:
-            e = np.abs(G) @ (ext_n / ext_n.max())  # novel box extents after G
-            A[:3, :3] = np.diag((ext_s * s_s) / np.maximum(e, 1e-9)) @ G
-        pre.append(A)
-    tie_break = None
-    if rest_dirs is not None:
-        d_src, d_nov = rest_dirs
-
-        def tie_break(k: int, T: Array) -> float:
-            A = pre[k] if k < len(pre) else np.eye(4)
-            L = (np.linalg.inv(N_s) @ T @ A @ N_n)[:3, :3]
-            m = L @ d_nov
-            return float(np.dot(m, d_src) / max(np.linalg.norm(m), 1e-12))
-
-    (k, T), score = _register(src_n, nov_n, [_apply(A, nov_n) for A in pre], cfg, tie_break,
-                              cfg.local_tie_tolerance)
-    pre_k = pre[k] if k < len(pre) else np.eye(4)
-    to_src_norm = T @ pre_k @ N_n
-    M = np.linalg.inv(N_s) @ to_src_norm
-    return M, score, N_s, to_src_norm
-
-
 def _contact_patches(P: Array, cloud: Array, cfg: SubstitutionConfig) -> int:
     """Number of connected patches (single linkage at ``contact_link`` x the longest box edge
     of ``cloud`` (K, 3)) of the contact points ``P`` (M, 3) holding at least
     ``contact_patch_min_fraction`` of them."""
     if len(P) == 0:
         return 0
-    link = cfg.contact_link * float(_pca_frame(cloud)[2].max())
+    link = cfg.contact_link * float(pca_frame(cloud)[2].max())
     pairs = cKDTree(P).query_pairs(max(link, 1e-9), output_type="ndarray")
     G = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(len(P), len(P))) if len(pairs) else coo_matrix((len(P), len(P)))
     _, lab = connected_components(G, directed=False)
@@ -387,13 +222,140 @@ def _transfer_contact(
     one within ``contact_radius`` of a source contact point in the aligned, normalised space,
     and each source contact point's nearest candidate."""
     cand = np.flatnonzero(candidates)
-    nov_in = _apply(to_src_norm, P[cand])
-    c_src = _apply(N_s, skill.contact_area.points_tool)
+    nov_in = apply_affine(to_src_norm, P[cand])
+    c_src = apply_affine(N_s, skill.contact_area.points_tool)
     tree = cKDTree(nov_in)
     near = tree.query_ball_point(c_src, r=cfg.contact_radius)
     idx = set(int(i) for lst in near for i in lst)
     idx.update(int(i) for i in tree.query(c_src)[1])
     return cand[np.array(sorted(idx), dtype=np.int64)]
+
+
+@dataclass(frozen=True, eq=False)
+class _NovelCloud:
+    """The novel tool as the substitution sees it.
+
+    Attributes:
+        name: its name in the result.
+        points: its cloud (N, 3) [m, novel tool frame].
+        part_index: part index of each point (N,), -1 where unknown.
+        is_functional: whether each point lies on a functional part (N,).
+        functional_points: the points (F, 3) [m, novel tool frame] the local alignment registers.
+    """
+
+    name: str
+    points: Array
+    part_index: NDArray[np.int64]
+    is_functional: NDArray[np.bool_]
+    functional_points: Array
+
+
+def _checked_cloud(points_tool: Array, part_index: NDArray[np.int64] | None) -> tuple[Array, NDArray[np.int64]]:
+    """The cloud as a finite (N, 3) float array [m] and its part indices (N,) (-1 when not given).
+
+    Raises:
+        ValueError: a cloud of another shape, not finite, with fewer than MIN_TOOL_POINTS
+            points, or part indices not one per point.
+    """
+    P = np.asarray(points_tool, dtype=float)
+    if P.ndim != 2 or P.shape[1] != 3 or not np.all(np.isfinite(P)):
+        raise ValueError(f"novel tool cloud must be a finite (N, 3) array, got shape {P.shape}")
+    if len(P) < MIN_TOOL_POINTS:
+        raise ValueError(f"novel tool cloud has {len(P)} points; need at least {MIN_TOOL_POINTS} for a substitution")
+    if part_index is None:
+        part_index = -np.ones(len(P), dtype=np.int64)
+    part_index = np.asarray(part_index, dtype=np.int64)
+    if part_index.shape != (len(P),):
+        raise ValueError(f"part_index must have one entry per cloud point ({len(P)},), got shape {part_index.shape}")
+    return P, part_index
+
+
+def _novel_cloud(
+    tool: ToolModel | None,
+    cfg: SubstitutionConfig,
+    points_tool: Array | None,
+    part_index: NDArray[np.int64] | None,
+    part_roles: tuple[str, ...] | None,
+    tool_name: str | None,
+    functional_points_tool: Array | None,
+) -> _NovelCloud:
+    """The novel tool's cloud, part labels and functional points (see :func:`substitute`)."""
+    if points_tool is None:
+        if tool is None:
+            raise ValueError("substitute needs a novel tool or its point cloud (points_tool)")
+        points_tool, part_index = tool_cloud(tool, cfg.n_points, cfg.seed)
+        part_roles = tuple(p.role for p in tool.parts)
+    P, part_index = _checked_cloud(points_tool, part_index)
+    name = tool_name or (tool.name if tool is not None else "cloud")
+    nov_func = (
+        np.asarray([part_roles[i] == "functional" if i >= 0 else False for i in part_index], dtype=bool)
+        if part_roles is not None
+        else np.zeros(len(P), dtype=bool)
+    )
+    if functional_points_tool is not None:
+        F_nov = np.asarray(functional_points_tool, dtype=float).reshape(-1, 3)
+    elif tool is not None:
+        F_nov = functional_cloud(tool, cfg.n_functional_points, cfg.seed)
+    else:
+        F_nov = P[nov_func]
+    return _NovelCloud(name, P, part_index, nov_func, F_nov)
+
+
+def _rest_dir(whole: Array, part: Array) -> Array | None:
+    """Unit direction (3,) from the centroid of ``part`` (F, 3) to that of ``whole`` (N, 3);
+    None when they (nearly) coincide."""
+    d = np.mean(whole, axis=0) - np.mean(part, axis=0)
+    n = float(np.linalg.norm(d))
+    return d / n if n > 1e-6 else None
+
+
+def _alignments(
+    skill: TaskSkill, nov: _NovelCloud, cfg: SubstitutionConfig
+) -> dict[str, tuple[Array, float, Array, Array]]:
+    """The global alignment of the whole clouds and, when both tools have enough functional
+    points, the local one of the functional parts (the tuples as :func:`align` returns them)."""
+    src = skill.source_points_tool
+    F_src = skill.functional_cloud_tool
+    F_nov = nov.functional_points
+    results: dict[str, tuple[Array, float, Array, Array]] = {GLOBAL: align(src, nov.points, GLOBAL, cfg)}
+    if len(F_src) >= cfg.min_functional_points and len(F_nov) >= cfg.min_functional_points and nov.is_functional.any():
+        d_s, d_n = _rest_dir(src, F_src), _rest_dir(nov.points, F_nov)
+        results[LOCAL] = align(F_src, F_nov, LOCAL, cfg, None if d_s is None or d_n is None else (d_s, d_n))
+    return results
+
+
+def _aspect_log_ratio(src: Array, P: Array) -> float:
+    """|log| of the ratio of the two clouds' middle-to-longest box edge ratios."""
+    ext_s = pca_frame(src)[2]
+    ext_n = pca_frame(P)[2]
+    return float(abs(np.log((ext_s[1] / ext_s[0]) / max(ext_n[1] / ext_n[0], 1e-9))))
+
+
+def _unreliable_reason(
+    mode: str, score: float, threshold: float, aspect: float, n_patches: int, n_src_patches: int,
+    cfg: SubstitutionConfig,
+) -> str:
+    """Why a substitution is unreliable (module docstring, step 6); "" when it is reliable."""
+    if score < threshold:
+        return f"{mode} fitness {score:.3f} < {threshold:.3f}"
+    if mode == GLOBAL and aspect > cfg.max_aspect_log_ratio:
+        return f"bounding-box aspect ratios differ by {np.exp(aspect):.1f}x > {np.exp(cfg.max_aspect_log_ratio):.1f}x"
+    if n_patches > n_src_patches + cfg.max_extra_contact_patches:
+        return (
+            f"the transferred contact area falls apart into {n_patches} separate patches "
+            f"(the source's has {n_src_patches})"
+        )
+    return ""
+
+
+def _rotation_part(L: Array) -> Array:
+    """The rotation (3, 3) of the polar decomposition of ``L`` (3, 3)."""
+    U, _, Vt = np.linalg.svd(L)
+    R = U @ Vt
+    if np.linalg.det(R) < 0:  # cannot happen for the proper candidates; kept as a guard
+        U[:, -1] *= -1
+        R = U @ Vt
+    return R
 
 
 def substitute(
@@ -419,88 +381,32 @@ def substitute(
             points, or a tool mesh too small to sample.
     """
     cfg = cfg or SubstitutionConfig()
-    if points_tool is None:
-        if tool is None:
-            raise ValueError("substitute needs a novel tool or its point cloud (points_tool)")
-        points_tool, part_index = tool_cloud(tool, cfg.n_points, cfg.seed)
-        part_roles = tuple(p.role for p in tool.parts)
-    P = np.asarray(points_tool, dtype=float)
-    if P.ndim != 2 or P.shape[1] != 3 or not np.all(np.isfinite(P)):
-        raise ValueError(f"novel tool cloud must be a finite (N, 3) array, got shape {P.shape}")
-    if len(P) < MIN_TOOL_POINTS:
-        raise ValueError(f"novel tool cloud has {len(P)} points; need at least {MIN_TOOL_POINTS} for a substitution")
-    if part_index is None:
-        part_index = -np.ones(len(P), dtype=np.int64)
-    part_index = np.asarray(part_index, dtype=np.int64)
-    if part_index.shape != (len(P),):
-        raise ValueError(f"part_index must have one entry per cloud point ({len(P)},), got shape {part_index.shape}")
-    name = tool_name or (tool.name if tool is not None else "cloud")
-    src = skill.source_points_tool
-
-    nov_func = (
-        np.asarray([part_roles[i] == "functional" if i >= 0 else False for i in part_index], dtype=bool)
-        if part_roles is not None
-        else np.zeros(len(P), dtype=bool)
-    )
-    if functional_points_tool is not None:
-        F_nov = np.asarray(functional_points_tool, dtype=float).reshape(-1, 3)
-    elif tool is not None:
-        F_nov = functional_cloud(tool, cfg.n_functional_points, cfg.seed)
-    else:
-        F_nov = P[nov_func]
-    F_src = skill.functional_cloud_tool
-
-    results: dict[str, tuple[Array, float, Array, Array]] = {GLOBAL: _align(src, P, GLOBAL, cfg)}
-    if len(F_src) >= cfg.min_functional_points and len(F_nov) >= cfg.min_functional_points and nov_func.any():
-        def _rest_dir(whole: Array, part: Array) -> Array | None:
-            d = np.mean(whole, axis=0) - np.mean(part, axis=0)
-            n = float(np.linalg.norm(d))
-            return d / n if n > 1e-6 else None
-
-        d_s, d_n = _rest_dir(src, F_src), _rest_dir(P, F_nov)
-        results[LOCAL] = _align(F_src, F_nov, LOCAL, cfg, None if d_s is None or d_n is None else (d_s, d_n))
+    nov = _novel_cloud(tool, cfg, points_tool, part_index, part_roles, tool_name, functional_points_tool)
+    P = nov.points
+    results = _alignments(skill, nov, cfg)
     scores = {k: float(v[1]) for k, v in results.items()}
     # Mode choice (see the module docstring, step 4): the local alignment when its functional
     # parts match (score >= local_min_fitness), else the global one.
     mode = LOCAL if scores.get(LOCAL, -1.0) >= cfg.local_min_fitness else GLOBAL
     threshold = cfg.local_min_fitness if mode == LOCAL else cfg.min_fitness
     M, score, N_s, to_src_norm = results[mode]
-
-    candidates = nov_func if mode == LOCAL else np.ones(len(P), dtype=bool)
+    candidates = nov.is_functional if mode == LOCAL else np.ones(len(P), dtype=bool)
     contact = _transfer_contact(to_src_norm, N_s, P, candidates, skill, cfg)
-
-    ext_s = _pca_frame(src)[2]
-    ext_n = _pca_frame(P)[2]
-    aspect = float(abs(np.log((ext_s[1] / ext_s[0]) / max(ext_n[1] / ext_n[0], 1e-9))))
-    n_src_patches = _contact_patches(skill.contact_area.points_tool, src, cfg)
+    aspect = _aspect_log_ratio(skill.source_points_tool, P)
+    n_src_patches = _contact_patches(skill.contact_area.points_tool, skill.source_points_tool, cfg)
     n_patches = _contact_patches(P[contact], P, cfg)
-    reason = ""
-    if score < threshold:
-        reason = f"{mode} fitness {score:.3f} < {threshold:.3f}"
-    elif mode == GLOBAL and aspect > cfg.max_aspect_log_ratio:
-        reason = f"bounding-box aspect ratios differ by {np.exp(aspect):.1f}x > {np.exp(cfg.max_aspect_log_ratio):.1f}x"
-    elif n_patches > n_src_patches + cfg.max_extra_contact_patches:
-        reason = (
-            f"the transferred contact area falls apart into {n_patches} separate patches "
-            f"(the source's has {n_src_patches})"
-        )
-    L, b = M[:3, :3], M[:3, 3]
-    U, _, Vt = np.linalg.svd(L)
-    R = U @ Vt
-    if np.linalg.det(R) < 0:  # cannot happen for the proper candidates; kept as a guard
-        U[:, -1] *= -1
-        R = U @ Vt
+    reason = _unreliable_reason(mode, score, threshold, aspect, n_patches, n_src_patches, cfg)
     return Substitution(
-        tool_name=name,
+        tool_name=nov.name,
         alignment=mode,
         fitness=float(score),
         scores=scores,
         reliable=not reason,
-        L_source_novel=L,
-        b_source_novel=b,
-        R_source_novel=R,
+        L_source_novel=M[:3, :3],
+        b_source_novel=M[:3, 3],
+        R_source_novel=_rotation_part(M[:3, :3]),
         novel_points_tool=P,
-        novel_part_index=part_index,
+        novel_part_index=nov.part_index,
         contact_indices=contact,
         min_fitness=threshold,
         aspect_log_ratio=aspect,
