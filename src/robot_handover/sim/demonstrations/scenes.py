@@ -31,7 +31,8 @@ Manipulanda (frame ``manip``, z = the axis that matters):
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Callable
 
 import mujoco
 import numpy as np
@@ -143,6 +144,128 @@ def _pot_xml(T_world_manip: Array, n_particles: int, rng: np.random.Generator) -
     return "".join(parts) + "".join(bodies)
 
 
+@dataclass(frozen=True, eq=False)
+class _ManipXML:
+    """A manipulandum's part of the scene XML.
+
+    Attributes:
+        world: geoms and sites in the world body (static parts, the environment around it).
+        bodies: bodies of their own (a free block, the screw on its hinge).
+        offset: pose of the manip frame in the manip body's frame (4, 4).
+        is_container: True for the pot.
+    """
+
+    world: list[str]
+    bodies: list[str] = field(default_factory=list)
+    offset: Array = field(default_factory=lambda: np.eye(4))
+    is_container: bool = False
+
+
+def _pot(T: Array, n_particles: int, rng: np.random.Generator) -> _ManipXML:
+    """The static pot holding ``n_particles`` free particles (placed with ``rng``)."""
+    return _ManipXML([_pot_xml(T, n_particles, rng)], is_container=True)
+
+
+def _block(T: Array, n_particles: int, rng: np.random.Generator) -> _ManipXML:
+    """The free block sliding on the table (frame at its bottom centre) and its goal site 12 cm ahead."""
+    half = np.array([0.03, 0.03, 0.02])
+    body_T = T.copy()
+    body_T[:3, 3] = T[:3, 3] + T[:3, :3] @ [0, 0, half[2]]
+    offset = np.eye(4)
+    offset[:3, 3] = [0, 0, -half[2]]
+    body = (
+        f'<body name="{MANIP_BODY}" {_pose_attr(body_T)}><freejoint/>'
+        f'<geom name="block" type="box" size="{_fmt(half)}" density="600" {_MANIP} friction="0.4 0.005 0.0001" rgba=".9 .5 .2 1"/></body>'
+    )
+    goal = f'<site name="goal" pos="{_fmt(T[:3, 3] + [0.12, 0, 0.001])}" size="0.01" rgba="0 1 0 .5"/>'
+    return _ManipXML([goal], [body], offset)
+
+
+def _soft_block(T: Array, n_particles: int, rng: np.random.Generator) -> _ManipXML:
+    """The static soft block (frame at its top-face centre)."""
+    half = np.array([0.05, 0.04, 0.025])
+    c = T[:3, 3] + T[:3, :3] @ [0, 0, -half[2]]
+    return _ManipXML([
+        f'<geom name="soft_block" type="box" size="{_fmt(half)}" pos="{_fmt(c)}" quat="{_fmt(R_to_quat(T[:3, :3]))}" '
+        f'{_MANIP} solref="0.02 1" solimp="0.5 0.9 0.01" rgba=".95 .9 .6 1"/>'
+    ])
+
+
+def _nail(T: Array, n_particles: int, rng: np.random.Generator) -> _ManipXML:
+    """The static nail (frame at the top of its head) in a wooden block."""
+    q = _fmt(R_to_quat(T[:3, :3]))
+    head = T[:3, 3] + T[:3, :3] @ [0, 0, -0.002]
+    shank = T[:3, 3] + T[:3, :3] @ [0, 0, -0.014]
+    wood = T[:3, 3] + T[:3, :3] @ [0, 0, -0.044]
+    return _ManipXML([
+        f'<geom name="nail_head" type="cylinder" size="0.006 0.002" pos="{_fmt(head)}" quat="{q}" {_MANIP} rgba=".5 .5 .55 1"/>',
+        f'<geom name="nail_shank" type="cylinder" size="0.0015 0.012" pos="{_fmt(shank)}" quat="{q}" {_MANIP} rgba=".5 .5 .55 1"/>',
+        f'<geom name="wood" type="box" size="0.05 0.05 0.02" pos="{_fmt(wood)}" quat="{q}" {_ENV} rgba=".6 .45 .3 1"/>',
+    ])
+
+
+def _screw(T: Array, n_particles: int, rng: np.random.Generator) -> _ManipXML:
+    """The slotted screw on its hinge (frame at the top of the head); a wall behind it when
+    its axis is horizontal."""
+    rh, hh, sw, sd = SCREW_HEAD_RADIUS_M, SCREW_HEAD_HEIGHT_M, SCREW_SLOT_WIDTH_M, SCREW_SLOT_DEPTH_M
+    half_side = (2 * rh - sw) / 4  # each head half spans y in [sw/2, rh]
+    yc = sw / 2 + half_side
+    # The head: a solid base below the slot and two halves beside it (the slot along x).
+    g = [
+        f'<geom name="screw_base" type="cylinder" size="{rh} {(hh - sd) / 2}" pos="0 0 {-sd - (hh - sd) / 2}" {_MANIP_TOOL_ONLY} rgba=".7 .7 .2 1"/>',
+        f'<geom name="screw_half_a" type="box" size="{rh * 0.9} {half_side} {sd / 2}" pos="0 {yc} {-sd / 2}" {_MANIP_TOOL_ONLY} rgba=".7 .7 .2 1"/>',
+        f'<geom name="screw_half_b" type="box" size="{rh * 0.9} {half_side} {sd / 2}" pos="0 {-yc} {-sd / 2}" {_MANIP_TOOL_ONLY} rgba=".7 .7 .2 1"/>',
+        f'<geom name="screw_shank" type="cylinder" size="0.0025 0.01" pos="0 0 {-hh - 0.01}" {_MANIP_TOOL_ONLY} rgba=".7 .7 .2 1"/>',
+    ]
+    body = (
+        f'<body name="{MANIP_BODY}" {_pose_attr(T)}>'
+        f'<joint name="screw_hinge" type="hinge" axis="0 0 1" damping="0.002" frictionloss="0.0005"/>'
+        + "".join(g)
+        + "</body>"
+    )
+    world = []
+    if abs(T[2, 2]) < 0.7:  # a screw in a wall: add the wall behind the head
+        wall_c = T[:3, 3] + T[:3, :3] @ [0, 0, -hh - 0.011]
+        world.append(
+            f'<geom name="wall" type="box" size="0.3 0.3 0.01" pos="{_fmt(wall_c)}" '
+            f'quat="{_fmt(R_to_quat(T[:3, :3]))}" {_ENV} rgba=".85 .85 .8 1"/>'
+        )
+    return _ManipXML(world, [body])
+
+
+#: Each manipulandum's XML: (T_world_manip (4, 4), particles in the pot, rng) -> its part.
+_MANIPULANDA: dict[str, Callable[[Array, int, np.random.Generator], _ManipXML]] = {
+    "pot": _pot, "block": _block, "soft_block": _soft_block, "nail": _nail, "screw": _screw,
+}
+
+
+def _scene_xml(name: str, timestep_s: float, tool_assets: str, tool_body: str, world: list[str], bodies: list[str]) -> str:
+    """The whole MJCF document: the world's geoms, the manipulandum's bodies, the mocap
+    target and the tool welded to it."""
+    return f"""<mujoco model="demo_{name}">
+  <compiler angle="radian" autolimits="true"/>
+  <option timestep="{timestep_s}" integrator="implicitfast" gravity="0 0 -9.81" cone="elliptic"/>
+  <asset>{tool_assets}</asset>
+  <worldbody>
+    <light pos="0 0 2" dir="0 0 -1"/>
+    {''.join(world)}
+    {''.join(bodies)}
+    <body name="{TARGET_BODY}" mocap="true" pos="0 0 0.5"/>
+    {tool_body}
+  </worldbody>
+  <equality><weld body1="{TARGET_BODY}" body2="{TOOL_BODY}" solref="{WELD_SOLREF[0]} {WELD_SOLREF[1]}" relpose="0 0 0 1 0 0 0"/></equality>
+</mujoco>"""
+
+
+def _geom_ids(model: mujoco.MjModel) -> tuple[frozenset[int], frozenset[int]]:
+    """(the tool's geom ids, the manipulandum's: every other geom but the environment's)."""
+    tool_bid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, TOOL_BODY)
+    tool_geoms = frozenset(int(g) for g in range(model.ngeom) if model.geom_bodyid[g] == tool_bid)
+    env = {mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, n) for n in ENV_GEOMS}
+    manip_geoms = frozenset(int(g) for g in range(model.ngeom) if g not in tool_geoms and g not in env)
+    return tool_geoms, manip_geoms
+
+
 def build_scene(
     tool: ToolModel,
     manipulandum: str,
@@ -164,88 +287,19 @@ def build_scene(
     """
     T = np.asarray(T_world_manip, dtype=float)
     tool_assets, tool_body = _tool_xml(tool)
-    world, extra_bodies = [], []
-    world.append(f'<geom name="table" type="box" size="1 1 0.02" pos="0 0 -0.02" {_ENV} rgba=".8 .75 .7 1"/>')
-    offset = np.eye(4)
-    is_container = False
-    if manipulandum == "pot":
-        is_container = True
-        world.append(_pot_xml(T, n_particles, rng))
-    elif manipulandum == "block":
-        half = np.array([0.03, 0.03, 0.02])
-        body_T = T.copy()
-        body_T[:3, 3] = T[:3, 3] + T[:3, :3] @ [0, 0, half[2]]
-        offset[:3, 3] = [0, 0, -half[2]]
-        extra_bodies.append(
-            f'<body name="{MANIP_BODY}" {_pose_attr(body_T)}><freejoint/>'
-            f'<geom name="block" type="box" size="{_fmt(half)}" density="600" {_MANIP} friction="0.4 0.005 0.0001" rgba=".9 .5 .2 1"/></body>'
-        )
-        world.append(f'<site name="goal" pos="{_fmt(T[:3, 3] + [0.12, 0, 0.001])}" size="0.01" rgba="0 1 0 .5"/>')
-    elif manipulandum == "soft_block":
-        half = np.array([0.05, 0.04, 0.025])
-        c = T[:3, 3] + T[:3, :3] @ [0, 0, -half[2]]
-        world.append(
-            f'<geom name="soft_block" type="box" size="{_fmt(half)}" pos="{_fmt(c)}" quat="{_fmt(R_to_quat(T[:3, :3]))}" '
-            f'{_MANIP} solref="0.02 1" solimp="0.5 0.9 0.01" rgba=".95 .9 .6 1"/>'
-        )
-    elif manipulandum == "nail":
-        q = _fmt(R_to_quat(T[:3, :3]))
-        head = T[:3, 3] + T[:3, :3] @ [0, 0, -0.002]
-        shank = T[:3, 3] + T[:3, :3] @ [0, 0, -0.014]
-        wood = T[:3, 3] + T[:3, :3] @ [0, 0, -0.044]
-        world.append(f'<geom name="nail_head" type="cylinder" size="0.006 0.002" pos="{_fmt(head)}" quat="{q}" {_MANIP} rgba=".5 .5 .55 1"/>')
-        world.append(f'<geom name="nail_shank" type="cylinder" size="0.0015 0.012" pos="{_fmt(shank)}" quat="{q}" {_MANIP} rgba=".5 .5 .55 1"/>')
-        world.append(f'<geom name="wood" type="box" size="0.05 0.05 0.02" pos="{_fmt(wood)}" quat="{q}" {_ENV} rgba=".6 .45 .3 1"/>')
-    elif manipulandum == "screw":
-        rh, hh, sw, sd = SCREW_HEAD_RADIUS_M, SCREW_HEAD_HEIGHT_M, SCREW_SLOT_WIDTH_M, SCREW_SLOT_DEPTH_M
-        half_side = (2 * rh - sw) / 4  # each head half spans y in [sw/2, rh]
-        yc = sw / 2 + half_side
-        # The head: a solid base below the slot and two halves beside it (the slot along x).
-        g = [
-            f'<geom name="screw_base" type="cylinder" size="{rh} {(hh - sd) / 2}" pos="0 0 {-sd - (hh - sd) / 2}" {_MANIP_TOOL_ONLY} rgba=".7 .7 .2 1"/>',
-            f'<geom name="screw_half_a" type="box" size="{rh * 0.9} {half_side} {sd / 2}" pos="0 {yc} {-sd / 2}" {_MANIP_TOOL_ONLY} rgba=".7 .7 .2 1"/>',
-            f'<geom name="screw_half_b" type="box" size="{rh * 0.9} {half_side} {sd / 2}" pos="0 {-yc} {-sd / 2}" {_MANIP_TOOL_ONLY} rgba=".7 .7 .2 1"/>',
-            f'<geom name="screw_shank" type="cylinder" size="0.0025 0.01" pos="0 0 {-hh - 0.01}" {_MANIP_TOOL_ONLY} rgba=".7 .7 .2 1"/>',
-        ]
-        extra_bodies.append(
-            f'<body name="{MANIP_BODY}" {_pose_attr(T)}>'
-            f'<joint name="screw_hinge" type="hinge" axis="0 0 1" damping="0.002" frictionloss="0.0005"/>'
-            + "".join(g)
-            + "</body>"
-        )
-        if abs(T[2, 2]) < 0.7:  # a screw in a wall: add the wall behind the head
-            wall_c = T[:3, 3] + T[:3, :3] @ [0, 0, -hh - 0.011]
-            world.append(
-                f'<geom name="wall" type="box" size="0.3 0.3 0.01" pos="{_fmt(wall_c)}" '
-                f'quat="{_fmt(R_to_quat(T[:3, :3]))}" {_ENV} rgba=".85 .85 .8 1"/>'
-            )
-    else:
+    if manipulandum not in _MANIPULANDA:
         raise ValueError(f"unknown manipulandum {manipulandum!r}; expected pot, block, soft_block, nail or screw")
-
-    xml = f"""<mujoco model="demo_{manipulandum}">
-  <compiler angle="radian" autolimits="true"/>
-  <option timestep="{timestep_s}" integrator="implicitfast" gravity="0 0 -9.81" cone="elliptic"/>
-  <asset>{tool_assets}</asset>
-  <worldbody>
-    <light pos="0 0 2" dir="0 0 -1"/>
-    {''.join(world)}
-    {''.join(extra_bodies)}
-    <body name="{TARGET_BODY}" mocap="true" pos="0 0 0.5"/>
-    {tool_body}
-  </worldbody>
-  <equality><weld body1="{TARGET_BODY}" body2="{TOOL_BODY}" solref="{WELD_SOLREF[0]} {WELD_SOLREF[1]}" relpose="0 0 0 1 0 0 0"/></equality>
-</mujoco>"""
+    part = _MANIPULANDA[manipulandum](T, n_particles, rng)
+    table = f'<geom name="table" type="box" size="1 1 0.02" pos="0 0 -0.02" {_ENV} rgba=".8 .75 .7 1"/>'
+    xml = _scene_xml(manipulandum, timestep_s, tool_assets, tool_body, [table, *part.world], part.bodies)
     model = mujoco.MjModel.from_xml_string(xml)
-    tool_bid = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, TOOL_BODY)
-    tool_geoms = frozenset(int(g) for g in range(model.ngeom) if model.geom_bodyid[g] == tool_bid)
-    env = {mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, n) for n in ENV_GEOMS}
-    manip_geoms = frozenset(int(g) for g in range(model.ngeom) if g not in tool_geoms and g not in env)
+    tool_geoms, manip_geoms = _geom_ids(model)
     return Scene(
         model=model,
         manipulandum=manipulandum,
         T_world_manip0=T,
-        manip_body_frame_offset=offset,
-        is_container=is_container,
+        manip_body_frame_offset=part.offset,
+        is_container=part.is_container,
         manip_geom_ids=manip_geoms,
         tool_geom_ids=tool_geoms,
     )

@@ -132,115 +132,170 @@ def _noise_rotation(rng: np.random.Generator, std_rad: float) -> Array:
     return so3_exp(rng.normal(0.0, std_rad, 3))
 
 
-def make_script(task: str, tool: ToolModel, index: int, rng: np.random.Generator, var: DemoVariation) -> Script:
-    """Draw one demonstration of ``task`` with ``tool`` (``index`` alternates table/wall screws)."""
+@dataclass(frozen=True, eq=False)
+class _Draw:
+    """What every demonstration draws first (in this order), whatever its task.
+
+    Attributes:
+        p_use: the tool's use point (3,) [m, tool frame].
+        speed: factor on all durations.
+        dp: manipulandum position offset (3,) [m] (none in height).
+        R_noise: start-of-use orientation noise (3, 3).
+        p_noise: start-of-use position noise (3,) [m].
+    """
+
+    p_use: Array
+    speed: float
+    dp: Array
+    R_noise: Array
+    p_noise: Array
+
+
+@dataclass(frozen=True, eq=False)
+class _Motion:
+    """A task's effective motion.
+
+    Attributes:
+        T_world_manip: manipulandum frame (4, 4).
+        effective: s in [0, 1] -> T_world_tool (4, 4) along the effective motion.
+        duration_s: its duration [s].
+        approach_dir: unit direction (3,) back from the start of use to the hover pose.
+        params: the task's own variation drawn (e.g. its symmetry angle).
+    """
+
+    T_world_manip: Array
+    effective: Callable[[float], Array]
+    duration_s: float
+    approach_dir: Array
+    params: dict[str, float]
+
+
+def _draw(task: str, tool: ToolModel, rng: np.random.Generator, var: DemoVariation) -> _Draw:
+    """The use point and the variation common to all tasks (speed, manipulandum offset,
+    start-of-use noise); raises ValueError for a task without a demonstrator."""
     p_use = use_point_tool(task, tool)
     speed = float(rng.uniform(*var.speed_range))
     dp = rng.uniform(-var.manip_position_m, var.manip_position_m, 3) * [1, 1, 0]
     R_noise = _noise_rotation(rng, var.start_orientation_std_rad)
     p_noise = rng.normal(0.0, var.start_position_std_m, 3)
-    params: dict[str, float] = {"speed_scale": speed}
-    t_app, t_wd = 0.5 * speed, 0.4 * speed
+    return _Draw(p_use, speed, dp, R_noise, p_noise)
 
-    if task == "stir":
-        yaw_m = float(rng.uniform(-np.pi, np.pi))
-        T_wm = make_T(_yaw(yaw_m), np.array([0.45, 0.0, 0.0]) + dp)
-        phi0 = yaw_m + _spread_angle(index, rng)  # spread relative to the pot
-        params["symmetry_angle_rad"] = phi0
-        R_base = np.column_stack([[0, 0, -1.0], [-1.0, 0, 0], [0, 1.0, 0]])  # x down, z tangent
-        r_c, h = 0.05, 0.045
-        t_eff = 3.0 * speed
-        centre = T_wm[:3, 3]
 
-        def effective(s: float) -> Array:
-            phi = phi0 + 3 * np.pi * s
-            R = _yaw(phi) @ R_noise @ R_base
-            return _place(R, centre + _yaw(phi) @ [r_c, 0, h] + p_noise, p_use)
+def _stir(v: _Draw, index: int, rng: np.random.Generator) -> _Motion:
+    """One and a half circles in the pot, the tool vertical, started at a spread phase."""
+    yaw_m = float(rng.uniform(-np.pi, np.pi))
+    T_wm = make_T(_yaw(yaw_m), np.array([0.45, 0.0, 0.0]) + v.dp)
+    phi0 = yaw_m + _spread_angle(index, rng)  # spread relative to the pot
+    R_base = np.column_stack([[0, 0, -1.0], [-1.0, 0, 0], [0, 1.0, 0]])  # x down, z tangent
+    r_c, h = 0.05, 0.045
+    centre = T_wm[:3, 3]
 
-        approach_dir = np.array([0, 0, 1.0])
-    elif task == "push":
-        T_wm = make_T(_yaw(np.deg2rad(rng.uniform(-30, 30))), np.array([0.45, 0.0, 0.0]) + dp)
-        a = np.deg2rad(35.0)
-        R = R_noise @ np.column_stack([[np.sin(a), 0, -np.cos(a)], [0, 1.0, 0], [np.cos(a), 0, np.sin(a)]])
-        p0 = T_wm[:3, 3] + np.array([-0.075, 0, 0.045]) + p_noise
-        t_eff = 1.5 * speed
+    def effective(s: float) -> Array:
+        phi = phi0 + 3 * np.pi * s
+        R = _yaw(phi) @ v.R_noise @ R_base
+        return _place(R, centre + _yaw(phi) @ [r_c, 0, h] + v.p_noise, v.p_use)
 
-        def effective(s: float) -> Array:
-            return _place(R, p0 + [0.15 * min_jerk(s), 0, 0], p_use)
+    return _Motion(T_wm, effective, 3.0 * v.speed, np.array([0, 0, 1.0]), {"symmetry_angle_rad": phi0})
 
-        approach_dir = np.array([-1.0, 0, 0.3]) / np.linalg.norm([-1.0, 0, 0.3])
-    elif task == "cut":
-        T_wm = make_T(_yaw(np.deg2rad(rng.uniform(-60, 60))), np.array([0.45, 0.0, 0.05]) + dp)
-        R_mt = np.column_stack([[1.0, 0, 0], [0, 0, 1.0], [0, -1.0, 0]])  # edge (-y) down, along the line
-        R = T_wm[:3, :3] @ R_noise @ R_mt
-        x0 = float(rng.uniform(-0.01, 0.01))
-        t_eff = 3.0 * speed
 
-        def effective(s: float) -> Array:
-            depth = 0.012 * min_jerk(min(1.0, s / 0.2))  # 2 mm into the soft block
-            saw = 0.025 * np.sin(2 * np.pi * 2 * max(0.0, s - 0.2) / 0.8)
-            p_m = np.array([x0 + saw, 0.0, 0.01 - depth]) + p_noise * [1, 1, 0]  # the hand feels the top
-            return _place(R, T_wm[:3, :3] @ p_m + T_wm[:3, 3], p_use)
+def _push(v: _Draw, index: int, rng: np.random.Generator) -> _Motion:
+    """The blade tilted 35 deg pushes the block 15 cm along +x."""
+    T_wm = make_T(_yaw(np.deg2rad(rng.uniform(-30, 30))), np.array([0.45, 0.0, 0.0]) + v.dp)
+    a = np.deg2rad(35.0)
+    R = v.R_noise @ np.column_stack([[np.sin(a), 0, -np.cos(a)], [0, 1.0, 0], [np.cos(a), 0, np.sin(a)]])
+    p0 = T_wm[:3, 3] + np.array([-0.075, 0, 0.045]) + v.p_noise
 
-        approach_dir = T_wm[:3, :3] @ [0, 0, 1.0]
-    elif task == "knock":
-        yaw_m = float(rng.uniform(-np.pi, np.pi))
-        T_wm = make_T(_yaw(yaw_m), np.array([0.45, 0.0, 0.03]) + dp)
-        psi = yaw_m + _spread_angle(index, rng)  # spread relative to the nail
-        params["symmetry_angle_rad"] = psi
-        x = np.array([np.cos(psi), np.sin(psi), 0.0])
-        R0 = R_noise @ np.column_stack([x, [0, 0, 1.0], np.cross(x, [0, 0, 1.0])])
-        lever = 0.30
-        p_noise = p_noise * [1, 1, 0]  # the demonstrator aims at the head: no height error
-        pivot = T_wm[:3, 3] - lever * x + p_noise
-        beta_up, beta_over = np.arctan2(0.05, lever), np.arctan2(0.004, lever)
-        axis = np.cross(x, [0, 0, 1.0])  # rotating about it by +beta lifts the head
-        T_contact = _place(R0, T_wm[:3, 3] + p_noise, p_use)
-        t_eff = 3 * 0.7 * speed
+    def effective(s: float) -> Array:
+        return _place(R, p0 + [0.15 * min_jerk(s), 0, 0], v.p_use)
 
-        def swing(beta: float) -> Array:
-            R = R_from_axis_angle(axis, -beta)  # sign: positive beta lifts the head (checked below)
-            T = np.eye(4)
-            T[:3, :3] = R
-            T[:3, 3] = pivot - R @ pivot
-            return T @ T_contact
+    approach_dir = np.array([-1.0, 0, 0.3]) / np.linalg.norm([-1.0, 0, 0.3])
+    return _Motion(T_wm, effective, 1.5 * v.speed, approach_dir, {})
 
-        # Make "positive beta lifts the head" true whatever the handedness of ``axis``.
-        if (swing(0.1) @ np.append(p_use, 1))[2] < (T_contact @ np.append(p_use, 1))[2]:
-            axis = -axis
 
-        def effective(s: float) -> Array:
-            k = s * 3.0
-            ph = k - np.floor(k) if s < 1.0 else 0.0
-            beta = beta_up - (beta_up + beta_over) * np.sin(np.pi * ph) ** 2
-            return swing(beta)
+def _cut(v: _Draw, index: int, rng: np.random.Generator) -> _Motion:
+    """The edge presses 2 mm into the soft block, then saws along its line."""
+    T_wm = make_T(_yaw(np.deg2rad(rng.uniform(-60, 60))), np.array([0.45, 0.0, 0.05]) + v.dp)
+    R_mt = np.column_stack([[1.0, 0, 0], [0, 0, 1.0], [0, -1.0, 0]])  # edge (-y) down, along the line
+    R = T_wm[:3, :3] @ v.R_noise @ R_mt
+    x0 = float(rng.uniform(-0.01, 0.01))
 
-        approach_dir = np.array([0, 0, 1.0])
-    elif task == "screw":
-        wall = index % 2 == 1
-        tilt = _noise_rotation(rng, np.deg2rad(8.0) / np.sqrt(2))  # ~8 deg total tilt
-        spin = _yaw(rng.uniform(-np.pi, np.pi))
-        if wall:  # axis out of a wall at x = 0.55, pointing back toward -x
-            R_mount = np.column_stack([[0, 0, 1.0], [0, 1.0, 0], [-1.0, 0, 0]])
-            T_wm = make_T(tilt @ R_mount @ spin, np.array([0.55, 0.0, 0.2]) + dp * [0, 1, 0])
-        else:
-            T_wm = make_T(tilt @ spin, np.array([0.45, 0.0, 0.012]) + dp)
-        params["wall"] = float(wall)
-        way = np.pi * ((index // 2) % 2)  # both ways, independent of table/wall
-        params["symmetry_angle_rad"] = way
-        R_mt = _yaw(way) @ R_noise @ np.column_stack([[0, 0, -1.0], [1.0, 0, 0], [0, -1.0, 0]])
-        turn = -1.5 * np.pi
-        t_eff = 2.5 * speed
-        p_m0 = np.array([0.0, 0.0, -0.0015]) + p_noise * [1, 1, 0.2]
+    def effective(s: float) -> Array:
+        depth = 0.012 * min_jerk(min(1.0, s / 0.2))  # 2 mm into the soft block
+        saw = 0.025 * np.sin(2 * np.pi * 2 * max(0.0, s - 0.2) / 0.8)
+        p_m = np.array([x0 + saw, 0.0, 0.01 - depth]) + v.p_noise * [1, 1, 0]  # the hand feels the top
+        return _place(R, T_wm[:3, :3] @ p_m + T_wm[:3, 3], v.p_use)
 
-        def effective(s: float) -> Array:
-            Rz = _yaw(turn * min_jerk(s))
-            return T_wm @ _place(Rz @ R_mt, Rz @ p_m0, p_use)
+    return _Motion(T_wm, effective, 3.0 * v.speed, T_wm[:3, :3] @ [0, 0, 1.0], {})
 
-        approach_dir = T_wm[:3, :3] @ [0, 0, 1.0]
+
+def _knock(v: _Draw, index: int, rng: np.random.Generator) -> _Motion:
+    """Three knocks on the nail, the hammer swung about a pivot 30 cm behind its head."""
+    yaw_m = float(rng.uniform(-np.pi, np.pi))
+    T_wm = make_T(_yaw(yaw_m), np.array([0.45, 0.0, 0.03]) + v.dp)
+    psi = yaw_m + _spread_angle(index, rng)  # spread relative to the nail
+    x = np.array([np.cos(psi), np.sin(psi), 0.0])
+    R0 = v.R_noise @ np.column_stack([x, [0, 0, 1.0], np.cross(x, [0, 0, 1.0])])
+    lever = 0.30
+    p_noise = v.p_noise * [1, 1, 0]  # the demonstrator aims at the head: no height error
+    pivot = T_wm[:3, 3] - lever * x + p_noise
+    beta_up, beta_over = np.arctan2(0.05, lever), np.arctan2(0.004, lever)
+    axis = np.cross(x, [0, 0, 1.0])  # rotating about it by +beta lifts the head
+    T_contact = _place(R0, T_wm[:3, 3] + p_noise, v.p_use)
+
+    def swing(beta: float) -> Array:
+        R = R_from_axis_angle(axis, -beta)  # sign: positive beta lifts the head (checked below)
+        T = np.eye(4)
+        T[:3, :3] = R
+        T[:3, 3] = pivot - R @ pivot
+        return T @ T_contact
+
+    # Make "positive beta lifts the head" true whatever the handedness of ``axis``.
+    if (swing(0.1) @ np.append(v.p_use, 1))[2] < (T_contact @ np.append(v.p_use, 1))[2]:
+        axis = -axis
+
+    def effective(s: float) -> Array:
+        k = s * 3.0
+        ph = k - np.floor(k) if s < 1.0 else 0.0
+        beta = beta_up - (beta_up + beta_over) * np.sin(np.pi * ph) ** 2
+        return swing(beta)
+
+    return _Motion(T_wm, effective, 3 * 0.7 * v.speed, np.array([0, 0, 1.0]), {"symmetry_angle_rad": psi})
+
+
+def _screw(v: _Draw, index: int, rng: np.random.Generator) -> _Motion:
+    """Three quarters of a turn of a screw in a table or (odd ``index``) in a wall."""
+    wall = index % 2 == 1
+    tilt = _noise_rotation(rng, np.deg2rad(8.0) / np.sqrt(2))  # ~8 deg total tilt
+    spin = _yaw(rng.uniform(-np.pi, np.pi))
+    if wall:  # axis out of a wall at x = 0.55, pointing back toward -x
+        R_mount = np.column_stack([[0, 0, 1.0], [0, 1.0, 0], [-1.0, 0, 0]])
+        T_wm = make_T(tilt @ R_mount @ spin, np.array([0.55, 0.0, 0.2]) + v.dp * [0, 1, 0])
     else:
-        raise ValueError(f"no demonstrator for task {task!r}")
+        T_wm = make_T(tilt @ spin, np.array([0.45, 0.0, 0.012]) + v.dp)
+    way = np.pi * ((index // 2) % 2)  # both ways, independent of table/wall
+    R_mt = _yaw(way) @ v.R_noise @ np.column_stack([[0, 0, -1.0], [1.0, 0, 0], [0, -1.0, 0]])
+    turn = -1.5 * np.pi
+    p_m0 = np.array([0.0, 0.0, -0.0015]) + v.p_noise * [1, 1, 0.2]
 
+    def effective(s: float) -> Array:
+        Rz = _yaw(turn * min_jerk(s))
+        return T_wm @ _place(Rz @ R_mt, Rz @ p_m0, v.p_use)
+
+    params = {"wall": float(wall), "symmetry_angle_rad": way}
+    return _Motion(T_wm, effective, 2.5 * v.speed, T_wm[:3, :3] @ [0, 0, 1.0], params)
+
+
+#: The effective motion of each task: (common draw, demonstration index, rng) -> motion.
+_MOTIONS: dict[str, Callable[[_Draw, int, np.random.Generator], _Motion]] = {
+    "stir": _stir, "push": _push, "cut": _cut, "knock": _knock, "screw": _screw,
+}
+
+
+def _script(motion: _Motion, speed: float, rng: np.random.Generator, var: DemoVariation) -> Script:
+    """Hover, approach, the effective motion, withdrawal and hover again, with the tremor
+    (its frequencies and phases drawn last)."""
+    effective, t_eff, approach_dir = motion.effective, motion.duration_s, motion.approach_dir
+    t_app, t_wd = 0.5 * speed, 0.4 * speed
     T_start = effective(0.0)
     T_end = effective(1.0)
     T_hover = T_start.copy()
@@ -268,4 +323,13 @@ def make_script(task: str, tool: ToolModel, index: int, rng: np.random.Generator
         T[:3, 3] += var.tremor_m * np.sin(2 * np.pi * f_tremor * t + ph_tremor)
         return T
 
-    return Script(T_world_manip=T_wm, duration_s=total, pose_at=pose_at, params=params)
+    params = {"speed_scale": speed, **motion.params}
+    return Script(T_world_manip=motion.T_world_manip, duration_s=total, pose_at=pose_at, params=params)
+
+
+def make_script(task: str, tool: ToolModel, index: int, rng: np.random.Generator, var: DemoVariation) -> Script:
+    """Draw one demonstration of ``task`` with ``tool`` (``index`` alternates table/wall screws)."""
+    v = _draw(task, tool, rng, var)
+    if task not in _MOTIONS:
+        raise ValueError(f"no demonstrator for task {task!r}")
+    return _script(_MOTIONS[task](v, index, rng), v.speed, rng, var)
