@@ -88,8 +88,10 @@ class ToolSegmentation:
     handle_found: bool
 
 
-def segment_tool(cloud: ObjectCloud, config: StickConfig = StickConfig()) -> ToolSegmentation:
-    """Split a presented tool's cloud into handle, stick and head."""
+def _handle(cloud: ObjectCloud, config: StickConfig) -> tuple[bool, Array, Array]:
+    """Whether a handle cluster rises above the flat body, the body's points (M, 3) (the
+    whole cloud without a handle) and the grasp point (3,) [m]: the handle's highest point
+    (the mean top-view position of its top centimetre), else the cloud's highest point."""
     P = cloud.points_world
     z = P[:, 2] - cloud.z_table
     z_body = float(np.quantile(z, config.body_quantile))
@@ -102,17 +104,46 @@ def segment_tool(cloud: ObjectCloud, config: StickConfig = StickConfig()) -> Too
         p_grasp = np.array([*top[:, :2].mean(axis=0), H[:, 2].max()])
     else:
         p_grasp = P[np.argmax(P[:, 2])].copy()
-    xy = body[:, :2]
-    # The stick leaves the handle (§III-B: the handle is at the stick's proximal end), so its
-    # direction is searched from the handle's foot: the bearing whose corridor of half width
-    # ``ransac_threshold_m`` holds the most body points (a principal direction alone fails
-    # when the head is as long as the stick, e.g. a short rake). The RANSAC line is then
-    # fitted to the points of that corridor.
-    foot = p_grasp[:2] if handle_found else xy.mean(axis=0)
+    return handle_found, body, p_grasp
+
+
+@dataclass(frozen=True, eq=False)
+class _Corridor:
+    """The stick's corridor in the top view, from the handle's foot.
+
+    Attributes:
+        a0: unit bearing (2,) of the corridor.
+        n0: its normal (2,).
+        u0: each body point's coordinate (M,) along ``a0`` [m].
+        v0: each body point's coordinate (M,) along ``n0`` [m].
+        mask: the points (M,) the stick line is fitted to.
+    """
+
+    a0: Array
+    n0: Array
+    u0: Array
+    v0: Array
+    mask: NDArray[np.bool_]
+
+
+def _beyond_first_wide_bin(u0: Array, v0: Array, half_w: float, config: StickConfig) -> NDArray[np.bool_]:
+    """The points (M,) from the first ``bin_m`` bin along ``u0`` whose half width exceeds
+    ``width_ratio`` x ``half_w`` [m] (where the head widens the body); none if no bin does."""
+    wide = np.zeros(len(u0), dtype=bool)
+    for b0 in np.arange(0.0, float(u0.max()), config.bin_m):
+        inb = (u0 >= b0) & (u0 < b0 + config.bin_m)
+        if int(inb.sum()) >= 3 and float(np.abs(v0[inb]).max()) > config.width_ratio * half_w:
+            wide = u0 >= b0
+            break
+    return wide
+
+
+def _stick_corridor(xy: Array, foot: Array, config: StickConfig) -> _Corridor:
+    """The corridor of the stick leaving the handle's foot (2,) through the body's top view
+    ``xy`` (M, 2) [m], up to where the body first widens (see :func:`segment_tool`)."""
     a0 = _best_bearing(xy - foot, config)
     n0 = np.array([-a0[1], a0[0]])
-    c = foot
-    rel = xy - c
+    rel = xy - foot
     u0, v0 = rel @ a0, rel @ n0
     # The corridor is as wide as the stick where it leaves the handle (a paddle is wide);
     # its points' principal direction is the stick's (the best bearing of a wide paddle is
@@ -121,13 +152,7 @@ def segment_tool(cloud: ObjectCloud, config: StickConfig = StickConfig()) -> Too
     half_w = (float(np.quantile(np.abs(v0[near]), 0.95)) if int(near.sum()) >= 10 else 0.0) + config.ransac_threshold_m
     corridor = (np.abs(v0) <= half_w) & (u0 >= -config.ransac_threshold_m)
     # Only the stick itself: up to where the body first widens (the head).
-    wide = np.zeros(len(u0), dtype=bool)
-    for b0 in np.arange(0.0, float(u0.max()), config.bin_m):
-        inb = (u0 >= b0) & (u0 < b0 + config.bin_m)
-        if int(inb.sum()) >= 3 and float(np.abs(v0[inb]).max()) > config.width_ratio * half_w:
-            wide = u0 >= b0
-            break
-    corridor &= ~wide
+    corridor &= ~_beyond_first_wide_bin(u0, v0, half_w, config)
     if int(corridor.sum()) >= 10:
         _, _, Vt = np.linalg.svd(rel[corridor] - rel[corridor].mean(axis=0), full_matrices=False)
         a0 = Vt[0] if Vt[0] @ a0 > 0 else -Vt[0]
@@ -136,23 +161,31 @@ def segment_tool(cloud: ObjectCloud, config: StickConfig = StickConfig()) -> Too
         corridor = (np.abs(v0) <= half_w) & (u0 >= -config.ransac_threshold_m)
     if int(corridor.sum()) < 10:
         corridor = np.ones(len(xy), dtype=bool)
+    return _Corridor(a0, n0, u0, v0, corridor)
+
+
+def _stick_axis(xy: Array, foot: Array, p_grasp: Array, config: StickConfig) -> tuple[Array, Array, Array]:
+    """The stick's unit axis (2,) from the handle to the far end, its normal (2,) and a point
+    (2,) [m] of the RANSAC line fitted to the corridor's points."""
+    cor = _stick_corridor(xy, foot, config)
     ransac = RANSACRegressor(
         LinearRegression(), residual_threshold=config.ransac_threshold_m, random_state=config.seed, max_trials=200
     )
-    ransac.fit(u0[corridor][:, None], v0[corridor])
+    ransac.fit(cor.u0[cor.mask][:, None], cor.v0[cor.mask])
     slope = float(ransac.estimator_.coef_[0])
     icpt = float(ransac.estimator_.intercept_)
-    a = (a0 + slope * n0) / np.hypot(1.0, slope)
+    a = (cor.a0 + slope * cor.n0) / np.hypot(1.0, slope)
     n = np.array([-a[1], a[0]])
-    p_line = c + icpt * n0
+    p_line = foot + icpt * cor.n0
     # Orient the axis from the handle to the far end.
     if (p_grasp[:2] - p_line) @ a > np.median((xy - p_line) @ a):
         a, n = -a, -n
-    u = (xy - p_line) @ a
-    v = (xy - p_line) @ n
-    u_handle = float((p_grasp[:2] - p_line) @ a)
-    u_min = min(float(u.min()), u_handle)
-    # Width profile along the axis.
+    return a, n, p_line
+
+
+def _width_profile(u: Array, v: Array, u_min: float, config: StickConfig) -> tuple[NDArray[np.int64], Array]:
+    """Each point's ``bin_m`` bin (M,) along the axis from ``u_min`` [m], and each bin's width
+    across it (nb,) [m] (NaN for a bin of fewer than 3 points)."""
     nb = max(int(np.ceil((u.max() - u_min) / config.bin_m)), 1)
     k = np.minimum(((u - u_min) / config.bin_m).astype(int), nb - 1)
     width = np.full(nb, np.nan)
@@ -160,8 +193,15 @@ def segment_tool(cloud: ObjectCloud, config: StickConfig = StickConfig()) -> Too
         vb = v[k == b]
         if len(vb) >= 3:
             width[b] = vb.max() - vb.min()
+    return k, width
+
+
+def _stick_bins(width: Array, u_min: float, u_handle: float, config: StickConfig) -> tuple[int, int]:
+    """First and last bin of the longest run of bins whose ``width`` (nb,) [m] stays within
+    ``width_ratio`` x the shaft's width."""
     # The shaft's width where it leaves the handle (1-6 cm out): on a short tool the head's
     # bins can outnumber the shaft's, so a median over all bins would be the head's width.
+    nb = len(width)
     centres = u_min + (np.arange(nb) + 0.5) * config.bin_m
     near_handle = (centres > u_handle + 0.01) & (centres < u_handle + 0.06) & np.isfinite(width)
     w_shaft = float(np.median(width[near_handle])) if near_handle.any() else float(np.nanmedian(width))
@@ -172,9 +212,28 @@ def segment_tool(cloud: ObjectCloud, config: StickConfig = StickConfig()) -> Too
         run = run + 1 if ok[b] else 0
         if run > best:
             best, best_end = run, b
-    b0, b1 = best_end - best + 1, best_end
+    return best_end - best + 1, best_end
+
+
+def segment_tool(cloud: ObjectCloud, config: StickConfig = StickConfig()) -> ToolSegmentation:
+    """Split a presented tool's cloud into handle, stick and head."""
+    handle_found, body, p_grasp = _handle(cloud, config)
+    xy = body[:, :2]
+    # The stick leaves the handle (§III-B: the handle is at the stick's proximal end), so its
+    # direction is searched from the handle's foot: the bearing whose corridor of half width
+    # ``ransac_threshold_m`` holds the most body points (a principal direction alone fails
+    # when the head is as long as the stick, e.g. a short rake). The RANSAC line is then
+    # fitted to the points of that corridor.
+    foot = p_grasp[:2] if handle_found else xy.mean(axis=0)
+    a, n, p_line = _stick_axis(xy, foot, p_grasp, config)
+    u = (xy - p_line) @ a
+    v = (xy - p_line) @ n
+    u_handle = float((p_grasp[:2] - p_line) @ a)
+    u_min = min(float(u.min()), u_handle)
+    k, width = _width_profile(u, v, u_min, config)
+    b0, b1 = _stick_bins(width, u_min, u_handle, config)
     in_stick = (k >= b0) & (k <= b1)
-    us, vs = u[in_stick], v[in_stick]
+    us = u[in_stick]
     length = float(us.max() - us.min())
     # Width across the axis: the median bin width over the stick (robust to the bins where
     # the head begins and to the handle's foot).
@@ -183,8 +242,6 @@ def segment_tool(cloud: ObjectCloud, config: StickConfig = StickConfig()) -> Too
     has_head = int(head.sum()) >= 20
     if not has_head:
         head = in_stick & (u >= us.max() - min(config.head_length_straight_m, 0.5 * length))
-    ph = body[head]
-    p_head = ph.mean(axis=0)
     origin = np.array([*(p_line + u_min * a), float(np.median(body[:, 2]))])
     uv = np.column_stack([u - u_min, v])
     return ToolSegmentation(
@@ -194,7 +251,7 @@ def segment_tool(cloud: ObjectCloud, config: StickConfig = StickConfig()) -> Too
         length_m=length,
         width_m=w_t,
         total_length_m=float(u.max() - u_min),
-        p_world_head=p_head,
+        p_world_head=body[head].mean(axis=0),
         uv_body=uv,
         uv_head=uv[head],
         has_head=has_head,

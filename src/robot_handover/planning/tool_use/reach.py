@@ -171,6 +171,90 @@ class ToolReachResult:
     max_standoff_m: float = float("inf")
 
 
+class _HandReach:
+    """``(c, s) -> bool``: whether the hand holding the tool reaches the standoff ``s`` [m]
+    back from the working-face target ``c`` (3,) along the stick's direction ``d`` (3,),
+    top-down at ``hand_height_m`` plus the target's height above ``z0`` [m], with the
+    orientation ``R_world_hand`` (3, 3). The last two solutions seed the next solve first
+    (continuity), the given seeds always kept."""
+
+    def __init__(self, ik: IKSolver, R_world_hand: Array, d: Array, hand_height_m: float, z0: float,
+                 q_seeds: Sequence[Array]):
+        self.ik, self.R_world_hand, self.d = ik, R_world_hand, d
+        self.hand_height_m, self.z0 = hand_height_m, z0
+        self.base_seeds = [np.asarray(s, float) for s in q_seeds]
+        self.recent: list[Array] = []
+
+    def __call__(self, c: Array, s: float) -> bool:
+        p = c - s * self.d
+        p = np.array([p[0], p[1], self.hand_height_m + (c[2] - self.z0)])
+        T = np.eye(4)
+        T[:3, :3] = self.R_world_hand
+        T[:3, 3] = p
+        res = self.ik.solve(T, self.recent + self.base_seeds)
+        if res.ok:
+            self.recent.insert(0, res.q)
+            del self.recent[2:]
+        return bool(res.ok)
+
+
+def _horizontal_unit(stick_dir_world: Array) -> Array:
+    """The horizontal part of ``stick_dir_world`` (3,) as a unit vector (3,)."""
+    d = np.asarray(stick_dir_world, float).copy()
+    d[2] = 0.0
+    if np.linalg.norm(d) < 1e-9:
+        raise ValueError(f"stick_dir_world must have a horizontal part, got {stick_dir_world}")
+    d /= np.linalg.norm(d)
+    return d
+
+
+def _least_standoffs(ok: _HandReach, C: Array, s_max_m: float, tol_m: float) -> tuple[Array, bool]:
+    """Per target (n,) the least reachable standoff [m] (to ``tol_m``, at least the largest
+    one found so far: farther targets first, their standoff is a lower bound for the others;
+    ``s_max_m`` where none is reachable) and whether every target is reachable."""
+    order = np.argsort(-np.linalg.norm(C[:, :2], axis=1))
+    stand = np.zeros(len(C))
+    s_lo_all, reachable = 0.0, True
+    for k in order:
+        c = C[k]
+        if ok(c, s_lo_all):
+            # Within the standoff already needed: that bound is all ``L`` needs.
+            stand[k] = s_lo_all
+            continue
+        lo, hi = s_lo_all, s_max_m
+        if not ok(c, hi):
+            reachable = False
+            stand[k] = s_max_m
+            continue
+        while hi - lo > tol_m:
+            mid = 0.5 * (lo + hi)
+            lo, hi = (lo, mid) if ok(c, mid) else (mid, hi)
+        stand[k] = hi
+        s_lo_all = hi
+    return stand, reachable
+
+
+def _longest_standoff(ok: _HandReach, C: Array, s_need: float, s_max_m: float, tol_m: float, step_m: float) -> float:
+    """The longest standoff [m] at which the hand still reaches every target of ``C`` (n, 3)."""
+    # Stepping outward from the needed one (the line may pass over the base and become
+    # reachable again behind it, so no bisection over the whole range), on the targets
+    # nearest the robot first, then bisection in the last step.
+    s_far = s_max_m
+    for k in np.argsort(np.linalg.norm(C[:, :2], axis=1)):
+        c = C[k]
+        lo = s_need
+        while lo + step_m <= s_far and ok(c, lo + step_m):
+            lo += step_m
+        if lo + step_m > s_far:
+            continue
+        hi = lo + step_m
+        while hi - lo > tol_m:
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if ok(c, mid) else (lo, mid)
+        s_far = lo
+    return s_far
+
+
 def tool_holding_shortfall(
     ik: IKSolver,
     face_targets_world: Array,
@@ -201,67 +285,12 @@ def tool_holding_shortfall(
     C = np.atleast_2d(np.asarray(face_targets_world, dtype=float))
     if C.shape[1] != 3 or len(C) == 0:
         raise ValueError(f"face_targets_world: expected (n>0, 3), got {C.shape}")
-    d = np.asarray(stick_dir_world, float).copy()
-    d[2] = 0.0
-    if np.linalg.norm(d) < 1e-9:
-        raise ValueError(f"stick_dir_world must have a horizontal part, got {stick_dir_world}")
-    d /= np.linalg.norm(d)
+    d = _horizontal_unit(stick_dir_world)
     if margin_m < 0 or s_max_m <= 0:
         raise ValueError(f"margin_m must be >= 0 and s_max_m > 0, got {margin_m}, {s_max_m}")
-    z0 = float(C[:, 2].min())
-    base_seeds = [np.asarray(s, float) for s in q_seeds]
-    recent: list[Array] = []
-
-    def ok(c: Array, s: float) -> bool:
-        p = c - s * d
-        p = np.array([p[0], p[1], hand_height_m + (c[2] - z0)])
-        T = np.eye(4)
-        T[:3, :3] = R_world_hand
-        T[:3, 3] = p
-        # The last solutions first (continuity), the given seeds always kept.
-        res = ik.solve(T, recent + base_seeds)
-        if res.ok:
-            recent.insert(0, res.q)
-            del recent[2:]
-        return bool(res.ok)
-
-    # Farthest targets first: the standoff found there is the lower bound for the others.
-    order = np.argsort(-np.linalg.norm(C[:, :2], axis=1))
-    stand = np.zeros(len(C))
-    s_lo_all, reachable = 0.0, True
-    for k in order:
-        c = C[k]
-        if ok(c, s_lo_all):
-            # Within the standoff already needed: that bound is all ``L`` needs.
-            stand[k] = s_lo_all
-            continue
-        lo, hi = s_lo_all, s_max_m
-        if not ok(c, hi):
-            reachable = False
-            stand[k] = s_max_m
-            continue
-        while hi - lo > tol_m:
-            mid = 0.5 * (lo + hi)
-            lo, hi = (lo, mid) if ok(c, mid) else (mid, hi)
-        stand[k] = hi
-        s_lo_all = hi
+    ok = _HandReach(ik, R_world_hand, d, hand_height_m, float(C[:, 2].min()), q_seeds)
+    stand, reachable = _least_standoffs(ok, C, s_max_m, tol_m)
     L = float(stand.max()) + margin_m
-    # The longest standoff: stepping outward from the needed one (the line may pass over
-    # the base and become reachable again behind it, so no bisection over the whole
-    # range), on the targets nearest the robot first, then bisection in the last step.
-    s_far = s_max_m
-    if reachable:
-        s_need = float(stand.max())
-        for k in np.argsort(np.linalg.norm(C[:, :2], axis=1)):
-            c = C[k]
-            lo = s_need
-            while lo + step_m <= s_far and ok(c, lo + step_m):
-                lo += step_m
-            if lo + step_m > s_far:
-                continue
-            hi = lo + step_m
-            while hi - lo > tol_m:
-                mid = 0.5 * (lo + hi)
-                lo, hi = (mid, hi) if ok(c, mid) else (lo, mid)
-            s_far = lo
+    # The longest standoff keeps the hand outside the arm's inner reach limit.
+    s_far = _longest_standoff(ok, C, float(stand.max()), s_max_m, tol_m, step_m) if reachable else s_max_m
     return ToolReachResult(stand, L, margin_m, reachable, s_far if reachable else 0.0)
