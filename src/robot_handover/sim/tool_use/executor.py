@@ -24,12 +24,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robot_handover.geometry.transforms import make_T, transform_points
+from robot_handover.planning.tool_use.augmentation import ToolSegmentation
 from robot_handover.planning.tool_use.reach import IKSolver
 from robot_handover.planning.tool_use.selection import Selection, ToolNeed
 from robot_handover.planning.tool_use.skills import (
     PUSH_DIRECTION,
     PusherGeometry,
     SkillConfig,
+    SkillPath,
     hand_pusher,
     skill_path,
     tool_pusher,
@@ -214,23 +216,43 @@ def execute_no_tool(cell: ToolUseCell, skill: str, ik: IKSolver, cfg: ExecutorCo
     return _result(cell, "no_tool", f"{skill} bare-handed", True, mover, float("nan"), cfg)
 
 
-def execute_with_tool(
-    cell: ToolUseCell, skill: str, selection: Selection, ik: IKSolver, cfg: ExecutorConfig = ExecutorConfig()
-) -> ExecutionResult:
-    """Grasp the chosen candidate at its handle, estimate eq 10 in the cell, do the skill with it."""
-    if selection.chosen is None or selection.segmentation is None:
-        raise ValueError(f"execute_with_tool needs a chosen tool, got reason {selection.reason!r}")
-    rng = np.random.default_rng(cfg.seed)
-    seg = selection.segmentation
-    i = selection.chosen
-    r = cell.obj.radius_m
-    mover = _Mover(cell, ik, cfg)
-    # The controlled point (head centroid, §III-C) is a point of the tool as the cloud saw
-    # it: fixed in the tool's frame at the pose it was observed in. (Taken after the grasp,
-    # it would move with whatever the closing fingers turned the tool by: 3 degrees about
-    # the handle put a stick's tip point 2 cm off its axis, and the tip beside the object.)
-    p_cand_ctrl = transform_points(np.linalg.inv(cell.T_world_candidate(i)), seg.p_world_head[None])[0]
-    # -- grasp at the handle, hand x along the stick axis, top-down (§III-C) --------------
+@dataclass(frozen=True, eq=False)
+class _HeldTool:
+    """The chosen candidate and its controlled point.
+
+    Attributes:
+        index: the candidate's index in the cell.
+        p_cand_ctrl: the controlled point (3,) [m] in the candidate's frame.
+    """
+
+    index: int
+    p_cand_ctrl: Array
+
+    def p_world_ctrl(self, cell: ToolUseCell) -> Array:
+        """Where the controlled point truly is now (3,) [m, world]."""
+        return transform_points(cell.T_world_candidate(self.index), self.p_cand_ctrl[None])[0]
+
+
+@dataclass(frozen=True, eq=False)
+class _Grasp:
+    """The grasp at the handle.
+
+    Attributes:
+        ax: unit stick axis (3,) in the table plane.
+        p_grasp: TCP position at the grasp (3,) [m].
+        body_low: the tool body's underside height, about the table's [m].
+        z_carry: TCP height while the tool is carried [m].
+    """
+
+    ax: Array
+    p_grasp: Array
+    body_low: float
+    z_carry: float
+
+
+def _grasp_at_handle(cell: ToolUseCell, mover: _Mover, seg: ToolSegmentation, i: int, cfg: ExecutorConfig) -> _Grasp:
+    """Grasp the candidate ``i`` at its handle, hand x along the stick axis, top-down
+    (§III-C), weld it to the hand and lift it to the carry height."""
     ax = seg.axis_world / np.linalg.norm(seg.axis_world)
     R_grasp = np.column_stack([ax, np.cross([0.0, 0.0, -1.0], ax), [0.0, 0.0, -1.0]])
     p_grasp = seg.p_world_grasp - [0.0, 0.0, cfg.grasp_depth_m]
@@ -243,23 +265,45 @@ def execute_with_tool(
     body_low = float(seg.p_world_axis_origin[2]) - 0.015  # the body's underside, ~ the table
     z_carry = p_grasp[2] - body_low + cfg.carry_clearance_m
     mover.to([p_grasp[0], p_grasp[1], z_carry], R_grasp, speed=0.1)
-    # -- turn the stick to +x, the forearm direction of the prior skill --------------------
+    return _Grasp(ax, p_grasp, body_low, z_carry)
+
+
+def _turn_stick_to_x(mover: _Mover, grasp: _Grasp) -> Array:
+    """Turn the held stick to world +x, the forearm direction of the prior skill, at the
+    carry height; returns that hand orientation (3, 3)."""
     R_task = np.column_stack([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]) @ np.diag([1.0, -1.0, -1.0])
     mover.phase = "turn"
-    mover.to([p_grasp[0], p_grasp[1], z_carry], R_task)
-    # -- the skill path of the controlled point ---------------------------------------------
+    mover.to([grasp.p_grasp[0], grasp.p_grasp[1], grasp.z_carry], R_task)
+    return R_task
+
+
+def _tool_skill_path(
+    cell: ToolUseCell, skill: str, seg: ToolSegmentation, grasp: _Grasp, cfg: ExecutorConfig
+) -> tuple[SkillPath, Array, float]:
+    """The skill path of the controlled point (from the object's observed position), the
+    nominal hand-to-controlled-point offset (3,) [m] from the cloud (for placing the
+    calibration only) and the lowest calibration height of the controlled point [m]."""
     uv_ctrl = seg.uv_head.mean(axis=0)
     h_ctrl = float(seg.p_world_head[2]) + cfg.tool_lift_m
-    geo = tool_pusher(skill, seg.uv_body, uv_ctrl, r, h_ctrl)
+    geo = tool_pusher(skill, seg.uv_body, uv_ctrl, cell.obj.radius_m, h_ctrl)
     o, g = cell.p_world_object(), np.r_[cell.p_goal_xy, 0.0]
-    path = skill_path(skill, o, g, r, geo.face_offset_m, geo.height_m, cfg.skill)
-    # Nominal hand-to-controlled-point offset from the cloud (for placing the calibration only).
-    d_nom = np.array([uv_ctrl[0] - float((seg.p_world_grasp[:2] - seg.p_world_axis_origin[:2]) @ ax[:2]), uv_ctrl[1],
+    path = skill_path(skill, o, g, cell.obj.radius_m, geo.face_offset_m, geo.height_m, cfg.skill)
+    p_grasp = grasp.p_grasp
+    d_nom = np.array([uv_ctrl[0] - float((seg.p_world_grasp[:2] - seg.p_world_axis_origin[:2]) @ grasp.ax[:2]), uv_ctrl[1],
                       h_ctrl - p_grasp[2] - cfg.tool_lift_m])
-    # -- eq 10 from n noisy pairs in the cell, over the task path's box, above the object ----
-    lo = path.points.min(axis=0) - np.asarray(cfg.calib_margin_m)
-    hi = path.points.max(axis=0) + np.asarray(cfg.calib_margin_m)
-    z_lo = cell.obj.height_m + cfg.calib_height_m + (h_ctrl - body_low)
+    z_lo = cell.obj.height_m + cfg.calib_height_m + (h_ctrl - grasp.body_low)
+    return path, d_nom, z_lo
+
+
+def _calibrate_eq10(
+    cell: ToolUseCell, mover: _Mover, rng: np.random.Generator, held: _HeldTool, path_points: Array, d_nom: Array,
+    z_lo: float, R_task: Array, cfg: ExecutorConfig,
+) -> Array:
+    """Eq 10 from ``calib_n`` noisy position pairs taken in the cell, over the task path's box
+    (``path_points`` (n, 3) [m]), above the object; returns the fitted map and stores the
+    fit's largest residual in the mover."""
+    lo = path_points.min(axis=0) - np.asarray(cfg.calib_margin_m)
+    hi = path_points.max(axis=0) + np.asarray(cfg.calib_margin_m)
     X_tcp, X_h = [], []
     for k in range(cfg.calib_n):
         c = np.array([rng.uniform(lo[0], hi[0]), rng.uniform(lo[1], hi[1]), z_lo + (k % 3) * 0.05 + rng.uniform(0, 0.02)])
@@ -267,19 +311,41 @@ def execute_with_tool(
         mover.transit(c - d_nom, R_task)
         cell.hold(0.15)
         p_h = cell.T_world_tcp()[:3, 3] + rng.normal(0.0, cfg.hand_noise_m, 3)
-        p_t = transform_points(cell.T_world_candidate(i), p_cand_ctrl[None])[0] + rng.normal(0.0, cfg.tcp_noise_m, 3)
+        p_t = held.p_world_ctrl(cell) + rng.normal(0.0, cfg.tcp_noise_m, 3)
         X_h.append(p_h)
         X_tcp.append(p_t)
         if _DEBUG:
-            T_rel = np.linalg.inv(cell.T_world_tcp()) @ cell.T_world_candidate(i)
+            T_rel = np.linalg.inv(cell.T_world_tcp()) @ cell.T_world_candidate(held.index)
             print("calib", k, np.round(T_rel[:3, 3], 4), np.round(c - d_nom, 3), "contacts", cell.data.ncon)
     T_th = estimate_tool_hand_transform(np.array(X_tcp), np.array(X_h))
     mover.calib_residual_m = float(np.max(np.linalg.norm(hand_position_for(T_th, np.array(X_tcp)) - np.array(X_h), axis=1)))
+    return T_th
+
+
+def execute_with_tool(
+    cell: ToolUseCell, skill: str, selection: Selection, ik: IKSolver, cfg: ExecutorConfig = ExecutorConfig()
+) -> ExecutionResult:
+    """Grasp the chosen candidate at its handle, estimate eq 10 in the cell, do the skill with it."""
+    if selection.chosen is None or selection.segmentation is None:
+        raise ValueError(f"execute_with_tool needs a chosen tool, got reason {selection.reason!r}")
+    rng = np.random.default_rng(cfg.seed)
+    seg = selection.segmentation
+    i = selection.chosen
+    mover = _Mover(cell, ik, cfg)
+    # The controlled point (head centroid, §III-C) is a point of the tool as the cloud saw
+    # it: fixed in the tool's frame at the pose it was observed in. (Taken after the grasp,
+    # it would move with whatever the closing fingers turned the tool by: 3 degrees about
+    # the handle put a stick's tip point 2 cm off its axis, and the tip beside the object.)
+    held = _HeldTool(i, transform_points(np.linalg.inv(cell.T_world_candidate(i)), seg.p_world_head[None])[0])
+    grasp = _grasp_at_handle(cell, mover, seg, i, cfg)
+    R_task = _turn_stick_to_x(mover, grasp)
+    path, d_nom, z_lo = _tool_skill_path(cell, skill, seg, grasp, cfg)
+    T_th = _calibrate_eq10(cell, mover, rng, held, path.points, d_nom, z_lo, R_task, cfg)
 
     def tip(p_target: Array) -> float:
         # Eq 10's error: where T_th says the tool point is, given the measured hand, against
         # where it truly is (arm tracking error excluded; that is in the task result).
-        p_true = transform_points(cell.T_world_candidate(i), p_cand_ctrl[None])[0]
+        p_true = held.p_world_ctrl(cell)
         return float(np.linalg.norm(tool_position_for(T_th, cell.T_world_tcp()[:3, 3]) - p_true))
 
     err = run_skill_path(mover, path.points, path.kinds, R_task, cfg, map_fn=lambda P: hand_position_for(T_th, P), tip_fn=tip)
