@@ -7,11 +7,18 @@ import argparse
 import json
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from robot_handover.cli.commands._inputs import positive_int, seed_value
 from robot_handover.errors import ConfigError
+
+if TYPE_CHECKING:
+    from robot_handover.skills.substitution import Substitution
+    from robot_handover.skills.types import TaskSkill
+    from robot_handover.skills.usage import ToolUsage
+    from robot_handover.tools.model import ToolModel
 
 DESCRIPTION = """Tool-use skills (TRI-STAR, paper 000 §II-C).
 
@@ -141,47 +148,51 @@ def _show(args: argparse.Namespace) -> int:
     return 0
 
 
-def _transfer(args: argparse.Namespace) -> int:
-    from robot_handover.geometry.transforms import T_from_pos_quat
+def _transfer_skill(args: argparse.Namespace) -> TaskSkill:
+    """The skill to transfer: ``--skill FILE`` or the stored skill of the positional TASK."""
     from robot_handover.skills.io import load_skill
-    from robot_handover.skills.substitution import identity_substitution, substitute
-    from robot_handover.skills.usage import is_source_tool, load_task_skill, usage_from
-    from robot_handover.tools.registry import get_tool
+    from robot_handover.skills.usage import load_task_skill
 
-    tool_name = args.tool_opt or args.tool
-    if not tool_name:
-        raise ConfigError("name the novel tool (positional TOOL or --tool NAME|PATH)")
     if args.skill:
-        skill = load_skill(args.skill)
-    elif args.task:
-        skill = load_task_skill(args.task)
-    else:
-        raise ConfigError("name a task (positional TASK) or a skill file (--skill FILE)")
-    T_wm = None
-    if args.manip_pose:
-        try:
-            v = [float(x) for x in args.manip_pose.replace(",", " ").split()]
-        except ValueError:
-            raise ConfigError(f"--manip-pose needs 7 numbers 'x y z qw qx qy qz', got {args.manip_pose!r}") from None
-        if len(v) != 7 or not np.all(np.isfinite(v)) or np.linalg.norm(v[3:]) < 1e-9:
-            raise ConfigError(f"--manip-pose needs 7 finite numbers 'x y z qw qx qy qz' (a non-zero quaternion), "
-                              f"got {len(v)}: {args.manip_pose!r}")
-        T_wm = T_from_pos_quat(v[:3], v[3:])
-    tool = get_tool(tool_name)
-    t0 = time.perf_counter()
-    sub = identity_substitution(skill) if is_source_tool(skill, tool) else substitute(skill, tool)
-    dt = time.perf_counter() - t0
-    use = usage_from(skill, sub, T_wm, tool=tool)
-    R_manip = skill.contact_pose_class.R_goal_tool_start @ sub.R_source_novel
+        return load_skill(args.skill)
+    if args.task:
+        return load_task_skill(args.task)
+    raise ConfigError("name a task (positional TASK) or a skill file (--skill FILE)")
+
+
+def _manip_pose(text: str | None) -> np.ndarray | None:
+    """``--manip-pose 'x y z qw qx qy qz'`` as a pose (4, 4) [m]; None when not given."""
+    from robot_handover.geometry.transforms import T_from_pos_quat
+
+    if not text:
+        return None
+    try:
+        v = [float(x) for x in text.replace(",", " ").split()]
+    except ValueError:
+        raise ConfigError(f"--manip-pose needs 7 numbers 'x y z qw qx qy qz', got {text!r}") from None
+    if len(v) != 7 or not np.all(np.isfinite(v)) or np.linalg.norm(v[3:]) < 1e-9:
+        raise ConfigError(f"--manip-pose needs 7 finite numbers 'x y z qw qx qy qz' (a non-zero quaternion), "
+                          f"got {len(v)}: {text!r}")
+    return T_from_pos_quat(v[:3], v[3:])
+
+
+def _contact_roles(tool: ToolModel, sub: Substitution) -> dict[str, int]:
+    """Transferred contact points per part role of the novel tool ({} when some point has no part)."""
     roles = np.asarray([p.role for p in tool.parts])
-    on = {str(r): int((roles[sub.novel_part_index[sub.contact_indices]] == r).sum()) for r in np.unique(roles)} if (sub.novel_part_index >= 0).all() else {}
-    doc = {
+    if not (sub.novel_part_index >= 0).all():
+        return {}
+    return {str(r): int((roles[sub.novel_part_index[sub.contact_indices]] == r).sum()) for r in np.unique(roles)}
+
+
+def _transfer_doc(skill: TaskSkill, tool_name: str, sub: Substitution, use: ToolUsage, on: dict[str, int], dt: float) -> dict:
+    """The ``--json`` document of a transfer (``on``: contact points per role, ``dt``: its time [s])."""
+    R_manip = skill.contact_pose_class.R_goal_tool_start @ sub.R_source_novel
+    return {
         "task": skill.task,
         "source_tool": skill.source_tool,
         "tool": tool_name,
         "alignment": sub.alignment,
         "fitness": round(sub.fitness, 4),
-        "scores": {k: round(v, 4) for k, v in sub.scores.items()},
         "scores": {k: round(v, 4) for k, v in sub.scores.items()},
         "reliable": sub.reliable,
         "unreliable_reason": sub.reason,
@@ -196,8 +207,26 @@ def _transfer(args: argparse.Namespace) -> int:
         "mirror_twin_reason": use.twin_reason,
         "transfer_time_s": round(dt, 3),
     }
+
+
+def _transfer(args: argparse.Namespace) -> int:
+    from robot_handover.skills.substitution import identity_substitution, substitute
+    from robot_handover.skills.usage import is_source_tool, usage_from
+    from robot_handover.tools.registry import get_tool
+
+    tool_name = args.tool_opt or args.tool
+    if not tool_name:
+        raise ConfigError("name the novel tool (positional TOOL or --tool NAME|PATH)")
+    skill = _transfer_skill(args)
+    T_wm = _manip_pose(args.manip_pose)
+    tool = get_tool(tool_name)
+    t0 = time.perf_counter()
+    sub = identity_substitution(skill) if is_source_tool(skill, tool) else substitute(skill, tool)
+    dt = time.perf_counter() - t0
+    use = usage_from(skill, sub, T_wm, tool=tool)
+    on = _contact_roles(tool, sub)
     if args.json:
-        print(json.dumps(doc, indent=1))
+        print(json.dumps(_transfer_doc(skill, tool_name, sub, use, on, dt), indent=1))
     else:
         print(
             f"{skill.task}: {tool.name} for {skill.source_tool}: {sub.alignment} alignment, fitness {sub.fitness:.3f} "
