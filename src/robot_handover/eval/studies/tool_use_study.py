@@ -254,14 +254,11 @@ def run_bad_inputs(cfg: ToolUseStudyConfig) -> list[dict]:
     return rows
 
 
-def run_study(cfg: ToolUseStudyConfig, out_dir: Path, progress: Callable[[str], None] = print) -> dict:
-    """Run the trials; write ``trials.csv``, ``table.md``, ``config.json``, ``scores.png``,
-    ``paths.png``, ``bad_inputs.json``; return the summary."""
-    out_dir.mkdir(parents=True, exist_ok=True)
+def _run_trials(cfg: ToolUseStudyConfig, progress: Callable[[str], None], t0: float) -> tuple[list[dict], list[dict], list]:
+    """Every seeded trial (no-tool ones first): the rows (a trial that did not run has its
+    failure row), the plot extras of those that ran, and the (identity, failure) pairs."""
     rows: list[dict] = []
     extras: list[dict] = []
-    eps = OPDConfig().epsilon
-    t0 = time.time()
     plan = [("no_tool", i) for i in range(cfg.n_no_tool)] + [("tool", i) for i in range(cfg.n_tool_sets)]
     failures: list = []
     for k, (kind, i) in enumerate(plan):
@@ -281,24 +278,22 @@ def run_study(cfg: ToolUseStudyConfig, out_dir: Path, progress: Callable[[str], 
         progress(f"[{k + 1}/{len(plan)} {time.time() - t0:.0f}s] {kind} {i}: {row['skill']} needed={row['needed']} "
                  f"L={row['L_m']:.3f} chosen={row['chosen']} correct={row['correct']}"
                  + (f" dist={row['final_dist_m'] * 100:.1f}cm success={row['success']}" if cfg.execute else ""))
-    write_failures(out_dir / "trial_failures.json", failures)
-    if failures:
-        progress(failure_note(failures))
-    all_rows, rows = rows, [r for r in rows if r["status"] == "ok"]
-    bad = run_bad_inputs(cfg) if cfg.execute else []
-    for b in bad:
-        progress(f"bad input {b['case']}: {b['reason']}, object moved {b['object_moved_m'] * 1000:.1f} mm")
-    keys = list(dict.fromkeys(k for r in all_rows for k in r))
-    with open(out_dir / "trials.csv", "w", newline="") as f:
+    return rows, extras, failures
+
+
+def _write_csv(path: Path, rows: list[dict]) -> None:
+    keys = list(dict.fromkeys(k for r in rows for k in r))
+    with open(path, "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=keys)
         w.writeheader()
-        w.writerows(all_rows)
-    match_d = [d for e in extras for m, d in e["scores"] if m]
-    other_d = [d for e in extras for m, d in e["scores"] if not m]
+        w.writerows(rows)
+
+
+def _choice_summary(nt: list[dict], tt: list[dict], match_d: list[float], other_d: list[float], eps: float) -> dict:
+    """The need test's and the choice's rates over the no-tool (``nt``) and tool (``tt``)
+    trials that ran, and the eq 1 scores of matching and non-matching shapes against 1 - eps."""
     thr = 1.0 - eps
-    nt = [r for r in rows if r["kind"] == "no_tool"]
-    tt = [r for r in rows if r["kind"] == "tool"]
-    summary = dict(
+    return dict(
         no_tool_never_asked=float(np.mean([not r["needed"] for r in nt])) if nt else float("nan"),
         tool_needed_detected=float(np.mean([r["needed"] for r in tt])) if tt else float("nan"),
         tool_choice_correct=float(np.mean([r["correct"] for r in tt])) if tt else float("nan"),
@@ -310,29 +305,60 @@ def run_study(cfg: ToolUseStudyConfig, out_dir: Path, progress: Callable[[str], 
         margin_matching_above_threshold=float(np.min(match_d) - thr) if match_d else float("nan"),
         margin_nonmatching_below_threshold=float(thr - np.max(other_d)) if other_d else float("nan"),
         nonmatching_above_threshold_fraction=float(np.mean(np.array(other_d) > thr)) if other_d else float("nan"),
+    )
+
+
+def _execution_summary(nt: list[dict], tt: list[dict], bad: list[dict]) -> dict:
+    """Success rates and final distances [m] of the executed trials, eq 10's error [mm], and
+    whether every bad input left the object and the robot still."""
+    # Eq 10's error only where the arm reached its via-points (elsewhere the hand was
+    # not where the map was evaluated and the number says nothing about eq 10).
+    eq10 = [r["eq10_err_mm"] for r in tt if r["eq10_err_mm"] != "" and r["ik_ok"]]
+    return dict(
+        no_tool_success=float(np.mean([r["success"] for r in nt])) if nt else float("nan"),
+        tool_success=float(np.mean([r["success"] for r in tt])) if tt else float("nan"),
+        no_tool_final_dist_median_m=float(np.median([r["final_dist_m"] for r in nt])) if nt else float("nan"),
+        tool_final_dist_median_m=float(np.median([r["final_dist_m"] for r in tt])) if tt else float("nan"),
+        eq10_err_max_mm=float(np.nanmax(eq10 or [np.nan])),
+        eq10_err_median_mm=float(np.nanmedian(eq10 or [np.nan])),
+        eq10_trials_reached=int(sum(1 for r in tt if r["eq10_err_mm"] != "" and r["ik_ok"])),
+        bad_inputs_all_still=bool(all(b["object_moved_m"] < 1e-3 and not b["robot_moved"] for b in bad)),
+    )
+
+
+def run_study(cfg: ToolUseStudyConfig, out_dir: Path, progress: Callable[[str], None] = print) -> dict:
+    """Run the trials; write ``trials.csv``, ``table.md``, ``config.json``, ``scores.png``,
+    ``paths.png``, ``bad_inputs.json``; return the summary."""
+    out_dir.mkdir(parents=True, exist_ok=True)
+    eps = OPDConfig().epsilon
+    t0 = time.time()
+    all_rows, extras, failures = _run_trials(cfg, progress, t0)
+    write_failures(out_dir / "trial_failures.json", failures)
+    if failures:
+        progress(failure_note(failures))
+    rows = [r for r in all_rows if r["status"] == "ok"]
+    bad = run_bad_inputs(cfg) if cfg.execute else []
+    for b in bad:
+        progress(f"bad input {b['case']}: {b['reason']}, object moved {b['object_moved_m'] * 1000:.1f} mm")
+    _write_csv(out_dir / "trials.csv", all_rows)
+    match_d = [d for e in extras for m, d in e["scores"] if m]
+    other_d = [d for e in extras for m, d in e["scores"] if not m]
+    nt = [r for r in rows if r["kind"] == "no_tool"]
+    tt = [r for r in rows if r["kind"] == "tool"]
+    summary = _choice_summary(nt, tt, match_d, other_d, eps)
+    summary.update(
         runtime_s=round(time.time() - t0, 1),
         trials_run=len(rows),
         trials_not_run=len(failures),
         not_run=[f"{ident['kind']} {ident['trial']}: {f.reason}" for ident, f in failures],
     )
     if cfg.execute:
-        summary.update(
-            no_tool_success=float(np.mean([r["success"] for r in nt])) if nt else float("nan"),
-            tool_success=float(np.mean([r["success"] for r in tt])) if tt else float("nan"),
-            no_tool_final_dist_median_m=float(np.median([r["final_dist_m"] for r in nt])) if nt else float("nan"),
-            tool_final_dist_median_m=float(np.median([r["final_dist_m"] for r in tt])) if tt else float("nan"),
-            # Eq 10's error only where the arm reached its via-points (elsewhere the hand was
-            # not where the map was evaluated and the number says nothing about eq 10).
-            eq10_err_max_mm=float(np.nanmax([r["eq10_err_mm"] for r in tt if r["eq10_err_mm"] != "" and r["ik_ok"]] or [np.nan])),
-            eq10_err_median_mm=float(np.nanmedian([r["eq10_err_mm"] for r in tt if r["eq10_err_mm"] != "" and r["ik_ok"]] or [np.nan])),
-            eq10_trials_reached=int(sum(1 for r in tt if r["eq10_err_mm"] != "" and r["ik_ok"])),
-            bad_inputs_all_still=bool(all(b["object_moved_m"] < 1e-3 and not b["robot_moved"] for b in bad)),
-        )
+        summary.update(_execution_summary(nt, tt, bad))
     (out_dir / "bad_inputs.json").write_text(json.dumps(bad, indent=2))
     (out_dir / "config.json").write_text(json.dumps(dict(study=asdict(cfg), opd=asdict(OPDConfig()), executor=asdict(ExecutorConfig()),
                                                          summary=summary), indent=2, default=str))
     _table(out_dir / "table.md", all_rows, summary, bad)
-    _plots(out_dir, match_d, other_d, thr, extras)
+    _plots(out_dir, match_d, other_d, 1.0 - eps, extras)
     return summary
 
 
