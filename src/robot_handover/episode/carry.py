@@ -47,46 +47,13 @@ class Carry:
         T_goal = self.present.T_world_tcp_present
         self._begin("transport")
         self._turn()
-        configure = getattr(self.transport, "configure", None)
-        if configure is not None:
-            c, _ = handle_centre(self.tool)
-            p_tcp_h = (np.linalg.inv(self.grasp.T_tool_tcp) @ np.append(c, 1.0))[:3]
-            try:
-                configure(p_tcp_handover_point=tuple(float(x) for x in p_tcp_h))
-            except ValueError:
-                pass  # a transport without that setting
-            try:  # the share of the way the plan turns over (a combined way), or all of it
-                configure(orientation_share=float(self.present.info.get("turn_share", 1.0)))
-            except ValueError:
-                pass
-            if self.config.gesture_start and self._palm_at_plan is not None:
-                # The interaction started from the receiver's resting hand (who then asked
-                # for the tool and may already hold the hand out): d0 of 002's eq (10) is that
-                # palm's distance to where the handle will be handed over.
-                p_goal_handle = T_goal[:3, :3] @ p_tcp_h + T_goal[:3, 3]
-                try:
-                    configure(d0_m=float(np.linalg.norm(self._palm_at_plan - p_goal_handle)))
-                except ValueError:
-                    pass
-                try:  # the carry starts on the receiver's request: see DMPTransportConfig
-                    configure(coupling_grace_s=self.config.gesture_coupling_grace_s)
-                except ValueError:
-                    pass
+        self._configure_transport(T_goal)
         try:
             self.transport.reset(self.ik.fk(self.q_cmd), T_goal, self.cell.time())
         except ValueError as exc:
             raise EpisodeFailure("transport_refused", str(exc)) from None
         wants_force = "f_ext_world_n" in getattr(self.transport.step, "__code__", type("c", (), {"co_varnames": ()})).co_varnames
-        if self.tare_still is not None:
-            self.tare_carry = self.tare_still
-        elif self.config.release_tare == "carry":
-            # At rest before the carry, the release's reference: the arm settles first (a tare
-            # taken while it still rings after the turn was biased by ~0.1 N, enough for a
-            # load-following release to let go before the receiver had closed the hand).
-            self._wait(self.config.settle_s)
-            self.tare_carry = self._average_wrench(0.1)
-        else:
-            self.tare_carry = self._average_wrench(0.02)
+        self.tare_carry = self._carry_tare()
         t0 = self.cell.time()
         t_limit = t0 + self.config.transport_timeout_s
         c_tool, _ = handle_centre(self.tool)
@@ -112,18 +79,96 @@ class Carry:
                 raise EpisodeFailure("dropped", "the tool slipped out of the gripper during transport")
             if cmd.done and not lagging:
                 break
-            if not lagging and self._met_on_the_way(cmd, hand, p_tcp_handle, t0):
-                self._event("met_before_goal", distance_to_goal_m=float(np.linalg.norm(
-                    self.tcp_target[:3, 3] - T_goal[:3, 3])))
-                break
-            if self._taken_on_the_way(cmd, w, t0):
-                self._event("taking_before_goal", distance_to_goal_m=float(np.linalg.norm(
-                    self.tcp_target[:3, 3] - T_goal[:3, 3])))
+            met = not lagging and self._met_on_the_way(cmd, hand, p_tcp_handle, t0)
+            if met or self._taken_on_the_way(cmd, w, t0):
+                self._event("met_before_goal" if met else "taking_before_goal",
+                            distance_to_goal_m=float(np.linalg.norm(self.tcp_target[:3, 3] - T_goal[:3, 3])))
                 break
             if self.cell.time() > t_limit:
                 raise EpisodeFailure("timeout", f"transport did not reach the handover pose within "
                                                 f"{self.config.transport_timeout_s:.0f} s")
         self._come_to_rest(p_tcp_handle)
+
+    def _hand_held_out_nearer(self, T_goal: Array, hand, p_tcp_handle: Array) -> bool:
+        """Whether the goal is to move to the hand now: once per carry, with the gesture
+        start, not for a handle-first plan, the tracked palm still for ``hand_goal_still_s``
+        and ``hand_goal_min_move_m`` or more nearer the planned handle than at planning."""
+        cfg = self.config
+        if (self._hand_goal_moved or cfg.hand_goal_max_move_m <= 0.0 or not cfg.gesture_start or not hand.valid
+                or self._palm_at_plan is None or self.present.strategy == "handle_first"
+                or self._t_palm_still is None or self.cell.time() - self._t_palm_still < cfg.hand_goal_still_s):
+            return False
+        palm = palm_centre(hand.keypoints_world)
+        c_goal = T_goal[:3, :3] @ p_tcp_handle + T_goal[:3, 3]
+        return float(np.linalg.norm(self._palm_at_plan - c_goal) - np.linalg.norm(palm - c_goal)) >= cfg.hand_goal_min_move_m
+
+    def _search_moved_goal(self, T_goal: Array, c_goal: Array, hand) -> tuple[Array | None, Array, str]:
+        """The first moved goal (4, 4) that passes :meth:`_moved_goal_clear` (None: none
+        does), its shift (3,) [m] and the last refusal: toward the point over the palm by
+        each of :data:`MOVED_GOAL_SHARES`, each lifted off the palm by what a gap lacks."""
+        cfg = self.config
+        handle = self._handle_geometry()
+        try:
+            target = handle_point_over_palm(hand.keypoints_world, c_goal, handle_radius_m(handle), cfg.hand_goal_offset_m)
+            up = palm_facing(hand.keypoints_world, c_goal)
+        except ValueError:
+            target, up = c_goal, np.zeros(3)  # a degenerate palm: no move
+        why = ""
+        for share in MOVED_GOAL_SHARES:
+            lift = 0.0
+            while True:
+                shift = share * (target - c_goal) + lift * up
+                n = float(np.linalg.norm(shift))
+                if n > cfg.hand_goal_max_move_m:
+                    shift *= cfg.hand_goal_max_move_m / n
+                T_try = T_goal.copy()
+                T_try[:3, 3] = T_goal[:3, 3] + shift
+                why, short_m = self._moved_goal_clear(T_goal, T_try, hand, handle)
+                if not why or short_m <= 0.0 or lift + short_m > MOVED_GOAL_MAX_LIFT_M:
+                    break
+                lift += short_m + 0.005  # off the palm by what the gap lacks, and 5 mm
+            if not why:
+                return T_try, shift, ""
+        return None, np.zeros(3), why
+
+    def _carry_tare(self) -> Wrench:
+        """The wrist reading the release measures the load against: the one at rest after
+        the lift (the gesture wait's), else one taken now."""
+        if self.tare_still is not None:
+            return self.tare_still
+        if self.config.release_tare == "carry":
+            # At rest before the carry, the release's reference: the arm settles first (a tare
+            # taken while it still rings after the turn was biased by ~0.1 N, enough for a
+            # load-following release to let go before the receiver had closed the hand).
+            self._wait(self.config.settle_s)
+            return self._average_wrench(0.1)
+        return self._average_wrench(0.02)
+
+    def _configure_transport(self, T_goal: Array) -> None:
+        """Give a transport that takes them the carry's settings: the handle's point in the
+        TCP frame, the plan's share of the turn, and, with the gesture start, the receiver's
+        distance ``d0`` (002 eq 10) and the coupling's grace."""
+        configure = getattr(self.transport, "configure", None)
+        if configure is None:
+            return
+        c, _ = handle_centre(self.tool)
+        p_tcp_h = (np.linalg.inv(self.grasp.T_tool_tcp) @ np.append(c, 1.0))[:3]
+        settings = [{"p_tcp_handover_point": tuple(float(x) for x in p_tcp_h)},
+                    # the share of the way the plan turns over (a combined way), or all of it
+                    {"orientation_share": float(self.present.info.get("turn_share", 1.0))}]
+        if self.config.gesture_start and self._palm_at_plan is not None:
+            # The interaction started from the receiver's resting hand (who then asked for
+            # the tool and may already hold the hand out): d0 of 002's eq (10) is that palm's
+            # distance to where the handle will be handed over; the carry starts on the
+            # receiver's request (see DMPTransportConfig.coupling_grace_s).
+            p_goal_handle = T_goal[:3, :3] @ p_tcp_h + T_goal[:3, 3]
+            settings += [{"d0_m": float(np.linalg.norm(self._palm_at_plan - p_goal_handle))},
+                         {"coupling_grace_s": self.config.gesture_coupling_grace_s}]
+        for kw in settings:
+            try:
+                configure(**kw)
+            except ValueError:
+                pass  # a transport without that setting
 
     def _steady_carry(self, p_target: Array) -> bool:
         """Whether the commanded TCP (``p_target`` (3,) [m] this tick) and the measured one
@@ -157,39 +202,12 @@ class Carry:
         a handle-first plan, whose grasp of the tool's far end leaves no gap for the hand
         once moved (the 5-seed study: ladle and mallet carries pushed into the hand,
         300-500 N on the wrist, the receiver unable to take them)."""
-        cfg = self.config
-        if (self._hand_goal_moved or cfg.hand_goal_max_move_m <= 0.0 or not cfg.gesture_start or not hand.valid
-                or self._palm_at_plan is None or self.present.strategy == "handle_first"
-                or self._t_palm_still is None or self.cell.time() - self._t_palm_still < cfg.hand_goal_still_s):
+        if not self._hand_held_out_nearer(T_goal, hand, p_tcp_handle):
             return T_goal
         palm = palm_centre(hand.keypoints_world)
         c_goal = T_goal[:3, :3] @ p_tcp_handle + T_goal[:3, 3]
-        if float(np.linalg.norm(self._palm_at_plan - c_goal) - np.linalg.norm(palm - c_goal)) < cfg.hand_goal_min_move_m:
-            return T_goal
         wall0 = time.perf_counter()
-        handle = self._handle_geometry()
-        try:
-            target = handle_point_over_palm(hand.keypoints_world, c_goal, handle_radius_m(handle), cfg.hand_goal_offset_m)
-            up = palm_facing(hand.keypoints_world, c_goal)
-        except ValueError:
-            target, up = c_goal, np.zeros(3)  # a degenerate palm: no move
-        T_new, why, moved = None, "", np.zeros(3)
-        for share in MOVED_GOAL_SHARES:
-            lift = 0.0
-            while True:
-                shift = share * (target - c_goal) + lift * up
-                n = float(np.linalg.norm(shift))
-                if n > cfg.hand_goal_max_move_m:
-                    shift *= cfg.hand_goal_max_move_m / n
-                T_try = T_goal.copy()
-                T_try[:3, 3] = T_goal[:3, 3] + shift
-                why, short_m = self._moved_goal_clear(T_goal, T_try, hand, handle)
-                if not why or short_m <= 0.0 or lift + short_m > MOVED_GOAL_MAX_LIFT_M:
-                    break
-                lift += short_m + 0.005  # off the palm by what the gap lacks, and 5 mm
-            if not why:
-                T_new, moved = T_try, shift
-                break
+        T_new, moved, why = self._search_moved_goal(T_goal, c_goal, hand)
         # The carry goes on toward the planned goal while the check computes (no hold in
         # mid-carry): the moved goal applies once its computing time has passed.
         delay = self._compute_delay_s(time.perf_counter() - wall0, "goal_check")
