@@ -226,6 +226,25 @@ def test_a_withdrawing_receiver_opens_draws_back_off_the_handle_and_comes_back_t
     assert w.back(10.0 + 2 * L)
 
 
+def test_a_withdrawing_receiver_goes_round_the_robot_it_sees():
+    """The robot's gripper stands where the way back toward the body would pass (the palm
+    centre would go through it): the hand takes the clearest other way (the drawn-back point
+    itself lies 9-12 cm from that cloud, so no way keeps the full ``CLEAR_M``)."""
+    from robot_handover.sim.faults import _WithdrawnReceiver
+
+    p0, n, body, rest = np.array([0.3, 0.5, 1.0]), np.array([0.0, 0.0, -1.0]), np.array([0.5, 0.95, 1.2]), np.array([0.5, 0.72, 0.92])
+    free = _WithdrawnReceiver(None, rest, 2.0, p0, n, body)
+    rng = np.random.default_rng(0)
+    G = free.p_back + rng.uniform(-0.03, 0.03, (200, 3))  # a gripper-sized cloud on that way
+    w = _WithdrawnReceiver(None, rest, 2.0, p0, n, body, G)
+    assert not np.allclose(w.vias[0], free.p_back)
+    ts = np.linspace(2.0 + w.OPEN_S + w.LEG_S, 8.0, 600)  # from the drawn-back point to rest
+    path = np.array([w.target(t) for t in ts])
+    gap = np.linalg.norm(path[:, None, :] - G[None], axis=2).min()
+    assert gap >= 0.08
+    assert np.allclose(path[-1], rest)
+
+
 def test_the_receiver_withdrawing_mid_take_never_meets_the_gripper():
     """Hammer, seed 4: the receiver lets go 0.15 s into the take and comes back 2 s later.
     Straight to rest and straight back, its hand had hit the pads at 815 N. Now no contact

@@ -298,10 +298,12 @@ class FaultyCell:
         if on and not isinstance(inner, _WithdrawnReceiver):
             R = getattr(c, "R_world_palm", None)
             body = getattr(c, "p_world_receiver_body", None)
+            seen = getattr(c, "seen_giver_points", None)
             c.behaviour = _WithdrawnReceiver(inner, np.asarray(c.p_hand_rest, float), c.time(),
                                              np.asarray(c.p_world_palm, float).copy(),
                                              None if R is None else np.asarray(R, float)[:, 2].copy(),
-                                             None if body is None else np.asarray(body, float))
+                                             None if body is None else np.asarray(body, float),
+                                             None if seen is None else seen())
         elif not on and isinstance(inner, _WithdrawnReceiver):
             if inner.t_return is None:
                 inner.come_back(c.time(), np.asarray(c.p_world_palm, float))
@@ -319,38 +321,73 @@ class FaultyCell:
 class _WithdrawnReceiver:
     """A receiver that has let go (the fault ``withdraw``), as a person does: the fingers
     open where the hand is (``OPEN_S``), the palm draws back off the handle, against its
-    normal (``AWAY_M``), then back toward the body at that height (``BACK_M``,
-    horizontally), then to rest, each leg minimum-jerk over ``LEG_S``. Coming back
-    (:meth:`come_back`), the hand retraces the last two legs to the drawn-back point. Straight
-    to rest at once, the still-curled fingers had swept through the robot's pads (9 of 18
-    hammer episodes touched the gripper, measured); drawn back and then straight to rest, or
+    normal (``AWAY_M``), then goes to rest by a way it sees clear of the robot
+    (:meth:`_way_to_rest`: back toward the body at that height, over the rest and down, or
+    under or over the robot's hand first; the first whose palm keeps ``CLEAR_M`` from the
+    robot's forearm, wrist and gripper as the person sees them, else the clearest), each leg
+    minimum-jerk over ``LEG_S`` (the last one at most ``REST_SPEED_M_S``). Coming back
+    (:meth:`come_back`) the hand retraces that way to the drawn-back point. Straight to rest
+    at once, the still-curled fingers had swept through the robot's pads (9 of 18 hammer
+    episodes touched the gripper, measured); drawn back and then straight to rest, or
     straight back to the handle, a hand that had reached past the gripper went through it."""
 
     #: How long the fingers take to open before the palm moves [s] (the cell opens a
     #: closed hand in 0.3 s).
     OPEN_S = 0.3
-    #: How far the palm draws back off the handle [m], then toward the body [m], each leg
-    #: over ``LEG_S`` [s].
+    #: How far the palm draws back off the handle [m], the other legs' lengths [m], each
+    #: leg's duration [s], the last leg's speed [m/s].
     AWAY_M = 0.08
     BACK_M = 0.15
+    DETOUR_M = 0.12
     LEG_S = 0.4
+    REST_SPEED_M_S = 0.5
+    #: The palm centre's clearance from the robot's surface it keeps on the way [m] (an
+    #: open hand reaches ~10 cm from the palm centre to the finger tips).
+    CLEAR_M = 0.10
 
     def __init__(self, inner, p_world_rest: Array, t0: float, p_world_palm: Array,
-                 n_world_palm: Array | None, p_world_body: Array | None = None) -> None:
+                 n_world_palm: Array | None, p_world_body: Array | None = None,
+                 P_world_giver: Array | None = None) -> None:
         self.inner = inner
         self.p_world_rest = p_world_rest
         self.config = getattr(inner, "config", None)
         self.t0, self.p0 = float(t0), p_world_palm
         n = np.zeros(3) if n_world_palm is None else n_world_palm / max(float(np.linalg.norm(n_world_palm)), 1e-9)
         self.p_away = p_world_palm - self.AWAY_M * n
-        to_body = np.zeros(3)
+        self._to_body = np.zeros(3)
         if p_world_body is not None:
-            to_body[:2] = np.asarray(p_world_body, float)[:2] - self.p_away[:2]
-            to_body /= max(float(np.linalg.norm(to_body)), 1e-9)
-        self.p_back = self.p_away + self.BACK_M * to_body
+            self._to_body[:2] = np.asarray(p_world_body, float)[:2] - self.p_away[:2]
+            self._to_body /= max(float(np.linalg.norm(self._to_body)), 1e-9)
+        self.p_back = self.p_away + self.BACK_M * self._to_body
+        G = np.zeros((0, 3)) if P_world_giver is None else np.asarray(P_world_giver, float)
+        self.vias = self._way_to_rest(G)
         self.t_return: float | None = None
-        self._legs: tuple[tuple[Array, Array], ...] = ((self.p0, self.p_away), (self.p_away, self.p_back))
+        self._way = [self.p0, self.p_away, *self.vias, self.p_world_rest]
         self._t_legs = self.t0 + self.OPEN_S
+
+    def _way_to_rest(self, G: Array) -> list[Array]:
+        """The via points (3,) [m] from the drawn-back point to the rest: the first candidate
+        whose way keeps ``CLEAR_M`` from the giver's points ``G`` (K, 3) [m], else the one
+        that keeps the most."""
+        up, back = np.array([0.0, 0.0, self.DETOUR_M]), self.BACK_M * self._to_body
+        over_rest = np.array([self.p_world_rest[0], self.p_world_rest[1], self.p_back[2]])
+        candidates = [[self.p_back], [self.p_back, over_rest], [self.p_away - up, self.p_away - up + back],
+                      [self.p_away + up, self.p_away + up + back]]
+        if len(G) == 0:
+            return candidates[0]
+        from scipy.spatial import cKDTree
+
+        tree = cKDTree(G)
+        best, best_gap = candidates[0], -np.inf
+        for vias in candidates:
+            way = np.array([self.p_away, *vias, self.p_world_rest])
+            pts = np.concatenate([a + np.linspace(0.0, 1.0, 30)[:, None] * (b - a) for a, b in zip(way[:-1], way[1:])])
+            gap = float(tree.query(pts)[0].min())
+            if gap >= self.CLEAR_M:
+                return vias
+            if gap > best_gap:
+                best, best_gap = vias, gap
+        return best
 
     def reset(self, *args, **kwargs) -> None:
         self.inner.reset(*args, **kwargs)
@@ -358,24 +395,32 @@ class _WithdrawnReceiver:
     def come_back(self, t: float, p_world_palm: Array) -> None:
         """Start back for the tool at ``t`` [s] from the palm at ``p_world_palm`` (3,) [m]."""
         self.t_return, self._t_legs = float(t), float(t)
-        self._legs = ((np.asarray(p_world_palm, float).copy(), self.p_back), (self.p_back, self.p_away))
+        self._way = [np.asarray(p_world_palm, float).copy(), *reversed(self.vias), self.p_away]
+
+    def _leg_s(self, k: int) -> float:
+        """Leg ``k``'s duration [s]: ``LEG_S``, the way to rest no faster than ``REST_SPEED_M_S``."""
+        a, b = self._way[k], self._way[k + 1]
+        last = self.t_return is None and k == len(self._way) - 2
+        return max(self.LEG_S, float(np.linalg.norm(b - a)) / self.REST_SPEED_M_S) if last else self.LEG_S
 
     def back(self, t: float) -> bool:
         """Whether the way back has reached the drawn-back point at ``t`` [s]."""
-        return self.t_return is not None and t - self._t_legs >= len(self._legs) * self.LEG_S
+        return (self.t_return is not None
+                and t - self._t_legs >= sum(self._leg_s(k) for k in range(len(self._way) - 1)))
 
     def target(self, t: float) -> Array:
-        """Where the palm goes at time ``t`` [s] (3,) [m]: along the legs, then at rest (away)
-        or at the drawn-back point (coming back)."""
+        """Where the palm goes at time ``t`` [s] (3,) [m]: along the way's legs, then at its
+        end (the rest, or the drawn-back point coming back)."""
         s = t - self._t_legs
         if s < 0.0:
-            return self.p0.copy()
-        for a, b in self._legs:
-            if s < self.LEG_S:
-                u = s / self.LEG_S
+            return self._way[0].copy()
+        for k in range(len(self._way) - 1):
+            a, b, d = self._way[k], self._way[k + 1], self._leg_s(k)
+            if s < d:
+                u = s / d
                 return a + u ** 3 * (10.0 - 15.0 * u + 6.0 * u ** 2) * (b - a)
-            s -= self.LEG_S
-        return self.p_world_rest.copy() if self.t_return is None else self.p_away.copy()
+            s -= d
+        return self._way[-1].copy()
 
     def command(self, t: float, sense):
         from robot_handover.sim.receiver import ReceiverCommand
