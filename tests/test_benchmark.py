@@ -243,3 +243,28 @@ def test_unlabelled_meshes_get_inferred_parts_in_a_copy(tmp_path):
     assert {s.tool for s in sp.specs} == {str(copy)} and (copy.parent / "screwdriver.parts.json").is_file()
     assert get_tool(str(copy)).parts_with_role("handle") and not get_tool(str(meshes / "screwdriver.stl")).parts_with_role("handle")
     assert sorted(p.name for p in meshes.iterdir()) == ["screwdriver.stl"]  # the user's folder untouched
+
+
+def test_reach_reads_the_first_palm_the_tracker_saw_and_the_row_is_json():
+    """The hand tracker's first frames come some ticks into an episode (the trace's first
+    palm rows are NaN): the resting palm is the first one seen, and a verdict with an
+    unmeasured value still writes as strict JSON."""
+    import json
+
+    tool = get_tool("screwdriver")
+    rec, tr = _synthetic(tool)
+    tr["palm_pos"] = tr["palm_pos"].copy()
+    tr["palm_pos"][1] = tr["palm_pos"][0]
+    tr["palm_pos"][0] = np.nan
+    v = P.evaluate(rec, tr, tool)
+    assert v.success, v
+    reach = next(c for c in v.checks if c.name == "reach")
+    assert np.isfinite(reach.value) and reach.passed
+    far = _synthetic(tool, rest_offset=(-0.6, 0.0, 0.0))
+    far[1]["palm_pos"] = far[1]["palm_pos"].copy()
+    far[1]["palm_pos"][1] = far[1]["palm_pos"][0]
+    far[1]["palm_pos"][0] = np.nan
+    assert P.evaluate(*far, tool).first_failure == "reach"
+    tr["palm_pos"][:] = np.nan
+    v = P.evaluate(rec, tr, tool)
+    json.dumps(v.to_dict(), allow_nan=False)

@@ -132,8 +132,12 @@ class ProtocolResult:
         return None
 
     def to_dict(self) -> dict:
+        """The verdict as JSON-safe values (a non-finite measurement becomes None)."""
+        def clean(v):
+            return None if isinstance(v, float) and not np.isfinite(v) else v
+
         return {"success": self.success, "first_failure": self.first_failure,
-                "checks": [asdict(c) for c in self.checks]}
+                "checks": [{k: clean(v) for k, v in asdict(c).items()} for c in self.checks]}
 
 
 def _phase_start(record: dict, name: str) -> float | None:
@@ -262,7 +266,13 @@ def _reach(ep: _Episode, cfg: ProtocolConfig, tool) -> CheckResult:
     if ep.i_handover is None or "palm_pos" not in ep.tr or "tool_pos" not in ep.tr:
         return CheckResult("reach", None, detail="no handover moment")
     k = ep.i_handover
-    p_rest = np.asarray(ep.tr["palm_pos"][0], float)
+    palms = np.asarray(ep.tr["palm_pos"], float)
+    seen = np.flatnonzero(np.all(np.isfinite(palms), axis=1))
+    if seen.size == 0:
+        return CheckResult("reach", None, detail="the receiver's palm was never seen")
+    # The resting palm: the first one the trace has (the hand tracker's first frames come
+    # some ticks into the episode; the trace's first rows are NaN until then).
+    p_rest = palms[int(seen[0])]
     d = float(np.linalg.norm(_handle_centre_world(ep, k, tool) - p_rest))
     return CheckResult("reach", d <= cfg.reach_max_m, d, cfg.reach_max_m, float(ep.t[k]),
                        f"handle {d:.2f} m from the resting palm (limit {cfg.reach_max_m:.2f} m)")
