@@ -155,6 +155,121 @@ def min_volume_obb(points: ArrayLike, max_normals: int = 2000, normal_tol_rad: f
     return box
 
 
+def _checked_points(points: ArrayLike) -> Array:
+    """``points`` as a float array (N, 3), N >= 1, all finite.
+
+    Raises:
+        ValueError: points of the wrong shape, empty, or non-finite.
+    """
+    p = np.asarray(points, dtype=float)
+    if p.ndim != 2 or p.shape[1] != 3 or len(p) == 0:
+        raise ValueError(f"points must be a non-empty (N, 3) array, got shape {p.shape}")
+    if not np.all(np.isfinite(p)):
+        raise ValueError("points contain NaN or inf")
+    return p
+
+
+def _pca_frame(q: Array) -> tuple[Array, int]:
+    """Principal axes (3, 3) as right-handed columns, largest spread first, and the rank of the
+    centred points ``q`` (N, 3).
+
+    From the 3x3 scatter matrix, not an SVD of the (N, 3) points: O(N) memory for any N
+    (a full SVD would build an N x N factor).
+    """
+    w, V = np.linalg.eigh(q.T @ q)
+    order = np.argsort(w)[::-1]
+    s = np.sqrt(np.clip(w[order], 0.0, None))
+    R_pca = V[:, order].copy()
+    if np.linalg.det(R_pca) < 0:
+        R_pca[:, 2] = -R_pca[:, 2]
+    scale = max(float(np.abs(q).max()), 1e-12)
+    # The eigenvalues carry round-off of ~1e-16 of the largest, i.e. ~1e-8 in s: the rank
+    # test allows for it.
+    rank = int(np.sum(s > max(1e-9 * scale * np.sqrt(len(q)), 1e-7 * s[0])))
+    return R_pca, rank
+
+
+def _search_hull(q: Array) -> tuple[ConvexHull, Array]:
+    """The hull whose faces the search tries, and the points (M, 3) it indexes: the hull of
+    ``q`` (N, 3), or for a dense hull that of its vertices snapped to a grid."""
+    hull = ConvexHull(q)
+    hv = q[hull.vertices]
+    if len(hv) <= SNAP_ABOVE_VERTICES:
+        return hull, q
+    # A dense (scanned) hull: search the axes on its vertices snapped to a grid of
+    # 1/SNAP_CELLS of the largest extent (~1 mm for a 30 cm tool), which has a few
+    # hundred faces; the box's extents are still taken over every point, so it
+    # contains them all and is at most a grid cell's tilt from the optimum.
+    cell = float(np.ptp(hv, axis=0).max()) / SNAP_CELLS
+    snapped = np.unique(np.round(hv / cell) * cell, axis=0)
+    try:
+        return ConvexHull(snapped), snapped
+    except QhullError:
+        return hull, q
+
+
+def _normals_to_try(hull: ConvexHull, q_search: Array, max_normals: int, normal_tol_rad: float) -> Array:
+    """The hull-face normals (K, 3) the search tries, the largest faces first.
+
+    Distinct normals up to sign; normals within ``normal_tol_rad`` of a larger face's are not
+    tried again when there are more than DEDUPE_ABOVE_NORMALS (a scanned, curved surface has
+    thousands of hull faces a fraction of a degree apart: the box flush with one of them is
+    within that angle of the box flush with the others; small hulls keep the exact search).
+    At most ``max_normals``.
+    """
+    normals = hull.equations[:, :3]
+    tri = q_search[hull.simplices]
+    areas = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
+    key = np.round(np.where(normals[:, [0]] < 0, -normals, normals), 6)
+    _, first = np.unique(key, axis=0, return_index=True)
+    first = first[np.argsort(-areas[first])]
+    if len(first) > DEDUPE_ABOVE_NORMALS:
+        first = _angular_dedupe(normals, first, normal_tol_rad)
+    return normals[first[:max_normals]]
+
+
+def _rect_frame(n: Array, e1: Array, e2: Array, u: Array) -> Array:
+    """Box axes (3, 3): the rectangle's axis ``u`` (2,) in the plane basis ``e1``, ``e2`` (3,),
+    then ``n`` x that, then the plane normal ``n`` (3,)."""
+    d1 = u[0] * e1 + u[1] * e2
+    return np.column_stack([d1, np.cross(n, d1), n])
+
+
+def _face_flush_box(hv: Array, n: Array) -> tuple[float, Array]:
+    """Volume [m^3] of the smallest box around the hull vertices ``hv`` (M, 3) with one face
+    normal to ``n`` (3,), and its axes (3, 3)."""
+    n = n / np.linalg.norm(n)
+    a = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    e1 = np.cross(n, a)
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(n, e1)
+    area, u, _, _ = _min_area_rect(hv @ np.column_stack([e1, e2]))
+    pn = hv @ n
+    return area * float(pn.max() - pn.min()), _rect_frame(n, e1, e2, u)
+
+
+def _best_face_flush(q: Array, best: tuple, max_normals: int, normal_tol_rad: float) -> tuple:
+    """``best`` (volume, centre, extents, axes) improved by the boxes flush with a face of the
+    hull of the full-rank points ``q`` (N, 3)."""
+    hull, q_search = _search_hull(q)
+    hv = q_search[hull.vertices]
+    for n in _normals_to_try(hull, q_search, max_normals, normal_tol_rad):
+        vol, R = _face_flush_box(hv, n)
+        if vol < best[0] - 1e-18:
+            best = _box_from_axes(q, R) + (R,)
+    return best
+
+
+def _planar_box(q: Array, R_pca: Array) -> tuple:
+    """(volume, centre, extents, axes) of the minimum-area rectangle of the planar points
+    ``q`` (N, 3) in their PCA plane (``R_pca`` (3, 3): its first two columns span it)."""
+    n = R_pca[:, 2]
+    e1, e2 = R_pca[:, 0], R_pca[:, 1]
+    _, u, _, _ = _min_area_rect(q @ np.column_stack([e1, e2]))
+    R = _rect_frame(n, e1, e2, u)
+    return _box_from_axes(q, R) + (R,)
+
+
 def _min_volume_obb(points: ArrayLike, max_normals: int = 2000, normal_tol_rad: float = np.radians(0.5)) -> OrientedBox:
     """Minimum-volume oriented bounding box of points (N, 3) [m] (face-flush search).
 
@@ -172,80 +287,16 @@ def _min_volume_obb(points: ArrayLike, max_normals: int = 2000, normal_tol_rad: 
     Raises:
         ValueError: points of the wrong shape, empty, or non-finite.
     """
-    p = np.asarray(points, dtype=float)
-    if p.ndim != 2 or p.shape[1] != 3 or len(p) == 0:
-        raise ValueError(f"points must be a non-empty (N, 3) array, got shape {p.shape}")
-    if not np.all(np.isfinite(p)):
-        raise ValueError("points contain NaN or inf")
+    p = _checked_points(points)
     c0 = p.mean(axis=0)
     q = p - c0
     # PCA axes: a candidate, and the frame for degenerate (planar / collinear) sets.
-    # From the 3x3 scatter matrix, not an SVD of the (N, 3) points: O(N) memory for any N
-    # (a full SVD would build an N x N factor).
-    w, V = np.linalg.eigh(q.T @ q)
-    order = np.argsort(w)[::-1]
-    s = np.sqrt(np.clip(w[order], 0.0, None))
-    R_pca = V[:, order].copy()
-    if np.linalg.det(R_pca) < 0:
-        R_pca[:, 2] = -R_pca[:, 2]
-    scale = max(float(np.abs(q).max()), 1e-12)
-    # The eigenvalues carry round-off of ~1e-16 of the largest, i.e. ~1e-8 in s: the rank
-    # test allows for it.
-    rank = int(np.sum(s > max(1e-9 * scale * np.sqrt(len(q)), 1e-7 * s[0])))
+    R_pca, rank = _pca_frame(q)
     best = _box_from_axes(q, R_pca) + (R_pca,)
     if rank == 3:
-        hull = ConvexHull(q)
-        hv = q[hull.vertices]
-        if len(hv) > SNAP_ABOVE_VERTICES:
-            # A dense (scanned) hull: search the axes on its vertices snapped to a grid of
-            # 1/SNAP_CELLS of the largest extent (~1 mm for a 30 cm tool), which has a few
-            # hundred faces; the box's extents are still taken over every point, so it
-            # contains them all and is at most a grid cell's tilt from the optimum.
-            cell = float(np.ptp(hv, axis=0).max()) / SNAP_CELLS
-            snapped = np.unique(np.round(hv / cell) * cell, axis=0)
-            try:
-                hull = ConvexHull(snapped)
-                q_search = snapped
-            except QhullError:
-                q_search = q
-        else:
-            q_search = q
-        hv = q_search[hull.vertices]
-        normals = hull.equations[:, :3]
-        tri = q_search[hull.simplices]
-        areas = 0.5 * np.linalg.norm(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]), axis=1)
-        # Distinct normals up to sign, the largest faces first; normals within
-        # ``normal_tol_rad`` of a larger face's are not tried again when there are more
-        # than DEDUPE_ABOVE_NORMALS (a scanned, curved surface has thousands of hull faces
-        # a fraction of a degree apart: the box flush with one of them is within that
-        # angle of the box flush with the others; small hulls keep the exact search).
-        key = np.round(np.where(normals[:, [0]] < 0, -normals, normals), 6)
-        _, first = np.unique(key, axis=0, return_index=True)
-        first = first[np.argsort(-areas[first])]
-        if len(first) > DEDUPE_ABOVE_NORMALS:
-            first = _angular_dedupe(normals, first, normal_tol_rad)
-        first = first[:max_normals]
-        for n in normals[first]:
-            n = n / np.linalg.norm(n)
-            a = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-            e1 = np.cross(n, a)
-            e1 /= np.linalg.norm(e1)
-            e2 = np.cross(n, e1)
-            p2 = hv @ np.column_stack([e1, e2])
-            area, u, _, _ = _min_area_rect(p2)
-            pn = hv @ n
-            vol = area * float(pn.max() - pn.min())
-            if vol < best[0] - 1e-18:
-                d1 = u[0] * e1 + u[1] * e2
-                R = np.column_stack([d1, np.cross(n, d1), n])
-                best = _box_from_axes(q, R) + (R,)
+        best = _best_face_flush(q, best, max_normals, normal_tol_rad)
     elif rank == 2:
-        n = R_pca[:, 2]
-        e1, e2 = R_pca[:, 0], R_pca[:, 1]
-        _, u, _, _ = _min_area_rect(q @ np.column_stack([e1, e2]))
-        d1 = u[0] * e1 + u[1] * e2
-        R = np.column_stack([d1, np.cross(n, d1), n])
-        best = _box_from_axes(q, R) + (R,)
+        best = _planar_box(q, R_pca)
     _, centre, ext = best[:3]
     return _canonical(best[3].copy(), centre + c0, ext)
 
@@ -275,6 +326,53 @@ class WidthProfile:
     origin_m: Array
 
 
+def _unit_axis(axis: ArrayLike) -> Array:
+    """``axis`` (3,) normalised; raises ValueError when it is zero."""
+    a = np.asarray(axis, dtype=float).reshape(3)
+    na = np.linalg.norm(a)
+    if not na > 1e-12:
+        raise ValueError(f"axis must be non-zero, got {a.tolist()}")
+    return a / na
+
+
+def _width_direction(perp: Array, a: Array, width_axis: ArrayLike | None) -> Array:
+    """Unit width axis (3,) perpendicular to the unit axis ``a`` (3,): ``width_axis`` projected,
+    or the largest spread of the points' components ``perp`` (N, 3) across ``a``."""
+    if width_axis is None:
+        c = perp - perp.mean(axis=0)
+        if len(perp) > 1 and np.linalg.norm(c) > 0:
+            w = np.linalg.svd(c, full_matrices=False)[2][0]
+        else:
+            w = np.cross(a, [0.0, 0.0, 1.0]) if abs(a[2]) < 0.9 else np.cross(a, [1.0, 0.0, 0.0])
+    else:
+        w = np.asarray(width_axis, dtype=float).reshape(3)
+    w = w - np.dot(w, a) * a
+    nw = np.linalg.norm(w)
+    if not nw > 1e-9:
+        raise ValueError(f"width_axis {np.asarray(width_axis).tolist()} is parallel to axis {a.tolist()}")
+    return w / nw
+
+
+def _bin_edges(t: Array, n_bins: int) -> Array:
+    """``n_bins`` + 1 equal bin edges from the lowest to the highest of ``t`` (N,) (one narrow
+    bin when they are all equal)."""
+    lo, hi = float(t.min()), float(t.max())
+    return np.linspace(lo, hi, int(n_bins) + 1) if hi > lo else np.array([lo - 0.5e-9, hi + 0.5e-9])
+
+
+def _bin_extents(idx: Array, n: int, pw: Array, pt: Array) -> tuple[Array, Array, NDArray[np.int64]]:
+    """Per bin (n,): the extent of ``pw`` and of ``pt`` (N,) over the points of the bin
+    (``idx`` (N,)), NaN when empty, and the point count."""
+    width = np.full(n, np.nan)
+    thick = np.full(n, np.nan)
+    count = np.bincount(idx, minlength=n).astype(np.int64)
+    for k in np.flatnonzero(count):
+        s = idx == k
+        width[k] = pw[s].max() - pw[s].min()
+        thick[k] = pt[s].max() - pt[s].min()
+    return width, thick, count
+
+
 def width_profile(
     points: ArrayLike,
     axis: ArrayLike,
@@ -297,48 +395,19 @@ def width_profile(
     Raises:
         ValueError: bad shapes, a zero or parallel axis, n_bins < 1, non-finite input.
     """
-    p = np.asarray(points, dtype=float)
-    if p.ndim != 2 or p.shape[1] != 3 or len(p) == 0:
-        raise ValueError(f"points must be a non-empty (N, 3) array, got shape {p.shape}")
-    if not np.all(np.isfinite(p)):
-        raise ValueError("points contain NaN or inf")
+    p = _checked_points(points)
     if int(n_bins) < 1:
         raise ValueError(f"n_bins must be >= 1, got {n_bins}")
-    a = np.asarray(axis, dtype=float).reshape(3)
-    na = np.linalg.norm(a)
-    if not na > 1e-12:
-        raise ValueError(f"axis must be non-zero, got {a.tolist()}")
-    a = a / na
+    a = _unit_axis(axis)
     o = np.zeros(3) if origin is None else np.asarray(origin, dtype=float).reshape(3)
     q = p - o
     t = q @ a
-    perp = q - np.outer(t, a)
-    if width_axis is None:
-        c = perp - perp.mean(axis=0)
-        if len(p) > 1 and np.linalg.norm(c) > 0:
-            w = np.linalg.svd(c, full_matrices=False)[2][0]
-        else:
-            w = np.cross(a, [0.0, 0.0, 1.0]) if abs(a[2]) < 0.9 else np.cross(a, [1.0, 0.0, 0.0])
-    else:
-        w = np.asarray(width_axis, dtype=float).reshape(3)
-    w = w - np.dot(w, a) * a
-    nw = np.linalg.norm(w)
-    if not nw > 1e-9:
-        raise ValueError(f"width_axis {np.asarray(width_axis).tolist()} is parallel to axis {a.tolist()}")
-    w = w / nw
+    w = _width_direction(q - np.outer(t, a), a, width_axis)
     th = np.cross(a, w)
-    lo, hi = float(t.min()), float(t.max())
-    edges = np.linspace(lo, hi, int(n_bins) + 1) if hi > lo else np.array([lo - 0.5e-9, hi + 0.5e-9])
+    edges = _bin_edges(t, n_bins)
     n = len(edges) - 1
     idx = np.clip(np.searchsorted(edges, t, side="right") - 1, 0, n - 1)
-    pw, pt = q @ w, q @ th
-    width = np.full(n, np.nan)
-    thick = np.full(n, np.nan)
-    count = np.bincount(idx, minlength=n).astype(np.int64)
-    for k in np.flatnonzero(count):
-        s = idx == k
-        width[k] = pw[s].max() - pw[s].min()
-        thick[k] = pt[s].max() - pt[s].min()
+    width, thick, count = _bin_extents(idx, n, q @ w, q @ th)
     return WidthProfile(
         centers_m=(edges[:-1] + edges[1:]) / 2, width_m=width, thickness_m=thick, count=count,
         axis=a, width_axis=w, thickness_axis=th, origin_m=o,
