@@ -317,54 +317,82 @@ class DMPTransport:
         if not self._reset_done:
             raise RuntimeError("DMPTransport.step called before reset")
         if T_world_tcp_goal is not self._T_goal_ref:
-            Tg = np.asarray(T_world_tcp_goal, dtype=float)
-            moved = float(np.linalg.norm(Tg[:3, 3] - self._p_goal)) > self.config.goal_update_tol_m
-            if moved or not np.allclose(Tg[:3, :3], self._T_goal_ref[:3, :3], atol=1e-9):
-                self._set_goal(check_transform(Tg, "T_world_tcp_goal"))
-            else:
-                self._T_goal_ref = T_world_tcp_goal
+            self._follow_goal(T_world_tcp_goal)
         self._take_hand(t, hand)
         dt = t - self._t_last
         if dt <= 0.0:
             return self._last_cmd
         self._t_last = t
-        cfg = self.config
-        stale = self._p_palm is None or (t - self._obs_t) > cfg.hand_timeout_s
-        if stale:
-            if not self._hold:
-                for d in self.dmp.dofs:
-                    d.xd = 0.0
-                self._resume_filter = True
-            self._hold = True
-            self._last_cmd = self._command(hold=True)
+        if self._p_palm is None or (t - self._obs_t) > self.config.hand_timeout_s:
+            self._last_cmd = self._hold_still()
             return self._last_cmd
         self._hold = False
+        d = self._hand_distance()
+        fx, fy, fz = self._compliance_force(f_ext_world_n)
+        self._advance(t, dt, d, fx, fy, fz)
+        self._last_cmd = self._command(hold=False)
+        return self._last_cmd
+
+    def _follow_goal(self, T_world_tcp_goal: Array) -> None:
+        """A new goal object: an online goal update (item 1) when it moved by more than
+        ``goal_update_tol_m`` or turned, else only remembered as the current one."""
+        Tg = np.asarray(T_world_tcp_goal, dtype=float)
+        moved = float(np.linalg.norm(Tg[:3, 3] - self._p_goal)) > self.config.goal_update_tol_m
+        if moved or not np.allclose(Tg[:3, :3], self._T_goal_ref[:3, :3], atol=1e-9):
+            self._set_goal(check_transform(Tg, "T_world_tcp_goal"))
+        else:
+            self._T_goal_ref = T_world_tcp_goal
+
+    def _hold_still(self) -> TransportCommand:
+        """The hold of item 3: on entering it the DMP stops (zero velocity) and the distance
+        filter is marked to restart; the held command."""
+        if not self._hold:
+            for d in self.dmp.dofs:
+                d.xd = 0.0
+            self._resume_filter = True
+        self._hold = True
+        return self._command(hold=True)
+
+    def _hand_distance(self) -> float:
+        """``d`` of eq (6) [m] from the held palm; starts the coupling at the first usable
+        observation (``d0``) and restarts its filter at ``d`` after a hold."""
         px, py, pz = self._p_palm  # type: ignore[misc]
         gx, gy, gz = self._g_hand
         d = math.sqrt((gx - px) ** 2 + (gy - py) ** 2 + (gz - pz) ** 2)
         self._d = d
-        coup = self.coupling
-        active = coup.params.active
         if self._d0 is None:
-            self._d0 = max(d if cfg.d0_m is None else max(cfg.d0_m, d), 1e-3)
-            coup.reset(self._d0)
+            d0_m = self.config.d0_m
+            self._d0 = max(d if d0_m is None else max(d0_m, d), 1e-3)
+            self.coupling.reset(self._d0)
         elif self._resume_filter:
-            coup.filter.reset(d)
+            self.coupling.filter.reset(d)
         self._resume_filter = False
+        return d
+
+    def _compliance_force(self, f_ext_world_n: Array | None) -> tuple[float, float, float]:
+        """``k_ext f_ext`` of eq (11) per DOF [N]; zero without a (finite) force."""
         if f_ext_world_n is None:
-            fx = fy = fz = 0.0
-        else:
-            k = self.compliance.k_ext
-            fx, fy, fz = k * float(f_ext_world_n[0]), k * float(f_ext_world_n[1]), k * float(f_ext_world_n[2])
-            if not (math.isfinite(fx) and math.isfinite(fy) and math.isfinite(fz)):
-                fx = fy = fz = 0.0
+            return 0.0, 0.0, 0.0
+        k = self.compliance.k_ext
+        fx, fy, fz = k * float(f_ext_world_n[0]), k * float(f_ext_world_n[1]), k * float(f_ext_world_n[2])
+        if not (math.isfinite(fx) and math.isfinite(fy) and math.isfinite(fz)):
+            return 0.0, 0.0, 0.0
+        return fx, fy, fz
+
+    def _advance(self, t: float, dt: float, d: float, fx: float, fy: float, fz: float) -> None:
+        """Integrate the DMP over ``dt`` [s] in sub-steps of at most ``dt_s`` (item 4): the
+        coupling filters ``d`` [m] each sub-step; uncoupled (as NR) during the grace."""
+        cfg = self.config
         n = min(cfg.max_substeps, max(1, math.ceil(dt / cfg.dt_s - 1e-9)))
         h = dt / n
         tau0 = self.reactive.dmp.tau0
         dmp = self.dmp
+        coup = self.coupling
+        active = coup.params.active
         if self._t_first is None:
             self._t_first = t
         grace = t - self._t_first < cfg.coupling_grace_s
+        line = cfg.straight_line
         for _ in range(n):
             if active:
                 coup.update(h, d)
@@ -374,10 +402,8 @@ class DMPTransport:
                     dmp.step(h, tau0 * (1.0 + coup.C_t), coup.c_s, fx, fy, fz)
             else:
                 dmp.step(h, tau0, 0.0, fx, fy, fz)
-            if cfg.straight_line:
+            if line:
                 self._project_to_line()
-        self._last_cmd = self._command(hold=False)
-        return self._last_cmd
 
     def _project_to_line(self) -> None:
         ux, uy, uz = self._line_u
