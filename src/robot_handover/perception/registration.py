@@ -59,23 +59,35 @@ Quality gates (the pose is reported, but ``ok`` is False, when any fails):
 * ambiguity — the chosen pose's cost must beat every distinct near-symmetric
   alternative by ``min_flip_margin``; when the view cannot tell them apart the pose is
   reported as ambiguous rather than a coin toss passed on.
+
+The model's cached view is in :mod:`~robot_handover.perception.model_surface`, the
+hypotheses in :mod:`~robot_handover.perception.pose_hypotheses`, the free-space tests in
+:mod:`~robot_handover.perception.free_space` and the pose cost in
+:mod:`~robot_handover.perception.pose_cost`; their names are importable from here as well.
 """
 
 from __future__ import annotations
 
 import time
-import weakref
 from dataclasses import dataclass
 
 import numpy as np
 import open3d as o3d
-import trimesh
 from numpy.typing import NDArray
-from scipy import ndimage
-from scipy.spatial import cKDTree
 
-from robot_handover.geometry.transforms import R_from_axis_angle, T_inv, make_T
-from robot_handover.perception.cloud import CloudConfig, project
+from robot_handover.geometry.transforms import T_inv
+from robot_handover.perception.cloud import CloudConfig
+# Re-exported: these names lived here before the registration's stages got their modules.
+from robot_handover.perception.free_space import (  # noqa: F401
+    FreeSpaceCheck, NearestDepth, free_space_violation, table_penetration,
+)
+from robot_handover.perception.model_surface import (  # noqa: F401
+    _CACHE, _SUBSETS, _colour_groups, _model, _ModelCache, _subset_model, model_surface,
+)
+from robot_handover.perception.pose_cost import PoseCost, colour_ratio, fit_metrics, pose_cost, same_surface  # noqa: F401
+from robot_handover.perception.pose_hypotheses import (  # noqa: F401
+    _end_aligned, _midrange, _n_coarse, initial_hypotheses, prescore,
+)
 from robot_handover.perception.results import (
     REASON_NO_OBJECT,
     REASON_POSE_AMBIGUOUS,
@@ -88,10 +100,8 @@ from robot_handover.perception.segmentation import (
     BackgroundModel,
     SegmentationConfig,
     prepare_background,
-    principal_axes,
     segment_objects,
 )
-from robot_handover.perception.symmetry import near_symmetries, tool_symmetries
 from robot_handover.signals import RGBDFrame
 from robot_handover.tools.model import ToolModel
 
@@ -200,301 +210,6 @@ class RegistrationConfig:
     seed: int = 0
 
 
-@dataclass(frozen=True, eq=False)
-class _ModelCache:
-    points: Array  # (N, 3) tool frame
-    normals: Array  # (N, 3)
-    target: o3d.geometry.PointCloud
-    tree: cKDTree
-    centroid: Array
-    axes: Array
-    extent: Array
-    colour_group: NDArray[np.int64]  # (N,) colour group of each sample's part, -1 when the part has no colour
-    n_colour_groups: int
-    group_chroma: Array  # (n_colour_groups, 3) chromaticity r, g, b / (r + g + b) of each group's colour
-    near: tuple[Array, ...]  # (4, 4) near symmetries T_tool_tool'
-    exact: tuple[Array, ...]  # (4, 4) exact symmetries
-
-
-_CACHE: "weakref.WeakKeyDictionary[ToolModel, dict[tuple, _ModelCache]]" = weakref.WeakKeyDictionary()
-
-
-def _colour_groups(model: ToolModel, part_index: NDArray[np.int64]) -> tuple[NDArray[np.int64], Array]:
-    """Colour group per sample (parts of the same rgba share one; -1 without rgba) and each
-    group's chromaticity (n_groups, 3)."""
-    keys: dict[tuple, int] = {}
-    per_part = []
-    for p in model.parts:
-        c = model.rgba.get(p.name)
-        if c is None:
-            per_part.append(-1)
-            continue
-        k = tuple(np.round(np.asarray(c[:3], float), 2))
-        per_part.append(keys.setdefault(k, len(keys)))
-    rgb = np.array(list(keys), float).reshape(-1, 3)
-    chroma = rgb / np.maximum(rgb.sum(axis=1, keepdims=True), 1e-6)
-    return np.asarray(per_part, np.int64)[part_index], chroma
-
-
-def model_surface(
-    model: ToolModel, n: int = 3000, seed: int = 0, near_symmetry_max_m: float = 0.015, exact_symmetry_m: float = 0.0025
-) -> _ModelCache:
-    """Surface samples with face normals, part colour groups, principal axes and (near)
-    symmetries of the model; cached per model."""
-    per = _CACHE.setdefault(model, {})
-    key = (n, seed, near_symmetry_max_m, exact_symmetry_m)
-    if key in per:
-        return per[key]
-    mesh = model.mesh()
-    rng = np.random.default_rng(seed)
-    p, fi = trimesh.sample.sample_surface(mesh, n, seed=int(rng.integers(2**31)))
-    pts = np.asarray(p, float)
-    normals = np.asarray(mesh.face_normals[fi], float)
-    # model.mesh() concatenates the parts in order: a face index names its part.
-    face_ends = np.cumsum([len(part.mesh.faces) for part in model.parts])
-    part_index = np.searchsorted(face_ends, np.asarray(fi), side="right")
-    groups, group_chroma = _colour_groups(model, part_index)
-    target = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
-    target.normals = o3d.utility.Vector3dVector(normals)
-    c, A, ext = principal_axes(pts)
-    compact = ext[1] > ext[0] / 1.6
-    near = near_symmetries(model, A, near_symmetry_max_m, exact_symmetry_m, quarter_turns=compact)
-    cache = _ModelCache(pts, normals, target, cKDTree(pts), c, A, ext, groups, len(group_chroma), group_chroma, near,
-                        tool_symmetries(model))
-    per[key] = cache
-    return cache
-
-
-def _model(model: ToolModel, config: "RegistrationConfig") -> _ModelCache:
-    return model_surface(model, config.model_points, config.seed, config.near_symmetry_max_m, config.exact_symmetry_m)
-
-
-def _midrange(points: Array, axes: Array) -> Array:
-    """Centre (3,) of the bounding box of ``points`` (N, 3) along the column ``axes`` (3, 3)."""
-    proj = points @ axes
-    return axes @ (0.5 * (proj.min(axis=0) + proj.max(axis=0)))
-
-
-def initial_hypotheses(candidate: ObjectCandidate, model: _ModelCache, n_rot: int = 4,
-                       min_length_gap_m: float | None = None) -> list[Array]:
-    """Initial T_world_tool (4, 4) alternatives from matched principal axes (see module docstring).
-
-    The translation matches the centres of the bounding boxes along the principal axes, not
-    the centroids: a partial view's centroid is pulled toward the densely seen parts, while
-    the view's extent along the primary axis is nearly the tool's whole length. When it is
-    not — the view is shorter than the model along the model's primary axis by more than
-    ``min_length_gap_m`` [m], e.g. a 6 mm shaft that leaves 9 of 300 pixels beside its
-    handle — the unseen length may lie at either end, so each alternative is also tried
-    with the view's two ends aligned to the model's (:func:`_end_aligned`).
-    """
-    A, E = candidate.axes_world, model.axes
-    a1 = A[:, 0]
-    c_obs = _midrange(candidate.cloud.points_world, A)
-    c_model = _midrange(model.points, E)
-    out = []
-    # A compact object (the two largest extents within 1.6x, e.g. a tape measure) has no
-    # reliable primary axis: the alternatives with the two major axes swapped are added.
-    ext = candidate.extent_m
-    swaps = (False, True) if ext[1] > ext[0] / 1.6 or model.extent[1] > model.extent[0] / 1.6 else (False,)
-    for swap in swaps:
-        S = R_from_axis_angle(A[:, 2], np.pi / 2) if swap else np.eye(3)
-        for flip in (False, True):
-            F = np.eye(3) if not flip else R_from_axis_angle(A[:, 2], np.pi)
-            for k in range(n_rot):
-                R = S @ R_from_axis_angle(a1 if not flip else -a1, 2 * np.pi * k / n_rot) @ F @ A @ E.T
-                T = make_T(R, c_obs - R @ c_model)
-                out.append(T)
-                if min_length_gap_m is not None:
-                    out.extend(_end_aligned(T, candidate.cloud.points_world, model, min_length_gap_m))
-    return out
-
-
-def _end_aligned(T_world_tool: Array, points_world: Array, model: _ModelCache, min_gap_m: float) -> list[Array]:
-    """``T_world_tool`` shifted along the model's primary axis so that one end of the view's
-    extent along it meets the same end of the model's (two poses), or [] when the view is
-    at most ``min_gap_m`` [m] shorter than the model's length."""
-    d_world = T_world_tool[:3, :3] @ model.axes[:, 0]
-    proj = points_world @ d_world
-    gap = float(model.extent[0] - (proj.max() - proj.min()))
-    if gap <= min_gap_m:
-        return []
-    out = []
-    for sign in (-1.0, 1.0):
-        T = T_world_tool.copy()
-        T[:3, 3] += sign * 0.5 * gap * d_world
-        out.append(T)
-    return out
-
-
-def prescore(
-    hypotheses: list[Array], source_world: Array, model: _ModelCache, steps: int = 2,
-    free_space: FreeSpaceCheck | None = None,
-) -> list[tuple[Array, float]]:
-    """Translation-only nearest-neighbour alignment of each hypothesis and its score: the
-    inlier fraction (5 mm), less the free-space violation fraction when ``free_space`` is given.
-
-    The free-space term tells apart alternatives that fit the seen points about equally (a
-    hexagonal handle seen without its thin shaft fits either way round) by where the unseen
-    rest of the model would be: over table the camera saw.
-    All hypotheses are processed together (one KD-tree query per step).
-    """
-    H = len(hypotheses)
-    Ts = np.array(hypotheses)
-    R, t = Ts[:, :3, :3], Ts[:, :3, 3]
-    p_tool = np.einsum("nj,hjk->hnk", source_world, R) - np.einsum("hj,hjk->hk", t, R)[:, None, :]
-    shift = np.zeros((H, 1, 3))
-    n = source_world.shape[0]
-    for _ in range(steps):
-        q = (p_tool + shift).reshape(-1, 3)
-        d, j = model.tree.query(q, k=1, distance_upper_bound=0.03)
-        ok = np.isfinite(d).reshape(H, n)
-        jj = np.where(np.isfinite(d), j, 0).reshape(H, n)
-        diff = (model.points[jj] - (p_tool + shift)) * ok[..., None]
-        cnt = np.maximum(ok.sum(axis=1), 1)[:, None]
-        shift += (diff.sum(axis=1) / cnt)[:, None, :]
-    d, _ = model.tree.query((p_tool + shift).reshape(-1, 3), k=1, distance_upper_bound=0.005)
-    score = np.isfinite(d).reshape(H, n).mean(axis=1)
-    aligned = Ts.copy()
-    aligned[:, :3, 3] -= np.einsum("hij,hj->hi", R, shift[:, 0])
-    if free_space is not None:
-        score = score - free_space.violations(aligned, model)
-    return [(aligned[h], float(score[h])) for h in range(H)]
-
-
-@dataclass(frozen=True, eq=False)
-class FreeSpaceCheck:
-    """A batched, cheap free-space test of many poses for the prescore.
-
-    Attributes:
-        frame: the RGB-D frame.
-        nearest: its nearest depths around the cluster; only model points projecting into
-            this region are counted.
-        tolerance_m: a model point this far in front of the measured surface violates free
-            space [m].
-        n_points: the first this many model samples are tested.
-    """
-
-    frame: RGBDFrame
-    nearest: NearestDepth
-    tolerance_m: float
-    n_points: int
-
-    def violations(self, T_world_tool: Array, model: _ModelCache) -> Array:
-        """(H,) fraction of camera-facing model samples in front of the measured surface for
-        the poses (H, 4, 4) (as :func:`free_space_violation`, inside the ``nearest`` region)."""
-        T = np.einsum("ij,hjk->hik", T_inv(self.frame.T_world_camera), T_world_tool)
-        pts, nrm = model.points[: self.n_points], model.normals[: self.n_points]
-        p = np.einsum("nj,hij->hni", pts, T[:, :3, :3]) + T[:, None, :3, 3]
-        n = np.einsum("nj,hij->hni", nrm, T[:, :3, :3])
-        facing = (np.sum(n * p, axis=2) < 0) & (p[..., 2] > 1e-3)
-        intr = self.frame.intrinsics
-        z = np.where(facing, p[..., 2], 1.0)
-        u = np.rint(intr.fx * p[..., 0] / z + intr.cx).astype(np.int64) - self.nearest.u0
-        v = np.rint(intr.fy * p[..., 1] / z + intr.cy).astype(np.int64) - self.nearest.v0
-        hr, wr = self.nearest.near.shape
-        inr = facing & (u >= 0) & (u < wr) & (v >= 0) & (v < hr)
-        d = np.full(p.shape[:2], np.inf)
-        d[inr] = self.nearest.near[v[inr], u[inr]]
-        counted = inr & np.isfinite(d)
-        bad = counted & (p[..., 2] < d - self.tolerance_m)
-        return bad.sum(axis=1) / np.maximum(counted.sum(axis=1), 1)
-
-
-def colour_ratio(colours: Array, groups: NDArray[np.int64]) -> float:
-    """Within-group over total sum of squared colour deviations of observed points.
-
-    Args:
-        colours: (N, 3) observed RGB in [0, 1].
-        groups: (N,) colour group of the model part each point lands on (-1: none; ignored).
-    Returns:
-        The ratio in [0, 1]; NaN when fewer than two groups are hit or the colours do not vary.
-    """
-    m = groups >= 0
-    c, g = colours[m], groups[m]
-    if len(c) < 10 or len(np.unique(g)) < 2:
-        return float("nan")
-    total = float(((c - c.mean(axis=0)) ** 2).sum())
-    if total <= 1e-9:
-        return float("nan")
-    within = 0.0
-    for k in np.unique(g):
-        ck = c[g == k]
-        within += float(((ck - ck.mean(axis=0)) ** 2).sum())
-    return within / total
-
-
-@dataclass(frozen=True)
-class PoseCost:
-    """Terms of the pose cost (module docstring) of one pose; ``total`` is their weighted sum."""
-
-    residual: float
-    free_space: float
-    penetration: float
-    colour: float
-    total: float
-
-
-def pose_cost(
-    T_world_tool: Array, source_world: Array, source_rgb: Array | None, model: _ModelCache, frame: RGBDFrame,
-    plane_world: Array | None, config: RegistrationConfig, free_space_points: int | None = None,
-    nearest: NearestDepth | None = None,
-) -> PoseCost:
-    """The pose cost of ``T_world_tool`` (4, 4) for observed points (N, 3) [m] with colours (N, 3) in [0, 1]."""
-    tau = config.inlier_distance_m
-    R, t = T_world_tool[:3, :3], T_world_tool[:3, 3]
-    p = (source_world - t) @ R
-    d_nn, j = model.tree.query(p, k=1, distance_upper_bound=tau + 0.005)
-    found = np.isfinite(d_nn)
-    jj = np.where(found, j, 0)
-    d_pp = np.abs(np.sum((p - model.points[jj]) * model.normals[jj], axis=1))
-    residual = float(np.mean(np.where(found, np.minimum(d_pp, tau), tau))) / tau
-    mc_fs = model
-    if free_space_points is not None and free_space_points < len(model.points):
-        mc_fs = _subset_model(model, free_space_points)
-    fsv = free_space_violation(T_world_tool, mc_fs, frame, config.free_space_tolerance_m, nearest=nearest)
-    pen = max(0.0, table_penetration(T_world_tool, model, plane_world) - config.max_penetration_m) / max(
-        config.max_penetration_m, 1e-6)
-    col = float("nan")
-    if model.n_colour_groups >= 2 and source_rgb is not None:
-        g = model.colour_group[jj[found]]
-        col = colour_ratio(source_rgb[found], g)
-        # Points on one colour group alone: the grouping explains no colour difference.
-        col = 1.0 if not np.isfinite(col) else col
-        # Chromaticity agreement with the part colours (white light keeps chromaticity).
-        known = g >= 0
-        if known.any():
-            rgb = source_rgb[found][known]
-            chroma = rgb / np.maximum(rgb.sum(axis=1, keepdims=True), 1e-6)
-            dc = np.abs(chroma - model.group_chroma[g[known]]).sum(axis=1)
-            col += float(np.mean(np.minimum(dc, config.chroma_scale))) / config.chroma_scale
-    total = residual + fsv + pen + (config.colour_weight * col if np.isfinite(col) else 0.0)
-    return PoseCost(residual, fsv, pen, col, total)
-
-
-_SUBSETS: "weakref.WeakKeyDictionary[_ModelCache, dict[int, _ModelCache]]" = weakref.WeakKeyDictionary()
-
-
-def _subset_model(model: _ModelCache, n: int) -> _ModelCache:
-    """The first ``n`` samples of the model (the samples are in random order), cached."""
-    per = _SUBSETS.setdefault(model, {})
-    if n not in per:
-        per[n] = _ModelCache(
-            model.points[:n], model.normals[:n], model.target, model.tree, model.centroid, model.axes, model.extent,
-            model.colour_group[:n], model.n_colour_groups, model.group_chroma, model.near, model.exact,
-        )
-    return per[n]
-
-
-def same_surface(T_a: Array, T_b: Array, model: _ModelCache, tol_m: float, n: int = 300) -> bool:
-    """True when poses ``T_a`` and ``T_b`` (4, 4) put the model's surface in the same place: the
-    first ``n`` surface samples moved by T_b⁻¹ T_a stay within ``tol_m`` of the surface (95th
-    percentile) — equal poses, or poses that differ by an exact shape symmetry."""
-    D = T_inv(T_b) @ T_a
-    q = model.points[:n] @ D[:3, :3].T + D[:3, 3]
-    d, _ = model.tree.query(q, k=1)
-    return bool(np.percentile(d, 95) < tol_m)
-
-
 def _capped(pc: o3d.geometry.PointCloud, n_max: int, rng: np.random.Generator) -> o3d.geometry.PointCloud:
     """``pc`` itself, or a random subset of ``n_max`` of its points."""
     n = len(pc.points)
@@ -521,123 +236,135 @@ def _fine(fine: o3d.geometry.PointCloud, mc: _ModelCache, T_world_tool: Array, c
 
 
 @dataclass(frozen=True, eq=False)
-class NearestDepth:
-    """The nearest valid depth [m] of the (2 window + 1)² pixels around each pixel of an image
-    region (+inf where none), computed once per frame for the free-space tests.
+class _Views:
+    """The observed cluster as the registration's stages use it.
 
     Attributes:
-        u0, v0: the region's top-left pixel.
-        near: (h, w) float32 nearest depths of the region's pixels.
-        window_px: the neighbourhood half-size it was computed with.
+        coarse: voxelised by ``coarse_voxel_m`` and capped: the coarse ICP's source.
+        fine: voxelised by ``fine_voxel_m`` and capped: the fine ICP's source.
+        fine_pts: its points (N, 3) [m] ...
+        fine_rgb: ... and colours (N, 3) in [0, 1], for the pose cost.
     """
 
-    u0: int
-    v0: int
-    near: NDArray[np.float32]
-    window_px: int
-
-    @staticmethod
-    def around(frame: RGBDFrame, pixels: NDArray[np.int64], margin_px: int = 40, window_px: int = 2) -> "NearestDepth":
-        """The region of ``pixels`` (N, 2) (u, v) grown by ``margin_px``, clipped to the image."""
-        h, w = frame.depth.shape
-        u0 = max(int(pixels[:, 0].min()) - margin_px, 0)
-        v0 = max(int(pixels[:, 1].min()) - margin_px, 0)
-        u1 = min(int(pixels[:, 0].max()) + margin_px + 1, w)
-        v1 = min(int(pixels[:, 1].max()) + margin_px + 1, h)
-        # The filter reads window_px pixels beyond the region where the image has them.
-        a0, b0 = max(u0 - window_px, 0), max(v0 - window_px, 0)
-        a1, b1 = min(u1 + window_px, w), min(v1 + window_px, h)
-        d = np.asarray(frame.depth, np.float32)[b0:b1, a0:a1]
-        with np.errstate(invalid="ignore"):
-            d = np.where(np.isfinite(d) & (d > 0), d, np.float32(np.inf))
-        near = ndimage.minimum_filter(d, size=2 * window_px + 1, mode="nearest")
-        return NearestDepth(u0, v0, near[v0 - b0:v1 - b0, u0 - a0:u1 - a0], window_px)
+    coarse: o3d.geometry.PointCloud
+    fine: o3d.geometry.PointCloud
+    fine_pts: Array
+    fine_rgb: Array
 
 
-def free_space_violation(
-    T_world_tool: Array, model: _ModelCache, frame: RGBDFrame, tolerance_m: float, window_px: int = 2,
-    nearest: NearestDepth | None = None,
-) -> float:
-    """Fraction of camera-facing model points in front of the measured surface by > tolerance_m.
-
-    A model point violates free space when even the nearest valid depth measured in the
-    (2 window + 1)² pixels around its projection lies behind it by more than the tolerance:
-    the neighbourhood makes the test immune to the sensor's lateral noise and missing pixels
-    along the silhouette, where a thin part's projection may land on the table behind it.
-    Points projecting outside the image or onto pixels with no valid depth are not counted.
-    ``nearest`` (computed with the same ``window_px``) answers for the points in its region.
-    """
-    T_cam_tool = T_inv(frame.T_world_camera) @ T_world_tool
-    p = model.points @ T_cam_tool[:3, :3].T + T_cam_tool[:3, 3]
-    n = model.normals @ T_cam_tool[:3, :3].T
-    facing = np.sum(n * p, axis=1) < 0
-    p = p[facing & (p[:, 2] > 1e-3)]
-    if len(p) == 0:
-        return 1.0
-    uv = np.rint(project(p, frame.intrinsics)).astype(int)
-    h, w = frame.depth.shape
-    inside = (uv[:, 0] >= 0) & (uv[:, 0] < w) & (uv[:, 1] >= 0) & (uv[:, 1] < h)
-    uv, p = uv[inside], p[inside]
-    if len(p) == 0:
-        return 1.0
-    d_near = np.full(len(p), np.inf)
-    rest = np.ones(len(p), dtype=bool)
-    if nearest is not None and nearest.window_px == window_px:
-        ru, rv = uv[:, 0] - nearest.u0, uv[:, 1] - nearest.v0
-        hr, wr = nearest.near.shape
-        inr = (ru >= 0) & (ru < wr) & (rv >= 0) & (rv < hr)
-        d_near[inr] = nearest.near[rv[inr], ru[inr]]
-        rest = ~inr
-    if rest.any():
-        depth = np.asarray(frame.depth, float)
-        offs = np.arange(-window_px, window_px + 1)
-        du, dv = np.meshgrid(offs, offs)
-        uu = np.clip(uv[rest, 0:1] + du.ravel()[None], 0, w - 1)
-        vv = np.clip(uv[rest, 1:2] + dv.ravel()[None], 0, h - 1)
-        d = depth[vv, uu]
-        d = np.where(np.isfinite(d) & (d > 0), d, np.inf)
-        d_near[rest] = d.min(axis=1)
-    valid = np.isfinite(d_near)
-    if not valid.any():
-        return 0.0
-    return float(np.mean(p[valid, 2] < d_near[valid] - tolerance_m))
+def _views(candidate: ObjectCandidate, config: RegistrationConfig, rng: np.random.Generator) -> _Views:
+    """The coarse and the fine cloud of ``candidate`` (their subsets drawn from ``rng``, coarse first)."""
+    full = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(candidate.cloud.points_world))
+    full.colors = o3d.utility.Vector3dVector(candidate.cloud.colors.astype(float) / 255.0)
+    coarse = _capped(full.voxel_down_sample(config.coarse_voxel_m), config.max_coarse_points, rng)
+    fine = _capped(full.voxel_down_sample(config.fine_voxel_m), config.max_fine_points, rng)
+    return _Views(coarse, fine, np.asarray(fine.points), np.asarray(fine.colors))
 
 
-def table_penetration(T_world_tool: Array, model: _ModelCache, plane_world: Array | None) -> float:
-    """Depth [m] (≥ 0) of the model's lowest surface point below the table plane; 0 without a plane."""
-    if plane_world is None or not np.all(np.isfinite(plane_world)):
-        return 0.0
-    p = model.points @ T_world_tool[:3, :3].T + T_world_tool[:3, 3]
-    return float(max(0.0, -np.min(p @ plane_world[:3] + plane_world[3])))
+@dataclass(frozen=True, eq=False)
+class _Scene:
+    """What every pose of one registration is scored against: the model, the frame (with its
+    nearest depths around the cluster), the table plane (4,) or None, and the settings."""
+
+    mc: _ModelCache
+    frame: RGBDFrame
+    plane_world: Array | None
+    config: RegistrationConfig
+    near: NearestDepth
+
+    def cost(self, T_world_tool: Array, pts: Array, rgb: Array, free_space_points: int | None = None) -> PoseCost:
+        """:func:`pose_cost` of ``T_world_tool`` (4, 4) for the points (N, 3) with colours (N, 3)."""
+        return pose_cost(T_world_tool, pts, rgb, self.mc, self.frame, self.plane_world, self.config,
+                         free_space_points, self.near)
 
 
-def fit_metrics(source_world: Array, T_world_tool: Array, model: _ModelCache, inlier_m: float) -> tuple[float, float]:
-    """Fitness and inlier RMSE [m] of observed points against the model surface at a pose.
-
-    The distance of a point to the surface is its point-to-plane distance to the nearest
-    surface sample (the samples are a few mm apart, so the plain nearest-sample distance
-    would overstate it); a point is an inlier when that distance is below ``inlier_m`` and
-    the nearest sample is within ``inlier_m`` + 5 mm.
-    """
-    R, t = T_world_tool[:3, :3], T_world_tool[:3, 3]
-    p = (source_world - t) @ R
-    d_nn, j = model.tree.query(p, k=1, distance_upper_bound=inlier_m + 0.005)
-    found = np.isfinite(d_nn)
-    if not found.any():
-        return 0.0, float("inf")
-    jj = j[found]
-    d_pp = np.abs(np.sum((p[found] - model.points[jj]) * model.normals[jj], axis=1))
-    inl = d_pp < inlier_m
-    fitness = float(inl.sum()) / len(p)
-    rmse = float(np.sqrt(np.mean(d_pp[inl] ** 2))) if inl.any() else float("inf")
-    return fitness, rmse
+def _prescored(hyps: list[Array], coarse: o3d.geometry.PointCloud, scene: _Scene,
+               rng: np.random.Generator) -> list[tuple[Array, float]]:
+    """The hypotheses shifted and prescored on a subset of the coarse cloud (drawn from
+    ``rng``), the best first."""
+    config = scene.config
+    pre = np.asarray(_capped(coarse, config.max_prescore_points, rng).points)
+    fs_check = FreeSpaceCheck(scene.frame, scene.near, config.free_space_tolerance_m, config.prescore_free_space_points)
+    return sorted(prescore(hyps, pre, scene.mc, free_space=fs_check), key=lambda x: -x[1])
 
 
-def _n_coarse(scores: Array, config: RegistrationConfig) -> int:
-    """How many of the prescores (descending, (H,)) get the coarse ICP: those within
-    ``prescore_margin`` of the best, at least one and at most ``coarse_candidates``."""
-    close = int(np.sum(scores >= scores[0] - config.prescore_margin))
-    return int(np.clip(close, 1, config.coarse_candidates))
+def _coarse_refined(ranked: list[tuple[Array, float]], coarse: o3d.geometry.PointCloud, scene: _Scene) -> Array:
+    """The coarse ICP of the leading prescored poses (:func:`_n_coarse` of them); the one of
+    lowest pose cost on the coarse cloud."""
+    config = scene.config
+    n_coarse = _n_coarse(np.array([sc for _, sc in ranked]), config)
+    coarse_pts, coarse_rgb = np.asarray(coarse.points), np.asarray(coarse.colors)
+    best, best_cost = None, np.inf
+    for T0, _ in ranked[:n_coarse]:
+        r = _icp(coarse, scene.mc.target, T_inv(T0), config.coarse_distance_m, config.coarse_iterations,
+                 config.icp_relative_change)
+        T = T_inv(np.asarray(r.transformation))
+        c = scene.cost(T, coarse_pts, coarse_rgb, config.coarse_free_space_points)
+        if c.total < best_cost:
+            best, best_cost = T, c.total
+    return best
+
+
+def _fine_among_near_symmetries(T_coarse: Array, views: _Views, scene: _Scene) -> tuple[Array, PoseCost, float]:
+    """The fine ICP of ``T_coarse`` (4, 4) and of each of its near-symmetric alternatives: the
+    pose of lowest cost, its cost, and by how much it beats the cheapest alternative that puts
+    the surface elsewhere (the flip margin; inf when there is none)."""
+    config, mc = scene.config, scene.mc
+    T = _fine(views.fine, mc, T_coarse, config)
+    poses = [(T, scene.cost(T, views.fine_pts, views.fine_rgb))]
+    for S in mc.near:
+        Ta = _fine(views.fine, mc, T @ S, config)
+        poses.append((Ta, scene.cost(Ta, views.fine_pts, views.fine_rgb)))
+    chosen, chosen_cost = poses[0]
+    for Ta, ca in poses[1:]:
+        if ca.total < chosen_cost.total:
+            chosen, chosen_cost = Ta, ca
+    margin = float("inf")
+    for Ta, ca in poses:
+        if not same_surface(Ta, chosen, mc, config.same_pose_m):
+            margin = min(margin, ca.total - chosen_cost.total)
+    return chosen, chosen_cost, margin
+
+
+@dataclass(frozen=True)
+class _GateValues:
+    """What the quality gates test (module docstring): fitness, inlier RMSE [m], free-space
+    violation and depth below the table [m]."""
+
+    fitness: float
+    rmse_m: float
+    free_space_violation: float
+    penetration_m: float
+
+
+def _gate_values(points_world: Array, T_world_tool: Array, scene: _Scene, rng: np.random.Generator) -> _GateValues:
+    """The gates' values of the pose, fitness and RMSE on at most ``max_gate_points`` of the
+    cluster's points (N, 3) (a subset drawn from ``rng``)."""
+    config, mc = scene.config, scene.mc
+    pts = points_world
+    if len(pts) > config.max_gate_points:
+        pts = pts[np.sort(rng.choice(len(pts), config.max_gate_points, replace=False))]
+    fitness, rmse = fit_metrics(pts, T_world_tool, mc, config.inlier_distance_m)
+    viol = free_space_violation(T_world_tool, mc, scene.frame, config.free_space_tolerance_m, nearest=scene.near)
+    return _GateValues(fitness, rmse, viol, table_penetration(T_world_tool, mc, scene.plane_world))
+
+
+def _gate_reason(g: _GateValues, margin: float, config: RegistrationConfig) -> str:
+    """Why the pose is not ``ok`` (the failed gates, or the ambiguity), or "" when it is."""
+    failed = []
+    if g.fitness < config.min_fitness:
+        failed.append(f"fitness {g.fitness:.2f} < {config.min_fitness}")
+    if not g.rmse_m <= config.max_rmse_m:
+        failed.append(f"rmse {g.rmse_m * 1e3:.1f} mm > {config.max_rmse_m * 1e3:.1f} mm")
+    if g.free_space_violation > config.max_free_space_violation:
+        failed.append(f"free-space violation {g.free_space_violation:.2f} > {config.max_free_space_violation}")
+    if g.penetration_m > config.max_penetration_m:
+        failed.append(f"{g.penetration_m * 1e3:.0f} mm below the table")
+    if failed:
+        return f"{REASON_POSE_UNRELIABLE}: " + ", ".join(failed)
+    if margin < config.min_flip_margin:
+        return f"{REASON_POSE_AMBIGUOUS}: a near-symmetric pose costs only {margin:.3f} more (< {config.min_flip_margin})"
+    return ""
 
 
 def register_tool(
@@ -653,71 +380,23 @@ def register_tool(
     """
     t0 = time.perf_counter()
     mc = _model(model, config)
-    pts = candidate.cloud.points_world
-    full = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
-    full.colors = o3d.utility.Vector3dVector(candidate.cloud.colors.astype(float) / 255.0)
     rng = np.random.default_rng(config.seed)
-    coarse_all = full.voxel_down_sample(config.coarse_voxel_m)
-    coarse = _capped(coarse_all, config.max_coarse_points, rng)
-    fine = _capped(full.voxel_down_sample(config.fine_voxel_m), config.max_fine_points, rng)
-    fine_pts, fine_rgb = np.asarray(fine.points), np.asarray(fine.colors)
-    near = NearestDepth.around(frame, candidate.cloud.pixels)
+    views = _views(candidate, config, rng)
+    scene = _Scene(mc, frame, plane_world, config, NearestDepth.around(frame, candidate.cloud.pixels))
     # 1. Prescore every principal-axes hypothesis on a small subset (cheap), early exit when one leads.
     hyps = initial_hypotheses(candidate, mc, config.rotations_about_primary, config.min_length_gap_m)
-    pre = np.asarray(_capped(coarse, config.max_prescore_points, rng).points)
-    fs_check = FreeSpaceCheck(frame, near, config.free_space_tolerance_m, config.prescore_free_space_points)
-    ranked = sorted(prescore(hyps, pre, mc, free_space=fs_check), key=lambda x: -x[1])
-    n_coarse = _n_coarse(np.array([sc for _, sc in ranked]), config)
+    ranked = _prescored(hyps, views.coarse, scene, rng)
     # 2. Coarse ICP of the survivors, ranked by the pose cost on the coarse cloud.
-    coarse_pts, coarse_rgb = np.asarray(coarse.points), np.asarray(coarse.colors)
-    best, best_cost = None, np.inf
-    for T0, _ in ranked[:n_coarse]:
-        r = _icp(coarse, mc.target, T_inv(T0), config.coarse_distance_m, config.coarse_iterations,
-                 config.icp_relative_change)
-        T = T_inv(np.asarray(r.transformation))
-        c = pose_cost(T, coarse_pts, coarse_rgb, mc, frame, plane_world, config, config.coarse_free_space_points, near)
-        if c.total < best_cost:
-            best, best_cost = T, c.total
+    best = _coarse_refined(ranked, views.coarse, scene)
     # 3. Fine ICP of the best, and of each near-symmetric alternative of it.
-    T = _fine(fine, mc, best, config)
-    cost = pose_cost(T, fine_pts, fine_rgb, mc, frame, plane_world, config, nearest=near)
-    alternatives = []
-    for S in mc.near:
-        Ta = _fine(fine, mc, T @ S, config)
-        alternatives.append((Ta, pose_cost(Ta, fine_pts, fine_rgb, mc, frame, plane_world, config, nearest=near)))
-    chosen, chosen_cost = T, cost
-    for Ta, ca in alternatives:
-        if ca.total < chosen_cost.total:
-            chosen, chosen_cost = Ta, ca
-    margin = float("inf")
-    for Ta, ca in [(T, cost)] + alternatives:
-        if not same_surface(Ta, chosen, mc, config.same_pose_m):
-            margin = min(margin, ca.total - chosen_cost.total)
-    T = chosen
+    T, chosen_cost, margin = _fine_among_near_symmetries(best, views, scene)
     # 4. Gates.
-    gate_pts = pts if len(pts) <= config.max_gate_points else pts[np.sort(rng.choice(len(pts), config.max_gate_points, replace=False))]
-    fitness, rmse = fit_metrics(gate_pts, T, mc, config.inlier_distance_m)
-    viol = free_space_violation(T, mc, frame, config.free_space_tolerance_m, nearest=near)
-    failed = []
-    if fitness < config.min_fitness:
-        failed.append(f"fitness {fitness:.2f} < {config.min_fitness}")
-    if not rmse <= config.max_rmse_m:
-        failed.append(f"rmse {rmse * 1e3:.1f} mm > {config.max_rmse_m * 1e3:.1f} mm")
-    if viol > config.max_free_space_violation:
-        failed.append(f"free-space violation {viol:.2f} > {config.max_free_space_violation}")
-    pen = table_penetration(T, mc, plane_world)
-    if pen > config.max_penetration_m:
-        failed.append(f"{pen * 1e3:.0f} mm below the table")
-    if failed:
-        reason = f"{REASON_POSE_UNRELIABLE}: " + ", ".join(failed)
-    elif margin < config.min_flip_margin:
-        reason = f"{REASON_POSE_AMBIGUOUS}: a near-symmetric pose costs only {margin:.3f} more (< {config.min_flip_margin})"
-    else:
-        reason = ""
+    gates = _gate_values(candidate.cloud.points_world, T, scene, rng)
+    reason = _gate_reason(gates, margin, config)
     return ToolPoseResult(
-        ok=not reason, reason=reason, T_world_tool=T, fitness=fitness, rmse_m=rmse, free_space_violation=viol,
-        timings_s={"registration": time.perf_counter() - t0}, candidate=candidate, n_hypotheses=len(hyps),
-        flip_margin=margin, colour_ratio=chosen_cost.colour,
+        ok=not reason, reason=reason, T_world_tool=T, fitness=gates.fitness, rmse_m=gates.rmse_m,
+        free_space_violation=gates.free_space_violation, timings_s={"registration": time.perf_counter() - t0},
+        candidate=candidate, n_hypotheses=len(hyps), flip_margin=margin, colour_ratio=chosen_cost.colour,
     )
 
 
