@@ -75,6 +75,65 @@ def symmetry_residual(model: ToolModel, S: Array, n_points: int = 1500) -> float
     return float(np.percentile(scene.compute_distance(o3d.core.Tensor(q.astype(np.float32))).numpy(), 95))
 
 
+class _SurfaceResidual:
+    """95th percentile [m] of the distance to the model's surface of its ``n_points`` surface
+    samples (seed 0) rotated by ``R`` (3, 3) about the bounding-box centre: ``residual(R)``."""
+
+    def __init__(self, model: ToolModel, n_points: int) -> None:
+        self.scene = _distance_scene(model)
+        self.pts, _ = model.sample_surface(n_points, seed=0)
+        self.centre = bbox_centre(model)
+
+    def __call__(self, R: Array) -> float:
+        c = self.centre
+        q = (self.pts - c) @ R.T + c
+        d = self.scene.compute_distance(o3d.core.Tensor(q.astype(np.float32))).numpy()
+        return float(np.percentile(d, 95))
+
+
+def _fold_order(residual: _SurfaceResidual, axis: Array, tol_m: float) -> int:
+    """The n-fold order (8, 6, 4, 3, 2 or 1) of the shape about ``axis`` (3,).
+
+    Every rotation of the order must pass (residual below ``tol_m``); of the passing orders
+    the largest nearly exact one (residual below a third of the tolerance), else the one with
+    the smallest residual (a hexagon turned by 45° may pass a loose tolerance; turned by 60°
+    it is exact).
+    """
+    res = {}
+    for order in (8, 6, 4, 3, 2):
+        r = max(residual(R_from_axis_angle(axis, 2 * np.pi * i / order)) for i in range(1, order))
+        if r < tol_m:
+            res[order] = r
+    exact = [o for o, r in res.items() if r < tol_m / 3]
+    return max(exact) if exact else (min(res, key=res.get) if res else 1)
+
+
+def _rotations_about(residual: _SurfaceResidual, axis: Array, angles: Array, tol_m: float,
+                     continuous_tol_m: float) -> list[Array]:
+    """The rotations (3, 3) about ``axis`` (3,) that keep the shape: every 1° when each of
+    ``angles`` [rad] passes ``continuous_tol_m`` (a continuous symmetry; every third angle is
+    tried first), else the n rotations of its n-fold order (octagonal or hexagonal handles,
+    flat blades)."""
+    if all(residual(R_from_axis_angle(axis, a)) < continuous_tol_m for a in angles[::3]) and all(
+        residual(R_from_axis_angle(axis, a)) < continuous_tol_m for a in angles
+    ):
+        return [R_from_axis_angle(axis, a) for a in np.deg2rad(np.arange(0.0, 360.0, 1.0))]
+    order = _fold_order(residual, axis, tol_m)
+    return [R_from_axis_angle(axis, 2 * np.pi * i / order) for i in range(order)]
+
+
+def _distinct_products(rotations: list[Array], flips: list[Array]) -> list[Array]:
+    """The distinct products R F (3, 3) of the axis group and the half-turns (a flip can map one
+    rotation of the axis group onto another), deduplicated on all of them at once: the
+    pairwise allclose over ~1,400 rotations of a round handle took seconds."""
+    cand = np.array([R @ F for F in flips for R in rotations])
+    keep: list[int] = []
+    for i in range(len(cand)):
+        if not keep or np.min(np.max(np.abs(cand[keep] - cand[i]), axis=(1, 2))) > 1e-6:
+            keep.append(i)
+    return [cand[i] for i in keep]
+
+
 def tool_symmetries(
     model: ToolModel, tol_m: float = 0.0025, continuous_tol_m: float = 0.0015, step_deg: float = 10.0,
     n_points: int = 1500,
@@ -88,56 +147,20 @@ def tool_symmetries(
     """
     if model in _SYM_CACHE:
         return _SYM_CACHE[model]
-    scene = _distance_scene(model)
-    pts, _ = model.sample_surface(n_points, seed=0)
-    c = bbox_centre(model)
-
-    def residual(R: Array) -> float:
-        q = (pts - c) @ R.T + c
-        d = scene.compute_distance(o3d.core.Tensor(q.astype(np.float32))).numpy()
-        return float(np.percentile(d, 95))
-
-    def is_sym(R: Array, tol: float) -> bool:
-        return residual(R) < tol
-
+    residual = _SurfaceResidual(model, n_points)
     angles = np.deg2rad(np.arange(step_deg, 360.0, step_deg))
     best_axis, best_rot = 0, [np.eye(3)]
     for k, axis in enumerate(np.eye(3)):
-        if all(is_sym(R_from_axis_angle(axis, a), continuous_tol_m) for a in angles[::3]) and all(
-            is_sym(R_from_axis_angle(axis, a), continuous_tol_m) for a in angles
-        ):
-            rot = [R_from_axis_angle(axis, a) for a in np.deg2rad(np.arange(0.0, 360.0, 1.0))]
-        else:
-            # n-fold (octagonal or hexagonal handles, flat blades): every rotation of the order
-            # must pass; of the passing orders the largest nearly exact one (residual below
-            # a third of the tolerance), else the one with the smallest residual (a hexagon
-            # turned by 45° may pass a loose tolerance; turned by 60° it is exact).
-            res = {}
-            for order in (8, 6, 4, 3, 2):
-                r = max(residual(R_from_axis_angle(axis, 2 * np.pi * i / order)) for i in range(1, order))
-                if r < tol_m:
-                    res[order] = r
-            exact = [o for o, r in res.items() if r < tol_m / 3]
-            order = max(exact) if exact else (min(res, key=res.get) if res else 1)
-            rot = [R_from_axis_angle(axis, 2 * np.pi * i / order) for i in range(order)]
+        rot = _rotations_about(residual, axis, angles, tol_m, continuous_tol_m)
         if len(rot) > len(best_rot):
             best_axis, best_rot = k, rot
     flips = [np.eye(3)]
     for k, axis in enumerate(np.eye(3)):
         if k != best_axis:
             R = R_from_axis_angle(axis, np.pi)
-            if is_sym(R, tol_m):
+            if residual(R) < tol_m:
                 flips.append(R)
-    # Distinct products R F (a flip can map one rotation of the axis group onto another),
-    # deduplicated on all of them at once: the pairwise allclose over ~1,400 rotations of a
-    # round handle took seconds.
-    cand = np.array([R @ F for F in flips for R in best_rot])
-    keep: list[int] = []
-    for i in range(len(cand)):
-        if not keep or np.min(np.max(np.abs(cand[keep] - cand[i]), axis=(1, 2))) > 1e-6:
-            keep.append(i)
-    rots = [cand[i] for i in keep]
-    result = tuple(about_point(R, c) for R in rots)
+    result = tuple(about_point(R, residual.centre) for R in _distinct_products(best_rot, flips))
     _SYM_CACHE[model] = result
     return result
 
