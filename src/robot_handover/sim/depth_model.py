@@ -110,6 +110,52 @@ def axial_sigma(z: Array, theta: Array, config: DepthNoiseConfig) -> Array:
     )
 
 
+def _lateral_noise(d: Array, valid: NDArray[np.bool_], theta: Array, config: DepthNoiseConfig,
+                   rng: np.random.Generator) -> tuple[Array, NDArray[np.bool_], Array]:
+    """Lateral noise: each pixel reads the depth (H, W) [m], validity and incidence angle [rad]
+    of a randomly displaced pixel (σ_L(θ) [px]; the u shifts are drawn first, then the v)."""
+    h, w = d.shape
+    th0 = np.nan_to_num(theta, nan=0.0)
+    sig_l = config.lateral_px + config.lateral_angle_px * th0 / np.maximum(np.pi / 2 - th0, 1e-3)
+    vv, uu = np.indices((h, w))
+    su = np.clip(np.rint(uu + rng.normal(size=(h, w)) * sig_l), 0, w - 1).astype(int)
+    sv = np.clip(np.rint(vv + rng.normal(size=(h, w)) * sig_l), 0, h - 1).astype(int)
+    return d[sv, su], valid[sv, su], theta[sv, su]
+
+
+def _depth_edges(d: Array, valid: NDArray[np.bool_], config: DepthNoiseConfig) -> NDArray[np.bool_]:
+    """Valid pixels (H, W) on a depth edge: a jump above ``edge_jump_m`` to a neighbour (a valid
+    pixel next to a missing one counts), both sides, grown by one pixel."""
+    h, w = d.shape
+    jump = np.zeros((h, w), dtype=bool)
+    d_inf = np.where(valid, d, np.inf)
+    with np.errstate(invalid="ignore"):
+        dz_u = np.abs(np.diff(d_inf, axis=1))
+        dz_v = np.abs(np.diff(d_inf, axis=0))
+    e_u = np.nan_to_num(dz_u, nan=np.inf) > config.edge_jump_m  # valid next to missing counts as an edge
+    e_v = np.nan_to_num(dz_v, nan=np.inf) > config.edge_jump_m
+    jump[:, 1:] |= e_u
+    jump[:, :-1] |= e_u
+    jump[1:] |= e_v
+    jump[:-1] |= e_v
+    jump &= valid
+    return ndimage.binary_dilation(jump, iterations=1) & valid
+
+
+def _dropped(d: Array, valid: NDArray[np.bool_], valid_l: NDArray[np.bool_], theta_l: Array,
+             config: DepthNoiseConfig, rng: np.random.Generator) -> NDArray[np.bool_]:
+    """Missing pixels (H, W) before the range check: invalid after the lateral shift, grazing
+    incidence, depth edges (with ``edge_dropout``), random dropouts (drawn in that order)."""
+    h, w = d.shape
+    missing = ~valid_l
+    with np.errstate(invalid="ignore"):
+        missing |= theta_l > config.grazing_limit_rad
+    jump = _depth_edges(d, valid, config)
+    missing |= jump & (rng.random((h, w)) < config.edge_dropout)
+    missing |= rng.random((h, w)) < config.dropout
+    return missing
+
+
 def apply_depth_model(
     depth: Array, intrinsics: CameraIntrinsics, config: DepthNoiseConfig = DepthNoiseConfig(), seed: int = 0
 ) -> Array:
@@ -131,42 +177,13 @@ def apply_depth_model(
     if not config.enabled:
         return np.where(valid, d, 0.0)
     rng = np.random.default_rng(seed)
-    h, w = d.shape
     theta = incidence_angle(np.where(valid, d, 0.0), intrinsics)
-
-    # Lateral noise: each pixel reads the depth of a randomly displaced pixel.
-    th0 = np.nan_to_num(theta, nan=0.0)
-    sig_l = config.lateral_px + config.lateral_angle_px * th0 / np.maximum(np.pi / 2 - th0, 1e-3)
-    vv, uu = np.indices((h, w))
-    su = np.clip(np.rint(uu + rng.normal(size=(h, w)) * sig_l), 0, w - 1).astype(int)
-    sv = np.clip(np.rint(vv + rng.normal(size=(h, w)) * sig_l), 0, h - 1).astype(int)
-    d_l = d[sv, su]
-    valid_l = valid[sv, su]
-    theta_l = theta[sv, su]
-
+    d_l, valid_l, theta_l = _lateral_noise(d, valid, theta, config, rng)
     # Axial noise.
     sigma = axial_sigma(d_l, theta_l, config)
-    out = d_l + rng.normal(size=(h, w)) * sigma
-
+    out = d_l + rng.normal(size=d.shape) * sigma
     # Missing pixels: grazing incidence, depth edges, random dropouts, range.
-    missing = ~valid_l
-    with np.errstate(invalid="ignore"):
-        missing |= theta_l > config.grazing_limit_rad
-    jump = np.zeros((h, w), dtype=bool)
-    d_inf = np.where(valid, d, np.inf)
-    with np.errstate(invalid="ignore"):
-        dz_u = np.abs(np.diff(d_inf, axis=1))
-        dz_v = np.abs(np.diff(d_inf, axis=0))
-    e_u = np.nan_to_num(dz_u, nan=np.inf) > config.edge_jump_m  # valid next to missing counts as an edge
-    e_v = np.nan_to_num(dz_v, nan=np.inf) > config.edge_jump_m
-    jump[:, 1:] |= e_u
-    jump[:, :-1] |= e_u
-    jump[1:] |= e_v
-    jump[:-1] |= e_v
-    jump &= valid
-    jump = ndimage.binary_dilation(jump, iterations=1) & valid
-    missing |= jump & (rng.random((h, w)) < config.edge_dropout)
-    missing |= rng.random((h, w)) < config.dropout
+    missing = _dropped(d, valid, valid_l, theta_l, config, rng)
     if config.quantization_m > 0:
         out = np.round(out / config.quantization_m) * config.quantization_m
     missing |= (out < config.min_range_m) | (out > config.max_range_m)
