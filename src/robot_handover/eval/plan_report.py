@@ -119,22 +119,48 @@ def _kinematics(table_height_m: float):
 
 def plan_report(req: PlanRequest) -> dict:
     """Plan one handover and describe it (see the module docstring for the fields)."""
-    from robot_handover.planning.tool_prep import prepare_tool
-    from robot_handover.planning.in_hand import usage_adjustment_deg
-    from robot_handover.planning.planner import PlanningContext
     from robot_handover.planning.presentation import handle_centre_tool
-    from robot_handover.planning.strategies import STRATEGIES, functional_centre_tool, hazard_angle_deg, make_strategy
+    from robot_handover.planning.strategies import functional_centre_tool
 
     out: dict = {"tool": req.tool, "task": req.task, "strategy": req.strategy, "feasible": False, "reason": "",
                  "level": ""}
+    tool = _prepared_tool(req, out)
+    if tool is None:
+        return out
+    ctx = _context(req, tool)
+    grasp, pres = _plan(req, ctx, out)
+    out["level"] = pres.level
+    out["feasible"] = bool(grasp.feasible and pres.feasible)
+    out["reason"] = "" if out["feasible"] else (pres.reason or grasp.reason)
+    out["failure"] = "" if out["feasible"] else (grasp.failure if not grasp.feasible else pres.failure)
+    out["T_world_tool_on_table"] = _T(ctx.T_world_tool)
+    c_h = handle_centre_tool(tool)
+    c_f = functional_centre_tool(tool)
+    out["p_tool_handle"] = c_h.round(6).tolist()
+    if grasp.feasible:
+        out["grasp"] = _grasp_fields(grasp, pres)
+    if pres.feasible:
+        out["presentation"] = _presentation_fields(tool, pres, ctx.p_world_palm, c_h, c_f)
+        out.update(_in_hand_fields(req, tool, pres.T_world_tool_present[:3, :3]))
+    info = {k: v for k, v in pres.info.items() if isinstance(v, (str, int, float, bool)) and k != "grasp_fallback"}
+    out["info"] = info
+    return out
+
+
+def _prepared_tool(req: PlanRequest, out: dict):
+    """The request's tool prepared for planning (its inferred parts recorded in ``out``), or
+    None with the reason in ``out``: an unknown strategy, tool or task."""
+    from robot_handover.planning.strategies import STRATEGIES
+    from robot_handover.planning.tool_prep import prepare_tool
+
     if req.strategy not in STRATEGIES:
         out["reason"] = f"unknown strategy {req.strategy!r}; known: {', '.join(STRATEGIES)}"
-        return out
+        return None
     try:
         tool = prepare_tool(req.tool, units=req.units, mass_kg=req.mass_kg, infer_parts=req.infer_parts)
     except (KeyError, FileNotFoundError, ValueError) as e:
         out["reason"] = e.args[0] if e.args else str(e)
-        return out
+        return None
     if "inferred_parts" in tool.info:
         out["inferred_parts"] = dict(tool.info["inferred_parts"])
     if req.task is not None:
@@ -144,48 +170,69 @@ def plan_report(req: PlanRequest) -> dict:
             get_task(req.task)
         except KeyError as e:
             out["reason"] = e.args[0] if e.args else str(e)
-            return out
+            return None
+    return tool
+
+
+def _context(req: PlanRequest, tool):
+    """The planning context: the robot at the cell's mount, the tool at the requested pose or
+    at the cell's rest, the receiver's palm and handover location."""
+    from robot_handover.planning.planner import PlanningContext
+
     kin, ik = _kinematics(req.table_height_m)
     T_wt = rest_pose(tool, req.table_height_m) if req.T_world_tool is None else np.asarray(req.T_world_tool, float)
-    ctx = PlanningContext(tool, T_wt, np.asarray(req.p_world_palm, float),
-                          None if req.p_world_handover is None else np.asarray(req.p_world_handover, float),
-                          req.table_height_m, kin, ik, req.task, req.T_world_manipulandum)
+    return PlanningContext(tool, T_wt, np.asarray(req.p_world_palm, float),
+                           None if req.p_world_handover is None else np.asarray(req.p_world_handover, float),
+                           req.table_height_m, kin, ik, req.task, req.T_world_manipulandum)
+
+
+def _plan(req: PlanRequest, ctx, out: dict):
+    """The strategy's grasp and presentation plans; the planning time [s] goes into ``out``."""
+    from robot_handover.planning.strategies import make_strategy
+
     planner = make_strategy(req.strategy, req.T_world_manipulandum)
     t0 = time.perf_counter()
     grasp, pres = planner.plan(ctx)
     out["plan_time_s"] = time.perf_counter() - t0
-    out["level"] = pres.level
-    out["feasible"] = bool(grasp.feasible and pres.feasible)
-    out["reason"] = "" if out["feasible"] else (pres.reason or grasp.reason)
-    out["failure"] = "" if out["feasible"] else (grasp.failure if not grasp.feasible else pres.failure)
-    out["T_world_tool_on_table"] = _T(T_wt)
-    c_h = handle_centre_tool(tool)
-    c_f = functional_centre_tool(tool)
-    out["p_tool_handle"] = c_h.round(6).tolist()
-    if grasp.feasible:
-        out["grasp"] = {"T_world_ee": _T(grasp.T_world_tcp_grasp), "T_world_ee_pregrasp": _T(grasp.T_world_tcp_pregrasp),
-                        "p_tool_grasp": np.asarray(grasp.T_tool_tcp[:3, 3]).round(6).tolist(),
-                        "T_tool_ee": _T(grasp.T_tool_tcp), "width_m": grasp.width_m, "part": grasp.part,
-                        "fallback": str(pres.info.get("grasp_fallback", ""))}
-    if pres.feasible:
-        R = pres.T_world_tool_present[:3, :3]
-        pres_out = {"T_world_tool": _T(pres.T_world_tool_present), "T_world_ee": _T(pres.T_world_tcp_present),
-                    "p_world_handover": np.asarray(pres.p_world_handover).round(6).tolist(),
-                    "d_world_handle": _unit(R @ (c_h - c_f)), "d_world_functional": _unit(R @ (c_f - c_h)),
-                    "constraints": dict(pres.constraints),
-                    "hazard_angle_deg": hazard_angle_deg(tool, pres.T_world_tool_present, ctx.p_world_palm)}
-        out["presentation"] = pres_out
-        out["in_hand_adjustment_deg"] = None
-        if req.task is not None:
-            from robot_handover.skills.usage import skill_for
+    return grasp, pres
 
-            try:
-                u = skill_for(req.task, tool, req.T_world_manipulandum)
-                out["in_hand_adjustment_deg"] = usage_adjustment_deg(u, R)
-            except (KeyError, FileNotFoundError, ValueError) as e:
-                out["in_hand_note"] = f"no skill to measure against: {e.args[0] if e.args else e}"
-    info = {k: v for k, v in pres.info.items() if isinstance(v, (str, int, float, bool)) and k != "grasp_fallback"}
-    out["info"] = info
+
+def _grasp_fields(grasp, pres) -> dict:
+    """The report's ``grasp``: the TCP at the grasp and pre-grasp, where it holds the tool."""
+    return {"T_world_ee": _T(grasp.T_world_tcp_grasp), "T_world_ee_pregrasp": _T(grasp.T_world_tcp_pregrasp),
+            "p_tool_grasp": np.asarray(grasp.T_tool_tcp[:3, 3]).round(6).tolist(),
+            "T_tool_ee": _T(grasp.T_tool_tcp), "width_m": grasp.width_m, "part": grasp.part,
+            "fallback": str(pres.info.get("grasp_fallback", ""))}
+
+
+def _presentation_fields(tool, pres, p_world_palm: Array, c_h: Array, c_f: Array) -> dict:
+    """The report's ``presentation``: the poses, the handover location, the handle's and the
+    functional part's directions (from the centres ``c_h``, ``c_f`` (3,) [m, tool frame]),
+    the constraints and the hazard angle toward the palm (3,) [m]."""
+    from robot_handover.planning.strategies import hazard_angle_deg
+
+    R = pres.T_world_tool_present[:3, :3]
+    return {"T_world_tool": _T(pres.T_world_tool_present), "T_world_ee": _T(pres.T_world_tcp_present),
+            "p_world_handover": np.asarray(pres.p_world_handover).round(6).tolist(),
+            "d_world_handle": _unit(R @ (c_h - c_f)), "d_world_functional": _unit(R @ (c_f - c_h)),
+            "constraints": dict(pres.constraints),
+            "hazard_angle_deg": hazard_angle_deg(tool, pres.T_world_tool_present, p_world_palm)}
+
+
+def _in_hand_fields(req: PlanRequest, tool, R_world_tool: Array) -> dict:
+    """``in_hand_adjustment_deg`` from the presented orientation (3, 3) to the task's start of
+    use (None without a task), or ``in_hand_note`` when there is no skill to measure against."""
+    from robot_handover.planning.in_hand import usage_adjustment_deg
+
+    out: dict = {"in_hand_adjustment_deg": None}
+    if req.task is not None:
+        from robot_handover.skills.usage import skill_for
+
+        try:
+            u = skill_for(req.task, tool, req.T_world_manipulandum)
+            out["in_hand_adjustment_deg"] = usage_adjustment_deg(u, R_world_tool)
+        except (KeyError, FileNotFoundError, ValueError) as e:
+            out["in_hand_note"] = f"no skill to measure against: {e.args[0] if e.args else e}"
     return out
 
 
