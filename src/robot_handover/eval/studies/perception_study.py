@@ -135,6 +135,67 @@ def symmetry_label(syms: tuple[np.ndarray, ...]) -> str:
     return describe_symmetries(syms)
 
 
+@dataclass(frozen=True)
+class _KeypointOutcome:
+    """The keypoint check of one scene: detected, handle hit, error of the handle keypoint
+    [mm] (NaN when unknown) and the time the segmentation and the detection took [s]."""
+
+    ok: bool
+    hit: bool
+    err_mm: float
+    t_s: float
+
+
+def _pose_error(res, T_true: np.ndarray, syms: tuple[np.ndarray, ...]) -> tuple[float, float]:
+    """Translation [m] and rotation [rad] error of the located pose modulo the symmetries (NaN
+    without a pose)."""
+    if np.all(np.isfinite(res.T_world_tool)):
+        return pose_error(res.T_world_tool, T_true, syms)
+    return float("nan"), float("nan")
+
+
+def _keypoint_outcome(frame, background, T_true: np.ndarray, detector: GeometricKeypointDetector,
+                      parts: _PartDistance, config: PerceptionStudyConfig) -> _KeypointOutcome:
+    """Keypoints of the object from its cluster alone (no model), checked against the tool at
+    its true pose ``T_true`` (4, 4)."""
+    pc = config.perception
+    t0 = time.perf_counter()
+    seg = segment_objects(frame, background, pc.cloud, pc.segmentation)
+    kp_ok, hit, kp_err = False, False, float("nan")
+    if not seg.ok:
+        return _KeypointOutcome(kp_ok, hit, kp_err, time.perf_counter() - t0)
+    aff = detector.detect(seg.candidates[0], seg.plane_world, frame)
+    t_kp = time.perf_counter() - t0
+    if aff.ok:
+        kp_ok = True
+        p_tool = transform_points(T_inv(T_true), aff.handle_world)
+        d = parts(p_tool[None])[0]
+        j = int(np.argmin(d))
+        hit = parts.roles[j] == "handle" and d[j] <= config.handle_tolerance_m
+        # True handle keypoint: mean of the cluster's points nearest a handle part.
+        cl = transform_points(T_inv(T_true), seg.candidates[0].cloud.points_world)
+        lab = np.argmin(parts(cl), axis=1)
+        hmask = np.array([parts.roles[k] == "handle" for k in lab])
+        if hmask.any():
+            true_kp = seg.candidates[0].cloud.points_world[hmask].mean(axis=0)
+            kp_err = float(np.linalg.norm(true_kp - aff.handle_world) * 1e3)
+    return _KeypointOutcome(kp_ok, hit, kp_err, t_kp)
+
+
+def _scene_record(name: str, i: int, res, dt: float, dr: float, kp: _KeypointOutcome) -> SceneRecord:
+    """The record of scene ``i``: the perception result, its pose error (``dt`` [m], ``dr``
+    [rad]) and the keypoint check."""
+    tm = res.timings_s
+    return SceneRecord(
+        tool=name, scene=i, ok=res.ok, reason=res.reason, trans_err_mm=dt * 1e3, rot_err_deg=float(np.rad2deg(dr)),
+        fitness=res.fitness, rmse_mm=res.rmse_m * 1e3, free_space_violation=res.free_space_violation,
+        t_cloud_ms=tm.get("cloud", np.nan) * 1e3, t_segmentation_ms=tm.get("segmentation", np.nan) * 1e3,
+        t_registration_ms=tm.get("registration", np.nan) * 1e3, t_total_ms=tm.get("total", np.nan) * 1e3,
+        keypoints_ok=kp.ok, handle_hit=bool(kp.hit), handle_kp_err_mm=kp.err_mm, t_keypoints_ms=kp.t_s * 1e3,
+        flip_margin=res.flip_margin,
+    )
+
+
 def run_tool(
     name: str, config: PerceptionStudyConfig, seed: int, progress: Callable[[str], None] | None = None
 ) -> tuple[list[SceneRecord], str]:
@@ -157,41 +218,9 @@ def run_tool(
             scene.set_lighting(rng)
             frame = scene.render(t=float(i), noise_seed=int(rng.integers(2**31)))
             res = perceive_tool(frame, tool, background, pc)
-            if np.all(np.isfinite(res.T_world_tool)):
-                dt, dr = pose_error(res.T_world_tool, T_true, syms)
-            else:
-                dt = dr = float("nan")
-            # Keypoints of the object from its cluster alone (no model).
-            t0 = time.perf_counter()
-            seg = segment_objects(frame, background, pc.cloud, pc.segmentation)
-            kp_ok, hit, kp_err = False, False, float("nan")
-            if seg.ok:
-                aff = detector.detect(seg.candidates[0], seg.plane_world, frame)
-                t_kp = time.perf_counter() - t0
-                if aff.ok:
-                    kp_ok = True
-                    p_tool = transform_points(T_inv(T_true), aff.handle_world)
-                    d = parts(p_tool[None])[0]
-                    j = int(np.argmin(d))
-                    hit = parts.roles[j] == "handle" and d[j] <= config.handle_tolerance_m
-                    # True handle keypoint: mean of the cluster's points nearest a handle part.
-                    cl = transform_points(T_inv(T_true), seg.candidates[0].cloud.points_world)
-                    lab = np.argmin(parts(cl), axis=1)
-                    hmask = np.array([parts.roles[k] == "handle" for k in lab])
-                    if hmask.any():
-                        true_kp = seg.candidates[0].cloud.points_world[hmask].mean(axis=0)
-                        kp_err = float(np.linalg.norm(true_kp - aff.handle_world) * 1e3)
-            else:
-                t_kp = time.perf_counter() - t0
-            tm = res.timings_s
-            records.append(SceneRecord(
-                tool=name, scene=i, ok=res.ok, reason=res.reason, trans_err_mm=dt * 1e3, rot_err_deg=float(np.rad2deg(dr)),
-                fitness=res.fitness, rmse_mm=res.rmse_m * 1e3, free_space_violation=res.free_space_violation,
-                t_cloud_ms=tm.get("cloud", np.nan) * 1e3, t_segmentation_ms=tm.get("segmentation", np.nan) * 1e3,
-                t_registration_ms=tm.get("registration", np.nan) * 1e3, t_total_ms=tm.get("total", np.nan) * 1e3,
-                keypoints_ok=kp_ok, handle_hit=bool(hit), handle_kp_err_mm=kp_err, t_keypoints_ms=t_kp * 1e3,
-                flip_margin=res.flip_margin,
-            ))
+            dt, dr = _pose_error(res, T_true, syms)
+            kp = _keypoint_outcome(frame, background, T_true, detector, parts, config)
+            records.append(_scene_record(name, i, res, dt, dr, kp))
             if progress is not None:
                 progress(f"{name} scene {i + 1}/{config.scenes_per_tool}")
     finally:

@@ -135,9 +135,7 @@ def manipulandum_pose(cell: Cell) -> np.ndarray | None:
 
 def measure(result, cell: Cell, tool, turn_end_m: float = 0.002) -> dict:
     """Per-episode measurements from the trace (see the module docstring)."""
-    from robot_handover.planning.strategies import hazard_angle_deg, hazard_centre_tool
-    from robot_handover.planning.in_hand import usage_adjustment_deg
-    from robot_handover.skills.usage import skill_for
+    from robot_handover.planning.strategies import hazard_centre_tool
 
     tr = result.trace
     out: dict = {"success": bool(result.success), "failure": result.failure or "", "detail": result.failure_detail}
@@ -150,59 +148,86 @@ def measure(result, cell: Cell, tool, turn_end_m: float = 0.002) -> dict:
     out["hazard_min_deg"] = float("nan")
     if "tool_quat" not in tr:
         return out
+    out.update(_in_hand_at_take(result, cell, tool))
+    out.update(_pivot_in_pads(result))
+    idx = np.where(np.asarray(tr["phase"]) == PHASES.index("transport"))[0]
+    out["present_quat"] = [float(v) for v in tr["tool_quat"][idx[-1]]] if idx.size else []
+    if hazard_centre_tool(tool) is not None and idx.size:
+        out.update(_hazard_angles(result, tool, idx, turn_end_m))
+    return out
+
+
+def _in_hand_at_take(result, cell: Cell, tool) -> dict:
+    """``in_hand_deg`` at the first tick the receiver holds the tool, and ``in_hand_no_slip_deg``
+    for the tool where the planned tool-in-gripper transform puts it (what the skill allowed
+    to measure before a failure; nothing when the receiver never held it)."""
+    from robot_handover.planning.in_hand import usage_adjustment_deg
+    from robot_handover.skills.usage import skill_for
+
+    tr = result.trace
+    out: dict = {}
     held = np.asarray(tr.get("truth_receiver_holds", []))
     Tm = manipulandum_pose(cell)
-    if held.size and np.any(held > 0.5):
-        i = int(np.argmax(held > 0.5))
-        try:
-            u = skill_for(cell.task, tool, Tm)
-            out["in_hand_deg"] = usage_adjustment_deg(u, quat_to_R(tr["tool_quat"][i]))
-            # Without the tool's pivot in the pads: the tool where the gripper holds it by
-            # the planned tool-in-gripper transform (the planner's share of the adjustment).
-            g = result.plans.get("grasp", {})
-            if "T_tool_tcp" in g:
-                R_tcp = quat_to_R(tr["tcp_quat"][i])
-                R_tool_planned = R_tcp @ np.asarray(g["T_tool_tcp"], float)[:3, :3].T
-                out["in_hand_no_slip_deg"] = usage_adjustment_deg(u, R_tool_planned)
-        except (KeyError, ValueError, FileNotFoundError):
-            pass
-    # The tool's rotation in the pads: from the planned grasp to the end of the closing,
-    # and from there to the end of the transport.
+    if not (held.size and np.any(held > 0.5)):
+        return out
+    i = int(np.argmax(held > 0.5))
+    try:
+        u = skill_for(cell.task, tool, Tm)
+        out["in_hand_deg"] = usage_adjustment_deg(u, quat_to_R(tr["tool_quat"][i]))
+        # Without the tool's pivot in the pads: the tool where the gripper holds it by
+        # the planned tool-in-gripper transform (the planner's share of the adjustment).
+        g = result.plans.get("grasp", {})
+        if "T_tool_tcp" in g:
+            R_tcp = quat_to_R(tr["tcp_quat"][i])
+            R_tool_planned = R_tcp @ np.asarray(g["T_tool_tcp"], float)[:3, :3].T
+            out["in_hand_no_slip_deg"] = usage_adjustment_deg(u, R_tool_planned)
+    except (KeyError, ValueError, FileNotFoundError):
+        pass
+    return out
+
+
+def _pivot_in_pads(result) -> dict:
+    """The tool's rotation in the pads [deg]: from the planned grasp to the end of the closing
+    (``slip_grasp_deg``), and from there to the end of the transport (``slip_carry_deg``)."""
+    from robot_handover.geometry import angle_between_rotations
+
+    tr = result.trace
+    out: dict = {}
     g = result.plans.get("grasp", {})
     ph_all = np.asarray(tr["phase"])
-    if "T_tool_tcp" in g:
-        from robot_handover.geometry import angle_between_rotations
+    if "T_tool_tcp" not in g:
+        return out
+    R_tcp_tool_plan = np.asarray(g["T_tool_tcp"], float)[:3, :3].T
 
-        R_tcp_tool_plan = np.asarray(g["T_tool_tcp"], float)[:3, :3].T
+    def rel(k: int) -> np.ndarray:
+        return quat_to_R(tr["tcp_quat"][k]).T @ quat_to_R(tr["tool_quat"][k])
 
-        def rel(k: int) -> np.ndarray:
-            return quat_to_R(tr["tcp_quat"][k]).T @ quat_to_R(tr["tool_quat"][k])
-
-        for name, key in (("close", "slip_grasp_deg"), ("transport", "slip_carry_deg")):
-            ks = np.where(ph_all == PHASES.index(name))[0]
-            if ks.size:
-                ref = R_tcp_tool_plan if name == "close" else rel(int(np.where(ph_all == PHASES.index("close"))[0][-1]))
-                out[key] = float(np.degrees(angle_between_rotations(ref, rel(int(ks[-1])))))
-    out["present_quat"] = []
-    ph = np.asarray(tr["phase"])
-    idx = np.where(ph == PHASES.index("transport"))[0]
-    if idx.size:
-        out["present_quat"] = [float(v) for v in tr["tool_quat"][idx[-1]]]
-    if hazard_centre_tool(tool) is not None and idx.size:
-        angs = np.array([hazard_angle_deg(tool, make_T(quat_to_R(tr["tool_quat"][k]), tr["tool_pos"][k]),
-                                          tr["palm_pos"][k]) for k in idx[::5]])
-        turned = [e["t"] for e in result.events if e["event"] == "turned"]
-        if turned:
-            # The episode marks the end of the turn above the grasp (a joint-space turn moves
-            # the TCP during the turn, so the distance rule below would end it early).
-            moved = np.asarray(tr["t"])[idx[::5]] >= turned[0]
-        else:
-            moved = np.linalg.norm(tr["tcp_target_pos"][idx[::5]] - tr["tcp_target_pos"][idx[0]], axis=1) > turn_end_m
-        after = angs[np.argmax(moved):] if np.any(moved) else angs[-1:]
-        out["hazard_min_deg"] = float(np.min(after))
-        out["hazard_min_all_deg"] = float(np.min(angs))
-        out["hazard_start_deg"] = float(angs[0])
+    for name, key in (("close", "slip_grasp_deg"), ("transport", "slip_carry_deg")):
+        ks = np.where(ph_all == PHASES.index(name))[0]
+        if ks.size:
+            ref = R_tcp_tool_plan if name == "close" else rel(int(np.where(ph_all == PHASES.index("close"))[0][-1]))
+            out[key] = float(np.degrees(angle_between_rotations(ref, rel(int(ks[-1])))))
     return out
+
+
+def _hazard_angles(result, tool, idx: np.ndarray, turn_end_m: float) -> dict:
+    """The hazard angle [deg] over the transport ticks ``idx`` (every fifth): its least after
+    the turn above the grasp, over the whole phase, and at the start (module docstring)."""
+    from robot_handover.planning.strategies import hazard_angle_deg
+
+    tr = result.trace
+    angs = np.array([hazard_angle_deg(tool, make_T(quat_to_R(tr["tool_quat"][k]), tr["tool_pos"][k]),
+                                      tr["palm_pos"][k]) for k in idx[::5]])
+    turned = [e["t"] for e in result.events if e["event"] == "turned"]
+    if turned:
+        # The episode marks the end of the turn above the grasp (a joint-space turn moves
+        # the TCP during the turn, so the distance rule below would end it early).
+        moved = np.asarray(tr["t"])[idx[::5]] >= turned[0]
+    else:
+        moved = np.linalg.norm(tr["tcp_target_pos"][idx[::5]] - tr["tcp_target_pos"][idx[0]], axis=1) > turn_end_m
+    after = angs[np.argmax(moved):] if np.any(moved) else angs[-1:]
+    return {"hazard_min_deg": float(np.min(after)), "hazard_min_all_deg": float(np.min(angs)),
+            "hazard_start_deg": float(angs[0])}
 
 
 def run_study(cfg: PresentationStudyConfig, progress: Callable[[int, int, str], None] | None = None) -> list[dict]:
