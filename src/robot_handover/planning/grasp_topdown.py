@@ -105,23 +105,63 @@ def _uniform_under_pads(tool: ToolModel, x: float, width: float, config: TopDown
     return True
 
 
-def plan_topdown_grasp(tool: ToolModel, T_world_tool: Array, table_height_m: float, ik: DampedLeastSquaresIK,
-                       max_opening_m: float, config: TopDownGraspConfig = TopDownGraspConfig()) -> GraspPlan:
-    """Plan the grasp of ``tool`` lying at ``T_world_tool`` (4, 4)."""
-    handles = tool.parts_with_role("handle")
-    if not handles:
+@dataclass(frozen=True)
+class _SectionScan:
+    """The sections beyond the handle that :func:`plan_topdown_grasp` looked at.
+
+    Attributes:
+        tried: (offset from the handle's end [m], width [m], pad contact height [m]) of each
+            even, single-piece section.
+        uneven: how many sections were split in pieces or changed under the pads.
+        candidates: the sections that fit the gripper, nearest the preferred offset first:
+            (distance to it [m], offset [m], TCP position (3,) [m, world], width [m], part
+            name, contact height [m]).
+    """
+
+    tried: list[tuple[float, float, float]]
+    uneven: int
+    candidates: list[tuple[float, float, Array, float, str, float]]
+
+
+def _refusal(tool: ToolModel) -> GraspPlan | None:
+    """The infeasible plan of a tool without a handle part or with nothing but handle parts."""
+    if not tool.parts_with_role("handle"):
         return GraspPlan(False, f"tool {tool.name!r} has no handle part", "grasp_infeasible")
-    handle_x = np.concatenate([np.asarray(p.mesh.vertices)[:, 0] for p in handles])
-    others = [p for p in tool.parts if p.role != "handle"]
-    if not others:
+    if not any(p.role != "handle" for p in tool.parts):
         return GraspPlan(False, f"tool {tool.name!r} has only handle parts: no place to grasp away from the handle",
                          "grasp_infeasible")
-    rest_x = np.concatenate([np.asarray(p.mesh.vertices)[:, 0] for p in others])
+    return None
+
+
+def _beyond_handle(tool: ToolModel) -> tuple[float, float, float]:
+    """Along the tool-frame x: the direction (+1 or -1) from the handle to the rest, the
+    handle's end on that side and the rest's far end [m]."""
+    handle_x = np.concatenate([np.asarray(p.mesh.vertices)[:, 0] for p in tool.parts_with_role("handle")])
+    rest_x = np.concatenate([np.asarray(p.mesh.vertices)[:, 0] for p in tool.parts if p.role != "handle"])
     forward = 1.0 if rest_x.mean() > handle_x.mean() else -1.0
     x_end = handle_x.max() if forward > 0 else handle_x.min()
     x_far = rest_x.max() if forward > 0 else rest_x.min()
-    tried: list[tuple[float, float, float]] = []  # (offset, width, contact height)
-    uneven = 0  # sections of two pieces, or changing under the pads
+    return forward, x_end, x_far
+
+
+def _pad_contact(P: Array, T_world_tool: Array, table_height_m: float,
+                 config: TopDownGraspConfig) -> tuple[Array, float, float]:
+    """For a section's points ``P`` (K, 3) in the tool frame: the points in the world (K, 3),
+    the TCP height [m] (mid-section, tips clear of the table) and the height [m] of the
+    section's side between the pads there."""
+    Pw = P @ T_world_tool[:3, :3].T + T_world_tool[:3, 3]
+    z_top, z_bot = float(Pw[:, 2].max()), float(Pw[:, 2].min())
+    z_tcp = max(0.5 * (z_top + z_bot), table_height_m + config.tip_clearance_m + config.tcp_above_tip_m)
+    tip = z_tcp - config.tcp_above_tip_m
+    return Pw, z_tcp, min(z_top, tip + config.pad_length_m) - max(z_bot, tip)
+
+
+def _scan_sections(tool: ToolModel, T_world_tool: Array, table_height_m: float, max_opening_m: float,
+                   config: TopDownGraspConfig) -> _SectionScan:
+    """The sections every 5 mm beyond the handle's end (from ``min_offset_from_handle_m``)."""
+    forward, x_end, x_far = _beyond_handle(tool)
+    tried: list[tuple[float, float, float]] = []
+    uneven = 0
     candidates = []
     for off in np.arange(config.min_offset_from_handle_m, abs(x_far - x_end) - 0.004, 0.005):
         x = x_end + forward * off
@@ -131,11 +171,7 @@ def plan_topdown_grasp(tool: ToolModel, T_world_tool: Array, table_height_m: flo
         if pieces > 1 or not _uniform_under_pads(tool, x, width, config):
             uneven += 1
             continue
-        Pw = P @ T_world_tool[:3, :3].T + T_world_tool[:3, 3]
-        z_top, z_bot = float(Pw[:, 2].max()), float(Pw[:, 2].min())
-        z_tcp = max(0.5 * (z_top + z_bot), table_height_m + config.tip_clearance_m + config.tcp_above_tip_m)
-        tip = z_tcp - config.tcp_above_tip_m
-        contact = min(z_top, tip + config.pad_length_m) - max(z_bot, tip)
+        Pw, z_tcp, contact = _pad_contact(P, T_world_tool, table_height_m, config)
         tried.append((float(off), width, contact))
         if width + config.width_margin_m > max_opening_m or contact < config.min_contact_height_m \
                 or width < config.min_width_m:
@@ -144,10 +180,17 @@ def plan_topdown_grasp(tool: ToolModel, T_world_tool: Array, table_height_m: flo
         candidates.append((abs(off - config.offset_from_handle_m), float(off), np.array([centre[0], centre[1], z_tcp]),
                            width, part, contact))
     candidates.sort(key=lambda c: c[0])
+    return _SectionScan(tried, uneven, candidates)
+
+
+def _first_reachable(scan: _SectionScan, T_world_tool: Array, ik: DampedLeastSquaresIK,
+                     config: TopDownGraspConfig) -> GraspPlan | None:
+    """The grasp at the first of the (12 best) candidates whose pre-grasp and grasp have an
+    IK solution, or None."""
     a = T_world_tool[:3, 0].copy()
     a[2] = 0.0
     a /= np.linalg.norm(a)
-    for _, off, p_world, width, part, contact in candidates[:12]:
+    for _, off, p_world, width, part, contact in scan.candidates[:12]:
         # TCP: z down, y (closing) across the tool axis, x along it; both signs tried.
         for sign in (1.0, -1.0):
             x_tcp = sign * a
@@ -165,9 +208,17 @@ def plan_topdown_grasp(tool: ToolModel, T_world_tool: Array, table_height_m: flo
                              T_tool_tcp=np.linalg.inv(T_world_tool) @ T_grasp, width_m=width, part=part, q_grasp=sol.q,
                              info={"offset_from_handle_m": off, "sign": sign, "q_pregrasp": sol_pre.q,
                                    "contact_height_m": contact})
-    if not tried and uneven:
+    return None
+
+
+def _no_grasp(tool: ToolModel, T_world_tool: Array, scan: _SectionScan, max_opening_m: float,
+              config: TopDownGraspConfig) -> GraspPlan:
+    """The infeasible plan, with why: no even section, none at all, too flat where it fits,
+    too wide everywhere, or no IK solution."""
+    tried, candidates = scan.tried, scan.candidates
+    if not tried and scan.uneven:
         return GraspPlan(False, f"tool {tool.name!r}: beyond the handle, no section across the axis is one piece of "
-                                f"even width under the pads ({uneven} sections split or changing by over "
+                                f"even width under the pads ({scan.uneven} sections split or changing by over "
                                 f"{config.pad_width_tolerance_m * 1000:.0f} mm)", "grasp_infeasible")
     if not tried:
         return GraspPlan(False, f"tool {tool.name!r}: no non-handle section beyond the handle", "grasp_infeasible")
@@ -183,3 +234,16 @@ def plan_topdown_grasp(tool: ToolModel, T_world_tool: Array, table_height_m: flo
                                 f"everywhere beyond the handle (narrowest {min(widths) * 1000:.0f} mm)")
     return GraspPlan(False, failure="ik_failed", reason=f"no inverse-kinematics solution for a top-down grasp of {tool.name!r} "
                             f"at {T_world_tool[:3, 3].round(3).tolist()}")
+
+
+def plan_topdown_grasp(tool: ToolModel, T_world_tool: Array, table_height_m: float, ik: DampedLeastSquaresIK,
+                       max_opening_m: float, config: TopDownGraspConfig = TopDownGraspConfig()) -> GraspPlan:
+    """Plan the grasp of ``tool`` lying at ``T_world_tool`` (4, 4) (the rule of the module
+    docstring): the sections beyond the handle that fit the gripper, nearest the preferred
+    offset first, the first one the arm reaches; else the reason none does."""
+    refused = _refusal(tool)
+    if refused is not None:
+        return refused
+    scan = _scan_sections(tool, T_world_tool, table_height_m, max_opening_m, config)
+    plan = _first_reachable(scan, T_world_tool, ik, config)
+    return plan if plan is not None else _no_grasp(tool, T_world_tool, scan, max_opening_m, config)
