@@ -33,6 +33,7 @@ goal is defined in the manipulandum frame, with that pose given).
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from typing import Callable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -54,6 +55,13 @@ from robot_handover.planning.task_grasp import (
     plan_along_axis_grasps,
     plan_task_grasps,
     project_on_primary_axis,
+)
+from robot_handover.planning.tool_centres import (
+    _centre,
+    functional_centre_tool,
+    hazard_angle_deg,
+    hazard_centre_tool,
+    neck_centre_tool,
 )
 from robot_handover.tools.model import ToolModel
 
@@ -83,73 +91,28 @@ def task_level(tool: ToolModel, task: str, goal_frame: str, manipulandum_given: 
     return "I" if task in designated_tasks(tool) else "II"
 
 
-def _centre(parts) -> Array:
-    V = np.concatenate([np.asarray(p.mesh.vertices) for p in parts])
-    return 0.5 * (V.min(axis=0) + V.max(axis=0))
-
-
-def hazard_centre_tool(tool: ToolModel) -> Array | None:
-    """Centre (3,) [m, tool frame] of the hazardous parts, None when there are none."""
-    hz = [p for p in tool.parts if p.hazardous]
-    return _centre(hz) if hz else None
-
-
-def functional_centre_tool(tool: ToolModel) -> Array:
-    """Centre of the hazardous parts, else of the functional parts, else of the non-handle ones."""
-    hz = hazard_centre_tool(tool)
-    if hz is not None:
-        return hz
-    f = tool.parts_with_role("functional") or tuple(p for p in tool.parts if p.role != "handle") or tool.parts
-    return _centre(f)
-
-
-def neck_centre_tool(tool: ToolModel, slab_m: float, n_samples: int = 4000) -> Array:
-    """Centre (3,) [m, tool frame] of the functional side's section next to the handle: the
-    bounding-box centre of the functional (else non-handle) parts' surface within ``slab_m``
-    [m] beyond the handle's functional-side end, along the handle centre → functional
-    centre direction (surface points sampled with a fixed seed, ``n_samples``; a part's
-    long faces, e.g. a shaft running through the handle, have no vertices there). Raises
-    ValueError when the tool has no such part, the two centres coincide or the functional
-    parts do not extend beyond the handle."""
-    import trimesh
-
-    c_h = handle_centre_tool(tool)
-    c_f = functional_centre_tool(tool)
-    u = c_f - c_h
-    n = float(np.linalg.norm(u))
-    parts = tool.parts_with_role("functional") or tuple(p for p in tool.parts if p.role != "handle")
-    handles = tool.parts_with_role("handle")
-    if not parts or not handles or n < 1e-6:
-        raise ValueError(f"tool {tool.name!r}: no functional part apart from the handle to grasp next to it "
-                         f"(parts {[p.name for p in tool.parts]}, handle-to-functional distance {n * 1000:.1f} mm)")
-    u = u / n
-    t_end = max(float(np.max((np.asarray(h.mesh.vertices) - c_h) @ u)) for h in handles)
-    mesh = trimesh.util.concatenate([p.mesh for p in parts])
-    P, _ = trimesh.sample.sample_surface(mesh, n_samples, seed=0)
-    t = (np.asarray(P) - c_h) @ u
-    S = P[(t >= t_end) & (t <= t_end + slab_m)]
-    if len(S) < 3:
-        raise ValueError(f"tool {tool.name!r}: the functional parts have no surface within {slab_m * 1000:.0f} mm "
-                         f"beyond the handle's end")
-    return 0.5 * (S.min(axis=0) + S.max(axis=0))
-
-
-def hazard_angle_deg(tool: ToolModel, T_world_tool: Array, p_world_palm: Array) -> float:
-    """Angle [deg] between the functional part's direction (handle centre → functional
-    centre) and the direction from the functional centre to the palm; 180 = pointing
-    straight away from the receiver, < 90 = toward them."""
-    R, t = T_world_tool[:3, :3], T_world_tool[:3, 3]
-    c_h = R @ handle_centre_tool(tool) + t
-    c_f = R @ functional_centre_tool(tool) + t
-    d = c_f - c_h
-    u = np.asarray(p_world_palm, float) - c_f
-    cosang = float(np.dot(d, u) / max(np.linalg.norm(d) * np.linalg.norm(u), 1e-12))
-    return float(np.degrees(np.arccos(np.clip(cosang, -1.0, 1.0))))
-
-
 def _fail(strategy: str, level: str, reason: str, failure: str = "grasp_infeasible"):
     return (GraspPlan(False, reason, failure),
             PresentationPlan(False, reason, strategy=strategy, level=level, failure=failure))
+
+
+@dataclass(frozen=True, eq=False)
+class _PresentationRule:
+    """How :class:`TaskOrientedPlanner` presents the task orientation.
+
+    Attributes:
+        admissible: test of a presentation pose ``(T_world_tool, T_world_tcp)``, or None (any).
+        on_way: test of a tool pose on the way after the turn above the grasp, or None (any).
+        constraints: the transport constraints the plan carries.
+        p_world_handover: the handover location (3,) [m].
+        description: the rule as reported in the plan's info.
+    """
+
+    admissible: Callable[[Array, Array], bool] | None
+    on_way: Callable[[Array], bool] | None
+    constraints: dict
+    p_world_handover: Array
+    description: str
 
 
 @dataclass(frozen=True)
@@ -206,46 +169,61 @@ class TaskOrientedPlanner:
             g = GraspPlan(False, why, grasp_failure(why))
             return g, PresentationPlan(False, f"no grasp: {why}", strategy=self.name, level=level,
                                        failure=g.failure)
-        admissible = None
-        on_way = None
-        constraints: dict = {}
-        rule = "task orientation"
+        rule = self._presentation_rule(ctx, usage)
+        gi, pres, twin = self._present_use_or_twins(ctx, grasps, usage, level, rule)
+        return grasps[gi], self._described(ctx, usage, pres, rule.description, why, twin)
+
+    def _presentation_rule(self, ctx: PlanningContext, usage) -> _PresentationRule:
+        """The task orientation as it is, or with the hazard rule (module docstring) when it
+        applies: its tests, the transport constraints and the lowered handover location."""
         p_h = ctx.handover_location()
         palm = np.asarray(ctx.p_world_palm, float)
-        if self.hazard_rule and hazard_centre_tool(ctx.tool) is not None:
-            limit = 90.0 + float(np.degrees(self.hazard_margin_rad))
-            limit_way = 90.0 + float(np.degrees(self.hazard_margin_way_rad))
-            admissible = lambda T_tool, T_tcp: hazard_angle_deg(ctx.tool, T_tool, palm) >= limit  # noqa: E731
-            on_way = lambda T_tool: hazard_angle_deg(ctx.tool, T_tool, palm) >= limit_way  # noqa: E731
-            # 001 §V-B: the delivery orientation is taken above the grasp point and kept on the
-            # way (rotation about world z only), so the rule holds during the whole approach.
-            constraints = {"z_rotation_only": True, "straight_line": True}
-            p_h = _below_palm_handover(ctx.tool, usage.R_world_tool_candidates[0], p_h, palm, self.below_palm_m)
-            rule = (f"task orientation with the hazardous part >= {limit:.0f} deg from the palm direction at the "
-                    f"presentation and >= {limit_way:.0f} deg on the way after the turn above the grasp")
-        elif self.hazard_rule:
-            rule = "task orientation (no hazardous part)"
-        def present(R_use):
-            return plan_presentation(ctx.tool, ctx.T_world_tool, grasps, R_use,
-                                     p_h, ctx.table_height_m, ctx.ik, self.name, level,
-                                     self.presentation, admissible, ctx.p_world_shoulder(), ctx.handover.max_reach_m,
-                                     constraints=constraints, q_home=ctx.kin.q_home, p_world_base=ctx.kin.p_world_base,
-                                     admissible_on_way=on_way, dq_max=ctx.kin.dq_max, p_world_palm=ctx.p_world_palm,
-                                     p_world_receiver_body=ctx.receiver_body())
+        if not (self.hazard_rule and hazard_centre_tool(ctx.tool) is not None):
+            description = "task orientation (no hazardous part)" if self.hazard_rule else "task orientation"
+            return _PresentationRule(None, None, {}, p_h, description)
+        limit = 90.0 + float(np.degrees(self.hazard_margin_rad))
+        limit_way = 90.0 + float(np.degrees(self.hazard_margin_way_rad))
+        admissible = lambda T_tool, T_tcp: hazard_angle_deg(ctx.tool, T_tool, palm) >= limit  # noqa: E731
+        on_way = lambda T_tool: hazard_angle_deg(ctx.tool, T_tool, palm) >= limit_way  # noqa: E731
+        # 001 §V-B: the delivery orientation is taken above the grasp point and kept on the
+        # way (rotation about world z only), so the rule holds during the whole approach.
+        constraints = {"z_rotation_only": True, "straight_line": True}
+        p_h = _below_palm_handover(ctx.tool, usage.R_world_tool_candidates[0], p_h, palm, self.below_palm_m)
+        description = (f"task orientation with the hazardous part >= {limit:.0f} deg from the palm direction at the "
+                       f"presentation and >= {limit_way:.0f} deg on the way after the turn above the grasp")
+        return _PresentationRule(admissible, on_way, constraints, p_h, description)
 
-        gi, pres = present(usage.R_world_tool_candidates)
-        twin = False
-        if not pres.feasible and pres.failure == "unreachable" and usage.R_world_tool_twins is not None:
-            # The learned orientations cannot be presented: their mirror twins (the tool
-            # turned half a turn about its axis) do the same task with this tool.
-            gi_t, pres_t = present(usage.R_world_tool_twins)
-            if pres_t.feasible:
-                gi, pres, twin = gi_t, pres_t, True
-            else:
-                pres = _with_info(PresentationPlan(False, f"{pres.reason}; its mirror twins: {pres_t.reason}",
-                                                   p_world_handover=pres.p_world_handover, strategy=pres.strategy,
-                                                   level=pres.level, failure=pres.failure), dict(pres.info))
-        g = grasps[gi]
+    def _present(self, ctx: PlanningContext, grasps: list[GraspPlan], R_use: Array, level: str,
+                 rule: _PresentationRule) -> tuple[int, PresentationPlan]:
+        """:func:`plan_presentation` of the orientations ``R_use`` (K, 3, 3) under ``rule``."""
+        return plan_presentation(ctx.tool, ctx.T_world_tool, grasps, R_use,
+                                 rule.p_world_handover, ctx.table_height_m, ctx.ik, self.name, level,
+                                 self.presentation, rule.admissible, ctx.p_world_shoulder(), ctx.handover.max_reach_m,
+                                 constraints=rule.constraints, q_home=ctx.kin.q_home, p_world_base=ctx.kin.p_world_base,
+                                 admissible_on_way=rule.on_way, dq_max=ctx.kin.dq_max, p_world_palm=ctx.p_world_palm,
+                                 p_world_receiver_body=ctx.receiver_body())
+
+    def _present_use_or_twins(self, ctx: PlanningContext, grasps: list[GraspPlan], usage, level: str,
+                              rule: _PresentationRule) -> tuple[int, PresentationPlan, bool]:
+        """The presentation of the learned orientations, else of their mirror twins; the grasp's
+        index, the plan, and whether the twins were presented."""
+        gi, pres = self._present(ctx, grasps, usage.R_world_tool_candidates, level, rule)
+        if pres.feasible or pres.failure != "unreachable" or usage.R_world_tool_twins is None:
+            return gi, pres, False
+        # The learned orientations cannot be presented: their mirror twins (the tool
+        # turned half a turn about its axis) do the same task with this tool.
+        gi_t, pres_t = self._present(ctx, grasps, usage.R_world_tool_twins, level, rule)
+        if pres_t.feasible:
+            return gi_t, pres_t, True
+        pres = _with_info(PresentationPlan(False, f"{pres.reason}; its mirror twins: {pres_t.reason}",
+                                           p_world_handover=pres.p_world_handover, strategy=pres.strategy,
+                                           level=pres.level, failure=pres.failure), dict(pres.info))
+        return gi, pres, False
+
+    def _described(self, ctx: PlanningContext, usage, pres: PresentationPlan, rule: str, why: str,
+                   twin: bool) -> PresentationPlan:
+        """``pres`` with the task, the skill, the rule and the grasp's fallback in its info, and
+        when feasible the in-hand adjustment and the hazard angle at the presentation."""
         info = dict(pres.info)
         info.update(task=ctx.task, goal_frame=usage.goal_frame, alignment=usage.alignment, fitness=usage.fitness,
                     rule=rule, grasp_fallback=why, p_tool_contact=usage.contact_center_tool.tolist(),
@@ -253,7 +231,7 @@ class TaskOrientedPlanner:
         if pres.feasible:
             info["in_hand_adjustment_deg"] = usage_adjustment_deg(usage, pres.T_world_tool_present[:3, :3])
             info["hazard_angle_deg"] = hazard_angle_deg(ctx.tool, pres.T_world_tool_present, ctx.p_world_palm)
-        return g, _with_info(pres, info)
+        return _with_info(pres, info)
 
 
 def _with_info(pres: PresentationPlan, info: dict) -> PresentationPlan:
