@@ -77,7 +77,7 @@ from numpy.typing import NDArray
 
 from robot_handover.geometry.transforms import T_inv
 from robot_handover.perception.cloud import CloudConfig
-# Re-exported: these names lived here before the registration's stages got their modules.
+# The registration's stages, importable from here as before they got their modules.
 from robot_handover.perception.free_space import (  # noqa: F401
     FreeSpaceCheck, NearestDepth, free_space_violation, table_penetration,
 )

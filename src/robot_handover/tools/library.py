@@ -42,7 +42,7 @@ import numpy as np
 
 from robot_handover.tools.library_kitchen import make_knife, make_ladle, make_metal_spoon, make_spatula, make_spoon
 from robot_handover.tools.model import ToolModel
-# Re-exported: these names lived here before the building blocks got their module.
+# The building blocks, importable from here as before they got their module.
 from robot_handover.tools.procedural import (  # noqa: F401
     PLASTIC, RGBA_BLACK, RGBA_BLUE, RGBA_DARK_STEEL, RGBA_RED, RGBA_STEEL, RGBA_WOOD, RGBA_YELLOW, RUBBER, STAINLESS,
     STEEL, WOOD, PartSpec, _box, _ellipse, _hull, _inset, _ngon_section, _positive, _prism, _section_at, _slab,

@@ -32,7 +32,7 @@ from robot_handover.tools.mesh_checks import (
     mass_properties,
     repair_mesh,
 )
-# Re-exported: these names lived here before the Workshop Tools loader got its module.
+# Importable from here as before the Workshop Tools loader and the mesh reading got their modules.
 from robot_handover.tools.mesh_files import (  # noqa: F401
     MESH_SUFFIXES, _face_rgb, _hull_volume, _read_mesh, _submesh,
 )
