@@ -20,6 +20,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from robot_handover.perception.hand import palm_normal
+from robot_handover.planning.handle_first import palm_centre
 from robot_handover.planning.receiver_hand import FINGER_RADIUS, PALM_HALF_EXTENTS, HandleGeometry
 
 Array = NDArray[np.float64]
@@ -83,16 +85,13 @@ def points_to_spheres_m(points: ArrayLike, centres: ArrayLike, radii: ArrayLike)
 
 
 def palm_facing(keypoints_world: ArrayLike, p_world_toward: ArrayLike) -> Array:
-    """The palm's unit normal (3,) on the side of ``p_world_toward`` (3,) [m]: the plane of the
-    wrist and the index and pinky MCPs. Raises ValueError for a degenerate palm."""
-    K = np.asarray(keypoints_world, float)
-    n = np.cross(K[5] - K[0], K[17] - K[0])
-    norm = float(np.linalg.norm(n))
-    if not np.isfinite(norm) or norm < 1e-9:
+    """The palm's unit normal (3,) on the side of ``p_world_toward`` (3,) [m]
+    (``perception.hand.palm_normal``'s plane, the sign from the point, not the handedness).
+    Raises ValueError for a degenerate or untracked palm."""
+    n = palm_normal(keypoints_world)
+    if not np.all(np.isfinite(n)):
         raise ValueError("the palm keypoints are degenerate (wrist and MCPs on a line)")
-    n = n / norm
-    centre = K[[0, 1, 5, 9, 13, 17]].mean(axis=0)
-    return n if float(n @ (np.asarray(p_world_toward, float) - centre)) >= 0.0 else -n
+    return n if float(n @ (np.asarray(p_world_toward, float) - palm_centre(keypoints_world))) >= 0.0 else -n
 
 
 def handle_radius_m(handle: HandleGeometry) -> float:
@@ -107,7 +106,5 @@ def handle_point_over_palm(keypoints_world: ArrayLike, p_world_handle_planned: A
     """Where the handle centre goes (3,) [m, world] over the held-out palm: out from the palm
     centre along its normal, on the planned handle's side, by the palm's half thickness, the
     handle's radius ``handle_radius`` [m] and ``gap_m`` [m]."""
-    K = np.asarray(keypoints_world, float)
-    centre = K[[0, 1, 5, 9, 13, 17]].mean(axis=0)
-    n = palm_facing(K, p_world_handle_planned)
-    return centre + (PALM_HALF_EXTENTS[2] + float(handle_radius) + float(gap_m)) * n
+    n = palm_facing(keypoints_world, p_world_handle_planned)
+    return palm_centre(keypoints_world) + (PALM_HALF_EXTENTS[2] + float(handle_radius) + float(gap_m)) * n

@@ -431,7 +431,7 @@ class SimCell:
         welded = bool(d.eq_active[self._weld])
         taking = self._take_t0 is not None and not welded
         holding = self.truth_robot_holding()
-        lifted = holding and float(d.xpos[self._tool_body][2]) > self.config.scene.table_height_m + 0.05
+        lifted = self._tool_lifted(holding)
         presenting = self.truth_presenting()
         watches = lifted and bool(getattr(getattr(self.behaviour, "config", None), "gesture", False))
         target = self.truth_palm_grasp_target() if (presenting or watches) else None
@@ -643,6 +643,10 @@ class SimCell:
         if cached is None or self.tick - cached[0] >= self.FREE_END_EVERY or cached[0] > self.tick:
             self._free_end = (self.tick, self.truth_handle_free_end_m(T_world_tool))
         return self._free_end[1]
+
+    def _tool_lifted(self, holding: bool) -> bool:
+        """The robot, ``holding`` the tool, has lifted it more than 5 cm off the table."""
+        return holding and float(self.data.xpos[self._tool_body][2]) > self.config.scene.table_height_m + 0.05
 
     def truth_presenting(self) -> bool:
         """The receiver sees the tool being offered: the robot holds it, lifted at least

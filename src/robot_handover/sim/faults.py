@@ -24,6 +24,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
+from robot_handover.geometry import min_jerk
 from robot_handover.errors import ConfigError
 from robot_handover.signals import GripperState, HandObservation, JointState, RGBDFrame, Wrench
 
@@ -310,12 +311,11 @@ class FaultyCell:
             if inner.back(c.time()):
                 c.behaviour = inner.inner
                 resume = c.behaviour
-                if getattr(resume, "state", "") in ("hesitate", "close", "take") and hasattr(resume, "_to"):
+                if getattr(resume, "state", "") in ("hesitate", "close", "take") and hasattr(resume, "reach_again"):
                     # The last leg is the behaviour's own reach, from the drawn-back palm
                     # (resumed mid-take, the hand had flown from its rest straight onto the
                     # handle, through the robot's fingers).
-                    resume.p_from = np.asarray(c.p_world_palm, float).copy()
-                    resume._to("reach", c.time())
+                    resume.reach_again(c.time(), np.asarray(c.p_world_palm, float))
 
 
 class _WithdrawnReceiver:
@@ -417,8 +417,7 @@ class _WithdrawnReceiver:
         for k in range(len(self._way) - 1):
             a, b, d = self._way[k], self._way[k + 1], self._leg_s(k)
             if s < d:
-                u = s / d
-                return a + u ** 3 * (10.0 - 15.0 * u + 6.0 * u ** 2) * (b - a)
+                return a + float(min_jerk(s / d)) * (b - a)
             s -= d
         return self._way[-1].copy()
 

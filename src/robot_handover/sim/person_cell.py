@@ -152,9 +152,8 @@ class PhysicalHandCell(SimCell):
             seen = None
         T_palm = self._palm_pose()
         holding = self.truth_robot_holding()
-        lifted = holding and float(d.xpos[self._tool_body][2]) > self.config.scene.table_height_m + 0.05
         sense = PersonSense(self.time(), self.truth_T_world_tool(), presenting, holding, seen,
-                            T_palm, self.hand_load(), lifted)
+                            T_palm, self.hand_load(), self._tool_lifted(holding))
         cmd = self.person.command(sense)
         T = cmd.T_world_palm_target @ self._T_palm_root
         q = np.zeros(4)

@@ -201,6 +201,12 @@ class ReachGraspPull:
     def _to(self, state: str, t: float) -> None:
         self.state, self.t_state = state, t
 
+    def reach_again(self, t: float, p_world_palm: Array) -> None:
+        """Reach for the handle afresh at ``t`` [s] from the palm at ``p_world_palm`` (3,) [m]
+        (a hand that let go and came back)."""
+        self.p_from = np.asarray(p_world_palm, float).copy()
+        self._to("reach", t)
+
     def _within_reach(self, p: Array) -> Array:
         """``p`` moved onto the sphere of ``max_reach_m`` about the resting palm if beyond it."""
         v = p - self.p_rest
