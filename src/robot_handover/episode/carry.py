@@ -12,7 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robot_handover.episode.constants import G, STEADY_ACCEL_M_S2
-from robot_handover.episode.failures import EpisodeFailure
+from robot_handover.episode.failures import EpisodeFailure, Failure
 from robot_handover.planning.handle_first import palm_centre
 from robot_handover.geometry import transform_points
 from robot_handover.planning.held_out_hand import (
@@ -51,7 +51,7 @@ class Carry:
         try:
             self.transport.reset(self.ik.fk(self.q_cmd), T_goal, self.cell.time())
         except ValueError as exc:
-            raise EpisodeFailure("transport_refused", str(exc)) from None
+            raise EpisodeFailure(Failure.TRANSPORT_REFUSED, str(exc)) from None
         wants_force = "f_ext_world_n" in getattr(self.transport.step, "__code__", type("c", (), {"co_varnames": ()})).co_varnames
         self.tare_carry = self._carry_tare()
         t0 = self.cell.time()
@@ -76,7 +76,7 @@ class Carry:
             if self.tare_empty is not None and self._steady_carry(p_now):
                 self._carry_loads.append(float(self.tare_empty.force[2] - w.force[2]))
             if not self._held():
-                raise EpisodeFailure("dropped", "the tool slipped out of the gripper during transport")
+                raise EpisodeFailure(Failure.DROPPED, "the tool slipped out of the gripper during transport")
             if cmd.done and not lagging:
                 break
             met = not lagging and self._met_on_the_way(cmd, hand, p_tcp_handle, t0)
@@ -85,7 +85,7 @@ class Carry:
                             distance_to_goal_m=float(np.linalg.norm(self.tcp_target[:3, 3] - T_goal[:3, 3])))
                 break
             if self.cell.time() > t_limit:
-                raise EpisodeFailure("timeout", f"transport did not reach the handover pose within "
+                raise EpisodeFailure(Failure.TIMEOUT, f"transport did not reach the handover pose within "
                                                 f"{self.config.transport_timeout_s:.0f} s")
         self._come_to_rest()
 

@@ -26,32 +26,47 @@
 
 from __future__ import annotations
 
-FAILURES: tuple[str, ...] = (
-    "perception_failed",
-    "grasp_infeasible",
-    "ik_failed",
-    "unreachable",
-    "grasp_failed",
-    "dropped",
-    "contact_with_receiver",
-    "contact_over_limit",
-    "receiver_lost",
-    "transport_refused",
-    "timeout",
-    "released_without_receiver",
-    "no_gesture",
-    "receiver_cannot_grasp",
-    "robot_fault",
-    "gripper_fault",
-)
+from enum import StrEnum
+
+
+class Failure(StrEnum):
+    """An episode's failure reason (the table above). A ``StrEnum``: each member is its
+    string value, so records, JSON and comparisons with the plain names keep working."""
+
+    PERCEPTION_FAILED = "perception_failed"
+    GRASP_INFEASIBLE = "grasp_infeasible"
+    IK_FAILED = "ik_failed"
+    UNREACHABLE = "unreachable"
+    GRASP_FAILED = "grasp_failed"
+    DROPPED = "dropped"
+    CONTACT_WITH_RECEIVER = "contact_with_receiver"
+    CONTACT_OVER_LIMIT = "contact_over_limit"
+    RECEIVER_LOST = "receiver_lost"
+    TRANSPORT_REFUSED = "transport_refused"
+    TIMEOUT = "timeout"
+    RELEASED_WITHOUT_RECEIVER = "released_without_receiver"
+    NO_GESTURE = "no_gesture"
+    RECEIVER_CANNOT_GRASP = "receiver_cannot_grasp"
+    ROBOT_FAULT = "robot_fault"
+    GRIPPER_FAULT = "gripper_fault"
+
+
+#: The reasons' names, in the table's order.
+FAILURES: tuple[str, ...] = tuple(f.value for f in Failure)
+
+
+def failure(reason: Failure | str) -> Failure:
+    """``reason`` as a :class:`Failure`; an unknown name raises ValueError listing the known."""
+    try:
+        return Failure(reason)
+    except ValueError:
+        raise ValueError(f"unknown failure reason {reason!r}; known: {FAILURES}") from None
 
 
 class EpisodeFailure(Exception):
-    """Raised inside an episode to end it with ``reason`` (one of :data:`FAILURES`)."""
+    """Raised inside an episode to end it with ``reason`` (a :class:`Failure` or its name)."""
 
-    def __init__(self, reason: str, detail: str = "") -> None:
-        if reason not in FAILURES:
-            raise ValueError(f"unknown failure reason {reason!r}; known: {FAILURES}")
-        super().__init__(f"{reason}: {detail}" if detail else reason)
-        self.reason = reason
+    def __init__(self, reason: Failure | str, detail: str = "") -> None:
+        self.reason = failure(reason)
+        super().__init__(f"{self.reason}: {detail}" if detail else str(self.reason))
         self.detail = detail

@@ -9,7 +9,7 @@ import numpy as np
 
 from robot_handover.control.parts import ReleaseInputs
 from robot_handover.episode.constants import OPEN_CLEAR_PER_SIDE_M, OPEN_ENOUGH_SHARE
-from robot_handover.episode.failures import EpisodeFailure
+from robot_handover.episode.failures import EpisodeFailure, Failure
 from robot_handover.geometry import make_T, min_jerk
 from robot_handover.planning.receiver_hand import HandleGeometry
 from robot_handover.planning.release_opening import release_shift, release_shift_direction
@@ -73,9 +73,9 @@ class Handoff:
                 self._event("released", by=getattr(self.release, "released_by", ""))
                 break
             if not self._held() and self.monitor is not None and self.monitor.receiver_holds_tool() is False:
-                raise EpisodeFailure("dropped", "the tool slipped out of the gripper while waiting for the receiver")
+                raise EpisodeFailure(Failure.DROPPED, "the tool slipped out of the gripper while waiting for the receiver")
         else:
-            raise EpisodeFailure("timeout", f"the receiver did not take the tool within {cfg.transfer_timeout_s:.1f} s")
+            raise EpisodeFailure(Failure.TIMEOUT, f"the receiver did not take the tool within {cfg.transfer_timeout_s:.1f} s")
         self._open_clear_of_hand(cfg.open_s)
         self._check_opened()
 
@@ -89,7 +89,7 @@ class Handoff:
                 return
             self._tick()
         w = self.cell.gripper_state().opening_m
-        raise EpisodeFailure("gripper_fault", f"the gripper opened to {1000 * w:.0f} mm of the {1000 * w_open:.0f} mm "
+        raise EpisodeFailure(Failure.GRIPPER_FAULT, f"the gripper opened to {1000 * w:.0f} mm of the {1000 * w_open:.0f} mm "
                                               "it was told to: the arm stops, the tool still gripped")
 
     def _open_clear_of_hand(self, seconds: float) -> None:
@@ -162,6 +162,6 @@ class Handoff:
         self._move_joints(self.kin.q_home, speed_rad_s=cfg.home_speed_rad_s)
         if self.monitor is not None:
             if self.monitor.tool_dropped():
-                raise EpisodeFailure("dropped", "the tool fell after the release")
+                raise EpisodeFailure(Failure.DROPPED, "the tool fell after the release")
             if self.monitor.receiver_holds_tool() is False:
-                raise EpisodeFailure("released_without_receiver", "the gripper opened but the receiver does not hold the tool")
+                raise EpisodeFailure(Failure.RELEASED_WITHOUT_RECEIVER, "the gripper opened but the receiver does not hold the tool")

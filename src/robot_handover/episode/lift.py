@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robot_handover.episode.constants import G, MIN_JERK_PEAK, SPEED_SHARE_JOINT_TURN
-from robot_handover.episode.failures import EpisodeFailure
+from robot_handover.episode.failures import EpisodeFailure, Failure
 from robot_handover.episode.lift_turn import lift_turn_pose
 from robot_handover.geometry import angle_between_rotations
 
@@ -37,7 +37,7 @@ class LiftAndTurn:
         self.grip_close = 1.0
         self._wait(cfg.close_s)
         if not self._held():
-            raise EpisodeFailure("grasp_failed", f"the pads closed to {self.cell.gripper_state().opening_m * 1000:.1f} mm "
+            raise EpisodeFailure(Failure.GRASP_FAILED, f"the pads closed to {self.cell.gripper_state().opening_m * 1000:.1f} mm "
                                                  f"on a {g.width_m * 1000:.1f} mm part")
         self._begin("lift")
         if not self._lift_and_turn():
@@ -49,7 +49,7 @@ class LiftAndTurn:
         load = float(self.tare_empty.force[2] - w.force[2])
         self._event("lifted", load_n=load, expected_n=self.tool.mass_kg * G, tare_z=float(self.tare_empty.force[2]), w_z=float(w.force[2]))
         if not self._held() or load < 0.3 * self.tool.mass_kg * G:
-            raise EpisodeFailure("grasp_failed", f"after lifting the wrist sees {load:.2f} N of the tool's "
+            raise EpisodeFailure(Failure.GRASP_FAILED, f"after lifting the wrist sees {load:.2f} N of the tool's "
                                                  f"{self.tool.mass_kg * G:.2f} N")
 
     def _lift_and_turn(self) -> bool:
@@ -93,7 +93,7 @@ class LiftAndTurn:
             self._ik_track()
             self._tick()
             if not self._held():
-                raise EpisodeFailure("dropped", "the tool slipped out of the gripper during the lift and turn")
+                raise EpisodeFailure(Failure.DROPPED, "the tool slipped out of the gripper during the lift and turn")
             if t >= end:
                 break
         self._event("turned", joint_space=False, during_lift=True, turn_start_s=t_turn, turn_s=turn_s)
@@ -137,7 +137,7 @@ class LiftAndTurn:
             self.tcp_target = self.ik.fk(self.q_cmd)
             self._tick()
             if not self._held():
-                raise EpisodeFailure("dropped", "the tool slipped out of the gripper during the lift and turn")
+                raise EpisodeFailure(Failure.DROPPED, "the tool slipped out of the gripper during the lift and turn")
             if t >= end:
                 break
         self._event("turned", joint_space=True, during_lift=True, turn_start_s=t_turn, turn_s=turn_s)
@@ -200,7 +200,7 @@ class LiftAndTurn:
             # near the table) and checked a joint-space turn to this configuration instead.
             self._move_joints(np.asarray(q_turn, float))
             if not self._held():
-                raise EpisodeFailure("dropped", "the tool slipped out of the gripper during the turn")
+                raise EpisodeFailure(Failure.DROPPED, "the tool slipped out of the gripper during the turn")
         else:
             T_re = self.ik.fk(self.q_cmd)
             T_re[:3, :3] = T_goal[:3, :3]

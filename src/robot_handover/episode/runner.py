@@ -31,7 +31,7 @@ from robot_handover.control.carry_follower import CarryFollower
 from robot_handover.control.speed_separation import SpeedSeparationConfig
 from robot_handover.episode.carry import Carry
 from robot_handover.episode.constants import G, MIN_JERK_PEAK, MOTION_TIMING_BUDGET_S, STALE_JOINT_STATE_S
-from robot_handover.episode.failures import EpisodeFailure
+from robot_handover.episode.failures import EpisodeFailure, Failure
 from robot_handover.episode.handoff import Handoff
 from robot_handover.episode.lift import LiftAndTurn
 from robot_handover.episode.lift_turn import RAMP_SHARE, s_curve
@@ -214,7 +214,7 @@ class EpisodeResult:
     """Everything an episode produced (written to disk by :mod:`robot_handover.eval.record`)."""
 
     success: bool
-    failure: str | None
+    failure: Failure | None
     failure_detail: str
     metrics: dict[str, float]
     phases: list[dict]
@@ -327,7 +327,7 @@ class Episode(LiftAndTurn, Carry, Handoff):
         c.step()
         js = c.joint_state()
         if c.time() - js.t > STALE_JOINT_STATE_S:
-            raise EpisodeFailure("robot_fault", f"the joint state is {1000 * (c.time() - js.t):.0f} ms old: the arm "
+            raise EpisodeFailure(Failure.ROBOT_FAULT, f"the joint state is {1000 * (c.time() - js.t):.0f} ms old: the arm "
                                                 "stops, holding what it holds")
         w = c.wrist_wrench()
         g = c.gripper_state()
@@ -367,7 +367,7 @@ class Episode(LiftAndTurn, Carry, Handoff):
             self.frame_hook(self)
         err = float(np.linalg.norm(T_tcp[:3, 3] - self.tcp_target[:3, 3]))
         if err > self.config.max_tracking_error_m and self.phase in ("descend", "lift", "transport", "retract", "home"):
-            raise EpisodeFailure("ik_failed", f"TCP tracking error {err * 1000:.0f} mm in phase {self.phase}")
+            raise EpisodeFailure(Failure.IK_FAILED, f"TCP tracking error {err * 1000:.0f} mm in phase {self.phase}")
 
     def _observe_hand(self) -> "HandObservation":
         """The receiver's hand as the episode sees it this tick: the cell's observation, or
@@ -488,7 +488,7 @@ class Episode(LiftAndTurn, Carry, Handoff):
             over = self._ik_track()
             self._tick()
             if check_held and not self._held():
-                raise EpisodeFailure("dropped", f"the tool slipped out of the gripper during {self.phase}")
+                raise EpisodeFailure(Failure.DROPPED, f"the tool slipped out of the gripper during {self.phase}")
             if s >= 1.0:
                 break
             # Where the joints cannot keep up (a pose near the wrist's singularity asks for more
@@ -573,7 +573,7 @@ class Episode(LiftAndTurn, Carry, Handoff):
             info["pose_error_deg"] = float(np.degrees(angle_between_rotations(est.T_world_tool[:3, :3], truth[:3, :3])))
         self._event("tool_located", ok=bool(est.ok), **info)
         if not est.ok:
-            raise EpisodeFailure("perception_failed", est.reason)
+            raise EpisodeFailure(Failure.PERCEPTION_FAILED, est.reason)
         return est
 
     def _plan(self, est: ToolEstimate) -> None:
@@ -582,7 +582,7 @@ class Episode(LiftAndTurn, Carry, Handoff):
         cfg = self.config
         hand = self._wait_for_hand(cfg.hand_wait_s)
         if not hand.valid:
-            raise EpisodeFailure("receiver_lost", f"the receiver's hand was not tracked within {cfg.hand_wait_s:.1f} s "
+            raise EpisodeFailure(Failure.RECEIVER_LOST, f"the receiver's hand was not tracked within {cfg.hand_wait_s:.1f} s "
                                                   "at planning time")
         self._palm_at_plan = palm_centre(hand.keypoints_world)
         ctx = PlanningContext(self.tool, np.asarray(est.T_world_tool, float), palm_centre(hand.keypoints_world),
@@ -666,8 +666,8 @@ class Episode(LiftAndTurn, Carry, Handoff):
                 self._event("gesture_detected", frames=self._gesture.count)
                 return
             if not self._held():
-                raise EpisodeFailure("dropped", "the tool slipped out of the gripper while waiting for the gesture")
-        raise EpisodeFailure("no_gesture", f"the receiver did not show an open palm within {cfg.gesture_timeout_s:.0f} s; "
+                raise EpisodeFailure(Failure.DROPPED, "the tool slipped out of the gripper while waiting for the gesture")
+        raise EpisodeFailure(Failure.NO_GESTURE, f"the receiver did not show an open palm within {cfg.gesture_timeout_s:.0f} s; "
                                            "holding the tool")
 
     # ------------------------------------------------------------------ run
