@@ -282,29 +282,3 @@ def test_coupling_grace_keeps_the_hold_on_a_lost_hand():
     _, p, v, _, _ = run(tr, lambda t: obs(t, PALM0, valid=t < 0.2), 0.6)
     assert np.linalg.norm(v[-1]) == 0.0
     assert np.linalg.norm(p[-1] - p[int(0.35 / DT)]) < 1e-12
-
-
-def test_palm_gap_reads_a_hand_waiting_to_take_the_handle_as_there():
-    """A palm held 5.5 cm below the handover point (where it takes the handle) is at the
-    handover position: with ``palm_gap_m`` the R2 coupling reads d = 0 and barely slows the
-    carry once its filter has settled (tau within 6 % of tau0: 002's sigmoids at d = 0),
-    where the point distance kept tau near 3 x tau0 and the carry did not arrive in 3 s;
-    a palm further off than the gap is still read as that much away."""
-    gap = 0.055
-    palm = T_GOAL[:3, 3] - np.array([0.0, 0.0, gap])
-    d0 = 0.15
-    _, _, _, info_gap, cmd_gap = run(make("R2", palm_gap_m=gap, d0_m=d0), lambda t: obs(t, palm), 3.0)
-    _, _, _, info_pt, cmd_pt = run(make("R2", d0_m=d0), lambda t: obs(t, palm), 3.0)
-    assert all(i["hand_distance_m"] == 0.0 for i in info_gap)
-    settled = int(round(0.5 / DT))
-    assert max(i["tau"] for i in info_gap[settled:]) < 1.06
-    assert min(i["tau"] for i in info_pt[settled:]) > 2.0
-    assert any(c.done for c in cmd_gap) and not any(c.done for c in cmd_pt)
-    far = T_GOAL[:3, 3] - np.array([0.0, 0.0, gap + 0.1])
-    _, _, _, info_far, _ = run(make("R2", palm_gap_m=gap), lambda t: obs(t, far), 0.1)
-    assert abs(info_far[-1]["hand_distance_m"] - 0.1) < 1e-9
-
-
-def test_palm_gap_out_of_range_is_refused():
-    with pytest.raises(ValueError, match="palm_gap_m"):
-        DMPTransportConfig(palm_gap_m=-0.01)

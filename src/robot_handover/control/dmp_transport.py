@@ -114,14 +114,6 @@ class DMPTransportConfig:
             002's coupling reads it as "not coming" and slowed the whole carry (tau x 4.5
             at the start, measured 2.2 s against NR's 1.5 s for the same receivers). The
             hold on a lost hand applies during the grace as always.
-        palm_gap_m: how far the palm's centre is from the handover point when the hand
-            holds it [m] (half the palm's thickness plus the handle's radius, plus any gap the
-            goal keeps): ``d`` of eq (6) is the palm's distance to the handover point less
-            this, so a hand that waits where it will take the handle reads ``d = 0``, "there".
-            0 (the paper, whose ``x_hand`` is a marker at the grasp point): the point
-            distance. Measured with the 5.5 cm gap of a held-out palm, the point distance
-            left ``d_f / d0`` at ~0.23 for a hand already waiting at the handover position
-            (sigma_d 0.17), and the R2 coupling kept tau at 1.5-1.8 x tau0 to the end.
     """
 
     setting: str = "R2"
@@ -140,7 +132,6 @@ class DMPTransportConfig:
     orientation_with_position: bool = True
     orientation_share: float = 1.0
     coupling_grace_s: float = 0.0
-    palm_gap_m: float = 0.0
 
     def __post_init__(self) -> None:
         _in_range("dt_s", self.dt_s, 0.0, 0.02, lo_open=True)
@@ -153,9 +144,6 @@ class DMPTransportConfig:
         _in_range("goal_update_tol_m", self.goal_update_tol_m, 0.0, 1.0)
         _in_range("orientation_share", self.orientation_share, 0.0, 1.0, lo_open=True)
         _in_range("coupling_grace_s", self.coupling_grace_s, 0.0, 10.0)
-        _in_range("palm_gap_m", self.palm_gap_m, 0.0, 0.5)
-        if self.d0_m is not None:
-            _in_range("d0_m", self.d0_m, 0.0, 10.0)
         p = np.asarray(self.p_tcp_handover_point, dtype=float)
         if p.shape != (3,) or not np.all(np.isfinite(p)):
             raise ValueError(f"p_tcp_handover_point must be a finite (3,) offset [m], got {self.p_tcp_handover_point!r}")
@@ -366,12 +354,11 @@ class DMPTransport:
         return self._command(hold=True)
 
     def _hand_distance(self) -> float:
-        """``d`` of eq (6) [m] from the held palm (less ``palm_gap_m``, at least 0); starts
-        the coupling at the first usable observation (``d0``) and restarts its filter at
-        ``d`` after a hold."""
+        """``d`` of eq (6) [m] from the held palm; starts the coupling at the first usable
+        observation (``d0``) and restarts its filter at ``d`` after a hold."""
         px, py, pz = self._p_palm  # type: ignore[misc]
         gx, gy, gz = self._g_hand
-        d = max(0.0, math.sqrt((gx - px) ** 2 + (gy - py) ** 2 + (gz - pz) ** 2) - self.config.palm_gap_m)
+        d = math.sqrt((gx - px) ** 2 + (gy - py) ** 2 + (gz - pz) ** 2)
         self._d = d
         if self._d0 is None:
             d0_m = self.config.d0_m

@@ -24,7 +24,7 @@ from robot_handover.planning.held_out_hand import (
     points_to_spheres_m,
     seen_hand_spheres,
 )
-from robot_handover.planning.receiver_hand import PALM_HALF_EXTENTS, HandleGeometry
+from robot_handover.planning.receiver_hand import HandleGeometry
 from robot_handover.signals import Wrench
 from robot_handover.tools.model import ToolModel
 
@@ -153,21 +153,16 @@ class Carry:
             return
         c, _ = handle_centre(self.tool)
         p_tcp_h = (np.linalg.inv(self.grasp.T_tool_tcp) @ np.append(c, 1.0))[:3]
-        # Where the palm's centre is when the hand takes the handle: the palm's half thickness
-        # plus the handle's radius off it, and the goal's gap to a held-out palm.
-        gap = PALM_HALF_EXTENTS[2] + handle_radius_m(self._handle_geometry()) + self.config.hand_goal_offset_m
         settings = [{"p_tcp_handover_point": tuple(float(x) for x in p_tcp_h)},
                     # the share of the way the plan turns over (a combined way), or all of it
-                    {"orientation_share": float(self.present.info.get("turn_share", 1.0))},
-                    {"palm_gap_m": float(gap)}]
+                    {"orientation_share": float(self.present.info.get("turn_share", 1.0))}]
         if self.config.gesture_start and self._palm_at_plan is not None:
             # The interaction started from the receiver's resting hand (who then asked for
             # the tool and may already hold the hand out): d0 of 002's eq (10) is that palm's
-            # distance to where it will take the handle; the carry starts on the receiver's
-            # request (see DMPTransportConfig.coupling_grace_s).
+            # distance to where the handle will be handed over; the carry starts on the
+            # receiver's request (see DMPTransportConfig.coupling_grace_s).
             p_goal_handle = T_goal[:3, :3] @ p_tcp_h + T_goal[:3, 3]
-            d0 = max(float(np.linalg.norm(self._palm_at_plan - p_goal_handle)) - gap, 1e-3)
-            settings += [{"d0_m": d0},
+            settings += [{"d0_m": float(np.linalg.norm(self._palm_at_plan - p_goal_handle))},
                          {"coupling_grace_s": self.config.gesture_coupling_grace_s}]
         for kw in settings:
             try:
