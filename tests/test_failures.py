@@ -27,3 +27,4 @@ def test_an_episode_failure_takes_a_member_or_its_name_and_refuses_others():
 
 def test_a_reason_writes_as_its_plain_name():
     assert json.dumps({"failure": Failure.NO_GESTURE}) == '{"failure": "no_gesture"}'
+    assert str({Failure.TIMEOUT: 2}) == "{'timeout': 2}"

@@ -50,6 +50,10 @@ class Failure(StrEnum):
     ROBOT_FAULT = "robot_fault"
     GRIPPER_FAULT = "gripper_fault"
 
+    def __repr__(self) -> str:
+        # As its plain name, so that tallies keyed by reason print as they are written.
+        return repr(self.value)
+
 
 #: The reasons' names, in the table's order.
 FAILURES: tuple[str, ...] = tuple(f.value for f in Failure)
