@@ -128,15 +128,6 @@ class ReceiverGraspMoment:
     geom_xmat: Array
 
 
-
-#: The receiver holds the tool alone (the weld) once the robot's pads have not both touched
-#: it for this long [s]: a load-following release that squeezes ~7 N can lose one pad's
-#: contact for a tick or two while it still holds, and taking that flicker for the let-go
-#: had welded the hand on while the gripper closed again on the rising load (a ladle,
-#: 200 N between hand and gripper, measured).
-LET_GO_CONFIRM_S = 0.02
-
-
 def make_cell(tool: ToolModel, config: CellConfig = CellConfig(), behaviour=None, seed: int = 0) -> "SimCell":
     """The cell for ``config.hand``: :class:`SimCell` with the proxy hand, or
     ``sim.person_cell.PhysicalHandCell`` (``behaviour`` then names the person's profile)."""
@@ -251,7 +242,6 @@ class SimCell:
         self._pull = np.zeros(3)
         d.eq_active[self._weld] = 0
         self._take_t0: float | None = None
-        self._t_let_go: float | None = None  # since when the pads have not both touched the tool
         self._take_force = np.zeros(3)
         self._T_tool_palm = np.eye(4)
         self._take_rise_s = 0.5
@@ -468,10 +458,6 @@ class SimCell:
                 T_palm = self.truth_T_world_tool() @ self._T_tool_palm
                 self.R_world_palm, self.p_world_palm = T_palm[:3, :3].copy(), T_palm[:3, 3].copy()
                 if holding:
-                    self._t_let_go = None
-                elif self._t_let_go is None:
-                    self._t_let_go = self.time()
-                if holding or self.time() - self._t_let_go < LET_GO_CONFIRM_S - 1e-9:
                     self._apply_take_force(self.time() - self._take_t0)
                 else:
                     self._activate_weld()
