@@ -87,7 +87,7 @@ class Carry:
             if self.cell.time() > t_limit:
                 raise EpisodeFailure(Failure.TIMEOUT, f"transport did not reach the handover pose within "
                                                 f"{self.config.transport_timeout_s:.0f} s")
-        self._come_to_rest()
+        self._come_to_rest(p_tcp_handle)
 
     def _hand_held_out_nearer(self, T_goal: Array, hand, p_tcp_handle: Array) -> bool:
         """Whether the goal is to move to the hand now: once per carry, with the gesture
@@ -284,28 +284,20 @@ class Carry:
         self._pending_goal = None
         return T_goal if pending[1] is None else pending[1]
 
-    def _come_to_rest(self, max_s: float = 1.0) -> None:
-        """Brake the carry's follower to a stop along its own velocity (at
-        ``follow_accel_m_s2``; from the carry's 1 m/s cap in 0.4 s) before the transfer
-        holds the pose: holding at once from the follower's last speed had put 35-110 N of
-        the gripper's inertia on the wrist for a tick, measured. A brake toward the pose
-        where the carry ended, through the follower's step, had still moved at 0.2 m/s when
-        its 0.5 s ran out (default chain, seed 3, the receiver taking the tool 12 cm before
-        the goal), and the arm then stopped within a tick."""
+    def _come_to_rest(self, p_tcp_handle: Array, max_s: float = 0.5) -> None:
+        """Brake the carry's follower to a stop where it is (at ``follow_accel_m_s2``) before
+        the transfer holds the pose: holding at once from the follower's last speed had
+        put 35-110 N of the gripper's inertia on the wrist for a tick, measured."""
         if self.config.speed_separation is None:
             return
-        f, dt = self._follower, self.cell.control_dt
-        for _ in range(int(max_s / dt)):
-            speed = float(np.linalg.norm(f.v))
-            if speed < 1e-3:
+        T_hold = self.tcp_target.copy()
+        for _ in range(int(max_s / self.cell.control_dt)):
+            if float(np.linalg.norm(self._follower.v)) < 1e-3:
                 break
-            f.v = f.v * (max(0.0, speed - f.accel_m_s2 * dt) / speed)
-            T = self.tcp_target.copy()
-            T[:3, 3] = T[:3, 3] + f.v * dt
-            self.tcp_target = T
+            self._follow_with_speed_rule(T_hold, p_tcp_handle)
             self._track_carry()
             self._tick()
-        f.reset()
+        self._follower.reset()
 
     def speed_limit_m_s(self, distance_m: float, hand_speed_m_s: float = 0.0) -> float:
         """The speed-and-separation rule: the TCP speed cap [m/s] at ``distance_m`` [m]
