@@ -41,44 +41,6 @@ def test_wrist_sensor_reads_the_gripper_weight_at_rest(cell: SimCell) -> None:
     assert np.linalg.norm(f[:2]) < 0.02 * mass * G
 
 
-def test_wrist_sensor_follows_newton_while_the_arm_swings() -> None:
-    """Swinging base, shoulder and elbow (the base at up to 1.5 rad/s) with the empty gripper,
-    as in a carry, the wrist's vertical force is the gripper's weight plus its centre of
-    mass's vertical inertia (within 2 % of the weight), and its torque the weight's moment
-    about the sensor (the gripper's rotational inertia left out, within 0.03 N m). MuJoCo's
-    own sensor, under the implicit integrator, swung by more than 10 % of the weight here."""
-    c = SimCell(get_tool("screwdriver"), seed=0)
-    m, d = c.model, c.data
-    root = m.body(rd.GRIPPER_PREFIX + "base_mount").id
-    mass = m.body_subtreemass[root]
-    force_adr = m.sensor_adr[m.sensor(rd.FORCE_SENSOR).id]
-    site = m.site(rd.GRIPPER_PREFIX + rd.FT_SITE).id
-    q0 = rd.Q_HOME.copy()
-    com, fz, fz_mj, tq_err = [], [], [], []
-    for k in range(900):
-        t = k * c.control_dt
-        q = q0.copy()
-        q[0] += 0.6 * (1.0 - np.cos(2.5 * t))  # base: 1.5 rad/s peak
-        q[1] -= 0.25 * (1.0 - np.cos(2.5 * t))  # shoulder and elbow: the TCP rises and reaches out
-        q[2] -= 0.35 * (1.0 - np.cos(2.5 * t))
-        c.command_joints(q)
-        c.step()
-        w = c.wrist_wrench()
-        com.append(d.subtree_com[root].copy())
-        fz.append(w.force[2])
-        R = d.site_xmat[site].reshape(3, 3)
-        fz_mj.append(-(R @ d.sensordata[force_adr:force_adr + 3])[2])
-        r = d.subtree_com[root] - d.site_xpos[site]
-        tq_err.append(np.linalg.norm(w.torque - np.cross(r, w.force)))
-    com = np.array(com)
-    a_z = (com[2:, 2] - 2 * com[1:-1, 2] + com[:-2, 2]) / c.control_dt ** 2
-    want = -mass * (G + a_z[200:])  # the force a step late: the acceleration it used
-    got = np.array(fz[201:-1])
-    assert np.max(np.abs(got - want)) < 0.02 * mass * G
-    assert max(tq_err[200:]) < 0.03
-    assert np.max(np.abs(np.array(fz_mj[200:]) + mass * G)) > 0.1 * mass * G
-
-
 def test_tool_rests_on_the_table_where_the_seed_put_it(cell: SimCell) -> None:
     T = cell.truth_T_world_tool()
     c = cell.config

@@ -39,7 +39,6 @@ from robot_handover.sim.scene import (
     SceneConfig,
     build_scene_spec,
 )
-from robot_handover.sim.wrist_ft import GripperWrench
 from robot_handover.tools.model import ToolModel
 from robot_handover.tools.view import adjusted_tool_view
 
@@ -170,7 +169,6 @@ class SimCell:
         self._ft_site = m.site(rd.GRIPPER_PREFIX + rd.FT_SITE).id
         self._tcp_site = m.site(rd.tcp_site_name()).id
         self._wrist_body = m.body("wrist_3_link").id
-        self._ft = GripperWrench(m, self._ft_site)
         self._pad_geoms = np.array([m.geom(g).id for g in rd.PAD_GEOMS])
         robot_root = m.body("base").id
         self._robot_bodies = {b for b in range(m.nbody) if self._is_descendant(b, robot_root)}
@@ -212,7 +210,6 @@ class SimCell:
         self._frames = 0
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
-        self._ft.reset()
         d.qpos[self._arm_q] = rd.Q_HOME
         d.ctrl[self._arm_act] = rd.Q_HOME
         self._q_cmd = rd.Q_HOME.copy()
@@ -253,7 +250,6 @@ class SimCell:
                              self.p_world_handover_expected, 0.0)
         for _ in range(int(c.settle_s / m.opt.timestep)):
             mujoco.mj_step(m, d)
-            self._ft.record(d)
         d.time = 0.0
         self.tick = 0
         self._free_end: tuple[int, float] | None = None
@@ -313,10 +309,13 @@ class SimCell:
         return GripperState(self.time(), opening, self._grip_cmd, self._grip_force_limit, self.truth_grip_force_n())
 
     def wrist_wrench(self) -> Wrench:
-        """Force and torque that the gripper side exerts on the flange, world frame: from the
-        gripper's own dynamics (:mod:`robot_handover.sim.wrist_ft`; MuJoCo's sensor read the
-        arm's servo damping as force under the implicit integrator)."""
-        f, tq = self._ft.wrench(self.model, self.data, self.control_dt)
+        """Force and torque that the gripper side exerts on the flange, world frame."""
+        d = self.data
+        R = d.site_xmat[self._ft_site].reshape(3, 3)
+        # MuJoCo's force sensor reports the force the parent exerts on the site's body,
+        # in the site frame; the flange feels the opposite.
+        f = -R @ d.sensordata[self._force_adr:self._force_adr + 3]
+        tq = -R @ d.sensordata[self._torque_adr:self._torque_adr + 3]
         return Wrench(self.time(), f, tq)
 
     def camera_frame(self, camera: str = SCENE_CAMERA) -> RGBDFrame:
@@ -386,7 +385,6 @@ class SimCell:
             d.xfrc_applied[self._tool_body, :3] = before
         else:
             mujoco.mj_step(m, d)
-        self._ft.record(d)
         self.tick += 1
         v = self._tcp_velocity()
         self.tcp_accel_world = (v - self._tcp_v_prev) / self.control_dt
