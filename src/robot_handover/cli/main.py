@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import ctypes.util
 import os
+import signal
 import sys
 
 
@@ -137,5 +138,16 @@ def main(argv: list[str] | None = None) -> int:
         return 2
 
 
+def entry() -> None:
+    """The ``handover`` command: :func:`main`, then exit with its status. A Ctrl-C that comes
+    once the command has finished, while the interpreter shuts down (a second or more with
+    MuJoCo and Open3D loaded), would end the process by the signal and hide the finished
+    command's status (a batch whose seeds were all done exited -SIGINT, measured): it is
+    ignored from then on."""
+    rc = main()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    sys.exit(rc)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()
