@@ -282,3 +282,31 @@ def test_coupling_grace_keeps_the_hold_on_a_lost_hand():
     _, p, v, _, _ = run(tr, lambda t: obs(t, PALM0, valid=t < 0.2), 0.6)
     assert np.linalg.norm(v[-1]) == 0.0
     assert np.linalg.norm(p[-1] - p[int(0.35 / DT)]) < 1e-12
+
+
+@pytest.mark.parametrize("setting", ["R1", "R2"])
+def test_coupling_onset_brings_the_coupling_in_without_a_speed_jump(setting):
+    """With ``coupling_onset_s`` after a grace, the coupling's weight rises linearly from 0 to
+    1 (tau from tau0 to tau0 (1 + C_t)): the DMP's speed falls at under 40 % of the rate of
+    the coupling switched on at once (8-10 m/s^2 here, four times the 2.5 m/s^2 the carry's
+    follower can follow); once the weight is 1, tau is the coupling's own."""
+    still = lambda t: obs(t, PALM0)  # noqa: E731
+    grace, onset = 0.4, 0.3
+    _, _, v_step, info_step, _ = run(make(setting, coupling_grace_s=grace), still, 1.2)
+    _, _, v_ramp, info_ramp, _ = run(make(setting, coupling_grace_s=grace, coupling_onset_s=onset), still, 1.2)
+    speed_step, speed_ramp = np.linalg.norm(v_step, axis=1), np.linalg.norm(v_ramp, axis=1)
+    k = int(round(grace / DT))
+    decel_step = -np.diff(speed_step[k - 5:k + 5]).min() / DT
+    decel_ramp = -np.diff(speed_ramp[k - 5:k + int(onset / DT) + 5]).min() / DT
+    assert decel_step > 7.0  # the switch: the speed falls by a third within ~0.05 s
+    assert decel_ramp < 0.4 * decel_step
+    weights = [i["coupling_weight"] for i in info_ramp]
+    assert weights[k - 2] == 0.0 and weights[-1] == 1.0
+    mid = k + int(round(0.5 * onset / DT))
+    assert abs(weights[mid] - 0.5) < 0.02
+    assert abs(info_ramp[-1]["tau"] - (1.0 + info_ramp[-1]["C_t"])) < 1e-9  # tau0 = 1
+
+
+def test_coupling_onset_out_of_range_is_refused():
+    with pytest.raises(ValueError, match="coupling_onset_s"):
+        DMPTransportConfig(coupling_onset_s=-0.1)

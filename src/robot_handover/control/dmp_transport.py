@@ -114,6 +114,13 @@ class DMPTransportConfig:
             002's coupling reads it as "not coming" and slowed the whole carry (tau x 4.5
             at the start, measured 2.2 s against NR's 1.5 s for the same receivers). The
             hold on a lost hand applies during the grace as always.
+        coupling_onset_s: after the grace, the coupling's terms come in over this long [s]
+            (``C_t`` and ``c_s`` scaled by a weight rising linearly from 0 to 1); 0 (the
+            paper): at once. Switched on at full strength after a grace, ``tau`` had jumped
+            from ``tau0`` to ~2.5 ``tau0`` in one tick: the DMP's speed fell by 60 % at once,
+            the carry's follower (acceleration-limited) overshot the DMP's position and
+            had to stop to let it catch up (measured: 0.79 -> 0.02 -> 0.36 m/s within 0.3 s,
+            a stall in the middle of the carry).
     """
 
     setting: str = "R2"
@@ -132,6 +139,7 @@ class DMPTransportConfig:
     orientation_with_position: bool = True
     orientation_share: float = 1.0
     coupling_grace_s: float = 0.0
+    coupling_onset_s: float = 0.0
 
     def __post_init__(self) -> None:
         _in_range("dt_s", self.dt_s, 0.0, 0.02, lo_open=True)
@@ -144,6 +152,7 @@ class DMPTransportConfig:
         _in_range("goal_update_tol_m", self.goal_update_tol_m, 0.0, 1.0)
         _in_range("orientation_share", self.orientation_share, 0.0, 1.0, lo_open=True)
         _in_range("coupling_grace_s", self.coupling_grace_s, 0.0, 10.0)
+        _in_range("coupling_onset_s", self.coupling_onset_s, 0.0, 10.0)
         p = np.asarray(self.p_tcp_handover_point, dtype=float)
         if p.shape != (3,) or not np.all(np.isfinite(p)):
             raise ValueError(f"p_tcp_handover_point must be a finite (3,) offset [m], got {self.p_tcp_handover_point!r}")
@@ -230,6 +239,9 @@ class DMPTransport:
         self._hold = True
         self._rejected = 0
         self._t_first: float | None = None
+        # The coupling's weight in force (see _coupling_weight): 1 until the first step
+        # unless a grace holds it off.
+        self._w = 0.0 if self.config.coupling_grace_s > 0.0 else 1.0
         self._reset_done = True
         self._last_cmd = self._command(hold=True)
 
@@ -391,19 +403,31 @@ class DMPTransport:
         active = coup.params.active
         if self._t_first is None:
             self._t_first = t
-        grace = t - self._t_first < cfg.coupling_grace_s
+        w = self._coupling_weight(t)
+        self._w = w
         line = cfg.straight_line
         for _ in range(n):
             if active:
                 coup.update(h, d)
-                if grace:
+                if w <= 0.0:
                     dmp.step(h, tau0, 0.0, fx, fy, fz)
                 else:
-                    dmp.step(h, tau0 * (1.0 + coup.C_t), coup.c_s, fx, fy, fz)
+                    dmp.step(h, tau0 * (1.0 + w * coup.C_t), w * coup.c_s, fx, fy, fz)
             else:
                 dmp.step(h, tau0, 0.0, fx, fy, fz)
             if line:
                 self._project_to_line()
+
+    def _coupling_weight(self, t: float) -> float:
+        """The share [0, 1] of the coupling's terms in force at ``t`` [s]: 0 during the
+        grace, rising linearly over ``coupling_onset_s`` after it, then 1."""
+        cfg = self.config
+        since = t - self._t_first - cfg.coupling_grace_s
+        if since < 0.0:
+            return 0.0
+        if cfg.coupling_onset_s <= 0.0:
+            return 1.0
+        return min(1.0, since / cfg.coupling_onset_s)
 
     def _project_to_line(self) -> None:
         ux, uy, uz = self._line_u
@@ -451,7 +475,8 @@ class DMPTransport:
         info = {
             "phase": s,
             "orientation_progress": lam,
-            "tau": self.reactive.dmp.tau0 * (1.0 + c.C_t),
+            "tau": self.reactive.dmp.tau0 * (1.0 + self._w * c.C_t),
+            "coupling_weight": self._w,
             "C_t": c.C_t,
             "c_s": c.c_s,
             "sigma_d": c.sig_d,

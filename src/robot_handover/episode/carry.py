@@ -163,7 +163,8 @@ class Carry:
             # receiver's request (see DMPTransportConfig.coupling_grace_s).
             p_goal_handle = T_goal[:3, :3] @ p_tcp_h + T_goal[:3, 3]
             settings += [{"d0_m": float(np.linalg.norm(self._palm_at_plan - p_goal_handle))},
-                         {"coupling_grace_s": self.config.gesture_coupling_grace_s}]
+                         {"coupling_grace_s": self.config.gesture_coupling_grace_s},
+                         {"coupling_onset_s": self.config.gesture_coupling_onset_s}]
         for kw in settings:
             try:
                 configure(**kw)

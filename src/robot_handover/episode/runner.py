@@ -133,6 +133,8 @@ class EpisodeConfig:
             uncoupled after the carry starts [s] (``DMPTransportConfig.coupling_grace_s``):
             the receiver's reaction to the robot's start (visual choice reaction ~0.3-0.5 s)
             before their reach shows in the hand's motion.
+        gesture_coupling_onset_s: ... and how long its coupling then takes to come in fully [s]
+            (``DMPTransportConfig.coupling_onset_s``; 0: at once).
         release_tare: the wrist reading the release measures the load against: "transfer"
             (taken at the handover pose before the release starts) or "carry" (taken at
             rest holding the tool before the carry, nobody touching it, so a receiver who
@@ -186,6 +188,7 @@ class EpisodeConfig:
     hand_goal_still_s: float = 0.15
     hand_still_m: float = 0.015
     gesture_coupling_grace_s: float = 0.5
+    gesture_coupling_onset_s: float = 0.3
 
     def __post_init__(self) -> None:
         for name in ("approach_speed_rad_s", "cartesian_speed_m_s", "gesture_timeout_s", "hand_rate_hz",
