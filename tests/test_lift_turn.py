@@ -12,6 +12,7 @@ from hypothesis import given, settings, strategies as st
 
 from robot_handover.episode.lift_turn import (
     RAMP_SHARE,
+    TURN_RAMP_SHARE,
     earliest_turn_start_s,
     lift_turn_pose,
     lowest_point_m,
@@ -28,22 +29,28 @@ T_START = make_T(R_DOWN, [0.5, 0.0, TABLE + 0.011])
 T_TCP_TOOL = np.eye(4)
 
 
-@given(st.floats(0.0, 1.0))
+@given(st.floats(0.0, 1.0), st.sampled_from([RAMP_SHARE, TURN_RAMP_SHARE, 0.5]))
 @settings(max_examples=60, deadline=None)
-def test_s_curve_is_monotone_from_0_to_1_with_bounded_speed(s: float) -> None:
+def test_s_curve_is_monotone_from_0_to_1_with_bounded_speed(s: float, r: float) -> None:
     h = 1e-4
-    assert s_curve(0.0) == 0.0 and s_curve(1.0) == pytest.approx(1.0, abs=1e-12)
-    a, b = s_curve(max(s - h, 0.0)), s_curve(min(s + h, 1.0))
+    assert s_curve(0.0, r) == 0.0 and s_curve(1.0, r) == pytest.approx(1.0, abs=1e-12)
+    a, b = s_curve(max(s - h, 0.0), r), s_curve(min(s + h, 1.0), r)
     assert b >= a - 1e-12
-    # the cruise speed 1 / (1 - RAMP_SHARE) is the peak: the turn never exceeds its peak speed
-    assert (b - a) / max(min(s + h, 1.0) - max(s - h, 0.0), 1e-12) <= 1.0 / (1.0 - RAMP_SHARE) + 1e-6
+    # the cruise speed 1 / (1 - r) is the peak: the turn never exceeds its peak speed
+    assert (b - a) / max(min(s + h, 1.0) - max(s - h, 0.0), 1e-12) <= 1.0 / (1.0 - r) + 1e-6
+
+
+def test_s_curve_refuses_a_ramp_share_outside_its_range() -> None:
+    for r in (0.0, 0.6, -0.1):
+        with pytest.raises(ValueError, match="ramp_share"):
+            s_curve(0.5, r)
 
 
 def test_turn_duration_keeps_the_peak_speed() -> None:
     T = turn_duration_s(2.4, 3.0)
     n = 2001
     ts = np.linspace(0.0, T, n)
-    angle = np.array([2.4 * s_curve(t / T) for t in ts])
+    angle = np.array([2.4 * s_curve(t / T, TURN_RAMP_SHARE) for t in ts])
     peak = float(np.max(np.diff(angle) / np.diff(ts)))
     assert peak == pytest.approx(3.0, rel=1e-2)
     assert T < 1.875 * 2.4 / 3.0  # faster than the minimum-jerk turn at the same peak
@@ -85,7 +92,7 @@ def test_the_joint_space_lift_and_turn_reaches_the_planned_turn_within_the_speed
     q_turn = q_lift + np.array([0.2, -0.1, 0.3, -1.6, 0.4, 2.2])
     cap = np.full(6, 2.0)
     turn_s = joint_turn_duration_s(q_lift, q_turn, cap)
-    assert turn_s == pytest.approx(2.2 / 2.0 / (1.0 - RAMP_SHARE))
+    assert turn_s == pytest.approx(2.2 / 2.0 / (1.0 - TURN_RAMP_SHARE))
     np.testing.assert_allclose(joint_lift_turn_q(q_grasp, q_lift, q_turn, 0.0, 0.5, 0.2, turn_s), q_grasp)
     np.testing.assert_allclose(joint_lift_turn_q(q_grasp, q_lift, q_turn, 9.0, 0.5, 0.2, turn_s), q_turn, atol=1e-12)
     ts = np.linspace(0.2, 0.2 + turn_s, 2001)
