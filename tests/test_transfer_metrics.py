@@ -56,7 +56,23 @@ def test_episode_metrics_dict_drop_and_bump() -> None:
     assert m["dropped"] and m["released_on_bump"] and m["transfer_time_s"] is None
     assert m["merl_percent"] == pytest.approx(-100.0)
     m = episode_transfer_metrics(T, ramp_load(), np.ones(T.size), 1.0, np.zeros(T.size, bool), W)
-    assert not m["dropped"] and not m["released_on_bump"] and m["transfer_time_s"] == pytest.approx(0.2955, abs=0.005)
+    # The load enters the band at 0.875 s, but the robot lets go only at 1.0 s: the transfer
+    # ends there (1.0 - 0.5795 s), not on the way up.
+    t_start = 0.5 + 0.7 / (W + 0.4) * 0.5
+    assert not m["dropped"] and not m["released_on_bump"] and m["transfer_time_s"] == pytest.approx(1.0 - t_start, abs=0.005)
+
+
+def test_transfer_ends_no_earlier_than_the_release() -> None:
+    """A load that rises through the weight and lingers there while the giver still grips
+    (the receiver's pull growing slowly) has not settled: with the release time the transfer
+    ends at the first settle from the release on; without it, on the way up."""
+    f = np.clip((T - 0.5) / 0.4, 0, 1) * W + 0.5 * W * np.clip(T - 0.9, 0, None)  # rise, then a slow pull
+    f[T >= 1.3] = W  # the giver lets go at 1.3 s: the receiver holds the weight
+    t_start = 0.5 + 0.7 / W * 0.4
+    t_in = 0.5 + (W - 0.7) / W * 0.4
+    assert transfer_time_s(T, f, W) == pytest.approx(t_in - t_start, abs=0.005)
+    assert transfer_time_s(T, f, W, release_time_s=1.3) == pytest.approx(1.3 - t_start, abs=0.005)
+    assert transfer_time_s(T, f, W, release_time_s=0.2) == pytest.approx(t_in - t_start, abs=0.005)
 
 
 def test_bad_inputs_are_named() -> None:

@@ -3,7 +3,8 @@
 * MERL % (maximum excess receiver load): ``(max f_R − W)/W · 100``, how hard the
   receiver had to pull beyond the weight ``W``.
 * Transfer time: from the receiver's load first rising above ``δ1`` to when it
-  first settles at the weight within ``δ2`` (δ1 = δ2 = 0.7 N, §VI-B).
+  first settles at the weight within ``δ2`` (δ1 = δ2 = 0.7 N, §VI-B), the robot having
+  let go (see :func:`transfer_time_s`).
 * Dropped: the tool fell after the release (its height went more than a margin
   below its height at the release).
 * Released on a bump: the release came while (or shortly after) the tool was
@@ -89,9 +90,19 @@ def merl_percent(receiver_load_n: ArrayLike, weight_n: float) -> float:
 
 
 def transfer_time_s(
-    t_s: ArrayLike, receiver_load_n: ArrayLike, weight_n: float, config: TransferMetricsConfig = TransferMetricsConfig()
+    t_s: ArrayLike, receiver_load_n: ArrayLike, weight_n: float, config: TransferMetricsConfig = TransferMetricsConfig(),
+    release_time_s: float | None = None,
 ) -> float:
-    """Transfer time [s]: load first above ``δ1`` until it first settles within ``δ2`` of the weight.
+    """Transfer time [s]: load first above ``δ1`` until it first settles within ``δ2`` of the
+    weight, at or after ``release_time_s`` [s] (when the giver let go) where given.
+
+    003 measured only the receiver's load, and its giver let go once that load had reached
+    the weight plus a slight pull, so the load's first settle at the weight came after the
+    release: the transfer's whole duration. In the cell the receiver's load rises through
+    the weight and lingers there (its pull grows at ~0.5 weights/s) while the robot still
+    grips the tool; read from the load alone, that pass counted as settled and the transfer
+    "ended" 0.2-0.4 s before the robot let go (measured). With the release time, a settle
+    counts only from the release on: the object is transferred once the giver has let go.
 
     Returns NaN when the load never rises above ``δ1`` or never settles (a drop, or
     a receiver that never got the whole weight).
@@ -104,7 +115,10 @@ def transfer_time_s(
     if above.size == 0:
         return float("nan")
     i0 = int(above[0])
-    inside = np.flatnonzero(np.abs(f[i0:] - weight_n) <= config.delta2_n) + i0
+    i_from = i0
+    if release_time_s is not None and math.isfinite(release_time_s):
+        i_from = max(i0, int(np.searchsorted(t, release_time_s)))
+    inside = np.flatnonzero(np.abs(f[i_from:] - weight_n) <= config.delta2_n) + i_from
     if inside.size == 0:
         return float("nan")
     # Runs of consecutive samples inside the band; the first one that lasts settle_hold_s.
@@ -158,7 +172,8 @@ def episode_transfer_metrics(
         t_s: time stamps (N,) [s], strictly increasing.
         receiver_load_n: the receiver's measured load force (N,) [N], positive up.
         tool_height_m: height of the tool (N,) [m].
-        release_time_s: when the robot let go [s], or None.
+        release_time_s: when the robot let go [s], or None (the transfer time then reads the
+            load alone).
         bump_flags: (N,) bool, True while the tool touches an obstacle or is knocked.
         weight_n: the tool's weight [N].
 
@@ -168,7 +183,7 @@ def episode_transfer_metrics(
     """
     t = _series("t_s", t_s)
     f = _series("receiver_load_n", receiver_load_n, t.size)
-    tt = transfer_time_s(t, f, weight_n, config)
+    tt = transfer_time_s(t, f, weight_n, config, release_time_s)
     return {
         "merl_percent": merl_percent(f, weight_n),
         "transfer_time_s": None if math.isnan(tt) else tt,
