@@ -27,13 +27,15 @@ MASS = 0.408  # 003's 4 N bottle
 GRIPPER_WEIGHT = 8.0  # N, what the gripper alone hangs on the sensor
 
 
-def inputs(t: float, load_n: float, accel=(0.0, 0.0, 0.0), near_goal: bool = True, q=None) -> ReleaseInputs:
-    """Seam inputs where the robot carries ``load_n`` of the object (force on the flange points down)."""
+def inputs(t: float, load_n: float, accel=(0.0, 0.0, 0.0), near_goal: bool = True, q=None,
+           opening_m: float = 0.03) -> ReleaseInputs:
+    """Seam inputs where the robot carries ``load_n`` of the object (force on the flange points
+    down), the pads ``opening_m`` [m] apart."""
     tare = Wrench(t=0.0, force=np.array([0.0, 0.0, -(GRIPPER_WEIGHT + MASS * G)]), torque=np.zeros(3))
     w = Wrench(t=t, force=np.array([0.0, 0.0, -(GRIPPER_WEIGHT + load_n)]), torque=np.zeros(3))
     q = np.zeros(6) if q is None else np.asarray(q, dtype=float)
     js = JointState(t=t, q=q, dq=np.zeros(6), tau=np.zeros(6), q_cmd=np.zeros(6))
-    gs = GripperState(t=t, opening_m=0.03, command=1.0, force_limit_n=5.0, grip_force_n=5.0)
+    gs = GripperState(t=t, opening_m=opening_m, command=1.0, force_limit_n=5.0, grip_force_n=5.0)
     return ReleaseInputs(t=t, wrench=w, wrench_tare=tare, joint=js, gripper=gs, near_goal=near_goal,
                          tcp_accel_world=np.asarray(accel, dtype=float))
 
@@ -275,3 +277,34 @@ def test_a_sideways_force_before_the_receiver_carries_the_weight_does_not_let_go
     assert not _take_then_pull(controller(), side_n=3.0, carried_load_n=0.5 * MASS * G)
     # Carried, but the force's change is below max(1 N, 25 % of the 4 N weight).
     assert not _take_then_pull(controller(), side_n=0.8, carried_load_n=0.0)
+
+
+def test_lets_go_once_the_tool_has_left_the_gripper() -> None:
+    """The receiver drew the tool out between the loosened pads: the load reads 0 (never
+    003's pull) and the pads close on nothing. Once they are 4 mm inside the width they held
+    the tool at, with the load gone, the controller lets go ("gripper empty"); pads that
+    close as far with the weight still on them (a reading that contradicts the load) or only
+    2.5 mm do not let go, nor does the rule when switched off."""
+    def run(openings, load_n, **kw):
+        c = controller(**kw)
+        cmd = None
+        for k, w in enumerate(openings):
+            cmd = c.step(inputs(0.002 * k, load_n, opening_m=w))
+            if cmd.released:
+                return c, k
+        return c, None
+
+    closing = [0.030] * 100 + list(np.linspace(0.030, 0.020, 500))
+    c, k = run(closing, 0.0)
+    assert k is not None and c.released_by == "gripper empty"
+    assert closing[k] < 0.026 and closing[k - 1] >= 0.026 - 1e-4  # at 4 mm past 30 mm
+    assert run(closing, MASS * G)[1] is None  # the weight still on the pads
+    assert run([0.030] * 100 + [0.0275] * 400, 0.0)[1] is None  # 2.5 mm: still holding
+    assert run(closing, 0.0, empty_gripper=False)[1] is None
+
+
+def test_empty_gripper_settings_are_checked() -> None:
+    with pytest.raises(ValueError, match="empty_closing_m"):
+        GripForceReleaseConfig(empty_closing_m=0.0)
+    with pytest.raises(ValueError, match="empty_load_share"):
+        GripForceReleaseConfig(empty_load_share=0.7)

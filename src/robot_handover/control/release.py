@@ -122,6 +122,10 @@ class GripForceReleaseConfig:
         fast_fall_s: a fall of the load from half the weight to below ``ε`` within this
             time is a fast change [s]: the cell's fastest take (a minimum-jerk rise over
             0.4 s) takes 0.2 s for the second half of the weight, a knock ~10 ms.
+        empty_gripper: let go once the tool has left the gripper (not in 003, see
+            :meth:`GripForceRelease._gripper_empty`): the pads have closed
+            ``empty_closing_m`` [m] past the width at which they held the tool at the start
+            of the transfer, and the load is under ``empty_load_share`` of the weight.
     """
 
     f_zlg_n: float = 2.0
@@ -146,6 +150,9 @@ class GripForceReleaseConfig:
     load_rate_window_s: float = 0.02
     pull_confirm_s: float = 0.08
     fast_fall_s: float = 0.1
+    empty_gripper: bool = True
+    empty_closing_m: float = 0.004
+    empty_load_share: float = 0.1
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.f_zlg_n) and self.f_zlg_n > 0):
@@ -188,6 +195,10 @@ class GripForceReleaseConfig:
             raise ValueError(f"pull_confirm_s={self.pull_confirm_s!r} must be >= 0 s")
         if not (math.isfinite(self.fast_fall_s) and self.fast_fall_s >= 0):
             raise ValueError(f"fast_fall_s={self.fast_fall_s!r} must be >= 0 s")
+        if not (math.isfinite(self.empty_closing_m) and 0.0 < self.empty_closing_m < 0.085):
+            raise ValueError(f"empty_closing_m={self.empty_closing_m!r} must lie in (0, 0.085) m (the 2F-85's stroke)")
+        if not 0.0 < self.empty_load_share < 0.5:
+            raise ValueError(f"empty_load_share={self.empty_load_share!r} must lie in (0, 0.5) (a share of the weight)")
 
     @classmethod
     def experiment(cls, **overrides: Any) -> "GripForceReleaseConfig":
@@ -241,6 +252,8 @@ class _State:
     t_carried_since: float | None = None
     released_by: str = ""
     load_rate_limit_n_s: float = math.inf
+    #: The pads' opening [m] at the first step of the transfer (holding the tool at f_G0).
+    opening0_m: float | None = None
     #: (t [s], f_L [N]) of the last ``load_rate_window_s``, oldest first.
     load_history: deque = field(default_factory=deque)
 
@@ -383,9 +396,34 @@ class GripForceRelease:
         threshold = max(c.pull_any_n, c.pull_any_share_of_weight * s.weight_n)
         return float(np.linalg.norm(F - s.f_world_carried)) > threshold
 
+    def _gripper_empty(self, inp: ReleaseInputs, f_l: float) -> bool:
+        """The tool has left the gripper (not in 003): the pads have closed
+        ``empty_closing_m`` past the width at which they held the tool when the transfer
+        began - nothing is between them any more - and the load is under
+        ``empty_load_share`` of the weight.
+
+        003 lets go on a slight pull, the load below ``ε < 0``. A receiver who draws the
+        tool out between pads that hold it at ``f_ZLG`` takes the whole weight while the
+        robot holds nothing: its load reads 0, never a pull, and 003's rule would hold an
+        empty grip for good (measured: a hammer taken after a 20 N knock, the gripper
+        closing on nothing until the episode's 8 s ran out). Letting go then drops
+        nothing: the robot carries no load. The 2F-85 reports the same from its own
+        object detection (fingers at the requested position: no object)."""
+        c, s = self.config, self._s
+        opening = float(getattr(inp.gripper, "opening_m", math.nan))
+        if not math.isfinite(opening):
+            return False
+        if s.opening0_m is None:
+            s.opening0_m = opening
+            return False
+        if not c.empty_gripper:
+            return False
+        return opening < s.opening0_m - c.empty_closing_m and f_l < c.empty_load_share * s.weight_n
+
     @property
     def released_by(self) -> str:
-        """Which rule let go: "pull along gravity" (003's ε) or "pull in any direction"; "" before."""
+        """Which rule let go: "pull along gravity" (003's ε), "pull in any direction" or
+        "gripper empty"; "" before."""
         return self._s.released_by
     def _load_rate_n_s(self, t: float, f_l: float) -> float:
         """The load's rate of change [N/s] over the last ``load_rate_window_s`` (over the
@@ -464,10 +502,11 @@ class GripForceRelease:
             return self._hold(s.fault)  # Fig. 4: acceleration out of bounds -> keep holding
         pulled = self._pulled(inp, f_l, fast)
         along = self._pull_confirmed(inp, f_l, fast)
-        if along or pulled:
+        empty = self._gripper_empty(inp, f_l)
+        if along or pulled or empty:
             s.released = True
             s.t_release = inp.t
-            s.released_by = "pull along gravity" if along else "pull in any direction"
+            s.released_by = "pull along gravity" if along else "pull in any direction" if pulled else "gripper empty"
             close, limit = self.actuator.open()
             return ReleaseCommand(close=close, force_limit_n=limit, released=True)
         s.guarded = fast or (s.t_pull_since is not None and s.fast_fall)
