@@ -155,3 +155,22 @@ def test_reset_refuses_bad_vectors(forcing):
     dmp = CartesianDMP(forcing.table)
     with pytest.raises(ValueError, match="finite"):
         dmp.reset(np.zeros(3), np.array([np.nan, 0, 0]))
+
+
+def test_the_default_spring_is_critically_damped_and_does_not_overshoot() -> None:
+    """002 §3.1: beta_x = alpha_x / 4 makes the transformation system critically damped: with
+    no forcing term it comes to the goal without passing it. An underdamped spring
+    (beta_x = alpha_x / 3, ζ = 0.87) overshoots by ~0.4 % of the way - the default must not."""
+    p = DMPParams()
+    assert p.beta == pytest.approx(p.alpha_x / 4.0)
+    x0, g = np.zeros(3), np.array([0.3, 0.0, 0.0])
+    zero = lambda s: 0.0  # noqa: E731
+    dmp = CartesianDMP(zero, p)
+    dmp.reset(x0, g)
+    _, xs, _ = run(dmp, 3.0)
+    assert xs[:, 0].max() <= g[0] + 1e-9
+    assert abs(xs[-1, 0] - g[0]) < 1e-3
+    under = CartesianDMP(zero, DMPParams(beta_x=p.alpha_x / 3.0))
+    under.reset(x0, g)
+    _, xu, _ = run(under, 3.0)
+    assert xu[:, 0].max() > g[0] + 1e-3
