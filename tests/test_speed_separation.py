@@ -66,3 +66,29 @@ def test_ssm_refuses_a_negative_reaction_time():
     with pytest.raises(ConfigError, match="reaction_s"):
         ssm_max_speed_m_s(1.0, 0.0, -0.1, 2.0, 0.1)
     assert math.isfinite(ssm_max_speed_m_s(1.0, 0.0, 0.1, 2.0, 0.1))
+
+
+@given(st.floats(0.0, 1.0), st.floats(0.0, 1.0), st.floats(0.0, 2.0))
+@settings(max_examples=80, deadline=None)
+def test_the_gap_rule_stops_at_no_gap_and_grows_with_the_gap(gap, more, v_h):
+    """The cap for the robot's own parts: the separation distance of eq (1) with no intrusion
+    term held at the gap (a round trip), 0 at no gap (no creep, no contact allowance), never
+    falling as the gap grows, and no higher than the handle rule's cap at the same distance
+    once that rule's intrusion term is counted."""
+    c = SpeedSeparationConfig()
+    v = c.gap_limit_m_s(gap, v_h)
+    assert c.gap_limit_m_s(0.0, v_h) == 0.0
+    assert c.gap_limit_m_s(gap + more, v_h) >= v - 1e-12
+    if 0.0 < v < c.max_speed_m_s:
+        a, T = c.stop_decel_m_s2, c.reaction_s
+        assert v_h * (T + v / a) + v * T + v * v / (2 * a) == pytest.approx(gap, abs=1e-9)
+    assert v <= c.limit_m_s(gap + c.intrusion_m, v_h) + 1e-12
+
+
+def test_the_gap_rule_is_slower_than_the_contact_allowance_at_contact_range():
+    c = SpeedSeparationConfig()
+    # 1 cm from the hand, the hand still: the handle may close in at the hand's PFL speed...
+    assert c.limit_m_s(0.01, 0.0) == pytest.approx(c.contact_speed_m_s)
+    # ... the gripper only as fast as it can stop within the centimetre (~0.09 m/s)
+    v = c.gap_limit_m_s(0.01, 0.0)
+    assert 0.05 < v < 0.12

@@ -157,6 +157,16 @@ class SpeedSeparationConfig:
         m_R = robot_effective_mass_kg(self.robot_moving_mass_kg, self.payload_kg)
         return pfl_max_relative_speed_m_s(body_region(self.region), m_R, self.transient)
 
+    def gap_limit_m_s(self, gap_m: float, human_speed_m_s: float = 0.0) -> float:
+        """The speed cap [m/s] for a robot part that is not meant to touch the person (the
+        gripper, the arm), ``gap_m`` [m] from the hand's surface: the protective separation
+        distance with no intrusion term (the gap is measured to the fingers' own spheres)
+        and neither the power-and-force allowance nor the creep speed - at no gap it stops.
+        The handle is brought to the palm under :meth:`limit_m_s`; the gripper is not."""
+        v_h = max(0.0, float(human_speed_m_s))
+        v = ssm_max_speed_m_s(max(float(gap_m), 0.0), v_h, self.reaction_s, self.stop_decel_m_s2, 0.0)
+        return float(min(self.max_speed_m_s, v))
+
     def limit_m_s(self, separation_m: float, human_speed_m_s: float = 0.0) -> float:
         """The robot's speed cap [m/s] at ``separation_m`` [m] from the body region, the
         person moving toward the robot at ``human_speed_m_s`` [m/s]."""

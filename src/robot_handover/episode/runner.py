@@ -119,6 +119,9 @@ class EpisodeConfig:
             the hand near it (:mod:`robot_handover.control.speed_separation`), at the
             distance between the held handle and the tracked palm and the palm's tracked
             approach speed.
+        gripper_gap_rule: with the speed rule, also cap the speed by the gap between the
+            robot's own parts (gripper, arm) and the last seen hand, without the contact-range
+            allowance (:meth:`SpeedSeparationConfig.gap_limit_m_s`).
         follow_accel_m_s2: with the speed rule, the largest change of the commanded TCP
             velocity [m/s^2] (2.5: above the DMP carry's ~1.5 m/s^2 peak; the gripper and
             tool, ~1.5 kg, feel at most ~4 N of it).
@@ -180,6 +183,7 @@ class EpisodeConfig:
     hand_rate_hz: float = 30.0
     hand_wait_s: float = 2.0
     speed_separation: SpeedSeparationConfig | None = None
+    gripper_gap_rule: bool = True
     release_tare: str = "carry"
     follow_accel_m_s2: float = 2.5
     hand_goal_max_move_m: float = 0.0
@@ -295,6 +299,9 @@ class Episode(LiftAndTurn, Carry, Handoff):
         self._carry_loads: list[float] = []
         self._carry_p: deque[Array] = deque(maxlen=3)  # the last commanded TCP positions of the carry
         self._p_palm_seen: Array | None = None
+        self._last_valid_hand: "HandObservation | None" = None  # the last valid tracker frame
+        self._gap_frame_t: float | None = None  # the frame the robot-hand gap was measured on
+        self._gap_m = np.inf
         self.hand_tracker = hand_tracker
         self.hand = cell.receiver_hand() if hand_tracker is None else None
         self._next_hand_t = -np.inf
@@ -343,6 +350,7 @@ class Episode(LiftAndTurn, Carry, Handoff):
                 self._palm_track.append((float(hand.t), p_palm))
             self._p_palm_seen = p_palm
             self._t_palm_seen = js.t
+            self._last_valid_hand = hand
         T_tcp = self.ik.fk(js.q)
         self._update_accel(T_tcp[:3, 3], js.t)
         row = dict(t=c.time(), q=js.q, q_cmd=self.q_cmd.copy(), tcp_pos=T_tcp[:3, 3], tcp_quat=R_to_quat(T_tcp[:3, :3]),
