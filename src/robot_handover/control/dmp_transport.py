@@ -409,10 +409,7 @@ class DMPTransport:
         for _ in range(n):
             if active:
                 coup.update(h, d)
-                if w <= 0.0:
-                    dmp.step(h, tau0, 0.0, fx, fy, fz)
-                else:
-                    dmp.step(h, tau0 * (1.0 + w * coup.C_t), w * coup.c_s, fx, fy, fz)
+                dmp.step(h, tau0 * (1.0 + w * coup.C_t), w * coup.c_s, fx, fy, fz)
             else:
                 dmp.step(h, tau0, 0.0, fx, fy, fz)
             if line:

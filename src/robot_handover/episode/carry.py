@@ -347,33 +347,34 @@ class Carry:
             v_cap = self.speed_limit_m_s(0.0)  # no hand seen yet: as if it were at the handle
         else:
             p_handle = self.tcp_target[:3, :3] @ p_tcp_handle + p_prev
-            v_cap = self.speed_limit_m_s(float(np.linalg.norm(p_handle - palm)), self._palm_approach_speed_m_s(p_handle))
-        if palm is not None and c.gripper_gap_rule:
-            v_cap = min(v_cap, self._gripper_gap_cap_m_s(p_handle))
+            v_h = self._palm_approach_speed_m_s(p_handle)
+            v_cap = self.speed_limit_m_s(float(np.linalg.norm(p_handle - palm)), v_h)
+            if c.gripper_gap_rule:
+                v_cap = min(v_cap, self._gripper_gap_cap_m_s(v_h))
         v_d = np.zeros(3) if v_desired is None else np.asarray(v_desired, float)
         T = T_desired.copy()
         T[:3, 3] = self._follower.step(p_prev, T_desired[:3, 3], v_d, v_cap, self.cell.control_dt)
         self.tcp_target = T
         return float(np.linalg.norm(T_desired[:3, 3] - T[:3, 3])) > 1e-3
 
-    def _gripper_gap_cap_m_s(self, p_handle: Array) -> float:
+    def _gripper_gap_cap_m_s(self, hand_speed_m_s: float) -> float:
         """The speed cap [m/s] from the gap between the robot (the gripper closed on the tool
-        and the arm, at the commanded configuration) and the last seen hand
-        (:meth:`SpeedSeparationConfig.gap_limit_m_s`), the gap measured once per tracker
-        frame. The handle-to-palm rule lets the carry close in at the hand's contact speed
+        and the arm, at the commanded configuration) and the last seen hand, approaching at
+        ``hand_speed_m_s`` [m/s] (:meth:`SpeedSeparationConfig.gap_limit_m_s`), the gap
+        measured once per tracker frame. The handle-to-palm rule lets the carry close in at the hand's contact speed
         (0.68 m/s) because the handle is meant to meet the palm; a hand that rose 2.5 cm
         toward the handle after the goal's clearance check then met the gripper's pads at
         0.5 m/s (460-530 N on a palm that does not yield; hammer seed 6, tracker dropouts)."""
-        from robot_handover.planning.presentation import spheres_to_robot
-
         hand = self._last_valid_hand
         if hand is None:
             return np.inf
         if self._gap_frame_t != float(hand.t):
+            from robot_handover.planning.presentation import spheres_to_robot
+
             P, r = seen_hand_spheres(hand.keypoints_world)
             self._gap_m, _ = spheres_to_robot(self.ik, self.q_cmd, float(self.grasp.width_m), P, r, 0.05)
             self._gap_frame_t = float(hand.t)
-        return self.config.speed_separation.gap_limit_m_s(self._gap_m, self._palm_approach_speed_m_s(p_handle))
+        return self.config.speed_separation.gap_limit_m_s(self._gap_m, hand_speed_m_s)
 
     def _arm_still(self, settle_s: float = 0.1) -> bool:
         """The arm has held the handover pose for ``settle_s`` [s] since the carry ended
