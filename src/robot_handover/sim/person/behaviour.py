@@ -77,6 +77,11 @@ LOAD_GAIN = 0.05
 #: Largest pull, in tool weights [-].
 MAX_WEIGHTS = 2.5
 CLEAR_LIFT_M, CLEAR_PULL_M, CLEAR_S, WITHDRAW_S = 0.02, 0.03, 0.4, 1.2
+#: How far above the table the person keeps the tool it carries back to its resting place
+#: [m]: the hand stops that much higher where the tool, held as it was taken, would reach
+#: lower (brought straight to the hand's rest, a long screwdriver's blade was pressed into
+#: the table with the hand still around the handle).
+TOOL_TABLE_CLEARANCE_M = 0.03
 #: The grasp synergy of a relaxed hand at rest [-]: the fingers curled (the hand tracker's
 #: rule reads the articulated hand as an open palm up to 0.5 and as a fist from 0.55, for
 #: small, typical, large, left and right hands, measured).
@@ -205,6 +210,10 @@ def _blend(T0: Array, T1: Array, s: float, s_rot: float | None = None) -> Array:
 class Person:
     """One receiver acting by its profile. ``command`` is called every control tick.
 
+    ``tool_points`` (N, 3) [m] is what the person sees of the tool's shape (tool frame) and
+    ``table_z`` [m] the table top's height: with both, the tool it carries back to rest is
+    kept :data:`TOOL_TABLE_CLEARANCE_M` above the table.
+
     Attributes (after construction): ``state`` (wait, ask, reach, pause, back, approach,
     close, take, let-go, carry, withdraw, rest), ``grasp`` (the :class:`GraspChoice` once made),
     ``events`` [(t, name)], ``grasp_failure`` (why the hand could not hold, or None).
@@ -218,6 +227,8 @@ class Person:
     p_world_body: Array
     dt: float = 0.002
     asks: bool = False
+    tool_points: Array | None = None
+    table_z: float | None = None
     state: str = "wait"
     grasp: GraspChoice | None = None
     grasp_failure: str | None = None
@@ -238,6 +249,7 @@ class Person:
         self._t_lifted: float | None = None
         self._slow_since: float | None = None
         self._T_out: Array | None = None
+        self._T_rest_carrying: Array | None = None
 
     def _to(self, state: str, t: float, sense: PersonSense | None = None) -> None:
         self.state, self._t_state = state, t
@@ -439,11 +451,27 @@ class Person:
             if el >= CLEAR_S:
                 self._to("withdraw", t)
                 self._T_from = T
+                self._T_rest_carrying = self._rest_carrying(sense, T)
             return PersonCommand(T, 1.0, 1.0)
+        rest = self._T_rest_carrying if self._T_rest_carrying is not None else make_T(
+            self._T_from[:3, :3], self.T_world_rest[:3, 3])
         if self.state == "withdraw":
             # To the resting place, the tool kept as it was taken.
-            T = _blend(self._T_from, make_T(self._T_from[:3, :3], self.T_world_rest[:3, 3]), float(min_jerk(el / WITHDRAW_S)))
+            T = _blend(self._T_from, rest, float(min_jerk(el / WITHDRAW_S)))
             if el >= WITHDRAW_S:
                 self._to("rest", t)
             return PersonCommand(T, 1.0, 1.0)
-        return PersonCommand(make_T(self._T_from[:3, :3], self.T_world_rest[:3, 3]), 1.0, 1.0)
+        return PersonCommand(rest, 1.0, 1.0)
+
+    def _rest_carrying(self, sense: PersonSense, T_world_palm_from: Array) -> Array:
+        """The palm's resting pose (4, 4) with the tool in hand: the rest position with the
+        palm turned as it is now, raised where the tool, held as it is now, would come
+        within :data:`TOOL_TABLE_CLEARANCE_M` of the table."""
+        T = make_T(T_world_palm_from[:3, :3], self.T_world_rest[:3, 3])
+        if self.tool_points is None or self.table_z is None:
+            return T
+        T_palm_tool = np.linalg.inv(sense.T_world_palm) @ sense.T_world_tool
+        T_world_tool = T @ T_palm_tool
+        z_low = float(np.min(self.tool_points @ T_world_tool[2, :3] + T_world_tool[2, 3]))
+        T[2, 3] += max(0.0, self.table_z + TOOL_TABLE_CLEARANCE_M - z_low)
+        return T
