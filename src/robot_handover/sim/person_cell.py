@@ -59,7 +59,6 @@ class PhysicalHandCell(SimCell):
                 raise TypeError(f"the physical hand's receiver is a profile or its name, got {type(behaviour).__name__}")
             self.profile = make_profile(name, np.random.default_rng([int(seed), 14]))
         self._person_ready = False
-        self._tool_hull: Array | None = None
         super().__init__(tool, config, None, seed)
 
     # ------------------------------------------------------------------ set-up
@@ -91,6 +90,8 @@ class PhysicalHandCell(SimCell):
         self._hand_bodies = person_bodies | {torso}
         self._hand_geoms = np.array(sorted(self._person_geoms | {g for g in range(m.ngeom) if m.geom_bodyid[g] == torso}))
         self.seen_handle = SeenHandle.of(self.tool)
+        # What the person sees of the tool's shape: its convex hull's vertices (N, 3) [m], tool frame.
+        self._tool_hull = np.asarray(self.tool.mesh().convex_hull.vertices, dtype=float)
         self._person_ready = True
 
     def reset(self, seed: int) -> None:
@@ -107,7 +108,7 @@ class PhysicalHandCell(SimCell):
         self._place_hand(T_rest)
         self.person = Person(pf, self.seen_handle, self.tool.mass_kg * G, self.hand_spec.scale, T_rest,
                              self.p_world_receiver_body, self.control_dt, asks=self.config.person_asks,
-                             tool_points=self._seen_tool_points(), table_z=self.config.scene.table_height_m)
+                             tool_points=self._tool_hull, table_z=self.config.scene.table_height_m)
         self._load_tick = -1
         self._load: HandLoad | None = None
         self._giver_points: Array | None = None
@@ -115,13 +116,6 @@ class PhysicalHandCell(SimCell):
         self.receiver_grasp_failure: str | None = None
         self._tool_was_lifted = False
         self.R_world_palm, self.p_world_palm = T_rest[:3, :3].copy(), T_rest[:3, 3].copy()
-
-    def _seen_tool_points(self) -> Array:
-        """What the person sees of the tool's shape: its convex hull's vertices (N, 3) [m],
-        tool frame."""
-        if self._tool_hull is None:
-            self._tool_hull = np.asarray(self.tool.mesh().convex_hull.vertices, dtype=float)
-        return self._tool_hull
 
     def _place_hand(self, T_world_palm: Array) -> None:
         """Teleport the hand (and its arm target) to a palm pose, at rest and open."""
