@@ -175,13 +175,14 @@ def test_bare_mesh_is_handed_over_by_demo(tmp_path):
     # The load the wrist sees at rest after the lift (0.1 s averaged, the grasp check) is
     # the inferred solid's weight (1000 kg/m^3 x its volume): within the pads' hold's
     # ~0.02 N shift and 3 %, 0.04 N of the stick's 0.65 N (a density off by 10 % is told
-    # apart). The carry's median is not used: it reads 20-33 % high in some episodes (default
-    # demo seed 3: 1.15 N for 0.96 N; this stick once 0.86 N for 0.65 N), depending on the
-    # measured compute's timing.
+    # apart). The carry's median, over its steady and accelerating ticks alike, is the
+    # weight within 10 %: the wrist reads the force the motion needs (``sim.wrist_sensor``;
+    # MuJoCo's own sensor read this stick at 1.00 N in the carry).
     weight = m["tool_weight_n"]
     lifted = next(e for e in rec["events"] if e["event"] == "lifted")
     assert lifted["expected_n"] == pytest.approx(weight)
     assert lifted["load_n"] == pytest.approx(weight, abs=0.02 + 0.03 * weight)
+    assert m["carry_load_median_n"] == pytest.approx(weight, rel=0.10)
 
 
 def test_huge_mesh_is_decimated_before_dense_steps(tmp_path):

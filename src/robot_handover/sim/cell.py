@@ -39,6 +39,7 @@ from robot_handover.sim.scene import (
     SceneConfig,
     build_scene_spec,
 )
+from robot_handover.sim.wrist_sensor import integrated_wrench
 from robot_handover.tools.model import ToolModel
 from robot_handover.tools.view import adjusted_tool_view
 
@@ -167,6 +168,8 @@ class SimCell:
         self._force_adr = m.sensor_adr[m.sensor(rd.FORCE_SENSOR).id]
         self._torque_adr = m.sensor_adr[m.sensor(rd.TORQUE_SENSOR).id]
         self._ft_site = m.site(rd.GRIPPER_PREFIX + rd.FT_SITE).id
+        self._ft_body = int(m.site_bodyid[self._ft_site])
+        self._wrench_integrated: tuple[Array, Array] | None = None
         self._tcp_site = m.site(rd.tcp_site_name()).id
         self._wrist_body = m.body("wrist_3_link").id
         self._pad_geoms = np.array([m.geom(g).id for g in rd.PAD_GEOMS])
@@ -248,8 +251,9 @@ class SimCell:
         self.p_world_handover_expected = self._expected_handover()
         self.behaviour.reset(np.random.default_rng(rng.integers(2**31)), self.p_hand_rest,
                              self.p_world_handover_expected, 0.0)
+        self._wrench_integrated = None
         for _ in range(int(c.settle_s / m.opt.timestep)):
-            mujoco.mj_step(m, d)
+            self._mj_step()
         d.time = 0.0
         self.tick = 0
         self._free_end: tuple[int, float] | None = None
@@ -309,7 +313,12 @@ class SimCell:
         return GripperState(self.time(), opening, self._grip_cmd, self._grip_force_limit, self.truth_grip_force_n())
 
     def wrist_wrench(self) -> Wrench:
-        """Force and torque that the gripper side exerts on the flange, world frame."""
+        """Force and torque that the gripper side exerts on the flange, world frame, as the
+        motion integrated by the last step needs them (``sim.wrist_sensor``); before the
+        first step, MuJoCo's sensor."""
+        if self._wrench_integrated is not None:
+            f, tq = self._wrench_integrated
+            return Wrench(self.time(), f.copy(), tq.copy())
         d = self.data
         R = d.site_xmat[self._ft_site].reshape(3, 3)
         # MuJoCo's force sensor reports the force the parent exerts on the site's body,
@@ -317,6 +326,13 @@ class SimCell:
         f = -R @ d.sensordata[self._force_adr:self._force_adr + 3]
         tq = -R @ d.sensordata[self._torque_adr:self._torque_adr + 3]
         return Wrench(self.time(), f, tq)
+
+    def _mj_step(self) -> None:
+        """One physics step, and the wrist sensor's reading from the motion it integrated."""
+        m, d = self.model, self.data
+        qvel_before = d.qvel.copy()
+        mujoco.mj_step(m, d)
+        self._wrench_integrated = integrated_wrench(m, d, self._ft_body, self._ft_site, qvel_before)
 
     def camera_frame(self, camera: str = SCENE_CAMERA) -> RGBDFrame:
         w, h = self.config.scene.camera_resolution
@@ -381,10 +397,10 @@ class SimCell:
             # The knock acts for this step only; what the receiver applies is left as it was.
             before = d.xfrc_applied[self._tool_body, :3].copy()
             d.xfrc_applied[self._tool_body, :3] = before + f_knock
-            mujoco.mj_step(m, d)
+            self._mj_step()
             d.xfrc_applied[self._tool_body, :3] = before
         else:
-            mujoco.mj_step(m, d)
+            self._mj_step()
         self.tick += 1
         v = self._tcp_velocity()
         self.tcp_accel_world = (v - self._tcp_v_prev) / self.control_dt
