@@ -11,6 +11,7 @@ import time
 import numpy as np
 from numpy.typing import NDArray
 
+from robot_handover.control.wrist_drift import WristDriftMonitor
 from robot_handover.episode.constants import G, STEADY_ACCEL_M_S2
 from robot_handover.episode.failures import EpisodeFailure, Failure
 from robot_handover.planning.handle_first import palm_centre
@@ -29,6 +30,11 @@ from robot_handover.signals import Wrench
 from robot_handover.tools.model import ToolModel
 
 Array = NDArray[np.float64]
+
+#: How far the receiver's tracked palm must be from the handle [m] for the wrist's drift
+#: check to count a tick: beyond a hand's reach from palm to fingertips (~0.1 m, 95th
+#: percentile adult hand length 0.21 m from the wrist), so nobody carries part of the tool.
+WRIST_CHECK_AWAY_M = 0.15
 
 
 def handle_centre(tool: ToolModel) -> tuple[Array, Array]:
@@ -74,7 +80,9 @@ class Carry:
             w = self.cell.wrist_wrench()
             p_now = self.tcp_target[:3, 3].copy()
             if self.tare_empty is not None and self._steady_carry(p_now):
-                self._carry_loads.append(float(self.tare_empty.force[2] - w.force[2]))
+                load = float(self.tare_empty.force[2] - w.force[2])
+                self._carry_loads.append(load)
+                self._check_wrist(load, hand)
             if not self._held():
                 raise EpisodeFailure(Failure.DROPPED, "the tool slipped out of the gripper during transport")
             if cmd.done and not lagging:
@@ -88,6 +96,31 @@ class Carry:
                 raise EpisodeFailure(Failure.TIMEOUT, f"transport did not reach the handover pose within "
                                                 f"{self.config.transport_timeout_s:.0f} s")
         self._come_to_rest(p_tcp_handle)
+
+    def _check_wrist(self, load_n: float, hand) -> None:
+        """The wrist sensor's drift check (:mod:`robot_handover.control.wrist_drift`) on a
+        tick with the tool held at rest or in steady motion, ``load_n`` [N] against the
+        empty gripper's reading, while the receiver's tracked palm is
+        :data:`WRIST_CHECK_AWAY_M` or more from the handle (an untracked hand may be at the
+        tool: no check). A drift found stops the arm holding the tool (``sensor_fault``)."""
+        cfg = self.config.wrist_drift
+        if cfg is None or self.tare_empty is None or self.grasp is None or not hand.valid:
+            return
+        if self._drift is None:
+            if self._lifted_wrench is None:
+                return
+            self._drift = WristDriftMonitor(cfg, float(self.tare_empty.force[2] - self._lifted_wrench.force[2]))
+            c_tool, _ = handle_centre(self.tool)
+            self._drift_p_tcp_handle = (np.linalg.inv(self.grasp.T_tool_tcp) @ np.append(c_tool, 1.0))[:3]
+        d = self._drift
+        p_handle = self.tcp_target[:3, :3] @ self._drift_p_tcp_handle + self.tcp_target[:3, 3]
+        if float(np.linalg.norm(palm_centre(hand.keypoints_world) - p_handle)) < WRIST_CHECK_AWAY_M:
+            return
+        if d.update(self.cell.time(), load_n):
+            self._event("wrist_drift", departure_n=d.departure_n, tolerance_n=d.tolerance_n, weight_n=d.weight_n)
+            raise EpisodeFailure(Failure.SENSOR_FAULT, f"the wrist read {d.departure_n:+.2f} N off the {d.weight_n:.2f} N "
+                                 f"it read after the lift (tolerance {d.tolerance_n:.2f} N) with nobody near the tool: "
+                                 "a drifting force sensor, the arm stops, the tool held")
 
     def _hand_held_out_nearer(self, T_goal: Array, hand, p_tcp_handle: Array) -> bool:
         """Whether the goal is to move to the hand now: once per carry, with the gesture

@@ -21,6 +21,9 @@
                              updating): the arm stops where it is, the tool held
 ``gripper_fault``            the gripper did not open when told to: the arm stops, the
                              tool still gripped, instead of retreating with it
+``sensor_fault``             the wrist force reading drifted from the tool's measured
+                             weight with nobody near the tool (a release on it could let
+                             go with nobody holding): the arm stops, the tool held
 ============================ =====================================================
 """
 
@@ -49,6 +52,7 @@ class Failure(StrEnum):
     RECEIVER_CANNOT_GRASP = "receiver_cannot_grasp"
     ROBOT_FAULT = "robot_fault"
     GRIPPER_FAULT = "gripper_fault"
+    SENSOR_FAULT = "sensor_fault"
 
     def __repr__(self) -> str:
         # As its plain name, so that tallies keyed by reason print as they are written.

@@ -44,7 +44,7 @@ class LiftAndTurn:
             T_lift = g.T_world_tcp_grasp.copy()
             T_lift[2, 3] += cfg.lift_height_m
             self._move_line(T_lift, check_held=True, speed_m_s=cfg.lift_speed_m_s)
-        w = self._average_wrench(0.1)
+        w = self._average_wrench(0.1, check_drift=self._held())
         self._lifted_wrench = w
         load = float(self.tare_empty.force[2] - w.force[2])
         self._event("lifted", load_n=load, expected_n=self.tool.mass_kg * G, tare_z=float(self.tare_empty.force[2]), w_z=float(w.force[2]))

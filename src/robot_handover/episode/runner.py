@@ -29,6 +29,7 @@ from robot_handover.kinematics.ik import DampedLeastSquaresIK
 from robot_handover.control.parts import ReleasePolicy, TransportController
 from robot_handover.control.carry_follower import CarryFollower
 from robot_handover.control.speed_separation import SpeedSeparationConfig
+from robot_handover.control.wrist_drift import WristDriftConfig, WristDriftMonitor
 from robot_handover.episode.carry import Carry
 from robot_handover.episode.constants import G, MIN_JERK_PEAK, MOTION_TIMING_BUDGET_S, STALE_JOINT_STATE_S
 from robot_handover.episode.failures import EpisodeFailure, Failure
@@ -143,6 +144,9 @@ class EpisodeConfig:
             rest holding the tool before the carry, nobody touching it, so a receiver who
             took part of the load on the way is seen; the "transfer" tare would count that
             part as the tool's weight and never see the load leave).
+        wrist_drift: the check of the wrist sensor against the lifted load, at rest after
+            the lift and in the carry (:mod:`robot_handover.control.wrist_drift`); a drift
+            found stops the arm, the tool held (``sensor_fault``). None: no check.
     """
 
     handover_point_m: tuple[float, float, float] | None = None
@@ -193,6 +197,7 @@ class EpisodeConfig:
     hand_still_m: float = 0.015
     gesture_coupling_grace_s: float = 0.5
     gesture_coupling_onset_s: float = 0.3
+    wrist_drift: WristDriftConfig | None = WristDriftConfig()
 
     def __post_init__(self) -> None:
         for name in ("approach_speed_rad_s", "cartesian_speed_m_s", "gesture_timeout_s", "hand_rate_hz",
@@ -328,6 +333,8 @@ class Episode(LiftAndTurn, Carry, Handoff):
         self._tool_points: Array | None = None
         self._recent_fz: deque[float] = deque(maxlen=25)
         self.tare_still: Wrench | None = None
+        self._drift: WristDriftMonitor | None = None  # the wrist's check in the carry
+        self._drift_p_tcp_handle: Array | None = None  # the handle centre in the TCP frame (3,) [m]
 
     # ------------------------------------------------------------------ ticking
     def _tick(self) -> None:
@@ -545,13 +552,17 @@ class Episode(LiftAndTurn, Carry, Handoff):
         for _ in range(int(round(seconds / self.cell.control_dt))):
             self._tick()
 
-    def _average_wrench(self, seconds: float) -> Wrench:
+    def _average_wrench(self, seconds: float, check_drift: bool = False) -> Wrench:
+        """The wrist reading averaged over ``seconds`` [s] of ticks; with ``check_drift``
+        (the tool held at rest) each tick also goes to the wrist's drift check."""
         fs, ts = [], []
         for _ in range(max(1, int(seconds / self.cell.control_dt))):
             self._tick()
             w = self.cell.wrist_wrench()
             fs.append(w.force)
             ts.append(w.torque)
+            if check_drift and self.tare_empty is not None:
+                self._check_wrist(float(self.tare_empty.force[2] - w.force[2]), self.hand)
         return Wrench(self.cell.time(), np.mean(fs, axis=0), np.mean(ts, axis=0))
 
     # ------------------------------------------------------------------ stages
@@ -666,7 +677,10 @@ class Episode(LiftAndTurn, Carry, Handoff):
             forces.extend([self._lifted_wrench.force] * n_still)
         while self.cell.time() < t_end:
             self._tick()
-            forces.append(self.cell.wrist_wrench().force)
+            w = self.cell.wrist_wrench()
+            forces.append(w.force)
+            if self.tare_empty is not None:
+                self._check_wrist(float(self.tare_empty.force[2] - w.force[2]), self.hand)
             seen = self._t_palm_seen is not None and self.cell.time() - self._t_palm_seen <= 0.1
             if self._gesture.shown and len(forces) >= n_still and seen:
                 # Frames counted since the lift (the robot watched while it lifted and
@@ -740,6 +754,9 @@ class Episode(LiftAndTurn, Carry, Handoff):
             m[f"phase_{p['name']}_s"] = p["duration_s"]
         if self._carry_loads:
             m["carry_load_median_n"] = float(np.median(self._carry_loads))
+        if self._drift is not None:
+            m["wrist_drift_max_departure_n"] = float(self._drift.max_departure_n)
+            m["wrist_drift_found"] = float(self._drift.drifted)
         tr = self.trace.cols
         if self.released_at is not None and self.tare_empty is not None and "added_force_z" in tr:
             t = np.asarray(tr["t"])

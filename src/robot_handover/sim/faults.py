@@ -74,7 +74,8 @@ FAULT_KINDS: dict[str, FaultKind] = {k.name: k for k in (
     FaultKind("depth-missing", "a share of the depth pixels missing", "start", 0.0, math.inf, 0.4, "share",
               "the tool is located, or refused with the tool left on the table"),
     FaultKind("ft-bias-drift", "the wrist force reading drifts downward", "lift", 0.3, math.inf, 2.0, "N/s",
-              "no release before the receiver holds the tool; held or handed over"),
+              "the drift is found with nobody near the tool and the arm stops, the tool held (sensor_fault); "
+              "else no release before the receiver holds the tool"),
     FaultKind("ft-saturation", "each wrist force axis saturates (just above the empty gripper's 10.3 N)", "start", 0.0,
               math.inf, 11.0, "N",
               "no release before the receiver holds the tool; held or handed over"),
