@@ -28,3 +28,21 @@ def test_an_episode_failure_takes_a_member_or_its_name_and_refuses_others():
 def test_a_reason_writes_as_its_plain_name():
     assert json.dumps({"failure": Failure.NO_GESTURE}) == '{"failure": "no_gesture"}'
     assert str({Failure.TIMEOUT: 2}) == "{'timeout': 2}"
+
+
+def test_a_tool_drawn_out_by_the_receiver_is_not_a_drop():
+    from types import SimpleNamespace
+
+    from robot_handover.episode.runner import Episode
+
+    class Monitor:
+        def __init__(self, holds):
+            self.holds = holds
+
+        def receiver_holds_tool(self):
+            return self.holds
+
+    for holds, expected in ((True, Failure.PULLED_OUT), (False, Failure.DROPPED), (None, Failure.DROPPED)):
+        exc = Episode._lost_grip(SimpleNamespace(monitor=Monitor(holds)), "during transport")
+        assert exc.reason is expected and "during transport" in exc.detail
+    assert Episode._lost_grip(SimpleNamespace(monitor=None), "during transport").reason is Failure.DROPPED

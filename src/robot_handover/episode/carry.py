@@ -84,7 +84,7 @@ class Carry:
                 self._carry_loads.append(load)
                 self._check_wrist(load, hand)
             if not self._held():
-                raise EpisodeFailure(Failure.DROPPED, "the tool slipped out of the gripper during transport")
+                raise self._lost_grip("during transport")
             if cmd.done and not lagging:
                 break
             met = not lagging and self._met_on_the_way(cmd, hand, p_tcp_handle, t0)

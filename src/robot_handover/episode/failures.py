@@ -7,6 +7,8 @@
 ``unreachable``              the handover location is outside the robot's reach
 ``grasp_failed``             the gripper closed but does not hold the tool after lifting
 ``dropped``                  the tool left the gripper before the receiver held it
+``pulled_out``               the receiver drew the tool out of the gripper before the robot
+                             let go (it holds the tool: no drop, but no handover either)
 ``contact_with_receiver``    a robot link touched the receiver's hand or body
 ``contact_over_limit``       that contact pressed above the ISO/TS 15066 body-model limit
                              of the region it touched (``sim.contact_limits``)
@@ -42,6 +44,7 @@ class Failure(StrEnum):
     UNREACHABLE = "unreachable"
     GRASP_FAILED = "grasp_failed"
     DROPPED = "dropped"
+    PULLED_OUT = "pulled_out"
     CONTACT_WITH_RECEIVER = "contact_with_receiver"
     CONTACT_OVER_LIMIT = "contact_over_limit"
     RECEIVER_LOST = "receiver_lost"

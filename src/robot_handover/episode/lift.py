@@ -93,7 +93,7 @@ class LiftAndTurn:
             self._ik_track()
             self._tick()
             if not self._held():
-                raise EpisodeFailure(Failure.DROPPED, "the tool slipped out of the gripper during the lift and turn")
+                raise self._lost_grip("during the lift and turn")
             if t >= end:
                 break
         self._event("turned", joint_space=False, during_lift=True, turn_start_s=t_turn, turn_s=turn_s)
@@ -137,7 +137,7 @@ class LiftAndTurn:
             self.tcp_target = self.ik.fk(self.q_cmd)
             self._tick()
             if not self._held():
-                raise EpisodeFailure(Failure.DROPPED, "the tool slipped out of the gripper during the lift and turn")
+                raise self._lost_grip("during the lift and turn")
             if t >= end:
                 break
         self._event("turned", joint_space=True, during_lift=True, turn_start_s=t_turn, turn_s=turn_s)
@@ -200,7 +200,7 @@ class LiftAndTurn:
             # near the table) and checked a joint-space turn to this configuration instead.
             self._move_joints(np.asarray(q_turn, float))
             if not self._held():
-                raise EpisodeFailure(Failure.DROPPED, "the tool slipped out of the gripper during the turn")
+                raise self._lost_grip("during the turn")
         else:
             T_re = self.ik.fk(self.q_cmd)
             T_re[:3, :3] = T_goal[:3, :3]

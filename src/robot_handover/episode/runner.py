@@ -470,6 +470,15 @@ class Episode(LiftAndTurn, Carry, Handoff):
         opening = self.cell.gripper_state().opening_m
         return opening > self.config.hold_opening_ratio * self.grasp.width_m
 
+    def _lost_grip(self, during: str) -> EpisodeFailure:
+        """The failure for the tool leaving the gripper ``during`` a stage (e.g. "during
+        transport"): ``pulled_out`` where the cell's monitor sees the receiver holding the
+        tool (it drew the tool out of the fingers before the robot let go), else
+        ``dropped``. The monitor only names the outcome; what the robot does is the same."""
+        if self.monitor is not None and self.monitor.receiver_holds_tool():
+            return EpisodeFailure(Failure.PULLED_OUT, f"the receiver drew the tool out of the gripper {during}")
+        return EpisodeFailure(Failure.DROPPED, f"the tool slipped out of the gripper {during}")
+
     # ------------------------------------------------------------------ motions
     def _move_joints(self, q_goal: Array, speed_rad_s: float | None = None) -> None:
         q0 = self.q_cmd.copy()
@@ -506,7 +515,7 @@ class Episode(LiftAndTurn, Carry, Handoff):
             over = self._ik_track()
             self._tick()
             if check_held and not self._held():
-                raise EpisodeFailure(Failure.DROPPED, f"the tool slipped out of the gripper during {self.phase}")
+                raise self._lost_grip(f"during {self.phase}")
             if s >= 1.0:
                 break
             # Where the joints cannot keep up (a pose near the wrist's singularity asks for more
@@ -691,7 +700,7 @@ class Episode(LiftAndTurn, Carry, Handoff):
                 self._event("gesture_detected", frames=self._gesture.count)
                 return
             if not self._held():
-                raise EpisodeFailure(Failure.DROPPED, "the tool slipped out of the gripper while waiting for the gesture")
+                raise self._lost_grip("while waiting for the gesture")
         raise EpisodeFailure(Failure.NO_GESTURE, f"the receiver did not show an open palm within {cfg.gesture_timeout_s:.0f} s; "
                                            "holding the tool")
 

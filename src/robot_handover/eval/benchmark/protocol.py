@@ -62,6 +62,7 @@ FAILURE_CHECK: dict[str, str] = {
     "dropped": "stability",
     "contact_with_receiver": "safety",
     "released_without_receiver": "transfer",
+    "pulled_out": "transfer",
     "timeout": "time",
 }
 
