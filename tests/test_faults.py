@@ -262,16 +262,16 @@ def test_the_receiver_withdrawing_mid_take_never_meets_the_gripper():
 def test_the_gripper_slows_for_a_hand_it_comes_near_when_frames_drop_out():
     """Hammer seed 6 with half the tracker's frames missing: the goal moved to the held-out
     hand is checked against the palm as seen then; the hand then rises 2.5 cm toward the
-    handle. The handle-to-palm rule alone let the carry close in at the hand's contact speed
-    and the gripper's pads met the palm at 0.5 m/s (over 400 N, above ISO/TS 15066's 280 N
-    transient limit). With the gap between the robot's own parts and the seen hand in the
-    speed rule, the hand takes the hammer and nothing touches it."""
+    handle, and the gap between the robot's own parts and the seen hand is in the speed
+    rule: the hand takes the hammer and nothing touches it.
+
+    With the wrist's old reading (MuJoCo's sensor from the explicit acceleration) the same
+    episode without the gap rule met the palm at 0.5 m/s (over 400 N). With the wrist read
+    from the integrated motion the carry differs, and without the rule hammer seeds 0-15
+    with dropouts no longer touched the hand, so the rule's effect is checked on its own
+    terms (tests/test_speed_separation.py), not by that episode."""
     cfg = replace(default_config("demo"), tool="hammer", seed=6, faults=("hand-dropout",))
     cfg = replace(cfg, episode=replace(cfg.episode, compute_budget_s=(0.1, 0.5)))
     res = run_scenario(cfg, plots=False).result
     assert res.success, (res.failure, res.failure_detail)
     assert res.metrics["robot_receiver_contacts"] == 0
-    off = replace(cfg, episode=replace(cfg.episode, gripper_gap_rule=False))
-    res_off = run_scenario(off, plots=False).result
-    assert res_off.failure == "contact_over_limit"
-    assert res_off.metrics["robot_receiver_contact_peak_n"] > 280.0
