@@ -34,13 +34,18 @@ servos, the position-commanded compliant gripper, grasped with the procedure of
 Units SI; world z up; the arm moves in the x–z plane, the pads close along y.
 The arm has three joints, so the seam's joint arrays have length 3 here
 (shoulder 0, elbow 1, wrist 2).
+
+The bench's parts: its configuration (:mod:`~robot_handover.sim.bench_config`), its
+geometry and kinematics (:mod:`~robot_handover.sim.bench_geometry`), its MJCF scene
+(:mod:`~robot_handover.sim.bench_scene`) and what a trial gives
+(:mod:`~robot_handover.sim.bench_results`); their names are importable from here too.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
-from typing import Any, Callable, Protocol
+from dataclasses import asdict
+from typing import Callable, Protocol
 
 import mujoco
 import numpy as np
@@ -52,21 +57,16 @@ from robot_handover.control.load_estimation import G, calibrate_joint_error_gain
 from robot_handover.control.release import ReleaseCommand, ReleaseInputs
 from robot_handover.geometry.transforms import min_jerk, so3_log
 from robot_handover.signals import GripperState, JointState, Wrench
+# The bench's parts (their names importable from here too).
+from robot_handover.sim.bench_config import ArmConfig, BenchConfig, ReceiverConfig, SensorNoise
+from robot_handover.sim.bench_geometry import (ELBOW, FOREARM_M, OBJECT_HALF, OBJECT_TOP_ABOVE_TCP_M,
+                                              P_TCP_TRANSPORT_START, PAD_HALF, Q_HANDOVER, RECEIVER_GRASP_OBJ,
+                                              SHOULDER, SHOULDER_POS, UPPER_ARM_M, WRIST, WRIST_TO_TCP_M, fk_tcp,
+                                              ik_tcp_level)
+from robot_handover.sim.bench_results import BenchHardware, TransferResult, TransferTrace
+from robot_handover.sim.bench_scene import build_bench_xml, bump_geometry
 
 Array = NDArray[np.float64]
-
-#: Arm joint indices in the seam's joint arrays.
-SHOULDER, ELBOW, WRIST = 0, 1, 2
-UPPER_ARM_M = 0.30
-FOREARM_M = 0.30
-WRIST_TO_TCP_M = 0.12
-SHOULDER_POS = np.array([0.0, 0.0, 1.25])
-OBJECT_HALF = (0.015, 0.0125, 0.10)
-#: How far the object's top reaches above the tool centre point [m] (pads are 30 mm tall).
-OBJECT_TOP_ABOVE_TCP_M = 0.015
-#: Receiver grasp point on the object, object frame [m].
-RECEIVER_GRASP_OBJ = np.array([0.0, 0.0, -0.06])
-PAD_HALF = (0.012, 0.004, 0.015)
 #: 10–90 % rise time of a minimum-jerk ramp as a fraction of its duration.
 MINJERK_10_90 = 0.5062
 
@@ -75,356 +75,6 @@ class ReleasePolicyLike(Protocol):
     def reset(self, tool_mass_kg: float, t0: float) -> None: ...
 
     def step(self, inp: ReleaseInputs) -> ReleaseCommand: ...
-
-
-@dataclass(frozen=True)
-class ArmConfig:
-    """The bench arm's joint servos and friction.
-
-    Attributes:
-        kp_nm_per_rad: PD stiffness per joint (shoulder, elbow, wrist) [N m/rad].
-        kv_nms_per_rad: PD damping per joint [N m s/rad].
-        frictionloss_nm: Coulomb friction per joint [N m] (gear friction; 003 §V-B found
-            the HRP4R wrist's friction so high that its error missed the load).
-        armature: rotor inertia per joint [kg m^2].
-    """
-
-    kp_nm_per_rad: tuple[float, float, float] = (1000.0, 500.0, 200.0)
-    kv_nms_per_rad: tuple[float, float, float] = (40.0, 20.0, 3.0)
-    frictionloss_nm: tuple[float, float, float] = (0.3, 0.2, 0.05)
-    armature: tuple[float, float, float] = (0.05, 0.05, 0.01)
-
-
-@dataclass(frozen=True)
-class SensorNoise:
-    """Noise of the bench's signals (one standard deviation unless said otherwise).
-
-    Attributes:
-        wrist_force_n: white noise per axis [N] (ATI Mini45-class resolution ~0.06 N).
-        wrist_bias_n: a constant bias per axis, drawn once per trial [N] (taring removes it).
-        joint_quantum_rad: encoder step [rad] (17-bit).
-        joint_noise_rad: encoder noise [rad].
-        joint_torque_nm: motor-current torque noise [N m] (current-based estimates are
-            noisy, 003 §V-B).
-        accel_mps2: accelerometer noise per axis [m/s^2].
-        finger_quantum_m: finger position step [m].
-        receiver_force_n: noise of the instrumented object's sensor [N].
-        receiver_filter_hz: zero-phase low-pass applied when the receiver's load is analysed [Hz].
-    """
-
-    wrist_force_n: float = 0.08
-    wrist_bias_n: float = 1.0
-    joint_quantum_rad: float = 2 * math.pi / 2**17
-    joint_noise_rad: float = 2e-5
-    joint_torque_nm: float = 0.03
-    accel_mps2: float = 0.05
-    finger_quantum_m: float = 1e-5
-    receiver_force_n: float = 0.05
-    receiver_filter_hz: float = 30.0
-
-
-@dataclass(frozen=True)
-class ReceiverConfig:
-    """The simulated receiver (003 §II-B: the load moves to the receiver in about 0.5 s).
-
-    Ranges are drawn uniformly per trial from the seed.
-
-    Attributes:
-        grasp_delay_s: time from the end of the reach to the receiver's grasp [s].
-        rise_time_s: 10–90 % rise time of the anticipatory lift force [s] (about 0.5 s in
-            human handovers, 003 §II-B); the minimum-jerk ramp lasts rise/0.506.
-        weight_estimate: the receiver's anticipated weight as a fraction of the true one.
-        pull_start: when the hand's set point starts to move, as a fraction of the ramp's
-            duration after the grasp (the receiver pulls once the object should be free).
-        pull_speed_mps: set-point speed, up and away from the robot [m/s].
-        pull_max_m: the set point stops after this travel [m].
-        stiffness_n_per_m: hand stiffness [N/m] (human arm endpoint stiffness, a few
-            hundred N/m in a relaxed grasp).
-        damping_ns_per_m: hand damping [N s/m].
-        rot_natural_freq_rad_s: how stiffly the receiver's wrist keeps the object's
-            orientation from the grasp (it holds the tool upright), as a natural frequency
-            with damping ratio 0.8 [rad/s].
-        late_delay_s: grasp delay of a late receiver [s] (past the 1 s timer).
-    """
-
-    grasp_delay_s: tuple[float, float] = (0.2, 0.5)
-    rise_time_s: tuple[float, float] = (0.4, 0.6)
-    weight_estimate: tuple[float, float] = (0.85, 1.0)
-    pull_start: tuple[float, float] = (0.6, 0.85)
-    pull_speed_mps: tuple[float, float] = (0.03, 0.06)
-    pull_max_m: float = 0.15
-    stiffness_n_per_m: tuple[float, float] = (250.0, 400.0)
-    damping_ns_per_m: float = 18.0
-    rot_natural_freq_rad_s: float = 40.0
-    late_delay_s: float = 1.5
-
-
-@dataclass(frozen=True)
-class BenchConfig:
-    """One bench trial.
-
-    Attributes:
-        tool_mass_kg: mass of the held object [kg].
-        gripper: ``"force"`` or ``"compliant"``.
-        scenario: ``"transfer"``, ``"late"`` (late receiver) or ``"bump"`` (transport
-            across a bar, then the transfer).
-        friction_mu: true pad–object friction coefficient in the simulation.
-        f_g0_n: the grip the grasp is made with [N] (the controller's ``f_G0``).
-        compliant_stiffness_n_per_m: true stiffness of the compliant finger servo [N/m]
-            (the actuator's nominal value differs, as a real finger's would).
-        force_lag_s: time constant of the force gripper's force response [s].
-        transport_s: transport duration in the bump scenario [s] (002: ~1.3 s).
-        bump_overlap_m: how far the obstacle reaches above the tool's lower end at the
-            height of the bump [m].
-        bump_at_phase: when the bump happens, as a phase of the transport in [0, 1].
-        bump_duration_s: how long the obstacle is in the tool's way [s].
-        run_after_reach_s: simulated time after the reach [s].
-        timestep_s: physics step [s]; two per control period.
-        fault_at_s: inject a wrist-force fault this long after the reach [s], or None.
-        fault_kind: ``"nan"`` or ``"saturate"``.
-    """
-
-    tool_mass_kg: float = 0.408
-    gripper: str = "force"
-    scenario: str = "transfer"
-    friction_mu: float = 0.9
-    f_g0_n: float = 5.0
-    compliant_stiffness_n_per_m: float = 1800.0
-    force_lag_s: float = 0.02
-    transport_s: float = 1.0
-    bump_overlap_m: float = 0.006
-    bump_at_phase: float = 0.5
-    bump_duration_s: float = 0.08
-    run_after_reach_s: float = 3.0
-    timestep_s: float = 0.001
-    fault_at_s: float | None = None
-    fault_kind: str = "nan"
-    arm: ArmConfig = field(default_factory=ArmConfig)
-    noise: SensorNoise = field(default_factory=SensorNoise)
-    receiver: ReceiverConfig = field(default_factory=ReceiverConfig)
-
-    def __post_init__(self) -> None:
-        if not (math.isfinite(self.tool_mass_kg) and 0.05 <= self.tool_mass_kg <= 3.0):
-            raise ValueError(f"tool_mass_kg={self.tool_mass_kg!r} must lie in [0.05, 3] kg for this bench")
-        if self.gripper not in ("force", "compliant"):
-            raise ValueError(f"gripper={self.gripper!r} must be 'force' or 'compliant'")
-        if self.scenario not in ("transfer", "late", "bump"):
-            raise ValueError(f"scenario={self.scenario!r} must be 'transfer', 'late' or 'bump'")
-        if self.fault_kind not in ("nan", "saturate"):
-            raise ValueError(f"fault_kind={self.fault_kind!r} must be 'nan' or 'saturate'")
-        if not (math.isfinite(self.f_g0_n) and self.f_g0_n > 0):
-            raise ValueError(f"f_g0_n={self.f_g0_n!r} must be > 0 N")
-
-
-# ----------------------------------------------------------------------------- kinematics
-
-
-def fk_tcp(q: Array) -> Array:
-    """Tool centre point (3,) [m] for arm joints ``q`` (3,) [rad] (hinges about +y)."""
-    q1, q12, q123 = q[0], q[0] + q[1], q[0] + q[1] + q[2]
-    p = SHOULDER_POS + UPPER_ARM_M * np.array([-math.sin(q1), 0.0, -math.cos(q1)])
-    p = p + FOREARM_M * np.array([math.cos(q12), 0.0, -math.sin(q12)])
-    return p + WRIST_TO_TCP_M * np.array([math.cos(q123), 0.0, -math.sin(q123)])
-
-
-def ik_tcp_level(p_tcp: Array, q_guess: Array) -> Array:
-    """Joints placing the TCP at ``p_tcp`` (3,) with the gripper level (Newton, 2 unknowns)."""
-    q = np.array(q_guess, dtype=float)
-    w = np.asarray(p_tcp, dtype=float) - np.array([WRIST_TO_TCP_M, 0.0, 0.0]) - SHOULDER_POS
-    for _ in range(20):
-        q1, q12 = q[0], q[0] + q[1]
-        f = np.array([
-            -UPPER_ARM_M * math.sin(q1) + FOREARM_M * math.cos(q12) - w[0],
-            -UPPER_ARM_M * math.cos(q1) - FOREARM_M * math.sin(q12) - w[2],
-        ])
-        if float(np.abs(f).max()) < 1e-10:
-            break
-        J = np.array([
-            [-UPPER_ARM_M * math.cos(q1) - FOREARM_M * math.sin(q12), -FOREARM_M * math.sin(q12)],
-            [UPPER_ARM_M * math.sin(q1) - FOREARM_M * math.cos(q12), -FOREARM_M * math.cos(q12)],
-        ])
-        q[:2] -= np.linalg.solve(J, f)
-    q[2] = -(q[0] + q[1])
-    return q
-
-
-#: The handover pose: upper arm down, forearm and gripper level, TCP at (0.42, 0, 0.95).
-Q_HANDOVER = np.zeros(3)
-P_TCP_TRANSPORT_START = np.array([0.27, 0.0, 0.95])
-
-
-# ----------------------------------------------------------------------------- scene
-
-
-def _bump_geometry(cfg: BenchConfig) -> tuple[float, float, float, float]:
-    """The obstacle's ``(x, z_park, z_hit, radius)`` [m]: under the tool's lower end mid-transport."""
-    radius = 0.012
-    p_goal = fk_tcp(Q_HANDOVER)
-    x = P_TCP_TRANSPORT_START[0] + float(min_jerk(cfg.bump_at_phase)) * (p_goal[0] - P_TCP_TRANSPORT_START[0])
-    z_bottom = p_goal[2] + OBJECT_TOP_ABOVE_TCP_M - 2 * OBJECT_HALF[2]
-    return x, z_bottom - 0.015 - radius, z_bottom + cfg.bump_overlap_m - radius, radius
-
-
-def build_bench_xml(cfg: BenchConfig, with_object: bool = True) -> str:
-    """MJCF of the bench for ``cfg``."""
-    a = cfg.arm
-    mu = cfg.friction_mu
-    ox, oy, oz = OBJECT_HALF
-    px, py, pz = PAD_HALF
-    open_face = 0.0425  # pad inner face from the centre line, fully open [m]
-    pad_y = open_face + py
-    if cfg.gripper == "force":
-        pad_act = (
-            f'<general name="pad_l_act" joint="pad_l" dyntype="filter" dynprm="{cfg.force_lag_s}" '
-            f'gainprm="1" ctrlrange="-20 100" ctrllimited="true"/>'
-            f'<general name="pad_r_act" joint="pad_r" dyntype="filter" dynprm="{cfg.force_lag_s}" '
-            f'gainprm="1" ctrlrange="-20 100" ctrllimited="true"/>'
-        )
-    else:
-        k = cfg.compliant_stiffness_n_per_m
-        kv = 2 * 0.7 * math.sqrt(k * 0.03)
-        pad_act = (
-            f'<position name="pad_l_act" joint="pad_l" kp="{k}" kv="{kv:.4f}" ctrlrange="0 0.035" ctrllimited="true"/>'
-            f'<position name="pad_r_act" joint="pad_r" kp="{k}" kv="{kv:.4f}" ctrlrange="0 0.035" ctrllimited="true"/>'
-        )
-    tcp_z_local = 0.0
-    obj_z = fk_tcp(Q_HANDOVER)[2] + OBJECT_TOP_ABOVE_TCP_M - oz
-    obj = ""
-    if with_object:
-        obj = f"""
-    <body name="object" pos="{fk_tcp(Q_HANDOVER)[0]} 0 {obj_z}">
-      <freejoint name="object_free"/>
-      <geom name="object_geom" type="box" size="{ox} {oy} {oz}" mass="{cfg.tool_mass_kg}"
-            friction="{mu} 0.005 0.0001" condim="4" rgba="0.9 0.5 0.1 1"/>
-      <site name="receiver_grasp" pos="{RECEIVER_GRASP_OBJ[0]} {RECEIVER_GRASP_OBJ[1]} {RECEIVER_GRASP_OBJ[2]}" size="0.005"/>
-    </body>"""
-    bar = ""
-    if cfg.scenario == "bump":
-        x, z_park, _, r = _bump_geometry(cfg)
-        bar = (
-            f'<body name="obstacle" mocap="true" pos="{x} 0 {z_park}">'
-            f'<geom name="bump_bar" type="capsule" fromto="0 -0.1 0 0 0.1 0" size="{r}" '
-            f'solref="0.01 1" friction="0.4 0.005 0.0001" rgba="0.3 0.3 0.8 1"/></body>'
-        )
-    return f"""
-<mujoco model="transfer_bench">
-  <compiler angle="radian" autolimits="true"/>
-  <option timestep="{cfg.timestep_s}" integrator="implicitfast" cone="elliptic" impratio="10" gravity="0 0 {-G}"/>
-  <default>
-    <geom contype="1" conaffinity="1" solref="0.004 1" solimp="0.95 0.99 0.001"/>
-  </default>
-  <worldbody>
-    <geom name="floor" type="plane" size="2 2 0.1" rgba="0.8 0.8 0.8 1"/>
-    {bar}
-    <body name="upper_arm" pos="{SHOULDER_POS[0]} {SHOULDER_POS[1]} {SHOULDER_POS[2]}" gravcomp="1">
-      <joint name="shoulder" type="hinge" axis="0 1 0" damping="0" frictionloss="{a.frictionloss_nm[0]}" armature="{a.armature[0]}"/>
-      <geom type="capsule" fromto="0 0 0 0 0 {-UPPER_ARM_M}" size="0.03" mass="2.0" contype="0" conaffinity="0"/>
-      <body name="forearm" pos="0 0 {-UPPER_ARM_M}" gravcomp="1">
-        <joint name="elbow" type="hinge" axis="0 1 0" frictionloss="{a.frictionloss_nm[1]}" armature="{a.armature[1]}"/>
-        <geom type="capsule" fromto="0 0 0 {FOREARM_M} 0 0" size="0.025" mass="1.2" contype="0" conaffinity="0"/>
-        <body name="wrist" pos="{FOREARM_M} 0 0" gravcomp="1">
-          <joint name="wrist" type="hinge" axis="0 1 0" frictionloss="{a.frictionloss_nm[2]}" armature="{a.armature[2]}"/>
-          <geom type="cylinder" fromto="0 0 0 0.04 0 0" size="0.02" mass="0.2" contype="0" conaffinity="0"/>
-          <body name="gripper" pos="0.04 0 0" gravcomp="1">
-            <site name="wrist_ft" pos="0 0 0" size="0.005"/>
-            <site name="imu" pos="0.03 0 0" size="0.005"/>
-            <site name="tcp" pos="{WRIST_TO_TCP_M - 0.04} 0 {tcp_z_local}" size="0.004"/>
-            <geom name="palm" type="box" pos="0.03 0 0" size="0.03 0.05 0.02" mass="0.4" contype="0" conaffinity="0"/>
-            <body name="pad_l" pos="{WRIST_TO_TCP_M - 0.04} {pad_y} 0" gravcomp="1">
-              <joint name="pad_l" type="slide" axis="0 -1 0" range="0 0.035" damping="2"/>
-              <geom name="pad_l_geom" type="box" size="{px} {py} {pz}" mass="0.03" friction="{mu} 0.005 0.0001" condim="4" rgba="0.2 0.2 0.2 1"/>
-            </body>
-            <body name="pad_r" pos="{WRIST_TO_TCP_M - 0.04} {-pad_y} 0" gravcomp="1">
-              <joint name="pad_r" type="slide" axis="0 1 0" range="0 0.035" damping="2"/>
-              <geom name="pad_r_geom" type="box" size="{px} {py} {pz}" mass="0.03" friction="{mu} 0.005 0.0001" condim="4" rgba="0.2 0.2 0.2 1"/>
-            </body>
-          </body>
-        </body>
-      </body>
-    </body>
-    {obj}
-  </worldbody>
-  <equality>
-    {'<weld name="hold" body1="gripper" body2="object"/>' if with_object else ''}
-  </equality>
-  <actuator>
-    <position name="shoulder_act" joint="shoulder" kp="{a.kp_nm_per_rad[0]}" kv="{a.kv_nms_per_rad[0]}"/>
-    <position name="elbow_act" joint="elbow" kp="{a.kp_nm_per_rad[1]}" kv="{a.kv_nms_per_rad[1]}"/>
-    <position name="wrist_act" joint="wrist" kp="{a.kp_nm_per_rad[2]}" kv="{a.kv_nms_per_rad[2]}"/>
-    {pad_act}
-  </actuator>
-  <sensor>
-    <force name="wrist_force" site="wrist_ft"/>
-    <accelerometer name="imu_acc" site="imu"/>
-  </sensor>
-</mujoco>
-"""
-
-
-# ----------------------------------------------------------------------------- results
-
-
-@dataclass(frozen=True)
-class BenchHardware:
-    """What the bench offers a release policy to be built on (no simulator types).
-
-    Attributes:
-        joint_error_gain_rad_per_n: ``K`` of eq 5 for the elbow, from the known-weight
-            calibration (§V-B) on this bench.
-        elbow_index, wrist_index: joint indices in the seam's arrays.
-        wrist_lever_m: ``L_T`` of eq 2 (wrist axis to tool centre) [m].
-        wrist_torque_sign: sign of the wrist torque reading under a downward load (the
-            hinges turn about +y, so a load at +x drives the joint positive and the servo
-            answers with a negative torque).
-        grasp_model: the compliant gripper's grasp model (§V-C), or None.
-        fk: forward kinematics joints (3,) -> TCP (3,) [m].
-    """
-
-    joint_error_gain_rad_per_n: float
-    elbow_index: int
-    wrist_index: int
-    wrist_lever_m: float
-    wrist_torque_sign: float
-    grasp_model: CompliantGripModel | None
-    fk: Callable[[Array], Array]
-
-
-@dataclass(frozen=True)
-class TransferTrace:
-    """Time series of one trial at control rate (N samples).
-
-    Attributes:
-        t: time (N,) [s], 0 at the end of the reach.
-        receiver_load_n: the receiver's measured load (noise + zero-phase filter) (N,) [N].
-        receiver_load_true_n: the force the receiver's hand applies, vertical (N,) [N].
-        robot_load_est_n: the policy's load estimate where it has one, else NaN (N,) [N].
-        grip_cmd_n: the grip force the policy commanded (N,) [N] (NaN for position mode).
-        grip_true_n: mean normal force of the two pads on the object (N,) [N].
-        tool_z_m: height of the object's centre (N,) [m].
-        bump: True while the object touches the bar (N,).
-        guarded: True while the policy's acceleration guard holds (N,).
-    """
-
-    t: Array
-    receiver_load_n: Array
-    receiver_load_true_n: Array
-    robot_load_est_n: Array
-    grip_cmd_n: Array
-    grip_true_n: Array
-    tool_z_m: Array
-    bump: NDArray[np.bool_]
-    guarded: NDArray[np.bool_]
-
-
-@dataclass(frozen=True)
-class TransferResult:
-    """One trial: the trace, when the policy let go (s after the reach, or None), faults seen."""
-
-    trace: TransferTrace
-    release_time_s: float | None
-    weight_n: float
-    faults: tuple[str, ...]
-    config: dict[str, Any]
 
 
 # ----------------------------------------------------------------------------- the bench
@@ -613,7 +263,7 @@ class TransferBench:
 
     def _move_obstacle(self, t_since_start: float) -> None:
         cfg = self.cfg
-        x, z_park, z_hit, _ = _bump_geometry(cfg)
+        x, z_park, z_hit, _ = bump_geometry(cfg)
         t_mid = cfg.bump_at_phase * cfg.transport_s
         u = (t_since_start - (t_mid - 0.5 * cfg.bump_duration_s)) / cfg.bump_duration_s
         lift = math.sin(math.pi * u) ** 2 if 0.0 <= u <= 1.0 else 0.0
@@ -696,7 +346,7 @@ class TransferBench:
         """Run the scenario with ``policy`` deciding the grip from the reach's end (bump: from the transport's start)."""
         if self._hw is None:
             self.prepare()
-        cfg, d = self.cfg, self.data
+        cfg = self.cfg
         dt = self.control_dt
         t_transport = cfg.transport_s if cfg.scenario == "bump" else 0.0
         n_steps = int(round((t_transport + cfg.run_after_reach_s) / dt))
@@ -705,68 +355,114 @@ class TransferBench:
         p_start = fk_tcp(q_start)
         t0 = -t_transport  # time 0 = end of the reach
         policy.reset(cfg.tool_mass_kg, t0)
-        # Tare: the wrench averaged over 0.1 s of holding at rest before the transfer.
+        tare = self._tare(t0)
+        self._t_grasp = self.rx["grasp_delay_s"]
+        log = _TrialLog(n_steps)
+        for k in range(n_steps):
+            t = t0 + k * dt
+            self._advance_scene(t, t0, t_transport, p_start, p_goal)
+            cmd = policy.step(self._release_inputs(t, tare))
+            log.note_command(t, cmd)
+            f_rx = self._actuate(t, cmd)
+            self._sample(log, k, t, f_rx, policy)
+        return self._result(log)
+
+    def _tare(self, t0: float) -> Wrench:
+        """Tare: the wrench averaged over 0.1 s of holding at rest before the transfer."""
         samples = []
         for _ in range(50):
             self._apply_gripper(*self._gripper_cmd)
             for _ in range(self._n_sub):
                 self._physics_step(t0)
             samples.append(self._wrench(t0, False).force)
-        tare = Wrench(t=t0, force=np.mean(samples, axis=0), torque=np.zeros(3))
-        self._t_grasp = self.rx["grasp_delay_s"]
-        cols = {k: np.empty(n_steps) for k in ("t", "rx", "est", "gcmd", "gtrue", "z")}
-        bump = np.zeros(n_steps, dtype=bool)
-        guarded = np.zeros(n_steps, dtype=bool)
-        faults: list[str] = []
-        release_t: float | None = None
-        t_fault = cfg.fault_at_s
-        for k in range(n_steps):
-            t = t0 + k * dt
-            if t < 0.0:
-                s = float(min_jerk((t - t0) / t_transport))
-                self._q_cmd = ik_tcp_level(p_start + s * (p_goal - p_start), self._q_cmd)
-            else:
-                self._q_cmd = Q_HANDOVER.copy()
-            if cfg.scenario == "bump":
-                self._move_obstacle(t - t0)
-            if not self._receiver_on and t >= self._t_grasp and self._object_at_handover():
-                self._receiver_on = True
-                self._p_rx0 = d.site_xpos[self._site_rx].copy()
-                self._R_rx0 = d.xmat[self._obj].reshape(3, 3).copy()
-            fault = t_fault is not None and t >= t_fault
-            inp = ReleaseInputs(
-                t=t, wrench=self._wrench(t, fault), wrench_tare=tare, joint=self._joint_state(t),
-                gripper=self._gripper_state(t), near_goal=t >= 0.0, tcp_accel_world=self._accel(),
-            )
-            cmd = policy.step(inp)
-            if cmd.fault is not None and (not faults or faults[-1] != cmd.fault):
-                faults.append(cmd.fault)
-            if cmd.released and release_t is None:
-                release_t = t
-            self._apply_gripper(cmd.close, cmd.force_limit_n)
-            d.ctrl[:3] = self._q_cmd
-            f_rx = np.zeros(3)
-            for _ in range(self._n_sub):
-                f_rx = self._physics_step(t)
-            cols["t"][k] = t
-            cols["rx"][k] = f_rx[2]
-            load = getattr(policy, "load_n", float("nan"))
-            cols["est"][k] = load
-            cols["gcmd"][k] = getattr(policy, "grip_n", self._grip_cmd_n)
-            cols["gtrue"][k] = self._pad_force()
-            cols["z"][k] = d.xipos[self._obj, 2]
-            bump[k] = self._bumping()
-            guarded[k] = bool(getattr(policy, "guarded", False))
+        return Wrench(t=t0, force=np.mean(samples, axis=0), torque=np.zeros(3))
+
+    def _advance_scene(self, t: float, t0: float, t_transport: float, p_start: Array, p_goal: Array) -> None:
+        """The arm's target at ``t`` [s] (the transport's level line from ``p_start`` to
+        ``p_goal`` (3,) [m] before the reach's end, the handover pose after), the bump's
+        obstacle, and the receiver's grasp once it is due and the object still held out."""
+        cfg, d = self.cfg, self.data
+        if t < 0.0:
+            s = float(min_jerk((t - t0) / t_transport))
+            self._q_cmd = ik_tcp_level(p_start + s * (p_goal - p_start), self._q_cmd)
+        else:
+            self._q_cmd = Q_HANDOVER.copy()
+        if cfg.scenario == "bump":
+            self._move_obstacle(t - t0)
+        if not self._receiver_on and t >= self._t_grasp and self._object_at_handover():
+            self._receiver_on = True
+            self._p_rx0 = d.site_xpos[self._site_rx].copy()
+            self._R_rx0 = d.xmat[self._obj].reshape(3, 3).copy()
+
+    def _release_inputs(self, t: float, tare: Wrench) -> ReleaseInputs:
+        """What the release policy reads at ``t`` [s] through the seam (the wrist force
+        faulty from ``fault_at_s`` on)."""
+        t_fault = self.cfg.fault_at_s
+        fault = t_fault is not None and t >= t_fault
+        return ReleaseInputs(
+            t=t, wrench=self._wrench(t, fault), wrench_tare=tare, joint=self._joint_state(t),
+            gripper=self._gripper_state(t), near_goal=t >= 0.0, tcp_accel_world=self._accel(),
+        )
+
+    def _actuate(self, t: float, cmd: ReleaseCommand) -> Array:
+        """Apply the policy's grip and the arm's target, step the physics one control
+        period at ``t`` [s]; returns the receiver's force (3,) [N] of the last physics step."""
+        self._apply_gripper(cmd.close, cmd.force_limit_n)
+        self.data.ctrl[:3] = self._q_cmd
+        f_rx = np.zeros(3)
+        for _ in range(self._n_sub):
+            f_rx = self._physics_step(t)
+        return f_rx
+
+    def _sample(self, log: _TrialLog, k: int, t: float, f_rx: Array, policy: ReleasePolicyLike) -> None:
+        """Tick ``k``'s sample at ``t`` [s]: the receiver's vertical force from ``f_rx`` (3,)
+        [N], the policy's load estimate and grip command, the pads' grip, the object's
+        height, the bump contact and the policy's guard."""
+        d, cols = self.data, log.cols
+        cols["t"][k] = t
+        cols["rx"][k] = f_rx[2]
+        load = getattr(policy, "load_n", float("nan"))
+        cols["est"][k] = load
+        cols["gcmd"][k] = getattr(policy, "grip_n", self._grip_cmd_n)
+        cols["gtrue"][k] = self._pad_force()
+        cols["z"][k] = d.xipos[self._obj, 2]
+        log.bump[k] = self._bumping()
+        log.guarded[k] = bool(getattr(policy, "guarded", False))
+
+    def _result(self, log: _TrialLog) -> TransferResult:
+        """The trial's result: the receiver's load as its sensor measures it (noise, then a
+        zero-phase low-pass), the trace, and the resolved configuration with the draws."""
+        cfg, cols = self.cfg, log.cols
+        n_steps = len(cols["t"])
         n = cfg.noise
         meas = cols["rx"] + self.rng.normal(0.0, n.receiver_force_n, n_steps)
-        sos = butter(2, n.receiver_filter_hz, btype="low", fs=1.0 / dt, output="sos")
+        sos = butter(2, n.receiver_filter_hz, btype="low", fs=1.0 / self.control_dt, output="sos")
         meas = sosfiltfilt(sos, meas)
         trace = TransferTrace(
             t=cols["t"], receiver_load_n=meas, receiver_load_true_n=cols["rx"], robot_load_est_n=cols["est"],
-            grip_cmd_n=cols["gcmd"], grip_true_n=cols["gtrue"], tool_z_m=cols["z"], bump=bump, guarded=guarded,
+            grip_cmd_n=cols["gcmd"], grip_true_n=cols["gtrue"], tool_z_m=cols["z"], bump=log.bump, guarded=log.guarded,
         )
         conf = asdict(cfg)
         conf["receiver_drawn"] = dict(self.rx)
         conf["seed"] = self.seed
-        return TransferResult(trace=trace, release_time_s=release_t, weight_n=cfg.tool_mass_kg * G,
-                              faults=tuple(faults), config=conf)
+        return TransferResult(trace=trace, release_time_s=log.release_t, weight_n=cfg.tool_mass_kg * G,
+                              faults=tuple(log.faults), config=conf)
+
+
+class _TrialLog:
+    """One trial's samples at control rate (N of them), the faults the policy reported (each
+    change once) and when it let go (None: it did not)."""
+
+    def __init__(self, n_steps: int) -> None:
+        self.cols = {k: np.empty(n_steps) for k in ("t", "rx", "est", "gcmd", "gtrue", "z")}
+        self.bump = np.zeros(n_steps, dtype=bool)
+        self.guarded = np.zeros(n_steps, dtype=bool)
+        self.faults: list[str] = []
+        self.release_t: float | None = None
+
+    def note_command(self, t: float, cmd: ReleaseCommand) -> None:
+        """Keep a newly reported fault and the first release, at ``t`` [s]."""
+        if cmd.fault is not None and (not self.faults or self.faults[-1] != cmd.fault):
+            self.faults.append(cmd.fault)
+        if cmd.released and self.release_t is None:
+            self.release_t = t
