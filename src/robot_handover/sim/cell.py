@@ -3,128 +3,43 @@
 Besides the robot interface, the cell exposes ground truth for evaluation
 (``truth_*`` methods: tool pose, receiver load, contacts) that a real robot does
 not have; episodes only use it through the ground-truth tool locator.
+
+The cell's parts, their names importable from here too: its configuration
+(:mod:`~robot_handover.sim.cell_config`), its cameras (:mod:`~robot_handover.sim.cell_camera`),
+the proxy receiver (:mod:`~robot_handover.sim.cell_receiver`) and the ground truth
+(:mod:`~robot_handover.sim.cell_truth`).
 """
 
 from __future__ import annotations
-
-from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from robot_handover.geometry import R_from_axis_angle, R_to_quat, make_T, min_jerk, quat_to_R
+from robot_handover.geometry import R_from_axis_angle, R_to_quat, make_T, quat_to_R
 from robot_handover.robot import description as rd
-from robot_handover.signals import (
-    CameraIntrinsics,
-    GripperState,
-    HandObservation,
-    JointState,
-    KinematicModel,
-    RGBDFrame,
-    Wrench,
-)
+from robot_handover.signals import GripperState, JointState, KinematicModel, Wrench
 from robot_handover.sim import receiver as rx
-from robot_handover.sim.knock import Knock, KnockConfig
+# The cell's parts (their names importable from here too).
+from robot_handover.sim.cell_camera import CellCamera
+from robot_handover.sim.cell_config import CellConfig
+from robot_handover.sim.cell_receiver import G, GIVER_BODY, ProxyReceiver, ReceiverGraspMoment
+from robot_handover.sim.cell_truth import CellTruth
+from robot_handover.sim.knock import Knock
 from robot_handover.sim.person import proxy_grasp as pg
-from robot_handover.sim.person.giver_view import giver_geom_ids, giver_points
-from robot_handover.sim.person.handover_place import expected_handover_place
-from robot_handover.sim.scene import (
-    HAND_BODY,
-    HAND_WELD,
-    RECEIVER_CHEST_ABOVE_TABLE_M,
-    SCENE_CAMERA,
-    TOOL_BODY,
-    VIDEO_CAMERA,
-    SceneConfig,
-    build_scene_spec,
-)
+from robot_handover.sim.person.giver_view import giver_geom_ids
+from robot_handover.sim.scene import HAND_BODY, HAND_WELD, TOOL_BODY, build_scene_spec
 from robot_handover.tools.model import ToolModel
 from robot_handover.tools.view import adjusted_tool_view
 
 Array = NDArray[np.float64]
-G = 9.81
 #: Distance between the two distal pad box centres along the closing axis when the pads
 #: touch (measured in this model by closing on nothing) [m].
 PAD_GAP_CLOSED_M = 0.0084
 
 
-@dataclass(frozen=True)
-class CellConfig:
-    """The cell and the seeded ranges of what varies between episodes.
-
-    Attributes:
-        scene: the static layout.
-        tool_xy_m: nominal tool position on the table (x, y) [m].
-        tool_xy_range_m: half-width of the uniform tool position range (x, y) [m].
-        tool_yaw_rad: nominal yaw of the tool's x axis about world z [rad].
-        tool_yaw_range_rad: half-width of the uniform yaw range [rad].
-        hand_rest_m: nominal resting palm position of the receiver [m].
-        hand_rest_range_m: half-width of the uniform palm rest range per axis [m].
-        settle_s: time to let the tool settle on the table at reset [s].
-        distance_every: compute the robot-receiver distance every this many ticks.
-        reach_radius_m: the receiver starts reaching once the offered handle is this close
-            to the resting palm [m].
-        receiver_handover_m: where the receiver expects the handover [m]; None: its own
-            rule (``sim.person.handover_place``: the midpoint between the robot's shoulder
-            and the receiver's upper body).
-        depth_noise: apply the RGB-D sensor model (noise growing with distance, missing
-            pixels at grazing angles and edges; ``sim.depth_model``) to rendered depth.
-        take_rise_s: (min, max) time for the receiver's load to rise to the tool's weight
-            [s] (003 §II-B: ~0.5 s), drawn per episode.
-        take_pull_rate_weights_per_s: growth of the receiver's pull after that, in tool
-            weights per second (up and toward the body) [1/s].
-        take_max_weights: the receiver pulls at most this many tool weights [-].
-        pad_force_per_actuator_n: squeeze force at the pads per unit of the 2F-85's
-            tendon actuator force [N/N] (measured in this model, see tests).
-        knock: an injected bump on the tool while the robot presents it
-            (:mod:`robot_handover.sim.knock`); off by default.
-    """
-
-    scene: SceneConfig = SceneConfig()
-    tool_xy_m: tuple[float, float] = (0.48, -0.22)
-    tool_xy_range_m: tuple[float, float] = (0.05, 0.05)
-    tool_yaw_rad: float = np.pi / 2
-    tool_yaw_range_rad: float = 0.35
-    hand_rest_m: tuple[float, float, float] = (0.50, 0.72, 0.92)
-    hand_rest_range_m: tuple[float, float, float] = (0.05, 0.04, 0.04)
-    settle_s: float = 0.4
-    distance_every: int = 10
-    reach_radius_m: float = 0.45
-    receiver_handover_m: tuple[float, float, float] | None = None
-    depth_noise: bool = True
-    take_rise_s: tuple[float, float] = (0.4, 0.6)
-    take_pull_rate_weights_per_s: float = 0.5
-    take_max_weights: float = 2.5
-    pad_force_per_actuator_n: float = 5.0
-    extra: dict = field(default_factory=dict)
-    #: The receiver's hand: "proxy" (the mocap palm, :class:`SimCell`) or "physical" (the
-    #: person's articulated hand holding by contact, ``sim.person_cell``); see :func:`make_cell`.
-    hand: str = "proxy"
-    knock: KnockConfig = KnockConfig()
-    #: The physical person asks for the tool with 001's open palm and holds the hand out
-    #: (``sim.person.behaviour``); off, it rests open and waits for the tool to come.
-    person_asks: bool = False
-
-
 #: The receiver hands :func:`make_cell` builds.
 HANDS = ("proxy", "physical")
-#: The robot's body the receiver measures the handover place from: its arm's shoulder.
-GIVER_BODY = "shoulder_link"
-
-
-@dataclass(frozen=True)
-class ReceiverGraspMoment:
-    """The scene when the receiver's hand closes on the handle: time ``t_s`` [s], the tool's
-    pose (4, 4), the receiver's palm pose (4, 4) (its palm centre and frame, x toward the
-    finger tips, z the palm normal) and every geom's pose, ``geom_xpos`` (ngeom, 3) [m] and
-    ``geom_xmat`` (ngeom, 9), world frame."""
-
-    t_s: float
-    T_world_tool: Array
-    T_world_palm: Array
-    geom_xpos: Array
-    geom_xmat: Array
 
 
 def make_cell(tool: ToolModel, config: CellConfig = CellConfig(), behaviour=None, seed: int = 0) -> "SimCell":
@@ -139,7 +54,7 @@ def make_cell(tool: ToolModel, config: CellConfig = CellConfig(), behaviour=None
     return SimCell(tool, config, behaviour, seed)
 
 
-class SimCell:
+class SimCell(CellCamera, ProxyReceiver, CellTruth):
     """The MuJoCo handover cell. One :meth:`step` = one control period (2 ms)."""
 
     def __init__(self, tool: ToolModel, config: CellConfig = CellConfig(),
@@ -210,15 +125,29 @@ class SimCell:
         self._frames = 0
         m, d = self.model, self.data
         mujoco.mj_resetData(m, d)
+        self._reset_robot()
+        self._place_tool(rng)
+        self._reset_receiver(rng, seed)
+        for _ in range(int(c.settle_s / m.opt.timestep)):
+            mujoco.mj_step(m, d)
+        d.time = 0.0
+        self._reset_records(seed)
+
+    def _reset_robot(self) -> None:
+        """The arm at home, its command there, the gripper open."""
+        d = self.data
         d.qpos[self._arm_q] = rd.Q_HOME
         d.ctrl[self._arm_act] = rd.Q_HOME
         self._q_cmd = rd.Q_HOME.copy()
         self._grip_cmd = 0.0
         d.ctrl[self._grip_act] = 0.0
-        # Tool: lying in its resting pose — its adjusted frame (longest box edge horizontal,
-        # as the planners see it; for a procedural tool the tool frame itself, for a
-        # Workshop mesh not its file frame) — at a seeded position and yaw, dropped 3 mm
-        # above the table, then settled.
+
+    def _place_tool(self, rng: np.random.Generator) -> None:
+        """The tool lying in its resting pose — its adjusted frame (longest box edge
+        horizontal, as the planners see it; for a procedural tool the tool frame itself, for
+        a Workshop mesh not its file frame) — at a position and yaw drawn from ``rng``,
+        dropped 3 mm above the table (the reset then lets it settle)."""
+        c, d = self.config, self.data
         xy = np.asarray(c.tool_xy_m) + rng.uniform(-1, 1, 2) * np.asarray(c.tool_xy_range_m)
         yaw = c.tool_yaw_rad + rng.uniform(-1, 1) * c.tool_yaw_range_rad
         R_world_tool = R_from_axis_angle([0, 0, 1], yaw) @ self._R_view_tool
@@ -226,31 +155,11 @@ class SimCell:
         d.qpos[self._tool_q:self._tool_q + 3] = [xy[0], xy[1], c.scene.table_height_m - zmin + 0.003]
         d.qpos[self._tool_q + 3:self._tool_q + 7] = R_to_quat(R_world_tool)
         self.tool_yaw_rad = float(yaw)
-        # Receiver.
-        self.p_hand_rest = np.asarray(c.hand_rest_m) + rng.uniform(-1, 1, 3) * np.asarray(c.hand_rest_range_m)
-        self.p_world_palm = self.p_hand_rest.copy()
-        # How this receiver takes a handle: its own generator, so the draws above and below stay.
-        self.grasp_style = pg.style_for_seed(seed)
-        self.R_world_palm = self._palm_orientation(None)
-        self.curl = 0.0
-        self._close_hand = False
-        self._gesture = ""
-        self._push = np.zeros(3)
-        self._pull = np.zeros(3)
-        d.eq_active[self._weld] = 0
-        self._take_t0: float | None = None
-        self._take_force = np.zeros(3)
-        self._T_tool_palm = np.eye(4)
-        self._take_rise_s = 0.5
-        self._mocap_key = None
-        self._set_hand_mocap()
-        mujoco.mj_forward(m, d)
-        self.p_world_handover_expected = self._expected_handover()
-        self.behaviour.reset(np.random.default_rng(rng.integers(2**31)), self.p_hand_rest,
-                             self.p_world_handover_expected, 0.0)
-        for _ in range(int(c.settle_s / m.opt.timestep)):
-            mujoco.mj_step(m, d)
-        d.time = 0.0
+
+    def _reset_records(self, seed: int) -> None:
+        """The tick count, the events, the contact and distance records, the TCP's
+        acceleration, and the knock for ``seed`` (when configured)."""
+        c = self.config
         self.tick = 0
         self._free_end: tuple[int, float] | None = None
         self.receiver_grasp_moment: ReceiverGraspMoment | None = None
@@ -318,59 +227,6 @@ class SimCell:
         tq = -R @ d.sensordata[self._torque_adr:self._torque_adr + 3]
         return Wrench(self.time(), f, tq)
 
-    def camera_frame(self, camera: str = SCENE_CAMERA) -> RGBDFrame:
-        w, h = self.config.scene.camera_resolution
-        r = self._renderer(w, h)
-        r.disable_depth_rendering()
-        r.update_scene(self.data, camera=camera)
-        self._fast_flags(r)
-        rgb = r.render().copy()
-        r.enable_depth_rendering()
-        r.update_scene(self.data, camera=camera)
-        self._fast_flags(r)
-        depth = r.render().astype(float).copy()
-        r.disable_depth_rendering()
-        cam = self.model.camera(camera)
-        fovy = float(self.model.cam_fovy[cam.id])
-        fy = 0.5 * h / np.tan(np.deg2rad(fovy) / 2)
-        K = CameraIntrinsics(fy, fy, (w - 1) / 2, (h - 1) / 2, w, h)
-        T = make_T(self.data.cam_xmat[cam.id].reshape(3, 3) @ np.diag([1.0, -1.0, -1.0]), self.data.cam_xpos[cam.id])
-        depth[depth >= 0.99 * self.model.stat.extent * self.model.vis.map.zfar] = 0.0
-        if self.config.depth_noise:
-            from robot_handover.sim.depth_model import apply_depth_model
-
-            self._frames += 1
-            depth = apply_depth_model(depth, K, seed=int(self._seed * 100003 + self._frames))
-        return RGBDFrame(self.time(), rgb, depth, K, T)
-
-    def render(self, camera: str = VIDEO_CAMERA, size: tuple[int, int] = (640, 480)) -> NDArray[np.uint8]:
-        """An RGB image (H, W, 3) of the scene for videos and snapshots."""
-        r = self._renderer(*size)
-        r.update_scene(self.data, camera=camera)
-        self._fast_flags(r)
-        return r.render().copy()
-
-    def _renderer(self, w: int, h: int) -> mujoco.Renderer:
-        if (w, h) not in self._renderers:
-            self._renderers[(w, h)] = mujoco.Renderer(self.model, height=h, width=w)
-        return self._renderers[(w, h)]
-
-    @staticmethod
-    def _fast_flags(r: mujoco.Renderer) -> None:
-        # Shadows and reflections cost ~10x on a software (Mesa llvmpipe) renderer and add
-        # nothing to depth or to a status video.
-        r.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
-        r.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
-
-    def receiver_hand(self) -> HandObservation:
-        """The receiver's 21 hand keypoints as they are (the truth a hand tracker sees);
-        the open-palm gesture spreads the thumb (:func:`receiver.open_palm_keypoints_local`)."""
-        if self._gesture == "open_palm" and self.curl == 0.0:
-            kp = rx.open_palm_keypoints_local()
-        else:
-            kp, _ = rx.hand_chain_local(self.curl)
-        return HandObservation(self.time(), kp @ self.R_world_palm.T + self.p_world_palm, True)
-
     # ------------------------------------------------------------------ stepping
     def step(self) -> None:
         m, d = self.model, self.data
@@ -416,163 +272,6 @@ class SimCell:
         mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self._tcp_site, v, 0)
         return v[3:].copy()
 
-    def _receiver_tick(self) -> None:
-        """One tick of the receiver: behaviour → palm motion, finger curl, and the take.
-
-        The take follows the human load profile of paper 003 §II-B: once the hand has
-        closed on the handle, the receiver's hand exerts a force on the tool at the
-        handle that rises to the tool's weight over ``take_rise_s`` (minimum-jerk) and
-        then keeps growing as a slight pull, up and toward the body; the hand moves
-        with the tool meanwhile. When the robot lets go, the hand holds the tool through
-        a weld constraint and carries it away. The applied force is real, so the robot's
-        wrist sensor sees the load leave.
-        """
-        d = self.data
-        welded = bool(d.eq_active[self._weld])
-        taking = self._take_t0 is not None and not welded
-        holding = self.truth_robot_holding()
-        lifted = self._tool_lifted(holding)
-        presenting = self.truth_presenting()
-        watches = lifted and bool(getattr(getattr(self.behaviour, "config", None), "gesture", False))
-        target = self.truth_palm_grasp_target() if (presenting or watches) else None
-        sense = rx.ReceiverSense(self.time(), self.p_world_palm.copy(), target if presenting else None,
-                                 holding, welded or taking, lifted, target if watches else None,
-                                 np.array([0.0, 0.0, self.config.scene.table_height_m]))
-        cmd = self.behaviour.command(self.time(), sense)
-        if cmd.gesture and not self._gesture:
-            self.events.append((self.time(), f"receiver_gesture_{cmd.gesture}"))
-        self._gesture = cmd.gesture
-        rate = rx.CURL_CLOSED / 0.3 * self.control_dt
-        self.curl = float(np.clip(self.curl + (rate if cmd.close_hand else -rate), 0.0, rx.CURL_CLOSED))
-        self._close_hand = bool(cmd.close_hand)
-        self._push = np.asarray(cmd.push_force_world_n, float)
-        d.xfrc_applied[self._tool_body] = 0.0
-        self._take_force = np.zeros(3)
-        if taking:
-            if not cmd.close_hand:
-                self._take_t0 = None
-                self.events.append((self.time(), "receiver_let_go"))
-            else:
-                T_palm = self.truth_T_world_tool() @ self._T_tool_palm
-                self.R_world_palm, self.p_world_palm = T_palm[:3, :3].copy(), T_palm[:3, 3].copy()
-                if holding:
-                    self._apply_take_force(self.time() - self._take_t0)
-                else:
-                    self._activate_weld()
-                self._set_hand_mocap()
-                return
-        # The take is force-based (above): ``cmd.pull_world`` is the kinematic stand-in for it
-        # and is not applied here.
-        target = np.asarray(cmd.p_world_palm_target, float)
-        # The hand moves at most 1.5 m/s (human reach peak speeds ~1-1.5 m/s).
-        step = target - self.p_world_palm
-        n = float(np.linalg.norm(step))
-        vmax = 1.5 * self.control_dt
-        self.p_world_palm = self.p_world_palm + (step if n <= vmax else step * vmax / n)
-        if not welded and self._take_t0 is None:
-            self.R_world_palm = self._palm_orientation(self.truth_T_world_tool() if self.truth_presenting() else None)
-            if cmd.close_hand and self.curl >= 0.9 * rx.CURL_CLOSED and self.truth_presenting():
-                if np.linalg.norm(self.p_world_palm - self.truth_palm_grasp_target()) < 0.004:
-                    self._take_t0 = self.time()
-                    self._T_tool_palm = np.linalg.inv(self.truth_T_world_tool()) @ make_T(self.R_world_palm, self.p_world_palm)
-                    self._take_rise_s = float(self.rng.uniform(*self.config.take_rise_s))
-                    self.events.append((self.time(), "receiver_grasped"))
-                    self._record_grasp_moment(self.truth_T_world_palm())
-        if welded and not cmd.close_hand:
-            d.eq_active[self._weld] = 0
-            self._take_t0 = None
-            self.events.append((self.time(), "receiver_let_go"))
-        self._set_hand_mocap()
-
-    def _apply_take_force(self, t_take: float) -> None:
-        """The receiver's force on the tool (3,) [N] ``t_take`` seconds into the take,
-        applied at the handle centre (force and the matching torque about the COM)."""
-        c = self.config
-        W = self.tool.mass_kg * G
-        s = float(np.clip(t_take / self._take_rise_s, 0.0, None))
-        lift = W * float(min_jerk(min(s, 1.0))) + c.take_pull_rate_weights_per_s * W * max(0.0, t_take - self._take_rise_s)
-        lift = min(lift, c.take_max_weights * W)
-        toward = np.array([*c.scene.receiver_body_xy_m, 0.0]) - np.array([*self.p_world_palm[:2], 0.0])
-        toward /= max(np.linalg.norm(toward), 1e-9)
-        pull = c.take_pull_rate_weights_per_s * W * max(0.0, t_take - 0.5 * self._take_rise_s)
-        pull = min(pull, c.take_max_weights * W)
-        f = np.array([0.0, 0.0, lift]) + pull * toward
-        T = self.truth_T_world_tool()
-        p_handle = T[:3, :3] @ self.handle.center + T[:3, 3]
-        r = p_handle - self.data.xipos[self._tool_body]
-        self.data.xfrc_applied[self._tool_body, :3] = f
-        self.data.xfrc_applied[self._tool_body, 3:] = np.cross(r, f)
-        self._take_force = f
-
-    def _expected_handover(self) -> Array:
-        """Where the receiver expects to take the tool: the configured location, or its own
-        rule (``sim.person.handover_place``: midway between the robot arm's shoulder, as it
-        stands in the scene, and the receiver's upper body). Needs the model's kinematics."""
-        if self.config.receiver_handover_m is not None:
-            return np.asarray(self.config.receiver_handover_m, float)
-        p_shoulder = self.data.xpos[self.model.body(GIVER_BODY).id].copy()
-        return expected_handover_place(p_shoulder, self.p_world_receiver_body)
-
-    def _activate_weld(self) -> None:
-        d, m = self.data, self.model
-        T_world_palm = make_T(self.R_world_palm, self.p_world_palm)
-        T_palm_tool = np.linalg.inv(T_world_palm) @ self.truth_T_world_tool()
-        # Weld data: anchor (3), relative pose of body2 in body1 (pos 3, quat 4), torque scale.
-        m.eq_data[self._weld, 0:3] = 0.0
-        m.eq_data[self._weld, 3:6] = T_palm_tool[:3, 3]
-        m.eq_data[self._weld, 6:10] = R_to_quat(T_palm_tool[:3, :3])
-        m.eq_data[self._weld, 10] = 1.0
-        d.eq_active[self._weld] = 1
-        self.events.append((self.time(), "receiver_grasped"))
-
-    @property
-    def p_world_receiver_body(self) -> Array:
-        """The receiver's upper body (3,) [m], the point the palm faces a handle from
-        (``sim.person.proxy_grasp.palm_orientation``)."""
-        return np.array([*self.config.scene.receiver_body_xy_m,
-                         self.config.scene.table_height_m + RECEIVER_CHEST_ABOVE_TABLE_M])
-
-    def _palm_orientation(self, T_world_tool: Array | None) -> Array:
-        """The receiver's palm on the presented handle, by its own rule and style
-        (``sim.person.proxy_grasp.palm_orientation``); palm down and fingers toward -x
-        while nothing is presented."""
-        if T_world_tool is None:
-            return np.array([[-1.0, 0, 0], [0, 1.0, 0], [0, 0, -1.0]]) @ np.eye(3)
-        return pg.palm_orientation(T_world_tool, self.handle, self.p_world_receiver_body, self.grasp_style.palm_roll_rad)
-
-    def seen_giver_points(self) -> Array:
-        """What the receiver sees of the robot near the tool now: the surface points (K, 3)
-        [m] of its forearm, wrist and gripper (``sim.person.giver_view``)."""
-        d = self.data
-        return giver_points(self.model, self._giver_geoms, d.geom_xpos, d.geom_xmat)
-
-    def _record_grasp_moment(self, T_world_palm: Array) -> None:
-        """Keep the scene as it is when the receiver's hand closes on the handle (the first
-        time): the eval layer measures the planner's prediction against it."""
-        if self.receiver_grasp_moment is None:
-            d = self.data
-            self.receiver_grasp_moment = ReceiverGraspMoment(self.time(), self.truth_T_world_tool(),
-                                                             np.asarray(T_world_palm, float).copy(),
-                                                             d.geom_xpos.copy(), d.geom_xmat.copy())
-
-    def _set_hand_mocap(self) -> None:
-        d = self.data
-        R, p = self.R_world_palm, self.p_world_palm
-        key = (self.curl, *p.tolist(), *R.ravel().tolist())
-        if key == self._mocap_key:
-            return
-        self._mocap_key = key
-        d.mocap_pos[self._hand_mocap] = p
-        q = np.zeros(4)
-        mujoco.mju_mat2Quat(q, R.ravel())
-        d.mocap_quat[self._hand_mocap] = q
-        _, frames = rx.hand_chain_local(self.curl)
-        for name, Ts in frames.items():
-            i = self._seg_mocap[name]
-            d.mocap_pos[i] = R @ Ts[:3, 3] + p
-            mujoco.mju_mat2Quat(q, (R @ Ts[:3, :3]).ravel())
-            d.mocap_quat[i] = q
-
     def _check_contacts(self) -> None:
         d, m = self.data, self.model
         for i in range(d.ncon):
@@ -606,152 +305,6 @@ class SimCell:
             dist = mujoco.mj_geomDistance(m, d, int(self._hand_geoms[i]), int(self._robot_geoms[j]), best, ft)
             best = min(best, dist)
         return max(0.0, float(best))
-
-    # ------------------------------------------------------------------ ground truth
-    def truth_T_world_tool(self) -> Array:
-        d = self.data
-        return make_T(d.xmat[self._tool_body].reshape(3, 3), d.xpos[self._tool_body])
-
-    def truth_T_world_tcp(self) -> Array:
-        d = self.data
-        return make_T(d.site_xmat[self._tcp_site].reshape(3, 3), d.site_xpos[self._tcp_site])
-
-    def truth_T_world_palm(self) -> Array:
-        return make_T(self.R_world_palm, self.p_world_palm)
-
-    def truth_handle_free_end_m(self, T_world_tool: Array | None = None) -> float:
-        """Where the free part of the presented handle ends toward the functional end, as the
-        receiver sees the robot now (``sim.person.proxy_grasp.free_end_m``: axis coordinate
-        [m] from ``self.handle.seen.origin``, tool frame)."""
-        T = self.truth_T_world_tool() if T_world_tool is None else T_world_tool
-        return pg.free_end_m(self.handle, T, self.seen_giver_points())
-
-    def truth_palm_grasp_target(self) -> Array:
-        """Where the palm centre goes to hold the handle (3,) [m]: the receiver's own rule
-        and style (``sim.person.proxy_grasp.palm_pose``) on the free part of the handle as
-        it sees it (refreshed every ``FREE_END_EVERY`` ticks)."""
-        T = self.truth_T_world_tool()
-        return pg.palm_pose(T, self.handle, self.grasp_style, self.p_world_receiver_body, self._free_end_cached(T))[:3, 3]
-
-    #: Ticks between the receiver's looks at the robot on the handle (50 ms): the free part's
-    #: end is a tool-frame coordinate and the robot holds the tool, so it changes only as the
-    #: tool turns in the pads - slowly against a reach.
-    FREE_END_EVERY = 25
-
-    def _free_end_cached(self, T_world_tool: Array) -> float:
-        cached = self._free_end
-        if cached is None or self.tick - cached[0] >= self.FREE_END_EVERY or cached[0] > self.tick:
-            self._free_end = (self.tick, self.truth_handle_free_end_m(T_world_tool))
-        return self._free_end[1]
-
-    def _tool_lifted(self, holding: bool) -> bool:
-        """The robot, ``holding`` the tool, has lifted it more than 5 cm off the table."""
-        return holding and float(self.data.xpos[self._tool_body][2]) > self.config.scene.table_height_m + 0.05
-
-    def truth_presenting(self) -> bool:
-        """The receiver sees the tool being offered: the robot holds it, lifted at least
-        5 cm off the table, with the handle within ``reach_radius_m`` of the resting palm
-        (people reach for an object coming toward them, not for one across the table)."""
-        if not self.truth_robot_holding():
-            return False
-        T = self.truth_T_world_tool()
-        if float(T[2, 3]) < self.config.scene.table_height_m + 0.05:
-            return False
-        c = T[:3, :3] @ self.handle.center + T[:3, 3]
-        return float(np.linalg.norm(c - self.p_hand_rest)) < self.config.reach_radius_m
-
-    def truth_pad_tool_contacts(self) -> int:
-        d, m = self.data, self.model
-        n = 0
-        pads = set(self._pad_geoms.tolist())
-        for i in range(d.ncon):
-            g1, g2 = d.contact[i].geom1, d.contact[i].geom2
-            if (g1 in pads and g2 in self._tool_geoms) or (g2 in pads and g1 in self._tool_geoms):
-                n += 1
-        return n
-
-    def truth_finger_tool_contacts(self) -> list[tuple[str, Array]]:
-        """Contacts between any gripper geom and the tool: (tool geom name, world point)."""
-        d, m = self.data, self.model
-        out = []
-        for i in range(d.ncon):
-            con = d.contact[i]
-            g1, g2 = con.geom1, con.geom2
-            for a, b in ((g1, g2), (g2, g1)):
-                if a in self._tool_geoms and m.geom_bodyid[b] in self._robot_bodies:
-                    out.append((m.geom(a).name, con.pos.copy()))
-        return out
-
-    def _contact_geoms(self) -> list[list[int]]:
-        """[geom1, geom2] of each contact of the current step (one array read, not one
-        ``MjContact`` wrapper per contact)."""
-        return self.data.contact.geom[: self.data.ncon].tolist()
-
-    def truth_robot_holding(self) -> bool:
-        """Both pads touch the tool."""
-        tool, left, right = self._tool_geoms, self._left_pads, self._right_pads
-        l = r = False
-        for g1, g2 in self._contact_geoms():
-            if g2 in tool:
-                l |= g1 in left
-                r |= g1 in right
-            if g1 in tool:
-                l |= g2 in left
-                r |= g2 in right
-        return l and r
-
-    def truth_grip_force_n(self) -> float:
-        """Sum of the normal forces between the pads and the tool [N] / 2 (squeeze force)."""
-        d, m = self.data, self.model
-        total = 0.0
-        f6 = np.zeros(6)
-        pads, tool = self._pads, self._tool_geoms
-        for i, (g1, g2) in enumerate(self._contact_geoms()):
-            if (g1 in pads and g2 in tool) or (g2 in pads and g1 in tool):
-                mujoco.mj_contactForce(m, d, i, f6)
-                total += abs(f6[0])
-        return total / 2.0
-
-    def truth_receiver_load_n(self) -> Array:
-        """Force the receiver's hand exerts on the tool (3,) [N], world: the take force while
-        the robot still holds it, the grasp constraint's force after."""
-        d, m = self.data, self.model
-        if not d.eq_active[self._weld]:
-            return self._take_force.copy()
-        rows = np.where((d.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY) & (d.efc_id == self._weld))[0]
-        if len(rows) < 3:
-            return np.zeros(3)
-        return -d.efc_force[rows[:3]].copy()
-
-    def truth_knock_force_n(self) -> Array:
-        """The injected knock's force on the tool during the last step (3,) [N], world."""
-        return self._knock_force.copy()
-
-    def receiver_hand_geom_ids(self) -> frozenset[int]:
-        """The geoms of the receiver's grasping hand (the proxy's palm and finger segments;
-        not the torso): the one thing besides the gripper that may touch the tool in a
-        handover without it being a bump."""
-        m = self.model
-        bodies = {m.body(HAND_BODY).id} | {m.body(f"receiver/{n}").id for n in rx.segment_lengths()}
-        return frozenset(g for g in range(m.ngeom) if m.geom_bodyid[g] in bodies)
-
-    def truth_receiver_taking(self) -> bool:
-        """The receiver's hand has closed on the handle (taking the load, or holding)."""
-        return self._take_t0 is not None or bool(self.data.eq_active[self._weld])
-
-    def truth_receiver_holds(self) -> bool:
-        """The receiver holds the tool on its own (grasp constraint active)."""
-        return bool(self.data.eq_active[self._weld])
-
-    def truth_tool_on_floor(self) -> bool:
-        return float(self.data.xpos[self._tool_body][2]) < self.config.scene.table_height_m - 0.1
-
-    def truth_tool_dropped(self) -> bool:
-        """The tool fell (here: it lies on the floor)."""
-        return self.truth_tool_on_floor()
-
-    def truth_tool_speed(self) -> float:
-        return float(np.linalg.norm(self.data.qvel[self.model.jnt_dofadr[self.model.joint("tool_free").id]:][:3]))
 
     def close(self) -> None:
         for r in self._renderers.values():

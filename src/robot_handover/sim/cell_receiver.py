@@ -1,0 +1,266 @@
+"""The simulated cell's proxy receiver (:mod:`robot_handover.sim.cell`): the kinematic
+hand (a mocap palm and finger segments) that the receiver behaviour drives each tick, its
+take of the tool (paper 003 §II-B's load profile, then a weld that carries it away), what
+it observes and decides by its own rules (``sim.person.proxy_grasp``,
+``sim.person.handover_place``, ``sim.person.giver_view``), and the scene kept when its hand
+closes on the handle."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from robot_handover.geometry import R_to_quat, make_T, min_jerk
+from robot_handover.signals import HandObservation
+from robot_handover.sim import receiver as rx
+from robot_handover.sim.person import proxy_grasp as pg
+from robot_handover.sim.person.giver_view import giver_points
+from robot_handover.sim.person.handover_place import expected_handover_place
+from robot_handover.sim.scene import RECEIVER_CHEST_ABOVE_TABLE_M
+
+Array = NDArray[np.float64]
+G = 9.81
+#: The robot's body the receiver measures the handover place from: its arm's shoulder.
+GIVER_BODY = "shoulder_link"
+
+
+@dataclass(frozen=True)
+class ReceiverGraspMoment:
+    """The scene when the receiver's hand closes on the handle: time ``t_s`` [s], the tool's
+    pose (4, 4), the receiver's palm pose (4, 4) (its palm centre and frame, x toward the
+    finger tips, z the palm normal) and every geom's pose, ``geom_xpos`` (ngeom, 3) [m] and
+    ``geom_xmat`` (ngeom, 9), world frame."""
+
+    t_s: float
+    T_world_tool: Array
+    T_world_palm: Array
+    geom_xpos: Array
+    geom_xmat: Array
+
+
+class ProxyReceiver:
+    """The proxy receiver (methods of :class:`~robot_handover.sim.cell.SimCell`, which holds
+    the model, the data, the receiver's behaviour and its state)."""
+
+    def _reset_receiver(self, rng: np.random.Generator, seed: int) -> None:
+        """The receiver for ``seed``: its resting palm drawn from ``rng``, its grasp style,
+        the hand open and not taking, then (with the model's kinematics up to date) where
+        it expects the handover and its behaviour's own generator, drawn from ``rng``."""
+        c = self.config
+        m, d = self.model, self.data
+        self.p_hand_rest = np.asarray(c.hand_rest_m) + rng.uniform(-1, 1, 3) * np.asarray(c.hand_rest_range_m)
+        self.p_world_palm = self.p_hand_rest.copy()
+        # How this receiver takes a handle: its own generator, so the draws above and below stay.
+        self.grasp_style = pg.style_for_seed(seed)
+        self.R_world_palm = self._palm_orientation(None)
+        self.curl = 0.0
+        self._close_hand = False
+        self._gesture = ""
+        self._push = np.zeros(3)
+        self._pull = np.zeros(3)
+        d.eq_active[self._weld] = 0
+        self._take_t0: float | None = None
+        self._take_force = np.zeros(3)
+        self._T_tool_palm = np.eye(4)
+        self._take_rise_s = 0.5
+        self._mocap_key = None
+        self._set_hand_mocap()
+        mujoco.mj_forward(m, d)
+        self.p_world_handover_expected = self._expected_handover()
+        self.behaviour.reset(np.random.default_rng(rng.integers(2**31)), self.p_hand_rest,
+                             self.p_world_handover_expected, 0.0)
+
+    def receiver_hand(self) -> HandObservation:
+        """The receiver's 21 hand keypoints as they are (the truth a hand tracker sees);
+        the open-palm gesture spreads the thumb (:func:`receiver.open_palm_keypoints_local`)."""
+        if self._gesture == "open_palm" and self.curl == 0.0:
+            kp = rx.open_palm_keypoints_local()
+        else:
+            kp, _ = rx.hand_chain_local(self.curl)
+        return HandObservation(self.time(), kp @ self.R_world_palm.T + self.p_world_palm, True)
+
+    def _receiver_tick(self) -> None:
+        """One tick of the receiver: behaviour → palm motion, finger curl, and the take.
+
+        The take follows the human load profile of paper 003 §II-B: once the hand has
+        closed on the handle, the receiver's hand exerts a force on the tool at the
+        handle that rises to the tool's weight over ``take_rise_s`` (minimum-jerk) and
+        then keeps growing as a slight pull, up and toward the body; the hand moves
+        with the tool meanwhile. When the robot lets go, the hand holds the tool through
+        a weld constraint and carries it away. The applied force is real, so the robot's
+        wrist sensor sees the load leave.
+        """
+        d = self.data
+        welded = bool(d.eq_active[self._weld])
+        taking = self._take_t0 is not None and not welded
+        holding = self.truth_robot_holding()
+        cmd = self.behaviour.command(self.time(), self._receiver_sense(welded, taking, holding))
+        self._follow_command(cmd)
+        d.xfrc_applied[self._tool_body] = 0.0
+        self._take_force = np.zeros(3)
+        if taking:
+            if not cmd.close_hand:
+                self._take_t0 = None
+                self.events.append((self.time(), "receiver_let_go"))
+            else:
+                self._hold_during_take(holding)
+                return
+        self._move_palm(cmd)
+        if not welded and self._take_t0 is None:
+            self._look_and_grasp(cmd)
+        if welded and not cmd.close_hand:
+            d.eq_active[self._weld] = 0
+            self._take_t0 = None
+            self.events.append((self.time(), "receiver_let_go"))
+        self._set_hand_mocap()
+
+    def _receiver_sense(self, welded: bool, taking: bool, holding: bool) -> rx.ReceiverSense:
+        """What the receiver senses this tick: its palm, the offered handle's grasp target
+        while the tool is presented (or while it watches the lifted tool, for a gesturing
+        behaviour), whether the robot holds the tool, whether its own hand has it (``welded``
+        or ``taking``), and the table."""
+        lifted = self._tool_lifted(holding)
+        presenting = self.truth_presenting()
+        watches = lifted and bool(getattr(getattr(self.behaviour, "config", None), "gesture", False))
+        target = self.truth_palm_grasp_target() if (presenting or watches) else None
+        return rx.ReceiverSense(self.time(), self.p_world_palm.copy(), target if presenting else None,
+                                holding, welded or taking, lifted, target if watches else None,
+                                np.array([0.0, 0.0, self.config.scene.table_height_m]))
+
+    def _follow_command(self, cmd: rx.ReceiverCommand) -> None:
+        """The behaviour's gesture (an event when one starts), the finger curl toward open or
+        closed (fully in 0.3 s) and the push on the robot's wrist."""
+        if cmd.gesture and not self._gesture:
+            self.events.append((self.time(), f"receiver_gesture_{cmd.gesture}"))
+        self._gesture = cmd.gesture
+        rate = rx.CURL_CLOSED / 0.3 * self.control_dt
+        self.curl = float(np.clip(self.curl + (rate if cmd.close_hand else -rate), 0.0, rx.CURL_CLOSED))
+        self._close_hand = bool(cmd.close_hand)
+        self._push = np.asarray(cmd.push_force_world_n, float)
+
+    def _hold_during_take(self, holding: bool) -> None:
+        """During the take the palm moves with the tool; the take's force acts while the
+        robot still holds the tool, the weld takes over once it lets go."""
+        T_palm = self.truth_T_world_tool() @ self._T_tool_palm
+        self.R_world_palm, self.p_world_palm = T_palm[:3, :3].copy(), T_palm[:3, 3].copy()
+        if holding:
+            self._apply_take_force(self.time() - self._take_t0)
+        else:
+            self._activate_weld()
+        self._set_hand_mocap()
+
+    def _move_palm(self, cmd: rx.ReceiverCommand) -> None:
+        """The palm toward the behaviour's target, at most 1.5 m/s."""
+        # The take is force-based (:meth:`_apply_take_force`): ``cmd.pull_world`` is the kinematic
+        # stand-in for it and is not applied here.
+        target = np.asarray(cmd.p_world_palm_target, float)
+        # The hand moves at most 1.5 m/s (human reach peak speeds ~1-1.5 m/s).
+        step = target - self.p_world_palm
+        n = float(np.linalg.norm(step))
+        vmax = 1.5 * self.control_dt
+        self.p_world_palm = self.p_world_palm + (step if n <= vmax else step * vmax / n)
+
+    def _look_and_grasp(self, cmd: rx.ReceiverCommand) -> None:
+        """The palm's orientation on the presented handle, and the take's start once the
+        closed hand (curl at least 90 %) is within 4 mm of its grasp target: the palm's
+        pose on the tool, the take's rise time drawn, the grasp moment kept."""
+        self.R_world_palm = self._palm_orientation(self.truth_T_world_tool() if self.truth_presenting() else None)
+        if cmd.close_hand and self.curl >= 0.9 * rx.CURL_CLOSED and self.truth_presenting():
+            if np.linalg.norm(self.p_world_palm - self.truth_palm_grasp_target()) < 0.004:
+                self._take_t0 = self.time()
+                self._T_tool_palm = np.linalg.inv(self.truth_T_world_tool()) @ make_T(self.R_world_palm, self.p_world_palm)
+                self._take_rise_s = float(self.rng.uniform(*self.config.take_rise_s))
+                self.events.append((self.time(), "receiver_grasped"))
+                self._record_grasp_moment(self.truth_T_world_palm())
+
+    def _apply_take_force(self, t_take: float) -> None:
+        """The receiver's force on the tool (3,) [N] ``t_take`` seconds into the take,
+        applied at the handle centre (force and the matching torque about the COM)."""
+        c = self.config
+        W = self.tool.mass_kg * G
+        s = float(np.clip(t_take / self._take_rise_s, 0.0, None))
+        lift = W * float(min_jerk(min(s, 1.0))) + c.take_pull_rate_weights_per_s * W * max(0.0, t_take - self._take_rise_s)
+        lift = min(lift, c.take_max_weights * W)
+        toward = np.array([*c.scene.receiver_body_xy_m, 0.0]) - np.array([*self.p_world_palm[:2], 0.0])
+        toward /= max(np.linalg.norm(toward), 1e-9)
+        pull = c.take_pull_rate_weights_per_s * W * max(0.0, t_take - 0.5 * self._take_rise_s)
+        pull = min(pull, c.take_max_weights * W)
+        f = np.array([0.0, 0.0, lift]) + pull * toward
+        T = self.truth_T_world_tool()
+        p_handle = T[:3, :3] @ self.handle.center + T[:3, 3]
+        r = p_handle - self.data.xipos[self._tool_body]
+        self.data.xfrc_applied[self._tool_body, :3] = f
+        self.data.xfrc_applied[self._tool_body, 3:] = np.cross(r, f)
+        self._take_force = f
+
+    def _expected_handover(self) -> Array:
+        """Where the receiver expects to take the tool: the configured location, or its own
+        rule (``sim.person.handover_place``: midway between the robot arm's shoulder, as it
+        stands in the scene, and the receiver's upper body). Needs the model's kinematics."""
+        if self.config.receiver_handover_m is not None:
+            return np.asarray(self.config.receiver_handover_m, float)
+        p_shoulder = self.data.xpos[self.model.body(GIVER_BODY).id].copy()
+        return expected_handover_place(p_shoulder, self.p_world_receiver_body)
+
+    def _activate_weld(self) -> None:
+        d, m = self.data, self.model
+        T_world_palm = make_T(self.R_world_palm, self.p_world_palm)
+        T_palm_tool = np.linalg.inv(T_world_palm) @ self.truth_T_world_tool()
+        # Weld data: anchor (3), relative pose of body2 in body1 (pos 3, quat 4), torque scale.
+        m.eq_data[self._weld, 0:3] = 0.0
+        m.eq_data[self._weld, 3:6] = T_palm_tool[:3, 3]
+        m.eq_data[self._weld, 6:10] = R_to_quat(T_palm_tool[:3, :3])
+        m.eq_data[self._weld, 10] = 1.0
+        d.eq_active[self._weld] = 1
+        self.events.append((self.time(), "receiver_grasped"))
+
+    @property
+    def p_world_receiver_body(self) -> Array:
+        """The receiver's upper body (3,) [m], the point the palm faces a handle from
+        (``sim.person.proxy_grasp.palm_orientation``)."""
+        return np.array([*self.config.scene.receiver_body_xy_m,
+                         self.config.scene.table_height_m + RECEIVER_CHEST_ABOVE_TABLE_M])
+
+    def _palm_orientation(self, T_world_tool: Array | None) -> Array:
+        """The receiver's palm on the presented handle, by its own rule and style
+        (``sim.person.proxy_grasp.palm_orientation``); palm down and fingers toward -x
+        while nothing is presented."""
+        if T_world_tool is None:
+            return np.array([[-1.0, 0, 0], [0, 1.0, 0], [0, 0, -1.0]]) @ np.eye(3)
+        return pg.palm_orientation(T_world_tool, self.handle, self.p_world_receiver_body, self.grasp_style.palm_roll_rad)
+
+    def seen_giver_points(self) -> Array:
+        """What the receiver sees of the robot near the tool now: the surface points (K, 3)
+        [m] of its forearm, wrist and gripper (``sim.person.giver_view``)."""
+        d = self.data
+        return giver_points(self.model, self._giver_geoms, d.geom_xpos, d.geom_xmat)
+
+    def _record_grasp_moment(self, T_world_palm: Array) -> None:
+        """Keep the scene as it is when the receiver's hand closes on the handle (the first
+        time): the eval layer measures the planner's prediction against it."""
+        if self.receiver_grasp_moment is None:
+            d = self.data
+            self.receiver_grasp_moment = ReceiverGraspMoment(self.time(), self.truth_T_world_tool(),
+                                                             np.asarray(T_world_palm, float).copy(),
+                                                             d.geom_xpos.copy(), d.geom_xmat.copy())
+
+    def _set_hand_mocap(self) -> None:
+        d = self.data
+        R, p = self.R_world_palm, self.p_world_palm
+        key = (self.curl, *p.tolist(), *R.ravel().tolist())
+        if key == self._mocap_key:
+            return
+        self._mocap_key = key
+        d.mocap_pos[self._hand_mocap] = p
+        q = np.zeros(4)
+        mujoco.mju_mat2Quat(q, R.ravel())
+        d.mocap_quat[self._hand_mocap] = q
+        _, frames = rx.hand_chain_local(self.curl)
+        for name, Ts in frames.items():
+            i = self._seg_mocap[name]
+            d.mocap_pos[i] = R @ Ts[:3, 3] + p
+            mujoco.mju_mat2Quat(q, (R @ Ts[:3, :3]).ravel())
+            d.mocap_quat[i] = q
