@@ -308,3 +308,31 @@ def test_empty_gripper_settings_are_checked() -> None:
         GripForceReleaseConfig(empty_closing_m=0.0)
     with pytest.raises(ValueError, match="empty_load_share"):
         GripForceReleaseConfig(empty_load_share=0.7)
+
+
+def test_a_load_coming_back_fast_tightens_the_grip_at_once() -> None:
+    """A receiver who has taken most of the weight and lets go: the load returns to the
+    robot within 10 ms, a change as fast as a knock's. The rate guard keeps a falling load
+    from loosening the grip; a rising one must tighten it at once, up eq 1's line, or the
+    tool slips out of the loosened pads (population seeds 6 and 13: the tool slipped while
+    the grip was held at the taken load's level for the guard's 0.25 s)."""
+    w = MASS * G
+    c = controller()
+
+    def load(k: int) -> float:  # the take down to 10 % over 0.5 s, then let go at 0.6 s
+        t = 0.002 * k
+        return w * (1.0 - 0.9 * min(t / 0.5, 1.0)) if t < 0.6 else w * min(0.1 + 0.9 * (t - 0.6) / 0.01, 1.0)
+
+    grips, released = [], False
+    for k in range(500):
+        cmd = c.step(inputs(0.002 * k, load(k)))
+        released |= cmd.released
+        grips.append(cmd.force_limit_n)
+    assert not released
+    t_back = 0.6 + 0.01
+    low = grips[int(0.59 / 0.002)]
+    assert low < 0.7 * c.f_g0_n  # the grip had followed the take down
+    # Within 40 ms of the load's return (the load filter's lag) the grip is back at f_G0,
+    # and it stays there through the guard's hold.
+    after = grips[int((t_back + 0.04) / 0.002):int((t_back + 0.3) / 0.002)]
+    assert min(after) == pytest.approx(c.f_g0_n, rel=0.05)

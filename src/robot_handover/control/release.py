@@ -174,6 +174,17 @@ class GripForceRelease:
         s = self._s
         return min(self.config.f_zlg_n + s.slope * max(f_l_n, 0.0), self.config.f_max_n)
 
+    def _hold_at_least(self, f_l: float, fault: str | None) -> ReleaseCommand:
+        """The grip held through a guard, never below what the load ``f_l`` [N] needs now
+        (eq 1). A guard keeps a falling load (a knock lifting the tool) from loosening the
+        grip; a load coming back as fast (a receiver who took most of the weight and lets
+        go) tightens it at once. Holding the loosened grip through the guard's
+        ``accel_hold_s`` instead let the tool slip out of the pads (measured with the
+        physical person). Not in 003, whose controller has no guard on the load's rate."""
+        s = self._s
+        s.f_g_n = max(s.f_g_n, self.grip_for_load(f_l))
+        return self._hold(fault)
+
     def _hold(self, fault: str | None) -> ReleaseCommand:
         close, limit = self.actuator.command(self._s.f_g_n)
         if fault is not None:  # fail safe: the fingers fully closed at the last grip's limit
@@ -319,7 +330,7 @@ class GripForceRelease:
         accel = self._accel_guarded(inp)
         s.guarded = accel or fast
         if accel:
-            return self._hold(s.fault)  # Fig. 4: acceleration out of bounds -> keep holding
+            return self._hold_at_least(f_l, s.fault)  # Fig. 4: acceleration out of bounds -> keep holding
         pulled = self._pulled(inp, f_l, fast)
         along = self._pull_confirmed(inp, f_l, fast)
         empty = self._gripper_empty(inp, f_l)
@@ -331,7 +342,7 @@ class GripForceRelease:
             return ReleaseCommand(close=close, force_limit_n=limit, released=True)
         s.guarded = fast or (s.t_pull_since is not None and s.fast_fall)
         if s.guarded:
-            return self._hold(None)  # the grip as it was before the fast change
+            return self._hold_at_least(f_l, None)  # the grip before the fast change, or more
         s.f_g_n = self.grip_for_load(f_l)
         observe = getattr(self.actuator, "observe", None)
         if observe is not None:
