@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 from robot_handover.episode.constants import MOTION_TIMING_BUDGET_S, STALE_JOINT_STATE_S
 from robot_handover.episode.failures import EpisodeFailure, Failure
 from robot_handover.episode.result import PHASES
-from robot_handover.geometry import R_to_quat
+from robot_handover.geometry import R_to_quat, vec_norm
 from robot_handover.planning.handle_first import palm_centre
 
 Array = NDArray[np.float64]
@@ -42,7 +42,7 @@ class Ticking:
         hand = self._observe_hand()
         p_palm = palm_centre(hand.keypoints_world) if hand.valid else np.full(3, np.nan)
         if hand.valid:
-            if self._p_palm_seen is None or float(np.linalg.norm(p_palm - self._p_palm_anchor)) > self.config.hand_still_m:
+            if self._p_palm_seen is None or vec_norm(p_palm - self._p_palm_anchor) > self.config.hand_still_m:
                 self._p_palm_anchor, self._t_palm_still = p_palm, js.t  # moved: still from now on
             if not self._palm_track or hand.t > self._palm_track[-1][0]:
                 self._palm_track.append((float(hand.t), p_palm))
@@ -57,7 +57,7 @@ class Ticking:
                    phase=PHASES.index(self.phase))
         if self.tare_empty is not None:
             added = w.force - self.tare_empty.force
-            self._peak_added_force = max(self._peak_added_force, float(np.linalg.norm(added)))
+            self._peak_added_force = max(self._peak_added_force, vec_norm(added))
             row["added_force_z"] = float(added[2])
         else:
             row["added_force_z"] = 0.0
@@ -74,7 +74,7 @@ class Ticking:
         self.trace.add(**row)
         if self.frame_hook is not None:
             self.frame_hook(self)
-        err = float(np.linalg.norm(T_tcp[:3, 3] - self.tcp_target[:3, 3]))
+        err = vec_norm(T_tcp[:3, 3] - self.tcp_target[:3, 3])
         if err > self.config.max_tracking_error_m and self.phase in ("descend", "lift", "transport", "retract", "home"):
             raise EpisodeFailure(Failure.IK_FAILED, f"TCP tracking error {err * 1000:.0f} mm in phase {self.phase}")
 

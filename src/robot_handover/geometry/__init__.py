@@ -9,6 +9,8 @@ from robot_handover.geometry.transforms import (  # noqa: F401
     T_inv,
     angle_between_rotations,
     assert_T_close,
+    clip_scalar,
+    cross3,
     check_transform,
     is_rotation,
     make_T,
@@ -26,4 +28,5 @@ from robot_handover.geometry.transforms import (  # noqa: F401
     so3_exp,
     so3_log,
     transform_points,
+    vec_norm,
 )

@@ -14,17 +14,46 @@ Conventions (stated once for the whole project):
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 Array = NDArray[np.float64]
 
 _EPS = 1e-12
+#: The identity (4, 4), copied where a transform starts from it (``np.eye`` allocates and
+#: fills one each call; a copy of this one is the same array, faster).
+_EYE4 = np.eye(4)
+_EYE4.flags.writeable = False
+
+
+def vec_norm(v: ArrayLike) -> float:
+    """Euclidean norm of a vector (or the Frobenius norm of an array): ``np.linalg.norm``'s
+    own arithmetic (the square root of the raveled array's dot product with itself, so the
+    same bits), without its argument handling, which costs several times the arithmetic
+    on a 3-vector in the control loop."""
+    x = v if type(v) is np.ndarray and v.dtype == np.float64 else np.asarray(v, dtype=float)
+    x = x.ravel(order="K")
+    return math.sqrt(x.dot(x))
+
+
+def cross3(a: Array, b: Array) -> Array:
+    """The cross product (3,) of two 3-vectors: ``np.cross``'s arithmetic (each component
+    one product less another, in float64), in scalars, without its axis handling."""
+    a0, a1, a2 = float(a[0]), float(a[1]), float(a[2])
+    b0, b1, b2 = float(b[0]), float(b[1]), float(b[2])
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
+def clip_scalar(x: float, lo: float, hi: float) -> float:
+    """``x`` clipped to ``[lo, hi]`` (NaN stays NaN, as with ``np.clip``), for a scalar."""
+    return min(max(x, lo), hi)
 
 
 def make_T(R: ArrayLike, p: ArrayLike) -> Array:
     """Homogeneous transform from rotation ``R`` (3, 3) and translation ``p`` (3,) [m]."""
-    T = np.eye(4)
+    T = _EYE4.copy()
     T[:3, :3] = np.asarray(R, dtype=float)
     T[:3, 3] = np.asarray(p, dtype=float)
     return T
@@ -34,7 +63,7 @@ def T_inv(T: ArrayLike) -> Array:
     """Inverse of a rigid transform (4, 4), exact for rigid motions."""
     T = np.asarray(T, dtype=float)
     R = T[:3, :3]
-    out = np.eye(4)
+    out = _EYE4.copy()
     out[:3, :3] = R.T
     out[:3, 3] = -R.T @ T[:3, 3]
     return out
@@ -123,13 +152,13 @@ def angle_between_rotations(R_a: ArrayLike, R_b: ArrayLike) -> float:
 def quat_canonical(q: ArrayLike) -> Array:
     """Unit quaternion (w, x, y, z) with w >= 0 (the sign ambiguity removed)."""
     q = np.asarray(q, dtype=float)
-    q = q / np.linalg.norm(q)
+    q = q / vec_norm(q)
     return -q if q[0] < 0 else q
 
 
 def quat_to_R(q: ArrayLike) -> Array:
     """Rotation matrix (3, 3) of the quaternion (w, x, y, z); normalises it first."""
-    w, x, y, z = np.asarray(q, dtype=float) / np.linalg.norm(q)
+    w, x, y, z = np.asarray(q, dtype=float) / vec_norm(q)
     return np.array(
         [
             [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
@@ -142,9 +171,10 @@ def quat_to_R(q: ArrayLike) -> Array:
 def R_to_quat(R: ArrayLike) -> Array:
     """Quaternion (w, x, y, z), w >= 0, of the rotation matrix R (3, 3) (Shepperd)."""
     R = np.asarray(R, dtype=float)
-    tr = np.trace(R)
+    # The diagonal summed in np.trace's order and math.sqrt for np.sqrt: the same values.
+    tr = float(R[0, 0]) + float(R[1, 1]) + float(R[2, 2])
     if tr > 0:
-        s = 2.0 * np.sqrt(tr + 1.0)
+        s = 2.0 * math.sqrt(tr + 1.0)
         q = np.array([0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, (R[1, 0] - R[0, 1]) / s])
     elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:
         s = 2.0 * np.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2])

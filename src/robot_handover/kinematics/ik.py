@@ -18,7 +18,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from robot_handover.geometry import so3_log
+from robot_handover.geometry import so3_log, vec_norm
 from robot_handover.signals import KinematicModel
 
 Array = NDArray[np.float64]
@@ -82,14 +82,22 @@ class DampedLeastSquaresIK:
         self._e = np.zeros(6)
         self._W = np.diag([1.0, 1.0, 1.0, config.rot_weight, config.rot_weight, config.rot_weight])
         self._T_model_world = np.linalg.inv(kin.T_world_model)
+        # The damping term of every solve (lambda^2 I), built once.
+        self._lam2_I = config.damping**2 * np.eye(6)
+        # Views of the data's arrays, made once: each ``data.site_xpos`` etc. makes a new view,
+        # and these stay valid (MjData does not move its buffers).
+        self._qpos = self.data.qpos
+        self._p_site = self.data.site_xpos[self._site]
+        self._R_site = self.data.site_xmat[self._site].reshape(3, 3)
 
     # -- forward kinematics -------------------------------------------------------
     def fk(self, q: Array) -> Array:
         """TCP pose in the world (4, 4) at joint positions ``q`` (6,)."""
         self._set_q(q)
-        T = np.eye(4)
-        T[:3, :3] = self.data.site_xmat[self._site].reshape(3, 3)
-        T[:3, 3] = self.data.site_xpos[self._site]
+        T = np.zeros((4, 4))
+        T[:3, :3] = self._R_site
+        T[:3, 3] = self._p_site
+        T[3, 3] = 1.0
         return self.kin.T_world_model @ T
 
     def jacobian(self, q: Array) -> Array:
@@ -99,15 +107,13 @@ class DampedLeastSquaresIK:
         return self._jacobian().copy()
 
     def _set_q(self, q: Array) -> None:
-        self.data.qpos[self._qadr] = q
+        self._qpos[self._qadr] = q
         mujoco.mj_kinematics(self.model, self.data)
         mujoco.mj_comPos(self.model, self.data)
 
     def _error(self, T_base_target: Array) -> Array:
-        p = self.data.site_xpos[self._site]
-        R = self.data.site_xmat[self._site].reshape(3, 3)
-        self._e[:3] = T_base_target[:3, 3] - p
-        self._e[3:] = so3_log(T_base_target[:3, :3] @ R.T)
+        self._e[:3] = T_base_target[:3, 3] - self._p_site
+        self._e[3:] = so3_log(T_base_target[:3, :3] @ self._R_site.T)
         return self._e
 
     def _jacobian(self) -> Array:
@@ -118,8 +124,7 @@ class DampedLeastSquaresIK:
 
     def _dls(self, J: Array, e: Array) -> Array:
         Jw = self._W @ J
-        lam2 = self.config.damping**2
-        return Jw.T @ np.linalg.solve(Jw @ Jw.T + lam2 * np.eye(6), self._W @ e)
+        return Jw.T @ np.linalg.solve(Jw @ Jw.T + self._lam2_I, self._W @ e)
 
     # -- one step at control rate -------------------------------------------------
     def step(self, q: Array, T_world_target: Array, max_dq: float | None = None) -> tuple[Array, float, float]:
@@ -131,7 +136,7 @@ class DampedLeastSquaresIK:
         """
         self._set_q(q)
         e = self._error(self._T_model_world @ T_world_target)
-        pos_err, rot_err = float(np.linalg.norm(e[:3])), float(np.linalg.norm(e[3:]))
+        pos_err, rot_err = vec_norm(e[:3]), vec_norm(e[3:])
         dq = self._dls(self._jacobian(), e)
         if max_dq is not None:
             peak = float(np.max(np.abs(dq)))

@@ -13,7 +13,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from robot_handover.geometry import R_to_quat, make_T, min_jerk
+from robot_handover.geometry import R_to_quat, clip_scalar, make_T, min_jerk, vec_norm
 from robot_handover.signals import HandObservation
 from robot_handover.sim import receiver as rx
 from robot_handover.sim.person import proxy_grasp as pg
@@ -97,7 +97,8 @@ class ProxyReceiver:
         welded = bool(d.eq_active[self._weld])
         taking = self._take_t0 is not None and not welded
         holding = self.truth_robot_holding()
-        cmd = self.behaviour.command(self.time(), self._receiver_sense(welded, taking, holding))
+        presenting = self.truth_presenting(holding)
+        cmd = self.behaviour.command(self.time(), self._receiver_sense(welded, taking, holding, presenting))
         self._follow_command(cmd)
         d.xfrc_applied[self._tool_body] = 0.0
         self._take_force = np.zeros(3)
@@ -110,20 +111,19 @@ class ProxyReceiver:
                 return
         self._move_palm(cmd)
         if not welded and self._take_t0 is None:
-            self._look_and_grasp(cmd)
+            self._look_and_grasp(cmd, presenting)
         if welded and not cmd.close_hand:
             d.eq_active[self._weld] = 0
             self._take_t0 = None
             self.events.append((self.time(), "receiver_let_go"))
         self._set_hand_mocap()
 
-    def _receiver_sense(self, welded: bool, taking: bool, holding: bool) -> rx.ReceiverSense:
+    def _receiver_sense(self, welded: bool, taking: bool, holding: bool, presenting: bool) -> rx.ReceiverSense:
         """What the receiver senses this tick: its palm, the offered handle's grasp target
-        while the tool is presented (or while it watches the lifted tool, for a gesturing
+        while the tool is ``presenting`` (or while it watches the lifted tool, for a gesturing
         behaviour), whether the robot holds the tool, whether its own hand has it (``welded``
         or ``taking``), and the table."""
         lifted = self._tool_lifted(holding)
-        presenting = self.truth_presenting()
         watches = lifted and bool(getattr(getattr(self.behaviour, "config", None), "gesture", False))
         target = self.truth_palm_grasp_target() if (presenting or watches) else None
         return rx.ReceiverSense(self.time(), self.p_world_palm.copy(), target if presenting else None,
@@ -137,7 +137,7 @@ class ProxyReceiver:
             self.events.append((self.time(), f"receiver_gesture_{cmd.gesture}"))
         self._gesture = cmd.gesture
         rate = rx.CURL_CLOSED / 0.3 * self.control_dt
-        self.curl = float(np.clip(self.curl + (rate if cmd.close_hand else -rate), 0.0, rx.CURL_CLOSED))
+        self.curl = float(clip_scalar(self.curl + (rate if cmd.close_hand else -rate), 0.0, rx.CURL_CLOSED))
         self._close_hand = bool(cmd.close_hand)
         self._push = np.asarray(cmd.push_force_world_n, float)
 
@@ -159,17 +159,17 @@ class ProxyReceiver:
         target = np.asarray(cmd.p_world_palm_target, float)
         # The hand moves at most 1.5 m/s (human reach peak speeds ~1-1.5 m/s).
         step = target - self.p_world_palm
-        n = float(np.linalg.norm(step))
+        n = vec_norm(step)
         vmax = 1.5 * self.control_dt
         self.p_world_palm = self.p_world_palm + (step if n <= vmax else step * vmax / n)
 
-    def _look_and_grasp(self, cmd: rx.ReceiverCommand) -> None:
-        """The palm's orientation on the presented handle, and the take's start once the
-        closed hand (curl at least 90 %) is within 4 mm of its grasp target: the palm's
+    def _look_and_grasp(self, cmd: rx.ReceiverCommand, presenting: bool) -> None:
+        """The palm's orientation on the handle while ``presenting``, and the take's start once
+        the closed hand (curl at least 90 %) is within 4 mm of its grasp target: the palm's
         pose on the tool, the take's rise time drawn, the grasp moment kept."""
-        self.R_world_palm = self._palm_orientation(self.truth_T_world_tool() if self.truth_presenting() else None)
-        if cmd.close_hand and self.curl >= 0.9 * rx.CURL_CLOSED and self.truth_presenting():
-            if np.linalg.norm(self.p_world_palm - self.truth_palm_grasp_target()) < 0.004:
+        self.R_world_palm = self._palm_orientation(self.truth_T_world_tool() if presenting else None)
+        if cmd.close_hand and self.curl >= 0.9 * rx.CURL_CLOSED and presenting:
+            if vec_norm(self.p_world_palm - self.truth_palm_grasp_target()) < 0.004:
                 self._take_t0 = self.time()
                 self._T_tool_palm = np.linalg.inv(self.truth_T_world_tool()) @ make_T(self.R_world_palm, self.p_world_palm)
                 self._take_rise_s = float(self.rng.uniform(*self.config.take_rise_s))
@@ -230,7 +230,14 @@ class ProxyReceiver:
         while nothing is presented."""
         if T_world_tool is None:
             return np.array([[-1.0, 0, 0], [0, 1.0, 0], [0, 0, -1.0]]) @ np.eye(3)
-        return pg.palm_orientation(T_world_tool, self.handle, self.p_world_receiver_body, self.grasp_style.palm_roll_rad)
+        # Kept for the tool pose it was computed at: the grasp target and the palm ask for it
+        # at the same pose in one tick (the style and the body are fixed per receiver).
+        key = (T_world_tool.tobytes(), self.grasp_style)
+        if getattr(self, "_palm_R_key", None) != key:
+            self._palm_R = pg.palm_orientation(T_world_tool, self.handle, self.p_world_receiver_body,
+                                               self.grasp_style.palm_roll_rad)
+            self._palm_R_key = key
+        return self._palm_R.copy()
 
     def seen_giver_points(self) -> Array:
         """What the receiver sees of the robot near the tool now: the surface points (K, 3)
@@ -248,19 +255,38 @@ class ProxyReceiver:
                                                              d.geom_xpos.copy(), d.geom_xmat.copy())
 
     def _set_hand_mocap(self) -> None:
-        d = self.data
+        """The palm's and the finger segments' mocap bodies at the palm's pose and curl
+        (skipped when neither changed since the last call)."""
         R, p = self.R_world_palm, self.p_world_palm
         key = (self.curl, *p.tolist(), *R.ravel().tolist())
         if key == self._mocap_key:
             return
         self._mocap_key = key
-        d.mocap_pos[self._hand_mocap] = p
+        pos, quat = self._mocap_views()
+        pos[self._hand_mocap] = p
         q = np.zeros(4)
         mujoco.mju_mat2Quat(q, R.ravel())
-        d.mocap_quat[self._hand_mocap] = q
-        _, frames = rx.hand_chain_local(self.curl)
-        for name, Ts in frames.items():
-            i = self._seg_mocap[name]
-            d.mocap_pos[i] = R @ Ts[:3, 3] + p
-            mujoco.mju_mat2Quat(q, (R @ Ts[:3, :3]).ravel())
-            d.mocap_quat[i] = q
+        quat[self._hand_mocap] = q
+        for i, t_seg, R_seg in self._segment_frames(self.curl):
+            pos[i] = R @ t_seg + p
+            mujoco.mju_mat2Quat(q, (R @ R_seg).ravel())
+            quat[i] = q
+
+    def _mocap_views(self) -> tuple[Array, Array]:
+        """``data.mocap_pos`` and ``data.mocap_quat``, viewed once (each attribute read makes
+        a new view; these stay valid)."""
+        views = getattr(self, "_mocap_view_cache", None)
+        if views is None or views[0] is not self.data:
+            views = self._mocap_view_cache = (self.data, self.data.mocap_pos, self.data.mocap_quat)
+        return views[1], views[2]
+
+    def _segment_frames(self, curl: float) -> list[tuple[int, Array, Array]]:
+        """(mocap id, position (3,), rotation (3, 3)) of each finger segment in the palm frame
+        at ``curl`` (:func:`receiver.hand_chain_local`'s frames, the same array views), kept
+        for the last curl."""
+        cached = getattr(self, "_segment_frames_cache", None)
+        if cached is None or cached[0] != curl:
+            _, frames = rx.hand_chain_local(curl)
+            cached = self._segment_frames_cache = (curl, [(self._seg_mocap[name], Ts[:3, 3], Ts[:3, :3])
+                                                          for name, Ts in frames.items()])
+        return cached[1]

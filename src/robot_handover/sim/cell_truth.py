@@ -9,7 +9,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from robot_handover.geometry import make_T
+from robot_handover.geometry import make_T, vec_norm
 from robot_handover.sim import receiver as rx
 from robot_handover.sim.person import proxy_grasp as pg
 from robot_handover.sim.scene import HAND_BODY
@@ -44,7 +44,8 @@ class CellTruth:
         and style (``sim.person.proxy_grasp.palm_pose``) on the free part of the handle as
         it sees it (refreshed every ``FREE_END_EVERY`` ticks)."""
         T = self.truth_T_world_tool()
-        return pg.palm_pose(T, self.handle, self.grasp_style, self.p_world_receiver_body, self._free_end_cached(T))[:3, 3]
+        return pg.palm_pose(T, self.handle, self.grasp_style, self.p_world_receiver_body, self._free_end_cached(T),
+                            self._palm_orientation(T))[:3, 3]
 
     #: Ticks between the receiver's looks at the robot on the handle (50 ms): the free part's
     #: end is a tool-frame coordinate and the robot holds the tool, so it changes only as the
@@ -61,17 +62,18 @@ class CellTruth:
         """The robot, ``holding`` the tool, has lifted it more than 5 cm off the table."""
         return holding and float(self.data.xpos[self._tool_body][2]) > self.config.scene.table_height_m + 0.05
 
-    def truth_presenting(self) -> bool:
-        """The receiver sees the tool being offered: the robot holds it, lifted at least
-        5 cm off the table, with the handle within ``reach_radius_m`` of the resting palm
-        (people reach for an object coming toward them, not for one across the table)."""
-        if not self.truth_robot_holding():
+    def truth_presenting(self, holding: bool | None = None) -> bool:
+        """The receiver sees the tool being offered: the robot holds it (``holding``, where
+        the caller has just read :meth:`truth_robot_holding`), lifted at least 5 cm off the
+        table, with the handle within ``reach_radius_m`` of the resting palm (people reach
+        for an object coming toward them, not for one across the table)."""
+        if not (self.truth_robot_holding() if holding is None else holding):
             return False
         T = self.truth_T_world_tool()
         if float(T[2, 3]) < self.config.scene.table_height_m + 0.05:
             return False
         c = T[:3, :3] @ self.handle.center + T[:3, 3]
-        return float(np.linalg.norm(c - self.p_hand_rest)) < self.config.reach_radius_m
+        return vec_norm(c - self.p_hand_rest) < self.config.reach_radius_m
 
     def truth_pad_tool_contacts(self) -> int:
         d, m = self.data, self.model

@@ -22,7 +22,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from robot_handover.geometry import make_T
+from robot_handover.geometry import clip_scalar, make_T
 from robot_handover.signals import HandObservation
 from robot_handover.sim.cell import CellConfig, SimCell
 from robot_handover.sim.person import hand_model as hm
@@ -146,7 +146,8 @@ class PhysicalHandCell(SimCell):
 
     def _receiver_tick(self) -> None:
         d = self.data
-        presenting = self.truth_presenting()
+        holding = self.truth_robot_holding()
+        presenting = self.truth_presenting(holding)
         self._tool_was_lifted |= presenting
         if (presenting or self.person.state == "ask") and self.person.state in ("wait", "ask", "reach") and (self._giver_points is None or self.tick % SEE_GIVER_EVERY == 0):
             self._giver_points = self.seen_giver_points()
@@ -154,7 +155,6 @@ class PhysicalHandCell(SimCell):
         else:
             seen = None
         T_palm = self._palm_pose()
-        holding = self.truth_robot_holding()
         sense = PersonSense(self.time(), self.truth_T_world_tool(), presenting, holding, seen,
                             T_palm, self.hand_load(), self._tool_lifted(holding))
         cmd = self.person.command(sense)
@@ -163,7 +163,7 @@ class PhysicalHandCell(SimCell):
         mujoco.mju_mat2Quat(q, T[:3, :3].ravel())
         d.mocap_pos[self._wrist_mocap], d.mocap_quat[self._wrist_mocap] = T[:3, 3], q
         d.ctrl[self._person_act] = hm.synergy_targets(cmd.closure)
-        f = float(np.clip(cmd.effort, 0.0, 1.0)) * self._person_force_max
+        f = float(clip_scalar(cmd.effort, 0.0, 1.0)) * self._person_force_max
         self.model.actuator_forcerange[self._person_act, 0], self.model.actuator_forcerange[self._person_act, 1] = -f, f
         self.curl = float(cmd.closure)
         self._close_hand = cmd.closure > 0.0

@@ -10,6 +10,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from robot_handover.geometry import vec_norm
 from robot_handover.perception.locator import RGBDToolLocator, ToolEstimate
 from robot_handover.robot.description import GRIPPER_PREFIX
 from robot_handover.sim.cell import SimCell
@@ -140,10 +141,10 @@ class SimMonitor:
         load = c.truth_receiver_load_n()
         holds, grip, on_handle, obstacle, on_person = self._contacts()
         self.contacts.update(c.time(), c.control_dt, on_person)
-        knock_n = float(np.linalg.norm(c.truth_knock_force_n()))
+        knock_n = vec_norm(c.truth_knock_force_n())
         return {
             "receiver_load_z_n": float(load[2]),
-            "receiver_load_n": float(np.linalg.norm(load)),
+            "receiver_load_n": vec_norm(load),
             "robot_receiver_distance_m": float(c._last_distance_m),
             "receiver_holds": float(c.truth_receiver_holds()),
             "receiver_taking": float(c.truth_receiver_taking()),

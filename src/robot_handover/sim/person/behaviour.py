@@ -38,13 +38,14 @@ Rules (none of them the robot planner's):
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation, Slerp
 
-from robot_handover.geometry import make_T, min_jerk
+from robot_handover.geometry import clip_scalar, make_T, min_jerk
 from robot_handover.sim.person.handle import SeenHandle
 from robot_handover.sim.person.hand_model import HAND_EXTENT_LITTLE_SIDE_M, HAND_EXTENT_THUMB_SIDE_M
 from robot_handover.sim.person.load import HandLoad
@@ -199,11 +200,19 @@ def palm_orientation(a_world: Array, p_world_grip: Array, p_world_body: Array, p
 def _blend(T0: Array, T1: Array, s: float, s_rot: float | None = None) -> Array:
     """Pose between T0 and T1 (4, 4): position linear at s in [0, 1], rotation slerp at
     ``s_rot`` (default s)."""
-    s = float(np.clip(s, 0.0, 1.0))
-    u = s if s_rot is None else float(np.clip(s_rot, 0.0, 1.0))
-    rots = Rotation.from_matrix(np.stack([T0[:3, :3], T1[:3, :3]]))
-    R = Slerp([0.0, 1.0], rots)([u]).as_matrix()[0]
+    s = float(clip_scalar(s, 0.0, 1.0))
+    u = s if s_rot is None else float(clip_scalar(s_rot, 0.0, 1.0))
+    R = _slerp(np.ascontiguousarray(T0[:3, :3]).tobytes(), np.ascontiguousarray(T1[:3, :3]).tobytes())([u]).as_matrix()[0]
     return make_T(R, (1 - s) * T0[:3, 3] + s * T1[:3, 3])
+
+
+@functools.lru_cache(maxsize=16)
+def _slerp(R0: bytes, R1: bytes) -> Slerp:
+    """The slerp between two rotations given as the bytes of their (3, 3) float64 matrices,
+    kept: a motion blends between the same two poses over many ticks, and building the
+    slerp (two matrices to quaternions) costs far more than evaluating it."""
+    rots = Rotation.from_matrix(np.stack([np.frombuffer(R0).reshape(3, 3), np.frombuffer(R1).reshape(3, 3)]))
+    return Slerp([0.0, 1.0], rots)
 
 
 @dataclass

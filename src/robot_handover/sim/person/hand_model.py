@@ -295,10 +295,17 @@ def synergy_targets(closure: float) -> Array:
     """Actuator targets (len(KEPT_JOINTS),) [rad] for a grasp closure in [0, 1] (0 open,
     1 closed): every joint from its open to its closed target over its share of the
     closure (``SYNERGY_PHASE``), linearly."""
-    c = float(np.clip(closure, 0.0, 1.0))
+    return np.array(_synergy_targets(float(closure)))
+
+
+@functools.lru_cache(maxsize=64)
+def _synergy_targets(closure: float) -> tuple[float, ...]:
+    """:func:`synergy_targets` as a tuple, kept per closure value (the closure holds its
+    value, or moves in steps, over many ticks). Scalar min/max for np.clip: the same values."""
+    c = float(min(max(closure, 0.0), 1.0))
     out = []
     for j in KEPT_JOINTS:
         a, b = SYNERGY_PHASE[j]
-        u = float(np.clip((c - a) / (b - a), 0.0, 1.0))
+        u = float(min(max((c - a) / (b - a), 0.0), 1.0))
         out.append(SYNERGY_OPEN[j] + u * (SYNERGY_CLOSED[j] - SYNERGY_OPEN[j]))
-    return np.array(out)
+    return tuple(out)

@@ -49,7 +49,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
-from robot_handover.geometry import make_T
+from robot_handover.geometry import cross3, make_T, vec_norm
 from robot_handover.sim.person.behaviour import CLEARANCE_M
 from robot_handover.sim.person.handle import SeenHandle
 from robot_handover.sim.person.proxy_hand import FINGER_RADIUS, PALM_HALF_EXTENTS, hand_chain_local
@@ -159,18 +159,19 @@ def palm_orientation(T_world_tool: Array, handle: ProxyHandle, p_world_body: Arr
     o, a = handle.seen.world(T_world_tool)
     v = o - np.asarray(p_world_body, float)
     v_perp = v - np.dot(v, a) * a
-    if np.linalg.norm(v_perp) < 0.3 * np.linalg.norm(v):
+    if vec_norm(v_perp) < 0.3 * vec_norm(v):
         down = np.array([0.0, 0.0, -1.0])
         v_perp = down - np.dot(down, a) * a
-    z = Rotation.from_rotvec(a * float(roll_rad)).apply(v_perp / np.linalg.norm(v_perp))
-    return np.column_stack([np.cross(a, z), a, z])
+    z = Rotation.from_rotvec(a * float(roll_rad)).apply(v_perp / vec_norm(v_perp))
+    return np.column_stack([cross3(a, z), a, z])
 
 
 def palm_pose(T_world_tool: Array, handle: ProxyHandle, style: ProxyGraspStyle, p_world_body: Array,
-              free_end: float) -> Array:
+              free_end: float, R_world_palm: Array | None = None) -> Array:
     """T_world_palm (4, 4): where the palm holds the handle of the tool at ``T_world_tool``
-    (4, 4) for a free part ending at ``free_end`` [m] (:func:`free_end_m`)."""
-    R = palm_orientation(T_world_tool, handle, p_world_body, style.palm_roll_rad)
+    (4, 4) for a free part ending at ``free_end`` [m] (:func:`free_end_m`). ``R_world_palm``
+    (3, 3): :func:`palm_orientation` of these arguments where the caller has it already."""
+    R = palm_orientation(T_world_tool, handle, p_world_body, style.palm_roll_rad) if R_world_palm is None else R_world_palm
     o, a = handle.seen.world(T_world_tool)
     c = o + a * palm_centre_along_m(handle, free_end, style)
     Vw = handle.vertices @ T_world_tool[:3, :3].T + T_world_tool[:3, 3]
