@@ -16,7 +16,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from robot_handover.geometry import R_from_axis_angle, R_to_quat, make_T, quat_to_R
+from robot_handover.geometry import R_from_axis_angle, R_to_quat, clip_scalar, make_T, quat_to_R
 from robot_handover.robot import description as rd
 from robot_handover.signals import GripperState, JointState, KinematicModel, Wrench
 from robot_handover.sim import receiver as rx
@@ -105,7 +105,17 @@ class SimCell(CellCamera, ProxyReceiver, CellTruth):
         self._q_cmd = rd.Q_HOME.copy()
         self._renderers: dict[tuple[int, int], mujoco.Renderer] = {}
         self._kin: KinematicModel | None = None
+        self._view_data()
         self.reset(seed)
+
+    def _view_data(self) -> None:
+        """Views of the data's arrays that every tick reads, made once: each ``data.qpos``
+        etc. makes a new view, and these stay valid (MjData does not move its buffers)."""
+        d = self.data
+        self._qpos, self._qvel, self._ctrl, self._act_force = d.qpos, d.qvel, d.ctrl, d.actuator_force
+        self._y_tcp = d.site_xmat[self._tcp_site].reshape(3, 3)[:, 1]
+        self._p_pad_left, self._p_pad_right = d.geom_xpos[self._pad_geoms[0]], d.geom_xpos[self._pad_geoms[2]]
+        self._v6 = np.zeros(6)
 
     # ------------------------------------------------------------------ set-up
     def _scene_spec(self, tool: ToolModel, config: CellConfig) -> mujoco.MjSpec:
@@ -178,7 +188,7 @@ class SimCell(CellCamera, ProxyReceiver, CellTruth):
 
     # ------------------------------------------------------------------ robot interface
     def time(self) -> float:
-        return float(self.data.time)
+        return self.data.time
 
     def kinematics(self) -> KinematicModel:
         if self._kin is None:
@@ -188,9 +198,9 @@ class SimCell(CellCamera, ProxyReceiver, CellTruth):
         return self._kin
 
     def joint_state(self) -> JointState:
-        d = self.data
-        return JointState(self.time(), d.qpos[self._arm_q].copy(), d.qvel[self._arm_v].copy(),
-                          d.actuator_force[self._arm_act].copy(), self._q_cmd.copy())
+        # (Fancy indexing copies already.)
+        return JointState(self.time(), self._qpos[self._arm_q], self._qvel[self._arm_v],
+                          self._act_force[self._arm_act], self._q_cmd.copy())
 
     def command_joints(self, q_target: Array) -> None:
         q = np.asarray(q_target, dtype=float)
@@ -202,11 +212,11 @@ class SimCell(CellCamera, ProxyReceiver, CellTruth):
         # with dq_des from consecutive commands.
         dq_des = np.clip((q - self._q_cmd) / self.control_dt, -rd.DQ_MAX, rd.DQ_MAX)
         self._q_cmd = q.copy()
-        self.data.ctrl[self._arm_act] = q + self._kv_over_kp * dq_des
+        self._ctrl[self._arm_act] = q + self._kv_over_kp * dq_des
 
     def command_gripper(self, close: float, force_limit_n: float | None = None) -> None:
-        self._grip_cmd = float(np.clip(close, 0.0, 1.0))
-        self.data.ctrl[self._grip_act] = 255.0 * self._grip_cmd
+        self._grip_cmd = float(clip_scalar(close, 0.0, 1.0))
+        self._ctrl[self._grip_act] = 255.0 * self._grip_cmd
         if force_limit_n is not None:
             if not np.isfinite(force_limit_n) or force_limit_n < 0:
                 raise ValueError(f"force limit must be a finite value >= 0 [N], got {force_limit_n}")
@@ -215,9 +225,7 @@ class SimCell(CellCamera, ProxyReceiver, CellTruth):
             self.model.actuator_forcerange[self._grip_act] = [-max(f_act, 0.5), f_act]
 
     def gripper_state(self) -> GripperState:
-        d = self.data
-        y = d.site_xmat[self._tcp_site].reshape(3, 3)[:, 1]
-        gap = abs(float(np.dot(d.geom_xpos[self._pad_geoms[0]] - d.geom_xpos[self._pad_geoms[2]], y)))
+        gap = abs(float(np.dot(self._p_pad_left - self._p_pad_right, self._y_tcp)))
         opening = max(0.0, gap - PAD_GAP_CLOSED_M)
         return GripperState(self.time(), opening, self._grip_cmd, self._grip_force_limit, self.truth_grip_force_n())
 
@@ -284,7 +292,7 @@ class SimCell(CellCamera, ProxyReceiver, CellTruth):
         return self._knock_force
 
     def _tcp_velocity(self) -> Array:
-        v = np.zeros(6)
+        v = self._v6
         mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_SITE, self._tcp_site, v, 0)
         return v[3:].copy()
 
