@@ -25,14 +25,17 @@ Array = np.ndarray
 
 #: The six palm keypoints of the MediaPipe hand (wrist, thumb CMC, index/middle/ring/pinky MCP).
 PALM_KEYPOINTS = (0, 1, 5, 9, 13, 17)
+_PALM_INDEX = np.array(PALM_KEYPOINTS)
 
 
 def palm_centre(keypoints_world: Array) -> Array:
     """Palm centre (3,) [m]: the mean of the six palm keypoints (001 §V-A)."""
-    P = np.asarray(keypoints_world, float)[list(PALM_KEYPOINTS)]
-    if not np.all(np.isfinite(P)):
+    P = np.asarray(keypoints_world, float)[_PALM_INDEX]
+    if not np.isfinite(P).all():
         raise ValueError("palm keypoints contain NaN: the hand is not tracked")
-    return P.mean(axis=0)
+    # P.mean(axis=0)'s arithmetic (the rows summed, then divided by their count), without
+    # its wrapper: this runs every control tick.
+    return np.add.reduce(P, axis=0) / len(PALM_KEYPOINTS)
 
 
 @dataclass(frozen=True)

@@ -116,6 +116,8 @@ class SimCell(CellCamera, ProxyReceiver, CellTruth):
         self._y_tcp = d.site_xmat[self._tcp_site].reshape(3, 3)[:, 1]
         self._p_pad_left, self._p_pad_right = d.geom_xpos[self._pad_geoms[0]], d.geom_xpos[self._pad_geoms[2]]
         self._v6 = np.zeros(6)
+        self._R_tool, self._p_tool = d.xmat[self._tool_body].reshape(3, 3), d.xpos[self._tool_body]
+        self._R_tcp, self._p_tcp = d.site_xmat[self._tcp_site].reshape(3, 3), d.site_xpos[self._tcp_site]
 
     # ------------------------------------------------------------------ set-up
     def _scene_spec(self, tool: ToolModel, config: CellConfig) -> mujoco.MjSpec:

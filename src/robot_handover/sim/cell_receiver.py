@@ -256,7 +256,9 @@ class ProxyReceiver:
 
     def _set_hand_mocap(self) -> None:
         """The palm's and the finger segments' mocap bodies at the palm's pose and curl
-        (skipped when neither changed since the last call)."""
+        (skipped when neither changed since the last call). The segments' poses are one
+        stacked matmul each for positions and rotations: per element the same products as
+        ``R @ t`` and ``R @ R_seg`` (checked bit for bit)."""
         R, p = self.R_world_palm, self.p_world_palm
         key = (self.curl, *p.tolist(), *R.ravel().tolist())
         if key == self._mocap_key:
@@ -267,9 +269,11 @@ class ProxyReceiver:
         q = np.zeros(4)
         mujoco.mju_mat2Quat(q, R.ravel())
         quat[self._hand_mocap] = q
-        for i, t_seg, R_seg in self._segment_frames(self.curl):
-            pos[i] = R @ t_seg + p
-            mujoco.mju_mat2Quat(q, (R @ R_seg).ravel())
+        ids, t_segs, R_segs = self._segment_frames(self.curl)
+        pos[ids] = np.matmul(R, t_segs)[..., 0] + p
+        R_world_segs = np.matmul(R, R_segs).reshape(-1, 9)
+        for i, R_seg in zip(ids.tolist(), R_world_segs):
+            mujoco.mju_mat2Quat(q, R_seg)
             quat[i] = q
 
     def _mocap_views(self) -> tuple[Array, Array]:
@@ -280,13 +284,15 @@ class ProxyReceiver:
             views = self._mocap_view_cache = (self.data, self.data.mocap_pos, self.data.mocap_quat)
         return views[1], views[2]
 
-    def _segment_frames(self, curl: float) -> list[tuple[int, Array, Array]]:
-        """(mocap id, position (3,), rotation (3, 3)) of each finger segment in the palm frame
-        at ``curl`` (:func:`receiver.hand_chain_local`'s frames, the same array views), kept
-        for the last curl."""
+    def _segment_frames(self, curl: float) -> tuple[NDArray[np.int64], Array, Array]:
+        """The finger segments' mocap ids (S,), positions (S, 3, 1) and rotations (S, 3, 3) in
+        the palm frame at ``curl`` (:func:`receiver.hand_chain_local`'s frames), kept for the
+        last curl."""
         cached = getattr(self, "_segment_frames_cache", None)
         if cached is None or cached[0] != curl:
             _, frames = rx.hand_chain_local(curl)
-            cached = self._segment_frames_cache = (curl, [(self._seg_mocap[name], Ts[:3, 3], Ts[:3, :3])
-                                                          for name, Ts in frames.items()])
+            ids = np.array([self._seg_mocap[name] for name in frames], dtype=np.int64)
+            t_segs = np.array([Ts[:3, 3] for Ts in frames.values()])[..., None]
+            R_segs = np.array([Ts[:3, :3] for Ts in frames.values()])
+            cached = self._segment_frames_cache = (curl, (ids, t_segs, R_segs))
         return cached[1]

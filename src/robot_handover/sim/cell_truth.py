@@ -22,12 +22,10 @@ class CellTruth:
     model, the data and the geom sets)."""
 
     def truth_T_world_tool(self) -> Array:
-        d = self.data
-        return make_T(d.xmat[self._tool_body].reshape(3, 3), d.xpos[self._tool_body])
+        return make_T(self._R_tool, self._p_tool)  # views of data.xmat/xpos (SimCell._view_data)
 
     def truth_T_world_tcp(self) -> Array:
-        d = self.data
-        return make_T(d.site_xmat[self._tcp_site].reshape(3, 3), d.site_xpos[self._tcp_site])
+        return make_T(self._R_tcp, self._p_tcp)
 
     def truth_T_world_palm(self) -> Array:
         return make_T(self.R_world_palm, self.p_world_palm)

@@ -45,7 +45,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation, Slerp
 
-from robot_handover.geometry import clip_scalar, make_T, min_jerk
+from robot_handover.geometry import clip_scalar, make_T, min_jerk, vec_norm
 from robot_handover.sim.person.handle import SeenHandle
 from robot_handover.sim.person.hand_model import HAND_EXTENT_LITTLE_SIDE_M, HAND_EXTENT_THUMB_SIDE_M
 from robot_handover.sim.person.load import HandLoad
@@ -202,8 +202,17 @@ def _blend(T0: Array, T1: Array, s: float, s_rot: float | None = None) -> Array:
     ``s_rot`` (default s)."""
     s = float(clip_scalar(s, 0.0, 1.0))
     u = s if s_rot is None else float(clip_scalar(s_rot, 0.0, 1.0))
-    R = _slerp(np.ascontiguousarray(T0[:3, :3]).tobytes(), np.ascontiguousarray(T1[:3, :3]).tobytes())([u]).as_matrix()[0]
+    R = _slerp_at(np.ascontiguousarray(T0[:3, :3]).tobytes(), np.ascontiguousarray(T1[:3, :3]).tobytes(), u)
     return make_T(R, (1 - s) * T0[:3, 3] + s * T1[:3, 3])
+
+
+@functools.lru_cache(maxsize=64)
+def _slerp_at(R0: bytes, R1: bytes, u: float) -> Array:
+    """The rotation (3, 3) at ``u`` of :func:`_slerp` (read-only), kept: a blend that has
+    arrived (``u`` = 1) or waits (``u`` = 0) asks for the same one tick after tick."""
+    R = _slerp(R0, R1)([u]).as_matrix()[0]
+    R.flags.writeable = False
+    return R
 
 
 @functools.lru_cache(maxsize=16)
@@ -276,7 +285,7 @@ class Person:
     def _watch_tool(self, sense: PersonSense) -> None:
         p = sense.T_world_tool[:3, 3]
         if self._p_tool_prev is not None:
-            speed = float(np.linalg.norm(p - self._p_tool_prev)) / self.dt
+            speed = vec_norm(p - self._p_tool_prev) / self.dt
             still = speed < STILL_SPEED_M_S
             self._still_since = (self._still_since if self._still_since is not None else sense.t) if still else None
             slow = speed < ASK_CATCH_SPEED_M_S

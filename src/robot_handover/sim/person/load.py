@@ -49,9 +49,8 @@ def hand_load(model: mujoco.MjModel, data: mujoco.MjData, hand_geoms: frozenset[
     total = np.zeros(3)
     normals, forces = [], []
     f6 = np.zeros(6)
-    for i in range(data.ncon):
-        con = data.contact[i]
-        g1, g2 = int(con.geom1), int(con.geom2)
+    contacts = data.contact  # read once: one array per field, not one wrapper per contact
+    for i, (g1, g2) in enumerate(contacts.geom[: data.ncon].tolist()):
         if g1 in hand_geoms and g2 in tool_geoms:
             sign = 1.0
         elif g2 in hand_geoms and g1 in tool_geoms:
@@ -59,7 +58,7 @@ def hand_load(model: mujoco.MjModel, data: mujoco.MjData, hand_geoms: frozenset[
         else:
             continue
         mujoco.mj_contactForce(model, data, i, f6)
-        frame = con.frame.reshape(3, 3)
+        frame = contacts.frame[i].reshape(3, 3)
         total += sign * (frame.T @ f6[:3])
         normals.append(sign * frame[0])
         forces.append(f6[0])
