@@ -57,18 +57,22 @@ def seen_hand_spheres(keypoints_world: ArrayLike, spacing_m: float = FINGER_RADI
     K = np.asarray(keypoints_world, float)
     if K.shape != (21, 3) or not np.all(np.isfinite(K)):
         raise ValueError(f"keypoints_world must be (21, 3) and finite, got shape {K.shape}")
+    # Each row is K[i] + s (K[j] - K[i]) (bones) or K[a] + (u/n) (K[b] - K[a]) + (v/n) (K[c] - K[a])
+    # (palm triangles), in that order; computed a bone or a triangle at a time, element by
+    # element the same operations as one point at a time (this runs every tracker frame).
     C: list[Array] = []
     for i, j in HAND_BONES:
         n = int(np.ceil(np.linalg.norm(K[j] - K[i]) / spacing_m)) + 1
-        C.extend(K[i] + s * (K[j] - K[i]) for s in np.linspace(0.0, 1.0, n))
-    r = [FINGER_RADIUS] * len(C)
+        C.append(K[i] + np.linspace(0.0, 1.0, n)[:, None] * (K[j] - K[i]))
+    n_bones = sum(len(c) for c in C)
     for a, b, c in PALM_TRIANGLES:
         n = int(np.ceil(max(np.linalg.norm(K[b] - K[a]), np.linalg.norm(K[c] - K[a])) / spacing_m)) + 1
-        for u in range(n + 1):
-            for v in range(n + 1 - u):
-                C.append(K[a] + (u / n) * (K[b] - K[a]) + (v / n) * (K[c] - K[a]))
-                r.append(PALM_HALF_EXTENTS[2])
-    return np.asarray(C, float), np.asarray(r, float)
+        uv = np.array([(u / n, v / n) for u in range(n + 1) for v in range(n + 1 - u)])
+        C.append(K[a] + uv[:, :1] * (K[b] - K[a]) + uv[:, 1:] * (K[c] - K[a]))
+    P = np.concatenate(C)
+    r = np.full(len(P), float(PALM_HALF_EXTENTS[2]))
+    r[:n_bones] = FINGER_RADIUS
+    return P, r
 
 
 def points_to_spheres_m(points: ArrayLike, centres: ArrayLike, radii: ArrayLike) -> float:
