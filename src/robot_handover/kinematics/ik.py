@@ -139,7 +139,7 @@ class DampedLeastSquaresIK:
         pos_err, rot_err = vec_norm(e[:3]), vec_norm(e[3:])
         dq = self._dls(self._jacobian(), e)
         if max_dq is not None:
-            peak = float(np.max(np.abs(dq)))
+            peak = float(np.abs(dq).max())
             if peak > max_dq:
                 dq *= max_dq / peak
         return np.clip(q + dq, self.kin.q_min, self.kin.q_max), pos_err, rot_err
