@@ -13,6 +13,8 @@ from robot_handover.geometry.transforms import (
     T_inv,
     angle_between_rotations,
     check_transform,
+    clip_scalar,
+    cross3,
     is_rotation,
     make_T,
     quat_angle,
@@ -22,6 +24,7 @@ from robot_handover.geometry.transforms import (
     so3_exp,
     so3_log,
     transform_points,
+    vec_norm,
 )
 
 finite = st.floats(-10.0, 10.0, allow_nan=False, allow_infinity=False)
@@ -211,3 +214,22 @@ def test_snap_pose_refuses_a_non_transform() -> None:
         snap_pose(np.eye(3))
     with pytest.raises(ValueError, match="step"):
         snap_pose(np.eye(4), step=0.0)
+
+
+def test_fast_vector_helpers_give_numpys_bits() -> None:
+    """The control loop's scalar helpers must give numpy's results bit for bit (the episode
+    fingerprints rest on it): norms of vectors, strided columns and matrices, cross
+    products, and clipping (NaN kept)."""
+    rng = np.random.default_rng(7)
+    for _ in range(2000):
+        a, b = rng.normal(size=3) * 10.0 ** rng.uniform(-6, 3), rng.normal(size=3)
+        M = rng.normal(size=(3, 4))
+        assert vec_norm(a) == np.linalg.norm(a)
+        assert vec_norm(M[:, 1]) == np.linalg.norm(M[:, 1])
+        assert vec_norm(M) == np.linalg.norm(M)
+        assert vec_norm([1, 2, 2]) == 3.0
+        assert np.array_equal(cross3(a, b), np.cross(a, b))
+        assert np.array_equal(cross3(M[:, 0], b), np.cross(M[:, 0], b))
+        x = float(rng.normal())
+        assert clip_scalar(x, -0.5, 0.5) == float(np.clip(x, -0.5, 0.5))
+    assert np.isnan(clip_scalar(float("nan"), 0.0, 1.0))
