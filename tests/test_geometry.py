@@ -233,3 +233,18 @@ def test_fast_vector_helpers_give_numpys_bits() -> None:
         x = float(rng.normal())
         assert clip_scalar(x, -0.5, 0.5) == float(np.clip(x, -0.5, 0.5))
     assert np.isnan(clip_scalar(float("nan"), 0.0, 1.0))
+
+
+@pytest.mark.parametrize("d", [0.0, 1e-10, 1e-8, 1e-6, 1e-4, 1e-2, 0.049, 0.051, 0.3])
+def test_so3_log_round_trips_near_pi(d):
+    """Within d of pi arccos resolves the angle only to ~1e-16 / d^2 and the skew part's
+    axis is tiny: the log took the axis from the diagonal with either sign, or divided by a
+    sine off by 2e-4 (round trips off by 5e-8 and 1.6e-3)."""
+    rng = np.random.default_rng(7)
+    for _ in range(50):
+        a = rng.normal(size=3)
+        a /= np.linalg.norm(a)
+        R = so3_exp(a * (np.pi - d))
+        w = so3_log(R)
+        assert np.linalg.norm(w) <= np.pi + 1e-12
+        np.testing.assert_allclose(so3_exp(w), R, atol=1e-11)

@@ -111,12 +111,22 @@ def so3_log(R: ArrayLike) -> Array:
     theta = float(np.arccos(cos_t))
     if theta < 1e-9:
         return np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]) / 2.0
-    if np.pi - theta < 1e-6:
-        # Near pi: axis from the diagonal of (R + I) / 2 = a a^T.
-        B = (R + np.eye(3)) / 2.0
-        i = int(np.argmax(np.diag(B)))
-        a = B[:, i] / np.sqrt(max(B[i, i], _EPS))
-        return a / np.linalg.norm(a) * theta
+    if np.pi - theta < 0.05:
+        # Near pi (within d = 0.05 rad): the axis from the symmetric part,
+        # (R + R^T)/2 = cos(t) I + (1 - cos(t)) a a^T, its sign from the skew part
+        # (2 sin(t) a), the angle by atan2. There arccos resolves the angle only to
+        # ~1e-16 / d^2: the skew part divided by 2 sin(t) from it gave an axis off in
+        # length by 2e-4 at d = 1e-6 (a round trip off by 1.6e-3), and the diagonal's axis
+        # of either sign turned by 2 d the wrong way (found by hypothesis). Beyond 0.05 rad
+        # the general form is good to ~1e-13. The IK's small errors never come this close.
+        A = ((R + R.T) / 2.0 - cos_t * np.eye(3)) / (1.0 - cos_t)
+        i = int(np.argmax(np.diag(A)))
+        a = A[:, i] / np.sqrt(max(A[i, i], _EPS))
+        a = a / np.linalg.norm(a)
+        w = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+        if float(a @ w) < 0.0:
+            a = -a
+        return a * math.atan2(float(np.linalg.norm(w)) / 2.0, cos_t)
     w = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
     return w * theta / (2.0 * np.sin(theta))
 
