@@ -31,10 +31,18 @@ from robot_handover.tools.model import ToolModel
 
 Array = NDArray[np.float64]
 
-#: How far the receiver's tracked palm must be from the handle [m] for the wrist's drift
-#: check to count a tick: beyond a hand's reach from palm to fingertips (~0.1 m, 95th
-#: percentile adult hand length 0.21 m from the wrist), so nobody carries part of the tool.
-WRIST_CHECK_AWAY_M = 0.15
+#: How far every tracked keypoint of the receiver's hand must be from the tool and the
+#: gripper [m] for the wrist's drift check to count a tick. A hand touching the tool or the
+#: gripper (both below the wrist sensor) moves the reading; 0.08 m keeps a tracker's error
+#: of 1-2 cm and the gaps of the tool's surface sample (2-3 cm) out of it. The palm alone
+#: 0.15 m from the handle's centre was not enough: a physical person whose hand went past
+#: the handle, 2-6 cm from the robot, and pried at the tool with 12-23 N read as a drift
+#: (default physical seed 1, honest time). 0.15 m from every keypoint left too few ticks
+#: before the receiver's hand came near to find a 2 N/s drift (default seed 3).
+WRIST_CHECK_AWAY_M = 0.08
+#: Points of the gripper in the TCP frame [m] the hand is kept from: the pads at the TCP
+#: and the fingers' and coupler's links up toward the flange along -z.
+GRIPPER_POINTS_TCP_M = ((0.0, 0.0, 0.0), (0.0, 0.0, -0.05), (0.0, 0.0, -0.10))
 
 
 def handle_centre(tool: ToolModel) -> tuple[Array, Array]:
@@ -100,9 +108,10 @@ class Carry:
     def _check_wrist(self, load_n: float, hand) -> None:
         """The wrist sensor's drift check (:mod:`robot_handover.control.wrist_drift`) on a
         tick with the tool held at rest or in steady motion, ``load_n`` [N] against the
-        empty gripper's reading, while the receiver's tracked palm is
-        :data:`WRIST_CHECK_AWAY_M` or more from the handle (an untracked hand may be at the
-        tool: no check). A drift found stops the arm holding the tool (``sensor_fault``)."""
+        empty gripper's reading, while every tracked keypoint of the receiver's hand is
+        :data:`WRIST_CHECK_AWAY_M` or more from the tool (a fixed sample of its surface) and
+        the gripper (an untracked hand may be at the tool: no check). A drift found stops
+        the arm holding the tool (``sensor_fault``)."""
         cfg = self.config.wrist_drift
         if cfg is None or self.tare_empty is None or self.grasp is None or not hand.valid:
             return
@@ -110,11 +119,14 @@ class Carry:
             if self._lifted_wrench is None:
                 return
             self._drift = WristDriftMonitor(cfg, float(self.tare_empty.force[2] - self._lifted_wrench.force[2]))
-            c_tool, _ = handle_centre(self.tool)
-            self._drift_p_tcp_handle = (np.linalg.inv(self.grasp.T_tool_tcp) @ np.append(c_tool, 1.0))[:3]
+            T_tcp_tool = np.linalg.inv(np.asarray(self.grasp.T_tool_tcp, float))
+            tool = self._tool_surface()[::30] @ T_tcp_tool[:3, :3].T + T_tcp_tool[:3, 3]
+            self._drift_p_tcp_near = np.vstack([tool, np.asarray(GRIPPER_POINTS_TCP_M)])
         d = self._drift
-        p_handle = self.tcp_target[:3, :3] @ self._drift_p_tcp_handle + self.tcp_target[:3, 3]
-        if float(np.linalg.norm(palm_centre(hand.keypoints_world) - p_handle)) < WRIST_CHECK_AWAY_M:
+        near = self._drift_p_tcp_near @ self.tcp_target[:3, :3].T + self.tcp_target[:3, 3]
+        kp = np.asarray(hand.keypoints_world, float)
+        gap = np.min(np.linalg.norm(kp[:, None, :] - near[None, :, :], axis=2))
+        if float(gap) < WRIST_CHECK_AWAY_M:
             return
         if d.update(self.cell.time(), load_n):
             self._event("wrist_drift", departure_n=d.departure_n, tolerance_n=d.tolerance_n, weight_n=d.weight_n)

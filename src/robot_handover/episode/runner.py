@@ -103,7 +103,7 @@ class Episode(Ticking, Motions, PerceiveAndPlan, GestureWait, LiftAndTurn, Carry
         self.tare_holding: Wrench | None = None
         self.tare_still: Wrench | None = None
         self._drift: WristDriftMonitor | None = None  # the wrist's check in the carry
-        self._drift_p_tcp_handle: Array | None = None  # the handle centre in the TCP frame (3,) [m]
+        self._drift_p_tcp_near: Array | None = None  # tool and gripper points, TCP frame (N, 3) [m]
         self._peak_added_force = 0.0
         self._p_prev: Array | None = None
         self._v_prev: Array | None = None
