@@ -143,9 +143,15 @@ def entry() -> None:
     once the command has finished, while the interpreter shuts down (a second or more with
     MuJoCo and Open3D loaded), would end the process by the signal and hide the finished
     command's status (a batch whose seeds were all done exited -SIGINT, measured): it is
-    ignored from then on."""
-    rc = main()
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    ignored from then on. One that lands between the command's return and that (the
+    batch's SIGINT test saw a finished, summarised batch exit -SIGINT once under load)
+    keeps the command's status too."""
+    rc = 130
+    try:
+        rc = main()
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    except KeyboardInterrupt:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
     sys.exit(rc)
 
 
