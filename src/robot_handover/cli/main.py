@@ -149,8 +149,9 @@ def entry() -> None:
     rc = 130
     try:
         rc = main()
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
     except KeyboardInterrupt:
+        pass  # past the command's own handling: its status, or 130
+    finally:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
     sys.exit(rc)
 
