@@ -67,3 +67,38 @@ def test_the_contacts_carry_the_tools_weight_when_held_still(taken):
     F = np.mean(loads, axis=0)
     assert F[2] == pytest.approx(rig.weight_n, rel=0.10)
     assert np.linalg.norm(F[:2]) < 0.1 * rig.weight_n
+
+
+def test_the_grip_follows_the_load_not_the_hands_strength(taken):
+    """Held still at rest, the contacts' total normal force is what the load needs with the
+    person's margin (``GRIP_MIN_N + GRIP_PER_LOAD * W``), not the ~100 N of the hand's full
+    strength, and still more than the weight."""
+    from robot_handover.sim.person.behaviour import GRIP_MIN_N, GRIP_PER_LOAD
+
+    rig = taken
+    rig.run_until(lambda r: r.person.state == "rest", float(rig.data.time) + 3.0)
+    rig.run_until(lambda r: False, float(rig.data.time) + 0.3)
+    sums = []
+    for _ in range(100):
+        rig.step()
+        sums.append(float(np.sum(rig.load().forces_n)))
+    target = GRIP_MIN_N + GRIP_PER_LOAD * rig.weight_n
+    assert rig.weight_n < np.median(sums) < 1.5 * target, (np.median(sums), target)
+
+
+def test_a_pad_off_the_tool_for_a_tick_is_no_release_felt():
+    """Mid-take, a giver whose fingers leave the tool for one tick still holds as the person
+    feels it; gone for longer than the grip reflex's latency, it has let go."""
+    from robot_handover.sim.person.behaviour import GIVER_LET_GO_FELT_S, PersonSense
+
+    rig = make_rig()
+    assert rig.run_until(lambda r: r.person.state == "take", 8.0), rig.person.state
+    t = float(rig.data.time)
+
+    def sense(dt: float, holding: bool) -> PersonSense:
+        return PersonSense(t + dt, rig.T_world_tool(), True, holding, None, rig.T_world_palm(), rig.load())
+
+    rig.person.command(sense(0.002, False))
+    assert rig.person.state == "take"
+    rig.person.command(sense(0.004 + GIVER_LET_GO_FELT_S, False))
+    assert rig.person.state == "carry"

@@ -30,8 +30,10 @@ Rules (none of them the robot planner's):
   handle, the arm's force on the hand rises to the tool's expected weight (seen size, so
   the true weight) over ``rise_s`` (minimum jerk, 003 §II-B) and grows after that as a pull
   up and toward the body; the force is the person's own loop on the load it feels in its
-  hand. When the giver lets go, the arm holds the hand where it is and carries the tool
-  up, back and to the rest.
+  hand. The grip (the contacts' total normal force) follows the load above a small preload
+  (``GRIP_*``), not the hand's full strength. The person feels the giver let go
+  ``GIVER_LET_GO_FELT_S`` after the giver's fingers leave the tool; then the arm holds the
+  hand where it is and carries the tool up, back and to the rest.
 - A hand that has closed without pinching the handle gives up: :attr:`Person.grasp_failure`
   says why (the episode's ``receiver_cannot_grasp``), and the hand opens and goes back.
 """
@@ -39,7 +41,7 @@ Rules (none of them the robot planner's):
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -65,9 +67,20 @@ CLEARANCE_M = 0.02
 #: that the fingers' first touch moves the compliant hand rather than the offered tool (a
 #: giver releasing on half the tool's weight, 0.5 N for a screwdriver, sensed for 50 ms,
 #: would otherwise let go before the hand has wrapped: 3 of 20 default demos dropped the tool
-#: at 0.02). During the take it rises with the load (grip force follows load force, Johansson & Westling 1984,
-#: Exp. Brain Res. 56: 550-564) to 1 at the tool's weight.
+#: at 0.02). During the take the grip follows the load (``GRIP_*`` below); this is its floor.
 CLOSE_EFFORT = 0.01
+#: The person's grip once it takes the load: the total normal force of the hand's contacts
+#: on the tool is held at ``GRIP_MIN_N + GRIP_PER_LOAD * load`` [N, -], the load being the
+#: larger of the intended and the felt one, by scaling the grip effort with time constant
+#: ``GRIP_TAU_S`` [s]. Grip force follows load force in parallel, above a small preload, with a
+#: grip:load ratio of ~1.4-2.5 a finger pair (Johansson & Westling 1984, Exp. Brain Res. 56:
+#: 550-564), i.e. a total normal force of ~3-5 loads in a pinch; a whole-hand grasp, whose
+#: normals do not all oppose, is given the upper end. Full strength instead (the Shadow Hand's
+#: published force ranges, ~100 N of total normal force at this size, measured) squeezed a
+#: 0.96 N screwdriver against the robot's pads with net forces of up to 22 N.
+GRIP_MIN_N = 2.0
+GRIP_PER_LOAD = 5.0
+GRIP_TAU_S = 0.05
 #: The tool is still (the giver has stopped) below this speed for ``STILL_S`` [m/s, s]:
 #: the person closes in on the handle only then.
 STILL_SPEED_M_S, STILL_S = 0.01, 0.3
@@ -83,6 +96,13 @@ CLEAR_LIFT_M, CLEAR_PULL_M, CLEAR_S, WITHDRAW_S = 0.02, 0.03, 0.4, 1.2
 #: lower (brought straight to the hand's rest, a long screwdriver's blade was pressed into
 #: the table with the hand still around the handle).
 TOOL_TABLE_CLEARANCE_M = 0.03
+#: The person feels that the giver has let go once the giver's fingers have been off the
+#: tool this long [s]: the hand's automatic grip response to an unexpected load comes
+#: 60-80 ms after it (Johansson & Westling 1988, Exp. Brain Res. 71: 59-71). A pad that
+#: loses its contact for a tick while the person's fingers squeeze the tool against it is no
+#: release (measured: one such tick sent the person into its carry at full grip while the
+#: robot still held the tool, and the take pulled 22 N on a 0.96 N screwdriver).
+GIVER_LET_GO_FELT_S = 0.07
 #: The grasp synergy of a relaxed hand at rest [-]: the fingers curled (the hand tracker's
 #: rule reads the articulated hand as an open palm up to 0.5 and as a fist from 0.55, for
 #: small, typical, large, left and right hands, measured).
@@ -272,6 +292,8 @@ class Person:
         self._slow_since: float | None = None
         self._T_out: Array | None = None
         self._T_rest_carrying: Array | None = None
+        self._t_giver_seen_holding = -np.inf
+        self._effort = CLOSE_EFFORT
 
     def _to(self, state: str, t: float, sense: PersonSense | None = None) -> None:
         self.state, self._t_state = state, t
@@ -296,7 +318,18 @@ class Person:
             self._slow_since = (self._slow_since if self._slow_since is not None else sense.t) if slow else None
         self._p_tool_prev = p.copy()
 
+    def _feel_giver(self, sense: PersonSense) -> PersonSense:
+        """``sense`` with ``giver_holding`` as the person feels it: still holding until the
+        giver's fingers have been off the tool for :data:`GIVER_LET_GO_FELT_S`."""
+        if sense.giver_holding:
+            self._t_giver_seen_holding = sense.t
+            return sense
+        if sense.t - self._t_giver_seen_holding < GIVER_LET_GO_FELT_S - 1e-9:
+            return replace(sense, giver_holding=True)
+        return sense
+
     def command(self, sense: PersonSense) -> PersonCommand:
+        sense = self._feel_giver(sense)
         self._watch_tool(sense)
         t, pf = sense.t, self.profile
         el = t - self._t_state
@@ -315,11 +348,7 @@ class Person:
         if st in ("reach", "pause", "back"):
             return self._reach(sense, t, el)
         if st == "approach":
-            s = float(min_jerk(el / APPROACH_S))
-            T = _blend(self._T_from, self._grasp_pose(sense), s)
-            if el >= APPROACH_S:
-                self._to("close", t)
-            return PersonCommand(T, 0.0)
+            return self._approach(sense, t, el)
         if st == "close":
             return self._close(sense, t, el)
         if st == "take":
@@ -327,6 +356,14 @@ class Person:
         if st in ("carry", "withdraw", "rest", "let-go"):
             return self._after(sense, t, el)
         raise RuntimeError(f"unknown person state {st!r}")
+
+    def _approach(self, sense: PersonSense, t: float, el: float) -> PersonCommand:
+        """From the pre-grasp pose onto the grasp pose in ``APPROACH_S``, then close."""
+        s = float(min_jerk(el / APPROACH_S))
+        T = _blend(self._T_from, self._grasp_pose(sense), s)
+        if el >= APPROACH_S:
+            self._to("close", t)
+        return PersonCommand(T, 0.0)
 
     def _ask(self, sense: PersonSense, t: float, el: float) -> PersonCommand:
         """Resting relaxed until ``gesture_delay_s`` after the tool was lifted, then the open
@@ -416,6 +453,7 @@ class Person:
         effort = CLOSE_EFFORT
         if not sense.giver_holding and sense.load.n_contacts:
             self._closure, effort = 1.0, 1.0
+            self._effort = effort  # the catch squeezes, then the grip settles to the load
         if self._closure >= 1.0 and sense.load.opposing():
             self._offset = np.zeros(3)
             self._T_hold = sense.T_world_palm.copy()
@@ -443,14 +481,26 @@ class Person:
             return PersonCommand(sense.T_world_palm, 0.0)
         if not sense.giver_holding:
             self._to("carry", t, sense)
-            return PersonCommand(sense.T_world_palm, 1.0, 1.0)
+            return PersonCommand(sense.T_world_palm, 1.0, self._grip_effort(sense))
         # The arm's load loop: the wrist target leads the hand by an offset that grows
         # while the felt load is short of the intended one.
-        self._offset += LOAD_GAIN * (self._intended_load(el) - sense.load.force_world_n) * self.dt
+        intended = self._intended_load(el)
+        self._offset += LOAD_GAIN * (intended - sense.load.force_world_n) * self.dt
         T = sense.T_world_palm.copy()
         T[:3, 3] = sense.T_world_palm[:3, 3] + self._offset
-        share = float(np.clip(self._intended_load(el)[2] / self.weight_n, 0.0, 1.0))
-        return PersonCommand(T, 1.0, CLOSE_EFFORT + (1.0 - CLOSE_EFFORT) * share)
+        return PersonCommand(T, 1.0, self._grip_effort(sense, float(np.linalg.norm(intended))))
+
+    def _grip_effort(self, sense: PersonSense, intended_n: float | None = None) -> float:
+        """The grip effort [0, 1] that holds the hand's total contact normal force at
+        ``GRIP_MIN_N + GRIP_PER_LOAD * load``, the load [N] the larger of ``intended_n``
+        (the tool's weight when None: it is carried) and the felt one. Without contact the
+        grip tightens at the same rate (a hand that feels the tool slip squeezes)."""
+        load_n = max(self.weight_n if intended_n is None else intended_n, vec_norm(sense.load.force_world_n))
+        target_n = GRIP_MIN_N + GRIP_PER_LOAD * load_n
+        sum_n = float(np.sum(sense.load.forces_n))
+        ratio = target_n / sum_n if sum_n > 1e-6 else 2.0
+        self._effort = float(np.clip(self._effort * ratio ** (self.dt / GRIP_TAU_S), CLOSE_EFFORT, 1.0))
+        return self._effort
 
     def _after(self, sense: PersonSense, t: float, el: float) -> PersonCommand:
         if (self.profile.behaviour == "lets-go" and self.state == "carry" and self._t_take is not None
@@ -474,7 +524,7 @@ class Person:
                 self._to("withdraw", t)
                 self._T_from = T
                 self._T_rest_carrying = self._rest_carrying(sense, T)
-            return PersonCommand(T, 1.0, 1.0)
+            return PersonCommand(T, 1.0, self._grip_effort(sense))
         rest = self._T_rest_carrying if self._T_rest_carrying is not None else make_T(
             self._T_from[:3, :3], self.T_world_rest[:3, 3])
         if self.state == "withdraw":
@@ -482,8 +532,8 @@ class Person:
             T = _blend(self._T_from, rest, float(min_jerk(el / WITHDRAW_S)))
             if el >= WITHDRAW_S:
                 self._to("rest", t)
-            return PersonCommand(T, 1.0, 1.0)
-        return PersonCommand(rest, 1.0, 1.0)
+            return PersonCommand(T, 1.0, self._grip_effort(sense))
+        return PersonCommand(rest, 1.0, self._grip_effort(sense))
 
     def _rest_carrying(self, sense: PersonSense, T_world_palm_from: Array) -> Array:
         """The palm's resting pose (4, 4) with the tool in hand: the rest position with the
