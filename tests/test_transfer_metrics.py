@@ -80,3 +80,17 @@ def test_bad_inputs_are_named() -> None:
         merl_percent([1.0, 2.0], 0.0)
     with pytest.raises(ValueError, match="receiver_load_n has 3 samples"):
         transfer_time_s([0.0, 0.1], [0.0, 1.0, 2.0], W)
+
+
+def test_a_touch_transient_does_not_start_the_transfer() -> None:
+    """A hand touching the tool as its fingers close (a 30 ms spike above δ1, 0.3 s before
+    the take) leaves the start at the take's own rise; a spike that lasts the hold starts it."""
+    f = ramp_load(excess=0.4)
+    t_start = 0.5 + 0.7 / (W + 0.4) * 0.5
+    base = transfer_time_s(T, f, W)
+    touched = f.copy()
+    touched[(T >= 0.2) & (T < 0.23)] = 1.5
+    assert transfer_time_s(T, touched, W) == pytest.approx(base, abs=1e-9)
+    held = f.copy()
+    held[(T >= 0.2) & (T < 0.35)] = 1.5  # above δ1 for 0.15 s: the transfer starts there
+    assert transfer_time_s(T, held, W) == pytest.approx(base + (t_start - 0.2), abs=0.005)

@@ -2,9 +2,9 @@
 
 * MERL % (maximum excess receiver load): ``(max f_R − W)/W · 100``, how hard the
   receiver had to pull beyond the weight ``W``.
-* Transfer time: from the receiver's load first rising above ``δ1`` to when it
-  first settles at the weight within ``δ2`` (δ1 = δ2 = 0.7 N, §VI-B), the robot having
-  let go (see :func:`transfer_time_s`).
+* Transfer time: from the receiver's load first rising above ``δ1`` (and staying there,
+  not a touch's transient) to when it first settles at the weight within ``δ2`` (δ1 = δ2 =
+  0.7 N, §VI-B), the robot having let go (see :func:`transfer_time_s`).
 * Dropped: the tool fell after the release (its height went more than a margin
   below its height at the release).
 * Released on a bump: the release came while (or shortly after) the tool was
@@ -35,7 +35,11 @@ class TransferMetricsConfig:
         delta2_n: band around the weight that marks the end [N] (003: 0.7 N).
         settle_hold_s: the load must stay in the band this long to count as settled
             [s]. 003 says "first settles" without a duration; 0.1 s keeps a load that
-            only passes through the band on its way to a pull from counting.
+            only passes through the band on its way to a pull from counting. The start
+            takes the same hold: the load must stay above ``delta1_n`` this long, so that
+            the transient of a hand touching the tool as its fingers close (±0.1-2 N for
+            a few tens of ms on a 0.96 N screwdriver, the articulated hand, measured) does
+            not start the transfer that the take starts.
         drop_margin_m: a fall of the tool below its height at the release by more than
             this counts as a drop [m].
         bump_window_s: a release within this time after a bump counts as caused by it [s].
@@ -89,12 +93,28 @@ def merl_percent(receiver_load_n: ArrayLike, weight_n: float) -> float:
     return float((np.nanmax(f) - weight_n) / weight_n * 100.0)
 
 
+def _first_sustained(t: Array, flags: NDArray[np.bool_], hold_s: float) -> int | None:
+    """Index of the first sample of the first run of True ``flags`` lasting ``hold_s`` [s]
+    (a run that reaches the end of the series counts whatever its length), or None."""
+    idx = np.flatnonzero(flags)
+    if idx.size == 0:
+        return None
+    breaks = np.flatnonzero(np.diff(idx) > 1)
+    starts = np.r_[idx[0], idx[breaks + 1]]
+    ends = np.r_[idx[breaks], idx[-1]]
+    for s, e in zip(starts, ends):
+        if t[e] - t[s] >= hold_s - 1e-9 or e == t.size - 1:
+            return int(s)
+    return None
+
+
 def transfer_time_s(
     t_s: ArrayLike, receiver_load_n: ArrayLike, weight_n: float, config: TransferMetricsConfig = TransferMetricsConfig(),
     release_time_s: float | None = None,
 ) -> float:
-    """Transfer time [s]: load first above ``δ1`` until it first settles within ``δ2`` of the
-    weight, at or after ``release_time_s`` [s] (when the giver let go) where given.
+    """Transfer time [s]: load first above ``δ1`` (for ``settle_hold_s``) until it first
+    settles within ``δ2`` of the weight, at or after ``release_time_s`` [s] (when the giver
+    let go) where given.
 
     003 measured only the receiver's load, and its giver let go once that load had reached
     the weight plus a slight pull, so the load's first settle at the weight came after the
@@ -111,10 +131,9 @@ def transfer_time_s(
     f = _series("receiver_load_n", receiver_load_n, t.size)
     if t.size < 2 or np.any(np.diff(t) <= 0):
         raise ValueError("t_s must hold at least two strictly increasing time stamps")
-    above = np.flatnonzero(f > config.delta1_n)
-    if above.size == 0:
+    i0 = _first_sustained(t, f > config.delta1_n, config.settle_hold_s)
+    if i0 is None:
         return float("nan")
-    i0 = int(above[0])
     i_from = i0
     if release_time_s is not None and math.isfinite(release_time_s):
         i_from = max(i0, int(np.searchsorted(t, release_time_s)))
