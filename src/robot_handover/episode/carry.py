@@ -12,8 +12,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robot_handover.control.wrist_drift import WristDriftMonitor
-from robot_handover.episode.constants import G, STEADY_ACCEL_M_S2
+from robot_handover.episode.constants import G, MAX_EXTENDED_FINGERS_HOLDING, STEADY_ACCEL_M_S2
 from robot_handover.episode.failures import EpisodeFailure, Failure
+from robot_handover.perception.hand import FINGERS, finger_extended
 from robot_handover.planning.handle_first import palm_centre
 from robot_handover.geometry import transform_points
 from robot_handover.planning.held_out_hand import (
@@ -449,6 +450,19 @@ class Carry:
         p_tool = T_tool[:3, :3].T @ (self._p_palm_seen - T_tool[:3, 3])  # palm in the tool frame
         s = float(np.clip((p_tool - c) @ a, -half, half))
         return float(np.linalg.norm(p_tool - (c + s * a))) < self.config.met_distance_m
+
+    def _hand_wraps(self) -> bool:
+        """The receiver's last tracked frame (no older than 0.2 s) shows its fingers curled
+        (at most :data:`MAX_EXTENDED_FINGERS_HOLDING` straight and pointing away): a hand
+        that holds the handle, not an open hand under or against the tool (the release
+        interlock, with :meth:`_hand_at_handle`). An open hand pushing the tool up and
+        sideways reads on the wrist as a pull; let go on it, the tool falls off the palm."""
+        h = self._last_valid_hand
+        if h is None or self._t_palm_seen is None or self.cell.time() - self._t_palm_seen > 0.2:
+            return False
+        k = np.asarray(h.keypoints_world, float)
+        n = sum(finger_extended(k, f) for f in FINGERS)
+        return n <= MAX_EXTENDED_FINGERS_HOLDING
 
     def _taken_on_the_way(self, cmd, w: Wrench, t0: float) -> bool:
         """The receiver has started to take the tool before the goal: with the hand at the

@@ -23,3 +23,8 @@ STALE_JOINT_STATE_S = 0.01
 #: With a fixed compute budget, the charge for timing a motion on-line (the lift and turn's
 #: joint-speed check, 10-30 ms measured on the 2-core workstation) [s].
 MOTION_TIMING_BUDGET_S = 0.03
+
+#: The release interlock's hand: at most this many fingers seen straight and pointing away
+#: (``perception.hand.finger_extended``) count as a hand that holds [-]. One, for a hand
+#: holding a handle with its index along it.
+MAX_EXTENDED_FINGERS_HOLDING = 1
