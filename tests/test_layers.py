@@ -9,10 +9,11 @@ from pathlib import Path
 import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "robot_handover"
-#: Layer of each top-level module or package; ``signals`` (plain sensor value types) is
-#: the bottom, ``kinematics`` sits on geometry.
+#: Layer of each top-level module or package; ``signals`` (plain sensor value types) and
+#: ``refusal`` (typed refusals of planners and perception) are the bottom, ``kinematics``
+#: sits on geometry.
 LAYERS = {
-    "signals": 0, "geometry": 1, "kinematics": 1.5, "tools": 2, "perception": 3, "skills": 4, "planning": 5,
+    "signals": 0, "refusal": 0, "geometry": 1, "kinematics": 1.5, "tools": 2, "perception": 3, "skills": 4, "planning": 5,
     "control": 6, "robot": 7, "sim": 8, "episode": 9, "eval": 10, "cli": 11,
 }
 #: Deliberate exceptions, each with its reason.
