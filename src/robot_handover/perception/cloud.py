@@ -20,6 +20,7 @@ from robot_handover.perception.results import (
     CloudResult,
     PointCloud,
 )
+from robot_handover.refusal import Refusal
 from robot_handover.signals import CameraIntrinsics, RGBDFrame
 
 Array = NDArray[np.float64]
@@ -152,9 +153,9 @@ def frame_to_cloud(frame: RGBDFrame, config: CloudConfig = CloudConfig()) -> Clo
     valid[::s, ::s] = valid_depth_mask(depth[::s, ::s], config)
     v, u = np.nonzero(valid)
     if len(v) == 0:
-        return CloudResult(False, REASON_EMPTY_DEPTH)
+        return CloudResult(False, refusal=Refusal(REASON_EMPTY_DEPTH))
     cloud = pixels_to_cloud(frame, v, u)
     inside = in_workspace(cloud.points_world, config)
     if not inside.any():
-        return CloudResult(False, REASON_EMPTY_WORKSPACE, n_valid_pixels=len(v))
+        return CloudResult(False, n_valid_pixels=len(v), refusal=Refusal(REASON_EMPTY_WORKSPACE))
     return CloudResult(True, "", cloud.subset(inside), n_valid_pixels=len(v))

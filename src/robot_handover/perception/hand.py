@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robot_handover.perception.results import REASON_HAND_LOST, REASON_HAND_STALE, HandState
+from robot_handover.refusal import Refusal
 from robot_handover.signals import HandObservation
 
 Array = NDArray[np.float64]
@@ -146,9 +147,10 @@ def hand_state(
     if k.shape != (21, 3):
         raise ValueError(f"keypoints_world must be (21, 3), got {k.shape}")
     if not obs.valid or not np.all(np.isfinite(k[list(PALM_KEYPOINTS)])):
-        return HandState(False, REASON_HAND_LOST, t=obs.t)
+        return HandState(False, t=obs.t, refusal=Refusal(REASON_HAND_LOST))
     if t_now is not None and t_now - obs.t > config.max_age_s:
-        return HandState(False, f"{REASON_HAND_STALE}: {t_now - obs.t:.3f} s old", t=obs.t)
+        return HandState(False, t=obs.t, refusal=Refusal(REASON_HAND_STALE, f"{t_now - obs.t:.3f} s old",
+                                                      {"age_s": t_now - obs.t}))
     p = palm_centre(k)
     n = palm_normal(k, config.handedness)
     facing = bool(p_world_camera is not None and np.all(np.isfinite(n)) and n @ (np.asarray(p_world_camera) - p) > 0)

@@ -61,6 +61,7 @@ from robot_handover.perception.results import (
     BoxModel,
     ObjectCandidate,
 )
+from robot_handover.refusal import Refusal
 from robot_handover.signals import RGBDFrame
 
 Array = NDArray[np.float64]
@@ -220,7 +221,8 @@ class GeometricKeypointDetector:
         P = candidate.cloud.points_world
         plane = np.asarray(plane_world, float)
         if len(P) < cfg.min_points or not np.all(np.isfinite(plane)):
-            return AffordanceResult(False, f"{REASON_CLUSTER_TOO_SMALL}: {len(P)} points", source=self.source)
+            return AffordanceResult(False, source=self.source,
+                                    refusal=Refusal(REASON_CLUSTER_TOO_SMALL, f"{len(P)} points", {"points": len(P)}))
         n = plane[:3] / np.linalg.norm(plane[:3])
         h = P @ n + plane[3]
         c = P.mean(axis=0)
@@ -233,7 +235,8 @@ class GeometricKeypointDetector:
         s_lo, s_hi = np.percentile(s, [1, 99])
         L = s_hi - s_lo
         if L < cfg.min_length_m:
-            return AffordanceResult(False, f"{REASON_CLUSTER_TOO_SMALL}: {L * 1e3:.0f} mm long", source=self.source)
+            return AffordanceResult(False, source=self.source, refusal=Refusal(
+                REASON_CLUSTER_TOO_SMALL, f"{L * 1e3:.0f} mm long", {"length_m": float(L)}))
 
         def profile(m: NDArray[np.bool_]) -> EndProfile:
             yy, hh = y[m], h[m]
@@ -260,7 +263,8 @@ class GeometricKeypointDetector:
         danger = t >= split
         for m in (handle, grasp, danger):
             if m.sum() < 3:
-                return AffordanceResult(False, f"{REASON_CLUSTER_TOO_SMALL}: a part has no points", source=self.source)
+                return AffordanceResult(False, source=self.source,
+                                        refusal=Refusal(REASON_CLUSTER_TOO_SMALL, "a part has no points"))
         px = candidate.cloud.pixels.astype(float)
         kp = {name: (P[m].mean(axis=0), px[m].mean(axis=0)) for name, m in (("danger", danger), ("handle", handle), ("grasp", grasp))}
         z_box = n

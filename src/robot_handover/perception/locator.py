@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 from robot_handover.geometry import snap_pose
 from robot_handover.perception.registration import PerceptionConfig, perceive_tool
 from robot_handover.perception.symmetry import distinct_symmetries, tool_symmetries
+from robot_handover.refusal import Refusal, reason_of
 from robot_handover.signals import RGBDFrame
 from robot_handover.tools.model import ToolModel
 
@@ -27,7 +28,8 @@ Array = NDArray[np.float64]
 @dataclass(frozen=True)
 class ToolEstimate:
     """Result of locating the tool: ``ok`` with its pose ``T_world_tool`` (4, 4), or a
-    ``reason`` why not; ``info`` holds quality numbers (fitness, rmse, timings).
+    ``reason`` why not (the text of ``refusal`` when a perception stage refused); ``info``
+    holds quality numbers (fitness, rmse, timings).
 
     Attributes:
         error_bound_m: how far the pose may misplace the tool along its primary axis [m]
@@ -35,6 +37,7 @@ class ToolEstimate:
         T_world_tool_equivalents: the other poses (4, 4) the observation cannot tell from
             ``T_world_tool``: it turned by the tool's exact shape symmetries (a hexagonal
             handle's roll); empty for a pose known exactly.
+        refusal: why the tool was not located (the perception stage's refusal), or None.
     """
 
     ok: bool
@@ -43,6 +46,10 @@ class ToolEstimate:
     info: dict = field(default_factory=dict)
     error_bound_m: float = 0.0
     T_world_tool_equivalents: tuple[Array, ...] = ()
+    refusal: Refusal | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "reason", reason_of(self.refusal, self.reason))
 
 
 class CameraSource(Protocol):
@@ -101,7 +108,7 @@ class RGBDToolLocator:
         # any difference) then drifted by a tick. Snapped, a replay is the same episode.
         T = snap_pose(np.asarray(res.T_world_tool, float)) if res.ok else np.asarray(res.T_world_tool, float)
         return ToolEstimate(bool(res.ok), T, res.reason, info, self.config.axial_error_bound_m,
-                            self._equivalents(tool, T) if res.ok else ())
+                            self._equivalents(tool, T) if res.ok else (), res.refusal)
 
     def _equivalents(self, tool: ToolModel, T_world_tool: Array) -> tuple[Array, ...]:
         """``T_world_tool`` (4, 4) turned by each of the tool's distinct shape symmetries but

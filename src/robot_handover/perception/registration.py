@@ -96,6 +96,7 @@ from robot_handover.perception.results import (
     ObjectCandidate,
     ToolPoseResult,
 )
+from robot_handover.refusal import Refusal
 from robot_handover.perception.segmentation import (
     BackgroundModel,
     SegmentationConfig,
@@ -349,8 +350,8 @@ def _gate_values(points_world: Array, T_world_tool: Array, scene: _Scene, rng: n
     return _GateValues(fitness, rmse, viol, table_penetration(T_world_tool, mc, scene.plane_world))
 
 
-def _gate_reason(g: _GateValues, margin: float, config: RegistrationConfig) -> str:
-    """Why the pose is not ``ok`` (the failed gates, or the ambiguity), or "" when it is."""
+def _gate_refusal(g: _GateValues, margin: float, config: RegistrationConfig) -> Refusal | None:
+    """Why the pose is not ``ok`` (the failed gates, or the ambiguity), or None when it is."""
     failed = []
     if g.fitness < config.min_fitness:
         failed.append(f"fitness {g.fitness:.2f} < {config.min_fitness}")
@@ -361,10 +362,13 @@ def _gate_reason(g: _GateValues, margin: float, config: RegistrationConfig) -> s
     if g.penetration_m > config.max_penetration_m:
         failed.append(f"{g.penetration_m * 1e3:.0f} mm below the table")
     if failed:
-        return f"{REASON_POSE_UNRELIABLE}: " + ", ".join(failed)
+        return Refusal(REASON_POSE_UNRELIABLE, ", ".join(failed),
+                       {"fitness": g.fitness, "rmse_m": g.rmse_m, "free_space_violation": g.free_space_violation,
+                        "penetration_m": g.penetration_m})
     if margin < config.min_flip_margin:
-        return f"{REASON_POSE_AMBIGUOUS}: a near-symmetric pose costs only {margin:.3f} more (< {config.min_flip_margin})"
-    return ""
+        return Refusal(REASON_POSE_AMBIGUOUS, f"a near-symmetric pose costs only {margin:.3f} more "
+                                              f"(< {config.min_flip_margin})", {"flip_margin": margin})
+    return None
 
 
 def register_tool(
@@ -392,9 +396,9 @@ def register_tool(
     T, chosen_cost, margin = _fine_among_near_symmetries(best, views, scene)
     # 4. Gates.
     gates = _gate_values(candidate.cloud.points_world, T, scene, rng)
-    reason = _gate_reason(gates, margin, config)
+    refusal = _gate_refusal(gates, margin, config)
     return ToolPoseResult(
-        ok=not reason, reason=reason, T_world_tool=T, fitness=gates.fitness, rmse_m=gates.rmse_m,
+        ok=refusal is None, refusal=refusal, T_world_tool=T, fitness=gates.fitness, rmse_m=gates.rmse_m,
         free_space_violation=gates.free_space_violation, timings_s={"registration": time.perf_counter() - t0},
         candidate=candidate, n_hypotheses=len(hyps), flip_margin=margin, colour_ratio=chosen_cost.colour,
     )
@@ -428,17 +432,17 @@ class PerceptionConfig:
 
 def select_candidate(
     candidates: tuple[ObjectCandidate, ...], model: ToolModel, config: RegistrationConfig
-) -> tuple[ObjectCandidate | None, str]:
-    """The candidate whose length best matches the model's; a reason when it is too long."""
+) -> tuple[ObjectCandidate | None, Refusal | None]:
+    """The candidate whose length best matches the model's (None when there is none) and the
+    refusal when there is none or it is too long (else None)."""
     if not candidates:
-        return None, REASON_NO_OBJECT
+        return None, Refusal(REASON_NO_OBJECT)
     L = float(_model(model, config).extent[0])
     best = min(candidates, key=lambda c: abs(np.log(max(c.extent_m[0], 1e-3) / L)))
     if best.extent_m[0] > config.touching_length_factor * L + 0.02:
-        return best, (
-            f"{REASON_TOUCHING}: cluster {best.extent_m[0] * 1e3:.0f} mm long, tool {L * 1e3:.0f} mm"
-        )
-    return best, ""
+        return best, Refusal(REASON_TOUCHING, f"cluster {best.extent_m[0] * 1e3:.0f} mm long, tool {L * 1e3:.0f} mm",
+                             {"cluster_length_m": float(best.extent_m[0]), "tool_length_m": L})
+    return best, None
 
 
 def perceive_tool(
@@ -468,15 +472,15 @@ def perceive_tool(
     seg = segment_objects(frame, background, config.cloud, config.segmentation, timings=timings)
     if not seg.ok:
         timings["total"] = time.perf_counter() - t_start
-        return ToolPoseResult(False, seg.reason, timings_s=timings)
+        return ToolPoseResult(False, seg.reason, timings_s=timings, refusal=seg.refusal)
     cand, why = select_candidate(seg.candidates, model, config.registration)
-    if cand is None or why:
+    if cand is None or why is not None:
         timings["total"] = time.perf_counter() - t_start
-        return ToolPoseResult(False, why, timings_s=timings, candidate=cand)
+        return ToolPoseResult(False, timings_s=timings, candidate=cand, refusal=why)
     res = register_tool(cand, model, frame, config.registration, seg.plane_world)
     timings["registration"] = res.timings_s["registration"]
     timings["total"] = time.perf_counter() - t_start
     return ToolPoseResult(
         res.ok, res.reason, res.T_world_tool, res.fitness, res.rmse_m, res.free_space_violation, timings,
-        res.candidate, res.n_hypotheses, res.flip_margin, res.colour_ratio,
+        res.candidate, res.n_hypotheses, res.flip_margin, res.colour_ratio, res.refusal,
     )

@@ -1,10 +1,12 @@
 """Typed results of the perception stages.
 
-Every stage returns a frozen result with ``ok`` and ``reason``: ``ok`` is False
-and ``reason`` names what went wrong (one of the ``REASON_*`` constants below,
-optionally followed by ``": detail"``) when the stage could not produce a value
-that may be used. The episode loop inspects ``ok`` and never has to catch an
-exception for a bad frame.
+Every stage returns a frozen result with ``ok``, ``reason`` and ``refusal``: ``ok`` is
+False and ``refusal`` (a :class:`~robot_handover.refusal.Refusal`) says what went wrong
+when the stage could not produce a value that may be used; its code is one of the
+``REASON_*`` constants below (the :class:`~robot_handover.refusal.RefusalCode` members,
+equal to their tags) and ``reason`` is its text, the tag optionally followed by
+``": detail"``, derived from it. Code reads ``refusal.code``, never the text. The episode
+loop inspects ``ok`` and never has to catch an exception for a bad frame.
 """
 
 from __future__ import annotations
@@ -16,29 +18,31 @@ from typing import Mapping
 import numpy as np
 from numpy.typing import NDArray
 
+from robot_handover.refusal import Refusal, RefusalCode, reason_of
+
 Array = NDArray[np.float64]
 
 #: The depth image holds no finite, positive value.
-REASON_EMPTY_DEPTH = "empty_depth"
+REASON_EMPTY_DEPTH = RefusalCode.EMPTY_DEPTH
 #: No valid point fell inside the workspace box.
-REASON_EMPTY_WORKSPACE = "empty_workspace"
+REASON_EMPTY_WORKSPACE = RefusalCode.EMPTY_WORKSPACE
 #: RANSAC found no plane with enough inliers (no table in view).
-REASON_NO_TABLE = "no_table_plane"
+REASON_NO_TABLE = RefusalCode.NO_TABLE
 #: Nothing remained above the table after background subtraction (object not in view).
-REASON_NO_OBJECT = "object_not_in_view"
+REASON_NO_OBJECT = RefusalCode.NO_OBJECT
 #: The best candidate is larger than the tool: it touches another object.
-REASON_TOUCHING = "touching_objects"
+REASON_TOUCHING = RefusalCode.TOUCHING
 #: Registration finished but failed the fitness / RMSE / free-space gates.
-REASON_POSE_UNRELIABLE = "pose_unreliable"
+REASON_POSE_UNRELIABLE = RefusalCode.POSE_UNRELIABLE
 #: Registration found poses of a near-symmetric tool (flipped over, turned end for end) that
 #: the view cannot tell apart: no pose is used.
-REASON_POSE_AMBIGUOUS = "pose_ambiguous"
+REASON_POSE_AMBIGUOUS = RefusalCode.POSE_AMBIGUOUS
 #: The object's cluster is too small or too short for a part profile.
-REASON_CLUSTER_TOO_SMALL = "cluster_too_small"
+REASON_CLUSTER_TOO_SMALL = RefusalCode.CLUSTER_TOO_SMALL
 #: The hand is not tracked (left the frame, occluded, or dropped by the tracker).
-REASON_HAND_LOST = "hand_lost"
+REASON_HAND_LOST = RefusalCode.HAND_LOST
 #: The hand observation is older than the allowed latency.
-REASON_HAND_STALE = "hand_stale"
+REASON_HAND_STALE = RefusalCode.HAND_STALE
 
 
 def _frozen_mapping(d: Mapping[str, float] | None) -> Mapping[str, float]:
@@ -72,15 +76,19 @@ class CloudResult:
     """Depth image to workspace point cloud.
 
     Attributes:
-        ok, reason: see the module docstring.
+        ok, reason, refusal: see the module docstring.
         cloud: the cropped cloud (None when not ok).
         n_valid_pixels: pixels with a finite, in-range depth before the crop.
     """
 
     ok: bool
-    reason: str
+    reason: str = ""
     cloud: PointCloud | None = None
     n_valid_pixels: int = 0
+    refusal: Refusal | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "reason", reason_of(self.refusal, self.reason))
 
 
 @dataclass(frozen=True, eq=False)
@@ -105,7 +113,7 @@ class SegmentationResult:
     """Table removal, background subtraction and clustering of one frame.
 
     Attributes:
-        ok, reason: see the module docstring.
+        ok, reason, refusal: see the module docstring.
         candidates: object candidates, largest first.
         plane_world: (4,) table plane (a, b, c, d) with a x + b y + c z + d = 0, unit normal
             (a, b, c) pointing up (toward the camera side); NaN when no plane was found.
@@ -113,10 +121,14 @@ class SegmentationResult:
     """
 
     ok: bool
-    reason: str
+    reason: str = ""
     candidates: tuple[ObjectCandidate, ...] = ()
     plane_world: Array = field(default_factory=lambda: np.full(4, np.nan))
     n_object_points: int = 0
+    refusal: Refusal | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "reason", reason_of(self.refusal, self.reason))
 
 
 @dataclass(frozen=True, eq=False)
@@ -125,7 +137,8 @@ class ToolPoseResult:
 
     Attributes:
         ok: True when the pose passed every quality gate and may be used.
-        reason: empty when ok; else why not (the pose, if any, is still reported for logging).
+        reason: empty when ok; else why not (the pose, if any, is still reported for logging),
+            the text of ``refusal``.
         T_world_tool: (4, 4) estimated pose; NaN when no registration ran.
         fitness: fraction of the cluster's points within the inlier distance of the model surface.
         rmse_m: RMS distance of those inliers to the model surface [m].
@@ -139,10 +152,11 @@ class ToolPoseResult:
             no near symmetry, NaN when no registration ran.
         colour_ratio: the chosen pose's colour ratio (within-part / total colour variance of the
             observed points); NaN when the model has fewer than two part colours.
+        refusal: why the pose may not be used (None when ok).
     """
 
     ok: bool
-    reason: str
+    reason: str = ""
     T_world_tool: Array = field(default_factory=lambda: np.full((4, 4), np.nan))
     fitness: float = 0.0
     rmse_m: float = float("nan")
@@ -152,9 +166,11 @@ class ToolPoseResult:
     n_hypotheses: int = 0
     flip_margin: float = float("nan")
     colour_ratio: float = float("nan")
+    refusal: Refusal | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "timings_s", _frozen_mapping(self.timings_s))
+        object.__setattr__(self, "reason", reason_of(self.refusal, self.reason))
 
 
 @dataclass(frozen=True, eq=False)
@@ -178,7 +194,7 @@ class AffordanceResult:
     """Danger / handle / grasp keypoints of one object (001 §IV-A, §IV-D).
 
     Attributes:
-        ok, reason: see the module docstring.
+        ok, reason, refusal: see the module docstring.
         danger_world, handle_world, grasp_world: (3,) [m] keypoints in the world frame.
         danger_px, handle_px, grasp_px: (2,) [px] (u, v) keypoints in the image (mean pixel of
             the part, eq 3).
@@ -191,7 +207,7 @@ class AffordanceResult:
     """
 
     ok: bool
-    reason: str
+    reason: str = ""
     danger_world: Array = field(default_factory=lambda: np.full(3, np.nan))
     handle_world: Array = field(default_factory=lambda: np.full(3, np.nan))
     grasp_world: Array = field(default_factory=lambda: np.full(3, np.nan))
@@ -202,6 +218,10 @@ class AffordanceResult:
     alpha_rad: float = float("nan")
     beta_m: float = float("nan")
     source: str = ""
+    refusal: Refusal | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "reason", reason_of(self.refusal, self.reason))
 
 
 @dataclass(frozen=True, eq=False)
@@ -210,7 +230,7 @@ class HandState:
 
     Attributes:
         ok: True when the hand is tracked and the values below are finite.
-        reason: why not, when not ok.
+        reason: why not, when not ok (the text of ``refusal``).
         t: time stamp of the observation the state was computed from [s].
         keypoints_world: (21, 3) [m] MediaPipe order; NaN where unseen.
         p_world_palm: (3,) [m] palm centre: mean of the six palm keypoints (0, 1, 5, 9, 13, 17).
@@ -219,10 +239,11 @@ class HandState:
             convention: out of the palm for a right hand).
         palm_faces_camera: True when the normal points toward the camera.
         gesture: "open_palm", "fist", "pointing", or "unknown".
+        refusal: why the hand is not tracked (None when ok).
     """
 
     ok: bool
-    reason: str
+    reason: str = ""
     t: float = float("nan")
     keypoints_world: Array = field(default_factory=lambda: np.full((21, 3), np.nan))
     p_world_palm: Array = field(default_factory=lambda: np.full(3, np.nan))
@@ -230,3 +251,7 @@ class HandState:
     n_world_palm: Array = field(default_factory=lambda: np.full(3, np.nan))
     palm_faces_camera: bool = False
     gesture: str = "unknown"
+    refusal: Refusal | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "reason", reason_of(self.refusal, self.reason))

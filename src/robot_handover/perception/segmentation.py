@@ -68,6 +68,7 @@ from robot_handover.perception.results import (
     PointCloud,
     SegmentationResult,
 )
+from robot_handover.refusal import Refusal
 from robot_handover.signals import RGBDFrame
 
 Array = NDArray[np.float64]
@@ -392,7 +393,7 @@ def segment_objects(
     depth = np.asarray(frame.depth, dtype=np.float32)
     valid = valid_depth_mask(depth, cloud_config)
     if not valid.any():
-        return SegmentationResult(False, REASON_EMPTY_DEPTH)
+        return SegmentationResult(False, refusal=Refusal(REASON_EMPTY_DEPTH))
     s = int(config.plane_pixel_stride)
     vs, us = np.nonzero(valid[::s, ::s])
     sample = pixels_to_cloud(frame, vs * s, us * s)
@@ -401,11 +402,11 @@ def segment_objects(
     if timings is not None:
         timings["cloud"] = t1 - t0
     if len(sample) == 0:
-        return SegmentationResult(False, REASON_EMPTY_WORKSPACE)
+        return SegmentationResult(False, refusal=Refusal(REASON_EMPTY_WORKSPACE))
     T = np.asarray(frame.T_world_camera, float)
     plane = fit_table_plane(sample.points_world, T[:3, 3], config)
     if plane is None:
-        return SegmentationResult(False, REASON_NO_TABLE)
+        return SegmentationResult(False, refusal=Refusal(REASON_NO_TABLE))
     # Height above the plane of every pixel: n · (R ray z + t) + d.
     n_cam = T[:3, :3].T @ plane[:3]
     # The rays are separable (x depends on u only, y on v only), so ray · n is a broadcast sum.
@@ -428,7 +429,7 @@ def segment_objects(
 
 def _cluster(obj: PointCloud, plane: Array, config: SegmentationConfig) -> SegmentationResult:
     if len(obj) < config.min_cluster_points:
-        return SegmentationResult(False, REASON_NO_OBJECT, plane_world=plane, n_object_points=len(obj))
+        return SegmentationResult(False, plane_world=plane, n_object_points=len(obj), refusal=Refusal(REASON_NO_OBJECT))
     labels = cluster_points(obj.points_world, config)
     counts = np.bincount(labels[labels >= 0])
     big = np.flatnonzero(counts >= config.min_cluster_points)
@@ -442,7 +443,7 @@ def _cluster(obj: PointCloud, plane: Array, config: SegmentationConfig) -> Segme
         cands.append(make_candidate(obj.subset(sel)))
     cands.sort(key=lambda c: -len(c.cloud))
     if not cands:
-        return SegmentationResult(False, REASON_NO_OBJECT, plane_world=plane, n_object_points=len(obj))
+        return SegmentationResult(False, plane_world=plane, n_object_points=len(obj), refusal=Refusal(REASON_NO_OBJECT))
     return SegmentationResult(True, "", tuple(cands), plane, len(obj))
 
 
