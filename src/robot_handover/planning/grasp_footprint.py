@@ -39,6 +39,7 @@ import numpy as np
 from robot_handover.geometry import make_T
 from robot_handover.kinematics.ik import DampedLeastSquaresIK
 from robot_handover.planning.plans import GraspPlan
+from robot_handover.refusal import Refusal, RefusalCode
 from robot_handover.tools.model import HANDLE, ToolModel, ToolPart
 
 Array = np.ndarray
@@ -227,10 +228,14 @@ def plan_footprint_grasp(tool: ToolModel, T_world_tool: Array, table_height_m: f
                              info={"q_pregrasp": pre.q, "grasp_rule": "footprint", "closing_angle_deg": cand["angle"],
                                    "contact_height_m": float(cand["contact"]), "sign": sign})
     if cands:
-        return GraspPlan(False, f"no inverse-kinematics solution for any of {len(cands)} grasps of {tool.name!r}",
-                         "ik_failed")
-    return GraspPlan(False, _refusal(tool.name, tally, cfg, max_opening_m), "grasp_infeasible",
-                     info={"too_flat": tally["too_flat"] > 0 and tally["too_flat"] >= tally["too_wide"]})
+        return GraspPlan(False, failure="ik_failed", refusal=Refusal(
+            RefusalCode.IK_FAILED, f"no inverse-kinematics solution for any of {len(cands)} grasps of {tool.name!r}",
+            {"candidates": len(cands)}))
+    # Too flat where the flat pieces are at least as many as the too wide ones.
+    flat = tally["too_flat"] > 0 and tally["too_flat"] >= tally["too_wide"]
+    return GraspPlan(False, failure="grasp_infeasible", refusal=Refusal(
+        RefusalCode.TOO_FLAT if flat else RefusalCode.NO_GRASP, _refusal(tool.name, tally, cfg, max_opening_m),
+        {k: float(v) for k, v in tally.items()}))
 
 
 def _spread(cands: list[dict], n: int) -> list[dict]:

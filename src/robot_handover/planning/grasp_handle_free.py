@@ -9,7 +9,8 @@ Order (each keeps the receiver's handle free):
    axis (unchanged plans for every tool it could grasp before);
 3. :func:`~robot_handover.planning.grasp_footprint.plan_footprint_grasp`: other closing
    directions, one piece between the pads (wide heads by a neck or an edge, frames by a
-   bar). When both refuse, the plan carries both reasons.
+   bar). When both refuse, the plan carries both reasons, and the code ``too_flat`` when
+   either refused for that (else ``ik_failed`` when either found no IK solution).
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from robot_handover.kinematics.ik import DampedLeastSquaresIK
 from robot_handover.planning.grasp_footprint import FootprintGraspConfig, plan_footprint_grasp, split_handle_for_grasp
 from robot_handover.planning.grasp_topdown import TopDownGraspConfig, plan_topdown_grasp
 from robot_handover.planning.plans import GraspPlan
+from robot_handover.refusal import Refusal, RefusalCode
 from robot_handover.tools.model import ToolModel
 
 
@@ -38,5 +40,15 @@ def plan_handle_free_grasp(view: ToolModel, T_world_view, table_height_m: float,
     if f.feasible:
         return replace(f, info={**f.info, "topdown_refused": g.reason}), view
     failure = "ik_failed" if "ik_failed" in (g.failure, f.failure) else "grasp_infeasible"
-    return GraspPlan(False, f"{g.reason}; other closing directions: {f.reason}", failure,
-                     info={**g.info, "too_flat": bool(g.info.get("too_flat") or f.info.get("too_flat"))}), view
+    return GraspPlan(False, failure=failure, info=dict(g.info), refusal=Refusal(
+        _combined_code(g, f), f"{g.reason}; other closing directions: {f.reason}")), view
+
+
+def _combined_code(*refused: GraspPlan) -> RefusalCode:
+    """The code of several infeasible plans together: too flat when one is, else no IK
+    solution when one is that, else no grasp."""
+    codes = {g.refusal.code for g in refused if g.refusal is not None}
+    for code in (RefusalCode.TOO_FLAT, RefusalCode.IK_FAILED):
+        if code in codes:
+            return code
+    return RefusalCode.NO_GRASP

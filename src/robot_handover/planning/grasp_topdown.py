@@ -18,6 +18,7 @@ import numpy as np
 from robot_handover.kinematics.ik import DampedLeastSquaresIK
 from robot_handover.geometry import make_T
 from robot_handover.planning.plans import GraspPlan
+from robot_handover.refusal import Refusal, RefusalCode
 from robot_handover.tools.model import ToolModel
 
 Array = np.ndarray
@@ -126,10 +127,11 @@ class _SectionScan:
 def _refusal(tool: ToolModel) -> GraspPlan | None:
     """The infeasible plan of a tool without a handle part or with nothing but handle parts."""
     if not tool.parts_with_role("handle"):
-        return GraspPlan(False, f"tool {tool.name!r} has no handle part", "grasp_infeasible")
+        return GraspPlan(False, failure="grasp_infeasible",
+                         refusal=Refusal(RefusalCode.NO_HANDLE, f"tool {tool.name!r} has no handle part"))
     if not any(p.role != "handle" for p in tool.parts):
-        return GraspPlan(False, f"tool {tool.name!r} has only handle parts: no place to grasp away from the handle",
-                         "grasp_infeasible")
+        return GraspPlan(False, failure="grasp_infeasible", refusal=Refusal(
+            RefusalCode.ONLY_HANDLE, f"tool {tool.name!r} has only handle parts: no place to grasp away from the handle"))
     return None
 
 
@@ -217,23 +219,28 @@ def _no_grasp(tool: ToolModel, T_world_tool: Array, scan: _SectionScan, max_open
     too wide everywhere, or no IK solution."""
     tried, candidates = scan.tried, scan.candidates
     if not tried and scan.uneven:
-        return GraspPlan(False, f"tool {tool.name!r}: beyond the handle, no section across the axis is one piece of "
-                                f"even width under the pads ({scan.uneven} sections split or changing by over "
-                                f"{config.pad_width_tolerance_m * 1000:.0f} mm)", "grasp_infeasible")
+        return GraspPlan(False, failure="grasp_infeasible", refusal=Refusal(
+            RefusalCode.NO_SECTION, f"tool {tool.name!r}: beyond the handle, no section across the axis is one piece of "
+                                    f"even width under the pads ({scan.uneven} sections split or changing by over "
+                                    f"{config.pad_width_tolerance_m * 1000:.0f} mm)", {"uneven_sections": scan.uneven}))
     if not tried:
-        return GraspPlan(False, f"tool {tool.name!r}: no non-handle section beyond the handle", "grasp_infeasible")
+        return GraspPlan(False, failure="grasp_infeasible", refusal=Refusal(
+            RefusalCode.NO_SECTION, f"tool {tool.name!r}: no non-handle section beyond the handle"))
     widths = [w for _, w, _ in tried]
     if not candidates and all(c < config.min_contact_height_m for _, w, c in tried
                               if w + config.width_margin_m <= max_opening_m) and min(widths) + config.width_margin_m <= max_opening_m:
-        return GraspPlan(False, failure="grasp_infeasible", info={"too_flat": True},
-                         reason=f"tool {tool.name!r}: where it fits the gripper it lies too flat for a top-down grasp "
-                                f"(the pads would touch less than {config.min_contact_height_m * 1000:.0f} mm of its side "
-                                f"above the table)")
+        return GraspPlan(False, failure="grasp_infeasible", refusal=Refusal(
+            RefusalCode.TOO_FLAT, f"tool {tool.name!r}: where it fits the gripper it lies too flat for a top-down grasp "
+                                  f"(the pads would touch less than {config.min_contact_height_m * 1000:.0f} mm of its "
+                                  f"side above the table)", {"min_contact_height_m": config.min_contact_height_m}))
     if min(widths) + config.width_margin_m > max_opening_m:
-        return GraspPlan(False, failure="grasp_infeasible", reason=f"tool {tool.name!r} is wider than the gripper's opening ({max_opening_m * 1000:.0f} mm) "
-                                f"everywhere beyond the handle (narrowest {min(widths) * 1000:.0f} mm)")
-    return GraspPlan(False, failure="ik_failed", reason=f"no inverse-kinematics solution for a top-down grasp of {tool.name!r} "
-                            f"at {T_world_tool[:3, 3].round(3).tolist()}")
+        return GraspPlan(False, failure="grasp_infeasible", refusal=Refusal(
+            RefusalCode.TOO_WIDE, f"tool {tool.name!r} is wider than the gripper's opening ({max_opening_m * 1000:.0f} mm) "
+                                  f"everywhere beyond the handle (narrowest {min(widths) * 1000:.0f} mm)",
+            {"narrowest_m": min(widths), "max_opening_m": max_opening_m}))
+    return GraspPlan(False, failure="ik_failed", refusal=Refusal(
+        RefusalCode.IK_FAILED, f"no inverse-kinematics solution for a top-down grasp of {tool.name!r} "
+                               f"at {T_world_tool[:3, 3].round(3).tolist()}"))
 
 
 def plan_topdown_grasp(tool: ToolModel, T_world_tool: Array, table_height_m: float, ik: DampedLeastSquaresIK,

@@ -25,6 +25,7 @@ from numpy.typing import ArrayLike, NDArray
 from robot_handover.kinematics.ik import DampedLeastSquaresIK
 from robot_handover.geometry import R_from_axis_angle, make_T
 from robot_handover.planning.plans import GraspPlan
+from robot_handover.refusal import Refusal, RefusalCode
 
 Array = NDArray[np.float64]
 
@@ -89,21 +90,23 @@ def keypoint_grasp_plan(kg: KeypointGrasp, T_world_tool: Array, width_m: float, 
     aperture β, which must be within the gripper's opening.
     """
     if kg.beta_m > max_opening_m + 1e-9:
-        return GraspPlan(False, f"aperture beta {kg.beta_m * 1000:.0f} mm exceeds the gripper's opening "
-                                f"{max_opening_m * 1000:.0f} mm", "grasp_infeasible")
+        return GraspPlan(False, failure="grasp_infeasible", refusal=Refusal(
+            RefusalCode.TOO_WIDE, f"aperture beta {kg.beta_m * 1000:.0f} mm exceeds the gripper's opening "
+                                  f"{max_opening_m * 1000:.0f} mm", {"beta_m": kg.beta_m, "max_opening_m": max_opening_m}))
     if width_m >= kg.beta_m:
-        return GraspPlan(False, f"the object is {width_m * 1000:.0f} mm wide at the grasp keypoint, not below the "
-                                f"aperture beta = {kg.beta_m * 1000:.0f} mm", "grasp_infeasible")
+        return GraspPlan(False, failure="grasp_infeasible", refusal=Refusal(
+            RefusalCode.TOO_WIDE, f"the object is {width_m * 1000:.0f} mm wide at the grasp keypoint, not below the "
+                                  f"aperture beta = {kg.beta_m * 1000:.0f} mm", {"width_m": width_m, "beta_m": kg.beta_m}))
     T_pre = kg.T_world_tcp.copy()
     T_pre[2, 3] += config.pregrasp_height_m
     pre = ik.solve(T_pre)
     if not pre.ok:
-        return GraspPlan(False, f"no inverse-kinematics solution for the pre-grasp at {T_pre[:3, 3].round(3).tolist()}",
-                         "ik_failed")
+        return GraspPlan(False, failure="ik_failed", refusal=Refusal(
+            RefusalCode.IK_FAILED, f"no inverse-kinematics solution for the pre-grasp at {T_pre[:3, 3].round(3).tolist()}"))
     sol = ik.solve(kg.T_world_tcp, [pre.q])
     if not sol.ok:
-        return GraspPlan(False, f"no inverse-kinematics solution for the grasp at {kg.p_world_grasp.round(3).tolist()}",
-                         "ik_failed")
+        return GraspPlan(False, failure="ik_failed", refusal=Refusal(
+            RefusalCode.IK_FAILED, f"no inverse-kinematics solution for the grasp at {kg.p_world_grasp.round(3).tolist()}"))
     return GraspPlan(True, "", "", T_world_tcp_grasp=kg.T_world_tcp, T_world_tcp_pregrasp=T_pre,
                      T_tool_tcp=np.linalg.inv(T_world_tool) @ kg.T_world_tcp, width_m=width_m, part=part,
                      q_grasp=sol.q, info={"q_pregrasp": pre.q, "alpha_rad": kg.alpha_rad, "beta_m": kg.beta_m})

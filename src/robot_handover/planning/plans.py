@@ -7,6 +7,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from robot_handover.refusal import Refusal, reason_of
+
 Array = NDArray[np.float64]
 
 
@@ -15,7 +17,8 @@ class GraspPlan:
     """A grasp of the tool lying in the cell.
 
     Attributes:
-        feasible: whether the grasp can be executed; ``reason`` says why not.
+        feasible: whether the grasp can be executed; ``reason`` says why not (the text of
+            ``refusal``, or a text that combines several refusals).
         T_world_tcp_grasp: TCP pose at the grasp (4, 4).
         T_world_tcp_pregrasp: TCP pose above it, before descending (4, 4).
         T_tool_tcp: the TCP in the tool frame at the grasp (4, 4): fixed while held.
@@ -24,6 +27,8 @@ class GraspPlan:
         q_grasp: joint solution at the grasp (6,) [rad] or None.
         failure: when infeasible, the episode failure it maps to ("grasp_infeasible",
             "ik_failed", ...).
+        refusal: when infeasible, why, typed: code reads ``refusal.code`` (e.g.
+            ``RefusalCode.TOO_FLAT``), never ``reason``; None for a feasible plan.
     """
 
     feasible: bool
@@ -36,6 +41,10 @@ class GraspPlan:
     part: str = ""
     q_grasp: Array | None = None
     info: dict = field(default_factory=dict)
+    refusal: Refusal | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "reason", reason_of(self.refusal, self.reason))
 
 
 @dataclass(frozen=True)

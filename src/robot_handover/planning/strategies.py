@@ -51,10 +51,9 @@ from robot_handover.planning.task_grasp import (
     TaskGraspConfig,
     adjusted_frame,
     adjusted_tool_view,
-    grasp_failure,
     plan_along_axis_grasps,
-    plan_task_grasps,
     project_on_primary_axis,
+    search_task_grasps,
 )
 from robot_handover.planning.tool_centres import (
     _centre,
@@ -63,6 +62,7 @@ from robot_handover.planning.tool_centres import (
     hazard_centre_tool,
     neck_centre_tool,
 )
+from robot_handover.refusal import RefusalCode
 from robot_handover.tools.model import ToolModel
 
 Array = NDArray[np.float64]
@@ -162,11 +162,10 @@ class TaskOrientedPlanner:
             msg = e.args[0] if e.args else str(e)
             return _fail(self.name, "", f"no usable skill for task {ctx.task!r} with tool {ctx.tool.name!r}: {msg}")
         level = task_level(ctx.tool, ctx.task, usage.goal_frame, T_m is not None)
-        grasps, why = plan_task_grasps(ctx.tool, ctx.T_world_tool, usage.contact_center_tool, ctx.table_height_m,
-                                       ctx.ik, ctx.kin.gripper_max_opening_m, self.grasp, max_positions=2,
-                                       margin_m=ctx.pose_error_bound_m)
+        grasps, why, g = search_task_grasps(ctx.tool, ctx.T_world_tool, usage.contact_center_tool,
+                                            ctx.table_height_m, ctx.ik, ctx.kin.gripper_max_opening_m, self.grasp,
+                                            max_positions=2, margin_m=ctx.pose_error_bound_m)
         if not grasps:
-            g = GraspPlan(False, why, grasp_failure(why))
             return g, PresentationPlan(False, f"no grasp: {why}", strategy=self.name, level=level,
                                        failure=g.failure)
         rule = self._presentation_rule(ctx, usage)
@@ -312,11 +311,10 @@ class SafePlanner:
             kg = keypoint_grasp(R @ p_grasp_tool + t, R @ p_danger_tool + t, ctx.table_height_m, self.keypoint)
         except ValueError as e:
             return _fail(self.name, level, str(e))
-        grasps, why = plan_task_grasps(tool, ctx.T_world_tool, p_grasp_tool, ctx.table_height_m, ctx.ik,
-                                       min(ctx.kin.gripper_max_opening_m, kg.beta_m), self.grasp, max_positions=2,
-                                       margin_m=ctx.pose_error_bound_m)
+        grasps, why, g = search_task_grasps(tool, ctx.T_world_tool, p_grasp_tool, ctx.table_height_m, ctx.ik,
+                                            min(ctx.kin.gripper_max_opening_m, kg.beta_m), self.grasp,
+                                            max_positions=2, margin_m=ctx.pose_error_bound_m)
         if not grasps:
-            g = GraspPlan(False, why, grasp_failure(why))
             return g, PresentationPlan(False, f"no grasp: {why}", strategy=self.name, level=level, failure=g.failure)
         x_alpha = kg.T_world_tcp[:3, 0]
         grasps.sort(key=lambda g: -float(np.dot(g.T_world_tcp_grasp[:3, 0], x_alpha)))
@@ -405,7 +403,7 @@ class TypicalPlanner:
         rule = "fixed grasp location, handle horizontal toward the receiver"
         if g.feasible:
             g = replace(g, T_tool_tcp=T_tv @ g.T_tool_tcp)
-        elif g.info.get("too_flat"):
+        elif g.refusal is not None and g.refusal.code is RefusalCode.TOO_FLAT:
             # A tool too flat to close on across its axis (a spoon's bowl) is closed on along
             # it, at the block nearest the same fixed location (the task strategies'
             # fallback, ``plan_along_axis_grasps``): the baseline keeps its grasp rule's

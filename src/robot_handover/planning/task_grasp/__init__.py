@@ -67,7 +67,7 @@ from robot_handover.planning.task_grasp.frame import (
 from robot_handover.planning.task_grasp.settle import pad_section
 from robot_handover.planning.task_grasp.grasp_check import GraspCheck
 from robot_handover.planning.task_grasp.along import plan_along_axis_grasps
-from robot_handover.planning.task_grasp.search import grasp_failure, plan_task_grasps, robust_position
+from robot_handover.planning.task_grasp.search import plan_task_grasps, robust_position, search_task_grasps
 from robot_handover.tools.view import adjusted_tool_view  # the planners' name for it
 
 __all__ = [
@@ -76,11 +76,11 @@ __all__ = [
     "TaskGraspConfig",
     "adjusted_frame",
     "adjusted_tool_view",
-    "grasp_failure",
     "handle_part_indices",
     "pad_section",
     "plan_along_axis_grasps",
     "plan_task_grasps",
     "project_on_primary_axis",
     "robust_position",
+    "search_task_grasps",
 ]

@@ -14,6 +14,7 @@ from robot_handover.planning.task_grasp.frame import AdjustedFrame
 from robot_handover.planning.task_grasp.grasp_check import GraspCheck, GraspScene, _grasps_at
 from robot_handover.planning.task_grasp.settle import _polygon_centroid, _settle, pad_section
 from robot_handover.planning.squeeze import SqueezeResult, squeeze
+from robot_handover.refusal import Refusal, RefusalCode
 
 Array = NDArray[np.float64]
 
@@ -94,9 +95,10 @@ def _contact_refusal(scene: GraspScene, site: _Site) -> GraspCheck | None:
     contact = scene.frame.side_contact_height(site.lo, site.hi, site.z_tcp - site.depth - site.c_z, cfg.pad_length_m,
                                               cfg.side_band_m)
     if contact < cfg.min_contact_height_m:
-        return GraspCheck(s, False, f"the tool lies too flat at {s * 1000:+.0f} mm for a top-down grasp: the pads would "
-                                    f"touch {contact * 1000:.1f} mm of its sides (at least "
-                                    f"{cfg.min_contact_height_m * 1000:.0f} mm)", site.width, "too_flat", check="flat")
+        return GraspCheck(s, False, width_m=site.width, check="flat", refusal=Refusal(
+            RefusalCode.TOO_FLAT, f"the tool lies too flat at {s * 1000:+.0f} mm for a top-down grasp: the pads would "
+                                  f"touch {contact * 1000:.1f} mm of its sides (at least "
+                                  f"{cfg.min_contact_height_m * 1000:.0f} mm)", {"contact_height_m": contact}))
     return None
 
 

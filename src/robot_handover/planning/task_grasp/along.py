@@ -11,6 +11,7 @@ from robot_handover.planning.plans import GraspPlan
 from robot_handover.planning.task_grasp.config import TaskGraspConfig
 from robot_handover.planning.task_grasp.frame import AdjustedFrame
 from robot_handover.planning.task_grasp.grasp_check import GraspCheck, GraspScene, _grasps_at
+from robot_handover.refusal import Refusal, RefusalCode
 from robot_handover.tools.model import ToolModel
 
 Array = NDArray[np.float64]
@@ -154,9 +155,11 @@ def _end_face_refusal(a: float, b: float, z_lo: float, z_t: float, contact: tupl
     s, L = 0.5 * (a + b), b - a
     h_min, y_off = contact
     if h_min < cfg.along_min_contact_height_m:
-        return GraspCheck(s, False, f"closing along the axis over [{a * 1000:+.0f}, {b * 1000:+.0f}] mm the pads (lower edge "
-                                    f"{(z_lo - z_t) * 1000:.1f} mm above the table) would touch {h_min * 1000:.1f} mm of "
-                                    f"its end faces (at least {cfg.along_min_contact_height_m * 1000:.0f} mm)", L, "too_flat")
+        return GraspCheck(s, False, width_m=L, refusal=Refusal(
+            RefusalCode.TOO_FLAT, f"closing along the axis over [{a * 1000:+.0f}, {b * 1000:+.0f}] mm the pads (lower "
+                                  f"edge {(z_lo - z_t) * 1000:.1f} mm above the table) would touch {h_min * 1000:.1f} mm "
+                                  f"of its end faces (at least {cfg.along_min_contact_height_m * 1000:.0f} mm)",
+            {"contact_height_m": h_min}))
     if y_off > cfg.along_pad_half_width_m:
         return GraspCheck(s, False, f"the block's end faces lie {y_off * 1000:.0f} mm off the axis, beyond the pads' "
                                     f"+-{cfg.along_pad_half_width_m * 1000:.0f} mm", L)
@@ -202,25 +205,33 @@ def plan_along_axis_grasps(tool: ToolModel, frame: AdjustedFrame, s0: float, tab
     Returns (plans best first, both TCP x signs each, ``info["closing"] = "along"``;
     reason when empty).
     """
-    return _along_grasps(GraspScene(tool, frame, T_world_tool, table_height_m, ik, max_opening_m, config, q_seed), s0)
+    scene = GraspScene(tool, frame, T_world_tool, table_height_m, ik, max_opening_m, config, q_seed)
+    plans, refusal = _along_grasps(scene, s0)
+    return plans, str(refusal) if refusal is not None else ""
 
 
-def _along_grasps(scene: GraspScene, s0: float) -> tuple[list[GraspPlan], str]:
-    """:func:`plan_along_axis_grasps` in ``scene``, the blocks nearest ``s0`` [m] first."""
+def _along_grasps(scene: GraspScene, s0: float) -> tuple[list[GraspPlan], Refusal | None]:
+    """:func:`plan_along_axis_grasps` in ``scene``, the blocks nearest ``s0`` [m] first: the
+    plans, or the refusal (every block's reason; ``ik_failed`` when a block found no IK
+    solution, else ``too_flat`` when one touched too little of its end faces or there is
+    no block, else ``no_grasp``)."""
     frame, config = scene.frame, scene.cfg
     c_z = frame.T_world_adj[2, 3]
     z_lo = scene.table_height_m - c_z + config.tip_clearance_m
     blocks = _along_blocks(frame, z_lo, config)
     if not blocks:
-        return [], (f"no block of {scene.tool.name!r} reaches {config.along_min_contact_height_m * 1000:.0f} mm above "
-                    f"the pads' lower edge for an along-axis grasp")
+        return [], Refusal(RefusalCode.TOO_FLAT, f"no block of {scene.tool.name!r} reaches "
+                                                 f"{config.along_min_contact_height_m * 1000:.0f} mm above the pads' "
+                                                 f"lower edge for an along-axis grasp")
     blocks.sort(key=lambda ab: abs(0.5 * (ab[0] + ab[1]) - s0))
-    reasons = []
+    refused = []
     for blk in blocks:
         chk = _check_along(scene, blk)
         if chk.ok:
             return [GraspPlan(True, "", "", g.T_world_tcp_grasp, g.T_world_tcp_pregrasp, g.T_tool_tcp, g.width_m, g.part,
                               g.q_grasp, dict(g.info, s_contact_m=s0, fallback_shift_m=g.info["s_m"] - s0))
-                    for g in chk.plans], ""
-        reasons.append(chk.reason)
-    return [], "; ".join(reasons)
+                    for g in chk.plans], None
+        refused.append(chk)
+    codes = {c.refusal.code for c in refused if c.refusal is not None}
+    code = next((c for c in (RefusalCode.IK_FAILED, RefusalCode.TOO_FLAT) if c in codes), RefusalCode.NO_GRASP)
+    return [], Refusal(code, "; ".join(c.reason for c in refused))

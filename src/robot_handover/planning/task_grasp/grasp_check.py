@@ -14,6 +14,7 @@ from robot_handover.kinematics.ik import DampedLeastSquaresIK
 from robot_handover.planning.plans import GraspPlan
 from robot_handover.planning.task_grasp.config import TaskGraspConfig
 from robot_handover.planning.task_grasp.frame import AdjustedFrame, _part_at
+from robot_handover.refusal import Refusal, RefusalCode, reason_of
 from robot_handover.tools.model import ToolModel
 
 Array = NDArray[np.float64]
@@ -23,7 +24,9 @@ Array = NDArray[np.float64]
 class GraspCheck:
     """Outcome of the checks at one axis position ``s_m`` [m]: ``ok`` or the ``reason``;
     ``check`` names the check that refused ("handle", "receiver", "end", "material",
-    "flat", "wide", "wedge", "opening", "slide", "body", "ik")."""
+    "flat", "wide", "wedge", "opening", "slide", "body", "ik"). ``refusal``: the typed
+    refusal where the search reads it (too flat, no IK solution); ``reason`` is then its
+    text. ``failure``: the episode failure it maps to."""
 
     s_m: float
     ok: bool
@@ -32,6 +35,10 @@ class GraspCheck:
     failure: str = "grasp_infeasible"
     plans: tuple = field(default_factory=tuple)
     check: str = ""
+    refusal: Refusal | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "reason", reason_of(self.refusal, self.reason))
 
 
 @dataclass(frozen=True, eq=False)
@@ -80,6 +87,6 @@ def _grasps_at(scene: GraspScene, T_world_tool_settled: Array, p: Array, x_world
                                T_tool_tcp=np.linalg.inv(T_world_tool_settled) @ T_grasp, width_m=width, part=part,
                                q_grasp=sol.q, info={"q_pregrasp": sol_pre.q, "s_m": s, "sign": sign, **info}))
     if not plans:
-        return GraspCheck(s, False, f"no inverse-kinematics solution for {kind} grasp at "
-                                    f"{np.round(p, 3).tolist()}", width, "ik_failed", check="ik")
+        return GraspCheck(s, False, width_m=width, failure="ik_failed", check="ik", refusal=Refusal(
+            RefusalCode.IK_FAILED, f"no inverse-kinematics solution for {kind} grasp at {np.round(p, 3).tolist()}"))
     return GraspCheck(s, True, "", width, "", tuple(plans))

@@ -1,7 +1,9 @@
 """The task-oriented grasp's search along the primary axis (:func:`plan_task_grasps`): the
 projected contact centre, then the positions nearest to it, a window narrower than the step
 between two refusals, the margin kept inside the feasible interval for a located pose, and
-the along-axis fallback (:mod:`robot_handover.planning.task_grasp`)."""
+the along-axis fallback (:mod:`robot_handover.planning.task_grasp`). When nothing passes,
+:func:`search_task_grasps` also gives the infeasible plan, with its typed refusal and the
+episode failure it maps to."""
 
 from __future__ import annotations
 
@@ -18,6 +20,7 @@ from robot_handover.planning.task_grasp.along import _along_grasps
 from robot_handover.planning.task_grasp.config import TaskGraspConfig
 from robot_handover.planning.task_grasp.frame import adjusted_frame, project_on_primary_axis
 from robot_handover.planning.task_grasp.grasp_check import GraspCheck, GraspScene
+from robot_handover.refusal import Refusal, RefusalCode
 from robot_handover.tools.model import ToolModel
 
 Array = NDArray[np.float64]
@@ -146,10 +149,21 @@ def plan_task_grasps(tool: ToolModel, T_world_tool: Array, p_tool_contact: Array
                      ik: DampedLeastSquaresIK, max_opening_m: float, config: TaskGraspConfig = TaskGraspConfig(),
                      max_positions: int = 2, q_seed: Array | None = None,
                      margin_m: float = 0.0) -> tuple[list[GraspPlan], str]:
+    """:func:`search_task_grasps` without the infeasible plan: (plans, reason)."""
+    plans, why, _ = search_task_grasps(tool, T_world_tool, p_tool_contact, table_height_m, ik, max_opening_m, config,
+                                       max_positions, q_seed, margin_m)
+    return plans, why
+
+
+def search_task_grasps(tool: ToolModel, T_world_tool: Array, p_tool_contact: Array, table_height_m: float,
+                       ik: DampedLeastSquaresIK, max_opening_m: float, config: TaskGraspConfig = TaskGraspConfig(),
+                       max_positions: int = 2, q_seed: Array | None = None,
+                       margin_m: float = 0.0) -> tuple[list[GraspPlan], str, GraspPlan | None]:
     """Feasible grasps for the contact centre ``p_tool_contact`` (3,) [m, tool frame], best
     first (the projected contact centre, then the fallback positions nearest to it; both
-    orientation signs at each). Returns (plans, reason): ``reason`` says why the list is
-    empty, or what the fallback moved, else "".
+    orientation signs at each). Returns (plans, reason, refused): ``reason`` says why the
+    list is empty, or what the fallback moved, else ""; ``refused`` is, when the list is
+    empty, the infeasible plan (that reason, its refusal and episode failure), else None.
 
     ``margin_m`` [m]: how far the pose ``T_world_tool`` may misplace the tool along its
     axis (a located pose's error bound; 0 for a known pose). The first grasp then keeps
@@ -160,7 +174,7 @@ def plan_task_grasps(tool: ToolModel, T_world_tool: Array, p_tool_contact: Array
     try:
         frame = adjusted_frame(tool, T_world_tool, config)
     except ValueError as e:
-        return [], str(e)
+        return _refused(Refusal(RefusalCode.STANDS, str(e)))
     p_world = T_world_tool[:3, :3] @ np.asarray(p_tool_contact, float) + T_world_tool[:3, 3]
     s0 = project_on_primary_axis(frame, p_world)
     scene = GraspScene(tool, frame, T_world_tool, table_height_m, ik, max_opening_m, config, q_seed)
@@ -174,8 +188,15 @@ def plan_task_grasps(tool: ToolModel, T_world_tool: Array, p_tool_contact: Array
         passing[0], interval = _with_margin(check, passing[0], s0, margin_m, config)
     out = _plans_of(passing, s0, first_reason, interval, margin_m)
     if out:
-        return out, _moved_reason(out[0].info["fallback_shift_m"], first_reason, interval, margin_m)
+        return out, _moved_reason(out[0].info["fallback_shift_m"], first_reason, interval, margin_m), None
     return _no_grasp_across(scene, s0, scanned, first_reason)
+
+
+def _refused(refusal: Refusal, ik_failed: bool = False) -> tuple[list[GraspPlan], str, GraspPlan]:
+    """No plans, the refusal's text and the infeasible plan (``ik_failed`` or
+    ``grasp_infeasible``)."""
+    g = GraspPlan(False, failure="ik_failed" if ik_failed else "grasp_infeasible", refusal=refusal)
+    return [], g.reason, g
 
 
 def _scan(check: Callable[..., GraspCheck], s0_m: float, x_range_m: tuple[float, float], step_m: float,
@@ -199,38 +220,42 @@ def _scan(check: Callable[..., GraspCheck], s0_m: float, x_range_m: tuple[float,
     return scanned, passing, first_reason
 
 
+def _code(check: GraspCheck) -> RefusalCode | None:
+    return check.refusal.code if check.refusal is not None else None
+
+
 def _no_grasp_across(scene: GraspScene, s0_m: float, scanned: list[GraspCheck],
-                     first_reason: str) -> tuple[list[GraspPlan], str]:
+                     first_reason: str) -> tuple[list[GraspPlan], str, GraspPlan | None]:
     """When no grasp across the axis passes: the along-axis fallback's plans (``along_axis``)
-    with why, else ([], why none holds), from the outcomes ``scanned``."""
+    with why, else ([], why none holds, the infeasible plan), from the outcomes ``scanned``."""
     config, tool, max_opening_m = scene.cfg, scene.tool, scene.max_opening_m
     widths = [c.width_m for c in scanned if c.width_m > 0]
-    ik_refusals = [c.reason for c in scanned if c.failure == "ik_failed"]
-    last_ik = ik_refusals[-1] if ik_refusals else ""
-    flat = [c.reason for c in scanned if c.failure == "too_flat"]
-    across_why = first_reason
-    along_why = ""
+    ik_refusals = [c.refusal for c in scanned if _code(c) is RefusalCode.IK_FAILED]
+    flat = [c.reason for c in scanned if _code(c) is RefusalCode.TOO_FLAT]
+    along_refusal = None
     if config.along_axis:
-        along, along_why = _along_grasps(scene, s0_m)
+        along, along_refusal = _along_grasps(scene, s0_m)
         if along:
             a, b = along[0].info["block_m"]
-            return along, (f"no grasp across the primary axis holds (at the contact centre: {across_why}); closing "
-                           f"along the axis over [{a * 1000:+.0f}, {b * 1000:+.0f}] mm ({along[0].part})")
+            return along, (f"no grasp across the primary axis holds (at the contact centre: {first_reason}); closing "
+                           f"along the axis over [{a * 1000:+.0f}, {b * 1000:+.0f}] mm ({along[0].part})"), None
     if widths and min(widths) + config.width_margin_m > max_opening_m:
-        return [], (f"tool {tool.name!r} is wider than the gripper's opening ({max_opening_m * 1000:.0f} mm) everywhere "
-                    f"off the handle (narrowest {min(widths) * 1000:.0f} mm)")
+        return _refused(Refusal(RefusalCode.TOO_WIDE, f"tool {tool.name!r} is wider than the gripper's opening "
+                                                      f"({max_opening_m * 1000:.0f} mm) everywhere off the handle "
+                                                      f"(narrowest {min(widths) * 1000:.0f} mm)"))
     if widths and min(widths) > config.max_width_m:
-        return [], (f"tool {tool.name!r} is wider than {config.max_width_m * 1000:.0f} mm everywhere off the handle "
-                    f"(narrowest {min(widths) * 1000:.0f} mm): no grasp the fingers can close on")
-    if last_ik:
-        return [], last_ik
+        return _refused(Refusal(RefusalCode.TOO_WIDE, f"tool {tool.name!r} is wider than {config.max_width_m * 1000:.0f} "
+                                                      f"mm everywhere off the handle (narrowest {min(widths) * 1000:.0f} "
+                                                      f"mm): no grasp the fingers can close on"))
+    if ik_refusals:
+        return _refused(ik_refusals[-1], ik_failed=True)
     if flat:
-        return [], (f"tool {tool.name!r} lies too flat for a top-down grasp wherever it fits the gripper off the "
-                    f"handle (the pads would touch less than {config.min_contact_height_m * 1000:.0f} mm of its "
-                    f"sides; e.g. {flat[0]})" + (f"; closing along the axis: {along_why}" if config.along_axis else ""))
-    return [], f"no grasp of {tool.name!r} off the handle passes the checks (at the contact centre: {first_reason})"
-
-
-def grasp_failure(reason: str) -> str:
-    """Episode failure name for a grasp ``reason``."""
-    return "ik_failed" if "inverse-kinematics" in reason else "grasp_infeasible"
+        along_why = f"; closing along the axis: {along_refusal}" if along_refusal is not None else ""
+        # Along the axis a block without an IK solution makes it an IK failure.
+        along_ik = along_refusal is not None and along_refusal.code is RefusalCode.IK_FAILED
+        return _refused(Refusal(RefusalCode.TOO_FLAT, f"tool {tool.name!r} lies too flat for a top-down grasp wherever "
+                                                      f"it fits the gripper off the handle (the pads would touch less "
+                                                      f"than {config.min_contact_height_m * 1000:.0f} mm of its sides; "
+                                                      f"e.g. {flat[0]})" + along_why), ik_failed=along_ik)
+    return _refused(Refusal(RefusalCode.NO_GRASP, f"no grasp of {tool.name!r} off the handle passes the checks "
+                                                  f"(at the contact centre: {first_reason})"))
