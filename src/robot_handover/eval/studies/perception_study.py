@@ -22,7 +22,7 @@ from __future__ import annotations
 import json
 import os
 import time
-from dataclasses import asdict, dataclass, field, is_dataclass
+from dataclasses import asdict, dataclass, field, fields, is_dataclass
 from pathlib import Path
 from typing import Any, Callable
 
@@ -36,6 +36,7 @@ from robot_handover.perception.keypoints import GeometricKeypointDetector, Keypo
 from robot_handover.perception.registration import PerceptionConfig, perceive_tool
 from robot_handover.perception.segmentation import prepare_background, segment_objects
 from robot_handover.perception.symmetry import describe_symmetries, pose_error, tool_symmetries
+from robot_handover.refusal import Refusal, RefusalCode
 from robot_handover.sim.depth_model import DepthNoiseConfig
 from robot_handover.sim.perception_scenes import PerceptionScene, PerceptionSceneConfig
 from robot_handover.tools.model import ToolModel
@@ -84,7 +85,12 @@ class PerceptionStudyConfig:
 
 @dataclass(frozen=True)
 class SceneRecord:
-    """One scene's outcome (errors NaN where the stage produced nothing)."""
+    """One scene's outcome (errors NaN where the stage produced nothing).
+
+    ``reason`` is the perception result's reason text, ``refusal`` its typed refusal (None
+    when accepted); the summary counts by ``refusal.code``. ``refusal`` is not written to
+    results.json (the reason says it there).
+    """
 
     tool: str
     scene: int
@@ -104,6 +110,7 @@ class SceneRecord:
     handle_kp_err_mm: float
     t_keypoints_ms: float
     flip_margin: float = float("nan")
+    refusal: Refusal | None = field(default=None, metadata={"recorded": False})
 
 
 class _PartDistance:
@@ -192,7 +199,7 @@ def _scene_record(name: str, i: int, res, dt: float, dr: float, kp: _KeypointOut
         t_cloud_ms=tm.get("cloud", np.nan) * 1e3, t_segmentation_ms=tm.get("segmentation", np.nan) * 1e3,
         t_registration_ms=tm.get("registration", np.nan) * 1e3, t_total_ms=tm.get("total", np.nan) * 1e3,
         keypoints_ok=kp.ok, handle_hit=bool(kp.hit), handle_kp_err_mm=kp.err_mm, t_keypoints_ms=kp.t_s * 1e3,
-        flip_margin=res.flip_margin,
+        flip_margin=res.flip_margin, refusal=res.refusal,
     )
 
 
@@ -251,7 +258,7 @@ def summarise(records: list[SceneRecord], symmetry: str) -> dict[str, Any]:
         "bad_poses": len(bad_all),
         "false_accept_rate": len(bad_acc) / len(acc) if acc else float("nan"),
         "bad_rejected": len(bad_all) - len(bad_acc),
-        "ambiguous": sum(r.reason.startswith("pose_ambiguous") for r in records),
+        "ambiguous": sum(_code(r) is RefusalCode.POSE_AMBIGUOUS for r in records),
         "t_cloud_ms": _nan_stat([r.t_cloud_ms for r in records], 50),
         "t_segmentation_ms": _nan_stat([r.t_segmentation_ms for r in records], 50),
         "t_registration_ms": _nan_stat([r.t_registration_ms for r in records], 50),
@@ -259,8 +266,13 @@ def summarise(records: list[SceneRecord], symmetry: str) -> dict[str, Any]:
         "t_keypoints_ms": _nan_stat([r.t_keypoints_ms for r in records], 50),
         "handle_hit_rate": float(np.mean([r.handle_hit for r in records])) if records else float("nan"),
         "handle_kp_err_med_mm": _nan_stat([r.handle_kp_err_mm for r in records], 50),
-        "reasons": sorted({r.reason.split(":")[0] for r in records if r.reason}),
+        "reasons": sorted({str(_code(r)) for r in records if r.refusal is not None}),
     }
+
+
+def _code(r: SceneRecord) -> RefusalCode | None:
+    """The record's refusal code, or None when the pose was accepted."""
+    return r.refusal.code if r.refusal is not None else None
 
 
 def format_table(rows: list[dict[str, Any]]) -> str:
@@ -292,7 +304,8 @@ def format_table(rows: list[dict[str, Any]]) -> str:
 
 def _jsonable(x: Any) -> Any:
     if is_dataclass(x):
-        return {k: _jsonable(v) for k, v in asdict(x).items()}
+        hidden = {f.name for f in fields(x) if not f.metadata.get("recorded", True)}
+        return {k: _jsonable(v) for k, v in asdict(x).items() if k not in hidden}
     if isinstance(x, dict):
         return {k: _jsonable(v) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
