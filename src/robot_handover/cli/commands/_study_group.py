@@ -1,11 +1,25 @@
-"""The ``handover study`` group that every study module adds its sub-command to."""
+"""The ``handover study`` group that every study module adds its sub-command to; the
+group's help lists every study of :data:`robot_handover.eval.study.STUDIES` (the studies
+on the shared scaffold), and :func:`add_study_parser` / :func:`run_registered` give their
+sub-commands one help line and one way to run."""
 
 from __future__ import annotations
 
 import argparse
 import sys
 import time
+from pathlib import Path
 from typing import Callable
+
+from robot_handover.eval.study import STUDIES
+
+
+def _registered_listing() -> str:
+    """The studies on the scaffold, one line each (the group's epilog)."""
+    width = max((len(n) for n in STUDIES), default=0)
+    lines = [f"  {name:{width}s}  {STUDIES.help(name)}" for name in STUDIES]
+    return ("studies on the shared scaffold (rows.jsonl appended per trial, a rerun into the same --out "
+            "resumes; table.md, results.json, config.json):\n" + "\n".join(lines))
 
 
 def study_subparsers(subparsers: argparse._SubParsersAction) -> argparse._SubParsersAction:
@@ -21,6 +35,7 @@ def study_subparsers(subparsers: argparse._SubParsersAction) -> argparse._SubPar
             help="run a study that reproduces a paper's experiment",
             description="Studies that reproduce the papers' experiments; each writes tables, plots and its "
                         "resolved configuration.",
+            epilog=_registered_listing(),
             formatter_class=argparse.RawDescriptionHelpFormatter,
         )
         study.set_defaults(func=lambda args: (study.print_help(), 2)[1])
@@ -46,3 +61,23 @@ def progress_printer(width: int = 40) -> Callable[[int, int, str], None]:
               file=sys.stderr, flush=True)
 
     return progress
+
+
+def add_study_parser(subparsers: argparse._SubParsersAction, name: str, description: str,
+                     epilog: str) -> argparse.ArgumentParser:
+    """The sub-command of ``study`` for the registered study ``name`` (its help line from
+    :data:`~robot_handover.eval.study.STUDIES`)."""
+    sub = study_subparsers(subparsers)
+    return sub.add_parser(name, help=STUDIES.help(name), description=description, epilog=epilog,
+                          formatter_class=argparse.RawDescriptionHelpFormatter)
+
+
+def run_registered(name: str, config, out: Path, progress: Callable[[int, int, str], None] | None = None) -> dict:
+    """Run the registered study ``name`` with ``config`` into ``out`` (progress on stderr,
+    :func:`progress_printer` by default) and print its ``table.md``; returns its results."""
+    from robot_handover.eval.study import run_study
+
+    summary = run_study(STUDIES[name], config, out, progress or progress_printer())
+    print(file=sys.stderr)
+    print((Path(out) / "table.md").read_text())
+    return summary

@@ -2,12 +2,10 @@
 
 from __future__ import annotations
 
-import argparse
-import sys
 from pathlib import Path
 
 from robot_handover.cli.commands._inputs import parse_seeds
-from robot_handover.cli.commands._study_group import progress_printer, study_subparsers
+from robot_handover.cli.commands._study_group import add_study_parser, run_registered
 
 EXAMPLES = """examples:
   handover study faults                                   14 configurations x 2 tools x 5 seeds (~45-70 min)
@@ -20,16 +18,15 @@ EXAMPLES = """examples:
 def register(subparsers) -> None:
     from robot_handover.sim.faults import FAULT_KINDS
 
-    sub = study_subparsers(subparsers)
     kinds = "; ".join(f"{k}: {v.what} ({v.magnitude:g} {v.unit})" for k, v in FAULT_KINDS.items())
-    p = sub.add_parser("faults", help="the whole system under injected faults (held, stopped, released, dropped)",
+    p = add_study_parser(subparsers, "faults",
                        description="Run the full system (the default demo) with one injected fault at a time over "
                                    "tools x seeds and read from the ground truth what it did: handed over, held the "
                                    "tool, left it on the table, dropped it, released it before the receiver held it, "
                                    "touched the receiver. Writes rows.jsonl (appended as each episode finishes; a "
                                    "rerun resumes), table.md, results.json, config.json and faults.png. Faults: "
                                    f"{kinds}.",
-                       epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
+                       epilog=EXAMPLES)
     p.add_argument("--faults", nargs="+", default=None,
                    help="fault specs 'kind[@trigger][+delay_s][:duration_s]', 'none' for no fault (default: none "
                         "and every kind)")
@@ -48,8 +45,6 @@ def _run(args) -> int:
     if args.tools:
         kw["tools"] = tuple(args.tools)
     cfg = fs.FaultStudyConfig(seeds=tuple(parse_seeds(args.seeds)), **kw)
-    summary = fs.run_study(cfg, args.out, progress_printer())
-    print(file=sys.stderr)
-    print(fs.format_table(summary))
+    run_registered("faults", cfg, args.out)
     print(f"written: {args.out}/table.md, results.json, rows.jsonl, config.json, faults.png")
     return 0

@@ -2,11 +2,9 @@
 
 from __future__ import annotations
 
-import argparse
-import sys
 from pathlib import Path
 
-from robot_handover.cli.commands._study_group import progress_printer, study_subparsers
+from robot_handover.cli.commands._study_group import add_study_parser, run_registered
 from robot_handover.cli.commands._inputs import parse_seeds
 
 EXAMPLES = """examples:
@@ -17,13 +15,12 @@ EXAMPLES = """examples:
 
 
 def register(subparsers) -> None:
-    sub = study_subparsers(subparsers)
-    p = sub.add_parser("system", help="the whole system, the baseline and each part's ablation in the cell",
+    p = add_study_parser(subparsers, "system",
                        description="Run the full system (the default demo), the baseline preset and the full system "
                                    "with each part swapped back to its baseline, over tools x seeds; writes "
                                    "rows.jsonl (one row per episode, appended as it finishes; a rerun resumes), "
                                    "table.md, results.json, config.json and system.png.",
-                       epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
+                       epilog=EXAMPLES)
     p.add_argument("--variants", nargs="+", default=None, help="configurations (default: all)")
     p.add_argument("--tools", nargs="+", default=None, help="tools (default: five procedural and two Workshop tools)")
     p.add_argument("--seeds", default="0-4", help="a range 'A-B' or a list 'A,B,C' (default 0-4)")
@@ -36,8 +33,6 @@ def _run(args) -> int:
 
     cfg = ss.SystemStudyConfig(variants=tuple(args.variants) if args.variants else tuple(ss.VARIANTS),
                                tools=tuple(args.tools) if args.tools else ss.DEFAULT_TOOLS, seeds=tuple(parse_seeds(args.seeds)))
-    summary = ss.run_study(cfg, args.out, progress_printer())
-    print(file=sys.stderr)
-    print(ss.format_table(summary))
+    run_registered("system", cfg, args.out)
     print(f"written: {args.out}/table.md, results.json, rows.jsonl, config.json, system.png")
     return 0

@@ -2,29 +2,28 @@
 
 from __future__ import annotations
 
-import argparse
 import sys
 import time
 from pathlib import Path
 
 from robot_handover.cli.commands._inputs import positive_int, seed_value
-from robot_handover.cli.commands._study_group import study_subparsers
+from robot_handover.cli.commands._study_group import add_study_parser, run_registered
 from robot_handover.errors import ConfigError
 
 EXAMPLES = """examples:
   handover study transport-cell                              5 scenarios x NR/R1/R2 x 6 episodes (~15 min)
   handover study transport-cell --scenarios box --episodes 10
-  handover study transport-cell --episodes 2 --out runs/tc   a quick look
+  handover study transport-cell --episodes 2 --out runs/tc   a quick look (rerun the same command to resume)
 """
 
 
 def register(subparsers) -> None:
-    sub = study_subparsers(subparsers)
-    p = sub.add_parser("transport-cell", help="reactive DMP transport, whole episodes in the MuJoCo cell (paper 002)",
+    p = add_study_parser(subparsers, "transport-cell",
                        description="Run paper 002's settings NR/R1/R2 against the perturbed receivers as full "
-                                   "handover episodes in the cell; writes table.md, results.json, config.json and "
+                                   "handover episodes in the cell; writes rows.jsonl (one row per episode, appended "
+                                   "as it finishes; a rerun resumes), table.md, results.json, config.json and "
                                    "completion_idle.png.",
-                       epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
+                       epilog=EXAMPLES)
     p.add_argument("--scenarios", nargs="+", default=None, help="receiver scenarios (default: all five)")
     p.add_argument("--settings", nargs="+", default=None, help="DMP settings (default: NR R1 R2)")
     p.add_argument("--episodes", type=positive_int, default=6, help="episodes per scenario and setting (default 6)")
@@ -55,8 +54,7 @@ def _run(args) -> int:
         el = time.perf_counter() - t0
         print(f"[{n}/{total}] {msg} (eta {el / n * (total - n):.0f} s)", file=sys.stderr, flush=True)
 
-    tcs.run_study(cfg, args.out, progress)
-    print((args.out / "table.md").read_text())
+    run_registered("transport-cell", cfg, args.out, progress)
     extra = ", trial_failures.json" if (args.out / "trial_failures.json").is_file() else ""
-    print(f"written: {args.out}/table.md, results.json, config.json, completion_idle.png{extra}")
+    print(f"written: {args.out}/table.md, results.json, rows.jsonl, config.json, completion_idle.png{extra}")
     return 0

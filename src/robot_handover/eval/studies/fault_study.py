@@ -19,16 +19,15 @@ touched the receiver; each trial's outcome is set against the kind's ``expected`
 
 from __future__ import annotations
 
-import json
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
 from robot_handover.errors import ConfigError
-from robot_handover.eval.scenarios import config_to_dict, default_config, run_scenario
-from robot_handover.eval.studies.system_study import _append_row, _write_atomic
+from robot_handover.eval import study as scaffold
+from robot_handover.eval.scenarios import default_config, run_scenario
+from robot_handover.eval.studies.trials import TrialFailure
 from robot_handover.sim.faults import FAULT_KINDS, Fault, parse_faults
 
 #: Tools of the fault study by default: the default screwdriver and the heavier hammer.
@@ -159,36 +158,49 @@ def _plot(summary: list[dict], out: Path) -> None:
     plt.close(fig)
 
 
-def run_study(cfg: FaultStudyConfig, out: Path, progress: Callable[[int, int, str], None] | None = None) -> list[dict]:
+class FaultStudy(scaffold.Study):
+    """The fault study on the study scaffold: one trial per (fault, tool, seed)."""
+
+    name = "faults"
+    config_type = FaultStudyConfig
+
+    def trials(self, config: FaultStudyConfig) -> list[dict]:
+        return [{"fault": f, "tool": t, "seed": int(s)} for t in config.tools for s in config.seeds
+                for f in config.faults]
+
+    def run_trial(self, config: FaultStudyConfig, trial: dict) -> dict:
+        return run_trial(trial["fault"], trial["tool"], trial["seed"])
+
+    def failed_row(self, trial: dict, failure: TrialFailure) -> dict:
+        return {"success": False, "failure": "trial_error", "outcome": "trial_error", "detail": failure.reason}
+
+    def summarise(self, config: FaultStudyConfig, rows: list[dict]) -> dict:
+        return {"summary": summarize(rows, config.faults)}
+
+    def table(self, summary: dict) -> str:
+        return "# Fault study\n\n" + format_table(summary["summary"])
+
+    def plots(self, rows: list[dict], summary: dict, out_dir: Path) -> list[Path]:
+        if not summary["summary"]:
+            return []
+        _plot(summary["summary"], out_dir)
+        return [out_dir / "faults.png"]
+
+    def config_document(self, config: FaultStudyConfig) -> dict:
+        kinds = {k: {"what": v.what, "trigger": v.trigger, "delay_s": v.delay_s, "duration_s": v.duration_s,
+                     "magnitude": v.magnitude, "unit": v.unit, "expected": v.expected} for k, v in FAULT_KINDS.items()}
+        return {**super().config_document(config), "fault_kinds": kinds, "full_system": default_config("demo")}
+
+    def label(self, trial: dict, row: dict) -> str:
+        return f"{trial['fault']} {trial['tool']} seed {trial['seed']}: {row['outcome']}"
+
+
+#: The fault study (``handover study faults``).
+STUDY = FaultStudy()
+
+
+def run_study(cfg: FaultStudyConfig, out: Path, progress: scaffold.Progress | None = None) -> list[dict]:
     """Run every (fault, tool, seed) trial not yet in ``out/rows.jsonl`` (a rerun resumes),
-    then write ``table.md``, ``results.json``, ``config.json`` and ``faults.png``."""
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    rows_path = out / "rows.jsonl"
-    rows = [json.loads(line) for line in rows_path.read_text().splitlines() if line.strip()] if rows_path.exists() else []
-    done = {(r["fault"], r["tool"], int(r["seed"])) for r in rows}
-    kinds = {k: {"what": v.what, "trigger": v.trigger, "delay_s": v.delay_s, "duration_s": v.duration_s,
-                 "magnitude": v.magnitude, "unit": v.unit, "expected": v.expected} for k, v in FAULT_KINDS.items()}
-    _write_atomic(out / "config.json", json.dumps({"study": "faults", "faults": list(cfg.faults), "tools": list(cfg.tools),
-                                                   "seeds": list(cfg.seeds), "fault_kinds": kinds,
-                                                   "full_system": config_to_dict(default_config("demo"))},
-                                                  indent=2, default=str))
-    trials = [(f, t, s) for t in cfg.tools for s in cfg.seeds for f in cfg.faults]
-    for k, (f, t, s) in enumerate(trials):
-        if (f, t, int(s)) in done:
-            continue
-        try:
-            row = run_trial(f, t, s)
-        except Exception as exc:  # one trial's unexpected failure is that trial's outcome
-            row = {"fault": f, "tool": t, "seed": s, "success": False, "failure": "trial_error", "outcome": "trial_error",
-                   "detail": f"{type(exc).__name__}: {exc}"}
-        _append_row(rows_path, row)
-        rows.append(row)
-        if progress is not None:
-            progress(k + 1, len(trials), f"{f} {t} seed {s}: {row['outcome']}")
-    summary = summarize(rows, cfg.faults)
-    _write_atomic(out / "table.md", "# Fault study\n\n" + format_table(summary))
-    _write_atomic(out / "results.json", json.dumps({"summary": summary}, indent=2))
-    if summary:
-        _plot(summary, out)
-    return summary
+    then write ``table.md``, ``results.json``, ``config.json`` and ``faults.png``
+    (:func:`robot_handover.eval.study.run_study`); returns the per-fault summary."""
+    return scaffold.run_study(STUDY, cfg, out, progress)["summary"]

@@ -10,9 +10,6 @@ holding the tool) and the whole episode's simulated time, computation charged.
 
 from __future__ import annotations
 
-import json
-import os
-import tempfile
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Callable
@@ -20,7 +17,9 @@ from typing import Callable
 import numpy as np
 
 from robot_handover.errors import ConfigError
-from robot_handover.eval.scenarios import ScenarioConfig, baseline, config_to_dict, default_config, run_scenario
+from robot_handover.eval import study as scaffold
+from robot_handover.eval.scenarios import ScenarioConfig, baseline, default_config, run_scenario
+from robot_handover.eval.studies.trials import TrialFailure
 
 #: Each configuration: a name and how it changes the full system (``default_config("demo")``).
 VARIANTS: dict[str, Callable[[ScenarioConfig], ScenarioConfig]] = {
@@ -123,11 +122,9 @@ def run_trial(variant: str, tool: str, seed: int) -> dict:
     return row
 
 
-def _append_row(path: Path, row: dict) -> None:
-    with open(path, "a") as f:
-        f.write(json.dumps(row) + "\n")
-        f.flush()
-        os.fsync(f.fileno())
+#: Kept for the modules that imported the helpers from here; the scaffold's own.
+_append_row = scaffold.append_row
+_write_atomic = scaffold.write_atomic
 
 
 def _median(rows: list[dict], key: str) -> float | None:
@@ -171,13 +168,6 @@ def format_table(summary: list[dict]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _write_atomic(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    with os.fdopen(fd, "w") as f:
-        f.write(text)
-    os.replace(tmp, path)
-
-
 def _plot(summary: list[dict], out: Path) -> None:
     import matplotlib
 
@@ -206,38 +196,65 @@ def _plot(summary: list[dict], out: Path) -> None:
     plt.close(fig)
 
 
-def run_study(cfg: SystemStudyConfig, out: Path, progress: Callable[[int, int, str], None] | None = None) -> list[dict]:
+def per_tool_successes(rows: list[dict], variants: tuple[str, ...], tools: tuple[str, ...]) -> dict:
+    """``{tool: {variant: "successes/episodes"}}`` over ``rows``."""
+    return {t: {v: f"{sum(r['success'] for r in rows if r['tool'] == t and r['variant'] == v)}/"
+                   f"{sum(1 for r in rows if r['tool'] == t and r['variant'] == v)}" for v in variants}
+            for t in tools}
+
+
+def format_per_tool(per_tool: dict) -> str:
+    """The per-tool success table (tools as rows, variants as columns) as markdown."""
+    variants = list(next(iter(per_tool.values()), {}))
+    text = "\n| tool | " + " | ".join(variants) + " |\n|---|" + "---|" * len(variants) + "\n"
+    return text + "".join(f"| {t} | " + " | ".join(per_tool[t][v] for v in variants) + " |\n" for t in per_tool)
+
+
+class SystemStudy(scaffold.Study):
+    """The system study on the study scaffold: one trial per (variant, tool, seed)."""
+
+    name = "system"
+    config_type = SystemStudyConfig
+
+    def trials(self, config: SystemStudyConfig) -> list[dict]:
+        return [{"variant": v, "tool": t, "seed": s} for t in config.tools for s in config.seeds
+                for v in config.variants]
+
+    def run_trial(self, config: SystemStudyConfig, trial: dict) -> dict:
+        return run_trial(trial["variant"], trial["tool"], trial["seed"])
+
+    def failed_row(self, trial: dict, failure: TrialFailure) -> dict:
+        return {"success": False, "failure": "trial_error", "detail": failure.reason}
+
+    def summarise(self, config: SystemStudyConfig, rows: list[dict]) -> dict:
+        return {"summary": summarize(rows, config.variants),
+                "per_tool": per_tool_successes(rows, config.variants, config.tools)}
+
+    def table(self, summary: dict) -> str:
+        return "# System study\n\n" + format_table(summary["summary"]) + format_per_tool(summary["per_tool"])
+
+    def plots(self, rows: list[dict], summary: dict, out_dir: Path) -> list[Path]:
+        if not summary["summary"]:
+            return []
+        _plot(summary["summary"], out_dir)
+        return [out_dir / "system.png"]
+
+    def config_document(self, config: SystemStudyConfig) -> dict:
+        doc = super().config_document(config)
+        if not doc.get("extra"):
+            doc.pop("extra", None)
+        return {**doc, "full_system": default_config("demo")}
+
+    def label(self, trial: dict, row: dict) -> str:
+        return f"{trial['variant']} {trial['tool']} seed {trial['seed']}: {'ok' if row['success'] else row['failure']}"
+
+
+#: The system study (``handover study system``).
+STUDY = SystemStudy()
+
+
+def run_study(cfg: SystemStudyConfig, out: Path, progress: scaffold.Progress | None = None) -> list[dict]:
     """Run every (variant, tool, seed) trial not yet in ``out/rows.jsonl`` (a rerun resumes),
-    then write ``table.md``, ``results.json``, ``config.json`` and ``system.png``."""
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    rows_path = out / "rows.jsonl"
-    rows = [json.loads(line) for line in rows_path.read_text().splitlines() if line.strip()] if rows_path.exists() else []
-    done = {(r["variant"], r["tool"], int(r["seed"])) for r in rows}
-    _write_atomic(out / "config.json", json.dumps({"study": "system", "variants": list(cfg.variants),
-                                                   "tools": list(cfg.tools), "seeds": list(cfg.seeds),
-                                                   "full_system": config_to_dict(default_config("demo"))}, indent=2))
-    trials = [(v, t, s) for t in cfg.tools for s in cfg.seeds for v in cfg.variants]
-    for k, (v, t, s) in enumerate(trials):
-        if (v, t, int(s)) in done:
-            continue
-        try:
-            row = run_trial(v, t, s)
-        except Exception as exc:  # one trial's unexpected failure is that trial's outcome
-            row = {"variant": v, "tool": t, "seed": s, "success": False, "failure": "trial_error",
-                   "detail": f"{type(exc).__name__}: {exc}"}
-        _append_row(rows_path, row)
-        rows.append(row)
-        if progress is not None:
-            progress(k + 1, len(trials), f"{v} {t} seed {s}: {'ok' if row['success'] else row['failure']}")
-    summary = summarize(rows, cfg.variants)
-    per_tool = {t: {v: f"{sum(r['success'] for r in rows if r['tool'] == t and r['variant'] == v)}/"
-                       f"{sum(1 for r in rows if r['tool'] == t and r['variant'] == v)}" for v in cfg.variants}
-                for t in cfg.tools}
-    table = format_table(summary) + "\n| tool | " + " | ".join(cfg.variants) + " |\n|---|" + "---|" * len(cfg.variants) + "\n"
-    table += "".join(f"| {t} | " + " | ".join(per_tool[t][v] for v in cfg.variants) + " |\n" for t in cfg.tools)
-    _write_atomic(out / "table.md", "# System study\n\n" + table)
-    _write_atomic(out / "results.json", json.dumps({"summary": summary, "per_tool": per_tool}, indent=2))
-    if summary:
-        _plot(summary, out)
-    return summary
+    then write ``table.md``, ``results.json``, ``config.json`` and ``system.png``
+    (:func:`robot_handover.eval.study.run_study`); returns the per-variant summary."""
+    return scaffold.run_study(STUDY, cfg, out, progress)["summary"]

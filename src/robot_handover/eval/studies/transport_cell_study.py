@@ -16,19 +16,17 @@ Metrics per episode (as in ``transport_study``):
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
 from robot_handover.episode.runner import PHASES
-from robot_handover.eval.scenarios import baseline, config_to_dict, default_config, run_scenario
+from robot_handover.eval import study as scaffold
+from robot_handover.eval.scenarios import ScenarioConfig, baseline, default_config, run_scenario
 from robot_handover.eval.studies.transport_study import PAPER_TABLE2, kruskal_p, summarize
-from robot_handover.eval.studies.trials import guarded, write_failures
 
 SETTINGS = ("NR", "R1", "R2")
 SCENARIOS = ("straight", "stop", "push", "withdraw", "box")
@@ -77,37 +75,17 @@ def _episode(scen, idle_speed_mps: float) -> tuple:
     return run, episode_metrics(run.result.trace, idle_speed_mps)
 
 
-def run_study(cfg: TransportCellStudyConfig, out_dir: Path,
-              progress: Callable[[int, int, str], None] | None = None) -> dict:
-    """Run every (scenario, setting, episode), write ``table.md``, ``results.json``,
-    ``config.json`` and ``completion_idle.png`` into ``out_dir``; returns the results."""
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    # 002's protocol on the baseline's other parts (truth, handle first, threshold release),
-    # so that the table isolates the transport; ``preset="full"`` runs it in the whole chain.
+def episode_scenario(cfg: TransportCellStudyConfig) -> ScenarioConfig:
+    """The scenario every episode starts from: 002's protocol on the baseline's other parts
+    (truth, handle first, threshold release), so that the table isolates the transport;
+    ``preset="full"`` runs it in the whole chain."""
     base = replace(default_config("demo"), tool=cfg.tool)
-    if cfg.preset == "baseline":
-        base = baseline(base)
-    jobs = [(sc, st, k) for sc in cfg.scenarios for st in cfg.settings for k in range(cfg.episodes)]
-    rows = []
-    t_start = time.perf_counter()
-    failures: list = []
-    for n, (sc, st, k) in enumerate(jobs, 1):
-        scen = replace(base, seed=cfg.seed + k, transport=f"dmp-{st.lower()}", receiver=sc)
-        out, fail = guarded(_episode, scen, cfg.idle_speed_mps)
-        if fail is not None:
-            # An episode that cannot be set up (or breaks) is recorded with its reason.
-            failures.append(({"scenario": sc, "setting": st, "seed": scen.seed}, fail))
-            if progress is not None:
-                progress(n, len(jobs), f"{sc}/{st} seed {scen.seed}: NOT RUN ({fail.reason[:60]})")
-            continue
-        run, m = out
-        rows.append({"scenario": sc, "setting": st, "seed": scen.seed, "success": run.result.success,
-                     "failure": run.result.failure, **m})
-        if progress is not None:
-            progress(n, len(jobs), f"{sc}/{st} seed {scen.seed}: "
-                                   f"{'ok' if run.result.success else run.result.failure}, "
-                                   f"completion {m['task_completion_s']:.2f} s, idle {m['robot_idle_percent']:.0f} %")
+    return baseline(base) if cfg.preset == "baseline" else base
+
+
+def summary_table(cfg: TransportCellStudyConfig, rows: list[dict]) -> list[dict]:
+    """Per (scenario, setting): episodes, successes, completion and idle (mean, 95 % CI)
+    over the episodes whose take started, and Kruskal-Wallis p against NR."""
     table = []
     for sc in cfg.scenarios:
         by = {st: [r for r in rows if r["scenario"] == sc and r["setting"] == st] for st in cfg.settings}
@@ -124,16 +102,64 @@ def run_study(cfg: TransportCellStudyConfig, out_dir: Path,
                 row["p_completion_vs_NR"] = kruskal_p(nr, comp) if nr else None
                 row["p_idle_vs_NR"] = kruskal_p(nri, idle) if nri else None
             table.append(row)
-    result = {"rows": rows, "table": table, "elapsed_s": time.perf_counter() - t_start,
-              "not_run": [{**ident, "reason": f.reason} for ident, f in failures]}
-    write_failures(out_dir / "trial_failures.json", failures)
-    (out_dir / "results.json").write_text(json.dumps(result, indent=2, default=float))
-    (out_dir / "config.json").write_text(json.dumps({"study": config_to_dict(cfg),
-                                                     "episode_scenario": config_to_dict(base)}, indent=2))
-    not_run = "".join(f"\nNot run: {i['scenario']}/{i['setting']} seed {i['seed']}: {f.reason}" for i, f in failures)
-    (out_dir / "table.md").write_text(format_table(table) + (not_run + "\n" if not_run else ""))
-    _plot(table, out_dir / "completion_idle.png")
-    return result
+    return table
+
+
+class TransportCellStudy(scaffold.Study):
+    """The transport-cell study on the study scaffold: one episode per (scenario,
+    setting, seed); a row keeps the episode's wall time [s] as ``wall_s``."""
+
+    name = "transport-cell"
+    config_type = TransportCellStudyConfig
+
+    def trials(self, config: TransportCellStudyConfig) -> list[dict]:
+        return [{"scenario": sc, "setting": st, "seed": config.seed + k} for sc in config.scenarios
+                for st in config.settings for k in range(config.episodes)]
+
+    def run_trial(self, config: TransportCellStudyConfig, trial: dict) -> dict:
+        t0 = time.perf_counter()
+        scen = replace(episode_scenario(config), seed=trial["seed"], transport=f"dmp-{trial['setting'].lower()}",
+                       receiver=trial["scenario"])
+        run, m = _episode(scen, config.idle_speed_mps)
+        return {**trial, "success": run.result.success, "failure": run.result.failure, **m,
+                "wall_s": time.perf_counter() - t0}
+
+    def summarise(self, config: TransportCellStudyConfig, rows: list[dict]) -> dict:
+        ran = [{k: v for k, v in r.items() if k != "wall_s"} for r in rows if "status" not in r]
+        return {"rows": ran, "table": summary_table(config, ran),
+                "elapsed_s": sum(float(r.get("wall_s", 0.0)) for r in rows),
+                "not_run": [{"scenario": r["scenario"], "setting": r["setting"], "seed": r["seed"],
+                             "reason": r["reason"]} for r in rows if "status" in r]}
+
+    def table(self, summary: dict) -> str:
+        not_run = "".join(f"\nNot run: {i['scenario']}/{i['setting']} seed {i['seed']}: {i['reason']}"
+                          for i in summary["not_run"])
+        return format_table(summary["table"]) + (not_run + "\n" if not_run else "")
+
+    def plots(self, rows: list[dict], summary: dict, out_dir: Path) -> list[Path]:
+        _plot(summary["table"], out_dir / "completion_idle.png")
+        return [out_dir / "completion_idle.png"]
+
+    def config_document(self, config: TransportCellStudyConfig) -> dict:
+        return {"study": config, "episode_scenario": episode_scenario(config)}
+
+    def label(self, trial: dict, row: dict) -> str:
+        what = f"{trial['scenario']}/{trial['setting']} seed {trial['seed']}"
+        if "status" in row:
+            return f"{what}: NOT RUN ({row['reason'][:60]})"
+        return (f"{what}: {'ok' if row['success'] else row['failure']}, completion {row['task_completion_s']:.2f} s, "
+                f"idle {row['robot_idle_percent']:.0f} %")
+
+
+#: The transport-cell study (``handover study transport-cell``).
+STUDY = TransportCellStudy()
+
+
+def run_study(cfg: TransportCellStudyConfig, out_dir: Path, progress: scaffold.Progress | None = None) -> dict:
+    """Run every (scenario, setting, episode) not yet in ``out_dir/rows.jsonl`` (a rerun
+    resumes), write ``table.md``, ``results.json``, ``config.json`` and
+    ``completion_idle.png`` (:func:`robot_handover.eval.study.run_study`); returns the results."""
+    return scaffold.run_study(STUDY, cfg, out_dir, progress)
 
 
 def _fmt(s: dict | None) -> str:
