@@ -127,12 +127,15 @@ def read_rows(path: Path) -> list[dict]:
     return [json.loads(line) for line in text.splitlines() if line.strip()]
 
 
-def append_row(path: Path, row: dict) -> None:
-    """Append ``row`` to ``path`` as one JSON line, written in one call and synced to disk."""
+def append_row(path: Path, row: dict) -> dict:
+    """Append ``row`` to ``path`` as one JSON line, written in one call and synced to disk;
+    returns the row as it reads back (so that a resumed run summarises the same values)."""
+    line = json.dumps(row, default=_json_scalar)
     with open(path, "a") as f:
-        f.write(json.dumps(row, default=_json_scalar) + "\n")
+        f.write(line + "\n")
         f.flush()
         os.fsync(f.fileno())
+    return json.loads(line)
 
 
 def _json_scalar(v: Any) -> Any:
@@ -147,8 +150,9 @@ def write_atomic(path: Path, text: str) -> Path:
     return atomic_write_text(Path(path), text)
 
 
-def _trial_row(study: Study, config, trial: dict) -> dict:
-    """Run one trial under :func:`guarded`: its row, or the row of its failure."""
+def trial_row(study: Study, config, trial: dict) -> dict:
+    """Run one trial under :func:`guarded`: its row, or the row of its failure
+    (:meth:`Study.failed_row`, ``status``, ``reason``, ``traceback``)."""
     row, failure = guarded(study.run_trial, config, trial)
     if failure is None:
         return row
@@ -177,8 +181,7 @@ def run_study(study: Study, config, out_dir: Path, progress: Progress | None = N
         key = trial_key(columns, trial)
         if key in done:
             continue
-        row = _trial_row(study, config, trial)
-        append_row(rows_path, row)
+        row = append_row(rows_path, trial_row(study, config, trial))
         done[key] = row
         if progress is not None:
             progress(n, len(trials), study.label(trial, row))
@@ -228,6 +231,8 @@ STUDIES: StudyRegistry = StudyRegistry({
                "the whole system under injected faults (held, stopped, released, dropped)"),
     "system": ("robot_handover.eval.studies.system_study", "STUDY",
                "the whole system, the baseline and each part's ablation in the cell"),
+    "presentation": ("robot_handover.eval.studies.presentation_study", "STUDY",
+                     "task-oriented grasp and presentation vs typical/safe handovers (papers 000, 001)"),
     "transport-cell": ("robot_handover.eval.studies.transport_cell_study", "STUDY",
                        "reactive DMP transport, whole episodes in the MuJoCo cell (paper 002)"),
 })

@@ -63,13 +63,13 @@ def progress_printer(width: int = 40) -> Callable[[int, int, str], None]:
     return progress
 
 
-def add_study_parser(subparsers: argparse._SubParsersAction, name: str, description: str,
-                     epilog: str) -> argparse.ArgumentParser:
+def add_study_parser(subparsers: argparse._SubParsersAction, name: str, description: str, epilog: str,
+                     **kwargs) -> argparse.ArgumentParser:
     """The sub-command of ``study`` for the registered study ``name`` (its help line from
-    :data:`~robot_handover.eval.study.STUDIES`)."""
+    :data:`~robot_handover.eval.study.STUDIES`; ``kwargs`` go to ``add_parser``, e.g. ``aliases``)."""
     sub = study_subparsers(subparsers)
     return sub.add_parser(name, help=STUDIES.help(name), description=description, epilog=epilog,
-                          formatter_class=argparse.RawDescriptionHelpFormatter)
+                          formatter_class=argparse.RawDescriptionHelpFormatter, **kwargs)
 
 
 def run_registered(name: str, config, out: Path, progress: Callable[[int, int, str], None] | None = None) -> dict:

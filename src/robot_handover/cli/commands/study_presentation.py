@@ -3,15 +3,12 @@ study (papers 000 and 001)."""
 
 from __future__ import annotations
 
-import argparse
-import json
-import sys
 import time
 from dataclasses import replace
 from pathlib import Path
 
 from robot_handover.cli.commands._inputs import positive_int, seed_value
-from robot_handover.cli.commands._study_group import progress_printer, study_subparsers
+from robot_handover.cli.commands._study_group import add_study_parser, progress_printer, run_registered
 from robot_handover.errors import ConfigError
 
 EXAMPLES = """examples:
@@ -20,16 +17,15 @@ EXAMPLES = """examples:
   handover study presentation --seeds 1 --strategies task typical   a quick comparison
   handover study presentation --cells metal_spoon/stir stubby_screwdriver/screw@screw_wall
   handover study presentation --out runs/presentation          where table.md/csv, in_hand.png, presented.png,
-                                                               config.json go
+                                                               config.json go (rerun it to resume)
 """
 
 
 def register(subparsers) -> None:
-    sub = study_subparsers(subparsers)
-    p = sub.add_parser(
+    p = add_study_parser(
+        subparsers,
         "presentation",
         aliases=["task-oriented"],
-        help="task-oriented grasp and presentation vs typical/safe handovers (papers 000, 001)",
         description=(
             "Runs the matrix tools x tasks (000 Exp. I: novel spoon stir/push/cut, novel screwdriver\n"
             "push/knock/screw; level III: screw in the table / in a wall and a xylophone bar in two\n"
@@ -37,11 +33,12 @@ def register(subparsers) -> None:
             "tools) x strategies (task, auto, safe, typical) x seeds as episodes in the MuJoCo cell, and\n"
             "measures the in-hand adjustment, whether the fingers touched the handle, the hazard angle\n"
             "over the transport (after the turn above the grasp point, and over the whole transport) and\n"
-            "success. Writes table.md, table.csv, episodes.json, in_hand.png, presented.png (the presented\n"
-            "tool seen from the receiver, one panel per cell and strategy, like 000's Fig. 4) and config.json."
+            "success. Writes rows.jsonl (one row per episode, appended as it finishes; a rerun into the same\n"
+            "--out resumes), table.md, results.json, table.csv, episodes.json, in_hand.png, presented.png (the\n"
+            "presented tool seen from the receiver, one panel per cell and strategy, like 000's Fig. 4) and\n"
+            "config.json."
         ),
         epilog=EXAMPLES,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--seeds", type=positive_int, default=5, help="seeds per cell and strategy (default 5)")
     p.add_argument("--seed", type=seed_value, default=0, help="base seed")
@@ -52,14 +49,7 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from robot_handover.eval.studies.presentation_study import (
-        PresentationStudyConfig,
-        overall,
-        run_study,
-        summarize,
-        format_table,
-        write_outputs,
-    )
+    from robot_handover.eval.studies.presentation_study import PresentationStudyConfig
     from robot_handover.planning.strategies import STRATEGIES
 
     cfg = PresentationStudyConfig(seeds=args.seeds, seed=args.seed)
@@ -77,15 +67,9 @@ def run(args) -> int:
             raise ConfigError(f"unknown cells {bad}; known: {sorted(known)}")
         cfg = replace(cfg, cells=tuple(known[c] for c in args.cells))
     out = args.out or Path("runs") / time.strftime("study_presentation_%Y%m%d_%H%M%S")
-    rows = run_study(cfg, progress_printer(52))
-    print(file=sys.stderr)
-    paths = write_outputs(cfg, rows, out)
-    from robot_handover.eval.studies.presentation_figure import presented_panels
-
-    panels = presented_panels(rows, Path(out) / "presented.png", cfg.strategies)
-    if panels is not None:
-        paths["presented"] = panels
-    print(format_table(summarize(rows)))
-    print(json.dumps(overall(rows), indent=1))
-    print(f"wrote {', '.join(str(p) for p in paths.values())}")
+    run_registered("presentation", cfg, out, progress_printer(52))
+    names = ["table.md", "results.json", "rows.jsonl", "table.csv", "episodes.json", "config.json", "in_hand.png"]
+    names += ["presented.png"] if (Path(out) / "presented.png").is_file() else []
+    names += ["trial_failures.json"] if (Path(out) / "trial_failures.json").is_file() else []
+    print(f"wrote {', '.join(str(Path(out) / n) for n in names)}")
     return 0

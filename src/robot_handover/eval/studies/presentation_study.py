@@ -39,15 +39,18 @@ planner as ``EpisodeConfig.T_world_manipulandum``.
 from __future__ import annotations
 
 import csv
+import functools
 import json
 import time
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
 from robot_handover.episode.runner import PHASES, EpisodeConfig
+from robot_handover.eval import study as scaffold
+from robot_handover.eval.config_io import config_to_dict
+from robot_handover.eval.studies.trials import TrialFailure
 from robot_handover.geometry import make_T, quat_to_R
 from robot_handover.sim.truth import SimMonitor
 
@@ -230,33 +233,27 @@ def _hazard_angles(result, tool, idx: np.ndarray, turn_end_m: float) -> dict:
             "hazard_start_deg": float(angs[0])}
 
 
-def run_study(cfg: PresentationStudyConfig, progress: Callable[[int, int, str], None] | None = None) -> list[dict]:
-    from robot_handover.eval.scenarios import run_scenario
+@functools.lru_cache(maxsize=32)
+def _tool(name: str):
+    """The study's tool model ``name`` (loaded once per process)."""
     from robot_handover.tools.registry import get_tool
 
-    rows = []
-    total = len(cfg.cells) * len(cfg.strategies) * cfg.seeds
-    n = 0
-    for cell in cfg.cells:
-        tool = get_tool(cell.tool)
-        for strat in cfg.strategies:
-            for i in range(cfg.seeds):
-                seed = cfg.seed + i
-                t0 = time.perf_counter()
-                try:
-                    res = run_scenario(scenario_for(cell, strat, seed, cfg), None, plots=False,
-                                       monitor_factory=ContactMonitor).result
-                    m = measure(res, cell, tool, cfg.turn_end_m)
-                except Exception as e:  # a crash is a result of the study, reported per row
-                    m = {"success": False, "failure": "crash", "detail": f"{type(e).__name__}: {e}", "level": "",
-                         "handle_covered": False, "in_hand_deg": float("nan"), "hazard_min_deg": float("nan")}
-                m.update(cell=cell.label, tool=cell.tool, task=cell.task, strategy=strat, seed=seed,
-                         wall_s=time.perf_counter() - t0)
-                rows.append(m)
-                n += 1
-                if progress:
-                    progress(n, total, f"{cell.label} {strat} seed {seed}")
-    return rows
+    return get_tool(name)
+
+
+def run_episode(cfg: PresentationStudyConfig, cell: Cell, strategy: str, seed: int) -> dict:
+    """One episode of ``cell`` with ``strategy`` and ``seed``: its row (the measurements of
+    :func:`measure`, the trial's columns and its wall time ``wall_s`` [s])."""
+    from robot_handover.eval.scenarios import run_scenario
+
+    t0 = time.perf_counter()
+    tool = _tool(cell.tool)
+    res = run_scenario(scenario_for(cell, strategy, seed, cfg), None, plots=False,
+                       monitor_factory=ContactMonitor).result
+    m = measure(res, cell, tool, cfg.turn_end_m)
+    m.update(cell=cell.label, tool=cell.tool, task=cell.task, strategy=strategy, seed=seed,
+             wall_s=time.perf_counter() - t0)
+    return m
 
 
 def _nanmin(v) -> float:
@@ -339,20 +336,20 @@ def overall(rows: list[dict]) -> dict:
     return out
 
 
-def write_outputs(cfg: PresentationStudyConfig, rows: list[dict], out: Path) -> dict[str, Path]:
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    summ = summarize(rows)
-    paths = {"table": out / "table.md", "csv": out / "table.csv", "episodes": out / "episodes.json",
-             "config": out / "config.json", "figure": out / "in_hand.png"}
-    ov = overall(rows)
-    paths["table"].write_text(format_table(summ) + "\n\n" + json.dumps(ov, indent=1) + "\n")
+def write_files(rows: list[dict], summ: list[dict], out: Path) -> dict[str, Path]:
+    """``table.csv`` (the summary), ``episodes.json`` (the rows) and ``in_hand.png`` (the
+    in-hand medians per cell and strategy) in ``out``; the paths by name."""
+    paths = {"csv": out / "table.csv", "episodes": out / "episodes.json", "figure": out / "in_hand.png"}
     with open(paths["csv"], "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(summ[0]))
         w.writeheader()
         w.writerows(summ)
     paths["episodes"].write_text(json.dumps(rows, indent=1, default=float))
-    paths["config"].write_text(json.dumps(asdict(cfg), indent=1, default=str))
+    _plot_in_hand(summ, paths["figure"])
+    return paths
+
+
+def _plot_in_hand(summ: list[dict], path: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -372,6 +369,75 @@ def write_outputs(cfg: PresentationStudyConfig, rows: list[dict], out: Path) -> 
     ax.axhline(15, color="k", lw=0.8, ls="--")
     ax.legend(fontsize=7)
     fig.tight_layout()
-    fig.savefig(paths["figure"], dpi=120)
+    fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+class PresentationStudy(scaffold.Study):
+    """The presentation study on the study scaffold: one episode per (cell, strategy,
+    seed); besides the scaffold's files it writes ``table.csv``, ``episodes.json``,
+    ``in_hand.png`` and ``presented.png``."""
+
+    name = "presentation"
+    config_type = PresentationStudyConfig
+
+    def trials(self, config: PresentationStudyConfig) -> list[dict]:
+        return [{"cell": cell.label, "strategy": strat, "seed": config.seed + i} for cell in config.cells
+                for strat in config.strategies for i in range(config.seeds)]
+
+    def run_trial(self, config: PresentationStudyConfig, trial: dict) -> dict:
+        cell = {c.label: c for c in config.cells}[trial["cell"]]
+        return run_episode(config, cell, trial["strategy"], trial["seed"])
+
+    def failed_row(self, trial: dict, failure: TrialFailure) -> dict:
+        tool, task = trial["cell"].rsplit("/", 1)
+        return {"success": False, "failure": "crash", "detail": failure.reason, "level": "", "handle_covered": False,
+                "in_hand_deg": float("nan"), "hazard_min_deg": float("nan"), "tool": tool, "task": task.split("@")[0]}
+
+    def summarise(self, config: PresentationStudyConfig, rows: list[dict]) -> dict:
+        return {"summary": summarize(rows), "overall": overall(rows)}
+
+    def table(self, summary: dict) -> str:
+        return format_table(summary["summary"]) + "\n\n" + json.dumps(summary["overall"], indent=1) + "\n"
+
+    def plots(self, rows: list[dict], summary: dict, out_dir: Path) -> list[Path]:
+        from robot_handover.eval.studies.presentation_figure import presented_panels
+
+        paths = list(write_files(rows, summary["summary"], out_dir).values()) if summary["summary"] else []
+        panels = presented_panels(rows, out_dir / "presented.png", tuple(dict.fromkeys(r["strategy"] for r in rows)))
+        return paths + ([panels] if panels is not None else [])
+
+    def config_document(self, config: PresentationStudyConfig) -> dict:
+        return config_to_dict(config)
+
+    def label(self, trial: dict, row: dict) -> str:
+        return f"{trial['cell']} {trial['strategy']} seed {trial['seed']}"
+
+
+#: The presentation study (``handover study presentation``).
+STUDY = PresentationStudy()
+
+
+def run_study(cfg: PresentationStudyConfig, progress: scaffold.Progress | None = None) -> list[dict]:
+    """Every (cell, strategy, seed) episode's row, in memory (no files: see
+    :func:`robot_handover.eval.study.run_study` with :data:`STUDY` for the study's folder)."""
+    trials = STUDY.trials(cfg)
+    rows = []
+    for n, trial in enumerate(trials, 1):
+        rows.append(scaffold.trial_row(STUDY, cfg, trial))
+        if progress:
+            progress(n, len(trials), STUDY.label(trial, rows[-1]))
+    return rows
+
+
+def write_outputs(cfg: PresentationStudyConfig, rows: list[dict], out: Path) -> dict[str, Path]:
+    """``table.md``, ``table.csv``, ``episodes.json``, ``config.json`` and ``in_hand.png`` of
+    ``rows`` in ``out`` (what :func:`robot_handover.eval.study.run_study` writes besides
+    its own files); the paths by name."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    summary = STUDY.summarise(cfg, rows)
+    paths = {"table": scaffold.write_atomic(out / "table.md", STUDY.table(summary))}
+    paths.update(write_files(rows, summary["summary"], out))
+    paths["config"] = scaffold.write_atomic(out / "config.json", json.dumps(config_to_dict(cfg), indent=2, default=str))
     return paths
