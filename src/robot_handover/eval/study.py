@@ -11,7 +11,7 @@ A study (:class:`Study`) declares
   identifying columns);
 * ``summarise(config, rows)``: the study's results (the ``results.json`` document);
 * ``table(summary)``: ``table.md`` (markdown) from those results;
-* optionally ``plots(rows, summary, out_dir)``, ``config_document(config)`` (what
+* optionally ``plots(rows, summary, out_dir)`` (its figures and any files of its own), ``config_document(config)`` (what
   ``config.json`` holds besides the study's configuration), ``failed_row(trial, failure)``
   (the study's own columns of a trial that did not run) and ``label(trial, row)`` (the
   progress line).
@@ -88,7 +88,8 @@ class Study(ABC):
         """``table.md``: the results as markdown."""
 
     def plots(self, rows: list[dict], summary: dict, out_dir: Path) -> list[Path]:
-        """Write the study's figures into ``out_dir``; the paths written (none by default)."""
+        """Write the study's figures (and any further files of its own) into ``out_dir``;
+        the paths written (none by default)."""
         return []
 
     def config_document(self, config) -> dict:
@@ -231,6 +232,8 @@ STUDIES: StudyRegistry = StudyRegistry({
                "the whole system under injected faults (held, stopped, released, dropped)"),
     "system": ("robot_handover.eval.studies.system_study", "STUDY",
                "the whole system, the baseline and each part's ablation in the cell"),
+    "perception": ("robot_handover.eval.studies.perception_study", "STUDY",
+                   "RGB-D perception of tools: pose error, gates, latency, handle keypoints (000 §II-B, 001 §IV)"),
     "presentation": ("robot_handover.eval.studies.presentation_study", "STUDY",
                      "task-oriented grasp and presentation vs typical/safe handovers (papers 000, 001)"),
     "transport-cell": ("robot_handover.eval.studies.transport_cell_study", "STUDY",

@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import argparse
-import sys
 import time
 from pathlib import Path
 
 from robot_handover.cli.commands._inputs import positive_int, seed_value
-from robot_handover.cli.commands._study_group import study_subparsers
+from robot_handover.cli.commands._study_group import add_study_parser, run_registered
 from robot_handover.errors import ConfigError
 
 EXAMPLES = """examples:
@@ -17,24 +15,24 @@ EXAMPLES = """examples:
   handover study perception --scenes 10 --seed 3         a quick look, another seed
   handover study perception --no-background              table removal alone (no background frame)
   handover study perception --out runs/perception        where to write table.md, results.json, config.json, perception.png
+                                                         (rerun it to resume)
 """
 
 
 def register(subparsers) -> None:
-    sub = study_subparsers(subparsers)
-    p = sub.add_parser(
+    p = add_study_parser(
+        subparsers,
         "perception",
-        help="RGB-D perception of tools: pose error, gates, latency, handle keypoints (000 §II-B, 001 §IV)",
         description=(
             "Renders random scenes of each tool on a table (stable pose, yaw, position, lighting, depth\n"
             "sensor noise), perceives the tool's pose (RANSAC table removal, background subtraction,\n"
             "Euclidean clustering, principal-axes + ICP registration with quality gates) and its handle\n"
             "keypoint from the cluster alone, and writes a table of pose error (median / p95, rotation modulo the\n"
             "tool's symmetry), gate false-accept rate, stage latencies and handle hit rates, a PNG and\n"
-            "the resolved config."
+            "the resolved config. One row per tool in rows.jsonl, appended as it finishes; a rerun into\n"
+            "the same --out resumes."
         ),
         epilog=EXAMPLES,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--tools", nargs="+", default=[], metavar="TOOL", help="tool names (default: all)")
     p.add_argument("--scenes", type=positive_int, default=50, help="scenes per tool (default 50)")
@@ -49,7 +47,7 @@ def run(args) -> int:
 
     # Offscreen rendering; MuJoCo picks its GL backend when it is first imported.
     os.environ.setdefault("MUJOCO_GL", "egl")
-    from robot_handover.eval.studies.perception_study import PerceptionStudyConfig, format_table, run_study
+    from robot_handover.eval.studies.perception_study import PerceptionStudyConfig
 
     if args.scenes < 1:
         raise ConfigError(f"--scenes must be >= 1, got {args.scenes}")
@@ -57,20 +55,8 @@ def run(args) -> int:
         tools=tuple(args.tools), scenes_per_tool=args.scenes, seed=args.seed, use_background=not args.no_background
     )
     out = args.out or Path("runs") / time.strftime("study_perception_%Y%m%d_%H%M%S")
-    total = len(cfg.resolved_tools()) * cfg.scenes_per_tool
-    t0 = time.perf_counter()
-    done = [0]
-
-    def progress(what: str) -> None:
-        done[0] += 1
-        el = time.perf_counter() - t0
-        eta = el / done[0] * (total - done[0])
-        print(f"\r[{done[0]}/{total}] {what:40s} {el:6.0f} s elapsed, ~{eta:4.0f} s left", end="", file=sys.stderr, flush=True)
-
-    rows, _ = run_study(cfg, out, progress)
-    print(file=sys.stderr)
-    print(format_table(rows))
-    written = [n for n in ("table.md", "results.json", "config.json", "perception.png", "trial_failures.json")
-               if (out / n).is_file()]
+    run_registered("perception", cfg, out)
+    written = [n for n in ("table.md", "results.json", "rows.jsonl", "config.json", "perception.png",
+                           "trial_failures.json") if (out / n).is_file()]
     print(f"written: {out}/{', '.join(written)}")
     return 0

@@ -19,7 +19,6 @@ handle part).
 
 from __future__ import annotations
 
-import json
 import os
 import time
 from dataclasses import asdict, dataclass, field, is_dataclass
@@ -30,7 +29,8 @@ import numpy as np
 import open3d as o3d
 
 from robot_handover.errors import ConfigError
-from robot_handover.eval.studies.trials import failure_note, guarded, write_failures
+from robot_handover.eval import study as scaffold
+from robot_handover.eval.config_io import config_to_dict
 from robot_handover.geometry.transforms import T_inv, transform_points
 from robot_handover.perception.keypoints import GeometricKeypointDetector, KeypointConfig
 from robot_handover.perception.registration import PerceptionConfig, perceive_tool
@@ -342,32 +342,74 @@ def plot_study(records: list[SceneRecord], rows: list[dict[str, Any]], path: Pat
     return path
 
 
+class PerceptionStudy(scaffold.Study):
+    """The perception study on the study scaffold: one trial per tool (its scenes share
+    one random stream and one background frame). A row is the tool's summary
+    (:func:`summarise`) and its scenes' records under ``scene_records``."""
+
+    name = "perception"
+    config_type = PerceptionStudyConfig
+
+    def trials(self, config: PerceptionStudyConfig) -> list[dict]:
+        return [{"tool": name} for name in config.resolved_tools()]
+
+    def run_trial(self, config: PerceptionStudyConfig, trial: dict) -> dict:
+        k = list(config.resolved_tools()).index(trial["tool"])
+        records, sym = run_tool(trial["tool"], config, seed=config.seed * 1000 + k)
+        return {**summarise(records, sym), "scene_records": [asdict(r) for r in records]}
+
+    def summarise(self, config: PerceptionStudyConfig, rows: list[dict]) -> dict:
+        ran = [r for r in rows if "status" not in r]
+        return _jsonable({"summary": [{k: v for k, v in r.items() if k != "scene_records"} for r in ran],
+                          "scenes": [d for r in ran for d in r["scene_records"]],
+                          "not_run": [{"tool": r["tool"], "reason": r["reason"]} for r in rows if "status" in r]})
+
+    def table(self, summary: dict) -> str:
+        rows = [{k: (np.nan if v is None else v) for k, v in r.items()} for r in summary["summary"]]
+        not_run = "".join(f"\nNot run: {i['tool']}: {i['reason']}" for i in summary["not_run"])
+        return format_table(rows) + (not_run + "\n" if not_run else "")
+
+    def plots(self, rows: list[dict], summary: dict, out_dir: Path) -> list[Path]:
+        ran = [r for r in rows if "status" not in r]
+        if not ran:
+            return []
+        records = [SceneRecord(**d) for r in ran for d in r["scene_records"]]
+        return [plot_study(records, [{k: v for k, v in r.items() if k != "scene_records"} for r in ran],
+                           out_dir / "perception.png")]
+
+    def config_document(self, config: PerceptionStudyConfig) -> dict:
+        return {**config_to_dict(config), "tools": list(config.resolved_tools())}
+
+    def label(self, trial: dict, row: dict) -> str:
+        if "status" in row:
+            return f"{trial['tool']}: NOT RUN"
+        return f"{trial['tool']}: {row['accepted']}/{row['scenes']} accepted"
+
+
+#: The perception study (``handover study perception``).
+STUDY = PerceptionStudy()
+
+
 def run_study(
-    config: PerceptionStudyConfig, out_dir: Path | None = None, progress: Callable[[str], None] | None = None
+    config: PerceptionStudyConfig, out_dir: Path | None = None,
+    progress: scaffold.Progress | None = None,
 ) -> tuple[list[dict[str, Any]], list[SceneRecord]]:
-    """Run every tool; when ``out_dir`` is given write table.md, results.json, config.json, perception.png."""
-    rows, records, failures = [], [], []
-    for k, name in enumerate(config.resolved_tools()):
-        out, fail = guarded(run_tool, name, config, seed=config.seed * 1000 + k, progress=progress)
-        if fail is not None:
-            # A tool that cannot be loaded or whose scenes break is this trial's outcome.
-            failures.append(({"tool": name}, fail))
-            continue
-        rec, sym = out
-        records += rec
-        rows.append(summarise(rec, sym))
-    if out_dir is not None:
-        out_dir = Path(out_dir)
-        out_dir.mkdir(parents=True, exist_ok=True)
-        write_failures(out_dir / "trial_failures.json", failures)
-        not_run = "".join(f"\nNot run: {ident['tool']}: {f.reason}" for ident, f in failures)
-        (out_dir / "table.md").write_text(format_table(rows) + (not_run + "\n" if not_run else ""))
-        (out_dir / "results.json").write_text(json.dumps(_jsonable({"summary": rows, "scenes": records}), indent=1))
-        cfg = _jsonable(config)
-        cfg["tools"] = list(config.resolved_tools())
-        (out_dir / "config.json").write_text(json.dumps(cfg, indent=1))
-        if rows:
-            plot_study(records, rows, out_dir / "perception.png")
-    if failures and progress is not None:
-        progress(failure_note(failures))
-    return rows, records
+    """Run every tool; when ``out_dir`` is given through the scaffold's runner
+    (:func:`robot_handover.eval.study.run_study`: rows.jsonl, resume, table.md,
+    results.json, config.json, perception.png). Returns the per-tool summary rows and
+    the scenes' records."""
+    if out_dir is None:
+        trials = STUDY.trials(config)
+        rows = []
+        for n, trial in enumerate(trials, 1):
+            rows.append(scaffold.trial_row(STUDY, config, trial))
+            if progress is not None:
+                progress(n, len(trials), STUDY.label(trial, rows[-1]))
+    else:
+        scaffold.run_study(STUDY, config, out_dir, progress)
+        rows = scaffold.read_rows(Path(out_dir) / scaffold.ROWS_FILE)
+        keys = {scaffold.trial_key(["tool"], t) for t in STUDY.trials(config)}
+        rows = [r for r in rows if scaffold.trial_key(["tool"], r) in keys]
+    ran = [r for r in rows if "status" not in r]
+    return ([{k: v for k, v in r.items() if k != "scene_records"} for r in ran],
+            [SceneRecord(**d) for r in ran for d in r["scene_records"]])
