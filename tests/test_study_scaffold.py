@@ -54,7 +54,7 @@ class ToyStudy(Study):
         return f"| trials | ran | total |\n|---|---|---|\n| {summary['trials']} | {summary['ran']} | " \
                f"{summary['total']:.1f} |\n"
 
-    def plots(self, rows: list[dict], summary: dict, out_dir: Path) -> list[Path]:
+    def plots(self, rows: list[dict], summary: dict, out_dir: Path, *, config=None) -> list[Path]:
         path = out_dir / "toy.txt"
         path.write_text(f"{summary['total']}\n")
         return [path]

@@ -11,7 +11,8 @@ A study (:class:`Study`) declares
   identifying columns);
 * ``summarise(config, rows)``: the study's results (the ``results.json`` document);
 * ``table(summary)``: ``table.md`` (markdown) from those results;
-* optionally ``plots(rows, summary, out_dir)`` (its figures and any files of its own), ``config_document(config)`` (what
+* optionally ``plots(rows, summary, out_dir, config=...)`` (its figures and any files of
+  its own), ``config_document(config)`` (what
   ``config.json`` holds besides the study's configuration), ``failed_row(trial, failure)``
   (the study's own columns of a trial that did not run) and ``label(trial, row)`` (the
   progress line).
@@ -87,9 +88,10 @@ class Study(ABC):
     def table(self, summary: dict) -> str:
         """``table.md``: the results as markdown."""
 
-    def plots(self, rows: list[dict], summary: dict, out_dir: Path) -> list[Path]:
+    def plots(self, rows: list[dict], summary: dict, out_dir: Path, *, config=None) -> list[Path]:
         """Write the study's figures (and any further files of its own) into ``out_dir``;
-        the paths written (none by default)."""
+        the paths written (none by default). ``config``: the study's configuration, for a
+        figure that re-runs a trial to draw its time series (rows hold no traces)."""
         return []
 
     def config_document(self, config) -> dict:
@@ -191,7 +193,7 @@ def run_study(study: Study, config, out_dir: Path, progress: Progress | None = N
     summary = study.summarise(config, rows)
     write_atomic(out / "table.md", study.table(summary))
     write_atomic(out / "results.json", json.dumps(summary, indent=2, default=float))
-    study.plots(rows, summary, out)
+    study.plots(rows, summary, out, config=config)
     return summary
 
 
@@ -236,6 +238,8 @@ STUDIES: StudyRegistry = StudyRegistry({
                    "RGB-D perception of tools: pose error, gates, latency, handle keypoints (000 §II-B, 001 §IV)"),
     "presentation": ("robot_handover.eval.studies.presentation_study", "STUDY",
                      "task-oriented grasp and presentation vs typical/safe handovers (papers 000, 001)"),
+    "transport": ("robot_handover.eval.studies.transport_study", "STUDY",
+                  "reactive DMP transport under perturbed receivers (paper 002)"),
     "transport-cell": ("robot_handover.eval.studies.transport_cell_study", "STUDY",
                        "reactive DMP transport, whole episodes in the MuJoCo cell (paper 002)"),
 })

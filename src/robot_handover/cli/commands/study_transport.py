@@ -3,13 +3,11 @@ reactive DMP transport (settings NR/R1/R2 x receiver scenarios x simulated parti
 
 from __future__ import annotations
 
-import argparse
-import sys
 import time
 from pathlib import Path
 
 from robot_handover.cli.commands._inputs import positive_int, seed_value
-from robot_handover.cli.commands._study_group import progress_printer, study_subparsers
+from robot_handover.cli.commands._study_group import add_study_parser, progress_printer, run_registered
 
 EXAMPLES = """examples:
   handover study transport                                 the full protocol (21 participants, 5 trials per setting)
@@ -21,18 +19,17 @@ EXAMPLES = """examples:
 
 
 def register(subparsers) -> None:
-    sub = study_subparsers(subparsers)
-    p = sub.add_parser(
+    p = add_study_parser(
+        subparsers,
         "transport",
-        help="reactive DMP transport under perturbed receivers (paper 002)",
         description=(
             "Runs the DMP transport with the settings NR, R1, R2 (paper 002 Table 1) against simulated\n"
             "receivers (straight, stop, push, withdraw, box) for seeded simulated participants, and writes\n"
             "a table of task completion time and robot idle percentage (mean, 95% BCa CI, Kruskal-Wallis p\n"
-            "vs NR) beside the paper's Table 2, coordination curves (Figs 4-6) and the resolved config."
+            "vs NR) beside the paper's Table 2, coordination curves (Figs 4-6) and the resolved config.\n"
+            "One row per episode in rows.jsonl, appended as it finishes; a rerun into the same --out resumes."
         ),
         epilog=EXAMPLES,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--settings", nargs="+", default=["NR", "R1", "R2"], metavar="S", help="controller settings")
     p.add_argument("--scenarios", nargs="+", default=["straight", "stop", "push", "withdraw", "box"], metavar="SC",
@@ -46,7 +43,7 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from robot_handover.eval.studies.transport_study import TransportStudyConfig, format_table, main_study
+    from robot_handover.eval.studies.transport_study import TransportStudyConfig
 
     cfg = TransportStudyConfig(
         settings=tuple(s.upper() for s in args.settings),
@@ -57,11 +54,10 @@ def run(args) -> int:
         follower=args.follower,
     )
     out = args.out or Path("runs") / time.strftime("study_transport_%Y%m%d_%H%M%S")
-    progress = progress_printer(40)
-
-    res, paths = main_study(cfg, out, progress)
-    print(file=sys.stderr)
-    print(format_table(res["table"]))
-    for name, path in paths.items():
-        print(f"{name}: {path}")
+    run_registered("transport", cfg, out, progress_printer(40))
+    names = ["table.md", "results.json", "rows.jsonl", "config.json"]
+    names += [f"coordination_{s}.png" for s in cfg.scenarios] + ["trial_failures.json"]
+    for name in names:
+        if (Path(out) / name).is_file():
+            print(f"{Path(name).stem}: {Path(out) / name}")
     return 0

@@ -180,7 +180,7 @@ class FaultStudy(scaffold.Study):
     def table(self, summary: dict) -> str:
         return "# Fault study\n\n" + format_table(summary["summary"])
 
-    def plots(self, rows: list[dict], summary: dict, out_dir: Path) -> list[Path]:
+    def plots(self, rows: list[dict], summary: dict, out_dir: Path, *, config=None) -> list[Path]:
         if not summary["summary"]:
             return []
         _plot(summary["summary"], out_dir)

@@ -369,7 +369,7 @@ class PerceptionStudy(scaffold.Study):
         not_run = "".join(f"\nNot run: {i['tool']}: {i['reason']}" for i in summary["not_run"])
         return format_table(rows) + (not_run + "\n" if not_run else "")
 
-    def plots(self, rows: list[dict], summary: dict, out_dir: Path) -> list[Path]:
+    def plots(self, rows: list[dict], summary: dict, out_dir: Path, *, config=None) -> list[Path]:
         ran = [r for r in rows if "status" not in r]
         if not ran:
             return []

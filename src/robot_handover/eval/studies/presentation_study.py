@@ -400,7 +400,7 @@ class PresentationStudy(scaffold.Study):
     def table(self, summary: dict) -> str:
         return format_table(summary["summary"]) + "\n\n" + json.dumps(summary["overall"], indent=1) + "\n"
 
-    def plots(self, rows: list[dict], summary: dict, out_dir: Path) -> list[Path]:
+    def plots(self, rows: list[dict], summary: dict, out_dir: Path, *, config=None) -> list[Path]:
         from robot_handover.eval.studies.presentation_figure import presented_panels
 
         paths = list(write_files(rows, summary["summary"], out_dir).values()) if summary["summary"] else []

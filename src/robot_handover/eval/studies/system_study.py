@@ -233,7 +233,7 @@ class SystemStudy(scaffold.Study):
     def table(self, summary: dict) -> str:
         return "# System study\n\n" + format_table(summary["summary"]) + format_per_tool(summary["per_tool"])
 
-    def plots(self, rows: list[dict], summary: dict, out_dir: Path) -> list[Path]:
+    def plots(self, rows: list[dict], summary: dict, out_dir: Path, *, config=None) -> list[Path]:
         if not summary["summary"]:
             return []
         _plot(summary["summary"], out_dir)

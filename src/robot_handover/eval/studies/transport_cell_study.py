@@ -136,7 +136,7 @@ class TransportCellStudy(scaffold.Study):
                           for i in summary["not_run"])
         return format_table(summary["table"]) + (not_run + "\n" if not_run else "")
 
-    def plots(self, rows: list[dict], summary: dict, out_dir: Path) -> list[Path]:
+    def plots(self, rows: list[dict], summary: dict, out_dir: Path, *, config=None) -> list[Path]:
         _plot(summary["table"], out_dir / "completion_idle.png")
         return [out_dir / "completion_idle.png"]
 

@@ -6,10 +6,9 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import asdict, is_dataclass
 from pathlib import Path
 
-from robot_handover.control.coupling import paper_setting
+from robot_handover.eval.config_io import config_to_dict
 from robot_handover.eval.studies.transport_episode import EpisodeTrace
 from robot_handover.eval.studies.transport_metrics import coordination_curves
 from robot_handover.eval.studies.transport_study_config import TransportStudyConfig
@@ -82,26 +81,22 @@ def plot_coordination(examples: dict[tuple[str, str], EpisodeTrace], out_dir: Pa
     return paths
 
 
-def config_dict(obj) -> object:
-    """A dataclass tree as JSON-ready values."""
-    if is_dataclass(obj):
-        return {k: config_dict(v) for k, v in asdict(obj).items()}
-    if isinstance(obj, dict):
-        return {k: config_dict(v) for k, v in obj.items()}
-    if isinstance(obj, (tuple, list)):
-        return [config_dict(v) for v in obj]
-    return obj
+#: Configurations as JSON-ready values: the one converter of :mod:`robot_handover.eval.config_io`.
+config_dict = config_to_dict
 
 
 def write_results(result: dict, cfg: TransportStudyConfig, out_dir: Path, elapsed_s: float) -> dict[str, Path]:
-    """Write table.md, results.json (rows + table), config.json and the PNGs under ``out_dir``."""
+    """Write table.md, results.json (rows + table), config.json and the PNGs of an in-memory
+    ``result`` (:func:`~robot_handover.eval.studies.transport_study.run_study`) under
+    ``out_dir``, as the study's runner does."""
+    from robot_handover.eval.study import write_atomic
+    from robot_handover.eval.studies.transport_study import STUDY
+
     out_dir.mkdir(parents=True, exist_ok=True)
-    table_md = format_table(result["table"])
-    (out_dir / "table.md").write_text(table_md + "\n")
-    (out_dir / "results.json").write_text(json.dumps({"table": result["table"], "rows": result["rows"],
-                                                        "elapsed_s": elapsed_s}, indent=1, default=float))
-    resolved = {"study": config_dict(cfg), "settings": {s: config_dict(paper_setting(s)) for s in cfg.settings}}
-    (out_dir / "config.json").write_text(json.dumps(resolved, indent=1))
+    summary = {"table": result["table"], "rows": result["rows"], "elapsed_s": elapsed_s}
+    write_atomic(out_dir / "table.md", STUDY.table(summary))
+    write_atomic(out_dir / "results.json", json.dumps(summary, indent=2, default=float))
+    write_atomic(out_dir / "config.json", json.dumps(config_to_dict(STUDY.config_document(cfg)), indent=2, default=str))
     pngs = plot_coordination(result["examples"], out_dir)
     return {"table": out_dir / "table.md", "results": out_dir / "results.json", "config": out_dir / "config.json",
             **{p.stem: p for p in pngs}}

@@ -44,15 +44,16 @@ too.
 
 from __future__ import annotations
 
+import functools
 import time
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
 from robot_handover.control.coupling import paper_setting
 from robot_handover.control.dmp_forcing import learn_min_jerk_forcing
-from robot_handover.eval.studies.trials import guarded, write_failures
+from robot_handover.eval import study as scaffold
+from robot_handover.eval.studies.trials import TrialFailure
 # The study's parts (their names importable from here too).
 from robot_handover.eval.studies.transport_episode import EpisodeTrace, run_episode
 from robot_handover.eval.studies.transport_followers import IdealFollower, IKFollower, kinematic_model
@@ -69,48 +70,117 @@ def _child_rng(seed: int, *keys: int) -> np.random.Generator:
     return np.random.default_rng(np.random.SeedSequence([seed, *keys]))
 
 
-def run_study(cfg: TransportStudyConfig, progress: Callable[[int, int, str], None] | None = None) -> dict:
-    """Run every participant x scenario x setting x trial; returns rows, traces to plot and
-    the summary table."""
-    forcing = learn_min_jerk_forcing(paper_setting("NR").dmp)
-    rows: list[dict] = []
-    examples: dict[tuple[str, str], EpisodeTrace] = {}
-    total = cfg.participants * len(cfg.scenarios) * len(cfg.settings) * cfg.trials_per_setting
-    done = 0
-    failures: list = []
+@functools.lru_cache(maxsize=1)
+def _forcing():
+    """The min-jerk forcing term every episode's DMP starts from (learnt once)."""
+    return learn_min_jerk_forcing(paper_setting("NR").dmp)
+
+
+def study_trials(cfg: TransportStudyConfig) -> list[dict]:
+    """Every participant x scenario x trial with its setting: the settings in randomised
+    order over the participant's trials (002 §5.3.1); ``trial`` counts the trials of the
+    setting, ``order`` the trials of the participant and scenario."""
+    trials = []
     for p in range(cfg.participants):
-        traits = ParticipantTraits.sample(_child_rng(cfg.seed, p))
         for si, scen in enumerate(cfg.scenarios):
-            # The settings in randomised order over the participant's trials (002 §5.3.1).
             order = [s for s in cfg.settings for _ in range(cfg.trials_per_setting)]
             _child_rng(cfg.seed, p, si, 999).shuffle(order)
             counts = {s: 0 for s in cfg.settings}
             for k, setting in enumerate(order):
-                rng = _child_rng(cfg.seed, p, si, k)
-                tr, fail = guarded(run_episode, setting, scen, rng, cfg, traits, forcing, p, counts[setting])
+                trials.append({"participant": p, "scenario": scen, "setting": setting, "trial": counts[setting],
+                               "order": k})
                 counts[setting] += 1
-                done += 1
-                if fail is not None:
-                    # A trial that cannot be set up (or breaks) is recorded with its reason.
-                    failures.append(({"participant": p, "scenario": scen, "setting": setting, "order": k}, fail))
-                    if progress is not None:
-                        progress(done, total, f"participant {p + 1}/{cfg.participants} {scen} {setting} NOT RUN")
-                    continue
-                rows.append({"participant": p, "scenario": scen, "setting": setting, "trial": tr.trial,
-                             "order": k, **tr.metrics})
-                if p == 0 and (scen, setting) not in examples:
-                    examples[(scen, setting)] = tr
-                if progress is not None:
-                    progress(done, total, f"participant {p + 1}/{cfg.participants} {scen} {setting}")
-    return {"rows": rows, "examples": examples, "table": summary_table(rows, cfg), "failures": failures}
+    return trials
+
+
+def trial_episode(cfg: TransportStudyConfig, trial: dict) -> EpisodeTrace:
+    """The episode of ``trial`` (a row of :func:`study_trials`), from its own generators."""
+    p, k = trial["participant"], trial["order"]
+    si = list(cfg.scenarios).index(trial["scenario"])
+    traits = ParticipantTraits.sample(_child_rng(cfg.seed, p))
+    return run_episode(trial["setting"], trial["scenario"], _child_rng(cfg.seed, p, si, k), cfg, traits, _forcing(),
+                       p, trial["trial"])
+
+
+def example_traces(cfg: TransportStudyConfig, rows: list[dict]) -> dict[tuple[str, str], EpisodeTrace]:
+    """Participant 0's first episode per (scenario, setting) that ran, run again for its
+    trace (the rows keep the metrics only)."""
+    examples: dict[tuple[str, str], EpisodeTrace] = {}
+    for r in rows:
+        if r["participant"] == 0 and "status" not in r and (r["scenario"], r["setting"]) not in examples:
+            examples[(r["scenario"], r["setting"])] = trial_episode(cfg, r)
+    return examples
+
+
+class TransportStudy(scaffold.Study):
+    """The transport study on the study scaffold: one kinematic episode per trial of
+    :func:`study_trials`; a row keeps its wall time [s] as ``wall_s``."""
+
+    name = "transport"
+    config_type = TransportStudyConfig
+
+    def trials(self, config: TransportStudyConfig) -> list[dict]:
+        return study_trials(config)
+
+    def run_trial(self, config: TransportStudyConfig, trial: dict) -> dict:
+        t0 = time.perf_counter()
+        tr = trial_episode(config, trial)
+        return {**trial, "trial": tr.trial, **tr.metrics, "wall_s": time.perf_counter() - t0}
+
+    def summarise(self, config: TransportStudyConfig, rows: list[dict]) -> dict:
+        ran = [{k: v for k, v in r.items() if k != "wall_s"} for r in rows if "status" not in r]
+        return {"table": summary_table(ran, config), "rows": ran,
+                "elapsed_s": sum(float(r.get("wall_s", 0.0)) for r in rows)}
+
+    def table(self, summary: dict) -> str:
+        return format_table(summary["table"]) + "\n"
+
+    def plots(self, rows: list[dict], summary: dict, out_dir: Path, *, config=None) -> list[Path]:
+        return plot_coordination(example_traces(config, rows), out_dir) if config is not None else []
+
+    def config_document(self, config: TransportStudyConfig) -> dict:
+        return {"study": config, "settings": {s: paper_setting(s) for s in config.settings}}
+
+    def label(self, trial: dict, row: dict) -> str:
+        what = f"participant {trial['participant'] + 1} {trial['scenario']} {trial['setting']}"
+        return what + (" NOT RUN" if "status" in row else "")
+
+
+#: The transport study (``handover study transport``).
+STUDY = TransportStudy()
+
+
+def _failures(rows: list[dict]) -> list[tuple[dict, TrialFailure]]:
+    """The trials that did not run: their identifying columns and failure."""
+    keys = ("participant", "scenario", "setting", "order")
+    return [({k: r[k] for k in keys}, TrialFailure(r["status"].removeprefix("not_run_"), r["reason"], r["traceback"]))
+            for r in rows if "status" in r]
+
+
+def run_study(cfg: TransportStudyConfig, progress: scaffold.Progress | None = None) -> dict:
+    """Run every participant x scenario x setting x trial in memory; returns rows, traces
+    to plot, the summary table and the failures."""
+    trials = STUDY.trials(cfg)
+    rows = []
+    for n, trial in enumerate(trials, 1):
+        rows.append(scaffold.trial_row(STUDY, cfg, trial))
+        if progress is not None:
+            progress(n, len(trials), STUDY.label(trial, rows[-1]))
+    summary = STUDY.summarise(cfg, rows)
+    return {"rows": summary["rows"], "examples": example_traces(cfg, rows), "table": summary["table"],
+            "failures": _failures(rows)}
 
 
 def main_study(cfg: TransportStudyConfig, out_dir: Path, progress=None) -> tuple[dict, dict[str, Path]]:
-    """Run and write the study; returns the result and the written paths."""
-    t0 = time.perf_counter()
-    res = run_study(cfg, progress)
-    paths = write_results(res, cfg, out_dir, time.perf_counter() - t0)
-    failures_path = write_failures(Path(out_dir) / "trial_failures.json", res["failures"])
-    if failures_path is not None:
-        paths["trial_failures_json"] = failures_path
+    """Run and write the study through :func:`robot_handover.eval.study.run_study`
+    (rows.jsonl, resume, table.md, results.json, config.json, the PNGs); returns the
+    results and the written paths."""
+    out_dir = Path(out_dir)
+    res = scaffold.run_study(STUDY, cfg, out_dir, progress)
+    paths = {"table": out_dir / "table.md", "results": out_dir / "results.json", "config": out_dir / "config.json",
+             "rows": out_dir / scaffold.ROWS_FILE}
+    paths.update({f"coordination_{s}": out_dir / f"coordination_{s}.png" for s in cfg.scenarios
+                  if (out_dir / f"coordination_{s}.png").is_file()})
+    if (out_dir / "trial_failures.json").is_file():
+        paths["trial_failures_json"] = out_dir / "trial_failures.json"
     return res, paths
