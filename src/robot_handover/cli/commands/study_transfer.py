@@ -3,13 +3,11 @@ the load, release on a slight pull) against the simple release rules, on the MuJ
 
 from __future__ import annotations
 
-import argparse
-import sys
 import time
 from pathlib import Path
 
 from robot_handover.cli.commands._inputs import positive_int, seed_value
-from robot_handover.cli.commands._study_group import progress_printer, study_subparsers
+from robot_handover.cli.commands._study_group import add_study_parser, progress_printer, run_registered
 from robot_handover.errors import ConfigError
 
 EXAMPLES = """examples:
@@ -22,10 +20,9 @@ EXAMPLES = """examples:
 
 
 def register(subparsers) -> None:
-    sub = study_subparsers(subparsers)
-    p = sub.add_parser(
+    p = add_study_parser(
+        subparsers,
         "transfer",
-        help="object transfer: grip-force release vs simple rules (paper 003)",
         description=(
             "Runs seeded handovers of the transfer phase on a MuJoCo bench (pads holding the tool by friction,\n"
             "a receiver taking the load in about 0.5 s) for the grip-force release controller of paper 003\n"
@@ -33,10 +30,10 @@ def register(subparsers) -> None:
             "error) x grip actuation (force-controlled, position-commanded compliant), and the baselines\n"
             "(timer 1 s, 1 cm displacement, force threshold), in three scenarios (transfer, late receiver,\n"
             "bump during transport). Writes a table like 003's Table I (MERL %, transfer time, successes,\n"
-            "drops), receiver-load and grip-load plots (PNG) and the resolved config."
+            "drops), receiver-load and grip-load plots (PNG) and the resolved config. One row per trial in\n"
+            "rows.jsonl, appended as it finishes; a rerun into the same --out resumes."
         ),
         epilog=EXAMPLES,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--trials", type=positive_int, default=20, help="trials per condition (default 20)")
     p.add_argument("--seed", type=seed_value, default=0, help="base seed; trial i uses seed + i")
@@ -52,8 +49,6 @@ def run(args) -> int:
         CONTROLLERS,
         TransferStudyConfig,
         default_conditions,
-        format_table,
-        main_study,
     )
 
     conds = default_conditions()
@@ -71,11 +66,11 @@ def run(args) -> int:
         raise ConfigError("no condition left after --only/--scenarios")
     cfg = TransferStudyConfig(trials=args.trials, seed=args.seed, conditions=conds)
     out = args.out or Path("runs") / time.strftime("study_transfer_%Y%m%d_%H%M%S")
-    progress = progress_printer(48)
-
-    res, paths = main_study(cfg, out, progress)
-    print(file=sys.stderr)
-    print(format_table(res["table"]))
-    for name, path in paths.items():
-        print(f"{name}: {path}")
+    run_registered("transfer", cfg, out, progress_printer(48))
+    names = {"table_md": "table.md", "results_json": "results.json", "rows": "rows.jsonl", "table_csv": "table.csv",
+             "trials_csv": "trials.csv", "config_json": "config.json", "trial_failures_json": "trial_failures.json",
+             "receiver_load_png": "receiver_load.png", "grip_load_png": "grip_load.png"}
+    for name, file in names.items():
+        if (Path(out) / file).is_file():
+            print(f"{name}: {Path(out) / file}")
     return 0

@@ -16,10 +16,9 @@ about them). The bench holds a box of the tool's mass, not the tool's mesh.
 from __future__ import annotations
 
 import csv
-import json
 import math
 import os
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
@@ -38,7 +37,8 @@ from robot_handover.control.load_estimation import (
 from robot_handover.control.release import GripForceRelease, GripForceReleaseConfig
 from robot_handover.control.release_baselines import DisplacementRelease, ForceThresholdRelease, TimerRelease
 from robot_handover.errors import ConfigError
-from robot_handover.eval.studies.trials import guarded, write_failures
+from robot_handover.eval import study as scaffold
+from robot_handover.eval.config_io import config_to_dict
 from robot_handover.eval.transfer_metrics import TransferMetricsConfig, episode_transfer_metrics
 from robot_handover.sim.transfer_bench import BenchConfig, BenchHardware, TransferBench, TransferResult
 
@@ -281,54 +281,96 @@ def _plots(traces: dict[str, list[TransferResult]], out: Path) -> dict[str, Path
     return paths
 
 
-def main_study(cfg: TransferStudyConfig, out: Path,
-               progress: Callable[[int, int, str], None] | None = None) -> tuple[dict, dict[str, Path]]:
-    """Run the study, write ``table.md``, ``table.csv``, ``trials.csv``, ``config.json`` and the PNGs."""
-    out.mkdir(parents=True, exist_ok=True)
-    tools = study_tools(cfg)
-    rows: list[dict] = []
+#: Trials per condition whose traces the receiver-load figure draws (003's Fig. 6 showed four).
+PLOTTED_TRIALS = 4
+
+
+def _condition(cfg: TransferStudyConfig, label: str) -> Condition:
+    return next(c for c in cfg.conditions if c.label == label)
+
+
+def example_traces(cfg: TransferStudyConfig, rows: list[dict]) -> dict[str, list[TransferResult]]:
+    """The first :data:`PLOTTED_TRIALS` trials per condition that ran, run again for their
+    traces (the rows keep the metrics only); by condition label, in the rows' order."""
+    masses = dict(study_tools(cfg))
     traces: dict[str, list[TransferResult]] = {}
-    total = len(cfg.conditions) * cfg.trials
-    done = 0
-    failures: list = []
-    for cond in cfg.conditions:
-        for i in range(cfg.trials):
-            tool = tools[i % len(tools)]
-            out_trial, fail = guarded(run_trial, cond, cfg, tool, cfg.seed + i)
-            if fail is not None:
-                # A trial that cannot be set up (or breaks) is recorded with its reason.
-                failures.append(({"condition": cond.label, "tool": tool[0], "seed": cfg.seed + i}, fail))
-                done += 1
-                if progress is not None:
-                    progress(done, total, f"{cond.label} NOT RUN")
-                continue
-            row, res = out_trial
-            rows.append(row)
-            if len(traces.setdefault(cond.label, [])) < 4:  # Fig. 6 showed four trials
-                traces[cond.label].append(res)
-            done += 1
-            if progress is not None:
-                progress(done, total, cond.label)
-    summary = summarise(rows)
-    paths = {"table_md": out / "table.md", "table_csv": out / "table.csv", "trials_csv": out / "trials.csv",
-             "config_json": out / "config.json"}
-    not_run = "".join(f"\nNot run: {ident['condition']} {ident['tool']} seed {ident['seed']}: {f.reason}"
-                      for ident, f in failures)
-    paths["table_md"].write_text(format_table(summary) + "\n" + (not_run + "\n" if not_run else ""))
-    with paths["table_csv"].open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(summary[0]) if summary else ["condition"])
-        w.writeheader()
-        w.writerows(summary)
-    with paths["trials_csv"].open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]) if rows else ["condition"])
+    for r in rows:
+        if "status" in r or len(traces.setdefault(r["condition"], [])) >= PLOTTED_TRIALS:
+            continue
+        _, res = run_trial(_condition(cfg, r["condition"]), cfg, (r["tool"], masses[r["tool"]]), r["seed"])
+        traces[r["condition"]].append(res)
+    return {k: v for k, v in traces.items() if v}
+
+
+def _write_csv(path: Path, rows: list[dict], empty_header: list[str]) -> None:
+    with path.open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]) if rows else empty_header)
         w.writeheader()
         w.writerows(rows)
-    failures_path = write_failures(out / "trial_failures.json", failures)
-    if failures_path is not None:
-        paths["trial_failures_json"] = failures_path
-    conf = asdict(cfg)
-    conf["tools"] = [{"name": n, "mass_kg": m} for n, m in tools]
-    conf["bench"] = asdict(BenchConfig())
-    paths["config_json"].write_text(json.dumps(conf, indent=2, default=str))
-    paths.update(_plots(traces, out))
-    return {"table": summary, "rows": rows}, paths
+
+
+class TransferStudy(scaffold.Study):
+    """The transfer study on the study scaffold: one bench trial per (condition, seed),
+    trial ``i`` with tool ``i mod len(tools)`` and seed ``seed + i``. Besides the scaffold's
+    files it writes ``table.csv``, ``trials.csv``, ``receiver_load.png`` and ``grip_load.png``."""
+
+    name = "transfer"
+    config_type = TransferStudyConfig
+
+    def trials(self, config: TransferStudyConfig) -> list[dict]:
+        tools = study_tools(config)
+        return [{"condition": c.label, "tool": tools[i % len(tools)][0], "seed": config.seed + i}
+                for c in config.conditions for i in range(config.trials)]
+
+    def run_trial(self, config: TransferStudyConfig, trial: dict) -> dict:
+        tool = (trial["tool"], dict(study_tools(config))[trial["tool"]])
+        row, _ = run_trial(_condition(config, trial["condition"]), config, tool, trial["seed"])
+        return row
+
+    def summarise(self, config: TransferStudyConfig, rows: list[dict]) -> dict:
+        ran = [r for r in rows if "status" not in r]
+        return {"table": summarise(ran), "rows": ran,
+                "not_run": [{"condition": r["condition"], "tool": r["tool"], "seed": r["seed"], "reason": r["reason"]}
+                            for r in rows if "status" in r]}
+
+    def table(self, summary: dict) -> str:
+        not_run = "".join(f"\nNot run: {i['condition']} {i['tool']} seed {i['seed']}: {i['reason']}"
+                          for i in summary["not_run"])
+        return format_table(summary["table"]) + "\n" + (not_run + "\n" if not_run else "")
+
+    def plots(self, rows: list[dict], summary: dict, out_dir: Path, *, config=None) -> list[Path]:
+        _write_csv(out_dir / "table.csv", summary["table"], ["condition"])
+        _write_csv(out_dir / "trials.csv", summary["rows"], ["condition"])
+        paths = [out_dir / "table.csv", out_dir / "trials.csv"]
+        if config is not None:
+            paths += list(_plots(example_traces(config, rows), out_dir).values())
+        return paths
+
+    def config_document(self, config: TransferStudyConfig) -> dict:
+        doc = config_to_dict(config)
+        doc["tools"] = [{"name": n, "mass_kg": m} for n, m in study_tools(config)]
+        doc["bench"] = BenchConfig()
+        return doc
+
+    def label(self, trial: dict, row: dict) -> str:
+        return trial["condition"] + (" NOT RUN" if "status" in row else "")
+
+
+#: The transfer study (``handover study transfer``).
+STUDY = TransferStudy()
+
+
+def main_study(cfg: TransferStudyConfig, out: Path,
+               progress: Callable[[int, int, str], None] | None = None) -> tuple[dict, dict[str, Path]]:
+    """Run the study through :func:`robot_handover.eval.study.run_study` (rows.jsonl, resume,
+    ``table.md``, ``results.json``, ``config.json``) and write ``table.csv``, ``trials.csv``
+    and the PNGs; returns ``{"table", "rows"}`` and the written paths."""
+    out = Path(out)
+    res = scaffold.run_study(STUDY, cfg, out, progress)
+    paths = {"table_md": out / "table.md", "table_csv": out / "table.csv", "trials_csv": out / "trials.csv",
+             "config_json": out / "config.json", "results_json": out / "results.json", "rows": out / scaffold.ROWS_FILE}
+    if (out / "trial_failures.json").is_file():
+        paths["trial_failures_json"] = out / "trial_failures.json"
+    paths.update({k: out / f"{k.removesuffix('_png')}.png" for k in ("receiver_load_png", "grip_load_png")
+                  if (out / f"{k.removesuffix('_png')}.png").is_file()})
+    return {"table": res["table"], "rows": res["rows"]}, paths
