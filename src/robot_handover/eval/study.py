@@ -238,6 +238,8 @@ STUDIES: StudyRegistry = StudyRegistry({
                    "RGB-D perception of tools: pose error, gates, latency, handle keypoints (000 §II-B, 001 §IV)"),
     "presentation": ("robot_handover.eval.studies.presentation_study", "STUDY",
                      "task-oriented grasp and presentation vs typical/safe handovers (papers 000, 001)"),
+    "tool-use": ("robot_handover.eval.studies.tool_use_study", "STUDY",
+                 "tool recognition and use without tool learning (paper 004)"),
     "transfer": ("robot_handover.eval.studies.transfer_study", "STUDY",
                  "object transfer: grip-force release vs simple rules (paper 003)"),
     "transport": ("robot_handover.eval.studies.transport_study", "STUDY",

@@ -63,7 +63,7 @@ def progress_printer(width: int = 40) -> Callable[[int, int, str], None]:
     return progress
 
 
-def add_study_parser(subparsers: argparse._SubParsersAction, name: str, description: str, epilog: str,
+def add_study_parser(subparsers: argparse._SubParsersAction, name: str, description: str, epilog: str | None = None,
                      **kwargs) -> argparse.ArgumentParser:
     """The sub-command of ``study`` for the registered study ``name`` (its help line from
     :data:`~robot_handover.eval.study.STUDIES`; ``kwargs`` go to ``add_parser``, e.g. ``aliases``)."""

@@ -2,18 +2,17 @@
 
 from __future__ import annotations
 
-import argparse
-import json
 from pathlib import Path
 
 from robot_handover.cli.commands._inputs import positive_int, seed_value
-from robot_handover.cli.commands._study_group import study_subparsers
+from robot_handover.cli.commands._study_group import add_study_parser, run_registered
 from robot_handover.errors import ConfigError
 
 DESCRIPTION = """Run the tool-use study: no-tool and tool trials of Tasks A and B over seeded
 placements and seeded candidate tool sets, each executed in the MuJoCo cell, plus the
-bad-input cases; writes trials.csv, table.md, config.json, scores.png, paths.png,
-bad_inputs.json.
+bad-input cases; writes rows.jsonl (one row per trial, appended as it finishes; a rerun
+into the same --out resumes), trials.csv, table.md, results.json, config.json, scores.png,
+paths.png, bad_inputs.json.
 
 examples:
   handover study tool-use                               24 tool sets, 20 no-tool trials, runs/tool_use/
@@ -23,9 +22,7 @@ examples:
 
 
 def register(subparsers) -> None:
-    sub = study_subparsers(subparsers)
-    p = sub.add_parser("tool-use", description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter,
-                       help="tool recognition and use without tool learning (paper 004)")
+    p = add_study_parser(subparsers, "tool-use", description=DESCRIPTION)
     p.add_argument("--tool-sets", type=positive_int, default=24, help="seeded tool trials (>= 1)")
     p.add_argument("--no-tool", type=positive_int, default=20, help="seeded no-tool trials (>= 1)")
     p.add_argument("--seed", type=seed_value, default=0, help="study seed (default 0)")
@@ -36,14 +33,14 @@ def register(subparsers) -> None:
 
 def _run(args) -> int:
     from robot_handover.eval.record import check_out_dir
-    from robot_handover.eval.studies.tool_use_study import ToolUseStudyConfig, run_study
+    from robot_handover.eval.studies.tool_use_study import ToolUseStudyConfig
 
     if args.tool_sets < 1 or args.no_tool < 1:
         raise ConfigError(f"--tool-sets and --no-tool must be >= 1, got {args.tool_sets}, {args.no_tool}")
     cfg = ToolUseStudyConfig(n_tool_sets=args.tool_sets, n_no_tool=args.no_tool, seed=args.seed, execute=not args.no_execute)
     check_out_dir(args.out, overwrite=True)
-    summary = run_study(cfg, args.out)
-    print(json.dumps(summary, indent=2))
+    summary = run_registered("tool-use", cfg, args.out)["summary"]
     extra = ", trial_failures.json" if summary["trials_not_run"] else ""
-    print(f"wrote {args.out}/trials.csv, table.md, config.json, scores.png, paths.png, bad_inputs.json{extra}")
+    print(f"wrote {args.out}/trials.csv, table.md, results.json, rows.jsonl, config.json, scores.png, paths.png, "
+          f"bad_inputs.json{extra}")
     return 0

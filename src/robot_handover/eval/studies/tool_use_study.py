@@ -15,13 +15,13 @@ from __future__ import annotations
 import csv
 import json
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
-from robot_handover.eval.studies.trials import failure_note, guarded, write_failures
+from robot_handover.eval import study as scaffold
 from robot_handover.planning.tool_use.hand_feature import finger_overhang_m, hand_feature
 from robot_handover.planning.tool_use.opd import OPDConfig
 from robot_handover.planning.tool_use.reach import cascaded_reach, channel_width_test, tool_holding_shortfall
@@ -254,33 +254,6 @@ def run_bad_inputs(cfg: ToolUseStudyConfig) -> list[dict]:
     return rows
 
 
-def _run_trials(cfg: ToolUseStudyConfig, progress: Callable[[str], None], t0: float) -> tuple[list[dict], list[dict], list]:
-    """Every seeded trial (no-tool ones first): the rows (a trial that did not run has its
-    failure row), the plot extras of those that ran, and the (identity, failure) pairs."""
-    rows: list[dict] = []
-    extras: list[dict] = []
-    plan = [("no_tool", i) for i in range(cfg.n_no_tool)] + [("tool", i) for i in range(cfg.n_tool_sets)]
-    failures: list = []
-    for k, (kind, i) in enumerate(plan):
-        out, fail = guarded(run_trial, kind, i, cfg)
-        if fail is not None:
-            # A placement the study drew that admits no tool set (or a trial that broke)
-            # is this trial's outcome; the study goes on.
-            ident = dict(kind=kind, trial=i, skill=SKILLS[i % 4])
-            failures.append((ident, fail))
-            rows.append({**ident, **fail.as_row()})
-            progress(f"[{k + 1}/{len(plan)} {time.time() - t0:.0f}s] {kind} {i}: NOT RUN ({fail.reason})")
-            continue
-        row, extra = out
-        row["status"] = "ok"
-        rows.append(row)
-        extras.append(extra)
-        progress(f"[{k + 1}/{len(plan)} {time.time() - t0:.0f}s] {kind} {i}: {row['skill']} needed={row['needed']} "
-                 f"L={row['L_m']:.3f} chosen={row['chosen']} correct={row['correct']}"
-                 + (f" dist={row['final_dist_m'] * 100:.1f}cm success={row['success']}" if cfg.execute else ""))
-    return rows, extras, failures
-
-
 def _write_csv(path: Path, rows: list[dict]) -> None:
     keys = list(dict.fromkeys(k for r in rows for k in r))
     with open(path, "w", newline="") as f:
@@ -326,43 +299,104 @@ def _execution_summary(nt: list[dict], tt: list[dict], bad: list[dict]) -> dict:
     )
 
 
+#: The trial that runs the bad-input cases (:func:`run_bad_inputs`) after the seeded ones.
+BAD_INPUTS_TRIAL = {"kind": "bad_inputs", "trial": 0, "skill": "pull_back"}
+#: Columns of a row kept out of ``trials.csv`` and ``table.md``.
+_NOT_TABLED = ("traceback", "plot", "wall_s")
+
+
+def _plot_data(extra: dict) -> dict:
+    """What the figures need of one trial (:func:`run_trial`'s extras) as JSON-able data."""
+    out = {"o": np.asarray(extra["o"], float).tolist(), "g": np.asarray(extra["g"], float).tolist(),
+           "w_c": None if extra["w_c"] is None else float(extra["w_c"]),
+           "scores": [[bool(m), float(d)] for m, d in extra["scores"]]}
+    if "path" in extra:
+        out["path"] = np.asarray(extra["path"], float).tolist()
+    return out
+
+
+class ToolUseStudy(scaffold.Study):
+    """The tool-use study on the study scaffold: the no-tool trials, the tool trials, then
+    one trial of the bad-input cases. A seeded trial's row is :func:`run_trial`'s with
+    ``status`` "ok" and what the figures need under ``plot``; a trial that did not run is
+    its kind, number and skill with ``status`` ``not_run_setup`` / ``not_run_error``.
+    Besides the scaffold's files it writes ``trials.csv``, ``bad_inputs.json``,
+    ``scores.png`` and ``paths.png``."""
+
+    name = "tool-use"
+    config_type = ToolUseStudyConfig
+
+    def trials(self, config: ToolUseStudyConfig) -> list[dict]:
+        plan = [("no_tool", i) for i in range(config.n_no_tool)] + [("tool", i) for i in range(config.n_tool_sets)]
+        seeded = [{"kind": kind, "trial": i, "skill": SKILLS[i % 4]} for kind, i in plan]
+        return seeded + ([dict(BAD_INPUTS_TRIAL)] if config.execute else [])
+
+    def run_trial(self, config: ToolUseStudyConfig, trial: dict) -> dict:
+        t0 = time.time()
+        if trial["kind"] == BAD_INPUTS_TRIAL["kind"]:
+            return {**trial, "status": "ok", "bad_inputs": run_bad_inputs(config), "wall_s": time.time() - t0}
+        row, extra = run_trial(trial["kind"], trial["trial"], config)
+        return {**row, "status": "ok", "plot": _plot_data(extra), "wall_s": time.time() - t0}
+
+    def summarise(self, config: ToolUseStudyConfig, rows: list[dict]) -> dict:
+        seeded = [r for r in rows if r["kind"] != BAD_INPUTS_TRIAL["kind"]]
+        bad = next((r.get("bad_inputs", []) for r in rows if r["kind"] == BAD_INPUTS_TRIAL["kind"]), [])
+        ran = [r for r in seeded if r["status"] == "ok"]
+        failed = [r for r in rows if r["status"] != "ok"]
+        scores = [sc for r in ran for sc in r["plot"]["scores"]]
+        nt = [r for r in ran if r["kind"] == "no_tool"]
+        tt = [r for r in ran if r["kind"] == "tool"]
+        summary = _choice_summary(nt, tt, [d for m, d in scores if m], [d for m, d in scores if not m],
+                                  OPDConfig().epsilon)
+        summary.update(runtime_s=round(sum(float(r.get("wall_s", 0.0)) for r in rows), 1), trials_run=len(ran),
+                       trials_not_run=len(failed), not_run=[f"{r['kind']} {r['trial']}: {r['reason']}" for r in failed])
+        if config.execute:
+            summary.update(_execution_summary(nt, tt, bad))
+        return {"summary": summary, "trials": [{k: v for k, v in r.items() if k not in _NOT_TABLED} for r in seeded],
+                "bad_inputs": bad}
+
+    def table(self, summary: dict) -> str:
+        return _table_text(summary["trials"], summary["summary"], summary["bad_inputs"])
+
+    def plots(self, rows: list[dict], summary: dict, out_dir: Path, *, config=None) -> list[Path]:
+        _write_csv(out_dir / "trials.csv", summary["trials"])
+        (out_dir / "bad_inputs.json").write_text(json.dumps(summary["bad_inputs"], indent=2))
+        extras = [{**r["plot"], "skill": r["skill"], "kind": r["kind"]} for r in rows if "plot" in r]
+        for e in extras:
+            e.update({k: np.asarray(e[k]) for k in ("o", "g", "path") if k in e})
+        match_d = [d for e in extras for m, d in e["scores"] if m]
+        other_d = [d for e in extras for m, d in e["scores"] if not m]
+        _plots(out_dir, match_d, other_d, 1.0 - OPDConfig().epsilon, extras)
+        return [out_dir / n for n in ("trials.csv", "bad_inputs.json", "scores.png", "paths.png")]
+
+    def config_document(self, config: ToolUseStudyConfig) -> dict:
+        return {"study": config, "opd": OPDConfig(), "executor": ExecutorConfig()}
+
+    def label(self, trial: dict, row: dict) -> str:
+        what = f"{trial['kind']} {trial['trial']}"
+        if row["status"] != "ok":
+            return f"{what}: NOT RUN ({row['reason']})"
+        if trial["kind"] == BAD_INPUTS_TRIAL["kind"]:
+            return "bad inputs: " + ", ".join(f"{b['case']} {b['reason']}" for b in row["bad_inputs"])
+        return (f"{what}: {row['skill']} needed={row['needed']} L={row['L_m']:.3f} chosen={row['chosen']} "
+                f"correct={row['correct']}" + (f" dist={row['final_dist_m'] * 100:.1f}cm success={row['success']}"
+                                                if "final_dist_m" in row else ""))
+
+
+#: The tool-use study (``handover study tool-use``).
+STUDY = ToolUseStudy()
+
+
 def run_study(cfg: ToolUseStudyConfig, out_dir: Path, progress: Callable[[str], None] = print) -> dict:
-    """Run the trials; write ``trials.csv``, ``table.md``, ``config.json``, ``scores.png``,
-    ``paths.png``, ``bad_inputs.json``; return the summary."""
-    out_dir.mkdir(parents=True, exist_ok=True)
-    eps = OPDConfig().epsilon
-    t0 = time.time()
-    all_rows, extras, failures = _run_trials(cfg, progress, t0)
-    write_failures(out_dir / "trial_failures.json", failures)
-    if failures:
-        progress(failure_note(failures))
-    rows = [r for r in all_rows if r["status"] == "ok"]
-    bad = run_bad_inputs(cfg) if cfg.execute else []
-    for b in bad:
-        progress(f"bad input {b['case']}: {b['reason']}, object moved {b['object_moved_m'] * 1000:.1f} mm")
-    _write_csv(out_dir / "trials.csv", all_rows)
-    match_d = [d for e in extras for m, d in e["scores"] if m]
-    other_d = [d for e in extras for m, d in e["scores"] if not m]
-    nt = [r for r in rows if r["kind"] == "no_tool"]
-    tt = [r for r in rows if r["kind"] == "tool"]
-    summary = _choice_summary(nt, tt, match_d, other_d, eps)
-    summary.update(
-        runtime_s=round(time.time() - t0, 1),
-        trials_run=len(rows),
-        trials_not_run=len(failures),
-        not_run=[f"{ident['kind']} {ident['trial']}: {f.reason}" for ident, f in failures],
-    )
-    if cfg.execute:
-        summary.update(_execution_summary(nt, tt, bad))
-    (out_dir / "bad_inputs.json").write_text(json.dumps(bad, indent=2))
-    (out_dir / "config.json").write_text(json.dumps(dict(study=asdict(cfg), opd=asdict(OPDConfig()), executor=asdict(ExecutorConfig()),
-                                                         summary=summary), indent=2, default=str))
-    _table(out_dir / "table.md", all_rows, summary, bad)
-    _plots(out_dir, match_d, other_d, 1.0 - eps, extras)
-    return summary
+    """Run the trials through :func:`robot_handover.eval.study.run_study` (rows.jsonl,
+    resume, ``table.md``, ``results.json``, ``config.json``) and write ``trials.csv``,
+    ``scores.png``, ``paths.png``, ``bad_inputs.json``; ``progress`` gets one line per
+    trial. Returns the summary."""
+    res = scaffold.run_study(STUDY, cfg, out_dir, lambda done, total, label: progress(f"[{done}/{total}] {label}"))
+    return res["summary"]
 
 
-def _table(path: Path, rows: list[dict], summary: dict, bad: list[dict]) -> None:
+def _table_text(rows: list[dict], summary: dict, bad: list[dict]) -> str:
     present = {k for r in rows for k in r}
     keys = [k for k in ("kind", "trial", "skill", "status", "needed", "L_hand_m", "L_m", "delta_min_m", "channel_w_m", "chosen",
                         "chosen_shape", "correct", "success", "final_dist_m", "eq10_err_mm", "wall_ticks", "scores", "reason")
@@ -372,7 +406,7 @@ def _table(path: Path, rows: list[dict], summary: dict, bad: list[dict]) -> None
     lines += ["", "## Bad input", "", "| case | reason | object moved [mm] | robot moved | message |", "|---|---|---|---|---|"]
     lines += [f"| {b['case']} | {b['reason']} | {b['object_moved_m'] * 1000:.2f} | {b['robot_moved']} | {b['message']} |" for b in bad]
     lines += ["", "## Summary", "", "```", json.dumps(summary, indent=2), "```"]
-    path.write_text("\n".join(lines) + "\n")
+    return "\n".join(lines) + "\n"
 
 
 def _plots(out_dir: Path, match_d, other_d, thr, extras) -> None:
