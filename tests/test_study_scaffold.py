@@ -126,7 +126,8 @@ def test_every_registered_study_is_a_study_and_a_sub_command(capsys) -> None:
     with pytest.raises(SystemExit):
         main(["study", "--help"])
     text = capsys.readouterr().out
-    assert len(STUDIES) >= 3
+    assert set(STUDIES) == {"faults", "perception", "presentation", "system", "tool-use", "transfer", "transport",
+                            "transport-cell"}
     for name in STUDIES:
         assert f"\n    {name} " in text, name  # a sub-command
         assert STUDIES.help(name) in text  # the listing of the scaffold's studies

@@ -153,6 +153,19 @@ def write_atomic(path: Path, text: str) -> Path:
     return atomic_write_text(Path(path), text)
 
 
+def write_csv(path: Path, rows: list[dict], empty_header: tuple[str, ...] = ()) -> Path:
+    """``rows`` as CSV at ``path``: one column per key (in the order the keys first appear),
+    ``empty_header`` when there are no rows."""
+    import csv
+
+    keys = list(dict.fromkeys(k for r in rows for k in r)) or list(empty_header)
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=keys)
+        w.writeheader()
+        w.writerows(rows)
+    return Path(path)
+
+
 def trial_row(study: Study, config, trial: dict) -> dict:
     """Run one trial under :func:`guarded`: its row, or the row of its failure
     (:meth:`Study.failed_row`, ``status``, ``reason``, ``traceback``)."""

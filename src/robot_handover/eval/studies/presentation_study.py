@@ -38,7 +38,6 @@ planner as ``EpisodeConfig.T_world_manipulandum``.
 
 from __future__ import annotations
 
-import csv
 import functools
 import json
 import time
@@ -340,10 +339,7 @@ def write_files(rows: list[dict], summ: list[dict], out: Path) -> dict[str, Path
     """``table.csv`` (the summary), ``episodes.json`` (the rows) and ``in_hand.png`` (the
     in-hand medians per cell and strategy) in ``out``; the paths by name."""
     paths = {"csv": out / "table.csv", "episodes": out / "episodes.json", "figure": out / "in_hand.png"}
-    with open(paths["csv"], "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(summ[0]))
-        w.writeheader()
-        w.writerows(summ)
+    scaffold.write_csv(paths["csv"], summ)
     paths["episodes"].write_text(json.dumps(rows, indent=1, default=float))
     _plot_in_hand(summ, paths["figure"])
     return paths

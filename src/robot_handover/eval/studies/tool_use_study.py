@@ -12,7 +12,6 @@ bad-input cases check that the robot leaves the object alone and says why.
 
 from __future__ import annotations
 
-import csv
 import json
 import time
 from dataclasses import dataclass
@@ -254,12 +253,8 @@ def run_bad_inputs(cfg: ToolUseStudyConfig) -> list[dict]:
     return rows
 
 
-def _write_csv(path: Path, rows: list[dict]) -> None:
-    keys = list(dict.fromkeys(k for r in rows for k in r))
-    with open(path, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=keys)
-        w.writeheader()
-        w.writerows(rows)
+#: The CSV writer of the studies (kept under its old name).
+_write_csv = scaffold.write_csv
 
 
 def _choice_summary(nt: list[dict], tt: list[dict], match_d: list[float], other_d: list[float], eps: float) -> dict:

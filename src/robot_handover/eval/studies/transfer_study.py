@@ -15,7 +15,6 @@ about them). The bench holds a box of the tool's mass, not the tool's mesh.
 
 from __future__ import annotations
 
-import csv
 import math
 import os
 from dataclasses import dataclass, field
@@ -302,13 +301,6 @@ def example_traces(cfg: TransferStudyConfig, rows: list[dict]) -> dict[str, list
     return {k: v for k, v in traces.items() if v}
 
 
-def _write_csv(path: Path, rows: list[dict], empty_header: list[str]) -> None:
-    with path.open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]) if rows else empty_header)
-        w.writeheader()
-        w.writerows(rows)
-
-
 class TransferStudy(scaffold.Study):
     """The transfer study on the study scaffold: one bench trial per (condition, seed),
     trial ``i`` with tool ``i mod len(tools)`` and seed ``seed + i``. Besides the scaffold's
@@ -339,8 +331,8 @@ class TransferStudy(scaffold.Study):
         return format_table(summary["table"]) + "\n" + (not_run + "\n" if not_run else "")
 
     def plots(self, rows: list[dict], summary: dict, out_dir: Path, *, config=None) -> list[Path]:
-        _write_csv(out_dir / "table.csv", summary["table"], ["condition"])
-        _write_csv(out_dir / "trials.csv", summary["rows"], ["condition"])
+        scaffold.write_csv(out_dir / "table.csv", summary["table"], ("condition",))
+        scaffold.write_csv(out_dir / "trials.csv", summary["rows"], ("condition",))
         paths = [out_dir / "table.csv", out_dir / "trials.csv"]
         if config is not None:
             paths += list(_plots(example_traces(config, rows), out_dir).values())
