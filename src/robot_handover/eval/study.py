@@ -12,9 +12,9 @@ A study (:class:`Study`) declares
 * ``summarise(config, rows)``: the study's results (the ``results.json`` document);
 * ``table(summary)``: ``table.md`` (markdown) from those results;
 * optionally ``plots(rows, summary, out_dir, config=...)`` (its figures and any files of
-  its own), ``config_document(config)`` (what
-  ``config.json`` holds besides the study's configuration), ``failed_row(trial, failure)``
-  (the study's own columns of a trial that did not run) and ``label(trial, row)`` (the
+  its own), ``config_document(config)`` (what ``config.json`` holds: by default the
+  study's name and its configuration's fields), ``failed_row(trial, failure)`` (the
+  study's own columns of a trial that did not run) and ``label(trial, row)`` (the
   progress line).
 
 :func:`run_study` writes into ``out_dir``:
@@ -27,10 +27,14 @@ A study (:class:`Study`) declares
 * ``table.md``, ``results.json`` and the study's plots; ``trial_failures.json`` (the
   tracebacks) when a trial failed.
 
+The rows summarised are those of the configuration's trials, in trial order, each as it
+reads back from ``rows.jsonl``: a resumed run and a fresh one give the same results, and
+rows of trials the configuration no longer has are left out.
+
 A trial that raises is recorded, not the end of the study (:func:`guarded`): its row is
 its identifying columns, the study's :meth:`Study.failed_row` columns, ``status``
 (``"not_run_setup"`` or ``"not_run_error"``), ``reason`` and ``traceback``; the rows of
-trials that ran have no ``status``. Progress is one signature for every study:
+trials that ran have no ``status`` unless the study gives them one (tool-use: ``"ok"``). Progress is one signature for every study:
 ``progress(done, total, label)`` after each trial run, ``done`` counting the trials up to
 this one (those resumed from the rows included) out of ``total``.
 
