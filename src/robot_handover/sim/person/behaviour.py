@@ -48,8 +48,9 @@ from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation, Slerp
 
 from robot_handover.geometry import clip_scalar, make_T, min_jerk, vec_norm
+from robot_handover.sim.person.grasp_choice import (  # noqa: F401  (re-exported: the person's grasp rule)
+    CLEARANCE_M, PALM_GAP_M, GraspChoice, choose_grasp, palm_orientation)
 from robot_handover.sim.person.handle import SeenHandle
-from robot_handover.sim.person.hand_model import HAND_EXTENT_LITTLE_SIDE_M, HAND_EXTENT_THUMB_SIDE_M
 from robot_handover.sim.person.load import HandLoad
 from robot_handover.sim.person.population import PersonProfile
 
@@ -60,9 +61,6 @@ Array = NDArray[np.float64]
 #: beside the handle's butt on the way).
 STANDOFF_M = 0.10
 APPROACH_S = 0.5
-#: Gap the person keeps between its hand and the giver's hand on the handle [m] (the giver's
-#: fingers swing open by some 2 cm when they let go).
-CLEARANCE_M = 0.02
 #: Grip effort (share of the fingers' strength) while closing on the handle: light enough
 #: that the fingers' first touch moves the compliant hand rather than the offered tool (a
 #: giver releasing on half the tool's weight, 0.5 N for a screwdriver, sensed for 50 ms,
@@ -84,7 +82,6 @@ GRIP_TAU_S = 0.05
 #: The tool is still (the giver has stopped) below this speed for ``STILL_S`` [m/s, s]:
 #: the person closes in on the handle only then.
 STILL_SPEED_M_S, STILL_S = 0.01, 0.3
-PALM_GAP_M = 0.012
 #: Integral gain of the arm's load loop [m / (N s)]: with the arm weld's stiffness (~500 N/m
 #: on the hand) the felt load follows the intended one with a ~40 ms time constant.
 LOAD_GAIN = 0.05
@@ -152,69 +149,6 @@ class PersonCommand:
     T_world_palm_target: Array
     closure: float
     effort: float = CLOSE_EFFORT
-
-
-@dataclass
-class GraspChoice:
-    """Where the person decided to hold: the palm pose in the tool frame (4, 4), its
-    coordinate along the handle axis [m] and whether it lies on the handle."""
-
-    T_tool_palm: Array
-    t_along_m: float
-    on_handle: bool = True
-    free_hi_m: float | None = None
-
-
-def choose_grasp(T_world_tool: Array, handle: SeenHandle, profile: PersonProfile, scale: float,
-                 p_world_body: Array, P_world_giver: Array | None) -> GraspChoice:
-    """The person's grasp on the presented tool (see the module's rules)."""
-    o, a = handle.world(T_world_tool)
-    front, back = HAND_EXTENT_THUMB_SIDE_M * scale, HAND_EXTENT_LITTLE_SIDE_M * scale
-    free_hi = handle.t_hi_m
-    if P_world_giver is not None and len(P_world_giver):
-        d = np.asarray(P_world_giver, float) - o
-        t = d @ a
-        radial = np.linalg.norm(d - np.outer(t, a), axis=1)
-        # The giver's points about the axis, on the handle's side: one beyond the butt by
-        # more than the hand's overhang there does not bound where the hand goes (a tool
-        # still on its way had the arm behind the butt: a grasp 28 cm off the handle).
-        near = (radial < handle.radius_m + 0.06) & (t > handle.t_lo_m - back)
-        if np.any(near):
-            free_hi = min(free_hi, float(np.min(t[near])) - CLEARANCE_M)
-    if profile.behaviour == "wrong-end":
-        t_c, on_handle = 0.5 * (max(handle.t_hi_m, handle.t_far_lo_m) + handle.t_far_hi_m), False
-    else:
-        lo, hi = handle.t_lo_m + 0.6 * back, free_hi - front
-        t_c = hi if hi < lo else lo + profile.grasp_fraction * (hi - lo)
-        on_handle = True
-    R = palm_orientation(a, o + a * t_c, p_world_body, profile)
-    p = o + a * t_c - R[:, 2] * (handle.radius_m + PALM_GAP_M)
-    T_tool_palm = np.linalg.inv(T_world_tool) @ make_T(R, p)
-    return GraspChoice(T_tool_palm, float(t_c), on_handle, float(free_hi))
-
-
-def palm_orientation(a_world: Array, p_world_grip: Array, p_world_body: Array, profile: PersonProfile) -> Array:
-    """R_world_palm (3, 3): the handle axis ``a_world`` along the palm's y (thumb toward the
-    functional end: -y for a right hand, +y for a left), the palm normal z horizontal and
-    across the axis, facing the handle from the taking hand's side, turned about the axis by
-    ``profile.palm_roll_rad``."""
-    a = np.asarray(a_world, float) / np.linalg.norm(a_world)
-    up = np.array([0.0, 0.0, 1.0])
-    fwd = np.asarray(p_world_grip, float) - np.asarray(p_world_body, float)
-    fwd[2] = 0.0
-    fwd = fwd / max(np.linalg.norm(fwd), 1e-9)
-    right = np.cross(fwd, up)
-    if abs(a[2]) < 0.8:
-        h = np.cross(up, a)
-        h /= np.linalg.norm(h)
-        side = 1.0 if profile.side == "right" else -1.0
-        z = -h if side * np.dot(h, right) > 0 else h
-    else:
-        z = fwd - np.dot(fwd, a) * a
-        z /= np.linalg.norm(z)
-    z = Rotation.from_rotvec(a * profile.palm_roll_rad).apply(z)
-    y = -a if profile.side == "right" else a
-    return np.column_stack([np.cross(y, z), y, z])
 
 
 def _blend(T0: Array, T1: Array, s: float, s_rot: float | None = None) -> Array:
