@@ -116,6 +116,17 @@ class KeypointConfig:
     aperture_m: float = 0.085
 
 
+def _end_profile(y: Array, h: Array, cfg: KeypointConfig) -> EndProfile:
+    """Width, top and thickness of one end from its points' across-axis offsets ``y`` and
+    heights ``h`` above the table (N,) [m]. The thickness comes from the points the depth
+    lifts off the table: colour-only points along a silhouette carry the table's depth and
+    would make a thin shaft look thick."""
+    p95 = np.percentile(h, 95)
+    lifted = h[h > cfg.lifted_min_height_m]
+    p5 = np.percentile(lifted if len(lifted) >= 10 else h, 5)
+    return EndProfile(float(np.percentile(y, 95) - np.percentile(y, 5)), float(p95), float(p95 - p5))
+
+
 def grasp_angle(grasp_world: Array, danger_world: Array) -> float:
     """α [rad] in (−π, π]: the rotation about world +Z taking the Y axis onto the X–Y projection of
     δ = danger − grasp (001 §IV-D); NaN when δ is vertical."""
@@ -238,18 +249,9 @@ class GeometricKeypointDetector:
             return AffordanceResult(False, source=self.source, refusal=Refusal(
                 REASON_CLUSTER_TOO_SMALL, f"{L * 1e3:.0f} mm long", {"length_m": float(L)}))
 
-        def profile(m: NDArray[np.bool_]) -> EndProfile:
-            yy, hh = y[m], h[m]
-            p95 = np.percentile(hh, 95)
-            # Thickness from the points the depth lifts off the table: colour-only points along
-            # a silhouette carry the table's depth and would make a thin shaft look thick.
-            lifted = hh[hh > cfg.lifted_min_height_m]
-            p5 = np.percentile(lifted if len(lifted) >= 10 else hh, 5)
-            return EndProfile(float(np.percentile(yy, 95) - np.percentile(yy, 5)), float(p95), float(p95 - p5))
-
         end_a = s < s_lo + cfg.end_fraction * L
         end_b = s > s_hi - cfg.end_fraction * L
-        handle_end = choose_handle_end(profile(end_a), profile(end_b), cfg)
+        handle_end = choose_handle_end(_end_profile(y[end_a], h[end_a], cfg), _end_profile(y[end_b], h[end_b], cfg), cfg)
         sign = 1.0 if handle_end == 0 else -1.0  # x_box from the handle toward the danger end
         x_box = sign * a1
         t = sign * s  # coordinate increasing toward the danger end
