@@ -63,25 +63,17 @@ from robot_handover.planning.tool_centres import (
     neck_centre_tool,
 )
 from robot_handover.refusal import RefusalCode
+from robot_handover.tools.designated import DESIGNATED_TASKS  # noqa: F401  (importable from here as before)
 from robot_handover.tools.model import ToolModel
 
 Array = NDArray[np.float64]
 
-#: The designated use of a tool kind (000 §II-B: level I), by a word of the tool's name.
-DESIGNATED_TASKS: dict[str, tuple[str, ...]] = {
-    "spoon": ("stir",), "ladle": ("stir",), "screwdriver": ("screw",), "knife": ("cut",),
-    "hammer": ("knock",), "mallet": ("knock",), "spatula": ("push",),
-}
-
 
 def designated_tasks(tool: ToolModel) -> tuple[str, ...]:
-    """Tasks the tool is made for (empty when its kind is not known)."""
-    name = tool.name.lower().split(":")[-1]
-    out: tuple[str, ...] = ()
-    for word, tasks in DESIGNATED_TASKS.items():
-        if word in name:
-            out += tasks
-    return out
+    """Tasks the tool is made for (000 §II-B: level I): its ``designated_tasks`` field, set
+    where the tool is made (:mod:`robot_handover.tools.designated`); empty when its kind is
+    not known."""
+    return tool.designated_tasks
 
 
 def task_level(tool: ToolModel, task: str, goal_frame: str, manipulandum_given: bool) -> str:

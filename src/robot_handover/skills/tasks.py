@@ -18,6 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from robot_handover.errors import UnknownNameError
+from robot_handover.tools.designated import TASK_NAMES
 
 
 @dataclass(frozen=True)
@@ -48,6 +49,10 @@ TASKS: dict[str, TaskSpec] = {
     "knock": TaskSpec("knock", "knock a nail into a wooden block", "hammer", "nail", "manipulandum"),
     "screw": TaskSpec("screw", "drive a slotted screw (in a table or in a wall)", "screwdriver", "screw", "manipulandum"),
 }
+
+
+if tuple(TASKS) != TASK_NAMES:  # the tool model validates its designated tasks against TASK_NAMES
+    raise ImportError(f"the task registry {tuple(TASKS)} and tools.designated.TASK_NAMES {TASK_NAMES} differ")
 
 
 def known_tasks() -> list[str]:

@@ -94,7 +94,7 @@ def make_screwdriver(
         PartSpec("shaft", shaft, "other", STEEL, RGBA_STEEL),
         PartSpec("tip", tip, "functional", STEEL, RGBA_DARK_STEEL, hazardous=True),
     ]
-    return assemble(name, specs, p_build_humangrasp=[x_h / 2, 0, z_axis])
+    return assemble(name, specs, p_build_humangrasp=[x_h / 2, 0, z_axis], designated_tasks=("screw",))
 
 def make_stubby_screwdriver(
     handle_length_m: float = 0.045,
@@ -161,7 +161,7 @@ def make_hammer(
         PartSpec("neck", neck, "other", handle_density_kg_m3, RGBA_WOOD),
         PartSpec("head", head, "functional", head_density_kg_m3, head_rgba),
     ]
-    return assemble(name, specs, p_build_humangrasp=[0.4 * handle_length_m, 0, hz])
+    return assemble(name, specs, p_build_humangrasp=[0.4 * handle_length_m, 0, hz], designated_tasks=("knock",))
 
 @functools.lru_cache(maxsize=64)
 def make_mallet(
@@ -204,7 +204,7 @@ def make_mallet(
     for s in specs:
         s.mesh.apply_translation([0, 0, -lowest])
     p_grasp = p0 + (p_h - p0) * (0.4 * x_n / x_h) - [0, 0, lowest]
-    return assemble("mallet", specs, p_build_humangrasp=p_grasp)
+    return assemble("mallet", specs, p_build_humangrasp=p_grasp, designated_tasks=("knock",))
 
 @functools.lru_cache(maxsize=64)
 def make_chisel(

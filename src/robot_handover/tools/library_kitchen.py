@@ -76,7 +76,7 @@ def make_spoon(
         PartSpec("neck", neck, "other", handle_density_kg_m3, rgba),
         PartSpec("bowl", bowl, "functional", bowl_density_kg_m3, rgba),
     ]
-    return assemble(name, specs, p_build_humangrasp=[0.45 * handle_length_m, 0, hz])
+    return assemble(name, specs, p_build_humangrasp=[0.45 * handle_length_m, 0, hz], designated_tasks=("stir",))
 
 def make_metal_spoon() -> ToolModel:
     """A stainless table spoon (185 mm, ~0.05 kg): thin flat handle, small bowl.
@@ -142,7 +142,7 @@ def make_knife(
         PartSpec("bolster", bolster, "other", STEEL, RGBA_STEEL),
         PartSpec("blade", blade, "functional", STEEL, RGBA_STEEL, hazardous=True),
     ]
-    return assemble("knife", specs, p_build_humangrasp=[x_b / 2, 0, hz])
+    return assemble("knife", specs, p_build_humangrasp=[x_b / 2, 0, hz], designated_tasks=("cut",))
 
 @functools.lru_cache(maxsize=64)
 def make_spatula(
@@ -187,7 +187,7 @@ def make_spatula(
         PartSpec("neck", neck, "other", STAINLESS, RGBA_STEEL),
         PartSpec("blade", blade, "functional", STAINLESS, RGBA_STEEL),
     ]
-    return assemble("spatula", specs, p_build_humangrasp=[x_n / 2, 0, hz])
+    return assemble("spatula", specs, p_build_humangrasp=[x_n / 2, 0, hz], designated_tasks=("push",))
 
 @functools.lru_cache(maxsize=64)
 def make_ladle(
@@ -239,4 +239,4 @@ def make_ladle(
     for s in specs:
         s.mesh.apply_translation([0, 0, -lowest])
     p_grasp = p0 + (p_rim - p0) * (0.4 * handle_length_m / L) - [0, 0, lowest]
-    return assemble("ladle", specs, p_build_humangrasp=p_grasp)
+    return assemble("ladle", specs, p_build_humangrasp=p_grasp, designated_tasks=("stir",))

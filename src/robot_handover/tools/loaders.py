@@ -23,6 +23,7 @@ import yaml
 from numpy.typing import NDArray
 
 from robot_handover.geometry.bbox import min_volume_obb
+from robot_handover.tools.designated import designated_tasks_from_name
 from robot_handover.tools.mesh_checks import (
     MAX_FACES,
     check_hand_tool_shape,
@@ -38,7 +39,8 @@ from robot_handover.tools.mesh_files import (  # noqa: F401
 )
 from robot_handover.tools.model import FUNCTIONAL, HANDLE, ROLES, ToolModel, ToolPart
 from robot_handover.tools.workshop import (  # noqa: F401
-    _STEEL_WRENCH, WORKSHOP_ENV, WORKSHOP_MESH_SCALE, WORKSHOP_PART_RULES, PartRule, WorkshopCloud, _concat,
+    _STEEL_WRENCH, WORKSHOP_DESIGNATED_TASKS, WORKSHOP_ENV, WORKSHOP_MESH_SCALE, WORKSHOP_PART_RULES, PartRule,
+    WorkshopCloud, _concat, workshop_designated_tasks,
     _generic_rules, _keep_side, _load_workshop_cached, _read_inertia_yaml, _read_workshop_cloud_raw, _split_by_rules,
     default_workshop_root, is_workshop_folder, load_workshop_cloud, load_workshop_tool, workshop_tool_names,
 )
@@ -102,7 +104,9 @@ def load_mesh_tool(
     before its mass properties are computed (merge vertices, drop degenerate faces, fix
     normals, fill small holes); they come from the repaired mesh when it is closed, else
     from its convex hull (said in ``info["mass_note"]`` and in ``source``). ``info``
-    records the repair, the mass's source and any decimation.
+    records the repair, the mass's source and any decimation. The designated tasks come
+    from the tool's name by the name rule
+    (:func:`~robot_handover.tools.designated.designated_tasks_from_name`).
 
     Raises:
         FileNotFoundError: the mesh or label file does not exist (named).
@@ -119,8 +123,10 @@ def load_mesh_tool(
     info.update(dec)
     mass, com, inertia, src = _repaired_mass_properties(mesh, as_read, bool(dec), max_faces, density_kg_m3, mass_kg,
                                                         path, info)
-    return ToolModel(name=name or path.stem, parts=tuple(parts), mass_kg=mass, com_tool_m=com,
-                     inertia_com_kgm2=inertia, source=src, info=info)
+    tool_name = name or path.stem
+    return ToolModel(name=tool_name, parts=tuple(parts), mass_kg=mass, com_tool_m=com,
+                     inertia_com_kgm2=inertia, source=src, info=info,
+                     designated_tasks=designated_tasks_from_name(tool_name))
 
 
 def _read_hand_tool_mesh(path: Path, units: str | None) -> tuple[trimesh.Trimesh, dict]:

@@ -16,6 +16,8 @@ import numpy as np
 import trimesh
 from numpy.typing import NDArray
 
+from robot_handover.tools.designated import check_designated_tasks
+
 #: Part names with a meaning to the planners. Other names are allowed (e.g. "neck").
 HANDLE = "handle"
 FUNCTIONAL = "functional"
@@ -68,12 +70,16 @@ class ToolModel:
         info: how the model was made, for the record (e.g. ``mass_source``:
             "given", "measured", "mesh volume" or "convex hull volume"; the repairs made;
             an inferred part split and its confidence).
+        designated_tasks: the tasks the tool is made for (paper 000's level I), each a task
+            name of :data:`~robot_handover.tools.designated.TASK_NAMES`; empty when its
+            kind is not known (see :mod:`robot_handover.tools.designated`).
 
     Raises:
         ValueError: no parts, a part that is not a :class:`ToolPart`, a mass that is not
             positive and finite, a COM that is not a finite (3,), an inertia that is not a
             finite positive-definite (3, 3), a grasp frame that is not (4, 4), or a
-            friction that is not positive (the field and its value named).
+            friction that is not positive, or an unknown designated task (the field and
+            its value named).
     """
 
     name: str
@@ -86,9 +92,11 @@ class ToolModel:
     source: str = "procedural"
     rgba: dict[str, tuple[float, float, float, float]] = field(default_factory=dict)
     info: dict = field(default_factory=dict)
+    designated_tasks: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         who = f"tool {self.name!r}"
+        object.__setattr__(self, "designated_tasks", check_designated_tasks(self.designated_tasks, who))
         if not self.parts:
             raise ValueError(f"{who} needs at least one part")
         bad = [type(p).__name__ for p in self.parts if not isinstance(p, ToolPart)]

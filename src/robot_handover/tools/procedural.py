@@ -230,9 +230,12 @@ def assemble(
     specs: list[PartSpec],
     p_build_humangrasp: ArrayLike | None = None,
     friction: float = 0.9,
+    designated_tasks: tuple[str, ...] = (),
 ) -> ToolModel:
     """Shift the parts so the bounding-box centre is the origin, compute the mass
     properties, and return the :class:`ToolModel`.
+
+    ``designated_tasks`` are the tasks the tool's kind is made for (task names).
 
     ``p_build_humangrasp`` (3,) is where a person holds the tool, in the build
     frame; the human grasp frame gets the tool frame's axes there (x along the
@@ -266,6 +269,7 @@ def assemble(
         friction=friction,
         source="procedural",
         rgba=rgba,
+        designated_tasks=designated_tasks,
     )
 
 

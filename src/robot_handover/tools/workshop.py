@@ -39,6 +39,7 @@ from numpy.typing import NDArray
 
 from robot_handover.geometry.transforms import check_transform
 from robot_handover.tools.mesh_files import _face_rgb, _read_mesh, _submesh
+from robot_handover.tools.designated import designated_tasks_from_name
 from robot_handover.tools.model import FUNCTIONAL, HANDLE, ToolModel, ToolPart
 
 Array = NDArray[np.float64]
@@ -188,6 +189,22 @@ WORKSHOP_PART_RULES: dict[str, tuple[PartRule, ...]] = {
         PartRule("body", "other", axis=2, lo_m=0.005, hi_m=0.04),
     ),
 }
+
+#: The designated tasks of each Workshop tool by its kind (its folder name): the hammer
+#: knocks, the screwdriver drives screws; the others serve none of the tasks (a folder not
+#: listed gets the name rule of :func:`~robot_handover.tools.designated.designated_tasks_from_name`).
+WORKSHOP_DESIGNATED_TASKS: dict[str, tuple[str, ...]] = {
+    "adjustable-wrench": (), "allen-key": (), "c-clamp": (), "hacksaw": (), "hammer": ("knock",),
+    "measuring-tape": (), "pliers": (), "ruler": (), "screwdriver": ("screw",), "vise-grip": (),
+}
+
+
+def workshop_designated_tasks(kind: str) -> tuple[str, ...]:
+    """The designated tasks of the Workshop tool of folder name ``kind``: its entry in
+    :data:`WORKSHOP_DESIGNATED_TASKS`, else by the name rule."""
+    if kind in WORKSHOP_DESIGNATED_TASKS:
+        return WORKSHOP_DESIGNATED_TASKS[kind]
+    return designated_tasks_from_name(kind)
 
 
 # --------------------------------------------------------------------------- Workshop Tools
@@ -383,6 +400,7 @@ def _load_workshop_cached(folder: str, mtime_ns: int) -> ToolModel:
         T_tool_humangrasp=inertia["grasp"],
         source=str(path),
         rgba=rgba,
+        designated_tasks=workshop_designated_tasks(path.name),
     )
 
 
@@ -390,7 +408,7 @@ def load_workshop_tool(folder: str | Path) -> ToolModel:
     """A Workshop Tools folder as a :class:`ToolModel` in the file's frame, in metres.
 
     Parts come from :data:`WORKSHOP_PART_RULES` (generic colour parts for other
-    folders); mass, COM, inertia and ``T_tool_humangrasp`` from ``Inertia.yaml``.
+    folders), the designated tasks from :func:`workshop_designated_tasks`; mass, COM, inertia and ``T_tool_humangrasp`` from ``Inertia.yaml``.
     Cached per folder and modification time; treat the result as read-only.
 
     Raises:
