@@ -288,63 +288,32 @@ def _parse_seeds(text: str) -> list[int]:
     return parse_seeds(text)
 
 
-def _row(seed: int, rec: dict) -> dict:
-    m = rec["metrics"]
-    return {"seed": seed, "success": rec["success"], "failure": rec["failure"], "detail": rec["failure_detail"],
-            "wall_s": m.get("episode_wall_time_s"), "sim_s": m.get("episode_sim_time_s"), "rtf": m.get("real_time_factor"),
-            "peak_wrist_force_n": m.get("peak_wrist_force_n"), "min_distance_m": m.get("min_robot_receiver_distance_m")}
+def _progress(o, n: int, eta_s: float | None) -> str:
+    """The progress line of seed outcome ``o`` (:class:`~robot_handover.eval.batch.SeedOutcome`) of ``n``."""
+    rec = o.record
+    if o.kept:
+        return f"[{o.index + 1}/{n}] seed {o.seed}: kept ({'ok' if rec['success'] else rec['failure']})"
+    return (f"[{o.index + 1}/{n}] seed {o.seed}: {'ok' if rec['success'] else rec['failure']} "
+            f"({rec['metrics'].get('episode_wall_time_s', 0):.1f} s wall) eta {eta_s:.0f} s")
 
 
-def _batch_manifest(out: Path, base_dict: dict, seeds: list[int], resume: bool, overwrite: bool) -> dict:
-    """Check ``out`` for a batch (fresh, ``--overwrite`` or ``--resume``) and return its
-    manifest (``batch.json``: the configuration every seed shares and the seeds)."""
-    from robot_handover.errors import RecordError
-    from robot_handover.eval.record import RECORD_VERSION, as_json_data, check_out_dir
+def _run_seeds(base, seeds: list[int], out: Path, resume: bool, overwrite: bool) -> tuple[list, bool]:
+    """Run (or with ``resume`` keep) each seed's record (:func:`~robot_handover.eval.batch.iter_batch`),
+    printing the progress; returns the rows (:class:`~robot_handover.eval.batch.BatchRow`) of
+    the finished seeds and whether Ctrl-C stopped the loop."""
+    from robot_handover.eval.batch import iter_batch
 
-    manifest = {"record_version": RECORD_VERSION, "kind": "batch", "config": base_dict, "seeds": seeds}
-    if not resume:
-        check_out_dir(out, overwrite)
-        return manifest
-    path = out / "batch.json"
-    if not path.is_file():
-        raise RecordError(f"--resume: {out} holds no batch (no batch.json); run without --resume first")
-    try:
-        old = json.loads(path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise RecordError(f"--resume: {path} is not valid JSON ({exc})") from None
-    if not isinstance(old, dict) or old.get("config") != as_json_data(base_dict):
-        raise RecordError(f"--resume: the batch in {out} was run with another configuration (see {path}); "
-                          "give the same options, or a new --out")
-    return manifest
-
-
-def _run_seeds(base, seeds: list[int], out: Path, resume: bool, overwrite: bool) -> tuple[list[dict], bool]:
-    """Run (or with ``resume`` keep) each seed's record; returns the rows of the finished
-    seeds and whether Ctrl-C stopped the loop."""
-    from robot_handover.eval.record import clear_record, complete_record
-    from robot_handover.eval.scenarios import config_to_dict, run_scenario
-
-    rows: list[dict] = []
+    rows: list = []
     t0 = time.perf_counter()
     ran = 0
     try:
-        for i, seed in enumerate(seeds):
-            cfg = replace(base, seed=seed)
-            folder = out / f"seed{seed:03d}"
-            rec = complete_record(folder, config_to_dict(cfg)) if resume else None
-            if rec is not None:
-                rows.append(_row(seed, rec))
-                print(f"[{i + 1}/{len(seeds)}] seed {seed}: kept ({'ok' if rec['success'] else rec['failure']})",
-                      file=sys.stderr, flush=True)
-                continue
-            if resume or overwrite:
-                clear_record(folder)
-            rec = run_scenario(cfg, folder, plots=False).record
-            rows.append(_row(seed, rec))
-            ran += 1
-            eta = (time.perf_counter() - t0) / ran * (len(seeds) - i - 1)
-            print(f"[{i + 1}/{len(seeds)}] seed {seed}: {'ok' if rec['success'] else rec['failure']} "
-                  f"({rec['metrics'].get('episode_wall_time_s', 0):.1f} s wall) eta {eta:.0f} s", file=sys.stderr, flush=True)
+        for o in iter_batch(base, seeds, out, resume, overwrite):
+            rows.append(o.row)
+            eta = None
+            if not o.kept:
+                ran += 1
+                eta = (time.perf_counter() - t0) / ran * (len(seeds) - o.index - 1)
+            print(_progress(o, len(seeds), eta), file=sys.stderr, flush=True)
     except KeyboardInterrupt:
         _hold_signals()
         return rows, True
@@ -371,42 +340,24 @@ def _release_signals() -> None:
 
 
 def _fmt(v, scale: float = 1.0, fmt: str = ".1f") -> str:
-    return "n/a" if v is None else format(v * scale, fmt)
+    from robot_handover.eval.batch import fmt_value
+
+    return fmt_value(v, scale, fmt)
 
 
-def _write_summary(out: Path, base, seeds: list[int], rows: list[dict], interrupted: bool) -> dict:
-    """``summary.json`` and ``summary.md`` of the finished ``rows`` (atomic)."""
-    import numpy as np
+def _write_summary(out: Path, base, seeds: list[int], rows: list, interrupted: bool) -> dict:
+    """``summary.json`` and ``summary.md`` of the finished ``rows`` (atomic); the summary as a dict."""
+    from robot_handover.eval.batch import summarise, write_summary
 
-    from robot_handover.eval.record import RECORD_VERSION, atomic_write_json, atomic_write_text
-
-    ok = sum(r["success"] for r in rows)
-    reasons: dict[str, int] = {}
-    for r in rows:
-        if not r["success"]:
-            reasons[r["failure"]] = reasons.get(r["failure"], 0) + 1
-    walls = [r["wall_s"] for r in rows if r["wall_s"] is not None]
-    rtfs = [r["rtf"] for r in rows if r["rtf"] is not None]
-    done = {r["seed"] for r in rows}
-    summary = {"record_version": RECORD_VERSION, "scenario": base.name, "tool": base.tool, "seeds": seeds,
-               "successes": ok, "episodes": len(rows), "complete": not interrupted and len(rows) == len(seeds),
-               "pending_seeds": [s for s in seeds if s not in done], "failures": reasons,
-               "median_wall_s": float(np.median(walls)) if walls else None,
-               "median_real_time_factor": float(np.median(rtfs)) if rtfs else None, "rows": rows}
-    title = f"# {base.name}: {base.tool}, {ok}/{len(rows)} succeeded"
-    if summary["pending_seeds"]:
-        title += f" (interrupted: {len(summary['pending_seeds'])} of {len(seeds)} seeds not run; finish with --resume)"
-    lines = [title, "", "| seed | outcome | wall [s] | sim [s] | RTF | peak wrist force [N] | min distance [cm] |",
-             "|---|---|---|---|---|---|---|"]
-    for r in rows:
-        lines.append(f"| {r['seed']} | {'ok' if r['success'] else r['failure']} | {_fmt(r['wall_s'])} | {_fmt(r['sim_s'])} | "
-                     f"{_fmt(r['rtf'], fmt='.2f')} | {_fmt(r['peak_wrist_force_n'])} | {_fmt(r['min_distance_m'], 100)} |")
-    atomic_write_json(out / "summary.json", summary)
-    atomic_write_text(out / "summary.md", "\n".join(lines) + "\n")
-    return summary
+    summary = summarise(base.name, base.tool, seeds, rows, interrupted)
+    write_summary(out, summary)
+    return summary.as_dict()
 
 
 def run_batch(args) -> int:
+    """``handover batch``: the scenario over ``--seeds`` (:mod:`robot_handover.eval.batch`),
+    the progress on standard error and the tally on standard output."""
+    from robot_handover.eval.batch import batch_manifest, check_batch_out
     from robot_handover.eval.record import OutDirLock, atomic_write_json
     from robot_handover.eval.scenarios import config_to_dict
 
@@ -417,7 +368,8 @@ def run_batch(args) -> int:
         raise ConfigError("--resume needs --out (the batch folder to finish)")
     out = args.out if args.out is not None else _default_out("batch-")
     base_dict = {k: v for k, v in config_to_dict(base).items() if k != "seed"}
-    manifest = _batch_manifest(out, base_dict, seeds, args.resume, args.overwrite)
+    check_batch_out(out, base_dict, args.resume, args.overwrite)
+    manifest = batch_manifest(base_dict, seeds)
     # SIGTERM ends the batch like Ctrl-C: the finished seeds and their summary stay.
     with interrupts.handled(sigterm=True):
         with OutDirLock(out):
