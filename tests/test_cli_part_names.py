@@ -83,3 +83,98 @@ def test_the_fixed_choices_are_the_library_names(parser) -> None:
     choices = {a.dest: a.choices for a in sub._actions if a.choices}
     assert set(choices["preset"]) == set(PRESETS)
     assert set(choices["hand"]) == set(HANDS)
+
+
+# -- the lists that derive from a part's registry -----------------------------------------------
+
+
+def _nested(parser, *path: str):
+    for command in path:
+        parser = _subparser(parser, command)
+    return parser
+
+
+def _option_help(sub, option: str) -> str:
+    return " ".join(next(a for a in sub._actions if option in a.option_strings).help.split())
+
+
+def _whole(name: str, text: str) -> bool:
+    return re.search(rf"(?<![\w-]){re.escape(name)}(?![\w-])", text) is not None
+
+
+def test_the_strategies_are_one_list() -> None:
+    """The planner registry, the strategies' makers and the strategy names agree."""
+    from robot_handover.planning.strategies import STRATEGIES, make_strategy
+    from robot_handover.planning.strategy_names import STRATEGIES as NAMES, TASK_ORIENTED_STRATEGIES
+
+    assert STRATEGIES == NAMES
+    assert [n for n in parts.PLANNERS if n in STRATEGIES] == list(STRATEGIES)
+    assert all(make_strategy(n).name == n for n in STRATEGIES)
+    assert set(TASK_ORIENTED_STRATEGIES) <= set(STRATEGIES)
+    assert set(parts.TASK_REQUIRED_PLANNERS) <= set(parts.TASK_PLANNERS) <= set(parts.PLANNERS)
+    assert set(parts.TASK_PLANNERS) | set(parts.PLANNERS_WITHOUT_TASK) == set(parts.PLANNERS)
+    assert demo_cmd.TASK_PLANNERS == parts.TASK_PLANNERS  # importable from the command as before
+
+
+@pytest.mark.parametrize("name", parts.PLANNERS)
+def test_plan_accepts_every_strategy_of_the_registry_and_only_those(parser, name: str) -> None:
+    from robot_handover.planning.strategy_names import STRATEGIES
+
+    sub = _nested(parser, "plan")
+    if name in STRATEGIES:
+        assert parser.parse_args(["plan", "--tool", "spoon", "--strategy", name]).strategy == name
+        assert _whole(name, " ".join(sub.format_help().split()))
+    else:  # handle-first and auto-fallback are episode planners, not strategies ``plan`` reports
+        with pytest.raises(SystemExit):
+            parser.parse_args(["plan", "--tool", "spoon", "--strategy", name])
+
+
+def test_study_presentation_lists_every_strategy(parser) -> None:
+    from robot_handover.eval.studies.presentation_study import PresentationStudyConfig
+    from robot_handover.planning.strategy_names import STRATEGIES
+
+    help_text = _option_help(_nested(parser, "study", "presentation"), "--strategies")
+    assert all(_whole(n, help_text) for n in STRATEGIES)
+    assert PresentationStudyConfig().strategies == STRATEGIES
+
+
+def test_the_dmp_transports_and_the_perturbed_receivers_come_from_their_registries(parser) -> None:
+    """Each DMP setting of 002 Table 1 is a transport, each perturbed receiver scenario a
+    receiver; the transport studies default to all of them and list them in their help."""
+    from robot_handover.control.coupling import SETTINGS
+    from robot_handover.eval.studies import transport_cell_study as tcs
+    from robot_handover.eval.studies.transport_study_config import TransportStudyConfig
+    from robot_handover.sim.behaviours_perturbed import SCENARIOS
+
+    assert [n for n in parts.TRANSPORTS if n.startswith("dmp-")] == [parts.dmp_transport_name(s) for s in SETTINGS]
+    assert set(SCENARIOS) <= set(parts.RECEIVERS)
+    assert tcs.SETTINGS == TransportStudyConfig().settings == tuple(SETTINGS)
+    assert tcs.SCENARIOS == TransportStudyConfig().scenarios == tuple(SCENARIOS)
+    args = parser.parse_args(["study", "transport"])
+    assert tuple(args.settings) == tuple(SETTINGS) and tuple(args.scenarios) == tuple(SCENARIOS)
+    for path in (("study", "transport"), ("study", "transport-cell")):
+        text = " ".join(_nested(parser, *path).format_help().split())
+        assert all(_whole(n, text) for n in (*SETTINGS, *SCENARIOS)), path
+
+
+def _part_fields(cfg) -> dict[str, str]:
+    return {"transport": cfg.transport, "release": cfg.release, "receiver behaviour": cfg.receiver,
+            "planner": cfg.planner, "perception": cfg.perception, "hand tracker": cfg.hand_tracker}
+
+
+def test_every_part_name_a_scenario_preset_or_study_uses_is_registered() -> None:
+    """The defaults of the scenario configuration, the presets, every named scenario, the
+    system study's variants and the benchmark's part configurations name registered parts."""
+    from robot_handover.eval.benchmark.splits import ALTERNATIVES, PART_CONFIGS
+    from robot_handover.eval.scenario_config import ScenarioConfig
+    from robot_handover.eval.scenarios import PRESETS, SCENARIOS, default_config
+    from robot_handover.eval.studies.system_study import VARIANTS
+
+    configs = [ScenarioConfig(), *(p(ScenarioConfig()) for p in PRESETS.values()),
+               *(default_config(n) for n in SCENARIOS)]
+    configs += [f(default_config("demo")) for f in VARIANTS.values()]
+    for cfg in configs:
+        for kind, name in _part_fields(cfg).items():
+            assert name in parts.REGISTRIES[kind], (cfg.name, kind, name)
+    assert set(ALTERNATIVES) <= set(PART_CONFIGS)
+    assert set(parts.PLAIN_TAKE_RECEIVERS) <= set(parts.RECEIVERS)

@@ -2,6 +2,14 @@
 
 Each entry builds a fresh object from the scenario configuration. Optional parts
 import lazily, so a missing extra only fails when that part is asked for.
+
+This is the one list of each kind's names: the command line's options and help, the
+presets, the studies and the benchmark's part configurations read them from here
+(:data:`REGISTRIES`). Where a part's own module keeps the variants next to its protocol
+the names derive from it: the DMP transports from the settings of
+:data:`robot_handover.control.coupling.SETTINGS`, the perturbed receivers from
+:data:`robot_handover.sim.behaviours_perturbed.SCENARIOS`, the strategies from
+:data:`robot_handover.planning.strategy_names.STRATEGIES`.
 """
 
 from __future__ import annotations
@@ -9,9 +17,13 @@ from __future__ import annotations
 from dataclasses import replace
 from typing import Callable
 
+from robot_handover.control import coupling
 from robot_handover.control.parts import MinJerkTransport, ThresholdRelease
 from robot_handover.errors import ConfigError, UnknownNameError
+from robot_handover.planning.strategy_names import STRATEGIES, TASK_ORIENTED_STRATEGIES
+from robot_handover.sim import behaviours_perturbed
 from robot_handover.sim import receiver as rx
+
 
 def _dmp(setting: str) -> Callable:
     def make(cfg):
@@ -26,11 +38,14 @@ def _dmp(setting: str) -> Callable:
     return make
 
 
+def dmp_transport_name(setting: str) -> str:
+    """The transport name of the DMP setting ``setting`` of 002 Table 1 ("R2" -> "dmp-r2")."""
+    return f"dmp-{setting.lower()}"
+
+
 TRANSPORTS: dict[str, Callable] = {
     "minjerk": lambda cfg: MinJerkTransport(),
-    "dmp-nr": _dmp("NR"),
-    "dmp-r1": _dmp("R1"),
-    "dmp-r2": _dmp("R2"),
+    **{dmp_transport_name(setting): _dmp(setting) for setting in coupling.SETTINGS},
 }
 
 
@@ -127,8 +142,12 @@ RECEIVERS: dict[str, Callable] = {
     # (the window the ``bump`` scenario knocks the tool in).
     "gesture-hesitates": lambda cfg: rx.ReachGraspPull(rx.ReachGraspPullConfig(gesture=True,
                                                                                close_delay_s=(1.0, 1.5))),
-    **{name: _perturbed(name) for name in ("straight", "stop", "push", "withdraw", "box")},
+    **{name: _perturbed(name) for name in behaviours_perturbed.SCENARIOS},
 }
+
+#: Receivers whose proxy behaviour is a plain take: with the physical hand they mean the
+#: person's ``typical`` profile.
+PLAIN_TAKE_RECEIVERS: tuple[str, ...] = ("gesture", "reach-grasp-pull")
 
 
 def _handle_first(cfg):
@@ -162,12 +181,17 @@ def _auto_fallback(cfg):
 #: Handover planners (strategies). Each builds a fresh ``HandoverPlanner``.
 PLANNERS: dict[str, Callable] = {
     "handle-first": _handle_first,
-    "task": _strategy("task"),
-    "auto": _strategy("auto"),
-    "safe": _strategy("safe"),
-    "typical": _strategy("typical"),
+    **{name: _strategy(name) for name in STRATEGIES},
     "auto-fallback": _auto_fallback,
 }
+
+#: Planners that plan without the receiver's task (a ``--task`` given to them is refused).
+PLANNERS_WITHOUT_TASK: tuple[str, ...] = ("handle-first",)
+#: Planners that read the receiver's task.
+TASK_PLANNERS: tuple[str, ...] = tuple(n for n in PLANNERS if n not in PLANNERS_WITHOUT_TASK)
+#: Planners that cannot plan without a task (000's task orientation, first in ``auto-fallback``):
+#: a scenario without one runs 001's ``safe`` strategy instead.
+TASK_REQUIRED_PLANNERS: tuple[str, ...] = (*TASK_ORIENTED_STRATEGIES, "auto-fallback")
 
 
 def _ground_truth(cfg):

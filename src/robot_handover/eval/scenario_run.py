@@ -161,12 +161,12 @@ def resolve(cfg: ScenarioConfig, tool) -> ScenarioConfig:
         tasks = designated_tasks(tool)
         ep = replace(ep, task=tasks[0] if tasks else None)
         cfg = replace(cfg, episode=ep)
-    if ep.task is None and cfg.planner in ("task", "auto", "auto-fallback"):
+    if ep.task is None and cfg.planner in parts.TASK_REQUIRED_PLANNERS:
         cfg = replace(cfg, planner="safe")
     if cfg.hand == "physical":
         # The person by its profile (the proxy's behaviour names mean a plain take), asking
         # with 001's open palm when the robot waits for it.
-        receiver = "typical" if cfg.receiver in ("gesture", "reach-grasp-pull") else cfg.receiver
+        receiver = "typical" if cfg.receiver in parts.PLAIN_TAKE_RECEIVERS else cfg.receiver
         cfg = replace(cfg, receiver=receiver, cell=replace(cfg.cell, person_asks=bool(cfg.episode.gesture_start)))
     return cfg
 

@@ -62,6 +62,7 @@ from robot_handover.planning.tool_centres import (
     hazard_centre_tool,
     neck_centre_tool,
 )
+from robot_handover.planning.strategy_names import STRATEGIES
 from robot_handover.refusal import RefusalCode
 from robot_handover.tools.designated import DESIGNATED_TASKS  # noqa: F401  (importable from here as before)
 from robot_handover.tools.model import ToolModel
@@ -433,20 +434,24 @@ class TypicalPlanner:
         return plans[0] if plans else None
 
 
+#: Strategy name -> planner made with the manipulandum pose (a 4x4 nested tuple or None).
+_MAKERS: dict[str, Callable[[tuple | None], object]] = {
+    "task": lambda Tm: TaskOrientedPlanner(T_world_manipulandum=Tm),
+    "auto": lambda Tm: TaskOrientedPlanner(T_world_manipulandum=Tm, hazard_rule=True, name="auto"),
+    "safe": lambda Tm: SafePlanner(T_world_manipulandum=Tm),
+    "typical": lambda Tm: TypicalPlanner(T_world_manipulandum=Tm),
+}
+if tuple(_MAKERS) != STRATEGIES:
+    raise ImportError(f"the planners {tuple(_MAKERS)} and strategy_names.STRATEGIES {STRATEGIES} differ")
+
+
 def make_strategy(name: str, T_world_manipulandum: Array | None = None):
-    """The planner of strategy ``name`` ("task", "auto", "safe", "typical")."""
+    """The planner of strategy ``name`` (one of :data:`STRATEGIES`: "task", "auto", "safe", "typical")."""
     Tm = None if T_world_manipulandum is None else tuple(map(tuple, np.asarray(T_world_manipulandum, float)))
-    if name == "task":
-        return TaskOrientedPlanner(T_world_manipulandum=Tm)
-    if name == "auto":
-        return TaskOrientedPlanner(T_world_manipulandum=Tm, hazard_rule=True, name="auto")
-    if name == "safe":
-        return SafePlanner(T_world_manipulandum=Tm)
-    if name == "typical":
-        return TypicalPlanner(T_world_manipulandum=Tm)
-    raise KeyError(f"unknown strategy {name!r}; known: auto, safe, task, typical")
+    if name not in _MAKERS:
+        raise KeyError(f"unknown strategy {name!r}; known: {', '.join(sorted(_MAKERS))}")
+    return _MAKERS[name](Tm)
 
 
-STRATEGIES = ("task", "auto", "safe", "typical")
 __all__ = ["TaskOrientedPlanner", "SafePlanner", "TypicalPlanner", "make_strategy", "STRATEGIES", "hazard_angle_deg",
            "task_level", "designated_tasks"]

@@ -200,8 +200,16 @@ def _summary_line(rec: dict) -> str:
 
 #: ``--task`` values that are paper 004's tool-use tasks rather than a receiver's next task.
 TOOL_USE_TASKS = ("pull-back", "push-forward", "push-sideways", "channel")
-#: Planners that read the receiver's task (``handle-first`` plans without one).
-TASK_PLANNERS = ("task", "auto", "auto-fallback", "safe", "typical")
+
+
+def __getattr__(name: str):
+    """``TASK_PLANNERS``, importable from here as before it moved to the part registry
+    (read lazily: the parser does not import the registry's modules)."""
+    if name == "TASK_PLANNERS":
+        from robot_handover.eval.parts_registry import TASK_PLANNERS
+
+        return TASK_PLANNERS
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def _check_task(cfg, given: bool = True) -> None:
@@ -212,6 +220,7 @@ def _check_task(cfg, given: bool = True) -> None:
         UnknownNameError: an unknown task (lists the known ones).
         ConfigError: a task given to a planner that ignores tasks.
     """
+    from robot_handover.eval.parts_registry import TASK_PLANNERS
     from robot_handover.skills.tasks import known_tasks
 
     task = cfg.episode.task

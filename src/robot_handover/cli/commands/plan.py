@@ -48,7 +48,9 @@ def register(subparsers) -> None:
     p.add_argument("--tool", required=True, metavar="NAME|PATH",
                    help="library name, workshop:<tool>, Workshop folder or mesh file")
     p.add_argument("--task", default=None, help="the receiver's next task (stir, push, cut, knock, screw, ...)")
-    p.add_argument("--strategy", default="task", choices=("task", "auto", "safe", "typical"),
+    from robot_handover.planning.strategy_names import STRATEGIES  # names only: the parser stays fast
+
+    p.add_argument("--strategy", default="task", choices=STRATEGIES,
                    help="task (000), auto (task + hazard rule), safe (001), typical (000 Fig. 4 baseline)")
     p.add_argument("--manipulandum-pose", default=None, metavar='"x y z qw qx qy qz"',
                    help="pose of the manipulandum (level III), metres and a unit quaternion")

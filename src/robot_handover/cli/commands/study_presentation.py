@@ -42,7 +42,9 @@ def register(subparsers) -> None:
     )
     p.add_argument("--seeds", type=positive_int, default=5, help="seeds per cell and strategy (default 5)")
     p.add_argument("--seed", type=seed_value, default=0, help="base seed")
-    p.add_argument("--strategies", nargs="+", default=None, help="subset of: task auto safe typical")
+    from robot_handover.planning.strategy_names import STRATEGIES  # names only: the parser stays fast
+
+    p.add_argument("--strategies", nargs="+", default=None, help=f"subset of: {' '.join(STRATEGIES)}")
     p.add_argument("--cells", nargs="+", default=None, help="subset of cell labels (tool/task[@manipulandum])")
     p.add_argument("--out", type=Path, default=None, help="output folder (default runs/study_presentation_<time>)")
     p.set_defaults(func=run)

@@ -19,20 +19,23 @@ EXAMPLES = """examples:
 
 
 def register(subparsers) -> None:
+    from robot_handover.control.coupling import SETTINGS
+    from robot_handover.sim.behaviours_perturbed import SCENARIOS
+
     p = add_study_parser(
         subparsers,
         "transport",
         description=(
-            "Runs the DMP transport with the settings NR, R1, R2 (paper 002 Table 1) against simulated\n"
-            "receivers (straight, stop, push, withdraw, box) for seeded simulated participants, and writes\n"
+            f"Runs the DMP transport with the settings {', '.join(SETTINGS)} (paper 002 Table 1) against simulated\n"
+            f"receivers ({', '.join(SCENARIOS)}) for seeded simulated participants, and writes\n"
             "a table of task completion time and robot idle percentage (mean, 95% BCa CI, Kruskal-Wallis p\n"
             "vs NR) beside the paper's Table 2, coordination curves (Figs 4-6) and the resolved config.\n"
             "One row per episode in rows.jsonl, appended as it finishes; a rerun into the same --out resumes."
         ),
         epilog=EXAMPLES,
     )
-    p.add_argument("--settings", nargs="+", default=["NR", "R1", "R2"], metavar="S", help="controller settings")
-    p.add_argument("--scenarios", nargs="+", default=["straight", "stop", "push", "withdraw", "box"], metavar="SC",
+    p.add_argument("--settings", nargs="+", default=list(SETTINGS), metavar="S", help="controller settings")
+    p.add_argument("--scenarios", nargs="+", default=list(SCENARIOS), metavar="SC",
                    help="receiver scenarios")
     p.add_argument("--participants", type=positive_int, default=21, help="simulated participants (paper: 21)")
     p.add_argument("--trials", type=positive_int, default=5, help="trials per setting and scenario (paper: 5)")

@@ -18,14 +18,18 @@ EXAMPLES = """examples:
 
 
 def register(subparsers) -> None:
+    from robot_handover.control.coupling import SETTINGS
+    from robot_handover.sim.behaviours_perturbed import SCENARIOS
+
     p = add_study_parser(subparsers, "transport-cell",
-                       description="Run paper 002's settings NR/R1/R2 against the perturbed receivers as full "
+                       description=f"Run paper 002's settings {'/'.join(SETTINGS)} against the perturbed receivers as full "
                                    "handover episodes in the cell; writes rows.jsonl (one row per episode, appended "
                                    "as it finishes; a rerun resumes), table.md, results.json, config.json and "
                                    "completion_idle.png.",
                        epilog=EXAMPLES)
-    p.add_argument("--scenarios", nargs="+", default=None, help="receiver scenarios (default: all five)")
-    p.add_argument("--settings", nargs="+", default=None, help="DMP settings (default: NR R1 R2)")
+    p.add_argument("--scenarios", nargs="+", default=None,
+                   help=f"receiver scenarios (default: all: {' '.join(SCENARIOS)})")
+    p.add_argument("--settings", nargs="+", default=None, help=f"DMP settings (default: {' '.join(SETTINGS)})")
     p.add_argument("--episodes", type=positive_int, default=6, help="episodes per scenario and setting (default 6)")
     p.add_argument("--seed", type=seed_value, default=0, help="first seed (default 0)")
     p.add_argument("--tool", default="screwdriver", help="tool to hand over (default screwdriver)")

@@ -51,6 +51,7 @@ from robot_handover.eval import study as scaffold
 from robot_handover.eval.config_io import config_to_dict
 from robot_handover.eval.studies.trials import TrialFailure
 from robot_handover.geometry import make_T, quat_to_R
+from robot_handover.planning.strategy_names import STRATEGIES
 from robot_handover.sim.truth import SimMonitor
 
 @dataclass(frozen=True)
@@ -89,7 +90,7 @@ class PresentationStudyConfig:
     """
 
     cells: tuple[Cell, ...] = DEFAULT_CELLS
-    strategies: tuple[str, ...] = ("task", "auto", "safe", "typical")
+    strategies: tuple[str, ...] = STRATEGIES
     seeds: int = 5
     seed: int = 0
     transport: str = "minjerk"

@@ -23,13 +23,17 @@ from pathlib import Path
 
 import numpy as np
 
+from robot_handover.control import coupling
 from robot_handover.episode.runner import PHASES
+from robot_handover.eval import parts_registry as parts
 from robot_handover.eval import study as scaffold
 from robot_handover.eval.scenarios import ScenarioConfig, baseline, default_config, run_scenario
 from robot_handover.eval.studies.transport_study import PAPER_TABLE2, kruskal_p, summarize
+from robot_handover.sim import behaviours_perturbed
 
-SETTINGS = ("NR", "R1", "R2")
-SCENARIOS = ("straight", "stop", "push", "withdraw", "box")
+#: The DMP settings of 002 Table 1 and the perturbed receiver scenarios, from their registries.
+SETTINGS: tuple[str, ...] = tuple(coupling.SETTINGS)
+SCENARIOS: tuple[str, ...] = tuple(behaviours_perturbed.SCENARIOS)
 
 
 @dataclass(frozen=True)
@@ -118,7 +122,7 @@ class TransportCellStudy(scaffold.Study):
 
     def run_trial(self, config: TransportCellStudyConfig, trial: dict) -> dict:
         t0 = time.perf_counter()
-        scen = replace(episode_scenario(config), seed=trial["seed"], transport=f"dmp-{trial['setting'].lower()}",
+        scen = replace(episode_scenario(config), seed=trial["seed"], transport=parts.dmp_transport_name(trial["setting"]),
                        receiver=trial["scenario"])
         run, m = _episode(scen, config.idle_speed_mps)
         return {**trial, "success": run.result.success, "failure": run.result.failure, **m,

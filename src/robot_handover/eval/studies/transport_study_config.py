@@ -7,7 +7,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from robot_handover.control.coupling import paper_setting
+from robot_handover.control.coupling import SETTINGS, paper_setting
 from robot_handover.control.dmp_transport import DMPTransportConfig
 from robot_handover.errors import ConfigError
 from robot_handover.sim.behaviours_perturbed import SCENARIOS
@@ -55,8 +55,8 @@ class TransportStudyConfig:
         geometry: the layout.
     """
 
-    settings: tuple[str, ...] = ("NR", "R1", "R2")
-    scenarios: tuple[str, ...] = ("straight", "stop", "push", "withdraw", "box")
+    settings: tuple[str, ...] = tuple(SETTINGS)
+    scenarios: tuple[str, ...] = tuple(SCENARIOS)
     participants: int = 21
     trials_per_setting: int = 5
     seed: int = 0
