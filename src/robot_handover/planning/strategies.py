@@ -62,26 +62,19 @@ from robot_handover.planning.tool_centres import (
     hazard_centre_tool,
     neck_centre_tool,
 )
+from robot_handover.planning.strategy_names import STRATEGIES
 from robot_handover.refusal import RefusalCode
+from robot_handover.tools.designated import DESIGNATED_TASKS  # noqa: F401  (importable from here as before)
 from robot_handover.tools.model import ToolModel
 
 Array = NDArray[np.float64]
 
-#: The designated use of a tool kind (000 §II-B: level I), by a word of the tool's name.
-DESIGNATED_TASKS: dict[str, tuple[str, ...]] = {
-    "spoon": ("stir",), "ladle": ("stir",), "screwdriver": ("screw",), "knife": ("cut",),
-    "hammer": ("knock",), "mallet": ("knock",), "spatula": ("push",),
-}
-
 
 def designated_tasks(tool: ToolModel) -> tuple[str, ...]:
-    """Tasks the tool is made for (empty when its kind is not known)."""
-    name = tool.name.lower().split(":")[-1]
-    out: tuple[str, ...] = ()
-    for word, tasks in DESIGNATED_TASKS.items():
-        if word in name:
-            out += tasks
-    return out
+    """Tasks the tool is made for (000 §II-B: level I): its ``designated_tasks`` field, set
+    where the tool is made (:mod:`robot_handover.tools.designated`); empty when its kind is
+    not known."""
+    return tool.designated_tasks
 
 
 def task_level(tool: ToolModel, task: str, goal_frame: str, manipulandum_given: bool) -> str:
@@ -441,20 +434,24 @@ class TypicalPlanner:
         return plans[0] if plans else None
 
 
+#: Strategy name -> planner made with the manipulandum pose (a 4x4 nested tuple or None).
+_MAKERS: dict[str, Callable[[tuple | None], object]] = {
+    "task": lambda Tm: TaskOrientedPlanner(T_world_manipulandum=Tm),
+    "auto": lambda Tm: TaskOrientedPlanner(T_world_manipulandum=Tm, hazard_rule=True, name="auto"),
+    "safe": lambda Tm: SafePlanner(T_world_manipulandum=Tm),
+    "typical": lambda Tm: TypicalPlanner(T_world_manipulandum=Tm),
+}
+if tuple(_MAKERS) != STRATEGIES:
+    raise ImportError(f"the planners {tuple(_MAKERS)} and strategy_names.STRATEGIES {STRATEGIES} differ")
+
+
 def make_strategy(name: str, T_world_manipulandum: Array | None = None):
-    """The planner of strategy ``name`` ("task", "auto", "safe", "typical")."""
+    """The planner of strategy ``name`` (one of :data:`STRATEGIES`: "task", "auto", "safe", "typical")."""
     Tm = None if T_world_manipulandum is None else tuple(map(tuple, np.asarray(T_world_manipulandum, float)))
-    if name == "task":
-        return TaskOrientedPlanner(T_world_manipulandum=Tm)
-    if name == "auto":
-        return TaskOrientedPlanner(T_world_manipulandum=Tm, hazard_rule=True, name="auto")
-    if name == "safe":
-        return SafePlanner(T_world_manipulandum=Tm)
-    if name == "typical":
-        return TypicalPlanner(T_world_manipulandum=Tm)
-    raise KeyError(f"unknown strategy {name!r}; known: auto, safe, task, typical")
+    if name not in _MAKERS:
+        raise KeyError(f"unknown strategy {name!r}; known: {', '.join(sorted(_MAKERS))}")
+    return _MAKERS[name](Tm)
 
 
-STRATEGIES = ("task", "auto", "safe", "typical")
 __all__ = ["TaskOrientedPlanner", "SafePlanner", "TypicalPlanner", "make_strategy", "STRATEGIES", "hazard_angle_deg",
            "task_level", "designated_tasks"]
