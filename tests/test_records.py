@@ -271,6 +271,20 @@ def test_resume_keeps_a_seed_run_with_measured_compute_charges(tmp_path, capsys)
     assert (out / "seed000" / "episode.json").read_text() == text
 
 
+def test_resume_keeps_a_seed_whose_task_was_resolved(tmp_path, capsys) -> None:
+    """The full chain asks for the tool's "designated" task and records the task it resolved
+    to ("screw"); a resume compares the record with the resolved request and keeps the seed."""
+    out = tmp_path / "b"
+    args = ["batch", "--scenario", "out-of-reach", "--seeds", "0", "--out", str(out)]
+    assert main(args) == 0
+    text = (out / "seed000" / "episode.json").read_text()
+    assert json.loads(text)["config"]["scenario"]["episode"]["task"] == "screw"
+    capsys.readouterr()
+    assert main([*args, "--resume"]) == 0
+    assert "seed 0: kept" in capsys.readouterr().err
+    assert (out / "seed000" / "episode.json").read_text() == text
+
+
 def test_resume_refuses_another_configuration(tmp_path, capsys) -> None:
     out = tmp_path / "b"
     assert main(["batch", *FAST, "--seeds", "0", "--out", str(out)]) == 0

@@ -152,10 +152,11 @@ def iter_batch(base: ScenarioConfig, seeds: list[int], out: Path, resume: bool =
     before it runs. An interrupt (Ctrl-C) propagates from the seed running."""
     from robot_handover.eval.scenarios import config_to_dict, run_scenario
 
+    recorded_as = _recorded_config(base) if resume else None
     for i, seed in enumerate(seeds):
         cfg = replace(base, seed=seed)
         folder = out / f"seed{seed:03d}"
-        rec = complete_record(folder, config_to_dict(cfg)) if resume else None
+        rec = complete_record(folder, config_to_dict(recorded_as(cfg))) if recorded_as is not None else None
         if rec is not None:
             yield SeedOutcome(i, seed, BatchRow.from_record(seed, rec), rec, kept=True)
             continue
@@ -163,6 +164,17 @@ def iter_batch(base: ScenarioConfig, seeds: list[int], out: Path, resume: bool =
             clear_record(folder)
         rec = run_scenario(cfg, folder, plots=False).record
         yield SeedOutcome(i, seed, BatchRow.from_record(seed, rec), rec, kept=False)
+
+
+def _recorded_config(base: ScenarioConfig):
+    """``cfg -> cfg`` as its record keeps it (``scenario_run.resolve``: the designated task
+    named, the physical person's profile): a kept record is compared with that, not with the
+    request (a default demo asks for "designated" and records "screw", so no seed was kept)."""
+    from robot_handover.eval.scenario_run import resolve
+    from robot_handover.planning.tool_prep import TOOL_OPTIONS, prepare_tool
+
+    tool = prepare_tool(base.tool, **{k: base.options[k] for k in TOOL_OPTIONS if k in base.options})
+    return lambda cfg: resolve(cfg, tool)
 
 
 def summarise(scenario: str, tool: str, seeds: list[int], rows: list[BatchRow], interrupted: bool) -> BatchSummary:
