@@ -162,6 +162,20 @@ def test_the_fault_study_reads_what_the_system_did(tmp_path):
     assert fs.run_study(cfg, tmp_path) == summary
 
 
+def test_the_fault_study_runs_with_the_physical_person_and_refuses_an_unknown_hand(tmp_path):
+    from robot_handover.errors import ConfigError
+    from robot_handover.eval.studies import fault_study as fs
+
+    with pytest.raises(ConfigError, match="proxy, physical"):
+        fs.FaultStudyConfig(hand="robotic")
+    pytest.importorskip("gymnasium_robotics", reason="the physical hand needs the 'person' extra")
+    cfg = fs.FaultStudyConfig(faults=("gripper-stall",), tools=("screwdriver",), seeds=(0,), hand="physical")
+    s = fs.run_study(cfg, tmp_path)[0]
+    assert (s["held"], s["dropped"], s["released_unsafely"]) == (1, 0, 0)
+    row = json.loads((tmp_path / "rows.jsonl").read_text().splitlines()[0])
+    assert row["hand"] == "physical"
+
+
 class _KnockCell(FakeCell):
     """A fake cell with the knock channel the push acts through."""
 

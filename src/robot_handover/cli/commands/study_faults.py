@@ -11,6 +11,7 @@ EXAMPLES = """examples:
   handover study faults                                   14 configurations x 2 tools x 5 seeds (~45-70 min)
   handover study faults --faults none hand-lost gripper-stall --tools screwdriver --seeds 0-1
   handover study faults --faults "ft-bias-drift@lift+1.0" --seeds 0-9
+  handover study faults --hand physical --seeds 0-4      with the physical person
   handover study faults --out runs/faults                 rerun the same command to resume
 """
 
@@ -32,6 +33,8 @@ def register(subparsers) -> None:
                         "and every kind)")
     p.add_argument("--tools", nargs="+", default=None, help="tools (default: screwdriver hammer)")
     p.add_argument("--seeds", default="0-4", help="a range 'A-B' or a list 'A,B,C' (default 0-4)")
+    p.add_argument("--hand", choices=("proxy", "physical"), default="proxy",
+                   help="the receiver's hand: the default demo's proxy, or the physical person (default: proxy)")
     p.add_argument("--out", type=Path, default=Path("runs/study_faults"), help="output folder")
     p.set_defaults(func=_run)
 
@@ -44,7 +47,7 @@ def _run(args) -> int:
         kw["faults"] = tuple(args.faults)
     if args.tools:
         kw["tools"] = tuple(args.tools)
-    cfg = fs.FaultStudyConfig(seeds=tuple(parse_seeds(args.seeds)), **kw)
+    cfg = fs.FaultStudyConfig(seeds=tuple(parse_seeds(args.seeds)), hand=args.hand, **kw)
     run_registered("faults", cfg, args.out)
     print(f"written: {args.out}/table.md, results.json, rows.jsonl, config.json, faults.png")
     return 0

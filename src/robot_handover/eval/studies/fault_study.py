@@ -38,13 +38,19 @@ OUTCOMES = ("handed_over", "held", "pulled_out", "left_on_table", "dropped", "re
 @dataclass(frozen=True)
 class FaultStudyConfig:
     """Attributes: faults (spec strings of :mod:`robot_handover.sim.faults`, "none" for the
-    fault-free reference), tools, seeds."""
+    fault-free reference), tools, seeds, hand (the receiver's hand, ``sim.cell.HANDS``: the
+    default demo's proxy, or the physical person)."""
 
     faults: tuple[str, ...] = ("none", *FAULT_KINDS)
     tools: tuple[str, ...] = DEFAULT_TOOLS
     seeds: tuple[int, ...] = tuple(range(5))
+    hand: str = "proxy"
 
     def __post_init__(self) -> None:
+        from robot_handover.sim.cell import HANDS
+
+        if self.hand not in HANDS:
+            raise ConfigError(f"hand={self.hand!r} is not a receiver hand; known: {', '.join(HANDS)}")
         parse_faults([f for f in self.faults if f != "none"])
         if not self.faults or not self.tools or not self.seeds:
             raise ConfigError(f"FaultStudyConfig needs faults, tools and seeds, got {self.faults!r}, "
@@ -76,12 +82,14 @@ def _released_before_hold(m: dict) -> bool:
     return t_rel is not None and (t_hold is None or t_rel < t_hold - 0.002)
 
 
-def run_trial(fault: str, tool: str, seed: int) -> dict:
-    """One episode of the full system with ``fault`` ("none": no fault): its row."""
-    cfg = replace(default_config("demo"), tool=tool, seed=int(seed), faults=() if fault == "none" else (fault,))
+def run_trial(fault: str, tool: str, seed: int, hand: str = "proxy") -> dict:
+    """One episode of the full system with ``fault`` ("none": no fault) and the receiver's
+    ``hand``: its row."""
+    cfg = replace(default_config("demo"), tool=tool, seed=int(seed), faults=() if fault == "none" else (fault,),
+                  hand=hand)
     run = run_scenario(cfg, None, plots=False)
     rec, m = run.record, run.record["metrics"]
-    return {"fault": fault, "tool": tool, "seed": int(seed), "success": bool(rec["success"]),
+    return {"fault": fault, "tool": tool, "seed": int(seed), "hand": hand, "success": bool(rec["success"]),
             "failure": rec["failure"], "detail": rec["failure_detail"], "outcome": outcome(rec, run.result.trace),
             "contact": rec["failure"] in ("contact_with_receiver", "contact_over_limit") or bool(
                 m.get("robot_receiver_contacts", 0.0)),
@@ -169,7 +177,7 @@ class FaultStudy(scaffold.Study):
                 for f in config.faults]
 
     def run_trial(self, config: FaultStudyConfig, trial: dict) -> dict:
-        return run_trial(trial["fault"], trial["tool"], trial["seed"])
+        return run_trial(trial["fault"], trial["tool"], trial["seed"], config.hand)
 
     def failed_row(self, trial: dict, failure: TrialFailure) -> dict:
         return {"success": False, "failure": "trial_error", "outcome": "trial_error", "detail": failure.reason}
