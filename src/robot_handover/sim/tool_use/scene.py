@@ -4,7 +4,10 @@ channel, and the candidate objects lying on the table with their handles up.
 
 World frame: z up, origin at the robot base on the table top (the table top is
 ``z = 0``), the table in front of the robot along +x (paper 004 §III-A: "x towards
-the table in front of the robot, y towards the left arm, z upwards").
+the table in front of the robot, y towards the left arm, z upwards"). This is the frame of
+:mod:`robot_handover.sim.world` shifted down to the table top: the cell has no floor, and
+the executor, the planners' clouds and the tool-use study all work in this frame, so the
+scene keeps it (the fixtures take world positions: the table's ``top_z_m`` is 0 here).
 
 Candidates lie in slots beside the robot (left and right of the task area), their
 handles about ``slot_radius_m`` from the base and their sticks pointing away from it,
@@ -21,8 +24,18 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robot_handover.geometry.transforms import R_from_axis_angle, make_T
-from robot_handover.robot.description import RobotMount, build_robot_spec
+from robot_handover.robot.description import RobotMount
 from robot_handover.sim.tool_use.tools import ProceduralTool
+from robot_handover.sim.world import (
+    CameraParams,
+    LightParams,
+    RobotParams,
+    TableParams,
+    add_camera,
+    add_light,
+    add_table,
+    robot_world,
+)
 
 Array = NDArray[np.float64]
 
@@ -125,15 +138,13 @@ def build_tool_use_spec(
     Bodies: ``object`` (free cylinder), ``goal`` (visual disc, no collision),
     ``cand<i>`` (free, one box geom per part), ``wall0``/``wall1`` (static boxes of the channel).
     """
-    spec = build_robot_spec(RobotMount((0.0, 0.0, 0.0), -np.pi / 2))
-    spec.option.timestep = config.timestep_s
+    spec = robot_world(RobotParams(RobotMount((0.0, 0.0, 0.0), -np.pi / 2), config.timestep_s))
     wb = spec.worldbody
-    tx, ty = config.table_half_extents_m
-    cx, cy = config.table_center_xy_m
-    wb.add_geom(name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=[tx, ty, 0.02], pos=[cx, cy, -0.02],
-                rgba=[0.93, 0.93, 0.9, 1], friction=[config.table_friction, 0.005, 0.0001])
-    wb.add_light(pos=[0.5, 0.0, 2.5], dir=[0, 0, -1], diffuse=[0.8, 0.8, 0.8])
-    wb.add_camera(name=CAMERA, pos=[0.55, -1.6, 1.6], quat=_look_at_quat(np.array([0.55, -1.6, 1.6]), np.array([0.55, 0.1, 0.0])))
+    add_table(spec, TableParams(half_extents_m=tuple(config.table_half_extents_m),
+                                center_xy_m=tuple(config.table_center_xy_m), top_z_m=0.0, rgba=(0.93, 0.93, 0.9, 1),
+                                friction=(config.table_friction, 0.005, 0.0001)))
+    add_light(spec, LightParams(p_world_m=(0.5, 0.0, 2.5), dir_world=(0, 0, -1), diffuse=(0.8, 0.8, 0.8)))
+    add_camera(spec, CameraParams(CAMERA, (0.55, -1.6, 1.6), (0.55, 0.1, 0.0)))
     body = wb.add_body(name=OBJECT_BODY, pos=[0.6, 0.0, obj.height_m / 2])
     body.add_freejoint()
     body.add_geom(type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[obj.radius_m, obj.height_m / 2, 0], mass=obj.mass_kg,
@@ -163,13 +174,3 @@ def _quat(R: Array) -> Array:
     mujoco.mju_mat2Quat(q, np.asarray(R, float).ravel())
     return q
 
-
-def _look_at_quat(pos: Array, target: Array) -> list[float]:
-    """Camera quaternion (w, x, y, z) looking from ``pos`` at ``target``, world z up in the image."""
-    f = target - pos
-    f = f / np.linalg.norm(f)
-    r = np.cross(f, [0.0, 0.0, 1.0])
-    r = r / np.linalg.norm(r)
-    u = np.cross(r, f)
-    R = np.column_stack([r, u, -f])  # MuJoCo cameras look along -z, y up
-    return list(_quat(R))
