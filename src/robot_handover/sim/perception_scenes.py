@@ -28,6 +28,20 @@ from numpy.typing import NDArray
 from robot_handover.geometry.transforms import R_from_axis_angle, R_to_quat, make_T
 from robot_handover.signals import CameraIntrinsics, RGBDFrame
 from robot_handover.sim.depth_model import DepthNoiseConfig, apply_depth_model
+from robot_handover.sim.world import (
+    ROLE_RGBA,
+    CameraParams,
+    FloorParams,
+    LightParams,
+    TableParams,
+    ToolMocapParams,
+    add_camera,
+    add_floor,
+    add_light,
+    add_table,
+    add_tool_mocap,
+    look_at_axes,
+)
 from robot_handover.tools.model import ToolModel
 
 Array = NDArray[np.float64]
@@ -35,11 +49,7 @@ Array = NDArray[np.float64]
 #: MuJoCo camera frame (looks along -z, y up) expressed in the OpenCV camera frame.
 R_CV_MJ = np.diag([1.0, -1.0, -1.0])
 
-_ROLE_RGBA = {
-    "handle": (0.80, 0.15, 0.12, 1.0),
-    "functional": (0.70, 0.72, 0.75, 1.0),
-    "other": (0.25, 0.35, 0.70, 1.0),
-}
+_ROLE_RGBA = ROLE_RGBA
 
 
 @dataclass(frozen=True, eq=False)
@@ -84,17 +94,11 @@ def look_at_camera(
 
     Image rows stay as level as possible (camera x horizontal, y pointing down in the world).
     """
-    eye, target = np.asarray(p_world_eye, float), np.asarray(p_world_target, float)
-    z = target - eye
-    if np.linalg.norm(z) < 1e-9:
+    if np.linalg.norm(np.asarray(p_world_target, float) - np.asarray(p_world_eye, float)) < 1e-9:
         raise ValueError("camera eye and target coincide")
-    z /= np.linalg.norm(z)
-    up = np.array([0.0, 0.0, 1.0])
-    x = np.cross(z, up)
-    if np.linalg.norm(x) < 1e-6:
-        x = np.array([0.0, -1.0, 0.0])
-    x /= np.linalg.norm(x)
+    z, x = look_at_axes(p_world_eye, p_world_target, x_if_vertical=(0.0, -1.0, 0.0))
     y = np.cross(z, x)
+    eye = np.asarray(p_world_eye, float)
     return CameraSpec(intrinsics or realsense_intrinsics(), make_T(np.column_stack([x, y, z]), eye))
 
 
@@ -157,38 +161,16 @@ class PerceptionScene:
         spec.visual.headlight.diffuse = [0.2, 0.2, 0.2]
         spec.visual.map.znear = 0.01
         spec.visual.map.zfar = 5.0
-        wb = spec.worldbody
         hx, hy, hz = cfg.table_half_size_m
-        wb.add_geom(
-            name="table", type=mujoco.mjtGeom.mjGEOM_BOX, size=[hx, hy, hz],
-            pos=[0, 0, cfg.table_top_z - hz], rgba=list(cfg.table_rgba), contype=0, conaffinity=0,
-        )
-        wb.add_geom(
-            name="floor", type=mujoco.mjtGeom.mjGEOM_PLANE, size=[3, 3, 0.1],
-            pos=[0, 0, cfg.table_top_z - 0.75], rgba=[0.3, 0.3, 0.3, 1], contype=0, conaffinity=0,
-        )
-        wb.add_light(
-            name="sun", type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL, pos=[0, 0, 2], dir=[0.3, 0.2, -1],
-            diffuse=[0.6, 0.6, 0.6], castshadow=True,
-        )
+        add_table(spec, TableParams(half_extents_m=(hx, hy), half_thickness_m=hz, center_xy_m=(0, 0),
+                                    top_z_m=cfg.table_top_z, rgba=tuple(cfg.table_rgba), contype=0, conaffinity=0))
+        add_floor(spec, FloorParams(z_m=cfg.table_top_z - 0.75, rgba=(0.3, 0.3, 0.3, 1), contype=0, conaffinity=0))
+        add_light(spec, LightParams(name="sun", p_world_m=(0, 0, 2), dir_world=(0.3, 0.2, -1), diffuse=(0.6, 0.6, 0.6),
+                                    directional=True, castshadow=True))
         R_world_cammj = cam.T_world_camera[:3, :3] @ R_CV_MJ
-        wb.add_camera(
-            name="rgbd", pos=cam.T_world_camera[:3, 3].tolist(), quat=R_to_quat(R_world_cammj).tolist(),
-            fovy=cam.fovy_deg,
-        )
-        body = wb.add_body(name="tool", mocap=True)
-        for k, part in enumerate(self.tool.parts):
-            mname = f"tool_part{k}"
-            spec.add_mesh(
-                name=mname, uservert=np.asarray(part.mesh.vertices, float).ravel().tolist(),
-                userface=np.asarray(part.mesh.faces, int).ravel().tolist(),
-                inertia=mujoco.mjtMeshInertia.mjMESH_INERTIA_SHELL,
-            )
-            rgba = self.tool.rgba.get(part.name, _ROLE_RGBA.get(part.role, _ROLE_RGBA["other"]))
-            body.add_geom(
-                name=f"tool_geom{k}", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=mname, rgba=list(rgba),
-                contype=0, conaffinity=0,
-            )
+        add_camera(spec, CameraParams("rgbd", tuple(cam.T_world_camera[:3, 3].tolist()),
+                                      quat_world_cam=tuple(R_to_quat(R_world_cammj).tolist()), fovy_deg=cam.fovy_deg))
+        add_tool_mocap(spec, self.tool, ToolMocapParams(name="tool", role_rgba=_ROLE_RGBA))
         return spec.compile()
 
     # --- scene state -------------------------------------------------------------------
