@@ -1,6 +1,8 @@
 """MuJoCo demonstration scenes: a weld-driven tool and one manipulandum per task (layer 8).
 
-Every scene has a table top at z = 0 (world z up), a *mocap* body ``target`` that
+Every scene has a table top at z = 0 (world z up: the frame of :mod:`robot_handover.sim.world`
+shifted to the table top, which is where every script and recorded pose lives; the scene has
+no floor or robot), a *mocap* body ``target`` that
 the scripted demonstrator moves, and the tool as a free body welded to the target
 by a soft equality constraint (``solref`` below), so the tool follows the script
 but is stopped and deflected by contacts like a held tool. The tool is gravity
@@ -39,6 +41,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robot_handover.geometry.transforms import R_to_quat
+from robot_handover.sim.world import LightParams, TableParams, add_light, add_table
 from robot_handover.tools.model import ToolModel
 
 Array = NDArray[np.float64]
@@ -58,13 +61,21 @@ SCREW_HEAD_HEIGHT_M = 0.004
 SCREW_SLOT_WIDTH_M = 0.0024
 SCREW_SLOT_DEPTH_M = 0.0025
 
-_TOOL = 'contype="1" conaffinity="0"'
-_MANIP = 'contype="2" conaffinity="3"'
-_ENV = 'contype="2" conaffinity="2"'
+#: Collision bits (contype, conaffinity) of the classes in the module docstring.
+_TOOL = {"contype": 1, "conaffinity": 0}
+_MANIP = {"contype": 2, "conaffinity": 3}
+_ENV = {"contype": 2, "conaffinity": 2}
 #: A manipulandum that touches only the tool (the screw: its hinge holds it, not the table).
-_MANIP_TOOL_ONLY = 'contype="0" conaffinity="1"'
+_MANIP_TOOL_ONLY = {"contype": 0, "conaffinity": 1}
 #: Names of the environment geoms (everything else but the tool is manipulandum).
 ENV_GEOMS = ("table", "wall", "wood")
+#: The environment's table (its top at z = 0) and light.
+_TABLE = TableParams(half_extents_m=(1.0, 1.0), center_xy_m=(0.0, 0.0), top_z_m=0.0, rgba=(0.8, 0.75, 0.7, 1.0),
+                     contype=_ENV["contype"], conaffinity=_ENV["conaffinity"])
+_LIGHT = LightParams(p_world_m=(0.0, 0.0, 2.0))
+_BOX, _CYLINDER, _SPHERE = mujoco.mjtGeom.mjGEOM_BOX, mujoco.mjtGeom.mjGEOM_CYLINDER, mujoco.mjtGeom.mjGEOM_SPHERE
+#: Default size of a site (MuJoCo's) for sites given a radius only.
+_SITE_SIZE = 0.005
 
 
 @dataclass(frozen=True, eq=False)
@@ -90,171 +101,169 @@ class Scene:
     tool_geom_ids: frozenset[int]
 
 
-def _fmt(a: Array) -> str:
-    return " ".join(f"{float(x):.6g}" for x in np.ravel(a))
+def _g6(a: Array) -> list[float]:
+    """The values of ``a`` rounded to 6 significant digits (the scenes' stated precision)."""
+    return [float(f"{float(x):.6g}") for x in np.ravel(a)]
 
 
-def _pose_attr(T: Array) -> str:
-    return f'pos="{_fmt(T[:3, 3])}" quat="{_fmt(R_to_quat(T[:3, :3]))}"'
+def _f4(x: float) -> float:
+    """``x`` rounded to 4 decimals [m]."""
+    return float(f"{x:.4f}")
 
 
-def _tool_xml(tool: ToolModel) -> tuple[str, str]:
-    """(assets, body) XML for the tool as a free, gravity-compensated body of convex parts."""
-    assets, geoms = [], []
+def _pose(T: Array) -> dict[str, list[float]]:
+    """``pos`` and ``quat`` keyword arguments of the pose ``T`` (4, 4)."""
+    return {"pos": _g6(T[:3, 3]), "quat": _g6(R_to_quat(T[:3, :3]))}
+
+
+def _add_tool(spec: mujoco.MjSpec, tool: ToolModel) -> None:
+    """The tool as a free, gravity-compensated body of convex parts (the hull of each part's
+    vertices)."""
     for i, part in enumerate(tool.parts):
-        v = np.asarray(part.mesh.vertices, dtype=float)
-        assets.append(f'<mesh name="tool_part{i}" vertex="{_fmt(v)}"/>')
-        geoms.append(
-            f'<geom name="tool_{i}_{part.name}" type="mesh" mesh="tool_part{i}" {_TOOL} '
-            f'density="1000" friction="0.6 0.02 0.002" condim="4" rgba="0.6 0.5 0.4 1"/>'
-        )
-    body = (
-        f'<body name="{TOOL_BODY}" pos="0 0 0.5" gravcomp="1"><freejoint name="tool_free"/>'
-        + "".join(geoms)
-        + "</body>"
-    )
-    return "".join(assets), body
+        spec.add_mesh(name=f"tool_part{i}", uservert=_g6(np.asarray(part.mesh.vertices, dtype=float)))
+    body = spec.worldbody.add_body(name=TOOL_BODY, pos=[0, 0, 0.5], gravcomp=1.0)
+    body.add_freejoint(name="tool_free")
+    for i, part in enumerate(tool.parts):
+        body.add_geom(name=f"tool_{i}_{part.name}", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=f"tool_part{i}",
+                      density=1000, friction=[0.6, 0.02, 0.002], condim=4, rgba=[0.6, 0.5, 0.4, 1], **_TOOL)
 
 
-def _pot_xml(T_world_manip: Array, n_particles: int, rng: np.random.Generator) -> str:
+def _add_pot(spec: mujoco.MjSpec, T_world_manip: Array, n_particles: int, rng: np.random.Generator) -> None:
+    """The static pot (bottom disc and 24 wall staves) and its free particles."""
+    wb = spec.worldbody
     p = T_world_manip[:3, 3]
     r, h, t = POT_INNER_RADIUS_M, POT_HEIGHT_M, 0.006
-    parts = [f'<geom name="pot_bottom" type="cylinder" size="{r + t:.4f} 0.004" pos="{_fmt(p + [0, 0, -0.004])}" {_MANIP} rgba=".3 .3 .35 1"/>']
+    grey = [0.3, 0.3, 0.35, 1]
+    wb.add_geom(name="pot_bottom", type=_CYLINDER, size=[_f4(r + t), 0.004, 0], pos=_g6(p + [0, 0, -0.004]),
+                rgba=grey, **_MANIP)
     n = 24
     half_w = (r + t) * np.tan(np.pi / n) + 0.001
     for k in range(n):
         a = 2 * np.pi * k / n
         c = p + [(r + t / 2) * np.cos(a), (r + t / 2) * np.sin(a), h / 2]
         q = R_to_quat(np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]]))
-        parts.append(
-            f'<geom name="pot_wall{k}" type="box" size="{t / 2:.4f} {half_w:.4f} {h / 2:.4f}" pos="{_fmt(c)}" '
-            f'quat="{_fmt(q)}" {_MANIP} rgba=".3 .3 .35 1"/>'
-        )
-    bodies = []
+        wb.add_geom(name=f"pot_wall{k}", type=_BOX, size=[_f4(t / 2), _f4(half_w), _f4(h / 2)], pos=_g6(c),
+                    quat=_g6(q), rgba=grey, **_MANIP)
     rad = 0.012
     for k in range(n_particles):
         rr = (r - rad - 0.005) * np.sqrt(rng.uniform(0.0, 1.0))
         a = rng.uniform(0, 2 * np.pi)
         layer = k // 12
         c = p + [rr * np.cos(a), rr * np.sin(a), rad + 0.001 + layer * 2.1 * rad]
-        bodies.append(
-            f'<body name="particle{k}" pos="{_fmt(c)}"><freejoint/>'
-            f'<geom type="sphere" size="{rad}" density="1000" {_MANIP} friction="0.1 0.005 0.0001" rgba=".2 .4 .9 1"/></body>'
-        )
-    return "".join(parts) + "".join(bodies)
+        body = wb.add_body(name=f"particle{k}", pos=_g6(c))
+        body.add_freejoint()
+        body.add_geom(type=_SPHERE, size=[rad, 0, 0], density=1000, friction=[0.1, 0.005, 0.0001],
+                      rgba=[0.2, 0.4, 0.9, 1], **_MANIP)
 
 
 @dataclass(frozen=True, eq=False)
-class _ManipXML:
-    """A manipulandum's part of the scene XML.
+class _Manip:
+    """What a manipulandum's builder tells the scene.
 
     Attributes:
-        world: geoms and sites in the world body (static parts, the environment around it).
-        bodies: bodies of their own (a free block, the screw on its hinge).
         offset: pose of the manip frame in the manip body's frame (4, 4).
         is_container: True for the pot.
     """
 
-    world: list[str]
-    bodies: list[str] = field(default_factory=list)
     offset: Array = field(default_factory=lambda: np.eye(4))
     is_container: bool = False
 
 
-def _pot(T: Array, n_particles: int, rng: np.random.Generator) -> _ManipXML:
+def _pot(spec: mujoco.MjSpec, T: Array, n_particles: int, rng: np.random.Generator) -> _Manip:
     """The static pot holding ``n_particles`` free particles (placed with ``rng``)."""
-    return _ManipXML([_pot_xml(T, n_particles, rng)], is_container=True)
+    _add_pot(spec, T, n_particles, rng)
+    return _Manip(is_container=True)
 
 
-def _block(T: Array, n_particles: int, rng: np.random.Generator) -> _ManipXML:
+def _block(spec: mujoco.MjSpec, T: Array, n_particles: int, rng: np.random.Generator) -> _Manip:
     """The free block sliding on the table (frame at its bottom centre) and its goal site 12 cm ahead."""
     half = np.array([0.03, 0.03, 0.02])
     body_T = T.copy()
     body_T[:3, 3] = T[:3, 3] + T[:3, :3] @ [0, 0, half[2]]
     offset = np.eye(4)
     offset[:3, 3] = [0, 0, -half[2]]
-    body = (
-        f'<body name="{MANIP_BODY}" {_pose_attr(body_T)}><freejoint/>'
-        f'<geom name="block" type="box" size="{_fmt(half)}" density="600" {_MANIP} friction="0.4 0.005 0.0001" rgba=".9 .5 .2 1"/></body>'
-    )
-    goal = f'<site name="goal" pos="{_fmt(T[:3, 3] + [0.12, 0, 0.001])}" size="0.01" rgba="0 1 0 .5"/>'
-    return _ManipXML([goal], [body], offset)
+    spec.worldbody.add_site(name="goal", pos=_g6(T[:3, 3] + [0.12, 0, 0.001]), size=[0.01, _SITE_SIZE, _SITE_SIZE],
+                            rgba=[0, 1, 0, 0.5])
+    body = spec.worldbody.add_body(name=MANIP_BODY, **_pose(body_T))
+    body.add_freejoint()
+    body.add_geom(name="block", type=_BOX, size=_g6(half), density=600, friction=[0.4, 0.005, 0.0001],
+                  rgba=[0.9, 0.5, 0.2, 1], **_MANIP)
+    return _Manip(offset)
 
 
-def _soft_block(T: Array, n_particles: int, rng: np.random.Generator) -> _ManipXML:
+def _soft_block(spec: mujoco.MjSpec, T: Array, n_particles: int, rng: np.random.Generator) -> _Manip:
     """The static soft block (frame at its top-face centre)."""
     half = np.array([0.05, 0.04, 0.025])
     c = T[:3, 3] + T[:3, :3] @ [0, 0, -half[2]]
-    return _ManipXML([
-        f'<geom name="soft_block" type="box" size="{_fmt(half)}" pos="{_fmt(c)}" quat="{_fmt(R_to_quat(T[:3, :3]))}" '
-        f'{_MANIP} solref="0.02 1" solimp="0.5 0.9 0.01" rgba=".95 .9 .6 1"/>'
-    ])
+    spec.worldbody.add_geom(name="soft_block", type=_BOX, size=_g6(half), pos=_g6(c), quat=_g6(R_to_quat(T[:3, :3])),
+                            solref=[0.02, 1], solimp=[0.5, 0.9, 0.01, 0.5, 2.0], rgba=[0.95, 0.9, 0.6, 1], **_MANIP)
+    return _Manip()
 
 
-def _nail(T: Array, n_particles: int, rng: np.random.Generator) -> _ManipXML:
+def _nail(spec: mujoco.MjSpec, T: Array, n_particles: int, rng: np.random.Generator) -> _Manip:
     """The static nail (frame at the top of its head) in a wooden block."""
-    q = _fmt(R_to_quat(T[:3, :3]))
+    wb = spec.worldbody
+    q = _g6(R_to_quat(T[:3, :3]))
     head = T[:3, 3] + T[:3, :3] @ [0, 0, -0.002]
     shank = T[:3, 3] + T[:3, :3] @ [0, 0, -0.014]
     wood = T[:3, 3] + T[:3, :3] @ [0, 0, -0.044]
-    return _ManipXML([
-        f'<geom name="nail_head" type="cylinder" size="0.006 0.002" pos="{_fmt(head)}" quat="{q}" {_MANIP} rgba=".5 .5 .55 1"/>',
-        f'<geom name="nail_shank" type="cylinder" size="0.0015 0.012" pos="{_fmt(shank)}" quat="{q}" {_MANIP} rgba=".5 .5 .55 1"/>',
-        f'<geom name="wood" type="box" size="0.05 0.05 0.02" pos="{_fmt(wood)}" quat="{q}" {_ENV} rgba=".6 .45 .3 1"/>',
-    ])
+    metal = [0.5, 0.5, 0.55, 1]
+    wb.add_geom(name="nail_head", type=_CYLINDER, size=[0.006, 0.002, 0], pos=_g6(head), quat=q, rgba=metal, **_MANIP)
+    wb.add_geom(name="nail_shank", type=_CYLINDER, size=[0.0015, 0.012, 0], pos=_g6(shank), quat=q, rgba=metal,
+                **_MANIP)
+    wb.add_geom(name="wood", type=_BOX, size=[0.05, 0.05, 0.02], pos=_g6(wood), quat=q, rgba=[0.6, 0.45, 0.3, 1],
+                **_ENV)
+    return _Manip()
 
 
-def _screw(T: Array, n_particles: int, rng: np.random.Generator) -> _ManipXML:
+def _screw(spec: mujoco.MjSpec, T: Array, n_particles: int, rng: np.random.Generator) -> _Manip:
     """The slotted screw on its hinge (frame at the top of the head); a wall behind it when
     its axis is horizontal."""
     rh, hh, sw, sd = SCREW_HEAD_RADIUS_M, SCREW_HEAD_HEIGHT_M, SCREW_SLOT_WIDTH_M, SCREW_SLOT_DEPTH_M
     half_side = (2 * rh - sw) / 4  # each head half spans y in [sw/2, rh]
     yc = sw / 2 + half_side
-    # The head: a solid base below the slot and two halves beside it (the slot along x).
-    g = [
-        f'<geom name="screw_base" type="cylinder" size="{rh} {(hh - sd) / 2}" pos="0 0 {-sd - (hh - sd) / 2}" {_MANIP_TOOL_ONLY} rgba=".7 .7 .2 1"/>',
-        f'<geom name="screw_half_a" type="box" size="{rh * 0.9} {half_side} {sd / 2}" pos="0 {yc} {-sd / 2}" {_MANIP_TOOL_ONLY} rgba=".7 .7 .2 1"/>',
-        f'<geom name="screw_half_b" type="box" size="{rh * 0.9} {half_side} {sd / 2}" pos="0 {-yc} {-sd / 2}" {_MANIP_TOOL_ONLY} rgba=".7 .7 .2 1"/>',
-        f'<geom name="screw_shank" type="cylinder" size="0.0025 0.01" pos="0 0 {-hh - 0.01}" {_MANIP_TOOL_ONLY} rgba=".7 .7 .2 1"/>',
-    ]
-    body = (
-        f'<body name="{MANIP_BODY}" {_pose_attr(T)}>'
-        f'<joint name="screw_hinge" type="hinge" axis="0 0 1" damping="0.002" frictionloss="0.0005"/>'
-        + "".join(g)
-        + "</body>"
-    )
-    world = []
     if abs(T[2, 2]) < 0.7:  # a screw in a wall: add the wall behind the head
         wall_c = T[:3, 3] + T[:3, :3] @ [0, 0, -hh - 0.011]
-        world.append(
-            f'<geom name="wall" type="box" size="0.3 0.3 0.01" pos="{_fmt(wall_c)}" '
-            f'quat="{_fmt(R_to_quat(T[:3, :3]))}" {_ENV} rgba=".85 .85 .8 1"/>'
-        )
-    return _ManipXML(world, [body])
+        spec.worldbody.add_geom(name="wall", type=_BOX, size=[0.3, 0.3, 0.01], pos=_g6(wall_c),
+                                quat=_g6(R_to_quat(T[:3, :3])), rgba=[0.85, 0.85, 0.8, 1], **_ENV)
+    body = spec.worldbody.add_body(name=MANIP_BODY, **_pose(T))
+    body.add_joint(name="screw_hinge", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1], damping=0.002,
+                   frictionloss=0.0005)
+    brass = {"rgba": [0.7, 0.7, 0.2, 1], **_MANIP_TOOL_ONLY}
+    # The head: a solid base below the slot and two halves beside it (the slot along x).
+    body.add_geom(name="screw_base", type=_CYLINDER, size=[rh, (hh - sd) / 2, 0], pos=[0, 0, -sd - (hh - sd) / 2], **brass)
+    body.add_geom(name="screw_half_a", type=_BOX, size=[rh * 0.9, half_side, sd / 2], pos=[0, yc, -sd / 2], **brass)
+    body.add_geom(name="screw_half_b", type=_BOX, size=[rh * 0.9, half_side, sd / 2], pos=[0, -yc, -sd / 2], **brass)
+    body.add_geom(name="screw_shank", type=_CYLINDER, size=[0.0025, 0.01, 0], pos=[0, 0, -hh - 0.01], **brass)
+    return _Manip()
 
 
-#: Each manipulandum's XML: (T_world_manip (4, 4), particles in the pot, rng) -> its part.
-_MANIPULANDA: dict[str, Callable[[Array, int, np.random.Generator], _ManipXML]] = {
+#: Each manipulandum's builder: (spec, T_world_manip (4, 4), particles in the pot, rng) -> what it is.
+_MANIPULANDA: dict[str, Callable[[mujoco.MjSpec, Array, int, np.random.Generator], _Manip]] = {
     "pot": _pot, "block": _block, "soft_block": _soft_block, "nail": _nail, "screw": _screw,
 }
 
 
-def _scene_xml(name: str, timestep_s: float, tool_assets: str, tool_body: str, world: list[str], bodies: list[str]) -> str:
-    """The whole MJCF document: the world's geoms, the manipulandum's bodies, the mocap
-    target and the tool welded to it."""
-    return f"""<mujoco model="demo_{name}">
-  <compiler angle="radian" autolimits="true"/>
-  <option timestep="{timestep_s}" integrator="implicitfast" gravity="0 0 -9.81" cone="elliptic"/>
-  <asset>{tool_assets}</asset>
-  <worldbody>
-    <light pos="0 0 2" dir="0 0 -1"/>
-    {''.join(world)}
-    {''.join(bodies)}
-    <body name="{TARGET_BODY}" mocap="true" pos="0 0 0.5"/>
-    {tool_body}
-  </worldbody>
-  <equality><weld body1="{TARGET_BODY}" body2="{TOOL_BODY}" solref="{WELD_SOLREF[0]} {WELD_SOLREF[1]}" relpose="0 0 0 1 0 0 0"/></equality>
-</mujoco>"""
+def _scene_spec(name: str, timestep_s: float) -> mujoco.MjSpec:
+    """The empty scene: options (implicit-fast, elliptic cones, radians), light and table."""
+    spec = mujoco.MjSpec()
+    spec.modelname = f"demo_{name}"
+    spec.compiler.degree = False
+    spec.compiler.autolimits = True
+    spec.option.timestep = timestep_s
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    spec.option.gravity = [0, 0, -9.81]
+    spec.option.cone = mujoco.mjtCone.mjCONE_ELLIPTIC
+    add_light(spec, _LIGHT)
+    add_table(spec, _TABLE)
+    return spec
+
+
+def _weld(spec: mujoco.MjSpec) -> None:
+    """The soft weld holding the tool at the target (relative pose identity)."""
+    weld = spec.add_equality(type=mujoco.mjtEq.mjEQ_WELD, objtype=mujoco.mjtObj.mjOBJ_BODY, name1=TARGET_BODY,
+                             name2=TOOL_BODY, solref=list(WELD_SOLREF))
+    weld.data = [0, 0, 0, 0, 0, 0, 1, 0, 0, 0, 1, 0]
 
 
 def _geom_ids(model: mujoco.MjModel) -> tuple[frozenset[int], frozenset[int]]:
@@ -286,13 +295,14 @@ def build_scene(
         timestep_s: simulation step [s] (the project's control period, 2 ms).
     """
     T = np.asarray(T_world_manip, dtype=float)
-    tool_assets, tool_body = _tool_xml(tool)
     if manipulandum not in _MANIPULANDA:
         raise ValueError(f"unknown manipulandum {manipulandum!r}; expected pot, block, soft_block, nail or screw")
-    part = _MANIPULANDA[manipulandum](T, n_particles, rng)
-    table = f'<geom name="table" type="box" size="1 1 0.02" pos="0 0 -0.02" {_ENV} rgba=".8 .75 .7 1"/>'
-    xml = _scene_xml(manipulandum, timestep_s, tool_assets, tool_body, [table, *part.world], part.bodies)
-    model = mujoco.MjModel.from_xml_string(xml)
+    spec = _scene_spec(manipulandum, timestep_s)
+    part = _MANIPULANDA[manipulandum](spec, T, n_particles, rng)
+    spec.worldbody.add_body(name=TARGET_BODY, mocap=True, pos=[0, 0, 0.5])
+    _add_tool(spec, tool)
+    _weld(spec)
+    model = spec.compile()
     tool_geoms, manip_geoms = _geom_ids(model)
     return Scene(
         model=model,
