@@ -29,6 +29,7 @@ from robot_handover.sim.knock import Knock
 from robot_handover.sim.person import proxy_grasp as pg
 from robot_handover.sim.person.giver_view import giver_geom_ids
 from robot_handover.sim.scene import HAND_BODY, HAND_WELD, TOOL_BODY, build_scene_spec
+from robot_handover.sim.servo import feedforward_ctrl, servo_lag_s
 from robot_handover.sim.wrist_sensor import integrated_wrench
 from robot_handover.tools.model import ToolModel
 from robot_handover.tools.view import adjusted_tool_view
@@ -74,7 +75,7 @@ class SimCell(CellCamera, ProxyReceiver, CellTruth):
         self._arm_v = np.array([m.jnt_dofadr[m.joint(j).id] for j in rd.ARM_JOINTS])
         self._arm_act = np.array([m.actuator(a).id for a in rd.ARM_ACTUATORS])
         self._grip_act = m.actuator(rd.GRIPPER_ACTUATOR).id
-        self._kv_over_kp = m.actuator_biasprm[self._arm_act, 2] / m.actuator_biasprm[self._arm_act, 1]
+        self._kv_over_kp = servo_lag_s(m, self._arm_act)
         self._tool_body = m.body(TOOL_BODY).id
         self._tool_q = m.jnt_qposadr[m.joint("tool_free").id]
         self._hand_mocap = m.body_mocapid[m.body(HAND_BODY).id]
@@ -208,13 +209,10 @@ class SimCell(CellCamera, ProxyReceiver, CellTruth):
         q = np.asarray(q_target, dtype=float)
         if q.shape != (6,) or not np.all(np.isfinite(q)):
             raise ValueError(f"joint targets must be 6 finite values [rad], got {q!r}")
-        # The Menagerie servos are PD toward a fixed target (force = kp (ctrl - q) - kv dq),
-        # which lags a moving target by kv/kp = 0.2 s. A UR controller tracks its
-        # trajectory; model that with velocity feed-forward: ctrl = q + (kv/kp) dq_des,
-        # with dq_des from consecutive commands.
+        # Velocity feed-forward (sim.servo), with dq_des from consecutive commands.
         dq_des = np.clip((q - self._q_cmd) / self.control_dt, -rd.DQ_MAX, rd.DQ_MAX)
         self._q_cmd = q.copy()
-        self._ctrl[self._arm_act] = q + self._kv_over_kp * dq_des
+        self._ctrl[self._arm_act] = feedforward_ctrl(q, dq_des, self._kv_over_kp)
 
     def command_gripper(self, close: float, force_limit_n: float | None = None) -> None:
         self._grip_cmd = float(clip_scalar(close, 0.0, 1.0))

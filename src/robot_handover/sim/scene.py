@@ -20,7 +20,7 @@ import numpy as np
 from robot_handover.robot.description import RobotMount
 from robot_handover.sim import receiver as rx
 from robot_handover.sim.world import (
-    COLLISION_ONLY_GROUP,  # re-exported: COLLISION_ONLY_GROUP, MIN_PART_THICKNESS_M, collision_hull
+    COLLISION_ONLY_GROUP,  # noqa: F401 (re-exported, with MIN_PART_THICKNESS_M and collision_hull)
     MIN_PART_THICKNESS_M,
     CameraParams,
     FloorParams,

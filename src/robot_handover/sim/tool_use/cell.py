@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 from robot_handover.geometry.transforms import R_to_quat, make_T
 from robot_handover.planning.tool_use.skills import quintic
 from robot_handover.robot.description import ARM_ACTUATORS, ARM_JOINTS, GRIPPER_ACTUATOR, GRIPPER_PREFIX, Q_HOME, tcp_site_name
+from robot_handover.sim.servo import feedforward_ctrl, servo_lag_s
 from robot_handover.sim.tool_use.scene import (
     CANDIDATE_PREFIX,
     CAMERA,
@@ -91,7 +92,7 @@ class ToolUseCell:
         self._arm_v = np.array([m.jnt_dofadr[m.joint(j).id] for j in ARM_JOINTS])
         self._arm_act = np.array([m.actuator(a).id for a in ARM_ACTUATORS])
         self._grip_act = m.actuator(GRIPPER_ACTUATOR).id
-        self._kv_over_kp = m.actuator_biasprm[self._arm_act, 2] / m.actuator_biasprm[self._arm_act, 1]
+        self._kv_over_kp = servo_lag_s(m, self._arm_act)
         self._obj_body = m.body(OBJECT_BODY).id
         self._obj_q = m.jnt_qposadr[m.body(OBJECT_BODY).jntadr[0]]
         self._tcp = m.site(tcp_site_name()).id
@@ -230,7 +231,7 @@ class ToolUseCell:
         for _ in range(max(n, 1)):
             q, dq = traj(d.time - t0)
             self._q_cmd = np.asarray(q, float)
-            d.ctrl[self._arm_act] = q + self._kv_over_kp * dq
+            d.ctrl[self._arm_act] = feedforward_ctrl(q, dq, self._kv_over_kp)
             mujoco.mj_step(m, d)
             if contact_watch is not None and self.robot_contacts(contact_watch):
                 hits += 1
