@@ -13,6 +13,13 @@ the force-controlled gripper) or ``"compliant"`` (pads on stiff-ish position
 servos, the position-commanded compliant gripper).
 
 Units SI; world z up; the arm moves in the x–z plane, the pads close along y.
+
+This scene is not built from the :mod:`robot_handover.sim.world` fixtures: it shares none of
+their elements but a floor. Its robot is its own planar arm (not the UR5e of
+:func:`~robot_handover.sim.world.robot_world`), it has no table, camera or tool mesh, and
+its contact parameters (solref 4 ms, solimp) come from an MJCF default class that applies to
+every geom, the floor included, which the fixtures (plain MjSpec elements) do not carry.
+Its MJCF text (:func:`build_bench_xml`) is what the bench compiles.
 """
 
 from __future__ import annotations
