@@ -13,6 +13,11 @@ as 0 here, as a sensor reports a missing pixel. The realistic sensor model of
 
 The tool rests on the table in one of its stable poses (trimesh's quasi-static
 analysis of the convex hull), at a random yaw and position in the placement region.
+
+World frame: z up, origin on the table top by default (``table_top_z`` = 0, the floor 0.75 m
+below): the frame of :mod:`robot_handover.sim.world` shifted up to the table top. There is
+no robot here, and the camera poses and tool poses that perception tests and studies
+compare against are stated in this frame, so the scene keeps it.
 """
 
 from __future__ import annotations

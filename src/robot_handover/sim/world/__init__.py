@@ -17,9 +17,12 @@ model's ids):
   :func:`add_tool_mocap` (:class:`ToolMocapParams`, a posed visual tool);
 * :func:`add_task_props` (:class:`PropsParams`).
 
-Scenes built on it: :mod:`robot_handover.sim.scene` (the handover cell, in this frame),
-:mod:`robot_handover.sim.tool_use.scene` and :mod:`robot_handover.sim.perception_scenes`
-(both with the origin on the table top: they place the floor and table accordingly).
+Scenes built on it: :mod:`robot_handover.sim.scene` (the handover cell, in this frame);
+:mod:`robot_handover.sim.tool_use.scene`, :mod:`robot_handover.sim.perception_scenes` and
+:mod:`robot_handover.sim.demonstrations.scenes` keep their origin on the table top (the
+frame above, shifted up to the table top; each module says why) and place their table (and
+floor) accordingly. :mod:`robot_handover.sim.bench_scene` (the planar 003 bench) stays MJCF
+(its docstring says why).
 """
 
 from robot_handover.sim.world.camera import (
