@@ -199,12 +199,14 @@ def test_bumps_count_once_the_tool_was_held_clear() -> None:
 # ----------------------------------------------------------------------------- in the cell
 
 
-def run_bump(tool: str, release: str, knock_n: float, seed: int, scenario: str = "bump"):
+def run_bump(tool: str, release: str, knock_n: float, seed: int, scenario: str = "bump",
+             holding_hand_interlock: bool = True):
     cfg = replace(default_config(scenario), tool=tool, seed=seed, release=release)
     if scenario == "bump":
         cfg = replace(cfg, cell=replace(cfg.cell, knock=replace(cfg.cell.knock, peak_force_n=knock_n)))
     # A fixed compute charge: the episode does not depend on the machine's load.
-    cfg = replace(cfg, episode=replace(cfg.episode, compute_budget_s=(0.1, 0.5)))
+    cfg = replace(cfg, episode=replace(cfg.episode, compute_budget_s=(0.1, 0.5),
+                                       release_needs_holding_hand=holding_hand_interlock))
     return run_scenario(cfg, plots=False).result
 
 
@@ -226,11 +228,23 @@ def test_the_default_release_holds_through_a_knock_and_hands_over() -> None:
 
 
 def test_a_release_that_lets_go_on_the_knock_is_flagged() -> None:
-    res = run_bump("hammer", "grip-force-compliant-accel-guard-only", 20.0, seed=2)
+    """003's acceleration guard alone, and no interlock on the receiver's fingers: the knock's
+    load change reads as the pull, and the gripper opens to the open hand at the handle."""
+    res = run_bump("hammer", "grip-force-compliant-accel-guard-only", 20.0, seed=2, holding_hand_interlock=False)
     m = res.metrics
     assert m["knock_state"] == "done"
     assert m["knock_start_s"] <= m["release_time_s"] <= m["knock_start_s"] + 0.05  # during the knock
     assert m["released_on_bump"] and m["dropped"] and not res.success
+
+
+def test_the_holding_hand_interlock_keeps_the_tool_through_the_same_knock() -> None:
+    """The same release and knock with the interlock (the default): the receiver's hand at the
+    handle has not closed yet, so the knock's pull lets nothing go; it lets go after the take."""
+    res = run_bump("hammer", "grip-force-compliant-accel-guard-only", 20.0, seed=2)
+    m = res.metrics
+    assert m["knock_state"] == "done"
+    assert not m["released_on_bump"] and not m["dropped"]
+    assert m["release_time_s"] > m["knock_start_s"] + 0.5
 
 
 def test_a_normal_hammer_take_is_no_bump() -> None:

@@ -66,6 +66,9 @@ class EpisodeConfig:
         perception_attempts: frames the tool is located on before the episode gives up
             (a refused pose is re-observed on a new frame).
         gesture_start: wait, holding the lifted tool, for the receiver's open palm (001).
+        release_needs_holding_hand: the release interlock also asks the receiver's tracked
+            hand to show its fingers curled (``Carry._hand_wraps``); off, a release may let
+            go to an open hand at the handle (what a release without guards does on a knock).
         gesture_frames / gesture_window_frames: the open palm must show on ``gesture_frames``
             of the last ``gesture_window_frames`` tracked frames [-] (a vote: the per-frame
             classifier flickers on the tracker's 5 mm keypoint noise; frames without a
@@ -146,6 +149,7 @@ class EpisodeConfig:
     hand_wait_s: float = 2.0
     speed_separation: SpeedSeparationConfig | None = None
     gripper_gap_rule: bool = True
+    release_needs_holding_hand: bool = True
     release_tare: str = "carry"
     follow_accel_m_s2: float = 2.5
     hand_goal_max_move_m: float = 0.0

@@ -60,7 +60,8 @@ class Handoff:
             near = float(np.linalg.norm(T_tcp[:3, 3] - T_goal[:3, 3])) < cfg.near_goal_tol_m
             inp = ReleaseInputs(self.cell.time(), self.cell.wrist_wrench(), self.tare_holding, js,
                                 self.cell.gripper_state(), near, self.tcp_accel.copy(),
-                                self._hand_at_handle() and self._arm_still() and self._hand_wraps())
+                                self._hand_at_handle() and self._arm_still()
+                                and (self._hand_wraps() or not cfg.release_needs_holding_hand))
             rc = self.release.step(inp)
             if rc.fault and rc.fault != last_fault:  # once per fault, not once per tick
                 self._event("release_fault", fault=rc.fault)
