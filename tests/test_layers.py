@@ -23,6 +23,15 @@ ALLOWED: dict[tuple[str, str], str] = {
 }
 
 
+#: Old homes kept as thin re-exports of names that moved up a layer: each file holds its
+#: docstring and imports from the named new home only (checked below), so no logic stays.
+RE_EXPORTS: dict[str, str] = {
+    # Paper 004's executor and its kinematics run on the robot (episode), not in the simulator.
+    "sim/tool_use/executor.py": "robot_handover.episode.tool_use.executor",
+    "sim/tool_use/kinematics.py": "robot_handover.episode.tool_use.kinematics",
+}
+
+
 def _imports(path: Path) -> list[str]:
     tree = ast.parse(path.read_text(), filename=str(path))
     out = []
@@ -53,7 +62,7 @@ def _violations() -> list[str]:
             if target is None:
                 continue
             name, layer = target
-            if layer > LAYERS[own] and (own, name) not in ALLOWED:
+            if layer > LAYERS[own] and (own, name) not in ALLOWED and RE_EXPORTS.get(str(rel)) != mod:
                 bad.append(f"{rel} ({own}, layer {LAYERS[own]}) imports {mod} (layer {layer})")
     return bad
 
@@ -61,6 +70,14 @@ def _violations() -> list[str]:
 def test_no_lower_layer_imports_a_higher_one() -> None:
     bad = _violations()
     assert not bad, "layer rule broken:\n" + "\n".join(bad)
+
+
+@pytest.mark.parametrize("rel", sorted(RE_EXPORTS))
+def test_the_old_homes_only_re_export(rel: str) -> None:
+    """A kept old path holds a docstring and imports of its new home, nothing else."""
+    tree = ast.parse((SRC / rel).read_text())
+    body = tree.body[1:] if isinstance(tree.body[0], ast.Expr) else tree.body
+    assert body and all(isinstance(n, ast.ImportFrom) and n.module == RE_EXPORTS[rel] for n in body), rel
 
 
 #: The receiver (a measuring instrument of the robot) and the robot layers it must not know:
@@ -84,8 +101,8 @@ def _module_files(module: str) -> list[str]:
     return out
 
 
-def _robot_imports(rel: str) -> list[str]:
-    """Every import of the robot's layers reached from ``rel``, followed transitively."""
+def _robot_imports(rel: str, layers: tuple[str, ...] = ROBOT_LAYERS) -> list[str]:
+    """Every import of ``layers`` (default: the robot's) reached from ``rel``, followed transitively."""
     seen, todo, bad = set(), [rel], []
     while todo:
         cur = todo.pop()
@@ -93,7 +110,7 @@ def _robot_imports(rel: str) -> list[str]:
             continue
         seen.add(cur)
         for mod in _imports(SRC / cur):
-            if mod.startswith(ROBOT_LAYERS):
+            if mod.startswith(layers):
                 bad.append(f"{cur} imports {mod}")
                 continue
             todo.extend(_module_files(mod))
@@ -126,3 +143,25 @@ def test_the_transitive_check_sees_an_indirect_import() -> None:
 def test_the_episode_and_planning_do_not_import_the_simulator(module: str) -> None:
     path = SRC.joinpath(*module.split(".")[1:]).with_suffix(".py")
     assert not [m for m in _imports(path) if m.startswith("robot_handover.sim")]
+
+
+#: Paper 004's tool use on the robot: it knows the cell only through the protocol of
+#: ``robot.tool_use`` (the simulated cell is made and passed in by ``eval``/``cli``).
+EPISODE_TOOL_USE = sorted(str(p.relative_to(SRC)) for p in (SRC / "episode" / "tool_use").glob("*.py"))
+
+
+def test_the_episode_tool_use_modules_are_found() -> None:
+    for rel in ("episode/tool_use/executor.py", "episode/tool_use/kinematics.py", "episode/tool_use/motion.py"):
+        assert rel in EPISODE_TOOL_USE, rel
+
+
+@pytest.mark.parametrize("rel", EPISODE_TOOL_USE)
+def test_the_episode_tool_use_does_not_import_the_simulator(rel: str) -> None:
+    """Followed transitively (packages included): no module reached imports ``sim``."""
+    bad = _robot_imports(rel, ("robot_handover.sim",))
+    assert not bad, f"{rel} reaches the simulator:\n" + "\n".join(bad)
+
+
+def test_the_simulator_check_sees_an_import() -> None:
+    """The study that makes the simulated cell reaches ``sim`` (the check must see it)."""
+    assert _robot_imports("eval/studies/tool_use_study.py", ("robot_handover.sim",))

@@ -2,13 +2,41 @@
 
 import numpy as np
 
+from robot_handover.episode.tool_use import motion
+from robot_handover.episode.tool_use.executor import execute, execute_no_tool
+from robot_handover.episode.tool_use.kinematics import TableAwareIK
 from robot_handover.planning.tool_use.selection import ToolNeed, select_tool
+from robot_handover.robot.interface import RobotCell
+from robot_handover.robot.tool_use import ToolUseWorld
 from robot_handover.sim.tool_use.cell import ToolUseCell
 from robot_handover.sim.tool_use.clouds import PresentedClouds
-from robot_handover.sim.tool_use.executor import execute, execute_no_tool
-from robot_handover.sim.tool_use.kinematics import TableAwareIK
 from robot_handover.sim.tool_use.scene import ToolUseSceneConfig, slot_pose
 from robot_handover.sim.tool_use.tools import l_hook, plate, stick
+
+
+def test_the_old_paths_re_export_the_executor_and_the_kinematics():
+    from robot_handover.episode.tool_use import executor, kinematics
+    from robot_handover.sim.tool_use import executor as old_executor, kinematics as old_kinematics
+
+    for name in ("ExecutorConfig", "ExecutionResult", "execute", "execute_no_tool", "execute_with_tool", "run_skill_path"):
+        assert getattr(old_executor, name) is getattr(executor, name), name
+    for name in ("Q_SEEDS", "TableAwareIK", "reach_ik", "robot_kinematics"):
+        assert getattr(old_kinematics, name) is getattr(kinematics, name), name
+
+
+def test_the_cell_is_a_robot_cell_with_the_tool_use_extension():
+    cell = ToolUseCell([], np.array([0.5, 0.05]), np.array([0.72, 0.05]))
+    assert isinstance(cell, RobotCell) and isinstance(cell, ToolUseWorld)
+    assert cell.control_dt == cell.model.opt.timestep
+    t0, q0 = cell.time(), cell.joint_state().q_cmd
+    # One step is one control period; a hold keeps the command and ticks round(d / dt) periods.
+    cell.step()
+    assert np.isclose(cell.time() - t0, cell.control_dt)
+    motion.hold(cell, 0.01)
+    assert np.isclose(cell.time() - t0, 6 * cell.control_dt)
+    assert np.array_equal(cell.joint_state().q_cmd, q0)
+    assert not cell.receiver_hand().valid and cell.gripper_state().command == 0.0
+    cell.close()
 
 
 def test_bare_hand_push_forward_reaches_goal_within_2cm():

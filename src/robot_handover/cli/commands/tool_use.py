@@ -63,7 +63,7 @@ def run_tool_use_demo(task: str, seed: int, out: Path | None, no_tool: bool, vid
 
     from robot_handover.eval.studies.tool_use_study import ToolUseStudyConfig
     from robot_handover.planning.tool_use.opd import OPDConfig
-    from robot_handover.sim.tool_use.executor import ExecutorConfig
+    from robot_handover.episode.tool_use.executor import ExecutorConfig
 
     if task not in DEMO_TASKS:
         raise ConfigError(f"unknown tool-use task {task!r}; expected one of {sorted(DEMO_TASKS)}")

@@ -20,6 +20,8 @@ from typing import Callable
 
 import numpy as np
 
+from robot_handover.episode.tool_use.executor import ExecutorConfig, execute
+from robot_handover.episode.tool_use.kinematics import Q_SEEDS, TableAwareIK, reach_ik
 from robot_handover.eval import study as scaffold
 from robot_handover.planning.tool_use.hand_feature import finger_overhang_m, hand_feature
 from robot_handover.planning.tool_use.opd import OPDConfig
@@ -28,9 +30,7 @@ from robot_handover.planning.tool_use.selection import ToolNeed, select_tool
 from robot_handover.planning.tool_use.skills import SkillConfig, hand_pusher, skill_path
 from robot_handover.sim.tool_use.cell import ToolUseCell
 from robot_handover.sim.tool_use.clouds import PresentedClouds
-from robot_handover.sim.tool_use.executor import ExecutorConfig, execute
 from robot_handover.robot.description import Q_HOME
-from robot_handover.sim.tool_use.kinematics import Q_SEEDS, TableAwareIK, reach_ik
 from robot_handover.sim.tool_use.scene import CHANNEL_HEIGHT_M, Channel, ToolUseSceneConfig, slot_pose
 from robot_handover.sim.tool_use.tools import BODY_HEIGHT_M, POST_HEIGHT_M, SHAPE_FOR_SKILL, l_hook, plate, random_tool_set, stick, u_pusher
 

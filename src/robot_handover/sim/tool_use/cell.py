@@ -1,10 +1,14 @@
 """The running tool-use cell: physics, joint position control of the arm, the gripper,
 the tool weld, and what the cell can observe (paper 004 §III-A, §III-D).
 
+It implements :class:`~robot_handover.robot.tool_use.ToolUseWorld` (the
+:class:`~robot_handover.robot.interface.RobotCell` interface and the tool-use extension);
+paper 004's executor (:mod:`robot_handover.episode.tool_use`) drives it through that.
 The arm is position-controlled in joint space (§III-D: "The robot motion was by
-position control in joint space"): every 2 ms the Menagerie servos get the planned
-joint positions plus a velocity feed-forward ``ctrl = q + (kv/kp) dq_des`` (without it
-the PD servos lag a moving target by kv/kp = 0.2 s), as the handover cell does.
+position control in joint space"): every 2 ms (one :meth:`ToolUseCell.step`) the
+Menagerie servos get the commanded joint positions plus a velocity feed-forward
+``ctrl = q + (kv/kp) dq_des`` (without it the PD servos lag a moving target by
+kv/kp = 0.2 s), as the handover cell does.
 """
 
 from __future__ import annotations
@@ -16,8 +20,23 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robot_handover.geometry.transforms import R_to_quat, make_T
-from robot_handover.planning.tool_use.skills import quintic
-from robot_handover.robot.description import ARM_ACTUATORS, ARM_JOINTS, GRIPPER_ACTUATOR, GRIPPER_PREFIX, Q_HOME, tcp_site_name
+from robot_handover.robot.description import (
+    ARM_ACTUATORS,
+    ARM_JOINTS,
+    DQ_MAX,
+    FORCE_SENSOR,
+    FT_SITE,
+    GRIPPER_ACTUATOR,
+    GRIPPER_PREFIX,
+    PAD_GEOMS,
+    Q_HOME,
+    RobotMount,
+    TORQUE_SENSOR,
+    kinematic_model,
+    tcp_site_name,
+)
+from robot_handover.signals import CameraIntrinsics, GripperState, HandObservation, JointState, KinematicModel, RGBDFrame, Wrench
+from robot_handover.sim.cell import PAD_GAP_CLOSED_M
 from robot_handover.sim.servo import feedforward_ctrl, servo_lag_s
 from robot_handover.sim.tool_use.scene import (
     CANDIDATE_PREFIX,
@@ -51,7 +70,8 @@ class CellRunConfig:
 
 
 class ToolUseCell:
-    """The simulated cell of one trial.
+    """The simulated cell of one trial (a :class:`~robot_handover.robot.tool_use.ToolUseWorld`).
+    One :meth:`step` = one control period (the physics step, 2 ms).
 
     Args:
         candidates: the presented objects and their poses (4, 4) in the world.
@@ -102,6 +122,14 @@ class ToolUseCell:
         d.qpos[self._arm_q] = Q_HOME
         d.ctrl[self._arm_act] = Q_HOME
         self._q_cmd = Q_HOME.copy()
+        self._grip_cmd = 0.0
+        self._pads = np.array([m.geom(g).id for g in PAD_GEOMS])
+        self._ft_site = m.site(GRIPPER_PREFIX + FT_SITE).id
+        self._force_adr = m.sensor_adr[m.sensor(FORCE_SENSOR).id]
+        self._torque_adr = m.sensor_adr[m.sensor(TORQUE_SENSOR).id]
+        self.control_dt = float(m.opt.timestep)
+        self._kin: KinematicModel | None = None
+        self._camera: mujoco.Renderer | None = None
         d.qpos[self._obj_q : self._obj_q + 3] = [p_obj_xy[0], p_obj_xy[1], obj.height_m / 2]
         mujoco.mj_forward(m, d)
         self.object_path: list[Array] = [self.p_world_object()[:2].copy()]
@@ -110,7 +138,7 @@ class ToolUseCell:
         self._renderer: mujoco.Renderer | None = None
         self._next_record = 0.0
         self._next_frame = 0.0
-        self.hold(run.settle_s)
+        self._settle(run.settle_s)
         self.p_obj_start = self.p_world_object().copy()
 
     # -- observation ----------------------------------------------------------------
@@ -178,35 +206,95 @@ class ToolUseCell:
             raise ValueError(f"no robot geometry behind push direction {n} within {reach} m of the TCP")
         return float(best)
 
-    # -- actuation ------------------------------------------------------------------
-    def gripper(self, close: float, duration_s: float = 0.8) -> None:
-        """Command the 2F-85 (0 open, 1 closed) and wait ``duration_s``."""
-        self.data.ctrl[self._grip_act] = 255.0 * float(np.clip(close, 0.0, 1.0))
-        self.hold(duration_s)
+    # -- the robot interface (RobotCell) ------------------------------------------------
+    def joint_state(self) -> JointState:
+        """Measured arm joints (positions [rad], velocities [rad/s], actuator torques [N m])
+        and the last position command (6,) [rad]."""
+        d = self.data
+        return JointState(self.time(), d.qpos[self._arm_q], d.qvel[self._arm_v], d.actuator_force[self._arm_act],
+                          self._q_cmd.copy())
 
-    def hold(self, duration_s: float) -> None:
-        """Keep the arm's last command for ``duration_s`` [s]."""
-        q_cmd = self._q_cmd_last().copy()
-        self._run(lambda t: (q_cmd, np.zeros(6)), duration_s)
+    def command_joint_setpoint(self, q_target: Array, dq_target: Array) -> None:
+        """Joint positions (6,) [rad] and the trajectory's velocity (6,) [rad/s] at them for
+        the next control period (servo target ``q + (kv/kp) dq``, :mod:`robot_handover.sim.servo`)."""
+        self._q_cmd = np.asarray(q_target, float)
+        self.data.ctrl[self._arm_act] = feedforward_ctrl(q_target, dq_target, self._kv_over_kp)
 
-    def move_joints(self, q_goal: Array, duration_s: float, contact_watch: str | None = None) -> int:
-        """Fifth-order joint trajectory from the measured-at-start command to ``q_goal`` (§III-D).
+    def command_joints(self, q_target: Array) -> None:
+        """Joint position targets (6,) [rad]; the velocity fed forward is that of consecutive
+        commands (as in the handover cell)."""
+        q = np.asarray(q_target, dtype=float)
+        if q.shape != (6,) or not np.all(np.isfinite(q)):
+            raise ValueError(f"joint targets must be 6 finite values [rad], got {q!r}")
+        self.command_joint_setpoint(q, np.clip((q - self._q_cmd) / self.control_dt, -DQ_MAX, DQ_MAX))
 
-        Returns the number of control ticks with a robot contact on geoms ``contact_watch*``.
-        """
-        q0 = self._q_cmd_last()
-        q1 = np.asarray(q_goal, float)
-        h = 1e-3
+    def command_gripper(self, close: float, force_limit_n: float | None = None) -> None:
+        """Command the 2F-85 (0 open, 1 closed). It squeezes with its full force (paper 004
+        assumes force closure): a force limit is refused."""
+        if force_limit_n is not None:
+            raise ValueError(f"the tool-use cell's gripper has no force limit, got {force_limit_n} N")
+        self._grip_cmd = float(np.clip(close, 0.0, 1.0))
+        self.data.ctrl[self._grip_act] = 255.0 * self._grip_cmd
 
-        def at(t: float) -> tuple[Array, Array]:
-            q = quintic(q0, q1, duration_s, t)
-            dq = (quintic(q0, q1, duration_s, t + h) - quintic(q0, q1, duration_s, max(t - h, 0.0))) / (
-                h + min(t, h)
-            )
-            return q, dq
+    def gripper_state(self) -> GripperState:
+        """Pad gap [m] and the last command; the force limit is the actuator's, the squeeze
+        force is not estimated here (NaN)."""
+        d = self.data
+        y_tcp = d.site_xmat[self._tcp].reshape(3, 3)[:, 1]
+        gap = abs(float(np.dot(d.geom_xpos[self._pads[0]] - d.geom_xpos[self._pads[2]], y_tcp)))
+        f_max = float(self.model.actuator_forcerange[self._grip_act, 1])
+        return GripperState(self.time(), max(0.0, gap - PAD_GAP_CLOSED_M), self._grip_cmd, f_max, float("nan"))
 
-        return self._run(at, duration_s, contact_watch)
+    def wrist_wrench(self) -> Wrench:
+        """What the gripper side exerts on the flange (MuJoCo's wrist sensor), world frame."""
+        d = self.data
+        R = d.site_xmat[self._ft_site].reshape(3, 3)
+        f = -R @ d.sensordata[self._force_adr:self._force_adr + 3]
+        tq = -R @ d.sensordata[self._torque_adr:self._torque_adr + 3]
+        return Wrench(self.time(), f, tq)
 
+    def camera_frame(self) -> RGBDFrame:
+        """RGB-D frame of the overview camera at the video size (no depth noise model)."""
+        w, h = self.run_config.video_size
+        if self._camera is None:
+            self._camera = mujoco.Renderer(self.model, height=h, width=w)
+        r = self._camera
+        r.update_scene(self.data, camera=CAMERA)
+        rgb = r.render().copy()
+        r.enable_depth_rendering()
+        r.update_scene(self.data, camera=CAMERA)
+        depth = r.render().astype(float).copy()
+        r.disable_depth_rendering()
+        cam = self.model.camera(CAMERA)
+        fy = 0.5 * h / np.tan(np.deg2rad(float(self.model.cam_fovy[cam.id])) / 2)
+        K = CameraIntrinsics(fy, fy, (w - 1) / 2, (h - 1) / 2, w, h)
+        T = make_T(self.data.cam_xmat[cam.id].reshape(3, 3) @ np.diag([1.0, -1.0, -1.0]), self.data.cam_xpos[cam.id])
+        depth[depth >= 0.99 * self.model.stat.extent * self.model.vis.map.zfar] = 0.0
+        return RGBDFrame(self.time(), rgb, depth, K, T)
+
+    def receiver_hand(self) -> HandObservation:
+        """No receiver in the tool-use cell: never tracked."""
+        return HandObservation(self.time(), np.full((21, 3), np.nan), False)
+
+    def kinematics(self) -> KinematicModel:
+        """The robot alone at this cell's mount (base at the world origin on the table top)."""
+        if self._kin is None:
+            self._kin = kinematic_model(RobotMount((0.0, 0.0, 0.0), -np.pi / 2))
+        return self._kin
+
+    def step(self) -> None:
+        """One control period (one physics step of 2 ms) under the last commands; records
+        the object's path and, when asked, a video frame."""
+        d = self.data
+        mujoco.mj_step(self.model, d)
+        if d.time >= self._next_record:
+            self.object_path.append(self.p_world_object()[:2].copy())
+            self._next_record = d.time + self.run_config.record_every_s
+        if self._record_video and d.time >= self._next_frame:
+            self._frame()
+            self._next_frame = d.time + 1.0 / self.run_config.video_fps
+
+    # -- the tool-use extension (ToolUseRobot) -------------------------------------------
     def weld_candidate(self, i: int) -> None:
         """Hold candidate ``i`` rigidly at its current pose in the gripper (force closure, §III-H)."""
         m, d = self.model, self.data
@@ -220,32 +308,12 @@ class ToolUseCell:
         d.eq_active[w] = 1
 
     # -- internals ------------------------------------------------------------------
-    def _q_cmd_last(self) -> Array:
-        return self._q_cmd
-
-    def _run(self, traj, duration_s: float, contact_watch: str | None = None) -> int:
-        m, d = self.model, self.data
-        n = int(round(duration_s / m.opt.timestep))
-        hits = 0
-        t0 = d.time
-        for _ in range(max(n, 1)):
-            q, dq = traj(d.time - t0)
-            self._q_cmd = np.asarray(q, float)
-            d.ctrl[self._arm_act] = feedforward_ctrl(q, dq, self._kv_over_kp)
-            mujoco.mj_step(m, d)
-            if contact_watch is not None and self.robot_contacts(contact_watch):
-                hits += 1
-            if d.time >= self._next_record:
-                self.object_path.append(self.p_world_object()[:2].copy())
-                self._next_record = d.time + self.run_config.record_every_s
-            if self._record_video and d.time >= self._next_frame:
-                self._frame()
-                self._next_frame = d.time + 1.0 / self.run_config.video_fps
-        return hits
-
-    def hold_cmd(self) -> Array:
-        """The arm's current position command (6,) [rad]."""
-        return self._q_cmd_last().copy()
+    def _settle(self, duration_s: float) -> None:
+        """Keep the arm at its command for ``duration_s`` [s] (the scene settling)."""
+        q_cmd = self._q_cmd.copy()
+        for _ in range(max(int(round(duration_s / self.control_dt)), 1)):
+            self.command_joint_setpoint(q_cmd, np.zeros(6))
+            self.step()
 
     def _frame(self) -> None:
         w, h = self.run_config.video_size
@@ -255,6 +323,7 @@ class ToolUseCell:
         self.frames.append(self._renderer.render().copy())
 
     def close(self) -> None:
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
+        for r in (self._renderer, self._camera):
+            if r is not None:
+                r.close()
+        self._renderer = self._camera = None
