@@ -6,8 +6,8 @@ not have; episodes only use it through the ground-truth tool locator.
 
 The cell's parts, their names importable from here too: its configuration
 (:mod:`~robot_handover.sim.cell_config`), its cameras (:mod:`~robot_handover.sim.cell_camera`),
-the proxy receiver (:mod:`~robot_handover.sim.cell_receiver`) and the ground truth
-(:mod:`~robot_handover.sim.cell_truth`).
+the proxy receiver, its own object that the cell steps each tick
+(:mod:`~robot_handover.sim.cell_receiver`), and the ground truth (:mod:`~robot_handover.sim.cell_truth`).
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from robot_handover.sim import receiver as rx
 # The cell's parts (their names importable from here too).
 from robot_handover.sim.cell_camera import CellCamera
 from robot_handover.sim.cell_config import CellConfig
-from robot_handover.sim.cell_receiver import G, GIVER_BODY, ProxyReceiver, ReceiverGraspMoment
+from robot_handover.sim.cell_receiver import G, GIVER_BODY, ProxyHand, ProxyReceiver, ReceiverGraspMoment
 from robot_handover.sim.cell_truth import CellTruth
 from robot_handover.sim.knock import Knock
 from robot_handover.sim.person import proxy_grasp as pg
@@ -63,7 +63,8 @@ class SimCell(CellCamera, ProxyReceiver, CellTruth):
                  behaviour: rx.ReceiverBehaviour | None = None, seed: int = 0) -> None:
         self.tool = tool
         self.config = config
-        self.behaviour = behaviour if behaviour is not None else rx.ReachGraspPull()
+        # The receiver is its own object; the cell steps it each tick (sim.cell_receiver).
+        self.receiver = ProxyHand(behaviour if behaviour is not None else rx.ReachGraspPull())
         self.spec = self._scene_spec(tool, config)
         self.model = self.spec.compile()
         self.data = mujoco.MjData(self.model)
