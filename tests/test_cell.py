@@ -61,6 +61,25 @@ def test_seed_changes_tool_pose_and_receiver_and_is_reproducible() -> None:
     np.testing.assert_allclose(a.p_hand_rest, a2.p_hand_rest)
 
 
+def test_the_receiver_is_its_own_object_that_the_cell_steps() -> None:
+    from robot_handover.sim.cell_receiver import ProxyHand
+
+    c = SimCell(get_tool("screwdriver"), seed=3)
+    r = c.receiver
+    assert isinstance(r, ProxyHand) and c.behaviour is r.behaviour
+    assert c.p_world_palm is r.p_world_palm and c.p_hand_rest is r.p_hand_rest and c.grasp_style is r.grasp_style
+    # The cell's tick steps the receiver, once a control period, with the cell as its world.
+    stepped = []
+    step = r.step
+    r.step = lambda world: (stepped.append(world), step(world))
+    for _ in range(20):
+        c.step()
+    assert len(stepped) == 20 and all(w is c for w in stepped)
+    # The cell's names write the receiver's state (the physical-hand cell and tests set them).
+    c.p_world_palm = np.zeros(3)
+    assert np.array_equal(r.p_world_palm, np.zeros(3))
+
+
 def test_gripper_opening_spans_the_2f85_stroke() -> None:
     c = SimCell(get_tool("screwdriver"), seed=0)
     assert c.gripper_state().opening_m == pytest.approx(rd.GRIPPER_MAX_OPENING_M, abs=0.003)

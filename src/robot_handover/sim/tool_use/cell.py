@@ -141,7 +141,7 @@ class ToolUseCell:
         self._settle(run.settle_s)
         self.p_obj_start = self.p_world_object().copy()
 
-    # -- observation ----------------------------------------------------------------
+    # -- observation (the task's world, ToolUseScene; the measured TCP) -----------------
     def time(self) -> float:
         return float(self.data.time)
 
@@ -237,13 +237,12 @@ class ToolUseCell:
         self.data.ctrl[self._grip_act] = 255.0 * self._grip_cmd
 
     def gripper_state(self) -> GripperState:
-        """Pad gap [m] and the last command; the force limit is the actuator's, the squeeze
-        force is not estimated here (NaN)."""
+        """Pad gap [m] (as the handover cell measures it) and the last command; this cell
+        models neither a pad force limit nor a squeeze-force estimate (both NaN)."""
         d = self.data
         y_tcp = d.site_xmat[self._tcp].reshape(3, 3)[:, 1]
         gap = abs(float(np.dot(d.geom_xpos[self._pads[0]] - d.geom_xpos[self._pads[2]], y_tcp)))
-        f_max = float(self.model.actuator_forcerange[self._grip_act, 1])
-        return GripperState(self.time(), max(0.0, gap - PAD_GAP_CLOSED_M), self._grip_cmd, f_max, float("nan"))
+        return GripperState(self.time(), max(0.0, gap - PAD_GAP_CLOSED_M), self._grip_cmd, float("nan"), float("nan"))
 
     def wrist_wrench(self) -> Wrench:
         """What the gripper side exerts on the flange (MuJoCo's wrist sensor), world frame."""
