@@ -125,5 +125,6 @@ def make_rig(tool_name: str = "screwdriver", **profile) -> Rig:
     mujoco.mj_forward(m, d)
     # What the person sees of the giver: its fingers 3 cm beyond the handle's functional end.
     giver_pts = (h.origin + h.axis * (h.t_hi_m + 0.03) + np.array([[0, 0, 0.0], [0, 0.01, 0], [0, -0.01, 0]])) @ R.T + p
-    person = Person(pf, h, tool.mass_kg * G, hs.scale, T_rest, P_BODY)
+    person = Person(pf, h, tool.mass_kg * G, hs.scale, T_rest, P_BODY,
+                    tool_points=np.asarray(tool.mesh().convex_hull.vertices, float))
     return Rig(m, d, person, hs, tool.mass_kg * G, giver_pts)

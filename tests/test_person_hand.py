@@ -73,7 +73,7 @@ def test_the_grip_follows_the_load_not_the_hands_strength(taken):
     """Held still at rest, the contacts' total normal force is what the load needs with the
     person's margin (``GRIP_MIN_N + GRIP_PER_LOAD * W``), not the ~100 N of the hand's full
     strength, and still more than the weight."""
-    from robot_handover.sim.person.behaviour import GRIP_MIN_N, GRIP_PER_LOAD
+    from robot_handover.sim.person.behaviour import GRIP_LEVER_M, GRIP_MIN_N, GRIP_PER_LOAD
 
     rig = taken
     rig.run_until(lambda r: r.person.state == "rest", float(rig.data.time) + 3.0)
@@ -82,7 +82,11 @@ def test_the_grip_follows_the_load_not_the_hands_strength(taken):
     for _ in range(100):
         rig.step()
         sums.append(float(np.sum(rig.load().forces_n)))
-    target = GRIP_MIN_N + GRIP_PER_LOAD * rig.weight_n
+    T_tool, p_palm = rig.T_world_tool(), rig.T_world_palm()[:3, 3]
+    centre = T_tool[:3, :3] @ rig.person.tool_points.mean(axis=0) + T_tool[:3, 3]
+    lever = float(np.hypot(*(centre - p_palm)[:2]))
+    target = GRIP_MIN_N + GRIP_PER_LOAD * rig.weight_n * (1.0 + lever / GRIP_LEVER_M)
+    assert target < 30.0  # the screwdriver's need, far below the hand's ~100 N
     assert rig.weight_n < np.median(sums) < 1.5 * target, (np.median(sums), target)
 
 
@@ -102,3 +106,26 @@ def test_a_pad_off_the_tool_for_a_tick_is_no_release_felt():
     assert rig.person.state == "take"
     rig.person.command(sense(0.004 + GIVER_LET_GO_FELT_S, False))
     assert rig.person.state == "carry"
+
+
+def test_the_hand_holds_a_hammer_by_its_handle_2_s_after_the_giver_has_gone():
+    """A tool whose weight acts far out from the hand (the hammer's head) stays in it. (On this
+    bench it does without ``GRIP_LEVER_M`` too; in the cell, physical hammer seeds 5 and 6 at a
+    fixed budget turned out of the hand without it and are handed over with it.)"""
+    rig = make_rig("hammer")
+    since = []
+
+    def half_taken(r):
+        if r.load().force_world_n[2] >= 0.5 * r.weight_n:
+            since.append(r.data.time)
+            return r.data.time - since[0] >= 0.05
+        since.clear()
+        return False
+
+    assert rig.run_until(half_taken, 6.0), f"the hand never took half the load (state {rig.person.state})"
+    rig.let_go()
+    z0 = float(rig.data.xpos[rig.tool_body][2])
+    rig.run_until(lambda r: False, float(rig.data.time) + 2.0)
+    assert np.linalg.norm(rig.T_world_tool()[:3, 3] - rig.T_world_palm()[:3, 3]) < 0.25, "the hammer left the hand"
+    assert float(rig.data.xpos[rig.tool_body][2]) > z0 - 0.15
+    assert rig.load().holds(rig.weight_n)

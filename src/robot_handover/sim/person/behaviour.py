@@ -79,6 +79,11 @@ CLOSE_EFFORT = 0.01
 GRIP_MIN_N = 2.0
 GRIP_PER_LOAD = 5.0
 GRIP_TAU_S = 0.05
+#: ... times ``1 + r / GRIP_LEVER_M``, ``r`` the horizontal distance from the palm to the
+#: tool's centre as the person sees its shape [m]: the weight's moment about the hand is held
+#: by a couple of the fingers and the palm about half a hand's width apart [m]. Without it a
+#: hammer held by its handle, its head 15 cm out, turned out of a hand that held its weight.
+GRIP_LEVER_M = 0.04
 #: The tool is still (the giver has stopped) below this speed for ``STILL_S`` [m/s, s]:
 #: the person closes in on the handle only then.
 STILL_SPEED_M_S, STILL_S = 0.01, 0.3
@@ -228,6 +233,7 @@ class Person:
         self._T_rest_carrying: Array | None = None
         self._t_giver_seen_holding = -np.inf
         self._effort = CLOSE_EFFORT
+        self._p_tool_centre: Array | None = None
 
     def _to(self, state: str, t: float, sense: PersonSense | None = None) -> None:
         self.state, self._t_state = state, t
@@ -424,13 +430,24 @@ class Person:
         T[:3, 3] = sense.T_world_palm[:3, 3] + self._offset
         return PersonCommand(T, 1.0, self._grip_effort(sense, float(np.linalg.norm(intended))))
 
+    def _lever_m(self, sense: PersonSense) -> float:
+        """Horizontal distance [m] from the palm to the centre of the tool's seen shape (0
+        when the person is not given the shape)."""
+        if self.tool_points is None:
+            return 0.0
+        if self._p_tool_centre is None:
+            self._p_tool_centre = np.asarray(self.tool_points, float).mean(axis=0)
+        c = sense.T_world_tool[:3, :3] @ self._p_tool_centre + sense.T_world_tool[:3, 3]
+        d = c - sense.T_world_palm[:3, 3]
+        return float(np.hypot(d[0], d[1]))
+
     def _grip_effort(self, sense: PersonSense, intended_n: float | None = None) -> float:
         """The grip effort [0, 1] that holds the hand's total contact normal force at
         ``GRIP_MIN_N + GRIP_PER_LOAD * load``, the load [N] the larger of ``intended_n``
         (the tool's weight when None: it is carried) and the felt one. Without contact the
         grip tightens at the same rate (a hand that feels the tool slip squeezes)."""
         load_n = max(self.weight_n if intended_n is None else intended_n, vec_norm(sense.load.force_world_n))
-        target_n = GRIP_MIN_N + GRIP_PER_LOAD * load_n
+        target_n = GRIP_MIN_N + GRIP_PER_LOAD * load_n * (1.0 + self._lever_m(sense) / GRIP_LEVER_M)
         sum_n = float(np.sum(sense.load.forces_n))
         ratio = target_n / sum_n if sum_n > 1e-6 else 2.0
         self._effort = float(np.clip(self._effort * ratio ** (self.dt / GRIP_TAU_S), CLOSE_EFFORT, 1.0))
