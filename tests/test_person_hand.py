@@ -27,10 +27,9 @@ def test_a_giver_that_lets_go_before_the_hand_closes_drops_the_tool():
     assert not rig.load().holds(rig.weight_n)
 
 
-@pytest.fixture(scope="module")
-def taken():
-    """The giver lets go as a threshold release would: the hand carries half the weight for 50 ms."""
-    rig = make_rig()
+def _let_go_once_half_taken(rig) -> None:
+    """Run ``rig`` until its hand has carried half the weight for 50 ms, then let go (as a
+    threshold release would)."""
     since = []
 
     def half_taken(r):
@@ -42,6 +41,13 @@ def taken():
 
     assert rig.run_until(half_taken, 6.0), f"the hand never took half the load (state {rig.person.state})"
     rig.let_go()
+
+
+@pytest.fixture(scope="module")
+def taken():
+    """The giver lets go as a threshold release would: the hand carries half the weight for 50 ms."""
+    rig = make_rig()
+    _let_go_once_half_taken(rig)
     return rig
 
 
@@ -113,17 +119,7 @@ def test_the_hand_holds_a_hammer_by_its_handle_2_s_after_the_giver_has_gone():
     bench it does without ``GRIP_LEVER_M`` too; in the cell, physical hammer seeds 5 and 6 at a
     fixed budget turned out of the hand without it and are handed over with it.)"""
     rig = make_rig("hammer")
-    since = []
-
-    def half_taken(r):
-        if r.load().force_world_n[2] >= 0.5 * r.weight_n:
-            since.append(r.data.time)
-            return r.data.time - since[0] >= 0.05
-        since.clear()
-        return False
-
-    assert rig.run_until(half_taken, 6.0), f"the hand never took half the load (state {rig.person.state})"
-    rig.let_go()
+    _let_go_once_half_taken(rig)
     z0 = float(rig.data.xpos[rig.tool_body][2])
     rig.run_until(lambda r: False, float(rig.data.time) + 2.0)
     assert np.linalg.norm(rig.T_world_tool()[:3, 3] - rig.T_world_palm()[:3, 3]) < 0.25, "the hammer left the hand"
