@@ -149,6 +149,10 @@ class SimCell(CellCamera, ProxyReceiver, CellTruth):
         for _ in range(int(c.settle_s / m.opt.timestep)):
             self._mj_step()
         d.time = 0.0
+        # The settled tool's centre of mass above the table [m]: "lifted" and "fell back"
+        # are measured from it, not from the tool frame's origin, which a scanned mesh may
+        # place anywhere (the Workshop pliers' lies 16 cm below the table top).
+        self.tool_rest_com_height_m = float(d.xipos[self._tool_body][2]) - c.scene.table_height_m
         self._reset_records(seed)
 
     def _reset_robot(self) -> None:

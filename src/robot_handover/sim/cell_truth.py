@@ -56,9 +56,16 @@ class CellTruth:
             self._free_end = (self.tick, self.truth_handle_free_end_m(T_world_tool))
         return self._free_end[1]
 
+    def tool_lift_m(self) -> float:
+        """How far the tool's centre of mass is above where it came to rest on the table
+        after the reset [m] (negative below it)."""
+        z_table = self.config.scene.table_height_m
+        return float(self.data.xipos[self._tool_body][2]) - z_table - self.tool_rest_com_height_m
+
     def _tool_lifted(self, holding: bool) -> bool:
-        """The robot, ``holding`` the tool, has lifted it more than 5 cm off the table."""
-        return holding and float(self.data.xpos[self._tool_body][2]) > self.config.scene.table_height_m + 0.05
+        """The robot, ``holding`` the tool, has lifted it more than 5 cm off the table
+        (its centre of mass 5 cm above its rest height)."""
+        return holding and self.tool_lift_m() > 0.05
 
     def truth_presenting(self, holding: bool | None = None) -> bool:
         """The receiver sees the tool being offered: the robot holds it (``holding``, where
@@ -67,9 +74,9 @@ class CellTruth:
         for an object coming toward them, not for one across the table)."""
         if not (self.truth_robot_holding() if holding is None else holding):
             return False
-        T = self.truth_T_world_tool()
-        if float(T[2, 3]) < self.config.scene.table_height_m + 0.05:
+        if self.tool_lift_m() < 0.05:
             return False
+        T = self.truth_T_world_tool()
         c = T[:3, :3] @ self.handle.center + T[:3, 3]
         return vec_norm(c - self.p_hand_rest) < self.config.reach_radius_m
 
@@ -157,7 +164,8 @@ class CellTruth:
         return bool(self.data.eq_active[self._weld])
 
     def truth_tool_on_floor(self) -> bool:
-        return float(self.data.xpos[self._tool_body][2]) < self.config.scene.table_height_m - 0.1
+        """The tool's centre of mass is 10 cm below the table top: it fell off the table."""
+        return float(self.data.xipos[self._tool_body][2]) < self.config.scene.table_height_m - 0.1
 
     def truth_tool_dropped(self) -> bool:
         """The tool fell (here: it lies on the floor)."""

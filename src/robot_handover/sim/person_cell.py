@@ -213,11 +213,11 @@ class PhysicalHandCell(SimCell):
 
     def truth_tool_dropped(self) -> bool:
         """The tool fell: it lies on the floor, or, once the robot has lifted it, nobody
-        holds it and it lies within 5 cm of the table top (it fell from the handover onto
-        the table)."""
+        holds it and its centre of mass is within 5 cm of its rest height on the table
+        (it fell from the handover onto the table)."""
         if self.truth_tool_on_floor():
             return True
-        low = float(self.data.xpos[self._tool_body][2]) < self.config.scene.table_height_m + 0.05
+        low = self.tool_lift_m() < 0.05
         return self._tool_was_lifted and low and not self.truth_robot_holding() and not self.truth_receiver_holds()
 
     def truth_receiver_grasp_location(self) -> dict | None:
