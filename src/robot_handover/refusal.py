@@ -58,6 +58,9 @@ class RefusalCode(StrEnum):
     NO_SECTION = "no_section"
     #: Where the tool fits the gripper it lies too flat for the pads to hold its sides.
     TOO_FLAT = "too_flat"
+    #: The gripper cannot squeeze hard enough there to keep the tool from turning out of
+    #: the pads (its weight's lever about the closing axis, ``planning.grasp_hold``).
+    WOULD_TURN = "would_turn"
     #: The tool is wider than the gripper opens (or than its finger tips allow) where it is grasped.
     TOO_WIDE = "too_wide"
     #: No inverse-kinematics solution for the grasp's pre-grasp or grasp pose.

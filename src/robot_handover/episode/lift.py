@@ -35,6 +35,7 @@ class LiftAndTurn:
         self._move_line(g.T_world_tcp_grasp)
         self._begin("close")
         self.grip_close = 1.0
+        self.grip_limit = self._hold_squeeze_limit_n()
         self._wait(cfg.close_s)
         if not self._held():
             raise EpisodeFailure(Failure.GRASP_FAILED, f"the pads closed to {self.cell.gripper_state().opening_m * 1000:.1f} mm "
@@ -51,6 +52,20 @@ class LiftAndTurn:
         if not self._held() or load < 0.3 * self.tool.mass_kg * G:
             raise EpisodeFailure(Failure.GRASP_FAILED, f"after lifting the wrist sees {load:.2f} N of the tool's "
                                                  f"{self.tool.mass_kg * G:.2f} N")
+
+    def _hold_squeeze_limit_n(self) -> float | None:
+        """The squeeze to hold the tool with until the transfer [N]: the gripper's default
+        (None) unless the grasp needs more (``planning.grasp_hold``: the tool's weight and its
+        lever about the closing axis), then that, up to what the gripper gives at the width."""
+        from robot_handover.planning.grasp_hold import HoldConfig, hold_squeeze_n, moment_arm_m
+
+        g, hold = self.grasp, HoldConfig()
+        needed = hold_squeeze_n(self.tool.mass_kg * G, moment_arm_m(g.T_tool_tcp, self.tool.com_tool_m), hold)
+        default = self.cell.gripper_state().force_limit_n
+        if not needed > default:
+            return None
+        self._event("hold_squeeze", needed_n=needed, default_n=default, max_n=hold.max_squeeze_n_at(g.width_m))
+        return min(needed, hold.max_squeeze_n_at(g.width_m))
 
     def _lift_and_turn(self) -> bool:
         """With ``turn_while_lifting`` and a Cartesian turn planned: lift and turn into the

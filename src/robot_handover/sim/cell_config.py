@@ -39,7 +39,10 @@ class CellConfig:
             weights per second (up and toward the body) [1/s].
         take_max_weights: the receiver pulls at most this many tool weights [-].
         pad_force_per_actuator_n: squeeze force at the pads per unit of the 2F-85's
-            tendon actuator force [N/N] (measured in this model, see tests).
+            tendon actuator force [N/N]: 8.7-8.9 measured in this model on a fixed box 6-70 mm
+            wide at 2-30 units, where the servo does not cap it (``planning.grasp_hold``;
+            ``tests/test_grasp_hold.py``). 5.0 until this was measured: every commanded
+            squeeze was then 1.75-1.9 times larger in the cell than asked.
         knock: an injected bump on the tool while the robot presents it
             (:mod:`robot_handover.sim.knock`); off by default.
     """
@@ -59,7 +62,7 @@ class CellConfig:
     take_rise_s: tuple[float, float] = (0.4, 0.6)
     take_pull_rate_weights_per_s: float = 0.5
     take_max_weights: float = 2.5
-    pad_force_per_actuator_n: float = 5.0
+    pad_force_per_actuator_n: float = 8.8
     extra: dict = field(default_factory=dict)
     #: The receiver's hand: "proxy" (the mocap palm, :class:`SimCell`) or "physical" (the
     #: person's articulated hand holding by contact, ``sim.person_cell``); see :func:`make_cell`.

@@ -9,6 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robot_handover.geometry import R_from_axis_angle, make_T
+from robot_handover.planning.grasp_hold import hold_squeeze_n, moment_arm_m
 from robot_handover.planning.task_grasp.config import TaskGraspConfig
 from robot_handover.planning.task_grasp.frame import AdjustedFrame
 from robot_handover.planning.task_grasp.grasp_check import GraspCheck, GraspScene, _grasps_at
@@ -17,6 +18,8 @@ from robot_handover.planning.squeeze import SqueezeResult, squeeze
 from robot_handover.refusal import Refusal, RefusalCode
 
 Array = NDArray[np.float64]
+#: Gravity [m/s^2].
+G = 9.81
 
 
 def _check_position(scene: GraspScene, s: float, solve_ik: bool = True) -> GraspCheck:
@@ -35,7 +38,7 @@ def _check_position(scene: GraspScene, s: float, solve_ik: bool = True) -> Grasp
         return GraspCheck(s, False, f"no material between the pads at {s * 1000:+.0f} mm", check="material")
     site = _site(scene, s, lo, hi, width, top, bottom)
     refusal = (_contact_refusal(scene, site) or _width_refusal(scene, site) or _opening_refusal(scene, site)
-               or _body_refusal(scene, site))
+               or _body_refusal(scene, site) or _hold_refusal(scene, site))
     if refusal is not None:
         return refusal
     if not solve_ik:
@@ -151,6 +154,29 @@ def _body_refusal(scene: GraspScene, site: _Site) -> GraspCheck | None:
                                          f"above the table near {site.s * 1000:+.0f} mm: the gripper body would hit it",
                           site.width, check="body")
     return None
+
+
+def _hold_refusal(scene: GraspScene, site: _Site) -> GraspCheck | None:
+    """The squeeze that keeps the tool from turning out of the pads at the site more than
+    the gripper gives at its width (:mod:`robot_handover.planning.grasp_hold`): the
+    refusal, or None. The closing axis is horizontal and across the primary axis."""
+    cfg, frame, s = scene.cfg, scene.frame, site.s
+    x = frame.T_world_adj[:3, 0]
+    p = frame.T_world_adj[:3, 3] + s * x
+    y = np.cross([0.0, 0.0, 1.0], x)
+    y /= max(float(np.linalg.norm(y)), 1e-12)
+    T_world_tcp = make_T(np.column_stack([x, y, np.cross(x, y)]), [p[0], p[1], site.z_tcp])
+    T_tool_tcp = np.linalg.inv(scene.T_world_tool) @ T_world_tcp
+    lever = moment_arm_m(T_tool_tcp, scene.tool.com_tool_m)
+    needed = hold_squeeze_n(scene.tool.mass_kg * G, lever, cfg.hold)
+    most = cfg.hold.max_squeeze_n_at(site.width)
+    if needed <= most:
+        return None
+    return GraspCheck(s, False, width_m=site.width, check="hold", refusal=Refusal(
+        RefusalCode.WOULD_TURN, f"the tool would turn out of the pads at {s * 1000:+.0f} mm: its weight acts "
+                                f"{lever * 1000:.0f} mm from the closing axis, holding it takes {needed:.0f} N of "
+                                f"squeeze and the gripper gives {most:.0f} N at {site.width * 1000:.0f} mm",
+        {"squeeze_needed_n": needed, "squeeze_max_n": most, "lever_m": lever}))
 
 
 def _plans_across(scene: GraspScene, site: _Site) -> GraspCheck:

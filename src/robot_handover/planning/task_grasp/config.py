@@ -8,6 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from robot_handover.planning.grasp_hold import HoldConfig
 from robot_handover.planning.grasp_topdown import TopDownGraspConfig
 from robot_handover.planning.receiver_hand import palm_centre_along_handle
 from robot_handover.planning.squeeze import SqueezeConfig
@@ -98,6 +99,9 @@ class TaskGraspConfig:
     body_half_width_m: half the gripper body's extent across the opening [m] (base 42.4 mm):
         a tilted body's lower edge drops by this times the sine of the tilt.
     squeeze: the diameter-function descent (:mod:`robot_handover.planning.squeeze`).
+    hold: what the pads' friction holds and the gripper squeezes
+        (:mod:`robot_handover.planning.grasp_hold`): a grasp whose squeeze to hold the tool
+        exceeds what the gripper gives at its width is refused (``would_turn``).
     along_axis: offer the along-axis fallback (closing along the primary axis over a
         block of the tool, see :func:`plan_along_axis_grasps`) when no grasp across the
         axis holds. Measured in the cell on the metal spoon's bowl (stir, seed 0): with the
@@ -159,6 +163,7 @@ class TaskGraspConfig:
     pad_thickness_m: float = 0.008
     body_half_width_m: float = 0.0424
     squeeze: SqueezeConfig = SqueezeConfig()
+    hold: HoldConfig = HoldConfig()
     along_axis: bool = True
     along_min_contact_height_m: float = 0.003
     along_pass_clearance_m: float = 0.0003
