@@ -59,6 +59,9 @@ from robot_handover.robot.interface import CellMonitor, RobotCell
 from robot_handover.signals import Wrench
 from robot_handover.tools.model import ToolModel
 
+#: Least stepped wall time [s] for which a real-time factor is reported.
+MIN_RTF_WALL_S = 0.05
+
 Array = NDArray[np.float64]
 
 
@@ -199,14 +202,16 @@ class Episode(Ticking, Motions, PerceiveAndPlan, GestureWait, LiftAndTurn, Carry
         return EpisodeResult(failure is None, failure, detail, metrics, self.phases, self.events,
                              self.trace.arrays(), plans, config)
 
-    def _metrics(self, wall: float, plan_wall: float) -> dict[str, float]:
+    def _metrics(self, wall: float, plan_wall: float) -> dict[str, float | None]:
         sim_t = self.cell.time()
         m: dict[str, float] = {
             "episode_sim_time_s": sim_t,
             "episode_wall_time_s": wall,
             "planning_wall_time_s": plan_wall,
             "execution_wall_time_s": wall - plan_wall,
-            "real_time_factor": sim_t / max(wall - plan_wall, 1e-9),
+            # Over the stepped execution only: an episode that ends at perception or planning
+            # stepped for microseconds, and its quotient (1e4-1e5) says nothing of the cell.
+            "real_time_factor": sim_t / (wall - plan_wall) if wall - plan_wall >= MIN_RTF_WALL_S else None,
             "peak_wrist_force_n": self._peak_added_force,
             "compute_charged_s": self.compute_charged_s,
             "tool_weight_n": self.tool.mass_kg * G,
