@@ -4,8 +4,9 @@ Runs the ``demo`` scenario on the given cases (no rendering, no plots) with what
 ``robot_handover`` is on ``PYTHONPATH`` and writes, per case, the outcome, every
 metric except wall-clock ones, and a SHA-256 and the sum of each trace column, to a
 JSON file. A case is ``SEED`` (the default proxy-hand demo) or ``KIND:SEED`` with KIND
-``proxy``, ``hammer`` (the proxy hand, tool "hammer"), ``physical`` (``hand="physical"``)
-or ``population`` (``hand="physical"``, receiver "population"). ``--budget`` charges the
+``proxy``, ``hammer`` (the proxy hand, tool "hammer"), ``physical`` (``hand="physical"``),
+``physical-hammer`` (``hand="physical"``, tool "hammer") or ``population``
+(``hand="physical"``, receiver "population"). ``--budget`` charges the
 compute at a fixed budget (0.1 s a frame, 0.5 s a plan) so that the episode does not
 depend on the machine's load.
 Two such files from two source trees are compared with ``--compare A B``: a speed-up
@@ -30,6 +31,7 @@ WALL = ("wall_time", "real_time_factor")
 
 
 KINDS = {"proxy": {}, "hammer": {"tool": "hammer"}, "physical": {"hand": "physical"},
+         "physical-hammer": {"hand": "physical", "tool": "hammer"},
          "population": {"hand": "physical", "receiver": "population"}}
 
 
