@@ -127,7 +127,7 @@ def test_the_receiver_does_not_import_the_robot(rel: str) -> None:
 
 def test_the_receiver_modules_are_found() -> None:
     for rel in ("sim/receiver.py", "sim/cell.py", "sim/person_cell.py", "sim/person/behaviour.py",
-                "sim/person/proxy_grasp.py"):
+                "sim/person/proxy_grasp.py", "sim/person/physical_hand.py"):
         assert rel in RECEIVER_MODULES and (SRC / rel).is_file(), rel
 
 

@@ -85,7 +85,7 @@ def test_the_physical_hand_at_rest_is_no_open_palm_and_asking_it_is():
 
     cell = make_cell(get_tool("screwdriver"), CellConfig(hand="physical", person_asks=True), None, 0)
     for closure, want in ((REST_CLOSURE, False), (0.0, True)):
-        cell.data.ctrl[cell._person_act] = hm.synergy_targets(closure)
+        cell.data.ctrl[cell.receiver.actuator_ids] = hm.synergy_targets(closure)
         for _ in range(300):
             mujoco.mj_step(cell.model, cell.data)
         assert (classify_gesture(cell.receiver_hand().keypoints_world) == OPEN_PALM) is want, closure

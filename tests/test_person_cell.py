@@ -43,3 +43,22 @@ def test_the_person_rests_open_and_holds_nothing(cell):
     assert np.allclose(cell.truth_receiver_load_n(), 0.0) and not cell.truth_receiver_holds()
     assert cell.person.state == "wait" and cell.first_robot_receiver_contact is None
     assert not cell.truth_tool_dropped()
+
+
+def test_the_person_is_its_own_object_that_the_cell_steps(cell):
+    from robot_handover.sim.person.physical_hand import PhysicalHand
+
+    r = cell.receiver
+    assert isinstance(r, PhysicalHand) and cell.person is r.person and cell.profile is r.profile
+    assert cell.p_world_palm is r.p_world_palm and cell.hand_spec is r.hand_spec
+    # The cell's tick steps the person, once a control period, with the cell as its world.
+    stepped = []
+    step = r.step
+    r.step = lambda world: (stepped.append(world), step(world))
+    try:
+        for _ in range(20):
+            cell.step()
+    finally:
+        del r.step
+    assert len(stepped) == 20 and all(w is cell for w in stepped)
+    assert cell.hand_load() is r.load(cell.tick) and cell.receiver_grasp_failure is None

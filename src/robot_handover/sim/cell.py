@@ -8,6 +8,8 @@ The cell's parts, their names importable from here too: its configuration
 (:mod:`~robot_handover.sim.cell_config`), its cameras (:mod:`~robot_handover.sim.cell_camera`),
 the proxy receiver, its own object that the cell steps each tick
 (:mod:`~robot_handover.sim.cell_receiver`), and the ground truth (:mod:`~robot_handover.sim.cell_truth`).
+The cell with the physical person (:mod:`~robot_handover.sim.person_cell`) steps its person,
+``sim.person.physical_hand.PhysicalHand``, through the same hook (``receiver.step(cell)``).
 """
 
 from __future__ import annotations
@@ -64,7 +66,7 @@ class SimCell(CellCamera, ProxyReceiver, CellTruth):
         self.tool = tool
         self.config = config
         # The receiver is its own object; the cell steps it each tick (sim.cell_receiver).
-        self.receiver = ProxyHand(behaviour if behaviour is not None else rx.ReachGraspPull())
+        self.receiver = self._new_receiver(behaviour, seed)
         self.spec = self._scene_spec(tool, config)
         self.model = self.spec.compile()
         self.data = mujoco.MjData(self.model)
@@ -122,6 +124,12 @@ class SimCell(CellCamera, ProxyReceiver, CellTruth):
         self._R_tcp, self._p_tcp = d.site_xmat[self._tcp_site].reshape(3, 3), d.site_xpos[self._tcp_site]
 
     # ------------------------------------------------------------------ set-up
+    def _new_receiver(self, behaviour: rx.ReceiverBehaviour | None, seed: int) -> ProxyHand:
+        """The cell's receiver, the object it resets and steps each tick: the proxy hand with
+        ``behaviour`` (reach-grasp-pull by default). A cell with another hand makes its own
+        (``sim.person_cell``); ``seed`` is the cell's construction seed."""
+        return ProxyHand(behaviour if behaviour is not None else rx.ReachGraspPull())
+
     def _scene_spec(self, tool: ToolModel, config: CellConfig) -> mujoco.MjSpec:
         """The cell's MuJoCo spec (a cell with another receiver hand adds it here)."""
         return build_scene_spec(tool, config.scene)

@@ -312,7 +312,12 @@ class ProxyReceiver:
     """The cell's side of its receiver (methods of :class:`~robot_handover.sim.cell.SimCell`,
     which holds the model, the data and ``receiver``, a :class:`ProxyHand`): it resets and
     steps the receiver, poses its hand in the scene, and keeps the receiver's names on the
-    cell (``cell.p_world_palm`` is ``cell.receiver.p_world_palm``, and so on)."""
+    cell (``cell.p_world_palm`` is ``cell.receiver.p_world_palm``, and so on).
+
+    The physical person's cell (``sim.person_cell``) holds a
+    ``sim.person.physical_hand.PhysicalHand`` there instead, reset, stepped and observed
+    the same way; it has the palm, rest, curl, push and close-hand names, not the proxy's
+    behaviour, grasp style, expected handover or take."""
 
     behaviour = _receiver_state("behaviour", "The receiver's behaviour (a fault may swap it).", True)
     p_hand_rest = _receiver_state("p_hand_rest", "The receiver's resting palm (3,) [m].")
