@@ -62,7 +62,8 @@ class CellConfig:
     pad_force_per_actuator_n: float = 5.0
     extra: dict = field(default_factory=dict)
     #: The receiver's hand: "proxy" (the mocap palm, :class:`SimCell`) or "physical" (the
-    #: person's articulated hand holding by contact, ``sim.person_cell``); see :func:`make_cell`.
+    #: person's articulated hand holding by contact, ``sim.person_cell`` and
+    #: ``sim.person.physical_hand``); see :func:`make_cell`.
     hand: str = "proxy"
     knock: KnockConfig = KnockConfig()
     #: The physical person asks for the tool with 001's open palm and holds the hand out

@@ -74,7 +74,7 @@ PALM_SURFACE_GAP_M = 0.002
 ALONG_SPREAD_M = 0.010
 ROLL_SPREAD_RAD = float(np.radians(5.0))
 #: The variation's generator is ``default_rng([seed, PROXY_GRASP_STREAM])`` (14 is the
-#: physical person's profile stream, ``sim.person_cell``).
+#: physical person's profile stream, ``sim.person.physical_hand.person_profile``).
 PROXY_GRASP_STREAM = 15
 
 
