@@ -13,6 +13,7 @@ from robot_handover.planning.keypoint_grasp import keypoint_grasp
 from robot_handover.planning.planner import PlanningContext
 from robot_handover.planning.strategies import hazard_angle_deg, make_strategy, task_level
 from robot_handover.planning.task_grasp import adjusted_frame, plan_task_grasps
+from robot_handover.refusal import RefusalCode
 from robot_handover.tools import get_tool
 from robot_handover.tools.model import ToolModel, ToolPart
 
@@ -124,7 +125,8 @@ def _wide_tool() -> ToolModel:
 def test_bad_input_is_a_clear_infeasible_plan(kin):
     # unknown task
     g, p = make_strategy("task").plan(_ctx(kin, get_tool("screwdriver"), "juggle"))
-    assert not g.feasible and not p.feasible and "unknown task 'juggle'" in p.reason
+    assert not g.feasible and not p.feasible and p.refusal.code is RefusalCode.NO_SKILL
+    assert "unknown task 'juggle'" in p.reason  # the text still names it
     # tool wider than the gripper everywhere off the handle
     from robot_handover.planning.task_grasp import plan_task_grasps as ptg
 
@@ -134,7 +136,7 @@ def test_bad_input_is_a_clear_infeasible_plan(kin):
     assert not grasps and "wider than the gripper" in why
     # unreachable presentation: the receiver stands far away
     g, p = make_strategy("task").plan(_ctx(kin, get_tool("screwdriver"), "screw", handover=(0.6, 1.5, 1.0)))
-    assert not p.feasible and ("reach" in p.reason or "inverse-kinematics" in p.reason)
+    assert not p.feasible and p.refusal.code in (RefusalCode.OUT_OF_REACH, RefusalCode.PRESENT_IK_FAILED), p.reason
     assert p.failure == "unreachable"
 
 

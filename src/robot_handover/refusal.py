@@ -1,10 +1,10 @@
 """Why a planner or a perception stage refused: a typed code and the human text.
 
-A planner that finds no grasp, or a perception stage that cannot produce a value that
-may be used, answers with a :class:`Refusal`: a :class:`RefusalCode` that code reads
-(``refusal.code is RefusalCode.TOO_FLAT``) and the ``detail`` people read. The results
-and plans keep their ``reason`` string, derived from the refusal (``str(refusal)``),
-so that what is printed and recorded stays as it was.
+A planner that finds no grasp or no presentation, or a perception stage that cannot
+produce a value that may be used, answers with a :class:`Refusal`: a :class:`RefusalCode`
+that code reads (``refusal.code is RefusalCode.TOO_FLAT``) and the ``detail`` people
+read. The results and plans keep their ``reason`` string, derived from the refusal
+(``str(refusal)``), so that what is printed and recorded stays as it was.
 
 The codes are a ``StrEnum`` whose values are the tags the records have always shown
 ("pose_ambiguous", "too_flat", ...): a code compares equal to its tag and is written to
@@ -62,8 +62,28 @@ class RefusalCode(StrEnum):
     TOO_WIDE = "too_wide"
     #: No inverse-kinematics solution for the grasp's pre-grasp or grasp pose.
     IK_FAILED = "ik_failed"
-    #: No grasp passes the checks (the detail says which refused).
+    #: No grasp passes the checks (the detail says which refused); on a presentation plan:
+    #: no grasp to present from (``values["grasp_code"]`` names the grasp's refusal, when typed).
     NO_GRASP = "no_grasp"
+    #: The safe strategy's keypoints (grasp, danger) give no grasp (001 §IV-D: e.g. no
+    #: section next to the handle, or the danger straight above the grasp point).
+    NO_KEYPOINT_GRASP = "no_keypoint_grasp"
+
+    # Handover strategies and presentation planners (robot_handover.planning): the reason
+    # is the detail alone.
+    #: A task-oriented strategy was given no receiver's task.
+    NO_TASK = "no_task"
+    #: No usable skill for the task with this tool (an unknown task included).
+    NO_SKILL = "no_skill"
+    #: The handover location is beyond the arm's reach from the shoulder.
+    OUT_OF_REACH = "out_of_reach"
+    #: No inverse-kinematics solution for a presentation pose.
+    PRESENT_IK_FAILED = "present_ik_failed"
+    #: Presentations with an IK solution exist, but each is refused at the presentation (the
+    #: arm's configuration, the wrist, the receiver's hand), on the way there or on the retreat.
+    NO_TRACKABLE_WAY = "no_trackable_way"
+    #: Every orientation within the allowed deviation breaks the strategy's rule (the hazard rule).
+    BREAKS_RULE = "breaks_rule"
 
     @property
     def tagged(self) -> bool:

@@ -20,6 +20,8 @@ import numpy as np
 from robot_handover.kinematics.ik import DampedLeastSquaresIK
 from robot_handover.geometry import make_T
 from robot_handover.planning.plans import PresentationPlan
+from robot_handover.planning.presentation_refusals import out_of_reach_refusal
+from robot_handover.refusal import Refusal, RefusalCode
 
 Array = np.ndarray
 
@@ -82,12 +84,9 @@ def plan_handle_first(p_world_handover: Array, p_world_palm: Array, T_tool_tcp: 
     if np.linalg.norm(to_palm) < 1e-6:
         to_palm = np.array([0.0, 1.0, 0.0])
     to_palm /= np.linalg.norm(to_palm)
-    if p_world_shoulder is not None:
-        reach = float(np.linalg.norm(p_h - p_world_shoulder))
-        if reach > max_reach_m:
-            return PresentationPlan(False, f"handover location {p_h.round(3).tolist()} is {reach:.2f} m from the "
-                                           f"shoulder, beyond the arm's reach of {max_reach_m:.2f} m",
-                                    p_world_handover=p_h, strategy="handle_first")
+    out_of_reach = out_of_reach_refusal(p_h, p_world_shoulder, max_reach_m)
+    if out_of_reach is not None:
+        return PresentationPlan(False, p_world_handover=p_h, strategy="handle_first", refusal=out_of_reach)
     # The handle axis points toward the functional end: it must point away from the palm.
     a_world = -to_palm
     if R_world_tool_now is not None:
@@ -99,10 +98,12 @@ def plan_handle_first(p_world_handover: Array, p_world_palm: Array, T_tool_tcp: 
     T_tcp = T_world_tool @ T_tool_tcp
     sol = ik.solve(T_tcp, [q_seed])
     if not sol.ok:
-        return PresentationPlan(False, f"no inverse-kinematics solution for the presentation at {p_h.round(3).tolist()} "
-                                       f"(residual {sol.pos_err_m * 1000:.1f} mm, {np.degrees(sol.rot_err_rad):.1f} deg)",
-                                T_world_tool_present=T_world_tool, T_world_tcp_present=T_tcp, p_world_handover=p_h,
-                                strategy="handle_first", failure="unreachable")
+        why = Refusal(RefusalCode.PRESENT_IK_FAILED,
+                      f"no inverse-kinematics solution for the presentation at {p_h.round(3).tolist()} (residual "
+                      f"{sol.pos_err_m * 1000:.1f} mm, {np.degrees(sol.rot_err_rad):.1f} deg)",
+                      {"pos_err_m": float(sol.pos_err_m), "rot_err_rad": float(sol.rot_err_rad)})
+        return PresentationPlan(False, T_world_tool_present=T_world_tool, T_world_tcp_present=T_tcp,
+                                p_world_handover=p_h, strategy="handle_first", failure="unreachable", refusal=why)
     return PresentationPlan(True, "", T_world_tool_present=T_world_tool, T_world_tcp_present=T_tcp, p_world_handover=p_h,
                             q_present=sol.q, strategy="handle_first")
 

@@ -20,6 +20,7 @@ from robot_handover.planning.grasp_handle_free import plan_handle_free_grasp
 from robot_handover.planning.grasp_topdown import TopDownGraspConfig
 from robot_handover.planning.handle_first import HandoverPointConfig, handover_point, plan_handle_first
 from robot_handover.planning.plans import GraspPlan, PresentationPlan
+from robot_handover.planning.presentation_refusals import no_grasp_refusal
 from robot_handover.planning.receiver_hand import default_receiver_body
 from robot_handover.signals import KinematicModel
 from robot_handover.tools.model import ToolModel
@@ -135,7 +136,7 @@ class HandleFirstPlanner:
         g, view = plan_handle_free_grasp(view, T_world_view, ctx.table_height_m, ctx.ik,
                                          ctx.kin.gripper_max_opening_m, self.grasp)
         if not g.feasible:
-            return g, PresentationPlan(False, "no grasp", strategy="handle_first")
+            return g, PresentationPlan(False, strategy="handle_first", refusal=no_grasp_refusal("no grasp", g.refusal))
         c, axis = handle_centre_and_axis(view)
         pres = plan_handle_first(ctx.handover_location(), ctx.p_world_palm, g.T_tool_tcp, c, axis, ctx.ik, g.q_grasp,
                                  ctx.p_world_shoulder(), ctx.handover.max_reach_m, R_world_tool_now=T_world_view[:3, :3])

@@ -52,7 +52,8 @@ class PresentationPlan:
     """How the tool is presented to the receiver.
 
     Attributes:
-        feasible: whether the presentation pose is reachable; ``reason`` says why not.
+        feasible: whether the presentation pose is reachable; ``reason`` says why not (the
+            text of ``refusal``, or a text that combines several refusals).
         T_world_tool_present: the tool's pose at the handover (4, 4).
         T_world_tcp_present: the TCP pose at the handover (4, 4).
         p_world_handover: the handover location (3,) [m] (the handle centre there).
@@ -62,6 +63,9 @@ class PresentationPlan:
         constraints: what the transport must keep on the way, e.g. ``{"z_rotation_only": True,
             "straight_line": True}`` (paper 001 §V-B).
         failure: when infeasible, the episode failure it maps to ("unreachable", ...).
+        refusal: when infeasible, why, typed: code reads ``refusal.code`` (e.g.
+            ``RefusalCode.OUT_OF_REACH``, ``RefusalCode.NO_TRACKABLE_WAY``), never
+            ``reason``; None for a feasible plan.
     """
 
     feasible: bool
@@ -75,3 +79,7 @@ class PresentationPlan:
     constraints: dict = field(default_factory=dict)
     failure: str = "unreachable"
     info: dict = field(default_factory=dict)
+    refusal: Refusal | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "reason", reason_of(self.refusal, self.reason))

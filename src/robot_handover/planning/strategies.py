@@ -46,6 +46,7 @@ from robot_handover.planning.keypoint_grasp import KeypointGraspConfig, keypoint
 from robot_handover.planning.planner import PlanningContext, handle_centre_and_axis, plan_over_equivalent_poses
 from robot_handover.planning.plans import GraspPlan, PresentationPlan
 from robot_handover.planning.presentation import PresentationConfig, handle_centre_tool, plan_presentation
+from robot_handover.planning.presentation_refusals import no_grasp_refusal
 from robot_handover.planning.task_grasp import (
     AdjustedFrame,
     TaskGraspConfig,
@@ -63,7 +64,7 @@ from robot_handover.planning.tool_centres import (
     neck_centre_tool,
 )
 from robot_handover.planning.strategy_names import STRATEGIES
-from robot_handover.refusal import RefusalCode
+from robot_handover.refusal import Refusal, RefusalCode
 from robot_handover.tools.designated import DESIGNATED_TASKS  # noqa: F401  (importable from here as before)
 from robot_handover.tools.model import ToolModel
 
@@ -84,9 +85,18 @@ def task_level(tool: ToolModel, task: str, goal_frame: str, manipulandum_given: 
     return "I" if task in designated_tasks(tool) else "II"
 
 
-def _fail(strategy: str, level: str, reason: str, failure: str = "grasp_infeasible"):
-    return (GraspPlan(False, reason, failure),
-            PresentationPlan(False, reason, strategy=strategy, level=level, failure=failure))
+def _fail(strategy: str, level: str, refusal: Refusal,
+          failure: str = "grasp_infeasible") -> tuple[GraspPlan, PresentationPlan]:
+    """A strategy's refusal before any grasp is planned: the grasp and the presentation
+    refused for the same ``refusal`` (their ``reason`` its text), mapped to ``failure``."""
+    return (GraspPlan(False, failure=failure, refusal=refusal),
+            PresentationPlan(False, strategy=strategy, level=level, failure=failure, refusal=refusal))
+
+
+def _no_grasp(g: GraspPlan, why: str, strategy: str, level: str) -> PresentationPlan:
+    """The presentation of a strategy that found no grasp (``g``, refused for ``why``)."""
+    return PresentationPlan(False, strategy=strategy, level=level, failure=g.failure,
+                            refusal=no_grasp_refusal(f"no grasp: {why}", g.refusal))
 
 
 @dataclass(frozen=True, eq=False)
@@ -145,7 +155,8 @@ class TaskOrientedPlanner:
         from robot_handover.skills.usage import skill_for
 
         if ctx.task is None:
-            return _fail(self.name, "", "the task-oriented strategy needs the receiver's task (none given)")
+            return _fail(self.name, "", Refusal(RefusalCode.NO_TASK,
+                                                "the task-oriented strategy needs the receiver's task (none given)"))
         T_m = ctx.T_world_manipulandum
         if T_m is None and self.T_world_manipulandum is not None:
             T_m = np.asarray(self.T_world_manipulandum, float)
@@ -153,14 +164,14 @@ class TaskOrientedPlanner:
             usage = skill_for(ctx.task, ctx.tool, T_m)
         except (KeyError, FileNotFoundError, ValueError) as e:
             msg = e.args[0] if e.args else str(e)
-            return _fail(self.name, "", f"no usable skill for task {ctx.task!r} with tool {ctx.tool.name!r}: {msg}")
+            return _fail(self.name, "", Refusal(RefusalCode.NO_SKILL, f"no usable skill for task {ctx.task!r} with "
+                                                                      f"tool {ctx.tool.name!r}: {msg}"))
         level = task_level(ctx.tool, ctx.task, usage.goal_frame, T_m is not None)
         grasps, why, g = search_task_grasps(ctx.tool, ctx.T_world_tool, usage.contact_center_tool,
                                             ctx.table_height_m, ctx.ik, ctx.kin.gripper_max_opening_m, self.grasp,
                                             max_positions=2, margin_m=ctx.pose_error_bound_m)
         if not grasps:
-            return g, PresentationPlan(False, f"no grasp: {why}", strategy=self.name, level=level,
-                                       failure=g.failure)
+            return g, _no_grasp(g, why, self.name, level)
         rule = self._presentation_rule(ctx, usage)
         gi, pres, twin = self._present_use_or_twins(ctx, grasps, usage, level, rule)
         return grasps[gi], self._described(ctx, usage, pres, rule.description, why, twin)
@@ -209,7 +220,8 @@ class TaskOrientedPlanner:
             return gi_t, pres_t, True
         pres = _with_info(PresentationPlan(False, f"{pres.reason}; its mirror twins: {pres_t.reason}",
                                            p_world_handover=pres.p_world_handover, strategy=pres.strategy,
-                                           level=pres.level, failure=pres.failure), dict(pres.info))
+                                           level=pres.level, failure=pres.failure, refusal=pres.refusal),
+                          dict(pres.info))
         return gi, pres, False
 
     def _described(self, ctx: PlanningContext, usage, pres: PresentationPlan, rule: str, why: str,
@@ -227,9 +239,10 @@ class TaskOrientedPlanner:
 
 
 def _with_info(pres: PresentationPlan, info: dict) -> PresentationPlan:
+    """``pres`` with ``info`` as its info (its reason and refusal kept)."""
     return PresentationPlan(pres.feasible, pres.reason, pres.T_world_tool_present, pres.T_world_tcp_present,
                             pres.p_world_handover, pres.q_present, pres.strategy, pres.level, pres.constraints,
-                            pres.failure, info)
+                            pres.failure, info, pres.refusal)
 
 
 def _level_if_known(ctx: PlanningContext, T_m) -> str:
@@ -295,7 +308,8 @@ class SafePlanner:
         tool = ctx.tool
         level = _level_if_known(ctx, self.T_world_manipulandum)
         if not tool.parts_with_role("handle"):
-            return _fail(self.name, level, f"tool {tool.name!r} has no handle part: the safe pose needs handle and danger")
+            return _fail(self.name, level, Refusal(RefusalCode.NO_HANDLE, f"tool {tool.name!r} has no handle part: the "
+                                                                          "safe pose needs handle and danger"))
         others = tool.parts_with_role("other")
         p_danger_tool = functional_centre_tool(tool)
         R, t = ctx.T_world_tool[:3, :3], ctx.T_world_tool[:3, 3]
@@ -303,12 +317,12 @@ class SafePlanner:
             p_grasp_tool = _centre(others) if others else neck_centre_tool(tool, self.neck_slab_m)
             kg = keypoint_grasp(R @ p_grasp_tool + t, R @ p_danger_tool + t, ctx.table_height_m, self.keypoint)
         except ValueError as e:
-            return _fail(self.name, level, str(e))
+            return _fail(self.name, level, Refusal(RefusalCode.NO_KEYPOINT_GRASP, str(e)))
         grasps, why, g = search_task_grasps(tool, ctx.T_world_tool, p_grasp_tool, ctx.table_height_m, ctx.ik,
                                             min(ctx.kin.gripper_max_opening_m, kg.beta_m), self.grasp,
                                             max_positions=2, margin_m=ctx.pose_error_bound_m)
         if not grasps:
-            return g, PresentationPlan(False, f"no grasp: {why}", strategy=self.name, level=level, failure=g.failure)
+            return g, _no_grasp(g, why, self.name, level)
         x_alpha = kg.T_world_tcp[:3, 0]
         grasps.sort(key=lambda g: -float(np.dot(g.T_world_tcp_grasp[:3, 0], x_alpha)))
         # Handle up: the tool-frame direction functional -> handle maps onto world +z.
@@ -386,8 +400,8 @@ class TypicalPlanner:
         # them the tool in its adjusted frame (a Workshop mesh's frame is the file's).
         try:
             frame = adjusted_frame(ctx.tool, ctx.T_world_tool)
-        except ValueError as e:
-            return _fail(self.name, level, str(e))
+        except ValueError as e:  # the tool stands: 000's top-down grasp needs it lying down
+            return _fail(self.name, level, Refusal(RefusalCode.STANDS, str(e)))
         view, T_tv = adjusted_tool_view(ctx.tool)
         T_vt = np.linalg.inv(T_tv)
         T_world_view = ctx.T_world_tool @ T_tv
@@ -403,12 +417,11 @@ class TypicalPlanner:
             # location and presentation, and needs a grasp that holds.
             g_along = self._along_axis_grasp(ctx, view, T_world_view, frame)
             if g_along is None:
-                return g, PresentationPlan(False, f"no grasp: {g.reason}", strategy=self.name, level=level,
-                                           failure=g.failure)
+                return g, _no_grasp(g, g.reason, self.name, level)
             g = g_along
             rule += " (closed along the axis: too flat across it)"
         else:
-            return g, PresentationPlan(False, f"no grasp: {g.reason}", strategy=self.name, level=level, failure=g.failure)
+            return g, _no_grasp(g, g.reason, self.name, level)
         c, axis = handle_centre_and_axis(view)
         p = plan_handle_first(ctx.handover_location(), ctx.p_world_palm, T_vt @ g.T_tool_tcp, c, axis, ctx.ik,
                               g.q_grasp, ctx.p_world_shoulder(), ctx.handover.max_reach_m)
@@ -417,7 +430,7 @@ class TypicalPlanner:
         if p.feasible:
             info["hazard_angle_deg"] = hazard_angle_deg(ctx.tool, T_tool_present, ctx.p_world_palm)
         return g, PresentationPlan(p.feasible, p.reason, T_tool_present, p.T_world_tcp_present,
-                                   p.p_world_handover, p.q_present, self.name, level, {}, p.failure, info)
+                                   p.p_world_handover, p.q_present, self.name, level, {}, p.failure, info, p.refusal)
 
     def _along_axis_grasp(self, ctx: PlanningContext, view: ToolModel, T_world_view: NDArray[np.float64],
                           frame: AdjustedFrame) -> GraspPlan | None:

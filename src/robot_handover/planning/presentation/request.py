@@ -17,7 +17,9 @@ from robot_handover.planning.plans import GraspPlan
 from robot_handover.planning.presentation.config import PresentationConfig
 from robot_handover.planning.presentation.hand_clearance import _handle_geometry
 from robot_handover.planning.presentation.orientation import _hull_and_handle
+from robot_handover.planning.presentation_refusals import no_grasp_refusal, out_of_reach_refusal
 from robot_handover.planning.receiver_hand import HandleGeometry, default_receiver_body
+from robot_handover.refusal import Refusal
 from robot_handover.tools.model import ToolModel
 
 Array = NDArray[np.float64]
@@ -131,18 +133,15 @@ class _Tally:
             self.way_reasons.append(f"{where}: {why}")
 
 
-def _request_refusal(req: PresentationRequest) -> str:
+def _request_refusal(req: PresentationRequest) -> Refusal | None:
     """Why the request cannot be planned at all (the handover location beyond the arm's
-    reach from the shoulder, no grasp), or ""."""
-    p_h = np.asarray(req.p_world_handover, float)
-    if req.p_world_shoulder is not None:
-        reach = float(np.linalg.norm(p_h - req.p_world_shoulder))
-        if reach > req.max_reach_m:
-            return (f"handover location {p_h.round(3).tolist()} is {reach:.2f} m from the "
-                    f"shoulder, beyond the arm's reach of {req.max_reach_m:.2f} m")
+    reach from the shoulder, no grasp), or None."""
+    out_of_reach = out_of_reach_refusal(req.p_world_handover, req.p_world_shoulder, req.max_reach_m)
+    if out_of_reach is not None:
+        return out_of_reach
     if not req.grasps:
-        return "no grasp to present from"
-    return ""
+        return no_grasp_refusal("no grasp to present from")
+    return None
 
 
 def _setup(req: PresentationRequest) -> _Setup:

@@ -35,6 +35,7 @@ from robot_handover.planning.presentation.request import (
 from robot_handover.planning.presentation.waiting_hand import _waiting_hand_on_way
 from robot_handover.planning.presentation.way_check import _joint_turn_way, check_way
 from robot_handover.planning.presentation.ways import release_and_retract_way, way_kinds, way_name, way_to_presentation
+from robot_handover.refusal import Refusal, RefusalCode
 from robot_handover.tools.model import ToolModel
 
 Array = NDArray[np.float64]
@@ -87,16 +88,16 @@ def plan_presentation(tool: ToolModel, T_world_tool_desk: Array, grasps: list[Gr
 def plan_presentation_for(req: PresentationRequest) -> tuple[int, PresentationPlan]:
     """:func:`plan_presentation` for the request ``req``: (index of the grasp used, the plan)."""
     why = _request_refusal(req)
-    if why:
-        return 0, PresentationPlan(False, why, p_world_handover=np.asarray(req.p_world_handover, float),
-                                   strategy=req.strategy, level=req.level, failure="unreachable")
+    if why is not None:
+        return 0, PresentationPlan(False, p_world_handover=np.asarray(req.p_world_handover, float),
+                                   strategy=req.strategy, level=req.level, failure="unreachable", refusal=why)
     setup = _setup(req)
     tally = _Tally([0] * len(setup.locations))
     found = _search(setup, tally)
     if found is not None:
         return found
-    return 0, PresentationPlan(False, _search_refusal(setup, tally), p_world_handover=setup.p_h, strategy=req.strategy,
-                               level=req.level, failure="unreachable")
+    return 0, PresentationPlan(False, p_world_handover=setup.p_h, strategy=req.strategy, level=req.level,
+                               failure="unreachable", refusal=_search_refusal(setup, tally))
 
 
 class _Option(NamedTuple):
@@ -380,18 +381,24 @@ def _feasible_plan(setup: _Setup, tally: _Tally, cand: _Ranked, way: _Way, dev: 
                             constraints=out_cons, info=info)
 
 
-def _search_refusal(setup: _Setup, tally: _Tally) -> str:
-    """Why no presentation was found: every orientation broke the strategy's rule, or none
-    could be reached on a trackable way, or none had an IK solution."""
+def _search_refusal(setup: _Setup, tally: _Tally) -> Refusal:
+    """Why no presentation was found: every orientation broke the strategy's rule
+    (``BREAKS_RULE``), or none could be reached on a trackable way (``NO_TRACKABLE_WAY``),
+    or none had an IK solution (``PRESENT_IK_FAILED``); the counts in its values."""
     cfg, p_h = setup.cfg, setup.p_h
     fails = int(sum(tally.fails_loc))
     refused, way_refused = tally.refused, tally.way_refused
+    values: dict[str, float | str] = {"ik_failures": fails, "rule_refused": refused, "way_refused": way_refused}
     if refused and not fails and not way_refused:
-        return (f"every orientation within {np.degrees(cfg.max_deviation_rad):.0f} deg of the use orientations breaks "
-                f"the strategy's rule ({refused} refused)")
+        return Refusal(RefusalCode.BREAKS_RULE,
+                       f"every orientation within {np.degrees(cfg.max_deviation_rad):.0f} deg of the use orientations "
+                       f"breaks the strategy's rule ({refused} refused)", values)
     if way_refused:
-        return (f"no presentation within {np.degrees(cfg.max_deviation_rad):.0f} deg of the use orientation at "
-                f"{p_h.round(3).tolist()} can be reached on a trackable way ({way_refused} refused on the way; last: "
-                f"{tally.last_way}; {fails} without IK, {refused} breaking the rule)")
-    return (f"no inverse-kinematics solution for a presentation within {np.degrees(cfg.max_deviation_rad):.0f} deg of "
-            f"the use orientation at {p_h.round(3).tolist()} ({fails} tried, {refused} refused; last: {tally.last})")
+        return Refusal(RefusalCode.NO_TRACKABLE_WAY,
+                       f"no presentation within {np.degrees(cfg.max_deviation_rad):.0f} deg of the use orientation at "
+                       f"{p_h.round(3).tolist()} can be reached on a trackable way ({way_refused} refused on the way; "
+                       f"last: {tally.last_way}; {fails} without IK, {refused} breaking the rule)", values)
+    return Refusal(RefusalCode.PRESENT_IK_FAILED,
+                   f"no inverse-kinematics solution for a presentation within {np.degrees(cfg.max_deviation_rad):.0f} "
+                   f"deg of the use orientation at {p_h.round(3).tolist()} ({fails} tried, {refused} refused; last: "
+                   f"{tally.last})", values)
