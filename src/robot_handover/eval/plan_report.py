@@ -31,6 +31,8 @@ NOMINAL_TOOL_YAW_RAD = float(_CELL.tool_yaw_rad)
 #: The cell's nominal resting palm of the receiver [m].
 NOMINAL_PALM_M = tuple(_CELL.hand_rest_m)
 TABLE_HEIGHT_M = float(_CELL.scene.table_height_m)
+#: The task that stands for the tool's designated task (000 level I), as in ``handover demo``.
+DESIGNATED = "designated"
 
 
 @dataclass(frozen=True)
@@ -39,7 +41,9 @@ class PlanRequest:
 
     Attributes:
         tool: library name, ``workshop:<name>``, a Workshop folder or a mesh file.
-        task: the receiver's next task (e.g. "screw"), or None.
+        task: the receiver's next task (e.g. "screw"), :data:`DESIGNATED` for the tool's
+            designated task (resolved once the tool is read, as ``handover demo`` resolves
+            it: ``scenario_run.resolve``), or None.
         strategy: "task", "auto", "safe" or "typical".
         T_world_manipulandum: (4, 4) pose of the manipulandum (level III), or None.
         T_world_tool: (4, 4) pose of the tool on the table, or None for the cell's rest.
@@ -127,6 +131,9 @@ def plan_report(req: PlanRequest) -> dict:
     tool = _prepared_tool(req, out)
     if tool is None:
         return out
+    req = _resolved_task(req, tool, out)
+    if req is None:
+        return out
     ctx = _context(req, tool)
     grasp, pres = _plan(req, ctx, out)
     out["level"] = pres.level
@@ -163,15 +170,33 @@ def _prepared_tool(req: PlanRequest, out: dict):
         return None
     if "inferred_parts" in tool.info:
         out["inferred_parts"] = dict(tool.info["inferred_parts"])
-    if req.task is not None:
-        from robot_handover.skills.tasks import get_task
+    return tool
 
+
+def _resolved_task(req: PlanRequest, tool, out: dict) -> PlanRequest | None:
+    """``req`` with its task checked and :data:`DESIGNATED` resolved to the tool's designated
+    task (``out["task"]`` that task, ``out["task_resolved_from"]`` "designated"), or None with
+    the reason in ``out``: an unknown task, or a tool with no designated task."""
+    from dataclasses import replace
+
+    from robot_handover.planning.strategies import designated_task
+    from robot_handover.skills.tasks import get_task, known_tasks
+
+    if req.task == DESIGNATED:
+        task = designated_task(tool)
+        if task is None:
+            out["reason"] = (f"tool {tool.name!r} has no designated task; give the receiver's task with --task "
+                             f"(known tasks: {', '.join(known_tasks())})")
+            return None
+        out.update(task=task, task_resolved_from=DESIGNATED)
+        return replace(req, task=task)
+    if req.task is not None:
         try:
             get_task(req.task)
         except KeyError as e:
             out["reason"] = e.args[0] if e.args else str(e)
             return None
-    return tool
+    return req
 
 
 def _context(req: PlanRequest, tool):
@@ -236,10 +261,17 @@ def _in_hand_fields(req: PlanRequest, tool, R_world_tool: Array) -> dict:
     return out
 
 
+def _failure_tag(r: dict) -> str:
+    """`` (failure)`` of an infeasible plan, or "" for a request refused before planning (an
+    unknown tool or task, no designated task)."""
+    return f" ({r['failure']})" if r.get("failure") else ""
+
+
 def format_report(r: dict) -> str:
     """A few human-readable lines of a :func:`plan_report` dict."""
-    lines = [f"tool {r['tool']}, task {r['task']}, strategy {r['strategy']}, level {r['level'] or '-'}: "
-             + ("feasible" if r["feasible"] else f"NOT feasible ({r.get('failure', '')}): {r['reason']}")]
+    task = f"{r['task']} (the tool's designated task)" if r.get("task_resolved_from") == DESIGNATED else r["task"]
+    lines = [f"tool {r['tool']}, task {task}, strategy {r['strategy']}, level {r['level'] or '-'}: "
+             + ("feasible" if r["feasible"] else f"NOT feasible{_failure_tag(r)}: {r['reason']}")]
     if "inferred_parts" in r:
         ip = r["inferred_parts"]
         lines.append(f"parts inferred from the shape (confidence {ip['confidence']:.2f}): {ip['reason']}")

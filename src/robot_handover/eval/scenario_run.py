@@ -154,12 +154,11 @@ def resolve(cfg: ScenarioConfig, tool) -> ScenarioConfig:
     "designated" becomes the tool's designated task (000 level I), a task-oriented
     planner without any task falls back to 001's ``safe`` strategy (which needs none), and
     the physical person asks for the tool with the open palm when the robot waits for it."""
-    from robot_handover.planning.strategies import designated_tasks
+    from robot_handover.planning.strategies import designated_task
 
     ep = cfg.episode
     if ep.task == "designated":
-        tasks = designated_tasks(tool)
-        ep = replace(ep, task=tasks[0] if tasks else None)
+        ep = replace(ep, task=designated_task(tool))
         cfg = replace(cfg, episode=ep)
     if ep.task is None and cfg.planner in parts.TASK_REQUIRED_PLANNERS:
         cfg = replace(cfg, planner="safe")

@@ -78,6 +78,13 @@ def designated_tasks(tool: ToolModel) -> tuple[str, ...]:
     return tool.designated_tasks
 
 
+def designated_task(tool: ToolModel) -> str | None:
+    """The task ``--task designated`` stands for: the first of the tool's designated tasks
+    (:func:`designated_tasks`), or None when it has none."""
+    tasks = designated_tasks(tool)
+    return tasks[0] if tasks else None
+
+
 def task_level(tool: ToolModel, task: str, goal_frame: str, manipulandum_given: bool) -> str:
     """000's level: III when the manipulandum's pose decides, else I (designated) or II."""
     if goal_frame == "manipulandum" and manipulandum_given:
@@ -467,4 +474,4 @@ def make_strategy(name: str, T_world_manipulandum: Array | None = None):
 
 
 __all__ = ["TaskOrientedPlanner", "SafePlanner", "TypicalPlanner", "make_strategy", "STRATEGIES", "hazard_angle_deg",
-           "task_level", "designated_tasks"]
+           "task_level", "designated_tasks", "designated_task"]

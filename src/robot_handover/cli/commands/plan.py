@@ -15,6 +15,11 @@ hold the tool (p_tool_handle), the presentation (T_world_tool, T_world_ee, the h
 the functional part's directions in the world) and the in-hand adjustment the receiver
 still needs to reach the start orientation of use.
 
+--task designated (the default of the task-oriented strategies task and auto) is the
+tool's designated task (000 level I: a screwdriver's screw, a knife's cut), resolved as
+handover demo resolves it; the plan says which task it resolved to. A tool with no
+designated task (a wrench, a chisel) needs --task.
+
 The tool lies as the cell lays it down (its adjusted frame at (0.48, -0.22) m, yaw 90 deg)
 unless --tool-pose is given; the receiver's palm rests at (0.50, 0.72, 0.92) m unless
 --palm is given. A mesh without part labels (or any tool with --infer-parts) gets its
@@ -25,12 +30,15 @@ tool's; its mass comes from its repaired volume at 1000 kg/m^3 unless --mass is 
 
 EPILOG = """examples:
   handover plan --tool stubby_screwdriver --task screw
+  handover plan --tool screwdriver                           (the designated task: screw)
+  handover plan --tool spoon --task designated --strategy auto
   handover plan --tool stubby_screwdriver --task screw --manipulandum-pose "0.95 0.45 0.95 0.7071 0 -0.7071 0" --json
   handover plan --tool knife --task cut --strategy auto
   handover plan --tool workshop:hammer --task knock --strategy safe --infer-parts
   handover plan --tool my_tool.stl --task push --tool-pose "0.5 -0.2 0.76 1 0 0 0"
   handover plan --tool scan_in_mm.stl --units mm --mass 0.3 --task push
   handover plan --tool spoon --task fly                      (unknown task: feasible false, exit 1)
+  handover plan --tool wrench                                (no designated task: feasible false, exit 1)
 """
 
 
@@ -47,8 +55,12 @@ def register(subparsers) -> None:
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--tool", required=True, metavar="NAME|PATH",
                    help="library name, workshop:<tool>, Workshop folder or mesh file")
-    p.add_argument("--task", default=None, help="the receiver's next task (stir, push, cut, knock, screw, ...)")
-    from robot_handover.planning.strategy_names import STRATEGIES  # names only: the parser stays fast
+    from robot_handover.planning.strategy_names import STRATEGIES, TASK_ORIENTED_STRATEGIES  # names only: fast
+
+    p.add_argument("--task", default=None,
+                   help="the receiver's next task (stir, push, cut, knock, screw, ...) or 'designated', the tool's "
+                        f"designated task (default for --strategy {'|'.join(TASK_ORIENTED_STRATEGIES)}; none for the "
+                        "others)")
 
     p.add_argument("--strategy", default="task", choices=STRATEGIES,
                    help="task (000), auto (task + hazard rule), safe (001), typical (000 Fig. 4 baseline)")
@@ -87,6 +99,17 @@ def _check_out_file(path: Path | None, overwrite: bool) -> None:
             break
 
 
+def _task_asked(task: str | None, strategy: str) -> str | None:
+    """``--task`` as given, else "designated" (the tool's designated task) for a strategy that
+    cannot plan without a task (``TASK_ORIENTED_STRATEGIES``), else None."""
+    from robot_handover.eval.plan_report import DESIGNATED
+    from robot_handover.planning.strategy_names import TASK_ORIENTED_STRATEGIES
+
+    if task is None and strategy in TASK_ORIENTED_STRATEGIES:
+        return DESIGNATED
+    return task
+
+
 def run_plan(args) -> int:
     from robot_handover.eval.plan_report import NOMINAL_PALM_M, PlanRequest, format_report, plan_report, pose_from_text
 
@@ -97,11 +120,12 @@ def run_plan(args) -> int:
         print(f"handover plan: {e}", file=sys.stderr)
         return 2
     _check_out_file(args.out, args.overwrite)
-    req = PlanRequest(tool=args.tool, task=args.task, strategy=args.strategy, T_world_manipulandum=T_m,
+    task = _task_asked(args.task, args.strategy)
+    req = PlanRequest(tool=args.tool, task=task, strategy=args.strategy, T_world_manipulandum=T_m,
                       T_world_tool=T_t, p_world_palm=args.palm or NOMINAL_PALM_M, p_world_handover=args.handover,
                       infer_parts=args.infer_parts, units=args.units, mass_kg=args.mass)
     rep = plan_report(req)
-    rep["request"] = {"tool": args.tool, "task": args.task, "strategy": args.strategy,
+    rep["request"] = {"tool": args.tool, "task": task, "strategy": args.strategy,
                       "manipulandum_pose": args.manipulandum_pose, "tool_pose": args.tool_pose,
                       "palm": list(req.p_world_palm), "handover": args.handover, "infer_parts": args.infer_parts}
     text = json.dumps(rep, indent=2, default=float)
