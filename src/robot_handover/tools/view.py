@@ -30,7 +30,9 @@ def adjusted_tool_view(tool: ToolModel) -> tuple[ToolModel, Array]:
     bounding box (:func:`min_volume_obb` of its hull), pointing from the handle toward the
     rest of the tool; z the tool frame's z made orthogonal to x (the side that is up when
     the tool rests z-up, as the cell places it), or the box's shortest edge when x is
-    along the tool's z; origin at the box centre. For a procedural tool (x already the
+    along the tool's z; for a tool not modelled here (a Workshop or other mesh file) the up
+    direction of its most probable resting pose instead (:func:`resting_up`); origin at the
+    box centre. For a procedural tool (x already the
     primary axis) this is the tool frame up to the origin; for a Workshop Tools mesh, whose
     tool frame is the file's frame (the hammer's long axis is its y), it is not.
 
@@ -49,9 +51,38 @@ def adjusted_tool_view(tool: ToolModel) -> tuple[ToolModel, Array]:
     z = np.array([0.0, 0.0, 1.0]) - x[2] * x
     if np.linalg.norm(z) < 0.3:
         z = box.axes[:, 2] - np.dot(box.axes[:, 2], x) * x
+    if tool.source != "procedural":
+        up = resting_up(tool, x)
+        z = z if up is None else up - np.dot(up, x) * x
     z /= np.linalg.norm(z)
     T_tool_view = make_T(np.column_stack([x, np.cross(z, x), z]), box.center_m)
     return _re_expressed(tool, np.linalg.inv(T_tool_view)), T_tool_view
+
+
+def resting_up(tool: ToolModel, x_tool: Array) -> Array | None:
+    """The tool frame's direction (3,) that points up when the tool lies as it most
+    likely comes to rest on a table: the most probable stable pose of its convex hull about
+    its centre of mass (``trimesh.poses.compute_stable_poses``, deterministic), of two
+    equally likely ones (a tool's two flat sides) the one nearer the tool frame's z; None
+    when that pose stands the primary axis ``x_tool`` (3,) up (more than 60 deg from level).
+
+    A scanned mesh's file frame says nothing of how the tool lies: the Workshop hammer,
+    hacksaw, ruler and adjustable wrench in theirs stand on an edge that a person never
+    leaves them on (the ruler on its 1 mm edge); procedural tools are modelled lying.
+    """
+    import trimesh
+
+    hull = tool.mesh().convex_hull
+    T, prob = trimesh.poses.compute_stable_poses(hull, center_mass=np.asarray(tool.com_tool_m, float),
+                                                 sigma=0.0, n_samples=1, threshold=0.0)
+    if len(prob) == 0:
+        return None
+    ups = [np.asarray(Ti[:3, :3], float).T @ np.array([0.0, 0.0, 1.0]) for Ti in T]
+    best = [u for u, p in zip(ups, prob) if p >= prob[0] - 1e-6]
+    up = max(best, key=lambda u: float(u[2]))
+    if abs(float(np.dot(up, x_tool))) > np.cos(np.deg2rad(30.0)):
+        return None
+    return up / np.linalg.norm(up)
 
 
 def _re_expressed(tool: ToolModel, T_view_tool: Array) -> ToolModel:
