@@ -30,9 +30,10 @@ def adjusted_tool_view(tool: ToolModel) -> tuple[ToolModel, Array]:
     bounding box (:func:`min_volume_obb` of its hull), pointing from the handle toward the
     rest of the tool; z the tool frame's z made orthogonal to x (the side that is up when
     the tool rests z-up, as the cell places it), or the box's shortest edge when x is
-    along the tool's z; for a tool not modelled here (a Workshop or other mesh file) the up
-    direction of its most probable resting pose instead (:func:`resting_up`); origin at the
-    box centre. For a procedural tool (x already the
+    along the tool's z; for a tool not modelled here (a Workshop or other mesh file) its
+    most probable resting pose instead (:func:`resting_up`: z its up, x the box's edge
+    projected on the table), so that the view laid on the table is the tool at rest; origin
+    at the box centre. For a procedural tool (x already the
     primary axis) this is the tool frame up to the origin; for a Workshop Tools mesh, whose
     tool frame is the file's frame (the hammer's long axis is its y), it is not.
 
@@ -51,10 +52,15 @@ def adjusted_tool_view(tool: ToolModel) -> tuple[ToolModel, Array]:
     z = np.array([0.0, 0.0, 1.0]) - x[2] * x
     if np.linalg.norm(z) < 0.3:
         z = box.axes[:, 2] - np.dot(box.axes[:, 2], x) * x
+    z /= np.linalg.norm(z)
     if tool.source != "procedural":
         up = resting_up(tool, x)
-        z = z if up is None else up - np.dot(up, x) * x
-    z /= np.linalg.norm(z)
+        if up is not None:
+            # The resting pose itself: z its up, x the primary axis as it lies (a screwdriver
+            # resting on its handle and its tip has its axis a few degrees off level).
+            z = up
+            x = x - np.dot(x, z) * z
+            x /= np.linalg.norm(x)
     T_tool_view = make_T(np.column_stack([x, np.cross(z, x), z]), box.center_m)
     return _re_expressed(tool, np.linalg.inv(T_tool_view)), T_tool_view
 
