@@ -20,6 +20,7 @@ from robot_handover.planning.task_grasp.along import _along_grasps
 from robot_handover.planning.task_grasp.config import TaskGraspConfig
 from robot_handover.planning.task_grasp.frame import adjusted_frame, project_on_primary_axis
 from robot_handover.planning.task_grasp.grasp_check import GraspCheck, GraspScene
+from robot_handover.planning.task_grasp.piece import plan_piece_grasps
 from robot_handover.refusal import Refusal, RefusalCode
 from robot_handover.tools.model import ToolModel
 
@@ -239,10 +240,18 @@ def _no_grasp_across(scene: GraspScene, s0_m: float, scanned: list[GraspCheck],
             a, b = along[0].info["block_m"]
             return along, (f"no grasp across the primary axis holds (at the contact centre: {first_reason}); closing "
                            f"along the axis over [{a * 1000:+.0f}, {b * 1000:+.0f}] mm ({along[0].part})"), None
+    pieces, piece_reason = plan_piece_grasps(scene, s0_m)
+    if pieces:
+        y0, y1 = pieces[0].plans[0].info["piece_y_m"]
+        plans = _plans_of(pieces, s0_m, first_reason, None, 0.0)
+        return plans, (f"no grasp across the primary axis holds (at the contact centre: {first_reason}); one piece "
+                       f"of the section, [{y0 * 1000:+.0f}, {y1 * 1000:+.0f}] mm across the axis at "
+                       f"{pieces[0].s_m * 1000:+.0f} mm"), None
     if widths and min(widths) + config.width_margin_m > max_opening_m:
         return _refused(Refusal(RefusalCode.TOO_WIDE, f"tool {tool.name!r} is wider than the gripper's opening "
                                                       f"({max_opening_m * 1000:.0f} mm) everywhere off the handle "
-                                                      f"(narrowest {min(widths) * 1000:.0f} mm)"))
+                                                      f"(narrowest {min(widths) * 1000:.0f} mm)"
+                                + (f"; one piece of a section: {piece_reason}" if piece_reason else "")))
     if widths and min(widths) > config.max_width_m:
         return _refused(Refusal(RefusalCode.TOO_WIDE, f"tool {tool.name!r} is wider than {config.max_width_m * 1000:.0f} "
                                                       f"mm everywhere off the handle (narrowest {min(widths) * 1000:.0f} "
