@@ -15,6 +15,7 @@ from robot_handover.perception.locator import RGBDToolLocator, ToolEstimate
 from robot_handover.robot.description import GRIPPER_PREFIX
 from robot_handover.sim.cell import SimCell
 from robot_handover.sim.contact_limits import ContactTally, region_of_body
+from robot_handover.sim.world.tool import part_of_geom
 from robot_handover.tools.model import ToolModel
 
 
@@ -70,7 +71,7 @@ class SimMonitor:
         self._tool = set(cell._tool_geoms)
         self._robot = {g for g in range(m.ngeom) if m.geom_bodyid[g] in cell._robot_bodies}
         handles = {f"tool/{p.name}" for p in cell.tool.parts if p.role == "handle"}
-        self._handle = {g for g in self._tool if m.geom(g).name in handles}
+        self._handle = {g for g in self._tool if part_of_geom(m.geom(g).name) in handles}
         self._gripper = {g for g in self._robot if m.body(int(m.geom_bodyid[g])).name.startswith(GRIPPER_PREFIX)}
         hand = set(cell.receiver_hand_geom_ids())
         # What may touch the tool, and the gripper, without a bump.

@@ -50,6 +50,7 @@ from robot_handover.episode.runner import PHASES, EpisodeConfig
 from robot_handover.eval import study as scaffold
 from robot_handover.eval.config_io import config_to_dict
 from robot_handover.eval.studies.trials import TrialFailure
+from robot_handover.sim.world.tool import part_of_geom
 from robot_handover.geometry import make_T, quat_to_R
 from robot_handover.planning.strategy_names import STRATEGIES
 from robot_handover.sim.truth import SimMonitor
@@ -104,7 +105,7 @@ class ContactMonitor(SimMonitor):
     def sample(self) -> dict[str, float]:
         s = super().sample()
         handles = {f"tool/{p.name}" for p in self.cell.tool.parts if p.role == "handle"}
-        s["finger_handle_contacts"] = float(sum(1 for g, _ in self.cell.truth_finger_tool_contacts() if g in handles))
+        s["finger_handle_contacts"] = float(sum(1 for g, _ in self.cell.truth_finger_tool_contacts() if part_of_geom(g) in handles))
         return s
 
 

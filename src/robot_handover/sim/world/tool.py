@@ -43,6 +43,29 @@ def collision_hull(mesh: trimesh.Trimesh) -> trimesh.Trimesh:
     return trimesh.creation.box(extents=ext, transform=box.T_world_box)
 
 
+#: Separates a part's name from its piece number in the names of a decomposed part's geoms
+#: and meshes (``tool/frame``, ``tool/frame~1``, ...).
+PIECE_MARK = "~"
+
+
+def part_of_geom(geom_name: str) -> str:
+    """The part's geom name of one of its collision pieces' geoms (``tool/frame~2`` ->
+    ``tool/frame``)."""
+    return geom_name.split(PIECE_MARK, 1)[0]
+
+
+def _collision_pieces(tool: ToolModel, part, decompose: bool) -> tuple[trimesh.Trimesh, ...]:
+    """The convex meshes that collide for ``part``: the part as one hull, or, with
+    ``decompose`` and a part far from convex (a hacksaw's C-frame, whose hull is a solid
+    slab the fingers stand on), its approximate convex decomposition
+    (:func:`robot_handover.tools.collision.convex_pieces`, CoACD, cached on disk)."""
+    if not decompose or part.mesh.is_convex:
+        return (part.mesh,)
+    from robot_handover.tools.collision import convex_pieces
+
+    return convex_pieces(part, within=tool.mesh())
+
+
 def _add_mesh(spec: mujoco.MjSpec, name: str, mesh: trimesh.Trimesh, shell: bool) -> None:
     """A mesh asset from ``mesh``'s vertices (N, 3) [m] and faces (M, 3); shell inertia if asked."""
     kw = {"inertia": mujoco.mjtMeshInertia.mjMESH_INERTIA_SHELL} if shell else {}
@@ -79,8 +102,10 @@ class ToolBodyParams:
         friction: sliding, torsional, rolling friction of the collision parts.
         condim: contact dimensionality of the parts; contype, conaffinity: their collision bits.
         name, joint_name, site_name: the body, its free joint and the site at its origin.
+        decompose: a part far from convex collides as its convex decomposition, not its hull.
     Bodies, geoms and meshes: ``<name>``; per part i ``<name>/<part>`` on mesh
-    ``tool_part<i>_<part>`` and, for a non-convex part, ``tool_visual/<part>``.
+    ``tool_part<i>_<part>`` (a decomposed part's further pieces ``<name>/<part>~<k>``) and,
+    for a non-convex part, ``tool_visual/<part>``.
     """
 
     p_world_m: tuple[float, float, float]
@@ -91,11 +116,13 @@ class ToolBodyParams:
     name: str = "tool"
     joint_name: str = "tool_free"
     site_name: str = "tool_origin"
+    decompose: bool = True
 
 
 def add_tool_body(spec: mujoco.MjSpec, tool: ToolModel, params: ToolBodyParams) -> mujoco.MjsBody:
-    """Add ``tool`` as a free body: one convex collision geom per part (its hull, shown unless
-    the part is not convex, when its own surface is shown beside it without colliding)."""
+    """Add ``tool`` as a free body: convex collision geoms per part (its hull, or its convex
+    pieces when it is far from convex; shown unless the part is not convex, when its own
+    surface is shown beside them without colliding)."""
     body = spec.worldbody.add_body(name=params.name, pos=list(params.p_world_m))
     body.add_freejoint(name=params.joint_name)
     body.explicitinertial = True
@@ -104,16 +131,18 @@ def add_tool_body(spec: mujoco.MjSpec, tool: ToolModel, params: ToolBodyParams) 
     I = np.asarray(tool.inertia_com_kgm2, float)
     body.fullinertia = [I[0, 0], I[1, 1], I[2, 2], I[0, 1], I[0, 2], I[1, 2]]
     for i, part in enumerate(tool.parts):
-        mesh_name = f"tool_part{i}_{part.name}"
-        _add_mesh(spec, mesh_name, collision_hull(part.mesh), shell=False)
         rgba = tool.rgba.get(part.name, (0.8, 0.2, 0.2, 1.0) if part.hazardous else (0.55, 0.45, 0.35, 1.0))
         shown = _part_is_convex(part.mesh)
-        body.add_geom(name=f"{params.name}/{part.name}", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=mesh_name,
-                      rgba=list(rgba), friction=list(params.friction), condim=params.condim,
-                      contype=params.contype, conaffinity=params.conaffinity,
-                      density=0.0, group=0 if shown else COLLISION_ONLY_GROUP)
+        for k, piece in enumerate(_collision_pieces(tool, part, params.decompose)):
+            mesh_name = f"tool_part{i}_{part.name}" + (f"{PIECE_MARK}{k}" if k else "")
+            _add_mesh(spec, mesh_name, collision_hull(piece), shell=False)
+            body.add_geom(name=f"{params.name}/{part.name}" + (f"{PIECE_MARK}{k}" if k else ""),
+                          type=mujoco.mjtGeom.mjGEOM_MESH, meshname=mesh_name,
+                          rgba=list(rgba), friction=list(params.friction), condim=params.condim,
+                          contype=params.contype, conaffinity=params.conaffinity,
+                          density=0.0, group=0 if shown else COLLISION_ONLY_GROUP)
         if not shown:
-            _add_visual_part(spec, body, part.mesh, f"{mesh_name}_visual", f"tool_visual/{part.name}", rgba)
+            _add_visual_part(spec, body, part.mesh, f"tool_part{i}_{part.name}_visual", f"tool_visual/{part.name}", rgba)
     body.add_site(name=params.site_name, size=[0.004] * 3, group=4)
     return body
 
