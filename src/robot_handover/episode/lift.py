@@ -19,6 +19,8 @@ from robot_handover.episode.lift_turn import lift_turn_pose
 from robot_handover.geometry import angle_between_rotations
 
 Array = NDArray[np.float64]
+#: Time given the squeeze to rise from the gripper's default to the hold's [s].
+HOLD_RISE_S = 0.1
 
 
 class LiftAndTurn:
@@ -35,11 +37,16 @@ class LiftAndTurn:
         self._move_line(g.T_world_tcp_grasp)
         self._begin("close")
         self.grip_close = 1.0
-        self.grip_limit = self._hold_squeeze_limit_n()
         self._wait(cfg.close_s)
         if not self._held():
             raise EpisodeFailure(Failure.GRASP_FAILED, f"the pads closed to {self.cell.gripper_state().opening_m * 1000:.1f} mm "
                                                  f"on a {g.width_m * 1000:.1f} mm part")
+        hold = self._hold_squeeze_limit_n()
+        if hold is not None:
+            # The squeeze rises once the pads touch: closed at the hold's force, the cell's
+            # force-limited fingers struck the Workshop pliers at 264 N on the wrist.
+            self.grip_limit = hold
+            self._wait(HOLD_RISE_S)
         self._begin("lift")
         if not self._lift_and_turn():
             T_lift = g.T_world_tcp_grasp.copy()
