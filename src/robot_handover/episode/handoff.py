@@ -150,6 +150,21 @@ class Handoff:
         moment_per_newton = np.cross(r, np.array([0.0, 0.0, -1.0]))
         return float(abs(np.dot(moment_per_newton, y)))
 
+    def _go_home(self, speed_rad_s: float | None) -> None:
+        """Home along a joint-space route clear of the robot itself
+        (:func:`planning.home_route.home_route`); where there is none the arm stays where the
+        retreat left it, clear of the receiver, and says so (``home_blocked``)."""
+        from robot_handover.planning.home_route import home_route
+
+        route = home_route(self.ik, self.q_cmd, self.kin.q_home)
+        if route is None:
+            self._event("home_blocked", q=self.q_cmd.tolist())
+            return
+        if len(route) > 1:
+            self._event("home_detour", legs=len(route))
+        for q in route:
+            self._move_joints(q, speed_rad_s=speed_rad_s)
+
     def _retract(self) -> None:
         cfg = self.config
         self._begin("retract")
@@ -160,7 +175,7 @@ class Handoff:
             if float(np.linalg.norm(p - self.tcp_target[:3, 3])) > 1e-6:
                 self._move_line(make_T(T[:3, :3], p), speed_m_s=cfg.retract_speed_m_s)
         self._begin("home")
-        self._move_joints(self.kin.q_home, speed_rad_s=cfg.home_speed_rad_s)
+        self._go_home(cfg.home_speed_rad_s)
         if self.monitor is not None:
             if self.monitor.tool_dropped():
                 raise EpisodeFailure(Failure.DROPPED, "the tool fell after the release")
