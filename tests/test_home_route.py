@@ -5,23 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from robot_handover.kinematics.ik import DampedLeastSquaresIK
 from robot_handover.planning.home_route import home_route, leg_clear, meets_itself
-from robot_handover.tools import get_tool
 
 #: Where the Workshop screwdriver's retreat left the arm at seed 1 (fixed budget): the
 #: straight line home swings the gripper's coupler into wrist 1.
 Q_WRIST_TURNED = np.array([-0.37, -1.21, 2.40, -2.37, -3.41, -1.92])
-
-
-@pytest.fixture(scope="module")
-def ik():
-    from robot_handover.sim.cell import SimCell
-
-    c = SimCell(get_tool("screwdriver"))
-    k = c.kinematics()
-    c.close()
-    return DampedLeastSquaresIK(k)
 
 
 def test_home_is_clear_and_its_route_is_itself(ik):

@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 from robot_handover.geometry import R_from_axis_angle, make_T
-from robot_handover.kinematics.ik import DampedLeastSquaresIK
 from robot_handover.planning.task_grasp import (TaskGraspConfig, adjusted_frame, plan_along_axis_grasps,
                                                 plan_task_grasps, project_on_primary_axis)
 from robot_handover.skills.usage import skill_for
@@ -17,16 +16,6 @@ from robot_handover.tools import get_tool
 
 TABLE = 0.75
 OPENING = 0.085
-
-
-@pytest.fixture(scope="module")
-def ik():
-    from robot_handover.sim.cell import SimCell
-
-    c = SimCell(get_tool("screwdriver"))
-    k = c.kinematics()
-    c.close()
-    return DampedLeastSquaresIK(k)
 
 
 def _pose(tool, yaw=np.pi / 2, xy=(0.48, -0.22)):

@@ -9,23 +9,11 @@ import pytest
 import trimesh
 
 from robot_handover.geometry import R_from_axis_angle, make_T
-from robot_handover.kinematics.ik import DampedLeastSquaresIK
 from robot_handover.planning.task_grasp import TaskGraspConfig, plan_task_grasps
-from robot_handover.tools import get_tool
 from robot_handover.tools.model import ToolModel, ToolPart
 
 TABLE = 0.75
 OPENING = 0.085
-
-
-@pytest.fixture(scope="module")
-def ik():
-    from robot_handover.sim.cell import SimCell
-
-    c = SimCell(get_tool("screwdriver"))
-    k = c.kinematics()
-    c.close()
-    return DampedLeastSquaresIK(k)
 
 
 def _box(extents, centre) -> trimesh.Trimesh:

@@ -64,15 +64,15 @@ class LiftAndTurn:
         """The squeeze to hold the tool with until the transfer [N]: the gripper's default
         (None) unless the grasp needs more (``planning.grasp_hold``: the tool's weight and its
         lever about the closing axis), then that, up to what the gripper gives at the width."""
-        from robot_handover.planning.grasp_hold import HoldConfig, hold_squeeze_n, moment_arm_m
+        from robot_handover.planning.grasp_hold import hold_need
 
-        g, hold = self.grasp, HoldConfig()
-        needed = hold_squeeze_n(self.tool.mass_kg * G, moment_arm_m(g.T_tool_tcp, self.tool.com_tool_m), hold)
+        g = self.grasp
+        h = hold_need(self.tool.mass_kg, self.tool.com_tool_m, g.T_tool_tcp, g.width_m)
         default = self.cell.gripper_state().force_limit_n
-        if not needed > default:
+        if not h.needed_n > default:
             return None
-        self._event("hold_squeeze", needed_n=needed, default_n=default, max_n=hold.max_squeeze_n_at(g.width_m))
-        return min(needed, hold.max_squeeze_n_at(g.width_m))
+        self._event("hold_squeeze", needed_n=h.needed_n, default_n=default, max_n=h.most_n)
+        return min(h.needed_n, h.most_n)
 
     def _lift_and_turn(self) -> bool:
         """With ``turn_while_lifting`` and a Cartesian turn planned: lift and turn into the

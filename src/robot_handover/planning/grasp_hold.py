@@ -41,6 +41,8 @@ SQUEEZE_CEILING_TABLE: tuple[tuple[float, float], ...] = ((0.006, 50.0), (0.014,
                                                           (0.040, 235.0))
 #: Robotiq 2F-85 datasheet: grip force 20-235 N.
 DATASHEET_MAX_SQUEEZE_N = 235.0
+#: Gravity [m/s^2].
+G = 9.81
 
 
 @dataclass(frozen=True)
@@ -92,3 +94,25 @@ def hold_squeeze_n(weight_n: float, lever_m: float, config: HoldConfig = HoldCon
         raise ConfigError(f"lever_m={lever_m!r} must be a finite distance >= 0 m")
     c = config
     return c.safety_factor * 0.5 * weight_n * math.hypot(1.0 / c.sliding_friction, lever_m / c.torsional_friction_m)
+
+
+@dataclass(frozen=True)
+class HoldNeed:
+    """A grasp's hold: the weight's lever about the closing axis [m], the squeeze that holds
+    the tool there [N] and the most the gripper gives at the grasp's width [N]."""
+
+    lever_m: float
+    needed_n: float
+    most_n: float
+
+    @property
+    def holds(self) -> bool:
+        return self.needed_n <= self.most_n
+
+
+def hold_need(mass_kg: float, com_tool_m: ArrayLike, T_tool_tcp: ArrayLike, width_m: float,
+              config: HoldConfig = HoldConfig()) -> HoldNeed:
+    """:class:`HoldNeed` of a tool of ``mass_kg`` [kg] with its centre of mass ``com_tool_m``
+    (3,) held with the TCP at ``T_tool_tcp`` (4, 4) on a part ``width_m`` [m] wide."""
+    lever = moment_arm_m(T_tool_tcp, com_tool_m)
+    return HoldNeed(lever, hold_squeeze_n(mass_kg * G, lever, config), config.max_squeeze_n_at(width_m))

@@ -9,7 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robot_handover.geometry import R_from_axis_angle, make_T
-from robot_handover.planning.grasp_hold import hold_squeeze_n, moment_arm_m
+from robot_handover.planning.grasp_hold import hold_need
 from robot_handover.planning.task_grasp.config import TaskGraspConfig
 from robot_handover.planning.task_grasp.frame import AdjustedFrame
 from robot_handover.planning.task_grasp.grasp_check import GraspCheck, GraspScene, _grasps_at
@@ -18,8 +18,6 @@ from robot_handover.planning.squeeze import SqueezeResult, squeeze
 from robot_handover.refusal import Refusal, RefusalCode
 
 Array = NDArray[np.float64]
-#: Gravity [m/s^2].
-G = 9.81
 
 
 def _check_position(scene: GraspScene, s: float, solve_ik: bool = True) -> GraspCheck:
@@ -167,16 +165,14 @@ def _hold_refusal(scene: GraspScene, site: _Site) -> GraspCheck | None:
     y /= max(float(np.linalg.norm(y)), 1e-12)
     T_world_tcp = make_T(np.column_stack([x, y, np.cross(x, y)]), [p[0], p[1], site.z_tcp])
     T_tool_tcp = np.linalg.inv(scene.T_world_tool) @ T_world_tcp
-    lever = moment_arm_m(T_tool_tcp, scene.tool.com_tool_m)
-    needed = hold_squeeze_n(scene.tool.mass_kg * G, lever, cfg.hold)
-    most = cfg.hold.max_squeeze_n_at(site.width)
-    if needed <= most:
+    h = hold_need(scene.tool.mass_kg, scene.tool.com_tool_m, T_tool_tcp, site.width, cfg.hold)
+    if h.holds:
         return None
     return GraspCheck(s, False, width_m=site.width, check="hold", refusal=Refusal(
         RefusalCode.WOULD_TURN, f"the tool would turn out of the pads at {s * 1000:+.0f} mm: its weight acts "
-                                f"{lever * 1000:.0f} mm from the closing axis, holding it takes {needed:.0f} N of "
-                                f"squeeze and the gripper gives {most:.0f} N at {site.width * 1000:.0f} mm",
-        {"squeeze_needed_n": needed, "squeeze_max_n": most, "lever_m": lever}))
+                                f"{h.lever_m * 1000:.0f} mm from the closing axis, holding it takes {h.needed_n:.0f} N "
+                                f"of squeeze and the gripper gives {h.most_n:.0f} N at {site.width * 1000:.0f} mm",
+        {"squeeze_needed_n": h.needed_n, "squeeze_max_n": h.most_n, "lever_m": h.lever_m}))
 
 
 def _plans_across(scene: GraspScene, site: _Site) -> GraspCheck:

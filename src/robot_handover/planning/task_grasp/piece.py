@@ -29,14 +29,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robot_handover.geometry import make_T
-from robot_handover.planning.grasp_hold import hold_squeeze_n, moment_arm_m
+from robot_handover.planning.grasp_hold import hold_need
 from robot_handover.planning.task_grasp.frame import _tool_samples, handle_part_indices
 from robot_handover.planning.task_grasp.grasp_check import GraspCheck, GraspScene, _grasps_at
 from robot_handover.refusal import Refusal, RefusalCode
 
 Array = NDArray[np.float64]
-#: Gravity [m/s^2].
-G = 9.81
 #: Step between the positions tried along the axis [m].
 PIECE_STEP_M = 0.004
 
@@ -151,11 +149,11 @@ def _piece_refusal(scene: GraspScene, pc: _Piece, q: Array) -> str | None:
 
 
 def _hold_refusal(scene: GraspScene, pc: _Piece, T_world_tcp: Array) -> str | None:
-    lever = moment_arm_m(np.linalg.inv(scene.T_world_tool) @ T_world_tcp, scene.tool.com_tool_m)
-    needed = hold_squeeze_n(scene.tool.mass_kg * G, lever, scene.cfg.hold)
-    most = scene.cfg.hold.max_squeeze_n_at(pc.width)
-    if needed > most:
-        return f"holding it there takes {needed:.0f} N of squeeze, the gripper gives {most:.0f} N"
+    """The squeeze that holds the tool at the piece beyond what the gripper gives: why, or None."""
+    h = hold_need(scene.tool.mass_kg, scene.tool.com_tool_m, np.linalg.inv(scene.T_world_tool) @ T_world_tcp,
+                  pc.width, scene.cfg.hold)
+    if not h.holds:
+        return f"holding it there takes {h.needed_n:.0f} N of squeeze, the gripper gives {h.most_n:.0f} N"
     return None
 
 
