@@ -134,6 +134,30 @@ def test_the_workshop_hammer_is_carried_clear_of_the_waiting_hand() -> None:
     assert run.result.metrics["min_robot_receiver_distance_m"] > 0.0
 
 
+def test_a_tool_too_long_to_stand_at_the_hand_is_leaned_and_handed_over() -> None:
+    """The scanned hacksaw (48 cm) upright at the handover height of seed 2 reaches the
+    table on every way there (``unreachable``); the safe strategy then leans it further
+    (45-75 deg), the blade still down and away from the hand, and the whole chain hands it
+    over."""
+    from robot_handover.eval.scenarios import with_seed
+    from robot_handover.planning.tool_centres import functional_centre_tool, handle_centre_tool
+    from robot_handover.planning.tool_prep import prepare_tool
+    from robot_handover.tools.loaders import default_workshop_root
+
+    if not (default_workshop_root() / "hacksaw").is_dir():
+        pytest.skip(f"Workshop Tools data set not found at {default_workshop_root()} (set HANDOVER_WORKSHOP_TOOLS)")
+    cfg = with_seed(default_config("demo"), 2)
+    cfg = replace(cfg, tool="workshop:hacksaw", episode=replace(cfg.episode, compute_budget_s=(0.1, 0.5)))
+    run = run_scenario(cfg, None, plots=False)
+    assert run.result.success, run.result.failure_detail
+    pres = run.record["plans"]["presentation"]
+    R = np.asarray(pres["T_world_tool_present"], float)[:3, :3]
+    tool = prepare_tool("workshop:hacksaw")  # the model the episode planned with
+    down = R @ (functional_centre_tool(tool) - handle_centre_tool(tool))
+    tilt = float(np.degrees(np.arccos(-down[2] / np.linalg.norm(down))))
+    assert 40.0 < tilt < 80.0, tilt  # leaned, not upright (<= 30 deg) and not pointing up
+
+
 #: The compute charges [s] (perception, planning, lift-and-turn timing, goal check) of a
 #: seed-3 episode measured on the 2-core machine under load, in which the joint-torque
 #: release let go with nobody holding the tool; replayed so that the episode is that one.

@@ -77,6 +77,20 @@ def test_a_turn_that_would_swing_the_tool_into_the_table_waits_for_the_lift() ->
     assert earliest_turn_start_s(T_START, 0.12, R_yaw, 0.6, 0.8, T_TCP_TOOL, HULL, TABLE, 0.0) == 0.0
 
 
+def test_a_turn_that_no_start_during_the_lift_clears_is_left_for_after_the_lift() -> None:
+    """The same 60 deg tilt with a 5 cm lift: the bar's far end (25 cm out) would reach
+    ~17 cm below the TCP, into the table, whenever the turn starts; no start is returned
+    (the lift then runs alone, before the planner's checked turn), where the old rule
+    returned the end of the lift unchecked."""
+    R_goal = R_from_axis_angle([0.0, 1.0, 0.0], math.radians(60.0)) @ R_DOWN
+    assert earliest_turn_start_s(T_START, 0.05, R_goal, 0.5, 0.8, T_TCP_TOOL, HULL, TABLE, 0.01) is None
+    T_top = lift_turn_pose(T_START, 0.05, R_goal, 10.0, 0.5, 0.5, 0.8)
+    assert lowest_point_m(T_top, T_TCP_TOOL, HULL) < TABLE  # the geometry behind it
+    # with a lift high enough the turn after the lift itself is returned when nothing earlier clears
+    t0 = earliest_turn_start_s(T_START, 0.25, R_goal, 0.5, 0.8, T_TCP_TOOL, HULL, TABLE, 0.01)
+    assert t0 is not None and 0.0 < t0 <= 0.5
+
+
 def test_the_combined_motion_ends_at_the_lift_in_the_goal_orientation() -> None:
     R_goal = R_from_axis_angle([1.0, 0.0, 0.0], 1.0) @ R_DOWN
     T = lift_turn_pose(T_START, 0.12, R_goal, 2.0, 0.6, 0.3, 1.2)

@@ -95,6 +95,8 @@ class LiftAndTurn:
         wall0 = time.perf_counter()
         t_turn = earliest_turn_start_s(T0, cfg.lift_height_m, R_goal, lift_s, turn_s, T_tcp_tool, hull,
                                        self.table_height_m, cfg.turn_clearance_m)
+        if t_turn is None:
+            return self._no_combined_turn(wall0)
         turn_s_fast = turn_s
         turn_s = timed_turn_s(self.ik, self.q_cmd, T0, cfg.lift_height_m, R_goal, lift_s, t_turn, turn_s,
                               self.kin.dq_max)
@@ -107,6 +109,8 @@ class LiftAndTurn:
             # A slower turn sweeps otherwise: check the table again.
             t_turn = earliest_turn_start_s(T0, cfg.lift_height_m, R_goal, lift_s, turn_s, T_tcp_tool, hull,
                                            self.table_height_m, cfg.turn_clearance_m)
+            if t_turn is None:
+                return self._no_combined_turn(wall0)
         self._charge(time.perf_counter() - wall0, "lift_turn")
         t0, end = self.cell.time(), max(lift_s, t_turn + turn_s)
         while True:
@@ -121,6 +125,14 @@ class LiftAndTurn:
         self._event("turned", joint_space=False, during_lift=True, turn_start_s=t_turn, turn_s=turn_s)
         self._turned = True
         return True
+
+    def _no_combined_turn(self, wall0_s: float) -> bool:
+        """No turn during the lift clears the table: the compute since ``wall0_s``
+        [perf_counter s] charged, the reason recorded, False (the plain lift runs, then the
+        turn the planner checked)."""
+        self._charge(time.perf_counter() - wall0_s, "lift_turn")
+        self._event("turn_after_lift", reason="no turn during the lift keeps the tool clear of the table")
+        return False
 
     def _lift_and_joint_turn(self, q_turn: Array | None = None) -> bool:
         """:meth:`_lift_and_turn` for a plan that turns in joint space (the planner's
@@ -147,6 +159,8 @@ class LiftAndTurn:
         for _ in range(4):  # the lift's joint speeds add to the turn's where they overlap
             t_turn = earliest_joint_turn_start_s(self.ik.fk, q0, q_lift, q_turn, lift_s, turn_s, T_tcp_tool, hull,
                                                  self.table_height_m, cfg.turn_clearance_m)
+            if t_turn is None:
+                return self._no_combined_turn(wall0)
             ratio = joint_lift_turn_speed_ratio(q0, q_lift, q_turn, lift_s, t_turn, turn_s, dq_max) / SPEED_SHARE_JOINT_TURN
             if ratio <= 1.0:
                 break

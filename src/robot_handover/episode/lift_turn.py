@@ -80,25 +80,28 @@ def lowest_point_m(T_world_tcp: Array, T_tcp_tool: Array, hull_tool: Array) -> f
 
 
 def earliest_start_s(pose_at, lift_s: float, turn_s: float, T_tcp_tool: Array, hull_tool: Array,
-                     table_height_m: float, clearance_m: float = 0.01, n_starts: int = 9, n_samples: int = 40) -> float:
+                     table_height_m: float, clearance_m: float = 0.01, n_starts: int = 9,
+                     n_samples: int = 40) -> float | None:
     """The earliest turn start [s] among ``n_starts`` evenly spaced in [0, ``lift_s``] for
     which the tool's lowest point stays ``clearance_m`` [m] above the table while it
     rotates (checked at ``n_samples`` times), the TCP pose (4, 4) at time ``t`` [s] of a turn
-    starting at ``t_turn`` [s] being ``pose_at(t, t_turn)``; ``lift_s`` - the turn after the
-    lift, which the planner checked - when none earlier does."""
+    starting at ``t_turn`` [s] being ``pose_at(t, t_turn)``. None when not even the turn
+    after the whole lift clears the table (a tool longer than the lift is high, turned
+    upright about the TCP): the combined motion does not apply, and the lift runs alone
+    before the turn the planner checked."""
     if lift_s <= 0.0 or turn_s <= 0.0:
         raise ValueError(f"lift_s ({lift_s!r}) and turn_s ({turn_s!r}) must be positive [s]")
     floor = table_height_m + clearance_m
-    for t_turn in np.linspace(0.0, lift_s, n_starts)[:-1]:
+    for t_turn in np.linspace(0.0, lift_s, n_starts):
         times = np.linspace(t_turn, max(lift_s, t_turn + turn_s), n_samples)
         if all(lowest_point_m(pose_at(float(t), float(t_turn)), T_tcp_tool, hull_tool) >= floor for t in times[1:]):
             return float(t_turn)
-    return float(lift_s)
+    return None
 
 
 def earliest_turn_start_s(T_world_tcp_start: Array, lift_m: float, R_world_tcp_goal: Array, lift_s: float,
                           turn_s: float, T_tcp_tool: Array, hull_tool: Array, table_height_m: float,
-                          clearance_m: float = 0.01, n_starts: int = 9, n_samples: int = 40) -> float:
+                          clearance_m: float = 0.01, n_starts: int = 9, n_samples: int = 40) -> float | None:
     """:func:`earliest_start_s` for the Cartesian lift and turn (:func:`lift_turn_pose`)."""
     def pose_at(t: float, t_turn: float) -> Array:
         return lift_turn_pose(T_world_tcp_start, lift_m, R_world_tcp_goal, t, lift_s, t_turn, turn_s)
@@ -196,7 +199,7 @@ def joint_lift_turn_speed_ratio(q_grasp: Array, q_lift: Array, q_turn: Array, li
 
 def earliest_joint_turn_start_s(fk, q_grasp: Array, q_lift: Array, q_turn: Array, lift_s: float, turn_s: float,
                                 T_tcp_tool: Array, hull_tool: Array, table_height_m: float,
-                                clearance_m: float = 0.01, n_starts: int = 9, n_samples: int = 40) -> float:
+                                clearance_m: float = 0.01, n_starts: int = 9, n_samples: int = 40) -> float | None:
     """:func:`earliest_start_s` for :func:`joint_lift_turn_q`, the TCP from ``fk(q)`` (4, 4)."""
     def pose_at(t: float, t_turn: float) -> Array:
         return fk(joint_lift_turn_q(q_grasp, q_lift, q_turn, t, lift_s, t_turn, turn_s))

@@ -38,6 +38,7 @@ from typing import Callable
 import numpy as np
 from numpy.typing import NDArray
 
+from robot_handover.errors import ConfigError
 from robot_handover.geometry import R_from_axis_angle, R_from_two_axes
 from robot_handover.planning.grasp_topdown import TopDownGraspConfig, plan_topdown_grasp
 from robot_handover.planning.handle_first import plan_handle_first
@@ -293,6 +294,11 @@ class SafePlanner:
             height, where an upright tool points its danger straight down, away from the
             hand; at arm's length the hand is level with the tool, so a slight lean keeps
             the angle above 90 deg with a margin).
+        lean_tilts_rad: tilts tried only when no upright one works [rad]: a tool too long
+            to stand at the handover height (a 48 cm hacksaw upright reaches the table) is
+            leaned further, its functional end still down and away from the hand (001
+            §V-B: "this pose can be set arbitrarily by using the object's box model"; the
+            hazard angle is kept on the way as for the upright ones). Empty: upright only.
         T_world_manipulandum: reported for the level only (the safe pose ignores the task).
         neck_slab_m: length along the handle → danger direction of the functional part's
             section nearest the handle whose centre is the grasp keypoint when the tool has
@@ -307,9 +313,14 @@ class SafePlanner:
     below_palm_m: float = 0.03
     hazard_margin_way_rad: float = float(np.deg2rad(5.0))
     tilts_rad: tuple[float, ...] = (0.0, float(np.deg2rad(15.0)), float(np.deg2rad(30.0)))
+    lean_tilts_rad: tuple[float, ...] = tuple(float(np.deg2rad(a)) for a in (45.0, 60.0, 75.0))
     T_world_manipulandum: tuple | None = None
     neck_slab_m: float = 0.01
     name: str = "safe"
+
+    def __post_init__(self) -> None:
+        if not self.tilts_rad:
+            raise ConfigError("SafePlanner.tilts_rad=() must name at least one tilt [rad] (0.0: upright)")
 
     def plan(self, ctx: PlanningContext) -> tuple[GraspPlan, PresentationPlan]:
         tool = ctx.tool
@@ -332,41 +343,52 @@ class SafePlanner:
             return g, _no_grasp(g, why, self.name, level)
         x_alpha = kg.T_world_tcp[:3, 0]
         grasps.sort(key=lambda g: -float(np.dot(g.T_world_tcp_grasp[:3, 0], x_alpha)))
-        # Handle up: the tool-frame direction functional -> handle maps onto world +z.
         c_h = handle_centre_tool(tool)
-        up_tool = c_h - p_danger_tool
-        L = float(np.linalg.norm(up_tool))
-        R0 = _R_axis_to(up_tool / L, np.array([0.0, 0.0, 1.0]))
-        yaws = np.deg2rad(np.arange(0.0, 360.0, 15.0))
-        p_h = ctx.handover_location().copy()
         palm = np.asarray(ctx.p_world_palm, float)
-        # Handle up, functional part down; tilted by ``tilts_rad`` so that the lower end
-        # leans away from the receiver (a margin for the hazard angle on the way, where the
-        # tool passes the palm's height at arm's length), upright first.
-        u = palm - p_h
-        u[2] = 0.0
-        u = u / max(np.linalg.norm(u), 1e-9)
-        axis = np.cross([0.0, 0.0, 1.0], u)
-        R_family = []
-        for tilt in self.tilts_rad:
-            R_t = R_from_axis_angle(axis, tilt) if np.linalg.norm(axis) > 1e-9 else np.eye(3)
-            if np.dot(R_t @ [0.0, 0.0, -1.0], u) > 0:
-                R_t = R_t.T
-            R_family += [R_t @ R_from_axis_angle([0, 0, 1], y) @ R0 for y in yaws]
-        R_family = np.stack(R_family)
-        p_h[2] = min(p_h[2], palm[2] + L - self.below_palm_m)
-        gi, pres = plan_presentation(tool, ctx.T_world_tool, grasps, R_family, p_h, ctx.table_height_m, ctx.ik,
-                                     self.name, level, self.presentation, None, ctx.p_world_shoulder(),
-                                     ctx.handover.max_reach_m, constraints={"z_rotation_only": True, "straight_line": True},
-                                     q_home=ctx.kin.q_home, p_world_base=ctx.kin.p_world_base,
-                                     admissible_on_way=lambda T_tool: hazard_angle_deg(tool, T_tool, palm) >= 90.0
-                                     + float(np.degrees(self.hazard_margin_way_rad)), dq_max=ctx.kin.dq_max, p_world_palm=ctx.p_world_palm,
-                                     p_world_receiver_body=ctx.receiver_body())
+        for tilts in (self.tilts_rad, self.lean_tilts_rad) if self.lean_tilts_rad else (self.tilts_rad,):
+            R_family, p_h = self._upright_family(ctx, c_h - p_danger_tool, tilts)
+            gi, pres = plan_presentation(
+                tool, ctx.T_world_tool, grasps, R_family, p_h, ctx.table_height_m, ctx.ik, self.name, level,
+                self.presentation, None, ctx.p_world_shoulder(), ctx.handover.max_reach_m,
+                constraints={"z_rotation_only": True, "straight_line": True}, q_home=ctx.kin.q_home,
+                p_world_base=ctx.kin.p_world_base,
+                admissible_on_way=lambda T_tool: hazard_angle_deg(tool, T_tool, palm) >= 90.0
+                + float(np.degrees(self.hazard_margin_way_rad)), dq_max=ctx.kin.dq_max, p_world_palm=ctx.p_world_palm,
+                p_world_receiver_body=ctx.receiver_body())
+            if pres.feasible:
+                pres = _with_info(pres, {"tilts_deg": [round(float(np.degrees(t)), 1) for t in tilts]})
+                break
         info = dict(pres.info, alpha_rad=kg.alpha_rad, beta_m=kg.beta_m, grasp_fallback=why,
                     rule="handle up, functional part down, rotation about world Z only")
         if pres.feasible:
             info["hazard_angle_deg"] = hazard_angle_deg(tool, pres.T_world_tool_present, palm)
         return grasps[gi], _with_info(pres, info)
+
+    def _upright_family(self, ctx: PlanningContext, up_tool: Array, tilts_rad: tuple[float, ...]) -> tuple[Array, Array]:
+        """The delivery orientations (K, 3, 3) and the handover location (3,) [m] for the
+        tilts ``tilts_rad`` [rad]: the tool-frame direction functional -> handle
+        (``up_tool`` (3,)) on world +z, then tilted so that the lower end leans away from
+        the receiver (a margin for the hazard angle on the way, where the tool passes the
+        palm's height at arm's length), 24 yaws each; the handle centre lowered so that the
+        functional centre is ``below_palm_m`` under the palm at the least tilt."""
+        L = float(np.linalg.norm(up_tool))
+        R0 = _R_axis_to(up_tool / L, np.array([0.0, 0.0, 1.0]))
+        yaws = np.deg2rad(np.arange(0.0, 360.0, 15.0))
+        p_h = ctx.handover_location().copy()
+        palm = np.asarray(ctx.p_world_palm, float)
+        u = palm - p_h
+        u[2] = 0.0
+        u = u / max(np.linalg.norm(u), 1e-9)
+        axis = np.cross([0.0, 0.0, 1.0], u)
+        R_family = []
+        for tilt in tilts_rad:
+            R_t = R_from_axis_angle(axis, tilt) if np.linalg.norm(axis) > 1e-9 else np.eye(3)
+            if np.dot(R_t @ [0.0, 0.0, -1.0], u) > 0:
+                R_t = R_t.T
+            R_family += [R_t @ R_from_axis_angle([0, 0, 1], y) @ R0 for y in yaws]
+        drop = L * float(np.cos(min(tilts_rad)))
+        p_h[2] = min(p_h[2], palm[2] + drop - self.below_palm_m)
+        return np.stack(R_family), p_h
 
 
 def _below_palm_handover(tool: ToolModel, R_world_tool: Array, p_world_handover: Array, p_world_palm: Array,
