@@ -90,10 +90,19 @@ class PerceiveAndPlan:
         """Locate the tool and plan; a grasp refused on a *located* pose is re-observed on a
         new frame and planned again (up to ``perception_attempts`` frames in all), so that a
         pose error (a shaft's slide along its axis under ICP) does not refuse a grasp the
-        true pose allows. A refusal that repeats on every frame stands."""
+        true pose allows. A refusal that repeats on every frame stands, and so does one whose
+        new frame cannot be located (the failure is the plan's, its detail names the frame's)."""
         n = self.config.perception_attempts
+        refused: EpisodeFailure | None = None
         for k in range(n):
-            est = self._perceive(attempts=n - k)
+            try:
+                est = self._perceive(attempts=n - k)
+            except EpisodeFailure as lost:
+                if refused is None:
+                    raise
+                # The plan's refusal stands: the new frame meant to check it was not located.
+                raise EpisodeFailure(refused.reason, f"{refused.detail} (no new frame located to plan again on: "
+                                                     f"{lost.detail})") from None
             try:
                 self._plan(est)
                 return
@@ -101,6 +110,7 @@ class PerceiveAndPlan:
                 located = est.info.get("source") not in (None, "ground_truth")
                 if f.reason not in ("grasp_infeasible", "ik_failed") or not located or k == n - 1:
                     raise
+                refused = f
                 self._event("replan_on_new_frame", attempt=k + 1, reason=f.reason, detail=f.detail)
                 self._begin("perceive")
                 self._wait(0.1)

@@ -356,7 +356,7 @@ class SafePlanner:
                 + float(np.degrees(self.hazard_margin_way_rad)), dq_max=ctx.kin.dq_max, p_world_palm=ctx.p_world_palm,
                 p_world_receiver_body=ctx.receiver_body())
             if pres.feasible:
-                pres = _with_info(pres, {"tilts_deg": [round(float(np.degrees(t)), 1) for t in tilts]})
+                pres = _with_info(pres, dict(pres.info, tilts_deg=[round(float(np.degrees(t)), 1) for t in tilts]))
                 break
         info = dict(pres.info, alpha_rad=kg.alpha_rad, beta_m=kg.beta_m, grasp_fallback=why,
                     rule="handle up, functional part down, rotation about world Z only")
