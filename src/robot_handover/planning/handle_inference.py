@@ -222,9 +222,10 @@ def tool_with_inferred_parts(tool: ToolModel, config: HandleInferenceConfig = Ha
                              hazardous_functional: bool = False) -> tuple[ToolModel, HandleInference]:
     """``tool`` re-segmented from its whole mesh alone: a "handle" part (role handle) and a
     "functional" part (role functional), cut by the plane across the primary axis at the
-    inferred handle's end: each face goes to the side of its centroid (the cut follows the
-    mesh's own faces, so it is exact to within one face's size; trimesh's plane slicing
-    would need shapely). The parts are left open at the cut: nothing downstream needs
+    inferred handle's end: the faces are sliced by that plane (``trimesh.intersections.
+    slice_faces_plane``, no cap: a CAD export's triangles run up to 22 cm along a hammer's
+    handle, and giving whole faces to the side of their centroid had put 9 cm of the
+    shaft into the handle). The parts are left open at the cut: nothing downstream needs
     closed parts (the planners sample the parts' surfaces, the cell collides with each
     part's convex hull, and the tool's mass properties are kept from the whole mesh).
     Frames are kept; the given labels are ignored."""
@@ -232,14 +233,27 @@ def tool_with_inferred_parts(tool: ToolModel, config: HandleInferenceConfig = Ha
     inf = infer_handle(mesh, config)
     n = inf.T_mesh_box[:3, 0]
     o = inf.T_mesh_box[:3, 3] + inf.handle_interval_m[1] * n
-    side = (np.asarray(mesh.triangles_center) - o) @ n > 0.0
-    handle = mesh.submesh([np.flatnonzero(~side)], append=True) if np.any(~side) else None
-    func = mesh.submesh([np.flatnonzero(side)], append=True) if np.any(side) else None
+    handle, func = _side_of_plane(mesh, o, -n), _side_of_plane(mesh, o, n)
     parts = []
-    if handle is not None and len(handle.faces):
+    if handle is not None:
         parts.append(ToolPart("handle", handle, False, HANDLE))
-    if func is not None and len(func.faces):
+    if func is not None:
         parts.append(ToolPart("functional", func, hazardous_functional, FUNCTIONAL))
     if not parts:
         raise ValueError(f"tool {tool.name!r}: cutting at the inferred handle end left no part")
     return replace(tool, parts=tuple(parts), rgba={}), inf
+
+
+def _side_of_plane(mesh: trimesh.Trimesh, origin: Array, normal: Array) -> trimesh.Trimesh | None:
+    """The part of ``mesh`` on the side of the plane through ``origin`` (3,) [m] that
+    ``normal`` (3,) points to, its faces cut at the plane (open there); None when nothing
+    lies on that side."""
+    from trimesh.intersections import slice_faces_plane
+
+    out = slice_faces_plane(np.asarray(mesh.vertices, float), np.asarray(mesh.faces), np.asarray(normal, float),
+                            np.asarray(origin, float))
+    v, f = out[0], out[1]
+    if len(f) == 0:
+        return None
+    part = trimesh.Trimesh(v, f, process=True)
+    return part if len(part.faces) else None
