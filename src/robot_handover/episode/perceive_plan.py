@@ -50,7 +50,8 @@ class PerceiveAndPlan:
             info["pose_error_deg"] = float(np.degrees(angle_between_rotations(est.T_world_tool[:3, :3], truth[:3, :3])))
         self._event("tool_located", ok=bool(est.ok), **info)
         if not est.ok:
-            raise EpisodeFailure(Failure.PERCEPTION_FAILED, est.reason)
+            hint = est.info.get("not_seen_hint")
+            raise EpisodeFailure(Failure.PERCEPTION_FAILED, f"{est.reason} ({hint})" if hint else est.reason)
         return est
 
     def _plan(self, est: ToolEstimate) -> None:

@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 from robot_handover.geometry import snap_pose
 from robot_handover.perception.registration import PerceptionConfig, perceive_tool
 from robot_handover.perception.symmetry import distinct_symmetries, tool_symmetries
-from robot_handover.refusal import Refusal, reason_of
+from robot_handover.refusal import Refusal, RefusalCode, reason_of
 from robot_handover.signals import RGBDFrame
 from robot_handover.tools.model import ToolModel
 
@@ -54,6 +54,22 @@ class ToolEstimate:
 
 class CameraSource(Protocol):
     def camera_frame(self) -> RGBDFrame: ...
+
+
+def thin_tool_hint(tool: ToolModel, min_height_m: float) -> str:
+    """Why a tool may not be seen, or "": a tool that, as it rests (its adjusted view,
+    :func:`robot_handover.tools.view.adjusted_tool_view`: z up as it lies on the table),
+    stands lower than ``min_height_m`` [m] (the depth test's least height above the table
+    plane) shows in depth nowhere, and only a colour unlike the table's can show it (the
+    Workshop ruler: 1.0 mm, near the table's colour)."""
+    from robot_handover.tools.view import adjusted_tool_view
+
+    V = np.asarray(adjusted_tool_view(tool)[0].mesh().vertices, float)
+    h = float(np.ptp(V[:, 2])) if len(V) else 0.0
+    if h >= min_height_m:
+        return ""
+    return (f"tool {tool.name!r} lies {h * 1000:.1f} mm high as it rests, below the {min_height_m * 1000:.0f} mm "
+            "at which depth tells it from the table: only a colour unlike the table's shows it")
 
 
 class ToolLocator(Protocol):
@@ -102,6 +118,10 @@ class RGBDToolLocator:
         res = perceive_tool(frame, tool, self._background, self.config)
         info = {"source": "rgbd", "fitness": float(res.fitness), "rmse_m": float(res.rmse_m),
                 **{f"{k}_s": float(v) for k, v in res.timings_s.items()}}
+        if not res.ok and res.refusal is not None and res.refusal.code is RefusalCode.NO_OBJECT:
+            hint = thin_tool_hint(tool, self.config.segmentation.min_height_m)
+            if hint:
+                info["not_seen_hint"] = hint
         # On a 1 um / 1 urad grid, far below the camera's millimetres: Open3D's ICP sums its
         # normal equations in parallel, so the same frame registers to poses ~1e-10 apart
         # from one process to the next, and a replayed episode (MuJoCo's contacts amplify
