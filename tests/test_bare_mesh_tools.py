@@ -204,3 +204,33 @@ def test_demo_options_reach_the_scenario_and_the_record():
     cfg = _config(args)
     assert cfg.options == {"units": "mm", "mass_kg": 0.4, "infer_parts": True}
     assert _config(build_parser().parse_args(["demo"])).options == {}
+
+
+def test_a_bent_arm_is_closed_on_squarely_not_across_its_slant():
+    """An L key's short arm (12 mm thick, 60 mm long) bent 30 deg off the lateral axis:
+    crossed along the lateral axis (the first direction tried) the pads would meet it
+    24 mm wide and turn it flat between them as they close (the Workshop allen key,
+    planned at 18 mm, closed to 10 mm and was refused as missed); the grasp closes across
+    the arm instead, at its own width."""
+    from robot_handover.eval.plan_report import _kinematics
+    from robot_handover.geometry import make_T
+    from robot_handover.planning.grasp_footprint import plan_footprint_grasp
+
+    long_arm = trimesh.creation.box((0.15, 0.012, 0.011))
+    long_arm.apply_translation([-0.075, 0, 0.0055])
+    d = np.array([np.cos(np.radians(-60.0)), np.sin(np.radians(-60.0)), 0.0])  # the short arm's axis
+    u = np.array([-d[1], d[0], 0.0])
+    short = trimesh.creation.box((0.06, 0.012, 0.011),
+                                 transform=make_T(np.column_stack([d, u, [0.0, 0.0, 1.0]]),
+                                                  np.array([0.006, 0.0, 0.0055]) + 0.03 * d))
+    tool = ToolModel("key", (ToolPart("long_arm", long_arm, role="handle"),
+                             ToolPart("short_arm", short, role="functional")),
+                     0.13, np.array([-0.06, 0.0, 0.0055]), np.eye(3) * 1e-5)
+    kin, ik = _kinematics(0.75)
+    T = make_T(np.eye(3), [0.45, -0.2, 0.75])
+    g = plan_footprint_grasp(tool, T, 0.75, ik, kin.gripper_max_opening_m)
+    assert g.feasible, g.reason
+    assert g.part == "short_arm"
+    assert g.width_m < 0.016  # the arm's own 12 mm (+ sampling), not the slanted 24 mm
+    closing = g.T_world_tcp_grasp[:3, 1]
+    assert abs(float(np.dot(closing, d))) < np.sin(np.radians(20.0))  # across the arm

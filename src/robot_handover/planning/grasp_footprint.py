@@ -64,6 +64,9 @@ class FootprintGraspConfig:
         above it; the finger linkage opens above them).
     handle_clearance_m: least distance from the fingers' footprint to the handle [m].
     max_ik_tries: candidates handed to the inverse kinematics.
+    square_radius_m / square_tolerance_m: a candidate is oblique when another closing
+        direction within ``square_radius_m`` [m] of it finds its piece more than
+        ``square_tolerance_m`` [m] narrower (see ``_square_and_held``).
     """
 
     angles_deg: tuple[float, ...] = (0.0, 30.0, -30.0, 60.0, -60.0, 90.0)
@@ -82,6 +85,8 @@ class FootprintGraspConfig:
     max_above_tcp_m: float = 0.045
     handle_clearance_m: float = 0.02
     max_ik_tries: int = 24
+    square_radius_m: float = 0.006
+    square_tolerance_m: float = 0.002
 
 
 #: How much of a handle a person's hand needs from its end [m]: the palm's breadth
@@ -198,18 +203,16 @@ def plan_footprint_grasp(tool: ToolModel, T_world_tool: Array, table_height_m: f
     lateral /= np.linalg.norm(lateral)
     com_w = R @ np.asarray(tool.com_tool_m, float) + t
     tally = {"pieces": 0, "too_wide": 0, "crowded": 0, "too_flat": 0, "too_tall": 0, "near_handle": 0, "too_thin": 0,
-             "narrowest_mm": np.inf, "thickest_mm": 0.0}
+             "oblique": 0, "would_turn": 0, "narrowest_mm": np.inf, "thickest_mm": 0.0}
     cands = []
     for ang in cfg.angles_deg:
-        c, s = np.cos(np.radians(ang)), np.sin(np.radians(ang))
-        u = c * lateral + s * np.cross([0.0, 0.0, 1.0], lateral)
+        u = _closing(lateral, ang)
         v = np.cross([0.0, 0.0, 1.0], u)
         for cand in _line_candidates(Pw, is_handle, idx, u, v, table_height_m, max_opening_m, cfg, tally):
             cand["angle"] = ang
             cand["score"] = float(np.linalg.norm(cand["p"][:2] - com_w[:2])) + 0.01 * abs(ang) / 30.0
             cands.append(cand)
-    cands.sort(key=lambda c: c["score"])
-    for cand in _spread(cands, cfg.max_ik_tries):
+    for cand in _square_and_held(cands, Pw, tool, T_world_tool, table_height_m, max_opening_m, cfg, tally):
         for sign in (1.0, -1.0):
             y = sign * cand["u"]
             z = np.array([0.0, 0.0, -1.0])
@@ -238,16 +241,65 @@ def plan_footprint_grasp(tool: ToolModel, T_world_tool: Array, table_height_m: f
         {k: float(v) for k, v in tally.items()}))
 
 
-def _spread(cands: list[dict], n: int) -> list[dict]:
-    """Up to ``n`` candidates in score order, at least 10 mm apart (neighbours on adjacent
-    lines share their IK fate)."""
+def _square_and_held(cands: list[dict], Pw: Array, tool: ToolModel, T_world_tool: Array, table_h: float,
+                     max_opening_m: float, cfg: FootprintGraspConfig, tally: dict) -> list[dict]:
+    """The candidates, best score first, whose pads close squarely on their piece and hold
+    it; at most ``max_ik_tries``, 10 mm apart at one closing direction (neighbours on adjacent
+    lines share their IK fate), checked in that order.
+
+    Square: at the candidate's point, no closing direction of ``angles_deg`` finds the piece
+    more than ``square_tolerance_m`` narrower (:func:`_piece_width`); closed obliquely
+    across a bar, the pads turn it until they lie flat on its sides (Goldberg's squeeze)
+    and close past the width planned (the Workshop allen key's short arm, crossed 59° off
+    square: planned 18 mm, closed to 10 mm, refused as missed). Held: the squeeze the
+    tool's weight and lever need at the grasp (:func:`planning.grasp_hold.hold_need`)
+    within what the gripper gives at the width (``would_turn`` otherwise)."""
+    from robot_handover.planning.grasp_hold import hold_need
+
     out: list[dict] = []
-    for c in cands:
-        if all(np.linalg.norm(c["p"] - o["p"]) > 0.01 or c["angle"] != o["angle"] for o in out):
-            out.append(c)
-        if len(out) >= n:
+    lateral = T_world_tool[:3, 1].copy()
+    lateral[2] = 0.0
+    lateral /= np.linalg.norm(lateral)
+    tip_lo = table_h + cfg.tip_clearance_m
+    for c in sorted(cands, key=lambda c: c["score"]):
+        if not all(np.linalg.norm(c["p"] - o["p"]) > 0.01 or c["angle"] != o["angle"] for o in out):
+            continue
+        near = Pw[(np.linalg.norm(Pw[:, :2] - c["p"][:2], axis=1) <= 0.5 * max_opening_m + cfg.pad_half_width_m)
+                  & (Pw[:, 2] >= tip_lo)]
+        w_min = min(_piece_width(near, c["p"], _closing(lateral, a), cfg) for a in cfg.angles_deg)
+        if c["width"] > w_min + cfg.square_tolerance_m:
+            tally["oblique"] += 1
+            continue
+        Rt = np.column_stack([np.cross(c["u"], [0.0, 0.0, -1.0]), c["u"], [0.0, 0.0, -1.0]])
+        T_tool_tcp = np.linalg.inv(T_world_tool) @ make_T(Rt, c["p"])
+        need = hold_need(tool.mass_kg, tool.com_tool_m, T_tool_tcp, min(c["width"], max_opening_m))
+        if need.needed_n > need.most_n:
+            tally["would_turn"] += 1
+            continue
+        out.append(c)
+        if len(out) >= cfg.max_ik_tries:
             break
     return out
+
+
+def _closing(lateral: Array, angle_deg: float) -> Array:
+    """The closing direction (3,) ``angle_deg`` from the tool's lateral axis ``lateral`` (3,)
+    in the table plane."""
+    c, s = np.cos(np.radians(angle_deg)), np.sin(np.radians(angle_deg))
+    return c * lateral + s * np.cross([0.0, 0.0, 1.0], lateral)
+
+
+def _piece_width(P: Array, p: Array, u: Array, cfg: FootprintGraspConfig) -> float:
+    """Width [m] along ``u`` (3,) of the piece of the points ``P`` (N, 3) in the pads' band
+    through ``p`` (3,) that holds ``p`` (pieces split at gaps of ``gap_m``); inf when the
+    band has no piece there."""
+    v = np.cross([0.0, 0.0, 1.0], u)
+    band = np.abs((P - p) @ v) <= cfg.pad_half_width_m
+    a = np.sort((P[band] - p) @ u)
+    for i, j in _pieces(a, cfg.gap_m):
+        if a[i] - cfg.gap_m <= 0.0 <= a[j - 1] + cfg.gap_m:
+            return float(a[j - 1] - a[i])
+    return float("inf")
 
 
 def _refusal(name: str, tally: dict, cfg: FootprintGraspConfig, max_open: float) -> str:
@@ -268,6 +320,12 @@ def _refusal(name: str, tally: dict, cfg: FootprintGraspConfig, max_open: float)
         why.append(f"{tally['too_tall']} rising into the finger linkage")
     if tally["near_handle"]:
         why.append(f"{tally['near_handle']} within {cfg.handle_clearance_m * 1000:.0f} mm of the handle")
+    if tally["oblique"]:
+        why.append(f"{tally['oblique']} crossed obliquely (another direction at the same place is more than "
+                   f"{cfg.square_tolerance_m * 1000:.0f} mm narrower: the pads would turn the piece)")
+    if tally["would_turn"]:
+        why.append(f"{tally['would_turn']} where the tool would turn out of the pads (its weight's lever needs "
+                   "more squeeze than the gripper gives)")
     detail = "; ".join(why) if why else "no surface above the finger tips"
     return (f"tool {name!r} cannot be grasped from above as it lies: of {tally['pieces']} pieces under the pads "
             f"(closing at {', '.join(f'{a:g}' for a in cfg.angles_deg)} deg) {detail}. Nothing slides it to the "
