@@ -158,23 +158,10 @@ def test_a_tool_too_long_to_stand_at_the_hand_is_leaned_and_handed_over() -> Non
     assert 40.0 < tilt < 80.0, tilt  # leaned, not upright (<= 30 deg) and not pointing up
 
 
-def test_a_tool_without_a_task_falls_back_to_safe_then_handle_first() -> None:
-    """The default planner (``auto-fallback``) needs a task for its first strategy; for a
-    tool without one it becomes ``safe`` then handle first, not ``safe`` alone."""
-    from robot_handover.eval.scenario_run import resolve
-    from robot_handover.planning.tool_prep import prepare_tool
-
-    cfg = default_config("demo")
-    assert cfg.planner == "auto-fallback"
-    tool = prepare_tool("chisel")
-    assert not tool.designated_tasks
-    assert resolve(replace(cfg, tool="chisel"), tool).planner == "safe-fallback"
-    assert resolve(replace(cfg, tool="chisel", planner="auto"), tool).planner == "safe"
-
-
-def test_the_workshop_allen_key_is_handed_over_handle_first() -> None:
+def test_the_workshop_allen_key_is_grasped_across_its_short_arm_and_handed_over() -> None:
     """Its short arm is 22 mm beyond the handle label, shorter than the pads and their
-    clearance, so ``safe`` refuses it; handle first closes squarely across the arm."""
+    clearance, so no grasp across or along the axis holds; ``safe`` then closes squarely
+    across the arm (the footprint grasp) and presents it with its own checks."""
     from robot_handover.tools.loaders import default_workshop_root
 
     if not (default_workshop_root() / "allen-key").is_dir():
@@ -183,7 +170,7 @@ def test_the_workshop_allen_key_is_handed_over_handle_first() -> None:
     cfg = replace(cfg, tool="workshop:allen-key", seed=0, episode=replace(cfg.episode, compute_budget_s=(0.1, 0.5)))
     run = run_scenario(cfg, None, plots=False)
     assert run.result.success, run.result.failure_detail
-    assert run.record["plans"]["presentation"]["strategy"] == "handle_first"
+    assert run.record["plans"]["presentation"]["strategy"] == "safe"
     assert run.record["plans"]["grasp"]["part"] == "short_arm"
     assert run.result.metrics["robot_receiver_contacts"] == 0
 

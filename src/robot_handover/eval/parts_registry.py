@@ -178,23 +178,11 @@ def _auto_fallback(cfg):
     return FallbackPlanner((_strategy("auto")(cfg), _strategy("safe")(cfg), _handle_first(cfg)))
 
 
-def _safe_fallback(cfg):
-    """``safe`` (001), else handle first: what ``auto-fallback`` plans for a tool without a
-    task (its first strategy needs one). The handle-first grasp closes in any direction on
-    one piece of the tool, so a tool that ``safe``'s grasp along the axis refuses (the
-    Workshop allen key: its short arm is shorter than the pads beyond the handle) is still
-    handed over, handle first."""
-    from robot_handover.planning.fallback import FallbackPlanner
-
-    return FallbackPlanner((_strategy("safe")(cfg), _handle_first(cfg)), name="safe-fallback")
-
-
 #: Handover planners (strategies). Each builds a fresh ``HandoverPlanner``.
 PLANNERS: dict[str, Callable] = {
     "handle-first": _handle_first,
     **{name: _strategy(name) for name in STRATEGIES},
     "auto-fallback": _auto_fallback,
-    "safe-fallback": _safe_fallback,
 }
 
 #: Planners that plan without the receiver's task (a ``--task`` given to them is refused).

@@ -152,8 +152,7 @@ def _record(result: EpisodeResult, cfg: ScenarioConfig, out_dir: Path | None, pl
 def resolve(cfg: ScenarioConfig, tool) -> ScenarioConfig:
     """``cfg`` with what depends on the tool resolved, as the record keeps it: the task
     "designated" becomes the tool's designated task (000 level I), a task-oriented
-    planner without any task falls back to 001's ``safe`` strategy (which needs none;
-    ``auto-fallback`` to ``safe-fallback``, ``safe`` then handle first), and
+    planner without any task falls back to 001's ``safe`` strategy (which needs none), and
     the physical person asks for the tool with the open palm when the robot waits for it."""
     from robot_handover.planning.strategies import designated_task
 
@@ -162,7 +161,7 @@ def resolve(cfg: ScenarioConfig, tool) -> ScenarioConfig:
         ep = replace(ep, task=designated_task(tool))
         cfg = replace(cfg, episode=ep)
     if ep.task is None and cfg.planner in parts.TASK_REQUIRED_PLANNERS:
-        cfg = replace(cfg, planner="safe-fallback" if cfg.planner == "auto-fallback" else "safe")
+        cfg = replace(cfg, planner="safe")
     if cfg.hand == "physical":
         # The person by its profile (the proxy's behaviour names mean a plain take), asking
         # with 001's open palm when the robot waits for it.

@@ -299,6 +299,10 @@ class SafePlanner:
             leaned further, its functional end still down and away from the hand (001
             §V-B: "this pose can be set arbitrarily by using the object's box model"; the
             hazard angle is kept on the way as for the upright ones). Empty: upright only.
+        footprint_fallback: where no grasp across or along the axis holds, a grasp closing in
+            another direction on one piece of the tool off the handle
+            (:func:`planning.grasp_footprint.plan_footprint_grasp`: the Workshop allen key's
+            short arm, shorter than the pads beyond the handle), presented like the others.
         T_world_manipulandum: reported for the level only (the safe pose ignores the task).
         neck_slab_m: length along the handle → danger direction of the functional part's
             section nearest the handle whose centre is the grasp keypoint when the tool has
@@ -314,6 +318,7 @@ class SafePlanner:
     hazard_margin_way_rad: float = float(np.deg2rad(5.0))
     tilts_rad: tuple[float, ...] = (0.0, float(np.deg2rad(15.0)), float(np.deg2rad(30.0)))
     lean_tilts_rad: tuple[float, ...] = tuple(float(np.deg2rad(a)) for a in (45.0, 60.0, 75.0))
+    footprint_fallback: bool = True
     T_world_manipulandum: tuple | None = None
     neck_slab_m: float = 0.01
     name: str = "safe"
@@ -339,6 +344,8 @@ class SafePlanner:
         grasps, why, g = search_task_grasps(tool, ctx.T_world_tool, p_grasp_tool, ctx.table_height_m, ctx.ik,
                                             min(ctx.kin.gripper_max_opening_m, kg.beta_m), self.grasp,
                                             max_positions=2, margin_m=ctx.pose_error_bound_m)
+        if not grasps and self.footprint_fallback:
+            grasps, why = _footprint_grasps(ctx, why)
         if not grasps:
             return g, _no_grasp(g, why, self.name, level)
         x_alpha = kg.T_world_tcp[:3, 0]
@@ -389,6 +396,21 @@ class SafePlanner:
         drop = L * float(np.cos(min(tilts_rad)))
         p_h[2] = min(p_h[2], palm[2] + drop - self.below_palm_m)
         return np.stack(R_family), p_h
+
+
+def _footprint_grasps(ctx: PlanningContext, why: str) -> tuple[list[GraspPlan], str]:
+    """The footprint grasp of ``ctx.tool`` (closing in any direction on one piece off the
+    handle, planned on its adjusted view and returned in the tool frame), as a one-grasp
+    list with the reason that names both searches; ([], the reasons) when it refuses too."""
+    from robot_handover.planning.grasp_footprint import plan_footprint_grasp
+    from robot_handover.tools.view import adjusted_tool_view
+
+    view, T_tv = adjusted_tool_view(ctx.tool)
+    f = plan_footprint_grasp(view, ctx.T_world_tool @ T_tv, ctx.table_height_m, ctx.ik, ctx.kin.gripper_max_opening_m)
+    if not f.feasible:
+        return [], f"{why}; other closing directions: {f.reason}"
+    g = replace(f, T_tool_tcp=T_tv @ f.T_tool_tcp)
+    return [g], f"{why}; closing {f.info['closing_angle_deg']:+.0f} deg from the lateral axis on {f.part!r}"
 
 
 def _below_palm_handover(tool: ToolModel, R_world_tool: Array, p_world_handover: Array, p_world_palm: Array,
