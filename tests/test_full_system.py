@@ -175,6 +175,25 @@ def test_the_workshop_allen_key_is_grasped_across_its_short_arm_and_handed_over(
     assert run.result.metrics["robot_receiver_contacts"] == 0
 
 
+def test_a_tool_pressing_on_the_arm_after_the_lift_stops_the_arm_holding_it() -> None:
+    """The Workshop pliers at seed 2001 turn 23 deg in the pads through the lift and lean on
+    the forearm: the wrist reads 28-70 N for their 6.2 N. That is named at once (the tool
+    presses on something) before the carry; it had read as a drifting force sensor once the
+    pliers came off the forearm in the carry."""
+    from robot_handover.eval.scenarios import with_seed
+    from robot_handover.tools.loaders import default_workshop_root
+
+    if not (default_workshop_root() / "pliers").is_dir():
+        pytest.skip(f"Workshop Tools data set not found at {default_workshop_root()} (set HANDOVER_WORKSHOP_TOOLS)")
+    cfg = with_seed(default_config("demo"), 2001)
+    cfg = replace(cfg, tool="workshop:pliers", episode=replace(cfg.episode, compute_budget_s=(0.1, 0.5)))
+    run = run_scenario(cfg, None, plots=False)
+    assert run.result.failure == "grasp_failed", run.result.failure_detail
+    assert "presses on something" in run.result.failure_detail
+    phases = [p["name"] for p in run.record["phases"]]
+    assert "transport" not in phases  # stopped before the carry
+
+
 #: The compute charges [s] (perception, planning, lift-and-turn timing, goal check) of a
 #: seed-3 episode measured on the 2-core machine under load, in which the joint-torque
 #: release let go with nobody holding the tool; replayed so that the episode is that one.

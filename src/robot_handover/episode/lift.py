@@ -21,6 +21,15 @@ from robot_handover.geometry import angle_between_rotations
 Array = NDArray[np.float64]
 #: Time given the squeeze to rise from the gripper's default to the hold's [s].
 HOLD_RISE_S = 0.1
+#: After the lift the wrist reads the tool's weight (65 lifts of the Workshop tools at
+#: held-out seeds: within 0.03 N of it); a reading above ``CAUGHT_LOAD_FACTOR`` times the
+#: weight plus ``CAUGHT_LOAD_MARGIN_N`` [N] is the tool or the gripper pressing on
+#: something (the Workshop pliers at seed 2001 turned 23 deg in the pads and leaned on the
+#: forearm: 28-70 N for 6.2 N from one run to the next). The bound leaves room for a model
+#: mass estimated too low from a bare mesh's hull: 3 times too low it trips only for tools
+#: over 8 N by the model (pass ``--mass``).
+CAUGHT_LOAD_FACTOR = 2.0
+CAUGHT_LOAD_MARGIN_N = 8.0
 
 
 class LiftAndTurn:
@@ -56,9 +65,14 @@ class LiftAndTurn:
         self._lifted_wrench = w
         load = float(self.tare_empty.force[2] - w.force[2])
         self._event("lifted", load_n=load, expected_n=self.tool.mass_kg * G, tare_z=float(self.tare_empty.force[2]), w_z=float(w.force[2]))
-        if not self._held() or load < 0.3 * self.tool.mass_kg * G:
-            raise EpisodeFailure(Failure.GRASP_FAILED, f"after lifting the wrist sees {load:.2f} N of the tool's "
-                                                 f"{self.tool.mass_kg * G:.2f} N")
+        W = self.tool.mass_kg * G
+        if not self._held() or load < 0.3 * W:
+            raise EpisodeFailure(Failure.GRASP_FAILED, f"after lifting the wrist sees {load:.2f} N of the tool's {W:.2f} N")
+        if load > CAUGHT_LOAD_FACTOR * W + CAUGHT_LOAD_MARGIN_N:
+            raise EpisodeFailure(Failure.GRASP_FAILED, f"after lifting the wrist reads {load:.1f} N where the tool weighs "
+                                                 f"{W:.2f} N: the tool or the gripper presses on something (the tool "
+                                                 "turned in the pads onto the arm, or is caught); the arm stops, the "
+                                                 "tool held")
 
     def _hold_squeeze_limit_n(self) -> float | None:
         """The squeeze to hold the tool with until the transfer [N]: the gripper's default
