@@ -133,3 +133,27 @@ def test_a_feasible_presentation_has_no_refusal(kin_ik) -> None:
     for strategy in ("task", "typical"):
         g, p = _plan(kin_ik, strategy, "screwdriver", "screw")
         assert g.feasible and p.feasible and p.refusal is None and p.reason == "", (strategy, p.reason)
+
+
+def test_a_turn_that_reaches_the_table_at_every_height_is_known_before_the_ways():
+    """A 48 cm bar held 5 cm from its top end, turned upright above a grasp 1 cm above the
+    table, reaches the table even 12 + 10 cm up (the lift and the highest joint-space turn):
+    the candidate is refused before its inverse kinematics and ways; held level, or upright
+    with enough height, it is not."""
+    import numpy as np
+
+    from robot_handover.geometry import make_T
+    from robot_handover.planning.presentation import PresentationConfig
+    from robot_handover.planning.presentation.present_checks import turn_reaches_table
+
+    cfg = PresentationConfig()
+    table = 0.75
+    hull = np.array([[x, y, z] for x in (-0.05, 0.43) for y in (-0.01, 0.01) for z in (-0.01, 0.01)])
+    T_tcp_tool = np.eye(4)  # the bar along the TCP's x
+    T_lift = make_T(np.diag([1.0, -1.0, -1.0]), [0.5, 0.0, table + 0.01 + cfg.lift_height_m])
+    R_upright = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])  # TCP x (the bar) down
+    assert turn_reaches_table(T_lift, R_upright, T_tcp_tool, hull, table, cfg)
+    assert not turn_reaches_table(T_lift, T_lift[:3, :3], T_tcp_tool, hull, table, cfg)
+    T_high = T_lift.copy()
+    T_high[2, 3] += 0.40
+    assert not turn_reaches_table(T_high, R_upright, T_tcp_tool, hull, table, cfg)

@@ -68,3 +68,21 @@ def hand_gap_refusal(ik: DampedLeastSquaresIK, q: Array, width_m: float, T_world
     if gap < cfg.hand_gap_m:
         return f"the receiver's hand would come {gap * 1000:.0f} mm from {near} (least gap {cfg.hand_gap_m * 1000:.0f} mm)"
     return ""
+
+
+def turn_reaches_table(T_world_tcp_lift: Array, R_world_tcp_present: Array, T_tcp_tool: Array, hull_tool: Array,
+                       table_height_m: float, cfg: PresentationConfig) -> bool:
+    """Whether the tool, turned into the presentation's TCP orientation
+    ``R_world_tcp_present`` (3, 3) above the grasp, reaches within
+    ``path_table_clearance_m`` of the table even at the highest turn the search tries (the
+    lift pose ``T_world_tcp_lift`` (4, 4) raised by the largest of ``joint_turn_rises_m``
+    with ``joint_turn``): then no way of a presentation that turns in place first passes,
+    and its candidate is refused before its inverse kinematics and ways (the 48 cm hacksaw
+    upright: 236 candidates refused on the way in 6.4 s of planning)."""
+    rise = max(cfg.joint_turn_rises_m) if cfg.joint_turn and cfg.joint_turn_rises_m else 0.0
+    T = np.eye(4)
+    T[:3, :3] = R_world_tcp_present
+    T[:3, 3] = T_world_tcp_lift[:3, 3] + np.array([0.0, 0.0, rise])
+    T_tool = T @ T_tcp_tool
+    low = float((np.asarray(hull_tool, float) @ T_tool[:3, :3].T + T_tool[:3, 3])[:, 2].min())
+    return low < table_height_m + cfg.path_table_clearance_m

@@ -23,6 +23,7 @@ from robot_handover.planning.presentation.present_checks import (
     hand_gap_refusal,
     palm_clear_refusal,
     points_back,
+    turn_reaches_table,
     wrist_height_refusal,
 )
 from robot_handover.planning.presentation.request import (
@@ -231,6 +232,10 @@ def _rank_option(setup: _Setup, tally: _Tally, opt: _Option, i_loc: int, dev: fl
         return None
     lf = setup.lift(opt.gi)
     if lf is None:
+        return None
+    if setup.z_only and turn_reaches_table(lf[0], opt.T_tcp[:3, :3], np.linalg.inv(setup.T_tool_tcps[opt.gi]),
+                                           setup.hull_tool, req.table_height_m, cfg):
+        tally.refuse_way("the tool turned above the grasp would reach the table, at every height the turn is tried")
         return None
     seeds = [q for q in (lf[1], req.grasps[opt.gi].q_grasp, req.q_home) if q is not None]
     sol = req.ik.solve(opt.T_tcp, seeds or None)
