@@ -39,7 +39,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robot_handover.errors import ConfigError
-from robot_handover.geometry import R_from_axis_angle, R_from_two_axes
 from robot_handover.planning.grasp_topdown import TopDownGraspConfig, plan_topdown_grasp
 from robot_handover.planning.handle_first import plan_handle_first
 from robot_handover.planning.in_hand import usage_adjustment_deg
@@ -48,6 +47,7 @@ from robot_handover.planning.planner import PlanningContext, handle_centre_and_a
 from robot_handover.planning.plans import GraspPlan, PresentationPlan
 from robot_handover.planning.presentation import PresentationConfig, handle_centre_tool, plan_presentation
 from robot_handover.planning.presentation_refusals import no_grasp_refusal
+from robot_handover.planning.safe_poses import footprint_grasps, upright_family
 from robot_handover.planning.task_grasp import (
     AdjustedFrame,
     TaskGraspConfig,
@@ -345,7 +345,7 @@ class SafePlanner:
                                             min(ctx.kin.gripper_max_opening_m, kg.beta_m), self.grasp,
                                             max_positions=2, margin_m=ctx.pose_error_bound_m)
         if not grasps and self.footprint_fallback:
-            grasps, why = _footprint_grasps(ctx, why)
+            grasps, why = footprint_grasps(ctx, why)
         if not grasps:
             return g, _no_grasp(g, why, self.name, level)
         x_alpha = kg.T_world_tcp[:3, 0]
@@ -353,7 +353,7 @@ class SafePlanner:
         c_h = handle_centre_tool(tool)
         palm = np.asarray(ctx.p_world_palm, float)
         for tilts in (self.tilts_rad, self.lean_tilts_rad) if self.lean_tilts_rad else (self.tilts_rad,):
-            R_family, p_h = self._upright_family(ctx, c_h - p_danger_tool, tilts)
+            R_family, p_h = upright_family(ctx, c_h - p_danger_tool, tilts, self.below_palm_m)
             gi, pres = plan_presentation(
                 tool, ctx.T_world_tool, grasps, R_family, p_h, ctx.table_height_m, ctx.ik, self.name, level,
                 self.presentation, None, ctx.p_world_shoulder(), ctx.handover.max_reach_m,
@@ -371,47 +371,6 @@ class SafePlanner:
             info["hazard_angle_deg"] = hazard_angle_deg(tool, pres.T_world_tool_present, palm)
         return grasps[gi], _with_info(pres, info)
 
-    def _upright_family(self, ctx: PlanningContext, up_tool: Array, tilts_rad: tuple[float, ...]) -> tuple[Array, Array]:
-        """The delivery orientations (K, 3, 3) and the handover location (3,) [m] for the
-        tilts ``tilts_rad`` [rad]: the tool-frame direction functional -> handle
-        (``up_tool`` (3,)) on world +z, then tilted so that the lower end leans away from
-        the receiver (a margin for the hazard angle on the way, where the tool passes the
-        palm's height at arm's length), 24 yaws each; the handle centre lowered so that the
-        functional centre is ``below_palm_m`` under the palm at the least tilt."""
-        L = float(np.linalg.norm(up_tool))
-        R0 = _R_axis_to(up_tool / L, np.array([0.0, 0.0, 1.0]))
-        yaws = np.deg2rad(np.arange(0.0, 360.0, 15.0))
-        p_h = ctx.handover_location().copy()
-        palm = np.asarray(ctx.p_world_palm, float)
-        u = palm - p_h
-        u[2] = 0.0
-        u = u / max(np.linalg.norm(u), 1e-9)
-        axis = np.cross([0.0, 0.0, 1.0], u)
-        R_family = []
-        for tilt in tilts_rad:
-            R_t = R_from_axis_angle(axis, tilt) if np.linalg.norm(axis) > 1e-9 else np.eye(3)
-            if np.dot(R_t @ [0.0, 0.0, -1.0], u) > 0:
-                R_t = R_t.T
-            R_family += [R_t @ R_from_axis_angle([0, 0, 1], y) @ R0 for y in yaws]
-        drop = L * float(np.cos(min(tilts_rad)))
-        p_h[2] = min(p_h[2], palm[2] + drop - self.below_palm_m)
-        return np.stack(R_family), p_h
-
-
-def _footprint_grasps(ctx: PlanningContext, why: str) -> tuple[list[GraspPlan], str]:
-    """The footprint grasp of ``ctx.tool`` (closing in any direction on one piece off the
-    handle, planned on its adjusted view and returned in the tool frame), as a one-grasp
-    list with the reason that names both searches; ([], the reasons) when it refuses too."""
-    from robot_handover.planning.grasp_footprint import plan_footprint_grasp
-    from robot_handover.tools.view import adjusted_tool_view
-
-    view, T_tv = adjusted_tool_view(ctx.tool)
-    f = plan_footprint_grasp(view, ctx.T_world_tool @ T_tv, ctx.table_height_m, ctx.ik, ctx.kin.gripper_max_opening_m)
-    if not f.feasible:
-        return [], f"{why}; other closing directions: {f.reason}"
-    g = replace(f, T_tool_tcp=T_tv @ f.T_tool_tcp)
-    return [g], f"{why}; closing {f.info['closing_angle_deg']:+.0f} deg from the lateral axis on {f.part!r}"
-
 
 def _below_palm_handover(tool: ToolModel, R_world_tool: Array, p_world_handover: Array, p_world_palm: Array,
                          below_palm_m: float) -> Array:
@@ -423,13 +382,6 @@ def _below_palm_handover(tool: ToolModel, R_world_tool: Array, p_world_handover:
     if d[2] > 0:
         p[2] = min(p[2], float(p_world_palm[2]) + float(d[2]) - below_palm_m)
     return p
-
-
-def _R_axis_to(a_tool: Array, a_world: Array) -> Array:
-    """A rotation mapping the unit tool-frame vector ``a_tool`` onto ``a_world``."""
-    B_tool = R_from_two_axes(a_tool, np.array([0.0, 0.0, 1.0]) if abs(a_tool[2]) < 0.9 else np.array([1.0, 0, 0]))
-    B_world = R_from_two_axes(a_world, np.array([1.0, 0.0, 0.0]))
-    return B_world @ B_tool.T
 
 
 @dataclass(frozen=True)
