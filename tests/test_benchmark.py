@@ -243,6 +243,13 @@ def test_unlabelled_meshes_get_inferred_parts_in_a_copy(tmp_path):
     assert {s.tool for s in sp.specs} == {str(copy)} and (copy.parent / "screwdriver.parts.json").is_file()
     assert get_tool(str(copy)).parts_with_role("handle") and not get_tool(str(meshes / "screwdriver.stl")).parts_with_role("handle")
     assert sorted(p.name for p in meshes.iterdir()) == ["screwdriver.stl"]  # the user's folder untouched
+    # the copy's labels are the inference's cut itself (faces split at the plane), as an
+    # episode with infer_parts sees it
+    from robot_handover.planning.handle_inference import tool_with_inferred_parts
+
+    _, inf = tool_with_inferred_parts(get_tool(str(meshes / "screwdriver.stl")))
+    H = np.concatenate([np.asarray(p.mesh.vertices) for p in get_tool(str(copy)).parts_with_role("handle")])
+    assert inf.axis_coordinate(H).max() == pytest.approx(inf.handle_interval_m[1], abs=1e-6)
 
 
 def test_reach_reads_the_first_palm_the_tracker_saw_and_the_row_is_json():

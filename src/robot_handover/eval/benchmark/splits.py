@@ -291,13 +291,16 @@ def with_inferred_parts(split: Split, folder: str | Path) -> Split:
     """``split`` with every mesh that has no handle label replaced by a copy under
     ``folder`` carrying a ``<stem>.parts.json`` sidecar: handle and functional parts
     inferred from the shape (``planning.handle_inference.tool_with_inferred_parts``, the
-    same inference ``handover plan --infer-parts`` uses). The user's folder is not touched;
-    a mesh whose handle cannot be inferred is kept as it is (its episodes then end with
-    the reason). Workshop folders and labelled meshes are kept."""
+    same inference ``handover plan --infer-parts`` uses). The copy is the mesh cut at the
+    plane between the parts (its faces there split, in metres), so that the sidecar's face
+    labels are the inference's cut exactly (labels of the original faces had given a CAD
+    export's 22 cm triangles whole to one side). The user's folder is not touched; a mesh
+    whose handle cannot be inferred is kept as it is (its episodes then end with the
+    reason). Workshop folders and labelled meshes are kept."""
     import json
-    import shutil
 
     import numpy as np
+    import trimesh
 
     from robot_handover.planning.handle_inference import tool_with_inferred_parts
     from robot_handover.tools.registry import get_tool
@@ -312,18 +315,16 @@ def with_inferred_parts(split: Split, folder: str | Path) -> Split:
         if model.parts_with_role("handle"):
             continue
         try:
-            _, inf = tool_with_inferred_parts(model)
+            inferred, _ = tool_with_inferred_parts(model)
         except ValueError:
             continue
-        mesh = model.mesh()
-        n = inf.T_mesh_box[:3, 0]
-        o = inf.T_mesh_box[:3, 3] + inf.handle_interval_m[1] * n
-        side = (np.asarray(mesh.triangles_center) - o) @ n > 0.0
+        meshes = [p.mesh for p in inferred.parts]
+        counts = np.cumsum([0] + [len(m.faces) for m in meshes])
         folder.mkdir(parents=True, exist_ok=True)
         copy = folder / path.name
-        shutil.copyfile(path, copy)
-        labels = {"handle": {"faces": np.flatnonzero(~side).tolist(), "role": "handle"},
-                  "functional": {"faces": np.flatnonzero(side).tolist(), "role": "functional"}}
+        trimesh.util.concatenate(meshes).export(copy)
+        labels = {p.name: {"faces": list(range(int(counts[i]), int(counts[i + 1]))), "role": p.role}
+                  for i, p in enumerate(inferred.parts)}
         (folder / f"{path.stem}.parts.json").write_text(json.dumps(labels))
         new[tool] = str(copy)
     if not new:
