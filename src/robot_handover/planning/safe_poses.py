@@ -11,6 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robot_handover.geometry import R_from_axis_angle, R_from_two_axes
+from robot_handover.planning.grasp_footprint import FootprintGraspConfig
 from robot_handover.planning.planner import PlanningContext
 from robot_handover.planning.plans import GraspPlan
 
@@ -45,7 +46,7 @@ def upright_family(ctx: PlanningContext, up_tool: Array, tilts_rad: tuple[float,
     return np.stack(R_family), p_h
 
 
-def footprint_grasps(ctx: PlanningContext, why: str) -> tuple[list[GraspPlan], str]:
+def footprint_grasps(ctx: PlanningContext, why: str, config: FootprintGraspConfig) -> tuple[list[GraspPlan], str]:
     """The footprint grasp of ``ctx.tool`` (closing in any direction on one piece off the
     handle, planned on its adjusted view and returned in the tool frame), as a one-grasp
     list with the reason that names both searches; ([], the reasons) when it refuses too."""
@@ -53,7 +54,8 @@ def footprint_grasps(ctx: PlanningContext, why: str) -> tuple[list[GraspPlan], s
     from robot_handover.tools.view import adjusted_tool_view
 
     view, T_tv = adjusted_tool_view(ctx.tool)
-    f = plan_footprint_grasp(view, ctx.T_world_tool @ T_tv, ctx.table_height_m, ctx.ik, ctx.kin.gripper_max_opening_m)
+    f = plan_footprint_grasp(view, ctx.T_world_tool @ T_tv, ctx.table_height_m, ctx.ik, ctx.kin.gripper_max_opening_m,
+                             config)
     if not f.feasible:
         return [], f"{why}; other closing directions: {f.reason}"
     g = replace(f, T_tool_tcp=T_tv @ f.T_tool_tcp)

@@ -39,6 +39,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robot_handover.errors import ConfigError
+from robot_handover.planning.grasp_footprint import FootprintGraspConfig
 from robot_handover.planning.grasp_topdown import TopDownGraspConfig, plan_topdown_grasp
 from robot_handover.planning.handle_first import plan_handle_first
 from robot_handover.planning.in_hand import usage_adjustment_deg
@@ -303,6 +304,11 @@ class SafePlanner:
             another direction on one piece of the tool off the handle
             (:func:`planning.grasp_footprint.plan_footprint_grasp`: the Workshop allen key's
             short arm, shorter than the pads beyond the handle), presented like the others.
+        footprint: its settings (the fingers' footprint 20 mm from the handle, as for the
+            handle-first planner). At 8 mm the Workshop C-clamp is grasped by its screw end
+            beyond the frame, 94 mm from its centre of mass, and slipped out of the pads in
+            the lift or the carry at the 111 N the hold rule asks (seeds 0 and 1): refused
+            at 20 mm instead.
         T_world_manipulandum: reported for the level only (the safe pose ignores the task).
         neck_slab_m: length along the handle → danger direction of the functional part's
             section nearest the handle whose centre is the grasp keypoint when the tool has
@@ -319,6 +325,7 @@ class SafePlanner:
     tilts_rad: tuple[float, ...] = (0.0, float(np.deg2rad(15.0)), float(np.deg2rad(30.0)))
     lean_tilts_rad: tuple[float, ...] = tuple(float(np.deg2rad(a)) for a in (45.0, 60.0, 75.0))
     footprint_fallback: bool = True
+    footprint: FootprintGraspConfig = FootprintGraspConfig()
     T_world_manipulandum: tuple | None = None
     neck_slab_m: float = 0.01
     name: str = "safe"
@@ -345,7 +352,7 @@ class SafePlanner:
                                             min(ctx.kin.gripper_max_opening_m, kg.beta_m), self.grasp,
                                             max_positions=2, margin_m=ctx.pose_error_bound_m)
         if not grasps and self.footprint_fallback:
-            grasps, why = footprint_grasps(ctx, why)
+            grasps, why = footprint_grasps(ctx, why, self.footprint)
         if not grasps:
             return g, _no_grasp(g, why, self.name, level)
         x_alpha = kg.T_world_tcp[:3, 0]
