@@ -212,7 +212,7 @@ def plan_footprint_grasp(tool: ToolModel, T_world_tool: Array, table_height_m: f
             cand["angle"] = ang
             cand["score"] = float(np.linalg.norm(cand["p"][:2] - com_w[:2])) + 0.01 * abs(ang) / 30.0
             cands.append(cand)
-    for cand in _square_and_held(cands, Pw, tool, T_world_tool, table_height_m, max_opening_m, cfg, tally):
+    for cand in _square_and_held(cands, Pw, lateral, tool, T_world_tool, table_height_m, max_opening_m, cfg, tally):
         for sign in (1.0, -1.0):
             y = sign * cand["u"]
             z = np.array([0.0, 0.0, -1.0])
@@ -241,8 +241,8 @@ def plan_footprint_grasp(tool: ToolModel, T_world_tool: Array, table_height_m: f
         {k: float(v) for k, v in tally.items()}))
 
 
-def _square_and_held(cands: list[dict], Pw: Array, tool: ToolModel, T_world_tool: Array, table_h: float,
-                     max_opening_m: float, cfg: FootprintGraspConfig, tally: dict) -> list[dict]:
+def _square_and_held(cands: list[dict], Pw: Array, lateral: Array, tool: ToolModel, T_world_tool: Array,
+                     table_h: float, max_opening_m: float, cfg: FootprintGraspConfig, tally: dict) -> list[dict]:
     """The candidates, best score first, whose pads close squarely on their piece and hold
     it; at most ``max_ik_tries``, 10 mm apart at one closing direction (neighbours on adjacent
     lines share their IK fate), checked in that order.
@@ -253,13 +253,12 @@ def _square_and_held(cands: list[dict], Pw: Array, tool: ToolModel, T_world_tool
     and close past the width planned (the Workshop allen key's short arm, crossed 59° off
     square: planned 18 mm, closed to 10 mm, refused as missed). Held: the squeeze the
     tool's weight and lever need at the grasp (:func:`planning.grasp_hold.hold_need`)
-    within what the gripper gives at the width (``would_turn`` otherwise)."""
+    within what the gripper gives at the width (``would_turn`` otherwise). ``Pw`` (N, 3)
+    [m]: the tool's surface samples in the world; ``lateral`` (3,): the tool's lateral axis
+    in the table plane, from which the closing directions are measured."""
     from robot_handover.planning.grasp_hold import hold_need
 
     out: list[dict] = []
-    lateral = T_world_tool[:3, 1].copy()
-    lateral[2] = 0.0
-    lateral /= np.linalg.norm(lateral)
     tip_lo = table_h + cfg.tip_clearance_m
     for c in sorted(cands, key=lambda c: c["score"]):
         if not all(np.linalg.norm(c["p"] - o["p"]) > 0.01 or c["angle"] != o["angle"] for o in out):

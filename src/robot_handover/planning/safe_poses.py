@@ -11,9 +11,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robot_handover.geometry import R_from_axis_angle, R_from_two_axes
-from robot_handover.planning.grasp_footprint import FootprintGraspConfig
+from robot_handover.planning.grasp_footprint import FootprintGraspConfig, plan_footprint_grasp
 from robot_handover.planning.planner import PlanningContext
 from robot_handover.planning.plans import GraspPlan
+from robot_handover.tools.view import adjusted_tool_view
 
 Array = NDArray[np.float64]
 
@@ -50,9 +51,6 @@ def footprint_grasps(ctx: PlanningContext, why: str, config: FootprintGraspConfi
     """The footprint grasp of ``ctx.tool`` (closing in any direction on one piece off the
     handle, planned on its adjusted view and returned in the tool frame), as a one-grasp
     list with the reason that names both searches; ([], the reasons) when it refuses too."""
-    from robot_handover.planning.grasp_footprint import plan_footprint_grasp
-    from robot_handover.tools.view import adjusted_tool_view
-
     view, T_tv = adjusted_tool_view(ctx.tool)
     f = plan_footprint_grasp(view, ctx.T_world_tool @ T_tv, ctx.table_height_m, ctx.ik, ctx.kin.gripper_max_opening_m,
                              config)
