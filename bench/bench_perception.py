@@ -29,9 +29,9 @@ import numpy as np
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 from robot_handover.perception.keypoints import GeometricKeypointDetector  # noqa: E402
-from robot_handover.perception.registration import PerceptionConfig, perceive_tool  # noqa: E402
+from robot_handover.perception.registration import perceive_tool  # noqa: E402
 from robot_handover.perception.segmentation import prepare_background, segment_objects  # noqa: E402
-from robot_handover.sim.perception_scenes import PerceptionScene  # noqa: E402
+from robot_handover.sim.perception_scenes import PerceptionScene, scene_perception_config  # noqa: E402
 from robot_handover.tools.registry import get_tool  # noqa: E402
 
 STAGES = ("cloud", "segmentation", "registration", "total", "keypoints")
@@ -45,7 +45,7 @@ def main() -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, default=Path("bench/results/bench_perception.json"))
     args = ap.parse_args()
-    cfg = PerceptionConfig()
+    cfg = scene_perception_config()  # the workspace box on the scene's table top
     detector = GeometricKeypointDetector()
     samples: dict[str, list[float]] = {k: [] for k in STAGES}
     per_tool = {}

@@ -42,6 +42,7 @@ import numpy as np
 
 from robot_handover.geometry.transforms import angle_between_rotations, make_T
 from robot_handover.sim.demonstrations import DemoConfig, record_demonstrations
+from robot_handover.sim.demonstrations.scenes import TABLE_TOP_Z_M
 from robot_handover.skills.learn import learn_skill, start_orientation_errors
 from robot_handover.skills.substitution import substitute
 from robot_handover.skills.tasks import TASKS
@@ -148,8 +149,8 @@ def run(n_demos: int, repeats: int, seed: int) -> dict:
     level3 = {}
     for tool_name in ("screwdriver", "stubby_screwdriver"):
         tool = get_tool(tool_name)
-        a = skill_for("screw", tool, make_T(np.eye(3), [0.45, 0, 0.01]), skill=skills["screw"])
-        b = skill_for("screw", tool, make_T(R_wall, [0.55, 0, 0.2]), skill=skills["screw"])
+        a = skill_for("screw", tool, make_T(np.eye(3), [0.45, 0, TABLE_TOP_Z_M + 0.01]), skill=skills["screw"])
+        b = skill_for("screw", tool, make_T(R_wall, [0.55, 0, TABLE_TOP_Z_M + 0.2]), skill=skills["screw"])
         ang = float(np.rad2deg(angle_between_rotations(a.R_world_tool_candidates[0], b.R_world_tool_candidates[0])))
         level3[tool_name] = ang
         print(f"level III screw table vs wall with {tool_name}: {ang:.2f} deg")

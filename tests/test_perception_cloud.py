@@ -90,15 +90,15 @@ def test_depth_model_is_seeded_and_drops_edges_and_grazing_pixels() -> None:
 
 
 def test_rendered_table_is_at_its_height_in_metres() -> None:
-    from robot_handover.sim.perception_scenes import PerceptionScene
+    from robot_handover.sim.perception_scenes import PerceptionScene, scene_cloud_config
     from perception_helpers import box_tool
 
     with PerceptionScene(box_tool()) as scene:
         scene.set_tool_pose(None)
         rgb, depth = scene.render_perfect()
         frame = RGBDFrame(0.0, rgb, depth, scene.config.camera.intrinsics, scene.config.camera.T_world_camera)
-    res = frame_to_cloud(frame)
+    res = frame_to_cloud(frame, scene_cloud_config(scene.config))
     assert res.ok
     z = res.cloud.points_world[:, 2]
-    assert np.median(np.abs(z)) < 3e-4  # the table top is the world's z = 0
+    assert np.median(np.abs(z - scene.config.table_top_z)) < 3e-4  # the table top at its height
     assert len(z) > 0.5 * 640 * 480

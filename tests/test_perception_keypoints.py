@@ -21,7 +21,7 @@ from robot_handover.perception.keypoints import (  # noqa: E402
 from robot_handover.perception.results import REASON_CLUSTER_TOO_SMALL, PointCloud  # noqa: E402
 from robot_handover.perception.segmentation import make_candidate, prepare_background, segment_objects  # noqa: E402
 from robot_handover.perception.symmetry import surface_distance  # noqa: E402
-from robot_handover.sim.perception_scenes import PerceptionScene  # noqa: E402
+from robot_handover.sim.perception_scenes import PerceptionScene, scene_perception_config  # noqa: E402
 from robot_handover.tools.model import ToolModel  # noqa: E402
 from robot_handover.tools.registry import get_tool  # noqa: E402
 
@@ -118,17 +118,18 @@ def _on_handle(tool: ToolModel, p_tool: np.ndarray, tol: float = 0.02) -> bool:
 def test_handle_keypoint_lies_on_the_handle_in_rendered_scenes() -> None:
     """The issue's target (≥ 90 % of scenes) on a small sample: 4 tools x 4 scenes."""
     hits, total = 0, 0
+    cfg = scene_perception_config()
     for name in ("hammer", "spatula", "screwdriver", "spoon"):
         tool = get_tool(name)
         rng = np.random.default_rng(11)
         with PerceptionScene(tool) as scene:
             scene.set_tool_pose(None)
-            bg = prepare_background(scene.render(noise_seed=5))
+            bg = prepare_background(scene.render(noise_seed=5), cfg.cloud, cfg.segmentation)
             for i in range(4):
                 T = scene.sample_tool_pose(rng)
                 scene.set_tool_pose(T)
                 frame = scene.render(noise_seed=i)
-                seg = segment_objects(frame, bg)
+                seg = segment_objects(frame, bg, cfg.cloud, cfg.segmentation)
                 res = detect_affordances(seg.candidates[0], seg.plane_world, frame)
                 hits += bool(res.ok and _on_handle(tool, transform_points(T_inv(T), res.handle_world)))
                 total += 1

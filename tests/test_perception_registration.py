@@ -26,9 +26,12 @@ from robot_handover.perception.results import (  # noqa: E402
 from robot_handover.perception.segmentation import prepare_background, segment_objects  # noqa: E402
 from robot_handover.perception.symmetry import pose_error, tool_symmetries  # noqa: E402
 from robot_handover.signals import RGBDFrame  # noqa: E402
-from robot_handover.sim.perception_scenes import PerceptionScene  # noqa: E402
+from robot_handover.sim.perception_scenes import TABLE_TOP_Z_M, PerceptionScene, scene_perception_config  # noqa: E402
 from robot_handover.tools.registry import get_tool  # noqa: E402
 from perception_helpers import box_tool, two_boxes_touching  # noqa: E402
+
+#: Perception settings with the workspace box on the perception scene's table top.
+CFG = scene_perception_config()
 
 
 def _scenes(tool, n: int, seed: int):
@@ -53,13 +56,14 @@ def hammer_scenes():
 
 def test_table_plane_and_one_candidate(hammer_scenes) -> None:
     tool, bg, scenes = hammer_scenes
-    background = prepare_background(bg)
+    background = prepare_background(bg, CFG.cloud, CFG.segmentation)
     T, frame = scenes[0]
-    seg = segment_objects(frame, background)
+    seg = segment_objects(frame, background, CFG.cloud, CFG.segmentation)
     assert seg.ok and len(seg.candidates) == 1
     n = seg.plane_world[:3]
     assert np.degrees(np.arccos(n[2])) < 0.5  # the table normal is the world's +z
-    assert abs(seg.plane_world[3]) < 1.5e-3  # the table top is z = 0
+    # The table top is at its height: the plane n . p + d = 0 with d = -table_top_z.
+    assert abs(seg.plane_world[3] + TABLE_TOP_Z_M) < 1.5e-3
     # The cluster spans the tool's length (seen from above).
     L = np.ptp(tool.mesh().vertices[:, 0])
     assert seg.candidates[0].extent_m[0] == pytest.approx(L, rel=0.1)
@@ -72,11 +76,11 @@ def test_pose_of_a_known_tool_meets_the_targets(name: str, hammer_scenes) -> Non
     else:
         tool = get_tool(name)
         bg, scenes = _scenes(tool, 4, seed=2)
-    background = prepare_background(bg)
+    background = prepare_background(bg, CFG.cloud, CFG.segmentation)
     syms = tool_symmetries(tool)
     errs = []
     for T, frame in scenes:
-        res = perceive_tool(frame, tool, background)
+        res = perceive_tool(frame, tool, background, CFG)
         dt, dr = pose_error(res.T_world_tool, T, syms)
         if res.ok:
             # Accepted poses are within the 95th-percentile bounds.
@@ -91,7 +95,7 @@ def test_pose_of_a_known_tool_meets_the_targets(name: str, hammer_scenes) -> Non
 def test_gates_reject_a_wrong_pose(hammer_scenes) -> None:
     tool, bg, scenes = hammer_scenes
     T, frame = scenes[1]
-    seg = segment_objects(frame, prepare_background(bg))
+    seg = segment_objects(frame, prepare_background(bg, CFG.cloud, CFG.segmentation), CFG.cloud, CFG.segmentation)
     mc = model_surface(tool)
     pts = seg.candidates[0].cloud.points_world
     fit_true, rmse_true = fit_metrics(pts, T, mc, 0.004)
@@ -109,7 +113,7 @@ def test_gates_reject_a_wrong_pose(hammer_scenes) -> None:
 
 def test_wrong_model_is_reported_unreliable(hammer_scenes) -> None:
     _, bg, scenes = hammer_scenes
-    res = perceive_tool(scenes[2][1], get_tool("spatula"), prepare_background(bg))
+    res = perceive_tool(scenes[2][1], get_tool("spatula"), prepare_background(bg, CFG.cloud, CFG.segmentation), CFG)
     assert not res.ok
     assert res.reason.startswith((REASON_POSE_UNRELIABLE, REASON_TOUCHING))
 
@@ -118,14 +122,14 @@ def test_bad_frames_give_typed_results(hammer_scenes) -> None:
     tool, bg, scenes = hammer_scenes
     frame = scenes[0][1]
     empty = RGBDFrame(0.0, frame.rgb, np.full(frame.depth.shape, np.nan), frame.intrinsics, frame.T_world_camera)
-    res = perceive_tool(empty, tool, bg)
+    res = perceive_tool(empty, tool, bg, CFG)
     assert not res.ok and res.reason == REASON_EMPTY_DEPTH
     # The background itself: the tool is not in view.
-    res = perceive_tool(bg, tool, bg)
+    res = perceive_tool(bg, tool, bg, CFG)
     assert not res.ok and res.reason == REASON_NO_OBJECT
 
 
 def test_two_touching_objects_are_reported() -> None:
     bg, scenes = _scenes(two_boxes_touching(), 1, seed=3)
-    res = perceive_tool(scenes[0][1], box_tool(), bg, PerceptionConfig())
+    res = perceive_tool(scenes[0][1], box_tool(), bg, CFG)
     assert not res.ok and res.reason.startswith(REASON_TOUCHING), res.reason

@@ -15,6 +15,7 @@ import trimesh
 from robot_handover.cli.main import main
 from robot_handover.geometry.transforms import angle_between_rotations, make_T
 from robot_handover.sim.demonstrations import DemoConfig, record_demonstrations
+from robot_handover.sim.demonstrations.scenes import TABLE_TOP_Z_M
 from robot_handover.skills.io import load_skill, save_skill
 from robot_handover.skills.learn import learn_skill
 from robot_handover.skills.substitution import LOCAL, GLOBAL, SubstitutionConfig, _contact_patches, substitute
@@ -51,8 +52,8 @@ def test_stubby_screwdriver_screw_and_level_three(screw_skill):
     sub = substitute(screw_skill, tool)
     assert sub.reliable
     assert _fraction_on(sub, tool, "functional") >= 0.9
-    table = skill_for("screw", tool, make_T(np.eye(3), [0.45, 0, 0.01]), skill=screw_skill)
-    wall = skill_for("screw", tool, make_T(R_WALL, [0.55, 0, 0.2]), skill=screw_skill)
+    table = skill_for("screw", tool, make_T(np.eye(3), [0.45, 0, TABLE_TOP_Z_M + 0.01]), skill=screw_skill)
+    wall = skill_for("screw", tool, make_T(R_WALL, [0.55, 0, TABLE_TOP_Z_M + 0.2]), skill=screw_skill)
     assert len(table.T_world_tool_candidates) == 2  # two ways into the slot
     ang = np.rad2deg(angle_between_rotations(table.R_world_tool_candidates[0], wall.R_world_tool_candidates[0]))
     assert abs(ang - 90.0) <= 5.0
@@ -65,7 +66,7 @@ def test_metal_spoon_stir_is_vertical_whatever_the_pot(stir_skill):
     tool = get_tool("metal_spoon")
     sub = substitute(stir_skill, tool)
     assert sub.reliable and _fraction_on(sub, tool, "functional") >= 0.9
-    tilted = make_T(R_WALL, [0.4, 0, 0])  # a goal defined in the world ignores the pot's rotation
+    tilted = make_T(R_WALL, [0.4, 0, TABLE_TOP_Z_M])  # a goal defined in the world ignores the pot's rotation
     use = skill_for("stir", tool, tilted, skill=stir_skill)
     assert use.goal_frame == "world"
     down = use.R_world_tool_candidates[:, 2, 0]  # world z of the tool x axis, every candidate

@@ -221,13 +221,13 @@ def test_perception_scene_as_before(moved):
     t, fl = _geom(m, "table"), _geom(m, "floor")
     np.testing.assert_allclose(m.geom_pos[t], [0, 0, cfg.table_top_z - hz], atol=TOL)
     np.testing.assert_allclose(m.geom_size[t], [hx, hy, hz], atol=TOL)
-    np.testing.assert_allclose(m.geom_pos[fl], [0, 0, cfg.table_top_z - 0.75], atol=TOL)
+    np.testing.assert_allclose(m.geom_pos[fl], [0, 0, 0], atol=TOL)  # the floor is z = 0
     assert m.geom_contype[t] == m.geom_contype[fl] == 0
     T = cfg.camera.T_world_camera
     np.testing.assert_allclose(m.cam_pos[0], T[:3, 3], atol=TOL)
     np.testing.assert_allclose(m.cam_quat[0], R_to_quat(T[:3, :3] @ ps.R_CV_MJ), atol=TOL)
     # The OpenCV camera looks at its target along +z, x horizontal, y down.
-    f = np.array([0.0, 0.1, 0.1] if moved else [0.0, 0.0, 0.0]) - T[:3, 3]
+    f = np.array([0.0, 0.1, 0.1] if moved else [0.0, 0.0, ps.TABLE_TOP_Z_M]) - T[:3, 3]
     np.testing.assert_allclose(T[:3, 2], f / np.linalg.norm(f), atol=TOL)
     assert abs(T[2, 0]) < TOL and T[2, 1] < 0
 
@@ -236,7 +236,9 @@ def test_perception_scene_as_before(moved):
 def test_demonstration_scenes_as_before(tilted):
     from robot_handover.sim.demonstrations import scenes as ds
 
-    T = make_T(R_from_axis_angle([0.3, 0.2, 1.0], 0.7), [0.12, -0.05, 0.01]) if tilted else make_T(np.eye(3), [0.1, 0.05, 0])
+    top = ds.TABLE_TOP_Z_M
+    T = make_T(R_from_axis_angle([0.3, 0.2, 1.0], 0.7), [0.12, -0.05, top + 0.01]) if tilted \
+        else make_T(np.eye(3), [0.1, 0.05, top])
     tool = library.build("hammer")
     counts = {"pot": (21, 47), "block": (4, 5), "soft_block": (3, 5), "nail": (3, 7), "screw": (4, 8)}
     for manip, (nbody, ngeom) in counts.items():
@@ -244,7 +246,7 @@ def test_demonstration_scenes_as_before(tilted):
         m = sc.model
         assert (m.nbody, m.ngeom) == (nbody, ngeom), manip
         t = _geom(m, "table")
-        np.testing.assert_allclose(m.geom_pos[t], [0, 0, -0.02], atol=TOL)
+        np.testing.assert_allclose(m.geom_pos[t], [0, 0, top - 0.02], atol=TOL)
         np.testing.assert_allclose(m.geom_size[t], [1, 1, 0.02], atol=TOL)
         assert (m.geom_contype[t], m.geom_conaffinity[t]) == (2, 2)
         assert m.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST and m.opt.cone == mujoco.mjtCone.mjCONE_ELLIPTIC
@@ -254,3 +256,42 @@ def test_demonstration_scenes_as_before(tilted):
     sc = ds.build_scene(tool, "nail", T, np.random.default_rng(3))
     head = T[:3, 3] + T[:3, :3] @ [0, 0, -0.002]
     np.testing.assert_allclose(sc.model.geom_pos[_geom(sc.model, "nail_head")], head, atol=1e-6)  # 6 digits
+
+
+def test_perception_and_demonstration_scenes_are_in_the_common_frame():
+    """The table tops of the perception scene and of the demonstration scenes are at the
+    handover cell's table height above the floor z = 0 (not at the origin), and the default
+    camera and the scripted manipulanda stand on them."""
+    from robot_handover.sim import perception_scenes as ps
+    from robot_handover.sim.demonstrations import scenes as ds
+    from robot_handover.sim.demonstrations.scripts import DemoVariation, make_script
+    from robot_handover.sim.scene import SceneConfig
+
+    h = SceneConfig().table_height_m
+    assert h > 0.5
+    scene = ps.PerceptionScene.__new__(ps.PerceptionScene)
+    scene.tool, scene.config = library.build("mallet"), ps.PerceptionSceneConfig()
+    m = scene._build()
+    t, fl = _geom(m, "table"), _geom(m, "floor")
+    assert abs(m.geom_pos[t][2] + m.geom_size[t][2] - h) < TOL
+    assert abs(m.geom_pos[fl][2]) < TOL
+    cam = scene.config.camera.T_world_camera
+    assert abs(cam[2, 3] - (h + 0.55)) < TOL
+    scene._poses, scene._pose_probs = ps.stable_poses(scene.tool)
+    T_tool = scene.sample_tool_pose(np.random.default_rng(0))  # resting on the table top
+    assert abs((scene.tool.mesh().vertices @ T_tool[:3, :3].T + T_tool[:3, 3])[:, 2].min() - h) < 1e-6
+    box = ps.scene_cloud_config(scene.config)  # perception's workspace box lies on that top
+    assert box.workspace_lo_world[2] < h < box.workspace_hi_world[2]
+
+    hammer = library.build("hammer")
+    script = make_script("push", library.build("spatula"), 0, np.random.default_rng(1), DemoVariation())
+    assert abs(script.T_world_manip[2, 3] - h) < TOL  # the block's bottom on the table top
+    sc = ds.build_scene(hammer, "block", script.T_world_manip, np.random.default_rng(1))
+    t = _geom(sc.model, "table")
+    assert abs(sc.model.geom_pos[t][2] + sc.model.geom_size[t][2] - h) < TOL
+    d = mujoco.MjData(sc.model)
+    mujoco.mj_forward(sc.model, d)
+    block = sc.model.body(ds.MANIP_BODY).id
+    assert abs(d.xpos[block][2] - 0.02 - h) < 1e-6  # resting on the top, 2 cm half height
+    world_geoms = [g for g in range(sc.model.ngeom) if sc.model.geom_bodyid[g] == 0]
+    assert all(d.geom_xpos[g][2] > 0 for g in world_geoms)  # nothing below the floor z = 0

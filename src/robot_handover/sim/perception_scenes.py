@@ -14,16 +14,20 @@ as 0 here, as a sensor reports a missing pixel. The realistic sensor model of
 The tool rests on the table in one of its stable poses (trimesh's quasi-static
 analysis of the convex hull), at a random yaw and position in the placement region.
 
-World frame: z up, origin on the table top by default (``table_top_z`` = 0, the floor 0.75 m
-below): the frame of :mod:`robot_handover.sim.world` shifted up to the table top. There is
-no robot here, and the camera poses and tool poses that perception tests and studies
-compare against are stated in this frame, so the scene keeps it.
+World frame: the common frame of :mod:`robot_handover.sim.world` (z up, the floor the plane
+z = 0). The table top is at ``table_top_z``, by default the handover cell's table height
+(:data:`TABLE_TOP_Z_M`, ``SceneConfig.table_height_m``); the default camera, the light and
+the tool's placements are stated relative to the table top. Perception crops its cloud to a
+workspace box in the world: :func:`scene_perception_config` gives the perception settings
+whose box lies on this table (the default :class:`~robot_handover.perception.cloud.CloudConfig`
+box is stated for a table top at z = 0).
 """
 
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
@@ -31,8 +35,10 @@ import trimesh
 from numpy.typing import NDArray
 
 from robot_handover.geometry.transforms import R_from_axis_angle, R_to_quat, make_T
+from robot_handover.perception.cloud import CloudConfig
 from robot_handover.signals import CameraIntrinsics, RGBDFrame
 from robot_handover.sim.depth_model import DepthNoiseConfig, apply_depth_model
+from robot_handover.sim.scene import SceneConfig
 from robot_handover.sim.world import (
     ROLE_RGBA,
     CameraParams,
@@ -49,12 +55,18 @@ from robot_handover.sim.world import (
 )
 from robot_handover.tools.model import ToolModel
 
+if TYPE_CHECKING:
+    from robot_handover.perception.registration import PerceptionConfig
+
 Array = NDArray[np.float64]
 
 #: MuJoCo camera frame (looks along -z, y up) expressed in the OpenCV camera frame.
 R_CV_MJ = np.diag([1.0, -1.0, -1.0])
 
 _ROLE_RGBA = ROLE_RGBA
+
+#: Default height of the table top above the floor [m]: the handover cell's table.
+TABLE_TOP_Z_M = SceneConfig().table_height_m
 
 
 @dataclass(frozen=True, eq=False)
@@ -113,22 +125,50 @@ class PerceptionSceneConfig:
 
     Attributes:
         table_half_size_m: (3,) half extents of the table box [m]; its top is at z = table_top_z.
-        table_top_z: height of the table top in the world [m] (the world's z = 0 is the top).
+        table_top_z: height of the table top above the floor (z = 0) [m]; default the
+            handover cell's table height, :data:`TABLE_TOP_Z_M`.
         table_rgba: table colour (light wood).
-        camera: the RGB-D camera; default 0.45 m behind and 0.55 m above the table centre,
-            looking at it (≈ 0.7 m range, the D435's sweet spot).
+        camera: the RGB-D camera; default 0.45 m behind and 0.55 m above the centre of the
+            default table top, looking at it (≈ 0.7 m range, the D435's sweet spot).
         placement_half_extent_m: the tool's centre is placed uniformly in ± this box (x, y) [m].
         light_elevation_deg: (min, max) elevation of the random directional light [deg].
         depth_noise: the depth sensor model.
     """
 
     table_half_size_m: tuple[float, float, float] = (0.4, 0.4, 0.02)
-    table_top_z: float = 0.0
+    table_top_z: float = TABLE_TOP_Z_M
     table_rgba: tuple[float, float, float, float] = (0.62, 0.50, 0.36, 1.0)
-    camera: CameraSpec = field(default_factory=lambda: look_at_camera([-0.45, 0.0, 0.55], [0.0, 0.0, 0.0]))
+    camera: CameraSpec = field(
+        default_factory=lambda: look_at_camera([-0.45, 0.0, TABLE_TOP_Z_M + 0.55], [0.0, 0.0, TABLE_TOP_Z_M]))
     placement_half_extent_m: tuple[float, float] = (0.12, 0.15)
     light_elevation_deg: tuple[float, float] = (35.0, 85.0)
     depth_noise: DepthNoiseConfig = field(default_factory=DepthNoiseConfig)
+
+
+def scene_cloud_config(config: PerceptionSceneConfig | None = None, base: CloudConfig | None = None) -> CloudConfig:
+    """``base`` (default ``CloudConfig()``) with its workspace box on the table top of the scene
+    of ``config`` (default :class:`PerceptionSceneConfig`): the default ``CloudConfig`` box,
+    which is stated for a table top at z = 0 (0.8 x 0.8 m around the origin, from 5 cm below
+    the top to 30 cm above it), raised by ``table_top_z``."""
+    z = (config or PerceptionSceneConfig()).table_top_z
+    box = CloudConfig()
+    lo, hi = np.asarray(box.workspace_lo_world, float), np.asarray(box.workspace_hi_world, float)
+    lo[2] += z
+    hi[2] += z
+    return replace(base if base is not None else box,
+                   workspace_lo_world=tuple(lo.tolist()), workspace_hi_world=tuple(hi.tolist()))
+
+
+def scene_perception_config(
+    config: PerceptionSceneConfig | None = None, base: PerceptionConfig | None = None
+) -> PerceptionConfig:
+    """Perception settings for the scene of ``config`` (default :class:`PerceptionSceneConfig`):
+    ``base`` (default ``PerceptionConfig()``) with the workspace box of
+    :func:`scene_cloud_config` (the default box lies on a table top at z = 0, not on this one)."""
+    from robot_handover.perception.registration import PerceptionConfig
+
+    base = base if base is not None else PerceptionConfig()
+    return replace(base, cloud=scene_cloud_config(config, base.cloud))
 
 
 def stable_poses(tool: ToolModel, min_probability: float = 0.05) -> tuple[list[Array], Array]:
@@ -169,13 +209,14 @@ class PerceptionScene:
         hx, hy, hz = cfg.table_half_size_m
         add_table(spec, TableParams(half_extents_m=(hx, hy), half_thickness_m=hz, center_xy_m=(0, 0),
                                     top_z_m=cfg.table_top_z, rgba=tuple(cfg.table_rgba), contype=0, conaffinity=0))
-        add_floor(spec, FloorParams(z_m=cfg.table_top_z - 0.75, rgba=(0.3, 0.3, 0.3, 1), contype=0, conaffinity=0))
-        add_light(spec, LightParams(name="sun", p_world_m=(0, 0, 2), dir_world=(0.3, 0.2, -1), diffuse=(0.6, 0.6, 0.6),
-                                    directional=True, castshadow=True))
+        add_floor(spec, FloorParams(z_m=0.0, rgba=(0.3, 0.3, 0.3, 1), contype=0, conaffinity=0))
+        add_light(spec, LightParams(name="sun", p_world_m=(0, 0, cfg.table_top_z + 2), dir_world=(0.3, 0.2, -1),
+                                    diffuse=(0.6, 0.6, 0.6), directional=True, castshadow=True))
         R_world_cammj = cam.T_world_camera[:3, :3] @ R_CV_MJ
         add_camera(spec, CameraParams("rgbd", tuple(cam.T_world_camera[:3, 3].tolist()),
                                       quat_world_cam=tuple(R_to_quat(R_world_cammj).tolist()), fovy_deg=cam.fovy_deg))
-        add_tool_mocap(spec, self.tool, ToolMocapParams(name="tool", role_rgba=_ROLE_RGBA))
+        add_tool_mocap(spec, self.tool,
+                       ToolMocapParams(name="tool", role_rgba=_ROLE_RGBA, p_world_m=(0, 0, cfg.table_top_z)))
         return spec.compile()
 
     # --- scene state -------------------------------------------------------------------
@@ -193,9 +234,9 @@ class PerceptionScene:
         return make_T(R_from_axis_angle([0, 0, 1], yaw), p) @ T_plane_tool
 
     def set_tool_pose(self, T_world_tool: Array | None) -> None:
-        """Place the tool; None moves it far below the floor (a background frame)."""
+        """Place the tool; None moves it far below the table (a background frame)."""
         if T_world_tool is None:
-            self.data.mocap_pos[0] = [0.0, 0.0, -50.0]
+            self.data.mocap_pos[0] = [0.0, 0.0, self.config.table_top_z - 50.0]
             self.data.mocap_quat[0] = [1.0, 0, 0, 0]
         else:
             T = np.asarray(T_world_tool, float)

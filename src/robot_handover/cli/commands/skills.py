@@ -38,7 +38,7 @@ examples:
   handover skills transfer screw stubby_screwdriver    contact area + start orientation
   handover skills transfer --skill stir.json --tool metal_spoon --json
   handover skills transfer knock workshop:hammer --json
-  handover skills transfer screw screwdriver --manip-pose "0.55 0 0.2 0.7071 0 -0.7071 0"
+  handover skills transfer screw screwdriver --manip-pose "0.55 0 0.95 0.7071 0 -0.7071 0"
 """
 
 

@@ -38,7 +38,7 @@ from robot_handover.perception.segmentation import prepare_background, segment_o
 from robot_handover.perception.symmetry import describe_symmetries, pose_error, tool_symmetries
 from robot_handover.refusal import Refusal, RefusalCode
 from robot_handover.sim.depth_model import DepthNoiseConfig
-from robot_handover.sim.perception_scenes import PerceptionScene, PerceptionSceneConfig
+from robot_handover.sim.perception_scenes import PerceptionScene, PerceptionSceneConfig, scene_perception_config
 from robot_handover.tools.model import ToolModel
 from robot_handover.tools.registry import get_tool, list_tools
 
@@ -58,7 +58,9 @@ class PerceptionStudyConfig:
             procedural tool and, when the data set is present, every Workshop Tools mesh.
         scenes_per_tool: random scenes per tool (the issue asks for ≥ 50).
         seed: master seed (scene poses, lighting, depth noise).
-        perception: cloud / segmentation / registration parameters.
+        perception: cloud / segmentation / registration parameters (default: the defaults with
+            the workspace box on the scene's table top,
+            :func:`~robot_handover.sim.perception_scenes.scene_perception_config`).
         keypoints: the geometric keypoint detector's parameters.
         depth_noise: the depth sensor model.
         use_background: subtract a background frame of the empty table (000 §II-B).
@@ -68,7 +70,7 @@ class PerceptionStudyConfig:
     tools: tuple[str, ...] = ()
     scenes_per_tool: int = 50
     seed: int = 0
-    perception: PerceptionConfig = field(default_factory=PerceptionConfig)
+    perception: PerceptionConfig = field(default_factory=scene_perception_config)
     keypoints: KeypointConfig = field(default_factory=KeypointConfig)
     depth_noise: DepthNoiseConfig = field(default_factory=DepthNoiseConfig)
     use_background: bool = True

@@ -1,8 +1,9 @@
 """MuJoCo demonstration scenes: a weld-driven tool and one manipulandum per task (layer 8).
 
-Every scene has a table top at z = 0 (world z up: the frame of :mod:`robot_handover.sim.world`
-shifted to the table top, which is where every script and recorded pose lives; the scene has
-no floor or robot), a *mocap* body ``target`` that
+Every scene is in the common world frame of :mod:`robot_handover.sim.world` (z up, origin on
+the floor): a table top at :data:`TABLE_TOP_Z_M` (the handover cell's table height,
+``SceneConfig.table_height_m``; the floor, z = 0, is not drawn, nor are table legs or a
+robot), on which the scripts place the manipulandum, a *mocap* body ``target`` that
 the scripted demonstrator moves, and the tool as a free body welded to the target
 by a soft equality constraint (``solref`` below), so the tool follows the script
 but is stopped and deflected by contacts like a held tool. The tool is gravity
@@ -41,6 +42,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robot_handover.geometry.transforms import R_to_quat
+from robot_handover.sim.scene import SceneConfig
 from robot_handover.sim.world import LightParams, TableParams, add_light, add_table
 from robot_handover.tools.model import ToolModel
 
@@ -69,10 +71,15 @@ _ENV = {"contype": 2, "conaffinity": 2}
 _MANIP_TOOL_ONLY = {"contype": 0, "conaffinity": 1}
 #: Names of the environment geoms (everything else but the tool is manipulandum).
 ENV_GEOMS = ("table", "wall", "wood")
-#: The environment's table (its top at z = 0) and light.
-_TABLE = TableParams(half_extents_m=(1.0, 1.0), center_xy_m=(0.0, 0.0), top_z_m=0.0, rgba=(0.8, 0.75, 0.7, 1.0),
-                     contype=_ENV["contype"], conaffinity=_ENV["conaffinity"])
-_LIGHT = LightParams(p_world_m=(0.0, 0.0, 2.0))
+#: Height of the table top above the floor [m]: the handover cell's table.
+TABLE_TOP_Z_M = SceneConfig().table_height_m
+#: The environment's table (its top at :data:`TABLE_TOP_Z_M`) and light (2 m above the top).
+_TABLE = TableParams(half_extents_m=(1.0, 1.0), center_xy_m=(0.0, 0.0), top_z_m=TABLE_TOP_Z_M,
+                     rgba=(0.8, 0.75, 0.7, 1.0), contype=_ENV["contype"], conaffinity=_ENV["conaffinity"])
+_LIGHT = LightParams(p_world_m=(0.0, 0.0, TABLE_TOP_Z_M + 2.0))
+#: Where the tool and its target are put when the scene is built, before a script poses
+#: them (half a metre above the table top).
+_TOOL_START_M = (0.0, 0.0, TABLE_TOP_Z_M + 0.5)
 _BOX, _CYLINDER, _SPHERE = mujoco.mjtGeom.mjGEOM_BOX, mujoco.mjtGeom.mjGEOM_CYLINDER, mujoco.mjtGeom.mjGEOM_SPHERE
 #: Default size of a site (MuJoCo's) for sites given a radius only.
 _SITE_SIZE = 0.005
@@ -106,6 +113,13 @@ def _g6(a: Array) -> list[float]:
     return [float(f"{float(x):.6g}") for x in np.ravel(a)]
 
 
+def _g6_pos(p: Array) -> list[float]:
+    """The position ``p`` (3,) [m, world] with its height above the table top rounded to 6
+    significant digits (:func:`_g6`), so a stated position is as precise at any table height."""
+    q = np.asarray(p, dtype=float) - [0.0, 0.0, TABLE_TOP_Z_M]
+    return [float(x) for x in np.asarray(_g6(q)) + [0.0, 0.0, TABLE_TOP_Z_M]]
+
+
 def _f4(x: float) -> float:
     """``x`` rounded to 4 decimals [m]."""
     return float(f"{x:.4f}")
@@ -113,7 +127,7 @@ def _f4(x: float) -> float:
 
 def _pose(T: Array) -> dict[str, list[float]]:
     """``pos`` and ``quat`` keyword arguments of the pose ``T`` (4, 4)."""
-    return {"pos": _g6(T[:3, 3]), "quat": _g6(R_to_quat(T[:3, :3]))}
+    return {"pos": _g6_pos(T[:3, 3]), "quat": _g6(R_to_quat(T[:3, :3]))}
 
 
 def _add_tool(spec: mujoco.MjSpec, tool: ToolModel) -> None:
@@ -121,7 +135,7 @@ def _add_tool(spec: mujoco.MjSpec, tool: ToolModel) -> None:
     vertices)."""
     for i, part in enumerate(tool.parts):
         spec.add_mesh(name=f"tool_part{i}", uservert=_g6(np.asarray(part.mesh.vertices, dtype=float)))
-    body = spec.worldbody.add_body(name=TOOL_BODY, pos=[0, 0, 0.5], gravcomp=1.0)
+    body = spec.worldbody.add_body(name=TOOL_BODY, pos=list(_TOOL_START_M), gravcomp=1.0)
     body.add_freejoint(name="tool_free")
     for i, part in enumerate(tool.parts):
         body.add_geom(name=f"tool_{i}_{part.name}", type=mujoco.mjtGeom.mjGEOM_MESH, meshname=f"tool_part{i}",
@@ -134,7 +148,7 @@ def _add_pot(spec: mujoco.MjSpec, T_world_manip: Array, n_particles: int, rng: n
     p = T_world_manip[:3, 3]
     r, h, t = POT_INNER_RADIUS_M, POT_HEIGHT_M, 0.006
     grey = [0.3, 0.3, 0.35, 1]
-    wb.add_geom(name="pot_bottom", type=_CYLINDER, size=[_f4(r + t), 0.004, 0], pos=_g6(p + [0, 0, -0.004]),
+    wb.add_geom(name="pot_bottom", type=_CYLINDER, size=[_f4(r + t), 0.004, 0], pos=_g6_pos(p + [0, 0, -0.004]),
                 rgba=grey, **_MANIP)
     n = 24
     half_w = (r + t) * np.tan(np.pi / n) + 0.001
@@ -142,7 +156,7 @@ def _add_pot(spec: mujoco.MjSpec, T_world_manip: Array, n_particles: int, rng: n
         a = 2 * np.pi * k / n
         c = p + [(r + t / 2) * np.cos(a), (r + t / 2) * np.sin(a), h / 2]
         q = R_to_quat(np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]]))
-        wb.add_geom(name=f"pot_wall{k}", type=_BOX, size=[_f4(t / 2), _f4(half_w), _f4(h / 2)], pos=_g6(c),
+        wb.add_geom(name=f"pot_wall{k}", type=_BOX, size=[_f4(t / 2), _f4(half_w), _f4(h / 2)], pos=_g6_pos(c),
                     quat=_g6(q), rgba=grey, **_MANIP)
     rad = 0.012
     for k in range(n_particles):
@@ -150,7 +164,7 @@ def _add_pot(spec: mujoco.MjSpec, T_world_manip: Array, n_particles: int, rng: n
         a = rng.uniform(0, 2 * np.pi)
         layer = k // 12
         c = p + [rr * np.cos(a), rr * np.sin(a), rad + 0.001 + layer * 2.1 * rad]
-        body = wb.add_body(name=f"particle{k}", pos=_g6(c))
+        body = wb.add_body(name=f"particle{k}", pos=_g6_pos(c))
         body.add_freejoint()
         body.add_geom(type=_SPHERE, size=[rad, 0, 0], density=1000, friction=[0.1, 0.005, 0.0001],
                       rgba=[0.2, 0.4, 0.9, 1], **_MANIP)
@@ -182,7 +196,7 @@ def _block(spec: mujoco.MjSpec, T: Array, n_particles: int, rng: np.random.Gener
     body_T[:3, 3] = T[:3, 3] + T[:3, :3] @ [0, 0, half[2]]
     offset = np.eye(4)
     offset[:3, 3] = [0, 0, -half[2]]
-    spec.worldbody.add_site(name="goal", pos=_g6(T[:3, 3] + [0.12, 0, 0.001]), size=[0.01, _SITE_SIZE, _SITE_SIZE],
+    spec.worldbody.add_site(name="goal", pos=_g6_pos(T[:3, 3] + [0.12, 0, 0.001]), size=[0.01, _SITE_SIZE, _SITE_SIZE],
                             rgba=[0, 1, 0, 0.5])
     body = spec.worldbody.add_body(name=MANIP_BODY, **_pose(body_T))
     body.add_freejoint()
@@ -195,7 +209,8 @@ def _soft_block(spec: mujoco.MjSpec, T: Array, n_particles: int, rng: np.random.
     """The static soft block (frame at its top-face centre)."""
     half = np.array([0.05, 0.04, 0.025])
     c = T[:3, 3] + T[:3, :3] @ [0, 0, -half[2]]
-    spec.worldbody.add_geom(name="soft_block", type=_BOX, size=_g6(half), pos=_g6(c), quat=_g6(R_to_quat(T[:3, :3])),
+    spec.worldbody.add_geom(name="soft_block", type=_BOX, size=_g6(half), pos=_g6_pos(c),
+                            quat=_g6(R_to_quat(T[:3, :3])),
                             solref=[0.02, 1], solimp=[0.5, 0.9, 0.01, 0.5, 2.0], rgba=[0.95, 0.9, 0.6, 1], **_MANIP)
     return _Manip()
 
@@ -208,10 +223,11 @@ def _nail(spec: mujoco.MjSpec, T: Array, n_particles: int, rng: np.random.Genera
     shank = T[:3, 3] + T[:3, :3] @ [0, 0, -0.014]
     wood = T[:3, 3] + T[:3, :3] @ [0, 0, -0.044]
     metal = [0.5, 0.5, 0.55, 1]
-    wb.add_geom(name="nail_head", type=_CYLINDER, size=[0.006, 0.002, 0], pos=_g6(head), quat=q, rgba=metal, **_MANIP)
-    wb.add_geom(name="nail_shank", type=_CYLINDER, size=[0.0015, 0.012, 0], pos=_g6(shank), quat=q, rgba=metal,
+    wb.add_geom(name="nail_head", type=_CYLINDER, size=[0.006, 0.002, 0], pos=_g6_pos(head), quat=q, rgba=metal,
                 **_MANIP)
-    wb.add_geom(name="wood", type=_BOX, size=[0.05, 0.05, 0.02], pos=_g6(wood), quat=q, rgba=[0.6, 0.45, 0.3, 1],
+    wb.add_geom(name="nail_shank", type=_CYLINDER, size=[0.0015, 0.012, 0], pos=_g6_pos(shank), quat=q, rgba=metal,
+                **_MANIP)
+    wb.add_geom(name="wood", type=_BOX, size=[0.05, 0.05, 0.02], pos=_g6_pos(wood), quat=q, rgba=[0.6, 0.45, 0.3, 1],
                 **_ENV)
     return _Manip()
 
@@ -224,7 +240,7 @@ def _screw(spec: mujoco.MjSpec, T: Array, n_particles: int, rng: np.random.Gener
     yc = sw / 2 + half_side
     if abs(T[2, 2]) < 0.7:  # a screw in a wall: add the wall behind the head
         wall_c = T[:3, 3] + T[:3, :3] @ [0, 0, -hh - 0.011]
-        spec.worldbody.add_geom(name="wall", type=_BOX, size=[0.3, 0.3, 0.01], pos=_g6(wall_c),
+        spec.worldbody.add_geom(name="wall", type=_BOX, size=[0.3, 0.3, 0.01], pos=_g6_pos(wall_c),
                                 quat=_g6(R_to_quat(T[:3, :3])), rgba=[0.85, 0.85, 0.8, 1], **_ENV)
     body = spec.worldbody.add_body(name=MANIP_BODY, **_pose(T))
     body.add_joint(name="screw_hinge", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 0, 1], damping=0.002,
@@ -299,7 +315,7 @@ def build_scene(
         raise ValueError(f"unknown manipulandum {manipulandum!r}; expected pot, block, soft_block, nail or screw")
     spec = _scene_spec(manipulandum, timestep_s)
     part = _MANIPULANDA[manipulandum](spec, T, n_particles, rng)
-    spec.worldbody.add_body(name=TARGET_BODY, mocap=True, pos=[0, 0, 0.5])
+    spec.worldbody.add_body(name=TARGET_BODY, mocap=True, pos=list(_TOOL_START_M))
     _add_tool(spec, tool)
     _weld(spec)
     model = spec.compile()

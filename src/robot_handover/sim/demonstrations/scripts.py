@@ -1,6 +1,8 @@
 """Scripted demonstrators: how a person would move the source tool through each task (layer 8).
 
-A script is a piecewise motion of the tool frame in the world, built around a
+A script is a piecewise motion of the tool frame in the world (the common frame of
+:mod:`robot_handover.sim.world`: the manipulandum is placed on the demonstration table, whose
+top is at :data:`~robot_handover.sim.demonstrations.scenes.TABLE_TOP_Z_M`), built around a
 *use point* on the tool's functional part (spoon bowl centre, spatula blade centre,
 knife edge, hammer face, screwdriver tip) and the task's nominal *start-of-use
 pose*:
@@ -34,6 +36,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from robot_handover.geometry.transforms import R_from_axis_angle, make_T, min_jerk, so3_exp
+from robot_handover.sim.demonstrations.scenes import TABLE_TOP_Z_M
 from robot_handover.tools.model import ToolModel
 
 Array = NDArray[np.float64]
@@ -117,6 +120,11 @@ def _spread_angle(index: int, rng: np.random.Generator, noise_rad: float = float
     return float((a + np.pi) % (2 * np.pi) - np.pi)
 
 
+def _on_table(x: float, y: float, height_m: float) -> Array:
+    """The world point (3,) [m] at (``x``, ``y``), ``height_m`` above the table top."""
+    return np.array([x, y, TABLE_TOP_Z_M + height_m])
+
+
 def _yaw(a: float) -> Array:
     return R_from_axis_angle([0, 0, 1], a)
 
@@ -184,7 +192,7 @@ def _draw(task: str, tool: ToolModel, rng: np.random.Generator, var: DemoVariati
 def _stir(v: _Draw, index: int, rng: np.random.Generator) -> _Motion:
     """One and a half circles in the pot, the tool vertical, started at a spread phase."""
     yaw_m = float(rng.uniform(-np.pi, np.pi))
-    T_wm = make_T(_yaw(yaw_m), np.array([0.45, 0.0, 0.0]) + v.dp)
+    T_wm = make_T(_yaw(yaw_m), _on_table(0.45, 0.0, 0.0) + v.dp)
     phi0 = yaw_m + _spread_angle(index, rng)  # spread relative to the pot
     R_base = np.column_stack([[0, 0, -1.0], [-1.0, 0, 0], [0, 1.0, 0]])  # x down, z tangent
     r_c, h = 0.05, 0.045
@@ -200,7 +208,7 @@ def _stir(v: _Draw, index: int, rng: np.random.Generator) -> _Motion:
 
 def _push(v: _Draw, index: int, rng: np.random.Generator) -> _Motion:
     """The blade tilted 35 deg pushes the block 15 cm along +x."""
-    T_wm = make_T(_yaw(np.deg2rad(rng.uniform(-30, 30))), np.array([0.45, 0.0, 0.0]) + v.dp)
+    T_wm = make_T(_yaw(np.deg2rad(rng.uniform(-30, 30))), _on_table(0.45, 0.0, 0.0) + v.dp)
     a = np.deg2rad(35.0)
     R = v.R_noise @ np.column_stack([[np.sin(a), 0, -np.cos(a)], [0, 1.0, 0], [np.cos(a), 0, np.sin(a)]])
     p0 = T_wm[:3, 3] + np.array([-0.075, 0, 0.045]) + v.p_noise
@@ -214,7 +222,7 @@ def _push(v: _Draw, index: int, rng: np.random.Generator) -> _Motion:
 
 def _cut(v: _Draw, index: int, rng: np.random.Generator) -> _Motion:
     """The edge presses 2 mm into the soft block, then saws along its line."""
-    T_wm = make_T(_yaw(np.deg2rad(rng.uniform(-60, 60))), np.array([0.45, 0.0, 0.05]) + v.dp)
+    T_wm = make_T(_yaw(np.deg2rad(rng.uniform(-60, 60))), _on_table(0.45, 0.0, 0.05) + v.dp)
     R_mt = np.column_stack([[1.0, 0, 0], [0, 0, 1.0], [0, -1.0, 0]])  # edge (-y) down, along the line
     R = T_wm[:3, :3] @ v.R_noise @ R_mt
     x0 = float(rng.uniform(-0.01, 0.01))
@@ -231,7 +239,7 @@ def _cut(v: _Draw, index: int, rng: np.random.Generator) -> _Motion:
 def _knock(v: _Draw, index: int, rng: np.random.Generator) -> _Motion:
     """Three knocks on the nail, the hammer swung about a pivot 30 cm behind its head."""
     yaw_m = float(rng.uniform(-np.pi, np.pi))
-    T_wm = make_T(_yaw(yaw_m), np.array([0.45, 0.0, 0.03]) + v.dp)
+    T_wm = make_T(_yaw(yaw_m), _on_table(0.45, 0.0, 0.03) + v.dp)
     psi = yaw_m + _spread_angle(index, rng)  # spread relative to the nail
     x = np.array([np.cos(psi), np.sin(psi), 0.0])
     R0 = v.R_noise @ np.column_stack([x, [0, 0, 1.0], np.cross(x, [0, 0, 1.0])])
@@ -267,11 +275,11 @@ def _screw(v: _Draw, index: int, rng: np.random.Generator) -> _Motion:
     wall = index % 2 == 1
     tilt = _noise_rotation(rng, np.deg2rad(8.0) / np.sqrt(2))  # ~8 deg total tilt
     spin = _yaw(rng.uniform(-np.pi, np.pi))
-    if wall:  # axis out of a wall at x = 0.55, pointing back toward -x
+    if wall:  # axis out of a wall at x = 0.55, 0.2 m above the table, pointing back toward -x
         R_mount = np.column_stack([[0, 0, 1.0], [0, 1.0, 0], [-1.0, 0, 0]])
-        T_wm = make_T(tilt @ R_mount @ spin, np.array([0.55, 0.0, 0.2]) + v.dp * [0, 1, 0])
+        T_wm = make_T(tilt @ R_mount @ spin, _on_table(0.55, 0.0, 0.2) + v.dp * [0, 1, 0])
     else:
-        T_wm = make_T(tilt @ spin, np.array([0.45, 0.0, 0.012]) + v.dp)
+        T_wm = make_T(tilt @ spin, _on_table(0.45, 0.0, 0.012) + v.dp)
     way = np.pi * ((index // 2) % 2)  # both ways, independent of table/wall
     R_mt = _yaw(way) @ v.R_noise @ np.column_stack([[0, 0, -1.0], [1.0, 0, 0], [0, -1.0, 0]])
     turn = -1.5 * np.pi

@@ -17,12 +17,13 @@ model's ids):
   :func:`add_tool_mocap` (:class:`ToolMocapParams`, a posed visual tool);
 * :func:`add_task_props` (:class:`PropsParams`).
 
-Scenes built on it: :mod:`robot_handover.sim.scene` (the handover cell, in this frame);
-:mod:`robot_handover.sim.tool_use.scene`, :mod:`robot_handover.sim.perception_scenes` and
-:mod:`robot_handover.sim.demonstrations.scenes` keep their origin on the table top (the
-frame above, shifted up to the table top; each module says why) and place their table (and
-floor) accordingly. :mod:`robot_handover.sim.bench_scene` (the planar 003 bench) stays MJCF
-(its docstring says why).
+Scenes built on it: :mod:`robot_handover.sim.scene` (the handover cell),
+:mod:`robot_handover.sim.perception_scenes` and :mod:`robot_handover.sim.demonstrations.scenes`
+are in this frame, their table tops at the cell's table height (``SceneConfig.table_height_m``);
+:mod:`robot_handover.sim.tool_use.scene` keeps its origin on the table top (the frame above,
+shifted up to the table top; its docstring says why) and places its table (and floor)
+accordingly. :mod:`robot_handover.sim.bench_scene` (the planar 003 bench) stays MJCF (its
+docstring says why).
 """
 
 from robot_handover.sim.world.camera import (

@@ -154,15 +154,17 @@ class ToolMocapParams:
     Attributes:
         name: body name; part k: mesh ``tool_part<k>``, geom ``tool_geom<k>``.
         role_rgba: colour by part role where the tool names none.
+        p_world_m: position (3,) [m] of the body in the model (the scene poses it at run time).
     """
 
     name: str = "tool"
     role_rgba: dict[str, tuple[float, float, float, float]] = field(default_factory=lambda: dict(ROLE_RGBA))
+    p_world_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 def add_tool_mocap(spec: mujoco.MjSpec, tool: ToolModel, params: ToolMocapParams = ToolMocapParams()) -> mujoco.MjsBody:
     """Add ``tool`` as a mocap body, one shell-inertia mesh geom per part."""
-    body = spec.worldbody.add_body(name=params.name, mocap=True)
+    body = spec.worldbody.add_body(name=params.name, mocap=True, pos=list(params.p_world_m))
     for k, part in enumerate(tool.parts):
         mname = f"tool_part{k}"
         _add_mesh(spec, mname, part.mesh, shell=True)
