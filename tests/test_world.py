@@ -194,7 +194,7 @@ def test_tool_use_scene_as_before(channel):
     cands = [(tl, tus.slot_pose(cfg, i)) for i, tl in enumerate(tools)]
     ch = tus.Channel(0.5, 0.05, 0.12) if channel else None
     m, d = _forward(tus.build_tool_use_spec(cands, channel=ch, config=cfg))
-    assert (m.nbody, m.ngeom - sum(len(tl.boxes) for tl in tools), m.ncam, m.nlight) == (26, 62 if channel else 60, 1, 2)
+    assert (m.nbody, m.ngeom - sum(len(tl.boxes) for tl in tools), m.ncam, m.nlight) == (26, 62 if channel else 60, 2, 2)
     np.testing.assert_allclose(m.body_pos[m.body("base").id], [0, 0, 0], atol=TOL)
     t = _geom(m, "table")
     (tx, ty), (cx, cy) = cfg.table_half_extents_m, cfg.table_center_xy_m
@@ -203,6 +203,12 @@ def test_tool_use_scene_as_before(channel):
     np.testing.assert_allclose(m.geom_friction[t], [cfg.table_friction, 0.005, 0.0001], atol=TOL)
     _assert_looks_at(m, d, tus.CAMERA, (0.55, -1.6, 1.6), (0.55, 0.1, 0.0))
     assert abs(m.cam_fovy[0] - 45.0) < TOL
+    # The robot's RGB-D camera looks straight down, its image x along world +x.
+    c = m.camera(tus.RGBD_CAMERA).id
+    np.testing.assert_allclose(d.cam_xpos[c], cfg.rgbd_p_world_m, atol=TOL)
+    np.testing.assert_allclose(d.cam_xmat[c].reshape(3, 3)[:, 2], [0, 0, 1], atol=TOL)
+    np.testing.assert_allclose(d.cam_xmat[c].reshape(3, 3)[:, 0], [1, 0, 0], atol=TOL)
+    assert abs(m.cam_fovy[c] - cfg.rgbd_fovy_deg) < TOL
     np.testing.assert_allclose(m.light_pos[m.nlight - 1], [0.5, 0, 2.5], atol=TOL)  # after the robot's own
 
 

@@ -58,7 +58,10 @@ class ToolUseRobot(RobotCell, Protocol):
 
 @runtime_checkable
 class ToolUseScene(Protocol):
-    """What the task's world shows the robot (the simulation knows it as ground truth).
+    """What the task's world shows the robot beyond its camera (the simulation knows it as
+    ground truth): the object's size (the task names the object), the goal and the object's
+    pose for a run that skips perception (``perception="truth"``), trackers on the
+    candidates, and the measurements of the outcome.
 
     Attributes:
         obj: the object's size.
@@ -74,7 +77,12 @@ class ToolUseScene(Protocol):
         """The object's centre (3,) [m]."""
 
     def T_world_candidate(self, i: int) -> Array:
-        """Pose (4, 4) of presented candidate ``i``'s frame."""
+        """Pose (4, 4) of presented candidate ``i``'s frame, as a tracker on it reports it
+        (the eq 10 calibration's observation of the held tool's centre point)."""
+
+    def candidate_at(self, p_world: Array, tol_m: float = 0.03) -> int | None:
+        """The tracker's identity of the presented candidate at ``p_world`` (3,) [m] (what
+        the camera saw there), or None when none lies within ``tol_m`` [m]."""
 
     def object_moved_m(self) -> float:
         """Horizontal distance the object moved since the trial started [m]."""

@@ -13,7 +13,7 @@ kv/kp = 0.2 s), as the handover cell does.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
@@ -37,11 +37,13 @@ from robot_handover.robot.description import (
 )
 from robot_handover.signals import CameraIntrinsics, GripperState, HandObservation, JointState, KinematicModel, RGBDFrame, Wrench
 from robot_handover.sim.cell import PAD_GAP_CLOSED_M
+from robot_handover.sim.depth_model import DepthNoiseConfig, apply_depth_model
 from robot_handover.sim.servo import feedforward_ctrl, servo_lag_s
 from robot_handover.sim.tool_use.scene import (
     CANDIDATE_PREFIX,
     CAMERA,
     OBJECT_BODY,
+    RGBD_CAMERA,
     Channel,
     ObjectSpec,
     ToolUseSceneConfig,
@@ -61,12 +63,16 @@ class CellRunConfig:
         record_every_s: period of the object-path record [s].
         video_fps: frame rate of a recorded video [Hz].
         video_size: (width, height) of a video frame [px].
+        depth_noise: the RGB-D camera's depth model (:mod:`robot_handover.sim.depth_model`).
+        camera_seed: seed of the depth noise; the k-th frame of a cell uses ``camera_seed + k``.
     """
 
     settle_s: float = 0.3
     record_every_s: float = 0.02
     video_fps: float = 25.0
     video_size: tuple[int, int] = (640, 480)
+    depth_noise: DepthNoiseConfig = field(default_factory=DepthNoiseConfig)
+    camera_seed: int = 0
 
 
 class ToolUseCell:
@@ -104,7 +110,8 @@ class ToolUseCell:
             w.solimp = [0.99, 0.999, 0.001, 0.5, 2.0]
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
-        self.obj, self.channel, self.run_config = obj, channel, run
+        self.obj, self.channel, self.run_config, self.scene_config = obj, channel, run, scene
+        self._n_camera_frames = 0
         self.candidates = candidates
         self.p_goal_xy = np.asarray(p_goal_xy, float)
         m, d = self.model, self.data
@@ -160,6 +167,20 @@ class ToolUseCell:
     def T_world_candidate(self, i: int) -> Array:
         """Pose (4, 4) of candidate ``i``'s frame in the world (ground truth)."""
         return make_T(self.data.xmat[self._cand[i]].reshape(3, 3), self.data.xpos[self._cand[i]])
+
+    def candidate_at(self, p_world: Array, tol_m: float = 0.03) -> int | None:
+        """The presented candidate whose body passes nearest ``p_world`` (3,) [m], when within
+        ``tol_m`` of it (the tracker's identity of what the camera saw there), else None."""
+        p = np.asarray(p_world, float)
+        best, best_d = None, tol_m
+        for i, (tool, _) in enumerate(self.candidates):
+            T = self.T_world_candidate(i)
+            q = T[:3, :3].T @ (p - T[:3, 3])
+            d = min(float(np.linalg.norm(np.maximum(np.abs(q - np.asarray(b.center)) - np.asarray(b.half), 0.0)))
+                    for b in tool.boxes)
+            if d <= best_d:
+                best, best_d = i, d
+        return best
 
     def object_moved_m(self) -> float:
         """Horizontal distance the object moved since the scene settled [m]."""
@@ -253,23 +274,27 @@ class ToolUseCell:
         return Wrench(self.time(), f, tq)
 
     def camera_frame(self) -> RGBDFrame:
-        """RGB-D frame of the overview camera at the video size (no depth noise model)."""
-        w, h = self.run_config.video_size
+        """One frame of the robot's RGB-D camera over the table (``ToolUseSceneConfig.rgbd_*``)
+        with the depth model of ``CellRunConfig.depth_noise`` (seeded per frame); 0 where
+        the depth is missing."""
+        w, h = self.scene_config.rgbd_size_px
         if self._camera is None:
             self._camera = mujoco.Renderer(self.model, height=h, width=w)
         r = self._camera
-        r.update_scene(self.data, camera=CAMERA)
+        r.update_scene(self.data, camera=RGBD_CAMERA)
         rgb = r.render().copy()
         r.enable_depth_rendering()
-        r.update_scene(self.data, camera=CAMERA)
+        r.update_scene(self.data, camera=RGBD_CAMERA)
         depth = r.render().astype(float).copy()
         r.disable_depth_rendering()
-        cam = self.model.camera(CAMERA)
+        cam = self.model.camera(RGBD_CAMERA)
         fy = 0.5 * h / np.tan(np.deg2rad(float(self.model.cam_fovy[cam.id])) / 2)
         K = CameraIntrinsics(fy, fy, (w - 1) / 2, (h - 1) / 2, w, h)
         T = make_T(self.data.cam_xmat[cam.id].reshape(3, 3) @ np.diag([1.0, -1.0, -1.0]), self.data.cam_xpos[cam.id])
         depth[depth >= 0.99 * self.model.stat.extent * self.model.vis.map.zfar] = 0.0
-        return RGBDFrame(self.time(), rgb, depth, K, T)
+        seed = self.run_config.camera_seed + self._n_camera_frames
+        self._n_camera_frames += 1
+        return RGBDFrame(self.time(), rgb, apply_depth_model(depth, K, self.run_config.depth_noise, seed=seed), K, T)
 
     def receiver_hand(self) -> HandObservation:
         """No receiver in the tool-use cell: never tracked."""

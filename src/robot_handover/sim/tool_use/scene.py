@@ -44,8 +44,18 @@ GOAL_BODY = "goal"
 CANDIDATE_PREFIX = "cand"
 WALL_PREFIX = "wall"
 CAMERA = "overview"
+#: The robot's RGB-D camera over the table (paper 004 §III-C segments its cloud).
+RGBD_CAMERA = "rgbd"
 #: Height of Task B's boxes [m].
 CHANNEL_HEIGHT_M = 0.08
+#: Colours (RGBA): the yellow object, the black goal disc, Task B's orange (cardboard) boxes,
+#: the blue candidates. Their materials are matte (cardboard, painted and printed plastic):
+#: a glossy top face under the lamp over the table renders white-washed, and a camera
+#: looking down at it would read an orange box as yellow.
+OBJECT_RGBA = (0.95, 0.8, 0.1, 1.0)
+GOAL_RGBA = (0.1, 0.1, 0.1, 1.0)
+WALL_RGBA = (0.85, 0.55, 0.25, 1.0)
+CANDIDATE_RGBA = (0.2, 0.4, 0.85, 1.0)
 
 
 @dataclass(frozen=True)
@@ -104,6 +114,13 @@ class ToolUseSceneConfig:
         candidate_density: density of the candidates [kg/m^3] (PLA at ~30 % infill).
         slot_radius_m: distance of the candidates' handles from the robot base [m].
         slot_angles_rad: bearing of each slot from +x [rad]; positive to the left.
+        rgbd_p_world_m: position (3,) of the RGB-D camera [m]; it looks straight down at
+            ``rgbd_target_world_m`` (3,) [m] with the image's x along world +x.
+        rgbd_fovy_deg: its vertical field of view [deg]; rgbd_size_px: (width, height) [px].
+            1.5 m above the table, 75° x 1280 x 960 px covers x in [-1.2, 1.9] m and
+            y in [-1.15, 1.15] m (every slot, its longest stick, the farthest object and
+            goal) at ~2.4 mm per pixel; the depth model's axial noise is ~3.5 mm there
+            (Nguyen et al. 2012 at 1.5 m).
     """
 
     table_half_extents_m: tuple[float, float] = (1.3, 1.2)
@@ -114,6 +131,10 @@ class ToolUseSceneConfig:
     candidate_density: float = 400.0
     slot_radius_m: float = 0.42
     slot_angles_rad: tuple[float, ...] = (1.05, -1.05, 1.48, -1.48, 1.92, -1.92, 2.3, -2.3)
+    rgbd_p_world_m: tuple[float, float, float] = (0.35, 0.0, 1.5)
+    rgbd_target_world_m: tuple[float, float, float] = (0.35, 0.0, 0.0)
+    rgbd_fovy_deg: float = 75.0
+    rgbd_size_px: tuple[int, int] = (1280, 960)
 
 
 def slot_pose(config: ToolUseSceneConfig, slot: int, yaw_jitter_rad: float = 0.0) -> Array:
@@ -145,12 +166,18 @@ def build_tool_use_spec(
                                 friction=(config.table_friction, 0.005, 0.0001)))
     add_light(spec, LightParams(p_world_m=(0.5, 0.0, 2.5), dir_world=(0, 0, -1), diffuse=(0.8, 0.8, 0.8)))
     add_camera(spec, CameraParams(CAMERA, (0.55, -1.6, 1.6), (0.55, 0.1, 0.0)))
+    add_camera(spec, CameraParams(RGBD_CAMERA, tuple(config.rgbd_p_world_m), tuple(config.rgbd_target_world_m),
+                                  fovy_deg=config.rgbd_fovy_deg))
+    spec.visual.global_.offwidth = max(int(spec.visual.global_.offwidth), int(config.rgbd_size_px[0]))
+    spec.visual.global_.offheight = max(int(spec.visual.global_.offheight), int(config.rgbd_size_px[1]))
+    for name, rgba in (("object", OBJECT_RGBA), ("goal", GOAL_RGBA), ("wall", WALL_RGBA), ("candidate", CANDIDATE_RGBA)):
+        spec.add_material(name=f"{name}_matte", rgba=list(rgba), specular=0.0, shininess=0.0, reflectance=0.0)
     body = wb.add_body(name=OBJECT_BODY, pos=[0.6, 0.0, obj.height_m / 2])
     body.add_freejoint()
     body.add_geom(type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[obj.radius_m, obj.height_m / 2, 0], mass=obj.mass_kg,
-                  rgba=[0.95, 0.8, 0.1, 1], friction=[obj.friction, 0.005, 0.0001], condim=4)
+                  rgba=list(OBJECT_RGBA), material="object_matte", friction=[obj.friction, 0.005, 0.0001], condim=4)
     goal = wb.add_body(name=GOAL_BODY, pos=[p_goal_xy[0], p_goal_xy[1], 0.0005])
-    goal.add_geom(type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.025, 0.0005, 0], rgba=[0.1, 0.1, 0.1, 1],
+    goal.add_geom(type=mujoco.mjtGeom.mjGEOM_CYLINDER, size=[0.025, 0.0005, 0], rgba=list(GOAL_RGBA), material="goal_matte",
                   contype=0, conaffinity=0)
     if channel is not None:
         for i, s in enumerate((-1.0, 1.0)):
@@ -158,13 +185,13 @@ def build_tool_use_spec(
             wb.add_geom(name=f"{WALL_PREFIX}{i}", type=mujoco.mjtGeom.mjGEOM_BOX,
                         size=[channel.length_m / 2, channel.thickness_m / 2, channel.height_m / 2],
                         pos=[channel.mouth_x_m + channel.length_m / 2, y, channel.height_m / 2],
-                        rgba=[0.85, 0.55, 0.25, 1], friction=[0.3, 0.005, 0.0001])
+                        rgba=list(WALL_RGBA), material="wall_matte", friction=[0.3, 0.005, 0.0001])
     for i, (tool, T) in enumerate(candidates):
         b = wb.add_body(name=f"{CANDIDATE_PREFIX}{i}", pos=list(T[:3, 3] + [0, 0, 0.0005]), quat=list(_quat(T[:3, :3])))
         b.add_freejoint()
         for box in tool.boxes:
             b.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=list(box.half), pos=list(box.center),
-                       density=config.candidate_density, rgba=[0.2, 0.4, 0.85, 1],
+                       density=config.candidate_density, rgba=list(CANDIDATE_RGBA), material="candidate_matte",
                        friction=[config.candidate_friction, 0.005, 0.0001], condim=4)
     return spec
 
