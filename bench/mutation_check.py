@@ -41,6 +41,10 @@ MUTANTS: list[tuple[str, str, str, list[str]]] = [
     ("episode/lift_turn.py", "v = 1.0 / (1.0 - r)", "v = 1.0 / (1.0 - 0.5 * r)", ["tests/test_lift_turn.py"]),
     ("control/dmp_transport.py", "return min(1.0, since / cfg.coupling_onset_s)",
      "return min(1.0, 2.0 * since / cfg.coupling_onset_s)", ["tests/test_dmp_transport.py"]),
+    ("planning/tool_use/scene_view.py", "if np.median(A[:, 2]) <= B[:, 2].max() + config.post_rise_m:",
+     "if np.median(A[:, 2]) <= B[:, 2].max() + 10 * config.post_rise_m:", ["tests/test_tool_use_view.py"]),
+    ("planning/tool_use/scene_view.py", "    for _ in range(20):\n        d = rim - c", "    for _ in range(0):\n        d = rim - c",
+     ["tests/test_tool_use_view.py"]),
 ]
 
 

@@ -12,7 +12,12 @@ its handle and used with the same skill as the new end effector (paper 004 §II-
 * no suitable tool (no candidate, all unsuitable, unreachable): nothing moves.
 
 The executor knows the cell only as a :class:`~robot_handover.robot.tool_use.ToolUseWorld`
-(the simulated one is :class:`robot_handover.sim.tool_use.cell.ToolUseCell`).
+(the simulated one is :class:`robot_handover.sim.tool_use.cell.ToolUseCell`). Where the
+object and the goal are comes from the robot's view of the task (:class:`TaskTargets`
+from :func:`~robot_handover.episode.tool_use.observe.observe_task`), or from the scene's
+truth when no targets are given (``perception="truth"``, the comparison run). The chosen
+cloud is matched to the cell's tracker of that candidate by its grasp point
+(``candidate_at``); the tracker then serves the eq 10 calibration's observations.
 
 Observation noise of the eq 10 pairs (documented, :class:`ExecutorConfig`): the tool
 centre point is the head's centroid seen by the RGB-D camera, 1.5 mm per axis per
@@ -89,6 +94,24 @@ class ExecutorConfig:
     success_tol_m: float = 0.02
     face_correction_max_m: float = 0.015
     seed: int = 0
+
+
+@dataclass(frozen=True, eq=False)
+class TaskTargets:
+    """Where the robot takes the object and the goal to be.
+
+    Attributes:
+        p_world_object: the object's centre (3,) [m].
+        p_goal_xy: the goal on the table (2,) [m].
+    """
+
+    p_world_object: Array
+    p_goal_xy: Array
+
+
+def truth_targets(cell: ToolUseWorld) -> TaskTargets:
+    """The scene's own object and goal (a run without perception)."""
+    return TaskTargets(np.asarray(cell.p_world_object(), float), np.asarray(cell.p_goal_xy, float))
 
 
 @dataclass(frozen=True)
@@ -192,13 +215,15 @@ def run_skill_path(mover: _Mover, points: Array, kinds: tuple[str, ...], R: Arra
     return err
 
 
-def execute_no_tool(cell: ToolUseWorld, skill: str, ik: IKSolver, cfg: ExecutorConfig = ExecutorConfig()) -> ExecutionResult:
+def execute_no_tool(cell: ToolUseWorld, skill: str, ik: IKSolver, cfg: ExecutorConfig = ExecutorConfig(),
+                    targets: TaskTargets | None = None) -> ExecutionResult:
     """The bare-hand prior skill from the object's observed position to the goal."""
+    targets = targets or truth_targets(cell)
     r = cell.obj.radius_m
     # The rolled fist (channel) hangs lowest; it keeps the smaller clearance so that its
     # fingers still meet the object's upper half (object 8 cm high).
     geo: PusherGeometry = hand_pusher(skill, r, 0.01 if skill == "channel" else cfg.table_clearance_m)
-    o, g = cell.p_world_object(), np.r_[cell.p_goal_xy, 0.0]
+    o, g = targets.p_world_object, np.r_[targets.p_goal_xy, 0.0]
     mover = _Mover(cell, ik, cfg)
     motion.gripper(cell, 0.0 if skill == "push_forward" else 1.0, 0.6)
     # At the ready pose above the object, the face is measured on the robot's own collision
@@ -281,7 +306,7 @@ def _turn_stick_to_x(mover: _Mover, grasp: _Grasp) -> Array:
 
 
 def _tool_skill_path(
-    cell: ToolUseWorld, skill: str, seg: ToolSegmentation, grasp: _Grasp, cfg: ExecutorConfig
+    cell: ToolUseWorld, skill: str, seg: ToolSegmentation, grasp: _Grasp, cfg: ExecutorConfig, targets: TaskTargets
 ) -> tuple[SkillPath, Array, float]:
     """The skill path of the controlled point (from the object's observed position), the
     nominal hand-to-controlled-point offset (3,) [m] from the cloud (for placing the
@@ -289,7 +314,7 @@ def _tool_skill_path(
     uv_ctrl = seg.uv_head.mean(axis=0)
     h_ctrl = float(seg.p_world_head[2]) + cfg.tool_lift_m
     geo = tool_pusher(skill, seg.uv_body, uv_ctrl, cell.obj.radius_m, h_ctrl)
-    o, g = cell.p_world_object(), np.r_[cell.p_goal_xy, 0.0]
+    o, g = targets.p_world_object, np.r_[targets.p_goal_xy, 0.0]
     path = skill_path(skill, o, g, cell.obj.radius_m, geo.face_offset_m, geo.height_m, cfg.skill)
     p_grasp = grasp.p_grasp
     d_nom = np.array([uv_ctrl[0] - float((seg.p_world_grasp[:2] - seg.p_world_axis_origin[:2]) @ grasp.ax[:2]), uv_ctrl[1],
@@ -323,14 +348,20 @@ def _calibrate_eq10(
 
 
 def execute_with_tool(
-    cell: ToolUseWorld, skill: str, selection: Selection, ik: IKSolver, cfg: ExecutorConfig = ExecutorConfig()
+    cell: ToolUseWorld, skill: str, selection: Selection, ik: IKSolver, cfg: ExecutorConfig = ExecutorConfig(),
+    targets: TaskTargets | None = None,
 ) -> ExecutionResult:
     """Grasp the chosen candidate at its handle, estimate eq 10 in the cell, do the skill with it."""
     if selection.chosen is None or selection.segmentation is None:
         raise ValueError(f"execute_with_tool needs a chosen tool, got reason {selection.reason!r}")
+    targets = targets or truth_targets(cell)
     rng = np.random.default_rng(cfg.seed)
     seg = selection.segmentation
-    i = selection.chosen
+    i = cell.candidate_at(seg.p_world_grasp)
+    if i is None:
+        motion.hold(cell, 0.5)
+        return _result(cell, "no_tracked_tool", f"not attempted: no tracked candidate at the grasp point "
+                       f"{np.round(seg.p_world_grasp, 3).tolist()} of {selection.chosen_name}", False, None, float("nan"), cfg)
     mover = _Mover(cell, ik, cfg)
     # The controlled point (head centroid, §III-C) is a point of the tool as the cloud saw
     # it: fixed in the tool's frame at the pose it was observed in. (Taken after the grasp,
@@ -339,7 +370,7 @@ def execute_with_tool(
     held = _HeldTool(i, transform_points(np.linalg.inv(cell.T_world_candidate(i)), seg.p_world_head[None])[0])
     grasp = _grasp_at_handle(cell, mover, seg, i, cfg)
     R_task = _turn_stick_to_x(mover, grasp)
-    path, d_nom, z_lo = _tool_skill_path(cell, skill, seg, grasp, cfg)
+    path, d_nom, z_lo = _tool_skill_path(cell, skill, seg, grasp, cfg, targets)
     T_th = _calibrate_eq10(cell, mover, rng, held, path.points, d_nom, z_lo, R_task, cfg)
 
     def tip(p_target: Array) -> float:
@@ -353,13 +384,15 @@ def execute_with_tool(
 
 
 def execute(
-    cell: ToolUseWorld, need: ToolNeed, selection: Selection | None, ik: IKSolver, cfg: ExecutorConfig = ExecutorConfig()
+    cell: ToolUseWorld, need: ToolNeed, selection: Selection | None, ik: IKSolver, cfg: ExecutorConfig = ExecutorConfig(),
+    targets: TaskTargets | None = None,
 ) -> ExecutionResult:
-    """Do the task: bare-handed when no tool is needed, with the chosen tool, or not at all."""
+    """Do the task: bare-handed when no tool is needed, with the chosen tool, or not at all.
+    ``targets`` None takes the object and the goal from the scene's truth."""
     if not need.needed:
-        return execute_no_tool(cell, need.skill, ik, cfg)
+        return execute_no_tool(cell, need.skill, ik, cfg, targets)
     if selection is not None and selection.reason == "tool_chosen":
-        return execute_with_tool(cell, need.skill, selection, ik, cfg)
+        return execute_with_tool(cell, need.skill, selection, ik, cfg, targets)
     reason = selection.reason if selection is not None else "no_selection"
     msg = selection.message if selection is not None else "a tool is needed but no selection was made"
     motion.hold(cell, 0.5)

@@ -20,13 +20,15 @@ from typing import Callable
 
 import numpy as np
 
-from robot_handover.episode.tool_use.executor import ExecutorConfig, execute
+from robot_handover.episode.tool_use.executor import ExecutorConfig, TaskTargets, execute
+from robot_handover.episode.tool_use.observe import observe_task
+from robot_handover.eval.studies.tool_use_seen import cloud_identities, seen_task
 from robot_handover.episode.tool_use.kinematics import Q_SEEDS, TableAwareIK, reach_ik
 from robot_handover.eval import study as scaffold
 from robot_handover.planning.tool_use.hand_feature import finger_overhang_m, hand_feature
 from robot_handover.planning.tool_use.opd import OPDConfig
 from robot_handover.planning.tool_use.reach import cascaded_reach, channel_width_test, tool_holding_shortfall
-from robot_handover.planning.tool_use.selection import ToolNeed, select_tool
+from robot_handover.planning.tool_use.selection import Selection, ToolNeed, select_tool
 from robot_handover.planning.tool_use.skills import SkillConfig, hand_pusher, skill_path
 from robot_handover.sim.tool_use.cell import ToolUseCell
 from robot_handover.sim.tool_use.clouds import PresentedClouds
@@ -35,6 +37,8 @@ from robot_handover.sim.tool_use.scene import CHANNEL_HEIGHT_M, Channel, ToolUse
 from robot_handover.sim.tool_use.tools import BODY_HEIGHT_M, POST_HEIGHT_M, SHAPE_FOR_SKILL, l_hook, plate, random_tool_set, stick, u_pusher
 
 SKILLS = ("pull_back", "push_forward", "push_sideways", "channel")
+#: Where the robot's picture of the task comes from (:attr:`ToolUseStudyConfig.perception`).
+PERCEPTION_MODES = ("camera", "truth")
 
 
 @dataclass(frozen=True)
@@ -54,6 +58,11 @@ class ToolUseStudyConfig:
             grasp lies half the handle post (1.1 cm) behind the stick's proximal end, a
             straight tool's working point half its 4 cm head before its distal end (2 cm),
             and the bisection's 5 mm tolerance.
+        perception: "camera": the robot folds its arm away, looks at the table with its
+            RGB-D camera and takes the object, the goal, Task B's channel and the
+            candidates' clouds from that one frame (§III-C); the need test and the choice
+            then run on what it saw. "truth": the object and the goal from the scene, the
+            candidates' clouds sampled from their meshes (the comparison run).
     """
 
     n_tool_sets: int = 24
@@ -65,6 +74,11 @@ class ToolUseStudyConfig:
     execute: bool = True
     max_placement_tries: int = 40
     tool_reach_margin_m: float = 0.04
+    perception: str = "camera"
+
+    def __post_init__(self) -> None:
+        if self.perception not in PERCEPTION_MODES:
+            raise ValueError(f"perception must be one of {PERCEPTION_MODES}, got {self.perception!r}")
 
 
 def _draw(rng: np.random.Generator, skill: str, far: bool) -> tuple[np.ndarray, np.ndarray, float | None]:
@@ -98,9 +112,11 @@ def mouth_x(o: np.ndarray, cfg: ToolUseStudyConfig) -> float:
     return float(o[0] + cfg.r_obj_m + 0.03)
 
 
-def need_for(skill: str, o: np.ndarray, g: np.ndarray, w_c: float | None, cfg: ToolUseStudyConfig, ik=None) -> tuple[ToolNeed, float]:
+def need_for(skill: str, o: np.ndarray, g: np.ndarray, w_c: float | None, cfg: ToolUseStudyConfig, ik=None,
+             mouth_x_m: float | None = None) -> tuple[ToolNeed, float]:
     """Eq 6 for the bare-hand skill's whole path (and eq 9 for a channel); returns the need
-    and the bare hand's shortfall [m].
+    and the bare hand's shortfall [m]. ``mouth_x_m`` is the channel's mouth as seen (None:
+    where the scene puts it, :func:`mouth_x`).
 
     When a tool is needed, the need's ``length_shortfall_m`` is ``L`` of eq 8 taken in the
     posture that holds a tool (:func:`tool_shortfall`), not the bare hand's: the arm holding
@@ -112,7 +128,8 @@ def need_for(skill: str, o: np.ndarray, g: np.ndarray, w_c: float | None, cfg: T
     reach = cascaded_reach(ik or _ik(), path.points, geo.R_world_hand, list(Q_SEEDS))
     if skill == "channel" and w_c is not None:
         # Depth past the mouth the controlled point must go: the pusher's face at the end.
-        depth = float(path.points[max(k for k, kind in enumerate(path.kinds) if kind == "task")][0] + geo.face_offset_m - mouth_x(o, cfg))
+        mouth = mouth_x(o, cfg) if mouth_x_m is None else mouth_x_m
+        depth = float(path.points[max(k for k, kind in enumerate(path.kinds) if kind == "task")][0] + geo.face_offset_m - mouth)
         ch = channel_width_test(hand_feature(skill).width_m, w_c, cfg.channel_clearance_m, depth)
         needed = (not ch.fits) or reach.shortfall_m > 0
         L_hand = max(reach.shortfall_m, ch.depth_shortfall_m)
@@ -197,37 +214,59 @@ def present(rng: np.random.Generator, tools) -> list[np.ndarray]:
 
 
 def run_trial(kind: str, i: int, cfg: ToolUseStudyConfig, video: bool = False) -> tuple[dict, dict]:
-    """One seeded trial: ``kind`` in {"no_tool", "tool"}; returns (row, extras for plots)."""
+    """One seeded trial: ``kind`` in {"no_tool", "tool"}; returns (row, extras for plots).
+
+    The placement, the need it was drawn for and the candidates are the trial's design;
+    the robot then decides from what it sees (``cfg.perception``). A choice is correct
+    when the candidate the robot chose (identified by the cell's tracker) truly suits the
+    trial: the skill's shape, longer than the design's ``L``, shorter than ``L_max``,
+    narrower than the channel."""
     rng = np.random.default_rng(cfg.seed * 1000 + (0 if kind == "no_tool" else 500) + i)
     skill = SKILLS[i % 4]
-    o, g, w_c, need, L_hand = _placement(rng, skill, kind == "tool", cfg)
-    L = need.length_shortfall_m  # eq 8 for the tool-holding hand (0 when no tool is needed)
-    L_max = need.max_length_m
+    o, g, w_c, need_true, L_hand_true = _placement(rng, skill, kind == "tool", cfg)
+    L, L_max = need_true.length_shortfall_m, need_true.max_length_m  # eq 8 for the tool-holding hand
     tools = random_tool_set(rng, skill, max(L, 0.05), cfg.candidates_per_set, L_max) if kind == "tool" else []
     poses = present(rng, tools)
-    sel = select_tool(need, PresentedClouds(tools, poses, int(rng.integers(2**31))).clouds()) if need.needed else None
-    chosen = tools[sel.chosen] if sel is not None and sel.chosen is not None else None
-    correct = (not need.needed) if kind == "no_tool" else bool(
-        need.needed and chosen is not None and chosen.shape == SHAPE_FOR_SKILL[skill] and chosen.shaft_length_m > L
-        and (L_max is None or chosen.shaft_length_m < L_max) and (w_c is None or chosen.shaft_width_m < w_c)
+    cloud_seed = int(rng.integers(2**31))
+    cell = _cell(tools, poses, o, g, w_c, cfg, video)
+    seen = seen_task(cell, skill, (o, g, w_c, need_true, L_hand_true), tools, poses, cloud_seed, cfg.perception,
+                     lambda *a, **k: need_for(*a, cfg=cfg, **k))
+    need = seen.need
+    sel = select_tool(need, seen.clouds) if need is not None and need.needed else None
+    ids = cloud_identities(cell, seen.clouds)
+    chosen = tools[ids[sel.chosen]] if sel is not None and sel.chosen is not None and ids[sel.chosen] is not None else None
+    correct = (need is not None and not need.needed) if kind == "no_tool" else bool(
+        need is not None and need.needed and chosen is not None and chosen.shape == SHAPE_FOR_SKILL[skill]
+        and chosen.shaft_length_m > L and (L_max is None or chosen.shaft_length_m < L_max)
+        and (w_c is None or chosen.shaft_width_m < w_c)
     )
-    row = dict(kind=kind, trial=i, skill=skill, needed=need.needed, L_hand_m=round(L_hand, 4), L_m=round(L, 4),
-               L_max_m=round(L_max, 4) if L_max is not None else "", delta_min_m=round(need.delta_min_m, 4),
-               channel_w_m=round(w_c, 3) if w_c else "", chosen=(chosen.name if chosen else (sel.reason if sel else "no_tool_needed")),
+    scored = [(tools[j], c) for j, c in zip(ids, sel.candidates) if j is not None] if sel else []
+    row = dict(kind=kind, trial=i, skill=skill, needed=bool(need is not None and need.needed),
+               L_hand_m=round(seen.L_hand_m, 4), L_m=round(need.length_shortfall_m if need else L, 4),
+               L_max_m=round(L_max, 4) if L_max is not None else "", delta_min_m=round(need.delta_min_m, 4) if need else "",
+               channel_w_m=round(w_c, 3) if w_c else "",
+               chosen=(chosen.name if chosen else (sel.reason if sel else ("not_seen" if need is None else "no_tool_needed"))),
                chosen_shape=chosen.shape if chosen else "", correct=correct,
-               scores=" ".join(f"{t.name}:{t.shape}:{c.d:.2f}" for t, c in zip(tools, sel.candidates)) if sel else "")
-    extra = dict(o=o, g=g, w_c=w_c, skill=skill, kind=kind, scores=[(t.shape == SHAPE_FOR_SKILL[skill], c.d) for t, c in zip(tools, sel.candidates)] if sel else [])
+               scores=" ".join(f"{t.name}:{t.shape}:{c.d:.2f}" for t, c in scored), **seen.fields)
+    extra = dict(o=o, g=g, w_c=w_c, skill=skill, kind=kind, scores=[(t.shape == SHAPE_FOR_SKILL[skill], c.d) for t, c in scored])
     if cfg.execute:
-        cell = _cell(tools, poses, o, g, w_c, cfg, video)
-        res = execute(cell, need, sel, _ik(), ExecutorConfig(seed=cfg.seed * 1000 + i))
+        res = _execute(cell, need, sel, seen.targets, cfg.seed * 1000 + i, skill)
         row.update(success=res.success, final_dist_m=round(res.final_distance_m, 4), ik_ok=res.ik_ok,
                    eq10_err_mm=round(res.tool_tip_error_m * 1000, 2) if np.isfinite(res.tool_tip_error_m) else "",
                    wall_ticks=res.wall_contact_ticks, sim_s=round(res.duration_s, 1),
                    calib_res_mm=round(res.calib_residual_m * 1000, 2) if np.isfinite(res.calib_residual_m) else "",
                    ik_failures="; ".join(res.ik_failures[:3]))
         extra.update(path=res.object_path, frames=cell.frames)
-        cell.close()
+    cell.close()
     return row, extra
+
+
+def _execute(cell: ToolUseCell, need: ToolNeed | None, sel, targets, seed: int, skill: str):
+    """Do the trial in the cell; a task the robot did not see is left alone."""
+    if need is None:
+        unseen = Selection("not_seen", "the task was not seen", None)
+        return execute(cell, ToolNeed(skill, True, 0.0, None, 0.0), unseen, _ik(), ExecutorConfig(seed=seed))
+    return execute(cell, need, sel, _ik(), ExecutorConfig(seed=seed), targets)
 
 
 def run_bad_inputs(cfg: ToolUseStudyConfig) -> list[dict]:
@@ -245,9 +284,14 @@ def run_bad_inputs(cfg: ToolUseStudyConfig) -> list[dict]:
     for name, tools in cases.items():
         n = need if name != "unreachable_with_longest_tool" else ToolNeed(need.skill, True, max(L, 0.6), None, max(L, 0.6))
         poses = present(rng, tools)
-        sel = select_tool(n, PresentedClouds(tools, poses, 1).clouds())
         cell = _cell(tools, poses, o, g, w_c, cfg)
-        res = execute(cell, n, sel, _ik())
+        targets = None
+        clouds = PresentedClouds(tools, poses, 1).clouds() if tools else []
+        if cfg.perception == "camera":
+            view, _ = observe_task(cell)
+            clouds, targets = list(view.candidates), TaskTargets(view.p_world_object, view.p_goal_xy)
+        sel = select_tool(n, clouds)
+        res = execute(cell, n, sel, _ik(), ExecutorConfig(), targets)
         rows.append(dict(case=name, reason=sel.reason, message=sel.message, object_moved_m=res.object_moved_m, robot_moved=res.moved_robot))
         cell.close()
     return rows

@@ -45,6 +45,8 @@ class StickConfig:
             multiple of the shaft width (median over bins) [-].
         head_length_straight_m: distal length of a straight tool taken as its head [m]
             (its centroid, the working point, lies half of it before the tip).
+        dense_fraction: a bin 1-6 cm from the handle holding at least this share of the
+            upper quartile of those bins' point counts is seen densely (the shaft's width is taken over such bins) [-].
         seed: RANSAC seed.
     """
 
@@ -54,6 +56,7 @@ class StickConfig:
     bin_m: float = 0.01
     width_ratio: float = 1.6
     head_length_straight_m: float = 0.04
+    dense_fraction: float = 0.6
     seed: int = 0
 
 
@@ -183,29 +186,49 @@ def _stick_axis(xy: Array, foot: Array, p_grasp: Array, config: StickConfig) -> 
     return a, n, p_line
 
 
-def _width_profile(u: Array, v: Array, u_min: float, config: StickConfig) -> tuple[NDArray[np.int64], Array]:
-    """Each point's ``bin_m`` bin (M,) along the axis from ``u_min`` [m], and each bin's width
-    across it (nb,) [m] (NaN for a bin of fewer than 3 points)."""
+def _width_profile(u: Array, v: Array, u_min: float, config: StickConfig) -> tuple[NDArray[np.int64], Array, NDArray[np.int64]]:
+    """Each point's ``bin_m`` bin (M,) along the axis from ``u_min`` [m], each bin's width
+    across it (nb,) [m] (NaN for a bin of fewer than 3 points) and its point count (nb,)."""
     nb = max(int(np.ceil((u.max() - u_min) / config.bin_m)), 1)
     k = np.minimum(((u - u_min) / config.bin_m).astype(int), nb - 1)
+    counts = np.bincount(k, minlength=nb)
     width = np.full(nb, np.nan)
     for b in range(nb):
         vb = v[k == b]
         if len(vb) >= 3:
             width[b] = vb.max() - vb.min()
-    return k, width
+    return k, width, counts
 
 
-def _stick_bins(width: Array, u_min: float, u_handle: float, config: StickConfig) -> tuple[int, int]:
+def _shaft_width(width: Array, counts: NDArray[np.int64], centres: Array, u_handle: float, config: StickConfig) -> float:
+    """The shaft's width where it leaves the handle [m]: the median over the five bins 1-6
+    cm out when all are seen densely (at least ``dense_fraction`` of the upper quartile of
+    their point counts), else over the bins seen that densely 1-10 cm out. On a short tool
+    the head's bins can outnumber the shaft's, so a median over all bins would be the
+    head's width; and a camera above the table sees the body beside the handle's post only
+    in part (the post hides it), where a few points give a bin a fraction of the shaft's
+    width. The extreme-point width of a bin a camera sees also varies by +-20 % along a
+    shaft, too much for a median of two or three bins."""
+    seen = np.isfinite(width)
+    near = seen & (centres > u_handle + 0.01) & (centres < u_handle + 0.06)
+    if not near.any():
+        return float(np.nanmedian(width)) if seen.any() else float("nan")
+    least = config.dense_fraction * float(np.percentile(counts[near], 75))
+    if int((near & (counts >= least)).sum()) >= 5:
+        return float(np.median(width[near]))
+    dense = seen & (counts >= least) & (centres > u_handle + 0.01) & (centres < u_handle + 0.10)
+    return float(np.median(width[dense])) if int(dense.sum()) >= 3 else float(np.median(width[near]))
+
+
+def _stick_bins(width: Array, counts: NDArray[np.int64], u_min: float, u_handle: float, config: StickConfig) -> tuple[int, int]:
     """First and last bin of the longest run of bins whose ``width`` (nb,) [m] stays within
-    ``width_ratio`` x the shaft's width."""
-    # The shaft's width where it leaves the handle (1-6 cm out): on a short tool the head's
-    # bins can outnumber the shaft's, so a median over all bins would be the head's width.
+    ``width_ratio`` x the shaft's width (:func:`_shaft_width`)."""
     nb = len(width)
     centres = u_min + (np.arange(nb) + 0.5) * config.bin_m
-    near_handle = (centres > u_handle + 0.01) & (centres < u_handle + 0.06) & np.isfinite(width)
-    w_shaft = float(np.median(width[near_handle])) if near_handle.any() else float(np.nanmedian(width))
+    w_shaft = _shaft_width(width, counts, centres, u_handle, config)
     ok = np.nan_to_num(width, nan=np.inf) <= config.width_ratio * w_shaft
+    # A bin left unseen within 6 cm of the handle (hidden by its post) does not cut the stick.
+    ok |= ~np.isfinite(width) & (centres > u_handle) & (centres < u_handle + 0.06)
     # Longest run of stick bins.
     best, run, best_end = 0, 0, 0
     for b in range(nb):
@@ -213,6 +236,13 @@ def _stick_bins(width: Array, u_min: float, u_handle: float, config: StickConfig
         if run > best:
             best, best_end = run, b
     return best_end - best + 1, best_end
+
+
+def _hidden_foot(width: Array, b0: int, u_min: float, u_handle: float, config: StickConfig) -> bool:
+    """Whether the bins between the handle and the stick's first bin ``b0`` are all unseen
+    (the handle's post hides the body at its foot from a camera above)."""
+    first = int(np.floor((u_handle - u_min) / config.bin_m))
+    return b0 > max(first, 0) and bool(np.all(~np.isfinite(width[max(first, 0):b0])))
 
 
 def segment_tool(cloud: ObjectCloud, config: StickConfig = StickConfig()) -> ToolSegmentation:
@@ -230,11 +260,14 @@ def segment_tool(cloud: ObjectCloud, config: StickConfig = StickConfig()) -> Too
     v = (xy - p_line) @ n
     u_handle = float((p_grasp[:2] - p_line) @ a)
     u_min = min(float(u.min()), u_handle)
-    k, width = _width_profile(u, v, u_min, config)
-    b0, b1 = _stick_bins(width, u_min, u_handle, config)
+    k, width, counts = _width_profile(u, v, u_min, config)
+    b0, b1 = _stick_bins(width, counts, u_min, u_handle, config)
     in_stick = (k >= b0) & (k <= b1)
     us = u[in_stick]
-    length = float(us.max() - us.min())
+    # A stick whose foot the handle's post hides starts at the handle (not at its first
+    # seen point); the post's half width behind the handle's centre is not counted.
+    u_start = u_handle if handle_found and _hidden_foot(width, b0, u_min, u_handle, config) else float(us.min())
+    length = float(us.max() - u_start)
     # Width across the axis: the median bin width over the stick (robust to the bins where
     # the head begins and to the handle's foot).
     w_t = float(np.nanmedian(width[b0 : b1 + 1]))
