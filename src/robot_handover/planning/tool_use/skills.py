@@ -152,8 +152,12 @@ class PusherGeometry:
 #: Where along the hand the object sits in each prior skill: the controlled point's offset
 #: to the left of the object's line [m]. Pull back: the object in the inner corner of the
 #: inverted "L", against the fingers' knuckles rather than their tips (it slides off the
-#: tips); push sideways: against the knuckles behind the finger tips, likewise.
-HAND_LATERAL_M: dict[str, float] = {"pull_back": 0.08, "push_forward": 0.0, "push_sideways": -0.08, "channel": 0.0}
+#: tips). Push sideways: against the flat side of the closed fingers, 4 cm behind the step
+#: their tips make (at 8 cm the object met the step's corner and slid off it to whichever
+#: side it started: seen 2 mm off, it ended 17-27 mm from the goal, 3 mm when placed
+#: exactly; at 12 cm it ends 6-11 mm from the goal for any start within 3 mm, measured on
+#: the study's five bare-hand push-sideways trials).
+HAND_LATERAL_M: dict[str, float] = {"pull_back": 0.08, "push_forward": 0.0, "push_sideways": -0.12, "channel": 0.0}
 
 
 def hand_pusher(skill: str, r_obj_m: float, table_clearance_m: float = 0.01) -> PusherGeometry:
