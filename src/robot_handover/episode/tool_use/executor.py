@@ -306,11 +306,14 @@ def _turn_stick_to_x(mover: _Mover, grasp: _Grasp) -> Array:
 
 
 def _tool_skill_path(
-    cell: ToolUseWorld, skill: str, seg: ToolSegmentation, grasp: _Grasp, cfg: ExecutorConfig, targets: TaskTargets
+    cell: ToolUseWorld, skill: str, seg: ToolSegmentation, grasp: _Grasp, cfg: ExecutorConfig,
+    targets: TaskTargets | None,
 ) -> tuple[SkillPath, Array, float]:
     """The skill path of the controlled point (from the object's observed position), the
     nominal hand-to-controlled-point offset (3,) [m] from the cloud (for placing the
-    calibration only) and the lowest calibration height of the controlled point [m]."""
+    calibration only) and the lowest calibration height of the controlled point [m].
+    Without ``targets`` the scene's object is read here, with the tool in the hand."""
+    targets = targets or truth_targets(cell)
     uv_ctrl = seg.uv_head.mean(axis=0)
     h_ctrl = float(seg.p_world_head[2]) + cfg.tool_lift_m
     geo = tool_pusher(skill, seg.uv_body, uv_ctrl, cell.obj.radius_m, h_ctrl)
@@ -354,7 +357,6 @@ def execute_with_tool(
     """Grasp the chosen candidate at its handle, estimate eq 10 in the cell, do the skill with it."""
     if selection.chosen is None or selection.segmentation is None:
         raise ValueError(f"execute_with_tool needs a chosen tool, got reason {selection.reason!r}")
-    targets = targets or truth_targets(cell)
     rng = np.random.default_rng(cfg.seed)
     seg = selection.segmentation
     i = cell.candidate_at(seg.p_world_grasp)
