@@ -65,3 +65,16 @@ def test_rake_pull_back_with_eq10_from_noisy_pairs_and_no_motion_without_a_tool(
     r2 = execute(cell2, ToolNeed("pull_back", True, 0.9, None, 0.9), bad, TableAwareIK())
     assert r2.outcome == "unreachable_with_longest_tool" and not r2.moved_robot
     assert r2.object_moved_m < 1e-3
+
+
+def test_a_via_point_out_of_reach_stops_the_arm_where_it_is():
+    # The object 1.45 m out: the bare hand's first via-point lies ~0.5 m beyond the arm's
+    # reach. The least-error posture of such a target can lie anywhere; the arm stays put.
+    cell = ToolUseCell([], np.array([1.45, 0.0]), np.array([1.55, 0.0]))
+    q0 = cell.joint_state().q.copy()
+    res = execute_no_tool(cell, "push_forward", TableAwareIK())
+    assert res.outcome == "unreachable_via_point" and not res.success and not res.ik_ok
+    assert "out of reach" in res.message
+    assert res.object_moved_m < 1e-3
+    assert np.max(np.abs(cell.joint_state().q - q0)) < 0.01
+    cell.close()

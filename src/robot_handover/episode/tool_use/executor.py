@@ -74,6 +74,12 @@ class ExecutorConfig:
         success_tol_m: task success when the object ends this close to the goal (issue: 2 cm).
         face_correction_max_m: largest change the collision-model measurement may make to
             the silhouette's pusher face [m] (the two models differ by millimetres).
+        max_ik_miss_m: a via-point whose best IK solution leaves the hand farther than this
+            from it is not moved to [m]: the least-error posture of an unreachable target
+            can lie anywhere (one swung a held rake through the object, which MuJoCo then
+            threw 208 m). A calibration placement that far off is skipped (its pair is not
+            needed: eq 10 fits the pairs the arm reached); a skill via-point ends the task
+            with the arm stopped where it is.
         seed: seed of the calibration placements and the observation noise.
     """
 
@@ -93,6 +99,7 @@ class ExecutorConfig:
     hand_noise_m: float = 0.0005
     success_tol_m: float = 0.02
     face_correction_max_m: float = 0.015
+    max_ik_miss_m: float = 0.03
     seed: int = 0
 
 
@@ -151,6 +158,10 @@ class ExecutionResult:
     calib_residual_m: float = float("nan")
 
 
+class _Unreachable(Exception):
+    """A via-point the arm cannot come within ``max_ik_miss_m`` of (its phase and error)."""
+
+
 class _Mover:
     """Via-point motion of the hand at a fixed orientation (IK per via-point, quintic joints)."""
 
@@ -163,10 +174,14 @@ class _Mover:
         self.calib_residual_m = float("nan")
 
     def solve(self, p: Array, R: Array, seeds: list[Array]) -> Array:
+        """Joints (6,) [rad] for the hand at ``p``, ``R``; raises :class:`_Unreachable` when the
+        best solution misses by more than ``max_ik_miss_m``."""
         res = self.ik.solve(make_T(R, p), seeds)
         if not res.ok:
             self.ik_ok = False
             self.failures.append(f"{self.phase} at {np.round(p, 3).tolist()} (err {res.pos_err_m * 1000:.0f} mm)")
+            if res.pos_err_m > self.cfg.max_ik_miss_m:
+                raise _Unreachable(f"{self.phase} at {np.round(p, 3).tolist()} is {res.pos_err_m * 1000:.0f} mm out of reach")
         return res.q
 
     def to(self, p: Array, R: Array, speed: float | None = None, pause_s: float = 0.0, extra_seeds: tuple = (),
@@ -215,16 +230,29 @@ def run_skill_path(mover: _Mover, points: Array, kinds: tuple[str, ...], R: Arra
     return err
 
 
+def _stopped(cell: ToolUseWorld, mover: _Mover, why: _Unreachable, cfg: ExecutorConfig) -> ExecutionResult:
+    """The task ended at an unreachable via-point: the arm stopped where it was."""
+    return _result(cell, "unreachable_via_point", f"stopped: {why}", True, mover, float("nan"), cfg)
+
+
 def execute_no_tool(cell: ToolUseWorld, skill: str, ik: IKSolver, cfg: ExecutorConfig = ExecutorConfig(),
                     targets: TaskTargets | None = None) -> ExecutionResult:
-    """The bare-hand prior skill from the object's observed position to the goal."""
+    """The bare-hand prior skill from the object's observed position to the goal; a via-point
+    out of reach stops the arm (``unreachable_via_point``)."""
+    mover = _Mover(cell, ik, cfg)
+    try:
+        return _no_tool(cell, skill, mover, cfg, targets)
+    except _Unreachable as why:
+        return _stopped(cell, mover, why, cfg)
+
+
+def _no_tool(cell: ToolUseWorld, skill: str, mover: _Mover, cfg: ExecutorConfig, targets: TaskTargets | None) -> ExecutionResult:
     targets = targets or truth_targets(cell)
     r = cell.obj.radius_m
     # The rolled fist (channel) hangs lowest; it keeps the smaller clearance so that its
     # fingers still meet the object's upper half (object 8 cm high).
     geo: PusherGeometry = hand_pusher(skill, r, 0.01 if skill == "channel" else cfg.table_clearance_m)
     o, g = targets.p_world_object, np.r_[targets.p_goal_xy, 0.0]
-    mover = _Mover(cell, ik, cfg)
     motion.gripper(cell, 0.0 if skill == "push_forward" else 1.0, 0.6)
     # At the ready pose above the object, the face is measured on the robot's own collision
     # model (the silhouette's face is of the visual meshes, a few mm off).
@@ -339,12 +367,17 @@ def _calibrate_eq10(
     for k in range(cfg.calib_n):
         c = np.array([rng.uniform(lo[0], hi[0]), rng.uniform(lo[1], hi[1]), z_lo + (k % 3) * 0.05 + rng.uniform(0, 0.02)])
         mover.phase = f"calibration {k}"
-        mover.transit(c - d_nom, R_task)
+        try:
+            mover.transit(c - d_nom, R_task)
+        except _Unreachable:
+            continue
         motion.hold(cell, 0.15)
         p_h = cell.T_world_tcp()[:3, 3] + rng.normal(0.0, cfg.hand_noise_m, 3)
         p_t = held.p_world_ctrl(cell) + rng.normal(0.0, cfg.tcp_noise_m, 3)
         X_h.append(p_h)
         X_tcp.append(p_t)
+    if len(X_h) < 4:  # eq 10 needs n >= 4 non-collinear pairs (paper)
+        raise _Unreachable(f"only {len(X_h)} of {cfg.calib_n} calibration placements reachable")
     T_th = estimate_tool_hand_transform(np.array(X_tcp), np.array(X_h))
     mover.calib_residual_m = float(np.max(np.linalg.norm(hand_position_for(T_th, np.array(X_tcp)) - np.array(X_h), axis=1)))
     return T_th
@@ -365,6 +398,15 @@ def execute_with_tool(
         return _result(cell, "no_tracked_tool", f"not attempted: no tracked candidate at the grasp point "
                        f"{np.round(seg.p_world_grasp, 3).tolist()} of {selection.chosen_name}", False, None, float("nan"), cfg)
     mover = _Mover(cell, ik, cfg)
+    try:
+        return _with_tool(cell, skill, selection, i, mover, rng, cfg, targets)
+    except _Unreachable as why:
+        return _stopped(cell, mover, why, cfg)
+
+
+def _with_tool(cell: ToolUseWorld, skill: str, selection: Selection, i: int, mover: _Mover, rng: np.random.Generator,
+               cfg: ExecutorConfig, targets: TaskTargets | None) -> ExecutionResult:
+    seg = selection.segmentation
     # The controlled point (head centroid, §III-C) is a point of the tool as the cloud saw
     # it: fixed in the tool's frame at the pose it was observed in. (Taken after the grasp,
     # it would move with whatever the closing fingers turned the tool by: 3 degrees about

@@ -251,7 +251,7 @@ def run_trial(kind: str, i: int, cfg: ToolUseStudyConfig, video: bool = False) -
     extra = dict(o=o, g=g, w_c=w_c, skill=skill, kind=kind, scores=[(t.shape == SHAPE_FOR_SKILL[skill], c.d) for t, c in scored])
     if cfg.execute:
         res = _execute(cell, need, sel, seen.targets, cfg.seed * 1000 + i, skill)
-        row.update(success=res.success, final_dist_m=round(res.final_distance_m, 4), ik_ok=res.ik_ok,
+        row.update(outcome=res.outcome, success=res.success, final_dist_m=round(res.final_distance_m, 4), ik_ok=res.ik_ok,
                    eq10_err_mm=round(res.tool_tip_error_m * 1000, 2) if np.isfinite(res.tool_tip_error_m) else "",
                    wall_ticks=res.wall_contact_ticks, sim_s=round(res.duration_s, 1),
                    calib_res_mm=round(res.calib_residual_m * 1000, 2) if np.isfinite(res.calib_residual_m) else "",
