@@ -184,12 +184,20 @@ def test_candidate_at_names_the_candidate_under_a_point():
 def test_the_object_centre_comes_from_the_rim_not_the_part_seen():
     from robot_handover.planning.tool_use.scene_view import _object_centre_xy
 
-    # The top face of the 3 cm object (read 2 mm narrower, as the sensor erodes its edge) on
-    # a 2.4 mm pixel grid; a box in front hides the part beyond x = +12 mm.
+    # The top face of the 3 cm object on a 2.4 mm pixel grid, the camera's nadir 0.3 m
+    # toward -x: on its far side (+x) the rim reads 4.5 mm inside (the depth edge against
+    # the table behind), on its near side whole; a box hides the part beyond y = +12 mm.
     c = np.array([0.61, -0.04])
+    cam = c - [0.3, 0.0]
     g = np.arange(-0.03, 0.03, 0.0024)
-    xy = np.array([(x, y) for x in g for y in g if np.hypot(x, y) <= 0.028 and x <= 0.012]) + c
-    P = np.column_stack([xy, np.full(len(xy), 0.08)])
     cfg = SceneViewConfig()
+    pts = []
+    for x in g:
+        for y in g:
+            r_here = 0.03 - cfg.rim_erosion_m * max(0.0, x / max(np.hypot(x, y), 1e-9))
+            if np.hypot(x, y) <= r_here and y <= 0.012:
+                pts.append((x, y))
+    xy = np.array(pts) + c
+    P = np.column_stack([xy, np.full(len(xy), 0.08)])
     assert np.linalg.norm(xy.mean(axis=0) - c) > 0.004  # the centroid of what is seen is off
-    assert np.linalg.norm(_object_centre_xy(P, 0.03, cfg) - c) < 0.0015
+    assert np.linalg.norm(_object_centre_xy(P, 0.03, cfg, cam) - c) < 0.0015

@@ -73,8 +73,12 @@ class SceneViewConfig:
             and the boxes differ by 0.19).
         colour_fraction: a cluster is of a colour when this share of its points is.
         object_top_band_m: the object's top: its points within this of its highest [m].
-        rim_erosion_m: how much narrower the top face reads than it is [m] (the sensor
-            drops the pixels along its depth edge: about one pixel, 2.4 mm).
+        rim_erosion_m: how far inside the circle the top face's rim reads on its side away
+            from the camera [m], where it meets the table behind it in a depth edge (the
+            sensor drops a pixel either side of the edge and the lateral noise blurs it:
+            about two pixels, 2 x 2.4 mm). Measured on study seed 0's views (20 trials): 4.5 mm
+            leaves no mean offset toward or away from the camera (2 mm all round had left
+            2.4 mm toward it).
         rim_inside_m: rim points farther than this inside the fitted circle are another
             object's occlusion edge, not the rim [m].
         goal_max_rgb: a goal pixel is darker than this in every channel.
@@ -98,7 +102,7 @@ class SceneViewConfig:
     colour_tol: float = 0.08
     colour_fraction: float = 0.5
     object_top_band_m: float = 0.006
-    rim_erosion_m: float = 0.002
+    rim_erosion_m: float = 0.0045
     rim_inside_m: float = 0.004
     goal_max_rgb: int = 80
     goal_max_height_m: float = 0.01
@@ -229,12 +233,18 @@ def _channel(walls: list[PointCloud], frame: RGBDFrame, plane: Array, config: Sc
     return ChannelView(mouth, 0.5 * (y_lo + y_hi), width)
 
 
-def _object_centre_xy(P: Array, radius_m: float, config: SceneViewConfig) -> Array:
+def _object_centre_xy(P: Array, radius_m: float, config: SceneViewConfig, p_camera_xy: Array | None = None) -> Array:
     """The object's centre (2,) [m] from its points (N, 3): a circle of the object's radius
     fitted to the rim of its top face (the outline of the points within ``object_top_band_m``
     of the highest); rim points well inside the circle (where another object hides part of
     the top from the camera) are left out of the fit. The top face's centroid would move
-    toward the part seen."""
+    toward the part seen.
+
+    The sensor drops the pixels along a depth edge, and the top face has one only where it
+    meets the table behind it, on its side away from the camera (``p_camera_xy`` (2,) [m],
+    the camera above the table): there the rim reads ``rim_erosion_m`` inside the circle;
+    on the side toward the camera the top runs on into the visible wall and reads whole.
+    (With one radius all round, the fit sat 2.4 mm toward the camera on average.)"""
     from scipy.spatial import ConvexHull, QhullError
 
     top = P[P[:, 2] >= P[:, 2].max() - config.object_top_band_m][:, :2]
@@ -243,14 +253,18 @@ def _object_centre_xy(P: Array, radius_m: float, config: SceneViewConfig) -> Arr
         rim = top[ConvexHull(top).vertices]
     except (QhullError, ValueError):
         return c
-    r = radius_m - config.rim_erosion_m
+    away = None
+    if p_camera_xy is not None and np.linalg.norm(c - p_camera_xy) > 1e-6:
+        away = (c - np.asarray(p_camera_xy, float)) / np.linalg.norm(c - p_camera_xy)
     for _ in range(20):
         d = rim - c
         n = np.linalg.norm(d, axis=1)
+        u = d / np.maximum(n, 1e-9)[:, None]
+        r = radius_m - config.rim_erosion_m * (np.clip(u @ away, 0.0, 1.0) if away is not None else 1.0)
         on = n - r > -config.rim_inside_m
         if int(on.sum()) < 3:
             break
-        step = ((n[on] - r)[:, None] * d[on] / np.maximum(n[on], 1e-9)[:, None]).mean(axis=0)
+        step = ((n - r)[on][:, None] * u[on]).mean(axis=0)
         c = c + step
         if np.linalg.norm(step) < 1e-5:
             break
@@ -282,7 +296,8 @@ def view_task_scene(
     if not objects:
         return TaskView(False, "the object was not seen", z_table, timings=timings)
     P = max(objects, key=len).points_world
-    p_obj = np.r_[_object_centre_xy(P, object_radius_m, config), z_table + object_height_m / 2]
+    p_cam = np.asarray(frame.T_world_camera, float)[:2, 3]
+    p_obj = np.r_[_object_centre_xy(P, object_radius_m, config, p_cam), z_table + object_height_m / 2]
     goal = _goal(frame, plane, config)
     timings["interpretation"] = time.perf_counter() - t1
     if goal is None:
