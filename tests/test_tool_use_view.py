@@ -16,7 +16,8 @@ from robot_handover.eval.studies.tool_use_seen import cloud_identities  # noqa: 
 from robot_handover.perception.self_filter import RobotSelfFilter  # noqa: E402
 from robot_handover.planning.tool_use import augmentation  # noqa: E402
 from robot_handover.planning.tool_use.clouds import ObjectCloud  # noqa: E402
-from robot_handover.planning.tool_use.scene_view import SceneViewConfig, chroma  # noqa: E402
+from robot_handover.perception.segmentation import chromaticity  # noqa: E402
+from robot_handover.planning.tool_use.scene_view import SceneViewConfig  # noqa: E402
 from robot_handover.planning.tool_use.selection import select_tool  # noqa: E402
 from robot_handover.sim.tool_use import scene as tus  # noqa: E402
 from robot_handover.sim.tool_use.cell import ToolUseCell  # noqa: E402
@@ -119,11 +120,11 @@ def test_the_self_filter_removes_the_arm_and_keeps_the_table():
 def test_the_told_colours_tell_the_object_from_the_boxes_and_the_candidates():
     c = SceneViewConfig()
     obj, wall = np.array(c.object_chroma), np.array(c.wall_chroma)
-    cand = chroma(np.array(tus.CANDIDATE_RGBA[:3]) * 255)[0]
+    cand = chromaticity(np.array(tus.CANDIDATE_RGBA[:3]) * 255)
     assert np.abs(obj - wall).sum() > 2 * c.colour_tol
     assert min(np.abs(obj - cand).sum(), np.abs(wall - cand).sum()) > 4 * c.colour_tol
     # The seen colours keep the paints' hue order: yellow's green share above orange's.
-    assert chroma(np.array(tus.OBJECT_RGBA[:3]))[0, 1] > chroma(np.array(tus.WALL_RGBA[:3]))[0, 1]
+    assert chromaticity(np.array(tus.OBJECT_RGBA[:3]))[1] > chromaticity(np.array(tus.WALL_RGBA[:3]))[1]
     assert obj[1] > wall[1]
 
 

@@ -31,10 +31,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial import ConvexHull, QhullError, cKDTree
 
 from robot_handover.perception.cloud import CloudConfig, pixels_to_cloud, valid_depth_mask
 from robot_handover.perception.results import PointCloud
-from robot_handover.perception.segmentation import SegmentationConfig, cluster_points, segment_objects
+from robot_handover.perception.segmentation import SegmentationConfig, chromaticity, cluster_points, segment_objects
 from robot_handover.perception.self_filter import RobotSelfFilter
 from robot_handover.planning.tool_use.clouds import ObjectCloud
 from robot_handover.signals import RGBDFrame
@@ -147,22 +148,14 @@ class TaskView:
     timings: dict = field(default_factory=dict)
 
 
-def chroma(rgb: NDArray) -> Array:
-    """Chromaticity (N, 3) of 8-bit colours (N, 3)."""
-    c = np.asarray(rgb, float).reshape(-1, 3)
-    return c / np.maximum(c.sum(axis=1, keepdims=True), 1.0)
-
-
 def _of_colour(colors: NDArray, ref: tuple[float, float, float], config: SceneViewConfig) -> bool:
-    d = np.abs(chroma(colors) - np.asarray(ref, float)).sum(axis=1)
+    d = np.abs(chromaticity(colors) - np.asarray(ref, float)).sum(axis=1)
     return bool(np.mean(d <= config.colour_tol) >= config.colour_fraction)
 
 
 def _join_posts(clouds: list[PointCloud], config: SceneViewConfig) -> list[PointCloud]:
     """Join each cluster lying above another's footprint to it (a handle post seen from
     above shows little of its sides: its top is a cluster of its own, 10 cm over its body)."""
-    from scipy.spatial import cKDTree
-
     out = list(clouds)
     merged = True
     while merged:
@@ -245,8 +238,6 @@ def _object_centre_xy(P: Array, radius_m: float, config: SceneViewConfig, p_came
     the camera above the table): there the rim reads ``rim_erosion_m`` inside the circle;
     on the side toward the camera the top runs on into the visible wall and reads whole.
     (With one radius all round, the fit sat 2.4 mm toward the camera on average.)"""
-    from scipy.spatial import ConvexHull, QhullError
-
     top = P[P[:, 2] >= P[:, 2].max() - config.object_top_band_m][:, :2]
     c = top.mean(axis=0)
     try:
