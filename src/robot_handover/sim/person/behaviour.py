@@ -14,7 +14,10 @@ Rules (none of them the robot planner's):
 - **Palm**: across the handle, the handle along the palm's y (the thumb toward the
   functional end), the palm facing the handle horizontally from the taking hand's side
   (a right hand from the person's right), fingers wrapping down and under; turned about the
-  handle by ``profile.palm_roll_rad``. A near-vertical handle is faced from the body.
+  handle by ``profile.palm_roll_rad``. A near-vertical handle is faced from the body; a
+  handle lying across the person's front (within 30° of square to the line from the body)
+  is taken from the body's side or from above, fingers forward or down, from where the
+  hand is (``grasp_choice.palm_orientation``).
 - **Asking** (``asks``, 001's protocol): the hand rests relaxed (``REST_CLOSURE``, no open
   palm); ``gesture_delay_s`` after the person sees the tool lifted it opens the hand (the
   open palm a hand tracker reads as "give it to me"), turns it palm up and holds it out
@@ -25,6 +28,11 @@ Rules (none of them the robot planner's):
 - **When**: ``reaction_s`` after the robot starts presenting (holding the tool lifted
   within reach); a minimum-jerk reach to a pre-grasp pose 10 cm back along the palm normal,
   then, once the tool is still (the giver has stopped), a 0.5 s approach; ``hesitates`` and ``withdraws`` interrupt the reach.
+- **Way** (``reaching``): the reach keeps 2.5 cm clear of the tool and the giver as the
+  person sees them, bent round them where the straight way would not; the person looks
+  again every 50 ms and corrects the reach from where its hand is when the giver has moved
+  the tool into its way; a hand that touches the tool on its way draws back 3 cm and
+  reaches again (at most three times) instead of pushing on through.
 - **Take**: the synergy closes over ``close_s`` with the arm compliant (the wrist target
   follows the hand, so the grip's squeeze is the hand's own); once the contacts pinch the
   handle, the arm's force on the hand rises to the tool's expected weight (seen size, so
@@ -40,33 +48,25 @@ Rules (none of them the robot planner's):
 
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial.transform import Rotation, Slerp
 
-from robot_handover.geometry import clip_scalar, make_T, min_jerk, vec_norm
+from robot_handover.geometry import make_T, min_jerk, vec_norm
 from robot_handover.sim.person.grasp_choice import (  # noqa: F401  (re-exported: the person's grasp rule)
     CLEARANCE_M, PALM_GAP_M, GraspChoice, choose_grasp, palm_orientation)
 from robot_handover.sim.person.handle import SeenHandle
-from robot_handover.sim.person.load import HandLoad
 from robot_handover.sim.person.population import PersonProfile
+from robot_handover.sim.person.reach_path import blend as _blend
+from robot_handover.sim.person.reaching import STANDOFF_M, Reaching
+from robot_handover.sim.person.sense import CLOSE_EFFORT, PersonCommand, PersonSense  # noqa: F401  (re-exported)
 
 Array = NDArray[np.float64]
 
-#: The pre-grasp pose lies this far back along the palm normal; the hand closes in on the
-#: handle from there in ``APPROACH_S`` [m, s] (far enough that the hanging fingers pass
-#: beside the handle's butt on the way).
-STANDOFF_M = 0.10
+#: The hand closes in on the handle from the pre-grasp pose (``reaching.STANDOFF_M`` back
+#: along the palm normal) in ``APPROACH_S`` [s].
 APPROACH_S = 0.5
-#: Grip effort (share of the fingers' strength) while closing on the handle: light enough
-#: that the fingers' first touch moves the compliant hand rather than the offered tool (a
-#: giver releasing on half the tool's weight, 0.5 N for a screwdriver, sensed for 50 ms,
-#: would otherwise let go before the hand has wrapped: 3 of 20 default demos dropped the tool
-#: at 0.02). During the take the grip follows the load (``GRIP_*`` below); this is its floor.
-CLOSE_EFFORT = 0.01
 #: The person's grip once it takes the load: the total normal force of the hand's contacts
 #: on the tool is held at ``GRIP_MIN_N + GRIP_PER_LOAD * load`` [N, -], the load being the
 #: larger of the intended and the felt one, by scaling the grip effort with time constant
@@ -123,72 +123,9 @@ ASK_REACH_M = 0.35
 ASK_CATCH_SPEED_M_S = 0.15
 
 
-@dataclass(frozen=True)
-class PersonSense:
-    """What the person senses at time ``t``.
-
-    Attributes:
-        T_world_tool: the tool's pose (4, 4) (seen). presenting: the giver holds the tool
-            lifted within reach. giver_holding: the giver's fingers hold the tool.
-        P_world_giver: points (N, 3) [m] of the giver's hand and arm near the tool (seen),
-            or None when not refreshed this tick. T_world_palm: own palm pose (4, 4).
-        load: what the hand's contacts carry (felt). tool_lifted: the giver holds the tool
-            lifted off the table (seen), anywhere.
-    """
-
-    t: float
-    T_world_tool: Array
-    presenting: bool
-    giver_holding: bool
-    P_world_giver: Array | None
-    T_world_palm: Array
-    load: HandLoad
-    tool_lifted: bool = False
-
-
-@dataclass(frozen=True)
-class PersonCommand:
-    """The wrist's target pose (4, 4) (the arm's mocap), the grasp synergy in [0, 1] and
-    the grip effort in [0, 1] (share of the fingers' strength)."""
-
-    T_world_palm_target: Array
-    closure: float
-    effort: float = CLOSE_EFFORT
-
-
-def _blend(T0: Array, T1: Array, s: float, s_rot: float | None = None) -> Array:
-    """Pose between T0 and T1 (4, 4): position linear at s in [0, 1], rotation slerp at
-    ``s_rot`` (default s)."""
-    s = float(clip_scalar(s, 0.0, 1.0))
-    u = s if s_rot is None else float(clip_scalar(s_rot, 0.0, 1.0))
-    R = _slerp_at(np.ascontiguousarray(T0[:3, :3]).tobytes(), np.ascontiguousarray(T1[:3, :3]).tobytes(), u)
-    return make_T(R, (1 - s) * T0[:3, 3] + s * T1[:3, 3])
-
-
-@functools.lru_cache(maxsize=64)
-def _slerp_at(R0: bytes, R1: bytes, u: float) -> Array:
-    """The rotation (3, 3) (read-only) at ``u`` in [0, 1] of :func:`_slerp`, kept: a blend
-    that has arrived (``u`` = 1) or waits asks for the same one tick after tick. scipy's
-    ``Slerp([0, 1], ...)([u])`` without its argument handling (its fraction is (u - 0) / 1
-    = u): the same operations, identical on 15000 random pairs and fractions, half the time."""
-    rot0, rotvec0 = _slerp(R0, R1)
-    R = (rot0 * Rotation.from_rotvec(rotvec0 * np.array([[u]]))).as_matrix()[0]
-    R.flags.writeable = False
-    return R
-
-
-@functools.lru_cache(maxsize=16)
-def _slerp(R0: bytes, R1: bytes) -> tuple[Rotation, Array]:
-    """The slerp between two rotations (the bytes of their (3, 3) float64 matrices): its first
-    rotation (a stack of one) and the rotation vector (1, 3) to the second as scipy's Slerp
-    computes them, kept: a motion blends between the same two poses over many ticks."""
-    rots = Rotation.from_matrix(np.stack([np.frombuffer(R0).reshape(3, 3), np.frombuffer(R1).reshape(3, 3)]))
-    slerp = Slerp([0.0, 1.0], rots)
-    return slerp.rotations[[0]], slerp.rotvecs[:1]
-
 
 @dataclass
-class Person:
+class Person(Reaching):
     """One receiver acting by its profile. ``command`` is called every control tick.
 
     ``tool_points`` (N, 3) [m] is what the person sees of the tool's shape (tool frame) and
@@ -210,6 +147,7 @@ class Person:
     asks: bool = False
     tool_points: Array | None = None
     table_z: float | None = None
+    tool_surface: Array | None = None
     state: str = "wait"
     grasp: GraspChoice | None = None
     grasp_failure: str | None = None
@@ -234,6 +172,7 @@ class Person:
         self._t_giver_seen_holding = -np.inf
         self._effort = CLOSE_EFFORT
         self._p_tool_centre: Array | None = None
+        self._init_reaching()
 
     def _to(self, state: str, t: float, sense: PersonSense | None = None) -> None:
         self.state, self._t_state = state, t
@@ -281,11 +220,11 @@ class Person:
                     self._start_reach(sense, t)
                     return PersonCommand(sense.T_world_palm if self.asks else self.T_world_rest, 0.0)
             return self._ask(sense, t, el) if self.asks else PersonCommand(self.T_world_rest, 0.0)
-        if st in ("reach", "pause", "back", "approach", "close") and not sense.giver_holding and not sense.load.n_contacts:
+        if st in ("reach", "pause", "back", "recoil", "approach", "close") and not sense.giver_holding and not sense.load.n_contacts:
             # The giver let go of a tool the hand does not touch: it falls, nobody chases it.
             self._to("let-go", t, sense)
             return PersonCommand(sense.T_world_palm, 0.0)
-        if st in ("reach", "pause", "back"):
+        if st in ("reach", "pause", "back", "recoil"):
             return self._reach(sense, t, el)
         if st == "approach":
             return self._approach(sense, t, el)
@@ -347,41 +286,6 @@ class Person:
         z_rest = float(self.T_world_rest[2, 3])
         T[2, 3] = float(np.clip(sense.T_world_tool[2, 3] - ASK_BELOW_TOOL_M, z_rest, z_rest + ASK_RISE_MAX_M))
         return T
-
-    def _start_reach(self, sense: PersonSense, t: float) -> None:
-        self.grasp = choose_grasp(sense.T_world_tool, self.handle, self.profile, self.scale, self.p_world_body,
-                                  sense.P_world_giver)
-        self._reaches += 1
-        self._to("reach", t, sense)
-
-    def _reach(self, sense: PersonSense, t: float, el: float) -> PersonCommand:
-        pf = self.profile
-        goal = self._grasp_pose(sense, STANDOFF_M)
-        if self.state == "back":
-            s = float(min_jerk(el / 0.5))
-            if el >= 0.5 + pf.pause_s:
-                self._to("reach", t, sense)
-            return PersonCommand(_blend(self._T_from, self.T_world_rest, s), 0.0)
-        if self.state == "pause":
-            if el >= pf.pause_s:
-                self._to("reach", t, sense)
-            return PersonCommand(self._T_from, 0.0)
-        first = self._reaches == 1 and not self._interrupted
-        s = el / pf.reach_s
-        if first and pf.behaviour == "hesitates" and s >= 0.5:
-            self._interrupted = True
-            self._to("pause", t, sense)
-        elif first and pf.behaviour == "withdraws" and s >= 0.6:
-            self._interrupted = True
-            self._to("back", t, sense)
-        elif s >= 1.0 and self._ready_to_close_in(t):
-            if sense.P_world_giver is not None:
-                self.grasp = choose_grasp(sense.T_world_tool, self.handle, pf, self.scale, self.p_world_body,
-                                          sense.P_world_giver)
-            self._to("approach", t, sense)
-        # The hand turns to its grasp orientation early in the reach (people shape the hand
-        # on the way, Jeannerod 1984), so its fingers do not lead into the handle.
-        return PersonCommand(_blend(self._T_from, goal, float(min_jerk(s)), float(min_jerk(s / 0.4))), 0.0)
 
     def _close(self, sense: PersonSense, t: float, el: float) -> PersonCommand:
         pf = self.profile

@@ -41,6 +41,8 @@ KEYPOINTS = ("hand", "thbase", "thmiddle", "thdistal", "S_thtip",
              *(n for f in ("ff", "mf", "rf", "lf") for n in (f"{f}proximal", f"{f}middle", f"{f}distal", f"S_{f}tip")))
 #: The person's upper body in the scene (``sim.scene``): a receiver body the robot must not touch.
 TORSO_BODY = "receiver/torso"
+#: Largest spacing of the points of the tool's surface the person sees [m].
+SEEN_SURFACE_SPACING_M = 0.01
 #: The person's states in which it has the tool or goes on with it (``Person.state``).
 TAKING_STATES = ("take", "carry", "withdraw", "rest")
 
@@ -107,7 +109,11 @@ class PhysicalHand:
         self.seen_handle = SeenHandle.of(world.tool)
         self._weight_n = world.tool.mass_kg * G
         # What the person sees of the tool's shape: its convex hull's vertices (N, 3) [m], tool frame.
-        self._tool_hull = np.asarray(world.tool.mesh().convex_hull.vertices, dtype=float)
+        hull = world.tool.mesh().convex_hull
+        self._tool_hull = np.asarray(hull.vertices, dtype=float)
+        # ... and that hull's surface at points no more than SEEN_SURFACE_SPACING_M apart, what
+        # the person's reach keeps clear of (``reach_path``).
+        self._tool_surface = np.asarray(hull.subdivide_to_size(SEEN_SURFACE_SPACING_M).vertices, dtype=float)
 
     def reset(self, world, rng: np.random.Generator, seed: int) -> None:
         """Before the scene settles: the receiver's resting place drawn from ``rng`` (the
@@ -128,7 +134,8 @@ class PhysicalHand:
         self.place(T_rest)
         self.person = Person(pf, self.seen_handle, self._weight_n, self.hand_spec.scale, T_rest,
                              world.p_world_receiver_body, world.control_dt, asks=world.config.person_asks,
-                             tool_points=self._tool_hull, table_z=world.config.scene.table_height_m)
+                             tool_points=self._tool_hull, table_z=world.config.scene.table_height_m,
+                             tool_surface=self._tool_surface)
         self._load_tick = -1
         self._load: HandLoad | None = None
         self._giver_points: Array | None = None
@@ -211,7 +218,7 @@ class PhysicalHand:
         ``SEE_GIVER_EVERY`` ticks while the tool is offered (or while the person asks for
         it) and it has not reached for it yet; None on the other ticks."""
         p = self.person
-        if ((presenting or p.state == "ask") and p.state in ("wait", "ask", "reach")
+        if ((presenting or p.state == "ask") and p.state in ("wait", "ask", "reach", "recoil")
                 and (self._giver_points is None or world.tick % SEE_GIVER_EVERY == 0)):
             self._giver_points = world.seen_giver_points()
             return self._giver_points
