@@ -100,3 +100,25 @@ def test_the_persons_reach_no_longer_knocks_the_tool_out_of_the_pads(seed):
     cfg = replace(cfg, episode=replace(cfg.episode, compute_budget_s=(0.1, 0.5)))
     rec = run_scenario(cfg, plots=False).record
     assert rec["success"], (rec["failure"], rec["failure_detail"])
+
+
+def test_the_givers_wrist_just_beyond_the_butt_keeps_the_hand_on_the_handle():
+    """A vertical handle (butt up) with the robot's wrist 5 cm above the butt and its
+    fingers on the shaft below: the hand goes on the handle, its little-finger side off
+    the wrist (population seed 21 had placed it 18 cm off the handle, in the air, and the
+    hand closed on nothing)."""
+    from robot_handover.sim.person.grasp_choice import CLEARANCE_M, choose_grasp
+    from robot_handover.sim.person.hand_model import HAND_EXTENT_LITTLE_SIDE_M
+    from robot_handover.sim.person.handle import SeenHandle
+
+    handle = SeenHandle(np.zeros(3), np.array([0.0, 0.0, -1.0]), -0.05, 0.05, 0.015, 0.06, 0.20)
+    T_tool = _pose([0.45, 0.2, 1.0])
+    fingers = np.array([[0.45 + dx, 0.2, 1.0 - 0.13] for dx in (-0.02, 0.0, 0.02)])
+    wrist = np.array([[0.45 + dx, 0.2, 1.0 + 0.10] for dx in (-0.03, 0.0, 0.03)])
+    g = choose_grasp(T_tool, handle, _profile("right"), 1.0, P_BODY, np.concatenate([fingers, wrist]))
+    assert handle.t_lo_m <= g.t_along_m <= handle.t_hi_m, g.t_along_m
+    assert g.t_along_m >= -0.10 + CLEARANCE_M + HAND_EXTENT_LITTLE_SIDE_M - 1e-9
+    # The giver's fingers on the handle itself still bound the free part.
+    on_handle = np.array([[0.45, 0.2, 1.0 - 0.02]])
+    g2 = choose_grasp(T_tool, handle, _profile("right"), 1.0, P_BODY, np.concatenate([on_handle, wrist]))
+    assert g2.free_hi_m == pytest.approx(0.02 - CLEARANCE_M)

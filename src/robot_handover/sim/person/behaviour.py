@@ -8,7 +8,8 @@ Rules (none of them the robot planner's):
 - **Where**: on the handle's free part, the stretch from the butt to the giver's nearest
   point on the handle side (the robot's geometry within the hand's reach about the axis)
   less a 20 mm clearance; the hand, ``HAND_EXTENT_*`` to either side of the palm centre,
-  must fit on it, overhanging the butt by at most 40 % of its little-finger side. The palm
+  must fit on it, overhanging the butt by at most 40 % of its little-finger side and
+  keeping 20 mm from any of the giver's geometry just beyond the butt. The palm
   centre goes to ``profile.grasp_fraction`` of the room left. A ``wrong-end`` person takes
   the middle of the tool's functional part instead.
 - **Palm**: across the handle, the handle along the palm's y (the thumb toward the

@@ -42,21 +42,28 @@ def choose_grasp(T_world_tool: Array, handle: SeenHandle, profile: PersonProfile
     (3,) [m] is where its hand is as it chooses."""
     o, a = handle.world(T_world_tool)
     front, back = HAND_EXTENT_THUMB_SIDE_M * scale, HAND_EXTENT_LITTLE_SIDE_M * scale
-    free_hi = handle.t_hi_m
+    free_hi, lo_min = handle.t_hi_m, -np.inf
     if P_world_giver is not None and len(P_world_giver):
         d = np.asarray(P_world_giver, float) - o
         t = d @ a
         radial = np.linalg.norm(d - np.outer(t, a), axis=1)
-        # The giver's points about the axis, on the handle's side: one beyond the butt by
-        # more than the hand's overhang there does not bound where the hand goes (a tool
-        # still on its way had the arm behind the butt: a grasp 28 cm off the handle).
-        near = (radial < handle.radius_m + 0.06) & (t > handle.t_lo_m - back)
-        if np.any(near):
-            free_hi = min(free_hi, float(np.min(t[near])) - CLEARANCE_M)
+        near = radial < handle.radius_m + 0.06
+        # The giver's points about the axis from the butt on bound the free part's
+        # functional side; those beyond the butt, within the hand's overhang there, keep
+        # the hand's little-finger side off them (a vertical handle with the robot's wrist
+        # 5 cm above its butt had been read as a giver holding the whole handle, and the
+        # grasp was placed 18 cm off the handle, in the air); farther ones bound nothing (a
+        # tool still on its way had the arm behind the butt: a grasp 28 cm off the handle).
+        along = near & (t >= handle.t_lo_m)
+        behind = near & (t < handle.t_lo_m) & (t > handle.t_lo_m - back - CLEARANCE_M)
+        if np.any(along):
+            free_hi = min(free_hi, float(np.min(t[along])) - CLEARANCE_M)
+        if np.any(behind):
+            lo_min = float(np.max(t[behind])) + CLEARANCE_M + back
     if profile.behaviour == "wrong-end":
         t_c, on_handle = 0.5 * (max(handle.t_hi_m, handle.t_far_lo_m) + handle.t_far_hi_m), False
     else:
-        lo, hi = handle.t_lo_m + 0.6 * back, free_hi - front
+        lo, hi = max(handle.t_lo_m + 0.6 * back, lo_min), free_hi - front
         t_c = hi if hi < lo else lo + profile.grasp_fraction * (hi - lo)
         on_handle = True
     R = palm_orientation(a, o + a * t_c, p_world_body, profile, p_world_palm)
