@@ -9,9 +9,9 @@ import pytest
 from robot_handover.eval.studies import system_study as ss
 
 
-def _row(variant, tool, seed, ok, **m):
-    return {"variant": variant, "tool": tool, "seed": seed, "success": ok, "failure": None if ok else "timeout",
-            "detail": "", **m}
+def _row(variant, tool, seed, ok, hand="proxy", **m):
+    return {"variant": variant, "tool": tool, "seed": seed, "hand": hand, "success": ok,
+            "failure": None if ok else "timeout", "detail": "", **m}
 
 
 def test_a_rerun_resumes_from_the_rows_and_summarises(tmp_path) -> None:
@@ -31,6 +31,23 @@ def test_a_rerun_resumes_from_the_rows_and_summarises(tmp_path) -> None:
     assert "| full | 2/2 |" in table and "| screwdriver | 2/2 | 1/2 |" in table
     assert json.loads((tmp_path / "config.json").read_text())["variants"] == ["full", "baseline"]
     assert (tmp_path / "system.png").stat().st_size > 1000
+
+
+def test_the_proxy_and_the_physical_person_are_summarised_side_by_side(tmp_path) -> None:
+    rows = [_row("full", "screwdriver", 0, True, merl_percent=10.0),
+            _row("full", "screwdriver", 0, False, hand="physical"),
+            _row("full", "screwdriver", 1, True, merl_percent=12.0),
+            _row("full", "screwdriver", 1, True, hand="physical", merl_percent=30.0)]
+    (tmp_path / "rows.jsonl").write_text("".join(json.dumps(r) + "\n" for r in rows))
+    cfg = ss.SystemStudyConfig(variants=("full",), tools=("screwdriver",), seeds=(0, 1), hands=("proxy", "physical"))
+    by = {s["variant"]: s for s in ss.run_study(cfg, tmp_path)}
+    assert set(by) == {"full [proxy]", "full [physical]"}
+    assert (by["full [proxy]"]["successes"], by["full [physical]"]["successes"]) == (2, 1)
+    assert by["full [physical]"]["merl_percent"] == pytest.approx(30.0)
+    table = (tmp_path / "table.md").read_text()
+    assert "| full [physical] | 1/2 |" in table and "| screwdriver | 2/2 | 1/2 |" in table
+    with pytest.raises(ValueError, match="known: proxy, physical"):
+        ss.SystemStudyConfig(hands=("robotic",))
 
 
 def test_unknown_variant_is_refused_with_the_known_ones() -> None:

@@ -42,19 +42,36 @@ DEFAULT_TOOLS: tuple[str, ...] = ("screwdriver", "hammer", "stubby_screwdriver",
 
 @dataclass(frozen=True)
 class SystemStudyConfig:
-    """Attributes: variants (names in :data:`VARIANTS`), tools, seeds (the seed list)."""
+    """Attributes: variants (names in :data:`VARIANTS`), tools, seeds (the seed list), hands
+    (the receiver's hands, ``sim.cell.HANDS``, each variant run with each: the default
+    demo's proxy, the physical person, or both side by side)."""
 
     variants: tuple[str, ...] = tuple(VARIANTS)
     tools: tuple[str, ...] = DEFAULT_TOOLS
     seeds: tuple[int, ...] = (0, 1, 2, 3, 4)
+    hands: tuple[str, ...] = ("proxy",)
     extra: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
+        from robot_handover.sim.cell import HANDS
+
         unknown = [v for v in self.variants if v not in VARIANTS]
         if unknown:
             raise ConfigError(f"unknown system-study variants {unknown}; known: {list(VARIANTS)}")
+        bad = [h for h in self.hands if h not in HANDS]
+        if bad or not self.hands:
+            raise ConfigError(f"hands={list(self.hands)!r}: each must be a receiver hand, known: {', '.join(HANDS)}")
         if not self.tools or not self.seeds:
             raise ConfigError("the system study needs at least one tool and one seed")
+
+    def labels(self) -> tuple[str, ...]:
+        """The summary's configurations: each variant, with its hand when more than one is run."""
+        return tuple(variant_label(v, h, len(self.hands) > 1) for h in self.hands for v in self.variants)
+
+
+def variant_label(variant: str, hand: str, with_hand: bool) -> str:
+    """A configuration's name in the tables: ``variant`` or ``variant [hand]``."""
+    return f"{variant} [{hand}]" if with_hand else variant
 
 
 def _hazard_min_angle_deg(result, tool) -> float | None:
@@ -99,20 +116,20 @@ def _idle_share(result) -> float | None:
     return float(np.mean(v < 0.01))
 
 
-def run_trial(variant: str, tool: str, seed: int) -> dict:
-    """One episode of ``variant`` with ``tool`` and ``seed``: its row."""
+def run_trial(variant: str, tool: str, seed: int, hand: str = "proxy") -> dict:
+    """One episode of ``variant`` with ``tool``, ``seed`` and the receiver's ``hand``: its row."""
     from robot_handover.tools.registry import get_tool
 
-    cfg = VARIANTS[variant](replace(default_config("demo"), tool=tool, seed=int(seed)))
+    cfg = VARIANTS[variant](replace(default_config("demo"), tool=tool, seed=int(seed), hand=hand))
     try:
         run = run_scenario(cfg, None, plots=False)
     except (KeyError, ValueError, RuntimeError) as exc:
-        return {"variant": variant, "tool": tool, "seed": seed, "success": False, "failure": "setup_failed",
-                "detail": str(exc)}
+        return {"variant": variant, "tool": tool, "seed": seed, "hand": hand, "success": False,
+                "failure": "setup_failed", "detail": str(exc)}
     m, tl = run.record["metrics"], get_tool(tool)
     keys = ("merl_percent", "transfer_time_s", "in_hand_adjustment_deg", "cycle_time_s", "episode_sim_time_s",
             "compute_charged_s", "dropped", "released_on_bump", "peak_wrist_force_n", "min_robot_receiver_distance_m")
-    row = {"variant": variant, "tool": tool, "seed": seed, "success": bool(run.record["success"]),
+    row = {"variant": variant, "tool": tool, "seed": seed, "hand": hand, "success": bool(run.record["success"]),
            "failure": run.record["failure"], "detail": run.record["failure_detail"],
            "planner": run.record["config"]["scenario"]["planner"],
            "strategy": run.record.get("plans", {}).get("presentation", {}).get("strategy"),
@@ -132,11 +149,18 @@ def _median(rows: list[dict], key: str) -> float | None:
     return float(np.median(v)) if v else None
 
 
+def _label_of(row: dict, with_hand: bool) -> str:
+    return variant_label(row["variant"], row.get("hand", "proxy"), with_hand)
+
+
 def summarize(rows: list[dict], variants: tuple[str, ...]) -> list[dict]:
-    """One summary per variant: successes, failures by reason, medians of the metrics."""
+    """One summary per configuration in ``variants`` (names of :data:`VARIANTS`, or
+    ``variant [hand]`` labels, :func:`variant_label`): successes, failures by reason,
+    medians of the metrics."""
+    with_hand = any("[" in v for v in variants)
     out = []
     for v in variants:
-        rs = [r for r in rows if r["variant"] == v]
+        rs = [r for r in rows if _label_of(r, with_hand) == v]
         if not rs:
             continue
         fails: dict[str, int] = {}
@@ -197,10 +221,16 @@ def _plot(summary: list[dict], out: Path) -> None:
 
 
 def per_tool_successes(rows: list[dict], variants: tuple[str, ...], tools: tuple[str, ...]) -> dict:
-    """``{tool: {variant: "successes/episodes"}}`` over ``rows``."""
-    return {t: {v: f"{sum(r['success'] for r in rows if r['tool'] == t and r['variant'] == v)}/"
-                   f"{sum(1 for r in rows if r['tool'] == t and r['variant'] == v)}" for v in variants}
-            for t in tools}
+    """``{tool: {configuration: "successes/episodes"}}`` over ``rows`` (configurations as
+    in :func:`summarize`)."""
+    with_hand = any("[" in v for v in variants)
+    out = {}
+    for t in tools:
+        out[t] = {}
+        for v in variants:
+            rs = [r for r in rows if r["tool"] == t and _label_of(r, with_hand) == v]
+            out[t][v] = f"{sum(r['success'] for r in rs)}/{len(rs)}"
+    return out
 
 
 def format_per_tool(per_tool: dict) -> str:
@@ -217,18 +247,18 @@ class SystemStudy(scaffold.Study):
     config_type = SystemStudyConfig
 
     def trials(self, config: SystemStudyConfig) -> list[dict]:
-        return [{"variant": v, "tool": t, "seed": s} for t in config.tools for s in config.seeds
-                for v in config.variants]
+        return [{"variant": v, "tool": t, "seed": s, "hand": h} for t in config.tools for s in config.seeds
+                for h in config.hands for v in config.variants]
 
     def run_trial(self, config: SystemStudyConfig, trial: dict) -> dict:
-        return run_trial(trial["variant"], trial["tool"], trial["seed"])
+        return run_trial(trial["variant"], trial["tool"], trial["seed"], trial["hand"])
 
     def failed_row(self, trial: dict, failure: TrialFailure) -> dict:
         return {"success": False, "failure": "trial_error", "detail": failure.reason}
 
     def summarise(self, config: SystemStudyConfig, rows: list[dict]) -> dict:
-        return {"summary": summarize(rows, config.variants),
-                "per_tool": per_tool_successes(rows, config.variants, config.tools)}
+        return {"summary": summarize(rows, config.labels()),
+                "per_tool": per_tool_successes(rows, config.labels(), config.tools)}
 
     def table(self, summary: dict) -> str:
         return "# System study\n\n" + format_table(summary["summary"]) + format_per_tool(summary["per_tool"])
@@ -246,7 +276,8 @@ class SystemStudy(scaffold.Study):
         return {**doc, "full_system": default_config("demo")}
 
     def label(self, trial: dict, row: dict) -> str:
-        return f"{trial['variant']} {trial['tool']} seed {trial['seed']}: {'ok' if row['success'] else row['failure']}"
+        hand = "" if trial["hand"] == "proxy" else f" [{trial['hand']}]"
+        return f"{trial['variant']}{hand} {trial['tool']} seed {trial['seed']}: {'ok' if row['success'] else row['failure']}"
 
 
 #: The system study (``handover study system``).
