@@ -215,10 +215,11 @@ class PhysicalHand:
 
     def _seen_giver(self, world, presenting: bool) -> Array | None:
         """The robot near the tool as the person sees it (K, 3) [m], refreshed every
-        ``SEE_GIVER_EVERY`` ticks while the tool is offered (or while the person asks for
-        it) and it has not reached for it yet; None on the other ticks."""
+        ``SEE_GIVER_EVERY`` ticks while the tool is offered, while the person asks for it
+        and while it reaches for it (it watches where its hand goes), until it closes in;
+        None on the other ticks."""
         p = self.person
-        if ((presenting or p.state == "ask") and p.state in ("wait", "ask", "reach", "recoil")
+        if ((presenting or p.state in ("ask", "reach", "recoil")) and p.state in ("wait", "ask", "reach", "recoil")
                 and (self._giver_points is None or world.tick % SEE_GIVER_EVERY == 0)):
             self._giver_points = world.seen_giver_points()
             return self._giver_points

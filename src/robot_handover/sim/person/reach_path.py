@@ -27,11 +27,13 @@ from robot_handover.geometry import clip_scalar, make_T, min_jerk
 Array = NDArray[np.float64]
 
 #: The clearance the reaching hand keeps from the tool and the giver's points [m].
-REACH_CLEARANCE_M = 0.025
-#: Points of the hand (palm frame at unit scale: x toward the fingers, y toward the thumb's
-#: side, z the palm normal) [m]: the palm's centre and edges, the fingers' roots.
-HAND_POINTS_PALM = np.array([[0.0, 0.0, 0.0], [0.0, 0.035, 0.0], [0.0, -0.035, 0.0],
-                             [0.05, 0.0, 0.0], [0.05, 0.03, 0.0], [0.05, -0.03, 0.0]])
+REACH_CLEARANCE_M = 0.04
+#: Points of the open hand (the person's palm frame at unit scale, ``hand_model``: origin
+#: on the palm's skin near its distal end, x toward the fingers, z out of the palm) [m]: a
+#: grid over the palm (its box reaches 8 cm back toward the wrist), the straight fingers and
+#: the thumb's tip on either side (a left hand is mirrored), 1 cm inside the palm's skin.
+HAND_POINTS_PALM = np.array([[x, y, -0.01] for x in (-0.08, -0.04, 0.0, 0.04, 0.08) for y in (-0.045, 0.0, 0.045)]
+                            + [[0.01, -0.075, -0.01], [0.01, 0.075, -0.01]])
 #: Offsets of the via point from the straight line's middle, tried nearest first [m], in
 #: :data:`VIA_DIRECTIONS` directions square to the line.
 VIA_OFFSETS_M = (0.04, 0.07, 0.10, 0.14, 0.18)
@@ -144,16 +146,19 @@ def plan_reach(T_world_palm: Array, T_world_pregrasp: Array, T_world_tool: Array
 
 
 def remaining_clearance(path: ReachPath, T0: Array, T1: Array, T_world_tool: Array, P_world_obstacles: Array,
-                        scale: float, tau_now: float, rot_lead: float = 0.4) -> float:
+                        scale: float, tau_now: float, rot_lead: float = 0.4) -> tuple[float, float]:
     """The least clearance [m] of the hand's points over the rest of a reach on ``path``
-    (from time phase ``tau_now`` in [0, 1]), the tool and the obstacles (N, 3) where they
-    are now: what the person checks as the giver moves the tool while it reaches."""
+    (from time phase ``tau_now`` in [0, 1]) and at its end, the tool and the obstacles
+    (N, 3) where they are now: what the person checks as the giver moves the tool while it
+    reaches. (inf, inf) without obstacles or with the reach done."""
     P = np.asarray(P_world_obstacles, float).reshape(-1, 3)
     if len(P) == 0 or tau_now >= 1.0:
-        return np.inf
+        return np.inf, np.inf
     c = None if path.c_tool is None else T_world_tool[:3, :3] @ path.c_tool + T_world_tool[:3, 3]
     phases = CHECK_PHASES[CHECK_PHASES > tau_now]
-    return _clearance(cKDTree(P), _hand_points(T0, T1, c, scale, rot_lead, phases))
+    H = _hand_points(T0, T1, c, scale, rot_lead, phases)
+    tree = cKDTree(P)
+    return _clearance(tree, H), _clearance(tree, H[-1])
 
 
 def recoil_direction(p_world_palm: Array, P_world_obstacles: Array) -> Array:

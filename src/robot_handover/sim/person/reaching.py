@@ -27,7 +27,7 @@ STANDOFF_M = 0.10
 #: ``CORRECT_BELOW_M`` [m], it corrects the reach from where the hand is, in the time the
 #: reach had left and at least ``CORRECTION_MIN_S`` [s] (a corrective submovement).
 CHECK_EVERY_S = 0.05
-CORRECT_BELOW_M = 0.015
+CORRECT_BELOW_M = 0.025
 CORRECTION_MIN_S = 0.4
 #: A hand that touches the tool on its way draws back ``RECOIL_M`` [m] in ``RECOIL_S`` [s]
 #: and reaches again in ``CORRECTION_S`` [s], at most ``MAX_RECOILS`` times a handover (then
@@ -123,14 +123,17 @@ class Reaching:
                                              float(min_jerk(s / 0.4))), 0.0)
 
     def _path_blocked(self, sense: PersonSense, T_goal: Array, s: float) -> bool:
-        """Every ``CHECK_EVERY_S`` of a reach: the rest of its path, the tool and the giver
-        where they are now, comes nearer to them than the reach allows (the giver moved the
-        tool into the hand's way)."""
+        """Every ``CHECK_EVERY_S`` of a reach, and ``CORRECTION_MIN_S`` after the last
+        correction at the soonest: the rest of its path, the tool and the giver where they
+        are now, comes nearer to them than ``CORRECT_BELOW_M`` and than 80 % of where it
+        ends (the giver moved the tool into the hand's way)."""
         if int(round(sense.t / self.dt)) % max(1, int(round(CHECK_EVERY_S / self.dt))):
             return False
-        clear = remaining_clearance(self._path, self._T_from, T_goal, sense.T_world_tool,
-                                    self._seen_obstacles(sense), self.scale, s)
-        return clear < CORRECT_BELOW_M
+        if sense.t - self._t_state < CORRECTION_MIN_S - 1e-9 and self._t_state > self._t_reach:
+            return False
+        clear, end = remaining_clearance(self._path, self._T_from, T_goal, sense.T_world_tool,
+                                         self._seen_obstacles(sense), self.scale, s)
+        return clear < min(CORRECT_BELOW_M, 0.8 * end)
 
     def _start_recoil(self, sense: PersonSense, t: float) -> PersonCommand:
         """The hand touched the tool before it meant to: it stops and draws back
