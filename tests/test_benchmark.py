@@ -37,6 +37,29 @@ def test_splits_are_fixed_and_versioned():
     assert len({e.spec.tool for e in eps}) == 11  # the subset touches every tool once
 
 
+def test_the_people_split_and_hand_physical_run_the_physical_person():
+    """``people`` is the screwdriver handed to each person profile; ``hand=physical`` runs
+    the other splits with the physical person, mapping a plain take to the typical person
+    and a proxy behaviour to its person's analogue, and leaves out those without one."""
+    people = S.get_split("people@v1")
+    assert len(people.specs) == 5 * len(S.PEOPLE_PROFILES)
+    ep = S.BenchEpisode(people.specs[-1], S.PART_CONFIGS["baseline"])
+    cfg = ep.scenario()
+    assert (cfg.hand, cfg.receiver, cfg.preset) == ("physical", people.specs[-1].receiver, "baseline")
+    from robot_handover.sim.person.population import profile_names
+
+    assert set(S.PEOPLE_PROFILES) <= set(profile_names())
+    beh = S.get_split("behaviour")
+    phys = S.episodes([beh], S.part_configs("hand=physical"))
+    assert {e.spec.receiver for e in phys} == set(S.parts.PLAIN_TAKE_RECEIVERS) | set(S.PERSON_ANALOGUE)
+    by = {e.spec.receiver: e.scenario() for e in phys}
+    assert by["withdraw"].receiver == "withdraws" and by["gesture"].receiver == "typical"
+    assert all(c.hand == "physical" for c in by.values())
+    assert len(S.episodes([beh], S.part_configs("default"))) == len(beh.specs)  # the proxy runs every behaviour
+    assert S.BenchEpisode(beh.specs[0], S.PART_CONFIGS["default"]).scenario().hand == "proxy"
+    assert len(S.episodes([people], S.part_configs("default,baseline,hand=physical"))) == 2 * len(people.specs)
+
+
 def test_unknown_split_version_and_parts_are_named():
     with pytest.raises(KeyError, match="unknown split 'nope'.*seen"):
         S.get_split("nope")

@@ -17,6 +17,8 @@ placement  v1      the screwdriver, receiver palm at rest on the grid
                    (no per-seed jitter) x seeds 3000-3001
 behaviour  v1      the screwdriver x every receiver behaviour of
                    ``eval.parts_registry.RECEIVERS`` x seeds 4000-4004
+people     v1      the screwdriver handed to the physical person (``--hand physical``)
+                   of every profile in :data:`PEOPLE_PROFILES` x seeds 5000-5004
 ========== ======= ==================================================================
 
 Palm orientations and the receiver's handedness are not part of the placement grid:
@@ -25,8 +27,12 @@ the presented handle by the receiver's own rule and the hand is always the right
 one — so a split over them would run identical episodes.
 
 Each spec is combined with a part configuration (:class:`PartConfig`: transport,
-release, planner, perception names of ``eval.parts_registry``) into one episode;
-the part configurations are listed in :data:`PART_CONFIGS`.
+release, planner, perception names of ``eval.parts_registry``, and the receiver's hand)
+into one episode; the part configurations are listed in :data:`PART_CONFIGS`. The
+``people`` split is always the physical person; ``hand=physical`` runs the other splits
+with it too, a plain take (and the proxy behaviours that have a person's analogue,
+:data:`PERSON_ANALOGUE`) by the person of that profile; the proxy's other motion models
+(box, push, stop, straight) have none and are left out of that configuration.
 """
 
 from __future__ import annotations
@@ -67,6 +73,17 @@ class PartConfig:
     planner: str | None = None
     perception: str | None = None
     hand_tracker: str | None = None
+    hand: str | None = None
+
+
+#: The person's profile (``sim.person.population.PROFILES``) for a proxy receiver
+#: behaviour that has one; the plain takes (``parts_registry.PLAIN_TAKE_RECEIVERS``) are
+#: the "typical" person.
+PERSON_ANALOGUE: dict[str, str] = {"gesture-hesitates": "hesitates", "withdraw": "withdraws"}
+#: The profiles of the ``people`` split: the plain person, the 5th and 95th percentile
+#: hands, the left hand, and the behaviours that matter for safety.
+PEOPLE_PROFILES: tuple[str, ...] = ("typical", "small-hand", "large-hand", "left-hand", "hesitates", "withdraws",
+                                    "wrong-end", "lets-go")
 
 
 #: The default system (the full chain), the baseline preset, and every part's other
@@ -80,6 +97,8 @@ for _kind, _table in (("transport", parts.TRANSPORTS), ("release", parts.RELEASE
     for _name in _table:
         if _name != getattr(_FULL, _kind):
             PART_CONFIGS[f"{_kind}={_name}"] = replace(PartConfig("default"), name=f"{_kind}={_name}", **{_kind: _name})
+#: The full chain handed to the physical person (``--hand physical``) instead of the proxy.
+PART_CONFIGS["hand=physical"] = PartConfig("hand=physical", hand="physical")
 
 #: The full chain, the baseline, and each part swapped back to its baseline: the
 #: configurations a newcomer's first table compares.
@@ -114,8 +133,10 @@ class EpisodeSpec:
     Attributes:
         split: split name; version: split version; index: position in the split.
         tool: a ``get_tool`` name or path. seed: the cell seed (tool pose, receiver draws).
-        receiver: receiver behaviour name. hand_rest_m: the palm's rest position (3,) [m]
-            with no jitter, or None for the cell's seeded default range.
+        receiver: receiver behaviour name (a person's profile where ``hand`` is physical).
+        hand_rest_m: the palm's rest position (3,) [m] with no jitter, or None for the
+        cell's seeded default range. hand: the receiver's hand this episode is for
+        (``sim.cell.HANDS``), or None for the part configuration's.
     """
 
     split: str
@@ -125,6 +146,7 @@ class EpisodeSpec:
     seed: int
     receiver: str = "reach-grasp-pull"
     hand_rest_m: tuple[float, float, float] | None = None
+    hand: str | None = None
 
     @property
     def key(self) -> str:
@@ -139,6 +161,21 @@ class BenchEpisode:
 
     spec: EpisodeSpec
     parts: PartConfig
+
+    @property
+    def hand(self) -> str:
+        """The receiver's hand: the split's, else the part configuration's, else the proxy."""
+        return self.spec.hand or self.parts.hand or "proxy"
+
+    @property
+    def applies(self) -> bool:
+        """Whether this pair is an episode: a proxy behaviour without a person's analogue
+        (:data:`PERSON_ANALOGUE`) is not run with the physical person, and a split that fixes
+        its hand (``people``) is not run again by a configuration that only sets the hand."""
+        if self.spec.hand is not None:
+            return self.parts.hand is None
+        return (self.hand != "physical" or self.spec.receiver in parts.PLAIN_TAKE_RECEIVERS
+                or self.spec.receiver in PERSON_ANALOGUE)
 
     @property
     def episode_id(self) -> str:
@@ -158,12 +195,14 @@ class BenchEpisode:
         receiver = self.spec.receiver
         if receiver == "reach-grasp-pull" and cfg.episode.gesture_start:
             receiver = "gesture"  # the plain receiver, asking with the open palm the robot waits for
+        if self.hand == "physical" and self.spec.hand != "physical":
+            receiver = PERSON_ANALOGUE.get(receiver, "typical")
         # A fixed compute budget (the full chain's medians on an idle machine: perception
         # 0.1 s a frame, a plan 0.5 s) instead of measured times, so that a run's rows do not
         # depend on the machine's load or the number of workers.
         ep = replace(cfg.episode, compute_budget_s=BENCHMARK_COMPUTE_BUDGET_S)
         return replace(cfg, name=f"benchmark-{self.spec.split}", tool=self.spec.tool, seed=self.spec.seed,
-                       receiver=receiver, cell=cell, episode=ep, **named)
+                       receiver=receiver, cell=cell, episode=ep, hand=self.hand, **named)
 
 
 @dataclass(frozen=True)
@@ -218,8 +257,15 @@ def _behaviour() -> Split:
                        for i, (r, s) in enumerate(specs)))
 
 
+def _people() -> Split:
+    specs = [(p, s) for p in PEOPLE_PROFILES for s in range(5000, 5005)]
+    return Split("people", "v1", f"screwdriver x {len(PEOPLE_PROFILES)} physical-person profiles x 5 seeds",
+                 tuple(EpisodeSpec("people", "v1", i, "screwdriver", s, receiver=p, hand="physical")
+                       for i, (p, s) in enumerate(specs)))
+
+
 SPLITS: dict[str, Callable[[], Split]] = {"seen": _seen, "novel": _novel, "placement": _placement,
-                                          "behaviour": _behaviour}
+                                          "behaviour": _behaviour, "people": _people}
 
 
 def tools_dir_split(folder: str | Path, seeds: tuple[int, ...] = (5000, 5001, 5002, 5003, 5004)) -> Split:
@@ -283,7 +329,7 @@ def episodes(splits: list[Split], configs: list[PartConfig], subset: int | None 
             step = len(specs) / subset
             specs = [specs[int(i * step)] for i in range(subset)]
         for pc in configs:
-            out.extend(BenchEpisode(s, pc) for s in specs)
+            out.extend(e for e in (BenchEpisode(s, pc) for s in specs) if e.applies)
     return out
 
 
