@@ -234,3 +234,32 @@ def test_a_bent_arm_is_closed_on_squarely_not_across_its_slant():
     assert g.width_m < 0.016  # the arm's own 12 mm (+ sampling), not the slanted 24 mm
     closing = g.T_world_tcp_grasp[:3, 1]
     assert abs(float(np.dot(closing, d))) < np.sin(np.radians(20.0))  # across the arm
+
+
+def test_a_round_bowl_is_not_gripped_near_its_rim():
+    """A ladle-like tool: a handle and an 80 mm round, 30 mm deep bowl. Across its middle
+    the bowl is too wide for the opening; near its rim the pads would meet it on a side
+    that curves away from them and squeeze it out (the library ladle, gripped 38 mm from
+    its bowl's centre: the pads closed to 3 mm in every full-chain episode). The footprint
+    search refuses the bowl and closes on the neck instead."""
+    from robot_handover.eval.plan_report import _kinematics
+    from robot_handover.geometry import make_T
+    from robot_handover.planning.grasp_footprint import plan_footprint_grasp
+
+    handle = trimesh.creation.box((0.20, 0.016, 0.03))
+    handle.apply_translation([-0.16, 0.0, 0.015])
+    neck = trimesh.creation.box((0.05, 0.014, 0.012))
+    neck.apply_translation([-0.035, 0.0, 0.024])
+    bowl = trimesh.creation.cylinder(radius=0.04, height=0.03, sections=64)
+    bowl.apply_translation([0.04, 0.0, 0.015])
+    tool = ToolModel("round-ladle", (ToolPart("handle", handle, role="handle"), ToolPart("neck", neck, role="other"),
+                                     ToolPart("bowl", bowl, role="functional")),
+                     0.2, np.array([0.0, 0.0, 0.015]), np.eye(3) * 1e-4)
+    kin, ik = _kinematics(0.75)
+    g = plan_footprint_grasp(tool, make_T(np.eye(3), [0.45, -0.2, 0.75]), 0.75, ik, kin.gripper_max_opening_m)
+    assert g.feasible, g.reason
+    assert g.part == "neck", (g.part, g.width_m)
+    only_bowl = ToolModel("bowl", (ToolPart("handle", handle, role="handle"), ToolPart("bowl", bowl, role="functional")),
+                          0.2, np.array([0.04, 0.0, 0.015]), np.eye(3) * 1e-4)
+    g2 = plan_footprint_grasp(only_bowl, make_T(np.eye(3), [0.45, -0.2, 0.75]), 0.75, ik, kin.gripper_max_opening_m)
+    assert not g2.feasible and "curving away" in g2.reason, g2.reason

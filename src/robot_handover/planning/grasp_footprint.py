@@ -67,6 +67,10 @@ class FootprintGraspConfig:
     square_radius_m / square_tolerance_m: a candidate is oblique when another closing
         direction within ``square_radius_m`` [m] of it finds its piece more than
         ``square_tolerance_m`` [m] narrower (see ``_square_and_held``).
+    core_half_width_m / edge_tolerance_m: the pads meet the piece on a side curving away
+        from them when the piece is more than ``edge_tolerance_m`` [m] wider across the
+        pads' whole width than along their middle ``core_half_width_m`` [m] to either side:
+        the squeeze then pushes it out sideways (a round bowl gripped near its rim).
     """
 
     angles_deg: tuple[float, ...] = (0.0, 30.0, -30.0, 60.0, -60.0, 90.0)
@@ -87,6 +91,8 @@ class FootprintGraspConfig:
     max_ik_tries: int = 24
     square_radius_m: float = 0.006
     square_tolerance_m: float = 0.002
+    core_half_width_m: float = 0.003
+    edge_tolerance_m: float = 0.004
 
 
 #: How much of a handle a person's hand needs from its end [m]: the palm's breadth
@@ -158,6 +164,9 @@ def _line_candidates(Pw: Array, is_handle: Array, part_idx: Array, u: Array, v: 
             if w < cfg.min_width_m:
                 tally["too_thin"] += 1
                 continue
+            if w - _core_width(a_all, b_all, sel, b0, cfg) > cfg.edge_tolerance_m:
+                tally["edge"] += 1
+                continue
             m = 0.5 * (a0 + a1)
             prev_end = a_sorted[pieces[k - 1][1] - 1] if k > 0 else -np.inf
             next_start = a_sorted[pieces[k + 1][0]] if k + 1 < len(pieces) else np.inf
@@ -203,7 +212,7 @@ def plan_footprint_grasp(tool: ToolModel, T_world_tool: Array, table_height_m: f
     lateral /= np.linalg.norm(lateral)
     com_w = R @ np.asarray(tool.com_tool_m, float) + t
     tally = {"pieces": 0, "too_wide": 0, "crowded": 0, "too_flat": 0, "too_tall": 0, "near_handle": 0, "too_thin": 0,
-             "oblique": 0, "would_turn": 0, "narrowest_mm": np.inf, "thickest_mm": 0.0}
+             "edge": 0, "oblique": 0, "would_turn": 0, "narrowest_mm": np.inf, "thickest_mm": 0.0}
     cands = []
     for ang in cfg.angles_deg:
         u = _closing(lateral, ang)
@@ -281,6 +290,14 @@ def _square_and_held(cands: list[dict], Pw: Array, lateral: Array, tool: ToolMod
     return out
 
 
+def _core_width(a_all: Array, b_all: Array, sel: Array, b0: float, cfg: FootprintGraspConfig) -> float:
+    """Width [m] of the piece ``sel`` (indices into the samples' coordinates ``a_all`` along
+    the closing direction and ``b_all`` across it) along the pads' middle: within
+    ``core_half_width_m`` of the closing line ``b0`` [m]; 0 when it has no samples there."""
+    core = sel[np.abs(b_all[sel] - b0) <= cfg.core_half_width_m]
+    return float(np.ptp(a_all[core])) if len(core) >= 2 else 0.0
+
+
 def _closing(lateral: Array, angle_deg: float) -> Array:
     """The closing direction (3,) ``angle_deg`` from the tool's lateral axis ``lateral`` (3,)
     in the table plane."""
@@ -319,6 +336,10 @@ def _refusal(name: str, tally: dict, cfg: FootprintGraspConfig, max_open: float)
         why.append(f"{tally['too_tall']} rising into the finger linkage")
     if tally["near_handle"]:
         why.append(f"{tally['near_handle']} within {cfg.handle_clearance_m * 1000:.0f} mm of the handle")
+    if tally["edge"]:
+        why.append(f"{tally['edge']} met on a side curving away from the pads (more than "
+                   f"{cfg.edge_tolerance_m * 1000:.0f} mm wider across the pads than along their middle: the squeeze "
+                   "would push it out)")
     if tally["oblique"]:
         why.append(f"{tally['oblique']} crossed obliquely (another direction at the same place is more than "
                    f"{cfg.square_tolerance_m * 1000:.0f} mm narrower: the pads would turn the piece)")
