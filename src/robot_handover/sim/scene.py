@@ -73,6 +73,13 @@ class SceneConfig:
         props: static task props of 000's level III beside the receiver, by name
             (:data:`robot_handover.sim.task_props.PROPS`: ``screw_table``, ``screw_wall``,
             ``xylophone_0``, ``xylophone_90``).
+        noslip_iterations: MuJoCo's no-slip solver passes after each step (0: off). The
+            soft friction of the pads' soft-finger contacts lets a held tool creep about
+            the closing axis under its weight's moment, well inside its friction limits: a
+            screwdriver turned 1.3 deg/s in the pads (10 mm, 6.5 deg over a 4.5 s carry to a
+            person who asks and waits, seed 5000 of the benchmark's people split); with 5
+            passes 2 mm, 0.5 deg, for ~5 % more CPU a step (MuJoCo's documentation: the
+            no-slip solver removes the slip that soft constraints allow).
     """
 
     table_height_m: float = 0.75
@@ -87,6 +94,7 @@ class SceneConfig:
     timestep_s: float = 0.002
     extra: dict = field(default_factory=dict)
     props: tuple[str, ...] = ()
+    noslip_iterations: int = 5
 
 
 def _add_tool(spec: mujoco.MjSpec, tool: ToolModel, cfg: SceneConfig) -> None:
@@ -143,6 +151,7 @@ def table_params(cfg: SceneConfig) -> TableParams:
 def build_scene_spec(tool: ToolModel, cfg: SceneConfig = SceneConfig()) -> mujoco.MjSpec:
     """The whole cell with ``tool`` on the table (its pose is set by the cell at reset)."""
     spec = robot_world(RobotParams(RobotMount((0.0, 0.0, cfg.table_height_m), -np.pi / 2), cfg.timestep_s))
+    spec.option.noslip_iterations = int(cfg.noslip_iterations)
     spec.visual.global_.offwidth = max(1280, cfg.camera_resolution[0])
     spec.visual.global_.offheight = max(960, cfg.camera_resolution[1])
     # Robot collision geoms also touch the hand (bit 2).
