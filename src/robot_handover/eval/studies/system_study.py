@@ -64,14 +64,15 @@ class SystemStudyConfig:
         if not self.tools or not self.seeds:
             raise ConfigError("the system study needs at least one tool and one seed")
 
-    def labels(self) -> tuple[str, ...]:
-        """The summary's configurations: each variant, with its hand when more than one is run."""
-        return tuple(variant_label(v, h, len(self.hands) > 1) for h in self.hands for v in self.variants)
+
+def configurations(variants: tuple[str, ...], hands: tuple[str, ...]) -> list[tuple[str, str, str]]:
+    """The summary's configurations (name, variant, hand): each variant with each hand, named
+    ``variant`` when one hand is run and ``variant [hand]`` when several are."""
+    return [(f"{v} [{h}]" if len(hands) > 1 else v, v, h) for h in hands for v in variants]
 
 
-def variant_label(variant: str, hand: str, with_hand: bool) -> str:
-    """A configuration's name in the tables: ``variant`` or ``variant [hand]``."""
-    return f"{variant} [{hand}]" if with_hand else variant
+def _rows_of(rows: list[dict], variant: str, hand: str) -> list[dict]:
+    return [r for r in rows if r["variant"] == variant and r.get("hand", "proxy") == hand]
 
 
 def _hazard_min_angle_deg(result, tool) -> float | None:
@@ -149,18 +150,12 @@ def _median(rows: list[dict], key: str) -> float | None:
     return float(np.median(v)) if v else None
 
 
-def _label_of(row: dict, with_hand: bool) -> str:
-    return variant_label(row["variant"], row.get("hand", "proxy"), with_hand)
-
-
-def summarize(rows: list[dict], variants: tuple[str, ...]) -> list[dict]:
-    """One summary per configuration in ``variants`` (names of :data:`VARIANTS`, or
-    ``variant [hand]`` labels, :func:`variant_label`): successes, failures by reason,
-    medians of the metrics."""
-    with_hand = any("[" in v for v in variants)
+def summarize(rows: list[dict], variants: tuple[str, ...], hands: tuple[str, ...] = ("proxy",)) -> list[dict]:
+    """One summary per configuration (:func:`configurations`): successes, failures by
+    reason, medians of the metrics."""
     out = []
-    for v in variants:
-        rs = [r for r in rows if _label_of(r, with_hand) == v]
+    for v, variant, hand in configurations(variants, hands):
+        rs = _rows_of(rows, variant, hand)
         if not rs:
             continue
         fails: dict[str, int] = {}
@@ -220,15 +215,15 @@ def _plot(summary: list[dict], out: Path) -> None:
     plt.close(fig)
 
 
-def per_tool_successes(rows: list[dict], variants: tuple[str, ...], tools: tuple[str, ...]) -> dict:
+def per_tool_successes(rows: list[dict], variants: tuple[str, ...], tools: tuple[str, ...],
+                       hands: tuple[str, ...] = ("proxy",)) -> dict:
     """``{tool: {configuration: "successes/episodes"}}`` over ``rows`` (configurations as
-    in :func:`summarize`)."""
-    with_hand = any("[" in v for v in variants)
+    in :func:`configurations`)."""
     out = {}
     for t in tools:
         out[t] = {}
-        for v in variants:
-            rs = [r for r in rows if r["tool"] == t and _label_of(r, with_hand) == v]
+        for v, variant, hand in configurations(variants, hands):
+            rs = [r for r in _rows_of(rows, variant, hand) if r["tool"] == t]
             out[t][v] = f"{sum(r['success'] for r in rs)}/{len(rs)}"
     return out
 
@@ -257,8 +252,8 @@ class SystemStudy(scaffold.Study):
         return {"success": False, "failure": "trial_error", "detail": failure.reason}
 
     def summarise(self, config: SystemStudyConfig, rows: list[dict]) -> dict:
-        return {"summary": summarize(rows, config.labels()),
-                "per_tool": per_tool_successes(rows, config.labels(), config.tools)}
+        return {"summary": summarize(rows, config.variants, config.hands),
+                "per_tool": per_tool_successes(rows, config.variants, config.tools, config.hands)}
 
     def table(self, summary: dict) -> str:
         return "# System study\n\n" + format_table(summary["summary"]) + format_per_tool(summary["per_tool"])

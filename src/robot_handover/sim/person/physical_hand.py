@@ -219,8 +219,8 @@ class PhysicalHand:
         and while it reaches for it (it watches where its hand goes), until it closes in;
         None on the other ticks."""
         p = self.person
-        if ((presenting or p.state in ("ask", "reach", "recoil")) and p.state in ("wait", "ask", "reach", "recoil")
-                and (self._giver_points is None or world.tick % SEE_GIVER_EVERY == 0)):
+        watching = p.state in ("ask", "reach", "recoil") or (presenting and p.state == "wait")
+        if watching and (self._giver_points is None or world.tick % SEE_GIVER_EVERY == 0):
             self._giver_points = world.seen_giver_points()
             return self._giver_points
         return None

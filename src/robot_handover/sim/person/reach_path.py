@@ -95,18 +95,30 @@ class ReachPath:
         return T
 
 
-def _hand_points(T0: Array, T1: Array, c: Array | None, scale: float, rot_lead: float,
-                 phases: Array = CHECK_PHASES) -> Array:
-    """The hand's points (P, H, 3) [m] at the time ``phases`` (P,) of a reach from T0 to T1
-    (through the control point ``c`` (3,) when given), the rotation leading by
-    ``rot_lead`` as the reach turns the hand."""
-    out = []
-    for tau in phases:
-        s, u = float(min_jerk(tau)), float(min_jerk(tau / rot_lead))
-        T = blend(T0, T1, s, u)
-        p = T[:3, 3] if c is None else (1 - s) ** 2 * T0[:3, 3] + 2 * s * (1 - s) * c + s ** 2 * T1[:3, 3]
-        out.append(p + (HAND_POINTS_PALM * scale) @ T[:3, :3].T)
-    return np.array(out)
+def _hand_frames(T0: Array, T1: Array, scale: float, rot_lead: float,
+                 phases: Array = CHECK_PHASES) -> tuple[Array, Array]:
+    """The path phases s (P,) at the time ``phases`` (P,) of a reach from T0 to T1 and the
+    hand's points about the palm there (P, H, 3) [m], the rotation leading by ``rot_lead``
+    as the reach turns the hand: the same whatever path the palm takes, so computed once
+    for all the paths tried (one slerp for all phases, not one cached slerp per phase)."""
+    s, u = min_jerk(phases), min_jerk(np.asarray(phases) / rot_lead)
+    rot0, rotvec0 = _slerp.__wrapped__(np.ascontiguousarray(T0[:3, :3]).tobytes(),
+                                       np.ascontiguousarray(T1[:3, :3]).tobytes())
+    R = (rot0 * Rotation.from_rotvec(rotvec0 * np.asarray(u)[:, None])).as_matrix()
+    local = HAND_POINTS_PALM * scale
+    return np.asarray(s, float), np.array([local @ Rk.T for Rk in R])
+
+
+def _hand_points(T0: Array, T1: Array, c: Array | None, frames: tuple[Array, Array]) -> Array:
+    """The hand's points (P, H, 3) [m] along the reach from T0 to T1 (through the control
+    point ``c`` (3,) when given) at the phases of ``frames`` (:func:`_hand_frames`)."""
+    s, offsets = frames
+    p0, p1 = T0[:3, 3], T1[:3, 3]
+    if c is None:
+        P = (1 - s)[:, None] * p0 + s[:, None] * p1
+    else:
+        P = ((1 - s) ** 2)[:, None] * p0 + (2 * s * (1 - s))[:, None] * c + (s ** 2)[:, None] * p1
+    return P[:, None, :] + offsets
 
 
 def _clearance(tree: cKDTree, P: Array) -> float:
@@ -125,7 +137,8 @@ def plan_reach(T_world_palm: Array, T_world_pregrasp: Array, T_world_tool: Array
     if len(P) == 0:
         return ReachPath()
     tree = cKDTree(P)
-    H = _hand_points(T_world_palm, T_world_pregrasp, None, scale, rot_lead)
+    frames = _hand_frames(T_world_palm, T_world_pregrasp, scale, rot_lead)
+    H = _hand_points(T_world_palm, T_world_pregrasp, None, frames)
     straight = _clearance(tree, H)
     # A hand that starts or ends nearer than the clearance (the pre-grasp pose beside the
     # giver's fingers) is asked for a little less than it has there.
@@ -136,7 +149,7 @@ def plan_reach(T_world_palm: Array, T_world_pregrasp: Array, T_world_tool: Array
     best = ReachPath(None, straight)
     for _, w in _via_points(p0, p1):
         c = 2.0 * w - 0.5 * (p0 + p1)
-        clear = _clearance(tree, _hand_points(T_world_palm, T_world_pregrasp, c, scale, rot_lead))
+        clear = _clearance(tree, _hand_points(T_world_palm, T_world_pregrasp, c, frames))
         if clear > best.clearance_m + 1e-9:
             R, p = T_world_tool[:3, :3], T_world_tool[:3, 3]
             best = ReachPath(R.T @ (c - p), clear)
@@ -155,8 +168,7 @@ def remaining_clearance(path: ReachPath, T0: Array, T1: Array, T_world_tool: Arr
     if len(P) == 0 or tau_now >= 1.0:
         return np.inf, np.inf
     c = None if path.c_tool is None else T_world_tool[:3, :3] @ path.c_tool + T_world_tool[:3, 3]
-    phases = CHECK_PHASES[CHECK_PHASES > tau_now]
-    H = _hand_points(T0, T1, c, scale, rot_lead, phases)
+    H = _hand_points(T0, T1, c, _hand_frames(T0, T1, scale, rot_lead, CHECK_PHASES[CHECK_PHASES > tau_now]))
     tree = cKDTree(P)
     return _clearance(tree, H), _clearance(tree, H[-1])
 
